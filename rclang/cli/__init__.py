@@ -1,0 +1,1 @@
+"""The `rclang` command line."""

@@ -1,0 +1,102 @@
+"""The layers of rclang, as imports: every arrow points down (docs/architecture.md).
+
+Each module is listed with its layer, so a new module must enter this table in the commit that adds
+it, and each layer lists the layers it may import.
+"""
+
+import ast
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parent.parent / "rclang"
+
+ALLOWED = {
+    "kinematics": set(),
+    "controller": {"kinematics"},
+    "calibration": {"kinematics"},
+    "params": {"kinematics"},
+    "sim": {"kinematics", "controller"},
+    "lang": {"kinematics", "controller"},
+    "api": {"kinematics", "controller", "calibration", "params", "sim", "lang"},
+    "repl": {"kinematics", "controller", "calibration", "params", "sim", "lang", "api"},
+    "cli": {"kinematics", "controller", "calibration", "params", "sim", "lang", "api", "repl"},
+    "top": {"api", "cli"},
+}
+
+MODULES = {
+    "__init__.py": "top",
+    "__main__.py": "top",
+    "kinematics/__init__.py": "kinematics",
+    "kinematics/transforms.py": "kinematics",
+    "kinematics/model.py": "kinematics",
+    "kinematics/fk.py": "kinematics",
+    "kinematics/puma.py": "kinematics",
+    "kinematics/calibrated.py": "kinematics",
+    "controller/__init__.py": "controller",
+    "controller/errors.py": "controller",
+    "controller/protocol.py": "controller",
+    "cli/__init__.py": "cli",
+    "cli/main.py": "cli",
+}
+
+
+def _rclang_imports(path: Path) -> set[str]:
+    """The rclang layers a module imports (absolute `rclang.x` or relative)."""
+    return _imports_in(path.read_text(), path.relative_to(PACKAGE).parts)
+
+
+def _imports_in(source: str, rel_parts: tuple[str, ...]) -> set[str]:
+    tree = ast.parse(source)
+    layers = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                parts = alias.name.split(".")
+                if parts[0] == "rclang" and len(parts) > 1:
+                    layers.add(parts[1])
+        elif isinstance(node, ast.ImportFrom):
+            if node.level == 0:
+                parts = (node.module or "").split(".")
+                if parts[0] == "rclang":
+                    if len(parts) > 1:
+                        layers.add(parts[1])
+                    else:
+                        layers.update(alias.name for alias in node.names)
+            else:
+                base = list(rel_parts[:-1])
+                up = node.level - 1
+                base = base[: len(base) - up] if up else base
+                target = base + (node.module.split(".") if node.module else [])
+                if target:
+                    layers.add(target[0])
+                else:
+                    layers.update(alias.name for alias in node.names)
+    return layers
+
+
+def _layer_of(path: Path) -> str:
+    return MODULES[path.relative_to(PACKAGE).as_posix()]
+
+
+def test_every_module_is_in_the_layer_table():
+    found = {p.relative_to(PACKAGE).as_posix() for p in PACKAGE.rglob("*.py")}
+    assert found - MODULES.keys() == set(), "add new modules to MODULES with their layer"
+    assert MODULES.keys() - found == set(), "remove deleted modules from MODULES"
+
+
+def test_imports_point_down_only():
+    violations = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        layer = _layer_of(path)
+        for imported in _rclang_imports(path):
+            if imported in ("__version__",):
+                continue
+            if imported != layer and imported not in ALLOWED[layer]:
+                violations.append(f"{path.relative_to(PACKAGE)} ({layer}) imports {imported}")
+    assert violations == []
+
+
+def test_the_checker_sees_upward_imports_of_every_form():
+    """The checker must catch a violation, or the test above proves nothing."""
+    source = "from ..lang import parser\nimport rclang.sim\nfrom rclang import params\n"
+    assert _imports_in(source, ("kinematics", "fk.py")) == {"lang", "sim", "params"}
+    assert _imports_in("from . import model\n", ("kinematics", "fk.py")) == {"kinematics"}
