@@ -1,11 +1,19 @@
-"""`rclang` entry point: argument parsing and dispatch to the subcommands."""
+"""`rclang` entry point: argument parsing and dispatch to the subcommands.
+
+Each subcommand lives in its own module of this package with `add_parser(subparsers)` and
+`run(args) -> int`; the modules are imported only when their command runs, so start-up stays light.
+"""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 
 from .. import __version__
+
+#: command name -> (module in rclang.cli, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -14,18 +22,25 @@ def build_parser() -> argparse.ArgumentParser:
         description="rclang: a robot motion language with a calibrated precision move.",
     )
     parser.add_argument("--version", action="version", version=f"rclang {__version__}")
-    parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module, help_text) in COMMANDS.items():
+        command_parser = sub.add_parser(name, help=help_text, description=help_text)
+        command_parser.set_defaults(_module=module)
+        _command_module(module).add_arguments(command_parser)
     return parser
+
+
+def _command_module(module: str):
+    return importlib.import_module(f"rclang.cli.{module}")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
-        parser.print_help()
+        parser.print_help(sys.stderr)
         return 2
-    parser.error(f"unknown command {args.command}")
-    return 2
+    return int(_command_module(args._module).run(args) or 0)
 
 
 if __name__ == "__main__":
