@@ -34,6 +34,8 @@ MODULES = {
     "controller/__init__.py": "controller",
     "controller/errors.py": "controller",
     "controller/protocol.py": "controller",
+    "lang/__init__.py": "lang",
+    "lang/grammar.py": "lang",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
 }
