@@ -36,6 +36,10 @@ MODULES = {
     "controller/protocol.py": "controller",
     "lang/__init__.py": "lang",
     "lang/grammar.py": "lang",
+    "lang/source.py": "lang",
+    "lang/errors.py": "lang",
+    "lang/ast.py": "lang",
+    "lang/parser.py": "lang",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
 }

@@ -1,0 +1,439 @@
+"""The abstract syntax tree: plain frozen, slotted dataclasses, each with its `span`.
+
+The parser builds these and nothing of Lark leaves it. Statement spans cover the statement's first
+line (a block statement's header); expression spans cover the expression.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .source import Source, Span
+
+__all__ = [
+    "Assert",
+    "Assign",
+    "Binary",
+    "Bool",
+    "Branch",
+    "Calibrate",
+    "Call",
+    "Compare",
+    "Decl",
+    "Expr",
+    "ExprStmt",
+    "Field",
+    "For",
+    "FuncDecl",
+    "GuardCond",
+    "Handler",
+    "If",
+    "Index",
+    "Let",
+    "ListExpr",
+    "Logic",
+    "Measure",
+    "Motion",
+    "Name",
+    "Node",
+    "Not",
+    "Number",
+    "Option",
+    "PosDecl",
+    "Print",
+    "Proc",
+    "Program",
+    "QuantityLit",
+    "Raise",
+    "Return",
+    "Setting",
+    "Stmt",
+    "Stop",
+    "String",
+    "Try",
+    "TupleExpr",
+    "Unary",
+    "Update",
+    "WaitCompleted",
+    "WaitMotion",
+    "WaitTime",
+    "While",
+]
+
+_node = dataclass(frozen=True, slots=True)
+
+
+class Node:
+    __slots__ = ()
+    span: Span
+
+
+class Expr(Node):
+    __slots__ = ()
+
+
+class Stmt(Node):
+    __slots__ = ()
+
+
+# ---- expressions ---------------------------------------------------------------------------------
+
+
+@_node
+class Number(Expr):
+    """A bare number: an int when written without a point or exponent."""
+
+    value: int | float
+    span: Span
+
+
+@_node
+class QuantityLit(Expr):
+    """A number with its unit as written (`25 mm`, `80 mm/s`)."""
+
+    value: float
+    unit: str
+    span: Span
+
+
+@_node
+class String(Expr):
+    value: str
+    span: Span
+
+
+@_node
+class Bool(Expr):
+    value: bool
+    span: Span
+
+
+@_node
+class Name(Expr):
+    id: str
+    span: Span
+
+
+@_node
+class Unary(Expr):
+    op: str
+    operand: Expr
+    span: Span
+
+
+@_node
+class Binary(Expr):
+    """`+ - * /`."""
+
+    op: str
+    left: Expr
+    right: Expr
+    span: Span
+
+
+@_node
+class Compare(Expr):
+    op: str
+    left: Expr
+    right: Expr
+    span: Span
+
+
+@_node
+class Logic(Expr):
+    """`and` / `or`, short-circuiting."""
+
+    op: str
+    left: Expr
+    right: Expr
+    span: Span
+
+
+@_node
+class Not(Expr):
+    operand: Expr
+    span: Span
+
+
+@_node
+class Call(Expr):
+    func: Expr
+    args: tuple[Expr, ...]
+    span: Span
+
+
+@_node
+class Field(Expr):
+    obj: Expr
+    name: str
+    span: Span
+
+
+@_node
+class Index(Expr):
+    obj: Expr
+    index: Expr
+    span: Span
+
+
+@_node
+class TupleExpr(Expr):
+    items: tuple[Expr, ...]
+    span: Span
+
+
+@_node
+class ListExpr(Expr):
+    items: tuple[Expr, ...]
+    span: Span
+
+
+# ---- motions and the cell's commands: statements whose result can be bound -----------------------
+
+
+@_node
+class Option(Node):
+    """A motion setting: `mode`, `speed`, `transition`, `config`, `tool`, `approach` or `tol`.
+
+    `words` holds the words of `mode`/`config`/`tool`, `args` the expressions of the others.
+    """
+
+    name: str
+    words: tuple[str, ...]
+    args: tuple[Expr, ...]
+    span: Span
+
+
+@_node
+class GuardCond(Node):
+    """`until QUANTITY [AXIS] OP VALUE`: quantity force/torque/travel/time, axis x/y/z or None."""
+
+    quantity: str
+    axis: str | None
+    op: str
+    value: Expr
+    span: Span
+
+
+@_node
+class Motion(Stmt, Expr):
+    """`move`, `pmove`, `movej` or `depart` with its target, overrides and guard."""
+
+    verb: str
+    target: Expr
+    options: tuple[Option, ...]
+    guard: tuple[GuardCond, ...]
+    span: Span
+
+
+@_node
+class Measure(Stmt, Expr):
+    """`measure tip`: the external instrument's reading of the tool tip."""
+
+    span: Span
+
+
+@_node
+class Calibrate(Stmt, Expr):
+    """`calibrate using TOOL on PLATE [points N] [dry]`."""
+
+    tool: str
+    plate: str
+    points: Expr | None
+    dry: bool
+    span: Span
+
+
+# ---- statements ----------------------------------------------------------------------------------
+
+
+@_node
+class Decl(Stmt):
+    """`const`, `var`, `hold` or `tool` NAME = value."""
+
+    kind: str
+    name: str
+    value: Expr
+    span: Span
+    name_span: Span
+
+
+@_node
+class FuncDecl(Stmt):
+    """`func NAME(params) = expr`: a term recomputed at every trajectory sample."""
+
+    name: str
+    params: tuple[str, ...]
+    body: Expr
+    span: Span
+    name_span: Span
+
+
+@_node
+class PosDecl(Stmt):
+    """`pos NAME : L1 * ... * T6 * ... = RHS`; `lhs` is the product's terms (Name or Call)."""
+
+    name: str
+    lhs: tuple[Expr, ...]
+    rhs: Expr
+    span: Span
+    name_span: Span
+
+
+@_node
+class Update(Stmt):
+    """`update TERM from POS`: solve TERM from where the arm is."""
+
+    term: str
+    pos: str
+    span: Span
+
+
+@_node
+class Setting(Stmt):
+    """A sticky setting as a statement of its own."""
+
+    option: Option
+    span: Span
+
+
+@_node
+class Stop(Stmt):
+    """`stop DURATION`: a dwell (an exact stop)."""
+
+    duration: Expr
+    span: Span
+
+
+@_node
+class WaitCompleted(Stmt):
+    span: Span
+
+
+@_node
+class WaitTime(Stmt):
+    duration: Expr
+    span: Span
+
+
+@_node
+class WaitMotion(Stmt):
+    """`waitfor motion N%`: until the running motion is that far along (0..100)."""
+
+    percent: float
+    span: Span
+
+
+@_node
+class Let(Stmt):
+    name: str
+    value: Expr
+    span: Span
+    name_span: Span
+
+
+@_node
+class Assign(Stmt):
+    name: str
+    value: Expr
+    span: Span
+    name_span: Span
+
+
+@_node
+class Branch(Node):
+    cond: Expr
+    body: tuple[Stmt, ...]
+    span: Span
+
+
+@_node
+class If(Stmt):
+    """`if` and its `elif`s as branches in order; `orelse` is the `else` body (empty if none)."""
+
+    branches: tuple[Branch, ...]
+    orelse: tuple[Stmt, ...]
+    span: Span
+
+
+@_node
+class While(Stmt):
+    cond: Expr
+    body: tuple[Stmt, ...]
+    span: Span
+
+
+@_node
+class For(Stmt):
+    """`for VAR in START .. STOP`, both ends included."""
+
+    var: str
+    start: Expr
+    stop: Expr
+    body: tuple[Stmt, ...]
+    span: Span
+
+
+@_node
+class Proc(Stmt):
+    name: str
+    params: tuple[str, ...]
+    body: tuple[Stmt, ...]
+    span: Span
+    name_span: Span
+
+
+@_node
+class Return(Stmt):
+    value: Expr | None
+    span: Span
+
+
+@_node
+class Print(Stmt):
+    args: tuple[Expr, ...]
+    span: Span
+
+
+@_node
+class Assert(Stmt):
+    cond: Expr
+    message: Expr | None
+    span: Span
+
+
+@_node
+class Raise(Stmt):
+    """`error MESSAGE`."""
+
+    message: Expr
+    span: Span
+
+
+@_node
+class Handler(Node):
+    """`except [KIND, ...] [as NAME]`; no kinds catches every catchable error."""
+
+    kinds: tuple[str, ...]
+    name: str | None
+    body: tuple[Stmt, ...]
+    span: Span
+
+
+@_node
+class Try(Stmt):
+    body: tuple[Stmt, ...]
+    handlers: tuple[Handler, ...]
+    span: Span
+
+
+@_node
+class ExprStmt(Stmt):
+    expr: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Program:
+    body: tuple[Stmt, ...]
+    source: Source

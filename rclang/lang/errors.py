@@ -1,0 +1,208 @@
+"""The language's errors: each carries its location, a kind (the name `except KIND` matches), an
+optional hint and, at run time, the procedure calls it passed through.
+
+Kinds form a small hierarchy that `except` follows: `Error` catches every catchable error,
+`MotionError` every motion error (the controller's `Unreachable`, `JointLimit`, ...). `StepLimit`
+and `Cancelled` end a program and cannot be caught; syntax and name errors are found before a
+program runs.
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass
+from collections.abc import Iterable
+
+from ..controller import errors as motion_errors
+from .source import Diagnostic, Span, format_diagnostic
+
+__all__ = [
+    "CATCHABLE_KINDS",
+    "AssertFailed",
+    "Cancelled",
+    "Frame",
+    "MotionFailed",
+    "NotCalibrated",
+    "RclError",
+    "RclRuntimeError",
+    "RclSyntaxError",
+    "RclTypeError",
+    "StepLimit",
+    "UnitError",
+    "UnknownName",
+    "UserError",
+    "nearest_names",
+]
+
+
+@dataclass(frozen=True, slots=True)
+class Frame:
+    """One procedure call an error passed through: the procedure and where it was called."""
+
+    proc: str
+    call_span: Span | None
+
+    def __str__(self) -> str:
+        return f"in {self.proc}, called at {self.call_span}"
+
+
+class RclError(Exception):
+    """Base of every error a program can cause; `str()` is the bare message."""
+
+    kind = "Error"
+    catchable = True
+
+    def __init__(
+        self,
+        message: str,
+        span: Span | None = None,
+        *,
+        hint: str | None = None,
+        notes: Iterable[str] = (),
+    ) -> None:
+        super().__init__(message)
+        self.message = message
+        self.span = span
+        self.hint = hint
+        self.notes = tuple(notes)
+        self.frames: list[Frame] = []
+
+    def located(self, span: Span | None) -> RclError:
+        """Give the error a location if it has none yet (values raise unlocated errors)."""
+        if self.span is None:
+            self.span = span
+        return self
+
+    @property
+    def kinds(self) -> tuple[str, ...]:
+        """The names `except` matches this error by, most specific first."""
+        return tuple(
+            cls.kind for cls in type(self).__mro__ if isinstance(cls, type) and "kind" in vars(cls)
+        )
+
+    def diagnostic(self) -> Diagnostic:
+        notes = self.notes + tuple(str(f) for f in self.frames)
+        return Diagnostic("error", self.message, self.span, self.hint, self.kind, notes)
+
+    def format(self) -> str:
+        """The full located text: FILE:LINE:COL: error: ..., the line, a caret, hint, call frames."""
+        d = self.diagnostic()
+        return format_diagnostic("error", d.message, d.span, d.hint, d.notes)
+
+
+class RclSyntaxError(RclError):
+    kind = "SyntaxError"
+    catchable = False
+
+
+class UnknownName(RclError):
+    """A name that is not defined; the hint lists the nearest known names."""
+
+    kind = "NameError"
+
+    def __init__(self, name: str, known: Iterable[str], span: Span | None = None, what="name"):
+        near = nearest_names(name, known)
+        hint = f"did you mean {' or '.join(f'`{n}`' for n in near)}?" if near else None
+        super().__init__(f"unknown {what} `{name}`", span, hint=hint)
+        self.name = name
+
+
+class UnitError(RclError):
+    """Quantities of different dimensions combined, or a quantity where another is needed."""
+
+    kind = "UnitError"
+
+
+class RclTypeError(RclError):
+    kind = "TypeError"
+
+
+class RclRuntimeError(RclError):
+    kind = "RuntimeError"
+
+
+class AssertFailed(RclRuntimeError):
+    kind = "AssertionError"
+
+
+class UserError(RclRuntimeError):
+    """Raised by the `error "message"` statement."""
+
+    kind = "UserError"
+
+
+class NotCalibrated(RclError):
+    """`pmove` with no calibration for this robot (the host raises it, with how to get one)."""
+
+    kind = "NotCalibrated"
+
+
+class StepLimit(RclError):
+    kind = "StepLimit"
+    catchable = False
+
+
+class Cancelled(RclError):
+    kind = "Cancelled"
+    catchable = False
+
+
+class MotionFailed(RclError):
+    """A controller or planner `MotionError` at the statement that met it.
+
+    `motion` is the original error with its details (goal, joint, margin); `except Unreachable`
+    matches it through its kind and `except MotionError` through the base.
+    """
+
+    def __init__(self, error: motion_errors.MotionError, span: Span | None = None, **kw) -> None:
+        super().__init__(error.message, span, **kw)
+        self.motion = error
+
+    @property
+    def kind(self) -> str:  # type: ignore[override]
+        return self.motion.kind
+
+    @property
+    def kinds(self) -> tuple[str, ...]:
+        names = [
+            cls.kind
+            for cls in type(self.motion).__mro__
+            if isinstance(cls, type) and issubclass(cls, motion_errors.MotionError)
+        ]
+        return (*dict.fromkeys(names), "Error")
+
+
+def _motion_kinds() -> frozenset[str]:
+    return frozenset(
+        obj.kind
+        for obj in vars(motion_errors).values()
+        if isinstance(obj, type) and issubclass(obj, motion_errors.MotionError)
+    )
+
+
+#: Every kind a program may name in `except KIND`.
+CATCHABLE_KINDS = _motion_kinds() | frozenset(
+    {
+        cls.kind
+        for cls in (
+            RclError,
+            UnknownName,
+            UnitError,
+            RclTypeError,
+            RclRuntimeError,
+            AssertFailed,
+            UserError,
+            NotCalibrated,
+        )
+    }
+)
+
+
+def nearest_names(name: str, known: Iterable[str], n: int = 3) -> list[str]:
+    """Up to `n` known names close to `name` (difflib's ratio, case-insensitive fallback)."""
+    known = sorted(set(known))
+    near = difflib.get_close_matches(name, known, n=n, cutoff=0.6)
+    if not near:
+        lower = {k.lower(): k for k in known}
+        near = [lower[k] for k in difflib.get_close_matches(name.lower(), lower, n=n, cutoff=0.6)]
+    return near

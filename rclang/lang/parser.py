@@ -1,0 +1,664 @@
+"""Source text to the AST: a lazily built LALR parser whose tables are cached on disk, one explicit
+transformer, and Lark's exceptions turned into located `RclSyntaxError`s.
+
+The transformer runs inside the LALR parser (no parse tree is built), and every node's span is
+made from its tokens and children. Nothing of Lark leaves this module.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import threading
+from pathlib import Path
+
+from . import ast
+from .errors import RclSyntaxError
+from .grammar import grammar_hash, grammar_text
+from .source import Source, Span
+
+__all__ = ["cache_dir", "is_incomplete", "parse", "parse_expression"]
+
+_lock = threading.Lock()
+_parser = None
+_transformer = None
+
+
+def cache_dir() -> Path:
+    """Where the parser tables are cached: `$XDG_CACHE_HOME/rclang`, default `~/.cache/rclang`."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "rclang"
+
+
+def _cache_file() -> str | bool:
+    import lark
+
+    directory = cache_dir()
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False  # an unwritable cache costs start-up time, never correctness
+    return str(directory / f"grammar-{grammar_hash()}-lark{lark.__version__}.lalr")
+
+
+def _lark():
+    """The parser, built on first use (from the disk cache when the grammar is unchanged)."""
+    global _parser, _transformer
+    if _parser is None:
+        import lark
+
+        _transformer = _make_transformer()
+        _parser = lark.Lark(
+            grammar_text(),
+            parser="lalr",
+            lexer="contextual",
+            propagate_positions=True,
+            maybe_placeholders=True,
+            transformer=_transformer,
+            cache=_cache_file(),
+        )
+    return _parser
+
+
+def _prepared(text: str) -> str:
+    # The grammar ends every statement with a newline; a file's last line may lack one.
+    return text if text.endswith("\n") else text + "\n"
+
+
+def parse(text: str, name: str = "<string>") -> ast.Program:
+    """Parse a program. Raises `RclSyntaxError` (located, labelled) on any syntax error."""
+    source = Source(name, text)
+    import lark
+
+    with _lock:
+        parser = _lark()
+        _transformer.source = source
+        try:
+            body = parser.parse(_prepared(text))
+        except lark.exceptions.UnexpectedInput as e:
+            raise _syntax_error(e, source) from None
+        finally:
+            _transformer.source = None
+    return ast.Program(body, source)
+
+
+def parse_expression(text: str, name: str = "<string>") -> ast.Expr:
+    """Parse one expression (for a REPL's inspection helpers)."""
+    program = parse(text, name)
+    if len(program.body) != 1 or not isinstance(program.body[0], ast.ExprStmt):
+        raise RclSyntaxError(
+            "expected one expression", program.body[0].span if program.body else None
+        )
+    return program.body[0].expr
+
+
+def is_incomplete(text: str) -> bool:
+    """True when `text` is a valid beginning that only needs more lines: an open block.
+
+    With LALR, input that stops early meets the end-of-input token where a statement or `end` is
+    still expected. Anything else (complete input or an error within a line, such as an
+    unterminated string, which no further line can close) is not incomplete.
+    """
+    import lark
+
+    with _lock:
+        parser = _lark()
+        _transformer.source = Source("<input>", text)
+        try:
+            parser.parse(_prepared(text))
+        except lark.exceptions.UnexpectedToken as e:
+            return e.token.type == "$END"
+        except (lark.exceptions.UnexpectedInput, RclSyntaxError):
+            return False
+        finally:
+            _transformer.source = None
+    return False
+
+
+# ---- error messages ------------------------------------------------------------------------------
+
+UNITS_HINT = "units are mm cm m, deg rad, s ms, mm/s m/s deg/s rad/s, N Nm"
+
+# Labels for syntax errors, matched by parser state through Lark's `match_examples`: each label
+# maps to (message, hint) and a few malformed inputs that end in the state it describes.
+_LABELS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
+    "unclosed": (
+        "`{open}` is not closed on this line",
+        "close it with `{close}`; a statement cannot continue on the next line",
+        ("print (1, 2\n", "print trsl(1, 2\n", "print [1, 2\n", "print f(1\n", "print (1\n"),
+    ),
+    "expression": (
+        "expected a value before {found}",
+        None,
+        ("let x =\n", "print 1 +\n", "x = 1 +\n", "let x = 1 +\n", "x = 2 *\n", "print -\n", "print (\n", "print f(\n",
+         "move\n", "print 1, \n", "if\n", "while\n", "print [\n", "stop\n", "x = (1,\n",
+         "print not\n", "print 1 < \n", "print 1 and\n"),
+    ),
+    "statement_end": (
+        "unexpected {found}: one statement per line",
+        "start the next statement on a new line",
+        ("let x = 1 2\n", "print x y\n", "move P Q\n", "print 1 2\n", "x = 1 y\n",
+         "print f(1) 2\n", "print 2 mm 3\n", "return 1 2\n"),
+    ),
+    "assign_in_condition": (
+        "`=` assigns a value; compare with `==`",
+        None,
+        ("if x = 1\n", "while x = 1\n", "print x = 1\n", "assert x = 1\n"),
+    ),
+    "declaration": (
+        "a declaration needs `= VALUE` here, found {found}",
+        "for example `const TABLE = trsl(650 mm, 0, 300 mm)`",
+        ("const X\n", "var X 3\n", "hold H\n", "let x\n", "let x 3\n", "const\n", "let\n",
+         "var\n", "let 3 = 4\n", "func F\n", "func F(t)\n", "func F(t) 3\n"),
+    ),
+    "pos": (
+        "a position equation reads `pos NAME : T6 * TOOL = EXPRESSION`",
+        None,
+        ("pos P = X\n", "pos P T6 = X\n", "pos P :\n", "pos P : T6\n", "pos\n", "pos P : T6 *\n",
+         "pos P : = X\n"),
+    ),
+    "guard": (
+        "a guard condition reads `force [x|y|z] < VALUE`, `torque > VALUE`, "
+        "`travel > VALUE` or `time > VALUE`",
+        "for example `move P until force z < -5 N, travel > 25 mm`",
+        ("move P until\n", "move P until speed > 1\n", "move P until force\n",
+         "move P until force w < 1\n", "move P until time\n", "move P until travel 2\n",
+         "move P until force z < 1, \n"),
+    ),
+    "waitfor": (
+        "`waitfor` takes `completed`, a duration (`waitfor 500 ms`) or `motion N%`",
+        None,
+        ("waitfor\n", "waitfor motion\n", "waitfor motion 50\n"),
+    ),
+    "for": (
+        "a `for` loop reads `for NAME in FIRST .. LAST`",
+        None,
+        ("for i 1 .. 3\n", "for i in 1 3\n", "for 1 in 1 .. 3\n", "for i in 1\n", "for\n",
+         "for i\n", "for i in\n", "for i in 1 ..\n"),
+    ),
+    "mode": ("`mode` is `cartesian` or `joint`", None, ("mode fast\n", "mode\n", "move P mode\n")),
+    "config": (
+        "an arm configuration is made of the words righty lefty above below flip noflip auto",
+        "for example `config righty, above, noflip`",
+        ("config up\n", "config\n", "config righty,\n", "move P config\n"),
+    ),
+    "proc": (
+        "a procedure reads `proc NAME(PARAMETERS)`, its body, then `end`",
+        None,
+        ("proc p\n", "proc p(1)\n", "proc (x)\n", "proc\n", "proc p(x\n", "proc p(x,)\n"),
+    ),
+    "calibrate": (
+        "`calibrate` reads `calibrate using TOOL on PLATE [points N] [dry]`",
+        None,
+        ("calibrate\n", "calibrate using\n", "calibrate using PEG\n", "calibrate using PEG on\n",
+         "calibrate PEG\n", "calibrate using PEG on PLATE points\n"),
+    ),
+    "update": (
+        "`update` reads `update TERM from POSITION`",
+        None,
+        ("update\n", "update X\n", "update X from\n", "update X Y\n"),
+    ),
+    "measure": ("`measure` reads `measure tip`", None, ("measure\n", "measure x\n")),
+    "except": (
+        "a handler reads `except KIND as NAME` (or `except KIND`, or `except`)",
+        None,
+        ("try\nexcept Unreachable e\n", "try\nexcept Unreachable as\n", "try\nexcept as\n",
+         "try\nexcept 3\n"),
+    ),
+    "block_header": (
+        "unexpected {found}: a block's body starts on the next line",
+        None,
+        ("try 1\n", "if x print 1\n", "while x print 1\n", "for i in 1 .. 2 print i\n",
+         "if x y\n"),
+    ),
+    "field": ("expected a field name after `.`", None, ("print x.\n", "print x.1\n")),
+}
+
+_PUNCT = {"LPAR": ("(", ")"), "LSQB": ("[", "]")}
+_OPENERS = ("if", "while", "for", "proc", "try")
+_BLOCK_WORDS = {
+    "end": "`end` without an open block",
+    "else": "`else` without an open `if`",
+    "elif": "`elif` without an open `if`",
+    "except": "`except` without an open `try`",
+}
+_CLOSERS_OUTSIDE_BLOCK = {word.upper(): message for word, message in _BLOCK_WORDS.items()}
+
+
+def _describe(token) -> str:
+    if token.type == "_NL":
+        return "the end of the line"
+    if token.type == "$END":
+        return "the end of the input"
+    return f"`{token.value}`"
+
+
+def _token_span(token, source: Source) -> Span:
+    if token.type == "_NL":
+        # Point just after the line's last character rather than at the newline itself.
+        return source.span(token.line, token.column, token.line, token.column + 1)
+    end_col = token.end_column if token.end_line == token.line else token.column + 1
+    return source.span(token.line, token.column, token.line, max(end_col, token.column + 1))
+
+
+def _open_blocks(text: str) -> list[tuple[str, int, int]]:
+    """The blocks left open at the end, as (keyword, line, column), innermost last."""
+    stack = []
+    for number, line in enumerate(text.splitlines(), 1):
+        m = re.match(r"[\t ]*([A-Za-z_]\w*)", line)
+        if m is None:
+            continue
+        word = m.group(1)
+        if word in _OPENERS:
+            stack.append((word, number, m.start(1) + 1))
+        elif word == "end" and stack:
+            stack.pop()
+    return stack
+
+
+def _by_state(error) -> None:
+    # Lark reports the state as a ParserState for some errors and compares (and logs) it as an
+    # int; the LALR state number is what identifies the situation.
+    position = getattr(error.state, "position", None)
+    if position is not None:
+        error.state = position
+
+
+def _parse_example(text: str) -> None:
+    import lark
+
+    try:
+        _lark().parse(text)
+    except lark.exceptions.UnexpectedInput as e:
+        _by_state(e)
+        raise
+
+
+def _label(error) -> str | None:
+    examples = {label: entry[2] for label, entry in _LABELS.items()}
+    _by_state(error)
+    return error.match_examples(_parse_example, examples, use_accepts=True)
+
+
+def _unclosed_bracket(text: str, line: int) -> tuple[str, str, int] | None:
+    """The innermost bracket left open on a line, outside strings: (open, close, column)."""
+    stack = []
+    in_string = False
+    src = text.splitlines()[line - 1] if 0 < line <= len(text.splitlines()) else ""
+    for col, ch in enumerate(src, 1):
+        if in_string:
+            if ch == '"':
+                in_string = False
+            continue
+        if ch == "#":
+            break
+        if ch == '"':
+            in_string = True
+        elif ch in "([":
+            stack.append((ch, ")" if ch == "(" else "]", col))
+        elif ch in ")]" and stack:
+            stack.pop()
+    return stack[-1] if stack else None
+
+
+def _syntax_error(e, source: Source) -> RclSyntaxError:
+    import lark
+
+    if isinstance(e, lark.exceptions.UnexpectedCharacters):
+        line_text = source.line(e.line)
+        char = line_text[e.column - 1] if 0 < e.column <= len(line_text) else e.char
+        if char == '"':
+            span = source.span(e.line, e.column, e.line, len(line_text) + 1)
+            return RclSyntaxError(
+                "unterminated string", span, hint='a string ends with `"` on the same line'
+            )
+        span = source.span(e.line, e.column)
+        return RclSyntaxError(f"unexpected character `{char}`", span)
+
+    token = e.token
+    if token.type == "$END":
+        open_blocks = _open_blocks(source.text)
+        if open_blocks:
+            word, line, col = open_blocks[-1]
+            last = len(source.lines)
+            return RclSyntaxError(
+                f"missing `end`: the `{word}` block opened at line {line} is not closed",
+                source.span(line, col, line, col + len(word)),
+                hint=f"add `end` after the block's last statement (the input ends at line {last})",
+            )
+        return RclSyntaxError("unexpected end of the input", _token_span(token, source))
+
+    span = _token_span(token, source)
+    if token.type in _CLOSERS_OUTSIDE_BLOCK and "END" not in e.expected:
+        return RclSyntaxError(_CLOSERS_OUTSIDE_BLOCK[token.type], span)
+    if token.type == "NAME":
+        unit = _unknown_unit(source, token)
+        if unit is not None:
+            return unit
+    label = _label(e)
+    found = _describe(token)
+    if label == "unclosed" or (token.type == "_NL" and _unclosed_bracket(source.text, token.line)):
+        bracket = _unclosed_bracket(source.text, token.line)
+        if bracket is not None:
+            open_, close, col = bracket
+            message, hint, _ = _LABELS["unclosed"]
+            return RclSyntaxError(
+                message.format(open=open_),
+                source.span(token.line, col),
+                hint=hint.format(close=close),
+            )
+    if label is not None and label != "unclosed":
+        message, hint, _ = _LABELS[label]
+        return RclSyntaxError(message.format(found=found), span, hint=hint)
+    if token.type == "_NL":
+        if _EXPRESSION_START & set(e.expected):
+            return RclSyntaxError(f"expected a value before {found}", span)
+        return RclSyntaxError("the statement is not complete at the end of the line", span,
+                              hint=_expected_hint(e.expected))
+    return RclSyntaxError(f"unexpected {found}", span, hint=_expected_hint(e.expected))
+
+
+def _unknown_unit(source: Source, token) -> RclSyntaxError | None:
+    before = source.line(token.line)[: token.column - 1]
+    if re.search(r"\d(\.\d+)?([eE][-+]?\d+)?[ \t]*$", before):
+        span = _token_span(token, source)
+        return RclSyntaxError(f"unknown unit `{token.value}`", span, hint=UNITS_HINT)
+    return None
+
+
+_EXPRESSION_START = {"NAME", "NUMBER", "QUANTITY", "LPAR"}
+
+_EXPECTED_WORDS = {
+    "NAME": "a name",
+    "NUMBER": "a number",
+    "QUANTITY": "a quantity",
+    "STRING": "a string",
+    "_NL": "the end of the line",
+    "RPAR": "`)`",
+    "RSQB": "`]`",
+    "LPAR": "`(`",
+    "LSQB": "`[`",
+    "COMP_OP": "a comparison",
+    "ADD_OP": "`+` or `-`",
+    "MUL_OP": "`*` or `/`",
+    "PERCENT": "a percentage",
+}
+
+
+def _expected_hint(expected) -> str | None:
+    words = sorted({_EXPECTED_WORDS.get(t, f"`{t.lower()}`") for t in expected if t != "$END"})
+    if not words or len(words) > 8:
+        return None
+    return "expected " + ", ".join(words)
+
+
+# ---- the transformer -----------------------------------------------------------------------------
+
+
+def _unescape(body: str) -> str:
+    return re.sub(r"\\(.)", lambda m: {"n": "\n", "t": "\t"}.get(m.group(1), m.group(1)), body)
+
+
+_QUANTITY = re.compile(r"([0-9.eE+-]+)[ \t]*(.+)")
+
+
+def _make_transformer():
+    """The Lark transformer, built here so that Lark is imported only when parsing starts."""
+    from lark import Transformer, v_args
+
+    @v_args(inline=True)
+    class ToAst(Transformer):
+        source: Source | None = None
+
+        def _sp(self, tok) -> Span:
+            return Span(
+                self.source.name, tok.line, tok.column, tok.end_line, tok.end_column, self.source
+            )
+
+        # program structure
+        def start(self, *stmts):
+            return stmts
+
+        def block(self, *stmts):
+            return stmts
+
+        def params(self, *names):
+            return tuple(str(n) for n in names)
+
+        def args(self, *exprs):
+            return exprs
+
+        # declarations
+        def _decl(self, kind, kw, name, value):
+            return ast.Decl(kind, str(name), value, self._sp(kw).join(value.span), self._sp(name))
+
+        def const_decl(self, kw, name, value):
+            return self._decl("const", kw, name, value)
+
+        def var_decl(self, kw, name, value):
+            return self._decl("var", kw, name, value)
+
+        def hold_decl(self, kw, name, value):
+            return self._decl("hold", kw, name, value)
+
+        def tool_decl(self, kw, name, value):
+            return self._decl("tool", kw, name, value)
+
+        def func_decl(self, kw, name, params, body):
+            return ast.FuncDecl(
+                str(name), params or (), body, self._sp(kw).join(body.span), self._sp(name)
+            )
+
+        def pos_decl(self, kw, name, lhs, rhs):
+            return ast.PosDecl(str(name), lhs, rhs, self._sp(kw).join(rhs.span), self._sp(name))
+
+        def pos_lhs(self, *items):
+            for op in items[1::2]:
+                if op != "*":
+                    raise RclSyntaxError(
+                        "the left side of a position equation is a product: use `*`",
+                        self._sp(op),
+                    )
+            return tuple(items[0::2])
+
+        def update_stmt(self, kw, term, pos):
+            return ast.Update(str(term), str(pos), self._sp(kw).join(self._sp(pos)))
+
+        # settings
+        def setting(self, option):
+            return ast.Setting(option, option.span)
+
+        def mode_opt(self, kw, word):
+            return ast.Option("mode", (str(word),), (), self._sp(kw).join(self._sp(word)))
+
+        def speed_opt(self, kw, first, second):
+            args = (first,) if second is None else (first, second)
+            return ast.Option("speed", (), args, self._sp(kw).join(args[-1].span))
+
+        def transition_opt(self, kw, value):
+            return ast.Option("transition", (), (value,), self._sp(kw).join(value.span))
+
+        def config_opt(self, kw, *words):
+            span = self._sp(kw).join(self._sp(words[-1]))
+            return ast.Option("config", tuple(str(w) for w in words), (), span)
+
+        def tool_opt(self, kw, name):
+            return ast.Option("tool", (str(name),), (), self._sp(kw).join(self._sp(name)))
+
+        def approach_opt(self, kw, value):
+            return ast.Option("approach", (), (value,), self._sp(kw).join(value.span))
+
+        def tol_opt(self, kw, value):
+            return ast.Option("tol", (), (value,), self._sp(kw).join(value.span))
+
+        # motions
+        def motion(self, verb, target, *rest):
+            *options, guard = rest
+            guard = guard or ()
+            last = guard[-1].span if guard else options[-1].span if options else target.span
+            return ast.Motion(str(verb), target, tuple(options), guard, self._sp(verb).join(last))
+
+        def guard(self, kw, *conds):
+            return conds
+
+        def guard_cond(self, quantity, axis, op, value):
+            span = self._sp(quantity).join(value.span)
+            if axis is not None and quantity != "force":
+                raise RclSyntaxError(
+                    f"only `force` takes an axis; `{quantity}` is a single value",
+                    self._sp(axis),
+                    hint=f"write `{quantity} {op} ...`",
+                )
+            if op not in ("<", ">"):
+                raise RclSyntaxError(
+                    f"a guard compares with `<` or `>`, not `{op}`", self._sp(op)
+                )
+            return ast.GuardCond(
+                str(quantity), None if axis is None else str(axis), str(op), value, span
+            )
+
+        def stop_stmt(self, kw, value):
+            return ast.Stop(value, self._sp(kw).join(value.span))
+
+        def waitfor_completed(self, kw, word):
+            return ast.WaitCompleted(self._sp(kw).join(self._sp(word)))
+
+        def waitfor_motion(self, kw, percent):
+            value = float(str(percent).rstrip("%").strip())
+            return ast.WaitMotion(value, self._sp(kw).join(self._sp(percent)))
+
+        def waitfor_time(self, kw, value):
+            return ast.WaitTime(value, self._sp(kw).join(value.span))
+
+        def measure(self, kw):
+            return ast.Measure(self._sp(kw))
+
+        def calibrate(self, kw, tool, plate, points, dry):
+            end = self._sp(dry) if dry is not None else points.span if points else self._sp(plate)
+            return ast.Calibrate(str(tool), str(plate), points, dry is not None, self._sp(kw).join(end))
+
+        # plain statements
+        def let_stmt(self, kw, name, value):
+            return ast.Let(str(name), value, self._sp(kw).join(value.span), self._sp(name))
+
+        def assign_stmt(self, name, value):
+            span = self._sp(name)
+            return ast.Assign(str(name), value, span.join(value.span), span)
+
+        def if_stmt(self, kw, cond, body, *rest):
+            *elifs, orelse, _end = rest
+            first = ast.Branch(cond, body, self._sp(kw).join(cond.span))
+            return ast.If((first, *elifs), orelse or (), first.span)
+
+        def elif_clause(self, kw, cond, body):
+            return ast.Branch(cond, body, self._sp(kw).join(cond.span))
+
+        def else_clause(self, kw, body):
+            return body
+
+        def while_stmt(self, kw, cond, body, _end):
+            return ast.While(cond, body, self._sp(kw).join(cond.span))
+
+        def for_stmt(self, kw, var, start, stop, body, _end):
+            return ast.For(str(var), start, stop, body, self._sp(kw).join(stop.span))
+
+        def proc_stmt(self, kw, name, params, body, _end):
+            return ast.Proc(
+                str(name), params or (), body, self._sp(kw).join(self._sp(name)), self._sp(name)
+            )
+
+        def return_stmt(self, kw, value):
+            span = self._sp(kw) if value is None else self._sp(kw).join(value.span)
+            return ast.Return(value, span)
+
+        def print_stmt(self, kw, args):
+            args = args or ()
+            span = self._sp(kw).join(args[-1].span) if args else self._sp(kw)
+            return ast.Print(args, span)
+
+        def assert_stmt(self, kw, cond, message):
+            end = message.span if message is not None else cond.span
+            return ast.Assert(cond, message, self._sp(kw).join(end))
+
+        def error_stmt(self, kw, message):
+            return ast.Raise(message, self._sp(kw).join(message.span))
+
+        def try_stmt(self, kw, body, *rest):
+            *handlers, _end = rest
+            return ast.Try(body, tuple(handlers), self._sp(kw))
+
+        def except_clause(self, kw, kinds, name, body):
+            end = self._sp(name) if name is not None else kinds[-1][1] if kinds else self._sp(kw)
+            return ast.Handler(
+                tuple(k for k, _ in kinds or ()),
+                None if name is None else str(name),
+                body,
+                self._sp(kw).join(end),
+            )
+
+        def except_kinds(self, *names):
+            return tuple((str(n), self._sp(n)) for n in names)
+
+        def expr_stmt(self, expr):
+            return ast.ExprStmt(expr, expr.span)
+
+        # expressions
+        def logic(self, left, op, right):
+            return ast.Logic(str(op), left, right, left.span.join(right.span))
+
+        def not_(self, kw, operand):
+            return ast.Not(operand, self._sp(kw).join(operand.span))
+
+        def compare(self, left, op, right):
+            return ast.Compare(str(op), left, right, left.span.join(right.span))
+
+        def binary(self, left, op, right):
+            return ast.Binary(str(op), left, right, left.span.join(right.span))
+
+        def unary(self, op, operand):
+            return ast.Unary(str(op), operand, self._sp(op).join(operand.span))
+
+        def field(self, obj, name):
+            return ast.Field(obj, str(name), obj.span.join(self._sp(name)))
+
+        def call(self, func, args, rpar):
+            return ast.Call(func, args or (), func.span.join(self._sp(rpar)))
+
+        def index(self, obj, index, rsqb):
+            return ast.Index(obj, index, obj.span.join(self._sp(rsqb)))
+
+        def number(self, tok):
+            text = str(tok)
+            value = int(text) if text.isdigit() else float(text)
+            return ast.Number(value, self._sp(tok))
+
+        def quantity(self, tok):
+            number, unit = _QUANTITY.match(str(tok)).groups()
+            return ast.QuantityLit(float(number), unit, self._sp(tok))
+
+        def string(self, tok):
+            return ast.String(_unescape(str(tok)[1:-1]), self._sp(tok))
+
+        def true(self, tok):
+            return ast.Bool(True, self._sp(tok))
+
+        def false(self, tok):
+            return ast.Bool(False, self._sp(tok))
+
+        def name(self, tok):
+            if tok in _BLOCK_WORDS:
+                # Outside a block these words are not keywords to the contextual lexer.
+                raise RclSyntaxError(_BLOCK_WORDS[tok], self._sp(tok))
+            return ast.Name(str(tok), self._sp(tok))
+
+        def paren(self, lpar, expr, rpar):
+            return expr
+
+        def tuple(self, lpar, first, rest, rpar):
+            items = (first, *(rest or ()))
+            return ast.TupleExpr(items, self._sp(lpar).join(self._sp(rpar)))
+
+        def list(self, lsqb, items, rsqb):
+            return ast.ListExpr(items or (), self._sp(lsqb).join(self._sp(rsqb)))
+
+    return ToAst()

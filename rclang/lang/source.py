@@ -1,0 +1,110 @@
+"""Source text, locations in it, and the one formatter of every diagnostic a user sees.
+
+A diagnostic reads
+
+    FILE:LINE:COL: error: message
+        the source line
+        ^^^^^^
+    hint: what to do about it
+
+with `warning:` for warnings. Lines and columns are 1-based; a span's end column is exclusive.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+__all__ = ["Diagnostic", "Source", "Span", "format_diagnostic"]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Source:
+    """A program's text and the name it is reported under (a path, `<repl>`, `<string>`)."""
+
+    name: str
+    text: str
+    lines: tuple[str, ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "lines", tuple(self.text.splitlines()))
+
+    def line(self, number: int) -> str:
+        """Line `number` (1-based) without its newline; empty beyond the end."""
+        return self.lines[number - 1] if 1 <= number <= len(self.lines) else ""
+
+    def span(self, line: int, col: int, end_line: int | None = None, end_col: int | None = None):
+        """A span in this source; by default one character wide."""
+        return Span(
+            self.name,
+            line,
+            col,
+            line if end_line is None else end_line,
+            col + 1 if end_col is None else end_col,
+            self,
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class Span:
+    """Where something is: `file`, start `line`/`col`, `end_line`/`end_col` (exclusive)."""
+
+    file: str
+    line: int
+    col: int
+    end_line: int
+    end_col: int
+    source: Source | None = field(default=None, compare=False, repr=False)
+
+    def join(self, other: Span) -> Span:
+        """From the start of this span to the end of `other`."""
+        return Span(self.file, self.line, self.col, other.end_line, other.end_col, self.source)
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}:{self.col}"
+
+
+def _caret_line(text: str, col: int, end_col: int) -> str:
+    # Keep the tabs of the source line so the caret stays under the column it names.
+    prefix = "".join(ch if ch == "\t" else " " for ch in text[: col - 1])
+    width = max(1, min(end_col, len(text) + 1) - col)
+    return prefix + "^" * width
+
+
+def format_diagnostic(
+    severity: str, message: str, span: Span | None, hint: str | None = None, notes=()
+) -> str:
+    """The text of one diagnostic: location, severity, message, source line, caret, hint, notes."""
+    if span is None:
+        lines = [f"{severity}: {message}"]
+    else:
+        lines = [f"{span}: {severity}: {message}"]
+        if span.source is not None:
+            text = span.source.line(span.line)
+            if text.strip():
+                end_col = span.end_col if span.end_line == span.line else len(text) + 1
+                lines.append(f"    {text}")
+                lines.append(f"    {_caret_line(text, span.col, end_col)}")
+    if hint:
+        lines.append(f"hint: {hint}")
+    lines.extend(f"note: {note}" for note in notes)
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True, slots=True)
+class Diagnostic:
+    """One located finding of the checker (or an error turned into one): `severity` is
+    "error" or "warning"; `code` names its class (e.g. `NameError`, `Unreachable`)."""
+
+    severity: str
+    message: str
+    span: Span | None
+    hint: str | None = None
+    code: str = ""
+    notes: tuple[str, ...] = ()
+
+    @property
+    def is_error(self) -> bool:
+        return self.severity == "error"
+
+    def format(self) -> str:
+        return format_diagnostic(self.severity, self.message, self.span, self.hint, self.notes)
