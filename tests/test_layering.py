@@ -40,6 +40,8 @@ MODULES = {
     "lang/errors.py": "lang",
     "lang/ast.py": "lang",
     "lang/parser.py": "lang",
+    "lang/values.py": "lang",
+    "lang/library.py": "lang",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
 }

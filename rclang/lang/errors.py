@@ -10,8 +10,8 @@ program runs.
 from __future__ import annotations
 
 import difflib
-from dataclasses import dataclass
 from collections.abc import Iterable
+from dataclasses import dataclass
 
 from ..controller import errors as motion_errors
 from .source import Diagnostic, Span, format_diagnostic

@@ -130,15 +130,40 @@ _LABELS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
     "expression": (
         "expected a value before {found}",
         None,
-        ("let x =\n", "print 1 +\n", "x = 1 +\n", "let x = 1 +\n", "x = 2 *\n", "print -\n", "print (\n", "print f(\n",
-         "move\n", "print 1, \n", "if\n", "while\n", "print [\n", "stop\n", "x = (1,\n",
-         "print not\n", "print 1 < \n", "print 1 and\n"),
+        (
+            "let x =\n",
+            "print 1 +\n",
+            "x = 1 +\n",
+            "let x = 1 +\n",
+            "x = 2 *\n",
+            "print -\n",
+            "print (\n",
+            "print f(\n",
+            "move\n",
+            "print 1, \n",
+            "if\n",
+            "while\n",
+            "print [\n",
+            "stop\n",
+            "x = (1,\n",
+            "print not\n",
+            "print 1 < \n",
+            "print 1 and\n",
+        ),
     ),
     "statement_end": (
         "unexpected {found}: one statement per line",
         "start the next statement on a new line",
-        ("let x = 1 2\n", "print x y\n", "move P Q\n", "print 1 2\n", "x = 1 y\n",
-         "print f(1) 2\n", "print 2 mm 3\n", "return 1 2\n"),
+        (
+            "let x = 1 2\n",
+            "print x y\n",
+            "move P Q\n",
+            "print 1 2\n",
+            "x = 1 y\n",
+            "print f(1) 2\n",
+            "print 2 mm 3\n",
+            "return 1 2\n",
+        ),
     ),
     "assign_in_condition": (
         "`=` assigns a value; compare with `==`",
@@ -148,22 +173,47 @@ _LABELS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
     "declaration": (
         "a declaration needs `= VALUE` here, found {found}",
         "for example `const TABLE = trsl(650 mm, 0, 300 mm)`",
-        ("const X\n", "var X 3\n", "hold H\n", "let x\n", "let x 3\n", "const\n", "let\n",
-         "var\n", "let 3 = 4\n", "func F\n", "func F(t)\n", "func F(t) 3\n"),
+        (
+            "const X\n",
+            "var X 3\n",
+            "hold H\n",
+            "let x\n",
+            "let x 3\n",
+            "const\n",
+            "let\n",
+            "var\n",
+            "let 3 = 4\n",
+            "func F\n",
+            "func F(t)\n",
+            "func F(t) 3\n",
+        ),
     ),
     "pos": (
         "a position equation reads `pos NAME : T6 * TOOL = EXPRESSION`",
         None,
-        ("pos P = X\n", "pos P T6 = X\n", "pos P :\n", "pos P : T6\n", "pos\n", "pos P : T6 *\n",
-         "pos P : = X\n"),
+        (
+            "pos P = X\n",
+            "pos P T6 = X\n",
+            "pos P :\n",
+            "pos P : T6\n",
+            "pos\n",
+            "pos P : T6 *\n",
+            "pos P : = X\n",
+        ),
     ),
     "guard": (
         "a guard condition reads `force [x|y|z] < VALUE`, `torque > VALUE`, "
         "`travel > VALUE` or `time > VALUE`",
         "for example `move P until force z < -5 N, travel > 25 mm`",
-        ("move P until\n", "move P until speed > 1\n", "move P until force\n",
-         "move P until force w < 1\n", "move P until time\n", "move P until travel 2\n",
-         "move P until force z < 1, \n"),
+        (
+            "move P until\n",
+            "move P until speed > 1\n",
+            "move P until force\n",
+            "move P until force w < 1\n",
+            "move P until time\n",
+            "move P until travel 2\n",
+            "move P until force z < 1, \n",
+        ),
     ),
     "waitfor": (
         "`waitfor` takes `completed`, a duration (`waitfor 500 ms`) or `motion N%`",
@@ -173,8 +223,16 @@ _LABELS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
     "for": (
         "a `for` loop reads `for NAME in FIRST .. LAST`",
         None,
-        ("for i 1 .. 3\n", "for i in 1 3\n", "for 1 in 1 .. 3\n", "for i in 1\n", "for\n",
-         "for i\n", "for i in\n", "for i in 1 ..\n"),
+        (
+            "for i 1 .. 3\n",
+            "for i in 1 3\n",
+            "for 1 in 1 .. 3\n",
+            "for i in 1\n",
+            "for\n",
+            "for i\n",
+            "for i in\n",
+            "for i in 1 ..\n",
+        ),
     ),
     "mode": ("`mode` is `cartesian` or `joint`", None, ("mode fast\n", "mode\n", "move P mode\n")),
     "config": (
@@ -190,8 +248,14 @@ _LABELS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
     "calibrate": (
         "`calibrate` reads `calibrate using TOOL on PLATE [points N] [dry]`",
         None,
-        ("calibrate\n", "calibrate using\n", "calibrate using PEG\n", "calibrate using PEG on\n",
-         "calibrate PEG\n", "calibrate using PEG on PLATE points\n"),
+        (
+            "calibrate\n",
+            "calibrate using\n",
+            "calibrate using PEG\n",
+            "calibrate using PEG on\n",
+            "calibrate PEG\n",
+            "calibrate using PEG on PLATE points\n",
+        ),
     ),
     "update": (
         "`update` reads `update TERM from POSITION`",
@@ -202,14 +266,17 @@ _LABELS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
     "except": (
         "a handler reads `except KIND as NAME` (or `except KIND`, or `except`)",
         None,
-        ("try\nexcept Unreachable e\n", "try\nexcept Unreachable as\n", "try\nexcept as\n",
-         "try\nexcept 3\n"),
+        (
+            "try\nexcept Unreachable e\n",
+            "try\nexcept Unreachable as\n",
+            "try\nexcept as\n",
+            "try\nexcept 3\n",
+        ),
     ),
     "block_header": (
         "unexpected {found}: a block's body starts on the next line",
         None,
-        ("try 1\n", "if x print 1\n", "while x print 1\n", "for i in 1 .. 2 print i\n",
-         "if x y\n"),
+        ("try 1\n", "if x print 1\n", "while x print 1\n", "for i in 1 .. 2 print i\n", "if x y\n"),
     ),
     "field": ("expected a field name after `.`", None, ("print x.\n", "print x.1\n")),
 }
@@ -353,8 +420,11 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
     if token.type == "_NL":
         if _EXPRESSION_START & set(e.expected):
             return RclSyntaxError(f"expected a value before {found}", span)
-        return RclSyntaxError("the statement is not complete at the end of the line", span,
-                              hint=_expected_hint(e.expected))
+        return RclSyntaxError(
+            "the statement is not complete at the end of the line",
+            span,
+            hint=_expected_hint(e.expected),
+        )
     return RclSyntaxError(f"unexpected {found}", span, hint=_expected_hint(e.expected))
 
 
@@ -510,9 +580,7 @@ def _make_transformer():
                     hint=f"write `{quantity} {op} ...`",
                 )
             if op not in ("<", ">"):
-                raise RclSyntaxError(
-                    f"a guard compares with `<` or `>`, not `{op}`", self._sp(op)
-                )
+                raise RclSyntaxError(f"a guard compares with `<` or `>`, not `{op}`", self._sp(op))
             return ast.GuardCond(
                 str(quantity), None if axis is None else str(axis), str(op), value, span
             )
@@ -535,7 +603,9 @@ def _make_transformer():
 
         def calibrate(self, kw, tool, plate, points, dry):
             end = self._sp(dry) if dry is not None else points.span if points else self._sp(plate)
-            return ast.Calibrate(str(tool), str(plate), points, dry is not None, self._sp(kw).join(end))
+            return ast.Calibrate(
+                str(tool), str(plate), points, dry is not None, self._sp(kw).join(end)
+            )
 
         # plain statements
         def let_stmt(self, kw, name, value):

@@ -1,0 +1,415 @@
+"""Built-in functions, the types the checker reasons with, and the argument "slots" that give bare
+numbers their default unit.
+
+A host adds functions of its own (the cell's `mark(i, j)`, a `reachable(P)` test) as `Builtin`s
+with the same signatures, so the checker sees their arity and types and the interpreter calls them
+with arguments already in internal units.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kinematics import transforms as tf
+from .errors import RclRuntimeError, RclTypeError, UnitError
+from .values import (
+    ANGLE,
+    ANGULAR_SPEED,
+    DIMENSIONLESS,
+    FORCE,
+    LENGTH,
+    SPEED,
+    TIME,
+    TORQUE,
+    UNITS,
+    Dim,
+    Joints,
+    Pose,
+    Quantity,
+    Vec,
+    dim_text,
+    type_name,
+)
+
+__all__ = [
+    "BUILTINS",
+    "Builtin",
+    "Slot",
+    "Ty",
+    "slot",
+    "ty_of",
+]
+
+
+# ---- static types --------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Ty:
+    """A static type: `kind` (number, quantity, pose, vector, joints, bool, string, tuple, list,
+    func, proc, builtin, result, error, record, nothing, any) and, for quantities and vectors, the
+    dimension."""
+
+    kind: str
+    dim: Dim | None = None
+
+    def text(self) -> str:
+        if self.kind == "quantity":
+            return dim_text(self.dim)
+        if self.kind == "vector":
+            return f"a vector of {dim_text(self.dim)}" if self.dim else "a vector"
+        return {"any": "a value", "nothing": "nothing"}.get(self.kind, f"a {self.kind}")
+
+
+ANY = Ty("any")
+NUMBER = Ty("number")
+BOOL = Ty("bool")
+STRING = Ty("string")
+POSE = Ty("pose")
+JOINTS = Ty("joints")
+NOTHING = Ty("nothing")
+
+
+def quantity_ty(dim: Dim) -> Ty:
+    return NUMBER if dim == DIMENSIONLESS else Ty("quantity", dim)
+
+
+def ty_of(value) -> Ty:
+    """The static type of a known value (constants, the host's predeclared names)."""
+    if isinstance(value, bool):
+        return BOOL
+    if isinstance(value, (int, float)):
+        return NUMBER
+    if isinstance(value, Quantity):
+        return quantity_ty(value.dim)
+    if isinstance(value, Pose):
+        return POSE
+    if isinstance(value, Vec):
+        return Ty("vector", value.dim)
+    if isinstance(value, Joints):
+        return JOINTS
+    if isinstance(value, str):
+        return STRING
+    if isinstance(value, tuple):
+        return Ty("tuple")
+    if isinstance(value, list):
+        return Ty("list")
+    if isinstance(value, Builtin):
+        return Ty("builtin")
+    return ANY
+
+
+# ---- slots ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Slot:
+    """What an argument position takes. For a dimension slot, a bare number means `default_unit`;
+    the coerced value is a float or array in internal units."""
+
+    name: str
+    dim: Dim | None = None
+    default_unit: str | None = None
+
+    def check(self, t: Ty) -> str | None:
+        """Why a value of static type `t` cannot fill this slot (None if it can or may)."""
+        if t.kind == "any":
+            return None
+        if self.dim is not None:
+            if t.kind == "number" or (t.kind == "quantity" and t.dim == self.dim):
+                return None
+            return f"expected {dim_text(self.dim)}, got {t.text()}"
+        ok = {
+            "number": ("number",),
+            "int": ("number",),
+            "pose": ("pose",),
+            "point": ("pose", "vector"),
+            "axis": ("vector", "tuple", "list"),
+            "vector": ("vector",),
+            "seq": ("tuple", "list"),
+            "joints": ("joints", "tuple", "list"),
+            "any": None,
+        }[self.name]
+        if ok is None or t.kind in ok:
+            return None
+        return f"expected {_SLOT_TEXT[self.name]}, got {t.text()}"
+
+    def coerce(self, v):
+        """The argument in internal units; raises UnitError or RclTypeError (unlocated)."""
+        if self.dim is not None:
+            if isinstance(v, Quantity):
+                if v.dim != self.dim:
+                    raise UnitError(f"expected {dim_text(self.dim)}, got {dim_text(v.dim)}")
+                return v.value
+            if _is_number(v):
+                return v * UNITS[self.default_unit][0]
+            raise RclTypeError(f"expected {dim_text(self.dim)}, got {type_name(v)}")
+        return _COERCE[self.name](v)
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float, np.ndarray)) and not isinstance(v, bool)
+
+
+def _as_number(v):
+    if _is_number(v):
+        return v
+    if isinstance(v, Quantity):
+        raise UnitError(f"expected a number, got {dim_text(v.dim)}")
+    raise RclTypeError(f"expected a number, got {type_name(v)}")
+
+
+def _as_int(v) -> int:
+    v = _as_number(v)
+    if np.ndim(v) or float(v) != int(v):
+        raise RclTypeError(f"expected a whole number, got {v!r}")
+    return int(v)
+
+
+def _expect(cls, what):
+    def coerce(v):
+        if not isinstance(v, cls):
+            raise RclTypeError(f"expected {what}, got {type_name(v)}")
+        return v
+
+    return coerce
+
+
+def _as_point(v) -> np.ndarray:
+    if isinstance(v, Pose):
+        return v.m[..., :3, 3]
+    if isinstance(v, Vec) and v.dim == LENGTH:
+        return v.v
+    raise RclTypeError(f"expected a pose or a position, got {type_name(v)}")
+
+
+def _as_axis(v) -> np.ndarray:
+    if isinstance(v, Vec):
+        return v.v
+    if isinstance(v, (tuple, list)) and len(v) == 3:
+        return np.array([float(_as_number(x)) for x in v])
+    raise RclTypeError(f"expected an axis (a vector or three numbers), got {type_name(v)}")
+
+
+def _as_joints(v) -> np.ndarray:
+    if isinstance(v, Joints):
+        return v.q
+    if isinstance(v, (tuple, list)):
+        return np.array([SLOTS["angle"].coerce(x) for x in v], dtype=float)
+    raise RclTypeError(f"expected joint values, got {type_name(v)}")
+
+
+_COERCE: dict[str, Callable] = {
+    "number": _as_number,
+    "int": _as_int,
+    "pose": lambda v: _expect(Pose, "a pose")(v).m,
+    "point": _as_point,
+    "axis": _as_axis,
+    "vector": _expect(Vec, "a vector"),
+    "seq": _expect((tuple, list), "a tuple or a list"),
+    "joints": _as_joints,
+    "any": lambda v: v,
+}
+_SLOT_TEXT = {
+    "number": "a number",
+    "int": "a whole number",
+    "pose": "a pose",
+    "point": "a pose or a position",
+    "axis": "an axis",
+    "vector": "a vector",
+    "seq": "a tuple or a list",
+    "joints": "joint values",
+}
+
+SLOTS = {
+    "length": Slot("length", LENGTH, "mm"),
+    "angle": Slot("angle", ANGLE, "deg"),
+    "time": Slot("time", TIME, "s"),
+    "speed": Slot("speed", SPEED, "mm/s"),
+    "angular_speed": Slot("angular_speed", ANGULAR_SPEED, "deg/s"),
+    "force": Slot("force", FORCE, "N"),
+    "torque": Slot("torque", TORQUE, "Nm"),
+    **{name: Slot(name) for name in _COERCE},
+}
+
+
+def slot(name: str) -> Slot:
+    """The slot called `name` (length, angle, time, speed, ..., pose, point, int, any)."""
+    return SLOTS[name]
+
+
+# ---- builtins ------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Builtin:
+    """A function a program can call: its signatures (tuples of slot names, one per arity), its
+    static return type (a Ty, or a function of the argument types) and its implementation, which
+    receives the coerced arguments."""
+
+    name: str
+    signatures: tuple[tuple[str, ...], ...]
+    returns: Ty | Callable[[list[Ty]], Ty]
+    fn: Callable
+    doc: str = ""
+
+    def signature_for(self, n: int) -> tuple[Slot, ...] | None:
+        for sig in self.signatures:
+            if sig and sig[-1] == "...":
+                if n >= len(sig) - 1:
+                    return tuple(SLOTS[s] for s in sig[:-1]) + (SLOTS[sig[-2]],) * (
+                        n - len(sig) + 1
+                    )
+            elif len(sig) == n:
+                return tuple(SLOTS[s] for s in sig)
+        return None
+
+    def arity_text(self) -> str:
+        counts = []
+        for sig in self.signatures:
+            counts.append(f"{len(sig) - 2} or more" if sig and sig[-1] == "..." else str(len(sig)))
+        return " or ".join(counts)
+
+    def return_type(self, args: list[Ty]) -> Ty:
+        return self.returns(args) if callable(self.returns) else self.returns
+
+    def call(self, args: list):
+        slots = self.signature_for(len(args))
+        if slots is None:
+            raise RclTypeError(
+                f"`{self.name}` takes {self.arity_text()} arguments, got {len(args)}"
+            )
+        return self.fn(*(s.coerce(a) for s, a in zip(slots, args, strict=True)))
+
+    def show(self) -> str:
+        return f"<function {self.name}>"
+
+    type_name = "a function"
+
+
+def _trsl(*args):
+    if len(args) == 1:
+        v = args[0]
+        if not (isinstance(v, Vec) and v.dim == LENGTH):
+            raise RclTypeError(f"`trsl` takes a position or three lengths, got {type_name(v)}")
+        return Pose(tf.trans(v.v[..., 0], v.v[..., 1], v.v[..., 2]))
+    return Pose(tf.trans(*(SLOTS["length"].coerce(a) for a in args)))
+
+
+def _rot(axis, angle):
+    if np.linalg.norm(axis) == 0:
+        raise RclRuntimeError("a rotation axis must not be zero")
+    return Pose(tf.rot_axis_angle(axis, angle))
+
+
+def _distance(a, b):
+    return Quantity(np.linalg.norm(np.asarray(a) - np.asarray(b), axis=-1), LENGTH)
+
+
+def _norm(v):
+    n = np.linalg.norm(v.v, axis=-1)
+    return n if v.dim == DIMENSIONLESS else Quantity(n, v.dim)
+
+
+def _same_kind(name):
+    def returns(args: list[Ty]) -> Ty:
+        return args[0] if args else ANY
+
+    return returns
+
+
+def _abs(v):
+    if isinstance(v, Quantity):
+        return Quantity(np.abs(v.value), v.dim)
+    return abs(_as_number(v))
+
+
+def _extreme(pick):
+    def fn(*vs):
+        dims = {v.dim if isinstance(v, Quantity) else DIMENSIONLESS for v in vs}
+        if len(dims) > 1:
+            raise UnitError("cannot compare " + " with ".join(sorted(dim_text(d) for d in dims)))
+        raw = [v.value if isinstance(v, Quantity) else _as_number(v) for v in vs]
+        best = pick(raw)
+        return Quantity(best, dims.pop()) if isinstance(vs[0], Quantity) else best
+
+    return fn
+
+
+def _sqrt(x):
+    if np.any(np.asarray(x) < 0):
+        raise RclRuntimeError("square root of a negative number")
+    return np.sqrt(x) if np.ndim(x) else math.sqrt(x)
+
+
+def _atan2(y, x):
+    dy = y.dim if isinstance(y, Quantity) else DIMENSIONLESS
+    dx = x.dim if isinstance(x, Quantity) else DIMENSIONLESS
+    if dy != dx:
+        raise UnitError(f"atan2 needs one dimension, got {dim_text(dy)} and {dim_text(dx)}")
+    value = lambda v: v.value if isinstance(v, Quantity) else _as_number(v)  # noqa: E731
+    return Quantity(np.arctan2(value(y), value(x)), ANGLE)
+
+
+def _near(a, b, tol_mm):
+    return bool(np.all(np.linalg.norm(np.asarray(a) - np.asarray(b), axis=-1) <= tol_mm))
+
+
+def _scalar(x):
+    return float(x) if np.ndim(x) == 0 else x
+
+
+ANGLE_TY = Ty("quantity", ANGLE)
+LENGTH_TY = Ty("quantity", LENGTH)
+
+
+def _norm_ty(args: list[Ty]) -> Ty:
+    if args and args[0].kind == "vector" and args[0].dim is not None:
+        return quantity_ty(args[0].dim)
+    return ANY
+
+
+_BUILTIN_LIST = [
+    Builtin("trsl", (("length", "length", "length"), ("vector",)), POSE, _trsl,
+            "translation: trsl(x, y, z) or trsl(position)"),
+    Builtin("rotx", (("angle",),), POSE, lambda a: Pose(tf.rotx(a)), "rotation about x"),
+    Builtin("roty", (("angle",),), POSE, lambda a: Pose(tf.roty(a)), "rotation about y"),
+    Builtin("rotz", (("angle",),), POSE, lambda a: Pose(tf.rotz(a)), "rotation about z"),
+    Builtin("rot", (("axis", "angle"),), POSE, _rot, "rotation about an axis: rot(axis, angle)"),
+    Builtin("rpy", (("angle", "angle", "angle"),), POSE,
+            lambda r, p, y: Pose(tf.rotation_from_rpy(r, p, y)),
+            "roll, pitch, yaw about fixed x, y, z: Rz(yaw) Ry(pitch) Rx(roll)"),
+    Builtin("eul", (("angle", "angle", "angle"),), POSE,
+            lambda a, b, c: Pose(tf.rotation_from_zyz(a, b, c)), "Euler z-y-z angles"),
+    Builtin("inv", (("pose",),), POSE, lambda m: Pose(tf.inv(m)), "the inverse transform"),
+    Builtin("vec", (("length", "length", "length"),), Ty("vector", LENGTH),
+            lambda x, y, z: Vec(np.stack(np.broadcast_arrays(x, y, z), axis=-1), LENGTH),
+            "a position from three lengths"),
+    Builtin("distance", (("point", "point"),), LENGTH_TY, _distance,
+            "distance between two positions or the origins of two poses"),
+    Builtin("norm", (("vector",),), _norm_ty, _norm, "the length of a vector"),
+    Builtin("angle", (("pose", "pose"),), ANGLE_TY,
+            lambda a, b: Quantity(_scalar(tf.angle_between_rad(a, b)), ANGLE),
+            "the rotation angle between two orientations"),
+    Builtin("near", (("point", "point", "length"),), BOOL, _near,
+            "true when two positions are within a distance"),
+    Builtin("abs", (("any",),), _same_kind("abs"), _abs, "absolute value"),
+    Builtin("min", (("any", "any", "..."),), _same_kind("min"), _extreme(min), "the smallest"),
+    Builtin("max", (("any", "any", "..."),), _same_kind("max"), _extreme(max), "the largest"),
+    Builtin("sqrt", (("number",),), NUMBER, _sqrt, "square root of a number"),
+    Builtin("sin", (("angle",),), NUMBER, lambda a: _scalar(np.sin(a)), "sine"),
+    Builtin("cos", (("angle",),), NUMBER, lambda a: _scalar(np.cos(a)), "cosine"),
+    Builtin("tan", (("angle",),), NUMBER, lambda a: _scalar(np.tan(a)), "tangent"),
+    Builtin("atan2", (("any", "any"),), ANGLE_TY, _atan2, "the angle of (x, y): atan2(y, x)"),
+    Builtin("round", (("number",),), NUMBER, lambda x: int(np.round(x)), "nearest whole number"),
+    Builtin("len", (("seq",),), NUMBER, len, "number of items"),
+    Builtin("joints", (("angle", "angle", "..."),), JOINTS,
+            lambda *q: Joints(np.array(q, dtype=float)), "a joint vector from angles"),
+]  # fmt: skip
+
+#: The functions every program sees.
+BUILTINS: dict[str, Builtin] = {b.name: b for b in _BUILTIN_LIST}

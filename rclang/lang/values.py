@@ -1,0 +1,440 @@
+"""The language's values: quantities with dimensions, poses, vectors, joint vectors and records.
+
+Inside, every quantity is in mm, rad, s and N (torque in N·mm); `UNITS` is the single conversion
+point from what a program writes (`25 cm`, `80 mm/s`, `2 Nm`) and `in_unit` the way back.
+
+Bare numbers are dimensionless. Where a builder or a motion expects a particular dimension (a
+"slot", see `library`), a bare number takes that slot's default unit: mm for a length, degrees for
+an angle, seconds for a time, mm/s and deg/s for speeds, N for a force, Nm for a torque.
+
+Quantities and poses may hold arrays: a time quantity over M samples makes `trsl(0, v * t, 0)` a
+stack of M poses (M, 4, 4), so a `func` term is evaluated once per trajectory, not once per sample.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kinematics import transforms as tf
+from .errors import RclRuntimeError, RclTypeError, UnitError, UnknownName
+
+__all__ = [
+    "ANGLE",
+    "ANGULAR_SPEED",
+    "DIMENSIONLESS",
+    "FORCE",
+    "LENGTH",
+    "SPEED",
+    "TIME",
+    "TORQUE",
+    "UNITS",
+    "Joints",
+    "Pose",
+    "Quantity",
+    "Record",
+    "Vec",
+    "arith",
+    "compare",
+    "dim_text",
+    "get_field",
+    "in_unit",
+    "make_quantity",
+    "negate",
+    "show",
+    "truthy",
+    "type_name",
+]
+
+# A dimension is its exponents over (length, angle, time, force).
+Dim = tuple[int, int, int, int]
+DIMENSIONLESS: Dim = (0, 0, 0, 0)
+LENGTH: Dim = (1, 0, 0, 0)
+ANGLE: Dim = (0, 1, 0, 0)
+TIME: Dim = (0, 0, 1, 0)
+SPEED: Dim = (1, 0, -1, 0)
+ANGULAR_SPEED: Dim = (0, 1, -1, 0)
+FORCE: Dim = (0, 0, 0, 1)
+TORQUE: Dim = (1, 0, 0, 1)
+
+_DEG = math.pi / 180.0
+
+#: unit -> (internal value of one unit, dimension): the one place units are converted.
+UNITS: dict[str, tuple[float, Dim]] = {
+    "mm": (1.0, LENGTH),
+    "cm": (10.0, LENGTH),
+    "m": (1000.0, LENGTH),
+    "deg": (_DEG, ANGLE),
+    "rad": (1.0, ANGLE),
+    "s": (1.0, TIME),
+    "ms": (1e-3, TIME),
+    "mm/s": (1.0, SPEED),
+    "m/s": (1000.0, SPEED),
+    "deg/s": (_DEG, ANGULAR_SPEED),
+    "rad/s": (1.0, ANGULAR_SPEED),
+    "N": (1.0, FORCE),
+    "Nm": (1000.0, TORQUE),
+}
+
+#: How each named dimension is shown, and in which unit.
+_NAMED = {
+    LENGTH: ("a length", "mm"),
+    ANGLE: ("an angle", "deg"),
+    TIME: ("a time", "s"),
+    SPEED: ("a speed", "mm/s"),
+    ANGULAR_SPEED: ("an angular speed", "deg/s"),
+    FORCE: ("a force", "N"),
+    TORQUE: ("a torque", "Nm"),
+    DIMENSIONLESS: ("a number", ""),
+}
+_BASE_UNITS = ("mm", "rad", "s", "N")
+
+
+def _unit_of(dim: Dim) -> str:
+    if dim in _NAMED:
+        return _NAMED[dim][1]
+    num = [f"{u}^{e}" if e != 1 else u for u, e in zip(_BASE_UNITS, dim, strict=True) if e > 0]
+    den = [f"{u}^{-e}" if e != -1 else u for u, e in zip(_BASE_UNITS, dim, strict=True) if e < 0]
+    return "*".join(num or ["1"]) + ("/" + "/".join(den) if den else "")
+
+
+def dim_text(dim: Dim) -> str:
+    """`a length (mm)`, `an angle (deg)`, `mm^2` for unnamed ones."""
+    if dim == DIMENSIONLESS:
+        return "a number"
+    if dim in _NAMED:
+        name, unit = _NAMED[dim]
+        return f"{name} ({unit})"
+    return f"a quantity in {_unit_of(dim)}"
+
+
+@dataclass(frozen=True, slots=True)
+class Quantity:
+    """A value with a dimension, in internal units; `value` is a float or an array of samples."""
+
+    value: float | np.ndarray
+    dim: Dim
+
+
+def make_quantity(number: float, unit: str) -> Quantity:
+    """`number unit` as written in a program, in internal units."""
+    scale, dim = UNITS[unit]
+    return Quantity(number * scale, dim)
+
+
+def in_unit(q: Quantity, unit: str) -> float | np.ndarray:
+    """The quantity's value expressed in `unit` (which must have its dimension)."""
+    scale, dim = UNITS[unit]
+    if q.dim != dim:
+        raise UnitError(f"expected {dim_text(dim)}, got {dim_text(q.dim)}")
+    return q.value / scale
+
+
+def _display(q: Quantity) -> tuple[float | np.ndarray, str]:
+    unit = _unit_of(q.dim)
+    return (q.value / UNITS[unit][0] if unit in UNITS else q.value), unit
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Vec:
+    """A 3-vector (..., 3) with a dimension: positions are lengths, axes are dimensionless."""
+
+    v: np.ndarray
+    dim: Dim = LENGTH
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Pose:
+    """A rigid transform (4, 4), or a stack (M, 4, 4) over trajectory samples; lengths in mm."""
+
+    m: np.ndarray
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Joints:
+    """A joint vector (n,), radians (revolute joints)."""
+
+    q: np.ndarray
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Record:
+    """A host's structured value (a calibration report, a motion result): fields by name."""
+
+    type_name: str
+    fields: dict
+
+
+def _q(value, dim):
+    return value if dim == DIMENSIONLESS else Quantity(value, dim)
+
+
+def _number(x) -> bool:
+    return isinstance(x, (int, float, np.ndarray)) and not isinstance(x, bool)
+
+
+def type_name(v) -> str:
+    """How a value's type is named in messages."""
+    if isinstance(v, bool):
+        return "a boolean"
+    if _number(v):
+        return "a number"
+    if isinstance(v, Quantity):
+        return dim_text(v.dim)
+    names = {
+        Pose: "a pose",
+        Vec: "a vector",
+        Joints: "a joint vector",
+        str: "a string",
+        tuple: "a tuple",
+        list: "a list",
+    }
+    for cls, name in names.items():
+        if isinstance(v, cls):
+            return name
+    if isinstance(v, Record):
+        return f"a {v.type_name}"
+    return getattr(v, "type_name", "a value")
+
+
+# ---- arithmetic ----------------------------------------------------------------------------------
+
+
+def _dims_of(v) -> Dim | None:
+    if _number(v):
+        return DIMENSIONLESS
+    if isinstance(v, Quantity):
+        return v.dim
+    return None
+
+
+def _value_of(v):
+    return v.value if isinstance(v, Quantity) else v
+
+
+def _combine(op: str, a: Dim, b: Dim) -> Dim:
+    sign = 1 if op == "*" else -1
+    return tuple(x + sign * y for x, y in zip(a, b, strict=True))
+
+
+def arith(op: str, a, b):
+    """`a op b` for op in + - * /; raises UnitError or RclTypeError (unlocated)."""
+    da, db = _dims_of(a), _dims_of(b)
+    if da is not None and db is not None:
+        x, y = _value_of(a), _value_of(b)
+        if op in "+-":
+            if da != db:
+                verb = "add" if op == "+" else "subtract"
+                hint = None
+                if DIMENSIONLESS in (da, db):
+                    other = db if da == DIMENSIONLESS else da
+                    hint = f"give the number a unit, e.g. `3 {_unit_of(other)}`"
+                raise UnitError(f"cannot {verb} {dim_text(da)} and {dim_text(db)}", hint=hint)
+            return _q(x + y if op == "+" else x - y, da)
+        if op == "*":
+            return _q(x * y, _combine("*", da, db))
+        if np.any(np.asarray(y) == 0):
+            raise RclRuntimeError("division by zero")
+        result = x / y
+        return _q(result, _combine("/", da, db))
+    if op == "*":
+        if isinstance(a, Pose) and isinstance(b, Pose):
+            return Pose(np.matmul(a.m, b.m))
+        if isinstance(a, Pose) and isinstance(b, Vec) and b.dim == LENGTH:
+            p = np.einsum("...ij,...j->...i", a.m[..., :3, :3], b.v) + a.m[..., :3, 3]
+            return Vec(p, LENGTH)
+        if isinstance(b, Vec) and da is not None:
+            return Vec(np.asarray(_value_of(a))[..., None] * b.v, _combine("*", da, b.dim))
+        if isinstance(a, Vec) and db is not None:
+            return Vec(a.v * np.asarray(_value_of(b))[..., None], _combine("*", a.dim, db))
+    if op == "/" and isinstance(a, Vec) and db is not None:
+        if np.any(np.asarray(_value_of(b)) == 0):
+            raise RclRuntimeError("division by zero")
+        return Vec(a.v / np.asarray(_value_of(b))[..., None], _combine("/", a.dim, db))
+    if op in "+-" and isinstance(a, Vec) and isinstance(b, Vec):
+        if a.dim != b.dim:
+            raise UnitError(f"cannot combine vectors of {dim_text(a.dim)} and {dim_text(b.dim)}")
+        return Vec(a.v + b.v if op == "+" else a.v - b.v, a.dim)
+    if op == "+" and isinstance(a, str) and isinstance(b, str):
+        return a + b
+    hint = (
+        "poses compose with `*`; use `inv(A) * B` for a relative pose"
+        if isinstance(a, Pose)
+        else None
+    )
+    raise RclTypeError(f"cannot apply `{op}` to {type_name(a)} and {type_name(b)}", hint=hint)
+
+
+def negate(a):
+    if _number(a):
+        return -a
+    if isinstance(a, Quantity):
+        return Quantity(-a.value, a.dim)
+    if isinstance(a, Vec):
+        return Vec(-a.v, a.dim)
+    raise RclTypeError(f"cannot negate {type_name(a)}")
+
+
+def compare(op: str, a, b) -> bool:
+    """`a op b`: order for numbers and quantities of one dimension, equality for any two values."""
+    da, db = _dims_of(a), _dims_of(b)
+    if da is not None and db is not None:
+        if da != db:
+            raise UnitError(f"cannot compare {dim_text(da)} with {dim_text(db)}")
+        x, y = _value_of(a), _value_of(b)
+        result = {
+            "<": np.less,
+            "<=": np.less_equal,
+            ">": np.greater,
+            ">=": np.greater_equal,
+            "==": np.equal,
+            "!=": np.not_equal,
+        }[op](x, y)
+        return bool(result) if np.ndim(result) == 0 else result
+    if op in ("==", "!="):
+        if isinstance(a, (Pose, Vec, Joints)) or isinstance(b, (Pose, Vec, Joints)):
+            raise RclTypeError(
+                f"cannot compare {type_name(a)} with `{op}`",
+                hint="compare poses with `near(A, B, tolerance)` or `distance(A, B)`",
+            )
+        same = type(a) is type(b) and a == b
+        return same if op == "==" else not same
+    raise RclTypeError(f"cannot order {type_name(a)} and {type_name(b)} with `{op}`")
+
+
+def truthy(v, what: str = "a condition") -> bool:
+    if isinstance(v, bool):
+        return v
+    if isinstance(v, np.bool_):
+        return bool(v)
+    raise RclTypeError(f"{what} must be true or false, got {type_name(v)}")
+
+
+# ---- fields --------------------------------------------------------------------------------------
+
+
+def _angles(values: np.ndarray) -> tuple[Quantity, ...]:
+    return tuple(Quantity(values[..., i], ANGLE) for i in range(values.shape[-1]))
+
+
+_POSE_FIELDS = {
+    "p": lambda m: Vec(m[..., :3, 3], LENGTH),
+    "x": lambda m: Quantity(m[..., 0, 3], LENGTH),
+    "y": lambda m: Quantity(m[..., 1, 3], LENGTH),
+    "z": lambda m: Quantity(m[..., 2, 3], LENGTH),
+    "rpy": lambda m: _angles(tf.rpy_from_rotation(m[..., :3, :3])),
+    "roll": lambda m: Quantity(tf.rpy_from_rotation(m[..., :3, :3])[..., 0], ANGLE),
+    "pitch": lambda m: Quantity(tf.rpy_from_rotation(m[..., :3, :3])[..., 1], ANGLE),
+    "yaw": lambda m: Quantity(tf.rpy_from_rotation(m[..., :3, :3])[..., 2], ANGLE),
+    "eul": lambda m: _angles(tf.zyz_from_rotation(m[..., :3, :3])),
+    "xaxis": lambda m: Vec(m[..., :3, 0], DIMENSIONLESS),
+    "yaxis": lambda m: Vec(m[..., :3, 1], DIMENSIONLESS),
+    "zaxis": lambda m: Vec(m[..., :3, 2], DIMENSIONLESS),
+}
+
+_VEC_FIELDS = {
+    "x": lambda v: _q(v.v[..., 0], v.dim),
+    "y": lambda v: _q(v.v[..., 1], v.dim),
+    "z": lambda v: _q(v.v[..., 2], v.dim),
+}
+
+#: Fields a program can read, by value type (for the checker and the completer).
+FIELDS = {"pose": tuple(_POSE_FIELDS), "vector": tuple(_VEC_FIELDS), "joints": ("n",)}
+
+
+def get_field(v, name: str):
+    """`v.name`, raising UnknownName (with the nearest fields) when the value has no such field."""
+    if isinstance(v, Pose):
+        if name in _POSE_FIELDS:
+            return _POSE_FIELDS[name](v.m)
+        raise UnknownName(name, _POSE_FIELDS, what="field of a pose")
+    if isinstance(v, Vec):
+        if name in _VEC_FIELDS:
+            return _VEC_FIELDS[name](v)
+        raise UnknownName(name, _VEC_FIELDS, what="field of a vector")
+    if isinstance(v, Joints) and name == "n":
+        return len(v.q)
+    if isinstance(v, Record):
+        if name in v.fields:
+            return v.fields[name]
+        raise UnknownName(name, v.fields, what=f"field of {type_name(v)}")
+    getter = getattr(v, "get_field", None)
+    if getter is not None:
+        return getter(name)
+    raise RclTypeError(f"{type_name(v)} has no fields")
+
+
+def index(v, i):
+    """`v[i]`, 0-based, for tuples, lists, vectors and joint vectors."""
+    if not (_number(i) and float(i) == int(i)):
+        raise RclTypeError(f"an index must be a whole number, got {type_name(i)}")
+    i = int(i)
+    if isinstance(v, (tuple, list)):
+        items = v
+    elif isinstance(v, Vec):
+        items = [_q(v.v[..., k], v.dim) for k in range(3)]
+    elif isinstance(v, Joints):
+        items = [Quantity(float(x), ANGLE) for x in v.q]
+    else:
+        raise RclTypeError(f"cannot index {type_name(v)}")
+    if not 0 <= i < len(items):
+        raise RclRuntimeError(f"index {i} is out of range for {len(items)} items (0-based)")
+    return items[i]
+
+
+# ---- printing ------------------------------------------------------------------------------------
+
+
+def _num(x: float, digits: int = 3) -> str:
+    return f"{float(x) + 0.0:.{digits}f}"
+
+
+def _general(x) -> str:
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    return f"{float(x):.6g}"
+
+
+def show(v, *, nested: bool = False) -> str:
+    """A value as `print` shows it, with units (poses read back as rclang)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return f'"{v}"' if nested else v
+    if isinstance(v, np.ndarray):
+        return "[" + ", ".join(_general(x) for x in np.ravel(v)) + "]"
+    if _number(v):
+        return _general(v)
+    if isinstance(v, Quantity):
+        value, unit = _display(v)
+        if np.ndim(value):
+            return "[" + ", ".join(_general(x) for x in np.ravel(value)) + f"] {unit}"
+        return f"{_general(value)} {unit}".rstrip()
+    if isinstance(v, Pose):
+        if v.m.ndim > 2:
+            return f"{len(v.m)} poses"
+        p = v.m[:3, 3]
+        rpy = tf.rpy_from_rotation(v.m[:3, :3]) / _DEG
+        xyz = ", ".join(f"{_num(c)} mm" for c in p)
+        angles = ", ".join(f"{_num(a)} deg" for a in rpy)
+        return f"trsl({xyz}) * rpy({angles})"
+    if isinstance(v, Vec):
+        _, unit = _display(Quantity(0.0, v.dim))
+        scale = UNITS[unit][0] if unit in UNITS else 1.0
+        return "(" + ", ".join(_num(c / scale) for c in np.ravel(v.v)) + f") {unit}".rstrip()
+    if isinstance(v, Joints):
+        return "joints(" + ", ".join(_num(a / _DEG) for a in v.q) + ") deg"
+    if isinstance(v, tuple):
+        inner = ", ".join(show(x, nested=True) for x in v)
+        return f"({inner},)" if len(v) == 1 else f"({inner})"
+    if isinstance(v, list):
+        return "[" + ", ".join(show(x, nested=True) for x in v) + "]"
+    if isinstance(v, Record):
+        inner = ", ".join(f"{k}={show(x, nested=True)}" for k, x in v.fields.items())
+        return f"{v.type_name}({inner})"
+    if v is None:
+        return "nothing"
+    shower = getattr(v, "show", None)
+    return shower() if shower is not None else f"<{type_name(v)}>"
