@@ -42,6 +42,9 @@ MODULES = {
     "lang/parser.py": "lang",
     "lang/values.py": "lang",
     "lang/library.py": "lang",
+    "lang/host.py": "lang",
+    "lang/scope.py": "lang",
+    "lang/interpreter.py": "lang",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
 }

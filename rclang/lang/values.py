@@ -394,7 +394,7 @@ def _num(x: float, digits: int = 3) -> str:
 def _general(x) -> str:
     if isinstance(x, (int, np.integer)):
         return str(int(x))
-    return f"{float(x):.6g}"
+    return f"{float(x) + 0.0:.6g}"
 
 
 def show(v, *, nested: bool = False) -> str:
