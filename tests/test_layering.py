@@ -45,6 +45,7 @@ MODULES = {
     "lang/host.py": "lang",
     "lang/scope.py": "lang",
     "lang/interpreter.py": "lang",
+    "lang/check.py": "lang",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
 }

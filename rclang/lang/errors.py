@@ -100,10 +100,13 @@ class UnknownName(RclError):
 
     kind = "NameError"
 
-    def __init__(self, name: str, known: Iterable[str], span: Span | None = None, what="name"):
+    def __init__(
+        self, name: str, known: Iterable[str], span: Span | None = None, what="name", owner=None
+    ):
         near = nearest_names(name, known)
         hint = f"did you mean {' or '.join(f'`{n}`' for n in near)}?" if near else None
-        super().__init__(f"unknown {what} `{name}`", span, hint=hint)
+        message = f"{owner} has no field `{name}`" if owner else f"unknown {what} `{name}`"
+        super().__init__(message, span, hint=hint)
         self.name = name
 
 

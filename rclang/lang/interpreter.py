@@ -166,7 +166,7 @@ class ErrorValue:
         details = e.motion.details if isinstance(e, MotionFailed) else {}
         if name in details:
             return to_value(details[name])
-        raise UnknownName(name, [*plain, *details], what="field of an error")
+        raise UnknownName(name, [*plain, *details], owner="an error")
 
     def show(self) -> str:
         return f"{self.error.kind}: {self.error.message}"
@@ -224,7 +224,7 @@ def _result_field(r: MotionResult, name: str):
         "verb": lambda: r.verb,
     }
     if name not in getters:
-        raise UnknownName(name, RESULT_FIELDS, what="field of a motion result")
+        raise UnknownName(name, RESULT_FIELDS, owner="a motion result")
     return getters[name]()
 
 
@@ -652,7 +652,7 @@ class Interpreter:
         decl = None
         if isinstance(target, ast.Name):
             binding = scope.lookup(target.id)
-            if binding is not None and binding.kind == "pos":
+            if binding is not None and binding.kind == "pos" and binding.value is not UNKNOWN:
                 decl = binding.value.decl
         if decl is None:
             tool_ast = ast.Name("__tool__", target.span)

@@ -62,7 +62,10 @@ class Ty:
             return dim_text(self.dim)
         if self.kind == "vector":
             return f"a vector of {dim_text(self.dim)}" if self.dim else "a vector"
-        return {"any": "a value", "nothing": "nothing"}.get(self.kind, f"a {self.kind}")
+        named = {"any": "a value", "nothing": "nothing", "result": "a motion result"}
+        return named.get(
+            self.kind, f"an {self.kind}" if self.kind[0] in "aeiou" else f"a {self.kind}"
+        )
 
 
 ANY = Ty("any")

@@ -349,17 +349,17 @@ def get_field(v, name: str):
     if isinstance(v, Pose):
         if name in _POSE_FIELDS:
             return _POSE_FIELDS[name](v.m)
-        raise UnknownName(name, _POSE_FIELDS, what="field of a pose")
+        raise UnknownName(name, _POSE_FIELDS, owner="a pose")
     if isinstance(v, Vec):
         if name in _VEC_FIELDS:
             return _VEC_FIELDS[name](v)
-        raise UnknownName(name, _VEC_FIELDS, what="field of a vector")
+        raise UnknownName(name, _VEC_FIELDS, owner="a vector")
     if isinstance(v, Joints) and name == "n":
         return len(v.q)
     if isinstance(v, Record):
         if name in v.fields:
             return v.fields[name]
-        raise UnknownName(name, v.fields, what=f"field of {type_name(v)}")
+        raise UnknownName(name, v.fields, owner=f"{type_name(v)}")
     getter = getattr(v, "get_field", None)
     if getter is not None:
         return getter(name)
