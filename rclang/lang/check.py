@@ -143,13 +143,15 @@ class _Checker:
         self.checking: set[str] = set()
         self.called: set[str] = set()
         self.procs: dict[str, ast.Proc] = {}
+        self.calls: list[tuple[str, Span | None]] = []
 
     # ---- reporting -------------------------------------------------------------------------------
 
     def report(self, severity, message, span, hint=None, code="") -> None:
         key = (severity, message, span)
         if key not in self.diags:
-            self.diags[key] = Diagnostic(severity, message, span, hint, code)
+            notes = tuple(f"in {name}, called at {at}" for name, at in reversed(self.calls) if at)
+            self.diags[key] = Diagnostic(severity, message, span, hint, code, notes)
 
     def error_from(self, e: RclError, span) -> None:
         self.report("error", e.message, e.span or span, e.hint, e.kind)
@@ -720,9 +722,11 @@ class _Checker:
         local = {p: _Sym("param", t, node.span) for p, t in zip(node.params, args, strict=True)}
         ctx = _Context(False, frozenset(), True, [])
         saved = self.previous, self.settings
+        self.calls.append((node.name, call_span))
         try:
             self.block(node.body, [local, *env[-2:]], ctx)
         finally:
+            self.calls.pop()
             self.checking.discard(key)
             self.previous = None
             self.settings = saved[1]

@@ -276,7 +276,7 @@ _LABELS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
     "block_header": (
         "unexpected {found}: a block's body starts on the next line",
         None,
-        ("try 1\n", "if x print 1\n", "while x print 1\n", "for i in 1 .. 2 print i\n", "if x y\n"),
+        ("try 1\n",),
     ),
     "field": ("expected a field name after `.`", None, ("print x.\n", "print x.1\n")),
 }
@@ -425,6 +425,9 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
             span,
             hint=_expected_hint(e.expected),
         )
+    if "_NL" in e.expected:
+        message, hint, _ = _LABELS["statement_end"]
+        return RclSyntaxError(message.format(found=found), span, hint=hint)
     return RclSyntaxError(f"unexpected {found}", span, hint=_expected_hint(e.expected))
 
 

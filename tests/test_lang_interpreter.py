@@ -1,0 +1,267 @@
+"""The interpreter: every non-motion statement, steps and cancel, and its side of the motion
+protocol (goals, settings, guards, waits, results, errors) against a recording host."""
+
+import threading
+
+import numpy as np
+import pytest
+from lang_support import RecordingHost, run
+
+from rclang.controller import Unreachable
+from rclang.kinematics import transforms as tf
+from rclang.lang.errors import (
+    AssertFailed,
+    Cancelled,
+    MotionFailed,
+    RclRuntimeError,
+    StepLimit,
+    UnitError,
+    UserError,
+)
+
+
+def test_let_assignment_and_print_with_units():
+    out, _ = run('let x = 3\nx = x + 1\nprint "x =", x, 10 mm + 2 cm, 1.5 m/s')
+    assert out == ["x = 4 30 mm 1500 mm/s"]
+
+
+def test_if_elif_else_takes_the_first_true_branch():
+    src = 'let n = {}\nif n > 5\n  print \'big\'\nelif n > 2\n  print "mid"\nelse\n  print "small"\nend'
+    src = src.replace("'big'", '"big"')
+    assert run(src.format(9))[0] == ["big"]
+    assert run(src.format(3))[0] == ["mid"]
+    assert run(src.format(1))[0] == ["small"]
+
+
+def test_while_loops_until_the_condition_fails():
+    out, _ = run("let n = 0\nwhile n < 4\n  n = n + 1\nend\nprint n")
+    assert out == ["4"]
+
+
+def test_for_includes_both_ends():
+    out, _ = run("for i in 2 .. 4\n  print i\nend")
+    assert out == ["2", "3", "4"]
+
+
+def test_for_with_an_empty_range_runs_no_iteration():
+    assert run("for i in 3 .. 2\n  print i\nend")[0] == []
+
+
+def test_proc_returns_a_value_and_sees_globals():
+    out, _ = run("const K = 2\nproc scale(a)\n  return a * K\nend\nprint scale(4 mm)")
+    assert out == ["8 mm"]
+
+
+def test_proc_without_return_gives_nothing():
+    assert run("proc p()\n  let a = 1\nend\nprint p()")[0] == ["nothing"]
+
+
+def test_assert_failure_is_located_with_its_message():
+    with pytest.raises(AssertFailed) as e:
+        run('let n = 1\nassert n == 2, "n must be 2"')
+    assert e.value.span.line == 2 and "n must be 2" in e.value.message
+
+
+def test_error_statement_raises_a_user_error():
+    with pytest.raises(UserError, match="stop here"):
+        run('error "stop here"')
+
+
+def test_try_catches_by_kind_and_binds_the_error():
+    src = "try\n  let z = 1 mm + 2 deg\nexcept UnitError as e\n  print e.kind, e.line\nend"
+    assert run(src)[0] == ["UnitError 2"]
+
+
+def test_try_without_a_matching_handler_lets_the_error_through():
+    with pytest.raises(UnitError):
+        run("try\n  let z = 1 mm + 2 deg\nexcept AssertionError\n  print 1\nend")
+
+
+def test_bare_except_catches_user_errors():
+    assert run('try\n  error "x"\nexcept\n  print "caught"\nend')[0] == ["caught"]
+
+
+def test_step_limit_is_not_catchable():
+    with pytest.raises(StepLimit) as e:
+        run("try\n  while true\n  end\nexcept\n  print 1\nend", step_limit=500)
+    assert e.value.span.line == 2
+
+
+def test_step_limit_stops_a_runaway_loop_with_a_location():
+    with pytest.raises(StepLimit) as e:
+        run("let n = 0\nwhile true\n  n = n + 1\nend", step_limit=1000)
+    assert e.value.span is not None and e.value.span.line in (2, 3)
+
+
+def test_cancel_event_stops_the_program():
+    event = threading.Event()
+    event.set()
+    with pytest.raises(Cancelled):
+        run("print 1", cancel=event)
+
+
+def test_cancel_callable_is_checked_every_step():
+    calls = []
+
+    def cancel():
+        calls.append(1)
+        return len(calls) > 3
+
+    with pytest.raises(Cancelled) as e:
+        run("let a = 1\nlet b = 2\nlet c = 3\nlet d = 4\nlet e = 5", cancel=cancel)
+    assert e.value.span.line == 4
+
+
+def test_runtime_errors_carry_the_procedure_frames():
+    src = "proc inner(d)\n  assert d < 1\nend\nproc outer(d)\n  inner(d)\nend\nouter(5)"
+    with pytest.raises(AssertFailed) as e:
+        run(src)
+    text = e.value.format()
+    assert "in inner, called at test.rcl:5:3" in text and "in outer, called at test.rcl:7:1" in text
+
+
+def test_deep_recursion_is_a_located_error_not_a_crash():
+    with pytest.raises(RclRuntimeError, match="nested deeper"):
+        run("proc f(n)\n  f(n + 1)\nend\nf(0)")
+
+
+def test_pose_accessors_and_builders():
+    out, _ = run(
+        "const A = trsl(10, 20, 30) * rotz(90 deg)\nprint A.x, A.p, A.yaw\nprint inv(A) * A"
+    )
+    assert out[0] == "10 mm (10.000, 20.000, 30.000) mm 90 deg"
+    assert out[1] == "trsl(0.000 mm, 0.000 mm, 0.000 mm) * rpy(0.000 deg, 0.000 deg, 0.000 deg)"
+
+
+def test_func_term_is_evaluated_vectorised_over_sample_times():
+    host = RecordingHost()
+    run("func BELT(t) = trsl(0, 80 mm/s * t, 0)\nmove BELT * trsl(500, 0, 300)", host)
+    goal = host.requests[0].goal
+    assert goal.moving
+    poses = goal.at(np.array([0.0, 0.5, 1.0]))
+    assert poses.shape == (3, 4, 4)
+    np.testing.assert_allclose(poses[:, 1, 3], [0.0, 40.0, 80.0])
+
+
+def test_pos_equation_is_solved_for_t6():
+    host = RecordingHost()
+    run("const X = trsl(500, 0, 300) * roty(180 deg)\npos P : T6 * PEG = X\nmove P", host)
+    goal = host.requests[0].goal
+    X = tf.trans(500, 0, 300) @ tf.roty(np.pi)
+    np.testing.assert_allclose(goal.t6(0.0), X @ tf.inv(tf.trans(0, 0, 175)), atol=1e-12)
+    np.testing.assert_allclose(goal.tool, tf.trans(0, 0, 175))
+
+
+def test_hold_is_latched_at_queue_time_and_var_is_read_live():
+    host = RecordingHost()
+    src = (
+        "var V = trsl(0, 0, 0)\nhold H = trsl(0, 0, 0)\n"
+        "pos P : T6 * PEG = trsl(500, 0, 300) * V * H\nmove P\n"
+        "V = trsl(10, 0, 0)\nH = trsl(0, 20, 0)"
+    )
+    run(src, host)
+    goal = host.requests[0].goal
+    p = goal.t6(0.0) @ tf.trans(0, 0, 175)
+    np.testing.assert_allclose(p[:3, 3], [510.0, 0.0, 300.0])
+    assert goal.reads == {"V"} and host.changed == ["V"]
+
+
+def test_sticky_settings_and_per_statement_overrides():
+    host = RecordingHost()
+    src = (
+        "mode cartesian\nspeed 50 mm/s, 30 deg/s\ntransition 100 ms\nconfig lefty\n"
+        "move PLATE speed 10 mm/s config below\nmove PLATE"
+    )
+    run(src, host)
+    first, second = (r.settings for r in host.requests)
+    assert first.speed_mm_s == 10 and second.speed_mm_s == 50
+    assert first.config == ("lefty", "below", "noflip")
+    assert second.config == ("lefty", "above", "noflip")
+    assert second.mode == "cartesian" and second.transition_s == pytest.approx(0.1)
+    assert second.speed_rad_s == pytest.approx(np.radians(30))
+
+
+def test_user_tool_is_used_for_plain_targets():
+    host = RecordingHost()
+    run("tool GRIP = trsl(0, 0, 140 mm)\ntool GRIP\nmove PLATE", host)
+    r = host.requests[0]
+    assert r.settings.tool_name == "GRIP"
+    np.testing.assert_allclose(r.goal.t6(0.0), tf.trans(500, -225, 60))
+
+
+def test_approach_backs_off_along_the_tool_z():
+    host = RecordingHost()
+    run("move PLATE approach 30 mm", host)
+    tip = host.requests[0].goal.t6(0.0) @ tf.trans(0, 0, 175)
+    np.testing.assert_allclose(tip[:3, 3], [500, -225, 170])
+
+
+def test_guard_conditions_are_converted_to_controller_units():
+    host = RecordingHost()
+    run("r = move PLATE until force z < -5 N, travel > 2.5 cm, time > 200 ms, torque > 1 Nm", host)
+    guard = host.requests[0].guard
+    assert [(g.quantity, g.op, g.threshold) for g in guard] == [
+        ("force_z", "<", -5.0),
+        ("travel_mm", ">", 25.0),
+        ("time_s", ">", pytest.approx(0.2)),
+        ("torque_norm", ">", pytest.approx(1.0)),
+    ]
+
+
+def test_reading_a_result_waits_for_that_motion():
+    host = RecordingHost()
+    out, _ = run("r = move PLATE until force < 3 N\nprint r.reason, last.ok", host)
+    assert out == ["force true"]
+    assert ("result", 1) in host.waits
+
+
+def test_movej_depart_stop_and_waits_reach_the_host():
+    host = RecordingHost()
+    run("movej HOME\nmovej (0, -90, 180, 0, 0, 0)\ndepart 50 mm\nstop 300 ms\n"
+        "waitfor completed\nwaitfor 500 ms\nwaitfor motion 50%", host)  # fmt: skip
+    verbs = [r.verb for r in host.requests]
+    assert verbs == ["movej", "movej", "depart", "stop"]
+    np.testing.assert_allclose(host.requests[1].joints_rad, np.radians([0, -90, 180, 0, 0, 0]))
+    assert host.requests[2].distance_mm == 50 and host.requests[3].dwell_s == pytest.approx(0.3)
+    assert [w.kind for w in host.waits] == ["completed", "time", "motion"]
+    assert host.waits[2].fraction == 0.5
+
+
+def test_motion_error_is_located_and_caught_by_its_kind():
+    host = RecordingHost(fail=Unreachable("too far", reason="too_far", margin_mm=12.5))
+    src = "try\n  move PLATE\nexcept Unreachable as e\n  print e.kind, e.reason, e.margin_mm\nend"
+    assert run(src, host)[0] == ["Unreachable too_far 12.5"]
+    with pytest.raises(MotionFailed) as e:
+        run("print 1\nmove PLATE", host)
+    assert e.value.span.line == 2 and e.value.kinds[:2] == ("Unreachable", "MotionError")
+
+
+def test_update_solves_the_term_from_where_the_arm_is():
+    host = RecordingHost()
+    host.t6_pose = tf.trans(510, 5, 300) @ tf.inv(tf.trans(0, 0, 175))
+    src = (
+        "var PART = trsl(0, 0, 0)\npos P : T6 * PEG = trsl(500, 0, 300) * PART\n"
+        "update PART from P\nprint PART.p"
+    )
+    assert run(src, host)[0] == ["(10.000, 5.000, 0.000) mm"]
+    assert host.changed == ["PART"]
+
+
+def test_measure_and_calibrate_go_to_the_host():
+    host = RecordingHost()
+    src = "p = measure tip\nprint p.z\ncal = calibrate using PEG on PLATE points 20 dry\nprint cal.validation.precise_rms_mm"
+    out, _ = run(src, host)
+    assert out == ["175 mm", "0.05"]
+    assert host.calibrations[0].points == 20 and host.calibrations[0].dry
+
+
+def test_a_motion_without_an_arm_is_a_located_error():
+    with pytest.raises(RclRuntimeError, match="no arm") as e:
+        run("print 1\nmove PLATE")
+    assert e.value.span.line == 2
+
+
+def test_t6_and_reserved_frames():
+    host = RecordingHost()
+    host.t6_pose = tf.trans(1, 2, 3)
+    assert run("print T6.p, WORLD.x, BASE.z", host)[0] == ["(1.000, 2.000, 3.000) mm 0 mm 660 mm"]

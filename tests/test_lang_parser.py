@@ -1,0 +1,159 @@
+"""The parser: every statement form reaches the AST, errors are located RclSyntaxErrors, the REPL's
+completeness test, and no input ever escapes as a Python traceback."""
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from lang_support import check, predeclared
+
+from rclang.lang import ast, parser
+from rclang.lang.errors import RclError, RclSyntaxError
+from rclang.lang.interpreter import Interpreter
+
+TOUR = """# a tour
+const TABLE = trsl(650 mm, -150 mm, 300 mm) * rotz(15 deg)
+var PART = trsl(40, 60, 12)
+hold GRASP = roty(180 deg)
+func BELT(t) = trsl(0, 80 mm/s * t, 0)
+tool GRIPPER = trsl(0, 0, 140 mm)
+pos PICK : T6 * PEG = TABLE * PART * GRASP
+mode cartesian
+speed 50 mm/s, 30 deg/s
+transition 100 ms
+config righty, above, noflip
+tool GRIPPER
+move PICK speed 10 mm/s approach 30 mm
+pmove PICK tol 0.01 mm
+movej (0, -90, 180, 0, 0, 0)
+depart 50 mm
+stop 300 ms
+r = move PICK until force z < -5 N, travel > 25 mm, time > 2 s
+waitfor completed
+waitfor 500 ms
+waitfor motion 50%
+update PART from PICK
+p = measure tip
+cal = calibrate using PEG on PLATE points 50 dry
+"""
+
+
+def test_every_statement_form_parses_to_its_node():
+    kinds = [type(s).__name__ for s in parser.parse(TOUR).body]
+    assert kinds == [
+        "Decl", "Decl", "Decl", "FuncDecl", "Decl", "PosDecl", "Setting", "Setting", "Setting",
+        "Setting", "Setting", "Motion", "Motion", "Motion", "Motion", "Stop", "Assign",
+        "WaitCompleted", "WaitTime", "WaitMotion", "Update", "Assign", "Assign",
+    ]  # fmt: skip
+
+
+def test_guard_and_options_are_kept_in_order():
+    m = parser.parse("move P speed 10 mm/s approach 3 mm until force z < -5 N, time > 2 s").body[0]
+    assert [o.name for o in m.options] == ["speed", "approach"]
+    assert [(g.quantity, g.axis, g.op) for g in m.guard] == [
+        ("force", "z", "<"),
+        ("time", None, ">"),
+    ]
+
+
+def test_spans_start_at_the_keyword_and_cover_the_statement():
+    s = parser.parse("\n  const A = trsl(1, 2, 3)\n").body[0]
+    assert (s.span.line, s.span.col, s.span.end_col) == (2, 3, 26)
+    assert (s.name_span.col, s.name_span.end_col) == (9, 10)
+
+
+def test_quantities_keep_their_units():
+    e = parser.parse("print 2.5 cm, 3 ms, 1e3 mm, 80 mm/s, 5 Nm").body[0].args
+    assert [(q.value, q.unit) for q in e] == [(2.5, "cm"), (3, "ms"), (1000, "mm"), (80, "mm/s"),
+                                              (5, "Nm")]  # fmt: skip
+
+
+def test_clause_words_remain_usable_as_names():
+    src = "let time = 3\nlet x = 1\nlet speed = 2\nprint time + x + speed"
+    program = parser.parse(src)
+    assert isinstance(program.body[-1], ast.Print)
+
+
+def test_no_lark_object_leaves_the_parser():
+    def walk(node):
+        assert type(node).__module__ in ("rclang.lang.ast", "builtins"), type(node)
+        if isinstance(node, tuple):
+            for x in node:
+                walk(x)
+        elif hasattr(node, "__dataclass_fields__"):
+            for name in node.__dataclass_fields__:
+                if name not in ("span", "name_span"):
+                    walk(getattr(node, name))
+
+    walk(parser.parse(TOUR).body)
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["if x", "proc p()\n", "for i in 1 .. 3\n  print i", "while x\n", "try\n", "try\nexcept\n",
+     "if a\n  if b\n  end\n"],
+)  # fmt: skip
+def test_open_blocks_are_incomplete(text):
+    assert parser.is_incomplete(text)
+
+
+@pytest.mark.parametrize(
+    "text", ['print "ab', "print 1", "", "if x\nend", "let x = (1,", "let x = 1 +", "end"]
+)
+def test_complete_or_broken_input_is_not_incomplete(text):
+    assert not parser.is_incomplete(text)
+
+
+def test_syntax_errors_are_located():
+    with pytest.raises(RclSyntaxError) as e:
+        parser.parse("let a = 1\nlet b = (2", "f.rcl")
+    assert str(e.value.span) == "f.rcl:2:9"
+
+
+# ---- no tracebacks, whatever the input -----------------------------------------------------------
+
+WORDS = [
+    "let", "x", "=", "1", "mm", "move", "P", "until", "force", "z", "<", "-5 N", "if", "end",
+    "else", "elif", "while", "for", "in", "..", "proc", "(", ")", ",", "return", "print", '"s"',
+    "try", "except", "as", "e", "pos", ":", "T6", "*", "PEG", "trsl", "rotz", "90 deg", "[", "]",
+    ".", "p", "waitfor", "motion", "50%", "completed", "\n", "\n", "\n", "+", "/", "and", "not",
+    "true", "@", '"', "const", "var", "hold", "func", "tool", "update", "from", "speed", "mode",
+    "cartesian", "config", "righty", "depart", "stop", "200 ms", "measure", "tip", "calibrate",
+    "using", "on", "PLATE", "points", "dry", "assert", "error", "mark", "HOME", "movej", "pmove",
+]  # fmt: skip
+SEEDS = [
+    TOUR,
+    "proc f(a)\n  return a * 2\nend\nprint f(3 mm)\n",
+    "for i in 1 .. 3\n  print i\nend\n",
+]
+
+
+def _never_a_traceback(text: str) -> None:
+    try:
+        program = parser.parse(text, "fuzz.rcl")
+        check(text)
+        Interpreter(None, predeclared=predeclared(), step_limit=200).execute(program)
+    except RclError as e:
+        assert not e.message.startswith("internal error"), e.message
+        e.format()
+
+
+@settings(max_examples=150, derandomize=True, deadline=None)
+@given(st.lists(st.sampled_from(WORDS), max_size=30))
+def test_random_token_streams_give_only_located_errors(tokens):
+    _never_a_traceback(" ".join(tokens))
+
+
+@settings(max_examples=150, derandomize=True, deadline=None)
+@given(st.sampled_from(SEEDS), st.data())
+def test_mutated_programs_give_only_located_errors(seed, data):
+    tokens = seed.replace("\n", " \n ").split(" ")
+    for _ in range(data.draw(st.integers(1, 4))):
+        i = data.draw(st.integers(0, len(tokens)))
+        action = data.draw(st.sampled_from(["insert", "delete", "replace"]))
+        if action == "insert" or not tokens:
+            tokens.insert(i, data.draw(st.sampled_from(WORDS)))
+        elif action == "delete":
+            del tokens[min(i, len(tokens) - 1)]
+        else:
+            tokens[min(i, len(tokens) - 1)] = data.draw(st.sampled_from(WORDS))
+    _never_a_traceback(" ".join(tokens))
