@@ -46,6 +46,7 @@ MODULES = {
     "lang/scope.py": "lang",
     "lang/interpreter.py": "lang",
     "lang/check.py": "lang",
+    "lang/lexer.py": "lang",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
 }
