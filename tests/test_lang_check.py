@@ -1,0 +1,106 @@
+"""The static pass: names, units, arity, kinds, and the motion hook's findings placed by policy."""
+
+import numpy as np
+from lang_support import check
+
+from rclang.lang.host import Finding
+
+
+def _codes(text, **kw):
+    return [(d.severity, d.code, d.span.line) for d in check(text, **kw).diagnostics]
+
+
+def test_clean_program_has_no_findings():
+    assert check("const A = trsl(1, 2, 3)\nmove PLATE * A\nprint A.p").diagnostics == ()
+
+
+def test_unknown_name_suggests_the_nearest():
+    (d,) = check("const TABLE = trsl(1, 2, 3)\nprint TABEL").diagnostics
+    assert d.code == "NameError" and "`TABLE`" in d.hint
+
+
+def test_redeclaring_a_predeclared_name_is_an_error_with_a_hint():
+    for name in ("PLATE", "mark", "PEG", "HOME"):
+        (d,) = check(f"const {name} = trsl(1, 2, 3)").diagnostics
+        assert d.is_error and d.hint, name
+
+
+def test_reserved_names_cannot_be_declared():
+    for name in ("T6", "BASE", "WORLD", "I"):
+        assert _codes(f"let {name} = 1") == [("error", "NameError", 1)]
+
+
+def test_unit_errors_in_constants_and_builder_slots():
+    assert _codes("const D = 3 mm\nlet x = D + 2 s\nlet y = rotx(3 mm)") == [
+        ("error", "UnitError", 2),
+        ("error", "UnitError", 3),
+    ]
+
+
+def test_guard_units_are_checked():
+    assert _codes("move PLATE until force z < 3 mm") == [("error", "UnitError", 1)]
+
+
+def test_proc_body_is_checked_with_the_arguments_types():
+    src = "proc p(a)\n  print a + 1 mm\nend\np(2 mm)\np(2 deg)"
+    (d,) = check(src).diagnostics
+    assert d.code == "UnitError" and d.span.line == 2 and "called at test.rcl:5:1" in d.notes[0]
+
+
+def test_arity_of_builtins_and_procs():
+    assert _codes("print trsl(1, 2)\nproc p(a)\nend\np(1, 2)") == [
+        ("error", "TypeError", 1),
+        ("error", "TypeError", 4),
+    ]
+
+
+def test_assigning_a_const_is_an_error():
+    assert _codes("const A = 1\nA = 2")[0][:1] == ("error",)
+
+
+def test_unknown_except_kind_and_uncatchable_kinds():
+    src = "try\n  print 1\nexcept Unreachabel\n  print 2\nexcept StepLimit\n  print 3\nend"
+    assert [d.span.line for d in check(src).errors] == [3, 5]
+
+
+def test_pos_equation_needs_t6_once():
+    assert _codes("pos P : PEG = PLATE")[0][0] == "error"
+    assert _codes("pos P : T6 * PEG = PLATE") == []
+
+
+def test_motion_hook_gets_known_goals_and_findings_follow_policy():
+    seen = []
+
+    def hook(g):
+        seen.append(g)
+        yield Finding("error", "out of reach", "Unreachable", "move it closer")
+
+    src = (
+        "const FAR = trsl(3 m, 0, 0)\nmove FAR\n"
+        "try\n  move FAR\nexcept Unreachable\n  print 1\nend\n"
+        "if true\n  move FAR\nend\n"
+        "let i = 2\nfor k in 1 .. 2\n  i = k\nend\nmove PLATE * mark(i, 0)\n"
+    )
+    result = check(src, motion_check=hook)
+    assert [(d.severity, d.span.line) for d in result.diagnostics] == [
+        ("error", 2),
+        ("warning", 4),
+        ("warning", 9),
+    ]
+    np.testing.assert_allclose(seen[0].t6[:3, 3], [3000 + 0, 0, -175])
+    assert seen[0].certain and not seen[1].certain and "Unreachable" in seen[1].caught
+
+
+def test_not_calibrated_is_a_warning_after_calibrate():
+    def hook(g):
+        if g.verb == "pmove":
+            yield Finding("error", "no calibration", "NotCalibrated")
+
+    assert _codes("pmove PLATE", motion_check=hook) == [("error", "NotCalibrated", 1)]
+    src = "calibrate using PEG on PLATE\npmove PLATE"
+    assert _codes(src, motion_check=hook) == [("warning", "NotCalibrated", 2)]
+
+
+def test_pmove_with_a_user_tool_warns():
+    src = "tool G = trsl(0, 0, 100 mm)\ntool G\npmove PLATE"
+    assert _codes(src) == [("warning", "NotCalibrated", 3)]

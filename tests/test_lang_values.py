@@ -1,0 +1,91 @@
+"""Values: units convert in one place, dimensions combine and clash, poses over sample stacks."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rclang.lang.errors import RclTypeError, UnitError
+from rclang.lang.library import BUILTINS
+from rclang.lang.values import (
+    LENGTH,
+    SPEED,
+    UNITS,
+    Pose,
+    Quantity,
+    arith,
+    compare,
+    get_field,
+    in_unit,
+    make_quantity,
+    show,
+)
+
+
+@pytest.mark.parametrize("unit", sorted(UNITS))
+def test_every_unit_round_trips_through_internal_units(unit):
+    assert in_unit(make_quantity(2.5, unit), unit) == pytest.approx(2.5)
+
+
+def test_speed_times_time_is_a_length():
+    q = arith("*", make_quantity(80, "mm/s"), make_quantity(2, "s"))
+    assert q == Quantity(160.0, LENGTH)
+    assert arith("/", make_quantity(1, "m"), make_quantity(2, "s")) == Quantity(500.0, SPEED)
+
+
+def test_cancelling_dimensions_give_a_plain_number():
+    assert arith("/", make_quantity(3, "cm"), make_quantity(10, "mm")) == pytest.approx(3.0)
+
+
+def test_adding_across_dimensions_names_both_units():
+    with pytest.raises(UnitError, match=r"length \(mm\) and an angle \(deg\)"):
+        arith("+", make_quantity(10, "mm"), make_quantity(5, "deg"))
+
+
+def test_adding_a_bare_number_to_a_length_suggests_a_unit():
+    with pytest.raises(UnitError) as e:
+        arith("+", make_quantity(10, "mm"), 3)
+    assert "3 mm" in e.value.hint
+
+
+def test_comparing_across_dimensions_is_a_unit_error():
+    with pytest.raises(UnitError):
+        compare("<", make_quantity(1, "s"), make_quantity(1, "mm"))
+
+
+def test_poses_cannot_be_added():
+    with pytest.raises(RclTypeError):
+        arith("+", BUILTINS["trsl"].call([1, 2, 3]), BUILTINS["trsl"].call([1, 2, 3]))
+
+
+def test_bare_numbers_take_the_slot_default_unit():
+    assert BUILTINS["trsl"].call([1, 0, 0]).m[0, 3] == 1.0  # mm
+    np.testing.assert_allclose(BUILTINS["rotz"].call([90]).m[:3, :3], [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-12)  # fmt: skip
+
+
+def test_builders_vectorise_over_a_time_array():
+    t = Quantity(np.linspace(0.0, 2.0, 5), (0, 0, 1, 0))
+    p = BUILTINS["trsl"].call([0, arith("*", make_quantity(80, "mm/s"), t), 0])
+    assert p.m.shape == (5, 4, 4)
+    composed = arith("*", p, BUILTINS["rotz"].call([30]))
+    np.testing.assert_allclose(get_field(composed, "y").value, [0, 40, 80, 120, 160])
+
+
+@settings(max_examples=50, derandomize=True)
+@given(
+    st.floats(-180, 180),
+    st.floats(-89, 89),
+    st.floats(-180, 180),
+    st.lists(st.floats(-1000, 1000), min_size=3, max_size=3),
+)
+def test_rpy_accessor_inverts_the_builder(r, p, y, xyz):
+    pose = arith("*", BUILTINS["trsl"].call(xyz), BUILTINS["rpy"].call([r, p, y]))
+    rpy = [in_unit(a, "deg") for a in get_field(pose, "rpy")]
+    rebuilt = BUILTINS["rpy"].call(rpy)
+    np.testing.assert_allclose(rebuilt.m[:3, :3], pose.m[:3, :3], atol=1e-9)
+
+
+def test_print_shows_units_and_poses_read_back():
+    assert show(make_quantity(2, "Nm")) == "2 Nm"
+    assert show(make_quantity(90, "deg")) == "90 deg"
+    assert show(Pose(np.eye(4))).startswith("trsl(0.000 mm, 0.000 mm, 0.000 mm) * rpy(")
