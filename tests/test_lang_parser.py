@@ -157,3 +157,16 @@ def test_mutated_programs_give_only_located_errors(seed, data):
         else:
             tokens[min(i, len(tokens) - 1)] = data.draw(st.sampled_from(WORDS))
     _never_a_traceback(" ".join(tokens))
+
+
+def test_parser_tables_are_cached_in_the_user_cache_directory(tmp_path):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path), "PYTHONPATH": str(root)}
+    code = "from rclang.lang.parser import parse; parse('let x = 1')"
+    subprocess.run([sys.executable, "-c", code], env=env, check=True, cwd=tmp_path)
+    assert len(list((tmp_path / "rclang").glob("grammar-*-lark*.lalr"))) == 1
