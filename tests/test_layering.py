@@ -34,6 +34,9 @@ MODULES = {
     "controller/__init__.py": "controller",
     "controller/errors.py": "controller",
     "controller/protocol.py": "controller",
+    "calibration/__init__.py": "calibration",
+    "calibration/identify.py": "calibration",
+    "calibration/synthetic.py": "calibration",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
 }

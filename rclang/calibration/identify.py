@@ -1,0 +1,563 @@
+"""Identification of the geometric errors from measured tip positions (MATH.md sections 2 to 5).
+
+The observation equation is the paper's, position rows only, rotated into the world frame:
+
+    p_measured - p_model(x) = world_R_tool · H[0:3, :] · δx + noise
+
+iterated (Gauss-Newton with step halving) until the step is negligible, each row weighted by the
+inverse of its noise variance (the paper's minimum-variance estimate), so the covariance of the
+estimate is `(Jᵀ W J)⁻¹`.
+
+Which parameters the data can see is found numerically from the stacked, whitened position H at the
+nominal model: columns whose effect is zero up to rounding (θ6 and the tool's orientation for a tip
+on the joint-6 axis) are set aside first, the rest are scaled to unit norm, and columns enter a
+Gram-Schmidt basis in a fixed order; a column that adds no rank is held at nominal. The order is the
+documented preference (`HOLD_LAST`): base, links and tool position first, then the members we prefer
+to hold, so that of a dependent set the later member is held — link 1 before the base, d3 before
+d2, d6 before tool.z, θ5 and α5 before a5 and d5, the tool's orientation last.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..kinematics import CalibratedModel, Measurements, RobotModel, fk, observation_matrix
+
+__all__ = [
+    "HOLD_LAST",
+    "CalibrationRefused",
+    "Identifiability",
+    "Identification",
+    "Rejected",
+    "Unidentifiable",
+    "analyse_identifiability",
+    "identifiability",
+    "identify",
+    "reference_rank",
+    "tip_and_position_jacobian",
+]
+
+#: Columns that enter the identifiability basis last, in this order: of a dependent set the member
+#: entering later is the one held at nominal. Names follow `RobotModel.parameter_names()`.
+HOLD_LAST = (
+    "d6",
+    "d3",
+    "theta5",
+    "alpha5",
+    "alpha0",
+    "a0",
+    "theta1",
+    "d1",
+    "theta6",
+    "tool.rx",
+    "tool.ry",
+    "tool.rz",
+)
+
+#: A column this small relative to the largest has no effect on the tip (rounding only).
+ZERO_COLUMN_RTOL = 1e-9
+#: Singular values (of the unit-column matrix) below this are null directions.
+RANK_RTOL = 1e-8
+#: Coefficients of a held column on the kept ones below this (relative) are not dependencies.
+DEPENDENCY_RTOL = 1e-6
+#: Condition numbers of the identifiable, column-normalised position H.
+CONDITION_WARN = 100.0
+CONDITION_REFUSE = 1e4
+#: At least this many degrees of freedom (3N - p) to estimate the noise.
+MIN_DOF = 10
+#: Poses in the random design whose rank a usable pose set must reach (CELL.md "degenerate").
+REFERENCE_POSES = 200
+
+
+class CalibrationRefused(Exception):
+    """The measurements cannot give a trustworthy calibration; `reason` says why."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(reason)
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class Unidentifiable:
+    """A parameter held at nominal, why, and the identifiable parameters that absorb its effect."""
+
+    name: str
+    reason: str
+    dependent_on: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Rejected:
+    """A measurement left out of the fit by the robust option."""
+
+    index: int
+    mark: tuple[int, int] | None
+    residual_mm: float
+    reason: str
+
+
+@dataclass(frozen=True, eq=False)
+class Identifiability:
+    """What a set of poses can identify.
+
+    `null_space` (P, P - rank) spans, in parameter units (mm, rad), the error directions that leave
+    every measured tip unchanged to first order. `condition_number` is that of the identifiable
+    columns of the whitened position H, each scaled to unit norm.
+    """
+
+    names: tuple[str, ...]
+    identifiable: np.ndarray
+    rank: int
+    condition_number: float
+    singular_values: np.ndarray
+    column_norms: np.ndarray
+    null_space: np.ndarray
+    unidentifiable: tuple[Unidentifiable, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class Identification:
+    """The result of `identify`: errors from nominal in `parameter_names()` order, mm and rad.
+
+    `std` is NaN and `covariance` zero where a parameter is held. `residuals_mm` (M, 3) are the world
+    tip residuals (measured minus model) of every point, rejected ones included; `used` marks the
+    points in the fit. Fit RMS figures are over the used points.
+    """
+
+    nominal: RobotModel
+    estimate: np.ndarray
+    std: np.ndarray
+    identifiable: np.ndarray
+    covariance: np.ndarray
+    rank: int
+    condition_number: float
+    sigma_mm: float
+    sigma_expected_mm: float
+    residuals_mm: np.ndarray
+    used: np.ndarray
+    fit_rms_xyz_mm: np.ndarray
+    fit_rms_mm: float
+    fit_rms_3d_mm: float
+    iterations: int
+    dof: int
+    rejected: tuple[Rejected, ...]
+    unidentifiable: tuple[Unidentifiable, ...]
+    warnings: tuple[str, ...]
+    ok: bool = True
+    names: tuple[str, ...] = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "names", tuple(self.nominal.parameter_names()))
+
+    @property
+    def points_used(self) -> int:
+        return int(np.count_nonzero(self.used))
+
+    @property
+    def model(self) -> RobotModel:
+        """The identified robot."""
+        return self.nominal.perturb(self.estimate)
+
+    def to_calibrated_model(
+        self,
+        robot: str,
+        version: int = 0,
+        measurements: Measurements | None = None,
+        tool=None,
+        created: str = "",
+    ) -> CalibratedModel:
+        """The `CalibratedModel` that the store keeps and `pmove` uses.
+
+        `tool` is the probe tool the calibration was made with (default: the nominal model's).
+        """
+        return CalibratedModel(
+            nominal=self.nominal,
+            errors=self.estimate,
+            std=self.std,
+            identifiable=self.identifiable,
+            covariance=self.covariance,
+            robot=robot,
+            version=version,
+            tool=self.nominal.tool if tool is None else tool,
+            sigma_mm=self.sigma_mm,
+            measurements=measurements,
+            created=created,
+            info={
+                "rank": self.rank,
+                "condition_number": self.condition_number,
+                "points_used": self.points_used,
+                "fit_rms_mm": self.fit_rms_mm,
+                "fit_rms_xyz_mm": self.fit_rms_xyz_mm.tolist(),
+                "fit_rms_3d_mm": self.fit_rms_3d_mm,
+                "iterations": self.iterations,
+                "rejected": [r.index for r in self.rejected],
+                "warnings": list(self.warnings),
+            },
+        )
+
+
+# ----- the observation equation ------------------------------------------------------------------
+
+
+def _right_jacobian_so3(w: np.ndarray) -> np.ndarray:
+    """J_r(w) with exp(w + dw) = exp(w) · exp(J_r(w) dw) to first order."""
+    from ..kinematics.transforms import skew
+
+    th = float(np.linalg.norm(w))
+    K = skew(w)
+    if th < 1e-8:
+        return np.eye(3) - 0.5 * K
+    return np.eye(3) - (1 - np.cos(th)) / th**2 * K + (th - np.sin(th)) / th**3 * (K @ K)
+
+
+def _chart_correction(model: RobotModel, x: np.ndarray) -> np.ndarray:
+    """(P, P) map from a change of x to the right-acting small motion that H's columns describe.
+
+    Link errors add, so H is exact for them; base and tool errors compose as Trans(p)·Rot(exp w),
+    so a change (dp, dw) acts as Trans(R(w)ᵀ dp)·Rot(J_r(w) dw) on the already perturbed frame.
+    """
+    from ..kinematics.transforms import so3_exp
+
+    P = model.n_parameters
+    A = np.eye(P)
+    for k in (0, P - 6):
+        w = x[k + 3 : k + 6]
+        A[k : k + 3, k : k + 3] = so3_exp(w).T
+        A[k + 3 : k + 6, k + 3 : k + 6] = _right_jacobian_so3(w)
+    return A
+
+
+def tip_and_position_jacobian(
+    nominal: RobotModel, x: np.ndarray, q: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """World tip positions (N, 3) of `nominal.perturb(x)` and d tip / d x (N, 3, P), mm per mm/rad.
+
+    The Jacobian is world_R_tool · H[0:3] of the perturbed model, made exact in x for the base
+    and tool blocks.
+    """
+    model = nominal.perturb(x)
+    T = fk(model, q)
+    H = observation_matrix(model, q)
+    J = T[:, :3, :3] @ H[:, :3]
+    if np.any(x[:6] != 0) or np.any(x[-6:] != 0):
+        J = J @ _chart_correction(nominal, x)
+    return T[:, :3, 3], J
+
+
+def _sigma_per_axis(sigma_mm, n: int) -> np.ndarray:
+    s = np.asarray(sigma_mm, dtype=float)
+    s = np.broadcast_to(s[:, None] if s.ndim == 1 else s, (n, 3))
+    if not np.all(np.isfinite(s)) or np.any(s <= 0):
+        raise ValueError("measurement noise sigma must be positive and finite")
+    return np.array(s)
+
+
+# ----- identifiability -----------------------------------------------------------------------------
+
+
+def _entry_order(names: list[str]) -> list[int]:
+    last = [names.index(n) for n in HOLD_LAST if n in names]
+    return [k for k in range(len(names)) if k not in last] + last
+
+
+def analyse_identifiability(J_whitened: np.ndarray, names: list[str]) -> Identifiability:
+    """Identifiability of the parameters from a stacked whitened position Jacobian (K, P)."""
+    K, P = J_whitened.shape
+    norms = np.linalg.norm(J_whitened, axis=0)
+    zero = norms <= ZERO_COLUMN_RTOL * norms.max()
+    live = np.flatnonzero(~zero)
+    Js = J_whitened[:, live] / norms[live]
+    _, s, Vt = np.linalg.svd(Js, full_matrices=len(live) > K)
+    rank = int(np.count_nonzero(s > RANK_RTOL * s[0]))
+    # S·Vᵀ has the same column geometry as Js: the greedy basis is built in its small space.
+    R = s[:, None] * Vt[: len(s)]
+    pos = {k: j for j, k in enumerate(live)}
+    basis = np.zeros((len(live), 0))
+    kept: list[int] = []
+    held: list[int] = []
+    for k in _entry_order(names):
+        if zero[k]:
+            continue
+        c = R[:, pos[k]]
+        for _ in range(2):  # Gram-Schmidt twice keeps the basis orthonormal to rounding
+            c = c - basis @ (basis.T @ c)
+        if np.linalg.norm(c) > RANK_RTOL * s[0] and len(kept) < rank:
+            basis = np.column_stack([basis, c / np.linalg.norm(c)])
+            kept.append(k)
+        else:
+            held.append(k)
+    kept_sorted = sorted(kept)
+    ident = np.zeros(P, dtype=bool)
+    ident[kept_sorted] = True
+    Rk = R[:, [pos[k] for k in kept_sorted]]
+    unid = []
+    for k in range(P):
+        if zero[k]:
+            unid.append(Unidentifiable(names[k], "no effect on the measured tip position", ()))
+        elif k in held:
+            coef, *_ = np.linalg.lstsq(Rk, R[:, pos[k]], rcond=None)
+            big = np.abs(coef) > DEPENDENCY_RTOL * np.abs(coef).max()
+            dep = tuple(names[kept_sorted[j]] for j in np.flatnonzero(big))
+            unid.append(
+                Unidentifiable(
+                    names[k],
+                    "its effect on the tip equals a combination of identifiable parameters",
+                    dep,
+                )
+            )
+    sk = np.linalg.svd(Js[:, [pos[k] for k in kept_sorted]], compute_uv=False)
+    null = np.zeros((P, P - rank))
+    nz = int(zero.sum())
+    null[np.flatnonzero(zero), np.arange(nz)] = 1.0
+    null[live, nz:] = (Vt[rank:] / norms[live]).T
+    null /= np.linalg.norm(null, axis=0)
+    return Identifiability(
+        names=tuple(names),
+        identifiable=ident,
+        rank=rank,
+        condition_number=float(sk[0] / sk[-1]),
+        singular_values=s,
+        column_norms=norms,
+        null_space=null,
+        unidentifiable=tuple(unid),
+    )
+
+
+def identifiability(model: RobotModel, q, sigma_mm=0.1) -> Identifiability:
+    """Identifiability of `model`'s parameters from tip positions at joints q (N, n)."""
+    q = np.asarray(q, dtype=float)
+    _, J = tip_and_position_jacobian(model, np.zeros(model.n_parameters), q)
+    sig = _sigma_per_axis(sigma_mm, len(q))
+    return analyse_identifiability(
+        (J / sig[..., None]).reshape(-1, model.n_parameters), model.parameter_names()
+    )
+
+
+def reference_rank(model: RobotModel) -> int:
+    """The rank a 200-pose random design within the joint limits reaches for this model and tool."""
+    rng = np.random.default_rng(0)
+    lim = model.joint_limits
+    q = rng.uniform(lim[:, 0], lim[:, 1], size=(REFERENCE_POSES, model.n_joints))
+    return identifiability(model, q).rank
+
+
+# ----- the fit -------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class _Fit:
+    x: np.ndarray
+    iterations: int
+    A: np.ndarray  # whitened position Jacobian of the free parameters, columns scaled to unit norm
+    scale: np.ndarray  # the column norms taken off
+    r: np.ndarray  # whitened residuals (3m,)
+
+
+def _gauss_newton(nominal, q, tip, sig, free, x0, max_iter) -> _Fit:
+    P = nominal.n_parameters
+
+    def evaluate(x):
+        p, J = tip_and_position_jacobian(nominal, x, q)
+        r = ((tip - p) / sig).ravel()
+        Jw = (J / sig[..., None]).reshape(-1, P)[:, free]
+        return r, Jw
+
+    x = np.zeros(P) if x0 is None else np.array(x0, dtype=float)
+    r, Jw = evaluate(x)
+    cost = r @ r
+    for it in range(1, max_iter + 1):
+        scale = np.linalg.norm(Jw, axis=0)
+        A = Jw / scale
+        step_s, *_ = np.linalg.lstsq(A, r, rcond=None)
+        predicted = float(np.linalg.norm(A @ step_s))
+        t = 1.0
+        for _ in range(30):
+            xt = x.copy()
+            xt[free] += t * step_s / scale
+            rt, Jt = evaluate(xt)
+            ct = rt @ rt
+            if np.isfinite(ct) and ct <= cost * (1 + 1e-12):
+                break
+            t /= 2
+        else:
+            raise CalibrationRefused("the fit failed: no step reduces the residual")
+        x, r, Jw, cost = xt, rt, Jt, ct
+        if t * predicted <= 1e-9 * (1.0 + np.sqrt(cost)):
+            scale = np.linalg.norm(Jw, axis=0)
+            return _Fit(x=x, iterations=it, A=Jw / scale, scale=scale, r=r)
+    raise CalibrationRefused(f"the fit did not converge in {max_iter} iterations")
+
+
+def _studentized(fit: _Fit) -> np.ndarray:
+    """Per point, the 3D whitened residual with its leverage taken out: ~ sqrt(chi2(3)) if clean."""
+    m = len(fit.r) // 3
+    _, s, Vt = np.linalg.svd(fit.A, full_matrices=False)
+    B = (fit.A @ Vt.T / s).reshape(m, 3, -1)  # rows of U: hat = U Uᵀ
+    hat = B @ B.swapaxes(1, 2)
+    r = fit.r.reshape(m, 3, 1)
+    g = np.linalg.pinv(np.eye(3) - hat, hermitian=True) @ r
+    return np.sqrt(np.maximum((r * g).sum(axis=(1, 2)), 0.0))
+
+
+def _chi2_3_for_sigma(k: float) -> float:
+    """The 3D studentized residual as rare as a k-sigma deviation on one axis."""
+    from scipy.stats import chi2, norm
+
+    return float(np.sqrt(chi2.isf(2 * norm.sf(k), 3)))
+
+
+def _mark_of(measurements: Measurements, i: int) -> tuple[int, int] | None:
+    m = measurements.marks[i]
+    return None if np.any(m < 0) else (int(m[0]), int(m[1]))
+
+
+def identify(
+    nominal: RobotModel,
+    measurements: Measurements,
+    *,
+    sigma_mm=0.1,
+    robust: bool = False,
+    reject_sigma: float = 4.0,
+    max_reject_fraction: float = 0.2,
+    identifiable: np.ndarray | None = None,
+    x0: np.ndarray | None = None,
+    max_iter: int = 50,
+) -> Identification:
+    """Identify `nominal`'s errors from measured world tip positions.
+
+    `nominal.tool` must be the probe tool the measurements were made with. `sigma_mm` is the
+    measurement noise per world axis (scalar, (M,) or (M, 3)). `robust` rejects, one at a time
+    and worst first, points whose studentized residual is beyond `reject_sigma` (at most
+    `max_reject_fraction` of them). `identifiable` forces the parameter mask (default: found from
+    the data). Raises `CalibrationRefused` on too few points, a degenerate pose set or a failed fit.
+    """
+    q, tip = measurements.q, measurements.tip_mm
+    M, P = len(q), nominal.n_parameters
+    names = nominal.parameter_names()
+    if q.shape[1] != nominal.n_joints:
+        raise ValueError(f"measurements have {q.shape[1]} joints, the model {nominal.n_joints}")
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(tip))):
+        raise ValueError("measurements contain NaN or infinity")
+    sig = _sigma_per_axis(sigma_mm, M)
+    warnings: list[str] = []
+
+    ref = reference_rank(nominal) if identifiable is None else int(np.count_nonzero(identifiable))
+    if 3 * M - ref < MIN_DOF:
+        raise CalibrationRefused(
+            f"too few points: {M} points give {3 * M} coordinates for {ref} parameters, "
+            f"fewer than {MIN_DOF} degrees of freedom to estimate the noise"
+        )
+    ana = analyse_identifiability(
+        (tip_and_position_jacobian(nominal, np.zeros(P), q)[1] / sig[..., None]).reshape(-1, P),
+        names,
+    )
+    if identifiable is None:
+        if ana.rank < ref:
+            raise CalibrationRefused(
+                f"degenerate pose set: it identifies {ana.rank} of {P} parameters where a random "
+                f"design reaches {ref}; vary the poses (arm configurations, tilt, q6)"
+            )
+        if ana.condition_number > CONDITION_REFUSE:
+            raise CalibrationRefused(
+                f"degenerate pose set: condition number {ana.condition_number:.3g} of the "
+                f"identifiable position H is above {CONDITION_REFUSE:g}"
+            )
+        mask, unid = ana.identifiable, ana.unidentifiable
+    else:
+        mask = np.asarray(identifiable, dtype=bool)
+        found = {u.name: u for u in ana.unidentifiable}
+        unid = tuple(
+            found.get(names[k], Unidentifiable(names[k], "held by request", ()))
+            for k in np.flatnonzero(~mask)
+        )
+    free = np.flatnonzero(mask)
+
+    used = np.ones(M, dtype=bool)
+    threshold = _chi2_3_for_sigma(reject_sigma)
+    order: list[int] = []
+    while True:
+        fit = _gauss_newton(nominal, q[used], tip[used], sig[used], free, x0, max_iter)
+        t = _studentized(fit)
+        worst = int(np.argmax(t))
+        if t[worst] <= threshold:
+            break
+        index = int(np.flatnonzero(used)[worst])
+        if not robust:
+            warnings.append(
+                f"point {index} is {t[worst]:.1f} sigma from the fit (a mis-seated touch?); "
+                "the robust option would reject it"
+            )
+            break
+        if len(order) + 1 > max_reject_fraction * M or 3 * (used.sum() - 1) - len(free) < MIN_DOF:
+            warnings.append(
+                f"point {index} is {t[worst]:.1f} sigma from the fit, but no more points may be "
+                "rejected"
+            )
+            break
+        used[index] = False
+        order.append(index)
+        x0 = fit.x
+
+    x = fit.x
+    p_all, _ = tip_and_position_jacobian(nominal, x, q)
+    residuals = tip - p_all
+    rejected = tuple(
+        Rejected(
+            index=i,
+            mark=_mark_of(measurements, i),
+            residual_mm=float(np.linalg.norm(residuals[i])),
+            reason=f"{np.linalg.norm(residuals[i] / sig[i]):.1f} sigma from the fit without it, "
+            f"beyond {reject_sigma:g} sigma",
+        )
+        for i in order
+    )
+
+    _, s, Vt = np.linalg.svd(fit.A, full_matrices=False)
+    cov_s = (Vt.T / s**2) @ Vt
+    cov = np.zeros((P, P))
+    cov[np.ix_(free, free)] = cov_s / np.outer(fit.scale, fit.scale)
+    std = np.full(P, np.nan)
+    std[free] = np.sqrt(np.diag(cov)[free])
+    condition = float(s[0] / s[-1])
+
+    dof = 3 * int(used.sum()) - len(free)
+    variance_factor = float(fit.r @ fit.r) / dof
+    sigma_expected = float(np.sqrt(np.mean(sig[used] ** 2)))
+    sigma_hat = sigma_expected * np.sqrt(variance_factor)
+    from scipy.stats import chi2
+
+    if variance_factor > chi2.isf(1e-3, dof) / dof:
+        warnings.append(
+            f"the fit residual (sigma {sigma_hat:.3f} mm) is well above the expected measurement "
+            f"noise ({sigma_expected:.3f} mm): the model does not explain the measurements "
+            "(wrong model, tool, units or joint convention?)"
+        )
+    if condition > CONDITION_WARN:
+        warnings.append(
+            f"condition number {condition:.0f} of the identifiable position H is above "
+            f"{CONDITION_WARN:g}: some parameters are poorly observed; vary the poses more"
+        )
+    ru = residuals[used]
+    return Identification(
+        nominal=nominal,
+        estimate=x,
+        std=std,
+        identifiable=mask,
+        covariance=cov,
+        rank=len(free),
+        condition_number=condition,
+        sigma_mm=float(sigma_hat),
+        sigma_expected_mm=sigma_expected,
+        residuals_mm=residuals,
+        used=used,
+        fit_rms_xyz_mm=np.sqrt(np.mean(ru**2, axis=0)),
+        fit_rms_mm=float(np.sqrt(np.mean(ru**2))),
+        fit_rms_3d_mm=float(np.sqrt(np.mean(np.sum(ru**2, axis=1)))),
+        iterations=fit.iterations,
+        dof=dof,
+        rejected=rejected,
+        unidentifiable=unid,
+        warnings=tuple(warnings),
+    )

@@ -1,0 +1,218 @@
+"""Identification: rank and null space (MATH.md section 5), recovery, robustness and refusals."""
+
+import numpy as np
+import pytest
+
+from rclang.calibration import CalibrationRefused, identifiability, identify
+from rclang.calibration.identify import tip_and_position_jacobian
+from rclang.calibration.synthetic import random_errors, random_joints, synthetic_measurements
+from rclang.kinematics import Measurements, fk, puma560
+
+NOMINAL = puma560()
+NAMES = NOMINAL.parameter_names()
+L_MM = 175.0  # the peg: tip on the joint-6 axis, 175 mm beyond the wrist centre
+
+
+def _e(**coefs) -> np.ndarray:
+    v = np.zeros(NOMINAL.n_parameters)
+    for name, c in coefs.items():
+        v[NAMES.index(name.replace("__", "."))] = c
+    return v
+
+
+def _case(seed: int, n: int = 50, sigma_mm: float = 0.1):
+    rng = np.random.default_rng(seed)
+    x_true = random_errors(NOMINAL, rng)
+    q = random_joints(NOMINAL, n, rng)
+    true = NOMINAL.perturb(x_true)
+    return true, synthetic_measurements(true, q, rng, sigma_mm=sigma_mm)
+
+
+Q_RANDOM = random_joints(NOMINAL, 60, np.random.default_rng(7))
+
+
+def test_tip_on_the_joint6_axis_with_q6_varied_identifies_25_of_37():
+    assert identifiability(NOMINAL, Q_RANDOM).rank == 25
+    assert NOMINAL.n_parameters == 37
+
+
+def test_constant_q6_loses_the_tool_offsets_across_the_axis():
+    q = Q_RANDOM.copy()
+    q[:, 5] = 0.4
+    ana = identifiability(NOMINAL, q)
+    assert ana.rank == 23
+    held = {u.name for u in ana.unidentifiable}
+    assert {"tool.x", "tool.y"} <= held
+
+
+# Each dependency of MATH.md section 5 as an error vector that should leave every tip unchanged.
+DEPENDENCIES = {
+    "base x vs a0": _e(a0=1.0, base__x=-1.0),
+    "base y vs d1": _e(d1=1.0, base__y=-1.0),
+    "base rx vs alpha0": _e(alpha0=1.0, base__rx=-1.0),
+    "base ry vs theta1": _e(theta1=1.0, base__ry=-1.0),
+    "d2 vs d3": _e(d2=1.0, d3=-1.0),
+    "theta6": _e(theta6=1.0),
+    "d6 vs tool.z": _e(d6=1.0, tool__z=-1.0),
+    "theta5 vs a5/L": _e(theta5=1.0, a5=-L_MM),
+    "alpha5 vs d5/L": _e(alpha5=1.0, d5=L_MM),
+    "tool.rx": _e(tool__rx=1.0),
+    "tool.ry": _e(tool__ry=1.0),
+    "tool.rz": _e(tool__rz=1.0),
+}
+
+
+@pytest.mark.parametrize("label", list(DEPENDENCIES))
+def test_each_listed_dependency_lies_in_the_numerical_null_space(label):
+    v = DEPENDENCIES[label]
+    ana = identifiability(NOMINAL, Q_RANDOM)
+    coef, *_ = np.linalg.lstsq(ana.null_space, v, rcond=None)
+    assert np.linalg.norm(ana.null_space @ coef - v) < 1e-8 * np.linalg.norm(v)
+    _, J = tip_and_position_jacobian(NOMINAL, np.zeros(37), Q_RANDOM)
+    assert np.abs(J @ v).max() < 1e-9 * np.linalg.norm(v)
+
+
+def test_the_null_space_is_spanned_by_exactly_the_listed_dependencies():
+    ana = identifiability(NOMINAL, Q_RANDOM)
+    D = np.column_stack(list(DEPENDENCIES.values()))
+    assert ana.null_space.shape[1] == D.shape[1] == 12
+    assert np.linalg.matrix_rank(D) == 12
+
+
+def test_a_column_that_is_zero_up_to_rounding_is_set_aside_not_scaled_up():
+    ana = identifiability(NOMINAL, Q_RANDOM)
+    k = NAMES.index("theta6")
+    assert ana.column_norms[k] < 1e-9 * ana.column_norms.max()
+    u = next(u for u in ana.unidentifiable if u.name == "theta6")
+    assert u.dependent_on == () and "no effect" in u.reason
+
+
+def test_held_members_follow_the_documented_preference_and_name_what_absorbs_them():
+    ana = identifiability(NOMINAL, Q_RANDOM)
+    held = {u.name: u.dependent_on for u in ana.unidentifiable}
+    assert set(held) == {
+        "alpha0",
+        "a0",
+        "theta1",
+        "d1",
+        "d3",
+        "theta5",
+        "alpha5",
+        "theta6",
+        "d6",
+        "tool.rx",
+        "tool.ry",
+        "tool.rz",
+    }
+    assert "d2" in held["d3"] and "tool.z" in held["d6"]
+    assert "a5" in held["theta5"] and "d5" in held["alpha5"]
+    assert all(
+        dep and all(d.startswith("base.") for d in held[n])
+        for n, dep in held.items()
+        if n in ("alpha0", "a0", "theta1", "d1")
+    )
+
+
+def test_position_jacobian_matches_finite_differences_away_from_nominal():
+    rng = np.random.default_rng(3)
+    x = random_errors(NOMINAL, rng, length_sd_mm=2.0, angle_sd_rad=np.radians(2.0))
+    q = Q_RANDOM[:5]
+    _, J = tip_and_position_jacobian(NOMINAL, x, q)
+    h = 1e-6
+    for k in range(37):
+        dx = np.zeros(37)
+        dx[k] = h
+        fd = fk(NOMINAL.perturb(x + dx), q)[:, :3, 3] - fk(NOMINAL.perturb(x - dx), q)[:, :3, 3]
+        np.testing.assert_allclose(
+            J[:, :, k], fd / (2 * h), atol=1e-5 * max(1, np.abs(J[:, :, k]).max())
+        )
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_recovers_the_truth_in_the_same_reduced_parameterization(seed):
+    true, meas = _case(seed)
+    fit = identify(NOMINAL, meas)
+    noise_free = Measurements(meas.q, fk(true, meas.q)[:, :3, 3])
+    reference = identify(NOMINAL, noise_free, identifiable=fit.identifiable)
+    k = fit.identifiable
+    d = (fit.estimate - reference.estimate)[k]
+    assert fit.rank == 25 and fit.iterations >= 2
+    assert np.all(np.abs(d / fit.std[k]) <= 3.5)
+    assert d @ np.linalg.solve(fit.covariance[np.ix_(k, k)], d) < 52.6
+    assert np.all(np.isnan(fit.std[~k])) and np.all(fit.estimate[~k] == 0)
+
+
+def test_noise_estimate_matches_the_simulated_noise_without_warnings():
+    _, meas = _case(4, n=80)
+    fit = identify(NOMINAL, meas)
+    assert 0.08 < fit.sigma_mm < 0.12 and fit.sigma_expected_mm == pytest.approx(0.1)
+    assert fit.warnings == ()
+    assert fit.dof == 3 * 80 - 25
+    np.testing.assert_allclose(fit.fit_rms_mm, np.sqrt(np.mean(fit.fit_rms_xyz_mm**2)))
+
+
+def test_a_residual_well_above_the_noise_is_reported_as_a_wrong_model():
+    _, meas = _case(5, sigma_mm=0.4)
+    fit = identify(NOMINAL, meas, sigma_mm=0.1)
+    assert any("well above the expected measurement noise" in w for w in fit.warnings)
+
+
+def _with_bad_touches(meas, offsets):
+    tip = np.array(meas.tip_mm)
+    for i, off in offsets.items():
+        tip[i] += off
+    marks = np.column_stack([np.arange(len(tip)) % 7, np.arange(len(tip)) // 7])
+    return Measurements(meas.q, tip, marks)
+
+
+def test_robust_option_rejects_the_mis_seated_touches_by_name_and_keeps_the_fit():
+    _, meas = _case(6)
+    clean = identify(NOMINAL, _with_bad_touches(meas, {}), robust=True)
+    bad = _with_bad_touches(meas, {11: [0.0, 0.0, 2.0], 30: [1.2, -0.8, 0.0]})
+    fit = identify(NOMINAL, bad, robust=True)
+    assert sorted(r.index for r in fit.rejected) == [11, 30]
+    r11 = next(r for r in fit.rejected if r.index == 11)
+    assert r11.mark == (4, 1) and r11.residual_mm == pytest.approx(2.0, abs=0.4)
+    assert fit.points_used == 48 and not fit.used[11]
+    k = fit.identifiable
+    assert np.all(np.abs(fit.estimate - clean.estimate)[k] < 1.5 * fit.std[k])
+    assert clean.rejected == ()
+    plain = identify(NOMINAL, bad)
+    assert plain.rejected == () and any("point 11" in w or "point 30" in w for w in plain.warnings)
+
+
+def test_too_few_points_are_refused():
+    _, meas = _case(8, n=11)
+    with pytest.raises(CalibrationRefused, match="too few points"):
+        identify(NOMINAL, meas)
+
+
+def test_a_pose_set_with_constant_q6_is_refused_as_degenerate():
+    true, meas = _case(9)
+    q = np.array(meas.q)
+    q[:, 5] = 0.0
+    m = synthetic_measurements(true, q, np.random.default_rng(0))
+    with pytest.raises(CalibrationRefused, match=r"degenerate.*23 of 37.*25"):
+        identify(NOMINAL, m)
+
+
+def test_a_pose_set_huddled_in_one_spot_is_refused_as_degenerate():
+    rng = np.random.default_rng(10)
+    q = np.radians([10, -60, 100, 20, 40, 30]) + rng.normal(0, np.radians(0.5), (60, 6))
+    m = synthetic_measurements(NOMINAL, q, rng)
+    with pytest.raises(CalibrationRefused, match="degenerate"):
+        identify(NOMINAL, m)
+
+
+def test_the_calibrated_model_carries_the_estimate_and_its_uncertainty():
+    true, meas = _case(11)
+    fit = identify(NOMINAL, meas)
+    cal = fit.to_calibrated_model("sim-random-11", version=3, measurements=meas)
+    assert cal.robot == "sim-random-11" and cal.version == 3 and cal.measurements is meas
+    np.testing.assert_array_equal(cal.errors, fit.estimate)
+    np.testing.assert_array_equal(cal.identifiable, fit.identifiable)
+    np.testing.assert_array_equal(cal.tool, NOMINAL.tool)
+    q = random_joints(NOMINAL, 200, np.random.default_rng(12))
+    err = np.linalg.norm(fk(cal.model, q)[:, :3, 3] - fk(true, q)[:, :3, 3], axis=1)
+    nominal_err = np.linalg.norm(fk(NOMINAL, q)[:, :3, 3] - fk(true, q)[:, :3, 3], axis=1)
+    assert np.sqrt(np.mean(err**2)) < 0.2 * np.sqrt(np.mean(nominal_err**2))
