@@ -37,6 +37,7 @@ MODULES = {
     "calibration/__init__.py": "calibration",
     "calibration/identify.py": "calibration",
     "calibration/synthetic.py": "calibration",
+    "calibration/measurements.py": "calibration",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
 }

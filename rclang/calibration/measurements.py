@@ -1,0 +1,191 @@
+"""Measurements and robot models from files: the CSV that `rclang calibrate --measurements` reads.
+
+CSV: `#` lines are comments (a `# robot: ID` line names the robot); the first other line is the
+header `q1_deg,...,qn_deg,x_mm,y_mm,z_mm[,mark]`. A joint column may end in `_deg` or `_rad`
+(`_mm` or `_m` for a prismatic joint), a tip column in `_mm` or `_m`; tips are world coordinates.
+`mark` is `i:j` (the plate's mark, 0-based) or empty. Writing gives the same format, so a file
+round-trips.
+
+MODEL.json: `{"rows": [...as for RobotModel.from_table...], "base": 4x4, "tool": 4x4}` in mm, with
+optional `"name"`.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..kinematics import Measurements, RobotModel
+
+__all__ = [
+    "MeasurementFile",
+    "MeasurementFileError",
+    "load_model_json",
+    "read_measurements_csv",
+    "write_measurements_csv",
+]
+
+_FACTOR = {"deg": np.pi / 180.0, "rad": 1.0, "mm": 1.0, "m": 1000.0}
+_JOINT = re.compile(r"^q(\d+)_(deg|rad|mm|m)$")
+_TIP = re.compile(r"^([xyz])_(mm|m)$")
+_ROBOT = re.compile(r"^#\s*robot\s*:\s*(\S+)\s*$", re.IGNORECASE)
+
+
+class MeasurementFileError(ValueError):
+    """A measurement or model file that cannot be read; the message names the file and line."""
+
+
+@dataclass(frozen=True, eq=False)
+class MeasurementFile:
+    """What a measurement CSV holds: the measurements (rad/mm, world mm) and the robot named in it.
+
+    `robot` is "" when the file has no `# robot:` line.
+    """
+
+    measurements: Measurements
+    robot: str
+    path: str
+
+
+def _header(path: str, lineno: int, cells: list[str]) -> tuple[list[float], int, bool]:
+    names = [c.strip().lower() for c in cells]
+    joints, tips = [], {}
+    has_mark = bool(names) and names[-1] == "mark"
+    for k, name in enumerate(names[:-1] if has_mark else names):
+        if m := _JOINT.match(name):
+            if int(m[1]) != len(joints) + 1 or tips:
+                raise MeasurementFileError(
+                    f"{path}:{lineno}: column {k + 1} {name!r}: joints must come first, "
+                    "as q1, q2, ... in order"
+                )
+            joints.append(_FACTOR[m[2]])
+        elif (m := _TIP.match(name)) and m[1] not in tips:
+            tips[m[1]] = _FACTOR[m[2]]
+        else:
+            raise MeasurementFileError(
+                f"{path}:{lineno}: unexpected column {name!r}; expected a header like "
+                "q1_deg,...,q6_deg,x_mm,y_mm,z_mm[,mark]"
+            )
+    if not joints or list(tips) != ["x", "y", "z"]:
+        raise MeasurementFileError(
+            f"{path}:{lineno}: the header needs joint columns q1.. then x, y, z (in that order)"
+        )
+    return [*joints, tips["x"], tips["y"], tips["z"]], len(joints), has_mark
+
+
+def _mark(path: str, lineno: int, cell: str) -> tuple[int, int]:
+    cell = cell.strip()
+    if not cell:
+        return (-1, -1)
+    m = re.fullmatch(r"(\d+):(\d+)", cell)
+    if not m:
+        raise MeasurementFileError(f"{path}:{lineno}: mark {cell!r} is not of the form i:j")
+    return (int(m[1]), int(m[2]))
+
+
+def read_measurements_csv(path) -> MeasurementFile:
+    """Read a measurement CSV; raises `MeasurementFileError` naming file:line on a bad row."""
+    path = str(path)
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise MeasurementFileError(f"{path}: cannot read: {exc.strerror}") from None
+    robot = ""
+    factors: list[float] | None = None
+    n_joints, has_mark = 0, False
+    rows, marks = [], []
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line:
+            continue
+        if line.startswith("#"):
+            if m := _ROBOT.match(line):
+                robot = m[1]
+            continue
+        cells = line.split(",")
+        if factors is None:
+            factors, n_joints, has_mark = _header(path, lineno, cells)
+            continue
+        width = len(factors) + has_mark
+        if len(cells) != width:
+            raise MeasurementFileError(
+                f"{path}:{lineno}: {len(cells)} values where the header has {width} columns"
+            )
+        try:
+            values = [float(c) for c in cells[: len(factors)]]
+        except ValueError:
+            bad = next(c for c in cells[: len(factors)] if not _is_float(c))
+            raise MeasurementFileError(
+                f"{path}:{lineno}: {bad.strip()!r} is not a number"
+            ) from None
+        if not np.all(np.isfinite(values)):
+            raise MeasurementFileError(f"{path}:{lineno}: NaN or infinity in a measurement")
+        rows.append(values)
+        marks.append(_mark(path, lineno, cells[-1]) if has_mark else (-1, -1))
+    if factors is None:
+        raise MeasurementFileError(f"{path}: no header line (q1_deg,...,x_mm,y_mm,z_mm)")
+    if not rows:
+        raise MeasurementFileError(f"{path}: no measurements after the header")
+    data = np.array(rows) * np.array(factors)
+    meas = Measurements(q=data[:, :n_joints], tip_mm=data[:, n_joints:], marks=np.array(marks))
+    return MeasurementFile(measurements=meas, robot=robot, path=path)
+
+
+def _is_float(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def write_measurements_csv(
+    path, measurements: Measurements, *, robot: str = "", revolute=None
+) -> None:
+    """Write measurements in the format `read_measurements_csv` reads (degrees and mm).
+
+    `revolute` (n,) says which joints are angles (default: all); prismatic joints are written in mm.
+    """
+    n = measurements.q.shape[1]
+    rev = np.ones(n, dtype=bool) if revolute is None else np.asarray(revolute, dtype=bool)
+    q = np.where(rev, np.degrees(measurements.q), measurements.q)
+    header = [f"q{k + 1}_{'deg' if rev[k] else 'mm'}" for k in range(n)] + ["x_mm", "y_mm", "z_mm"]
+    has_mark = bool(np.any(measurements.marks >= 0))
+    lines = [f"# robot: {robot}"] if robot else []
+    lines.append(",".join([*header, "mark"] if has_mark else header))
+    for qi, tip, mark in zip(q, measurements.tip_mm, measurements.marks, strict=True):
+        cells = [repr(float(v)) for v in (*qi, *tip)]
+        if has_mark:
+            cells.append(f"{mark[0]}:{mark[1]}" if np.all(mark >= 0) else "")
+        lines.append(",".join(cells))
+    Path(path).write_text("\n".join(lines) + "\n")
+
+
+def load_model_json(path) -> RobotModel:
+    """A robot model from MODEL.json; raises `MeasurementFileError` naming the file and problem."""
+    path = str(path)
+    try:
+        doc = json.loads(Path(path).read_text())
+    except OSError as exc:
+        raise MeasurementFileError(f"{path}: cannot read: {exc.strerror}") from None
+    except json.JSONDecodeError as exc:
+        raise MeasurementFileError(f"{path}:{exc.lineno}: not valid JSON: {exc.msg}") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("rows"), list):
+        raise MeasurementFileError(f"{path}: expected an object with a list of 'rows'")
+    unknown = set(doc) - {"rows", "base", "tool", "name"}
+    if unknown:
+        raise MeasurementFileError(f"{path}: unknown keys {sorted(unknown)}")
+    try:
+        return RobotModel.from_table(
+            doc["rows"],
+            base=None if "base" not in doc else np.array(doc["base"], dtype=float),
+            tool=None if "tool" not in doc else np.array(doc["tool"], dtype=float),
+            name=str(doc.get("name", Path(path).stem)),
+            provenance=f"from {path}",
+        )
+    except (ValueError, TypeError, AttributeError, KeyError) as exc:
+        raise MeasurementFileError(f"{path}: {exc}") from None

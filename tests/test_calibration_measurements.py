@@ -1,0 +1,124 @@
+"""Measurement CSV and MODEL.json: round trips, unit variants, and errors that name file and line."""
+
+import json
+
+import numpy as np
+import pytest
+
+from rclang.calibration.measurements import (
+    MeasurementFileError,
+    load_model_json,
+    read_measurements_csv,
+    write_measurements_csv,
+)
+from rclang.calibration.synthetic import random_joints, synthetic_measurements
+from rclang.kinematics import Measurements, fk, puma560
+from rclang.kinematics.puma import PUMA560_BASE, PUMA560_PEG, PUMA560_ROWS
+
+NOMINAL = puma560()
+
+
+def _meas(n=12, with_marks=True):
+    rng = np.random.default_rng(0)
+    marks = np.column_stack([np.arange(n) % 7, np.arange(n) // 7]) if with_marks else None
+    if with_marks:
+        marks[3] = (-1, -1)
+    return synthetic_measurements(NOMINAL, random_joints(NOMINAL, n, rng), rng, marks=marks)
+
+
+@pytest.mark.parametrize("with_marks", [True, False])
+def test_written_measurements_read_back_the_same(tmp_path, with_marks):
+    meas = _meas(with_marks=with_marks)
+    path = tmp_path / "m.csv"
+    write_measurements_csv(path, meas, robot="sim-hayati1988")
+    back = read_measurements_csv(path)
+    assert back.robot == "sim-hayati1988"
+    np.testing.assert_allclose(back.measurements.q, meas.q, rtol=0, atol=1e-13)
+    np.testing.assert_array_equal(back.measurements.tip_mm, meas.tip_mm)
+    np.testing.assert_array_equal(back.measurements.marks, meas.marks)
+    write_measurements_csv(tmp_path / "again.csv", back.measurements, robot=back.robot)
+    again = read_measurements_csv(tmp_path / "again.csv").measurements
+    np.testing.assert_allclose(again.q, meas.q, rtol=0, atol=1e-13)
+    np.testing.assert_array_equal(again.marks, meas.marks)
+
+
+def test_radian_and_metre_columns_and_comments_are_accepted(tmp_path):
+    q = np.array([[0.1, -0.5, 1.2, 0.3, 0.4, 0.5]])
+    tip = fk(NOMINAL, q)[:, :3, 3]
+    path = tmp_path / "r.csv"
+    cells = ",".join(repr(float(v)) for v in (*q[0], *(tip[0] / 1000)))
+    path.write_text(
+        "# from the lab\n\n"
+        "q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,x_m,y_m,z_m\n"
+        f"# first touch\n{cells}\n"
+    )
+    back = read_measurements_csv(path)
+    assert back.robot == ""
+    np.testing.assert_allclose(back.measurements.q, q)
+    np.testing.assert_allclose(back.measurements.tip_mm, tip, atol=1e-9)
+    assert np.all(back.measurements.marks == -1)
+
+
+HEADER = "q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_mm,y_mm,z_mm,mark\n"
+
+
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        (
+            HEADER + "1,2,3,4,5,6,7,8,9,0:1\n1,2,3,4,5,six,7,8,9,\n",
+            r"b\.csv:3: 'six' is not a number",
+        ),
+        (HEADER + "1,2,3,4,5,6,7,8\n", r"b\.csv:2: 8 values where the header has 10"),
+        (HEADER + "1,2,3,4,5,6,7,8,9,a1\n", r"b\.csv:2: mark 'a1'"),
+        (HEADER + "1,2,3,4,5,6,7,8,nan,\n", r"b\.csv:2: NaN"),
+        ("# robot: x\nq1_deg,x_mm,q2_deg,y_mm,z_mm\n", r"b\.csv:2: column 3 'q2_deg'"),
+        ("q1_deg,x_mm,y_mm,w_mm\n", r"b\.csv:1: unexpected column 'w_mm'"),
+        ("q1_deg,x_mm,y_mm\n", r"b\.csv:1: the header needs"),
+        (HEADER, r"b\.csv: no measurements"),
+        ("# only a comment\n", r"b\.csv: no header"),
+    ],
+)
+def test_a_bad_file_is_refused_naming_file_and_line(tmp_path, body, message):
+    path = tmp_path / "b.csv"
+    path.write_text(body)
+    with pytest.raises(MeasurementFileError, match=message):
+        read_measurements_csv(path)
+
+
+def test_a_missing_file_is_refused_by_name(tmp_path):
+    with pytest.raises(MeasurementFileError, match=r"nope\.csv: cannot read"):
+        read_measurements_csv(tmp_path / "nope.csv")
+
+
+def test_model_json_gives_the_same_kinematics_as_the_builtin_model(tmp_path):
+    doc = {"rows": list(PUMA560_ROWS), "base": PUMA560_BASE.tolist(), "tool": PUMA560_PEG.tolist()}
+    path = tmp_path / "arm.json"
+    path.write_text(json.dumps(doc))
+    model = load_model_json(path)
+    assert model.name == "arm"
+    q = random_joints(NOMINAL, 5, np.random.default_rng(1))
+    np.testing.assert_allclose(fk(model, q), fk(NOMINAL, q), atol=1e-9)
+    assert model.parameter_names() == NOMINAL.parameter_names()
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("{", r"arm\.json:1: not valid JSON"),
+        ('{"links": []}', "expected an object with a list of 'rows'"),
+        ('{"rows": [], "extra": 1}', "unknown keys"),
+        ('{"rows": [{"alpha": 0, "a": 0, "theta": 0}]}', "missing keys"),
+        ('{"rows": [{"alpha": 0, "a": 0, "theta": 0, "d": 0}], "tool": [[1, 2]]}', "tool"),
+    ],
+)
+def test_a_bad_model_file_is_refused_naming_the_problem(tmp_path, text, message):
+    path = tmp_path / "arm.json"
+    path.write_text(text)
+    with pytest.raises(MeasurementFileError, match=message):
+        load_model_json(path)
+
+
+def test_measurements_keep_marks_as_integers():
+    m = Measurements(np.zeros((2, 6)), np.zeros((2, 3)))
+    assert m.marks.dtype.kind == "i"
