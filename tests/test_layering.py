@@ -38,6 +38,7 @@ MODULES = {
     "calibration/identify.py": "calibration",
     "calibration/synthetic.py": "calibration",
     "calibration/measurements.py": "calibration",
+    "calibration/validate.py": "calibration",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
 }
