@@ -216,3 +216,11 @@ def test_the_calibrated_model_carries_the_estimate_and_its_uncertainty():
     err = np.linalg.norm(fk(cal.model, q)[:, :3, 3] - fk(true, q)[:, :3, 3], axis=1)
     nominal_err = np.linalg.norm(fk(NOMINAL, q)[:, :3, 3] - fk(true, q)[:, :3, 3], axis=1)
     assert np.sqrt(np.mean(err**2)) < 0.2 * np.sqrt(np.mean(nominal_err**2))
+
+
+def test_fewer_coordinates_than_parameters_still_gives_a_consistent_analysis():
+    ana = identifiability(NOMINAL, Q_RANDOM[:8])
+    assert ana.rank == 24 and ana.identifiable.sum() == 24
+    assert ana.null_space.shape == (37, 13)
+    _, J = tip_and_position_jacobian(NOMINAL, np.zeros(37), Q_RANDOM[:8])
+    assert np.abs(J.reshape(-1, 37) @ ana.null_space).max() < 1e-8

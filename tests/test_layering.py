@@ -39,6 +39,8 @@ MODULES = {
     "calibration/synthetic.py": "calibration",
     "calibration/measurements.py": "calibration",
     "calibration/validate.py": "calibration",
+    "calibration/design.py": "calibration",
+    "calibration/probe.py": "calibration",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
 }

@@ -274,7 +274,7 @@ def analyse_identifiability(J_whitened: np.ndarray, names: list[str]) -> Identif
     # S·Vᵀ has the same column geometry as Js: the greedy basis is built in its small space.
     R = s[:, None] * Vt[: len(s)]
     pos = {k: j for j, k in enumerate(live)}
-    basis = np.zeros((len(live), 0))
+    basis = np.zeros((R.shape[0], 0))
     kept: list[int] = []
     held: list[int] = []
     for k in _entry_order(names):

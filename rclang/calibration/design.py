@@ -1,0 +1,259 @@
+"""Pose planning for observability: which touches of the plate's marks to measure.
+
+Candidates: every fit mark, in each of the 8 arm configurations where the nominal closed form
+reaches it, with the peg normal to the plate or tilted (at most `max_tilt_rad`, 30° by default,
+inside the mark's 45° cone) about several azimuths, and rotated about its own axis so that q6
+varies. Each candidate is checked before it is offered: the seat pose and the hover pose 30 mm
+above the surface are reachable in the same configuration, within the joint limits, and clear of
+the singularities by comfortable margins (|sin q5| >= 0.1, the elbow 5° from stretched/folded,
+ρ >= 50 mm: the planner's warning thresholds, not its refusal ones).
+
+Selection: D-optimal (maximum det of the information matrix Σ AᵢᵀAᵢ, Aᵢ the whitened, column-scaled
+world position H of the identifiable parameters at candidate i), by a greedy build followed by
+Fedorov exchange passes; the determinant lemma makes every trial a 3x3 determinant.
+
+Validation marks are chosen first and never touched in the fit (at least 20).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import product
+
+import numpy as np
+
+from ..kinematics import RobotModel
+from ..kinematics.transforms import roty, rotz, trans
+from .identify import analyse_identifiability, tip_and_position_jacobian
+from .validate import singularity_margins
+
+__all__ = [
+    "CONFIGS",
+    "DEFAULT_CONFIG",
+    "Design",
+    "DesignError",
+    "candidate_poses",
+    "d_optimal",
+    "plan_design",
+]
+
+#: The 8 arm configurations, in `ik_solutions`' order.
+CONFIGS = tuple(
+    ",".join(c) for c in product(("righty", "lefty"), ("above", "below"), ("noflip", "flip"))
+)
+DEFAULT_CONFIG = "righty,above,noflip"
+#: Comfortable margins from the singularities for a planned touch (CELL.md warning thresholds).
+COMFORT = {"sin_q5": 0.1, "elbow_deg": 5.0, "rho_mm": 50.0}
+HOVER_ABOVE_SURFACE_MM = 30.0
+VALIDATION_ABOVE_SURFACE_MM = 10.0
+#: Depth of the cone's apex below the plate's surface (the mark frame's origin, CELL.md).
+MARK_DEPTH_MM = 12.0
+
+
+class DesignError(ValueError):
+    """No usable design: too few reachable candidates or validation marks."""
+
+
+@dataclass(frozen=True, eq=False)
+class Candidates:
+    """Checked candidate touches: joints at the seat (N, 6), the seat and hover poses (N, 4, 4)."""
+
+    q: np.ndarray
+    seat: np.ndarray
+    hover: np.ndarray
+    config: np.ndarray  # (N,) indices into CONFIGS
+    mark_index: np.ndarray  # (N,) indices into the caller's marks
+    tilt_rad: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Design:
+    """A measurement plan and its held-out validation marks.
+
+    Touches (N): `q` nominal joints at the seat, `seat` and `hover` tool poses (world), `config`
+    names, `marks` (N, 2) ids, `tilt_rad`. Validation (V): `validation_marks` (V, 2) ids and
+    `validation_poses` (V, 4, 4), the validation points (10 mm above the surface, peg normal).
+    `condition_number` and `rank` are those of the identification on the planned joints.
+    """
+
+    q: np.ndarray
+    seat: np.ndarray
+    hover: np.ndarray
+    config: tuple[str, ...]
+    marks: np.ndarray
+    tilt_rad: np.ndarray
+    validation_marks: np.ndarray
+    validation_poses: np.ndarray
+    rank: int
+    condition_number: float
+    candidates: int
+    ok: bool = True
+
+
+def _peg_rotations(max_tilt_rad: float, tilts: int, azimuths: int, spins: int) -> np.ndarray:
+    """(K, 4, 4) peg orientations in the mark frame: tilt about an azimuth, then a spin about z."""
+    out = []
+    spin = np.linspace(0.0, 2 * np.pi, spins, endpoint=False)
+    for t in np.linspace(0.0, max_tilt_rad, tilts + 1):
+        for phi in [0.0] if t == 0 else np.linspace(0.0, 2 * np.pi, azimuths, endpoint=False):
+            for s in spin:
+                out.append(rotz(phi) @ roty(t) @ rotz(s - phi))
+    return np.array(out)
+
+
+def _ik_in_config(model: RobotModel, T: np.ndarray, config: str) -> tuple[np.ndarray, np.ndarray]:
+    from ..kinematics import ik_nominal
+
+    res = ik_nominal(model, T, config=config)
+    return np.asarray(res.q), np.asarray(res.ok, dtype=bool)
+
+
+def candidate_poses(
+    model: RobotModel,
+    mark_frames: np.ndarray,
+    *,
+    max_tilt_rad: float = np.radians(30.0),
+    tilts: int = 2,
+    azimuths: int = 4,
+    spins: int = 3,
+) -> Candidates:
+    """Every checked touch of the marks (mark frames (M, 4, 4), world, z into the plate)."""
+    F = np.asarray(mark_frames, dtype=float)
+    R = _peg_rotations(max_tilt_rad, tilts, azimuths, spins)
+    seat = (F[:, None] @ R[None]).reshape(-1, 4, 4)
+    mark_index = np.repeat(np.arange(len(F)), len(R))
+    tilt = np.tile(np.arccos(np.clip(R[:, 2, 2], -1, 1)), len(F))
+    # Hover: the tip on the mark's axis 30 mm above the surface, the peg as at the seat.
+    up = trans(0.0, 0.0, -(MARK_DEPTH_MM + HOVER_ABOVE_SURFACE_MM))
+    hover_frames = (F @ up)[mark_index]
+    hover = hover_frames.copy()
+    hover[:, :3, :3] = seat[:, :3, :3]
+    parts = []
+    for c, config in enumerate(CONFIGS):
+        q, ok = _ik_in_config(model, seat, config)
+        qh, okh = _ik_in_config(model, hover, config)
+        ok &= okh
+        for qq in (q, qh):
+            ok &= singularity_margins(model, np.where(ok[:, None], qq, 0.3)).clear_of(**COMFORT)
+        k = np.flatnonzero(ok)
+        parts.append((q[k], k, np.full(len(k), c)))
+    q = np.concatenate([p[0] for p in parts])
+    k = np.concatenate([p[1] for p in parts])
+    return Candidates(
+        q=q,
+        seat=seat[k],
+        hover=hover[k],
+        config=np.concatenate([p[2] for p in parts]),
+        mark_index=mark_index[k],
+        tilt_rad=tilt[k],
+    )
+
+
+def d_optimal(A: np.ndarray, n: int, *, passes: int = 4) -> np.ndarray:
+    """Indices of n of the K candidates maximising det(Σ AᵢᵀAᵢ); A is (K, 3, p).
+
+    Greedy from the empty design (a small ridge keeps the first steps defined), then exchange
+    passes: each chosen point is swapped for the candidate that raises the determinant most.
+    Deterministic: ties go to the lowest index.
+    """
+    K, _, p = A.shape
+    if n > K:
+        raise DesignError(f"{n} points requested but only {K} candidates are reachable")
+    ridge = 1e-6 * np.einsum("kip,kip->", A, A) / K * np.eye(p)
+    M = ridge.copy()
+    chosen: list[int] = []
+    taken = np.zeros(K, dtype=bool)
+
+    At = A.swapaxes(1, 2)
+
+    def gains(Minv):
+        return np.linalg.det(np.eye(3) + (A @ Minv) @ At)
+
+    for _ in range(n):
+        g = gains(np.linalg.inv(M))
+        g[taken] = -np.inf
+        k = int(np.argmax(g))
+        chosen.append(k)
+        taken[k] = True
+        M += A[k].T @ A[k]
+    for _ in range(passes):
+        improved = False
+        for slot in range(n):
+            j = chosen[slot]
+            Mj = M - A[j].T @ A[j]
+            g = gains(np.linalg.inv(Mj))
+            g[taken] = -np.inf
+            k = int(np.argmax(g))
+            own = np.linalg.det(np.eye(3) + A[j] @ np.linalg.solve(Mj, A[j].T))
+            if g[k] > own * (1 + 1e-9):
+                taken[j], taken[k] = False, True
+                chosen[slot] = k
+                M = Mj + A[k].T @ A[k]
+                improved = True
+        if not improved:
+            break
+    return np.array(sorted(chosen))
+
+
+def _validation_pose(frames: np.ndarray) -> np.ndarray:
+    """The validation point over each mark: 10 mm above the surface, the peg normal to the plate."""
+    return frames @ trans(0.0, 0.0, -(MARK_DEPTH_MM + VALIDATION_ABOVE_SURFACE_MM))
+
+
+def plan_design(
+    model: RobotModel,
+    mark_frames: np.ndarray,
+    mark_ids: np.ndarray,
+    n: int = 50,
+    *,
+    sigma_mm: float = 0.1,
+    min_validation: int = 20,
+    seed: int = 0,
+    max_tilt_rad: float = np.radians(30.0),
+) -> Design:
+    """Plan n touches for identification and choose the held-out validation marks.
+
+    `mark_frames` (M, 4, 4): each mark's frame in the world (origin at the cone's apex, z into the
+    plate); `mark_ids` (M, 2) their (i, j). Validation marks are those with i + j odd whose
+    validation point the default configuration reaches comfortably (a checkerboard, so the fit's
+    marks surround every validation mark); the others are the fit's. `seed` turns the candidates'
+    spins about the peg axis, so that seeds give different (equally good) designs.
+    """
+    frames = np.asarray(mark_frames, dtype=float)
+    ids = np.asarray(mark_ids, dtype=int)
+    if frames.shape != (len(ids), 4, 4) or ids.shape != (len(ids), 2):
+        raise ValueError("mark_frames must be (M, 4, 4) and mark_ids (M, 2)")
+    vpose = _validation_pose(frames)
+    qv, okv = _ik_in_config(model, vpose, DEFAULT_CONFIG)
+    okv &= singularity_margins(model, np.where(okv[:, None], qv, 0.3)).clear_of(**COMFORT)
+    val = okv & (ids.sum(axis=1) % 2 == 1)
+    if val.sum() < min_validation:
+        raise DesignError(
+            f"only {int(val.sum())} validation marks are reachable, {min_validation} needed"
+        )
+    fit_marks = np.flatnonzero(~val)
+    rng = np.random.default_rng(seed)
+    phase = rng.uniform(0.0, 2 * np.pi)
+    cand = candidate_poses(model, frames[fit_marks] @ rotz(phase), max_tilt_rad=max_tilt_rad)
+    if len(cand.q) < n:
+        raise DesignError(f"{n} points requested but only {len(cand.q)} candidates are reachable")
+    P = model.n_parameters
+    _, J = tip_and_position_jacobian(model, np.zeros(P), cand.q)
+    J = J / sigma_mm
+    ana = analyse_identifiability(J.reshape(-1, P), model.parameter_names())
+    A = J[:, :, ana.identifiable] / ana.column_norms[ana.identifiable]
+    pick = d_optimal(A, n)
+    chosen = analyse_identifiability(J[pick].reshape(-1, P), model.parameter_names())
+    return Design(
+        q=cand.q[pick],
+        seat=cand.seat[pick],
+        hover=cand.hover[pick],
+        config=tuple(CONFIGS[c] for c in cand.config[pick]),
+        marks=ids[fit_marks][cand.mark_index[pick]],
+        tilt_rad=cand.tilt_rad[pick],
+        validation_marks=ids[val],
+        validation_poses=vpose[val],
+        rank=chosen.rank,
+        condition_number=chosen.condition_number,
+        candidates=len(cand.q),
+    )
