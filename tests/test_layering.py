@@ -34,6 +34,9 @@ MODULES = {
     "controller/__init__.py": "controller",
     "controller/errors.py": "controller",
     "controller/protocol.py": "controller",
+    "params/__init__.py": "params",
+    "params/codec.py": "params",
+    "params/store.py": "params",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
 }

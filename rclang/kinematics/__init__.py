@@ -1,12 +1,13 @@
 """Kinematics of serial arms: pure numpy, mm and radians, nothing of the language above it."""
 
-from .calibrated import CalibratedModel, Measurements
+from .calibrated import CalibratedModel, CalibrationSource, Measurements
 from .fk import fk, fk_and_jacobian, fk_frames, jacobian, link_transforms, observation_matrix
 from .model import Link, RobotModel
 from .puma import puma560
 
 __all__ = [
     "CalibratedModel",
+    "CalibrationSource",
     "Link",
     "Measurements",
     "RobotModel",

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from .model import RobotModel
 
-__all__ = ["CalibratedModel", "Measurements"]
+__all__ = ["CalibratedModel", "CalibrationSource", "Measurements"]
 
 
 def _frozen(a, dtype=float) -> np.ndarray:
@@ -55,6 +56,8 @@ class CalibratedModel:
     `std` is NaN and `identifiable` False where a parameter was held at nominal; `covariance` is
     (P, P) with zeros in held rows and columns. `tool` is the probe tool the calibration was made
     with (world-independent: frame n to the tip, in the nominal model's tool slot).
+    `residuals_mm` (M, 3) are the fit's world-frame residuals (measured minus predicted tip), one
+    row per measurement, when the calibration recorded them.
     """
 
     nominal: RobotModel
@@ -69,6 +72,7 @@ class CalibratedModel:
     measurements: Measurements | None = None
     created: str = ""
     info: dict = field(default_factory=dict)
+    residuals_mm: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         P = self.nominal.n_parameters
@@ -84,6 +88,12 @@ class CalibratedModel:
         object.__setattr__(self, "covariance", cov)
         tool = self.nominal.tool if self.tool is None else self.tool
         object.__setattr__(self, "tool", _frozen(tool))
+        if self.residuals_mm is not None:
+            residuals = _frozen(self.residuals_mm)
+            m = len(self.measurements) if self.measurements is not None else len(residuals)
+            if residuals.shape != (m, 3):
+                raise ValueError(f"residuals_mm must be ({m}, 3), got {residuals.shape}")
+            object.__setattr__(self, "residuals_mm", residuals)
 
     @cached_property
     def model(self) -> RobotModel:
@@ -94,3 +104,14 @@ class CalibratedModel:
         """(estimate, std) of one parameter by name."""
         k = self.nominal.parameter_names().index(name)
         return float(self.errors[k]), float(self.std[k])
+
+
+@runtime_checkable
+class CalibrationSource(Protocol):
+    """Where `pmove` gets a robot's current calibration (the parameter store, or a test double).
+
+    `current(identity)` returns the calibration made on that robot, or None when it has none; an
+    implementation never returns another robot's calibration.
+    """
+
+    def current(self, identity: str) -> CalibratedModel | None: ...
