@@ -39,6 +39,8 @@ MODULES = {
     "params/store.py": "params",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
+    "cli/params_cmd.py": "cli",
+    "cli/robot_args.py": "cli",
 }
 
 

@@ -1,6 +1,6 @@
 """`rclang` entry point: argument parsing and dispatch to the subcommands.
 
-Each subcommand lives in its own module of this package with `add_parser(subparsers)` and
+Each subcommand lives in its own module of this package with `add_arguments(parser)` and
 `run(args) -> int`; the modules are imported only when their command runs, so start-up stays light.
 """
 
@@ -13,7 +13,9 @@ import sys
 from .. import __version__
 
 #: command name -> (module in rclang.cli, one-line help)
-COMMANDS: dict[str, tuple[str, str]] = {}
+COMMANDS: dict[str, tuple[str, str]] = {
+    "params": ("params_cmd", "show, compare, restore or export a robot's stored calibrations"),
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
