@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from params_helpers import assert_same_calibration, make_calibration
 
-from rclang.kinematics import CalibrationSource
+from rclang.kinematics import CalibrationSource, CalibrationSourceError
 from rclang.params import (
     CorruptStore,
     ForeignStore,
@@ -133,6 +133,8 @@ def test_a_document_copied_from_another_robot_is_foreign(open_store):
     with pytest.raises(ForeignStore):
         store.save(make_calibration())
     assert store.raw(ROBOT) == raw
+    with pytest.raises(CalibrationSourceError):
+        store.current(ROBOT)
 
 
 def _document(**changes) -> dict:

@@ -1,6 +1,6 @@
 """Kinematics of serial arms: pure numpy, mm and radians, nothing of the language above it."""
 
-from .calibrated import CalibratedModel, CalibrationSource, Measurements
+from .calibrated import CalibratedModel, CalibrationSource, CalibrationSourceError, Measurements
 from .fk import fk, fk_and_jacobian, fk_frames, jacobian, link_transforms, observation_matrix
 from .model import Link, RobotModel
 from .puma import puma560
@@ -8,6 +8,7 @@ from .puma import puma560
 __all__ = [
     "CalibratedModel",
     "CalibrationSource",
+    "CalibrationSourceError",
     "Link",
     "Measurements",
     "RobotModel",

@@ -10,7 +10,7 @@ import numpy as np
 
 from .model import RobotModel
 
-__all__ = ["CalibratedModel", "CalibrationSource", "Measurements"]
+__all__ = ["CalibratedModel", "CalibrationSource", "CalibrationSourceError", "Measurements"]
 
 
 def _frozen(a, dtype=float) -> np.ndarray:
@@ -106,12 +106,18 @@ class CalibratedModel:
         return float(self.errors[k]), float(self.std[k])
 
 
+class CalibrationSourceError(Exception):
+    """A calibration source could not give a usable answer; the message says why and where."""
+
+
 @runtime_checkable
 class CalibrationSource(Protocol):
     """Where `pmove` gets a robot's current calibration (the parameter store, or a test double).
 
     `current(identity)` returns the calibration made on that robot, or None when it has none; an
-    implementation never returns another robot's calibration.
+    implementation never returns another robot's calibration. When a calibration is recorded but
+    cannot be used (a corrupt or foreign store file), it raises `CalibrationSourceError`, so a
+    caller can report it without knowing the source's own error types.
     """
 
     def current(self, identity: str) -> CalibratedModel | None: ...

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..kinematics import CalibratedModel
+from ..kinematics import CalibratedModel, CalibrationSourceError
 from .codec import CodecError, decode_calibration, encode_calibration, encode_model
 
 __all__ = [
@@ -54,8 +54,11 @@ _DOC_KEYS = {"schema", "schema_version", "units", "robot", "current", "history"}
 _IDENTITY = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,127}")
 
 
-class StoreError(Exception):
-    """A store operation that cannot be done; the message names the file and the problem."""
+class StoreError(CalibrationSourceError):
+    """A store operation that cannot be done; the message names the file and the problem.
+
+    A `kinematics.CalibrationSourceError`, so the language can report it without importing params.
+    """
 
 
 class CorruptStore(StoreError):
