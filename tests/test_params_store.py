@@ -7,7 +7,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from params_helpers import assert_same_calibration, make_calibration
+from hypothesis import given, settings
+from params_helpers import assert_same_calibration, calibrations, make_calibration
 
 from rclang.kinematics import CalibrationSource, CalibrationSourceError
 from rclang.params import (
@@ -397,3 +398,15 @@ def test_diff_matches_parameters_by_name_across_models():
     assert np.isnan(d.b[k]) and d.a[k] == a.errors[k]
     assert d.nominal_changed
     assert d.b[d.names.index("theta3")] == 1.0
+
+
+@settings(max_examples=25, derandomize=True, deadline=None)
+@given(calibrations())
+def test_any_calibration_saved_is_what_current_returns(cal):
+    store = InMemoryStore()
+    assert store.save(cal) == 1
+    stored = replace(cal, version=1, created=cal.created or store.current(cal.robot).created)
+    assert_same_calibration(store.current(cal.robot), stored)
+    assert_same_calibration(
+        InMemoryStore({cal.robot: store.raw(cal.robot)}).get(cal.robot, 1), stored
+    )
