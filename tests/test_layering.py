@@ -41,8 +41,13 @@ MODULES = {
     "calibration/validate.py": "calibration",
     "calibration/design.py": "calibration",
     "calibration/probe.py": "calibration",
+    "params/__init__.py": "params",
+    "params/codec.py": "params",
+    "params/store.py": "params",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
+    "cli/params_cmd.py": "cli",
+    "cli/robot_args.py": "cli",
 }
 
 
