@@ -224,3 +224,15 @@ def test_fewer_coordinates_than_parameters_still_gives_a_consistent_analysis():
     assert ana.null_space.shape == (37, 13)
     _, J = tip_and_position_jacobian(NOMINAL, np.zeros(37), Q_RANDOM[:8])
     assert np.abs(J.reshape(-1, 37) @ ana.null_space).max() < 1e-8
+
+
+def test_a_robust_calibration_survives_the_store_codec():
+    from rclang.params.codec import jsonable
+
+    _, meas = _case(13)
+    bad = _with_bad_touches(meas, {5: [0.0, 0.0, 3.0]})
+    fit = identify(NOMINAL, bad, robust=True)
+    cal = fit.to_calibrated_model("sim-random-13", measurements=bad)
+    np.testing.assert_array_equal(cal.residuals_mm, fit.residuals_mm)
+    info = jsonable(cal.info)
+    assert info["rejected"][0]["index"] == 5 and info["rejected"][0]["mark"] == [5, 0]

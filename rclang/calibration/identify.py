@@ -171,6 +171,7 @@ class Identification:
         """The `CalibratedModel` that the store keeps and `pmove` uses.
 
         `tool` is the probe tool the calibration was made with (default: the nominal model's).
+        `measurements` must be the set this identification was made from (residuals match it).
         """
         return CalibratedModel(
             nominal=self.nominal,
@@ -184,6 +185,7 @@ class Identification:
             sigma_mm=self.sigma_mm,
             measurements=measurements,
             created=created,
+            residuals_mm=self.residuals_mm,
             info={
                 "rank": self.rank,
                 "condition_number": self.condition_number,
@@ -192,7 +194,19 @@ class Identification:
                 "fit_rms_xyz_mm": self.fit_rms_xyz_mm.tolist(),
                 "fit_rms_3d_mm": self.fit_rms_3d_mm,
                 "iterations": self.iterations,
-                "rejected": [r.index for r in self.rejected],
+                "rejected": [
+                    {
+                        "index": r.index,
+                        "mark": r.mark,
+                        "residual_mm": r.residual_mm,
+                        "reason": r.reason,
+                    }
+                    for r in self.rejected
+                ],
+                "unidentifiable": [
+                    {"name": u.name, "reason": u.reason, "dependent_on": list(u.dependent_on)}
+                    for u in self.unidentifiable
+                ],
                 "warnings": list(self.warnings),
             },
         )
