@@ -49,3 +49,62 @@ def test_more_points_than_candidates_is_refused():
     _, _, A = _blocks(random_joints(NOMINAL, 10, np.random.default_rng(3)))
     with pytest.raises(DesignError, match="only 10 candidates"):
         d_optimal(A, 11)
+
+
+# ----- plate designs (need the closed-form IK) ------------------------------------------------------
+
+import rclang.kinematics as _kin  # noqa: E402
+from rclang.calibration import CalibrationRefused, identify  # noqa: E402
+from rclang.calibration.design import plan_design  # noqa: E402
+from rclang.calibration.synthetic import (  # noqa: E402
+    calibration_trial,
+    plate_mark_frames,
+    random_errors,
+    synthetic_measurements,
+)
+from rclang.calibration.validate import singularity_margins, workspace_joints  # noqa: E402
+from rclang.kinematics import fk  # noqa: E402
+
+needs_ik = pytest.mark.skipif(not hasattr(_kin, "ik_nominal"), reason="needs kinematics.ik_nominal")
+FRAMES, IDS = plate_mark_frames()
+
+
+@needs_ik
+def test_plate_design_is_reachable_varied_observable_and_holds_out_validation_marks():
+    d = plan_design(NOMINAL, FRAMES, IDS, 50)
+    assert len(d.q) == 50 and d.rank == 25 and d.condition_number < 100
+    lim = NOMINAL.joint_limits
+    assert np.all((d.q >= lim[:, 0]) & (d.q <= lim[:, 1]))
+    assert np.all(singularity_margins(NOMINAL, d.q).clear_of(0.1, 5.0, 50.0))
+    np.testing.assert_allclose(fk(NOMINAL, d.q), d.seat, atol=1e-6)
+    assert np.all(d.tilt_rad <= np.radians(30.0) + 1e-9) and np.any(d.tilt_rad > 0)
+    assert len(set(d.config)) >= 6 and np.ptp(d.q[:, 5]) > np.radians(90)
+    assert len(d.validation_marks) >= 20
+    fit_marks = {tuple(m) for m in d.marks}
+    assert fit_marks.isdisjoint({tuple(m) for m in d.validation_marks})
+    assert all(c for c in d.validation_configs)
+    np.testing.assert_allclose(d.validation_poses[:, 2, 3], 210.0)  # 10 mm above the surface
+
+
+@needs_ik
+def test_one_configuration_with_the_peg_normal_is_refused_as_degenerate():
+    d = plan_design(NOMINAL, FRAMES, IDS, 15, configs=["lefty,above,flip"], max_tilt_rad=0.0)
+    true = NOMINAL.perturb(random_errors(NOMINAL, np.random.default_rng(0)))
+    with pytest.raises(CalibrationRefused, match="degenerate"):
+        identify(NOMINAL, synthetic_measurements(true, d.q, np.random.default_rng(1)))
+
+
+@needs_ik
+def test_monte_carlo_over_seeds_meets_the_accuracy_and_prediction_claims():
+    W = workspace_joints(NOMINAL)
+    trials = []
+    for seed in range(10):
+        d = plan_design(NOMINAL, FRAMES, IDS, 50, seed=seed)
+        true = NOMINAL.perturb(random_errors(NOMINAL, np.random.default_rng(seed)))
+        trials.append(calibration_trial(NOMINAL, true, d, W, np.random.default_rng(100 + seed)))
+    ratio = [t.heldout_rms_mm / t.heldout_predicted_rms_mm for t in trials]
+    ws = np.array([t.workspace_rms_mm for t in trials])
+    assert 0.8 <= np.median(ratio) <= 1.25 and max(ratio) <= 2.0
+    assert np.median(ws) <= 0.5 and np.mean(ws <= 0.8) >= 0.95
+    assert all(t.heldout_rms_mm <= 0.10 and t.heldout_max_mm <= 0.30 for t in trials)
+    assert all(t.nominal_heldout_max_mm > 1.0 for t in trials)

@@ -24,6 +24,7 @@ def _design() -> Design:
         tilt_rad=np.zeros(N),
         validation_marks=np.zeros((0, 2), dtype=int),
         validation_poses=np.zeros((0, 4, 4)),
+        validation_configs=(),
         rank=25,
         condition_number=50.0,
         candidates=N,

@@ -17,6 +17,7 @@ Validation marks are chosen first and never touched in the fit (at least 20).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import product
 
@@ -35,6 +36,7 @@ __all__ = [
     "candidate_poses",
     "d_optimal",
     "plan_design",
+    "validation_joints",
 ]
 
 #: The 8 arm configurations, in `ik_solutions`' order.
@@ -71,8 +73,9 @@ class Design:
     """A measurement plan and its held-out validation marks.
 
     Touches (N): `q` nominal joints at the seat, `seat` and `hover` tool poses (world), `config`
-    names, `marks` (N, 2) ids, `tilt_rad`. Validation (V): `validation_marks` (V, 2) ids and
-    `validation_poses` (V, 4, 4), the validation points (10 mm above the surface, peg normal).
+    names, `marks` (N, 2) ids, `tilt_rad`. Validation (V): `validation_marks` (V, 2) ids,
+    `validation_poses` (V, 4, 4), the validation points (10 mm above the surface, peg normal), and
+    `validation_configs`, per mark the configurations that reach it (the default first if it does).
     `condition_number` and `rank` are those of the identification on the planned joints.
     """
 
@@ -84,6 +87,7 @@ class Design:
     tilt_rad: np.ndarray
     validation_marks: np.ndarray
     validation_poses: np.ndarray
+    validation_configs: tuple[tuple[str, ...], ...]
     rank: int
     condition_number: float
     candidates: int
@@ -94,7 +98,7 @@ def _peg_rotations(max_tilt_rad: float, tilts: int, azimuths: int, spins: int) -
     """(K, 4, 4) peg orientations in the mark frame: tilt about an azimuth, then a spin about z."""
     out = []
     spin = np.linspace(0.0, 2 * np.pi, spins, endpoint=False)
-    for t in np.linspace(0.0, max_tilt_rad, tilts + 1):
+    for t in np.unique(np.linspace(0.0, max_tilt_rad, tilts + 1)):
         for phi in [0.0] if t == 0 else np.linspace(0.0, 2 * np.pi, azimuths, endpoint=False):
             for s in spin:
                 out.append(rotz(phi) @ roty(t) @ rotz(s - phi))
@@ -116,6 +120,7 @@ def candidate_poses(
     tilts: int = 2,
     azimuths: int = 4,
     spins: int = 3,
+    configs: Sequence[str] = CONFIGS,
 ) -> Candidates:
     """Every checked touch of the marks (mark frames (M, 4, 4), world, z into the plate)."""
     F = np.asarray(mark_frames, dtype=float)
@@ -130,11 +135,12 @@ def candidate_poses(
     hover[:, :3, :3] = seat[:, :3, :3]
     parts = []
     for c, config in enumerate(CONFIGS):
+        if config not in configs:
+            continue
         q, ok = _ik_in_config(model, seat, config)
         qh, okh = _ik_in_config(model, hover, config)
         ok &= okh
-        for qq in (q, qh):
-            ok &= singularity_margins(model, np.where(ok[:, None], qq, 0.3)).clear_of(**COMFORT)
+        ok &= _comfortable(model, q, ok) & _comfortable(model, qh, ok)
         k = np.flatnonzero(ok)
         parts.append((q[k], k, np.full(len(k), c)))
     q = np.concatenate([p[0] for p in parts])
@@ -195,9 +201,42 @@ def d_optimal(A: np.ndarray, n: int, *, passes: int = 4) -> np.ndarray:
     return np.array(sorted(chosen))
 
 
-def _validation_pose(frames: np.ndarray) -> np.ndarray:
-    """The validation point over each mark: 10 mm above the surface, the peg normal to the plate."""
-    return frames @ trans(0.0, 0.0, -(MARK_DEPTH_MM + VALIDATION_ABOVE_SURFACE_MM))
+def _validation_points(model: RobotModel, frames: np.ndarray):
+    """Per mark: the validation pose (10 mm above the surface, the peg normal to the plate) and the
+    configurations that reach it comfortably, the default first.
+
+    The spin about the peg is free: the first of four quarter turns that the default configuration
+    reaches is taken, else the first that any configuration reaches.
+    """
+    up = trans(0.0, 0.0, -(MARK_DEPTH_MM + VALIDATION_ABOVE_SURFACE_MM))
+    order = (DEFAULT_CONFIG, *(c for c in CONFIGS if c != DEFAULT_CONFIG))
+    spins = [frames @ up @ rotz(k * np.pi / 2) for k in range(4)]
+    reach = np.zeros((4, len(order), len(frames)), dtype=bool)
+    for s, T in enumerate(spins):
+        for c, config in enumerate(order):
+            q, ok = _ik_in_config(model, T, config)
+            reach[s, c] = ok & _comfortable(model, q, ok)
+    best = np.where(
+        reach[:, 0].any(axis=0), reach[:, 0].argmax(axis=0), reach.any(axis=1).argmax(axis=0)
+    )
+    poses = np.array([spins[b][m] for m, b in enumerate(best)])
+    configs = tuple(
+        tuple(order[c] for c in np.flatnonzero(reach[b, :, m])) for m, b in enumerate(best)
+    )
+    return poses, configs
+
+
+def validation_joints(model: RobotModel, design: Design) -> np.ndarray:
+    """(V, n) nominal joints at each validation point, in its first (preferred) configuration."""
+    q = np.zeros((len(design.validation_poses), model.n_joints))
+    for config in dict.fromkeys(c[0] for c in design.validation_configs):
+        rows = [k for k, c in enumerate(design.validation_configs) if c[0] == config]
+        q[rows] = _ik_in_config(model, design.validation_poses[rows], config)[0]
+    return q
+
+
+def _comfortable(model: RobotModel, q: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    return singularity_margins(model, np.where(ok[:, None], q, 0.3)).clear_of(**COMFORT)
 
 
 def plan_design(
@@ -210,23 +249,23 @@ def plan_design(
     min_validation: int = 20,
     seed: int = 0,
     max_tilt_rad: float = np.radians(30.0),
+    configs: Sequence[str] = CONFIGS,
 ) -> Design:
     """Plan n touches for identification and choose the held-out validation marks.
 
     `mark_frames` (M, 4, 4): each mark's frame in the world (origin at the cone's apex, z into the
     plate); `mark_ids` (M, 2) their (i, j). Validation marks are those with i + j odd whose
-    validation point the default configuration reaches comfortably (a checkerboard, so the fit's
-    marks surround every validation mark); the others are the fit's. `seed` turns the candidates'
-    spins about the peg axis, so that seeds give different (equally good) designs.
+    validation point some configuration reaches comfortably (a checkerboard, so the fit's marks
+    surround every validation mark); the others are the fit's. `seed` turns the candidates'
+    spins about the peg axis, so that seeds give different (equally good) designs. `configs` and
+    `max_tilt_rad` restrict the candidates (one configuration and no tilt is the paper's setup).
     """
     frames = np.asarray(mark_frames, dtype=float)
     ids = np.asarray(mark_ids, dtype=int)
     if frames.shape != (len(ids), 4, 4) or ids.shape != (len(ids), 2):
         raise ValueError("mark_frames must be (M, 4, 4) and mark_ids (M, 2)")
-    vpose = _validation_pose(frames)
-    qv, okv = _ik_in_config(model, vpose, DEFAULT_CONFIG)
-    okv &= singularity_margins(model, np.where(okv[:, None], qv, 0.3)).clear_of(**COMFORT)
-    val = okv & (ids.sum(axis=1) % 2 == 1)
+    vpose, vconfigs = _validation_points(model, frames)
+    val = np.array([bool(c) for c in vconfigs]) & (ids.sum(axis=1) % 2 == 1)
     if val.sum() < min_validation:
         raise DesignError(
             f"only {int(val.sum())} validation marks are reachable, {min_validation} needed"
@@ -234,7 +273,9 @@ def plan_design(
     fit_marks = np.flatnonzero(~val)
     rng = np.random.default_rng(seed)
     phase = rng.uniform(0.0, 2 * np.pi)
-    cand = candidate_poses(model, frames[fit_marks] @ rotz(phase), max_tilt_rad=max_tilt_rad)
+    cand = candidate_poses(
+        model, frames[fit_marks] @ rotz(phase), max_tilt_rad=max_tilt_rad, configs=configs
+    )
     if len(cand.q) < n:
         raise DesignError(f"{n} points requested but only {len(cand.q)} candidates are reachable")
     P = model.n_parameters
@@ -253,6 +294,7 @@ def plan_design(
         tilt_rad=cand.tilt_rad[pick],
         validation_marks=ids[val],
         validation_poses=vpose[val],
+        validation_configs=tuple(c for c, v in zip(vconfigs, val, strict=True) if v),
         rank=chosen.rank,
         condition_number=chosen.condition_number,
         candidates=len(cand.q),
