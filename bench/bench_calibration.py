@@ -92,18 +92,71 @@ def bench_pybotics(sizes=(50, 500)) -> dict[int, tuple[float, int, float]] | Non
     return out
 
 
+def monte_carlo(seeds: int, truth: str) -> list | None:
+    """Plate designs over all 8 configurations with tilted pegs, one synthetic calibration a seed."""
+    import rclang.kinematics as kin
+
+    if not hasattr(kin, "ik_nominal"):
+        return None
+    from rclang.calibration.design import plan_design
+    from rclang.calibration.synthetic import calibration_trial, plate_mark_frames
+    from rclang.calibration.validate import workspace_joints
+
+    nominal = puma560()
+    frames, ids = plate_mark_frames()
+    W = workspace_joints(nominal)
+    out = []
+    for seed in range(seeds):
+        truth_seed = seed if truth == "per-seed" else 0
+        true = nominal.perturb(random_errors(nominal, np.random.default_rng(truth_seed)))
+        design = plan_design(nominal, frames, ids, 50, seed=seed)
+        out.append(calibration_trial(nominal, true, design, W, np.random.default_rng(1000 + seed)))
+    return out
+
+
+def _report_monte_carlo(trials, label: str) -> None:
+    def col(name):
+        return np.array([getattr(t, name) for t in trials])
+
+    ratio = col("heldout_rms_mm") / col("heldout_predicted_rms_mm")
+    ws = col("workspace_rms_mm")
+    print(f"Monte Carlo, {len(trials)} seeds, {label} (50 points, 0.1 mm noise):")
+    for name, values in [
+        ("condition number", col("condition_number")),
+        ("nominal held-out RMS mm", col("nominal_heldout_rms_mm")),
+        ("nominal held-out max mm", col("nominal_heldout_max_mm")),
+        ("held-out RMS mm", col("heldout_rms_mm")),
+        ("held-out max mm", col("heldout_max_mm")),
+        ("held-out predicted RMS mm", col("heldout_predicted_rms_mm")),
+        ("held-out actual/predicted", ratio),
+        ("workspace RMS mm", ws),
+        ("workspace predicted RMS mm", col("workspace_predicted_rms_mm")),
+    ]:
+        q = np.percentile(values, [0, 50, 95, 100])
+        print(f"  {name:28s} min {q[0]:7.3f}  median {q[1]:7.3f}  p95 {q[2]:7.3f}  max {q[3]:7.3f}")
+    print(
+        f"  seeds with held-out RMS <= 0.10 and max <= 0.30 mm: "
+        f"{np.mean((col('heldout_rms_mm') <= 0.1) & (col('heldout_max_mm') <= 0.3)):.0%}; "
+        f"workspace RMS <= 0.8 mm: {np.mean(ws <= 0.8):.0%}; ratio within 2x: "
+        f"{np.mean(ratio <= 2.0):.0%}"
+    )
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-peer", action="store_true")
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--no-monte-carlo", action="store_true")
     args = ap.parse_args(argv)
     ours = bench_identify()
     print("identification (Gauss-Newton to convergence, 25 identifiable of 37, batched H)")
     for n, s in ours.items():
-        verdict = "ok" if s <= TARGETS_S[n] else "OVER TARGET"
-        print(
-            f"  rclang     {n:5d} measurements: {1000 * s:8.1f} ms  (target <= "
-            f"{1000 * TARGETS_S[n]:.0f} ms, {verdict})"
-        )
+        target = TARGETS_S.get(n)
+        note = ""
+        if target is not None:
+            verdict = "ok" if s <= target else "OVER TARGET"
+            note = f"  (target <= {1000 * target:.0f} ms, {verdict})"
+        print(f"  rclang     {n:5d} measurements: {1000 * s:8.1f} ms{note}")
     peer = None if args.no_peer else bench_pybotics()
     if peer is None:
         print("  pybotics   not installed: absolute figures only")
@@ -113,6 +166,13 @@ def main(argv=None) -> int:
                 f"  pybotics   {n:5d} measurements: {1000 * s:8.1f} ms  (scipy LM, 25 free, "
                 f"{nfev} evaluations, fit RMS {rms:.3f} mm, {s / ours[n]:.0f}x rclang's)"
             )
+    if not args.no_monte_carlo:
+        for truth, label in [("per-seed", "random truth per seed"), ("fixed", "one random truth")]:
+            trials = monte_carlo(args.seeds, truth)
+            if trials is None:
+                print("Monte Carlo: needs kinematics.ik_nominal (the closed-form IK)")
+                break
+            _report_monte_carlo(trials, label)
     return 0
 
 
