@@ -1,23 +1,45 @@
 """Kinematics of serial arms: pure numpy, mm and radians, nothing of the language above it."""
 
 from .calibrated import CalibratedModel, Measurements
+from .config import ALL_CONFIGS, Config
 from .fk import fk, fk_and_jacobian, fk_frames, jacobian, link_transforms, observation_matrix
+from .ik import (
+    IK_REASONS,
+    IKResult,
+    NoClosedForm,
+    SingularityMargins,
+    ik_nominal,
+    ik_solutions,
+    singularity_margins,
+)
 from .model import Link, RobotModel
+from .precise import PreciseResult, ik_precise
 from .puma import puma560
 
 __all__ = [
+    "ALL_CONFIGS",
+    "IK_REASONS",
     "CalibratedModel",
+    "Config",
+    "IKResult",
     "Link",
     "Measurements",
+    "NoClosedForm",
+    "PreciseResult",
     "RobotModel",
+    "SingularityMargins",
     "fk",
     "fk_and_jacobian",
     "fk_frames",
+    "ik_nominal",
+    "ik_precise",
+    "ik_solutions",
     "jacobian",
     "link_transforms",
     "observation_matrix",
     "perturb",
     "puma560",
+    "singularity_margins",
 ]
 
 
