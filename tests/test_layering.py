@@ -34,6 +34,12 @@ MODULES = {
     "controller/__init__.py": "controller",
     "controller/errors.py": "controller",
     "controller/protocol.py": "controller",
+    "sim/__init__.py": "sim",
+    "sim/truth.py": "sim",
+    "sim/plate.py": "sim",
+    "sim/contact.py": "sim",
+    "sim/seating.py": "sim",
+    "sim/cell.py": "sim",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
 }
