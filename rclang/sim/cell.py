@@ -51,7 +51,7 @@ CONTACT_TOLERANCE_MM = 1e-6
 PROTECTIVE_FORCE_N = 50.0
 #: A trajectory may exceed the joint speed limits by this factor (the planner's rounding), no more.
 SPEED_TOLERANCE = 1.5
-#: The sample log keeps the most recent samples, this many (1000 s at the servo rate).
+#: The sample log keeps at least this many of the most recent samples (1000 s at the servo rate).
 LOG_CAPACITY_SAMPLES = 250_000
 
 _FORCE_QUANTITIES = ("force_x", "force_y", "force_z", "force_norm", "torque_norm")
@@ -60,7 +60,7 @@ _FORCE_QUANTITIES = ("force_x", "force_y", "force_z", "force_norm", "torque_norm
 @dataclass(frozen=True, eq=False)
 class SampleLog:
     """The executed samples, oldest first: `t_s` (K,) and `q` (K, n); `dropped` older samples
-    fell off the bounded log."""
+    fell off the bounded log, which keeps at least its capacity, one execution's chunk at a time."""
 
     t_s: np.ndarray
     q: np.ndarray
