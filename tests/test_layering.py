@@ -34,6 +34,9 @@ MODULES = {
     "controller/__init__.py": "controller",
     "controller/errors.py": "controller",
     "controller/protocol.py": "controller",
+    "params/__init__.py": "params",
+    "params/codec.py": "params",
+    "params/store.py": "params",
     "sim/__init__.py": "sim",
     "sim/truth.py": "sim",
     "sim/plate.py": "sim",
@@ -42,6 +45,8 @@ MODULES = {
     "sim/cell.py": "sim",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
+    "cli/params_cmd.py": "cli",
+    "cli/robot_args.py": "cli",
 }
 
 
