@@ -34,6 +34,8 @@ MODULES = {
     "controller/__init__.py": "controller",
     "controller/errors.py": "controller",
     "controller/protocol.py": "controller",
+    "controller/profile.py": "controller",
+    "controller/planner.py": "controller",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
 }

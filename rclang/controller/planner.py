@@ -1,0 +1,589 @@
+"""The motion planner: goals in, checked joint trajectories out, for any controller.
+
+Every plan is sampled at the servo rate (`SERVO_DT_S`) at absolute virtual times: a plan from the
+state at time t0 has its samples at t0 + k·dt, k = 1 … K, the last one exactly at the goal. A plan is
+checked whole before it is returned; a failed check raises a typed `MotionError` (controller.errors)
+whose details locate the failure (`index`, `t_s`, `fraction` along the segment, `goal`), never a
+half-planned trajectory.
+
+Segments start from a `MotionState` (q, qdot, qddot at a time). From rest the segment follows its
+smooth profile; from a moving state (re-planning the remainder of a running motion) the first part
+of the segment is replaced by a quintic bridge in joint space, continuous in position, velocity and
+acceleration with the state. Queued segments blend by Paul's scheme (`blend`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..kinematics import RobotModel, fk
+from ..kinematics.puma import PUMA560_JOINT_ACCEL_LIMITS_RAD_S2, PUMA560_JOINT_SPEED_LIMITS_RAD_S
+from .errors import JointLimit
+from .profile import Profile, quintic_bridge, smooth_profile
+from .protocol import SERVO_DT_S, Trajectory
+
+__all__ = [
+    "MotionLimits",
+    "MotionState",
+    "PlanWarning",
+    "PlannedMotion",
+    "blend",
+    "dwell",
+    "plan_joint",
+    "state_at",
+]
+
+#: Relative slack on the velocity and acceleration limits for sampled and bridged motion.
+_LIMIT_TOL = 1e-3
+
+
+def _frozen(a) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+# ----- limits and states -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class MotionLimits:
+    """Speed and acceleration limits: per joint (rad/s, rad/s², mm/s and mm/s² for a prismatic
+    joint) and for the tool point along a Cartesian line (mm/s, rad/s and their accelerations).
+
+    Defaults: the PUMA 560's joint limits (`rclang.kinematics.puma`); 250 mm/s and 90 °/s along a
+    line, reached in 0.5 s (accelerations 1000 mm/s², 360 °/s² at the profile's peak).
+    """
+
+    joint_speed_rad_s: np.ndarray = field(default_factory=lambda: PUMA560_JOINT_SPEED_LIMITS_RAD_S)
+    joint_accel_rad_s2: np.ndarray = field(
+        default_factory=lambda: PUMA560_JOINT_ACCEL_LIMITS_RAD_S2
+    )
+    linear_speed_mm_s: float = 250.0
+    angular_speed_rad_s: float = math.radians(90.0)
+    linear_accel_mm_s2: float = 1000.0
+    angular_accel_rad_s2: float = math.radians(360.0)
+
+    def __post_init__(self) -> None:
+        v, a = _frozen(self.joint_speed_rad_s), _frozen(self.joint_accel_rad_s2)
+        if v.ndim != 1 or v.shape != a.shape:
+            raise ValueError("joint speed and acceleration limits need the same shape (n,)")
+        scalars = (
+            self.linear_speed_mm_s,
+            self.angular_speed_rad_s,
+            self.linear_accel_mm_s2,
+            self.angular_accel_rad_s2,
+        )
+        if not (np.all(v > 0) and np.all(a > 0) and all(x > 0 for x in scalars)):
+            raise ValueError("speed and acceleration limits must be positive")
+        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(a))):
+            raise ValueError("joint speed and acceleration limits must be finite")
+        object.__setattr__(self, "joint_speed_rad_s", v)
+        object.__setattr__(self, "joint_accel_rad_s2", a)
+
+    def with_speed(
+        self,
+        *,
+        joint_rad_s: float | None = None,
+        linear_mm_s: float | None = None,
+        angular_rad_s: float | None = None,
+        scale: float = 1.0,
+    ) -> MotionLimits:
+        """The language's `speed`: `joint_rad_s` caps every joint's speed (a joint motion's `speed
+        30 deg/s`); `linear_mm_s` and `angular_rad_s` set the line speeds (the joint limits still
+        hold); `scale` in (0, 1] multiplies all speeds."""
+        if not 0.0 < scale <= 1.0:
+            raise ValueError(f"speed scale must be in (0, 1], got {scale}")
+        v = (
+            self.joint_speed_rad_s
+            if joint_rad_s is None
+            else np.minimum(self.joint_speed_rad_s, joint_rad_s)
+        )
+        return replace(
+            self,
+            joint_speed_rad_s=v * scale,
+            linear_speed_mm_s=(self.linear_speed_mm_s if linear_mm_s is None else linear_mm_s)
+            * scale,
+            angular_speed_rad_s=(
+                self.angular_speed_rad_s if angular_rad_s is None else angular_rad_s
+            )
+            * scale,
+        )
+
+    def for_model(self, model: RobotModel) -> MotionLimits:
+        """These limits, refusing a model with another number of joints."""
+        if len(self.joint_speed_rad_s) != model.n_joints:
+            raise ValueError(
+                f"the motion limits are for {len(self.joint_speed_rad_s)} joints, "
+                f"the model {model.name!r} has {model.n_joints}"
+            )
+        return self
+
+
+DEFAULT_LIMITS = MotionLimits()
+
+
+@dataclass(frozen=True, eq=False)
+class MotionState:
+    """The arm's joint state at a virtual time: `q` (n,), `qd` (n,) per s, `qdd` (n,) per s²."""
+
+    t_s: float
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+    def __post_init__(self) -> None:
+        q, qd, qdd = _frozen(self.q), _frozen(self.qd), _frozen(self.qdd)
+        if q.ndim != 1 or qd.shape != q.shape or qdd.shape != q.shape:
+            raise ValueError(f"a motion state needs q, qd, qdd of one shape (n,), got {q.shape}")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd))):
+            raise ValueError("a motion state must be finite")
+        object.__setattr__(self, "t_s", float(self.t_s))
+        object.__setattr__(self, "q", q)
+        object.__setattr__(self, "qd", qd)
+        object.__setattr__(self, "qdd", qdd)
+
+    @classmethod
+    def at_rest(cls, q, t_s: float = 0.0) -> MotionState:
+        q = np.asarray(q, dtype=float)
+        return cls(t_s, q, np.zeros_like(q), np.zeros_like(q))
+
+    @property
+    def moving(self) -> bool:
+        return bool(np.any(self.qd != 0.0) or np.any(self.qdd != 0.0))
+
+
+def _derivatives(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity and acceleration (M, n) of samples q (M, n) at the servo period, second order."""
+    if len(q) < 3:
+        z = np.zeros_like(q)
+        return z, z
+    qd = np.gradient(q, SERVO_DT_S, axis=0, edge_order=2)
+    return qd, np.gradient(qd, SERVO_DT_S, axis=0, edge_order=2)
+
+
+def state_at(
+    trajectory: Trajectory, t_s: float, *, start: MotionState | None = None
+) -> MotionState:
+    """The joint state (q, qd, qdd) of a trajectory at time t_s, from its samples.
+
+    Derivatives are second-order finite differences of the samples (the `start` state the
+    trajectory was planned from, if given, serves as the sample before the first). Between samples
+    the state is interpolated linearly; t_s must lie within the trajectory's span (from `start`).
+    """
+    t, q = trajectory.t_s, trajectory.q
+    if start is not None:
+        t = np.concatenate([[start.t_s], t])
+        q = np.vstack([start.q, q])
+    if len(t) == 0:
+        raise ValueError("an empty trajectory has no state")
+    tol = 1e-9
+    if not t[0] - tol <= t_s <= t[-1] + tol:
+        raise ValueError(
+            f"time {t_s:.6g} s lies outside the trajectory [{t[0]:.6g}, {t[-1]:.6g}] s"
+        )
+    qd, qdd = _derivatives(q)
+    if start is not None:
+        qd[0], qdd[0] = start.qd, start.qdd
+    k = int(np.clip(np.searchsorted(t, t_s, side="right") - 1, 0, len(t) - 1))
+    if k == len(t) - 1 or abs(t_s - t[k]) <= tol:
+        return MotionState(t_s, q[k], qd[k], qdd[k])
+    w = (t_s - t[k]) / (t[k + 1] - t[k])
+    lerp = lambda x: (1.0 - w) * x[k] + w * x[k + 1]  # noqa: E731
+    return MotionState(t_s, lerp(q), lerp(qd), lerp(qdd))
+
+
+# ----- results -----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PlanWarning:
+    """Something the planner accepted but the user should hear about.
+
+    `kind`: `near_singular` (`which`: wrist, elbow or shoulder; `value` and `threshold` in the
+    margin's unit: |sin q5|, rad, mm), `slowed` (a line slowed so no joint exceeds its limits;
+    `value` is the slow-down factor), `transition_shortened` (`value`, `threshold`: the transition
+    used and asked, s), `limit_exceeded` (a bridge could not keep every limit; `value` the worst
+    ratio to the limit). `index`, `t_s`, `fraction` locate it where it has one place.
+    """
+
+    kind: str
+    message: str
+    which: str = ""
+    index: int = -1
+    t_s: float = float("nan")
+    fraction: float = float("nan")
+    value: float = float("nan")
+    threshold: float = float("nan")
+
+
+@dataclass(frozen=True, eq=False)
+class PlannedMotion:
+    """A checked segment, ready for any controller.
+
+    `kind`: joint, cartesian or dwell; `ik`: none (joint targets), nominal or precise. `end_state`
+    is the state at the trajectory's last sample, where the next queued segment starts (at rest
+    unless the goal moves or the segment was blended into the next). `end_q` and
+    `end_pose` are the segment's goal (joints; the tool pose by the model the IK used, the nominal
+    one without IK); after `blend` the trajectory hands over to the next segment before reaching
+    them. `config` is the arm configuration at the goal, `config_changed` whether it differs from
+    the start's. For precise plans: `iterations_max`, `residual_mm_max` (the calibrated model's
+    predicted position residual) and `dq_from_nominal_max_rad` over all samples; otherwise 0, NaN
+    and NaN. `ramp_in_s` and `ramp_out_s`: how long the segment accelerates at its start and
+    decelerates at its end (what a blend may replace).
+    """
+
+    trajectory: Trajectory
+    kind: str
+    ik: str
+    start: MotionState
+    end_state: MotionState
+    end_q: np.ndarray
+    end_pose: np.ndarray
+    config: object
+    config_changed: bool
+    warnings: tuple[PlanWarning, ...] = ()
+    ramp_in_s: float = 0.0
+    ramp_out_s: float = 0.0
+    iterations_max: int = 0
+    residual_mm_max: float = float("nan")
+    dq_from_nominal_max_rad: float = float("nan")
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "end_q", _frozen(self.end_q))
+        object.__setattr__(self, "end_pose", _frozen(self.end_pose))
+
+    @property
+    def end_t(self) -> float:
+        return self.trajectory.end_t
+
+    @property
+    def duration_s(self) -> float:
+        return self.trajectory.end_t - self.start.t_s
+
+
+# ----- sampling and checks shared by every kind of segment ---------------------------------------
+
+
+def _sample_times(profile: Profile) -> tuple[Profile, np.ndarray]:
+    """The profile stretched to a whole number K >= 1 of servo periods, and the local sample
+    times k·dt, k = 1 … K (the last exactly at the end)."""
+    K = max(1, math.ceil(profile.duration_s / SERVO_DT_S - 1e-9))
+    return profile.scaled_to(K * SERVO_DT_S), np.arange(1, K + 1) * SERVO_DT_S
+
+
+def _joint_limit_error(model: RobotModel, q: np.ndarray, t_s, fraction, goal) -> JointLimit | None:
+    """The first sample of q (M, n) beyond a joint limit as a located JointLimit, or None.
+
+    With t_s None, q is the goal alone (located as `index` -1, `fraction` 1).
+    """
+    lo, hi = model.joint_limits[:, 0], model.joint_limits[:, 1]
+    margin = np.minimum(q - lo, hi - q)
+    bad = np.any(margin < 0.0, axis=1)
+    if not np.any(bad):
+        return None
+    k = int(np.argmax(bad))
+    j = int(np.argmin(margin[k]))
+    # The joint's worst excursion along the whole segment is what the user must correct.
+    worst = float(margin[:, j].min())
+    side = "upper" if q[k, j] > hi[j] else "lower"
+    revolute = bool(model.revolute[j])
+    by = f"{math.degrees(-worst):.3g} deg" if revolute else f"{-worst:.3g} mm"
+    if t_s is None:
+        where, index, t, frac = "at the goal", -1, float("nan"), 1.0
+    else:
+        index, t, frac = k, float(t_s[k]), float(fraction[k])
+        where = f"at {100 * frac:.0f}% of the motion"
+    return JointLimit(
+        f"joint {j + 1} would pass its {side} limit by {by} {where}",
+        joint=j + 1,
+        **{"margin_rad" if revolute else "margin_mm": worst},
+        side=side,
+        index=index,
+        t_s=t,
+        fraction=frac,
+        goal=goal,
+    )
+
+
+def _check_joint_limits(model, q, t_s, fraction, goal) -> None:
+    error = _joint_limit_error(model, q, t_s, fraction, goal)
+    if error is not None:
+        raise error
+
+
+def _worst_ratio(v: np.ndarray, a: np.ndarray, limits: MotionLimits) -> float:
+    """The largest ratio of |velocity| or |acceleration| to its joint limit."""
+    rv = np.max(np.abs(v) / limits.joint_speed_rad_s, initial=0.0)
+    ra = np.max(np.abs(a) / limits.joint_accel_rad_s2, initial=0.0)
+    return float(max(rv, ra))
+
+
+def _bridge_into(
+    state: MotionState, q: np.ndarray, limits: MotionLimits
+) -> tuple[np.ndarray, tuple[PlanWarning, ...], float]:
+    """Samples q (K, n) of a segment planned from rest at state.q, its first part replaced by a
+    quintic bridge from the moving state: continuous in q, qd and qdd with it. Also returns the
+    bridge's duration (s).
+
+    The bridge ends on the segment's own state at sample w (or at its goal, at rest, beyond its
+    end); w grows from the time to brake the state's velocity until the bridge keeps the limits.
+    """
+    series = np.vstack([state.q, q])
+    qd, qdd = _derivatives(series)
+    qd[0] = qdd[0] = 0.0
+    K = len(q)
+    brake_s = float(np.max(2.0 * np.abs(state.qd) / limits.joint_accel_rad_s2))
+    w0 = max(5, math.ceil(brake_s / SERVO_DT_S))
+    best = None
+    for w in (math.ceil(w0 * f) for f in (1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0)):
+        times = np.arange(1, w + 1) * SERVO_DT_S
+        if w < K:
+            target = (series[w], qd[w], qdd[w])
+        else:
+            zero = np.zeros_like(state.q)
+            target = (q[-1], zero, zero)
+        x, v, a = quintic_bridge(state.q, state.qd, state.qdd, *target, w * SERVO_DT_S, times)
+        ratio = _worst_ratio(v, a, limits)
+        if w < K:
+            out = np.vstack([x[:-1], q[w - 1 :]])
+        else:
+            out = x
+            out[-1] = q[-1]
+        if best is None or ratio < best[0]:
+            best = (ratio, out, w)
+        if ratio <= 1.0 + _LIMIT_TOL:
+            return out, (), w * SERVO_DT_S
+    ratio, out, w = best
+    warning = PlanWarning(
+        "limit_exceeded",
+        f"starting from the arm's motion, a joint briefly exceeds its speed or acceleration "
+        f"limit by {100 * (ratio - 1):.0f}%",
+        value=ratio,
+    )
+    return out, (warning,), w * SERVO_DT_S
+
+
+def _as_joints(model: RobotModel, q, name: str) -> np.ndarray:
+    q = np.asarray(q, dtype=float)
+    if q.shape != (model.n_joints,):
+        raise ValueError(f"{name} must have shape ({model.n_joints},), got {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise ValueError(f"{name} contains NaN or infinity")
+    return q
+
+
+@dataclass(frozen=True, eq=False)
+class _Sampled:
+    trajectory: Trajectory
+    warnings: tuple[PlanWarning, ...]
+    ramp_in_s: float
+    ramp_out_s: float
+
+
+def _finish(
+    model: RobotModel,
+    start: MotionState,
+    q: np.ndarray,
+    s: np.ndarray,
+    ramp_s: float,
+    limits: MotionLimits,
+    label: str,
+    goal,
+    warnings: tuple[PlanWarning, ...] = (),
+) -> _Sampled:
+    """Samples q (K, n) at path fractions s of a segment planned from rest at start.q, made to
+    start from the (possibly moving) start state, checked for joint limits, at absolute times."""
+    ramp_in_s = ramp_s
+    if start.moving:
+        q, bridge_warnings, bridge_s = _bridge_into(start, q, limits)
+        s = np.concatenate([s, np.ones(len(q) - len(s))])
+        warnings += bridge_warnings
+        ramp_in_s = max(ramp_s, bridge_s)
+    t = start.t_s + np.arange(1, len(q) + 1) * SERVO_DT_S
+    _check_joint_limits(model, q, t, s, goal)
+    return _Sampled(Trajectory(t, q, label), warnings, ramp_in_s, ramp_s)
+
+
+def _joint_profile(delta: np.ndarray, limits: MotionLimits) -> Profile:
+    """The one normalised profile u(t) in [0, 1] all joints share (q = q0 + u·Δ), as fast as the
+    slowest joint allows."""
+    moving = np.abs(delta) > 0.0
+    if not np.any(moving):
+        return smooth_profile(0.0, 1.0, 1.0)
+    speed = float(np.min(limits.joint_speed_rad_s[moving] / np.abs(delta[moving])))
+    accel = float(np.min(limits.joint_accel_rad_s2[moving] / np.abs(delta[moving])))
+    return smooth_profile(1.0, speed, accel)
+
+
+# ----- joint motions -----------------------------------------------------------------------------
+
+
+def plan_joint(
+    model: RobotModel,
+    start: MotionState,
+    q_goal,
+    *,
+    limits: MotionLimits = DEFAULT_LIMITS,
+    label: str = "movej",
+) -> PlannedMotion:
+    """A joint-interpolated motion to joint values q_goal (n,): all joints start and end together
+    on one smooth profile, each within its speed and acceleration limits; ends exactly at q_goal.
+
+    Raises JointLimit (located at the goal) when q_goal is outside the model's limits.
+    """
+    limits = limits.for_model(model)
+    q_goal = _as_joints(model, q_goal, "joint goal")
+    _check_joint_limits(model, q_goal[None], None, None, q_goal)
+    profile, t_local = _sample_times(_joint_profile(q_goal - start.q, limits))
+    u, _, _ = profile.evaluate(t_local)
+    q = start.q + u[:, None] * (q_goal - start.q)
+    q[-1] = q_goal
+    done = _finish(model, start, q, u, profile.accel_time_s, limits, label, q_goal)
+    return PlannedMotion(
+        trajectory=done.trajectory,
+        kind="joint",
+        ik="none",
+        start=start,
+        end_state=MotionState.at_rest(q_goal, done.trajectory.end_t),
+        end_q=q_goal,
+        end_pose=fk(model, q_goal),
+        config=None,
+        config_changed=False,
+        warnings=done.warnings,
+        ramp_in_s=done.ramp_in_s,
+        ramp_out_s=done.ramp_out_s,
+    )
+
+
+def dwell(
+    model: RobotModel, start: MotionState, duration_s: float, *, label: str = "stop"
+) -> PlannedMotion:
+    """A stationary segment (`stop 300 ms`): the arm holds start.q for duration_s (rounded up to
+    whole servo periods, at least one). The start must be at rest: a dwell is an exact stop."""
+    if not (duration_s >= 0.0 and math.isfinite(duration_s)):
+        raise ValueError(f"a dwell needs a finite duration >= 0 s, got {duration_s}")
+    if start.moving:
+        raise ValueError("a dwell starts from rest: plan it after a segment that stops")
+    K = max(1, math.ceil(duration_s / SERVO_DT_S - 1e-9))
+    t = start.t_s + np.arange(1, K + 1) * SERVO_DT_S
+    return PlannedMotion(
+        trajectory=Trajectory(t, np.repeat(start.q[None], K, axis=0), label),
+        kind="dwell",
+        ik="none",
+        start=start,
+        end_state=MotionState.at_rest(start.q, t[-1]),
+        end_q=start.q,
+        end_pose=fk(model, start.q),
+        config=None,
+        config_changed=False,
+    )
+
+
+# ----- blending ----------------------------------------------------------------------------------
+
+
+def blend(
+    first: PlannedMotion,
+    second: PlannedMotion,
+    transition_s: float,
+    *,
+    model: RobotModel,
+    limits: MotionLimits = DEFAULT_LIMITS,
+) -> tuple[PlannedMotion, PlannedMotion]:
+    """Paul's blend of two queued segments (`second` planned from `first`'s end): the end of
+    `first` and the start of `second` are replaced by one quintic in joint space that matches
+    position, velocity and acceleration at both ends, so the arm passes near the via point without
+    stopping.
+
+    Each segment gives up at least transition/2, and at least its ramp (its decelerating end, the
+    other's accelerating start: the parts where a rest-to-rest segment slows for the via), so the
+    quintic joins the two segments' travelling motions as in Paul's constant-velocity scheme. The
+    quintic lasts the transition if every joint then keeps its speed and acceleration limits, and
+    longer, up to the time the replaced parts took, when not; the time saved moves `second`
+    earlier (a moving goal is then tracked with that lead). `first` now ends at the middle of the
+    blend, and `second` starts from there. Segments too short for the transition give up all they
+    can (`transition_shortened` warning). Transition 0 is an exact stop: both come back unchanged.
+    The quintic is checked for joint limits.
+    """
+    limits = limits.for_model(model)
+    if not (transition_s >= 0.0 and math.isfinite(transition_s)):
+        raise ValueError(f"a transition needs a finite duration >= 0 s, got {transition_s}")
+    A, B = first.trajectory, second.trajectory
+    if abs(second.start.t_s - A.end_t) > 1e-9 or np.max(np.abs(second.start.q - A.q[-1])) > 1e-9:
+        raise ValueError("the second segment must be planned from where the first one ends")
+    h = round(transition_s / 2.0 / SERVO_DT_S)
+    K, L = len(A), len(B)
+    if h == 0 or K < 2 or L < 2:
+        return first, second
+    cA = min(max(h, math.ceil(first.ramp_out_s / SERVO_DT_S - 1e-9)), K - 1)
+    cB = min(max(h, math.ceil(second.ramp_in_s / SERVO_DT_S - 1e-9)), L - 1)
+    warnings: tuple[PlanWarning, ...] = ()
+    if min(cA, cB) < h:
+        used = 2 * min(cA, cB) * SERVO_DT_S
+        warnings = (
+            PlanWarning(
+                "transition_shortened",
+                f"transition shortened to {used * 1000:.0f} ms to fit the segments",
+                value=used,
+                threshold=transition_s,
+            ),
+        )
+    SA = np.vstack([first.start.q, A.q])
+    SB = np.vstack([A.q[-1], B.q])
+    qdA, qddA = _derivatives(SA)
+    qdB, qddB = _derivatives(SB)
+    i0, i1 = K - cA, cB  # bridge from SA[i0] (A's sample at t0) to SB[i1] (B's sample)
+    t0 = float(A.t_s[i0 - 1])
+    full = cA + cB  # a quintic as long as what it replaces saves no time
+    d0 = min(2 * min(h, cA, cB), full)
+    candidates = sorted({min(full, math.ceil(d0 * 1.25**k)) for k in range(12)} | {full})
+    best = None
+    for d in candidates:
+        times = np.arange(1, d) * SERVO_DT_S
+        x, v, a = quintic_bridge(
+            SA[i0], qdA[i0], qddA[i0], SB[i1], qdB[i1], qddB[i1], d * SERVO_DT_S, times
+        )
+        ratio = _worst_ratio(v, a, limits)
+        if best is None or ratio < best[0]:
+            best = (ratio, d, x, v, a, times)
+        if ratio <= 1.0 + _LIMIT_TOL:
+            break
+    ratio, d, x, v, a, times = best
+    if ratio > 1.0 + _LIMIT_TOL:
+        warnings += (
+            PlanWarning(
+                "limit_exceeded",
+                f"the blend exceeds a joint's speed or acceleration limit by {100 * (ratio - 1):.0f}%",
+                value=ratio,
+            ),
+        )
+    # The quintic cuts the corner in joint space, so it may leave the box the segments kept.
+    _check_joint_limits(model, x, t0 + times, np.ones(len(x)), second.end_q)
+    saved_s = (full - d) * SERVO_DT_S
+    half = d // 2
+    hand_over = MotionState(t0 + half * SERVO_DT_S, x[half - 1], v[half - 1], a[half - 1])
+    qA = np.vstack([A.q[: K - cA], x[:half]])
+    tA = np.concatenate([A.t_s[: K - cA], t0 + times[:half]])
+    qB = np.vstack([x[half:], B.q[cB - 1 :]])
+    tB = np.concatenate([t0 + times[half:], B.t_s[cB - 1 :] - saved_s])
+    end = second.end_state
+    return (
+        replace(
+            first,
+            trajectory=Trajectory(tA, qA, A.label),
+            end_state=hand_over,
+            ramp_out_s=0.0,
+        ),
+        replace(
+            second,
+            trajectory=Trajectory(tB, qB, B.label),
+            start=hand_over,
+            end_state=replace(end, t_s=end.t_s - saved_s),
+            ramp_in_s=0.0,
+            warnings=second.warnings + warnings,
+        ),
+    )
