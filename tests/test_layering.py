@@ -64,6 +64,8 @@ MODULES = {
     "lang/host.py": "lang",
     "lang/scope.py": "lang",
     "lang/interpreter.py": "lang",
+    "controller/profile.py": "controller",
+    "controller/planner.py": "controller",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
     "cli/params_cmd.py": "cli",
