@@ -92,3 +92,15 @@ def test_quintic_bridge_matches_both_end_states():
     x, v, a = quintic_bridge(x0, v0, a0, x1, v1, a1, D, t)
     np.testing.assert_allclose(np.gradient(x, t, axis=0)[1:-1], v[1:-1], atol=1e-5)
     np.testing.assert_allclose(np.gradient(v, t, axis=0)[1:-1], a[1:-1], atol=1e-4)
+
+
+def test_slerp_toward_a_stack_of_end_rotations_matches_one_at_a_time():
+    from rclang.kinematics.transforms import rotx, rotz, slerp_rotation
+
+    Ra = rotz(0.3) @ rotx(0.2)
+    Rb = np.stack([rotx(0.1 * k) @ rotz(1.0) for k in range(5)])
+    s = np.linspace(0.0, 1.0, 5)
+    batched = slerp_rotation(Ra, Rb, s)
+    one_by_one = np.stack([slerp_rotation(Ra, Rb[k], s[k : k + 1])[0] for k in range(5)])
+    np.testing.assert_allclose(batched, one_by_one, atol=1e-14)
+    np.testing.assert_allclose(batched[-1], Rb[-1][:3, :3], atol=1e-12)

@@ -215,9 +215,13 @@ def angle_between_rad(Ra, Rb) -> np.ndarray:
 
 
 def slerp_rotation(Ra, Rb, s) -> np.ndarray:
-    """Rotations from Ra to Rb at fractions s (shape (N,)): Ra · exp(s · log(Ra^T Rb)), (N, 3, 3)."""
+    """Rotations from Ra to Rb at fractions s (shape (N,)): Ra · exp(s · log(Ra^T Rb)), (N, 3, 3).
+
+    Rb may also be a stack (N, 3, 3) (or (N, 4, 4)): one end rotation per fraction, for a goal that
+    moves while the path is followed.
+    """
     Ra = np.asarray(Ra, dtype=float)[:3, :3]
-    Rb = np.asarray(Rb, dtype=float)[:3, :3]
+    Rb = np.asarray(Rb, dtype=float)[..., :3, :3]
     omega = so3_log(Ra.T @ Rb)
     return Ra @ so3_exp(np.asarray(s, dtype=float)[..., None] * omega)
 
