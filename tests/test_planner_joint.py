@@ -23,7 +23,14 @@ from rclang.kinematics.puma import PUMA560_HOME_RAD
 PUMA = puma560()
 LO, HI = PUMA.joint_limits[:, 0], PUMA.joint_limits[:, 1]
 V, A = DEFAULT_LIMITS.joint_speed_rad_s, DEFAULT_LIMITS.joint_accel_rad_s2
-GOAL = np.radians([30.0, -60.0, 120.0, 40.0, -30.0, 90.0])
+
+
+def _at(*fractions):
+    """Joint values at these fractions of each joint's range."""
+    return LO + np.array(fractions) * (HI - LO)
+
+
+GOAL = _at(0.7, 0.35, 0.6, 0.65, 0.3, 0.6)
 
 
 def _series(plan):
@@ -71,13 +78,13 @@ def test_joints_move_in_step_along_the_straight_joint_line(q0, q1):
 
 
 def test_the_slowest_joint_reaches_its_speed_limit_on_a_long_move():
-    q0 = np.radians([-150.0, -90.0, 90.0, 0.0, 0.0, 0.0])
-    q1 = np.radians([150.0, -90.0, 90.0, 0.0, 0.0, 0.0])
+    q0 = _at(0.05, 0.5, 0.5, 0.5, 0.5, 0.5)
+    q1 = _at(0.95, 0.5, 0.5, 0.5, 0.5, 0.5)
     plan = plan_joint(PUMA, MotionState.at_rest(q0), q1)
     rv, _ = _max_ratios(_series(plan))
     assert rv == pytest.approx(1.0, abs=1e-3)
     assert plan.duration_s == pytest.approx(
-        math.radians(300) / V[0] + 2 * V[0] / A[0], abs=SERVO_DT_S
+        (q1[0] - q0[0]) / V[0] + 2 * V[0] / A[0], abs=SERVO_DT_S
     )
 
 
@@ -91,7 +98,7 @@ def test_joint_speed_cap_slows_every_joint_to_it():
 
 def test_goal_beyond_a_joint_limit_is_refused_with_joint_and_margin():
     goal = GOAL.copy()
-    goal[4] = math.radians(105.0)  # joint 5 stops at 100 deg
+    goal[4] = HI[4] + math.radians(5.0)
     with pytest.raises(JointLimit) as err:
         plan_joint(PUMA, MotionState.at_rest(PUMA560_HOME_RAD), goal)
     assert err.value.joint == 5
@@ -154,7 +161,7 @@ def test_replanning_from_mid_segment_is_continuous_and_reaches_the_new_goal(frac
     traj = first.trajectory
     k = int(fraction * len(traj))
     state = state_at(traj, traj.t_s[k], start=first.start)
-    new_goal = np.radians([-20.0, -100.0, 150.0, -30.0, 40.0, -45.0])
+    new_goal = _at(0.3, 0.6, 0.4, 0.35, 0.7, 0.3)
     again = plan_joint(PUMA, state, new_goal)
     assert np.array_equal(again.trajectory.q[-1], new_goal)
     assert again.trajectory.t_s[0] == pytest.approx(traj.t_s[k] + SERVO_DT_S)
@@ -174,7 +181,7 @@ def test_replanning_to_the_same_goal_reproduces_the_running_motion_closely():
     assert np.array_equal(ran[-1], GOAL)
 
 
-VIA = np.radians([0.0, -45.0, 60.0, 0.0, 30.0, 0.0])
+VIA = _at(0.45, 0.55, 0.45, 0.5, 0.6, 0.5)
 
 
 def _two_segments(t0=0.0):

@@ -19,20 +19,35 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..kinematics import RobotModel, fk
+from ..kinematics import Config, RobotModel, fk, ik_nominal, ik_precise, singularity_margins
 from ..kinematics.puma import PUMA560_JOINT_ACCEL_LIMITS_RAD_S2, PUMA560_JOINT_SPEED_LIMITS_RAD_S
-from .errors import JointLimit
+from ..kinematics.transforms import angle_between_rad, slerp_rotation, trans, validate_pose
+from .errors import ConfigUnavailable, JointLimit, NotConverged, Singular, Unreachable
 from .profile import Profile, quintic_bridge, smooth_profile
 from .protocol import SERVO_DT_S, Trajectory
 
 __all__ = [
+    "DEFAULT_LIMITS",
+    "DEFAULT_PRECISION",
+    "REFUSE_ELBOW_RAD",
+    "REFUSE_SHOULDER_MM",
+    "REFUSE_WRIST_SIN",
+    "WARN_ELBOW_RAD",
+    "WARN_SHOULDER_MM",
+    "WARN_WRIST_SIN",
     "MotionLimits",
     "MotionState",
     "PlanWarning",
     "PlannedMotion",
+    "Precision",
+    "approach",
     "blend",
+    "depart",
     "dwell",
     "plan_joint",
+    "plan_line",
+    "plan_to_pose",
+    "singularity_check",
     "state_at",
 ]
 
@@ -243,7 +258,7 @@ class PlannedMotion:
     end_state: MotionState
     end_q: np.ndarray
     end_pose: np.ndarray
-    config: object
+    config: Config
     config_changed: bool
     warnings: tuple[PlanWarning, ...] = ()
     ramp_in_s: float = 0.0
@@ -339,7 +354,7 @@ def _bridge_into(
     brake_s = float(np.max(2.0 * np.abs(state.qd) / limits.joint_accel_rad_s2))
     w0 = max(5, math.ceil(brake_s / SERVO_DT_S))
     best = None
-    for w in (math.ceil(w0 * f) for f in (1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0)):
+    for w in sorted({math.ceil(w0 * 1.1**k) for k in range(23)}):
         times = np.arange(1, w + 1) * SERVO_DT_S
         if w < K:
             target = (series[w], qd[w], qdd[w])
@@ -451,8 +466,8 @@ def plan_joint(
         end_state=MotionState.at_rest(q_goal, done.trajectory.end_t),
         end_q=q_goal,
         end_pose=fk(model, q_goal),
-        config=None,
-        config_changed=False,
+        config=Config.of(model, q_goal),
+        config_changed=Config.of(model, q_goal) != Config.of(model, start.q),
         warnings=done.warnings,
         ramp_in_s=done.ramp_in_s,
         ramp_out_s=done.ramp_out_s,
@@ -478,7 +493,7 @@ def dwell(
         end_state=MotionState.at_rest(start.q, t[-1]),
         end_q=start.q,
         end_pose=fk(model, start.q),
-        config=None,
+        config=Config.of(model, start.q),
         config_changed=False,
     )
 
@@ -540,7 +555,7 @@ def blend(
     t0 = float(A.t_s[i0 - 1])
     full = cA + cB  # a quintic as long as what it replaces saves no time
     d0 = min(2 * min(h, cA, cB), full)
-    candidates = sorted({min(full, math.ceil(d0 * 1.25**k)) for k in range(12)} | {full})
+    candidates = sorted({min(full, math.ceil(d0 * 1.05**k)) for k in range(60)} | {full})
     best = None
     for d in candidates:
         times = np.arange(1, d) * SERVO_DT_S
@@ -586,4 +601,577 @@ def blend(
             ramp_in_s=0.0,
             warnings=second.warnings + warnings,
         ),
+    )
+
+
+# ----- singularities ---------------------------------------------------------------------------
+
+#: CELL.md (MATH.md section 8): a Cartesian sample this close to a singularity is refused ...
+REFUSE_WRIST_SIN = 0.02
+REFUSE_ELBOW_RAD = math.radians(1.0)
+REFUSE_SHOULDER_MM = 10.0
+#: ... and one this close is accepted with a warning. `rclang check` uses the same numbers.
+WARN_WRIST_SIN = 0.1
+WARN_ELBOW_RAD = math.radians(5.0)
+WARN_SHOULDER_MM = 50.0
+
+_SINGULARITIES = (
+    # which, margin field, refuse, warn, shown as
+    ("wrist", "wrist", REFUSE_WRIST_SIN, WARN_WRIST_SIN, "|sin q5| = {:.3g}"),
+    ("elbow", "elbow_rad", REFUSE_ELBOW_RAD, WARN_ELBOW_RAD, "the elbow {:.3g} rad from straight"),
+    (
+        "shoulder",
+        "shoulder_mm",
+        REFUSE_SHOULDER_MM,
+        WARN_SHOULDER_MM,
+        "the wrist {:.3g} mm from the shoulder axis",
+    ),
+)
+
+
+def singularity_check(
+    model: RobotModel, q, *, t_s=None, fraction=None, goal=None
+) -> tuple[PlanWarning, ...]:
+    """Check joint samples q (M, 6) against CELL.md's singularity thresholds.
+
+    Raises `Singular` (`which`: wrist, elbow or shoulder; `margin` and `threshold` in the margin's
+    unit: |sin q5|, rad, mm; located by `index`, `t_s`, `fraction`) at the first sample inside a
+    refusal threshold; returns one `near_singular` warning per singularity whose warning threshold
+    the samples enter (at the closest sample).
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    M = len(q)
+    t_s = np.full(M, np.nan) if t_s is None else np.asarray(t_s, dtype=float)
+    fraction = np.full(M, np.nan) if fraction is None else np.asarray(fraction, dtype=float)
+    margins = singularity_margins(model, q)
+    first_bad, refusal = M, None
+    warnings = []
+    for which, attr, refuse, warn, shown in _SINGULARITIES:
+        m = np.atleast_1d(np.asarray(getattr(margins, attr), dtype=float))
+        bad = m < refuse
+        if np.any(bad) and int(np.argmax(bad)) < first_bad:
+            first_bad = int(np.argmax(bad))
+            refusal = (which, float(m[first_bad]), refuse, shown)
+        k = int(np.argmin(m))
+        if m[k] < warn:
+            warnings.append(
+                PlanWarning(
+                    "near_singular",
+                    f"the motion passes near the {which} singularity ({shown.format(m[k])})",
+                    which=which,
+                    index=k,
+                    t_s=float(t_s[k]),
+                    fraction=float(fraction[k]),
+                    value=float(m[k]),
+                    threshold=warn,
+                )
+            )
+    if refusal is not None:
+        which, value, refuse, shown = refusal
+        k = first_bad
+        raise Singular(
+            f"the motion passes too close to the {which} singularity ({shown.format(value)}) "
+            f"at {_where(fraction[k])}",
+            which=which,
+            margin=value,
+            threshold=refuse,
+            index=k,
+            t_s=float(t_s[k]),
+            fraction=float(fraction[k]),
+            goal=goal,
+        )
+    return tuple(warnings)
+
+
+def _where(fraction: float) -> str:
+    if fraction == 0.0:
+        return "the start"
+    if fraction == 1.0:
+        return "the goal"
+    return f"{100 * fraction:.0f}% of the motion"
+
+
+# ----- inverse kinematics over samples ----------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class _Solved:
+    """IK over samples: q (M, n) (NaN where none), reason (M,) str, and for precise solutions the
+    iterations (M,), predicted position residual (M,) mm and |q - nominal| (M,) rad."""
+
+    q: np.ndarray
+    reason: np.ndarray
+    iterations: np.ndarray
+    residual_mm: np.ndarray
+    dq_from_nominal_rad: np.ndarray
+
+
+@dataclass(frozen=True)
+class Precision:
+    """How `pmove` solves: `ik_precise`'s tolerances and iteration limit."""
+
+    tol_mm: float = 1e-6
+    tol_rad: float = 1e-9
+    max_iter: int = 10
+
+
+DEFAULT_PRECISION = Precision()
+
+
+def _solve(model, calibrated, poses, config, near, precision: Precision) -> _Solved:
+    M = len(poses)
+    if calibrated is None:
+        r = ik_nominal(model, poses, config=config, near=near)
+        zero = np.zeros(M)
+        return _Solved(
+            np.asarray(r.q), np.asarray(r.reason), zero.astype(int), zero + np.nan, zero + np.nan
+        )
+    r = ik_precise(
+        calibrated,
+        poses,
+        nominal=model,
+        config=config,
+        near=near,
+        tol_mm=precision.tol_mm,
+        tol_rad=precision.tol_rad,
+        max_iter=precision.max_iter,
+    )
+    dq = np.max(np.abs(np.asarray(r.dq_from_nominal)), axis=1)
+    return _Solved(
+        np.asarray(r.q),
+        np.asarray(r.reason),
+        np.asarray(r.iterations),
+        np.asarray(r.position_residual_mm, dtype=float),
+        dq,
+    )
+
+
+def _ik_error(sol: _Solved, k: int, index: int, t_s: float, fraction: float, goal, pose):
+    """The located error for the IK failure at series row k (not a joint limit: checked apart)."""
+    reason = str(sol.reason[k])
+    where = _where(fraction)
+    located = dict(index=index, t_s=t_s, fraction=fraction, goal=goal, pose=pose)
+    if reason in ("too_far", "too_close"):
+        words = "too far" if reason == "too_far" else "too close to the shoulder"
+        return Unreachable(f"out of reach ({words}) at {where}", reason=reason, **located)
+    if reason.endswith("_singular"):
+        which = reason.removesuffix("_singular")
+        return Singular(f"at the {which} singularity at {where}", which=which, **located)
+    return NotConverged(
+        f"the precise inverse kinematics did not converge at {where} "
+        f"(residual {sol.residual_mm[k]:.3g} mm after {int(sol.iterations[k])} iterations)",
+        residual_mm=float(sol.residual_mm[k]),
+        iterations=int(sol.iterations[k]),
+        **located,
+    )
+
+
+def _unwrapped(model: RobotModel, q: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Revolute joints of samples q (M, n) shifted by multiples of 2π to run continuously from
+    the reference joints ref (n,) (the arm's own joints at the start of the path)."""
+    rev = model.revolute
+    first = ref + np.mod(q[0] - ref + np.pi, 2.0 * np.pi) - np.pi
+    steps = np.mod(np.diff(q, axis=0) + np.pi, 2.0 * np.pi) - np.pi
+    cont = np.vstack([first, first + np.cumsum(steps, axis=0)])
+    out = q.copy()
+    out[:, rev] = cont[:, rev]
+    return out
+
+
+#: A step between neighbouring samples this large (rad) is a change of solution branch, not motion.
+_BRANCH_JUMP_RAD = 0.5
+#: The arm's joints and the solution at the start pose must agree this well (rad).
+_START_MATCH_RAD = 1e-4
+
+
+def _coerce_config(config) -> Config | None:
+    """None or "auto": the arm's present configuration; else a Config or its string form."""
+    if config is None or (isinstance(config, str) and config.strip() == "auto"):
+        return None
+    return config if isinstance(config, Config) else Config.parse(config)
+
+
+def _goal_function(goal):
+    """A goal as a function of absolute times (M,) -> poses (M, 4, 4), and whether it moves."""
+    if callable(goal):
+
+        def at(t_s):
+            t = np.atleast_1d(np.asarray(t_s, dtype=float))
+            T = np.asarray(goal(t), dtype=float)
+            if T.shape == (4, 4):
+                T = np.broadcast_to(T, (len(t), 4, 4))
+            if T.shape != (len(t), 4, 4):
+                raise ValueError(f"a moving goal must give ({len(t)}, 4, 4) poses, got {T.shape}")
+            return validate_pose(T, name="moving goal")
+
+        return at, True
+    T = validate_pose(goal, name="goal")
+    if T.ndim != 2:
+        raise ValueError(f"a goal must be one pose (4, 4) or a function of time, got {T.shape}")
+    return (lambda t_s: np.broadcast_to(T, (len(np.atleast_1d(t_s)), 4, 4))), False
+
+
+def _line_profile(T0: np.ndarray, G: np.ndarray, limits: MotionLimits) -> Profile:
+    """The normalised profile s(t) in [0, 1] of the line from T0 to G: the slower of the linear
+    and the angular limits governs."""
+    length_mm = float(np.linalg.norm(G[:3, 3] - T0[:3, 3]))
+    angle_rad = float(angle_between_rad(T0, G))
+    speed, accel = [], []
+    if length_mm > 0.0:
+        speed.append(limits.linear_speed_mm_s / length_mm)
+        accel.append(limits.linear_accel_mm_s2 / length_mm)
+    if angle_rad > 0.0:
+        speed.append(limits.angular_speed_rad_s / angle_rad)
+        accel.append(limits.angular_accel_rad_s2 / angle_rad)
+    if not speed:
+        return smooth_profile(0.0, 1.0, 1.0)
+    return smooth_profile(1.0, min(speed), min(accel))
+
+
+def _settled_profile(profile_to, goal_at, t0: float) -> Profile:
+    """The profile toward a goal that may move: its duration depends on where the goal is at the
+    end, so iterate end time -> goal -> duration until it settles (the goal is slower than the
+    arm, so a few rounds do)."""
+    profile = profile_to(goal_at(t0)[0])
+    for _ in range(8):
+        nxt = profile_to(goal_at(t0 + profile.duration_s)[0])
+        settled = abs(nxt.duration_s - profile.duration_s) < SERVO_DT_S / 2
+        profile = nxt
+        if settled:
+            break
+    return profile
+
+
+def _dynamics_ratio(q: np.ndarray, limits: MotionLimits) -> float:
+    """The time stretch that brings sampled motion q (M, n) within the joint limits (velocity
+    scales with 1/c, acceleration with 1/c²); <= 1 when it is within them."""
+    v = np.diff(q, axis=0) / SERVO_DT_S
+    a = np.diff(q, 2, axis=0) / SERVO_DT_S**2
+    rv = np.max(np.abs(v) / limits.joint_speed_rad_s, initial=0.0)
+    ra = np.max(np.abs(a) / limits.joint_accel_rad_s2, initial=0.0)
+    return float(max(rv, math.sqrt(ra)))
+
+
+def _inspect(model, start, q, sol, tt, fr, goal_end, poses, *, singular: bool):
+    """Check solved series rows 0 … K (row 0 the start state) and locate the earliest failure.
+
+    Returns (q unwrapped, the earliest error or None, warnings). Errors carry `index` = row - 1.
+    """
+    rows = len(q)
+    found = []
+    failed = ~np.isin(sol.reason, ("ok", "joint_limit"))
+    good = int(np.argmax(failed)) if np.any(failed) else rows
+    if good < rows:
+        pose = None if poses is None else np.array(poses[good])
+        loc = dict(index=good, t_s=float(tt[good]), fraction=float(fr[good]), goal=goal_end)
+        found.append(_ik_error(sol, good, **loc, pose=pose))
+    q = q.copy()
+    warnings: tuple[PlanWarning, ...] = ()
+    if good > 0:
+        q[:good] = _unwrapped(model, q[:good], start.q)
+        if np.max(np.abs(q[0] - start.q)) > _START_MATCH_RAD:
+            found.append(
+                ConfigUnavailable(
+                    "the arm's joints are not the solution of its own pose in this configuration",
+                    index=0,
+                    t_s=float(tt[0]),
+                    fraction=0.0,
+                    goal=goal_end,
+                )
+            )
+        q[0] = start.q
+        jumps = np.max(np.abs(np.diff(q[:good], axis=0)), axis=1, initial=0.0)
+        if np.any(jumps > _BRANCH_JUMP_RAD):
+            k = int(np.argmax(jumps > _BRANCH_JUMP_RAD)) + 1
+            found.append(
+                ConfigUnavailable(
+                    f"the path would need a change of arm configuration at {_where(fr[k])}",
+                    index=k,
+                    t_s=float(tt[k]),
+                    fraction=float(fr[k]),
+                    goal=goal_end,
+                )
+            )
+        limit = _joint_limit_error(model, q[:good], tt[:good], fr[:good], goal_end)
+        if limit is not None:
+            found.append(limit)
+        if singular:
+            try:
+                warnings = singularity_check(
+                    model, q[:good], t_s=tt[:good], fraction=fr[:good], goal=goal_end
+                )
+            except Singular as e:
+                found.append(e)
+    if not found:
+        return q, None, warnings
+    error = min(found, key=lambda e: e.details["index"])
+    error.details["index"] -= 1
+    return q, error, warnings
+
+
+@dataclass(frozen=True, eq=False)
+class _Pass:
+    """One sampling of a segment from rest that passed every check."""
+
+    profile: Profile
+    s: np.ndarray  # (K,) path fractions of the samples
+    q: np.ndarray  # (K + 1, n): row 0 the start
+    sol: _Solved  # over rows 0 … K
+    goal_end: np.ndarray
+    warnings: tuple[PlanWarning, ...]
+
+
+def _checked_pass(model, start, profile, goal_at, solve_rows, limits, *, singular) -> _Pass:
+    """Sample the profile, solve and check every row; slow the whole segment down uniformly
+    (and solve again) until no joint exceeds its speed or acceleration limit."""
+    stretch = 1.0
+    for attempt in range(4):
+        profile, t_local = _sample_times(profile)
+        t_abs = start.t_s + t_local
+        s, _, _ = profile.evaluate(t_local)
+        s[-1] = 1.0
+        G = goal_at(t_abs)
+        q, sol, poses = solve_rows(t_abs, s, G)
+        tt = np.concatenate([[start.t_s], t_abs])
+        fr = np.concatenate([[0.0], s])
+        q, error, warnings = _inspect(
+            model, start, q, sol, tt, fr, np.array(G[-1]), poses, singular=singular
+        )
+        if error is not None:
+            raise error
+        c = _dynamics_ratio(q, limits)
+        if c <= 1.0 + _LIMIT_TOL or attempt == 3:
+            break
+        stretch *= c * 1.02
+        profile = profile.scaled_to(profile.duration_s * c * 1.02)
+    if stretch > 1.0:
+        warnings += (
+            PlanWarning(
+                "slowed",
+                f"slowed to {100 / stretch:.0f}% of the requested speed so that no joint exceeds "
+                "its speed or acceleration limit",
+                value=stretch,
+            ),
+        )
+    if c > 1.0 + _LIMIT_TOL:
+        warnings += (
+            PlanWarning(
+                "limit_exceeded",
+                f"a joint exceeds its speed or acceleration limit by {100 * (c - 1):.0f}%",
+                value=c,
+            ),
+        )
+    return _Pass(profile, s, q, sol, np.array(G[-1]), warnings)
+
+
+def _precise_stats(sol: _Solved, calibrated) -> dict:
+    if calibrated is None:
+        return {}
+    return dict(
+        iterations_max=int(np.max(sol.iterations)),
+        residual_mm_max=float(np.max(sol.residual_mm)),
+        dq_from_nominal_max_rad=float(np.max(sol.dq_from_nominal_rad)),
+    )
+
+
+def _result(model, calibrated, start, p: _Pass, done: _Sampled, kind, moving_goal, config, changed):
+    end_q = done.trajectory.q[-1]
+    end_state = (
+        state_at(done.trajectory, done.trajectory.end_t, start=start)
+        if moving_goal
+        else MotionState.at_rest(end_q, done.trajectory.end_t)
+    )
+    return PlannedMotion(
+        trajectory=done.trajectory,
+        kind=kind,
+        ik="nominal" if calibrated is None else "precise",
+        start=start,
+        end_state=end_state,
+        end_q=end_q,
+        end_pose=fk(calibrated or model, end_q),
+        config=config,
+        config_changed=changed,
+        warnings=done.warnings,
+        ramp_in_s=done.ramp_in_s,
+        ramp_out_s=done.ramp_out_s,
+        **_precise_stats(p.sol, calibrated),
+    )
+
+
+# ----- Cartesian straight lines and joint motions to poses ---------------------------------------
+
+
+def plan_line(
+    model: RobotModel,
+    start: MotionState,
+    goal,
+    *,
+    config=None,
+    calibrated: RobotModel | None = None,
+    limits: MotionLimits = DEFAULT_LIMITS,
+    precision: Precision = DEFAULT_PRECISION,
+    label: str = "move",
+) -> PlannedMotion:
+    """A Cartesian straight line of the tool point from where the arm is to `goal`.
+
+    `goal`: a world pose (4, 4), or a function of absolute sample times (M,) -> (M, 4, 4) (a
+    moving goal, e.g. a conveyor: the line's end tracks it and the segment ends moving with it).
+    The position runs linearly and the orientation by slerp, on one smooth profile in path length
+    whose speed is the slower of `limits.linear_speed_mm_s` and `limits.angular_speed_rad_s`;
+    inverse kinematics at every sample in one batch: nominal, or with `calibrated` (the calibrated
+    `RobotModel`, e.g. `CalibratedModel.model`) precise, `model` giving the closed form. The line
+    keeps the arm's configuration: `config` (a Config, its string form, or None / "auto" for the
+    present one) must be the one the arm is in. If a joint would exceed its speed or acceleration
+    limit the whole line is slowed (`slowed` warning).
+
+    Raises, located at the first failing sample: Unreachable (`reason` too_far or too_close),
+    JointLimit, Singular (CELL.md's thresholds; near-singular samples only warn),
+    ConfigUnavailable (another configuration asked, or a branch change on the way), NotConverged
+    (precise, with `residual_mm`).
+    """
+    limits = limits.for_model(model)
+    ik_model = calibrated if calibrated is not None else model
+    goal_at, moving = _goal_function(goal)
+    T0 = fk(ik_model, start.q)
+    present = Config.of(model, start.q)
+    wanted = _coerce_config(config) or present
+    if wanted != present:
+        raise ConfigUnavailable(
+            f"a straight line keeps the arm's configuration: the arm is {present}, not {wanted} "
+            "(use a joint motion to change it)",
+            index=-1,
+            t_s=start.t_s,
+            fraction=0.0,
+            goal=np.array(goal_at(start.t_s)[0]),
+            config=str(wanted),
+            present=str(present),
+        )
+    p0, R0 = T0[:3, 3], T0[:3, :3]
+
+    def solve_rows(t_abs, s, G):
+        poses = np.empty((len(s) + 1, 4, 4))
+        poses[0] = T0
+        poses[1:, :3, :3] = slerp_rotation(R0, G, s)
+        poses[1:, :3, 3] = p0 + s[:, None] * (G[:, :3, 3] - p0)
+        poses[1:, 3] = (0.0, 0.0, 0.0, 1.0)
+        sol = _solve(model, calibrated, poses, wanted, start.q, precision)
+        return sol.q, sol, poses
+
+    profile = _settled_profile(lambda G: _line_profile(T0, G, limits), goal_at, start.t_s)
+    p = _checked_pass(model, start, profile, goal_at, solve_rows, limits, singular=True)
+    done = _finish(
+        model, start, p.q[1:], p.s, p.profile.accel_time_s, limits, label, p.goal_end, p.warnings
+    )
+    return _result(model, calibrated, start, p, done, "cartesian", moving, wanted, False)
+
+
+def plan_to_pose(
+    model: RobotModel,
+    start: MotionState,
+    goal,
+    *,
+    config=None,
+    calibrated: RobotModel | None = None,
+    limits: MotionLimits = DEFAULT_LIMITS,
+    precision: Precision = DEFAULT_PRECISION,
+    label: str = "move",
+) -> PlannedMotion:
+    """A joint-interpolated motion to a pose goal (the language's `move` in joint mode): inverse
+    kinematics of the goal (nominal, or precise with `calibrated`) in `config` (None or "auto":
+    the solution nearest the arm's joints), then the synchronised smooth joint motion of
+    `plan_joint`. A moving goal (a function of time, as for `plan_line`) is solved at every sample
+    and the joints interpolate toward its moving solution.
+
+    Raises Unreachable, JointLimit, NotConverged, Singular (only where the inverse kinematics
+    itself fails: a joint motion may pass near singularities), located at the goal or the sample.
+    """
+    limits = limits.for_model(model)
+    goal_at, moving = _goal_function(goal)
+    wanted = _coerce_config(config)
+
+    def solve_goal(G):
+        return _solve(model, calibrated, G, wanted, start.q, precision)
+
+    if not moving:
+        G = goal_at(start.t_s)
+        sol = solve_goal(G)
+        if str(sol.reason[0]) not in ("ok", "joint_limit"):
+            raise _ik_error(sol, 0, index=-1, t_s=np.nan, fraction=1.0, goal=G[0], pose=G[0])
+        q_goal = sol.q[0]  # already the solution nearest the arm's joints, placed in limits
+        _check_joint_limits(model, q_goal[None], None, None, np.array(G[0]))
+        plan = plan_joint(model, start, q_goal, limits=limits, label=label)
+        cfg = Config.of(model, q_goal)
+        return replace(
+            plan,
+            ik="nominal" if calibrated is None else "precise",
+            end_pose=fk(calibrated if calibrated is not None else model, q_goal),
+            config=cfg,
+            config_changed=cfg != Config.of(model, start.q),
+            **_precise_stats(sol, calibrated),
+        )
+
+    def solve_rows(t_abs, s, G):
+        sol_g = solve_goal(G)
+        # The goal's solution must run continuously in time from its first sample.
+        q_g = _unwrapped(model, sol_g.q, sol_g.q[0])
+        q = np.vstack([start.q, start.q + s[:, None] * (q_g - start.q)])
+        zero = np.zeros(1)
+        sol = _Solved(
+            q,
+            np.concatenate([["ok"], sol_g.reason]),
+            np.concatenate([zero.astype(int), sol_g.iterations]),
+            np.concatenate([zero, sol_g.residual_mm]),
+            np.concatenate([zero, sol_g.dq_from_nominal_rad]),
+        )
+        return q, sol, np.concatenate([fk(model, start.q)[None], G])
+
+    def profile_to(G):
+        q_g = solve_goal(G[None]).q[0]
+        if not np.all(np.isfinite(q_g)):
+            return _joint_profile(np.zeros_like(start.q), limits)
+        return _joint_profile(q_g - start.q, limits)
+
+    profile = _settled_profile(profile_to, goal_at, start.t_s)
+    p = _checked_pass(model, start, profile, goal_at, solve_rows, limits, singular=False)
+    done = _finish(
+        model, start, p.q[1:], p.s, p.profile.accel_time_s, limits, label, p.goal_end, p.warnings
+    )
+    cfg = Config.of(model, done.trajectory.q[-1])
+    return _result(
+        model, calibrated, start, p, done, "joint", True, cfg, cfg != Config.of(model, start.q)
+    )
+
+
+# ----- the language's helpers ------------------------------------------------------------------
+
+
+def approach(goal, distance_mm: float):
+    """The `approach` offset: `distance_mm` back from the goal along its tool z,
+    goal · Trans(0, 0, -distance). A moving goal gives a moving offset goal."""
+    offset = trans(0.0, 0.0, -float(distance_mm))
+    if callable(goal):
+        return lambda t_s: np.asarray(goal(t_s), dtype=float) @ offset
+    return validate_pose(goal, name="goal") @ offset
+
+
+def depart(
+    model: RobotModel,
+    start: MotionState,
+    distance_mm: float,
+    *,
+    calibrated: RobotModel | None = None,
+    limits: MotionLimits = DEFAULT_LIMITS,
+    precision: Precision = DEFAULT_PRECISION,
+    label: str = "depart",
+) -> PlannedMotion:
+    """`depart 50 mm`: a straight line back along the tool's present z by distance_mm."""
+    T = fk(calibrated if calibrated is not None else model, start.q)
+    return plan_line(
+        model,
+        start,
+        approach(T, distance_mm),
+        calibrated=calibrated,
+        limits=limits,
+        precision=precision,
+        label=label,
     )
