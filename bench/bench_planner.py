@@ -20,6 +20,7 @@ from rclang.controller.planner import (
     state_at,
 )
 from rclang.kinematics import fk, puma560
+from rclang.kinematics.puma import PUMA560_HOME_RAD
 from rclang.kinematics.transforms import rotz, trans
 
 
@@ -44,7 +45,7 @@ def main() -> None:
     rng = np.random.default_rng(0)
     sigma = np.where(model.parameter_is_angle(), math.radians(0.1), 0.5)
     calibrated = model.perturb(rng.normal(0.0, sigma))
-    q0 = np.radians([-30.0, -40.0, 190.0, 10.0, 40.0, 20.0])
+    q0 = PUMA560_HOME_RAD + np.radians([-20.0, 15.0, -20.0, 10.0, 15.0, 10.0])
     start = MotionState.at_rest(q0)
     T0 = fk(model, q0)
     # 500 mm in a straight line, turning the tool by 20 degrees on the way.
@@ -61,7 +62,9 @@ def main() -> None:
             model, start, lambda t: trans(0.0, 80.0 * np.asarray(t), 0.0) @ goal
         ),
         "move in joint mode to a pose (one IK)": lambda: plan_to_pose(model, start, goal),
-        "movej": lambda: plan_joint(model, start, np.radians([40, -60, 150, -30, 60, 90])),
+        "movej": lambda: plan_joint(
+            model, start, PUMA560_HOME_RAD + np.radians([60, 20, 40, -30, 50, 90])
+        ),
     }
     for name, fn in cases.items():
         plan = fn()
@@ -80,7 +83,7 @@ def main() -> None:
             len(again.trajectory),
         )
     )
-    second = plan_line(model, first.end_state, trans(0.0, -200.0, 0.0) @ goal)
+    second = plan_line(model, first.end_state, trans(150.0, 0.0, 0.0) @ T0)
     print(
         _row(
             "blend of two lines, 200 ms transition",
