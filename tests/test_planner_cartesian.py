@@ -177,6 +177,8 @@ def test_line_near_the_wrist_singularity_is_planned_with_a_warning():
     (w,) = [w for w in plan.warnings if w.kind == "near_singular"]
     assert w.which == "wrist" and w.value == pytest.approx(math.sin(math.radians(4.0)), abs=1e-6)
     assert w.threshold == WARN_WRIST_SIN and w.fraction == pytest.approx(1.0)
+    assert w.index == len(plan.trajectory) - 1 and w.t_s == plan.end_t
+    assert "wrist" in w.message and "the goal" in w.message
 
 
 @pytest.mark.parametrize(("offset_deg", "refused"), [(0.5, True), (3.0, False)])

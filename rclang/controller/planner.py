@@ -308,12 +308,11 @@ def _joint_limit_error(model: RobotModel, q: np.ndarray, t_s, fraction, goal) ->
     revolute = bool(model.revolute[j])
     by = f"{math.degrees(-worst):.3g} deg" if revolute else f"{-worst:.3g} mm"
     if t_s is None:
-        where, index, t, frac = "at the goal", -1, float("nan"), 1.0
+        index, t, frac = -1, float("nan"), 1.0
     else:
         index, t, frac = k, float(t_s[k]), float(fraction[k])
-        where = f"at {100 * frac:.0f}% of the motion"
     return JointLimit(
-        f"joint {j + 1} would pass its {side} limit by {by} {where}",
+        f"joint {j + 1} would pass its {side} limit by {by} at {_where(frac, index)}",
         joint=j + 1,
         **{"margin_rad" if revolute else "margin_mm": worst},
         side=side,
@@ -577,7 +576,7 @@ def blend(
             ),
         )
     # The quintic cuts the corner in joint space, so it may leave the box the segments kept.
-    _check_joint_limits(model, x, t0 + times, np.ones(len(x)), second.end_q)
+    _check_joint_limits(model, x, t0 + times, np.zeros(len(x)), second.end_q)
     saved_s = (full - d) * SERVO_DT_S
     half = d // 2
     hand_over = MotionState(t0 + half * SERVO_DT_S, x[half - 1], v[half - 1], a[half - 1])
@@ -616,15 +615,21 @@ WARN_ELBOW_RAD = math.radians(5.0)
 WARN_SHOULDER_MM = 50.0
 
 _SINGULARITIES = (
-    # which, margin field, refuse, warn, shown as
-    ("wrist", "wrist", REFUSE_WRIST_SIN, WARN_WRIST_SIN, "|sin q5| = {:.3g}"),
-    ("elbow", "elbow_rad", REFUSE_ELBOW_RAD, WARN_ELBOW_RAD, "the elbow {:.3g} rad from straight"),
+    # which, margin field, refuse, warn, how the margin reads
+    ("wrist", "wrist", REFUSE_WRIST_SIN, WARN_WRIST_SIN, lambda m: f"|sin q5| = {m:.2g}"),
+    (
+        "elbow",
+        "elbow_rad",
+        REFUSE_ELBOW_RAD,
+        WARN_ELBOW_RAD,
+        lambda m: f"the elbow {math.degrees(m):.2g} deg from stretched or folded",
+    ),
     (
         "shoulder",
         "shoulder_mm",
         REFUSE_SHOULDER_MM,
         WARN_SHOULDER_MM,
-        "the wrist {:.3g} mm from the shoulder axis",
+        lambda m: f"the wrist centre {m:.3g} mm from joint 1's axis",
     ),
 )
 
@@ -657,7 +662,8 @@ def singularity_check(
             warnings.append(
                 PlanWarning(
                     "near_singular",
-                    f"the motion passes near the {which} singularity ({shown.format(m[k])})",
+                    f"the motion passes near the {which} singularity ({shown(m[k])}) "
+                    f"at {_where(fraction[k], k)}",
                     which=which,
                     index=k,
                     t_s=float(t_s[k]),
@@ -670,8 +676,8 @@ def singularity_check(
         which, value, refuse, shown = refusal
         k = first_bad
         raise Singular(
-            f"the motion passes too close to the {which} singularity ({shown.format(value)}) "
-            f"at {_where(fraction[k])}",
+            f"the motion passes too close to the {which} singularity ({shown(value)}) "
+            f"at {_where(fraction[k], k)}",
             which=which,
             margin=value,
             threshold=refuse,
@@ -683,7 +689,10 @@ def singularity_check(
     return tuple(warnings)
 
 
-def _where(fraction: float) -> str:
+def _where(fraction: float, index: int = -1) -> str:
+    """Where along a segment, in words: the start, the goal, a percentage or a sample."""
+    if math.isnan(fraction):
+        return f"sample {index}"
     if fraction == 0.0:
         return "the start"
     if fraction == 1.0:
@@ -902,6 +911,7 @@ def _inspect(model, start, q, sol, tt, fr, goal_end, poses, *, singular: bool):
                 )
             except Singular as e:
                 found.append(e)
+    warnings = tuple(replace(w, index=w.index - 1) for w in warnings)
     if not found:
         return q, None, warnings
     error = min(found, key=lambda e: e.details["index"])
