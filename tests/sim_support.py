@@ -1,20 +1,18 @@
-"""Helpers for the simulator's tests: straight joint interpolation and a small Newton IK.
-
-Neither is a planner or a solver of the library: they only make inputs for the simulator.
-"""
+"""Helpers for the simulator's tests: straight joint interpolation (not a planner: it only makes
+inputs for the simulator) and inverse kinematics on the nominal and the true model."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from rclang.controller import SERVO_DT_S, Trajectory
-from rclang.kinematics import fk_and_jacobian
-from rclang.kinematics.transforms import so3_log, trans
-from rclang.sim import mark_world
+from rclang.kinematics import ik_nominal, ik_precise, puma560
+from rclang.kinematics.transforms import trans
+from rclang.sim import mark_world, true_model
 from rclang.sim.plate import MARK_DEPTH_MM
 
-#: Joints with the peg pointing down over the plate's centre (elbow above): the Newton start.
-NEAR_PLATE_RAD = np.radians([-17.35, -20.66, 193.62, 0.0, 7.04, 162.65])
+NOMINAL = puma560()
+TRUE = true_model()
 
 
 def joint_line(q_from, q_to, t0_s: float, duration_s: float, label: str = "") -> Trajectory:
@@ -30,15 +28,18 @@ def move_time_s(q_from, q_to, speed_rad_s: float = np.radians(40.0)) -> float:
     return max(float(np.max(np.abs(np.asarray(q_to) - np.asarray(q_from)))) / speed_rad_s, 0.02)
 
 
-def newton_ik(model, target, q0=NEAR_PLATE_RAD, iterations: int = 40) -> np.ndarray:
-    """Joints placing `model`'s tool at the pose `target`, by (step-limited) Newton steps from q0."""
-    q = np.array(q0, dtype=float)
-    for _ in range(iterations):
-        T, J = fk_and_jacobian(model, q, frame="world")
-        err = np.concatenate([target[:3, 3] - T[:3, 3], so3_log(target[:3, :3] @ T[:3, :3].T)])
-        step = np.linalg.lstsq(J, err, rcond=None)[0]
-        q += step * min(1.0, 0.2 / max(np.abs(step).max(), 1e-12))
-    return q
+def nominal_ik(target) -> np.ndarray:
+    """The nominal model's joints for a pose, default configuration (what `move` would use)."""
+    result = ik_nominal(NOMINAL, target)
+    assert result.ok, result.reason
+    return result.q
+
+
+def true_ik(target) -> np.ndarray:
+    """The TRUE model's joints for a pose (test-only knowledge of the truth), default configuration."""
+    result = ik_precise(TRUE, target, nominal=NOMINAL)
+    assert result.ok, result.reason
+    return result.q
 
 
 def above_mark(i: int, j: int, height_mm: float) -> np.ndarray:

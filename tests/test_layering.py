@@ -68,6 +68,7 @@ MODULES = {
     "controller/planner.py": "controller",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
+    "cli/demo.py": "cli",
     "cli/params_cmd.py": "cli",
     "cli/robot_args.py": "cli",
 }

@@ -2,7 +2,15 @@
 
 import numpy as np
 import pytest
-from sim_support import above_mark, go_to, joint_line, move_time_s, newton_ik
+from sim_support import (
+    TRUE,
+    above_mark,
+    go_to,
+    joint_line,
+    move_time_s,
+    nominal_ik,
+    true_ik,
+)
 
 from rclang.controller import (
     Collision,
@@ -12,27 +20,26 @@ from rclang.controller import (
     Trajectory,
     capabilities,
 )
-from rclang.kinematics import fk, puma560
-from rclang.kinematics.transforms import roty, trans
-from rclang.sim import SimulatedCell, mark_world, true_model
+from rclang.kinematics import fk
+from rclang.kinematics.puma import PUMA560_HOME_RAD
+from rclang.kinematics.transforms import rotx, trans
+from rclang.sim import SimulatedCell, mark_world
 from rclang.sim.plate import mark_apex_world, plate_contact
 
-NOMINAL = puma560()
-TRUE = true_model()
 #: Twenty marks away from the wrist singularity that a vertical peg meets over rows 1 and 2 and
 #: from joint 3's limit, which row 0 approaches.
 VALIDATION_MARKS = [(i, j) for i in (3, 4, 5, 6) for j in (0, 1, 2, 4, 6)]
 FORCE_DOWN = GuardCondition("force_z", "<", -5.0)
 
 
-def _hover(cell, model, pose):
-    q = newton_ik(model, pose)
+def _hover(cell, ik, pose):
+    q = ik(pose)
     go_to(cell, q)
     return q
 
 
-def _descend(cell, model, q_from, pose_below, guard=(FORCE_DOWN,)):
-    q_to = newton_ik(model, pose_below, q_from)
+def _descend(cell, ik, q_from, pose_below, guard=(FORCE_DOWN,)):
+    q_to = ik(pose_below)
     traj = joint_line(q_from, q_to, cell.now(), move_time_s(q_from, q_to, np.radians(5)), "descend")
     return cell.execute(traj, guard) if guard else cell.execute(traj)
 
@@ -42,7 +49,7 @@ def test_the_cell_is_a_controller_with_guards_and_an_instrument():
     assert isinstance(cell, Controller)
     assert capabilities(cell) == {"guard", "instrument"}
     assert cell.now() == 0.0
-    np.testing.assert_allclose(cell.joints(), np.radians([0, -90, 90, 0, 45, 0]))
+    np.testing.assert_array_equal(cell.joints(), PUMA560_HOME_RAD)
 
 
 def test_nominal_moves_to_the_validation_points_miss_by_millimetres():
@@ -50,9 +57,9 @@ def test_nominal_moves_to_the_validation_points_miss_by_millimetres():
     errors = []
     for i, j in VALIDATION_MARKS:
         target = above_mark(i, j, 10.0)
-        q_clear = newton_ik(NOMINAL, above_mark(i, j, 100.0))
+        q_clear = nominal_ik(above_mark(i, j, 100.0))
         go_to(cell, q_clear)
-        ex = go_to(cell, newton_ik(NOMINAL, target, q_clear))
+        ex = go_to(cell, nominal_ik(target))
         assert ex.complete and not ex.contact
         errors.append(np.linalg.norm(cell.measure_tip() - target[:3, 3]))
     errors = np.array(errors)
@@ -64,19 +71,19 @@ def test_ik_on_the_true_model_hits_the_validation_points_exactly():
     cell = SimulatedCell(instrument_noise_mm=0.0)
     for i, j in VALIDATION_MARKS[::5]:
         target = above_mark(i, j, 10.0)
-        q_clear = newton_ik(TRUE, above_mark(i, j, 100.0))
+        q_clear = true_ik(above_mark(i, j, 100.0))
         go_to(cell, q_clear)
-        go_to(cell, newton_ik(TRUE, target, q_clear))
+        go_to(cell, true_ik(target))
         assert np.linalg.norm(cell.measure_tip() - target[:3, 3]) < 1e-6
 
 
 def _seat_from_miss(cell, mark, miss_xy_mm, tilt_rad=0.0):
     apex = mark_world(*mark)
     offset = trans(miss_xy_mm[0], miss_xy_mm[1], 0.0)
-    hover = offset @ above_mark(*mark, 20.0) @ roty(tilt_rad)
-    below = offset @ above_mark(*mark, -20.0) @ roty(tilt_rad)
-    q = _hover(cell, TRUE, hover)
-    ex = _descend(cell, TRUE, q, below)
+    hover = offset @ above_mark(*mark, 20.0) @ rotx(tilt_rad)
+    below = offset @ above_mark(*mark, -20.0) @ rotx(tilt_rad)
+    q = _hover(cell, true_ik, hover)
+    ex = _descend(cell, true_ik, q, below)
     return ex, apex[:3, 3]
 
 
@@ -97,8 +104,8 @@ def test_seating_from_a_6_mm_miss_converges_to_the_apex():
 def test_seated_tips_scatter_about_the_apex_with_the_measurement_noise():
     cell = SimulatedCell(seed=4, instrument_noise_mm=0.0)
     apex = mark_apex_world(4, 4)
-    q_hover = newton_ik(TRUE, above_mark(4, 4, 5.0))
-    q_below = newton_ik(TRUE, above_mark(4, 4, -14.0), q_hover)
+    q_hover = true_ik(above_mark(4, 4, 5.0))
+    q_below = true_ik(above_mark(4, 4, -14.0))
     go_to(cell, q_hover)
     offsets = []
     for _ in range(40):
@@ -125,7 +132,7 @@ def test_seat_offsets_are_reproducible_from_the_seed():
 
 def test_a_peg_tilted_beyond_the_cone_does_not_seat():
     cell = SimulatedCell(instrument_noise_mm=0.0)
-    ex, apex = _seat_from_miss(cell, (5, 3), (4.0, 0.0), tilt_rad=np.radians(50.0))
+    ex, apex = _seat_from_miss(cell, (5, 3), (0.0, 4.0), tilt_rad=np.radians(50.0))
     assert ex.triggered is not None and ex.contact
     assert ex.seated is False and "tilted" in ex.note
     assert np.linalg.norm(cell.measure_tip() - apex) > 3.0
@@ -134,8 +141,8 @@ def test_a_peg_tilted_beyond_the_cone_does_not_seat():
 def test_a_force_stop_on_the_surface_is_not_a_seating():
     cell = SimulatedCell()
     between = trans(37.5, 37.5, 0.0)
-    q = _hover(cell, TRUE, between @ above_mark(4, 2, 10.0))
-    ex = _descend(cell, TRUE, q, between @ above_mark(4, 2, -5.0))
+    q = _hover(cell, true_ik, between @ above_mark(4, 2, 10.0))
+    ex = _descend(cell, true_ik, q, between @ above_mark(4, 2, -5.0))
     assert ex.triggered == FORCE_DOWN and ex.seated is False and "outside a mark" in ex.note
     assert ex.wrench[-1, 2] < -5.0  # pressing the peg down reads negative z in tool axes
 
@@ -143,9 +150,9 @@ def test_a_force_stop_on_the_surface_is_not_a_seating():
 def test_an_unguarded_move_into_the_plate_is_a_protective_stop_at_first_contact():
     cell = SimulatedCell()
     between = trans(37.5, 37.5, 0.0)
-    q = _hover(cell, TRUE, between @ above_mark(4, 2, 10.0))
+    q = _hover(cell, true_ik, between @ above_mark(4, 2, 10.0))
     with pytest.raises(Collision) as caught:
-        _descend(cell, TRUE, q, between @ above_mark(4, 2, -5.0), guard=None)
+        _descend(cell, true_ik, q, between @ above_mark(4, 2, -5.0), guard=None)
     err = caught.value
     ex = err.details["execution"]
     assert err.kind == "Collision" and not ex.complete and ex.contact
@@ -160,8 +167,8 @@ def test_an_unguarded_move_into_the_plate_is_a_protective_stop_at_first_contact(
 
 def test_guarded_stops_by_travel_and_by_time_report_their_condition():
     cell = SimulatedCell()
-    q_hover = _hover(cell, NOMINAL, above_mark(3, 3, 40.0))
-    q_low = newton_ik(NOMINAL, above_mark(3, 3, 20.0), q_hover)
+    q_hover = _hover(cell, nominal_ik, above_mark(3, 3, 40.0))
+    q_low = nominal_ik(above_mark(3, 3, 20.0))
     start = fk(TRUE, cell.joints())[:3, 3]
     travel = GuardCondition("travel_mm", ">", 10.0)
     ex = cell.execute(joint_line(q_hover, q_low, cell.now(), 2.0), [FORCE_DOWN, travel])
@@ -184,7 +191,7 @@ def test_a_guarded_motion_that_meets_none_of_its_conditions_completes():
 
 def _two_cells_and_a_motion():
     cells = SimulatedCell(seed=3), SimulatedCell(seed=3)
-    q_goal = newton_ik(NOMINAL, above_mark(5, 5, 15.0))
+    q_goal = nominal_ik(above_mark(5, 5, 15.0))
     traj = joint_line(cells[0].joints(), q_goal, 0.0, move_time_s(cells[0].joints(), q_goal))
     return cells, traj
 
