@@ -1,0 +1,58 @@
+"""The wheel carries the grammar, and the installed loader finds it there."""
+
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    pytest.importorskip("hatchling")
+    out = tmp_path_factory.mktemp("wheel")
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(out),
+            str(ROOT),
+        ],
+        check=True,
+        capture_output=True,
+    )
+    (path,) = out.glob("rclang-*.whl")
+    return path
+
+
+def test_the_wheel_ships_the_grammar_beside_the_package(wheel):
+    with zipfile.ZipFile(wheel) as zf:
+        names = zf.namelist()
+        assert "rclang/_grammar/rclang.lark" in names
+        shipped = zf.read("rclang/_grammar/rclang.lark").decode()
+    assert shipped == (ROOT / "grammar" / "rclang.lark").read_text()
+
+
+def test_the_installed_package_parses_with_the_shipped_grammar(wheel, tmp_path):
+    """Unpacked alone (no checkout beside it), the package still finds its grammar."""
+    with zipfile.ZipFile(wheel) as zf:
+        zf.extractall(tmp_path)
+    code = (
+        "import rclang.lang.grammar as g, rclang.lang.parser as p;"
+        "print(g.__file__); p.parse('move HOME\\n', 'x.rcl'); print('ok')"
+    )
+    env = {"PYTHONPATH": str(tmp_path), "XDG_CACHE_HOME": str(tmp_path / "cache"), "PATH": ""}
+    done = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    assert str(tmp_path) in done.stdout and done.stdout.strip().endswith("ok")
