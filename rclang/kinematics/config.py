@@ -142,12 +142,21 @@ def config_index_from_frames(F: np.ndarray, theta5_rad) -> np.ndarray:
     Frame 1 carries joint 1's axis, frame 2 the shoulder (joint 2's axis), frame 3 the elbow and
     frame 4's origin is the wrist centre.
     """
-    up = F[..., 1, :3, 2]
-    z2 = F[..., 2, :3, 2]
-    shoulder = F[..., 2, :3, 3]
-    elbow = F[..., 3, :3, 3]
-    wrist = F[..., 4, :3, 3]
-    w = wrist - F[..., 1, :3, 3]
+    return config_index_from_points(
+        up=F[..., 1, :3, 2],
+        joint1=F[..., 1, :3, 3],
+        z2=F[..., 2, :3, 2],
+        shoulder=F[..., 2, :3, 3],
+        elbow=F[..., 3, :3, 3],
+        wrist=F[..., 4, :3, 3],
+        theta5_rad=theta5_rad,
+    )
+
+
+def config_index_from_points(*, up, joint1, z2, shoulder, elbow, wrist, theta5_rad) -> np.ndarray:
+    """The definitions of the module docstring, on world vectors (…, 3): joint 1's axis `up` and a
+    point on it, joint 2's axis `z2`, points on joints 2 and 3, the wrist centre, and θ5."""
+    w = wrist - joint1
     w_h = w - _dot(w, up)[..., None] * up
     along = _dot(w_h, z2)
     forward = w_h - along[..., None] * z2

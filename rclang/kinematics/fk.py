@@ -6,6 +6,9 @@ One code path serves a single configuration and a batch: every function takes q 
 
 from __future__ import annotations
 
+import weakref
+from dataclasses import dataclass
+
 import numpy as np
 
 from .model import RobotModel
@@ -51,14 +54,107 @@ def link_transforms(model: RobotModel, q) -> np.ndarray:
     return T[0] if single else T
 
 
+@dataclass(frozen=True, eq=False)
+class _Chain:
+    """The chain as constant factors between the joint motions, base folded into the first.
+
+    world_T_tool = C_1 · M_1(q_1) · C_2 · M_2(q_2) ··· C_n · M_n(q_n) · tool, with
+    M = Rot(z, θ) for a revolute joint (C_i = [base ·] A_i · Trans(z, d_i): the two commute) and
+    M = Trans(z, d) for a prismatic one (C_i = [base ·] A_i · Rot(z, θ_i)). Stored transposed,
+    because a pose is kept as its four columns and right-multiplication mixes columns.
+    """
+
+    factors_t: tuple[np.ndarray, ...]  # Cᵢᵀ (4, 4)
+    variable: np.ndarray  # (n,) θ or d offsets that the joint values add to
+    revolute: tuple[bool, ...]
+    revolute_mask: np.ndarray
+    all_revolute: bool
+    tool_t: np.ndarray
+
+
+_CHAINS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _chain(model: RobotModel) -> _Chain:
+    cached = _CHAINS.get(model)
+    if cached is not None:
+        return cached
+    la = model.link_arrays
+    A = model.constant_link_parts
+    factors = []
+    for i, rev in enumerate(model.revolute):
+        M = np.eye(4)
+        if rev:
+            M[2, 3] = la["d_mm"][i]
+        else:
+            c, s = np.cos(la["theta_rad"][i]), np.sin(la["theta_rad"][i])
+            M[:2, :2] = [[c, -s], [s, c]]
+        C = A[i] @ M
+        factors.append(np.ascontiguousarray((model.base @ C if i == 0 else C).T))
+    chain = _Chain(
+        factors_t=tuple(factors),
+        variable=np.where(model.revolute, la["theta_rad"], la["d_mm"]),
+        revolute=tuple(bool(r) for r in model.revolute),
+        revolute_mask=np.array(model.revolute),
+        all_revolute=bool(np.all(model.revolute)),
+        tool_t=np.ascontiguousarray(model.tool.T),
+    )
+    _CHAINS[model] = chain
+    return chain
+
+
+def _states(model: RobotModel, q2: np.ndarray, every: bool) -> np.ndarray:
+    """World poses along the chain as column stacks S (4, 3, N): S[j] is column j (S[3] the origin).
+
+    Right-multiplying a pose by a constant C is one matrix product, Cᵀ @ S; by Rot(z, θ) it mixes
+    columns 0 and 1; by Trans(z, d) it adds d·column 2 to the origin. Returns the poses after every
+    link and the tool, (n + 1, 4, 3, N) (`every`), or only the tool's (4, 3, N).
+    """
+    ch = _chain(model)
+    N = q2.shape[0]
+    n = len(ch.factors_t)
+    var = (q2 + ch.variable).T  # (n, N)
+    rev = ch.revolute_mask
+    c = np.cos(var) if ch.all_revolute else np.where(rev[:, None], np.cos(var), 1.0)
+    # (n, 2, 1, N): sin θ for column 0 and -sin θ for column 1 of the mixed pair.
+    s = np.sin(var) if ch.all_revolute else np.where(rev[:, None], np.sin(var), 0.0)
+    s = s[:, None, None, :] * _MIX_SIGN
+    out = np.empty((n + 1 if every else 2, 4, 3, N))
+    S = None
+    for i, Ct in enumerate(ch.factors_t):
+        Si = out[i if every else i % 2]
+        if S is None:
+            Si[...] = Ct[:, :3, None]
+        else:
+            np.matmul(Ct, S.reshape(4, -1), out=Si.reshape(4, -1))
+        if ch.revolute[i]:
+            pair = Si[:2]
+            swapped = pair[::-1] * s[i]
+            pair *= c[i]
+            pair += swapped
+        else:
+            Si[3] += Si[2] * var[i]
+        S = Si
+    tool = out[-1] if every else out[1 - (n - 1) % 2]
+    np.matmul(ch.tool_t, S.reshape(4, -1), out=tool.reshape(4, -1))
+    return out if every else tool
+
+
+_MIX_SIGN = np.array([1.0, -1.0])[:, None, None]
+
+
+def _poses(S: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) poses from a column stack (4, 3, N)."""
+    T = np.zeros((S.shape[2], 4, 4))
+    T[:, :3, :] = S.transpose(2, 1, 0)
+    T[:, 3, 3] = 1.0
+    return T
+
+
 def fk(model: RobotModel, q) -> np.ndarray:
     """World pose of the tool point: (4, 4) for q (n,), (N, 4, 4) for q (N, n). mm, rad."""
     q2, single = _as_batch(model, q)
-    L = link_transforms(model, q2)
-    T = model.base @ L[:, 0]
-    for i in range(1, model.n_joints):
-        T = T @ L[:, i]
-    T = T @ model.tool
+    T = _poses(_states(model, q2, every=False))
     return T[0] if single else T
 
 
@@ -68,29 +164,47 @@ def fk_frames(model: RobotModel, q) -> np.ndarray:
     Shape (n + 2, 4, 4) for q (n,), (N, n + 2, 4, 4) for q (N, n).
     """
     q2, single = _as_batch(model, q)
-    L = link_transforms(model, q2)
-    N, n = q2.shape
-    F = np.empty((N, n + 2, 4, 4))
-    F[:, 0] = model.base
-    for i in range(n):
-        F[:, i + 1] = F[:, i] @ L[:, i]
-    F[:, n + 1] = F[:, n] @ model.tool
+    F = _frames_from_states(model, _states(model, q2, every=True))
     return F[0] if single else F
 
 
-def _jacobian_from_frames(model: RobotModel, F: np.ndarray, frame: str) -> np.ndarray:
+def _frames_from_states(model: RobotModel, St: np.ndarray) -> np.ndarray:
+    N = St.shape[3]
+    F = np.zeros((N, len(St) + 1, 4, 4))
+    F[:, 0] = model.base
+    F[:, 1:, :3, :] = St.transpose(3, 0, 2, 1)
+    F[:, 1:, 3, 3] = 1.0
+    return F
+
+
+def _jacobian_from_states(model: RobotModel, St: np.ndarray, frame: str) -> np.ndarray:
+    """Geometric Jacobian (N, 6, n) from the column stacks St (n + 1, 4, 3, N) of `_states`."""
     n = model.n_joints
-    z = F[:, 1 : n + 1, :3, 2]  # joint i moves about / along z of frame i
-    o = F[:, 1 : n + 1, :3, 3]
-    p_tool = F[:, n + 1, :3, 3]
-    rev = model.revolute[None, :, None]
-    v = np.where(rev, np.cross(z, p_tool[:, None, :] - o), z)
-    w = np.where(rev, z, 0.0)
-    J = np.concatenate([v, w], axis=-1).swapaxes(1, 2)  # (N, 6, n)
+    z = St[:n, 2]  # (n, 3, N): joint i moves about / along z of frame i
+    d = St[n, 3] - St[:n, 3]
+    N = St.shape[3]
+    J = np.empty((N, 2, 3, n))
+    v = J[:, 0].transpose(2, 1, 0)  # (n, 3, N) view into J
+    np.multiply(z[:, 1], d[:, 2], out=v[:, 0])
+    v[:, 0] -= z[:, 2] * d[:, 1]
+    np.multiply(z[:, 2], d[:, 0], out=v[:, 1])
+    v[:, 1] -= z[:, 0] * d[:, 2]
+    np.multiply(z[:, 0], d[:, 1], out=v[:, 2])
+    v[:, 2] -= z[:, 1] * d[:, 0]
+    J[:, 1] = z.transpose(2, 1, 0)
+    if not np.all(model.revolute):
+        prismatic = ~model.revolute
+        J[:, 0, :, prismatic] = J[:, 1, :, prismatic]
+        J[:, 1, :, prismatic] = 0.0
     if frame == "tool":
-        Rt = F[:, n + 1, :3, :3].swapaxes(1, 2)
-        J = np.concatenate([Rt @ J[:, :3], Rt @ J[:, 3:]], axis=1)
-    return J
+        Rt = St[n, :3].transpose(2, 0, 1)  # (N, 3, 3): R_toolᵀ
+        J = Rt[:, None] @ J
+    return J.reshape(N, 6, n)
+
+
+def _check_frame(frame: str) -> None:
+    if frame not in ("world", "tool"):
+        raise ValueError(f"frame must be 'world' or 'tool', got {frame!r}")
 
 
 def jacobian(model: RobotModel, q, frame: str = "world") -> np.ndarray:
@@ -99,19 +213,19 @@ def jacobian(model: RobotModel, q, frame: str = "world") -> np.ndarray:
     `frame="world"` expresses v and ω in world axes (roboticstoolbox's `jacob0`), `"tool"` in the
     tool's axes (`jacobe`). Units: mm/rad (or mm/mm) for v, rad/rad (or rad/mm) for ω.
     """
-    if frame not in ("world", "tool"):
-        raise ValueError(f"frame must be 'world' or 'tool', got {frame!r}")
+    _check_frame(frame)
     q2, single = _as_batch(model, q)
-    J = _jacobian_from_frames(model, fk_frames(model, q2), frame)
+    J = _jacobian_from_states(model, _states(model, q2, every=True), frame)
     return J[0] if single else J
 
 
 def fk_and_jacobian(model: RobotModel, q, frame: str = "world") -> tuple[np.ndarray, np.ndarray]:
-    """`fk` and `jacobian` from one pass over the frames (what iterative solvers need)."""
+    """`fk` and `jacobian` from one pass over the chain (what iterative solvers need)."""
+    _check_frame(frame)
     q2, single = _as_batch(model, q)
-    F = fk_frames(model, q2)
-    J = _jacobian_from_frames(model, F, frame)
-    T = F[:, -1]
+    St = _states(model, q2, every=True)
+    J = _jacobian_from_states(model, St, frame)
+    T = _poses(St[-1])
     return (T[0], J[0]) if single else (T, J)
 
 

@@ -23,8 +23,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .config import ALL_CONFIGS, Config, config_index_from_frames, configs_from_index
-from .fk import _jacobian_from_frames, fk_frames
+from .config import ALL_CONFIGS, Config, config_index_from_points, configs_from_index
+from .fk import _jacobian_from_states, _states
 from .ik import (
     _REASON_ARRAY,
     ELBOW_SINGULAR,
@@ -110,12 +110,24 @@ def _start_model(calibrated: RobotModel, nominal: RobotModel) -> RobotModel:
     return start
 
 
-def _errors(F_tool: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """Tool-frame error 6-vectors (k, 6) of the poses F_tool (k, 4, 4) against targets T (k, 4, 4)."""
-    Rk = F_tool[:, :3, :3]
-    RkT = Rk.swapaxes(1, 2)
-    dp = np.einsum("kij,kj->ki", RkT, T[:, :3, 3] - F_tool[:, :3, 3])
+def _errors(S: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """Tool-frame error 6-vectors (k, 6) of tool column stacks S (4, 3, k) against targets T."""
+    RkT = S[:3].transpose(2, 0, 1)
+    dp = (RkT @ (T[:, :3, 3] - S[3].T)[..., None])[..., 0]
     return np.concatenate([dp, so3_log(RkT @ T[:, :3, :3])], axis=1)
+
+
+def _config_of_states(St: np.ndarray, theta5: np.ndarray) -> np.ndarray:
+    """Configuration index from the chain's column stacks (frames 1..4 and θ5)."""
+    return config_index_from_points(
+        up=St[0, 2].T,
+        joint1=St[0, 3].T,
+        z2=St[1, 2].T,
+        shoulder=St[1, 3].T,
+        elbow=St[2, 3].T,
+        wrist=St[3, 3].T,
+        theta5_rad=theta5,
+    )
 
 
 def _damping(nominal: RobotModel, q: np.ndarray) -> np.ndarray:
@@ -184,11 +196,11 @@ def ik_precise(
     for it in range(int(max_iter) + 1):
         if active.size == 0:
             break
-        F = fk_frames(calibrated, q[active])
-        e = _errors(F[:, -1], T[active])
+        St = _states(calibrated, q[active], every=True)
+        e = _errors(St[-1], T[active])
         pos[active] = np.linalg.norm(e[:, :3], axis=1)
         rot[active] = np.linalg.norm(e[:, 3:], axis=1)
-        kept = config_index_from_frames(F, q[active, 4] + theta5_offset) == want[active]
+        kept = _config_of_states(St, q[active, 4] + theta5_offset) == want[active]
         strayed = np.max(np.abs(q[active] - q0[active]), axis=1) > DEVIATION_LIMIT_RAD
         lost = ~kept | strayed
         code[active[lost]] = NOT_CONVERGED
@@ -201,7 +213,7 @@ def ik_precise(
         if rows.size == 0:
             active = rows
             break
-        J = _jacobian_from_frames(calibrated, F[go], "tool")
+        J = _jacobian_from_states(calibrated, St[..., go], "tool")
         q[rows] += _step(J, e[go], _damping(nominal, q[rows]))
         iterations[rows] += 1
         active = rows
