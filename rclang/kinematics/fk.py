@@ -183,19 +183,19 @@ def _jacobian_from_states(model: RobotModel, St: np.ndarray, frame: str) -> np.n
     z = St[:n, 2]  # (n, 3, N): joint i moves about / along z of frame i
     d = St[n, 3] - St[:n, 3]
     N = St.shape[3]
-    J = np.empty((N, 2, 3, n))
-    v = J[:, 0].transpose(2, 1, 0)  # (n, 3, N) view into J
-    np.multiply(z[:, 1], d[:, 2], out=v[:, 0])
-    v[:, 0] -= z[:, 2] * d[:, 1]
-    np.multiply(z[:, 2], d[:, 0], out=v[:, 1])
-    v[:, 1] -= z[:, 0] * d[:, 2]
-    np.multiply(z[:, 0], d[:, 1], out=v[:, 2])
-    v[:, 2] -= z[:, 1] * d[:, 0]
-    J[:, 1] = z.transpose(2, 1, 0)
+    Jc = np.empty((2, 3, n, N))  # (v | ω, axis, joint, sample), computed with N contiguous
+    np.multiply(z[:, 1], d[:, 2], out=Jc[0, 0])
+    Jc[0, 0] -= z[:, 2] * d[:, 1]
+    np.multiply(z[:, 2], d[:, 0], out=Jc[0, 1])
+    Jc[0, 1] -= z[:, 0] * d[:, 2]
+    np.multiply(z[:, 0], d[:, 1], out=Jc[0, 2])
+    Jc[0, 2] -= z[:, 1] * d[:, 0]
+    Jc[1] = z.transpose(1, 0, 2)
     if not np.all(model.revolute):
         prismatic = ~model.revolute
-        J[:, 0, :, prismatic] = J[:, 1, :, prismatic]
-        J[:, 1, :, prismatic] = 0.0
+        Jc[0, :, prismatic] = Jc[1, :, prismatic]
+        Jc[1, :, prismatic] = 0.0
+    J = Jc.transpose(3, 0, 1, 2)  # (N, 2, 3, n)
     if frame == "tool":
         Rt = St[n, :3].transpose(2, 0, 1)  # (N, 3, 3): R_toolᵀ
         J = Rt[:, None] @ J

@@ -324,24 +324,17 @@ def _strip(st: _Puma, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return R, p
 
 
-def _wrap(x: np.ndarray) -> np.ndarray:
-    return (x + np.pi) % (2.0 * np.pi) - np.pi
-
-
 def _place_in_limits(q: np.ndarray, limits: np.ndarray, ref) -> np.ndarray:
-    """Shift each joint by a multiple of 2π: inside its limits and nearest `ref` when possible,
-    else as little beyond them as possible."""
+    """Shift each joint by a multiple of 2π: nearest `ref` inside its limits when possible, else
+    as little beyond them as possible (`ref` within the limits, or 0)."""
     lo, hi = limits[:, 0], limits[:, 1]
     two_pi = 2.0 * np.pi
-    k_lo = np.ceil((lo - q) / two_pi)
-    k_hi = np.floor((hi - q) / two_pi)
-    inside = k_lo <= k_hi
-    k_ref = np.clip(np.round((ref - q) / two_pi), k_lo, np.maximum(k_lo, k_hi))
-    # No shift fits: compare the overshoot below lo (k_hi) with the one above hi (k_lo).
-    below = lo - (q + two_pi * k_hi)
-    above = q + two_pi * k_lo - hi
-    k_out = np.where(below <= above, k_hi, k_lo)
-    return q + two_pi * np.where(inside, k_ref, k_out)
+    x = q + two_pi * np.rint((ref - q) * (1.0 / two_pi))
+    # Nearest to ref but outside: one turn towards the range, if that fits or overshoots less.
+    up = x + two_pi
+    x = np.where((x < lo) & ((up <= hi) | (up - hi < lo - x)), up, x)
+    down = x - two_pi
+    return np.where((x > hi) & ((down >= lo) | (lo - down < x - hi)), down, x)
 
 
 def _limit_margins(q: np.ndarray, limits: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -355,7 +348,7 @@ def _limit_margins(q: np.ndarray, limits: np.ndarray) -> tuple[np.ndarray, np.nd
 
 def _finish(st: _Puma, theta: np.ndarray, code: np.ndarray, ref) -> tuple:
     """Joint values in the model's convention, placed within limits; codes with `joint_limit`."""
-    q = _place_in_limits(_wrap(theta - st.offsets), st.limits, ref)
+    q = _place_in_limits(theta - st.offsets, st.limits, ref)
     joint, margin = _limit_margins(q, st.limits)
     beyond = (margin < 0.0) & (code != TOO_FAR) & (code != TOO_CLOSE)
     code = np.where(beyond, JOINT_LIMIT, code)

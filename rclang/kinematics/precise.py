@@ -6,7 +6,8 @@ stripped, so only the link errors are left to correct), then Newton steps
     δT = small_motion(f(q)⁻¹ · T)      tool-frame error of the calibrated model at the iterate
     δq = J(q)⁻¹ · δT                   J: the calibrated tool-frame Jacobian at the same iterate
 
-until the tip is within `tol_mm` and the orientation within `tol_rad`. Away from singularities
+until the tip is within `tol_mm` and the orientation within `tol_rad`. (Both δT and J are
+computed in world axes: rotating both by the tool's orientation leaves the step unchanged.) Away from singularities
 two or three steps reach 1e-6 mm. Near one (inside the planner's refusal zone: |sin θ5| < 0.02,
 the elbow within 1°, ρ < 10 mm) the step is damped (least squares with a damping that grows to
 `DAMPING_MAX` at the singularity, rotation rows weighted by `ROTATION_WEIGHT_MM`) and every step is
@@ -111,10 +112,15 @@ def _start_model(calibrated: RobotModel, nominal: RobotModel) -> RobotModel:
 
 
 def _errors(S: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """Tool-frame error 6-vectors (k, 6) of tool column stacks S (4, 3, k) against targets T."""
-    RkT = S[:3].transpose(2, 0, 1)
-    dp = (RkT @ (T[:, :3, 3] - S[3].T)[..., None])[..., 0]
-    return np.concatenate([dp, so3_log(RkT @ T[:, :3, :3])], axis=1)
+    """Errors (k, 6) of tool column stacks S (4, 3, k) against targets T (k, 4, 4), world axes.
+
+    The tool-frame error of MATH.md section 6, rotated into the world: with the Jacobian in world
+    axes as well, the Newton step J⁻¹·δT is the same as in tool axes.
+    """
+    Rk = S[:3].transpose(2, 1, 0)
+    omega_tool = so3_log(Rk.swapaxes(1, 2) @ T[:, :3, :3])
+    omega = (Rk @ omega_tool[..., None])[..., 0]
+    return np.concatenate([T[:, :3, 3] - S[3].T, omega], axis=1)
 
 
 def _config_of_states(St: np.ndarray, theta5: np.ndarray) -> np.ndarray:
@@ -141,12 +147,13 @@ def _damping(nominal: RobotModel, q: np.ndarray) -> np.ndarray:
 
 def _step(J: np.ndarray, e: np.ndarray, lam: np.ndarray) -> np.ndarray:
     """Newton step δq (k, 6): J⁻¹ e where undamped, damped least squares where λ > 0."""
-    dq = np.empty((len(J), 6))
     plain = lam == 0.0
-    if np.any(plain):
+    if plain.all():
+        dq = np.linalg.solve(J, e[..., None])[..., 0]
+    else:
+        dq = np.empty((len(J), 6))
         dq[plain] = np.linalg.solve(J[plain], e[plain][..., None])[..., 0]
-    damped = ~plain
-    if np.any(damped):
+        damped = ~plain
         W = np.array([1.0, 1.0, 1.0, ROTATION_WEIGHT_MM, ROTATION_WEIGHT_MM, ROTATION_WEIGHT_MM])
         Js = J[damped] * W[:, None]
         es = e[damped] * W
@@ -192,31 +199,32 @@ def ik_precise(
     pos = np.full(N, np.nan)
     rot = np.full(N, np.nan)
     theta5_offset = calibrated.links[4].theta_rad
-    active = np.flatnonzero(code < 0)
+    # The rows still iterating, kept compact so that finished rows cost nothing.
+    rows = np.flatnonzero(code < 0)
+    qa, q0a, Ta, wa = q[rows], q0[rows], T[rows], want[rows]
     for it in range(int(max_iter) + 1):
-        if active.size == 0:
-            break
-        St = _states(calibrated, q[active], every=True)
-        e = _errors(St[-1], T[active])
-        pos[active] = np.linalg.norm(e[:, :3], axis=1)
-        rot[active] = np.linalg.norm(e[:, 3:], axis=1)
-        kept = _config_of_states(St, q[active, 4] + theta5_offset) == want[active]
-        strayed = np.max(np.abs(q[active] - q0[active]), axis=1) > DEVIATION_LIMIT_RAD
-        lost = ~kept | strayed
-        code[active[lost]] = NOT_CONVERGED
-        done = (pos[active] < tol_mm) & (rot[active] < tol_rad) & ~lost
-        code[active[done]] = OK
-        go = ~done & ~lost
-        if it == max_iter:
-            break
-        rows = active[go]
         if rows.size == 0:
-            active = rows
             break
-        J = _jacobian_from_states(calibrated, St[..., go], "tool")
-        q[rows] += _step(J, e[go], _damping(nominal, q[rows]))
+        St = _states(calibrated, qa, every=True)
+        e = _errors(St[-1], Ta)
+        pa = np.linalg.norm(e[:, :3], axis=1)
+        ra = np.linalg.norm(e[:, 3:], axis=1)
+        pos[rows], rot[rows] = pa, ra
+        q[rows] = qa
+        kept = _config_of_states(St, qa[:, 4] + theta5_offset) == wa
+        lost = ~kept | (np.max(np.abs(qa - q0a), axis=1) > DEVIATION_LIMIT_RAD)
+        done = (pa < tol_mm) & (ra < tol_rad) & ~lost
+        code[rows[lost]] = NOT_CONVERGED
+        code[rows[done]] = OK
+        go = ~(done | lost)
+        if it == max_iter or not go.any():
+            break
+        if not go.all():
+            rows, qa, q0a, Ta, wa, e = rows[go], qa[go], q0a[go], Ta[go], wa[go], e[go]
+            St = St[..., go]
+        J = _jacobian_from_states(calibrated, St, "world")
+        qa = qa + _step(J, e, _damping(nominal, qa))
         iterations[rows] += 1
-        active = rows
 
     unfinished = code < 0
     if np.any(unfinished):
