@@ -1,6 +1,6 @@
 """Kinematics of serial arms: pure numpy, mm and radians, nothing of the language above it."""
 
-from .calibrated import CalibratedModel, Measurements
+from .calibrated import CalibratedModel, CalibrationSource, CalibrationSourceError, Measurements
 from .config import ALL_CONFIGS, Config
 from .fk import fk, fk_and_jacobian, fk_frames, jacobian, link_transforms, observation_matrix
 from .ik import (
@@ -20,6 +20,8 @@ __all__ = [
     "ALL_CONFIGS",
     "IK_REASONS",
     "CalibratedModel",
+    "CalibrationSource",
+    "CalibrationSourceError",
     "Config",
     "IKResult",
     "Link",
