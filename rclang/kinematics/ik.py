@@ -484,20 +484,6 @@ def singularity_margins(model: RobotModel, q) -> SingularityMargins:
     return SingularityMargins(wrist, elbow, rho)
 
 
-def config_index(model: RobotModel, q) -> np.ndarray:
-    """Configuration index (…,) of joint values (…, 6) by the closed form's own geometry.
-
-    The same definitions as `Config.of`, without forward kinematics: what the solvers use to
-    check that an iterate keeps its configuration.
-    """
-    st = puma_structure(model, exact=False)
-    theta, e, vx = _arm_geometry(st, np.asarray(q, dtype=float))
-    lefty = vx * st.right_sign <= 0.0
-    below = np.sin(e) * (-np.sign(vx) * st.s1 * np.sign(st.a2)) <= 0.0
-    flip = np.sin(theta[..., 4]) >= 0.0
-    return 4 * lefty.astype(int) + 2 * below.astype(int) + flip.astype(int)
-
-
 def _as_joints(q) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     if q.shape[-1:] != (6,) or q.ndim not in (1, 2):
