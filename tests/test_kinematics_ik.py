@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from rclang.kinematics import (
@@ -98,12 +98,11 @@ def test_fk_of_every_branch_reproduces_5000_poses_batched():
 angles = st.floats(-np.pi, np.pi, allow_nan=False)
 
 
-@settings(max_examples=300, derandomize=True, deadline=None)
+@settings(max_examples=600, derandomize=True, deadline=None)
 @given(st.lists(angles, min_size=6, max_size=6))
 def test_fk_of_ik_is_identity_for_all_eight_configurations(q):
     q = np.array(q)
-    if not away_from_singularities(FREE, q[None])[0]:
-        return
+    assume(away_from_singularities(FREE, q[None])[0])
     T = fk(FREE, q)
     for b, sol in enumerate(ik_solutions(FREE, T)):
         assert sol.ok and sol.reason == "ok"
