@@ -66,6 +66,8 @@ MODULES = {
     "lang/interpreter.py": "lang",
     "controller/profile.py": "controller",
     "controller/planner.py": "controller",
+    "lang/check.py": "lang",
+    "lang/lexer.py": "lang",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
     "cli/params_cmd.py": "cli",
