@@ -72,6 +72,14 @@ MODULES = {
     "cli/main.py": "cli",
     "cli/params_cmd.py": "cli",
     "cli/robot_args.py": "cli",
+    "cli/common.py": "cli",
+    "cli/run_cmd.py": "cli",
+    "cli/check_cmd.py": "cli",
+    "api/__init__.py": "api",
+    "api/host.py": "api",
+    "api/samples.py": "api",
+    "api/checks.py": "api",
+    "api/session.py": "api",
 }
 
 

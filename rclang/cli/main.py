@@ -14,6 +14,8 @@ from .. import __version__
 
 #: command name -> (module in rclang.cli, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
+    "run": ("run_cmd", "check a program, then run it on the simulated cell"),
+    "check": ("check_cmd", "check a program without running it"),
     "params": ("params_cmd", "show, compare, restore or export a robot's stored calibrations"),
 }
 

@@ -1,0 +1,158 @@
+"""The checker's motion hook: every goal known before running, checked as the planner would.
+
+A goal whose previous motion is known is planned from where that motion ends, with the planner
+itself (so `rclang check` uses its numbers: IK at every servo sample of a straight line, joint
+limits, singularity thresholds, the configuration a line must keep, the precise IK for `pmove`);
+a goal with an unknown start is checked alone. The lang checker decides which findings are errors
+(certain to be reached, not caught) and which are warnings.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..controller import MotionError, Singular, Unreachable
+from ..controller import planner as pl
+from ..kinematics import CalibrationSource, CalibrationSourceError, Config, ik_nominal, ik_solutions
+from ..lang.host import Finding, GoalCheck
+from .host import NOT_CALIBRATED_HINT
+
+__all__ = ["MotionChecker"]
+
+#: A goal this deep in the plate (mm, nominal model) is a certain protective stop if unguarded.
+_COLLISION_DEPTH_MM = 0.5
+
+
+class MotionChecker:
+    """`MotionCheck` for a host: `model` the nominal robot, `store` the calibration source and
+    `identity` the robot `pmove` would ask it about, `contact_depth(points (N, 3)) -> (N,)` mm the
+    cell's obstacles (None: none known), `limits` the planner's."""
+
+    def __init__(
+        self,
+        model,
+        *,
+        store: CalibrationSource,
+        identity: str,
+        contact_depth=None,
+        limits: pl.MotionLimits = pl.DEFAULT_LIMITS,
+    ) -> None:
+        self.model = model
+        self.store = store
+        self.identity = identity
+        self.contact_depth = contact_depth
+        self.limits = limits
+        self._ends: dict[int, tuple[GoalCheck, np.ndarray]] = {}
+
+    def __call__(self, g: GoalCheck) -> list[Finding]:
+        findings: list[Finding] = []
+        calibrated = None
+        if g.verb == "pmove":
+            calibrated, finding = self._calibration(g)
+            if finding is not None:
+                findings.append(finding)
+        previous = self._ends.get(id(g.previous)) if g.previous is not None else None
+        q_prev = None if previous is None or previous[0] is not g.previous else previous[1]
+        try:
+            q_end, warnings = self._plan(g, q_prev, calibrated)
+        except MotionError as e:
+            findings.append(
+                Finding("error", _sentence(g, e.message), e.kind, e.details.get("hint"))
+            )
+            return findings
+        self._ends[id(g)] = (g, q_end)
+        findings.extend(Finding("warning", _sentence(g, w.message), "Singular") for w in warnings)
+        if q_prev is not None:
+            before, after = Config.of(self.model, q_prev), Config.of(self.model, q_end)
+            if before != after:
+                findings.append(
+                    Finding(
+                        "warning",
+                        f"the arm changes configuration from {before} to {after}",
+                        "ConfigUnavailable",
+                        "a configuration change swings the arm through a singularity; give "
+                        "`config` to keep one",
+                    )
+                )
+        if g.t6 is not None and not g.guarded and self.contact_depth is not None:
+            tip = (g.t6 @ self.model.tool)[:3, 3]
+            depth = float(self.contact_depth(tip[None])[0])
+            if depth > _COLLISION_DEPTH_MM:
+                findings.append(
+                    Finding(
+                        "error",
+                        f"the goal puts the peg {depth:.1f} mm into the plate: a protective stop",
+                        "Collision",
+                        "guard the motion (`until force z < -5 N`) to touch the plate",
+                    )
+                )
+        return findings
+
+    def _calibration(self, g: GoalCheck):
+        try:
+            cal = self.store.current(self.identity)
+        except CalibrationSourceError as e:
+            return None, Finding("error", f"the calibration store cannot be used: {e}",
+                                 "NotCalibrated", NOT_CALIBRATED_HINT)  # fmt: skip
+        if cal is None or cal.robot != self.identity:
+            return None, Finding(
+                "error",
+                f"`pmove` needs a calibration of robot `{self.identity}`, and the store has none",
+                "NotCalibrated",
+                NOT_CALIBRATED_HINT,
+            )
+        if np.allclose(g.settings.tool, cal.tool, atol=1e-9):
+            return cal.model, None
+        return cal.model.with_base_tool(tool=g.settings.tool), None
+
+    def _plan(self, g: GoalCheck, q_prev, calibrated):
+        """The goal's joints and the planner's warnings, planned from q_prev (or alone)."""
+        s = g.settings
+        config = None if s.config == ("auto",) else s.config_text
+        if g.verb == "movej":
+            start = pl.MotionState.at_rest(g.joints_rad if q_prev is None else q_prev)
+            plan = pl.plan_joint(self.model, start, g.joints_rad, limits=self.limits)
+            return plan.end_q, ()
+        tool = s.tool
+        model = self.model.with_base_tool(tool=tool)
+        target = g.t6 @ tool
+        if q_prev is None:
+            q_prev = _some_solution(model, target, config)
+        start = pl.MotionState.at_rest(q_prev)
+        how = pl.plan_line if s.mode == "cartesian" else pl.plan_to_pose
+        plan = how(model, start, target, config=config, calibrated=calibrated, limits=self.limits)
+        near = tuple(w for w in plan.warnings if w.kind == "near_singular")
+        if s.mode != "cartesian":
+            near = _goal_singularity(model, plan.end_q)
+        return plan.end_q, near
+
+
+def _some_solution(model, target, config) -> np.ndarray:
+    """A start for checking a goal alone: its nominal solution in the asked configuration (any
+    that reaches, for `auto`; one beyond a joint limit, so the plan reports the joint). The IK's
+    failure, typed as the planner types it, when there is none."""
+    candidates = (
+        [ik_nominal(model, target, config=config)] if config else ik_solutions(model, target)
+    )
+    for wanted in ("ok", "joint_limit"):
+        for r in candidates:
+            if str(r.reason) == wanted:
+                return np.asarray(r.q)
+    reasons = {str(r.reason) for r in candidates}
+    if reasons & {"too_far", "too_close"}:
+        which = "too far" if "too_far" in reasons else "too close to the shoulder"
+        raise Unreachable(f"out of reach ({which})")
+    which = sorted(r.removesuffix("_singular") for r in reasons)[0]
+    raise Singular(f"at the {which} singularity")
+
+
+def _goal_singularity(model, q: np.ndarray) -> tuple:
+    """Warnings for a joint motion's goal near a singularity (a joint motion is not refused)."""
+    try:
+        return pl.singularity_check(model, q[None])
+    except Singular as e:
+        return (pl.PlanWarning("near_singular", e.message, which=e.which),)
+
+
+def _sentence(g: GoalCheck, message: str) -> str:
+    return f"`{g.verb}`: {message}"

@@ -1,0 +1,556 @@
+"""`ArmHost`: the language's `MotionHost` over the planner and any `Controller`.
+
+RCCL's semantics: `submit` plans and checks a motion whole and queues it, returning at once
+(statements take no virtual time); only `wait` (and reading a result, which waits for it) lets the
+controller's clock run. The queue is kept consistent at all times: each queued plan starts where
+the one before it ends, blended over the transition time when asked. When something changes a
+plan (a `var` term the running goal reads, a guarded motion that stopped early), the rest of the
+queue is planned again from there and re-checked; a failure stops the arm with an error.
+
+Poses reported to the program (`T6`, `update`, results) use the calibrated model when the
+calibration source has a current calibration for this robot; results then also carry the nominal
+view. Samples run are handed to a `SampleSink` (pacing, the per-sample callback, a trace).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..controller import (
+    Controller,
+    Execution,
+    GuardNotTriggered,
+    MotionError,
+    capabilities,
+)
+from ..controller import planner as pl
+from ..kinematics import CalibratedModel, CalibrationSource, CalibrationSourceError, Config, fk
+from ..kinematics.precise import ik_precise
+from ..lang.errors import NotCalibrated, RclRuntimeError
+from ..lang.host import (
+    CalibrateRequest,
+    MotionHandle,
+    MotionRequest,
+    MotionResult,
+    PreciseInfo,
+    Wait,
+)
+from ..lang.source import Span
+from .samples import SampleSink
+
+__all__ = ["NOT_CALIBRATED_HINT", "ArmHost", "CalibrationService"]
+
+NOT_CALIBRATED_HINT = (
+    "calibrate first: `calibrate using PEG on PLATE` in the program, or `rclang calibrate` "
+    "(then run with the same --store)"
+)
+
+#: A `calibrate` statement's service: it runs the probe routine through the host (its controller,
+#: planner and store) and returns the report the program receives.
+CalibrationService = Callable[[CalibrateRequest, "ArmHost"], object]
+
+_EPS_S = 1e-9
+
+
+@dataclass(eq=False)
+class _Entry:
+    """One queued motion: its request, its current plan and, once it has ended, its outcome."""
+
+    handle: MotionHandle
+    request: MotionRequest
+    plan: pl.PlannedMotion
+    tool: np.ndarray  # flange to the tool point the motion commands
+    report_model: object  # the RobotModel that gives the commanded tool pose (nominal/calibrated)
+    calibration: CalibratedModel | None = None
+    t_begin: float | None = None
+    config_before: str = ""
+    last: Execution | None = None
+    result: MotionResult | None = None
+    error: MotionError | None = None
+
+
+class ArmHost:
+    """The `MotionHost` of a session: plans with `controller.planner`, executes on `controller`.
+
+    `model` is the nominal model used for planning (default: the controller's). `calibration` is
+    the `CalibrationSource` `pmove` asks; `calibrate` goes to the `calibration_service`.
+    `limits` are the planner's motion limits; `warn(message, span)` receives warnings (planner
+    warnings, a calibration made with another tool); `sink` receives every executed chunk.
+    `seed` and `on_progress(i, n, status)` are for the calibration service (pose selection and
+    its progress display).
+    """
+
+    def __init__(
+        self,
+        controller: Controller,
+        *,
+        model=None,
+        calibration: CalibrationSource,
+        calibration_service: CalibrationService | None = None,
+        limits: pl.MotionLimits = pl.DEFAULT_LIMITS,
+        warn: Callable[[str, Span | None], None] = lambda message, span: None,
+        sink: SampleSink | None = None,
+        seed: int = 0,
+        on_progress: Callable[[int, int, str], None] | None = None,
+    ) -> None:
+        self.controller = controller
+        self.model = controller.model if model is None else model
+        self.store = calibration
+        self.calibration_service = calibration_service
+        self.limits = limits.for_model(self.model)
+        self.warn = warn
+        self.sink = sink or SampleSink()
+        self.seed = seed
+        self.on_progress = on_progress
+        self.capabilities = capabilities(controller)
+        self._ids = itertools.count(1)
+        self._queue: list[_Entry] = []
+        self._entries: dict[int, _Entry] = {}
+        self._last_sample_t = controller.now()
+        self._flange = self.model.with_base_tool(tool=np.eye(4))
+
+    # ---- state -----------------------------------------------------------------------------------
+
+    @property
+    def identity(self) -> str:
+        return self.controller.identity
+
+    def now(self) -> float:
+        return float(self.controller.now())
+
+    def joints(self) -> np.ndarray:
+        return np.asarray(self.controller.joints(), dtype=float)
+
+    def t6(self) -> np.ndarray:
+        """The flange in the world, through the calibrated model when one is current."""
+        cal = self.current_calibration()
+        model = self._flange if cal is None else cal.model.with_base_tool(tool=np.eye(4))
+        return fk(model, self.joints())
+
+    def t6_nominal(self) -> np.ndarray:
+        return fk(self._flange, self.joints())
+
+    def results(self) -> tuple[MotionResult, ...]:
+        """Results of the motions that have ended, in the order they were queued."""
+        return tuple(e.result for e in self._entries.values() if e.result is not None)
+
+    def queued(self) -> int:
+        """Motions queued or running."""
+        return len(self._queue)
+
+    def current_calibration(self) -> CalibratedModel | None:
+        """This robot's current calibration, or None (also when the source cannot give one: the
+        reported poses then stay nominal; `pmove` says why)."""
+        try:
+            cal = self.store.current(self.identity)
+        except CalibrationSourceError:
+            return None
+        return cal if cal is not None and cal.robot == self.identity else None
+
+    def calibration_for_pmove(self, span: Span | None) -> CalibratedModel:
+        """The calibration `pmove` uses; `NotCalibrated` (saying how to get one) when there is none
+        or the source's is unusable."""
+        try:
+            cal = self.store.current(self.identity)
+        except CalibrationSourceError as e:
+            raise NotCalibrated(
+                f"the calibration store cannot be used: {e}", span, hint=NOT_CALIBRATED_HINT
+            ) from None
+        if cal is None:
+            raise NotCalibrated(
+                f"no calibration for robot `{self.identity}` in the parameter store",
+                span,
+                hint=NOT_CALIBRATED_HINT,
+            )
+        if cal.robot != self.identity:
+            raise NotCalibrated(
+                f"the store's calibration is for robot `{cal.robot}`, not `{self.identity}`",
+                span,
+                hint="use this robot's store (--store DIR) or calibrate this robot",
+            )
+        return cal
+
+    # ---- the MotionHost protocol -----------------------------------------------------------------
+
+    def submit(self, request: MotionRequest) -> MotionHandle:
+        handle = MotionHandle(next(self._ids), request.verb, request.span)
+        if request.guard and "guard" not in self.capabilities:
+            raise MotionError(
+                f"`{request.verb} ... until` needs force sensing, which this controller lacks",
+                request=request,
+            )
+        previous = self._queue[-1] if self._queue else None
+        start = previous.plan.end_state if previous else self._rest_state()
+        entry = self._plan(request, handle, start)
+        if previous is not None:
+            self._blend(previous, entry)
+        self._queue.append(entry)
+        self._entries[handle.id] = entry
+        return handle
+
+    def wait(self, until: Wait) -> None:
+        if until.kind == "completed":
+            self._run()
+        elif until.kind == "time":
+            self._run(until_t=self.now() + max(0.0, until.duration_s))
+        elif until.kind == "motion":
+            if self._queue:
+                e = self._queue[0]
+                begin = e.plan.start.t_s if e.t_begin is None else e.t_begin
+                self._run(until_t=begin + until.fraction * (e.plan.end_t - begin), within=e)
+        elif until.kind == "handle":
+            self._run(through=self._entry(until.handle))
+        else:
+            raise ValueError(f"unknown wait {until.kind!r}")
+
+    def result(self, handle: MotionHandle) -> MotionResult:
+        entry = self._entry(handle)
+        if entry.result is None and entry.error is None:
+            self._run(through=entry)
+        if entry.error is not None:
+            raise entry.error
+        return entry.result
+
+    def var_changed(self, name: str) -> None:
+        """Re-plan from the first queued motion whose goal reads `name` (the running one from its
+        present state); a remainder that fails the checks stops the arm."""
+        k = next(
+            (
+                i
+                for i, e in enumerate(self._queue)
+                if e.request.goal and name in e.request.goal.reads
+            ),
+            None,
+        )
+        if k is None:
+            return
+        e = self._queue[k]
+        if e.t_begin is not None:
+            start = pl.state_at(e.plan.trajectory, self._last_sample_t, start=e.plan.start)
+        else:
+            start = e.plan.start
+        try:
+            self._replan_from(k, start)
+        except MotionError as err:
+            self._abort()
+            details = dict(err.details, request=e.request)
+            raise type(err)(
+                f"after `{name}` changed, the rest of the motion fails: {err.message}", **details
+            ) from None
+
+    def measure_tip(self) -> np.ndarray:
+        if "instrument" not in self.capabilities:
+            raise MotionError(
+                "`measure tip` needs an external instrument; this controller has none"
+            )
+        return np.asarray(self.controller.measure_tip(), dtype=float)
+
+    def calibrate(self, request: CalibrateRequest) -> object:
+        if self.calibration_service is None:
+            raise RclRuntimeError("this session has no calibration service", request.span)
+        self._run()
+        return self.calibration_service(request, self)
+
+    # ---- for a calibration service and other hosts ------------------------------------------------
+
+    def run_motion(self, request: MotionRequest) -> MotionResult:
+        """Submit a motion and wait for it: what a synchronous caller (the probe routine) needs."""
+        return self.result(self.submit(request))
+
+    def execution_of(self, handle: MotionHandle) -> Execution | None:
+        """The last part a motion's controller ran (its guard, contact and seating report)."""
+        return self._entry(handle).last
+
+    def stop(self) -> None:
+        """Drop the queue and stop the arm."""
+        self._abort()
+
+    # ---- planning --------------------------------------------------------------------------------
+
+    def _rest_state(self) -> pl.MotionState:
+        return pl.MotionState.at_rest(self.joints(), self.now())
+
+    def _limits(self, request: MotionRequest) -> pl.MotionLimits:
+        s = request.settings
+        if request.verb == "movej" or (s.mode == "joint" and request.verb != "depart"):
+            return self.limits.with_speed(joint_rad_s=s.speed_rad_s)
+        return self.limits.with_speed(linear_mm_s=s.speed_mm_s, angular_rad_s=s.speed_rad_s)
+
+    def _plan(self, request: MotionRequest, handle: MotionHandle, start) -> _Entry:
+        """Plan one request from `start`: the entry, or a located MotionError."""
+        try:
+            return self._plan_checked(request, handle, start)
+        except MotionError as e:
+            raise _about(e, request) from None
+        except ValueError as e:  # a plan the planner cannot make from this state
+            raise MotionError(f"{_what(request)}: {e}", request=request) from None
+
+    def _plan_checked(self, request: MotionRequest, handle: MotionHandle, start) -> _Entry:
+        verb, s = request.verb, request.settings
+        label = f"{verb}#{handle.id}"
+        limits = self._limits(request)
+        cal = None
+        tool = s.tool
+        if verb == "stop":
+            plan = pl.dwell(self.model, start, request.dwell_s, label=label)
+        elif verb == "movej":
+            plan = pl.plan_joint(self.model, start, request.joints_rad, limits=limits, label=label)
+        elif verb == "depart":
+            model = self.model.with_base_tool(tool=tool)
+            plan = pl.depart(model, start, request.distance_mm, limits=limits, label=label)
+        else:
+            goal = request.goal
+            tool = goal.tool
+            model = self.model.with_base_tool(tool=tool)
+            calibrated = None
+            if verb == "pmove":
+                cal = self.calibration_for_pmove(request.span)
+                calibrated = self._calibrated_with_tool(cal, goal, request.span)
+            target = (lambda t: goal.at(t) @ tool) if goal.moving else goal.t6(start.t_s) @ tool
+            if goal.moving and s.mode == "cartesian":
+                _keep_up(goal, tool, start.t_s, limits)
+            config = None if s.config == ("auto",) else s.config_text
+            precision = pl.DEFAULT_PRECISION
+            if request.tol_mm is not None:
+                precision = replace(precision, tol_mm=request.tol_mm)
+            how = pl.plan_line if s.mode == "cartesian" else pl.plan_to_pose
+            plan = how(model, start, target, config=config, calibrated=calibrated,
+                       limits=limits, precision=precision, label=label)  # fmt: skip
+        for w in plan.warnings:
+            self.warn(f"{_what(request)}: {w.message}", request.span)
+        report = self.model.with_base_tool(tool=tool)
+        if cal is not None:
+            report = calibrated
+        return _Entry(handle, request, plan, np.asarray(tool), report, cal)
+
+    def _calibrated_with_tool(self, cal: CalibratedModel, goal, span):
+        """The calibrated robot carrying the motion's tool: the calibrated probe tool itself, or
+        another tool on the calibrated flange (whose own errors were not calibrated)."""
+        if np.allclose(goal.tool, cal.tool, atol=1e-9):
+            return cal.model
+        self.warn(
+            f"the calibration was made with another tool: only the probe tool's tip position was "
+            f"calibrated, `{goal.tool_name}` moves on the calibrated arm with its nominal geometry",
+            span,
+        )
+        return cal.model.with_base_tool(tool=goal.tool)
+
+    def _blend(self, previous: _Entry, entry: _Entry) -> None:
+        """Paul's blend of the new segment into the one queued before it, where it can apply."""
+        transition = entry.request.settings.transition_s
+        if (
+            transition <= 0.0
+            or "stop" in (previous.request.verb, entry.request.verb)
+            or previous.request.guard
+            or entry.request.guard
+        ):
+            return
+        first, second = pl.blend(
+            previous.plan, entry.plan, transition, model=self.model, limits=self.limits
+        )
+        ran = previous.plan.trajectory.t_s <= self._last_sample_t + _EPS_S
+        if previous.t_begin is not None and not np.array_equal(
+            first.trajectory.q[: int(ran.sum())], previous.plan.trajectory.q[ran]
+        ):
+            return  # the blend would change samples already run: keep the exact stop
+        for w in second.warnings[len(entry.plan.warnings) :]:
+            self.warn(f"{_what(entry.request)}: {w.message}", entry.request.span)
+        previous.plan, entry.plan = first, second
+
+    def _replan_from(self, k: int, start: pl.MotionState) -> None:
+        """Plan queue entries k, k+1, ... again, the first from `start`, blending as asked."""
+        previous = self._queue[k - 1] if k > 0 else None
+        for e in self._queue[k:]:
+            fresh = self._plan(e.request, e.handle, start)
+            e.plan, e.tool, e.report_model = fresh.plan, fresh.tool, fresh.report_model
+            e.calibration = fresh.calibration
+            if previous is not None and previous.t_begin is None:
+                self._blend(previous, e)
+            previous = e
+            start = e.plan.end_state
+
+    # ---- execution -------------------------------------------------------------------------------
+
+    def _entry(self, handle: MotionHandle) -> _Entry:
+        try:
+            return self._entries[handle.id]
+        except KeyError:
+            raise ValueError(f"unknown motion handle {handle.id}") from None
+
+    def _run(self, *, until_t: float | None = None, through: _Entry | None = None, within=None):
+        """Run the queue: to its end, to time `until_t`, or until `through` has ended; `within`:
+        only while that entry runs."""
+        while self._queue:
+            e = self._queue[0]
+            if through is not None and (through.result or through.error):
+                return
+            if within is not None and e is not within:
+                return
+            if until_t is not None and self.now() >= until_t - _EPS_S:
+                return
+            self._step(e, until_t)
+        if through is not None and through.error is not None:
+            raise through.error
+        if until_t is not None and within is None and self.now() < until_t - _EPS_S:
+            self._idle(until_t)
+
+    def _step(self, e: _Entry, until_t: float | None) -> None:
+        """Run one chunk of the first queued entry."""
+        if e.t_begin is None:
+            e.t_begin = e.plan.start.t_s
+            e.config_before = str(Config.of(self.model, e.plan.start.q))
+        remaining = e.plan.trajectory.after(self._last_sample_t)
+        stop_t = self.sink.chunk_end(self.now(), until_t)
+        try:
+            if e.request.guard:
+                ex = self.controller.execute(remaining, e.request.guard, until_t=stop_t)
+            else:
+                ex = self.controller.execute(remaining, until_t=stop_t)
+        except MotionError as err:
+            ran = err.details.get("execution")
+            if isinstance(ran, Execution):
+                self._ran(e, ran)
+            self._fail(e, _about(err, e.request))
+            raise e.error from None
+        except ValueError as err:
+            self._fail(e, MotionError(f"the controller refused the motion: {err}"))
+            raise e.error from None
+        self._ran(e, ex)
+        if ex.triggered is not None:
+            self._finish(e, reason=_REASONS[ex.triggered.quantity], triggered=str(ex.triggered))
+            if self._queue:
+                try:
+                    self._replan_from(0, self._rest_state())
+                except MotionError as err:
+                    failed = err.details.get("request")
+                    self._abort()
+                    raise type(err)(err.message, **dict(err.details, request=failed)) from None
+        elif ex.complete or len(remaining) == 0:
+            if e.request.guard:
+                conditions = ", ".join(str(c) for c in e.request.guard)
+                error = GuardNotTriggered(
+                    f"{_what(e.request)}: reached the goal with none of its conditions met "
+                    f"({conditions})",
+                    request=e.request,
+                    guard=conditions,
+                )
+                self._fail(e, error)
+                raise error
+            self._finish(e, reason="done", triggered=None)
+        self.sink.check_cancel(self)
+
+    def _ran(self, e: _Entry, ex: Execution) -> None:
+        e.last = ex
+        if len(ex.t_s):
+            self._last_sample_t = float(ex.t_s[-1])
+            self.sink.samples(self, ex.t_s, ex.q, e.report_model)
+
+    def _idle(self, until_t: float) -> None:
+        """Let time run with nothing queued: the arm holds still (a dwell, run in chunks)."""
+        while self.now() < until_t - _EPS_S:
+            stop_t = self.sink.chunk_end(self.now(), until_t)
+            hold = pl.dwell(self.model, self._rest_state(), stop_t - self.now(), label="idle")
+            ex = self.controller.execute(hold.trajectory, until_t=stop_t)
+            if len(ex.t_s):
+                self._last_sample_t = float(ex.t_s[-1])
+                self.sink.samples(self, ex.t_s, ex.q, self.model)
+            self.sink.check_cancel(self)
+
+    def _finish(self, e: _Entry, *, reason: str, triggered: str | None) -> None:
+        q = self.joints()
+        cal = self.current_calibration()
+        t6_nominal = fk(self._flange, q)
+        t6 = t6_nominal if cal is None else fk(cal.model.with_base_tool(tool=np.eye(4)), q)
+        config = str(Config.of(self.model, q))
+        wrench = None
+        if e.last is not None and e.last.wrench is not None and len(e.last.wrench):
+            wrench = np.array(e.last.wrench[-1])
+        e.result = MotionResult(
+            ok=True,
+            reason=reason,
+            t6=t6,
+            q=q,
+            config=config,
+            config_changed=config != e.config_before,
+            duration_s=self.now() - e.t_begin if reason != "done" else e.plan.end_t - e.t_begin,
+            verb=e.request.verb,
+            t6_nominal=None if cal is None else t6_nominal,
+            triggered=triggered,
+            wrench=wrench,
+            precise=self._precise_info(e),
+        )
+        self._queue.remove(e)
+
+    def _precise_info(self, e: _Entry) -> PreciseInfo | None:
+        """For `pmove`: the plan's worst predicted residual and iterations over its samples, and
+        at the goal the orientation residual and the joints' difference from the nominal IK."""
+        if e.calibration is None:
+            return None
+        goal = fk(e.report_model, e.plan.end_q)
+        at_goal = ik_precise(
+            e.report_model, goal, nominal=self.model.with_base_tool(tool=e.tool), near=e.plan.end_q
+        )
+        return PreciseInfo(
+            residual_mm=float(np.nanmax([e.plan.residual_mm_max, at_goal.position_residual_mm])),
+            residual_rad=float(at_goal.orientation_residual_rad),
+            iterations=int(e.plan.iterations_max),
+            calibration_version=e.calibration.version,
+            dq_from_nominal=np.asarray(at_goal.dq_from_nominal),
+        )
+
+    def _fail(self, e: _Entry, error: MotionError) -> None:
+        e.error = error
+        self._abort()
+
+    def _abort(self) -> None:
+        """Stop the arm and drop the queue; motions that never ran report why when read."""
+        for e in self._queue:
+            if e.result is None and e.error is None:
+                e.error = MotionError(
+                    f"{_what(e.request)} did not run: a motion before it failed", request=e.request
+                )
+        self._queue.clear()
+        self.controller.stop()
+
+
+_REASONS = {
+    "force_x": "force",
+    "force_y": "force",
+    "force_z": "force",
+    "force_norm": "force",
+    "torque_norm": "torque",
+    "travel_mm": "travel",
+    "time_s": "time",
+}
+
+
+def _keep_up(goal, tool: np.ndarray, t0_s: float, limits: pl.MotionLimits) -> None:
+    """Refuse a line toward a goal that moves as fast as the line may: it would never arrive."""
+    probe_s = 0.5
+    p = (goal.at(np.array([t0_s, t0_s + probe_s])) @ tool)[:, :3, 3]
+    speed = float(np.linalg.norm(p[1] - p[0])) / probe_s
+    if speed >= 0.9 * limits.linear_speed_mm_s:
+        raise MotionError(
+            f"the goal moves at {speed:.0f} mm/s and the line may go {limits.linear_speed_mm_s:.0f}"
+            " mm/s: it would not catch up",
+            hint="raise the `speed` well above the goal's",
+        )
+
+
+def _what(request: MotionRequest) -> str:
+    """The motion as a message names it: its verb and goal."""
+    if request.goal is not None:
+        return f"`{request.verb}` to `{request.goal.text}`"
+    return f"`{request.text or request.verb}`"
+
+
+def _about(e: MotionError, request: MotionRequest) -> MotionError:
+    """The same error, its message naming the motion and its details the request."""
+    if e.details.get("request") is request:
+        return e
+    message = e.message if e.message.startswith("`") else f"{_what(request)}: {e.message}"
+    return type(e)(message, **dict(e.details, request=request))

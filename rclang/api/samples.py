@@ -1,0 +1,137 @@
+"""What happens to the samples a controller ran: pacing to wall-clock time, the per-sample
+callback, the trace file, and the cancel check between chunks.
+
+The host runs motions in chunks of `chunk_s` virtual seconds whenever someone is watching (pacing,
+a cancel hook, a trace), so a person sees the arm move, another thread can stop it and the trace
+gets instrument readings; otherwise a whole segment runs in one call. Poses are computed for a
+whole chunk at once.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import TextIO
+
+import numpy as np
+
+from ..kinematics import fk
+from ..kinematics.transforms import rpy_from_rotation
+from ..lang.errors import Cancelled
+
+__all__ = ["TRACE_COLUMNS", "SampleSink", "Trace", "cancel_check"]
+
+#: How far behind wall-clock time pacing may fall before it stops trying to catch up (s).
+_PACE_SLACK_S = 0.25
+
+
+def cancel_check(cancel) -> Callable[[], bool]:
+    """A `threading.Event` (or anything with `is_set`), a callable returning True, or None."""
+    if cancel is None:
+        return lambda: False
+    if hasattr(cancel, "is_set"):
+        return cancel.is_set
+    if callable(cancel):
+        return cancel
+    raise TypeError("cancel must be a threading.Event, a callable or None")
+
+
+class SampleSink:
+    """Receives each executed chunk: `on_sample(t_s, q, pose)` per sample (pose: the commanded
+    tool pose, 4x4, mm), pacing (`pace` wall seconds per virtual second, 0: as fast as possible),
+    an optional `Trace`, and the cancel check."""
+
+    def __init__(
+        self,
+        *,
+        on_sample: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
+        pace: float = 0.0,
+        cancel=None,
+        trace: Trace | None = None,
+        chunk_s: float = 0.05,
+    ) -> None:
+        if not (pace >= 0.0 and np.isfinite(pace)):
+            raise ValueError(f"pace must be a finite number >= 0, got {pace!r}")
+        self.on_sample = on_sample
+        self.pace = float(pace)
+        self.cancelled = cancel_check(cancel)
+        self.trace = trace
+        self.chunked = pace > 0.0 or cancel is not None or trace is not None
+        self.chunk_s = float(chunk_s) if trace is None else max(float(chunk_s), Trace.PERIOD_S)
+        self._origin: tuple[float, float] | None = None
+
+    def chunk_end(self, now_s: float, until_t: float | None) -> float | None:
+        """Where the next execution should stop: `until_t`, or sooner when running in chunks."""
+        if not self.chunked:
+            return until_t
+        end = now_s + self.chunk_s
+        return end if until_t is None else min(end, until_t)
+
+    def samples(self, host, t_s: np.ndarray, q: np.ndarray, model) -> None:
+        if self.on_sample is not None or self.trace is not None:
+            poses = fk(model, q)
+            if self.on_sample is not None:
+                for k in range(len(t_s)):
+                    self.on_sample(float(t_s[k]), q[k], poses[k])
+            if self.trace is not None:
+                tip = host.measure_tip() if "instrument" in host.capabilities else None
+                self.trace.write(t_s, q, poses, tip)
+        if self.pace > 0.0:
+            self._pace(float(t_s[-1]))
+
+    def _pace(self, t_end_s: float) -> None:
+        wall = time.perf_counter()
+        if self._origin is None:
+            self._origin = (wall, t_end_s)
+            return
+        target = self._origin[0] + self.pace * (t_end_s - self._origin[1])
+        if wall > target + _PACE_SLACK_S:
+            self._origin = (wall, t_end_s)  # the program paused (a REPL prompt): start afresh
+        elif target > wall:
+            time.sleep(target - wall)
+
+    def check_cancel(self, host) -> None:
+        if self.cancelled():
+            host.stop()
+            self._origin = None
+            raise Cancelled("the program was cancelled while the arm was moving")
+
+
+#: The trace's columns: virtual time; the joints (Table 1's convention); the commanded tool
+#: pose (world position and roll-pitch-yaw about fixed x, y, z); the instrument's reading of the
+#: tip, taken at the last sample of each chunk (empty in the other rows, or always without one).
+TRACE_COLUMNS = (
+    "t_s",
+    *(f"q{j}_deg" for j in range(1, 7)),
+    "x_mm",
+    "y_mm",
+    "z_mm",
+    "roll_deg",
+    "pitch_deg",
+    "yaw_deg",
+    "tip_x_mm",
+    "tip_y_mm",
+    "tip_z_mm",
+)
+
+
+class Trace:
+    """A per-sample CSV trace (`TRACE_COLUMNS`); the instrument is read every `PERIOD_S`."""
+
+    PERIOD_S = 0.1
+
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+        stream.write(",".join(TRACE_COLUMNS) + "\n")
+
+    def write(self, t_s, q, poses, tip_mm) -> None:
+        K = len(t_s)
+        rpy = np.degrees(rpy_from_rotation(poses[:, :3, :3]))
+        rows = np.column_stack([t_s, np.degrees(q), poses[:, :3, 3], rpy])
+        lines = [",".join(f"{v:.6f}" for v in row) for row in rows]
+        empty = ",,"
+        for k in range(K):
+            lines[k] += "," + empty
+        if tip_mm is not None:
+            lines[-1] = lines[-1][: -len(empty) - 1] + "," + ",".join(f"{v:.4f}" for v in tip_mm)
+        self.stream.write("\n".join(lines) + "\n")

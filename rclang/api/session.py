@@ -1,0 +1,427 @@
+"""The embedding API: `run`, `check` and `Session`, the one place that wires the parts.
+
+A session owns a controller (by default the simulated cell), a `CalibrationSource` (by default an
+in-memory store: the user's files are never touched unless a host passes a store), the `ArmHost`
+over them and an interpreter whose global names persist between `execute` calls (the REPL).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..controller import MotionError
+from ..controller import planner as pl
+from ..kinematics.puma import PUMA560_HOME_RAD
+from ..lang import check as lang_check
+from ..lang.errors import Cancelled, MotionFailed, RclError, RclRuntimeError
+from ..lang.host import Settings
+from ..lang.interpreter import DEFAULT_STEP_LIMIT, Interpreter
+from ..lang.library import BUILTINS, POSE, Builtin
+from ..lang.parser import parse
+from ..lang.source import Diagnostic, Span
+from ..lang.values import Joints, Pose
+from ..params import InMemoryStore
+from .checks import MotionChecker
+from .host import ArmHost, CalibrationService
+from .samples import SampleSink, Trace
+
+__all__ = [
+    "DEFAULT_ROBOT",
+    "ArmState",
+    "CheckFailed",
+    "Limits",
+    "RunResult",
+    "Session",
+    "cell_names",
+    "check",
+    "run",
+]
+
+#: The default simulated robot's identity (CELL.md).
+DEFAULT_ROBOT = "sim-hayati1988"
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Bounds on a run: interpreter `steps` (statements and loop iterations) and the planner's
+    `motion` limits (joint and Cartesian speeds and accelerations)."""
+
+    steps: int = DEFAULT_STEP_LIMIT
+    motion: pl.MotionLimits = pl.DEFAULT_LIMITS
+
+
+@dataclass(frozen=True, eq=False)
+class ArmState:
+    """Where the arm is: joints (rad), the flange `t6` and the tool tip (world mm) through the
+    calibrated model when one is current, the configuration, the calibration version in use
+    (None: nominal), the virtual time and the number of motions still queued."""
+
+    joints_rad: np.ndarray
+    t6: np.ndarray
+    tip_mm: np.ndarray
+    config: str
+    calibration_version: int | None
+    time_s: float
+    queued: int
+
+
+@dataclass(frozen=True, eq=False)
+class RunResult:
+    """A program's run: the lines it printed, its motions' results in order, the final state and
+    the warnings met. `ok` is False when it stopped on `error` (which `run` also raises)."""
+
+    ok: bool
+    output: tuple[str, ...]
+    motions: tuple
+    state: ArmState
+    warnings: tuple[Diagnostic, ...] = ()
+    error: RclError | None = None
+
+
+class CheckFailed(RclError):
+    """The static pass refused the program before it ran: `diagnostics` holds all findings."""
+
+    kind = "CheckError"
+    catchable = False
+
+    def __init__(self, diagnostics: tuple[Diagnostic, ...]) -> None:
+        errors = [d for d in diagnostics if d.is_error]
+        first = errors[0]
+        more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+        super().__init__(first.message + more, first.span, hint=first.hint)
+        self.diagnostics = diagnostics
+
+    def format(self) -> str:
+        return "\n".join(d.format() for d in self.diagnostics)
+
+
+def cell_names(model) -> dict[str, object]:
+    """The simulated cell's predeclared names: PLATE, mark(i, j), PEG, HOME and BASE."""
+    from ..sim import mark_frame, plate_frame
+
+    def mark(i, j):
+        try:
+            return Pose(mark_frame(i, j))
+        except ValueError as e:
+            raise RclRuntimeError(str(e)) from None
+
+    return {
+        "PLATE": Pose(plate_frame()),
+        "mark": Builtin("mark", (("int", "int"),), POSE, mark,
+                        "index mark i, j of the plate (0-based, 7 x 7), relative to PLATE"),
+        "PEG": Pose(np.asarray(model.tool)),
+        "HOME": Joints(np.asarray(PUMA560_HOME_RAD)),
+        "BASE": Pose(np.asarray(model.base)),
+    }  # fmt: skip
+
+
+def _host_names(controller, model) -> dict[str, object]:
+    from ..sim import SimulatedCell
+
+    if isinstance(controller, SimulatedCell):
+        return cell_names(model)
+    return {"PEG": Pose(np.asarray(model.tool)), "BASE": Pose(np.asarray(model.base))}
+
+
+def _plate_depth():
+    from ..sim.plate import plate_contact
+
+    return lambda points: plate_contact(points).depth_mm
+
+
+def _default_calibration_service() -> CalibrationService | None:
+    if importlib.util.find_spec("rclang.api.calibrate") is None:
+        return None
+    from . import calibrate
+
+    return calibrate.calibration_service
+
+
+def _writer(output) -> Callable[[str], None]:
+    if output is None:
+        return lambda line: None
+    if callable(output):
+        return output
+    if hasattr(output, "write"):
+        return lambda line: output.write(line + "\n")
+    raise TypeError("output must be a callable taking a line, a text stream or None")
+
+
+class Session:
+    """Incremental execution against one arm (what the REPL uses).
+
+    `controller` None builds the simulated cell, seeded by `seed`; `model` overrides the nominal
+    model used for planning; `predeclared` adds the host's own names (frames, tools, positions) to
+    the cell's; `store` is the `CalibrationSource` (None: in memory); `calibration` the service
+    `calibrate` statements go to (default: rclang's probe routine); `output` receives printed
+    lines (a callable or a text stream); `on_sample(t_s, q, pose)` sees every executed sample;
+    `limits` a `Limits`; `cancel` a `threading.Event` or callable that stops a running program
+    from another thread; `pace` wall seconds per virtual second (0: as fast as possible);
+    `on_warning(diagnostic)` receives warnings; `trace` a text stream for the per-sample CSV.
+    """
+
+    def __init__(
+        self,
+        *,
+        filename: str = "<session>",
+        controller=None,
+        model=None,
+        predeclared: Mapping[str, object] | None = None,
+        store=None,
+        seed: int | None = None,
+        output=None,
+        on_sample=None,
+        limits: Limits | None = None,
+        cancel=None,
+        calibration: CalibrationService | None = None,
+        pace: float = 0.0,
+        on_warning: Callable[[Diagnostic], None] | None = None,
+        trace=None,
+        on_progress=None,
+    ) -> None:
+        self.filename = filename
+        self._given_controller = controller
+        self._seed = 0 if seed is None else int(seed)
+        self._given_model = model
+        self._extra_names = dict(predeclared or {})
+        self.store = InMemoryStore() if store is None else store
+        self.limits = limits or Limits()
+        self._write = _writer(output)
+        self._cancel = cancel
+        self._on_warning = on_warning
+        self._sink_args = dict(
+            on_sample=on_sample,
+            pace=pace,
+            cancel=cancel,
+            trace=None if trace is None else Trace(trace),
+        )
+        self._service = calibration if calibration is not None else _default_calibration_service()
+        self.on_progress = on_progress
+        self._build()
+
+    def _build(self) -> None:
+        if self._given_controller is None:
+            from ..sim import SimulatedCell
+
+            self.controller = SimulatedCell(seed=self._seed)
+        else:
+            self.controller = self._given_controller
+        self.model = self.controller.model if self._given_model is None else self._given_model
+        self.output: list[str] = []
+        self.warnings: list[Diagnostic] = []
+        self.host = ArmHost(
+            self.controller,
+            model=self.model,
+            calibration=self.store,
+            calibration_service=self._service,
+            limits=self.limits.motion,
+            warn=self._warn,
+            sink=SampleSink(**self._sink_args),
+            seed=self._seed,
+            on_progress=self.on_progress,
+        )
+        self.predeclared = {**_host_names(self.controller, self.model), **self._extra_names}
+        self.interpreter = Interpreter(
+            self.host,
+            predeclared=self.predeclared,
+            output=self._print,
+            step_limit=self.limits.steps,
+            cancel=self._cancel,
+        )
+        self._handles: list = []
+
+    # ---- running ---------------------------------------------------------------------------------
+
+    def execute(self, text: str, *, filename: str | None = None, wait: bool = False) -> None:
+        """Parse and run `text` in the session's global scope; with `wait`, also let the queued
+        motions run to completion. Raises a located `RclError` (the session stays usable)."""
+        program = parse(text, filename or self.filename)
+        try:
+            self.interpreter.execute(program)
+        except RclError as e:
+            raise e.located(self._where()) from None
+        if wait:
+            self.wait()
+
+    def wait(self) -> None:
+        """Let every queued motion run; errors are located at the statement that queued them."""
+        from ..lang.host import Wait
+
+        try:
+            self.host.wait(Wait("completed"))
+        except MotionError as e:
+            request = e.details.get("request")
+            span = getattr(request, "span", None)
+            raise MotionFailed(e, span, hint=e.details.get("hint")) from None
+        except Cancelled as e:
+            raise e.located(self._where()) from None
+
+    def check(self, text: str, *, filename: str | None = None):
+        """The static pass over `text` as a program of its own, against this session's arm and
+        store: a `lang.check.CheckResult` (syntax errors become its diagnostics)."""
+        return _check_text(
+            text,
+            filename or self.filename,
+            predeclared=self.predeclared,
+            motion_check=self._motion_checker(),
+        )
+
+    def run_program(self, text: str, *, filename: str | None = None) -> RunResult:
+        """Check `text` (refusing it with `CheckFailed` on any error), run it, wait for its
+        motions, and report. A runtime error is raised with `.result` the partial report."""
+        result = self.check(text, filename=filename)
+        for d in result.warnings:
+            self._emit(d)
+        if not result.ok:
+            raise CheckFailed(result.diagnostics)
+        try:
+            self.execute(text, filename=filename, wait=True)
+        except RclError as e:
+            e.result = self._report(e)
+            raise
+        return self._report(None)
+
+    def _report(self, error: RclError | None) -> RunResult:
+        return RunResult(
+            ok=error is None,
+            output=tuple(self.output),
+            motions=self.motion_results(),
+            state=self.state(),
+            warnings=tuple(self.warnings),
+            error=error,
+        )
+
+    def _motion_checker(self) -> MotionChecker:
+        from ..sim import SimulatedCell
+
+        return MotionChecker(
+            self.model,
+            store=self.store,
+            identity=self.controller.identity,
+            contact_depth=_plate_depth() if isinstance(self.controller, SimulatedCell) else None,
+            limits=self.limits.motion,
+        )
+
+    # ---- what a REPL or host reads -----------------------------------------------------------------
+
+    def motion_results(self) -> tuple:
+        """Results of the motions that have ended, in the order they were queued."""
+        return self.host.results()
+
+    def names(self) -> list[str]:
+        """Every name a statement can use here (for completion)."""
+        from ..lang.scope import RESERVED
+
+        return sorted(self.interpreter.globals.visible() | set(RESERVED) | set(BUILTINS))
+
+    def state(self) -> ArmState:
+        q = self.host.joints()
+        cal = self.host.current_calibration()
+        t6 = self.host.t6()
+        tool = self.interpreter.settings.tool
+        return ArmState(
+            joints_rad=q,
+            t6=t6,
+            tip_mm=(t6 @ tool)[:3, 3],
+            config=_config_text(self.model, q),
+            calibration_version=None if cal is None else cal.version,
+            time_s=self.host.now(),
+            queued=self.host.queued(),
+        )
+
+    def reset(self) -> None:
+        """Forget the program's names and settings and the queue; a default cell starts afresh
+        (a given controller stays where it is). The store is kept."""
+        self.host.stop()
+        self._build()
+
+    # ---- plumbing --------------------------------------------------------------------------------
+
+    def _print(self, line: str) -> None:
+        self.output.append(line)
+        self._write(line)
+
+    def _warn(self, message: str, span: Span | None) -> None:
+        self._emit(Diagnostic("warning", message, span))
+
+    def _emit(self, d: Diagnostic) -> None:
+        self.warnings.append(d)
+        if self._on_warning is not None:
+            self._on_warning(d)
+
+    def _where(self) -> Span | None:
+        """The statement running now (for errors raised while the arm moved)."""
+        return self.interpreter._current
+
+
+def _config_text(model, q) -> str:
+    from ..kinematics import Config
+
+    try:
+        return str(Config.of(model, q))
+    except ValueError:
+        return ""
+
+
+def _check_text(text, filename, *, predeclared, motion_check):
+    from ..lang.errors import RclSyntaxError
+
+    try:
+        program = parse(text, filename)
+    except RclSyntaxError as e:
+        return lang_check.CheckResult((e.diagnostic(),))
+    peg = predeclared.get("PEG")
+    settings = Settings(tool=peg.m) if isinstance(peg, Pose) else None
+    return lang_check.check(
+        program, predeclared=predeclared, motion_check=motion_check, settings=settings
+    )
+
+
+def check(source: str, *, filename: str = "<string>", model=None, predeclared=None, store=None,
+          robot: str | None = None):  # fmt: skip
+    """Check a program without running it (for editors): a `CheckResult` of located diagnostics.
+
+    `model` is the nominal robot (default: the simulated cell's PUMA 560, whose PLATE, mark, PEG
+    and HOME are then predeclared); `store` the calibration source `pmove` is checked against
+    (None: an empty one in memory); `robot` the identity asked of it (default sim-hayati1988).
+    """
+    from ..kinematics import puma560
+
+    names = cell_names(puma560()) if model is None else {"PEG": Pose(np.asarray(model.tool)),
+                                                         "BASE": Pose(np.asarray(model.base))}  # fmt: skip
+    model = puma560() if model is None else model
+    names.update(predeclared or {})
+    checker = MotionChecker(
+        model,
+        store=InMemoryStore() if store is None else store,
+        identity=robot or DEFAULT_ROBOT,
+        contact_depth=_plate_depth() if "PLATE" in names and "mark" in names else None,
+    )
+    return _check_text(source, filename, predeclared=names, motion_check=checker)
+
+
+def run(source: str, *, filename: str = "<string>", controller=None, model=None, predeclared=None,
+        store=None, seed=None, output=None, on_sample=None, limits=None, cancel=None,
+        **options) -> RunResult:  # fmt: skip
+    """Check and run a program on `controller` (default: the simulated cell seeded by `seed`),
+    wait for its motions and report: a `RunResult`. Raises `CheckFailed` before moving when the
+    static pass finds an error, or the located runtime error (its `.result` the partial report).
+    Other keyword options go to `Session` (pace, on_warning, trace, calibration, on_progress)."""
+    session = Session(
+        filename=filename,
+        controller=controller,
+        model=model,
+        predeclared=predeclared,
+        store=store,
+        seed=seed,
+        output=output,
+        on_sample=on_sample,
+        limits=limits,
+        cancel=cancel,
+        **options,
+    )
+    return session.run_program(source, filename=filename)

@@ -1,0 +1,44 @@
+"""`rclang check FILE`: parse, names, units, and every motion goal known before running.
+
+One located diagnostic per problem on stderr, a summary on stdout. Exit 0 with only warnings (or
+none), 2 on any error or a usage error.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from .robot_args import UsageError, add_robot_arguments, resolve_robot
+
+__all__ = ["add_arguments", "run"]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("file", metavar="FILE", help="the program (.rcl)")
+    parser.add_argument(
+        "--store",
+        metavar="DIR",
+        help="parameter store `pmove` is checked against "
+        "(default: $RCLANG_STORE, else $XDG_DATA_HOME/rclang/store)",
+    )
+    add_robot_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..api import check
+    from ..params import ParameterStore, default_store_dir
+    from .common import fail_usage, print_diagnostic, read_program
+
+    store = ParameterStore(args.store or default_store_dir())
+    try:
+        robot = resolve_robot(args, store.identities())
+        text = read_program(args.file)
+    except UsageError as e:
+        return fail_usage("check", e)
+    result = check(text, filename=args.file, store=store, robot=robot)
+    for d in result.diagnostics:
+        print_diagnostic(d)
+    errors, warnings = len(result.errors), len(result.warnings)
+    plural = lambda n, word: f"{n} {word}{'s' * (n != 1)}"  # noqa: E731
+    print(f"{args.file}: {plural(errors, 'error')}, {plural(warnings, 'warning')}")
+    return 0 if result.ok else 2

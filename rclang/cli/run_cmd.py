@@ -1,0 +1,107 @@
+"""`rclang run FILE`: check a program, then run it on the simulated cell.
+
+Exit 0 on success, 1 on a runtime error, 2 on a syntax, check or usage error. Diagnostics and
+warnings go to stderr as `FILE:LINE:COL: error: message`, the source line, a caret and a hint;
+the program's printed lines go to stdout.
+
+`--trace FILE.csv` writes one row per servo sample (see `TRACE_COLUMNS` in rclang/api/samples.py):
+`t_s`; `q1_deg` ... `q6_deg` (the joints, Table 1's convention); `x_mm y_mm z_mm roll_deg
+pitch_deg yaw_deg` (the commanded tool pose in the world, roll-pitch-yaw about fixed x, y, z,
+through the model the motion was planned with: calibrated for `pmove`); `tip_x_mm tip_y_mm
+tip_z_mm` (the external instrument's reading of the tip, taken every 0.1 s at the chunk's last
+sample, empty in the other rows). The hidden true geometry never appears in it. Reading the
+instrument for the trace advances its noise stream, so `measure tip` values differ from a run
+without `--trace`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .robot_args import TRUTHS, UsageError, simulated_identity
+
+__all__ = ["add_arguments", "run"]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("file", metavar="FILE", help="the program (.rcl)")
+    parser.add_argument(
+        "--store",
+        metavar="DIR",
+        help="parameter store (default: $RCLANG_STORE, else $XDG_DATA_HOME/rclang/store)",
+    )
+    parser.add_argument(
+        "--truth", choices=TRUTHS, default="hayati1988", help="the simulated arm's true geometry"
+    )
+    parser.add_argument(
+        "--truth-seed", type=int, metavar="N", help="with --truth random: which random robot"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, metavar="N", help="seeds measurement noise (default 0)"
+    )
+    parser.add_argument("--trace", metavar="FILE.csv", help="write a per-sample CSV trace")
+    parser.add_argument(
+        "--pace",
+        type=float,
+        default=0.0,
+        metavar="F",
+        help="wall-clock seconds per virtual second (default 0: as fast as possible)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from .common import fail_usage, read_program
+
+    try:
+        simulated_identity(args.truth, args.truth_seed)
+        if args.seed < 0:
+            raise UsageError("--seed must be >= 0")
+        if not args.pace >= 0.0:
+            raise UsageError("--pace must be >= 0")
+        text = read_program(args.file)
+    except UsageError as e:
+        return fail_usage("run", e)
+    if not args.trace:
+        return _run(args, text, None)
+    try:
+        with open(args.trace, "w", encoding="utf-8", newline="") as trace:
+            return _run(args, text, trace)
+    except OSError as e:
+        return fail_usage("run", UsageError(f"cannot write {args.trace}: {e.strerror}"))
+
+
+def _run(args, text: str, trace) -> int:
+    from ..api import CheckFailed, Session
+    from ..lang.errors import RclError
+    from ..params import ParameterStore, default_store_dir
+    from ..sim import SimulatedCell
+    from .common import print_diagnostic
+
+    cell = SimulatedCell(truth=args.truth, truth_seed=args.truth_seed, seed=args.seed)
+    session = Session(
+        filename=args.file,
+        controller=cell,
+        store=ParameterStore(args.store or default_store_dir()),
+        seed=args.seed,
+        output=lambda line: print(line, flush=True),
+        pace=args.pace,
+        on_warning=print_diagnostic,
+        trace=trace,
+    )
+    try:
+        session.run_program(text, filename=args.file)
+    except CheckFailed as e:
+        for d in e.diagnostics:
+            if d.is_error:
+                print_diagnostic(d)
+        n = sum(d.is_error for d in e.diagnostics)
+        print(f"{args.file}: not run: {n} error{'s' * (n != 1)}", file=sys.stderr)
+        return 2
+    except RclError as e:
+        print(e.format(), file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"{args.file}: interrupted", file=sys.stderr)
+        return 130
+    return 0
