@@ -94,12 +94,19 @@ class MotionChecker:
         except CalibrationSourceError as e:
             return None, Finding("error", f"the calibration store cannot be used: {e}",
                                  "NotCalibrated", NOT_CALIBRATED_HINT)  # fmt: skip
-        if cal is None or cal.robot != self.identity:
+        if cal is None:
             return None, Finding(
                 "error",
                 f"`pmove` needs a calibration of robot `{self.identity}`, and the store has none",
                 "NotCalibrated",
                 NOT_CALIBRATED_HINT,
+            )
+        if cal.robot != self.identity:
+            return None, Finding(
+                "error",
+                f"the store's calibration is for robot `{cal.robot}`, not `{self.identity}`",
+                "NotCalibrated",
+                "use this robot's store (--store DIR) or calibrate this robot",
             )
         if np.allclose(g.settings.tool, cal.tool, atol=1e-9):
             return cal.model, None

@@ -1,0 +1,298 @@
+"""Every motion statement through the real host on the simulated cell."""
+
+import math
+import threading
+
+import numpy as np
+import pytest
+
+import rclang
+from rclang.kinematics import fk, puma560
+from rclang.kinematics.puma import PUMA560_HOME_RAD
+from rclang.lang.errors import RclError
+from rclang.sim import mark_world
+from tests.api_support import calibrated, errors_with, perfect_store
+
+HOVER = "PLATE * mark(4, 2) * trsl(0, 0, -30 mm)"
+
+
+def run(src, **kw):
+    return rclang.run(src, **kw)
+
+
+def error_of(src, **kw) -> RclError:
+    with pytest.raises(RclError) as info:
+        rclang.run(src, **kw)
+    return info.value
+
+
+def tip(result):
+    return (result.state.t6 @ puma560().tool)[:3, 3]
+
+
+def test_move_reaches_the_goal_in_joint_and_cartesian_mode():
+    r = run(f"move {HOVER}\nmove PLATE * mark(5, 4) * trsl(0, 0, -30 mm) mode cartesian")
+    assert [m.reason for m in r.motions] == ["done", "done"]
+    goal = mark_world(5, 4) @ np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, -30], [0, 0, 0, 1]])
+    np.testing.assert_allclose(tip(r), goal[:3, 3], atol=1e-6)
+    assert r.motions[1].config == "righty,above,noflip" and not r.motions[1].config_changed
+
+
+def test_movej_home_and_depart_and_approach():
+    r = run(f"move {HOVER} approach 20 mm\ndepart 40 mm mode cartesian\nmovej HOME")
+    a, d, h = r.motions
+    hover = mark_world(4, 2)[:3, 3] + np.array(
+        [0, 0, 30.0]
+    )  # a mark's z points down into the plate
+    np.testing.assert_allclose(
+        (a.t6 @ puma560().tool)[:3, 3], hover + np.array([0, 0, 20]), atol=1e-6
+    )
+    np.testing.assert_allclose(
+        (d.t6 @ puma560().tool)[:3, 3], hover + np.array([0, 0, 60]), atol=1e-6
+    )
+    np.testing.assert_allclose(h.q, PUMA560_HOME_RAD, atol=1e-12)
+
+
+def test_stop_dwells_and_waitfor_time_lets_time_run():
+    r = run("stop 300 ms\nwaitfor completed\nwaitfor 500 ms")
+    assert r.motions[0].duration_s == pytest.approx(0.3)
+    assert r.state.time_s == pytest.approx(0.8)
+    np.testing.assert_allclose(r.state.joints_rad, PUMA560_HOME_RAD)
+
+
+def test_statements_take_no_time_and_waitfor_motion_stops_part_way():
+    s = rclang.Session()
+    s.execute(f"r = move {HOVER}")
+    assert s.state().time_s == 0.0 and s.state().queued == 1
+    s.execute("waitfor motion 50%")
+    half = s.state()
+    s.execute("waitfor completed")
+    end = s.state()
+    assert half.time_s == pytest.approx(end.time_s / 2, abs=0.005)
+    start = fk(puma560(), PUMA560_HOME_RAD)[:3, 3]
+    assert 0.2 < np.linalg.norm(half.tip_mm - start) / np.linalg.norm(end.tip_mm - start) < 0.8
+
+
+def test_blending_saves_time_and_does_not_stop_at_the_via_point():
+    moves = (
+        "move PLATE * mark(4, 0) * trsl(0, 0, -80 mm)\nmove PLATE * mark(4, 6) * trsl(0, 0, -80 mm)"
+    )
+    exact = run(moves)
+    blended = run("transition 300 ms\n" + moves)
+    assert blended.state.time_s < exact.state.time_s - 0.1
+    np.testing.assert_allclose(blended.state.joints_rad, exact.state.joints_rad, atol=1e-9)
+    seen = []
+    rclang.run("transition 300 ms\n" + moves, on_sample=lambda t, q, pose: seen.append(q))
+    q = np.array(seen)
+    speed = np.linalg.norm(np.diff(q, axis=0), axis=1)
+    via = int(np.argmin(np.linalg.norm(q - blended.motions[0].q, axis=1)))
+    assert speed[via] > 0.1 * speed.max()
+
+
+def test_var_term_changed_mid_motion_replans_and_hold_keeps_its_latched_value():
+    def program(kind):
+        return f"""
+{kind} TARGET = PLATE * mark(4, 1) * trsl(0, 0, -40 mm)
+move TARGET
+waitfor motion 40%
+TARGET = PLATE * mark(4, 5) * trsl(0, 0, -40 mm)
+waitfor completed
+"""
+
+    var, hold = run(program("var")), run(program("hold"))
+    new = mark_world(4, 5)[:3, 3] + [0, 0, 40]
+    old = mark_world(4, 1)[:3, 3] + [0, 0, 40]
+    np.testing.assert_allclose(tip(var), new, atol=1e-6)
+    np.testing.assert_allclose(tip(hold), old, atol=1e-6)
+
+
+def test_a_remainder_that_fails_after_a_var_change_stops_with_a_located_error():
+    e = error_of(
+        "var T = PLATE * mark(4, 1) * trsl(0, 0, -40 mm)\nmove T\nwaitfor motion 30%\n"
+        "T = trsl(3000 mm, 0, 0)\nwaitfor completed",
+        filename="replan.rcl",
+    )
+    assert e.kind == "Unreachable" and e.span.line == 4
+    assert "after `T` changed" in e.message and "replan.rcl:2" in e.format()
+
+
+def test_pmove_with_the_true_calibration_puts_the_real_tip_on_the_goal():
+    src = f"""
+const G = {HOVER}
+move G
+waitfor completed
+let a = measure tip
+p = pmove G
+waitfor completed
+let b = measure tip
+print distance(a, G) > 1 mm, distance(b, G) < 0.1 mm
+"""
+    r = run(src, store=perfect_store())
+    assert r.output == ("true true",)
+    p = r.motions[1]
+    assert p.verb == "pmove" and p.precise.calibration_version == 1
+    assert p.precise.residual_mm < 1e-3 and p.precise.iterations >= 1
+    assert np.max(np.abs(p.precise.dq_from_nominal)) > 1e-4
+    assert not np.allclose(p.t6, p.t6_nominal, atol=0.1)
+
+
+def test_t6_uses_the_current_calibration():
+    store = perfect_store()
+    s = rclang.Session(store=store)
+    cal = store.current("sim-hayati1988")
+    flange = fk(cal.model.with_base_tool(tool=np.eye(4)), PUMA560_HOME_RAD)
+    np.testing.assert_allclose(s.state().t6, flange, atol=1e-9)
+    assert s.state().calibration_version == 1
+
+
+def executed(src, **kw) -> RclError:
+    """The runtime error of `src`, run without the static pass (as a REPL runs it)."""
+    with pytest.raises(RclError) as info:
+        rclang.Session(**kw).execute(src, wait=True)
+    return info.value
+
+
+def test_pmove_without_a_calibration_says_how_to_get_one():
+    e = executed(f"pmove {HOVER}")
+    assert e.kind == "NotCalibrated" and "calibrate" in e.hint
+    assert error_of(f"pmove {HOVER}").kind == "CheckError"
+
+
+def test_pmove_refuses_another_robots_calibration():
+    class Foreign:
+        def current(self, identity):
+            return calibrated(np.zeros(37), robot="sim-nominal")
+
+    e = executed(f"pmove {HOVER}", store=Foreign())
+    assert e.kind == "NotCalibrated" and "sim-nominal" in e.message and "--store" in e.hint
+
+
+def test_pmove_that_cannot_converge_is_an_error_not_a_nominal_move():
+    store = perfect_store()
+    store.save(calibrated(errors_with(alpha4=0.5)))
+    e = executed(f"pmove {HOVER}", store=store)
+    assert e.kind == "NotConverged" and "did not converge" in e.message
+
+
+@pytest.mark.parametrize(
+    "guard, reason",
+    [("force z < -5 N", "force"), ("travel > 15 mm", "travel"), ("time > 300 ms", "time")],
+)
+def test_guarded_motions_report_the_condition_that_ended_them(guard, reason):
+    src = f"""
+move {HOVER}
+r = move {HOVER} * trsl(0, 0, 60 mm) mode cartesian speed 20 mm/s until {guard}
+print r.reason, r.triggered
+"""
+    r = run(src)
+    assert r.output[0].split()[0] == reason
+    assert r.motions[1].reason == reason
+
+
+def test_a_guarded_motion_that_reaches_its_goal_raises_guard_not_triggered():
+    src = f"move {HOVER}\nmove {HOVER} * trsl(0, 0, 10 mm) mode cartesian until force z < -5 N"
+    e = error_of(src)
+    assert e.kind == "GuardNotTriggered" and "none of its conditions" in e.message
+
+
+def test_an_unguarded_motion_into_the_plate_is_a_collision_and_the_arm_stays_at_contact():
+    src = f"""
+move {HOVER}
+try
+    move {HOVER} * trsl(0, 0, 40 mm) mode cartesian
+    waitfor completed
+except Collision as e
+    print e.kind
+end
+"""
+    r = run(src)
+    assert r.output == ("Collision",)
+    assert 186.0 < tip(r)[2] < 201.0  # stopped in the mark's dimple, where it first touched
+
+
+def test_a_line_that_fails_in_the_middle_is_refused_before_the_arm_moves():
+    src = """
+const A = trsl(300 mm, 300 mm, 500 mm) * rotx(180 deg)
+move A
+waitfor completed
+try
+    move trsl(-300 mm, -300 mm, 500 mm) * rotx(180 deg) mode cartesian
+except JointLimit as e
+    print e.kind, e.fraction > 0, e.fraction < 1
+end
+print distance(T6 * PEG, A) < 0.001 mm
+"""
+    r = run(src)
+    assert r.output == ("JointLimit true true", "true")
+
+
+def test_measure_tip_reads_the_instrument_near_the_true_tip():
+    from rclang.sim import true_model
+
+    r = run("let m = measure tip\nprint m")
+    true_tip = fk(true_model("hayati1988"), PUMA560_HOME_RAD)[:3, 3]
+    seen = np.array([float(x) for x in r.output[0].removesuffix(" mm")[1:-1].split(",")])
+    np.testing.assert_allclose(seen, true_tip, atol=0.1)
+
+
+def test_update_solves_a_term_from_the_arm_where_it_stopped():
+    src = """
+var SURFACE = PLATE * trsl(0, 0, 10 mm)
+pos TOUCH : T6 * PEG = SURFACE * trsl(37.5 mm, 0, 0) * rotx(180 deg)
+pos ABOVE : T6 * PEG = SURFACE * trsl(37.5 mm, 0, 0) * rotx(180 deg) * trsl(0, 0, -30 mm)
+pos BELOW : T6 * PEG = SURFACE * trsl(37.5 mm, 0, 0) * rotx(180 deg) * trsl(0, 0, 40 mm)
+move ABOVE
+r = move BELOW mode cartesian speed 20 mm/s until force z < -5 N
+print r.reason
+update SURFACE from TOUCH
+print SURFACE.z > 199 mm, SURFACE.z < 202 mm
+"""
+    assert run(src).output == ("force", "true true")
+
+
+def test_on_sample_sees_every_executed_sample_with_its_commanded_pose():
+    from rclang.sim import SimulatedCell
+
+    seen = []
+    cell = SimulatedCell()
+    run(f"move {HOVER}\nstop 100 ms", controller=cell, on_sample=lambda *a: seen.append(a))
+    log = cell.sample_log()
+    assert len(seen) == len(log.t_s)
+    t = np.array([s[0] for s in seen])
+    np.testing.assert_array_equal(t, log.t_s)
+    q, pose = seen[-1][1], seen[-1][2]
+    np.testing.assert_allclose(pose, fk(puma560(), q), atol=1e-9)
+
+
+def test_cancel_from_another_thread_stops_a_paced_motion_with_a_located_error():
+    cancel = threading.Event()
+    threading.Timer(0.2, cancel.set).start()
+    s = rclang.Session(cancel=cancel, pace=1.0, filename="c.rcl")
+    with pytest.raises(RclError) as info:
+        s.execute("movej (250, -80, 20, 60, -30, 90)\nmovej HOME\nwaitfor completed")
+    e = info.value
+    assert e.kind == "Cancelled" and e.span.line == 3
+    assert s.state().queued == 0
+    assert not np.allclose(s.state().joints_rad, PUMA560_HOME_RAD)
+
+
+def test_cancel_stops_a_loop_that_never_moves():
+    cancel = threading.Event()
+    threading.Timer(0.1, cancel.set).start()
+    e = error_of("let i = 0\nwhile true\n  i = i + 1\nend", cancel=cancel)
+    assert e.kind == "Cancelled" and e.span.line in (2, 3)
+
+
+def test_a_moving_goal_is_tracked_in_cartesian_mode():
+    src = """
+func BELT(t) = trsl(0, 80 mm/s * t, 0)
+pos TRACK : T6 * PEG = BELT * trsl(600 mm, -300 mm, 250 mm) * rotx(180 deg)
+move trsl(600 mm, -150 mm, 320 mm) * rotx(180 deg)
+r = move TRACK mode cartesian speed 150 mm/s
+depart 50 mm
+print r.reason
+"""
+    r = run(src)
+    track = r.motions[1]
+    t_end = r.state.time_s - r.motions[2].duration_s
+    assert math.isclose((track.t6 @ puma560().tool)[1, 3], -300 + 80 * t_end, abs_tol=0.5)
