@@ -68,11 +68,23 @@ MODULES = {
     "lang/lexer.py": "lang",
     "controller/profile.py": "controller",
     "controller/planner.py": "controller",
+    "controller/profile.py": "controller",
+    "controller/planner.py": "controller",
+    "lang/check.py": "lang",
+    "lang/lexer.py": "lang",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
     "cli/demo.py": "cli",
     "cli/params_cmd.py": "cli",
     "cli/robot_args.py": "cli",
+    "cli/common.py": "cli",
+    "cli/run_cmd.py": "cli",
+    "cli/check_cmd.py": "cli",
+    "api/__init__.py": "api",
+    "api/host.py": "api",
+    "api/samples.py": "api",
+    "api/checks.py": "api",
+    "api/session.py": "api",
 }
 
 

@@ -14,7 +14,12 @@ from .. import __version__
 
 #: command name -> (module in rclang.cli, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
+<<<<<<< HEAD
     "demo": ("demo", "show the nominal positioning error on the plate, measured by the tracker"),
+=======
+    "run": ("run_cmd", "check a program, then run it on the simulated cell"),
+    "check": ("check_cmd", "check a program without running it"),
+>>>>>>> integ
     "params": ("params_cmd", "show, compare, restore or export a robot's stored calibrations"),
 }
 
