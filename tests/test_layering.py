@@ -70,6 +70,9 @@ MODULES = {
     "cli/main.py": "cli",
     "cli/params_cmd.py": "cli",
     "cli/robot_args.py": "cli",
+    "api/__init__.py": "api",
+    "api/probe_robot.py": "api",
+    "api/calibrate.py": "api",
 }
 
 

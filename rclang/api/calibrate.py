@@ -1,0 +1,518 @@
+"""The calibration service: probe the plate, identify, validate on held-out marks, save.
+
+`calibrate_cell` runs the whole routine on a controller with guarded execution and an instrument;
+`calibrate_measurements` identifies from measurements recorded elsewhere; `CalibrationService` is
+what a language host injects for the `calibrate` statement. Each returns a `CalibrationReport`
+whose fields are those of `rclang calibrate --json` (one vocabulary: a program reads
+`cal.validation.precise_rms_mm`, the JSON carries `validation.precise_rms_mm`). Lengths are mm;
+the parameters' estimates and deviations are in their `unit` (mm or deg), as in the JSON.
+
+Nothing is written unless the calibration succeeds: a refusal (too few points, a degenerate pose
+set, a failed fit, an unusable store) returns a report with `ok` false and its `error`, and the
+store stays as it was, byte for byte. A refusal that can be foreseen is found before the arm moves.
+"""
+
+from __future__ import annotations
+
+import datetime
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields, is_dataclass
+
+import numpy as np
+
+from ..calibration import CalibrationRefused, Rejected, Unidentifiable, identifiability, identify
+from ..calibration.design import CONFIGS, Design, DesignError, plan_design
+from ..calibration.identify import MIN_DOF, reference_rank
+from ..calibration.probe import Skipped, probe
+from ..calibration.validate import predicted_error, workspace_joints
+from ..controller import GuardCondition, MotionError
+from ..kinematics import CalibratedModel, Measurements, RobotModel
+from ..lang.host import CalibrateRequest
+from ..params import StoreError
+from ..sim.plate import GRID_SIZE, PLATE_HALF_SIZE_MM, mark_frame, plate_frame
+from .probe_robot import CellProbe, PlateZone
+
+__all__ = [
+    "VALIDATION_GUARD",
+    "CalibrationReport",
+    "CalibrationRun",
+    "CalibrationService",
+    "ParameterReport",
+    "ValidationReport",
+    "ValidationVisit",
+    "calibrate_cell",
+    "calibrate_measurements",
+    "plate_marks",
+]
+
+#: Nominal validation moves stop on a touch (CELL.md): |force| > 2 N.
+VALIDATION_GUARD = (GuardCondition("force_norm", ">", 2.0),)
+#: The expected measurement noise per world axis (CELL.md), mm.
+SIGMA_MM = 0.1
+
+Progress = Callable[[int, int, str], None]
+
+
+# ----- the report --------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ParameterReport:
+    """One error parameter: `estimate` (from nominal) and `std` in `unit` (mm or deg); `std` is
+    NaN (JSON null) where the parameter was held at nominal."""
+
+    name: str
+    estimate: float
+    std: float
+    unit: str
+    identifiable: bool
+
+
+@dataclass(frozen=True)
+class ValidationVisit:
+    """One visit of a held-out mark's validation point in one configuration: the 3D tip errors
+    (mm, measured by the instrument) after the guarded nominal move and after the precise move,
+    and the covariance-predicted error of the calibrated model there. A nominal move stopped by a
+    touch is a `nominal_contact`, its error NaN; a visit that could not be made carries a `note`."""
+
+    mark: tuple[int, int]
+    config: str
+    nominal_error_mm: float
+    precise_error_mm: float
+    predicted_error_mm: float
+    nominal_contact: bool = False
+    precise_contact: bool = False
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class ValidationReport:
+    """Errors at the held-out marks' validation points (3D, mm): `marks` [(i, j, config)] as
+    visited; RMS and maximum over the visits for the nominal and the precise moves; the
+    covariance-predicted RMS at the same points and over the whole workspace (CELL.md's 1,000
+    poses)."""
+
+    marks: tuple[tuple[int, int, str], ...]
+    nominal_rms_mm: float
+    nominal_max_mm: float
+    precise_rms_mm: float
+    precise_max_mm: float
+    predicted_rms_mm: float
+    predicted_workspace_rms_mm: float
+    nominal_contacts: int
+    visits: tuple[ValidationVisit, ...]
+
+
+@dataclass(frozen=True)
+class CalibrationReport:
+    """What a calibration did, field for field the `rclang calibrate --json` document.
+
+    `ok` is the one success flag; a refusal has `error` set and nothing saved. `dry`: the poses
+    were planned and checked only (`points_used` is then the number planned). `skipped`: planned
+    touches that gave no measurement; `rejected`: measurements the robust fit left out.
+    `store_version` is the saved version (0 when nothing was saved). `seconds`: wall time;
+    `virtual_seconds`: the controller's clock time the routine took.
+    """
+
+    ok: bool
+    robot: str
+    error: str = ""
+    dry: bool = False
+    points_requested: int = 0
+    points_used: int = 0
+    skipped: tuple[Skipped, ...] = ()
+    rejected: tuple[Rejected, ...] = ()
+    identifiable: tuple[str, ...] = ()
+    unidentifiable: tuple[Unidentifiable, ...] = ()
+    rank: int = 0
+    condition_number: float = math.nan
+    sigma_mm: float = math.nan
+    fit_rms_mm: float = math.nan
+    fit_rms_xyz_mm: tuple[float, ...] = ()
+    fit_rms_3d_mm: float = math.nan
+    parameters: tuple[ParameterReport, ...] = ()
+    warnings: tuple[str, ...] = ()
+    validation: ValidationReport | None = None
+    tool: str = ""
+    store_version: int = 0
+    seconds: float = 0.0
+    virtual_seconds: float = 0.0
+
+    def to_json(self) -> dict:
+        """The JSON document: NaN as null; a refusal is `{"ok": false, "error", "robot"}`."""
+        if not self.ok:
+            return {"ok": False, "error": self.error, "robot": self.robot}
+        doc = _plain(self)
+        del doc["error"]
+        if doc["store_version"] == 0:
+            doc["store_version"] = None
+        doc["validation"] = None if self.validation is None else _plain(self.validation)
+        return doc
+
+
+def _plain(obj):
+    if is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: _plain(getattr(obj, f.name)) for f in fields(obj)}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(x) for x in obj]
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+@dataclass(frozen=True, eq=False)
+class CalibrationRun:
+    """A report with what it was made from: the measurements taken (or read) and the calibration
+    saved (None unless `report.ok` and not dry)."""
+
+    report: CalibrationReport
+    measurements: Measurements | None = None
+    calibration: CalibratedModel | None = None
+    design: Design | None = None
+
+
+# ----- the plate ---------------------------------------------------------------------------------
+
+
+def plate_marks(plate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The marks' world frames (M, 4, 4) and ids (M, 2) for a plate whose frame is `plate`, its
+    marks laid out as on the simulated cell's."""
+    F = np.asarray(plate, dtype=float)
+    ids = np.array([(i, j) for i in range(GRID_SIZE) for j in range(GRID_SIZE)])
+    return np.array([F @ mark_frame(int(i), int(j)) for i, j in ids]), ids
+
+
+# ----- the service -------------------------------------------------------------------------------
+
+
+def _now_iso() -> str:
+    return datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
+
+
+def _refusal(robot: str, error: str, t0: float, clock) -> CalibrationRun:
+    return CalibrationRun(
+        CalibrationReport(ok=False, robot=robot, error=error, seconds=clock() - t0)
+    )
+
+
+def _parameters(model: RobotModel, estimate, std, mask) -> tuple[ParameterReport, ...]:
+    angle = model.parameter_is_angle()
+    scale = np.where(angle, 180.0 / np.pi, 1.0)
+    return tuple(
+        ParameterReport(
+            name=name,
+            estimate=float(estimate[k] * scale[k]),
+            std=float(std[k] * scale[k]),
+            unit="deg" if angle[k] else "mm",
+            identifiable=bool(mask[k]),
+        )
+        for k, name in enumerate(model.parameter_names())
+    )
+
+
+def _foreseen_refusal(model: RobotModel, points: int) -> str:
+    """The refusal `identify` would give for too few points, found before the arm moves."""
+    ref = reference_rank(model)
+    if 3 * points - ref < MIN_DOF:
+        return (
+            f"too few points: {points} points give {3 * points} coordinates for {ref} "
+            f"parameters, fewer than {MIN_DOF} degrees of freedom to estimate the noise"
+        )
+    return ""
+
+
+def calibrate_cell(
+    controller,
+    store,
+    *,
+    points: int = 50,
+    tool: np.ndarray | None = None,
+    tool_name: str = "PEG",
+    plate: np.ndarray | None = None,
+    seed: int = 0,
+    robust: bool = False,
+    dry: bool = False,
+    sigma_mm: float = SIGMA_MM,
+    on_progress: Progress | None = None,
+    clock: Callable[[], float] = time.perf_counter,
+) -> CalibrationRun:
+    """Calibrate the arm behind `controller` (guarded execution and an instrument needed) with
+    `points` touches of the plate's marks, and save the result in `store` under the controller's
+    identity.
+
+    `tool` (4, 4): the probe tool, flange to tip (default: the controller model's). `plate`: the
+    plate's world frame (default: the cell's). `seed` chooses among equally good pose designs.
+    `on_progress(i, n, status)` hears of each touch and then of each validation visit.
+    """
+    t0 = clock()
+    robot = controller.identity
+    report = on_progress or (lambda i, n, status: None)
+    model = controller.model if tool is None else controller.model.with_base_tool(tool=tool)
+    try:
+        store.history(robot)
+    except StoreError as e:
+        return _refusal(robot, str(e), t0, clock)
+    if refusal := _foreseen_refusal(model, points):
+        return _refusal(robot, refusal, t0, clock)
+    plate = plate_frame() if plate is None else np.asarray(plate, dtype=float)
+    frames, ids = plate_marks(plate)
+    try:
+        design = plan_design(model, frames, ids, points, sigma_mm=sigma_mm, seed=seed)
+    except DesignError as e:
+        return _refusal(robot, f"no usable pose design: {e}", t0, clock)
+    if dry:
+        return CalibrationRun(
+            _dry_report(robot, model, design, tool_name, t0, clock), design=design
+        )
+
+    arm = CellProbe(controller, PlateZone(plate, *(PLATE_HALF_SIZE_MM,) * 2), model=model)
+    v0 = controller.now()
+    run = probe(arm, design, on_progress=report)
+    meas = run.measurements
+    try:
+        fit = identify(model, meas, sigma_mm=sigma_mm, robust=robust)
+    except CalibrationRefused as e:
+        arm.park()
+        return CalibrationRun(
+            CalibrationReport(ok=False, robot=robot, error=e.reason, seconds=clock() - t0),
+            measurements=meas,
+            design=design,
+        )
+    calibrated = fit.to_calibrated_model(robot, 0, meas, tool=model.tool, created=_now_iso())
+    validation = _validate(arm, design, model, calibrated, report)
+    arm.park()
+    try:
+        version = store.save(calibrated)
+    except StoreError as e:
+        return CalibrationRun(
+            CalibrationReport(ok=False, robot=robot, error=str(e), seconds=clock() - t0),
+            measurements=meas,
+            design=design,
+        )
+    skipped_warnings = tuple(
+        f"touch {s.index} at mark {s.mark} skipped: {s.reason}" for s in run.skipped
+    )
+    out = _fit_report(
+        robot,
+        model,
+        fit,
+        points_requested=points,
+        skipped=run.skipped,
+        validation=validation,
+        tool_name=tool_name,
+        store_version=version,
+        extra_warnings=skipped_warnings,
+        seconds=clock() - t0,
+        virtual_seconds=controller.now() - v0,
+    )
+    saved = store.get(robot, version)
+    return CalibrationRun(out, measurements=meas, calibration=saved, design=design)
+
+
+def calibrate_measurements(
+    nominal: RobotModel,
+    measurements: Measurements,
+    store,
+    *,
+    robot: str,
+    robust: bool = False,
+    sigma_mm: float = SIGMA_MM,
+    tool_name: str = "",
+    clock: Callable[[], float] = time.perf_counter,
+) -> CalibrationRun:
+    """Identify `nominal`'s errors (its tool: the probe tool used) from measurements recorded
+    elsewhere and save them under `robot`. No validation (the report's is None)."""
+    t0 = clock()
+    try:
+        store.history(robot)
+        fit = identify(nominal, measurements, sigma_mm=sigma_mm, robust=robust)
+    except (StoreError, CalibrationRefused) as e:
+        return _refusal(robot, getattr(e, "reason", str(e)), t0, clock)
+    calibrated = fit.to_calibrated_model(
+        robot, 0, measurements, tool=nominal.tool, created=_now_iso()
+    )
+    try:
+        version = store.save(calibrated)
+    except StoreError as e:
+        return _refusal(robot, str(e), t0, clock)
+    out = _fit_report(
+        robot,
+        nominal,
+        fit,
+        points_requested=len(measurements),
+        tool_name=tool_name,
+        store_version=version,
+        seconds=clock() - t0,
+    )
+    return CalibrationRun(out, measurements=measurements, calibration=store.get(robot, version))
+
+
+def _fit_report(
+    robot,
+    model,
+    fit,
+    *,
+    points_requested,
+    tool_name,
+    store_version,
+    seconds,
+    skipped=(),
+    validation=None,
+    extra_warnings=(),
+    virtual_seconds=0.0,
+) -> CalibrationReport:
+    return CalibrationReport(
+        ok=True,
+        robot=robot,
+        points_requested=points_requested,
+        points_used=fit.points_used,
+        skipped=tuple(skipped),
+        rejected=fit.rejected,
+        identifiable=tuple(n for n, m in zip(fit.names, fit.identifiable, strict=True) if m),
+        unidentifiable=fit.unidentifiable,
+        rank=fit.rank,
+        condition_number=fit.condition_number,
+        sigma_mm=fit.sigma_mm,
+        fit_rms_mm=fit.fit_rms_mm,
+        fit_rms_xyz_mm=tuple(float(v) for v in fit.fit_rms_xyz_mm),
+        fit_rms_3d_mm=fit.fit_rms_3d_mm,
+        parameters=_parameters(model, fit.estimate, fit.std, fit.identifiable),
+        warnings=(*extra_warnings, *fit.warnings),
+        validation=validation,
+        tool=tool_name,
+        store_version=store_version,
+        seconds=seconds,
+        virtual_seconds=virtual_seconds,
+    )
+
+
+def _dry_report(robot, model, design: Design, tool_name, t0, clock) -> CalibrationReport:
+    ana = identifiability(model, design.q)
+    return CalibrationReport(
+        ok=True,
+        robot=robot,
+        dry=True,
+        points_requested=len(design.q),
+        points_used=len(design.q),
+        identifiable=tuple(n for n, m in zip(ana.names, ana.identifiable, strict=True) if m),
+        unidentifiable=ana.unidentifiable,
+        rank=ana.rank,
+        condition_number=design.condition_number,
+        tool=tool_name,
+        seconds=clock() - t0,
+    )
+
+
+# ----- validation --------------------------------------------------------------------------------
+
+
+def _rms(e: np.ndarray) -> float:
+    e = e[np.isfinite(e)]
+    return float(np.sqrt(np.mean(e**2))) if len(e) else math.nan
+
+
+def _max(e: np.ndarray) -> float:
+    e = e[np.isfinite(e)]
+    return float(e.max()) if len(e) else math.nan
+
+
+def _validate(
+    arm: CellProbe, design: Design, model: RobotModel, cal: CalibratedModel, report: Progress
+) -> ValidationReport:
+    """Visit each held-out mark's validation point in its first two configurations (the default
+    first where it reaches), grouped by configuration: a guarded nominal move, then the precise
+    move, each measured by the instrument."""
+    order = {c: k for k, c in enumerate(CONFIGS)}
+    plan = sorted(
+        ((k, c) for k, cs in enumerate(design.validation_configs) for c in cs[:2]),
+        key=lambda kc: order[kc[1]],
+    )
+    visits = []
+    for n, (k, config) in enumerate(plan):
+        mark = (int(design.validation_marks[k][0]), int(design.validation_marks[k][1]))
+        report(n, len(plan), f"validation: mark {mark[0]},{mark[1]} ({config})")
+        visits.append(_visit(arm, design.validation_poses[k], mark, config, model, cal))
+    report(len(plan), len(plan), f"validation: {len(plan)} visits")
+    nominal = np.array([v.nominal_error_mm for v in visits])
+    precise = np.array([v.precise_error_mm for v in visits])
+    predicted = np.array([v.predicted_error_mm for v in visits])
+    ws = predicted_error(model, cal.errors, cal.covariance, workspace_joints(model))
+    return ValidationReport(
+        marks=tuple((v.mark[0], v.mark[1], v.config) for v in visits),
+        nominal_rms_mm=_rms(nominal),
+        nominal_max_mm=_max(nominal),
+        precise_rms_mm=_rms(precise),
+        precise_max_mm=_max(precise),
+        predicted_rms_mm=_rms(predicted),
+        predicted_workspace_rms_mm=ws.rms_mm,
+        nominal_contacts=sum(v.nominal_contact for v in visits),
+        visits=tuple(visits),
+    )
+
+
+def _visit(arm: CellProbe, T, mark, config, model, cal: CalibratedModel) -> ValidationVisit:
+    target = T[:3, 3]
+    errors, contacts, notes = [], [], []
+    predicted = math.nan
+    for calibrated in (None, cal.model):
+        try:
+            reached = arm.reach(T, config, calibrated=calibrated, guard=VALIDATION_GUARD)
+        except MotionError as e:
+            errors.append(math.nan)
+            contacts.append(False)
+            notes.append(f"{'precise' if calibrated else 'nominal'}: {e.kind}: {e}")
+            continue
+        contacts.append(reached.triggered)
+        tip = arm.measure_tip()
+        errors.append(math.nan if reached.triggered else float(np.linalg.norm(tip - target)))
+        if reached.triggered:
+            notes.append(f"{'precise' if calibrated else 'nominal'}: stopped by a touch")
+        if calibrated is not None:
+            q = arm.joints()[None]
+            predicted = predicted_error(model, cal.errors, cal.covariance, q).rms_mm
+    return ValidationVisit(
+        mark=mark,
+        config=config,
+        nominal_error_mm=errors[0],
+        precise_error_mm=errors[1],
+        predicted_error_mm=predicted,
+        nominal_contact=contacts[0],
+        precise_contact=contacts[1],
+        note="; ".join(notes),
+    )
+
+
+# ----- the language's calibration service --------------------------------------------------------
+
+
+@dataclass
+class CalibrationService:
+    """What a language host injects for `calibrate using TOOL on PLATE points N [dry]`: runs
+    `calibrate_cell` on `controller` and saves into `store`; `seed` and `robust` as for it.
+    `last` is the most recent run (its measurements and saved calibration)."""
+
+    controller: object
+    store: object
+    seed: int = 0
+    robust: bool = False
+    on_progress: Progress | None = None
+    last: CalibrationRun | None = field(default=None, init=False)
+
+    def calibrate(self, request: CalibrateRequest) -> CalibrationReport:
+        self.last = calibrate_cell(
+            self.controller,
+            self.store,
+            points=request.points,
+            tool=request.tool,
+            tool_name=request.tool_name,
+            plate=request.plate,
+            seed=self.seed,
+            robust=self.robust,
+            dry=request.dry,
+            on_progress=self.on_progress,
+        )
+        return self.last.report
