@@ -71,6 +71,8 @@ MODULES = {
     "cli/demo.py": "cli",
     "cli/params_cmd.py": "cli",
     "cli/robot_args.py": "cli",
+    "cli/calibrate_cmd.py": "cli",
+    "cli/calibrate_plot.py": "cli",
     "api/__init__.py": "api",
     "api/probe_robot.py": "api",
     "api/calibrate.py": "api",

@@ -293,8 +293,10 @@ def calibrate_cell(
             measurements=meas,
             design=design,
         )
-    skipped_warnings = tuple(
-        f"touch {s.index} at mark {s.mark} skipped: {s.reason}" for s in run.skipped
+    skipped_warnings = (
+        (f"{len(run.skipped)} of {points} planned touches gave no measurement (see skipped)",)
+        if run.skipped
+        else ()
     )
     out = _fit_report(
         robot,

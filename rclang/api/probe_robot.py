@@ -16,17 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..controller import (
-    Collision,
-    GuardCondition,
-    JointLimit,
-    NotConverged,
-    Singular,
-    Unreachable,
-    capabilities,
-)
-from ..controller.planner import MotionState, plan_joint
-from ..kinematics import Config, RobotModel, fk, ik_nominal, ik_precise
+from ..controller import Collision, GuardCondition, JointLimit, Singular, Unreachable, capabilities
+from ..controller.planner import MotionState, plan_joint, plan_line, plan_to_pose
+from ..kinematics import Config, RobotModel, fk, ik_nominal
+from ..kinematics.transforms import so3_log
 
 __all__ = ["CellProbe", "PlateZone", "Reached"]
 
@@ -34,12 +27,14 @@ __all__ = ["CellProbe", "PlateZone", "Reached"]
 CLEAR_MM = 60.0
 #: A crossing keeps the nominal tip at least this far above the surface over the plate.
 MARGIN_MM = 20.0
+#: ... with the tool turned by less than this ...
+TURN_RAD = np.radians(1.0)
 #: ... and not more than this lower (a correction of a few mm at the same point).
 LOWER_MM = 1.0
 #: Fractions of the way to a guarded motion's goal tried when the goal is beyond a joint limit.
 SHORTEN = (1.0, 0.95, 0.9, 0.85)
-#: A goal this close sideways to the tip (and in the same configuration, higher) is reached
-#: directly: backing off a mark along its axis.
+#: A goal this close sideways to the tip (in the same configuration) is reached directly: backing
+#: off a mark along its axis, or correcting the tip at the same point.
 VERTICAL_XY_MM = 15.0
 
 
@@ -73,23 +68,6 @@ class Reached:
     note: str = ""
 
 
-def _ik_error(reason: str, T: np.ndarray, config: str, residual_mm: float = np.nan):
-    where = f"the goal at ({T[0, 3]:.1f}, {T[1, 3]:.1f}, {T[2, 3]:.1f}) mm in {config}"
-    if reason in ("too_far", "too_close"):
-        return Unreachable(f"{where} is out of reach ({reason.replace('_', ' ')})", reason=reason)
-    if reason == "joint_limit":
-        return JointLimit(f"{where} needs a joint beyond its limits", goal=T)
-    if reason.endswith("_singular"):
-        which = reason.removesuffix("_singular")
-        return Singular(f"{where} is at the {which} singularity", which=which, goal=T)
-    return NotConverged(
-        f"the precise inverse kinematics did not converge for {where} "
-        f"(residual {residual_mm:.3g} mm)",
-        residual_mm=residual_mm,
-        goal=T,
-    )
-
-
 class CellProbe:
     """`ProbeRobot` over a controller with guarded execution and an instrument.
 
@@ -116,10 +94,10 @@ class CellProbe:
         self.reach(T, config)
 
     def guarded_move(self, T: np.ndarray, guard) -> Reached:
-        """From where the arm is toward T in its present configuration, stopping on the guard.
+        """A straight line from where the arm is toward T, stopping on the guard.
 
-        Where T itself needs a joint beyond its limits the motion aims at a point short of it on
-        the way there (down to `SHORTEN[-1]` of the way): the guard normally stops it before.
+        Where the line's end needs a joint beyond its limits it aims at a point short of T on the
+        same line (down to `SHORTEN[-1]` of the way): the guard normally stops it before.
         """
         conditions = tuple(GuardCondition(*g) for g in guard)
         here = fk(self.model, self.joints())
@@ -127,12 +105,12 @@ class CellProbe:
             goal = np.array(T, dtype=float)
             goal[:3, 3] = here[:3, 3] + f * (goal[:3, 3] - here[:3, 3])
             try:
-                q = self._solve(goal, self._config_now(), None)
+                plan = plan_line(self.model, self._state(), goal, label="probe")
             except JointLimit:
                 if f == SHORTEN[-1]:
                     raise
                 continue
-            return self._run(q, conditions)
+            return self._execute(plan.trajectory, conditions)
         raise AssertionError("unreachable")  # the loop returns or raises
 
     def joints(self) -> np.ndarray:
@@ -146,62 +124,81 @@ class CellProbe:
     def reach(
         self, T: np.ndarray, config: str, *, calibrated: RobotModel | None = None, guard=()
     ) -> Reached:
-        """Move the tool to the world pose T in `config`; with `calibrated` (the calibrated
-        robot) the goal's joints come from the precise inverse kinematics. `guard` (any-of
-        `GuardCondition`s) watches the last leg, the one that comes down onto the goal."""
+        """Move the tool to the world pose T in `config`: up, across, and down a straight line
+        onto T. With `calibrated` (the calibrated robot) that line uses the precise inverse
+        kinematics. `guard` (any-of `GuardCondition`s) watches the last leg."""
         here = fk(self.model, self.joints())
-        q_goal = self._solve(T, config, calibrated)
-        same = str(self._config_now()) == str(Config.coerce(config))
+        same = self._config_now() == Config.coerce(config)
         up_close = (
             np.linalg.norm(T[:2, 3] - here[:2, 3]) < VERTICAL_XY_MM
             and T[2, 3] >= here[2, 3] - LOWER_MM
+            and np.linalg.norm(so3_log(here[:3, :3].T @ T[:3, :3])) < TURN_RAD
         )
         if not (same and up_close):
-            lifted_here = self._lift(here, self._config_now(), self.joints())
-            if lifted_here is not None:
-                self._run(lifted_here)
-            lifted_goal = self._lift(T, config, q_goal)
-            self._cross(q_goal if lifted_goal is None else lifted_goal)
-        return self._run(q_goal, tuple(guard))
-
-    def _lift(self, T: np.ndarray, config, near: np.ndarray) -> np.ndarray | None:
-        """Joints with the tool as T but raised along the world z to `CLEAR_MM` above the
-        surface, or, where that is out of reach, to `MARGIN_MM`; None if T is that high already."""
-        surface = self.plate.frame[2, 3]
-        for height in (CLEAR_MM, MARGIN_MM):
-            if T[2, 3] >= surface + height:
-                return None
-            up = np.array(T, dtype=float)
-            up[2, 3] = surface + height
-            try:
-                return self._solve(up, config, None, near=near)
-            except (JointLimit, Unreachable, Singular):
-                if height == MARGIN_MM:
-                    raise
-        raise AssertionError("unreachable")  # the loop returns or raises
+            self._lift()
+            self._cross(self._raised(T, config))
+        plan = plan_line(self.model, self._state(), T, calibrated=calibrated, label="calibrate")
+        return self._execute(plan.trajectory, tuple(guard))
 
     def park(self) -> None:
         """Rise clear of the plate and go to `home`."""
-        lifted = self._lift(fk(self.model, self.joints()), self._config_now(), self.joints())
-        if lifted is not None:
-            self._run(lifted)
-        self._cross(self.home)
+        self._lift()
+        self._cross(plan_joint(self.model, self._state(), self.home, label="calibrate"))
 
-    def _cross(self, q_goal: np.ndarray) -> None:
-        plan = self._plan(q_goal)
+    # ----- the legs ---------------------------------------------------------------------------
+
+    def _lift(self) -> None:
+        """Straight up along the world z to `CLEAR_MM` above the surface (where that is out of
+        reach, `MARGIN_MM`); nothing if the tip is that high already."""
+        here = fk(self.model, self.joints())
+        surface = self.plate.frame[2, 3]
+        for height in (CLEAR_MM, MARGIN_MM):
+            if here[2, 3] >= surface + height:
+                return
+            up = here.copy()
+            up[2, 3] = surface + height
+            try:
+                plan = plan_line(self.model, self._state(), up, label="calibrate")
+            except (JointLimit, Unreachable, Singular):
+                if height == MARGIN_MM:
+                    raise
+                continue
+            self._execute(plan.trajectory, ())
+            return
+
+    def _raised(self, T: np.ndarray, config):
+        """A joint motion to T raised to `CLEAR_MM` above the surface (or `MARGIN_MM`, or T
+        itself when it is higher) in `config`, the wrist joints placed (by turns of 2π) nearest
+        the middle of their ranges, so the legs that follow keep away from their limits."""
+        surface = self.plate.frame[2, 3]
+        middle = self.joints()
+        middle[3:] = self.model.joint_limits[3:].mean(axis=1)
+        for height in (CLEAR_MM, MARGIN_MM):
+            up = np.array(T, dtype=float)
+            up[2, 3] = max(up[2, 3], surface + height)
+            solved = ik_nominal(self.model, up, config=config, near=middle)
+            if solved.ok:
+                return plan_joint(self.model, self._state(), solved.q, label="calibrate")
+            if height == MARGIN_MM:
+                # the planner's own inverse kinematics names the failure
+                return plan_to_pose(self.model, self._state(), up, config=config)
+        raise AssertionError("unreachable")  # the loop returns or raises
+
+    def _cross(self, plan) -> None:
+        """Run a joint motion across the plate if it keeps clear of it, else go by `home`."""
         if self._clear(plan.trajectory.q):
             self._execute(plan.trajectory, ())
             return
-        for q in (self.home, q_goal):
-            plan = self._plan(q)
-            if not self._clear(plan.trajectory.q):
+        goal = plan.end_q
+        for q in (self.home, goal):
+            leg = plan_joint(self.model, self._state(), q, label="calibrate")
+            if not self._clear(leg.trajectory.q):
                 raise Collision(
-                    "no clear way across the plate: the crossing by the home position would "
-                    "bring the tip within "
-                    f"{MARGIN_MM:g} mm of the surface",
-                    goal=q_goal,
+                    "no clear way across the plate: even by the home position the tip would "
+                    f"come within {MARGIN_MM:g} mm of the surface",
+                    goal=goal,
                 )
-            self._execute(plan.trajectory, ())
+            self._execute(leg.trajectory, ())
 
     def _clear(self, q: np.ndarray) -> bool:
         return bool(np.all(self.plate.height_mm(fk(self.model, q)[:, :3, 3]) >= MARGIN_MM))
@@ -209,24 +206,8 @@ class CellProbe:
     def _config_now(self) -> Config:
         return Config.of(self.model, self.joints())
 
-    def _solve(self, T, config, calibrated: RobotModel | None, *, near=None) -> np.ndarray:
-        near = self.joints() if near is None else near
-        if calibrated is None:
-            r = ik_nominal(self.model, T, config=config, near=near)
-            if not r.ok:
-                raise _ik_error(str(r.reason), T, str(config))
-            return np.asarray(r.q)
-        p = ik_precise(calibrated, T, nominal=self.model, config=config, near=near)
-        if not p.ok:
-            raise _ik_error(str(p.reason), T, str(config), float(p.position_residual_mm))
-        return np.asarray(p.q)
-
-    def _plan(self, q_goal: np.ndarray):
-        start = MotionState.at_rest(self.joints(), self.controller.now())
-        return plan_joint(self.model, start, q_goal, label="calibrate")
-
-    def _run(self, q_goal: np.ndarray, guard: tuple[GuardCondition, ...] = ()) -> Reached:
-        return self._execute(self._plan(q_goal).trajectory, guard)
+    def _state(self) -> MotionState:
+        return MotionState.at_rest(self.joints(), self.controller.now())
 
     def _execute(self, trajectory, guard: tuple[GuardCondition, ...]) -> Reached:
         if guard:

@@ -417,9 +417,10 @@ def _studentized(fit: _Fit) -> np.ndarray:
 
 def _chi2_3_for_sigma(k: float) -> float:
     """The 3D studentized residual as rare as a k-sigma deviation on one axis."""
-    from scipy.stats import chi2, norm
+    # scipy.special, not scipy.stats: the same functions at a fraction of the import time
+    from scipy.special import chdtri, ndtr
 
-    return float(np.sqrt(chi2.isf(2 * norm.sf(k), 3)))
+    return float(np.sqrt(chdtri(3, 2 * ndtr(-k))))
 
 
 def _mark_of(measurements: Measurements, i: int) -> tuple[int, int] | None:
@@ -540,9 +541,9 @@ def identify(
     variance_factor = float(fit.r @ fit.r) / dof
     sigma_expected = float(np.sqrt(np.mean(sig[used] ** 2)))
     sigma_hat = sigma_expected * np.sqrt(variance_factor)
-    from scipy.stats import chi2
+    from scipy.special import chdtri
 
-    if variance_factor > chi2.isf(1e-3, dof) / dof:
+    if variance_factor > chdtri(dof, 1e-3) / dof:
         warnings.append(
             f"the fit residual (sigma {sigma_hat:.3f} mm) is well above the expected measurement "
             f"noise ({sigma_expected:.3f} mm): the model does not explain the measurements "

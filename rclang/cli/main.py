@@ -8,12 +8,23 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from .. import __version__
 
+# rclang's matrices are small (tens of columns): BLAS worker threads give nothing and, on a busy
+# machine, spin-wait for cores (an identification measured 0.3 s instead of 10 ms). One thread,
+# unless the user says otherwise; this must happen before numpy is first imported.
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
 #: command name -> (module in rclang.cli, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
+    "calibrate": (
+        "calibrate_cmd",
+        "probe the plate, identify the robot's geometry, validate and save a calibration",
+    ),
     "demo": ("demo", "show the nominal positioning error on the plate, measured by the tracker"),
     "params": ("params_cmd", "show, compare, restore or export a robot's stored calibrations"),
 }

@@ -1,0 +1,319 @@
+"""`rclang calibrate`: probe the simulated cell's plate, identify, validate and save a calibration;
+or identify from measurements recorded elsewhere (`--measurements FILE.csv --robot ID`).
+
+With `--json`, stdout carries one JSON document and nothing else; progress and diagnostics go to
+stderr (a progress bar on a terminal, plain lines otherwise). Exit 0 on success, 1 on a refusal or
+a runtime failure (the store unchanged), 2 on a usage error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from .robot_args import UsageError, add_robot_arguments, simulated_identity
+
+__all__ = ["add_arguments", "run"]
+
+PLOT_INSTALL_HINT = (
+    "--plot needs matplotlib: pip install 'rclang[plot]' (or pip install matplotlib)"
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--points", type=int, metavar="N", help="touches of the plate's marks (default 50)"
+    )
+    parser.add_argument(
+        "--store",
+        metavar="DIR",
+        help="store directory (default: $RCLANG_STORE, else $XDG_DATA_HOME/rclang/store)",
+    )
+    add_robot_arguments(parser)
+    parser.add_argument(
+        "--seed",
+        type=int,
+        metavar="N",
+        help="seeds the measurement noise, the instrument and the pose selection (default 0)",
+    )
+    parser.add_argument(
+        "--robust", action="store_true", help="reject mis-seated touches from the fit"
+    )
+    parser.add_argument(
+        "--dry-run", action="store_true", help="plan and check the poses only; nothing moves"
+    )
+    parser.add_argument(
+        "--measurements",
+        metavar="FILE.csv",
+        help="identify from measurements recorded elsewhere (needs --robot or a '# robot:' line)",
+    )
+    parser.add_argument(
+        "--model",
+        metavar="puma560|MODEL.json",
+        help="with --measurements: the nominal model (default puma560)",
+    )
+    parser.add_argument(
+        "--save-measurements", metavar="FILE.csv", help="write the measurements used as CSV"
+    )
+    parser.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    parser.add_argument(
+        "--plot", metavar="FILE.png", help="draw the validation errors and the parameter errors"
+    )
+
+
+def _check_usage(args: argparse.Namespace) -> None:
+    if args.points is not None and args.points < 1:
+        raise UsageError("--points must be a positive whole number")
+    if args.seed is not None and args.seed < 0:
+        raise UsageError("--seed must be a non-negative whole number")
+    if args.truth_seed is not None and args.truth_seed < 0:
+        raise UsageError("--truth-seed must be a non-negative whole number")
+    if args.measurements is not None:
+        clash = [
+            name
+            for name, given in (
+                ("--points", args.points is not None),
+                ("--truth", args.truth is not None),
+                ("--truth-seed", args.truth_seed is not None),
+                ("--seed", args.seed is not None),
+                ("--dry-run", args.dry_run),
+            )
+            if given
+        ]
+        if clash:
+            raise UsageError(
+                f"{', '.join(clash)} cannot go with --measurements (they choose the simulated cell)"
+            )
+        return
+    if args.robot is not None:
+        raise UsageError(
+            "--robot goes with --measurements; the simulated robot is chosen with --truth"
+        )
+    if args.model is not None:
+        raise UsageError("--model goes with --measurements")
+    if args.truth_seed is not None and args.truth is None:
+        raise UsageError("--truth-seed goes with --truth random")
+    simulated_identity(args.truth or "hayati1988", args.truth_seed)
+
+
+def run(args: argparse.Namespace) -> int:
+    robot = args.robot or ""
+    try:
+        _check_usage(args)
+        if args.measurements is None:
+            robot = simulated_identity(args.truth or "hayati1988", args.truth_seed)
+        return _run(args, robot)
+    except UsageError as e:
+        print(f"rclang calibrate: error: {e}", file=sys.stderr)
+        return 2
+    except _Failure as e:
+        _fail(args, str(e), robot)
+        return 1
+
+
+class _Failure(Exception):
+    """A runtime failure before a report exists (an unreadable file, an unusable store)."""
+
+
+def _fail(args, message: str, robot: str) -> None:
+    if args.json:
+        print(json.dumps({"ok": False, "error": message, "robot": robot}))
+    else:
+        print(f"rclang calibrate: {message}", file=sys.stderr)
+
+
+def _store(args):
+    from ..params import ParameterStore, default_store_dir
+
+    return ParameterStore(args.store if args.store else default_store_dir())
+
+
+def _run(args: argparse.Namespace, robot: str) -> int:
+    from ..params import StoreError
+
+    plot = args.plot is not None and _can_plot()
+    try:
+        run = _from_measurements(args) if args.measurements else _on_cell(args, robot)
+    except StoreError as e:
+        raise _Failure(str(e)) from None
+    report = run.report
+    if args.save_measurements and run.measurements is not None:
+        _save_measurements(args.save_measurements, run, report.robot)
+    if args.json:
+        print(json.dumps(report.to_json()))
+    elif report.ok:
+        print(render(report))
+    if not report.ok:
+        if not args.json:
+            print(f"rclang calibrate: refused: {report.error}", file=sys.stderr)
+            print("the parameter store is unchanged", file=sys.stderr)
+        return 1
+    if plot and not report.dry:
+        from .calibrate_plot import plot_report
+
+        plot_report(report, args.plot)
+        print(f"plot written to {args.plot}", file=sys.stderr)
+    return 0
+
+
+def _on_cell(args, robot: str):
+    from ..api.calibrate import calibrate_cell
+    from ..sim import SimulatedCell
+
+    seed = 0 if args.seed is None else args.seed
+    cell = SimulatedCell(args.truth or "hayati1988", args.truth_seed, seed=seed)
+    progress = Progress(sys.stderr)
+    try:
+        return calibrate_cell(
+            cell,
+            _store(args),
+            points=50 if args.points is None else args.points,
+            seed=seed,
+            robust=args.robust,
+            dry=args.dry_run,
+            on_progress=progress,
+        )
+    finally:
+        progress.close()
+
+
+def _from_measurements(args):
+    from ..api.calibrate import calibrate_measurements
+    from ..calibration.measurements import (
+        MeasurementFileError,
+        load_model_json,
+        read_measurements_csv,
+    )
+    from ..kinematics import puma560
+    from ..params.store import StoreError, check_identity
+
+    try:
+        found = read_measurements_csv(args.measurements)
+        model = puma560() if args.model in (None, "puma560") else load_model_json(args.model)
+    except MeasurementFileError as e:
+        raise _Failure(str(e)) from None
+    robot = args.robot or found.robot
+    if not robot:
+        raise UsageError(
+            f"{args.measurements} names no robot: give --robot ID or a '# robot: ID' line"
+        )
+    try:
+        check_identity(robot)
+    except StoreError as e:
+        raise UsageError(str(e)) from None
+    if found.measurements.q.shape[1] != model.n_joints:
+        raise _Failure(
+            f"{args.measurements}: {found.measurements.q.shape[1]} joints, but the model "
+            f"{model.name} has {model.n_joints}"
+        )
+    return calibrate_measurements(
+        model, found.measurements, _store(args), robot=robot, robust=args.robust
+    )
+
+
+def _save_measurements(path: str, run, robot: str) -> None:
+    from ..calibration.measurements import write_measurements_csv
+
+    try:
+        write_measurements_csv(path, run.measurements, robot=robot)
+    except OSError as e:
+        print(f"rclang calibrate: cannot write {path}: {e.strerror}", file=sys.stderr)
+
+
+def _can_plot() -> bool:
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        print(f"rclang calibrate: {PLOT_INSTALL_HINT}; continuing without it", file=sys.stderr)
+        return False
+    return True
+
+
+# ----- progress ----------------------------------------------------------------------------------
+
+
+class Progress:
+    """`on_progress(i, n, status)` on a stream: a prompt_toolkit progress bar on a terminal, plain
+    lines otherwise. A new bar (or heading) starts whenever the count restarts."""
+
+    def __init__(self, stream) -> None:
+        self.stream = stream
+        self.tty = bool(getattr(stream, "isatty", lambda: False)())
+        self._bar = None
+        self._counter = None
+
+    def __call__(self, i: int, n: int, status: str) -> None:
+        if not self.tty:
+            print(f"[{i}/{n}] {status}", file=self.stream, flush=True)
+            return
+        if self._counter is None or i == 0:
+            self._start(n)
+        self._counter.label = status
+        self._counter.items_completed = i
+        self._bar.invalidate()
+
+    def _start(self, n: int) -> None:
+        from prompt_toolkit.output import create_output
+        from prompt_toolkit.shortcuts import ProgressBar
+
+        self.close()
+        self._bar = ProgressBar(output=create_output(stdout=self.stream))
+        self._bar.__enter__()
+        self._counter = self._bar(label="", total=n)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.__exit__(None, None, None)
+            self._bar, self._counter = None, None
+
+
+# ----- the human-readable report -----------------------------------------------------------------
+
+
+def render(report) -> str:
+    """The report as text: the fit, the parameters, the validation (mm, deg)."""
+    lines = [f"robot {report.robot}"]
+    if report.dry:
+        lines.append(
+            f"dry run: {report.points_used} touches planned and checked; rank {report.rank}, "
+            f"condition number {report.condition_number:.1f}; nothing moved, nothing saved"
+        )
+        return "\n".join(lines)
+    lines.append(
+        f"points: {report.points_used} used of {report.points_requested}"
+        f" ({len(report.skipped)} skipped, {len(report.rejected)} rejected)"
+    )
+    for s in report.skipped:
+        lines.append(f"  skipped touch {s.index} at mark {s.mark}: {s.reason}")
+    for r in report.rejected:
+        lines.append(f"  rejected point {r.index} (mark {r.mark}): {r.reason}")
+    x, y, z = report.fit_rms_xyz_mm
+    lines.append(
+        f"fit: rank {report.rank}, condition number {report.condition_number:.1f}, "
+        f"sigma {report.sigma_mm:.3f} mm, RMS {report.fit_rms_mm:.3f} mm "
+        f"(x {x:.3f}, y {y:.3f}, z {z:.3f}; 3D {report.fit_rms_3d_mm:.3f})"
+    )
+    held = {u.name: u for u in report.unidentifiable}
+    lines.append(f"{'parameter':<10} {'estimate':>10} {'std':>9}  unit")
+    for p in report.parameters:
+        if p.identifiable:
+            lines.append(f"{p.name:<10} {p.estimate:>10.4f} {p.std:>9.4f}  {p.unit}")
+        else:
+            on = ", ".join(held[p.name].dependent_on) if p.name in held else ""
+            why = f"held (absorbed by {on})" if on else "held (no effect on the tip)"
+            lines.append(f"{p.name:<10} {'':>10} {'':>9}  {p.unit}  {why}")
+    v = report.validation
+    if v is not None:
+        lines.append(f"validation on {len(v.marks)} visits of held-out marks (3D tip error, mm):")
+        lines.append(f"  nominal move  RMS {v.nominal_rms_mm:7.3f}  max {v.nominal_max_mm:7.3f}")
+        lines.append(f"  precise move  RMS {v.precise_rms_mm:7.3f}  max {v.precise_max_mm:7.3f}")
+        lines.append(
+            f"  predicted     RMS {v.predicted_rms_mm:7.3f} here, "
+            f"{v.predicted_workspace_rms_mm:.3f} over the whole workspace"
+        )
+        if v.nominal_contacts:
+            lines.append(f"  {v.nominal_contacts} nominal moves stopped by a touch")
+    lines.extend(f"warning: {w}" for w in report.warnings)
+    lines.append(f"saved as version {report.store_version} ({report.seconds:.2f} s)")
+    return "\n".join(lines)
