@@ -1,0 +1,120 @@
+"""The calibration service as the language reaches it (`CalibrateRequest`), and the probe robot."""
+
+import numpy as np
+import pytest
+
+from rclang.api.calibrate import CalibrationService, calibrate_cell, plate_marks
+from rclang.api.probe_robot import CellProbe, PlateZone
+from rclang.calibration.probe import ProbeRobot
+from rclang.kinematics import fk, puma560
+from rclang.kinematics.transforms import trans
+from rclang.lang.host import CalibrateRequest
+from rclang.lang.interpreter import Interpreter
+from rclang.lang.parser import parse
+from rclang.lang.values import Pose
+from rclang.params import InMemoryStore
+from rclang.sim import SimulatedCell, plate_frame
+from rclang.sim.plate import PLATE_HALF_SIZE_MM
+
+
+class CalibratingHost:
+    """Just enough of a language host for `calibrate`: the injected service."""
+
+    def __init__(self, service):
+        self.service = service
+
+    def calibrate(self, request):
+        return self.service.calibrate(request)
+
+
+def run_program(text: str, service) -> list[str]:
+    lines = []
+    predeclared = {"PEG": Pose(puma560().tool), "PLATE": Pose(plate_frame())}
+    Interpreter(CalibratingHost(service), predeclared=predeclared, output=lines.append).execute(
+        parse(text)
+    )
+    return lines
+
+
+def test_a_dry_calibrate_statement_plans_without_moving_or_saving():
+    cell, store = SimulatedCell(), InMemoryStore()
+    service = CalibrationService(cell, store)
+    out = run_program(
+        "cal = calibrate using PEG on PLATE points 40 dry\n"
+        "print cal.ok, cal.dry, cal.points_used, cal.rank\n",
+        service,
+    )
+    assert out == ["true true 40 25"]
+    assert cell.now() == 0.0 and store.identities() == ()
+
+
+def test_a_refused_calibrate_statement_reports_why_and_leaves_the_store_alone():
+    cell, store = SimulatedCell(), InMemoryStore()
+    out = run_program(
+        "cal = calibrate using PEG on PLATE points 8\nprint cal.ok\nprint cal.error\n",
+        CalibrationService(cell, store),
+    )
+    assert out[0] == "false" and "too few points" in out[1]
+    assert cell.now() == 0.0 and store.identities() == ()
+
+
+def test_the_request_s_plate_places_the_marks():
+    moved = plate_frame() @ trans(10.0, -5.0, 0.0)
+    service = CalibrationService(SimulatedCell(), InMemoryStore())
+    report = service.calibrate(CalibrateRequest("PEG", puma560().tool, "PLATE", moved, 50, True))
+    frames, _ = plate_marks(moved)
+    assert report.ok and service.last.design is not None
+    seats = service.last.design.seat[:, :3, 3]
+    # every planned seat is the apex of one of the moved plate's marks
+    d = np.linalg.norm(seats[:, None] - frames[None, :, :3, 3], axis=-1).min(axis=1)
+    assert np.all(d < 1e-9)
+
+
+def test_the_report_mirrors_the_json_document():
+    run = calibrate_cell(SimulatedCell(), InMemoryStore(), points=30, dry=True)
+    doc = run.report.to_json()
+    assert doc["ok"] and doc["points_used"] == 30 and doc["sigma_mm"] is None
+    assert [u["name"] for u in doc["unidentifiable"]] == [u.name for u in run.report.unidentifiable]
+
+
+def test_the_probe_robot_satisfies_the_probe_protocol():
+    arm = CellProbe(
+        SimulatedCell(), PlateZone(plate_frame(), PLATE_HALF_SIZE_MM, PLATE_HALF_SIZE_MM)
+    )
+    assert isinstance(arm, ProbeRobot)
+
+
+def test_the_probe_robot_needs_guards_and_an_instrument():
+    class Bare:
+        identity, model = "bare", puma560()
+
+        def joints(self):
+            return np.zeros(6)
+
+        def now(self):
+            return 0.0
+
+        def execute(self, trajectory, *, until_t=None):
+            raise AssertionError
+
+        def stop(self):
+            pass
+
+    with pytest.raises(TypeError, match="guarded execution and an instrument"):
+        CellProbe(Bare(), PlateZone(plate_frame(), 300.0, 300.0))
+
+
+def test_a_nominal_visit_goes_up_across_and_down_clear_of_the_plate():
+    cell = SimulatedCell()
+    zone = PlateZone(plate_frame(), PLATE_HALF_SIZE_MM, PLATE_HALF_SIZE_MM)
+    arm = CellProbe(cell, zone)
+    frames, _ = plate_marks(plate_frame())
+    above = frames @ trans(0.0, 0.0, -22.0)  # 10 mm above the surface, the peg down
+    for k in (21, 47, 31):  # marks (3, 0), (6, 5), (4, 3)
+        config = "righty,above,noflip"
+        reached = arm.reach(above[k], config)
+        assert not reached.triggered
+        np.testing.assert_allclose(arm.measure_tip(), above[k][:3, 3], atol=8.0)
+    log = cell.sample_log()
+    heights = zone.height_mm(fk(puma560(), log.q)[:, :3, 3])
+    assert heights.min() >= 9.0  # the lowest the tip went is the visits themselves

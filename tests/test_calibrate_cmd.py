@@ -1,0 +1,304 @@
+"""`rclang calibrate` end to end on the simulated cell, and its JSON, refusals, usage errors and the
+`--measurements` round trip."""
+
+import contextlib
+import io
+import json
+import shutil
+import sys
+
+import numpy as np
+import pytest
+
+from rclang.calibration.measurements import read_measurements_csv
+from rclang.calibration.validate import workspace_joints
+from rclang.cli.main import main
+from rclang.kinematics import fk, puma560
+from rclang.params import ParameterStore
+from rclang.sim import true_model
+
+TOP_KEYS = {
+    "ok",
+    "points_requested",
+    "points_used",
+    "rejected",
+    "identifiable",
+    "unidentifiable",
+    "condition_number",
+    "sigma_mm",
+    "fit_rms_mm",
+    "fit_rms_xyz_mm",
+    "fit_rms_3d_mm",
+    "parameters",
+    "warnings",
+    "validation",
+    "robot",
+    "store_version",
+    "seconds",
+}
+VALIDATION_KEYS = {
+    "marks",
+    "nominal_rms_mm",
+    "nominal_max_mm",
+    "precise_rms_mm",
+    "precise_max_mm",
+    "predicted_workspace_rms_mm",
+}
+
+
+def rclang(*argv):
+    """Run the command in-process: (exit code, stdout, stderr)."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(list(argv))
+    return code, out.getvalue(), err.getvalue()
+
+
+def one_document(stdout: str) -> dict:
+    """stdout must be exactly one JSON document on one line."""
+    assert stdout.endswith("\n") and stdout.count("\n") == 1
+    return json.loads(stdout)
+
+
+@pytest.fixture(scope="module")
+def default_run(tmp_path_factory):
+    """One calibration of the default simulated robot, 50 points, its CSV and its plot."""
+    d = tmp_path_factory.mktemp("default")
+    store, csv, png = d / "store", d / "meas.csv", d / "cal.png"
+    code, out, err = rclang(
+        "calibrate", "--store", str(store), "--json", "--save-measurements", str(csv),
+        "--plot", str(png),
+    )  # fmt: skip
+    return code, out, err, store, csv, png
+
+
+@pytest.fixture(scope="module")
+def random_run(tmp_path_factory):
+    store = tmp_path_factory.mktemp("random") / "store"
+    code, out, err = rclang(
+        "calibrate", "--truth", "random", "--truth-seed", "3", "--seed", "2",
+        "--store", str(store), "--json",
+    )  # fmt: skip
+    return code, out, err, store
+
+
+def workspace_rms_against_truth(store: ParameterStore, robot: str, truth: dict) -> float:
+    cal = store.current(robot)
+    q = workspace_joints(puma560())
+    e = fk(cal.model, q)[:, :3, 3] - fk(true_model(**truth), q)[:, :3, 3]
+    return float(np.sqrt(np.mean(np.sum(e**2, axis=1))))
+
+
+def test_default_calibration_turns_millimetres_into_hundredths_on_held_out_marks(default_run):
+    code, out, _, store, _, _ = default_run
+    doc = one_document(out)
+    assert code == 0 and doc["ok"] is True
+    v = doc["validation"]
+    assert v["nominal_rms_mm"] > 1.0 and v["nominal_max_mm"] > 2.0
+    assert v["precise_rms_mm"] <= 0.10 and v["precise_max_mm"] <= 0.30
+    assert v["predicted_workspace_rms_mm"] <= 0.8
+    assert workspace_rms_against_truth(ParameterStore(store), doc["robot"], {}) <= 0.8
+
+
+def test_json_carries_the_documented_fields_in_mm_and_deg(default_run):
+    doc = one_document(default_run[1])
+    assert doc.keys() >= TOP_KEYS and doc["validation"].keys() >= VALIDATION_KEYS
+    assert doc["robot"] == "sim-hayati1988" and doc["store_version"] == 1
+    assert doc["points_requested"] == 50 and 40 <= doc["points_used"] <= 50
+    assert len(doc["identifiable"]) == 25 and len(doc["unidentifiable"]) == 12
+    assert len(doc["fit_rms_xyz_mm"]) == 3 and isinstance(doc["fit_rms_3d_mm"], float)
+    assert abs(doc["sigma_mm"] - 0.1) < 0.03
+    params = {p["name"]: p for p in doc["parameters"]}
+    assert params["a2"]["unit"] == "mm" and params["theta2"]["unit"] == "deg"
+    # Table 1's theta2 error is -0.137 deg: an angle reported in degrees, not radians
+    assert abs(params["theta2"]["estimate"] - -0.137) < 0.02
+    held = [p for p in doc["parameters"] if not p["identifiable"]]
+    assert held and all(p["std"] is None for p in held)
+    assert all(p["std"] > 0 for p in doc["parameters"] if p["identifiable"])
+    for u in doc["unidentifiable"]:
+        assert set(u) == {"name", "reason", "dependent_on"}
+    for r in doc["rejected"]:
+        assert set(r) == {"index", "mark", "residual_mm", "reason"}
+
+
+def test_validation_visits_at_least_20_held_out_marks_default_configuration_first(default_run):
+    doc = one_document(default_run[1])
+    marks = doc["validation"]["marks"]
+    distinct = {(i, j) for i, j, _ in marks}
+    assert len(distinct) >= 20
+    assert all((i + j) % 2 == 1 for i, j in distinct)  # never a mark the fit touched
+    assert any(c == "righty,above,noflip" for _, _, c in marks)
+    per_mark = {}
+    for i, j, c in marks:
+        per_mark.setdefault((i, j), []).append(c)
+    assert max(len(c) for c in per_mark.values()) == 2  # one other configuration where reachable
+    assert all(len(set(c)) == len(c) for c in per_mark.values())
+
+
+def test_progress_goes_to_stderr_and_no_touch_collides(default_run):
+    _, _, err, _, _, _ = default_run
+    assert "[0/50]" in err and "[50/50]" in err and "validation" in err
+    doc = one_document(default_run[1])
+    assert not any("Collision" in s["reason"] for s in doc["skipped"])
+
+
+def test_the_store_keeps_the_calibration_with_its_tool_and_measurements(default_run):
+    _, out, _, store, _, _ = default_run
+    doc = one_document(out)
+    cal = ParameterStore(store).current("sim-hayati1988")
+    assert cal.version == 1
+    np.testing.assert_array_equal(cal.tool, puma560().tool)
+    assert len(cal.measurements) == doc["points_requested"] - len(doc["skipped"])
+
+
+def test_plot_is_written(default_run):
+    png = default_run[5]
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_random_truth_is_calibrated_as_well(random_run):
+    code, out, _, store = random_run
+    doc = one_document(out)
+    assert code == 0 and doc["robot"] == "sim-random-3"
+    v = doc["validation"]
+    assert v["precise_rms_mm"] <= 0.10 and v["precise_max_mm"] <= 0.30
+    assert v["nominal_rms_mm"] > 5 * v["precise_rms_mm"]
+    truth = {"truth": "random", "truth_seed": 3}
+    assert workspace_rms_against_truth(ParameterStore(store), "sim-random-3", truth) <= 0.8
+
+
+def test_too_few_points_is_refused_before_moving_and_the_store_is_unchanged(default_run, tmp_path):
+    store = tmp_path / "store"
+    shutil.copytree(default_run[3], store)
+    before = (store / "sim-hayati1988.json").read_bytes()
+    code, out, err = rclang("calibrate", "--points", "8", "--store", str(store), "--json")
+    doc = one_document(out)
+    assert code == 1 and set(doc) == {"ok", "error", "robot"}
+    assert doc["ok"] is False and "too few points" in doc["error"]
+    assert "[0/" not in err  # refused before the first touch
+    assert (store / "sim-hayati1988.json").read_bytes() == before
+    assert sorted(p.name for p in store.iterdir()) == sorted(
+        p.name for p in default_run[3].iterdir()
+    )
+
+
+def test_a_store_file_of_another_robot_is_refused_and_kept(default_run, tmp_path):
+    store = tmp_path / "store"
+    store.mkdir()
+    foreign = store / "sim-random-5.json"
+    foreign.write_bytes((default_run[3] / "sim-hayati1988.json").read_bytes())
+    code, out, _ = rclang(
+        "calibrate", "--truth", "random", "--truth-seed", "5", "--store", str(store), "--json"
+    )
+    doc = one_document(out)
+    assert code == 1 and doc["robot"] == "sim-random-5" and "sim-hayati1988" in doc["error"]
+    assert foreign.read_bytes() == (default_run[3] / "sim-hayati1988.json").read_bytes()
+
+
+def test_measurements_round_trip_to_the_same_calibration(default_run, tmp_path):
+    _, out, _, store, csv, _ = default_run
+    first = one_document(out)
+    saved = ParameterStore(store).current("sim-hayati1988").measurements
+    read = read_measurements_csv(csv)
+    assert read.robot == "sim-hayati1988"
+    # joints are written in degrees: back in radians to the last bit or so
+    np.testing.assert_allclose(read.measurements.q, saved.q, rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(read.measurements.tip_mm, saved.tip_mm)
+    np.testing.assert_array_equal(read.measurements.marks, saved.marks)
+    # the robot comes from the file's '# robot:' line; no cell, so no validation
+    code, out, _ = rclang(
+        "calibrate", "--measurements", str(csv), "--store", str(tmp_path / "s"), "--json"
+    )
+    again = one_document(out)
+    assert code == 0 and again["validation"] is None and again["robot"] == "sim-hayati1988"
+    a = np.array([p["estimate"] for p in first["parameters"]])
+    b = np.array([p["estimate"] for p in again["parameters"]])
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-9)
+    code, out, _ = rclang(
+        "calibrate", "--measurements", str(csv), "--store", str(tmp_path / "s"),
+        "--save-measurements", str(tmp_path / "again.csv"), "--json",
+    )  # fmt: skip
+    assert one_document(out)["store_version"] == 2
+    again_read = read_measurements_csv(tmp_path / "again.csv")
+    assert again_read.robot == read.robot
+    np.testing.assert_allclose(again_read.measurements.q, read.measurements.q, rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(again_read.measurements.tip_mm, read.measurements.tip_mm)
+
+
+def test_robust_option_names_the_bad_touches(default_run, tmp_path):
+    lines = default_run[4].read_text().splitlines()
+    rows = [k for k, line in enumerate(lines) if line[:1] not in ("#", "q")]
+    for k in (rows[3], rows[17]):
+        cells = lines[k].split(",")
+        cells[-2] = repr(float(cells[-2]) + 2.0)  # z_mm: a touch that did not seat, 2 mm high
+        lines[k] = ",".join(cells)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("\n".join(lines) + "\n")
+    code, out, _ = rclang(
+        "calibrate", "--measurements", str(bad), "--robust", "--store", str(tmp_path), "--json"
+    )
+    doc = one_document(out)
+    assert code == 0 and sorted(r["index"] for r in doc["rejected"]) == [3, 17]
+    assert doc["points_used"] == len(rows) - 2
+
+
+def test_degenerate_measurements_are_refused_and_the_store_is_unchanged(default_run, tmp_path):
+    lines = default_run[4].read_text().splitlines()
+    header = [line for line in lines if line[:1] in ("#", "q")]
+    row = next(line for line in lines if line[:1] not in ("#", "q"))
+    bad = tmp_path / "same.csv"
+    bad.write_text("\n".join(header + [row] * 30) + "\n")
+    store = tmp_path / "store"
+    shutil.copytree(default_run[3], store)
+    before = (store / "sim-hayati1988.json").read_bytes()
+    code, out, _ = rclang("calibrate", "--measurements", str(bad), "--store", str(store), "--json")
+    doc = one_document(out)
+    assert code == 1 and "degenerate" in doc["error"]
+    assert (store / "sim-hayati1988.json").read_bytes() == before
+
+
+def test_dry_run_plans_and_checks_without_saving(tmp_path):
+    code, out, _ = rclang("calibrate", "--dry-run", "--store", str(tmp_path), "--json")
+    doc = one_document(out)
+    assert code == 0 and doc["dry"] is True and doc["validation"] is None
+    assert doc["points_used"] == 50 and len(doc["identifiable"]) == 25
+    assert doc["condition_number"] < 100 and doc["store_version"] is None
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_plot_without_matplotlib_says_how_to_install(default_run, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    code, _, err = rclang(
+        "calibrate", "--measurements", str(default_run[4]), "--store", str(tmp_path),
+        "--plot", str(tmp_path / "p.png"),
+    )  # fmt: skip
+    assert code == 0 and "pip install" in err and not (tmp_path / "p.png").exists()
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--robot", "arm-1"],
+        ["--truth-seed", "2"],
+        ["--truth", "hayati1988", "--truth-seed", "2"],
+        ["--points", "0"],
+        ["--measurements", "x.csv", "--points", "20"],
+        ["--measurements", "x.csv", "--truth", "random"],
+        ["--model", "puma560"],
+    ],
+)
+def test_usage_errors_exit_2_without_touching_the_store(argv, tmp_path):
+    code, out, err = rclang("calibrate", "--store", str(tmp_path), "--json", *argv)
+    assert code == 2 and out == "" and "error" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_unreadable_measurement_file_is_a_runtime_failure(tmp_path):
+    bad = tmp_path / "m.csv"
+    bad.write_text("q1_deg,x_mm\n1,2\n")
+    code, out, _ = rclang(
+        "calibrate", "--measurements", str(bad), "--robot", "arm-1", "--store", str(tmp_path),
+        "--json",
+    )  # fmt: skip
+    doc = one_document(out)
+    assert code == 1 and doc["ok"] is False and "m.csv" in doc["error"]
