@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rclang.api.calibrate import CalibrationService, calibrate_cell, plate_marks
+from rclang.api.calibrate import calibrate_cell, calibration_service, plate_marks
 from rclang.api.probe_robot import CellProbe, PlateZone
 from rclang.calibration.probe import ProbeRobot
 from rclang.kinematics import fk, puma560
@@ -18,31 +18,28 @@ from rclang.sim.plate import PLATE_HALF_SIZE_MM
 
 
 class CalibratingHost:
-    """Just enough of a language host for `calibrate`: the injected service."""
+    """Just enough of a language host for `calibrate`: a controller, a store, the service."""
 
-    def __init__(self, service):
-        self.service = service
+    def __init__(self, controller, store, seed=0):
+        self.controller, self.store, self.seed, self.on_progress = controller, store, seed, None
 
     def calibrate(self, request):
-        return self.service.calibrate(request)
+        return calibration_service(request, self)
 
 
-def run_program(text: str, service) -> list[str]:
+def run_program(text: str, host) -> list[str]:
     lines = []
     predeclared = {"PEG": Pose(puma560().tool), "PLATE": Pose(plate_frame())}
-    Interpreter(CalibratingHost(service), predeclared=predeclared, output=lines.append).execute(
-        parse(text)
-    )
+    Interpreter(host, predeclared=predeclared, output=lines.append).execute(parse(text))
     return lines
 
 
 def test_a_dry_calibrate_statement_plans_without_moving_or_saving():
     cell, store = SimulatedCell(), InMemoryStore()
-    service = CalibrationService(cell, store)
     out = run_program(
         "cal = calibrate using PEG on PLATE points 40 dry\n"
         "print cal.ok, cal.dry, cal.points_used, cal.rank\n",
-        service,
+        CalibratingHost(cell, store),
     )
     assert out == ["true true 40 25"]
     assert cell.now() == 0.0 and store.identities() == ()
@@ -52,7 +49,7 @@ def test_a_refused_calibrate_statement_reports_why_and_leaves_the_store_alone():
     cell, store = SimulatedCell(), InMemoryStore()
     out = run_program(
         "cal = calibrate using PEG on PLATE points 8\nprint cal.ok\nprint cal.error\n",
-        CalibrationService(cell, store),
+        CalibratingHost(cell, store),
     )
     assert out[0] == "false" and "too few points" in out[1]
     assert cell.now() == 0.0 and store.identities() == ()
@@ -60,11 +57,15 @@ def test_a_refused_calibrate_statement_reports_why_and_leaves_the_store_alone():
 
 def test_the_request_s_plate_places_the_marks():
     moved = plate_frame() @ trans(10.0, -5.0, 0.0)
-    service = CalibrationService(SimulatedCell(), InMemoryStore())
-    report = service.calibrate(CalibrateRequest("PEG", puma560().tool, "PLATE", moved, 50, True))
+    host = CalibratingHost(SimulatedCell(), InMemoryStore())
+    far = plate_frame() @ trans(1500.0, 0.0, 0.0)
+    report = calibration_service(
+        CalibrateRequest("PEG", puma560().tool, "PLATE", far, 50, True), host
+    )
+    assert not report.ok and "no usable pose design" in report.error
+    run = calibrate_cell(host.controller, host.store, plate=moved, dry=True)
     frames, _ = plate_marks(moved)
-    assert report.ok and service.last.design is not None
-    seats = service.last.design.seat[:, :3, 3]
+    seats = run.design.seat[:, :3, 3]
     # every planned seat is the apex of one of the moved plate's marks
     d = np.linalg.norm(seats[:, None] - frames[None, :, :3, 3], axis=-1).min(axis=1)
     assert np.all(d < 1e-9)

@@ -1,7 +1,7 @@
 """The calibration service: probe the plate, identify, validate on held-out marks, save.
 
 `calibrate_cell` runs the whole routine on a controller with guarded execution and an instrument;
-`calibrate_measurements` identifies from measurements recorded elsewhere; `CalibrationService` is
+`calibrate_measurements` identifies from measurements recorded elsewhere; `calibration_service` is
 what a language host injects for the `calibrate` statement. Each returns a `CalibrationReport`
 whose fields are those of `rclang calibrate --json` (one vocabulary: a program reads
 `cal.validation.precise_rms_mm`, the JSON carries `validation.precise_rms_mm`). Lengths are mm;
@@ -18,7 +18,7 @@ import datetime
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, fields, is_dataclass
 
 import numpy as np
 
@@ -38,12 +38,12 @@ __all__ = [
     "VALIDATION_GUARD",
     "CalibrationReport",
     "CalibrationRun",
-    "CalibrationService",
     "ParameterReport",
     "ValidationReport",
     "ValidationVisit",
     "calibrate_cell",
     "calibrate_measurements",
+    "calibration_service",
     "plate_marks",
 ]
 
@@ -491,30 +491,18 @@ def _visit(arm: CellProbe, T, mark, config, model, cal: CalibratedModel) -> Vali
 # ----- the language's calibration service --------------------------------------------------------
 
 
-@dataclass
-class CalibrationService:
-    """What a language host injects for `calibrate using TOOL on PLATE points N [dry]`: runs
-    `calibrate_cell` on `controller` and saves into `store`; `seed` and `robust` as for it.
-    `last` is the most recent run (its measurements and saved calibration)."""
-
-    controller: object
-    store: object
-    seed: int = 0
-    robust: bool = False
-    on_progress: Progress | None = None
-    last: CalibrationRun | None = field(default=None, init=False)
-
-    def calibrate(self, request: CalibrateRequest) -> CalibrationReport:
-        self.last = calibrate_cell(
-            self.controller,
-            self.store,
-            points=request.points,
-            tool=request.tool,
-            tool_name=request.tool_name,
-            plate=request.plate,
-            seed=self.seed,
-            robust=self.robust,
-            dry=request.dry,
-            on_progress=self.on_progress,
-        )
-        return self.last.report
+def calibration_service(request: CalibrateRequest, host) -> CalibrationReport:
+    """The `calibrate using TOOL on PLATE points N [dry]` statement, run through a language host:
+    `calibrate_cell` on the host's `controller`, saving into its `store` (the parameter store its
+    `pmove` reads), with its `seed` and `on_progress`."""
+    return calibrate_cell(
+        host.controller,
+        host.store,
+        points=request.points,
+        tool=request.tool,
+        tool_name=request.tool_name,
+        plate=request.plate,
+        seed=host.seed,
+        dry=request.dry,
+        on_progress=host.on_progress,
+    ).report
