@@ -1,8 +1,13 @@
-"""Identification timing (50 and 5,000 measurements) beside pybotics, and a Monte Carlo over seeds.
+"""Identification timing (50 and 5,000 measurements) beside pybotics, a Monte Carlo over seeds on
+synthetic sets, the whole `rclang calibrate` command, and a Monte Carlo end to end through the
+simulated probe (touches, seating, the instrument).
 
     /work/venv/bin/python bench/bench_calibration.py [--seeds 20] [--no-peer] [--no-monte-carlo]
+        [--e2e-seeds 10] [--no-e2e]
 
-Targets (2-core machine, H batched): 50 measurements <= 30 ms, 5,000 <= 2 s.
+Targets (2-core machine, H batched): 50 measurements <= 30 ms, 5,000 <= 2 s; the command <= 3 s
+wall. The end-to-end figures are scored against the simulator's hidden truth (`true_model`, the
+test-only entry point: this bench is a measurement, like the tests).
 pybotics (if installed) fits the same kind of problem, its own way: scipy's Levenberg-Marquardt
 over a masked parameter vector with per-pose Python forward kinematics, on Table 1's PUMA with a
 comparable set of 25 free parameters.
@@ -29,6 +34,7 @@ from rclang.kinematics import puma560
 from rclang.kinematics.puma import PUMA560_BASE, PUMA560_PEG, PUMA560_ROWS
 
 TARGETS_S = {50: 0.030, 5000: 2.0}
+COMMAND_TARGET_S = 3.0
 
 
 def _best_of(fn, repeat: int) -> float:
@@ -142,11 +148,99 @@ def _report_monte_carlo(trials, label: str) -> None:
     )
 
 
+def bench_command(repeat: int = 3) -> list[float]:
+    """Wall time of `python -m rclang calibrate --json` (a fresh process, a fresh store)."""
+    import subprocess
+    import tempfile
+
+    root = Path(__file__).resolve().parent.parent
+    times = []
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as store:
+            t = time.perf_counter()
+            subprocess.run(
+                [sys.executable, "-m", "rclang", "calibrate", "--store", store, "--json"],
+                cwd=root,
+                check=True,
+                capture_output=True,
+            )
+            times.append(time.perf_counter() - t)
+    return times
+
+
+def end_to_end(seeds: int, truth: str) -> list[dict]:
+    """`calibrate_cell` on the simulated cell per seed (truth random: truth seed = seed), scored
+    against the hidden truth over CELL.md's workspace set."""
+    from rclang.api.calibrate import calibrate_cell
+    from rclang.calibration.validate import workspace_joints
+    from rclang.kinematics import fk
+    from rclang.params import InMemoryStore
+    from rclang.sim import SimulatedCell, true_model
+
+    nominal = puma560()
+    W = workspace_joints(nominal)
+    out = []
+    for seed in range(seeds):
+        truth_seed = seed if truth == "random" else None
+        cell = SimulatedCell(truth, truth_seed, seed=seed)
+        t = time.perf_counter()
+        run = calibrate_cell(cell, InMemoryStore(), seed=seed)
+        wall = time.perf_counter() - t
+        r = run.report
+        if not r.ok:
+            out.append({"ok": False, "error": r.error})
+            continue
+        true = true_model(truth, truth_seed)
+        e = fk(run.calibration.model, W)[:, :3, 3] - fk(true, W)[:, :3, 3]
+        v = r.validation
+        out.append(
+            {
+                "ok": True,
+                "points used": r.points_used,
+                "condition number": r.condition_number,
+                "nominal RMS mm": v.nominal_rms_mm,
+                "nominal max mm": v.nominal_max_mm,
+                "precise RMS mm": v.precise_rms_mm,
+                "precise max mm": v.precise_max_mm,
+                "precise / predicted": v.precise_rms_mm / v.predicted_rms_mm,
+                "workspace RMS mm": float(np.sqrt(np.mean(np.sum(e**2, axis=1)))),
+                "workspace predicted mm": v.predicted_workspace_rms_mm,
+                "seconds": wall,
+            }
+        )
+    return out
+
+
+def _report_end_to_end(rows: list[dict], label: str) -> None:
+    good = [r for r in rows if r["ok"]]
+    print(f"end to end through the simulated probe, {len(rows)} seeds, {label}:")
+    for r in rows:
+        if not r["ok"]:
+            print(f"  refused: {r['error']}")
+    for name in good[0]:
+        if name == "ok":
+            continue
+        q = np.percentile([r[name] for r in good], [0, 50, 95, 100])
+        print(f"  {name:24s} min {q[0]:7.3f}  median {q[1]:7.3f}  p95 {q[2]:7.3f}  max {q[3]:7.3f}")
+
+    def share(test):
+        return np.mean([test(r) for r in good])
+
+    print(
+        f"  seeds with precise RMS <= 0.10 and max <= 0.30 mm: "
+        f"{share(lambda r: r['precise RMS mm'] <= 0.1 and r['precise max mm'] <= 0.3):.0%}; "
+        f"workspace RMS <= 0.8 mm: {share(lambda r: r['workspace RMS mm'] <= 0.8):.0%}; "
+        f"within 2x of predicted: {share(lambda r: r['precise / predicted'] <= 2.0):.0%}"
+    )
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-peer", action="store_true")
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--no-monte-carlo", action="store_true")
+    ap.add_argument("--e2e-seeds", type=int, default=10)
+    ap.add_argument("--no-e2e", action="store_true")
     args = ap.parse_args(argv)
     ours = bench_identify()
     print("identification (Gauss-Newton to convergence, 25 identifiable of 37, batched H)")
@@ -173,6 +267,16 @@ def main(argv=None) -> int:
                 print("Monte Carlo: needs kinematics.ik_nominal (the closed-form IK)")
                 break
             _report_monte_carlo(trials, label)
+    times = bench_command()
+    verdict = "ok" if np.median(times) <= COMMAND_TARGET_S else "OVER TARGET"
+    print(
+        f"rclang calibrate (whole command, fresh process, default truth, 50 points): "
+        f"best {min(times):.2f} s, median {np.median(times):.2f} s "
+        f"(target <= {COMMAND_TARGET_S:g} s, {verdict})"
+    )
+    if not args.no_e2e:
+        for truth, label in [("random", "random truth per seed"), ("hayati1988", "default truth")]:
+            _report_end_to_end(end_to_end(args.e2e_seeds, truth), label)
     return 0
 
 

@@ -276,7 +276,7 @@ def calibrate_cell(
     try:
         fit = identify(model, meas, sigma_mm=sigma_mm, robust=robust)
     except CalibrationRefused as e:
-        arm.park()
+        arm.park()  # a refusal says why; where the arm ends up is secondary
         return CalibrationRun(
             CalibrationReport(ok=False, robot=robot, error=e.reason, seconds=clock() - t0),
             measurements=meas,
@@ -284,7 +284,7 @@ def calibrate_cell(
         )
     calibrated = fit.to_calibrated_model(robot, 0, meas, tool=model.tool, created=_now_iso())
     validation = _validate(arm, design, model, calibrated, report)
-    arm.park()
+    parked = arm.park()
     try:
         version = store.save(calibrated)
     except StoreError as e:
@@ -293,10 +293,14 @@ def calibrate_cell(
             measurements=meas,
             design=design,
         )
-    skipped_warnings = (
-        (f"{len(run.skipped)} of {points} planned touches gave no measurement (see skipped)",)
-        if run.skipped
-        else ()
+    skipped_warnings = tuple(
+        w
+        for w in (
+            run.skipped
+            and f"{len(run.skipped)} of {points} planned touches gave no measurement (see skipped)",
+            parked,
+        )
+        if w
     )
     out = _fit_report(
         robot,

@@ -16,7 +16,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..controller import Collision, GuardCondition, JointLimit, Singular, Unreachable, capabilities
+from ..controller import (
+    Collision,
+    GuardCondition,
+    JointLimit,
+    MotionError,
+    Singular,
+    Unreachable,
+    capabilities,
+)
 from ..controller.planner import MotionState, plan_joint, plan_line, plan_to_pose
 from ..kinematics import Config, RobotModel, fk, ik_nominal
 from ..kinematics.transforms import so3_log
@@ -140,28 +148,36 @@ class CellProbe:
         plan = plan_line(self.model, self._state(), T, calibrated=calibrated, label="calibrate")
         return self._execute(plan.trajectory, tuple(guard))
 
-    def park(self) -> None:
-        """Rise clear of the plate and go to `home`."""
-        self._lift()
-        self._cross(plan_joint(self.model, self._state(), self.home, label="calibrate"))
+    def park(self) -> str:
+        """Rise clear of the plate and go to `home`; "" once there, else why not (the arm is
+        then left where the failed leg left it)."""
+        try:
+            self._lift()
+            self._cross(plan_joint(self.model, self._state(), self.home, label="calibrate"))
+        except MotionError as e:
+            return f"the arm could not return to its home position: {e.kind}: {e}"
+        return ""
 
     # ----- the legs ---------------------------------------------------------------------------
 
     def _lift(self) -> None:
-        """Straight up along the world z to `CLEAR_MM` above the surface (where that is out of
-        reach, `MARGIN_MM`); nothing if the tip is that high already."""
+        """Straight up along the world z to `CLEAR_MM` above the surface, where that is out of
+        reach to `MARGIN_MM`, else as far up as the limits let the line go (nine tenths of the
+        way to where it would fail); nothing if the tip is that high already."""
         here = fk(self.model, self.joints())
-        surface = self.plate.frame[2, 3]
-        for height in (CLEAR_MM, MARGIN_MM):
-            if here[2, 3] >= surface + height:
-                return
+        height = self.plate.height_mm(here[None, :3, 3])[0]
+        rises = [CLEAR_MM - height, MARGIN_MM - height]
+        shortened = False
+        while rises and rises[0] > 0.0:
             up = here.copy()
-            up[2, 3] = surface + height
+            up[2, 3] += rises.pop(0)
             try:
                 plan = plan_line(self.model, self._state(), up, label="calibrate")
-            except (JointLimit, Unreachable, Singular):
-                if height == MARGIN_MM:
-                    raise
+            except (JointLimit, Unreachable, Singular) as e:
+                fraction = e.details.get("fraction")
+                if not (rises or shortened) and fraction is not None and fraction > 0.1:
+                    rises.append(0.9 * fraction * (up[2, 3] - here[2, 3]))
+                    shortened = True
                 continue
             self._execute(plan.trajectory, ())
             return
@@ -201,7 +217,10 @@ class CellProbe:
             self._execute(leg.trajectory, ())
 
     def _clear(self, q: np.ndarray) -> bool:
-        return bool(np.all(self.plate.height_mm(fk(self.model, q)[:, :3, 3]) >= MARGIN_MM))
+        """The nominal tip never comes nearer the plate than `MARGIN_MM`, or than the crossing's
+        own ends (less a millimetre) where one of them is nearer."""
+        h = self.plate.height_mm(fk(self.model, q)[:, :3, 3])
+        return bool(np.all(h >= min(MARGIN_MM, h[0] - 1.0, h[-1] - 1.0)))
 
     def _config_now(self) -> Config:
         return Config.of(self.model, self.joints())
