@@ -64,6 +64,8 @@ MODULES = {
     "lang/host.py": "lang",
     "lang/scope.py": "lang",
     "lang/interpreter.py": "lang",
+    "lang/check.py": "lang",
+    "lang/lexer.py": "lang",
     "controller/profile.py": "controller",
     "controller/planner.py": "controller",
     "cli/__init__.py": "cli",
