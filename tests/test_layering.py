@@ -85,6 +85,11 @@ MODULES = {
     "api/samples.py": "api",
     "api/checks.py": "api",
     "api/session.py": "api",
+    "cli/calibrate_cmd.py": "cli",
+    "cli/calibrate_plot.py": "cli",
+    "api/__init__.py": "api",
+    "api/probe_robot.py": "api",
+    "api/calibrate.py": "api",
 }
 
 
