@@ -1,4 +1,3 @@
-<<<<<<< HEAD
 """The embedding API: run, check and incrementally execute rclang programs against an arm."""
 
 from .host import ArmHost, CalibrationService
@@ -29,7 +28,3 @@ __all__ = [
     "check",
     "run",
 ]
-=======
-"""The embedding API: the one place that wires the language, the planner, a controller, the
-simulated cell, calibration and the parameter store together."""
->>>>>>> calcmd
