@@ -89,3 +89,9 @@ def test_print_shows_units_and_poses_read_back():
     assert show(make_quantity(2, "Nm")) == "2 Nm"
     assert show(make_quantity(90, "deg")) == "90 deg"
     assert show(Pose(np.eye(4))).startswith("trsl(0.000 mm, 0.000 mm, 0.000 mm) * rpy(")
+
+
+def test_print_never_shows_a_negative_zero_for_float_noise():
+    noisy = np.eye(4)
+    noisy[:3, 3] = [500.0, -1e-12, -4e-4]
+    assert show(Pose(noisy)).startswith("trsl(500.000 mm, 0.000 mm, 0.000 mm)")

@@ -388,7 +388,8 @@ def index(v, i):
 
 
 def _num(x: float, digits: int = 3) -> str:
-    return f"{float(x) + 0.0:.{digits}f}"
+    # Rounding first turns float noise like -1e-12 into 0.0 rather than printing "-0.000".
+    return f"{round(float(x), digits) + 0.0:.{digits}f}"
 
 
 def _general(x) -> str:
