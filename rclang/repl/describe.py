@@ -1,0 +1,133 @@
+"""The REPL's texts about the arm: a motion's compact result, `:where`, `:show`'s eight inverse
+kinematics solutions, `:explain` and the bottom toolbar. Pure functions of the data they describe.
+
+Angles are shown in degrees and lengths in mm, as a program writes them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..kinematics import ik_solutions
+from ..lang.host import DEFAULT_CONFIG, MotionResult
+from ..lang.values import Pose, show
+from .protocol import ArmState
+
+__all__ = [
+    "explain_text",
+    "joints_text",
+    "result_line",
+    "solutions_text",
+    "toolbar_text",
+    "where_text",
+]
+
+
+def _deg(q_rad) -> np.ndarray:
+    return np.degrees(np.asarray(q_rad, dtype=float))
+
+
+def joints_text(q_rad, digits: int = 2) -> str:
+    """`(0.00, -90.00, ...) deg`."""
+    return "(" + ", ".join(f"{x + 0.0:.{digits}f}" for x in _deg(q_rad)) + ") deg"
+
+
+def _xyz(values, digits: int = 2, unit: str = "mm") -> str:
+    return "(" + ", ".join(f"{x + 0.0:.{digits}f}" for x in np.asarray(values, float)) + f") {unit}"
+
+
+def _version(version: int | None) -> str:
+    return "not calibrated" if version is None else f"calibration v{version}"
+
+
+def result_line(r: MotionResult) -> str:
+    """One line for a finished motion: how it ended, how long it took, where T6 ended."""
+    how = "done" if r.reason == "done" else f"stopped by {r.triggered or r.reason}"
+    if not r.ok:
+        how = f"failed: {r.reason}"
+    parts = [f"{r.verb}: {how} in {r.duration_s:.2f} s", f"T6 at {_xyz(r.t6[:3, 3])}"]
+    parts.append(f"config {r.config}" + (" (changed)" if r.config_changed else ""))
+    if r.precise is not None:
+        p = r.precise
+        parts.append(
+            f"residual {p.residual_mm:.4f} mm after {p.iterations} iterations, "
+            f"calibration v{p.calibration_version}"
+        )
+    return ", ".join(parts)
+
+
+def where_text(state: ArmState) -> str:
+    """`:where`: joints, T6, the tool tip, the configuration, the calibration in use."""
+    return "\n".join(
+        [
+            f"joints  {joints_text(state.joints_rad)}",
+            f"T6      {show(Pose(np.asarray(state.t6, dtype=float)))}",
+            f"tip     {_xyz(state.tool_tip_mm)}",
+            f"config  {state.config}",
+            f"model   {_version(state.calibration_version)}",
+        ]
+    )
+
+
+def toolbar_text(state: ArmState) -> str:
+    """The bottom toolbar: the arm's state on one line."""
+    q = " ".join(f"{x + 0.0:.1f}" for x in _deg(state.joints_rad))
+    tip = " ".join(f"{x + 0.0:.1f}" for x in np.asarray(state.tool_tip_mm, float))
+    return (
+        f" q [{q}] deg | tip [{tip}] mm | {state.config} | {_version(state.calibration_version)} "
+    )
+
+
+def solutions_text(model, t6: np.ndarray, name: str) -> str:
+    """`:show NAME` for a goal: the eight closed-form solutions for the flange pose `t6` with the
+    joint nearest its limits and its margin (negative: beyond), the default configuration marked."""
+    flange = model.with_base_tool(tool=np.eye(4))
+    default = ",".join(DEFAULT_CONFIG)
+    lines = [f"{name}: T6 = {show(Pose(t6))}", "   configuration         joints (deg)"]
+    for sol in ik_solutions(flange, t6):
+        config = str(sol.config)
+        mark = "*" if config == default else " "
+        if np.all(np.isfinite(sol.q)):
+            joints = " ".join(f"{x + 0.0:8.2f}" for x in _deg(sol.q))
+            limit = f"joint {sol.joint} {np.degrees(sol.margin):+.2f} deg from its limit"
+            text = f"{joints}   {limit}"
+        else:
+            text = "no solution"
+        lines.append(f" {mark} {config:<20} {text}   {'' if sol.ok else sol.reason}".rstrip())
+    lines.append(" * the default configuration; a negative margin is beyond the limit")
+    return "\n".join(lines)
+
+
+def explain_text(r: MotionResult | None) -> str:
+    """`:explain`: why the last motion ended, the configuration chosen, and for a precision move
+    the joint difference between the nominal and the calibrated solutions."""
+    if r is None:
+        return "no motion has run yet"
+    if r.reason == "done":
+        why = "it reached its goal"
+    elif r.ok:
+        why = f"its guard ended it: {r.triggered or r.reason}"
+    else:
+        why = f"it failed: {r.reason}"
+    lines = [f"{r.verb} ended after {r.duration_s:.3f} s because {why}"]
+    if r.wrench is not None and r.reason != "done":
+        lines.append(f"force at the end {_xyz(r.wrench[:3], 3, 'N')}")
+    changed = "a change from the one before" if r.config_changed else "the same as before"
+    lines.append(f"configuration {r.config} ({changed})")
+    lines.append(f"ended at joints {joints_text(r.q, 3)}")
+    if r.precise is None:
+        lines.append("a nominal move: the nominal model's inverse kinematics, no correction")
+        return "\n".join(lines)
+    p = r.precise
+    dq = np.asarray(p.dq_from_nominal, dtype=float)
+    lines += [
+        f"precise minus nominal joints {joints_text(dq, 4)}",
+        f"largest difference {np.degrees(np.max(np.abs(dq))):.4f} deg at joint "
+        f"{int(np.argmax(np.abs(dq))) + 1}",
+        f"predicted residual {p.residual_mm:.5f} mm, {np.degrees(p.residual_rad):.5f} deg "
+        f"after {p.iterations} iterations, calibration v{p.calibration_version}",
+    ]
+    if r.t6_nominal is not None:
+        offset = np.linalg.norm(np.asarray(r.t6_nominal)[:3, 3] - np.asarray(r.t6)[:3, 3])
+        lines.append(f"the nominal model places this flange {offset:.3f} mm from where it is")
+    return "\n".join(lines)

@@ -1,0 +1,118 @@
+"""The prompt, composed from prompt_toolkit's parts: a `PromptSession` with the rclang Pygments lexer,
+the live completer, a file history and an Enter key that submits only complete input.
+
+Completeness is the parser's one `is_incomplete()`: an open `proc`, `if`, `while`, ... gets a new
+line under a continuation prompt; anything else (complete, or an error no further line can fix) is
+submitted, so errors are reported as soon as the line that makes them is entered.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+from prompt_toolkit import PromptSession
+from prompt_toolkit.completion import Completer
+from prompt_toolkit.filters import completion_is_selected, has_completions
+from prompt_toolkit.history import FileHistory, History, InMemoryHistory
+from prompt_toolkit.key_binding import KeyBindings
+from prompt_toolkit.lexers import PygmentsLexer
+from prompt_toolkit.styles import Style
+
+from ..lang.lexer import rclang_lexer
+
+__all__ = [
+    "CONTINUATION",
+    "PROMPT",
+    "build_prompt",
+    "enter_submits_complete_input",
+    "history_path",
+    "open_history",
+]
+
+PROMPT = "rcl> "
+CONTINUATION = "...  "
+
+STYLE = Style.from_dict(
+    {
+        "bottom-toolbar": "noreverse bg:#303030 #d0d0d0",
+        "running": "bold",
+        "hint": "#808080",
+    }
+)
+
+
+def history_path(
+    override: str | os.PathLike | None = None, environ: Mapping[str, str] = os.environ
+):
+    """`override`, else `$XDG_DATA_HOME/rclang/history` (default `~/.local/share/rclang/history`)."""
+    if override:
+        return Path(override).expanduser()
+    base = environ.get("XDG_DATA_HOME") or os.path.join(os.path.expanduser("~"), ".local", "share")
+    return Path(base) / "rclang" / "history"
+
+
+def open_history(path: Path, warn: Callable[[str], None]) -> History:
+    """A file history at `path`; in memory (with a warning) when its directory cannot be made."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.touch(exist_ok=True)
+    except OSError as e:
+        warn(f"history is not kept: {path}: {e.strerror}")
+        return InMemoryHistory()
+    return FileHistory(str(path))
+
+
+def _is_helper(text: str) -> bool:
+    return text.lstrip().startswith(":")
+
+
+def enter_submits_complete_input(is_incomplete: Callable[[str], bool]) -> KeyBindings:
+    """Enter accepts a selected completion, submits complete input and otherwise opens a line."""
+    kb = KeyBindings()
+
+    @kb.add("enter", filter=has_completions & completion_is_selected)
+    def _(event) -> None:
+        event.current_buffer.complete_state = None
+
+    @kb.add("enter", filter=~(has_completions & completion_is_selected))
+    def _(event) -> None:
+        buffer = event.current_buffer
+        if _is_helper(buffer.text) or not is_incomplete(buffer.text):
+            buffer.validate_and_handle()
+        else:
+            buffer.insert_text("\n")
+
+    return kb
+
+
+def _continuation(width: int, line_number: int, is_soft_wrap: bool) -> str:
+    return CONTINUATION.rjust(width)
+
+
+def build_prompt(
+    *,
+    completer: Completer,
+    history: History,
+    toolbar: Callable[[], str],
+    is_incomplete: Callable[[str], bool],
+    input=None,
+    output=None,
+) -> PromptSession:
+    """The REPL's prompt: multi-line, highlighted, completing on Tab, with the arm's toolbar."""
+    return PromptSession(
+        PROMPT,
+        multiline=True,
+        prompt_continuation=_continuation,
+        key_bindings=enter_submits_complete_input(is_incomplete),
+        lexer=PygmentsLexer(type(rclang_lexer())),
+        completer=completer,
+        complete_while_typing=False,
+        history=history,
+        bottom_toolbar=toolbar,
+        style=STYLE,
+        include_default_pygments_style=True,
+        input=input,
+        output=output,
+    )
