@@ -105,13 +105,16 @@ from rclang.lang.errors import Cancelled  # noqa: E402
 from rclang.lang.host import MotionHandle, MotionResult  # noqa: E402
 from rclang.lang.interpreter import Interpreter  # noqa: E402
 from rclang.lang.parser import parse  # noqa: E402
+from rclang.lang.scope import RESERVED  # noqa: E402
 from rclang.lang.values import Joints, Pose  # noqa: E402
 from rclang.params import InMemoryStore  # noqa: E402
 
 
 class ToyArm:
-    """A `MotionHost` whose motions each take `duration_s`, paced by sleeping `pace` wall seconds
+    """A `MotionHost` (and the controller's identity) whose motions each take `duration_s`, paced by sleeping `pace` wall seconds
     per virtual second in small slices, checking `cancel` between them (as the real host does)."""
+
+    identity = "sim-toy"
 
     def __init__(self, cancel: threading.Event, pace: float, duration_s: float = 1.0) -> None:
         self.model = puma560()
@@ -174,8 +177,6 @@ class ToyArm:
 class StandInSession:
     """What the REPL needs of a session, over the real interpreter and a `ToyArm`."""
 
-    identity = "sim-toy"
-
     def __init__(self, foreground, pace: float = 0.0) -> None:
         self.foreground = foreground
         self.pace = pace
@@ -183,32 +184,28 @@ class StandInSession:
         self.reset()
 
     def reset(self):
-        self.arm = ToyArm(self.foreground.cancel, self.pace)
+        self.arm = self.controller = ToyArm(self.foreground.cancel, self.pace)
         self.model = self.arm.model
-        peg = self.model.tool
-        self.interp = Interpreter(
+        self.interpreter = Interpreter(
             self.arm,
-            predeclared={"PEG": Pose(peg), "HOME": Joints(PUMA560_HOME_RAD)},
+            predeclared={"PEG": Pose(self.model.tool), "HOME": Joints(PUMA560_HOME_RAD)},
             output=self.foreground.output,
             cancel=self.foreground.cancel,
         )
 
-    def execute(self, text, *, filename="<repl>"):
-        from types import SimpleNamespace
+    def execute(self, text, *, filename=None, wait=False):
+        self.interpreter.execute(parse(text, filename or "<session>"))
+        if wait:
+            self.wait()
 
-        before = set(self.arm.results)
-        self.interp.execute(parse(text, filename))
+    def wait(self):
         self.arm.wait(None)
-        new = [self.arm.results[k] for k in sorted(set(self.arm.results) - before)]
-        return SimpleNamespace(results=tuple(new), value=None)
+
+    def motion_results(self):
+        return tuple(self.arm.results[k] for k in sorted(self.arm.results))
 
     def names(self):
-        scope, out = self.interp.globals, {}
-        while scope is not None:
-            for name, binding in scope.names.items():
-                out.setdefault(name, binding.value)
-            scope = scope.parent
-        return out
+        return sorted(self.interpreter.globals.visible() | set(RESERVED))
 
     def state(self):
         from types import SimpleNamespace
@@ -216,16 +213,7 @@ class StandInSession:
         return SimpleNamespace(
             joints_rad=self.arm.q,
             t6=self.arm.t6(),
-            tool_tip_mm=fk(self.model, self.arm.q)[:3, 3],
+            tip_mm=fk(self.model, self.arm.q)[:3, 3],
             config=str(Config.of(self.arm.flange, self.arm.q)),
             calibration_version=None,
         )
-
-    def goal_t6(self, name):
-        value = self.interp.evaluate(parse(name).body[0].expr)
-        if isinstance(self.names().get(name), Pose):
-            return value.m @ np.linalg.inv(self.model.tool)
-        return value.m
-
-    def last_result(self):
-        return None if self.interp.last is None else self.interp.last.resolve()

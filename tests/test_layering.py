@@ -76,11 +76,14 @@ MODULES = {
     "repl/jobs.py": "repl",
     "repl/helpers.py": "repl",
     "repl/app.py": "repl",
+    "repl/lookup.py": "repl",
+    "repl/start.py": "repl",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
     "cli/demo.py": "cli",
     "cli/params_cmd.py": "cli",
     "cli/robot_args.py": "cli",
+    "cli/repl_cmd.py": "cli",
 }
 
 

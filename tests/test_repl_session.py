@@ -46,7 +46,7 @@ def test_ctrl_c_stops_a_running_while_loop():
         d.send("while true\r")
         d.send("  n = n + 1\r")
         d.send("end\r")
-        d.wait_for(lambda: d.session.interp.steps > 1000, "the loop to run")
+        d.wait_for(lambda: d.session.interpreter.steps > 1000, "the loop to run")
         d.send("\x03")
         d.wait_printed("error: the program was cancelled")
         d.send("print n > 100\r")

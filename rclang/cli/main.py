@@ -15,6 +15,7 @@ from .. import __version__
 #: command name -> (module in rclang.cli, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("demo", "show the nominal positioning error on the plate, measured by the tracker"),
+    "repl": ("repl_cmd", "statements line by line against a live simulated cell"),
     "params": ("params_cmd", "show, compare, restore or export a robot's stored calibrations"),
 }
 

@@ -12,11 +12,11 @@ from collections.abc import Callable
 
 from ..lang.errors import RclError
 from ..lang.parser import is_incomplete
-from ..lang.values import show
 from .complete import ReplCompleter
 from .describe import result_line, toolbar_text
 from .helpers import HELP_TOPICS, HELPERS, run_helper
 from .jobs import Foreground
+from .lookup import name_values, run_input
 from .prompt import build_prompt
 from .protocol import ReplSession
 
@@ -49,13 +49,10 @@ class Repl:
         self.foreground = foreground
         self.echo = echo
         self._toolbar = ""
-        arguments = {
-            "names": lambda: session.names(),
-            "topics": lambda: HELP_TOPICS,
-            "path": "path",
-        }
+        arguments = {"names": session.names, "topics": lambda: HELP_TOPICS, "path": "path"}
         completer = ReplCompleter(
-            session.names, {name: arguments.get(h.argument) for name, h in HELPERS.items()}
+            lambda: name_values(session),
+            {name: arguments.get(h.argument) for name, h in HELPERS.items()},
         )
         self.prompt = build_prompt(
             completer=completer,
@@ -69,7 +66,7 @@ class Repl:
     async def run(self) -> int:
         from .. import __version__
 
-        self.echo(BANNER.format(version=__version__, identity=self.session.identity))
+        self.echo(BANNER.format(version=__version__, identity=self.session.controller.identity))
         while True:
             self._toolbar = toolbar_text(self.session.state())
             try:
@@ -90,17 +87,14 @@ class Repl:
         """Run text in the session; print its motions' results and a final expression's value, or
         the located error. Nothing here ends the session."""
         try:
-            outcome = await self.foreground.run(
-                lambda: self.session.execute(text, filename=filename), label
-            )
+            ran = await self.foreground.run(lambda: run_input(self.session, text, filename), label)
         except RclError as e:
             self.echo(e.format())
             return
-        for result in getattr(outcome, "results", ()):
+        for result in ran.results:
             self.echo(result_line(result))
-        value = getattr(outcome, "value", None)
-        if value is not None:
-            self.echo(show(value))
+        if ran.shown:
+            self.echo(ran.shown)
 
 
 def run_repl(session: ReplSession, foreground: Foreground, *, history, echo, input=None,

@@ -62,7 +62,7 @@ def where_text(state: ArmState) -> str:
         [
             f"joints  {joints_text(state.joints_rad)}",
             f"T6      {show(Pose(np.asarray(state.t6, dtype=float)))}",
-            f"tip     {_xyz(state.tool_tip_mm)}",
+            f"tip     {_xyz(state.tip_mm)}",
             f"config  {state.config}",
             f"model   {_version(state.calibration_version)}",
         ]
@@ -72,7 +72,7 @@ def where_text(state: ArmState) -> str:
 def toolbar_text(state: ArmState) -> str:
     """The bottom toolbar: the arm's state on one line."""
     q = " ".join(f"{x + 0.0:.1f}" for x in _deg(state.joints_rad))
-    tip = " ".join(f"{x + 0.0:.1f}" for x in np.asarray(state.tool_tip_mm, float))
+    tip = " ".join(f"{x + 0.0:.1f}" for x in np.asarray(state.tip_mm, float))
     return (
         f" q [{q}] deg | tip [{tip}] mm | {state.config} | {_version(state.calibration_version)} "
     )

@@ -18,6 +18,7 @@ from ..lang.parser import UNITS_HINT
 from ..lang.values import Pose, show
 from .complete import language_words
 from .describe import explain_text, solutions_text, where_text
+from .lookup import evaluate_name, goal_t6, last_result, name_values
 from .protocol import ReplSession
 
 __all__ = ["HELPERS", "HELP_TOPICS", "Helper", "run_helper"]
@@ -64,36 +65,36 @@ async def _where(repl: ReplContext, arg: str) -> bool:
 
 async def _show(repl: ReplContext, arg: str) -> bool:
     name = arg.strip()
-    names = repl.session.names()
+    names = name_values(repl.session)
     if not name:
         repl.echo("usage: :show NAME (a pose, a position or any other value)")
-    elif name == "T6":
-        repl.echo(solutions_text(repl.session.model, repl.session.state().t6, name))
-    elif name not in names:
+        return True
+    if name not in names:
         near = nearest_names(name, names)
         hint = f"; did you mean {' or '.join(near)}?" if near else ""
         repl.echo(f"unknown name {name!r}{hint}")
-    elif isinstance(names[name], (Pose, PosValue)):
-        try:
-            t6 = repl.session.goal_t6(name)
-        except RclError as e:
-            repl.echo(e.format())
-            return True
-        if isinstance(names[name], Pose):
-            repl.echo(f"{name} = {show(names[name])}")
-        repl.echo(solutions_text(repl.session.model, t6, name))
-    else:
-        repl.echo(f"{name} = {show(names[name])}")
+        return True
+    try:
+        value = names[name] if names[name] is not None else evaluate_name(repl.session, name)
+        if isinstance(value, Pose | PosValue):
+            t6 = goal_t6(repl.session, name)
+            if isinstance(value, Pose) and name != "T6":
+                repl.echo(f"{name} = {show(value)}")
+            repl.echo(solutions_text(repl.session.model, t6, name))
+        else:
+            repl.echo(f"{name} = {show(value)}")
+    except RclError as e:
+        repl.echo(e.format())
     return True
 
 
 async def _explain(repl: ReplContext, arg: str) -> bool:
-    repl.echo(explain_text(repl.session.last_result()))
+    repl.echo(explain_text(last_result(repl.session)))
     return True
 
 
 async def _params(repl: ReplContext, arg: str) -> bool:
-    repl.echo(params_text(repl.session.store, repl.session.identity))
+    repl.echo(params_text(repl.session.store, repl.session.controller.identity))
     return True
 
 

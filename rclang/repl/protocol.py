@@ -1,18 +1,20 @@
 """What the REPL needs of a live session, and nothing more: `rclang.Session` provides it.
 
-The REPL hands the session its cancel event, output and progress callbacks when it builds it; after
-that it only calls what is declared here.
+The REPL hands the session its cancel event and its output, warning and progress callbacks when
+it builds it; after that it only uses what is declared here. `lookup.py` reads names, goals and
+results through the session's interpreter.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Sequence
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from ..kinematics import RobotModel
 from ..lang.host import MotionResult
+from ..lang.interpreter import Interpreter
 
 __all__ = ["ArmState", "ReplSession"]
 
@@ -24,9 +26,13 @@ class ArmState(Protocol):
 
     joints_rad: np.ndarray
     t6: np.ndarray
-    tool_tip_mm: np.ndarray
+    tip_mm: np.ndarray
     config: str
     calibration_version: int | None
+
+
+class _Identified(Protocol):
+    identity: str
 
 
 @runtime_checkable
@@ -35,32 +41,32 @@ class ReplSession(Protocol):
 
     #: The arm's nominal model, its tool included (for `:show`'s inverse kinematics).
     model: RobotModel
-    #: The robot's identity (`sim-hayati1988`, ...).
-    identity: str
     #: The parameter store the session reads calibrations from (for `:params`).
     store: object
+    #: The arm; its `identity` names the robot (`sim-hayati1988`, ...).
+    controller: _Identified
+    #: The interpreter whose global scope persists between inputs.
+    interpreter: Interpreter
 
-    def execute(self, text: str, *, filename: str = "<repl>") -> object:
-        """Run statements in the persistent scope, waiting for their motions; raise the language's
-        located `RclError` on failure. The outcome's `results` are the motions it ran, in order;
-        its `value` is the value of a final expression statement, if any."""
+    def execute(self, text: str, *, filename: str | None = None, wait: bool = False) -> None:
+        """Run statements in the persistent scope (with `wait`, until their motions end); raise
+        the language's located `RclError` on failure, the session staying usable."""
         ...
 
-    def names(self) -> Mapping[str, object]:
-        """The names in scope (predeclared, builtins, the user's) and their values."""
+    def wait(self) -> None:
+        """Let the queued motions run to their end."""
+        ...
+
+    def motion_results(self) -> Sequence[MotionResult]:
+        """The results of the motions that have ended, in the order they were queued."""
+        ...
+
+    def names(self) -> Sequence[str]:
+        """Every name a statement can use (for completion)."""
         ...
 
     def state(self) -> ArmState: ...
 
-    def goal_t6(self, name: str) -> np.ndarray:
-        """The flange pose (4, 4) that `move NAME` would aim for now: a position equation solved
-        for T6, or a pose for the current tool. Raises `RclError` for a name that is no goal."""
-        ...
-
-    def last_result(self) -> MotionResult | None:
-        """How the last motion ended (None before the first)."""
-        ...
-
     def reset(self) -> None:
-        """Forget the user's names and bring the arm back to its start."""
+        """Forget the user's names, settings and queued motions."""
         ...

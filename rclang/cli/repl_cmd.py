@@ -1,0 +1,66 @@
+"""`rclang repl`: statements line by line against a live simulated cell (see docs/repl.md).
+
+Motions are paced in real time by default (`--pace 1.0`), so a person sees them happen and can stop
+them with Ctrl-C; `--pace 0` runs them as fast as possible. Exit 0 when the user leaves, 2 on a
+usage error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .robot_args import TRUTHS, UsageError, simulated_identity
+
+__all__ = ["add_arguments", "run"]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--store",
+        metavar="DIR",
+        help="parameter store (default: $RCLANG_STORE, else $XDG_DATA_HOME/rclang/store)",
+    )
+    parser.add_argument(
+        "--truth", choices=TRUTHS, default="hayati1988", help="the simulated arm's true geometry"
+    )
+    parser.add_argument(
+        "--truth-seed", type=int, metavar="N", help="with --truth random: which random robot"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, metavar="N", help="seeds measurement noise (default 0)"
+    )
+    parser.add_argument(
+        "--pace",
+        type=float,
+        default=1.0,
+        metavar="F",
+        help="wall-clock seconds per virtual second (default 1: real time; 0: as fast as possible)",
+    )
+    parser.add_argument(
+        "--history-file",
+        metavar="PATH",
+        help="where the input history is kept (default: $XDG_DATA_HOME/rclang/history)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        simulated_identity(args.truth, args.truth_seed)
+        if args.seed < 0:
+            raise UsageError("--seed must be >= 0")
+        if not 0.0 <= args.pace < float("inf"):
+            raise UsageError("--pace must be a number >= 0")
+    except UsageError as e:
+        print(f"rclang repl: error: {e}", file=sys.stderr)
+        return 2
+    from ..repl.start import start
+
+    return start(
+        store_dir=args.store,
+        truth=args.truth,
+        truth_seed=args.truth_seed,
+        seed=args.seed,
+        pace=args.pace,
+        history_file=args.history_file,
+    )

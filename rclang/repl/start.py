@@ -1,0 +1,47 @@
+"""`rclang repl`'s wiring: the simulated cell with its truth, the parameter store, a `Session` that
+reports to the foreground (output, warnings, calibration progress, cancel), the history file and
+the loop."""
+
+from __future__ import annotations
+
+import sys
+
+from .app import run_repl
+from .jobs import Foreground
+from .prompt import history_path, open_history
+
+__all__ = ["start"]
+
+
+def _echo(line: str) -> None:
+    print(line, flush=True)
+
+
+def start(
+    *,
+    store_dir: str | None,
+    truth: str,
+    truth_seed: int | None,
+    seed: int,
+    pace: float,
+    history_file: str | None,
+) -> int:
+    """Run the REPL on a simulated cell until the user leaves; the exit status."""
+    from ..api import Session
+    from ..params import ParameterStore, default_store_dir
+    from ..sim import SimulatedCell
+
+    foreground = Foreground(_echo)
+    session = Session(
+        filename="<repl>",
+        controller=SimulatedCell(truth=truth, truth_seed=truth_seed, seed=seed),
+        store=ParameterStore(store_dir or default_store_dir()),
+        seed=seed,
+        output=foreground.output,
+        pace=pace,
+        cancel=foreground.cancel,
+        on_warning=lambda d: foreground.output(d.format()),
+        on_progress=foreground.progress,
+    )
+    history = open_history(history_path(history_file), lambda m: print(m, file=sys.stderr))
+    return run_repl(session, foreground, history=history, echo=_echo)

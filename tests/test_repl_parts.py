@@ -1,0 +1,99 @@
+"""The REPL's parts on their own: texts, completion, history path, the progress bar."""
+
+import subprocess
+import sys
+
+import numpy as np
+from prompt_toolkit.document import Document
+
+from rclang.kinematics import fk, puma560
+from rclang.kinematics.puma import PUMA560_HOME_RAD
+from rclang.lang.host import MotionResult, PreciseInfo
+from rclang.lang.values import Pose, Record
+from rclang.repl.complete import ReplCompleter, fields_of, language_words
+from rclang.repl.describe import explain_text, result_line, solutions_text
+from rclang.repl.jobs import progress_bar_text
+from rclang.repl.prompt import history_path
+
+
+def _result(**changes):
+    q = PUMA560_HOME_RAD
+    base = dict(
+        ok=True, reason="done", t6=fk(puma560().with_base_tool(tool=np.eye(4)), q), q=q,
+        config="righty,above,noflip", config_changed=False, duration_s=1.5, verb="move",
+    )  # fmt: skip
+    return MotionResult(**{**base, **changes})
+
+
+def test_a_result_line_says_how_the_motion_ended_and_where():
+    line = result_line(_result())
+    assert line.startswith("move: done in 1.50 s")
+    assert "config righty,above,noflip" in line
+    stopped = result_line(_result(reason="force", triggered="force z < -5 N"))
+    assert "stopped by force z < -5 N" in stopped
+
+
+def test_explain_gives_the_precise_minus_nominal_joints_of_a_pmove():
+    dq = np.radians([0.01, -0.02, 0.0, 0.0, 0.05, 0.0])
+    precise = PreciseInfo(0.0004, 1e-6, 3, 2, dq)
+    text = explain_text(_result(verb="pmove", precise=precise, config_changed=True))
+    assert "it reached its goal" in text
+    assert "a change from the one before" in text
+    assert "largest difference 0.0500 deg at joint 5" in text
+    assert "3 iterations, calibration v2" in text
+    assert explain_text(None) == "no motion has run yet"
+
+
+def test_show_lists_eight_solutions_that_reach_the_goal():
+    model = puma560()
+    t6 = fk(model.with_base_tool(tool=np.eye(4)), PUMA560_HOME_RAD)
+    lines = solutions_text(model, t6, "P").splitlines()
+    rows = [line for line in lines if "," in line[3:23] and line[3:8] in ("right", "lefty")]
+    assert len(rows) == 8
+    assert sum(line.startswith(" * righty,above,noflip") for line in rows) == 1
+    home = " ".join(f"{x:8.2f}" for x in np.degrees(PUMA560_HOME_RAD))
+    assert any(home in line for line in rows), "HOME's own joints are one of the solutions"
+
+
+def test_fields_complete_after_a_dot_from_the_value_bound_to_the_name():
+    names = {"r": _result(), "P": Pose(np.eye(4)), "cal": Record("report", {"version": 1})}
+    completer = ReplCompleter(lambda: names, {":show": lambda: names, ":load": "path"})
+
+    def texts(line):
+        return [c.text for c in completer.get_completions(Document(line), None)]
+
+    assert texts("print r.rea") == ["reason"]
+    assert "ok" in texts("x = r.") and "dq_nominal" in texts("x = r.")
+    assert texts("print P.ya") == ["yaw", "yaxis"]
+    assert texts("print cal.") == ["version"]
+    assert texts("whi") == ["while"]
+    assert texts(":sh") == [":show"]
+    assert texts(":show c") == ["cal"]
+    assert fields_of(3) == ()
+
+
+def test_the_completer_offers_the_grammar_keywords():
+    words = language_words()
+    assert {"move", "pmove", "proc", "end", "until", "righty", "T6"} <= words
+
+
+def test_history_lives_in_the_users_data_directory_unless_given():
+    assert str(history_path(environ={"XDG_DATA_HOME": "/data"})) == "/data/rclang/history"
+    home = history_path(environ={})
+    assert home.parts[-4:] == (".local", "share", "rclang", "history")
+    assert str(history_path("/tmp/h")) == "/tmp/h"
+
+
+def test_the_progress_bar_fills_with_the_steps_done():
+    assert progress_bar_text(0, 4, "start", width=8) == "[........] 0/4  start"
+    assert progress_bar_text(2, 4, "probing", width=8) == "[####....] 2/4  probing"
+    assert progress_bar_text(4, 4, "", width=8) == "[########] 4/4"
+
+
+def test_the_command_line_builds_without_loading_the_terminal_libraries():
+    code = (
+        "import sys; from rclang.cli.main import build_parser; build_parser();"
+        "print(sorted(m for m in ('prompt_toolkit', 'pygments') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
