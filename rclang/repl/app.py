@@ -8,7 +8,10 @@ an empty line (or `:quit`) leaves.
 from __future__ import annotations
 
 import asyncio
+import signal
+import threading
 from collections.abc import Callable
+from typing import TextIO
 
 from ..lang.errors import RclError
 from ..lang.parser import is_incomplete
@@ -20,7 +23,7 @@ from .lookup import name_values, run_input
 from .prompt import build_prompt
 from .protocol import ReplSession
 
-__all__ = ["BANNER", "Repl"]
+__all__ = ["BANNER", "Repl", "read_input", "run_repl"]
 
 BANNER = "rclang {version} on {identity}. :help for help, Ctrl-D to leave."
 
@@ -33,22 +36,30 @@ def _label(text: str) -> str:
 
 
 class Repl:
-    """One interactive session: `await run()` until the user leaves; returns the exit status."""
+    """One session at the keyboard: `await run()` until the user leaves; returns the exit status.
+
+    With `lines` (a text stream, when standard input is not a terminal) inputs are read from it
+    without the prompt's interface, a block ending where its `end` completes it.
+    """
 
     def __init__(
         self,
         session: ReplSession,
         foreground: Foreground,
         *,
-        history,
         echo: Callable[[str], None],
+        history=None,
+        lines: TextIO | None = None,
         input=None,
         output=None,
     ) -> None:
         self.session = session
         self.foreground = foreground
         self.echo = echo
+        self._lines = lines
         self._toolbar = ""
+        if lines is not None:
+            return
         arguments = {"names": session.names, "topics": lambda: HELP_TOPICS, "path": "path"}
         completer = ReplCompleter(
             lambda: name_values(session),
@@ -68,9 +79,8 @@ class Repl:
 
         self.echo(BANNER.format(version=__version__, identity=self.session.controller.identity))
         while True:
-            self._toolbar = toolbar_text(self.session.state())
             try:
-                text = await self.prompt.prompt_async()
+                text = await self._read()
             except KeyboardInterrupt:
                 continue
             except EOFError:
@@ -83,6 +93,12 @@ class Repl:
             else:
                 await self.run_source(text, "<repl>", _label(text))
 
+    async def _read(self) -> str:
+        if self._lines is None:
+            self._toolbar = toolbar_text(self.session.state())
+            return await self.prompt.prompt_async()
+        return await asyncio.to_thread(read_input, self._lines)
+
     async def run_source(self, text: str, filename: str, label: str) -> None:
         """Run text in the session; print its motions' results and a final expression's value, or
         the located error. Nothing here ends the session."""
@@ -91,14 +107,42 @@ class Repl:
         except RclError as e:
             self.echo(e.format())
             return
+        except Exception as e:  # a fault of rclang's own: say so, and keep the user's session
+            self.echo(f"internal error: {type(e).__name__}: {e}")
+            return
         for result in ran.results:
             self.echo(result_line(result))
         if ran.shown:
             self.echo(ran.shown)
 
 
-def run_repl(session: ReplSession, foreground: Foreground, *, history, echo, input=None,
-             output=None) -> int:  # fmt: skip
-    """Run the REPL on this thread's own event loop until the user leaves."""
-    repl = Repl(session, foreground, history=history, echo=echo, input=input, output=output)
-    return asyncio.run(repl.run())
+def read_input(lines: TextIO) -> str:
+    """One input from a stream: a line, or the lines up to the one that completes a block.
+    Raises EOFError at the end of the stream."""
+    text = ""
+    while True:
+        line = lines.readline()
+        if not line:
+            if text:
+                return text  # an open block at the end: the parser says what is missing
+            raise EOFError
+        text += line
+        if text.lstrip().startswith(":") or not is_incomplete(text):
+            return text
+
+
+def run_repl(repl: Repl) -> int:
+    """Run the REPL on this thread's own event loop until the user leaves.
+
+    Ctrl-C outside the prompt and the running view (a signal, in the main thread) only asks the
+    foreground job to stop; it never ends the REPL.
+    """
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = (
+        signal.signal(signal.SIGINT, lambda *_: repl.foreground.interrupt()) if in_main else None
+    )
+    try:
+        return asyncio.run(repl.run())
+    finally:
+        if in_main:
+            signal.signal(signal.SIGINT, previous)

@@ -114,7 +114,7 @@ async def _load(repl: ReplContext, arg: str) -> bool:
 
 async def _reset(repl: ReplContext, arg: str) -> bool:
     repl.session.reset()
-    repl.echo("reset: your names are gone and the arm is back at its start")
+    repl.echo("reset: your names, settings and queued motions are gone; the arm stays where it is")
     return True
 
 
@@ -138,7 +138,7 @@ HELPERS: dict[str, Helper] = {
     ),
     ":params": Helper(":params", "the parameter store's calibrations of this robot", _params),
     ":load": Helper(":load FILE", "run a file into this session", _load, "path"),
-    ":reset": Helper(":reset", "forget your names and bring the arm back to its start", _reset),
+    ":reset": Helper(":reset", "forget your names, settings and queued motions", _reset),
     ":quit": Helper(":quit", "leave (as Ctrl-D does)", _quit),
 }
 

@@ -44,8 +44,11 @@ class Foreground:
     called from the worker; `echo` prints a finished line (stdout, or a test's list).
     """
 
-    def __init__(self, echo: Callable[[str], None], *, input=None, output=None) -> None:
+    def __init__(
+        self, echo: Callable[[str], None], *, interactive: bool = True, input=None, output=None
+    ) -> None:
         self.echo = echo
+        self.interactive = interactive
         self.cancel = threading.Event()
         self._input = input
         self._output = output
@@ -88,8 +91,11 @@ class Foreground:
     # ---- called from the REPL's event loop -------------------------------------------------------
 
     async def run(self, job: Callable[[], T], label: str) -> T:
-        """Run `job` in a worker thread under the view; its result or exception comes back here."""
+        """Run `job` in a worker thread under the view; its result or exception comes back here.
+        Without a terminal there is no view: Ctrl-C reaches `interrupt` as a signal."""
         self.cancel.clear()
+        if not self.interactive:
+            return await asyncio.to_thread(job)
         loop = asyncio.get_running_loop()
         kept_keys = []
         app = self._view(kept_keys)

@@ -68,5 +68,5 @@ class ReplSession(Protocol):
     def state(self) -> ArmState: ...
 
     def reset(self) -> None:
-        """Forget the user's names, settings and queued motions."""
+        """Forget the user's names, settings and queued motions (the arm stays where it is)."""
         ...

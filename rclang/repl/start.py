@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import sys
 
-from .app import run_repl
+from .app import Repl, run_repl
 from .jobs import Foreground
 from .prompt import history_path, open_history
 
@@ -31,7 +31,8 @@ def start(
     from ..params import ParameterStore, default_store_dir
     from ..sim import SimulatedCell
 
-    foreground = Foreground(_echo)
+    interactive = sys.stdin.isatty()
+    foreground = Foreground(_echo, interactive=interactive)
     session = Session(
         filename="<repl>",
         controller=SimulatedCell(truth=truth, truth_seed=truth_seed, seed=seed),
@@ -43,5 +44,7 @@ def start(
         on_warning=lambda d: foreground.output(d.format()),
         on_progress=foreground.progress,
     )
+    if not interactive:
+        return run_repl(Repl(session, foreground, echo=_echo, lines=sys.stdin))
     history = open_history(history_path(history_file), lambda m: print(m, file=sys.stderr))
-    return run_repl(session, foreground, history=history, echo=_echo)
+    return run_repl(Repl(session, foreground, echo=_echo, history=history))
