@@ -21,7 +21,7 @@ TIMEOUT_S = 20.0
 class Driven:
     """A REPL running on a thread, fed through a pipe; `lines` is what it printed."""
 
-    def __init__(self, make_session, pipe) -> None:
+    def __init__(self, make_session, pipe, history=None) -> None:
         self.lines: list[str] = []
         self.pipe = pipe
         self.foreground = Foreground(self.lines.append, input=pipe, output=DummyOutput())
@@ -29,7 +29,7 @@ class Driven:
         self.repl = Repl(
             self.session,
             self.foreground,
-            history=InMemoryHistory(),
+            history=history or InMemoryHistory(),
             echo=self.lines.append,
             input=pipe,
             output=DummyOutput(),
@@ -80,10 +80,10 @@ class Driven:
 
 
 @contextmanager
-def driven(make_session):
+def driven(make_session, history=None):
     """`make_session(foreground)` builds the session with the foreground's hooks."""
     with create_pipe_input() as pipe:
-        d = Driven(make_session, pipe)
+        d = Driven(make_session, pipe, history)
         d.thread.start()
         try:
             yield d

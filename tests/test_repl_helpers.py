@@ -1,0 +1,108 @@
+"""The `:` helpers and the plain line mode, driven headless."""
+
+import io
+
+from repl_support import StandInSession, driven
+
+from rclang.repl.app import read_input
+from rclang.repl.prompt import open_history
+
+
+def test_where_shows_joints_t6_tip_and_configuration():
+    with driven(StandInSession) as d:
+        d.send(":where\r")
+        d.wait_printed("model   not calibrated")
+        d.finish()
+    assert "joints  (195.00, -110.00, -10.00, 0.00, -60.00, 15.00) deg" in d.text
+    assert "T6      trsl(" in d.text and "tip     (" in d.text
+    assert "config  righty,above,noflip" in d.text
+
+
+def test_show_gives_a_positions_eight_solutions_and_a_plain_values_value():
+    with driven(StandInSession) as d:
+        d.send("pos P : T6 * PEG = trsl(500, 0, 300) * rotx(180 deg)\r")
+        d.send(":show P\r")
+        d.wait_printed("the default configuration")
+        d.send("let n = 4\r:show n\r")
+        d.wait_line("n = 4")
+        d.send(":show nn\r")
+        d.wait_printed("unknown name 'nn'")
+        d.finish()
+    rows = [
+        line
+        for line in d.text.splitlines()
+        if line[3:8] in ("right", "lefty") and "," in line[3:23]
+    ]
+    assert len(rows) == 8
+    assert "did you mean n?" in d.text
+
+
+def test_help_lists_the_helpers_and_answers_topics():
+    with driven(StandInSession) as d:
+        d.send(":help\r")
+        d.wait_printed("more: :help")
+        d.send(":help units\r")
+        d.wait_printed("units are mm")
+        d.send(":help show\r")
+        d.wait_printed(":show NAME\n")
+        d.send(":help unitz\r")
+        d.wait_printed("no help on 'unitz' (did you mean units")
+        d.send(":nope\r")
+        d.wait_printed("unknown helper :nope")
+        d.finish()
+    for helper in (":where", ":show", ":explain", ":params", ":load", ":reset", ":quit"):
+        assert f"  {helper}" in d.text
+
+
+def test_load_runs_a_file_into_the_session_and_reports_its_errors_by_file(tmp_path):
+    good = tmp_path / "good.rcl"
+    good.write_text("let k = 7\nproc twice(x)\n  print x * 2\nend\n")
+    bad = tmp_path / "bad.rcl"
+    bad.write_text("let a = 1\nlet b = a + 1 mm\n")
+    with driven(StandInSession) as d:
+        d.send(f":load {good}\r")
+        d.send("twice(k)\r")
+        d.wait_line("14")
+        d.send(f":load {bad}\r")
+        d.wait_printed(f"{bad}:2:9: error")
+        d.send(f":load {tmp_path / 'missing.rcl'}\r")
+        d.wait_printed("cannot read")
+        d.finish()
+
+
+def test_explain_and_reset_and_quit():
+    with driven(StandInSession) as d:
+        d.send(":explain\r")
+        d.wait_line("no motion has run yet")
+        d.send("movej (0, -90, 180, 0, 0, 0)\r:explain\r")
+        d.wait_printed("movej ended after 1.000 s because it reached its goal")
+        d.send("let z = 1\r:reset\rz\r")
+        d.wait_printed("unknown name `z`")
+        d.send(":quit\r")
+        d.thread.join(10)
+        assert not d.thread.is_alive() and d.status == 0
+
+
+def test_entered_inputs_are_kept_in_the_history_file(tmp_path):
+    path = tmp_path / "new" / "history"
+    with driven(StandInSession, history=open_history(path, print)) as d:
+        d.send("proc p()\r  print 1\rend\r")
+        d.send("let h = 2\r")
+        d.wait_for(lambda: "let h = 2" in path.read_text(), "the history file")
+        d.finish()
+    text = path.read_text()
+    assert "+proc p()\n+  print 1\n+end\n" in text
+
+
+def test_a_stream_gives_whole_blocks_one_input_at_a_time():
+    stream = io.StringIO("let a = 1\nwhile a < 3\n  a = a + 1\nend\n:where\nif a\n")
+    assert read_input(stream) == "let a = 1\n"
+    assert read_input(stream) == "while a < 3\n  a = a + 1\nend\n"
+    assert read_input(stream) == ":where\n"
+    assert read_input(stream) == "if a\n"
+    try:
+        read_input(stream)
+    except EOFError:
+        pass
+    else:
+        raise AssertionError("the end of the stream is EOFError")
