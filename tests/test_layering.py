@@ -84,6 +84,18 @@ MODULES = {
     "cli/params_cmd.py": "cli",
     "cli/robot_args.py": "cli",
     "cli/repl_cmd.py": "cli",
+    "cli/common.py": "cli",
+    "cli/run_cmd.py": "cli",
+    "cli/check_cmd.py": "cli",
+    "api/__init__.py": "api",
+    "api/host.py": "api",
+    "api/samples.py": "api",
+    "api/checks.py": "api",
+    "api/session.py": "api",
+    "cli/calibrate_cmd.py": "cli",
+    "cli/calibrate_plot.py": "cli",
+    "api/probe_robot.py": "api",
+    "api/calibrate.py": "api",
 }
 
 
