@@ -12,8 +12,10 @@ from prompt_toolkit.history import InMemoryHistory
 from prompt_toolkit.input import create_pipe_input
 from prompt_toolkit.output import DummyOutput
 
+from rclang.params import InMemoryStore
 from rclang.repl.app import Repl
 from rclang.repl.jobs import Foreground
+from rclang.repl.start import build_session
 
 TIMEOUT_S = 20.0
 
@@ -94,126 +96,9 @@ def driven(make_session, history=None):
                 d.thread.join(TIMEOUT_S)
 
 
-# ---- a stand-in for rclang.Session, over the interpreter and a paced toy arm ---------------------
-
-import numpy as np  # noqa: E402
-
-from rclang.controller import Unreachable  # noqa: E402
-from rclang.kinematics import Config, fk, ik_nominal, puma560  # noqa: E402
-from rclang.kinematics.puma import PUMA560_HOME_RAD  # noqa: E402
-from rclang.lang.errors import Cancelled  # noqa: E402
-from rclang.lang.host import MotionHandle, MotionResult  # noqa: E402
-from rclang.lang.interpreter import Interpreter  # noqa: E402
-from rclang.lang.parser import parse  # noqa: E402
-from rclang.lang.scope import RESERVED  # noqa: E402
-from rclang.lang.values import Joints, Pose  # noqa: E402
-from rclang.params import InMemoryStore  # noqa: E402
-
-
-class ToyArm:
-    """A `MotionHost` (and the controller's identity) whose motions each take `duration_s`, paced by sleeping `pace` wall seconds
-    per virtual second in small slices, checking `cancel` between them (as the real host does)."""
-
-    identity = "sim-toy"
-
-    def __init__(self, cancel: threading.Event, pace: float, duration_s: float = 1.0) -> None:
-        self.model = puma560()
-        self.flange = self.model.with_base_tool(tool=np.eye(4))
-        self.cancel, self.pace, self.duration_s = cancel, pace, duration_s
-        self.q = PUMA560_HOME_RAD.copy()
-        self.t = 0.0
-        self.queue: list[tuple[MotionHandle, np.ndarray, str]] = []
-        self.results: dict[int, MotionResult] = {}
-        self.moving = threading.Event()
-
-    def now(self):
-        return self.t
-
-    def joints(self):
-        return self.q.copy()
-
-    def t6(self):
-        return fk(self.flange, self.q)
-
-    def submit(self, request):
-        if request.verb == "movej":
-            q = np.asarray(request.joints_rad, dtype=float)
-        else:
-            sol = ik_nominal(self.flange, request.goal.t6(self.t), request.settings.config_text)
-            if not sol.ok:
-                raise Unreachable(f"the goal is out of reach ({sol.reason})")
-            q = sol.q
-        handle = MotionHandle(len(self.results) + len(self.queue) + 1, request.verb, request.span)
-        self.queue.append((handle, q, request.verb))
-        return handle
-
-    def wait(self, until):
-        while self.queue:
-            handle, q, verb = self.queue[0]
-            self.moving.set()
-            end = time.monotonic() + self.pace * self.duration_s
-            while time.monotonic() < end:
-                if self.cancel.is_set():
-                    self.queue.clear()
-                    raise Cancelled("the motion was stopped")
-                time.sleep(0.005)
-            self.queue.pop(0)
-            self.moving.clear()
-            before = str(Config.of(self.flange, self.q))
-            self.q, self.t = q, self.t + self.duration_s
-            config = str(Config.of(self.flange, q))
-            self.results[handle.id] = MotionResult(
-                True, "done", self.t6(), q, config, config != before, self.duration_s, verb
-            )
-
-    def result(self, handle):
-        self.wait(None)
-        return self.results[handle.id]
-
-    def var_changed(self, name):
-        return None
-
-
-class StandInSession:
-    """What the REPL needs of a session, over the real interpreter and a `ToyArm`."""
-
-    def __init__(self, foreground, pace: float = 0.0) -> None:
-        self.foreground = foreground
-        self.pace = pace
-        self.store = InMemoryStore()
-        self.reset()
-
-    def reset(self):
-        self.arm = self.controller = ToyArm(self.foreground.cancel, self.pace)
-        self.model = self.arm.model
-        self.interpreter = Interpreter(
-            self.arm,
-            predeclared={"PEG": Pose(self.model.tool), "HOME": Joints(PUMA560_HOME_RAD)},
-            output=self.foreground.output,
-            cancel=self.foreground.cancel,
-        )
-
-    def execute(self, text, *, filename=None, wait=False):
-        self.interpreter.execute(parse(text, filename or "<session>"))
-        if wait:
-            self.wait()
-
-    def wait(self):
-        self.arm.wait(None)
-
-    def motion_results(self):
-        return tuple(self.arm.results[k] for k in sorted(self.arm.results))
-
-    def names(self):
-        return sorted(self.interpreter.globals.visible() | set(RESERVED))
-
-    def state(self):
-        from types import SimpleNamespace
-
-        return SimpleNamespace(
-            joints_rad=self.arm.q,
-            t6=self.arm.t6(),
-            tip_mm=fk(self.model, self.arm.q)[:3, 3],
-            config=str(Config.of(self.arm.flange, self.arm.q)),
-            calibration_version=None,
-        )
+def cell(pace: float = 0.0, on_sample=None):
+    """A session factory: the REPL's own Session wiring on the default simulated cell, with an
+    in-memory parameter store."""
+    return lambda foreground: build_session(
+        foreground, store=InMemoryStore(), pace=pace, on_sample=on_sample
+    )

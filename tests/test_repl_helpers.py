@@ -2,24 +2,24 @@
 
 import io
 
-from repl_support import StandInSession, driven
+from repl_support import cell, driven
 
 from rclang.repl.app import read_input
 from rclang.repl.prompt import open_history
 
 
 def test_where_shows_joints_t6_tip_and_configuration():
-    with driven(StandInSession) as d:
+    with driven(cell()) as d:
         d.send(":where\r")
         d.wait_printed("model   not calibrated")
         d.finish()
-    assert "joints  (195.00, -110.00, -10.00, 0.00, -60.00, 15.00) deg" in d.text
+    assert "joints  (195.00, -110.00, -10.00, 0.00, -60.00, 15.00) deg" in d.text  # HOME
     assert "T6      trsl(" in d.text and "tip     (" in d.text
     assert "config  righty,above,noflip" in d.text
 
 
 def test_show_gives_a_positions_eight_solutions_and_a_plain_values_value():
-    with driven(StandInSession) as d:
+    with driven(cell()) as d:
         d.send("pos P : T6 * PEG = trsl(500, 0, 300) * rotx(180 deg)\r")
         d.send(":show P\r")
         d.wait_printed("the default configuration")
@@ -38,7 +38,7 @@ def test_show_gives_a_positions_eight_solutions_and_a_plain_values_value():
 
 
 def test_help_lists_the_helpers_and_answers_topics():
-    with driven(StandInSession) as d:
+    with driven(cell()) as d:
         d.send(":help\r")
         d.wait_printed("more: :help")
         d.send(":help units\r")
@@ -59,7 +59,7 @@ def test_load_runs_a_file_into_the_session_and_reports_its_errors_by_file(tmp_pa
     good.write_text("let k = 7\nproc twice(x)\n  print x * 2\nend\n")
     bad = tmp_path / "bad.rcl"
     bad.write_text("let a = 1\nlet b = a + 1 mm\n")
-    with driven(StandInSession) as d:
+    with driven(cell()) as d:
         d.send(f":load {good}\r")
         d.send("twice(k)\r")
         d.wait_line("14")
@@ -71,11 +71,11 @@ def test_load_runs_a_file_into_the_session_and_reports_its_errors_by_file(tmp_pa
 
 
 def test_explain_and_reset_and_quit():
-    with driven(StandInSession) as d:
+    with driven(cell()) as d:
         d.send(":explain\r")
         d.wait_line("no motion has run yet")
-        d.send("movej (0, -90, 180, 0, 0, 0)\r:explain\r")
-        d.wait_printed("movej ended after 1.000 s because it reached its goal")
+        d.send("movej (180, -90, 0, 0, -45, 0)\r:explain\r")
+        d.wait_printed("s because it reached its goal")
         d.send("let z = 1\r:reset\rz\r")
         d.wait_printed("unknown name `z`")
         d.send(":quit\r")
@@ -85,7 +85,7 @@ def test_explain_and_reset_and_quit():
 
 def test_entered_inputs_are_kept_in_the_history_file(tmp_path):
     path = tmp_path / "new" / "history"
-    with driven(StandInSession, history=open_history(path, print)) as d:
+    with driven(cell(), history=open_history(path, print)) as d:
         d.send("proc p()\r  print 1\rend\r")
         d.send("let h = 2\r")
         d.wait_for(lambda: "let h = 2" in path.read_text(), "the history file")

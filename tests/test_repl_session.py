@@ -1,10 +1,16 @@
-"""The REPL driven headless through prompt_toolkit's pipe input: blocks, errors, Ctrl-C, Ctrl-D."""
+"""The REPL driven headless through prompt_toolkit's pipe input on the simulated cell: blocks,
+errors, completion, Ctrl-C during a paced motion and during a loop, Ctrl-D."""
 
-from repl_support import StandInSession, driven
+import threading
+
+from repl_support import cell, driven
+
+# From HOME, a joint move of about 135 degrees: over a second at the default joint speeds.
+LONG_MOVE = "movej (60, -90, 0, 0, -45, 0)"
 
 
 def test_a_proc_over_several_lines_runs_once_its_end_is_entered():
-    with driven(StandInSession) as d:
+    with driven(cell()) as d:
         d.send("proc greet(n)\r")
         d.send('  print "hello", n\r')
         d.send("end\r")
@@ -15,33 +21,42 @@ def test_a_proc_over_several_lines_runs_once_its_end_is_entered():
 
 
 def test_an_error_prints_its_caret_and_the_session_goes_on():
-    with driven(StandInSession) as d:
+    with driven(cell()) as d:
         d.send("let x = 10 mm + 5 deg\r")
         d.wait_printed("^")
         d.send('print "still here"\r')
         d.wait_printed("still here")
         d.finish()
-    assert "<repl>:1:" in d.text and "error:" in d.text
+    assert "<repl>:1:9: error: cannot add a length (mm) and an angle (deg)" in d.text
+    assert "    let x = 10 mm + 5 deg\n            ^^^^^^^^^^^^^" in d.text
 
 
-def _paced(pace):
-    return lambda foreground: StandInSession(foreground, pace=pace)
+def test_a_motion_waits_and_prints_its_result_and_an_expression_shows_its_value():
+    with driven(cell()) as d:
+        d.send("move PLATE * mark(3, 3) * trsl(0, 0, -30 mm)\r")
+        d.wait_printed("move: done in")
+        d.send("T6.z\r")
+        d.wait_line("393 mm")
+        d.finish()
+    assert "T6 at (500.00, -0.00, 393.00) mm, config righty,above,noflip" in d.text
 
 
 def test_ctrl_c_stops_a_paced_motion_and_keeps_the_session():
-    with driven(_paced(100.0)) as d:
-        d.send("movej (0, -90, 180, 0, 0, 0)\r")
-        d.wait_for(d.session.arm.moving.is_set, "the motion to start")
+    moving = threading.Event()
+    with driven(cell(pace=1.0, on_sample=lambda t, q, pose: moving.set())) as d:
+        d.send(LONG_MOVE + "\r")
+        d.wait_for(moving.is_set, "the motion to start")
         d.send("\x03")
-        d.wait_printed("error: the motion was stopped")
-        d.send('print "alive"\r')
-        d.wait_printed("alive")
+        d.wait_printed("error: the program was cancelled while the arm was moving")
+        d.send("print distance(T6, PLATE) > 0 mm\r")
+        d.wait_line("true")
         d.finish()
     assert "movej: done" not in d.text
+    assert d.session.state().joints_rad[0] > 61 * 3.14159 / 180, "stopped on its way"
 
 
 def test_ctrl_c_stops_a_running_while_loop():
-    with driven(StandInSession) as d:
+    with driven(cell()) as d:
         d.send("let n = 0\r")
         d.send("while true\r")
         d.send("  n = n + 1\r")
@@ -49,13 +64,13 @@ def test_ctrl_c_stops_a_running_while_loop():
         d.wait_for(lambda: d.session.interpreter.steps > 1000, "the loop to run")
         d.send("\x03")
         d.wait_printed("error: the program was cancelled")
-        d.send("print n > 100\r")
+        d.send("n > 100\r")
         d.wait_line("true")
         d.finish()
 
 
 def test_tab_completes_names_in_scope_keywords_and_result_fields():
-    with driven(StandInSession) as d:
+    with driven(cell()) as d:
         d.send("let position_a = 3\r")
         d.send("print posi\t")
         d.wait_typed("print position_a")
@@ -67,7 +82,10 @@ def test_tab_completes_names_in_scope_keywords_and_result_fields():
         d.wait_typed("print r.reason")
         d.send("\r")
         d.wait_line("done")
+        d.send("move PLA\t")
+        d.wait_typed("move PLATE")
+        d.send("\x03")  # at the prompt Ctrl-C clears the input
         d.send("whi\t")
         d.wait_typed("while")
-        d.send("\x03")  # at the prompt Ctrl-C clears the input
+        d.send("\x03")
         d.finish()

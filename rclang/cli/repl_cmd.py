@@ -8,7 +8,6 @@ usage error.
 from __future__ import annotations
 
 import argparse
-import sys
 
 from .robot_args import TRUTHS, UsageError, simulated_identity
 
@@ -45,6 +44,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from .common import fail_usage
+
     try:
         simulated_identity(args.truth, args.truth_seed)
         if args.seed < 0:
@@ -52,8 +53,7 @@ def run(args: argparse.Namespace) -> int:
         if not 0.0 <= args.pace < float("inf"):
             raise UsageError("--pace must be a number >= 0")
     except UsageError as e:
-        print(f"rclang repl: error: {e}", file=sys.stderr)
-        return 2
+        return fail_usage("repl", e)
     from ..repl.start import start
 
     return start(

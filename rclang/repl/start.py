@@ -10,11 +10,40 @@ from .app import Repl, run_repl
 from .jobs import Foreground
 from .prompt import history_path, open_history
 
-__all__ = ["start"]
+__all__ = ["build_session", "start"]
 
 
 def _echo(line: str) -> None:
     print(line, flush=True)
+
+
+def build_session(
+    foreground: Foreground,
+    *,
+    store,
+    truth: str = "hayati1988",
+    truth_seed: int | None = None,
+    seed: int = 0,
+    pace: float = 1.0,
+    on_sample=None,
+):
+    """A `Session` on a simulated cell with that truth, reporting to the foreground: printed lines,
+    warnings and calibration progress, and stopping when the foreground's cancel is set."""
+    from ..api import Session
+    from ..sim import SimulatedCell
+
+    return Session(
+        filename="<repl>",
+        controller=SimulatedCell(truth=truth, truth_seed=truth_seed, seed=seed),
+        store=store,
+        seed=seed,
+        output=foreground.output,
+        pace=pace,
+        cancel=foreground.cancel,
+        on_warning=lambda d: foreground.output(d.format()),
+        on_progress=foreground.progress,
+        on_sample=on_sample,
+    )
 
 
 def start(
@@ -27,22 +56,13 @@ def start(
     history_file: str | None,
 ) -> int:
     """Run the REPL on a simulated cell until the user leaves; the exit status."""
-    from ..api import Session
     from ..params import ParameterStore, default_store_dir
-    from ..sim import SimulatedCell
 
     interactive = sys.stdin.isatty()
     foreground = Foreground(_echo, interactive=interactive)
-    session = Session(
-        filename="<repl>",
-        controller=SimulatedCell(truth=truth, truth_seed=truth_seed, seed=seed),
-        store=ParameterStore(store_dir or default_store_dir()),
-        seed=seed,
-        output=foreground.output,
-        pace=pace,
-        cancel=foreground.cancel,
-        on_warning=lambda d: foreground.output(d.format()),
-        on_progress=foreground.progress,
+    store = ParameterStore(store_dir or default_store_dir())
+    session = build_session(
+        foreground, store=store, truth=truth, truth_seed=truth_seed, seed=seed, pace=pace
     )
     if not interactive:
         return run_repl(Repl(session, foreground, echo=_echo, lines=sys.stdin))
