@@ -97,3 +97,19 @@ def test_the_command_line_builds_without_loading_the_terminal_libraries():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_a_long_record_is_echoed_one_field_a_line_with_long_lists_elided():
+    from rclang.repl.describe import value_text
+
+    inner = Record("ValidationReport", {"rms_mm": 0.05})
+    report = Record(
+        "CalibrationReport",
+        {"ok": True, "marks": list(range(40)), "fit": [0.1, 0.2], "validation": inner,
+         "note": "x" * 200},
+    )  # fmt: skip
+    lines = value_text(report).splitlines()
+    assert lines[0] == "CalibrationReport:"
+    assert "  ok = true" in lines and "  marks = [40 items]" in lines
+    assert "  fit = [0.1, 0.2]" in lines and "  validation = ValidationReport(...)" in lines
+    assert value_text(inner) == "ValidationReport(rms_mm=0.05)"

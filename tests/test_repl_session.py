@@ -89,3 +89,21 @@ def test_tab_completes_names_in_scope_keywords_and_result_fields():
         d.wait_typed("while")
         d.send("\x03")
         d.finish()
+
+
+def test_calibration_shows_a_progress_bar_while_it_runs_and_then_its_store_version():
+    seen = set()
+    with driven(cell()) as d:
+        d.send("cal = calibrate using PEG on PLATE points 30\r")
+
+        def bar_seen():
+            text = "".join(t for _, t in d.foreground.status_text())
+            if "/30  " in text:
+                seen.add(text.split("]")[0].strip())
+            return len(seen) >= 3
+
+        d.wait_for(bar_seen, "the progress bar to advance")
+        d.send("cal.store_version\r")
+        d.wait_line("1")
+        d.finish()
+    assert all(s.startswith("[") for s in seen)

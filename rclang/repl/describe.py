@@ -10,7 +10,7 @@ import numpy as np
 
 from ..kinematics import ik_solutions
 from ..lang.host import DEFAULT_CONFIG, MotionResult
-from ..lang.values import Pose, show
+from ..lang.values import Pose, Record, show
 from .protocol import ArmState
 
 __all__ = [
@@ -19,6 +19,7 @@ __all__ = [
     "result_line",
     "solutions_text",
     "toolbar_text",
+    "value_text",
     "where_text",
 ]
 
@@ -38,6 +39,29 @@ def _xyz(values, digits: int = 2, unit: str = "mm") -> str:
 
 def _version(version: int | None) -> str:
     return "not calibrated" if version is None else f"calibration v{version}"
+
+
+#: A value whose text is longer than this is shown field by field, long fields elided.
+_LONG_TEXT = 200
+
+
+def value_text(value) -> str:
+    """A value as the REPL echoes it: as `print` shows it, but a long record (a calibration
+    report) one field a line, lists and nested records summarised, so it fits a screen."""
+    text = show(value)
+    if not isinstance(value, Record) or len(text) <= _LONG_TEXT:
+        return text
+    lines = [f"{value.type_name}:"]
+    for name, field in value.fields.items():
+        if isinstance(field, list):
+            many = f"[{len(field)} item{'s' * (len(field) != 1)}]"
+            shown = many if len(show(field)) > 60 else show(field)
+        elif isinstance(field, Record):
+            shown = f"{field.type_name}(...)"
+        else:
+            shown = show(field, nested=True)
+        lines.append(f"  {name} = {shown}")
+    return "\n".join(lines)
 
 
 def result_line(r: MotionResult) -> str:

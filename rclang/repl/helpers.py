@@ -17,7 +17,7 @@ from ..lang.interpreter import RESULT_FIELDS, PosValue
 from ..lang.parser import UNITS_HINT
 from ..lang.values import Pose, show
 from .complete import language_words
-from .describe import explain_text, solutions_text, where_text
+from .describe import explain_text, solutions_text, value_text, where_text
 from .lookup import evaluate_name, goal_t6, last_result, name_values
 from .protocol import ReplSession
 
@@ -82,7 +82,7 @@ async def _show(repl: ReplContext, arg: str) -> bool:
                 repl.echo(f"{name} = {show(value)}")
             repl.echo(solutions_text(repl.session.model, t6, name))
         else:
-            repl.echo(f"{name} = {show(value)}")
+            repl.echo(f"{name} = {value_text(value)}")
     except RclError as e:
         repl.echo(e.format())
     return True
@@ -215,7 +215,8 @@ def params_text(store, identity: str) -> str:
             f"robot {identity}: no calibration yet ({where})\n"
             "`calibrate using PEG on PLATE points 50` makes one; `pmove` needs it"
         )
-    lines = [f"robot {identity}: {len(history)} calibrations in {where}"]
+    plural = "s" * (len(history) != 1)
+    lines = [f"robot {identity}: {len(history)} calibration{plural} in {where}"]
     for cal in history:
         mark = "*" if current is not None and cal.version == current.version else " "
         count = 0 if cal.measurements is None else len(cal.measurements)

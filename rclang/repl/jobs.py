@@ -139,7 +139,7 @@ class Foreground:
             kept_keys.extend(event.key_sequence)
 
         return Application(
-            layout=Layout(Window(FormattedTextControl(self._status_text), height=1)),
+            layout=Layout(Window(FormattedTextControl(self.status_text), height=1)),
             key_bindings=kb,
             input=self._input,
             output=self._output,
@@ -147,7 +147,8 @@ class Foreground:
             erase_when_done=True,
         )
 
-    def _status_text(self):
+    def status_text(self):
+        """What the view shows: the job and its time, or the calibration's progress bar."""
         with self._lock:
             label, progress = self._label, self._progress
         if self.cancel.is_set():

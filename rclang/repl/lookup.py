@@ -16,7 +16,8 @@ from ..lang import ast
 from ..lang.errors import RclRuntimeError, RclTypeError
 from ..lang.host import MotionResult
 from ..lang.parser import parse, parse_expression
-from ..lang.values import Pose, show, type_name
+from ..lang.values import Pose, type_name
+from .describe import value_text
 from .protocol import ReplSession
 
 __all__ = ["Ran", "evaluate_name", "goal_t6", "last_result", "name_values", "run_input", "value_of"]
@@ -77,7 +78,7 @@ def run_input(session: ReplSession, text: str, filename: str) -> Ran:
                 "expressions or calls nested too deeply", program.body[0].span
             ) from None
         session.wait()
-        shown = "" if value is None else show(value)
+        shown = "" if value is None else value_text(value)
     else:
         session.execute(text, filename=filename, wait=True)
     return Ran(tuple(session.motion_results()[before:]), shown)
