@@ -74,7 +74,7 @@ def result_line(r: MotionResult) -> str:
     if r.precise is not None:
         p = r.precise
         parts.append(
-            f"residual {p.residual_mm:.4f} mm after {p.iterations} iterations, "
+            f"residual {p.residual_mm:.2g} mm after {p.iterations} iterations, "
             f"calibration v{p.calibration_version}"
         )
     return ", ".join(parts)
@@ -148,10 +148,13 @@ def explain_text(r: MotionResult | None) -> str:
         f"precise minus nominal joints {joints_text(dq, 4)}",
         f"largest difference {np.degrees(np.max(np.abs(dq))):.4f} deg at joint "
         f"{int(np.argmax(np.abs(dq))) + 1}",
-        f"predicted residual {p.residual_mm:.5f} mm, {np.degrees(p.residual_rad):.5f} deg "
+        f"predicted residual {p.residual_mm:.2g} mm, {np.degrees(p.residual_rad):.2g} deg "
         f"after {p.iterations} iterations, calibration v{p.calibration_version}",
     ]
     if r.t6_nominal is not None:
         offset = np.linalg.norm(np.asarray(r.t6_nominal)[:3, 3] - np.asarray(r.t6)[:3, 3])
-        lines.append(f"the nominal model places this flange {offset:.3f} mm from where it is")
+        lines.append(
+            f"the nominal model puts this flange {offset:.3f} mm from where the calibrated model "
+            "has it: the correction pmove made"
+        )
     return "\n".join(lines)
