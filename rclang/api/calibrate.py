@@ -29,6 +29,7 @@ from ..calibration.probe import Skipped, probe
 from ..calibration.validate import predicted_error, workspace_joints
 from ..controller import GuardCondition, MotionError
 from ..kinematics import CalibratedModel, Measurements, RobotModel
+from ..kinematics.puma import PUMA560_HOME_RAD
 from ..lang.host import CalibrateRequest
 from ..params import StoreError
 from ..sim.plate import GRID_SIZE, PLATE_HALF_SIZE_MM, mark_frame, plate_frame
@@ -237,6 +238,7 @@ def calibrate_cell(
     robust: bool = False,
     dry: bool = False,
     sigma_mm: float = SIGMA_MM,
+    home=None,
     on_progress: Progress | None = None,
     clock: Callable[[], float] = time.perf_counter,
 ) -> CalibrationRun:
@@ -246,6 +248,8 @@ def calibrate_cell(
 
     `tool` (4, 4): the probe tool, flange to tip (default: the controller model's). `plate`: the
     plate's world frame (default: the cell's). `seed` chooses among equally good pose designs.
+    `home`: joints clear of the plate, where crossings that would dip toward it go by and where
+    the arm ends (default: the PUMA's documented HOME).
     `on_progress(i, n, status)` hears of each touch and then of each validation visit.
     """
     t0 = clock()
@@ -269,7 +273,9 @@ def calibrate_cell(
             _dry_report(robot, model, design, tool_name, t0, clock), design=design
         )
 
-    arm = CellProbe(controller, PlateZone(plate, *(PLATE_HALF_SIZE_MM,) * 2), model=model)
+    zone = PlateZone(plate, *(PLATE_HALF_SIZE_MM,) * 2)
+    home = PUMA560_HOME_RAD if home is None else home
+    arm = CellProbe(controller, zone, home, model=model)
     v0 = controller.now()
     run = probe(arm, design, on_progress=report)
     meas = run.measurements

@@ -80,10 +80,10 @@ class CellProbe:
     """`ProbeRobot` over a controller with guarded execution and an instrument.
 
     `model` is the nominal model with the probe tool (default: the controller's); `plate` where
-    the plate lies; `home` joints clear of the plate (default: where the arm is now).
+    the plate lies; `home` joints clear of the plate.
     """
 
-    def __init__(self, controller, plate: PlateZone, *, model: RobotModel | None = None, home=None):
+    def __init__(self, controller, plate: PlateZone, home, *, model: RobotModel | None = None):
         missing = {"guard", "instrument"} - capabilities(controller)
         if missing:
             raise TypeError(
@@ -93,7 +93,7 @@ class CellProbe:
         self.controller = controller
         self.model = controller.model if model is None else model
         self.plate = plate
-        self.home = np.array(controller.joints() if home is None else home, dtype=float)
+        self.home = np.array(home, dtype=float)
 
     # ----- the ProbeRobot protocol ------------------------------------------------------------
 

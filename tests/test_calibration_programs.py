@@ -1,0 +1,25 @@
+"""The calibration example programs: the paper's experiment and move against pmove parse, and
+visit only held-out marks."""
+
+import ast as pyast
+from pathlib import Path
+
+import pytest
+
+from rclang.lang.parser import parse
+
+PROGRAMS = Path(__file__).resolve().parent.parent / "programs"
+
+
+@pytest.mark.parametrize("name", ["hayati1988.rcl", "precision.rcl"])
+def test_the_calibration_programs_parse(name):
+    parse((PROGRAMS / name).read_text(), name)
+
+
+def test_the_paper_s_experiment_validates_on_marks_the_fit_never_touches():
+    text = (PROGRAMS / "hayati1988.rcl").read_text()
+    line = next(x for x in text.splitlines() if x.startswith("const MARKS"))
+    marks = pyast.literal_eval(line.split("=", 1)[1].strip())
+    assert len(marks) >= 16 and len(set(marks)) == len(marks)
+    # the design holds out the marks with i + j odd (rclang.calibration.design)
+    assert all((i + j) % 2 == 1 for i, j in marks)
