@@ -79,9 +79,9 @@ def test_the_report_mirrors_the_json_document():
 
 
 def test_the_probe_robot_satisfies_the_probe_protocol():
-    arm = CellProbe(
-        SimulatedCell(), PlateZone(plate_frame(), PLATE_HALF_SIZE_MM, PLATE_HALF_SIZE_MM)
-    )
+    cell = SimulatedCell()
+    zone = PlateZone(plate_frame(), PLATE_HALF_SIZE_MM, PLATE_HALF_SIZE_MM)
+    arm = CellProbe(cell, zone, cell.joints())
     assert isinstance(arm, ProbeRobot)
 
 
@@ -102,13 +102,13 @@ def test_the_probe_robot_needs_guards_and_an_instrument():
             pass
 
     with pytest.raises(TypeError, match="guarded execution and an instrument"):
-        CellProbe(Bare(), PlateZone(plate_frame(), 300.0, 300.0))
+        CellProbe(Bare(), PlateZone(plate_frame(), 300.0, 300.0), np.zeros(6))
 
 
 def test_a_nominal_visit_goes_up_across_and_down_clear_of_the_plate():
     cell = SimulatedCell()
     zone = PlateZone(plate_frame(), PLATE_HALF_SIZE_MM, PLATE_HALF_SIZE_MM)
-    arm = CellProbe(cell, zone)
+    arm = CellProbe(cell, zone, cell.joints())
     frames, _ = plate_marks(plate_frame())
     above = frames @ trans(0.0, 0.0, -22.0)  # 10 mm above the surface, the peg down
     for k in (21, 47, 31):  # marks (3, 0), (6, 5), (4, 3)
@@ -119,3 +119,14 @@ def test_a_nominal_visit_goes_up_across_and_down_clear_of_the_plate():
     log = cell.sample_log()
     heights = zone.height_mm(fk(puma560(), log.q)[:, :3, 3])
     assert heights.min() >= 9.0  # the lowest the tip went is the visits themselves
+
+
+def test_report_fields_and_json_keys_are_one_vocabulary():
+    from dataclasses import fields
+
+    from rclang.api.calibrate import CalibrationReport, ValidationReport
+
+    report = calibrate_cell(SimulatedCell(), InMemoryStore(), points=30, dry=True).report
+    assert {f.name for f in fields(CalibrationReport)} - {"error"} == set(report.to_json())
+    names = {f.name for f in fields(ValidationReport)}
+    assert {"marks", "nominal_rms_mm", "precise_rms_mm", "predicted_workspace_rms_mm"} <= names

@@ -302,3 +302,35 @@ def test_an_unreadable_measurement_file_is_a_runtime_failure(tmp_path):
     )  # fmt: skip
     doc = one_document(out)
     assert code == 1 and doc["ok"] is False and "m.csv" in doc["error"]
+
+
+def test_a_model_json_gives_the_same_calibration_as_the_built_in_model(default_run, tmp_path):
+    from rclang.kinematics.puma import PUMA560_BASE, PUMA560_LIMITS_DEG, PUMA560_PEG, PUMA560_ROWS
+
+    rows = [
+        dict(r, limits=list(lim))
+        for r, lim in zip(PUMA560_ROWS, PUMA560_LIMITS_DEG.tolist(), strict=True)
+    ]
+    model = tmp_path / "MODEL.json"
+    model.write_text(
+        json.dumps({"rows": rows, "base": PUMA560_BASE.tolist(), "tool": PUMA560_PEG.tolist()})
+    )
+    csv = str(default_run[4])
+    runs = [
+        one_document(rclang("calibrate", "--measurements", csv, "--store", str(tmp_path / k),
+                            "--json", *extra)[1])
+        for k, extra in (("a", ()), ("b", ("--model", str(model))))
+    ]  # fmt: skip
+    a, b = ([p["estimate"] for p in r["parameters"]] for r in runs)
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-12)
+
+
+def test_a_model_file_that_is_not_json_is_a_runtime_failure(default_run, tmp_path):
+    bad = tmp_path / "MODEL.json"
+    bad.write_text("{rows: ")
+    code, out, _ = rclang(
+        "calibrate", "--measurements", str(default_run[4]), "--model", str(bad),
+        "--store", str(tmp_path), "--json",
+    )  # fmt: skip
+    doc = one_document(out)
+    assert code == 1 and "MODEL.json" in doc["error"] and list(tmp_path.iterdir()) == [bad]
