@@ -21,6 +21,8 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
 
 #: command name -> (module in rclang.cli, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
+    "run": ("run_cmd", "check a program, then run it on the simulated cell"),
+    "check": ("check_cmd", "check a program without running it"),
     "calibrate": (
         "calibrate_cmd",
         "probe the plate, identify the robot's geometry, validate and save a calibration",
