@@ -2,6 +2,7 @@
 visit only held-out marks."""
 
 import ast as pyast
+import re
 from pathlib import Path
 
 import pytest
@@ -23,3 +24,23 @@ def test_the_paper_s_experiment_validates_on_marks_the_fit_never_touches():
     assert len(marks) >= 16 and len(set(marks)) == len(marks)
     # the design holds out the marks with i + j odd (rclang.calibration.design)
     assert all((i + j) % 2 == 1 for i, j in marks)
+
+
+def test_the_paper_s_experiment_runs_end_to_end_and_beats_the_paper():
+    from rclang.api import run
+    from rclang.params import InMemoryStore
+
+    store = InMemoryStore()
+    result = run((PROGRAMS / "hayati1988.rcl").read_text(), filename="hayati1988.rcl", store=store)
+    assert result.ok
+    rows = [
+        re.split(r"\s{2,}", line.strip())
+        for line in result.output
+        if line.startswith(("   nominal model", "   calibrated model"))
+    ]
+    table = {row[0]: float(row[1]) for row in rows}
+    assert table["nominal model, max"] > 1.0  # millimetres before
+    assert table["calibrated model (pmove), max"] <= 0.30  # hundredths after (paper: < 2 mm)
+    assert table["calibrated model (pmove), RMS"] <= 0.10
+    cal = store.current("sim-hayati1988")
+    assert cal is not None and cal.version == 1
