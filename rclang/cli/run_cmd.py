@@ -76,9 +76,11 @@ def _run(args, text: str, trace) -> int:
     from ..lang.errors import RclError
     from ..params import ParameterStore, default_store_dir
     from ..sim import SimulatedCell
+    from .calibrate_cmd import Progress
     from .common import print_diagnostic
 
     cell = SimulatedCell(truth=args.truth, truth_seed=args.truth_seed, seed=args.seed)
+    progress = Progress(sys.stderr)  # a `calibrate` statement's touches and validation visits
     session = Session(
         filename=args.file,
         controller=cell,
@@ -88,6 +90,7 @@ def _run(args, text: str, trace) -> int:
         pace=args.pace,
         on_warning=print_diagnostic,
         trace=trace,
+        on_progress=progress,
     )
     try:
         session.run_program(text, filename=args.file)
@@ -104,4 +107,6 @@ def _run(args, text: str, trace) -> int:
     except KeyboardInterrupt:
         print(f"{args.file}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        progress.close()
     return 0
