@@ -1,0 +1,167 @@
+"""The embedding API: run, check and Session, the documented custom controller, the import rule."""
+
+import io
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rclang
+from rclang.kinematics.puma import PUMA560_HOME_RAD
+from rclang.lang.errors import RclError
+from rclang.lang.values import Pose
+from rclang.params import InMemoryStore
+from tests.api_support import perfect_store
+
+ROOT = Path(__file__).resolve().parent.parent
+HOVER = "PLATE * mark(4, 2) * trsl(0, 0, -30 mm)"
+HEAVY = ("prompt_toolkit", "pygments", "scipy", "matplotlib")
+
+
+def test_import_check_and_run_stay_light():
+    code = f"""
+import sys
+import rclang
+assert rclang.check("move {HOVER}").ok
+r = rclang.run("move {HOVER}\\nprint T6.p")
+assert r.ok
+print(sorted(m for m in {HEAVY!r} if m in sys.modules))
+"""
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
+    )
+    assert out.stdout.strip() == "[]"
+
+
+def test_run_reports_output_motions_and_the_final_state():
+    lines = []
+    r = rclang.run(f"move {HOVER}\nprint 1 + 2", output=lines.append)
+    assert r.ok and r.output == ("3",) and lines == ["3"]
+    assert len(r.motions) == 1 and r.state.queued == 0
+    np.testing.assert_allclose(r.state.tip_mm, [575.0, -75.0, 218.0], atol=1e-6)
+    assert r.state.config == "righty,above,noflip" and r.state.calibration_version is None
+
+
+def test_output_may_be_a_text_stream():
+    stream = io.StringIO()
+    rclang.run('print "a"\nprint "b"', output=stream)
+    assert stream.getvalue() == "a\nb\n"
+
+
+def test_a_check_error_refuses_the_program_before_anything_runs():
+    from rclang.sim import SimulatedCell
+
+    cell = SimulatedCell()
+    with pytest.raises(rclang.CheckFailed) as info:
+        rclang.run(f'print "x"\nmove {HOVER}\nmove trsl(3 m, 0, 0)', controller=cell)
+    assert [d.code for d in info.value.diagnostics if d.is_error] == ["Unreachable"]
+    assert cell.now() == 0.0 and len(cell.sample_log().t_s) == 0
+
+
+def test_a_runtime_error_carries_the_partial_result():
+    with pytest.raises(RclError) as info:
+        rclang.run('print "before"\nerror "stop here"\nprint "after"', filename="p.rcl")
+    e = info.value
+    assert e.kind == "UserError" and str(e.span) == "p.rcl:2:1"
+    assert e.result.output == ("before",) and not e.result.ok
+
+
+def test_the_step_limit_stops_a_runaway_program():
+    with pytest.raises(RclError) as info:
+        rclang.run("while true\nend", limits=rclang.Limits(steps=50))
+    assert info.value.kind == "StepLimit"
+
+
+def test_check_returns_located_diagnostics_for_editors():
+    result = rclang.check(
+        f"move {HOVER}\nlet x = 1 mm + 1 s\nmove trsl(3 m, 0, 0)", filename="e.rcl"
+    )
+    assert not result.ok
+    assert [(d.code, d.span.line) for d in result.errors] == [("UnitError", 2), ("Unreachable", 3)]
+    syntax = rclang.check("if true\n", filename="e.rcl")
+    assert [d.code for d in syntax.diagnostics] == ["SyntaxError"]
+
+
+def test_check_makes_motion_errors_that_may_not_happen_warnings():
+    caught = rclang.check("try\n  move trsl(3 m, 0, 0)\nexcept Unreachable\nend")
+    assert caught.ok and [d.code for d in caught.warnings] == ["Unreachable"]
+    after_calibrate = rclang.check(f"calibrate using PEG on PLATE\npmove {HOVER}")
+    assert after_calibrate.ok and [d.code for d in after_calibrate.warnings] == ["NotCalibrated"]
+    assert [d.code for d in rclang.check(f"pmove {HOVER}").errors] == ["NotCalibrated"]
+    assert rclang.check(f"pmove {HOVER}", store=perfect_store()).diagnostics == ()
+
+
+def test_check_samples_straight_lines_and_warns_about_configuration_changes():
+    line = rclang.check(
+        "move trsl(300 mm, 300 mm, 500 mm) * rotx(180 deg)\n"
+        "move trsl(-300 mm, -300 mm, 500 mm) * rotx(180 deg) mode cartesian"
+    )
+    assert [d.code for d in line.errors] == ["JointLimit"] and "% of the motion" in line.errors[
+        0
+    ].message
+    change = rclang.check(f"move {HOVER}\nmove {HOVER} config lefty, flip")
+    assert change.ok and [d.code for d in change.warnings] == ["ConfigUnavailable"]
+
+
+def test_predeclared_names_join_the_cells():
+    names = {
+        "FIXTURE": Pose(np.array([[1, 0, 0, 600], [0, 1, 0, 100], [0, 0, 1, 300], [0, 0, 0, 1.0]]))
+    }
+    r = rclang.run(
+        "move FIXTURE * rotx(180 deg)\nwaitfor completed\nprint (T6 * PEG).p", predeclared=names
+    )
+    assert r.output == ("(600.000, 100.000, 300.000) mm",)
+    refused = rclang.check("const FIXTURE = trsl(0, 0, 0)", predeclared=names)
+    assert "cannot be redeclared" in refused.errors[0].message
+
+
+def test_session_executes_incrementally_and_resets():
+    s = rclang.Session()
+    s.execute(f"const P = {HOVER}")
+    s.execute("r = move P")
+    assert s.state().queued == 1 and s.state().time_s == 0.0
+    s.wait()
+    assert s.state().queued == 0 and s.state().time_s > 0
+    assert {"P", "r", "PLATE", "mark", "HOME", "trsl", "T6"} <= set(s.names())
+    with pytest.raises(RclError):
+        s.execute("move UNKNOWN_NAME")
+    s.execute("print r.reason")
+    assert s.output[-1] == "done"
+    s.reset()
+    assert "P" not in s.names() and s.state().time_s == 0.0
+    np.testing.assert_allclose(s.state().joints_rad, PUMA560_HOME_RAD)
+
+
+def test_store_none_stays_in_memory_and_never_writes_the_users_files(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "data"))
+    monkeypatch.delenv("RCLANG_STORE", raising=False)
+    s = rclang.Session()
+    assert isinstance(s.store, InMemoryStore)
+    s.execute(f"move {HOVER}", wait=True)
+    assert not (tmp_path / "data").exists()
+
+
+def test_the_documented_custom_controller_runs():
+    text = (ROOT / "docs" / "embedding.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
+    example = next(b for b in blocks if "class IdealArm" in b)
+    namespace = {}
+    exec(compile(example, "docs/embedding.md", "exec"), namespace)
+    arm = namespace["arm"]
+    with pytest.raises(RclError) as info:
+        rclang.Session(controller=arm).execute("move trsl(600, 0, 300) until force z < -5 N")
+    assert "force sensing" in info.value.message
+    with pytest.raises(RclError) as info:
+        rclang.Session(controller=arm).execute("let m = measure tip")
+    assert "instrument" in info.value.message
+
+
+def test_the_documented_examples_hold():
+    text = (ROOT / "docs" / "embedding.md").read_text(encoding="utf-8")
+    namespace = {}
+    for block in re.findall(r"```python\n(.*?)```", text, re.S):
+        exec(compile(block, "docs/embedding.md", "exec"), namespace)
+    assert namespace["result"].ok

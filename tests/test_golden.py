@@ -1,0 +1,64 @@
+"""Golden tests: `rclang run` and `rclang check` on the example programs and on programs with
+mistakes, pinning the exit codes, the printed output and every diagnostic's wording.
+
+Regenerate after a deliberate change with `RCLANG_UPDATE_GOLDEN=1 pytest tests/test_golden.py`
+(and read the diff).
+"""
+
+import os
+from pathlib import Path
+
+import pytest
+
+from rclang.cli.main import main
+
+ROOT = Path(__file__).resolve().parent.parent
+GOLDEN = Path(__file__).resolve().parent / "golden"
+
+CASES = {
+    "run_tour": ["run", "programs/tour.rcl"],
+    "run_pick_place": ["run", "programs/pick_place.rcl"],
+    "run_probing": ["run", "programs/probing.rcl"],
+    "run_conveyor": ["run", "programs/conveyor.rcl"],
+    "run_probing_random_truth": [
+        "run", "programs/probing.rcl", "--truth", "random", "--truth-seed", "3", "--seed", "1",
+    ],
+    "run_runtime_error": ["run", "tests/golden/cases/runtime_error.rcl"],
+    "run_syntax_error": ["run", "tests/golden/cases/syntax_error.rcl"],
+    "run_check_errors": ["run", "tests/golden/cases/check_errors.rcl"],
+    "run_warnings": ["run", "tests/golden/cases/warnings_run.rcl"],
+    "run_usage_truth_seed": ["run", "programs/tour.rcl", "--truth-seed", "2"],
+    "run_missing_file": ["run", "programs/no_such_program.rcl"],
+    "check_programs_clean": ["check", "programs/tour.rcl"],
+    "check_errors": ["check", "tests/golden/cases/check_errors.rcl"],
+    "check_warnings": ["check", "tests/golden/cases/check_warnings.rcl"],
+    "check_syntax_error": ["check", "tests/golden/cases/syntax_error.rcl"],
+    "check_usage_robot_and_truth": [
+        "check", "tests/golden/cases/check_warnings.rcl", "--robot", "x", "--truth", "nominal",
+    ],
+}  # fmt: skip
+
+
+def _transcript(argv, code, out, err) -> str:
+    return f"$ rclang {' '.join(argv)}\n--- exit {code}\n--- stdout\n{out}--- stderr\n{err}"
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_golden(name, capsys, monkeypatch, tmp_path):
+    monkeypatch.chdir(ROOT)
+    monkeypatch.setenv("RCLANG_STORE", str(tmp_path / "store"))
+    argv = CASES[name]
+    code = main(argv)
+    out, err = capsys.readouterr()
+    got = _transcript(argv, code, out, err)
+    path = GOLDEN / f"{name}.txt"
+    if os.environ.get("RCLANG_UPDATE_GOLDEN"):
+        path.write_text(got, encoding="utf-8")
+    assert got == path.read_text(encoding="utf-8")
+    assert "Traceback" not in err
+
+
+def test_every_example_program_has_a_golden_run():
+    programs = {p.stem for p in (ROOT / "programs").glob("*.rcl")}
+    covered = {Path(a[1]).stem for a in CASES.values() if a[0] == "run" and "programs/" in a[1]}
+    assert programs <= covered
