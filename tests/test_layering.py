@@ -68,10 +68,6 @@ MODULES = {
     "lang/lexer.py": "lang",
     "controller/profile.py": "controller",
     "controller/planner.py": "controller",
-    "controller/profile.py": "controller",
-    "controller/planner.py": "controller",
-    "lang/check.py": "lang",
-    "lang/lexer.py": "lang",
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
     "cli/demo.py": "cli",
@@ -87,7 +83,6 @@ MODULES = {
     "api/session.py": "api",
     "cli/calibrate_cmd.py": "cli",
     "cli/calibrate_plot.py": "cli",
-    "api/__init__.py": "api",
     "api/probe_robot.py": "api",
     "api/calibrate.py": "api",
 }

@@ -1,5 +1,6 @@
-<<<<<<< HEAD
-"""The embedding API: run, check and incrementally execute rclang programs against an arm."""
+"""The embedding API: the one place that wires the language, the planner, a controller, the
+simulated cell, calibration and the parameter store together. `run`, `check` and `Session` run
+programs; `calibrate` (the probe routine) loads only when a program calibrates."""
 
 from .host import ArmHost, CalibrationService
 from .samples import TRACE_COLUMNS
@@ -29,7 +30,3 @@ __all__ = [
     "check",
     "run",
 ]
-=======
-"""The embedding API: the one place that wires the language, the planner, a controller, the
-simulated cell, calibration and the parameter store together."""
->>>>>>> calcmd

@@ -21,19 +21,13 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
 
 #: command name -> (module in rclang.cli, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-<<<<<<< HEAD
-<<<<<<< HEAD
-=======
+    "run": ("run_cmd", "check a program, then run it on the simulated cell"),
+    "check": ("check_cmd", "check a program without running it"),
     "calibrate": (
         "calibrate_cmd",
         "probe the plate, identify the robot's geometry, validate and save a calibration",
     ),
->>>>>>> calcmd
     "demo": ("demo", "show the nominal positioning error on the plate, measured by the tracker"),
-=======
-    "run": ("run_cmd", "check a program, then run it on the simulated cell"),
-    "check": ("check_cmd", "check a program without running it"),
->>>>>>> integ
     "params": ("params_cmd", "show, compare, restore or export a robot's stored calibrations"),
 }
 
