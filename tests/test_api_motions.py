@@ -296,3 +296,12 @@ print r.reason
     track = r.motions[1]
     t_end = r.state.time_s - r.motions[2].duration_s
     assert math.isclose((track.t6 @ puma560().tool)[1, 3], -300 + 80 * t_end, abs_tol=0.5)
+
+
+@pytest.mark.parametrize("watched", [{}, {"cancel": threading.Event()}])
+def test_waiting_past_the_end_of_a_motion_runs_on_into_the_next(watched):
+    s = rclang.Session(**watched)
+    s.execute(f"move {HOVER}\nmove PLATE * mark(5, 4) * trsl(0, 0, -30 mm)\nwaitfor 1.4 s")
+    assert s.host.results()[0].duration_s < 1.2 and s.state().time_s == pytest.approx(1.4)
+    s.wait()
+    assert [r.reason for r in s.host.results()] == ["done", "done"]

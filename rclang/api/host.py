@@ -405,6 +405,10 @@ class ArmHost:
             e.config_before = str(Config.of(self.model, e.plan.start.q))
         remaining = e.plan.trajectory.after(self._last_sample_t)
         stop_t = self.sink.chunk_end(self.now(), until_t)
+        if stop_t is not None and len(remaining) and stop_t >= remaining.end_t:
+            # Run to the segment's end, no further: the controller's clock would otherwise move
+            # past the start of the segment queued after it.
+            stop_t = None
         try:
             if e.request.guard:
                 ex = self.controller.execute(remaining, e.request.guard, until_t=stop_t)

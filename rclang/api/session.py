@@ -7,7 +7,6 @@ over them and an interpreter whose global names persist between `execute` calls 
 
 from __future__ import annotations
 
-import importlib.util
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
@@ -133,12 +132,11 @@ def _plate_depth():
     return lambda points: plate_contact(points).depth_mm
 
 
-def _default_calibration_service() -> CalibrationService | None:
-    if importlib.util.find_spec("rclang.api.calibrate") is None:
-        return None
-    from . import calibrate
+def _probe_routine(request, host):
+    """rclang's calibration service, loaded when a program first calibrates (it needs scipy)."""
+    from .calibrate import calibration_service
 
-    return calibrate.calibration_service
+    return calibration_service(request, host)
 
 
 def _writer(output) -> Callable[[str], None]:
@@ -199,7 +197,7 @@ class Session:
             cancel=cancel,
             trace=None if trace is None else Trace(trace),
         )
-        self._service = calibration if calibration is not None else _default_calibration_service()
+        self._service = _probe_routine if calibration is None else calibration
         self.on_progress = on_progress
         self._build()
 
