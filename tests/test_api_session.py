@@ -165,3 +165,34 @@ def test_the_documented_examples_hold():
     for block in re.findall(r"```python\n(.*?)```", text, re.S):
         exec(compile(block, "docs/embedding.md", "exec"), namespace)
     assert namespace["result"].ok
+
+
+def test_check_refuses_a_line_to_a_goal_inside_the_singularity_threshold_and_warns_for_joints():
+    goal = "PLATE * mark(1, 0) * trsl(0, 0, -22 mm)"  # |sin q5| = 0.016 < 0.02
+    line = rclang.check(f"move {goal} mode cartesian")
+    assert [d.code for d in line.errors] == ["Singular"]
+    assert "too close to the wrist singularity" in line.errors[0].message
+    joint = rclang.check(f"move {goal}")
+    assert joint.ok and [d.code for d in joint.warnings] == ["Singular"]
+
+
+def test_pmove_with_another_tool_warns_that_only_the_probe_tool_was_calibrated():
+    r = rclang.run(
+        f"tool GRIPPER = trsl(0, 0, 190 mm)\ntool GRIPPER\npmove {HOVER}", store=perfect_store()
+    )
+    assert any("only the probe tool's tip position" in d.message for d in r.warnings)
+
+
+def test_a_store_that_cannot_answer_is_a_not_calibrated_error_with_its_reason():
+    from rclang.kinematics import CalibrationSourceError
+
+    class Broken:
+        def current(self, identity):
+            raise CalibrationSourceError("store.json: corrupt")
+
+    with pytest.raises(RclError) as info:
+        rclang.Session(store=Broken()).execute(f"pmove {HOVER}")
+    assert info.value.kind == "NotCalibrated" and "corrupt" in info.value.message
+    assert [d.code for d in rclang.check(f"pmove {HOVER}", store=Broken()).errors] == [
+        "NotCalibrated"
+    ]

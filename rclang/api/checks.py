@@ -61,7 +61,9 @@ class MotionChecker:
             )
             return findings
         self._ends[id(g)] = (g, q_end)
-        findings.extend(Finding("warning", _sentence(g, w.message), "Singular") for w in warnings)
+        for w in warnings:
+            message = w.message if q_prev is not None else _alone(w.message)
+            findings.append(Finding("warning", _sentence(g, message), "Singular"))
         if q_prev is not None:
             before, after = Config.of(self.model, q_prev), Config.of(self.model, q_end)
             if before != after:
@@ -123,9 +125,9 @@ class MotionChecker:
         tool = s.tool
         model = self.model.with_base_tool(tool=tool)
         target = g.t6 @ tool
-        if q_prev is None:
-            q_prev = _some_solution(model, target, config)
-        start = pl.MotionState.at_rest(q_prev)
+        start = pl.MotionState.at_rest(
+            _some_solution(model, target, config) if q_prev is None else q_prev
+        )
         how = pl.plan_line if s.mode == "cartesian" else pl.plan_to_pose
         plan = how(model, start, target, config=config, calibrated=calibrated, limits=self.limits)
         near = tuple(w for w in plan.warnings if w.kind == "near_singular")
@@ -159,6 +161,13 @@ def _goal_singularity(model, q: np.ndarray) -> tuple:
         return pl.singularity_check(model, q[None])
     except Singular as e:
         return (pl.PlanWarning("near_singular", e.message, which=e.which),)
+
+
+def _alone(message: str) -> str:
+    """A planner message about a goal checked alone, whose only sample is the goal itself."""
+    if "the motion passes" in message:
+        return message.replace("the motion passes", "the goal is").rsplit(" at ", 1)[0]
+    return message.replace("at the start", "at the goal").replace("at sample 0", "at the goal")
 
 
 def _sentence(g: GoalCheck, message: str) -> str:
