@@ -55,6 +55,7 @@ def bench_motions() -> None:
         for k in range(40)
     ]
     source = "\n".join(["move PLATE * mark(3, 0) * trsl(0, 0, -40 mm)", *lines])
+    rclang.run(source)  # imports and parser tables: start-up is measured above
     for label, options in (
         ("40 Cartesian moves, exact stops", {}),
         ("the same with a per-sample callback", {"on_sample": lambda t, q, pose: None}),
