@@ -305,3 +305,18 @@ def test_waiting_past_the_end_of_a_motion_runs_on_into_the_next(watched):
     assert s.host.results()[0].duration_s < 1.2 and s.state().time_s == pytest.approx(1.4)
     s.wait()
     assert [r.reason for r in s.host.results()] == ["done", "done"]
+
+
+def test_a_program_that_calibrates_then_uses_pmove_gets_the_new_calibration():
+    src = """
+const G = PLATE * mark(4, 2) * trsl(0, 0, -10 mm)
+cal = calibrate using PEG on PLATE points 30
+p = pmove G
+waitfor completed
+let b = measure tip
+print p.calibration_version, distance(b, G) < 0.3 mm
+"""
+    progress = []
+    r = run(src, on_progress=lambda i, n, status: progress.append(i))
+    assert r.output == ("1 true",)
+    assert r.state.calibration_version == 1 and progress
