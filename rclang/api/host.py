@@ -274,12 +274,6 @@ class ArmHost:
     def _rest_state(self) -> pl.MotionState:
         return pl.MotionState.at_rest(self.joints(), self.now())
 
-    def _limits(self, request: MotionRequest) -> pl.MotionLimits:
-        s = request.settings
-        if request.verb == "movej" or (s.mode == "joint" and request.verb != "depart"):
-            return self.limits.with_speed(joint_rad_s=s.speed_rad_s)
-        return self.limits.with_speed(linear_mm_s=s.speed_mm_s, angular_rad_s=s.speed_rad_s)
-
     def _plan(self, request: MotionRequest, handle: MotionHandle, start) -> _Entry:
         """Plan one request from `start`: the entry, or a located MotionError."""
         try:
@@ -290,41 +284,17 @@ class ArmHost:
             raise MotionError(f"{_what(request)}: {e}", request=request) from None
 
     def _plan_checked(self, request: MotionRequest, handle: MotionHandle, start) -> _Entry:
-        verb, s = request.verb, request.settings
-        label = f"{verb}#{handle.id}"
-        limits = self._limits(request)
-        cal = None
-        tool = s.tool
-        if verb == "stop":
-            plan = pl.dwell(self.model, start, request.dwell_s, label=label)
-        elif verb == "movej":
-            plan = pl.plan_joint(self.model, start, request.joints_rad, limits=limits, label=label)
-        elif verb == "depart":
-            model = self.model.with_base_tool(tool=tool)
-            plan = pl.depart(model, start, request.distance_mm, limits=limits, label=label)
-        else:
-            goal = request.goal
-            tool = goal.tool
-            model = self.model.with_base_tool(tool=tool)
-            calibrated = None
-            if verb == "pmove":
-                cal = self.calibration_for_pmove(request.span)
-                calibrated = self._calibrated_with_tool(cal, goal, request.span)
-            target = (lambda t: goal.at(t) @ tool) if goal.moving else goal.t6(start.t_s) @ tool
-            if goal.moving and s.mode == "cartesian":
-                _keep_up(goal, tool, start.t_s, limits)
-            config = None if s.config == ("auto",) else s.config_text
-            precision = pl.DEFAULT_PRECISION
-            if request.tol_mm is not None:
-                precision = replace(precision, tol_mm=request.tol_mm)
-            how = pl.plan_line if s.mode == "cartesian" else pl.plan_to_pose
-            plan = how(model, start, target, config=config, calibrated=calibrated,
-                       limits=limits, precision=precision, label=label)  # fmt: skip
+        cal = calibrated = None
+        tool = request.settings.tool if request.goal is None else request.goal.tool
+        if request.verb == "pmove":
+            cal = self.calibration_for_pmove(request.span)
+            calibrated = self._calibrated_with_tool(cal, request.goal, request.span)
+        plan = _plan_segment(
+            self.model, request, start, calibrated, self.limits, f"{request.verb}#{handle.id}"
+        )
         for w in plan.warnings:
             self.warn(f"{_what(request)}: {w.message}", request.span)
-        report = self.model.with_base_tool(tool=tool)
-        if cal is not None:
-            report = calibrated
+        report = self.model.with_base_tool(tool=tool) if cal is None else calibrated
         return _Entry(handle, request, plan, np.asarray(tool), report, cal)
 
     def _calibrated_with_tool(self, cal: CalibratedModel, goal, span):
@@ -485,26 +455,9 @@ class ArmHost:
             t6_nominal=None if cal is None else t6_nominal,
             triggered=triggered,
             wrench=wrench,
-            precise=self._precise_info(e),
+            precise=_precise_info(e, self.model),
         )
         self._queue.remove(e)
-
-    def _precise_info(self, e: _Entry) -> PreciseInfo | None:
-        """For `pmove`: the plan's worst predicted residual and iterations over its samples, and
-        at the goal the orientation residual and the joints' difference from the nominal IK."""
-        if e.calibration is None:
-            return None
-        goal = fk(e.report_model, e.plan.end_q)
-        at_goal = ik_precise(
-            e.report_model, goal, nominal=self.model.with_base_tool(tool=e.tool), near=e.plan.end_q
-        )
-        return PreciseInfo(
-            residual_mm=float(np.nanmax([e.plan.residual_mm_max, at_goal.position_residual_mm])),
-            residual_rad=float(at_goal.orientation_residual_rad),
-            iterations=int(e.plan.iterations_max),
-            calibration_version=e.calibration.version,
-            dq_from_nominal=np.asarray(at_goal.dq_from_nominal),
-        )
 
     def _fail(self, e: _Entry, error: MotionError) -> None:
         e.error = error
@@ -519,6 +472,64 @@ class ArmHost:
                 )
         self._queue.clear()
         self.controller.stop()
+
+
+def _limits(limits: pl.MotionLimits, request: MotionRequest) -> pl.MotionLimits:
+    """The language's `speed`: a joint cap for joint motions, the line speeds for lines."""
+    s = request.settings
+    if request.verb == "movej" or (s.mode == "joint" and request.verb != "depart"):
+        return limits.with_speed(joint_rad_s=s.speed_rad_s)
+    return limits.with_speed(linear_mm_s=s.speed_mm_s, angular_rad_s=s.speed_rad_s)
+
+
+def _plan_segment(model, request: MotionRequest, start, calibrated, limits, label):
+    """The planner's checked segment for one request from `start` (`calibrated`: the robot
+    `pmove` solves with)."""
+    verb, s = request.verb, request.settings
+    limits = _limits(limits, request)
+    if verb == "stop":
+        return pl.dwell(model, start, request.dwell_s, label=label)
+    if verb == "movej":
+        return pl.plan_joint(model, start, request.joints_rad, limits=limits, label=label)
+    if verb == "depart":
+        with_tool = model.with_base_tool(tool=s.tool)
+        return pl.depart(with_tool, start, request.distance_mm, limits=limits, label=label)
+    goal = request.goal
+    tool = goal.tool
+    target = (lambda t: goal.at(t) @ tool) if goal.moving else goal.t6(start.t_s) @ tool
+    if goal.moving and s.mode == "cartesian":
+        _keep_up(goal, tool, start.t_s, limits)
+    precision = pl.DEFAULT_PRECISION
+    if request.tol_mm is not None:
+        precision = replace(precision, tol_mm=request.tol_mm)
+    how = pl.plan_line if s.mode == "cartesian" else pl.plan_to_pose
+    return how(
+        model.with_base_tool(tool=tool),
+        start,
+        target,
+        config=None if s.config == ("auto",) else s.config_text,
+        calibrated=calibrated,
+        limits=limits,
+        precision=precision,
+        label=label,
+    )
+
+
+def _precise_info(e: _Entry, model) -> PreciseInfo | None:
+    """For `pmove`: the plan's worst predicted residual and iterations over its samples, and at
+    the goal the orientation residual and the joints' difference from the nominal IK."""
+    if e.calibration is None:
+        return None
+    goal = fk(e.report_model, e.plan.end_q)
+    nominal = model.with_base_tool(tool=e.tool)
+    at_goal = ik_precise(e.report_model, goal, nominal=nominal, near=e.plan.end_q)
+    return PreciseInfo(
+        residual_mm=float(np.nanmax([e.plan.residual_mm_max, at_goal.position_residual_mm])),
+        residual_rad=float(at_goal.orientation_residual_rad),
+        iterations=int(e.plan.iterations_max),
+        calibration_version=e.calibration.version,
+        dq_from_nominal=np.asarray(at_goal.dq_from_nominal),
+    )
 
 
 _REASONS = {
