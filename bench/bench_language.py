@@ -1,5 +1,7 @@
-"""Language throughput: parse + AST on a generated 10,000-line program, and interpreter statements
-per second. Prints each figure beside its target.
+"""The language's figures (issue 3), each printed beside its target:
+parse + AST throughput on a generated 10,000-line program, interpreter statements per second,
+`rclang run` start-up for a short program (from bench_run.py) and the planning of a 500 mm
+Cartesian `pmove` line at the servo rate (from bench_planner.py).
 
     python bench/bench_language.py
 
@@ -110,3 +112,13 @@ def bench_interpreter() -> None:
 if __name__ == "__main__":
     bench_parse()
     bench_interpreter()
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_planner
+    import bench_run
+
+    print("\nrclang run start-up (target <= 0.5 s wall for the short program):")
+    bench_run.bench_startup()
+    print(
+        "\nplanning at the servo rate (target: the 500 mm pmove line >= 100x faster than its motion):"
+    )
+    bench_planner.main()
