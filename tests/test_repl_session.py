@@ -1,0 +1,109 @@
+"""The REPL driven headless through prompt_toolkit's pipe input on the simulated cell: blocks,
+errors, completion, Ctrl-C during a paced motion and during a loop, Ctrl-D."""
+
+import threading
+
+from repl_support import cell, driven
+
+# From HOME, a joint move of about 135 degrees: over a second at the default joint speeds.
+LONG_MOVE = "movej (60, -90, 0, 0, -45, 0)"
+
+
+def test_a_proc_over_several_lines_runs_once_its_end_is_entered():
+    with driven(cell()) as d:
+        d.send("proc greet(n)\r")
+        d.send('  print "hello", n\r')
+        d.send("end\r")
+        d.send("greet(3)\r")
+        d.wait_printed("hello 3")
+        assert d.finish() == 0
+    assert d.text.count("hello") == 1
+
+
+def test_an_error_prints_its_caret_and_the_session_goes_on():
+    with driven(cell()) as d:
+        d.send("let x = 10 mm + 5 deg\r")
+        d.wait_printed("^")
+        d.send('print "still here"\r')
+        d.wait_printed("still here")
+        d.finish()
+    assert "<repl>:1:9: error: cannot add a length (mm) and an angle (deg)" in d.text
+    assert "    let x = 10 mm + 5 deg\n            ^^^^^^^^^^^^^" in d.text
+
+
+def test_a_motion_waits_and_prints_its_result_and_an_expression_shows_its_value():
+    with driven(cell()) as d:
+        d.send("move PLATE * mark(3, 3) * trsl(0, 0, -30 mm)\r")
+        d.wait_printed("move: done in")
+        d.send("T6.z\r")
+        d.wait_line("393 mm")
+        d.finish()
+    assert "T6 at (500.00, -0.00, 393.00) mm, config righty,above,noflip" in d.text
+
+
+def test_ctrl_c_stops_a_paced_motion_and_keeps_the_session():
+    moving = threading.Event()
+    with driven(cell(pace=1.0, on_sample=lambda t, q, pose: moving.set())) as d:
+        d.send(LONG_MOVE + "\r")
+        d.wait_for(moving.is_set, "the motion to start")
+        d.send("\x03")
+        d.wait_printed("error: the program was cancelled while the arm was moving")
+        d.send("print distance(T6, PLATE) > 0 mm\r")
+        d.wait_line("true")
+        d.finish()
+    assert "movej: done" not in d.text
+    assert d.session.state().joints_rad[0] > 61 * 3.14159 / 180, "stopped on its way"
+
+
+def test_ctrl_c_stops_a_running_while_loop():
+    with driven(cell()) as d:
+        d.send("let n = 0\r")
+        d.send("while true\r")
+        d.send("  n = n + 1\r")
+        d.send("end\r")
+        d.wait_for(lambda: d.session.interpreter.steps > 1000, "the loop to run")
+        d.send("\x03")
+        d.wait_printed("error: the program was cancelled")
+        d.send("n > 100\r")
+        d.wait_line("true")
+        d.finish()
+
+
+def test_tab_completes_names_in_scope_keywords_and_result_fields():
+    with driven(cell()) as d:
+        d.send("let position_a = 3\r")
+        d.send("print posi\t")
+        d.wait_typed("print position_a")
+        d.send("\r")
+        d.wait_line("3")
+        d.send("r = movej HOME\r")
+        d.wait_printed("movej: done")
+        d.send("print r.rea\t")
+        d.wait_typed("print r.reason")
+        d.send("\r")
+        d.wait_line("done")
+        d.send("move PLA\t")
+        d.wait_typed("move PLATE")
+        d.send("\x03")  # at the prompt Ctrl-C clears the input
+        d.send("whi\t")
+        d.wait_typed("while")
+        d.send("\x03")
+        d.finish()
+
+
+def test_calibration_shows_a_progress_bar_while_it_runs_and_then_its_store_version():
+    seen = set()
+    with driven(cell()) as d:
+        d.send("cal = calibrate using PEG on PLATE points 30\r")
+
+        def bar_seen():
+            text = "".join(t for _, t in d.foreground.status_text())
+            if "/30  " in text:
+                seen.add(text.split("]")[0].strip())
+            return len(seen) >= 3
+
+        d.wait_for(bar_seen, "the progress bar to advance")
+        d.send("cal.store_version\r")
+        d.wait_line("1")
+        d.finish()
+    assert all(s.startswith("[") for s in seen)
