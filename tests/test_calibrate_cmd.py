@@ -152,6 +152,7 @@ def test_the_store_keeps_the_calibration_with_its_tool_and_measurements(default_
 
 
 def test_plot_is_written(default_run):
+    pytest.importorskip("matplotlib")
     png = default_run[5]
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
