@@ -2,6 +2,7 @@
 whole before anything moves."""
 
 import math
+import tracemalloc
 from dataclasses import replace
 
 import numpy as np
@@ -245,6 +246,78 @@ def test_moving_goal_is_tracked_and_the_segment_ends_on_it_moving_with_it():
     assert plan.end_state.moving
     tip_v = (fk(PUMA, traj.q[-1]) - fk(PUMA, traj.q[-2]))[:3, 3] / SERVO_DT_S
     np.testing.assert_allclose(tip_v, [0.0, belt_mm_s, 0.0], atol=0.5)
+
+
+@pytest.mark.parametrize("belt_mm_s", [230.0, 1000.0, -1000.0, 1e6])
+def test_line_toward_a_goal_as_fast_as_the_line_is_refused_before_sampling(belt_mm_s):
+    calls = []
+
+    def on_belt(t_s):
+        calls.append(np.shape(t_s))
+        return trans(0.0, belt_mm_s * np.asarray(t_s), 0.0) @ GOAL
+
+    tracemalloc.start()
+    try:
+        with pytest.raises(Unreachable) as err:
+            plan_line(PUMA, START, on_belt)
+        peak_bytes = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    e = err.value
+    assert e.reason == "too_fast" and e.line_speed_mm_s == DEFAULT_LIMITS.linear_speed_mm_s
+    assert e.goal_speed_mm_s == pytest.approx(abs(belt_mm_s))
+    assert e.message == (
+        f"the goal moves at {abs(belt_mm_s):.0f} mm/s, faster than the line's 250 mm/s can catch"
+    )
+    # Only single goal poses were asked, never a batch of samples.
+    assert set(calls) == {(1,)} and len(calls) < 5
+    assert peak_bytes < 1_000_000
+
+
+def test_line_toward_a_goal_turning_faster_than_the_line_is_refused():
+    with pytest.raises(Unreachable) as err:
+        plan_line(PUMA, START, lambda t: GOAL @ rotz(2.0 * np.asarray(t)))
+    e = err.value
+    assert e.reason == "too_fast" and e.goal_speed_rad_s == pytest.approx(2.0)
+    assert "turns at 115 deg/s, faster than the line's 90 deg/s" in e.message
+
+
+def test_line_toward_a_goal_near_the_line_speed_settles_where_it_catches_it():
+    belt_mm_s, line_mm_s, gap_mm = 42.0, 50.0, 20.0
+
+    def on_belt(t_s):
+        return trans(0.0, gap_mm + belt_mm_s * (np.asarray(t_s) - START.t_s), 0.0) @ T0
+
+    limits = DEFAULT_LIMITS.with_speed(linear_mm_s=line_mm_s)
+    plan = plan_line(PUMA, START, on_belt, limits=limits)
+    # The line to where the goal is at the end takes length/V + 2V/A: the end time solves
+    # d = (gap + belt·d)/V + 2V/A.
+    ramps_s = 2.0 * line_mm_s / limits.linear_accel_mm_s2
+    caught_s = (gap_mm / line_mm_s + ramps_s) / (1.0 - belt_mm_s / line_mm_s)
+    assert plan.duration_s == pytest.approx(caught_s, abs=1.5 * SERVO_DT_S)
+    np.testing.assert_allclose(fk(PUMA, plan.trajectory.q[-1]), on_belt(plan.end_t), atol=1e-9)
+
+
+def test_joint_move_toward_a_goal_faster_than_a_joint_can_follow_is_refused():
+    slow = DEFAULT_LIMITS.with_speed(joint_rad_s=math.radians(3.0))
+    with pytest.raises(Unreachable) as err:
+        plan_to_pose(
+            PUMA, START, lambda t: trans(0.0, 80.0 * np.asarray(t), 0.0) @ GOAL, limits=slow
+        )
+    e = err.value
+    assert e.reason == "too_fast" and e.joint_speed_rad_s == pytest.approx(math.radians(3.0))
+    assert e.goal_speed_rad_s >= 0.9 * math.radians(3.0)
+    assert f"joint {e.joint} at" in e.message and "faster than its 3 deg/s can catch" in e.message
+
+
+def test_joint_move_toward_a_goal_that_jumps_out_of_reach_mid_chase_is_refused():
+    def jumping(t_s):
+        away = (np.asarray(t_s) >= START.t_s + 0.5)[:, None, None]
+        return np.where(away, trans(0.0, 1500.0, 0.0) @ GOAL, GOAL)
+
+    with pytest.raises(Unreachable) as err:
+        plan_to_pose(PUMA, START, jumping)
+    assert err.value.reason == "too_fast" and "does not settle" in err.value.message
 
 
 def _off_line_mm_each(F, p0, p1):

@@ -39,7 +39,8 @@ class MotionError(Exception):
 
 
 class Unreachable(MotionError):
-    """The goal lies outside the workspace (`reason`: too_far or too_close)."""
+    """The goal lies outside the workspace (`reason`: too_far or too_close), or moves too fast for
+    the motion to catch it (`reason`: too_fast)."""
 
     kind = "Unreachable"
 

@@ -837,18 +837,89 @@ def _line_profile(T0: np.ndarray, G: np.ndarray, limits: MotionLimits) -> Profil
     return smooth_profile(1.0, min(speed), min(accel))
 
 
-def _settled_profile(profile_to, goal_at, t0: float) -> Profile:
+#: A goal moving at this fraction of the segment's speed or more is refused: at the speed itself the
+#: chase never ends, and close below it the segment's duration grows without useful bound.
+_OUTRUN_RATIO = 0.9
+#: Rounds end time -> goal -> duration before a chase counts as not settling.
+_SETTLE_ROUNDS = 30
+
+
+def _settled_profile(profile_to, goal_at, t0: float, outrun) -> Profile:
     """The profile toward a goal that may move: its duration depends on where the goal is at the
-    end, so iterate end time -> goal -> duration until it settles (the goal is slower than the
-    arm, so a few rounds do)."""
-    profile = profile_to(goal_at(t0)[0])
-    for _ in range(8):
-        nxt = profile_to(goal_at(t0 + profile.duration_s)[0])
-        settled = abs(nxt.duration_s - profile.duration_s) < SERVO_DT_S / 2
+    end, so solve end time d = duration(goal at t0 + d), by secant steps on duration(d) - d (plain
+    iteration when a secant step is unusable) until it settles within half a servo period.
+
+    `outrun(G_a, G_b, dt_s)` gives the error refusing a goal that moves from pose G_a to G_b in
+    dt_s too fast for the segment to catch, or None; it is asked between every two goal poses the
+    iteration visits, so a goal that outruns the segment is refused before the duration grows. A
+    chase that does not settle in `_SETTLE_ROUNDS` rounds is refused as Unreachable too.
+    """
+    d, G = 0.0, goal_at(t0)[0]
+    profile = profile_to(G)
+    seen = []  # (d, duration(d) - d)
+    for _ in range(_SETTLE_ROUNDS):
+        gap = profile.duration_s - d
+        seen.append((d, gap))
+        nxt_d = profile.duration_s
+        if len(seen) > 1:
+            (d0, g0), (d1, g1) = seen[-2:]
+            if g1 != g0:
+                secant = d1 - g1 * (d1 - d0) / (g1 - g0)
+                if math.isfinite(secant) and secant >= 0.0:
+                    nxt_d = secant
+        nxt_G = goal_at(t0 + nxt_d)[0]
+        if nxt_d != d:
+            error = outrun(G, nxt_G, abs(nxt_d - d))
+            if error is not None:
+                raise error
+        d, G = nxt_d, nxt_G
+        nxt = profile_to(G)
+        if abs(nxt.duration_s - d) < SERVO_DT_S / 2:
+            return nxt
         profile = nxt
-        if settled:
-            break
-    return profile
+    raise Unreachable(
+        f"the moving goal cannot be caught: the segment's end time does not settle in "
+        f"{_SETTLE_ROUNDS} rounds",
+        reason="too_fast",
+        index=-1,
+        t_s=float("nan"),
+        fraction=1.0,
+        goal=np.array(G),
+    )
+
+
+def _line_outrun(limits: MotionLimits):
+    """The `outrun` check of a line: the goal's linear or angular speed against the line's."""
+
+    def outrun(G_a: np.ndarray, G_b: np.ndarray, dt_s: float) -> Unreachable | None:
+        linear = float(np.linalg.norm(G_b[:3, 3] - G_a[:3, 3])) / dt_s
+        angular = float(angle_between_rad(G_a, G_b)) / dt_s
+        if linear >= _OUTRUN_RATIO * limits.linear_speed_mm_s:
+            words = (
+                f"the goal moves at {linear:.0f} mm/s, faster than the line's "
+                f"{limits.linear_speed_mm_s:.0f} mm/s can catch"
+            )
+            speeds = dict(goal_speed_mm_s=linear, line_speed_mm_s=limits.linear_speed_mm_s)
+        elif angular >= _OUTRUN_RATIO * limits.angular_speed_rad_s:
+            words = (
+                f"the goal turns at {math.degrees(angular):.0f} deg/s, faster than the line's "
+                f"{math.degrees(limits.angular_speed_rad_s):.0f} deg/s can catch"
+            )
+            speeds = dict(goal_speed_rad_s=angular, line_speed_rad_s=limits.angular_speed_rad_s)
+        else:
+            return None
+        return Unreachable(
+            words,
+            reason="too_fast",
+            **speeds,
+            hint="raise the `speed` well above the goal's",
+            index=-1,
+            t_s=float("nan"),
+            fraction=1.0,
+            goal=np.array(G_b),
+        )
+
+    return outrun
 
 
 def _dynamics_ratio(q: np.ndarray, limits: MotionLimits) -> float:
@@ -1034,6 +1105,10 @@ def plan_line(
     present one) must be the one the arm is in. If a joint would exceed its speed or acceleration
     limit the whole line is slowed (`slowed` warning).
 
+    A moving goal as fast as the line (90% of its linear or angular speed) is refused before
+    sampling: Unreachable, `reason` too_fast, with `goal_speed_mm_s` and `line_speed_mm_s` (or
+    `_rad_s` for turning).
+
     Raises, located at the first failing sample: Unreachable (`reason` too_far or too_close),
     JointLimit, Singular (CELL.md's thresholds; near-singular samples only warn),
     ConfigUnavailable (another configuration asked, or a branch change on the way), NotConverged
@@ -1067,7 +1142,9 @@ def plan_line(
         sol = _solve(model, calibrated, poses, wanted, start.q, precision)
         return sol.q, sol, poses
 
-    profile = _settled_profile(lambda G: _line_profile(T0, G, limits), goal_at, start.t_s)
+    profile = _settled_profile(
+        lambda G: _line_profile(T0, G, limits), goal_at, start.t_s, _line_outrun(limits)
+    )
     p = _checked_pass(model, start, profile, goal_at, solve_rows, limits, singular=True)
     done = _finish(
         model, start, p.q[1:], p.s, p.profile.accel_time_s, limits, label, p.goal_end, p.warnings
@@ -1094,6 +1171,8 @@ def plan_to_pose(
 
     Raises Unreachable, JointLimit, NotConverged, Singular (only where the inverse kinematics
     itself fails: a joint motion may pass near singularities), located at the goal or the sample.
+    A moving goal that needs a joint at 90% of its speed limit or more is refused before sampling
+    (Unreachable, `reason` too_fast, with `joint`, `goal_speed_rad_s` and `joint_speed_rad_s`).
     """
     limits = limits.for_model(model)
     goal_at, moving = _goal_function(goal)
@@ -1141,7 +1220,32 @@ def plan_to_pose(
             return _joint_profile(np.zeros_like(start.q), limits)
         return _joint_profile(q_g - start.q, limits)
 
-    profile = _settled_profile(profile_to, goal_at, start.t_s)
+    def outrun(G_a, G_b, dt_s):
+        q = solve_goal(np.stack([G_a, G_b])).q
+        if not np.all(np.isfinite(q)):
+            return None  # out of reach: the checked pass locates it
+        rate = np.abs(np.diff(_unwrapped(model, q, q[0]), axis=0)[0]) / dt_s
+        v = limits.joint_speed_rad_s
+        j = int(np.argmax(rate / v))
+        if rate[j] < _OUTRUN_RATIO * v[j]:
+            return None
+        revolute = bool(model.revolute[j])
+        unit, scale = ("deg/s", math.degrees(1.0)) if revolute else ("mm/s", 1.0)
+        name = "rad_s" if revolute else "mm_s"
+        return Unreachable(
+            f"the goal moves joint {j + 1} at {rate[j] * scale:.0f} {unit}, faster than its "
+            f"{v[j] * scale:.0f} {unit} can catch",
+            reason="too_fast",
+            joint=j + 1,
+            **{f"goal_speed_{name}": float(rate[j]), f"joint_speed_{name}": float(v[j])},
+            hint="raise the `speed` well above the goal's",
+            index=-1,
+            t_s=float("nan"),
+            fraction=1.0,
+            goal=np.array(G_b),
+        )
+
+    profile = _settled_profile(profile_to, goal_at, start.t_s, outrun)
     p = _checked_pass(model, start, profile, goal_at, solve_rows, limits, singular=False)
     done = _finish(
         model, start, p.q[1:], p.s, p.profile.accel_time_s, limits, label, p.goal_end, p.warnings
