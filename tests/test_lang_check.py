@@ -1,8 +1,10 @@
 """The static pass: names, units, arity, kinds, and the motion hook's findings placed by policy."""
 
 import numpy as np
-from lang_support import check
+import pytest
+from lang_support import check, run
 
+from rclang.lang.errors import RclRuntimeError
 from rclang.lang.host import Finding
 
 
@@ -61,6 +63,22 @@ def test_assigning_a_const_is_an_error():
 def test_unknown_except_kind_and_uncatchable_kinds():
     src = "try\n  print 1\nexcept Unreachabel\n  print 2\nexcept StepLimit\n  print 3\nend"
     assert [d.span.line for d in check(src).errors] == [3, 5]
+
+
+def test_an_unknown_except_kind_suggests_the_nearest_or_lists_them_all():
+    near, far = check("try\n  print 1\nexcept Unreachabel\nend\ntry\nexcept Zzz\nend").errors
+    assert near.message == "unknown error kind `Unreachabel`" and "`Unreachable`" in near.hint
+    assert far.hint.startswith("kinds: ") and "Unreachable" in far.hint
+
+
+@pytest.mark.parametrize(
+    "words", ["righty, lefty", "auto, righty", "above, below", "righty, righty", "flip, noflip"]
+)
+def test_conflicting_config_words_are_refused_before_running_as_when_run(words):
+    (d,) = check(f"config {words}").errors
+    with pytest.raises(RclRuntimeError) as run_error:
+        run(f"config {words}")
+    assert d.message == run_error.value.message and d.span.line == 1
 
 
 def test_pos_equation_needs_t6_once():

@@ -58,6 +58,7 @@ __all__ = [
     "WaitMotion",
     "WaitTime",
     "While",
+    "factors",
 ]
 
 _node = dataclass(frozen=True, slots=True)
@@ -279,6 +280,11 @@ class PosDecl(Stmt):
     span: Span
     name_span: Span
 
+    @property
+    def t6_index(self) -> int:
+        """Where `T6` stands among the left side's terms (the checker ensures it stands once)."""
+        return next(i for i, t in enumerate(self.lhs) if isinstance(t, Name) and t.id == "T6")
+
 
 @_node
 class Update(Stmt):
@@ -431,6 +437,13 @@ class Try(Stmt):
 class ExprStmt(Stmt):
     expr: Expr
     span: Span
+
+
+def factors(e: Expr) -> list[Expr]:
+    """The terms of a product `A * B * C`, in order."""
+    if isinstance(e, Binary) and e.op == "*":
+        return factors(e.left) + factors(e.right)
+    return [e]
 
 
 @dataclass(frozen=True, slots=True)

@@ -59,6 +59,14 @@ class Span:
         """From the start of this span to the end of `other`."""
         return Span(self.file, self.line, self.col, other.end_line, other.end_col, self.source)
 
+    def text(self) -> str:
+        """The source text the span covers on its first line ("" when the source is unknown)."""
+        if self.source is None:
+            return ""
+        line = self.source.line(self.line)
+        end = self.end_col if self.end_line == self.line else len(line) + 1
+        return line[self.col - 1 : end - 1]
+
     def __str__(self) -> str:
         return f"{self.file}:{self.line}:{self.col}"
 

@@ -1,0 +1,191 @@
+"""The static pass's motions: settings, guards and targets typed, and goals known before running
+handed to the host's `MotionCheck`.
+
+Values knowable before running (constants, the host's predeclared names, builders over them) are
+evaluated by an interpreter without an arm, so a motion to a known goal is checked with the goal
+itself; whether its findings are errors depends on where the motion stands (`Context`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+from . import ast
+from .check_types import RESULT, ExprTypes, lookup
+from .errors import RclError
+from .host import Finding, GoalCheck, MotionCheck, Settings
+from .interpreter import Interpreter
+from .library import Ty, slot
+from .motions import config_problems, guard_slot
+from .runtime import UNKNOWN, Unknowable
+from .values import ANGULAR_SPEED, SPEED
+
+__all__ = ["Context", "KnownMotions"]
+
+#: What a static evaluation may raise when a value is not known or not valid before running.
+_NOT_KNOWN = (Unknowable, RclError, ArithmeticError, ValueError)
+
+
+@dataclass
+class Context:
+    """Where a statement stands: `certain` to run once reached, inside `try`s that catch the kinds
+    `caught`, in a procedure or not; `returns` collects the types of the procedure's `return`s."""
+
+    certain: bool = True
+    caught: frozenset[str] = frozenset()
+    in_proc: bool = False
+    returns: list = field(default_factory=list)
+
+    def inner(self, caught: frozenset[str] | None = None) -> Context:
+        """The context of a block that may or may not run (a branch, a loop body, a handler)."""
+        return replace(self, certain=False, caught=self.caught if caught is None else caught)
+
+
+class KnownMotions:
+    """Checks motion statements and keeps what is known before running: the static scope, the
+    settings in force, the last known goal (`previous`) and whether `calibrate` has run."""
+
+    def __init__(self, types: ExprTypes, predeclared: dict, motion_check: MotionCheck | None,
+                 settings: Settings | None) -> None:  # fmt: skip
+        self.types = types
+        self.report = types.report
+        self.predeclared = predeclared
+        self.motion_check = motion_check
+        self.static = Interpreter(predeclared=predeclared, settings=settings)
+        self.settings = self.static.settings
+        self.previous: GoalCheck | None = None
+        self.calibrate_seen = False
+
+    # ---- values known before running -------------------------------------------------------------
+
+    def value(self, kind: str, expr, certain: bool):
+        """The value of a declaration's expression if it can be known before running."""
+        if kind not in ("const", "tool", "var", "hold", "let") or not certain:
+            return UNKNOWN
+        try:
+            return self.static.evaluate(expr)
+        except _NOT_KNOWN:
+            return UNKNOWN
+
+    def bind(self, name, kind, value, span) -> None:
+        self.static.globals.declare(name, kind, value, span)
+
+    def rebind(self, name, value=UNKNOWN) -> None:
+        """A global's new value (by default: no longer known)."""
+        binding = self.static.globals.names.get(name)
+        if binding is not None:
+            binding.value = value
+
+    # ---- statements ------------------------------------------------------------------------------
+
+    def option(self, option: ast.Option, env, settings: Settings) -> Settings:
+        try:
+            return self.static.motions.apply_option(settings, option, self.static.globals)
+        except _NOT_KNOWN:
+            pass
+        name = option.name
+        if name == "tool":
+            sym = lookup(env, option.words[0])
+            if sym is None:
+                self.types.unknown(option.words[0], env, option.span)
+            elif sym.ty.kind not in ("pose", "any"):
+                self.report("error", f"`{option.words[0]}` is {sym.ty.text()}, not a tool",
+                            option.span, code="TypeError")  # fmt: skip
+        elif name == "transition":
+            self.types.slot_arg("time", option.args[0], env)
+        elif name == "speed":
+            for arg in option.args:
+                ty = self.types.expr(arg, env)
+                if ty.kind == "quantity" and ty.dim not in (SPEED, ANGULAR_SPEED):
+                    self.report("error", f"a speed is mm/s or deg/s, got {ty.text()}", arg.span,
+                                code="UnitError")  # fmt: skip
+        elif name == "config":
+            for problem in config_problems(option.words):
+                self.report("error", problem, option.span)
+        return settings
+
+    def calibrate(self, e: ast.Calibrate, env) -> Ty:
+        for name in (e.tool, e.plate):
+            sym = lookup(env, name)
+            if sym is None:
+                self.types.unknown(name, env, e.span)
+            elif sym.ty.kind not in ("pose", "any"):
+                self.report("error", f"`{name}` is {sym.ty.text()}, not a pose", e.span,
+                            code="TypeError")  # fmt: skip
+        if e.points is not None:
+            self.types.slot_arg("int", e.points, env)
+        self.calibrate_seen = self.calibrate_seen or not e.dry
+        self.previous = None
+        return Ty("record")
+
+    def motion(self, m: ast.Motion, env, ctx: Context) -> Ty:
+        settings = self.settings
+        approach = None
+        for option in m.options:
+            if option.name in ("approach", "tol"):
+                self.types.slot_arg("length", option.args[0], env)
+                if option.name == "tol" and m.verb != "pmove":
+                    self.report("warning", "`tol` applies to `pmove` only", option.span)
+                if option.name == "approach":
+                    approach = option.args[0]
+            else:
+                settings = self.option(option, env, settings)
+        for c in m.guard:
+            self.types.slot_arg(guard_slot(c), c.value, env)
+        if m.verb in ("move", "pmove"):
+            self.types.expect_pose(m.target, env)
+        elif m.verb == "movej":
+            ty = self.types.expr(m.target, env)
+            if ty.kind not in ("joints", "tuple", "list", "any"):
+                self.report("error", f"`movej` takes joint values, got {ty.text()}",
+                            m.target.span, code="TypeError")  # fmt: skip
+        else:
+            self.types.slot_arg("length", m.target, env)
+        if m.verb == "pmove" and settings.tool_name not in ("PEG",) and "PEG" in self.predeclared:
+            self.report("warning", f"`pmove` with tool `{settings.tool_name}`: the calibration "
+                        "covers the arm and the probe tool, not this tool's own errors",
+                        m.span, code="NotCalibrated")  # fmt: skip
+        self._goal_check(m, settings, approach, ctx)
+        return RESULT
+
+    # ---- goals known before running --------------------------------------------------------------
+
+    def _goal_check(self, m: ast.Motion, settings: Settings, approach, ctx: Context) -> None:
+        goal = None
+        try:
+            if m.verb in ("move", "pmove") and len(ctx.returns) == 0 and not ctx.in_proc:
+                approach_mm = 0.0
+                if approach is not None:
+                    approach_mm = slot("length").coerce(self.static.evaluate(approach))
+                goal = self.static.motions.goal(
+                    m.target, self.static.globals, settings, approach_mm, m.span
+                )
+            elif m.verb == "movej" and not ctx.in_proc:
+                joints = slot("joints").coerce(self.static.evaluate(m.target))
+                goal = ("joints", joints)
+        except _NOT_KNOWN:
+            goal = None
+        if goal is None or (not isinstance(goal, tuple) and goal.moving):
+            self.previous = None
+            return
+        if isinstance(goal, tuple):
+            t6, joints = None, goal[1]
+        else:
+            t6, joints = goal.t6(0.0), None
+        known = GoalCheck(m.verb, settings, t6, joints, self.previous, ctx.certain, ctx.caught,
+                          self.calibrate_seen, m.span, bool(m.guard))  # fmt: skip
+        self.previous = known
+        if self.motion_check is None:
+            return
+        for f in self.motion_check(known):
+            self._finding(f, known)
+
+    def _finding(self, f: Finding, g: GoalCheck) -> None:
+        severity = f.severity
+        if severity == "error":
+            maybe = not g.certain or f.kind in g.caught
+            if f.kind == "NotCalibrated" and g.calibrated_before:
+                maybe = True
+            if maybe:
+                severity = "warning"
+        self.report(severity, f.message, g.span, f.hint, f.kind)

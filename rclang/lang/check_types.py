@@ -1,0 +1,295 @@
+"""The static pass's types: what each expression is (`Ty`), with units, and the diagnostics found on
+the way.
+
+Names resolve through `env`, a list of scopes (dicts of `Sym`) innermost first. A dimension
+mismatch among literals, constants and expressions over them is a `UnitError`, naming both units.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from . import ast
+from .errors import UnknownName
+from .library import ANY, BOOL, JOINTS, NUMBER, POSE, STRING, Builtin, Ty, quantity_ty, slot
+from .runtime import RESULT_FIELDS
+from .scope import RESERVED
+from .source import Diagnostic, Span
+from .values import ANGLE, DIMENSIONLESS, FORCE, LENGTH, TIME, TORQUE, UNITS, dim_text
+
+__all__ = ["RESULT", "ExprTypes", "Reporter", "Sym", "lookup"]
+
+RESULT = Ty("result")
+_POSE_FIELD_TYPES = {
+    "p": Ty("vector", LENGTH),
+    "x": Ty("quantity", LENGTH),
+    "y": Ty("quantity", LENGTH),
+    "z": Ty("quantity", LENGTH),
+    "rpy": Ty("tuple"),
+    "eul": Ty("tuple"),
+    "roll": Ty("quantity", ANGLE),
+    "pitch": Ty("quantity", ANGLE),
+    "yaw": Ty("quantity", ANGLE),
+    "xaxis": Ty("vector", DIMENSIONLESS),
+    "yaxis": Ty("vector", DIMENSIONLESS),
+    "zaxis": Ty("vector", DIMENSIONLESS),
+}
+_RESULT_FIELD_TYPES = {
+    "ok": BOOL,
+    "reason": STRING,
+    "t6": POSE,
+    "t6_nominal": POSE,
+    "q": JOINTS,
+    "config": STRING,
+    "changed": BOOL,
+    "duration": Ty("quantity", TIME),
+    "triggered": STRING,
+    "force": Ty("vector", FORCE),
+    "torque": Ty("vector", TORQUE),
+    "verb": STRING,
+    "residual": Ty("quantity", LENGTH),
+    "residual_angle": Ty("quantity", ANGLE),
+    "iterations": NUMBER,
+    "calibration_version": ANY,
+    "dq_nominal": JOINTS,
+}
+assert set(_RESULT_FIELD_TYPES) == set(RESULT_FIELDS)
+
+
+@dataclass
+class Sym:
+    """A name as the checker knows it: its kind, type, declaration and (for builtins, funcs,
+    procs and positions) the node or value behind it."""
+
+    kind: str
+    ty: Ty
+    span: Span | None
+    node: object = None
+
+
+def lookup(env, name) -> Sym | None:
+    for scope in env:
+        if name in scope:
+            return scope[name]
+    return None
+
+
+class Reporter:
+    """Collects diagnostics once each; `calls` is the stack of procedure calls being checked, so
+    a finding inside a procedure says where it was called from."""
+
+    def __init__(self) -> None:
+        self.diags: dict[tuple, Diagnostic] = {}
+        self.calls: list[tuple[str, Span | None]] = []
+
+    def report(self, severity, message, span, hint=None, code="") -> None:
+        key = (severity, message, span)
+        if key not in self.diags:
+            notes = tuple(f"in {name}, called at {at}" for name, at in reversed(self.calls) if at)
+            self.diags[key] = Diagnostic(severity, message, span, hint, code, notes)
+
+    def in_order(self) -> tuple[Diagnostic, ...]:
+        """The diagnostics in source order."""
+        return tuple(
+            sorted(
+                self.diags.values(),
+                key=lambda d: (d.span.line, d.span.col) if d.span else (0, 0),
+            )
+        )
+
+
+class ExprTypes:
+    """Types expressions. `call_proc(node, args, env, span)` checks a procedure's body for a call
+    with the arguments' types and returns the type it returns."""
+
+    def __init__(self, reporter: Reporter, call_proc: Callable[..., Ty]) -> None:
+        self.report = reporter.report
+        self._call_proc = call_proc
+
+    def unknown(self, name, env, span, what="name") -> None:
+        visible = set(RESERVED)
+        for scope in env:
+            visible.update(scope)
+        e = UnknownName(name, visible, span, what)
+        self.report("error", e.message, span, e.hint, "NameError")
+
+    def slot_arg(self, name: str, e, env) -> Ty:
+        ty = self.expr(e, env)
+        problem = slot(name).check(ty)
+        if problem:
+            code = "UnitError" if ty.kind in ("quantity", "number") else "TypeError"
+            self.report("error", problem, e.span, code=code)
+        return ty
+
+    def expect_pose(self, e, env) -> None:
+        ty = self.expr(e, env)
+        if ty.kind not in ("pose", "any"):
+            self.report("error", f"expected a pose, got {ty.text()}", e.span, code="TypeError")
+
+    def condition(self, e, env) -> None:
+        ty = self.expr(e, env)
+        if ty.kind not in ("bool", "any"):
+            self.report("error", f"a condition must be true or false, got {ty.text()}", e.span,
+                        code="TypeError")  # fmt: skip
+
+    def expr(self, e, env) -> Ty:
+        match e:
+            case ast.Number():
+                return NUMBER
+            case ast.QuantityLit(unit=unit):
+                return quantity_ty(UNITS[unit][1])
+            case ast.String():
+                return STRING
+            case ast.Bool():
+                return BOOL
+            case ast.Name(id=name):
+                if name in RESERVED:
+                    return RESULT if name == "last" else POSE
+                sym = lookup(env, name)
+                if sym is None:
+                    self.unknown(name, env, e.span)
+                    return ANY
+                return POSE if sym.kind in ("func", "pos") else sym.ty
+            case ast.Binary(op=op, left=left, right=right):
+                return self._binary(op, self.expr(left, env), self.expr(right, env), e)
+            case ast.Unary(operand=operand):
+                ty = self.expr(operand, env)
+                if ty.kind not in ("number", "quantity", "vector", "any"):
+                    self.report("error", f"cannot negate {ty.text()}", e.span, code="TypeError")
+                return ty
+            case ast.Compare(op=op, left=left, right=right):
+                a, b = self.expr(left, env), self.expr(right, env)
+                numeric = ("number", "quantity")
+                if a.kind in numeric and b.kind in numeric and a != b:
+                    self.report("error", f"cannot compare {a.text()} with {b.text()}", e.span,
+                                code="UnitError")  # fmt: skip
+                elif (
+                    op not in ("==", "!=")
+                    and "any" not in (a.kind, b.kind)
+                    and (a.kind not in numeric or b.kind not in numeric)
+                ):
+                    self.report("error", f"cannot order {a.text()} and {b.text()} with `{op}`",
+                                e.span, code="TypeError")  # fmt: skip
+                return BOOL
+            case ast.Logic(left=left, right=right):
+                self.condition(left, env)
+                self.condition(right, env)
+                return BOOL
+            case ast.Not(operand=operand):
+                self.condition(operand, env)
+                return BOOL
+            case ast.Call():
+                return self._call(e, env)
+            case ast.Field(obj=obj, name=name):
+                return self._field(self.expr(obj, env), name, e)
+            case ast.Index(obj=obj, index=i):
+                ty = self.expr(obj, env)
+                self.slot_arg("int", i, env)
+                if ty.kind == "vector":
+                    return quantity_ty(ty.dim)
+                if ty.kind == "joints":
+                    return Ty("quantity", ANGLE)
+                if ty.kind not in ("tuple", "list", "any"):
+                    self.report("error", f"cannot index {ty.text()}", e.span, code="TypeError")
+                return ANY
+            case ast.TupleExpr(items=items) | ast.ListExpr(items=items):
+                for x in items:
+                    self.expr(x, env)
+                return Ty("tuple" if isinstance(e, ast.TupleExpr) else "list")
+        return ANY
+
+    def _binary(self, op, a: Ty, b: Ty, e) -> Ty:
+        if "any" in (a.kind, b.kind):
+            return ANY
+        numeric = ("number", "quantity")
+        if a.kind in numeric and b.kind in numeric:
+            da = a.dim if a.kind == "quantity" else DIMENSIONLESS
+            db = b.dim if b.kind == "quantity" else DIMENSIONLESS
+            if op in "+-":
+                if da != db:
+                    verb = "add" if op == "+" else "subtract"
+                    hint = None
+                    if DIMENSIONLESS in (da, db):
+                        hint = "give the number a unit"
+                    self.report("error", f"cannot {verb} {dim_text(da)} and {dim_text(db)}",
+                                e.span, hint, "UnitError")  # fmt: skip
+                    return ANY
+                return a
+            sign = 1 if op == "*" else -1
+            return quantity_ty(tuple(x + sign * y for x, y in zip(da, db, strict=True)))
+        if op == "*" and a.kind == "pose" and b.kind in ("pose", "vector"):
+            return b if b.kind == "vector" else POSE
+        if op in "*/" and a.kind == "vector" and b.kind in numeric:
+            return Ty("vector", None)
+        if op == "*" and b.kind == "vector" and a.kind in numeric:
+            return Ty("vector", None)
+        if op in "+-" and a.kind == "vector" and b.kind == "vector":
+            if a.dim is not None and b.dim is not None and a.dim != b.dim:
+                self.report("error", "cannot combine vectors of different dimensions", e.span,
+                            code="UnitError")  # fmt: skip
+            return a
+        if op == "+" and a.kind == b.kind == "string":
+            return STRING
+        hint = "poses compose with `*`" if "pose" in (a.kind, b.kind) else None
+        self.report("error", f"cannot apply `{op}` to {a.text()} and {b.text()}", e.span, hint,
+                    "TypeError")  # fmt: skip
+        return ANY
+
+    def _field(self, ty: Ty, name: str, e) -> Ty:
+        table = {
+            "pose": _POSE_FIELD_TYPES,
+            "vector": {"x": None, "y": None, "z": None},
+            "result": _RESULT_FIELD_TYPES,
+            "joints": {"n": NUMBER},
+        }.get(ty.kind)
+        if table is None:
+            if ty.kind not in ("any", "record", "error"):
+                self.report("error", f"{ty.text()} has no fields", e.span, code="TypeError")
+            return ANY
+        if name not in table:
+            err = UnknownName(name, table, e.span, owner=ty.text())
+            self.report("error", err.message, e.span, err.hint, "NameError")
+            return ANY
+        if ty.kind == "vector":
+            return quantity_ty(ty.dim) if ty.dim is not None else ANY
+        return table[name]
+
+    def _call(self, e: ast.Call, env) -> Ty:
+        args = [self.expr(a, env) for a in e.args]
+        if not isinstance(e.func, ast.Name):
+            self.report("error", "only named functions and procedures can be called", e.span)
+            return ANY
+        name = e.func.id
+        sym = lookup(env, name)
+        if sym is None:
+            self.unknown(name, env, e.func.span, "function")
+            return ANY
+        node = sym.node
+        if isinstance(node, Builtin):
+            slots = node.signature_for(len(args))
+            if slots is None:
+                self.report("error", f"`{name}` takes {node.arity_text()} arguments, got "
+                            f"{len(args)}", e.span, code="TypeError")  # fmt: skip
+                return ANY
+            for s, t, a in zip(slots, args, e.args, strict=True):
+                problem = s.check(t)
+                if problem:
+                    code = "UnitError" if t.kind in ("quantity", "number") else "TypeError"
+                    self.report("error", f"`{name}`: {problem}", a.span, code=code)
+            return node.return_type(args)
+        if isinstance(node, (ast.Proc, ast.FuncDecl)):
+            if len(args) != len(node.params):
+                self.report("error", f"`{name}` takes {len(node.params)} arguments, got "
+                            f"{len(args)}", e.span, code="TypeError")  # fmt: skip
+                return ANY
+            if isinstance(node, ast.FuncDecl):
+                local = {
+                    p: Sym("param", t, node.span) for p, t in zip(node.params, args, strict=True)
+                }
+                return self.expr(node.body, [local, *env[-2:]])
+            return self._call_proc(node, args, env, e.span)
+        if sym.ty.kind != "any":
+            self.report("error", f"`{name}` is {sym.ty.text()}, not a function", e.func.span,
+                        code="TypeError")  # fmt: skip
+        return ANY

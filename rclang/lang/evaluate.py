@@ -1,0 +1,210 @@
+"""Expressions: names, literals, operators and calls, and position equations solved for T6.
+
+Evaluation is a `match` over the expression's node. `at` carries sample times (M,) while a goal is
+evaluated over a motion, so that `func` terms (and the positions built on them) are sampled there.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+import numpy as np
+
+from ..kinematics import transforms as tf
+from . import ast
+from .errors import RclError, RclRuntimeError, RclTypeError, UnknownName
+from .host import MotionHost
+from .library import Builtin, slot
+from .runtime import UNKNOWN, Closure, ResultRef, Unknowable, host_call
+from .scope import RESERVED, Scope
+from .source import Span
+from .values import (
+    TIME,
+    UNITS,
+    Pose,
+    Quantity,
+    Vec,
+    arith,
+    compare,
+    get_field,
+    index,
+    negate,
+    truthy,
+    type_name,
+)
+
+__all__ = ["Evaluator", "product"]
+
+
+class Evaluator:
+    """Evaluates expressions in a scope.
+
+    host: the arm (T6 and the clock are read from it). predeclared: the host's names (for BASE).
+    run_proc: runs a procedure's body for a call, returning its value. last: the last motion's
+    result, or None.
+    """
+
+    def __init__(
+        self,
+        host: MotionHost | None,
+        predeclared: Mapping[str, object],
+        *,
+        run_proc: Callable[[Closure, list, Span], object],
+        last: Callable[[], ResultRef | None],
+    ) -> None:
+        self.host = host
+        self.predeclared = predeclared
+        self._run_proc = run_proc
+        self._last = last
+
+    def eval(self, e: ast.Expr, scope: Scope, at=None):
+        """The value of `e`; `at`: sample times (M,) while a goal is evaluated."""
+        try:
+            match e:
+                case ast.Name(id=name):
+                    return self.lookup(name, scope, e.span, at)
+                case ast.Number(value=v):
+                    return v
+                case ast.QuantityLit(value=v, unit=unit):
+                    scale, dim = UNITS[unit]
+                    return Quantity(v * scale, dim)
+                case ast.Binary(op=op, left=left, right=right):
+                    return arith(op, self.eval(left, scope, at), self.eval(right, scope, at))
+                case ast.Call():
+                    return self._call(e, scope, at)
+                case ast.Compare(op=op, left=left, right=right):
+                    return compare(op, self.eval(left, scope, at), self.eval(right, scope, at))
+                case ast.Field(obj=obj, name=name):
+                    return get_field(self.eval(obj, scope, at), name)
+                case ast.String(value=v) | ast.Bool(value=v):
+                    return v
+                case ast.Unary(op=op, operand=operand):
+                    v = self.eval(operand, scope, at)
+                    return negate(v) if op == "-" else arith("+", _zero(v), v)
+                case ast.Logic(op=op, left=left, right=right):
+                    lv = truthy(self.eval(left, scope, at), f"`{op}`'s left side")
+                    if (op == "and" and not lv) or (op == "or" and lv):
+                        return lv
+                    return truthy(self.eval(right, scope, at), f"`{op}`'s right side")
+                case ast.Not(operand=operand):
+                    return not truthy(self.eval(operand, scope, at), "`not`'s operand")
+                case ast.Index(obj=obj, index=i):
+                    return index(self.eval(obj, scope, at), self.eval(i, scope, at))
+                case ast.TupleExpr(items=items):
+                    return tuple(self.eval(x, scope, at) for x in items)
+                case ast.ListExpr(items=items):
+                    return [self.eval(x, scope, at) for x in items]
+                case ast.Motion() | ast.Measure() | ast.Calibrate():
+                    raise RclRuntimeError("a motion is a statement, not part of an expression")
+        except RclError as err:
+            raise err.located(e.span) from None
+        raise RclRuntimeError(f"cannot evaluate {type(e).__name__}", e.span)
+
+    def condition(self, expr: ast.Expr, scope: Scope, what: str) -> bool:
+        try:
+            return truthy(self.eval(expr, scope), what)
+        except RclError as err:
+            raise err.located(expr.span) from None
+
+    def slot(self, name: str, expr: ast.Expr, scope: Scope):
+        """The value of `expr` as the library's slot `name` takes it (internal units)."""
+        try:
+            return slot(name).coerce(self.eval(expr, scope))
+        except RclError as err:
+            raise err.located(expr.span) from None
+
+    def pose(self, expr: ast.Expr, scope: Scope, at) -> np.ndarray:
+        v = self.eval(expr, scope, at)
+        if not isinstance(v, Pose):
+            raise RclTypeError(f"expected a pose, got {type_name(v)}", expr.span)
+        return v.m
+
+    def solve(self, decl: ast.PosDecl, scope: Scope, at, approach_mm: float = 0.0) -> np.ndarray:
+        """T6 = inv(L) · RHS · trsl(0, 0, -approach) · inv(TOOL) for `L * T6 * TOOL = RHS`."""
+        k = decl.t6_index
+        m = self.pose(decl.rhs, scope, at)
+        pre = [self.pose(t, scope, at) for t in decl.lhs[:k]]
+        post = [self.pose(t, scope, at) for t in decl.lhs[k + 1 :]]
+        if approach_mm:
+            m = m @ tf.trans(0.0, 0.0, -approach_mm)
+        for p in reversed(pre):
+            m = tf.inv(p) @ m
+        return m @ tf.inv(product(post))
+
+    def lookup(self, name: str, scope: Scope, span: Span, at=None):
+        if name in RESERVED:
+            return self._reserved(name, span)
+        binding = scope.lookup(name)
+        if binding is None:
+            raise UnknownName(name, scope.visible() | set(RESERVED), span)
+        value = binding.value
+        if value is UNKNOWN:
+            raise Unknowable(name)
+        if binding.kind == "func":
+            return self._call_func(value, [self.time(at, span)], span)
+        if binding.kind == "pos":
+            return Pose(self.solve(value.decl, scope, at))
+        return value
+
+    def time(self, at, span: Span) -> Quantity:
+        """The sample times `at`, or the host's clock now (0 s without a host)."""
+        if at is not None:
+            return Quantity(at, TIME)
+        if self.host is None:
+            return Quantity(0.0, TIME)
+        return Quantity(float(host_call(self.host, lambda h: h.now(), span)), TIME)
+
+    def _reserved(self, name: str, span: Span):
+        if name in ("WORLD", "I"):
+            return Pose(np.eye(4))
+        if name == "BASE":
+            if "BASE" in self.predeclared:
+                return self.predeclared["BASE"]
+            raise RclRuntimeError("this host does not report the robot's base", span)
+        if name == "T6":
+            return Pose(np.asarray(host_call(self.host, lambda h: h.t6(), span), dtype=float))
+        last = self._last()
+        if last is None:
+            raise RclRuntimeError("no motion has run yet, so `last` has no value", span)
+        return last
+
+    def _call(self, e: ast.Call, scope: Scope, at):
+        if not isinstance(e.func, ast.Name):
+            raise RclTypeError("only named functions and procedures can be called", e.func.span)
+        name = e.func.id
+        binding = scope.lookup(name)
+        if binding is None:
+            raise UnknownName(name, scope.visible(), e.func.span, what="function")
+        args = [self.eval(a, scope, at) for a in e.args]
+        fn = binding.value
+        if fn is UNKNOWN:
+            raise Unknowable(name)
+        if isinstance(fn, Builtin):
+            try:
+                return fn.call(args)
+            except RclError as err:
+                raise err.located(e.span) from None
+        if isinstance(fn, Closure):
+            if fn.is_func:
+                return self._call_func(fn, args, e.span)
+            return self._run_proc(fn, args, e.span)
+        raise RclTypeError(f"`{name}` is {type_name(fn)}, not a function", e.func.span)
+
+    def _call_func(self, fn: Closure, args: list, span: Span):
+        return self.eval(fn.decl.body, fn.frame(args, span))
+
+
+def product(mats: list[np.ndarray]) -> np.ndarray:
+    """The product of 4x4 transforms, in order (the identity for none)."""
+    m = np.eye(4)
+    for x in mats:
+        m = m @ x
+    return m
+
+
+def _zero(v):
+    if isinstance(v, Quantity):
+        return Quantity(0.0, v.dim)
+    if isinstance(v, Vec):
+        return Vec(np.zeros(3), v.dim)
+    return 0

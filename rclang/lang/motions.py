@@ -1,0 +1,338 @@
+"""Motion statements and the cell's commands: goals, settings, guards, `update`, waits and
+`calibrate`, each turned into a request to the `MotionHost`.
+
+A motion statement evaluates its goal, settings and guard and submits a `MotionRequest`; the motion
+queues and the statement returns a `ResultRef`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from ..controller import GuardCondition
+from ..kinematics import transforms as tf
+from . import ast
+from .errors import RclError, RclRuntimeError, RclTypeError, UnitError
+from .evaluate import Evaluator, product
+from .host import (
+    DEFAULT_CONFIG,
+    CalibrateRequest,
+    Goal,
+    MotionHandle,
+    MotionHost,
+    MotionRequest,
+    Settings,
+    Wait,
+)
+from .library import slot
+from .runtime import UNKNOWN, ResultRef, host_call, to_value
+from .scope import ASSIGNABLE, Scope
+from .source import Span
+from .values import (
+    ANGULAR_SPEED,
+    FORCE,
+    LENGTH,
+    SPEED,
+    TIME,
+    TORQUE,
+    Pose,
+    Quantity,
+    Vec,
+    in_unit,
+    type_name,
+)
+
+__all__ = ["Motions", "config_problems", "guard_slot"]
+
+_CONFIG_AXES = (("righty", "lefty"), ("above", "below"), ("noflip", "flip"))
+_GUARD_QUANTITY = {
+    ("force", "x"): ("force_x", "force"),
+    ("force", "y"): ("force_y", "force"),
+    ("force", "z"): ("force_z", "force"),
+    ("force", None): ("force_norm", "force"),
+    ("torque", None): ("torque_norm", "torque"),
+    ("travel", None): ("travel_mm", "length"),
+    ("time", None): ("time_s", "time"),
+}
+_GUARD_UNIT = {"force": "N", "torque": "Nm", "length": "mm", "time": "s"}
+_GUARD_DIM = {"force": FORCE, "torque": TORQUE, "length": LENGTH, "time": TIME}
+
+
+class Motions:
+    """Runs the motion statements; owns the sticky settings and the last motion's result.
+
+    host: the arm (None: motion statements are errors). expressions: evaluates goals, options and
+    guards. settings: the settings in force at the start.
+    """
+
+    def __init__(self, host: MotionHost | None, expressions: Evaluator, settings: Settings) -> None:
+        self.host = host
+        self.ev = expressions
+        self.settings = settings
+        self.last: ResultRef | None = None
+
+    def statement(self, stmt: ast.Stmt, scope: Scope) -> None:
+        match stmt:
+            case ast.Setting(option=option):
+                self.settings = self.apply_option(self.settings, option, scope)
+            case ast.Motion() | ast.Measure() | ast.Calibrate():
+                self.rvalue(stmt, scope)
+            case ast.Stop(duration=duration):
+                dwell = self.ev.slot("time", duration, scope)
+                self._submit(MotionRequest("stop", self.settings, dwell_s=dwell, span=stmt.span,
+                                           text=stmt.span.text()), stmt.span)  # fmt: skip
+            case ast.WaitCompleted():
+                self._call(lambda h: h.wait(Wait("completed")), stmt.span)
+            case ast.WaitTime(duration=duration):
+                seconds = self.ev.slot("time", duration, scope)
+                self._call(lambda h: h.wait(Wait("time", duration_s=seconds)), stmt.span)
+            case ast.WaitMotion(percent=percent):
+                if not 0 <= percent <= 100:
+                    raise RclRuntimeError("`waitfor motion` takes 0% to 100%", stmt.span)
+                fraction = percent / 100.0
+                self._call(lambda h: h.wait(Wait("motion", fraction=fraction)), stmt.span)
+            case ast.Update():
+                self._update(stmt, scope)
+            case _:
+                raise RclRuntimeError(f"cannot run {type(stmt).__name__}", stmt.span)
+
+    def rvalue(self, e: ast.Expr, scope: Scope):
+        """The value of the right side of `=`: an expression, or a motion's or command's result."""
+        match e:
+            case ast.Motion():
+                return self._motion(e, scope)
+            case ast.Measure():
+                tip = self._call(lambda h: h.measure_tip(), e.span)
+                return Vec(np.asarray(tip, dtype=float), LENGTH)
+            case ast.Calibrate():
+                return self._calibrate(e, scope)
+        return self.ev.eval(e, scope)
+
+    def goal(self, target: ast.Expr, scope: Scope, settings: Settings, approach_mm: float,
+             span: Span) -> Goal:  # fmt: skip
+        """The goal of `move TARGET`: a position equation, or a pose for the current tool."""
+        decl = None
+        if isinstance(target, ast.Name):
+            binding = scope.lookup(target.id)
+            if binding is not None and binding.kind == "pos" and binding.value is not UNKNOWN:
+                decl = binding.value.decl
+        if decl is None:
+            tool_ast = ast.Name("__tool__", target.span)
+            decl = ast.PosDecl(
+                "", (ast.Name("T6", target.span), tool_ast), target, target.span, target.span
+            )
+            tool = settings.tool
+            tool_name = settings.tool_name
+        else:
+            tool_terms = decl.lhs[decl.t6_index + 1 :]
+            tool = product([self.ev.pose(t, scope, None) for t in tool_terms])
+            tool_name = " * ".join(_term_text(t) for t in tool_terms) or "flange"
+        latched = Scope(scope)
+        latched.declare("__tool__", "const", Pose(tool), span)
+        reads = set()
+        moving = False
+        for name in _names_in(decl, scope):
+            b = scope.lookup(name)
+            if b is None:
+                continue
+            if b.kind == "hold":
+                latched.declare(name, "hold", b.value, b.span)
+            elif b.kind == "var":
+                reads.add(name)
+            elif b.kind == "func":
+                moving = True
+        start_t = self.ev.time(None, span).value
+
+        def at(t_s: np.ndarray) -> np.ndarray:
+            t = np.asarray(t_s, dtype=float)
+            m = self.ev.solve(decl, latched, t if moving else None, approach_mm)
+            return np.broadcast_to(m, (*t.shape, 4, 4)) if m.ndim == 2 else m
+
+        # Evaluate once now, so a bad goal fails at the statement, not later inside the planner.
+        at(np.array([start_t]))
+        return Goal(at, tool, tool_name, moving, frozenset(reads), target.span.text(), span)
+
+    def apply_option(self, s: Settings, option: ast.Option, scope: Scope) -> Settings:
+        """`s` with one setting (`mode`, `config`, `tool`, `transition`, `speed`) changed."""
+        name = option.name
+        if name == "mode":
+            return replace(s, mode=option.words[0])
+        if name == "config":
+            return replace(s, config=_merge_config(s.config, option.words, option.span))
+        if name == "tool":
+            tool_name = option.words[0]
+            v = self.ev.lookup(tool_name, scope, option.span)
+            if not isinstance(v, Pose):
+                raise RclTypeError(f"`{tool_name}` is {type_name(v)}, not a tool", option.span)
+            return replace(s, tool_name=tool_name, tool=v.m)
+        if name == "transition":
+            return replace(s, transition_s=self.ev.slot("time", option.args[0], scope))
+        if name == "speed":
+            changes = {}
+            for i, arg in enumerate(option.args):
+                v = self.ev.eval(arg, scope)
+                dim = v.dim if isinstance(v, Quantity) else (SPEED if i == 0 else ANGULAR_SPEED)
+                if dim == SPEED:
+                    changes["speed_mm_s"] = self.ev.slot("speed", arg, scope)
+                elif dim == ANGULAR_SPEED:
+                    changes["speed_rad_s"] = self.ev.slot("angular_speed", arg, scope)
+                else:
+                    raise UnitError(f"a speed is mm/s or deg/s, got {type_name(v)}", arg.span)
+            return replace(s, **changes)
+        raise RclRuntimeError(f"`{name}` applies to one motion only", option.span)
+
+    # ---- the statements --------------------------------------------------------------------------
+
+    def _motion(self, m: ast.Motion, scope: Scope) -> ResultRef:
+        settings = self.settings
+        approach_mm = 0.0
+        tol_mm = None
+        for option in m.options:
+            if option.name == "approach":
+                approach_mm = self.ev.slot("length", option.args[0], scope)
+            elif option.name == "tol":
+                tol_mm = self.ev.slot("length", option.args[0], scope)
+            else:
+                settings = self.apply_option(settings, option, scope)
+        guard = tuple(self._guard(c, scope) for c in m.guard)
+        text = m.span.text()
+        if m.verb in ("move", "pmove"):
+            goal = self.goal(m.target, scope, settings, approach_mm, m.span)
+            request = MotionRequest(m.verb, settings, goal=goal, guard=guard, tol_mm=tol_mm,
+                                    span=m.span, text=text)  # fmt: skip
+        elif m.verb == "movej":
+            q = self.ev.eval(m.target, scope)
+            try:
+                joints = slot("joints").coerce(q)
+            except RclError as err:
+                raise err.located(m.target.span) from None
+            request = MotionRequest("movej", settings, joints_rad=joints, guard=guard,
+                                    span=m.span, text=text)  # fmt: skip
+        else:
+            distance = self.ev.slot("length", m.target, scope)
+            request = MotionRequest("depart", settings, distance_mm=distance, guard=guard,
+                                    span=m.span, text=text)  # fmt: skip
+        handle = self._submit(request, m.span)
+        self.last = ResultRef(self.host, handle, m.span)
+        return self.last
+
+    def _guard(self, c: ast.GuardCond, scope: Scope) -> GuardCondition:
+        quantity, slot_name = _GUARD_QUANTITY[(c.quantity, c.axis)]
+        internal = self.ev.slot(slot_name, c.value, scope)
+        unit = _GUARD_UNIT[slot_name]
+        threshold = float(in_unit(Quantity(internal, _GUARD_DIM[slot_name]), unit))
+        return GuardCondition(quantity, c.op, threshold)
+
+    def _calibrate(self, c: ast.Calibrate, scope: Scope):
+        tool = self.ev.lookup(c.tool, scope, c.span)
+        plate = self.ev.lookup(c.plate, scope, c.span)
+        if not isinstance(tool, Pose) or not isinstance(plate, Pose):
+            raise RclTypeError("`calibrate` needs a tool and a plate, both poses", c.span)
+        points = 50 if c.points is None else self.ev.slot("int", c.points, scope)
+        request = CalibrateRequest(c.tool, tool.m, c.plate, plate.m, points, c.dry, c.span)
+        return to_value(self._call(lambda h: h.calibrate(request), c.span))
+
+    def _update(self, stmt: ast.Update, scope: Scope) -> None:
+        """`update TERM from POS`: TERM = inv(A) · (L · T6 · TOOL) · inv(B) for RHS = A·TERM·B."""
+        binding = scope.lookup(stmt.pos)
+        if binding is None or binding.kind != "pos":
+            raise RclTypeError(f"`{stmt.pos}` is not a position equation", stmt.span)
+        decl = binding.value.decl
+        factors = ast.factors(decl.rhs)
+        hits = [i for i, f in enumerate(factors) if isinstance(f, ast.Name) and f.id == stmt.term]
+        if len(hits) != 1:
+            raise RclRuntimeError(
+                f"`{stmt.term}` must appear once as a term of `{stmt.pos}`'s right side", stmt.span
+            )
+        term = scope.lookup(stmt.term)
+        if term is None or term.kind not in ASSIGNABLE:
+            raise RclRuntimeError(f"`{stmt.term}` cannot be updated: declare it `var`", stmt.span)
+        k = decl.t6_index
+        t6 = np.asarray(self._call(lambda h: h.t6(), stmt.span), dtype=float)
+        lhs = product(
+            [self.ev.pose(t, scope, None) for t in decl.lhs[:k]]
+            + [t6]
+            + [self.ev.pose(t, scope, None) for t in decl.lhs[k + 1 :]]
+        )
+        i = hits[0]
+        a = product([self.ev.pose(f, scope, None) for f in factors[:i]])
+        b = product([self.ev.pose(f, scope, None) for f in factors[i + 1 :]])
+        term.value = Pose(tf.inv(a) @ lhs @ tf.inv(b))
+        if term.kind == "var":
+            self._call(lambda h: h.var_changed(stmt.term), stmt.span)
+
+    def _submit(self, request: MotionRequest, span: Span) -> MotionHandle:
+        return self._call(lambda h: h.submit(request), span)
+
+    def _call(self, fn, span: Span | None):
+        return host_call(self.host, fn, span)
+
+
+def guard_slot(c: ast.GuardCond) -> str:
+    """The library slot a guard's threshold fills (`force`, `torque`, `length` or `time`)."""
+    return _GUARD_QUANTITY[(c.quantity, c.axis)][1]
+
+
+def config_problems(words: tuple[str, ...]) -> list[str]:
+    """What is wrong with a `config` option's words, in order (none: they are consistent)."""
+    problems = []
+    if "auto" in words and len(words) > 1:
+        problems.append("`auto` stands alone: the configuration nearest the arm")
+    for pair in _CONFIG_AXES:
+        if len([w for w in words if w in pair]) > 1:
+            problems.append(f"choose one of {' and '.join(pair)}, not both")
+    return problems
+
+
+def _merge_config(current: tuple[str, ...], words: tuple[str, ...], span: Span) -> tuple[str, ...]:
+    problems = config_problems(words)
+    if problems:
+        raise RclRuntimeError(problems[0], span)
+    if "auto" in words:
+        return ("auto",)
+    merged = list(DEFAULT_CONFIG if current == ("auto",) else current)
+    for axis, pair in enumerate(_CONFIG_AXES):
+        chosen = [w for w in words if w in pair]
+        if chosen:
+            merged[axis] = chosen[0]
+    return tuple(merged)
+
+
+def _term_text(e: ast.Expr) -> str:
+    return e.id if isinstance(e, ast.Name) else "term"
+
+
+def _names_in(node, scope: Scope) -> list[str]:
+    """Names a goal reads, through the position equations it refers to."""
+    seen = set()
+    out = []
+    stack = [node]
+    while stack:
+        n = stack.pop()
+        if isinstance(n, ast.Name):
+            if n.id in seen:
+                continue
+            seen.add(n.id)
+            out.append(n.id)
+            b = scope.lookup(n.id)
+            if b is not None and b.kind == "pos":
+                stack.append(b.value.decl)
+        elif isinstance(n, ast.Call):
+            stack.extend(n.args)
+            stack.append(n.func)
+        elif isinstance(n, (ast.Binary, ast.Compare, ast.Logic)):
+            stack.extend((n.left, n.right))
+        elif isinstance(n, (ast.Unary, ast.Not)):
+            stack.append(n.operand)
+        elif isinstance(n, ast.Field):
+            stack.append(n.obj)
+        elif isinstance(n, ast.Index):
+            stack.extend((n.obj, n.index))
+        elif isinstance(n, (ast.TupleExpr, ast.ListExpr)):
+            stack.extend(n.items)
+        elif isinstance(n, ast.PosDecl):
+            stack.extend(n.lhs)
+            stack.append(n.rhs)
+    return out
