@@ -112,6 +112,13 @@ def test_cancel_callable_is_checked_every_step():
     assert e.value.span.line == 4
 
 
+def test_current_is_the_last_statement_run_and_the_call_site_once_a_procedure_returns():
+    _, interp = run("proc p()\n  print 1\nend\nlet a = 1\np()\nlet b = 2")
+    assert interp.current.line == 6
+    _, interp = run("proc p()\n  print 1\nend\nlet a = 1\np()")
+    assert interp.current.line == 5
+
+
 def test_runtime_errors_carry_the_procedure_frames():
     src = "proc inner(d)\n  assert d < 1\nend\nproc outer(d)\n  inner(d)\nend\nouter(5)"
     with pytest.raises(AssertFailed) as e:

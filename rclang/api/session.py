@@ -353,7 +353,7 @@ class Session:
 
     def _where(self) -> Span | None:
         """The statement running now (for errors raised while the arm moved)."""
-        return self.interpreter._current
+        return self.interpreter.current
 
 
 def _config_text(model, q) -> str:
