@@ -11,7 +11,7 @@ import pytest
 
 import rclang
 from rclang.kinematics.puma import PUMA560_HOME_RAD
-from rclang.lang.errors import RclError
+from rclang.lang.errors import RclError, RclSyntaxError
 from rclang.lang.values import Pose
 from rclang.params import InMemoryStore
 from tests.api_support import perfect_store
@@ -133,6 +133,17 @@ def test_session_executes_incrementally_and_resets():
     s.reset()
     assert "P" not in s.names() and s.state().time_s == 0.0
     np.testing.assert_allclose(s.state().joints_rad, PUMA560_HOME_RAD)
+
+
+def test_session_evaluates_an_expression_in_its_scope_with_located_errors():
+    s = rclang.Session()
+    s.execute("let n = 3\nfunc f(x) = f(x) + 1")
+    assert s.evaluate("n * 2") == 6
+    with pytest.raises(RclError, match="nested too deeply") as e:
+        s.evaluate("2 * f(1)", filename="repl")
+    assert (e.value.span.file, e.value.span.col) == ("repl", 1)
+    with pytest.raises(RclSyntaxError, match="expected one expression"):
+        s.evaluate("let m = 1")
 
 
 def test_store_none_stays_in_memory_and_never_writes_the_users_files(tmp_path, monkeypatch):

@@ -18,6 +18,7 @@ from rclang.lang.errors import (
     UnitError,
     UserError,
 )
+from rclang.lang.parser import parse_expression
 
 
 def test_let_assignment_and_print_with_units():
@@ -130,6 +131,14 @@ def test_runtime_errors_carry_the_procedure_frames():
 def test_deep_recursion_is_a_located_error_not_a_crash():
     with pytest.raises(RclRuntimeError, match="nested deeper"):
         run("proc f(n)\n  f(n + 1)\nend\nf(0)")
+
+
+def test_evaluating_an_endless_func_is_a_located_error_not_a_crash():
+    _, interp = run("func f(x) = f(x) + 1")
+    expr = parse_expression("2 * f(1)", "repl")
+    with pytest.raises(RclRuntimeError, match="nested too deeply") as e:
+        interp.evaluate(expr)
+    assert e.value.span == expr.span
 
 
 def test_pose_accessors_and_builders():

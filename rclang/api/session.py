@@ -20,7 +20,7 @@ from ..lang.errors import Cancelled, MotionFailed, RclError, RclRuntimeError
 from ..lang.host import Settings
 from ..lang.interpreter import DEFAULT_STEP_LIMIT, Interpreter
 from ..lang.library import BUILTINS, POSE, Builtin
-from ..lang.parser import parse
+from ..lang.parser import parse, parse_expression
 from ..lang.source import Diagnostic, Span
 from ..lang.values import Joints, Pose
 from ..params import InMemoryStore
@@ -244,6 +244,12 @@ class Session:
             raise e.located(self._where()) from None
         if wait:
             self.wait()
+
+    def evaluate(self, text: str, *, filename: str | None = None):
+        """The value of one expression `text` (`T6.p`, `r.reason`) in the session's global scope;
+        a procedure it calls may queue motions, which `wait()` lets run. Raises a located
+        `RclError` (a syntax error when `text` is not one expression)."""
+        return self.interpreter.evaluate(parse_expression(text, filename or self.filename))
 
     def wait(self) -> None:
         """Let every queued motion run; errors are located at the statement that queued them."""

@@ -11,6 +11,7 @@ motion statements (which queue requests to the host and return) a `Motions`'.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -36,6 +37,7 @@ from .runtime import (
     ErrorValue,
     PosValue,
     ResultRef,
+    Unknowable,
     host_call,
 )
 from .scope import ASSIGNABLE, RESERVED, Scope
@@ -124,20 +126,29 @@ class Interpreter:
 
     def execute(self, program: ast.Program) -> None:
         """Run a program's statements in the global scope. Raises RclError (located)."""
-        try:
+        with self._contained(lambda: self._current):
             self._block(program.body, self.globals)
-        except _Return:
-            raise RclRuntimeError("`return` outside a procedure", self._current) from None
-        except RecursionError:
-            raise RclRuntimeError("expressions or calls nested too deeply", self._current) from None
-        except RclError:
-            raise
-        except Exception as e:  # a user's program must never show a Python traceback
-            raise RclRuntimeError(f"internal error: {type(e).__name__}: {e}", self._current) from e
 
     def evaluate(self, expr: ast.Expr, scope: Scope | None = None):
-        """The value of one expression in the global scope (or `scope`)."""
-        return self.expressions.eval(expr, scope or self.globals)
+        """The value of one expression in the global scope (or `scope`). Raises RclError
+        (located)."""
+        with self._contained(lambda: expr.span):
+            return self.expressions.eval(expr, scope or self.globals)
+
+    @contextmanager
+    def _contained(self, where: Callable[[], Span | None]):
+        """Python's own exceptions as RclErrors located at `where()`: a user's program must never
+        show a traceback. `Unknowable` passes: the static pass's evaluation stops on it."""
+        try:
+            yield
+        except (RclError, Unknowable):
+            raise
+        except _Return:
+            raise RclRuntimeError("`return` outside a procedure", where()) from None
+        except RecursionError:
+            raise RclRuntimeError("expressions or calls nested too deeply", where()) from None
+        except Exception as e:
+            raise RclRuntimeError(f"internal error: {type(e).__name__}: {e}", where()) from e
 
     # ---- statements ------------------------------------------------------------------------------
 

@@ -1,5 +1,6 @@
 """A Pygments lexer for rclang, for the REPL and the docs. Its keywords and literal patterns come
-from the grammar file; Pygments is imported only by this module."""
+from the grammar file; Pygments is imported only by this module, when `RclangLexer` is first
+read."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from .grammar import keywords, terminal_pattern, word_sets
 from .library import BUILTINS
 from .scope import RESERVED
 
-__all__ = ["rclang_lexer"]
+__all__ = ["RclangLexer", "rclang_lexer"]  # noqa: F822 (RclangLexer: the module's __getattr__)
 
 # Clause words that are also common variable names stay plain names.
 _PLAIN_WORD_SETS = {"AXIS"}
@@ -69,3 +70,10 @@ def _lexer_class():
 def rclang_lexer():
     """A new Pygments lexer instance for rclang source."""
     return _lexer_class()()
+
+
+def __getattr__(name: str):
+    # `RclangLexer` subclasses Pygments' RegexLexer, so it is built on first access.
+    if name == "RclangLexer":
+        return _lexer_class()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

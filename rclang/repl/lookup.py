@@ -13,9 +13,9 @@ import numpy as np
 
 from ..kinematics.transforms import inv
 from ..lang import ast
-from ..lang.errors import RclRuntimeError, RclTypeError
+from ..lang.errors import RclTypeError
 from ..lang.host import MotionResult
-from ..lang.parser import parse, parse_expression
+from ..lang.parser import parse
 from ..lang.values import Pose, type_name
 from .describe import value_text
 from .protocol import ReplSession
@@ -45,7 +45,7 @@ def name_values(session: ReplSession) -> dict[str, object]:
 
 def evaluate_name(session: ReplSession, name: str) -> object:
     """What `name` means as an expression now (a position equation: its solved T6)."""
-    return session.interpreter.evaluate(parse_expression(name, "<repl>"))
+    return session.evaluate(name, filename="<repl>")
 
 
 def goal_t6(session: ReplSession, name: str) -> np.ndarray:
@@ -71,12 +71,7 @@ def run_input(session: ReplSession, text: str, filename: str) -> Ran:
     program = parse(text, filename)
     shown = ""
     if len(program.body) == 1 and isinstance(program.body[0], ast.ExprStmt):
-        try:
-            value = session.interpreter.evaluate(program.body[0].expr)
-        except RecursionError:
-            raise RclRuntimeError(
-                "expressions or calls nested too deeply", program.body[0].span
-            ) from None
+        value = session.evaluate(text, filename=filename)
         session.wait()
         shown = "" if value is None else value_text(value)
     else:

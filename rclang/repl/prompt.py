@@ -20,7 +20,7 @@ from prompt_toolkit.key_binding import KeyBindings
 from prompt_toolkit.lexers import PygmentsLexer
 from prompt_toolkit.styles import Style
 
-from ..lang.lexer import rclang_lexer
+from ..lang.lexer import RclangLexer
 
 __all__ = [
     "CONTINUATION",
@@ -106,7 +106,7 @@ def build_prompt(
         multiline=True,
         prompt_continuation=_continuation,
         key_bindings=enter_submits_complete_input(is_incomplete),
-        lexer=PygmentsLexer(type(rclang_lexer())),
+        lexer=PygmentsLexer(RclangLexer),
         completer=completer,
         complete_while_typing=False,
         history=history,

@@ -53,6 +53,10 @@ class ReplSession(Protocol):
         the language's located `RclError` on failure, the session staying usable."""
         ...
 
+    def evaluate(self, text: str, *, filename: str | None = None) -> object:
+        """The value of one expression in the persistent scope; raise the located `RclError`."""
+        ...
+
     def wait(self) -> None:
         """Let the queued motions run to their end."""
         ...
