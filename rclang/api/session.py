@@ -20,7 +20,7 @@ from ..lang.errors import Cancelled, MotionFailed, RclError, RclRuntimeError
 from ..lang.host import Settings
 from ..lang.interpreter import DEFAULT_STEP_LIMIT, Interpreter
 from ..lang.library import BUILTINS, POSE, Builtin
-from ..lang.parser import parse
+from ..lang.parser import parse, parse_expression
 from ..lang.source import Diagnostic, Span
 from ..lang.values import Joints, Pose
 from ..params import InMemoryStore
@@ -245,6 +245,12 @@ class Session:
         if wait:
             self.wait()
 
+    def evaluate(self, text: str, *, filename: str | None = None):
+        """The value of one expression `text` (`T6.p`, `r.reason`) in the session's global scope;
+        a procedure it calls may queue motions, which `wait()` lets run. Raises a located
+        `RclError` (a syntax error when `text` is not one expression)."""
+        return self.interpreter.evaluate(parse_expression(text, filename or self.filename))
+
     def wait(self) -> None:
         """Let every queued motion run; errors are located at the statement that queued them."""
         from ..lang.host import Wait
@@ -353,7 +359,7 @@ class Session:
 
     def _where(self) -> Span | None:
         """The statement running now (for errors raised while the arm moved)."""
-        return self.interpreter._current
+        return self.interpreter.current
 
 
 def _config_text(model, q) -> str:
