@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from lang_support import check, run
 
-from rclang.lang.errors import RclRuntimeError
+from rclang.lang.errors import RclRuntimeError, UnitError
 from rclang.lang.host import Finding
 
 
@@ -122,3 +122,37 @@ def test_not_calibrated_is_a_warning_after_calibrate():
 def test_pmove_with_a_user_tool_warns():
     src = "tool G = trsl(0, 0, 100 mm)\ntool G\npmove PLATE"
     assert _codes(src) == [("warning", "NotCalibrated", 3)]
+
+
+def _messages(text):
+    return [(d.span.line, d.message) for d in check(text).diagnostics]
+
+
+def test_an_assignment_gives_the_name_the_dimension_of_the_product():
+    found = _messages("let x = 1 mm\nx = x * x\nprint x + 1 mm * 1 mm\nprint x + 1 mm")
+    assert found == [
+        (2, "`x` was a length (mm) and now gets a quantity in mm²"),
+        (4, "cannot add a quantity in mm² and a length (mm)"),
+    ]
+
+
+def test_quotients_and_scaled_vectors_keep_exact_dimensions():
+    found = _messages("let y = 2 mm / 1 s\nprint y + 1 mm\nlet w = vec(1, 2, 3) * 2 mm\nprint w.x")
+    assert found == [(2, "cannot add a speed (mm/s) and a length (mm)")]
+    assert _messages("let w = vec(1, 2, 3) / 2 s\nprint w.x + 1 mm") == [
+        (2, "cannot add a speed (mm/s) and a length (mm)")
+    ]
+
+
+def test_a_dimension_that_differs_between_branches_is_left_to_the_run():
+    branch = "let x = 1 mm\nif x > 0 mm\n  x = x * x\nend\nprint x + 1"
+    assert [line for line, _ in _messages(branch)] == [3]
+    both = "let x = 1 mm\nif x > 0 mm\n  x = 2 mm\nelse\n  x = 3 mm\nend\nprint x + 1"
+    assert _messages(both)[-1] == (7, "cannot add a length (mm) and a number")
+
+
+def test_a_dimension_changed_in_a_loop_is_unknown_after_it():
+    loop = "let x = 1\nfor i in 1 .. 3\n  x = x * 1 mm\nend\nprint x + 1"
+    assert _messages(loop) == [(3, "`x` was a number and now gets a length (mm)")]
+    with pytest.raises(UnitError, match="cannot add a quantity in mm³ and a number"):
+        run(loop)

@@ -132,10 +132,11 @@ class _Checker:
             }.get(sym.kind)
             self.report("error", f"cannot assign to `{name}`, a {sym.kind}", s.name_span, hint)
         else:
-            if sym.ty != ty and sym.ty.kind == "quantity" and ty.kind == "quantity":
+            numeric = ("number", "quantity")
+            if sym.ty != ty and sym.ty.kind in numeric and ty.kind in numeric:
                 self.report("warning", f"`{name}` was {sym.ty.text()} and now gets {ty.text()}",
                             s.span, code="UnitError")  # fmt: skip
-            sym.ty = ty if sym.ty.kind == "any" or sym.ty == ty else sym.ty
+            sym.ty = ty
             self.motions.rebind(name)
 
     # ---- statements ------------------------------------------------------------------------------
@@ -188,14 +189,21 @@ class _Checker:
                 if len(env) == 2:
                     motions.rebind(name, motions.value("let", value, ctx.certain))
             case ast.If(branches=branches, orelse=orelse):
+                before = _types_of(env)
+                outcomes = []
                 for branch in branches:
                     types.condition(branch.cond, env)
                     self.block(branch.body, env, ctx.inner())
+                    outcomes.append(_types_of(env))
+                    _restore(before)
                 self.block(orelse, env, ctx.inner())
+                _merge(before, [*outcomes, _types_of(env)])
                 motions.previous = None
             case ast.While(cond=cond, body=body):
+                before = _types_of(env)
                 types.condition(cond, env)
                 self.block(body, env, ctx.inner())
+                _merge(before, [before, _types_of(env)])
                 motions.previous = None
             case ast.For(var=var, start=start, stop=stop, body=body):
                 for end in (start, stop):
@@ -206,7 +214,9 @@ class _Checker:
                                     end.span, code=code)  # fmt: skip
                 env[0][var] = Sym("loop", NUMBER, s.span)
                 motions.bind(var, "loop", UNKNOWN, s.span)
+                before = _types_of(env)
                 self.block(body, env, ctx.inner())
+                _merge(before, [before, _types_of(env)])
                 motions.previous = None
             case ast.Proc(name=name):
                 self.declare(env, name, "proc", Ty("proc"), s.name_span, s)
@@ -255,12 +265,20 @@ class _Checker:
             caught.update(h.kinds or CATCHABLE_KINDS)
         if "MotionError" in caught or "Error" in caught:
             caught.update(CATCHABLE_KINDS)
+        before = _types_of(env)
         self.block(body, env, ctx.inner(frozenset(caught)))
+        outcomes = [_types_of(env)]
+        # A handler starts wherever the body failed: before or after any of its assignments.
+        _merge(before, [before, outcomes[0]])
+        start = _types_of(env)
         for h in handlers:
+            _restore(start)
             if h.name is not None:
                 env[0][h.name] = Sym("let", ERROR, h.span)
                 self.motions.bind(h.name, "let", UNKNOWN, h.span)
             self.block(h.body, env, ctx.inner())
+            outcomes.append(_types_of(env))
+        _merge(before, outcomes)
         self.motions.previous = None
 
     def pos_decl(self, s: ast.PosDecl, env) -> None:
@@ -322,3 +340,26 @@ class _Checker:
             self.motions.settings = saved_settings
         kinds = {t for t in ctx.returns if t.kind != "any"}
         return kinds.pop() if len(kinds) == 1 else ANY
+
+
+# ---- flow of types -------------------------------------------------------------------------------
+# An assignment gives its name the assigned value's type from there on. Where control flow joins
+# (after an `if`, a loop, a `try`), a name keeps its type only if every way there agrees on it;
+# otherwise its type is unknown, so the checker neither misses nor invents a unit error.
+
+
+def _types_of(env) -> dict[int, tuple[Sym, Ty]]:
+    return {
+        id(sym): (sym, sym.ty) for scope in env for sym in scope.values() if sym.kind in ASSIGNABLE
+    }
+
+
+def _restore(types: dict[int, tuple[Sym, Ty]]) -> None:
+    for sym, ty in types.values():
+        sym.ty = ty
+
+
+def _merge(before: dict[int, tuple[Sym, Ty]], outcomes: list[dict[int, tuple[Sym, Ty]]]) -> None:
+    for key, (sym, _ty) in before.items():
+        seen = {outcome[key][1] for outcome in outcomes if key in outcome}
+        sym.ty = seen.pop() if len(seen) == 1 else ANY

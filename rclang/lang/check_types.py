@@ -16,7 +16,18 @@ from .library import ANY, BOOL, JOINTS, NUMBER, POSE, STRING, Builtin, Ty, quant
 from .runtime import RESULT_FIELDS
 from .scope import RESERVED
 from .source import Diagnostic, Span
-from .values import ANGLE, DIMENSIONLESS, FORCE, LENGTH, TIME, TORQUE, UNITS, dim_text
+from .values import (
+    ANGLE,
+    DIMENSIONLESS,
+    FORCE,
+    LENGTH,
+    TIME,
+    TORQUE,
+    UNITS,
+    Dim,
+    combine_dims,
+    dim_text,
+)
 
 __all__ = ["RESULT", "ExprTypes", "Reporter", "Sym", "lookup"]
 
@@ -66,6 +77,10 @@ class Sym:
     ty: Ty
     span: Span | None
     node: object = None
+
+
+def _dim(ty: Ty) -> Dim:
+    return ty.dim if ty.kind == "quantity" else DIMENSIONLESS
 
 
 def lookup(env, name) -> Sym | None:
@@ -187,7 +202,7 @@ class ExprTypes:
                 ty = self.expr(obj, env)
                 self.slot_arg("int", i, env)
                 if ty.kind == "vector":
-                    return quantity_ty(ty.dim)
+                    return quantity_ty(ty.dim) if ty.dim is not None else ANY
                 if ty.kind == "joints":
                     return Ty("quantity", ANGLE)
                 if ty.kind not in ("tuple", "list", "any"):
@@ -204,8 +219,7 @@ class ExprTypes:
             return ANY
         numeric = ("number", "quantity")
         if a.kind in numeric and b.kind in numeric:
-            da = a.dim if a.kind == "quantity" else DIMENSIONLESS
-            db = b.dim if b.kind == "quantity" else DIMENSIONLESS
+            da, db = _dim(a), _dim(b)
             if op in "+-":
                 if da != db:
                     verb = "add" if op == "+" else "subtract"
@@ -216,14 +230,13 @@ class ExprTypes:
                                 e.span, hint, "UnitError")  # fmt: skip
                     return ANY
                 return a
-            sign = 1 if op == "*" else -1
-            return quantity_ty(tuple(x + sign * y for x, y in zip(da, db, strict=True)))
+            return quantity_ty(combine_dims(op, da, db))
         if op == "*" and a.kind == "pose" and b.kind in ("pose", "vector"):
             return b if b.kind == "vector" else POSE
         if op in "*/" and a.kind == "vector" and b.kind in numeric:
-            return Ty("vector", None)
+            return Ty("vector", None if a.dim is None else combine_dims(op, a.dim, _dim(b)))
         if op == "*" and b.kind == "vector" and a.kind in numeric:
-            return Ty("vector", None)
+            return Ty("vector", None if b.dim is None else combine_dims(op, _dim(a), b.dim))
         if op in "+-" and a.kind == "vector" and b.kind == "vector":
             if a.dim is not None and b.dim is not None and a.dim != b.dim:
                 self.report("error", "cannot combine vectors of different dimensions", e.span,

@@ -37,6 +37,7 @@ __all__ = [
     "Record",
     "Vec",
     "arith",
+    "combine_dims",
     "compare",
     "dim_text",
     "get_field",
@@ -92,16 +93,26 @@ _NAMED = {
 _BASE_UNITS = ("mm", "rad", "s", "N")
 
 
+_SUPERSCRIPT = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _power(unit: str, e: int) -> str:
+    return unit if e == 1 else unit + str(e).translate(_SUPERSCRIPT)
+
+
 def _unit_of(dim: Dim) -> str:
+    """The unit a dimension is shown in: a named one (`mm/s`), else a product of base units
+    (`mm²`, `mm²/s`, `1/s`); compound units are for reading only, a program cannot write them."""
     if dim in _NAMED:
         return _NAMED[dim][1]
-    num = [f"{u}^{e}" if e != 1 else u for u, e in zip(_BASE_UNITS, dim, strict=True) if e > 0]
-    den = [f"{u}^{-e}" if e != -1 else u for u, e in zip(_BASE_UNITS, dim, strict=True) if e < 0]
-    return "*".join(num or ["1"]) + ("/" + "/".join(den) if den else "")
+    pairs = list(zip(_BASE_UNITS, dim, strict=True))
+    num = "·".join(_power(u, e) for u, e in pairs if e > 0) or "1"
+    den = "·".join(_power(u, -e) for u, e in pairs if e < 0)
+    return f"{num}/{den}" if den else num
 
 
 def dim_text(dim: Dim) -> str:
-    """`a length (mm)`, `an angle (deg)`, `mm^2` for unnamed ones."""
+    """`a length (mm)`, `an angle (deg)`; `a quantity in mm²` for unnamed ones."""
     if dim == DIMENSIONLESS:
         return "a number"
     if dim in _NAMED:
@@ -214,7 +225,8 @@ def _value_of(v):
     return v.value if isinstance(v, Quantity) else v
 
 
-def _combine(op: str, a: Dim, b: Dim) -> Dim:
+def combine_dims(op: str, a: Dim, b: Dim) -> Dim:
+    """The dimension of `a op b` for op in * /."""
     sign = 1 if op == "*" else -1
     return tuple(x + sign * y for x, y in zip(a, b, strict=True))
 
@@ -234,11 +246,11 @@ def arith(op: str, a, b):
                 raise UnitError(f"cannot {verb} {dim_text(da)} and {dim_text(db)}", hint=hint)
             return _q(x + y if op == "+" else x - y, da)
         if op == "*":
-            return _q(x * y, _combine("*", da, db))
+            return _q(x * y, combine_dims("*", da, db))
         if np.any(np.asarray(y) == 0):
             raise RclRuntimeError("division by zero")
         result = x / y
-        return _q(result, _combine("/", da, db))
+        return _q(result, combine_dims("/", da, db))
     if op == "*":
         if isinstance(a, Pose) and isinstance(b, Pose):
             return Pose(np.matmul(a.m, b.m))
@@ -246,13 +258,13 @@ def arith(op: str, a, b):
             p = np.einsum("...ij,...j->...i", a.m[..., :3, :3], b.v) + a.m[..., :3, 3]
             return Vec(p, LENGTH)
         if isinstance(b, Vec) and da is not None:
-            return Vec(np.asarray(_value_of(a))[..., None] * b.v, _combine("*", da, b.dim))
+            return Vec(np.asarray(_value_of(a))[..., None] * b.v, combine_dims("*", da, b.dim))
         if isinstance(a, Vec) and db is not None:
-            return Vec(a.v * np.asarray(_value_of(b))[..., None], _combine("*", a.dim, db))
+            return Vec(a.v * np.asarray(_value_of(b))[..., None], combine_dims("*", a.dim, db))
     if op == "/" and isinstance(a, Vec) and db is not None:
         if np.any(np.asarray(_value_of(b)) == 0):
             raise RclRuntimeError("division by zero")
-        return Vec(a.v / np.asarray(_value_of(b))[..., None], _combine("/", a.dim, db))
+        return Vec(a.v / np.asarray(_value_of(b))[..., None], combine_dims("/", a.dim, db))
     if op in "+-" and isinstance(a, Vec) and isinstance(b, Vec):
         if a.dim != b.dim:
             raise UnitError(f"cannot combine vectors of {dim_text(a.dim)} and {dim_text(b.dim)}")
