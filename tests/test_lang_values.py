@@ -4,10 +4,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from lang_support import run
 
 from rclang.lang.errors import RclTypeError, UnitError
 from rclang.lang.library import BUILTINS
 from rclang.lang.values import (
+    DIMENSIONLESS,
     LENGTH,
     SPEED,
     UNITS,
@@ -19,6 +21,7 @@ from rclang.lang.values import (
     in_unit,
     make_quantity,
     show,
+    unit_example,
 )
 
 
@@ -95,3 +98,22 @@ def test_print_never_shows_a_negative_zero_for_float_noise():
     noisy = np.eye(4)
     noisy[:3, 3] = [500.0, -1e-12, -4e-4]
     assert show(Pose(noisy)).startswith("trsl(500.000 mm, 0.000 mm, 0.000 mm)")
+
+
+_EXPONENT = st.integers(-3, 3)
+
+
+@settings(max_examples=60, derandomize=True)
+@given(st.tuples(_EXPONENT, _EXPONENT, _EXPONENT, _EXPONENT))
+def test_the_unit_hint_example_is_rclang_of_that_dimension(dim):
+    text = unit_example(dim)
+    _, interp = run(f"let v = {text}")
+    v = interp.globals.lookup("v").value
+    assert (v.dim if isinstance(v, Quantity) else DIMENSIONLESS) == dim, text
+
+
+def test_adding_a_number_to_a_compound_quantity_hints_with_writable_rclang():
+    with pytest.raises(UnitError) as caught:
+        arith("+", Quantity(2.0, (3, 0, -1, 0)), 1)
+    assert caught.value.hint == "give the number a unit, e.g. `3 mm * 1 mm * 1 mm / 1 s`"
+    assert "^" not in caught.value.hint

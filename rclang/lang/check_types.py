@@ -27,6 +27,7 @@ from .values import (
     Dim,
     combine_dims,
     dim_text,
+    mismatch_hint,
 )
 
 __all__ = ["RESULT", "ExprTypes", "Reporter", "Sym", "lookup"]
@@ -223,11 +224,8 @@ class ExprTypes:
             if op in "+-":
                 if da != db:
                     verb = "add" if op == "+" else "subtract"
-                    hint = None
-                    if DIMENSIONLESS in (da, db):
-                        hint = "give the number a unit"
                     self.report("error", f"cannot {verb} {dim_text(da)} and {dim_text(db)}",
-                                e.span, hint, "UnitError")  # fmt: skip
+                                e.span, mismatch_hint(da, db), "UnitError")  # fmt: skip
                     return ANY
                 return a
             return quantity_ty(combine_dims(op, da, db))

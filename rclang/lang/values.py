@@ -43,10 +43,12 @@ __all__ = [
     "get_field",
     "in_unit",
     "make_quantity",
+    "mismatch_hint",
     "negate",
     "show",
     "truthy",
     "type_name",
+    "unit_example",
 ]
 
 # A dimension is its exponents over (length, angle, time, force).
@@ -109,6 +111,25 @@ def _unit_of(dim: Dim) -> str:
     num = "·".join(_power(u, e) for u, e in pairs if e > 0) or "1"
     den = "·".join(_power(u, -e) for u, e in pairs if e < 0)
     return f"{num}/{den}" if den else num
+
+
+def unit_example(dim: Dim, number: str = "3") -> str:
+    """An rclang expression for `number` of the dimension, as a program can write it: `3 mm`, or
+    for a dimension without a unit of its own a product of unit literals (`3 mm * 1 mm / 1 s`)."""
+    if dim in _NAMED:
+        return f"{number} {_NAMED[dim][1]}".rstrip()
+    pairs = list(zip(_BASE_UNITS, dim, strict=True))
+    num = [u for u, e in pairs for _ in range(max(e, 0))]
+    den = [u for u, e in pairs for _ in range(max(-e, 0))]
+    text = " * ".join([f"{number} {num[0]}", *(f"1 {u}" for u in num[1:])]) if num else number
+    return text + "".join(f" / 1 {u}" for u in den)
+
+
+def mismatch_hint(a: Dim, b: Dim) -> str | None:
+    """The hint for adding or subtracting a bare number and a quantity (None otherwise)."""
+    if DIMENSIONLESS not in (a, b) or a == b:
+        return None
+    return f"give the number a unit, e.g. `{unit_example(b if a == DIMENSIONLESS else a)}`"
 
 
 def dim_text(dim: Dim) -> str:
@@ -239,10 +260,7 @@ def arith(op: str, a, b):
         if op in "+-":
             if da != db:
                 verb = "add" if op == "+" else "subtract"
-                hint = None
-                if DIMENSIONLESS in (da, db):
-                    other = db if da == DIMENSIONLESS else da
-                    hint = f"give the number a unit, e.g. `3 {_unit_of(other)}`"
+                hint = mismatch_hint(da, db)
                 raise UnitError(f"cannot {verb} {dim_text(da)} and {dim_text(db)}", hint=hint)
             return _q(x + y if op == "+" else x - y, da)
         if op == "*":
