@@ -156,3 +156,19 @@ def test_a_dimension_changed_in_a_loop_is_unknown_after_it():
     assert _messages(loop) == [(3, "`x` was a number and now gets a length (mm)")]
     with pytest.raises(UnitError, match="cannot add a quantity in mm³ and a number"):
         run(loop)
+
+
+_TOUCH = "var SURFACE = PLATE * mark(1, 1)\npos TOUCH : T6 * PEG = SURFACE * rotx(180 deg)\n"
+
+
+def test_a_position_combined_with_an_offset_warns_and_hints_an_equation_that_parses():
+    (d,) = check(_TOUCH + "move TOUCH * trsl(0, 0, 30 mm)").diagnostics
+    assert d.severity == "warning" and d.span.line == 3 and "flange pose `T6`" in d.message
+    equation = d.hint.split("`")[1]
+    assert equation == "pos NEAR_TOUCH : T6 * PEG = SURFACE * rotx(180 deg) * trsl(0, 0, 30 mm)"
+    assert check(_TOUCH + equation + "\nmove NEAR_TOUCH").diagnostics == ()
+
+
+def test_a_position_moved_to_on_its_own_or_with_approach_does_not_warn():
+    assert check(_TOUCH + "move TOUCH\nmove TOUCH approach 30 mm\nprint TOUCH.p").diagnostics == ()
+    assert [d.span.col for d in check(_TOUCH + "print inv(BASE) * TOUCH").diagnostics] == [19]

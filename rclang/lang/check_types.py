@@ -168,6 +168,9 @@ class ExprTypes:
                     return ANY
                 return POSE if sym.kind in ("func", "pos") else sym.ty
             case ast.Binary(op=op, left=left, right=right):
+                if op == "*":
+                    self._position_in_product(left, right, env)
+                    self._position_in_product(right, None, env)
                 return self._binary(op, self.expr(left, env), self.expr(right, env), e)
             case ast.Unary(operand=operand):
                 ty = self.expr(operand, env)
@@ -214,6 +217,26 @@ class ExprTypes:
                     self.expr(x, env)
                 return Ty("tuple" if isinstance(e, ast.TupleExpr) else "list")
         return ANY
+
+    def _position_in_product(self, e, offset, env) -> None:
+        """Warn where a position is a factor: read as a value it is the flange pose its equation
+        solves for, so composed with an offset and used as a target, the tool is applied on top
+        of it once more. The hint writes the offset (`offset`, the factor after it) into a copy
+        of the position's own equation."""
+        if not isinstance(e, ast.Name):
+            return
+        sym = lookup(env, e.id)
+        if sym is None or sym.kind != "pos" or not isinstance(sym.node, ast.PosDecl):
+            return
+        decl = sym.node
+        lhs = decl.lhs[0].span.join(decl.lhs[-1].span).text() or "T6 * PEG"
+        rhs = decl.rhs.span.text() or "..."
+        extra = (offset.span.text() if offset is not None else "") or "trsl(0, 0, -30 mm)"
+        near = f"NEAR_{e.id}"
+        self.report("warning", f"`{e.id}` is a position: in a product it stands for its solved "
+                    "flange pose `T6`, not for where the tool is", e.span,
+                    f"put the offset inside an equation, `pos {near} : {lhs} = {rhs} * {extra}`, "
+                    f"then `move {near}`; or stop short of it with `move {e.id} approach 30 mm`")  # fmt: skip
 
     def _binary(self, op, a: Ty, b: Ty, e) -> Ty:
         if "any" in (a.kind, b.kind):
