@@ -250,6 +250,35 @@ print SURFACE.z > 199 mm, SURFACE.z < 202 mm
     assert run(src).output == ("force", "true true")
 
 
+def test_update_right_after_a_guarded_motion_reads_where_it_stopped():
+    src = """
+var SURFACE = PLATE * trsl(37.5 mm, 0, 10 mm)
+pos HOVER : T6 * PEG = SURFACE * rotx(180 deg) * trsl(0, 0, -40 mm)
+pos TOUCH : T6 * PEG = SURFACE * rotx(180 deg)
+pos DEEP : T6 * PEG = SURFACE * rotx(180 deg) * trsl(0, 0, 30 mm)
+move HOVER
+move DEEP mode cartesian speed 20 mm/s until force z < -5 N, travel > 60 mm
+update SURFACE from TOUCH
+let seen = measure tip
+print SURFACE.z > 199 mm, SURFACE.z < 202 mm, seen.z < 201 mm
+"""
+    assert run(src).output == ("true true true",)
+
+
+def test_a_reading_after_a_partial_wait_is_taken_mid_motion():
+    src = f"""
+move {HOVER}
+move {HOVER} * trsl(0, 0, -100 mm)
+waitfor motion 50%
+let mid = measure tip
+let done = measure tip
+waitfor completed
+let final = measure tip
+print distance(mid, final) > 10 mm, distance(mid, done) < 1 mm
+"""
+    assert run(src).output == ("true true",)
+
+
 def test_on_sample_sees_every_executed_sample_with_its_commanded_pose():
     from rclang.sim import SimulatedCell
 

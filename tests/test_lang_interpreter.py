@@ -263,6 +263,29 @@ def test_update_solves_the_term_from_where_the_arm_is():
     assert host.changed == ["PART"]
 
 
+_READINGS = "var PART = trsl(0, 0, 0)\npos P : T6 * PEG = trsl(500, 0, 300) * PART\n"
+
+
+@pytest.mark.parametrize("reading", ["update PART from P", "let m = measure tip"])
+def test_a_reading_after_a_motion_first_waits_for_the_queue_to_empty(reading):
+    host = RecordingHost()
+    run(_READINGS + f"move PLATE\n{reading}", host)
+    assert [w.kind for w in host.waits] == ["completed"]
+
+
+@pytest.mark.parametrize(
+    ("wait", "kind"), [("waitfor 500 ms", "time"), ("waitfor motion 50%", "motion")]
+)
+@pytest.mark.parametrize("reading", ["update PART from P", "let m = measure tip"])
+def test_a_reading_after_a_partial_wait_stays_mid_motion_until_the_next_motion(reading, wait, kind):
+    host = RecordingHost()
+    run(_READINGS + f"move PLATE\n{wait}\nprint 1\n{reading}", host)
+    assert [w.kind for w in host.waits] == [kind]
+    host = RecordingHost()
+    run(_READINGS + f"move PLATE\n{wait}\nmove PLATE\n{reading}", host)
+    assert [w.kind for w in host.waits][-1] == "completed"
+
+
 def test_measure_and_calibrate_go_to_the_host():
     host = RecordingHost()
     src = "p = measure tip\nprint p.z\ncal = calibrate using PEG on PLATE points 20 dry\nprint cal.validation.precise_rms_mm"

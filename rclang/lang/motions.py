@@ -72,6 +72,9 @@ class Motions:
         self.ev = expressions
         self.settings = settings
         self.last: ResultRef | None = None
+        # True from a `waitfor DURATION` or `waitfor motion N%` until the next motion or
+        # `waitfor completed`: the program has asked to be mid-motion, so readings stay there.
+        self.mid_motion = False
 
     def statement(self, stmt: ast.Stmt, scope: Scope) -> None:
         match stmt:
@@ -85,14 +88,17 @@ class Motions:
                                            text=stmt.span.text()), stmt.span)  # fmt: skip
             case ast.WaitCompleted():
                 self._call(lambda h: h.wait(Wait("completed")), stmt.span)
+                self.mid_motion = False
             case ast.WaitTime(duration=duration):
                 seconds = self.ev.slot("time", duration, scope)
                 self._call(lambda h: h.wait(Wait("time", duration_s=seconds)), stmt.span)
+                self.mid_motion = True
             case ast.WaitMotion(percent=percent):
                 if not 0 <= percent <= 100:
                     raise RclRuntimeError("`waitfor motion` takes 0% to 100%", stmt.span)
                 fraction = percent / 100.0
                 self._call(lambda h: h.wait(Wait("motion", fraction=fraction)), stmt.span)
+                self.mid_motion = True
             case ast.Update():
                 self._update(stmt, scope)
             case _:
@@ -104,6 +110,7 @@ class Motions:
             case ast.Motion():
                 return self._motion(e, scope)
             case ast.Measure():
+                self._settle(e.span)
                 tip = self._call(lambda h: h.measure_tip(), e.span)
                 return Vec(np.asarray(tip, dtype=float), LENGTH)
             case ast.Calibrate():
@@ -232,6 +239,7 @@ class Motions:
             raise RclTypeError("`calibrate` needs a tool and a plate, both poses", c.span)
         points = 50 if c.points is None else self.ev.slot("int", c.points, scope)
         request = CalibrateRequest(c.tool, tool.m, c.plate, plate.m, points, c.dry, c.span)
+        self.mid_motion = False
         return to_value(self._call(lambda h: h.calibrate(request), c.span))
 
     def _update(self, stmt: ast.Update, scope: Scope) -> None:
@@ -250,6 +258,7 @@ class Motions:
         if term is None or term.kind not in ASSIGNABLE:
             raise RclRuntimeError(f"`{stmt.term}` cannot be updated: declare it `var`", stmt.span)
         k = decl.t6_index
+        self._settle(stmt.span)
         t6 = np.asarray(self._call(lambda h: h.t6(), stmt.span), dtype=float)
         lhs = product(
             [self.ev.pose(t, scope, None) for t in decl.lhs[:k]]
@@ -263,7 +272,15 @@ class Motions:
         if term.kind == "var":
             self._call(lambda h: h.var_changed(stmt.term), stmt.span)
 
+    def _settle(self, span: Span) -> None:
+        """Before a reading of the arm (`update`, `measure tip`): let the queued motions finish,
+        so the reading is of where the program has sent the arm, unless the program has just
+        waited to a point mid-motion."""
+        if not self.mid_motion:
+            self._call(lambda h: h.wait(Wait("completed")), span)
+
     def _submit(self, request: MotionRequest, span: Span) -> MotionHandle:
+        self.mid_motion = False
         return self._call(lambda h: h.submit(request), span)
 
     def _call(self, fn, span: Span | None):
