@@ -75,6 +75,13 @@ def test_history_lists_every_version_and_marks_the_current(store, capsys):
     assert doc["current"] == 3 and doc["calibrations"][2]["restored_from"] == 1
 
 
+def test_history_of_one_calibration_says_calibration_in_the_singular(tmp_path, capsys):
+    single = ParameterStore(tmp_path / "single")
+    single.save(make_calibration(0))
+    code, out, _ = _run(capsys, "history", "--store", str(single.directory))
+    assert code == 0 and f"robot {ROBOT}: 1 calibration in" in out
+
+
 def test_diff_shows_the_change_of_each_parameter(store, capsys):
     code, out, _ = _run(capsys, "diff", "1", "2", "--json", "--store", str(store.directory))
     assert code == 0

@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import numpy as np
 from prompt_toolkit.document import Document
@@ -11,7 +12,7 @@ from rclang.kinematics.puma import PUMA560_HOME_RAD
 from rclang.lang.host import MotionResult, PreciseInfo
 from rclang.lang.values import Pose, Record
 from rclang.repl.complete import ReplCompleter, fields_of, language_words
-from rclang.repl.describe import explain_text, result_line, solutions_text
+from rclang.repl.describe import explain_text, result_line, solutions_text, where_text
 from rclang.repl.jobs import progress_bar_text
 from rclang.repl.prompt import history_path
 
@@ -31,6 +32,19 @@ def test_a_result_line_says_how_the_motion_ended_and_where():
     assert "config righty,above,noflip" in line
     stopped = result_line(_result(reason="force", triggered="force z < -5 N"))
     assert "stopped by force z < -5 N" in stopped
+
+
+def test_float_noise_around_zero_prints_as_zero_not_minus_zero():
+    t6 = np.eye(4)
+    t6[:3, 3] = (500.0, -1e-9, 393.0)
+    line = result_line(_result(t6=t6))
+    assert "T6 at (500.00, 0.00, 393.00) mm" in line
+    state = SimpleNamespace(joints_rad=np.array([-1e-12, -0.001, 0, 0, 0, 0]) * np.pi / 180,
+                            t6=t6, tip_mm=np.array([-1e-6, 0.0, 5.0]),
+                            config="righty,above,noflip", calibration_version=None)  # fmt: skip
+    text = where_text(state)
+    assert "joints  (0.00, 0.00, 0.00, 0.00, 0.00, 0.00) deg" in text
+    assert "tip     (0.00, 0.00, 5.00) mm" in text and "-0.0" not in text
 
 
 def test_explain_gives_the_precise_minus_nominal_joints_of_a_pmove():

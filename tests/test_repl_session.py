@@ -38,7 +38,7 @@ def test_a_motion_waits_and_prints_its_result_and_an_expression_shows_its_value(
         d.send("T6.z\r")
         d.wait_line("393 mm")
         d.finish()
-    assert "T6 at (500.00, -0.00, 393.00) mm, config righty,above,noflip" in d.text
+    assert "T6 at (500.00, 0.00, 393.00) mm, config righty,above,noflip" in d.text
 
 
 def test_ctrl_c_stops_a_paced_motion_and_keeps_the_session():

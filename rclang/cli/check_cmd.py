@@ -26,6 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..api import check
+    from ..lang.values import plural
     from ..params import ParameterStore, default_store_dir
     from .common import fail_usage, print_diagnostic, read_program
 
@@ -39,6 +40,5 @@ def run(args: argparse.Namespace) -> int:
     for d in result.diagnostics:
         print_diagnostic(d)
     errors, warnings = len(result.errors), len(result.warnings)
-    plural = lambda n, word: f"{n} {word}{'s' * (n != 1)}"  # noqa: E731
     print(f"{args.file}: {plural(errors, 'error')}, {plural(warnings, 'warning')}")
     return 0 if result.ok else 2

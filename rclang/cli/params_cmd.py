@@ -129,6 +129,7 @@ def _show(args, store, robot: str) -> int:
 
 
 def _history(args, store, robot: str) -> int:
+    from ..lang.values import plural
     from ..params import StoreError
 
     history = store.history(robot)
@@ -157,7 +158,7 @@ def _history(args, store, robot: str) -> int:
         )
         for s in summaries
     ]
-    lines = [f"robot {robot}: {len(history)} calibrations in {store.where(robot)}", ""]
+    lines = [f"robot {robot}: {plural(len(history), 'calibration')} in {store.where(robot)}", ""]
     lines += _table(("version", "created", "points", "sigma_mm", "fit_rms_mm", ""), rows, "><>>><")
     print("\n".join(lines))
     return 0
@@ -370,11 +371,11 @@ def _pose_text(T) -> str:
     import numpy as np
 
     from ..kinematics.transforms import rpy_from_rotation
+    from ..lang.values import fixed
 
-    # + 0.0 turns -0.0 into 0.0, which reads better
-    x, y, z = T[:3, 3] + 0.0
-    r, p, w = np.degrees(rpy_from_rotation(T)) + 0.0
-    return f"xyz ({x:.3f}, {y:.3f}, {z:.3f}) mm, rpy ({r:.3f}, {p:.3f}, {w:.3f}) deg"
+    xyz = ", ".join(fixed(c) for c in T[:3, 3])
+    rpy = ", ".join(fixed(a) for a in np.degrees(rpy_from_rotation(T)))
+    return f"xyz ({xyz}) mm, rpy ({rpy}) deg"
 
 
 def _finite_or_none(x) -> float | None:
@@ -385,9 +386,11 @@ def _finite_or_none(x) -> float | None:
 
 
 def _number(x, *, sign: bool = True) -> str:
+    from ..lang.values import fixed
+
     if x is None:
         return "-"
-    return f"{x + 0.0:+.4f}" if sign else f"{x:.4f}"
+    return fixed(x, 4, sign=sign)
 
 
 def _optional(x) -> str:

@@ -40,11 +40,13 @@ __all__ = [
     "combine_dims",
     "compare",
     "dim_text",
+    "fixed",
     "get_field",
     "in_unit",
     "make_quantity",
     "mismatch_hint",
     "negate",
+    "plural",
     "show",
     "truthy",
     "type_name",
@@ -417,9 +419,15 @@ def index(v, i):
 # ---- printing ------------------------------------------------------------------------------------
 
 
-def _num(x: float, digits: int = 3) -> str:
-    # Rounding first turns float noise like -1e-12 into 0.0 rather than printing "-0.000".
-    return f"{round(float(x), digits) + 0.0:.{digits}f}"
+def fixed(x: float, digits: int = 3, *, sign: bool = False) -> str:
+    """`x` with `digits` decimals (a leading `+` or `-` with `sign`). Rounding first turns float
+    noise like -1e-12 into 0.0 rather than printing `-0.000`."""
+    return f"{round(float(x), digits) + 0.0:{'+' if sign else ''}.{digits}f}"
+
+
+def plural(n: int, word: str) -> str:
+    """`1 calibration`, `2 calibrations`."""
+    return f"{n} {word}{'s' * (n != 1)}"
 
 
 def _general(x) -> str:
@@ -448,15 +456,15 @@ def show(v, *, nested: bool = False) -> str:
             return f"{len(v.m)} poses"
         p = v.m[:3, 3]
         rpy = tf.rpy_from_rotation(v.m[:3, :3]) / _DEG
-        xyz = ", ".join(f"{_num(c)} mm" for c in p)
-        angles = ", ".join(f"{_num(a)} deg" for a in rpy)
+        xyz = ", ".join(f"{fixed(c)} mm" for c in p)
+        angles = ", ".join(f"{fixed(a)} deg" for a in rpy)
         return f"trsl({xyz}) * rpy({angles})"
     if isinstance(v, Vec):
         _, unit = _display(Quantity(0.0, v.dim))
         scale = UNITS[unit][0] if unit in UNITS else 1.0
-        return "(" + ", ".join(_num(c / scale) for c in np.ravel(v.v)) + f") {unit}".rstrip()
+        return "(" + ", ".join(fixed(c / scale) for c in np.ravel(v.v)) + f") {unit}".rstrip()
     if isinstance(v, Joints):
-        return "joints(" + ", ".join(_num(a / _DEG) for a in v.q) + ") deg"
+        return "joints(" + ", ".join(fixed(a / _DEG) for a in v.q) + ") deg"
     if isinstance(v, tuple):
         inner = ", ".join(show(x, nested=True) for x in v)
         return f"({inner},)" if len(v) == 1 else f"({inner})"

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..kinematics import ik_solutions
 from ..lang.host import DEFAULT_CONFIG, MotionResult
-from ..lang.values import Pose, Record, show
+from ..lang.values import Pose, Record, fixed, plural, show
 from .protocol import ArmState
 
 __all__ = [
@@ -30,11 +30,11 @@ def _deg(q_rad) -> np.ndarray:
 
 def joints_text(q_rad, digits: int = 2) -> str:
     """`(0.00, -90.00, ...) deg`."""
-    return "(" + ", ".join(f"{x + 0.0:.{digits}f}" for x in _deg(q_rad)) + ") deg"
+    return "(" + ", ".join(fixed(x, digits) for x in _deg(q_rad)) + ") deg"
 
 
 def _xyz(values, digits: int = 2, unit: str = "mm") -> str:
-    return "(" + ", ".join(f"{x + 0.0:.{digits}f}" for x in np.asarray(values, float)) + f") {unit}"
+    return "(" + ", ".join(fixed(x, digits) for x in np.asarray(values, float)) + f") {unit}"
 
 
 def _version(version: int | None) -> str:
@@ -54,7 +54,7 @@ def value_text(value) -> str:
     lines = [f"{value.type_name}:"]
     for name, field in value.fields.items():
         if isinstance(field, list):
-            many = f"[{len(field)} item{'s' * (len(field) != 1)}]"
+            many = f"[{plural(len(field), 'item')}]"
             shown = many if len(show(field)) > 60 else show(field)
         elif isinstance(field, Record):
             shown = f"{field.type_name}(...)"
@@ -95,8 +95,8 @@ def where_text(state: ArmState) -> str:
 
 def toolbar_text(state: ArmState) -> str:
     """The bottom toolbar: the arm's state on one line."""
-    q = " ".join(f"{x + 0.0:.1f}" for x in _deg(state.joints_rad))
-    tip = " ".join(f"{x + 0.0:.1f}" for x in np.asarray(state.tip_mm, float))
+    q = " ".join(fixed(x, 1) for x in _deg(state.joints_rad))
+    tip = " ".join(fixed(x, 1) for x in np.asarray(state.tip_mm, float))
     return (
         f" q [{q}] deg | tip [{tip}] mm | {state.config} | {_version(state.calibration_version)} "
     )
@@ -112,8 +112,8 @@ def solutions_text(model, t6: np.ndarray, name: str) -> str:
         config = str(sol.config)
         mark = "*" if config == default else " "
         if np.all(np.isfinite(sol.q)):
-            joints = " ".join(f"{x + 0.0:8.2f}" for x in _deg(sol.q))
-            limit = f"joint {sol.joint} {np.degrees(sol.margin):+.2f} deg from its limit"
+            joints = " ".join(f"{fixed(x, 2):>8}" for x in _deg(sol.q))
+            limit = f"joint {sol.joint} {fixed(np.degrees(sol.margin), 2, sign=True)} deg from its limit"
             text = f"{joints}   {limit}"
         else:
             text = "no solution"

@@ -15,7 +15,7 @@ from ..kinematics import CalibrationSourceError
 from ..lang.errors import RclError, nearest_names
 from ..lang.interpreter import RESULT_FIELDS, PosValue
 from ..lang.parser import UNITS_HINT
-from ..lang.values import Pose, show
+from ..lang.values import Pose, plural, show
 from .complete import language_words
 from .describe import explain_text, solutions_text, value_text, where_text
 from .lookup import evaluate_name, goal_t6, last_result, name_values
@@ -215,8 +215,7 @@ def params_text(store, identity: str) -> str:
             f"robot {identity}: no calibration yet ({where})\n"
             "`calibrate using PEG on PLATE points 50` makes one; `pmove` needs it"
         )
-    plural = "s" * (len(history) != 1)
-    lines = [f"robot {identity}: {len(history)} calibration{plural} in {where}"]
+    lines = [f"robot {identity}: {plural(len(history), 'calibration')} in {where}"]
     for cal in history:
         mark = "*" if current is not None and cal.version == current.version else " "
         count = 0 if cal.measurements is None else len(cal.measurements)
@@ -224,7 +223,7 @@ def params_text(store, identity: str) -> str:
         if cal.residuals_mm is not None and len(cal.residuals_mm):
             fit = f", fit RMS {float(np.sqrt(np.mean(np.square(cal.residuals_mm)))):.4f} mm"
         lines.append(
-            f" {mark} v{cal.version}  {cal.created}  {count} points, "
+            f" {mark} v{cal.version}  {cal.created}  {plural(count, 'point')}, "
             f"noise sigma {cal.sigma_mm:.4f} mm{fit}"
         )
     lines.append(" * current: `pmove` uses it; `rclang params` shows the parameters")
