@@ -6,7 +6,6 @@ One code path serves a single configuration and a batch: every function takes q 
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,7 +24,7 @@ def _as_batch(model: RobotModel, q) -> tuple[np.ndarray, bool]:
         raise ValueError(
             f"q must have shape ({model.n_joints},) or (N, {model.n_joints}), got {q.shape}"
         )
-    if not np.all(np.isfinite(q2)):
+    if not np.isfinite(q2).all():
         raise ValueError("q contains NaN or infinity")
     return q2, single
 
@@ -60,28 +59,42 @@ class _Chain:
 
     world_T_tool = C_1 · M_1(q_1) · C_2 · M_2(q_2) ··· C_n · M_n(q_n) · tool, with
     M = Rot(z, θ) for a revolute joint (C_i = [base ·] A_i · Trans(z, d_i): the two commute) and
-    M = Trans(z, d) for a prismatic one (C_i = [base ·] A_i · Rot(z, θ_i)). Stored transposed,
-    because a pose is kept as its four columns and right-multiplication mixes columns.
+    M = Trans(z, d) for a prismatic one (C_i = [base ·] A_i · Rot(z, θ_i)).
+
+    A pose is kept as its four columns (3 components each, over the batch: S (4, 3, N)). Right-
+    multiplying by C_i gives columns A = C_iᵀ @ S; the joint's motion then mixes them with weights
+    that depend on q_i only: a revolute joint gives (c·A0 + s·A1, c·A1 - s·A0, A2, A3), a prismatic
+    one (A0, A1, A2, A3 + d·A2). Both are "six rows U = G_i @ S, the first four weighted by
+    (c, c, s, s), then summed back to four columns by K_i" (a prismatic joint has c = 1, s = d), so
+    each link costs one 6x6 product of the weighted rows V and one weighting:
+    V_i = (G_i @ K_{i-1}) @ V_{i-1} · W_i, and S_i = K_i @ V_i.
     """
 
-    factors_t: tuple[np.ndarray, ...]  # Cᵢᵀ (4, 4)
-    variable: np.ndarray  # (n,) θ or d offsets that the joint values add to
-    revolute: tuple[bool, ...]
+    first: np.ndarray  # (6, 3, 1): G_1 applied to the identity's columns
+    factors: tuple[np.ndarray, ...]  # G_i @ K_{i-1} (6, 6) for links 2..n
+    tool: np.ndarray  # (4, 6): toolᵀ @ K_n, the tool's columns from V_n
+    phases: np.ndarray  # (n, 2, 1, 1): the offsets θ_i + (π/2, 0), or (·, d_i) if prismatic
     revolute_mask: np.ndarray
     all_revolute: bool
-    tool_t: np.ndarray
 
 
-_CHAINS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_G_REVOLUTE = np.array([0, 1, 1, 0, 2, 3]), np.array([1, 1, 1, -1, 1, 1.0])
+_G_PRISMATIC = np.array([0, 1, 2, 0, 2, 3]), np.array([1, 1, 1, 0, 1, 1.0])
+_K_REVOLUTE = np.array(
+    [[1, 0, 1, 0, 0, 0], [0, 1, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0], [0, 0, 0, 0, 0, 1.0]]
+)
+_K_PRISMATIC = np.array(
+    [[1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0], [0, 0, 0, 0, 1, 0], [0, 0, 1, 0, 0, 1.0]]
+)
 
 
 def _chain(model: RobotModel) -> _Chain:
-    cached = _CHAINS.get(model)
+    cached = model._solver_cache.get("chain")
     if cached is not None:
         return cached
     la = model.link_arrays
     A = model.constant_link_parts
-    factors = []
+    G, K = [], []
     for i, rev in enumerate(model.revolute):
         M = np.eye(4)
         if rev:
@@ -90,57 +103,86 @@ def _chain(model: RobotModel) -> _Chain:
             c, s = np.cos(la["theta_rad"][i]), np.sin(la["theta_rad"][i])
             M[:2, :2] = [[c, -s], [s, c]]
         C = A[i] @ M
-        factors.append(np.ascontiguousarray((model.base @ C if i == 0 else C).T))
+        Ct = (model.base @ C if i == 0 else C).T
+        rows, signs = _G_REVOLUTE if rev else _G_PRISMATIC
+        G.append(Ct[rows] * signs[:, None])
+        K.append(_K_REVOLUTE if rev else _K_PRISMATIC)
     chain = _Chain(
-        factors_t=tuple(factors),
-        variable=np.where(model.revolute, la["theta_rad"], la["d_mm"]),
-        revolute=tuple(bool(r) for r in model.revolute),
+        first=G[0][:, :3, None],
+        factors=tuple(G[i] @ K[i - 1] for i in range(1, len(G))),
+        tool=model.tool.T @ K[-1],
+        phases=_phases(model).reshape(-1, 2, 1, 1),
         revolute_mask=np.array(model.revolute),
         all_revolute=bool(np.all(model.revolute)),
-        tool_t=np.ascontiguousarray(model.tool.T),
     )
-    _CHAINS[model] = chain
+    model._solver_cache["chain"] = chain
     return chain
 
 
-def _states(model: RobotModel, q2: np.ndarray, every: bool) -> np.ndarray:
-    """World poses along the chain as column stacks S (4, 3, N): S[j] is column j (S[3] the origin).
+def _phases(model: RobotModel) -> np.ndarray:
+    la = model.link_arrays
+    rev = model.revolute
+    return np.stack(
+        [
+            np.where(rev, la["theta_rad"] + np.pi / 2, 0.0),
+            np.where(rev, la["theta_rad"], la["d_mm"]),
+        ],
+        axis=1,
+    )
 
-    Right-multiplying a pose by a constant C is one matrix product, Cᵀ @ S; by Rot(z, θ) it mixes
-    columns 0 and 1; by Trans(z, d) it adds d·column 2 to the origin. Returns the poses after every
-    link and the tool, (n + 1, 4, 3, N) (`every`), or only the tool's (4, 3, N).
+
+def _states(model: RobotModel, q2: np.ndarray, every: bool) -> tuple[np.ndarray | None, np.ndarray]:
+    """One pass down the chain for joint values q2 (N, n): (V, S).
+
+    S (4, 3, N) is the tool's pose as a column stack (S[j] is column j, S[3] the origin). With
+    `every`, V (n, 6, 3, N) holds every link's weighted rows (see `_Chain`): frame i's z axis is
+    V[i - 1, 4] and, for a revolute joint, its origin V[i - 1, 5], which is all the Jacobian needs;
+    `_frames` gives whole frames. One 6x6 product and one weighting per link.
     """
+    N = len(q2)
+    if N <= _BLOCK:
+        return _states_block(model, q2, every)
+    n = model.n_joints
+    V = np.empty((n, 6, 3, N)) if every else None
+    S = np.empty((4, 3, N))
+    for lo in range(0, N, _BLOCK):
+        hi = min(lo + _BLOCK, N)
+        Vb, S[..., lo:hi] = _states_block(model, q2[lo:hi], every)
+        if every:
+            V[..., lo:hi] = Vb
+    return V, S
+
+
+#: Configurations per pass down the chain. A block keeps each link's 6 x 3·_BLOCK product in the
+#: cache and below the size at which BLAS starts threads, which for such thin products cost more
+#: than they bring (and much more on a loaded machine).
+_BLOCK = 1024
+
+
+def _states_block(model: RobotModel, q2: np.ndarray, every: bool):
     ch = _chain(model)
     N = q2.shape[0]
-    n = len(ch.factors_t)
-    var = (q2 + ch.variable).T  # (n, N)
-    rev = ch.revolute_mask
-    c = np.cos(var) if ch.all_revolute else np.where(rev[:, None], np.cos(var), 1.0)
-    # (n, 2, 1, N): sin θ for column 0 and -sin θ for column 1 of the mixed pair.
-    s = np.sin(var) if ch.all_revolute else np.where(rev[:, None], np.sin(var), 0.0)
-    s = s[:, None, None, :] * _MIX_SIGN
-    out = np.empty((n + 1 if every else 2, 4, 3, N))
-    S = None
-    for i, Ct in enumerate(ch.factors_t):
-        Si = out[i if every else i % 2]
-        if S is None:
-            Si[...] = Ct[:, :3, None]
-        else:
-            np.matmul(Ct, S.reshape(4, -1), out=Si.reshape(4, -1))
-        if ch.revolute[i]:
-            pair = Si[:2]
-            swapped = pair[::-1] * s[i]
-            pair *= c[i]
-            pair += swapped
-        else:
-            Si[3] += Si[2] * var[i]
-        S = Si
-    tool = out[-1] if every else out[1 - (n - 1) % 2]
-    np.matmul(ch.tool_t, S.reshape(4, -1), out=tool.reshape(4, -1))
-    return out if every else tool
-
-
-_MIX_SIGN = np.array([1.0, -1.0])[:, None, None]
+    n = len(ch.phases)
+    # (n, 2, 1, N): per link the weights (c, s) of rows 0-1 and 2-3, as one sine: c = sin(θ + π/2).
+    # A prismatic joint has c = 1 and s = d.
+    var = q2.T[:, None, None, :] + ch.phases
+    W = np.sin(var)
+    if not ch.all_revolute:
+        prismatic = ~ch.revolute_mask
+        W[prismatic, 0] = 1.0
+        W[prismatic, 1] = var[prismatic, 1]
+    V = np.empty((n if every else 2, 6, 3 * N))
+    V.reshape(len(V), 6, 3, N)[0] = ch.first
+    weighted = V.reshape(len(V), 3, 6, N)[:, :2]  # rows 0-1 (weight c) and 2-3 (weight s)
+    np.multiply(weighted[0], W[0], out=weighted[0])
+    prev = V[0]
+    for i, (F, w) in enumerate(zip(ch.factors, W[1:], strict=True), start=1):
+        k = i if every else i % 2
+        np.matmul(F, prev, out=V[k])
+        np.multiply(weighted[k], w, out=weighted[k])
+        prev = V[k]
+    S = (ch.tool @ prev).reshape(4, 3, N)
+    return (V.reshape(n, 6, 3, N) if every else None), S
 
 
 def _poses(S: np.ndarray) -> np.ndarray:
@@ -154,7 +196,7 @@ def _poses(S: np.ndarray) -> np.ndarray:
 def fk(model: RobotModel, q) -> np.ndarray:
     """World pose of the tool point: (4, 4) for q (n,), (N, 4, 4) for q (N, n). mm, rad."""
     q2, single = _as_batch(model, q)
-    T = _poses(_states(model, q2, every=False))
+    T = _poses(_states(model, q2, every=False)[1])
     return T[0] if single else T
 
 
@@ -164,40 +206,53 @@ def fk_frames(model: RobotModel, q) -> np.ndarray:
     Shape (n + 2, 4, 4) for q (n,), (N, n + 2, 4, 4) for q (N, n).
     """
     q2, single = _as_batch(model, q)
-    F = _frames_from_states(model, _states(model, q2, every=True))
+    F = _frames(model, *_states(model, q2, every=True))
     return F[0] if single else F
 
 
-def _frames_from_states(model: RobotModel, St: np.ndarray) -> np.ndarray:
-    N = St.shape[3]
-    F = np.zeros((N, len(St) + 1, 4, 4))
+def _frames(model: RobotModel, V: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """(N, n + 2, 4, 4) frames from the rows V and the tool's columns S of `_states`: frame i's
+    columns are K_i @ V_i, (V0 + V2, V1 + V3, V4, V5) for a revolute joint and
+    (V0, V1, V4, V5 + V2) for a prismatic one."""
+    n, N = len(V), S.shape[2]
+    rev = model.revolute
+    cols = np.empty((n + 1, 4, 3, N))
+    cols[:n, 0:2] = V[:, 0:2]
+    cols[:n][rev, 0:2] += V[rev, 2:4]
+    cols[:n, 2:4] = V[:, 4:6]
+    cols[:n][~rev, 3] += V[~rev, 2]
+    cols[n] = S
+    F = np.zeros((N, n + 2, 4, 4))
     F[:, 0] = model.base
-    F[:, 1:, :3, :] = St.transpose(3, 0, 2, 1)
+    F[:, 1:, :3, :] = cols.transpose(3, 0, 2, 1)
     F[:, 1:, 3, 3] = 1.0
     return F
 
 
-def _jacobian_from_states(model: RobotModel, St: np.ndarray, frame: str) -> np.ndarray:
-    """Geometric Jacobian (N, 6, n) from the column stacks St (n + 1, 4, 3, N) of `_states`."""
-    n = model.n_joints
-    z = St[:n, 2]  # (n, 3, N): joint i moves about / along z of frame i
-    d = St[n, 3] - St[:n, 3]
-    N = St.shape[3]
-    Jc = np.empty((2, 3, n, N))  # (v | ω, axis, joint, sample), computed with N contiguous
-    np.multiply(z[:, 1], d[:, 2], out=Jc[0, 0])
-    Jc[0, 0] -= z[:, 2] * d[:, 1]
-    np.multiply(z[:, 2], d[:, 0], out=Jc[0, 1])
-    Jc[0, 1] -= z[:, 0] * d[:, 2]
-    np.multiply(z[:, 0], d[:, 1], out=Jc[0, 2])
-    Jc[0, 2] -= z[:, 1] * d[:, 0]
-    Jc[1] = z.transpose(1, 0, 2)
+#: z x d as one product of two gathered copies: (z1, z2, z0, z2, z0, z1) * (d2, d0, d1, d1, d2, d0).
+_CROSS_Z = np.array([1, 2, 0, 2, 0, 1])
+_CROSS_D = np.array([2, 0, 1, 1, 2, 0])
+
+
+def _jacobian_from_states(
+    model: RobotModel, V: np.ndarray, S: np.ndarray, frame: str
+) -> np.ndarray:
+    """Geometric Jacobian (N, 6, n) from the rows V and the tool's columns S of `_states`."""
+    n, N = len(V), S.shape[2]
+    z = V[:, 4]  # (n, 3, N): joint i moves about / along z of frame i
+    d = S[3] - V[:, 5]  # from frame i's origin (a revolute joint's) to the tool point
+    zd = z.take(_CROSS_Z, axis=1)
+    zd *= d.take(_CROSS_D, axis=1)
+    Jc = np.empty((n, 2, 3, N))  # (joint, v | ω, axis, sample), computed with N contiguous
+    np.subtract(zd[:, :3], zd[:, 3:], out=Jc[:, 0])
+    Jc[:, 1] = z
     if not np.all(model.revolute):
         prismatic = ~model.revolute
-        Jc[0, :, prismatic] = Jc[1, :, prismatic]
-        Jc[1, :, prismatic] = 0.0
-    J = Jc.transpose(3, 0, 1, 2)  # (N, 2, 3, n)
+        Jc[prismatic, 0] = Jc[prismatic, 1]
+        Jc[prismatic, 1] = 0.0
+    J = Jc.transpose(3, 1, 2, 0)  # (N, 2, 3, n)
     if frame == "tool":
-        Rt = St[n, :3].transpose(2, 0, 1)  # (N, 3, 3): R_toolᵀ
+        Rt = S[:3].transpose(2, 0, 1)  # (N, 3, 3): R_toolᵀ
         J = Rt[:, None] @ J
     return J.reshape(N, 6, n)
 
@@ -215,7 +270,7 @@ def jacobian(model: RobotModel, q, frame: str = "world") -> np.ndarray:
     """
     _check_frame(frame)
     q2, single = _as_batch(model, q)
-    J = _jacobian_from_states(model, _states(model, q2, every=True), frame)
+    J = _jacobian_from_states(model, *_states(model, q2, every=True), frame)
     return J[0] if single else J
 
 
@@ -223,9 +278,9 @@ def fk_and_jacobian(model: RobotModel, q, frame: str = "world") -> tuple[np.ndar
     """`fk` and `jacobian` from one pass over the chain (what iterative solvers need)."""
     _check_frame(frame)
     q2, single = _as_batch(model, q)
-    St = _states(model, q2, every=True)
-    J = _jacobian_from_states(model, St, frame)
-    T = _poses(St[-1])
+    V, S = _states(model, q2, every=True)
+    J = _jacobian_from_states(model, V, S, frame)
+    T = _poses(S)
     return (T[0], J[0]) if single else (T, J)
 
 

@@ -24,7 +24,6 @@ s5 = 0 the wrist singularity, where only θ4 + θ6 (or θ4 - θ6) is defined: th
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,35 +108,52 @@ class SingularityMargins:
 
 @dataclass(frozen=True, eq=False)
 class _Puma:
-    """The constants of the closed form, read off a model once."""
+    """The constants of the closed form, read off a model once.
+
+    Each field broadcasts against the solver's arrays (…, B) over poses and branches: plain floats
+    and (8,) branch tables for one model; for several models solved in one pass (`_stacked`) the
+    same fields carry a leading model axis.
+    """
 
     left: np.ndarray  # (4, 4): (base · Rot(x, α0) · Trans(x, a0))⁻¹
-    right: np.ndarray  # (4, 4): tool⁻¹
-    d1: float
-    s1: float
-    D: float
+    right: (
+        np.ndarray
+    )  # (4, 4): tool⁻¹ · Trans(z, -d6), so left · T · right sits at the wrist centre
+    s1: float  # signs of the ±90° twists α1, α3
+    s3: float
+    D2: float  # (d2 + d3)²
+    mD: float  # -σ1·(d2 + d3)
+    s1d1: float  # σ1·d1
     a2: float
     L: float
     phi: float
-    s3: float
-    s4: float
-    s5: float
-    d6: float
+    C0: float  # a2² + L²
+    C1: float  # 1 / (2·a2·L)
+    sgn_a2: float
     alpha4: float
     alpha5: float
+    # Per-branch sign tables (8,), in ALL_CONFIGS order:
+    kr: np.ndarray  # sign of ρ (shoulder)
+    ke: np.ndarray  # sign of sin(θ3 - φ) (elbow)
+    kw4: np.ndarray  # θ4 = atan2(kw4·m23', kw5·m13): kw4 = kw·σ5·(-σ1σ3), m23 = -σ1σ3·a'y
+    kw5: np.ndarray  # kw·σ5, with kw = -1 noflip (θ5 < 0), +1 flip
+    kw: np.ndarray
+    k5x: np.ndarray  # -σ4σ5σ3: θ5's cosine from v3 = m33 / σ3
+    k6: np.ndarray  # (8, 2): θ6 = atan2(k6[1]·v2, k6[0]·v1)
     offsets: np.ndarray  # (6,) θ offsets
-    limits: np.ndarray  # (6, 2)
-    right_sign: float  # sign of ρ on the righty branch
+    lower: np.ndarray  # (6,) joint limits
+    upper: np.ndarray
+    turn_up_below: np.ndarray  # (6,) a joint below this moves up a turn (see `_place_in_limits`)
+    turn_down_above: np.ndarray
 
 
 #: How far a model may stray from the PUMA structure and still have singularity margins: a
 #: calibrated arm (Table 1's errors are tenths of a degree and of a millimetre) qualifies.
 _NEAR_STRUCTURE_TOL = {"rad": np.radians(5.0), "mm": 10.0}
 
-_STRUCTURES: dict[bool, weakref.WeakKeyDictionary] = {
-    True: weakref.WeakKeyDictionary(),
-    False: weakref.WeakKeyDictionary(),
-}
+_BRANCH_SHOULDER = np.array([1.0, 1, 1, 1, -1, -1, -1, -1])  # righty +, lefty -
+_BRANCH_ELBOW = np.array([1.0, 1, -1, -1, 1, 1, -1, -1])  # above +, below -
+_BRANCH_WRIST = np.array([-1.0, 1, -1, 1, -1, 1, -1, 1])  # noflip -, flip +
 
 
 def _quarter_sign(alpha: float, what: str, tol: float) -> float:
@@ -153,7 +169,8 @@ def puma_structure(model: RobotModel, *, exact: bool = True) -> _Puma:
     `exact=False` accepts a model within `_NEAR_STRUCTURE_TOL` of the structure (a calibrated
     arm): enough for singularity margins and configurations, not for the closed form.
     """
-    cached = _STRUCTURES[exact].get(model)
+    key = "puma" if exact else "near-puma"
+    cached = model._solver_cache.get(key)
     if cached is not None:
         return cached
     tol_rad = _STRUCTURE_TOL if exact else _NEAR_STRUCTURE_TOL["rad"]
@@ -172,186 +189,210 @@ def puma_structure(model: RobotModel, *, exact: bool = True) -> _Puma:
     if abs(a[2]) <= _STRUCTURE_TOL:
         raise NoClosedForm("no closed form: the PUMA solution needs an upper arm (a2 != 0)")
     s1, s3, s4, s5 = (_quarter_sign(alpha[k], f"alpha{k}", tol_rad) for k in (1, 3, 4, 5))
-    frame0 = rotx(alpha[0]) @ _trans_x(a[0])
+    frame0 = rotx(alpha[0])  # Rot(x, α0) · Trans(x, a0)
+    frame0[0, 3] = a[0]
     D = float(d[1] + d[2])
+    a2 = float(a[2])
+    L = float(np.hypot(a[3], d[3]))
     right_sign = float(np.sign(s1 * D)) if D != 0.0 else 1.0
+    kr = right_sign * _BRANCH_SHOULDER
+    # "above" puts the elbow on the side of the shoulder-wrist line given by the sign convention
+    # derived in config.py: sin(θ3 - φ) has the sign of -sgn(ρ)·σ1·sgn(a2).
+    ke = -kr * s1 * np.sign(a2) * _BRANCH_ELBOW
+    kw = _BRANCH_WRIST
+    lower, upper = (np.array(model.joint_limits[:, k]) for k in (0, 1))
+    middle = (lower + upper) / 2.0
     st = _Puma(
         left=inv(model.base @ frame0),
-        right=inv(model.tool),
-        d1=float(d[0]),
+        right=inv(model.tool) @ _trans_z(-float(d[5])),
         s1=s1,
-        D=D,
-        a2=float(a[2]),
-        L=float(np.hypot(a[3], d[3])),
-        phi=float(np.arctan2(s3 * d[3], a[3])),
         s3=s3,
-        s4=s4,
-        s5=s5,
-        d6=float(d[5]),
+        D2=D * D,
+        mD=-s1 * D,
+        s1d1=s1 * float(d[0]),
+        a2=a2,
+        L=L,
+        phi=float(np.arctan2(s3 * d[3], a[3])),
+        C0=a2 * a2 + L * L,
+        C1=1.0 / (2.0 * a2 * L),
+        sgn_a2=float(np.sign(a2)),
         alpha4=float(alpha[4]),
         alpha5=float(alpha[5]),
+        kr=kr,
+        ke=ke,
+        kw4=kw * s5 * -(s1 * s3),
+        kw5=kw * s5,
+        kw=kw,
+        k5x=np.full(8, -s4 * s5 * s3),
+        k6=np.stack([kw * s4 * s3, -kw * s4 * s3], axis=1),
         offsets=np.array(la["theta_rad"]),
-        limits=np.array(model.joint_limits),
-        right_sign=right_sign,
+        lower=lower,
+        upper=upper,
+        turn_up_below=np.minimum(lower, middle - np.pi),
+        turn_down_above=np.maximum(upper, middle + np.pi),
     )
-    _STRUCTURES[exact][model] = st
+    model._solver_cache[key] = st
     return st
 
 
-def _trans_x(x: float) -> np.ndarray:
+def _stacked(structures: tuple[_Puma, ...]) -> _Puma:
+    """Several models' constants with a leading model axis, for one pass over (M, N, B) arrays."""
+    fields = {}
+    for name in _Puma.__dataclass_fields__:
+        v = np.stack([np.asarray(getattr(st, name), dtype=float) for st in structures])
+        if name in ("left", "right"):
+            v = v[:, None]  # (M, 1, 4, 4) against poses (M, N, 4, 4)
+        elif name in ("offsets", "lower", "upper", "turn_up_below", "turn_down_above"):
+            v = v[:, None, None]  # (M, 1, 1, 6) against joint values (M, N, B, 6)
+        elif name == "k6":
+            v = v[:, None]  # (M, 1, 8, 2)
+        elif v.ndim == 2:
+            v = v[:, None]  # (M, 1, 8) branch tables against (M, N, B)
+        else:
+            v = v[:, None, None]  # (M, 1, 1)
+        fields[name] = v
+    return _Puma(**fields)
+
+
+def _trans_z(z: float) -> np.ndarray:
     T = np.eye(4)
-    T[0, 3] = x
+    T[2, 3] = z
     return T
 
 
 # ----- the closed form ---------------------------------------------------------------------------
 
 
-def _solve(st: _Puma, R: np.ndarray, p: np.ndarray, arms: np.ndarray, q4_theta: np.ndarray):
-    """All wrist solutions for the arm branches `arms` (A,) of frame-0'-to-6 poses R (N,3,3), p (N,3).
+def _solve(st: _Puma, TW: np.ndarray, sel: slice, q4_theta) -> tuple[np.ndarray, np.ndarray]:
+    """θ (…, B, 6) and the closed form's own reason code (…, B) for wrist-centre poses TW (…, 4, 4)
+    (`left · T · right`), on the branches `sel` of ALL_CONFIGS (all eight or one).
 
-    Returns θ (N, 2A, 6) with columns ordered (arm0 noflip, arm0 flip, arm1 noflip, ...) and the
-    reason code (N, 2A) of the closed form itself (reach and singularities; limits come later).
-    `q4_theta` (N, 1) is θ4 to take at a wrist singularity.
+    All branches in one pass: the shoulder, elbow and wrist choices are sign tables over the
+    branch axis. The code covers reach and singularities; limits come later. `q4_theta`
+    (broadcasting to (…, 1)) is θ4 to take at a wrist singularity.
     """
-    w = p - st.d6 * R[:, :, 2]
-    px, py, pz = w[:, 0:1], w[:, 1:2], w[:, 2:3]
-    lefty = arms // 2
-    below = arms % 2
-    rho_sign = np.where(lefty == 1, -st.right_sign, st.right_sign)  # (A,)
-    rho2 = px * px + py * py - st.D * st.D
+    px, py, pz = TW[..., 0, 3:], TW[..., 1, 3:], TW[..., 2, 3:]  # (…, 1)
+    rho2 = px * px + py * py - st.D2
     rho = np.sqrt(np.maximum(rho2, 0.0))
-    vx = rho_sign * rho  # (N, A)
-    theta1 = np.arctan2(py, px) - np.arctan2(-st.s1 * st.D, vx)
-    h = st.s1 * (pz - st.d1)
-    c = (rho2 + h * h - st.a2 * st.a2 - st.L * st.L) / (2.0 * st.a2 * st.L)  # (N, 1)
-    reach = c * np.sign(st.a2)
-    cc = np.clip(c, -1.0, 1.0)
-    acos_c = np.arccos(cc)
-    # "above" puts the elbow on the side of the shoulder-wrist line given by the sign convention
-    # derived in config.py: sin(θ3 - φ) has the sign of -sgn(ρ)·σ1·sgn(a2).
-    above_sign = -rho_sign * st.s1 * np.sign(st.a2)
-    k_elbow = np.where(below == 1, -above_sign, above_sign)  # (A,)
-    sin_e = k_elbow * np.sqrt(np.maximum(1.0 - cc * cc, 0.0))  # (N, A)
-    theta3 = st.phi + k_elbow * acos_c
-    ux = st.a2 + st.L * cc
-    uy = st.L * sin_e
-    theta2 = np.arctan2(h, vx) - np.arctan2(uy, ux)
+    vx = st.kr[..., sel] * rho  # (…, B)
+    h = st.s1 * pz - st.s1d1
+    c = (rho2 + h * h - st.C0) * st.C1  # cos(θ3 - φ), (…, 1)
+    cc = np.minimum(np.maximum(c, -1.0), 1.0)
+    e = st.ke[..., sel] * np.arccos(cc)  # θ3 - φ
+    theta = np.empty((*vx.shape, 6))
+    np.subtract(np.arctan2(py, px), np.arctan2(st.mD, vx), out=theta[..., 0])
+    np.subtract(
+        np.arctan2(h, vx), np.arctan2(st.L * np.sin(e), st.a2 + st.L * cc), out=theta[..., 1]
+    )
+    np.add(e, st.phi, out=theta[..., 2])
+    t1 = theta[..., 0]
+    t23 = theta[..., 1] + theta[..., 2]
+    c1, s1_, c23, s23 = np.cos(t1), np.sin(t1), np.cos(t23), np.sin(t23)
 
-    t23 = theta2 + theta3
-    c1, s1_ = np.cos(theta1), np.sin(theta1)
-    c23, s23 = np.cos(t23), np.sin(t23)
-    n, o, a = R[:, None, :, 0], R[:, None, :, 1], R[:, None, :, 2]  # (N, 1, 3)
-    sg1, sg3 = st.s1, st.s3
-    # Columns of Q = R_03 · Rot(x, α3), frame 4's axes at θ4 = 0.
-    m13 = c1 * c23 * a[..., 0] + s1_ * c23 * a[..., 1] + sg1 * s23 * a[..., 2]
-    m23 = sg1 * sg3 * (s1_ * a[..., 0] - c1 * a[..., 1])
-    q2x, q2y, q2z = sg3 * c1 * s23, sg3 * s1_ * s23, -sg1 * sg3 * c23
-    m33 = q2x * a[..., 0] + q2y * a[..., 1] + q2z * a[..., 2]
-    m31 = q2x * n[..., 0] + q2y * n[..., 1] + q2z * n[..., 2]
-    m32 = q2x * o[..., 0] + q2y * o[..., 1] + q2z * o[..., 2]
-    s5abs = np.hypot(m13, m23)
-    theta5 = np.arctan2(s5abs, -st.s4 * st.s5 * m33)  # the flip branch: θ5 in [0, π]
-    theta4 = np.arctan2(st.s5 * m23, st.s5 * m13)
-    theta6 = np.arctan2(-st.s4 * m32, st.s4 * m31)
-
-    N, A = vx.shape
-    theta = np.empty((N, A, 2, 6))
-    theta[..., 0] = theta1[..., None]
-    theta[..., 1] = theta2[..., None]
-    theta[..., 2] = theta3[..., None]
-    theta[:, :, 0, 3] = theta4 + np.pi
-    theta[:, :, 0, 4] = -theta5
-    theta[:, :, 0, 5] = theta6 + np.pi
-    theta[:, :, 1, 3] = theta4
-    theta[:, :, 1, 4] = theta5
-    theta[:, :, 1, 5] = theta6
+    # The wrist: R's rows turned by -θ1 about z, then by θ23 in the arm plane, give the entries of
+    # M = (R_03·Rot(x, α3))ᵀ·R_06 that θ4..θ6 need.
+    R = TW[..., None, :3, :3]  # (…, 1, 3, 3)
+    r0, r1, r2 = R[..., 0, :], R[..., 1, :], R[..., 2, :]
+    c1_, s1c = c1[..., None], s1_[..., None]
+    rx = c1_ * r0 + s1c * r1  # (…, B, 3): (n'x, o'x, a'x)
+    ay = c1 * r1[..., 2] - s1_ * r0[..., 2]  # a'y
+    m13 = c23 * rx[..., 2] + (st.s1 * s23) * r2[..., 2]
+    v = s23[..., None] * rx - (st.s1 * c23)[..., None] * r2  # (m31, m32, m33) / σ3
+    y4 = st.kw4[..., sel] * ay
+    x4 = st.kw5[..., sel] * m13
+    s5abs = np.hypot(y4, x4)
+    np.arctan2(y4, x4, out=theta[..., 3])
+    np.arctan2(st.kw[..., sel] * s5abs, st.k5x[..., sel] * v[..., 2], out=theta[..., 4])
+    k6 = v[..., :2] * st.k6[..., sel, :]
+    np.arctan2(k6[..., 1], k6[..., 0], out=theta[..., 5])
 
     wrist_sing = s5abs < WRIST_SINGULAR_SIN
-    if np.any(wrist_sing):
-        _fill_singular_wrist(st, R, theta, wrist_sing, q4_theta)
+    if wrist_sing.any():
+        _fill_singular_wrist(st, TW, theta, wrist_sing, q4_theta)
 
-    code = np.zeros((N, A), dtype=np.int8)
-    code[wrist_sing] = WRIST_SINGULAR
-    code[np.broadcast_to(np.minimum(acos_c, np.pi - acos_c) < ELBOW_SINGULAR_RAD, (N, A))] = (
-        ELBOW_SINGULAR
-    )
-    code[np.broadcast_to(rho < SHOULDER_SINGULAR_MM, (N, A))] = SHOULDER_SINGULAR
-    code[np.broadcast_to(reach < -1.0 - 1e-12, (N, A))] = TOO_CLOSE
-    code[np.broadcast_to(reach > 1.0 + 1e-12, (N, A))] = TOO_FAR
-    code[np.broadcast_to(rho2 < -1e-9, (N, A))] = TOO_CLOSE
-    unreachable = code[..., None] == TOO_FAR
-    unreachable |= code[..., None] == TOO_CLOSE
-    theta[np.broadcast_to(unreachable[..., None], theta.shape)] = np.nan
-    return theta.reshape(N, 2 * A, 6), np.repeat(code, 2, axis=1)
+    # Reasons of the closed form itself, the later ones taking precedence.
+    code = np.where(wrist_sing, WRIST_SINGULAR, OK)
+    code = np.where(np.abs(cc) >= _ELBOW_SINGULAR_COS, ELBOW_SINGULAR, code)
+    code = np.where(rho < SHOULDER_SINGULAR_MM, SHOULDER_SINGULAR, code)
+    reach = c * st.sgn_a2
+    far = reach > 1.0 + 1e-12
+    close = (reach < -1.0 - 1e-12) | (rho2 < -1e-9)
+    unreachable = far | close
+    if unreachable.any():
+        code = np.where(far, TOO_FAR, code)
+        code = np.where(close, TOO_CLOSE, code)
+        theta[np.broadcast_to(unreachable, code.shape)] = np.nan
+    return theta, code
 
 
-def _fill_singular_wrist(st: _Puma, R, theta, mask, q4_theta) -> None:
-    """At s5 = 0 take θ4 from the hint and let θ6 complete the rotation (rows in `mask`)."""
-    rows, arms = np.nonzero(mask)
-    th = theta[rows, arms]  # (k, 2, 6)
-    t23 = th[:, 0, 1] + th[:, 0, 2]
+#: |cos(θ3 - φ)| at or beyond this counts as stretched or folded: within ELBOW_SINGULAR_RAD, or
+#: closer than a pose resolves in float64 (its rounding moves cos(θ3 - φ) by a few ulps there,
+#: the angle by about 3e-8 rad; 8 ulps is about 6e-8 rad).
+_ELBOW_SINGULAR_COS = min(float(np.cos(ELBOW_SINGULAR_RAD)), 1.0 - 8.0 * np.finfo(float).eps)
+
+
+def _fill_singular_wrist(st: _Puma, TW, theta, mask, q4_theta) -> None:
+    """At s5 = 0 take θ4 from the hint and let θ6 complete the rotation (entries in `mask`)."""
+
+    # Constants and poses of the singular entries, broadcast to the solver's (…, B) shape.
+    def at(x):
+        return np.broadcast_to(x, mask.shape)[mask]
+
+    th = theta[mask]  # (k, 6)
+    R = np.broadcast_to(TW[..., None, :3, :3], (*mask.shape, 3, 3))[mask]
+    s1, s3 = at(st.s1), at(st.s3)
     Q = (
-        rotz(th[:, 0, 0])[:, :3, :3]
-        @ rotx(st.s1 * np.pi / 2)[:3, :3]
-        @ rotz(t23)[:, :3, :3]
-        @ rotx(st.s3 * np.pi / 2)[:3, :3]
+        rotz(th[:, 0])[:, :3, :3]
+        @ rotx(s1 * np.pi / 2)[:, :3, :3]
+        @ rotz(th[:, 1] + th[:, 2])[:, :3, :3]
+        @ rotx(s3 * np.pi / 2)[:, :3, :3]
     )
-    M = Q.swapaxes(1, 2) @ R[rows]
-    t4 = np.broadcast_to(q4_theta, (R.shape[0], 1))[rows, 0]
-    for wrist in (0, 1):
-        t5 = np.where(np.cos(th[:, wrist, 4]) >= 0.0, 0.0, np.pi)
-        W = (
-            rotz(t4)[:, :3, :3]
-            @ rotx(st.alpha4)[:3, :3]
-            @ rotz(t5)[:, :3, :3]
-            @ rotx(st.alpha5)[:3, :3]
-        )
-        Z = W.swapaxes(1, 2) @ M
-        th[:, wrist, 3] = t4
-        th[:, wrist, 4] = t5
-        th[:, wrist, 5] = np.arctan2(Z[:, 1, 0], Z[:, 0, 0])
-    theta[rows, arms] = th
+    M = Q.swapaxes(1, 2) @ R
+    t4 = at(q4_theta)
+    t5 = np.where(np.cos(th[:, 4]) >= 0.0, 0.0, np.pi)
+    W = (
+        rotz(t4)[:, :3, :3]
+        @ rotx(at(st.alpha4))[:, :3, :3]
+        @ rotz(t5)[:, :3, :3]
+        @ rotx(at(st.alpha5))[:, :3, :3]
+    )
+    Z = W.swapaxes(1, 2) @ M
+    th[:, 3] = t4
+    th[:, 4] = t5
+    th[:, 5] = np.arctan2(Z[:, 1, 0], Z[:, 0, 0])
+    theta[mask] = th
 
 
-def _strip(st: _Puma, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Frame 0' to frame 6 of world poses T (N, 4, 4): rotation (N, 3, 3), position (N, 3)."""
-    Lr, Lp = st.left[:3, :3], st.left[:3, 3]
-    Rr, Rp = st.right[:3, :3], st.right[:3, 3]
-    RT = Lr @ T[:, :3, :3]
-    R = RT @ Rr
-    p = RT @ Rp + (T[:, :3, 3] @ Lr.T) + Lp
-    return R, p
-
-
-def _place_in_limits(q: np.ndarray, limits: np.ndarray, ref) -> np.ndarray:
+def _place_in_limits(st: _Puma, q: np.ndarray, ref) -> np.ndarray:
     """Shift each joint by a multiple of 2π: nearest `ref` inside its limits when possible, else
-    as little beyond them as possible (`ref` within the limits, or 0)."""
-    lo, hi = limits[:, 0], limits[:, 1]
-    two_pi = 2.0 * np.pi
-    x = q + two_pi * np.rint((ref - q) * (1.0 / two_pi))
-    # Nearest to ref but outside: one turn towards the range, if that fits or overshoots less.
-    up = x + two_pi
-    x = np.where((x < lo) & ((up <= hi) | (up - hi < lo - x)), up, x)
-    down = x - two_pi
-    return np.where((x > hi) & ((down >= lo) | (lo - down < x - hi)), down, x)
+    as little beyond them as possible (`ref` within the limits, or 0).
+
+    From the turn nearest `ref`, a joint below its lower limit moves up a turn when that fits or
+    overshoots the upper limit by less, i.e. when it lies below min(lower, middle - π); above the
+    upper limit likewise, down a turn.
+    """
+    x = q + _TWO_PI * np.rint((ref - q) * (1.0 / _TWO_PI))
+    x += (x < st.turn_up_below) * _TWO_PI
+    x -= (x > st.turn_down_above) * _TWO_PI
+    return x
 
 
-def _limit_margins(q: np.ndarray, limits: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Worst joint (1-based) and its margin inside the limits (rad, negative beyond)."""
-    m = np.minimum(q - limits[:, 0], limits[:, 1] - q)
-    j = np.argmin(np.nan_to_num(m, nan=np.inf), axis=-1)
-    margin = np.take_along_axis(m, j[..., None], axis=-1)[..., 0]
-    joint = np.where(np.isnan(margin), 0, j + 1)
-    return joint, margin
+_TWO_PI = 2.0 * np.pi
+
+
+def _limit_margins(q: np.ndarray, lower, upper) -> tuple[np.ndarray, np.ndarray]:
+    """Worst joint (1-based, 0 where q is NaN) and its margin inside the limits (rad, < 0 beyond)."""
+    m = np.minimum(q - lower, upper - q)
+    margin = m.min(axis=-1)
+    return (m.argmin(axis=-1) + 1) * (margin == margin), margin
 
 
 def _finish(st: _Puma, theta: np.ndarray, code: np.ndarray, ref) -> tuple:
-    """Joint values in the model's convention, placed within limits; codes with `joint_limit`."""
-    q = _place_in_limits(theta - st.offsets, st.limits, ref)
-    joint, margin = _limit_margins(q, st.limits)
-    beyond = (margin < 0.0) & (code != TOO_FAR) & (code != TOO_CLOSE)
-    code = np.where(beyond, JOINT_LIMIT, code)
+    """Joint values in the model's convention, placed within limits; codes with `joint_limit`;
+    the worst joint (1-based, 0 where q is NaN) and its margin inside the limits (rad)."""
+    q = _place_in_limits(st, theta - st.offsets, ref)
+    joint, margin = _limit_margins(q, st.lower, st.upper)
+    code = np.where(margin < 0.0, JOINT_LIMIT, code)
     return q, code, joint, margin
 
 
@@ -364,18 +405,65 @@ def _as_near(near, N: int) -> np.ndarray | None:
     if near is None:
         return None
     near = np.asarray(near, dtype=float)
-    if near.shape not in ((6,), (N, 6)) or not np.all(np.isfinite(near)):
+    if near.shape not in ((6,), (N, 6)) or not np.isfinite(near).all():
         raise ValueError(f"near must be 6 finite joint values or ({N}, 6), got shape {near.shape}")
     return np.broadcast_to(near, (N, 6))
 
 
-def _q4_hint(st: _Puma, near: np.ndarray | None, N: int) -> np.ndarray:
+def _q4_hint(st: _Puma, near: np.ndarray | None):
+    """θ4 to take at a wrist singularity, broadcasting to (…, N, 1): from `near`, else q4 = 0."""
     if near is None:
-        return np.full((N, 1), st.offsets[3])
-    return near[:, 3:4] + st.offsets[3]
+        return st.offsets[..., 3]
+    return near[:, 3:4] + st.offsets[..., 3]
 
 
-def _result(q, code, idx, joint, margin, single: bool) -> IKResult:
+_ALL = slice(None)
+
+
+def ik_solutions(model: RobotModel, T) -> tuple[IKResult, ...]:
+    """All eight closed-form solutions for a world pose T of the tool point (4, 4).
+
+    Order (righty, lefty) x (above, below) x (noflip, flip), i.e. `ALL_CONFIGS`. For T (N, 4, 4)
+    each of the eight results holds arrays over N. Raises ValueError for a bad pose and
+    `NoClosedForm` for a model without the PUMA structure.
+    """
+    st = puma_structure(model)
+    T, single = _as_poses(T)
+    theta, code = _solve(st, st.left @ T @ st.right, _ALL, _q4_hint(st, None))
+    q, code, joint, margin = _finish(st, theta, code, 0.0)
+    if single:
+        codes, joints, margins = code[0].tolist(), joint[0].tolist(), margin[0].tolist()
+        return tuple(
+            IKResult(q, c == OK, config, IK_REASONS[c], j, m)
+            for q, c, config, j, m in zip(q[0], codes, ALL_CONFIGS, joints, margins, strict=True)
+        )
+    N = len(T)
+    return tuple(
+        IKResult(
+            q=q[:, b],
+            ok=code[:, b] == OK,
+            config=configs_from_index(np.full(N, b)),
+            reason=_REASON_ARRAY[code[:, b]],
+            joint=joint[:, b],
+            margin=margin[:, b],
+        )
+        for b in range(8)
+    )
+
+
+def ik_nominal(model: RobotModel, T, config: Config | str | None = None, near=None) -> IKResult:
+    """One closed-form solution for a world pose T (4, 4), or one batched result for (N, 4, 4).
+
+    By configuration (a `Config` or a string such as "righty,above,noflip"; the default), or, with
+    `near` (6,) or (N, 6) and no `config`, the solution nearest to `near` in joint space among the
+    eight (an `ok` one if any exists, else the nearest with joint values, else the first). With
+    `near`, joints are shifted by multiples of 2π (within limits) to lie nearest to it, and at a
+    wrist singularity q4 is taken from it (else q4 = 0).
+    """
+    st = puma_structure(model)
+    T, single = _as_poses(T)
+    near_b = _as_near(near, len(T))
+    q, code, idx, joint, margin = _nominal_arrays(st, T, config, near_b)
     if single:
         return IKResult(
             q=q[0],
@@ -395,75 +483,55 @@ def _result(q, code, idx, joint, margin, single: bool) -> IKResult:
     )
 
 
-def _all_branches(st: _Puma, T: np.ndarray, near: np.ndarray | None):
-    R, p = _strip(st, T)
-    theta, code = _solve(st, R, p, np.arange(4), _q4_hint(st, near, len(T)))
-    ref = 0.0 if near is None else near[:, None, :]
-    return _finish(st, theta, code, ref)
-
-
-def ik_solutions(model: RobotModel, T) -> tuple[IKResult, ...]:
-    """All eight closed-form solutions for a world pose T of the tool point (4, 4).
-
-    Order (righty, lefty) x (above, below) x (noflip, flip), i.e. `ALL_CONFIGS`. For T (N, 4, 4)
-    each of the eight results holds arrays over N. Raises ValueError for a bad pose and
-    `NoClosedForm` for a model without the PUMA structure.
-    """
-    st = puma_structure(model)
-    T, single = _as_poses(T)
-    q, code, joint, margin = _all_branches(st, T, None)
-    return tuple(
-        _result(q[:, b], code[:, b], np.full(len(T), b), joint[:, b], margin[:, b], single)
-        for b in range(8)
-    )
-
-
-def ik_nominal(model: RobotModel, T, config: Config | str | None = None, near=None) -> IKResult:
-    """One closed-form solution for a world pose T (4, 4), or one batched result for (N, 4, 4).
-
-    By configuration (a `Config` or a string such as "righty,above,noflip"; the default), or, with
-    `near` (6,) or (N, 6) and no `config`, the solution nearest to `near` in joint space among the
-    eight (an `ok` one if any exists, else the nearest with joint values, else the first). With
-    `near`, joints are shifted by multiples of 2π (within limits) to lie nearest to it, and at a
-    wrist singularity q4 is taken from it (else q4 = 0).
-    """
-    st = puma_structure(model)
-    T, single = _as_poses(T)
-    near_b = _as_near(near, len(T))
-    return _result(*_nominal_arrays(st, T, config, near_b), single)
-
-
 def _nominal_arrays(st: _Puma, T: np.ndarray, config, near_b: np.ndarray | None):
-    """`ik_nominal` as arrays over N: q (N, 6), code (N,), config index (N,), joint, margin."""
+    """`ik_nominal` as arrays over N: q (…, N, 6), code (…, N), config index (N,), joint, margin.
+
+    With a stacked structure (leading model axis M) every model is solved for the same poses in
+    one pass, and `near` chooses the branch by the first model's solutions.
+    """
     N = len(T)
+    TW = st.left @ T @ st.right
     if near_b is not None and config is None:
-        q, code, joint, margin = _all_branches(st, T, near_b)
-        dist = np.sum((q - near_b[:, None, :]) ** 2, axis=-1)
+        theta, code = _solve(st, TW, _ALL, _q4_hint(st, near_b))
+        q, code, joint, margin = _finish(st, theta, code, near_b[:, None, :])
+        dist = ((q - near_b[:, None, :]) ** 2).sum(axis=-1)
         cost = np.where(np.isnan(dist), 1e300, dist + np.where(code == OK, 0.0, 1e200))
-        b = np.argmin(cost, axis=1)
+        b = cost.reshape(-1, N, 8)[0].argmin(axis=1)
         rows = np.arange(N)
-        return q[rows, b], code[rows, b], b, joint[rows, b], margin[rows, b]
+        return q[..., rows, b, :], code[..., rows, b], b, joint[..., rows, b], margin[..., rows, b]
     cfg = Config.coerce(config)
-    R, p = _strip(st, T)
-    theta, code = _solve(st, R, p, np.array([cfg.index // 2]), _q4_hint(st, near_b, N))
-    w = cfg.index % 2
-    ref = 0.0 if near_b is None else near_b
-    q, code, joint, margin = _finish(st, theta[:, w], code[:, w], ref)
-    return q, code, np.full(N, cfg.index), joint, margin
+    theta, code = _solve(st, TW, slice(cfg.index, cfg.index + 1), _q4_hint(st, near_b))
+    ref = 0.0 if near_b is None else near_b[:, None, :]
+    q, code, joint, margin = _finish(st, theta, code, ref)
+    return q[..., 0, :], code[..., 0], np.full(N, cfg.index), joint[..., 0], margin[..., 0]
 
 
 # ----- singularity distances and the configuration of joint values -------------------------------
 
 
-def _arm_geometry(st: _Puma, q: np.ndarray):
-    """θ (…, 6), sin(θ3 - φ) and ρ's signed value (the wrist centre's forward reach) from q."""
-    theta = q + st.offsets
-    e = theta[..., 2] - st.phi
-    ux = st.a2 + st.L * np.cos(e)
-    uy = st.L * np.sin(e)
-    t2 = theta[..., 1]
-    vx = np.cos(t2) * ux - np.sin(t2) * uy
-    return theta, e, vx
+def _singular_quantities(st: _Puma, q: np.ndarray) -> np.ndarray:
+    """(…, 3) from joint values (…, 6): ρ's signed value (the wrist centre's forward reach in the
+    arm plane), sin(θ3 - φ) and sin θ5. Their signs are the shoulder, elbow and wrist bits of the
+    configuration (`kr`, `ke`, `kw` of the branch), their sizes the distances from the three
+    singularities (`_margins`)."""
+    a = (q + st.offsets).take(_ARM_ANGLES, axis=-1)  # θ2, θ3, θ5
+    a[..., 1] -= st.phi
+    c, s = np.cos(a), np.sin(a)
+    ux = st.a2 + st.L * c[..., 1]
+    uy = st.L * s[..., 1]
+    s[..., 0] = c[..., 0] * ux - s[..., 0] * uy
+    return s
+
+
+_ARM_ANGLES = np.array([1, 2, 4])
+
+
+def _margins(quantities: np.ndarray) -> np.ndarray:
+    """(…, 3) distances from the singularities: ρ (mm), the elbow's angle from stretched or folded
+    (rad), |sin θ5|."""
+    m = np.abs(quantities)
+    m[..., 1] = np.arcsin(np.minimum(m[..., 1], 1.0))
+    return m
 
 
 def singularity_margins(model: RobotModel, q) -> SingularityMargins:
@@ -474,20 +542,16 @@ def singularity_margins(model: RobotModel, q) -> SingularityMargins:
     """
     st = puma_structure(model, exact=False)
     q = _as_joints(q)
-    theta, e, vx = _arm_geometry(st, q)
-    x = np.mod(e, np.pi)
-    wrist = np.abs(np.sin(theta[..., 4]))
-    elbow = np.minimum(x, np.pi - x)
-    rho = np.abs(vx)
+    m = _margins(_singular_quantities(st, q))
     if q.ndim == 1:
-        return SingularityMargins(float(wrist), float(elbow), float(rho))
-    return SingularityMargins(wrist, elbow, rho)
+        return SingularityMargins(float(m[2]), float(m[1]), float(m[0]))
+    return SingularityMargins(m[:, 2], m[:, 1], m[:, 0])
 
 
 def _as_joints(q) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     if q.shape[-1:] != (6,) or q.ndim not in (1, 2):
         raise ValueError(f"q must have shape (6,) or (N, 6), got {q.shape}")
-    if not np.all(np.isfinite(q)):
+    if not np.isfinite(q).all():
         raise ValueError("q contains NaN or infinity")
     return q

@@ -148,6 +148,11 @@ class RobotModel:
         return len(self.links)
 
     @cached_property
+    def _solver_cache(self) -> dict:
+        """Constants the solvers derive from this model once (chain factors, closed-form lengths)."""
+        return {}
+
+    @cached_property
     def joint_types(self) -> tuple[str, ...]:
         return tuple(link.joint_type for link in self.links)
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .config import ALL_CONFIGS, Config, config_index_from_points, configs_from_index
+from .config import ALL_CONFIGS, Config, configs_from_index
 from .fk import _jacobian_from_states, _states
 from .ik import (
     _REASON_ARRAY,
@@ -37,16 +37,16 @@ from .ik import (
     TOO_CLOSE,
     TOO_FAR,
     WRIST_SINGULAR,
-    _all_branches,
     _as_near,
     _as_poses,
     _limit_margins,
+    _margins,
     _nominal_arrays,
+    _singular_quantities,
+    _stacked,
     puma_structure,
-    singularity_margins,
 )
 from .model import RobotModel
-from .transforms import so3_log
 
 __all__ = ["PreciseResult", "ik_precise"]
 
@@ -82,18 +82,12 @@ class PreciseResult:
     config: Config | np.ndarray
 
 
-_START_MODELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
 def _start_model(calibrated: RobotModel, nominal: RobotModel) -> RobotModel:
     """The nominal structure carrying the calibrated lengths, offsets, frame 0, base and tool.
 
     The PUMA closed form solves it exactly; only what the closed form cannot express (the small
-    twist errors, β2, a1, a4, a5, d5) is left to Newton. Cached per calibrated model.
+    twist errors, β2, a1, a4, a5, d5) is left to Newton.
     """
-    cached = _START_MODELS.get(calibrated)
-    if cached is not None and cached[0]() is nominal:
-        return cached[1]
     puma_structure(nominal)
     links = []
     for k, (nom, cal) in enumerate(zip(nominal.links, calibrated.links, strict=True)):
@@ -106,43 +100,66 @@ def _start_model(calibrated: RobotModel, nominal: RobotModel) -> RobotModel:
                 d_mm=nom.d_mm if k == 4 else cal.d_mm,
             )
         )
-    start = replace(nominal, links=tuple(links), base=calibrated.base, tool=calibrated.tool)
-    _START_MODELS[calibrated] = (weakref.ref(nominal), start)
-    return start
+    return replace(nominal, links=tuple(links), base=calibrated.base, tool=calibrated.tool)
 
 
-def _errors(S: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """Errors (k, 6) of tool column stacks S (4, 3, k) against targets T (k, 4, 4), world axes.
+@dataclass(frozen=True, eq=False)
+class _Setup:
+    """What `ik_precise` derives from a (calibrated, nominal) pair once."""
+
+    closed_forms: object  # the start model's and the nominal's closed forms, stacked
+    calibrated: object  # the calibrated arm's near-PUMA constants (configuration, singularities)
+    branch_signs: np.ndarray  # (8, 3): signs of (ρ, sin(θ3 - φ), sin θ5) in each configuration
+
+
+def _setup(calibrated: RobotModel, nominal: RobotModel) -> _Setup:
+    """Cached on the calibrated model, for as long as the same nominal model comes with it."""
+    cached = calibrated._solver_cache.get("precise")
+    if cached is not None and cached[0]() is nominal:
+        return cached[1]
+    start = _start_model(calibrated, nominal)
+    near = puma_structure(calibrated, exact=False)
+    setup = _Setup(
+        closed_forms=_stacked((puma_structure(start), puma_structure(nominal))),
+        calibrated=near,
+        branch_signs=np.stack([near.kr, near.ke, near.kw], axis=1),
+    )
+    calibrated._solver_cache["precise"] = (weakref.ref(nominal), setup)
+    return setup
+
+
+def _errors(S: np.ndarray, R_target: np.ndarray, p_target: np.ndarray):
+    """Errors (k, 6) of tool column stacks S (4, 3, k) against target rotations (k, 3, 3) and
+    positions (k, 3), in world axes, and the residuals (k, 2): position mm, rotation angle rad.
 
     The tool-frame error of MATH.md section 6, rotated into the world: with the Jacobian in world
-    axes as well, the Newton step J⁻¹·δT is the same as in tool axes.
+    axes as well, the Newton step J⁻¹·δT is the same as in tool axes. The rotation error is the
+    log of E = R_target·R_toolᵀ: its axis·sin from E's antisymmetric part, its angle from that
+    and the trace.
     """
-    Rk = S[:3].transpose(2, 1, 0)
-    omega_tool = so3_log(Rk.swapaxes(1, 2) @ T[:, :3, :3])
-    omega = (Rk @ omega_tool[..., None])[..., 0]
-    return np.concatenate([T[:, :3, 3] - S[3].T, omega], axis=1)
+    E = (R_target @ S[:3].transpose(2, 0, 1)).reshape(-1, 9)
+    k = len(E)
+    e = np.empty((k, 6))
+    np.subtract(p_target, S[3].T, out=e[:, :3])
+    axis_sin = (E.take(_VEE_PLUS, axis=1) - E.take(_VEE_MINUS, axis=1)) * 0.5
+    res = np.empty((k, 2))
+    np.einsum("ij,ij->i", e[:, :3], e[:, :3], out=res[:, 0])
+    sin_angle = np.sqrt(np.einsum("ij,ij->i", axis_sin, axis_sin))
+    np.arctan2(sin_angle, (E[:, 0] + E[:, 4] + E[:, 8] - 1.0) * 0.5, out=res[:, 1])
+    np.multiply(axis_sin, (res[:, 1] / np.maximum(sin_angle, 1e-300))[:, None], out=e[:, 3:])
+    np.sqrt(res[:, 0], out=res[:, 0])
+    return e, res
 
 
-def _config_of_states(St: np.ndarray, theta5: np.ndarray) -> np.ndarray:
-    """Configuration index from the chain's column stacks (frames 1..4 and θ5)."""
-    return config_index_from_points(
-        up=St[0, 2].T,
-        joint1=St[0, 3].T,
-        z2=St[1, 2].T,
-        shoulder=St[1, 3].T,
-        elbow=St[2, 3].T,
-        wrist=St[3, 3].T,
-        theta5_rad=theta5,
-    )
+_VEE_PLUS = np.array([7, 2, 3])  # E21, E02, E10
+_VEE_MINUS = np.array([5, 6, 1])  # E12, E20, E01
 
 
-def _damping(nominal: RobotModel, q: np.ndarray) -> np.ndarray:
-    """λ (k,) in mm: zero outside the damping zone, rising to DAMPING_MAX at a singularity."""
-    m = singularity_margins(nominal, q)
-    w = np.zeros(len(q))
-    for name, zone in DAMPING_ZONE.items():
-        w = np.maximum(w, 1.0 - np.asarray(getattr(m, name)) / zone)
-    return DAMPING_MAX * np.clip(w, 0.0, 1.0)
+def _damping(margins: np.ndarray) -> np.ndarray:
+    """λ (k,) in mm from the singularity margins (k, 3): zero outside the damping zone, rising to
+    DAMPING_MAX at a singularity."""
+    w = (1.0 - margins * _INVERSE_ZONE).max(axis=1)
+    return DAMPING_MAX * np.minimum(np.maximum(w, 0.0), 1.0)
 
 
 def _step(J: np.ndarray, e: np.ndarray, lam: np.ndarray) -> np.ndarray:
@@ -154,14 +171,22 @@ def _step(J: np.ndarray, e: np.ndarray, lam: np.ndarray) -> np.ndarray:
         dq = np.empty((len(J), 6))
         dq[plain] = np.linalg.solve(J[plain], e[plain][..., None])[..., 0]
         damped = ~plain
-        W = np.array([1.0, 1.0, 1.0, ROTATION_WEIGHT_MM, ROTATION_WEIGHT_MM, ROTATION_WEIGHT_MM])
-        Js = J[damped] * W[:, None]
-        es = e[damped] * W
+        Js = J[damped] * _ROW_WEIGHTS[:, None]
+        es = e[damped] * _ROW_WEIGHTS
         A = Js.swapaxes(1, 2) @ Js + (lam[damped] ** 2)[:, None, None] * np.eye(6)
         b = np.einsum("kji,kj->ki", Js, es)
         dq[damped] = np.linalg.solve(A, b[..., None])[..., 0]
-    biggest = np.max(np.abs(dq), axis=1)
-    return dq * np.minimum(1.0, STEP_LIMIT_RAD / np.maximum(biggest, 1e-300))[:, None]
+    biggest = np.abs(dq).max(axis=1)
+    if (biggest > STEP_LIMIT_RAD).any():
+        dq *= np.minimum(1.0, STEP_LIMIT_RAD / biggest)[:, None]
+    return dq
+
+
+_ROW_WEIGHTS = np.array([1.0, 1.0, 1.0, ROTATION_WEIGHT_MM, ROTATION_WEIGHT_MM, ROTATION_WEIGHT_MM])
+#: The order of `_singular_quantities`: ρ (shoulder), elbow, wrist.
+_INVERSE_ZONE = 1.0 / np.array(
+    [DAMPING_ZONE["shoulder_mm"], DAMPING_ZONE["elbow_rad"], DAMPING_ZONE["wrist"]]
+)
 
 
 def ik_precise(
@@ -188,48 +213,50 @@ def ik_precise(
     T, single = _as_poses(T)
     N = len(T)
     near_b = _as_near(near, N)
-    q0, start_code, want, _, _ = _nominal_arrays(
-        puma_structure(_start_model(calibrated, nominal)), T, config, near_b
-    )
-    q_nom = _nominal_q(nominal, T, config, near_b, want)
+    setup = _setup(calibrated, nominal)
+    # The start (calibrated lengths) and the nominal reference of dq_from_nominal in one pass.
+    q_both, code_both, want, _, _ = _nominal_arrays(setup.closed_forms, T, config, near_b)
+    q0, q_nom = q_both
+    start_code = code_both[0]
 
     q = q0.copy()
     code = np.where((start_code == TOO_FAR) | (start_code == TOO_CLOSE), start_code, -1)
     iterations = np.zeros(N, dtype=int)
-    pos = np.full(N, np.nan)
-    rot = np.full(N, np.nan)
-    theta5_offset = calibrated.links[4].theta_rad
+    residual = np.full((N, 2), np.nan)  # position mm, rotation rad
+    tolerance = np.array([tol_mm, tol_rad])
     # The rows still iterating, kept compact so that finished rows cost nothing.
     rows = np.flatnonzero(code < 0)
-    qa, q0a, Ta, wa = q[rows], q0[rows], T[rows], want[rows]
+    qa, q0a = q0[rows], q0[rows]
+    Ra, pa = T[rows, :3, :3], T[rows, :3, 3]
+    signs = setup.branch_signs[want[rows]]
     for it in range(int(max_iter) + 1):
         if rows.size == 0:
             break
-        St = _states(calibrated, qa, every=True)
-        e = _errors(St[-1], Ta)
-        pa = np.linalg.norm(e[:, :3], axis=1)
-        ra = np.linalg.norm(e[:, 3:], axis=1)
-        pos[rows], rot[rows] = pa, ra
-        q[rows] = qa
-        kept = _config_of_states(St, qa[:, 4] + theta5_offset) == wa
-        lost = ~kept | (np.max(np.abs(qa - q0a), axis=1) > DEVIATION_LIMIT_RAD)
-        done = (pa < tol_mm) & (ra < tol_rad) & ~lost
-        code[rows[lost]] = NOT_CONVERGED
-        code[rows[done]] = OK
-        go = ~(done | lost)
-        if it == max_iter or not go.any():
-            break
-        if not go.all():
-            rows, qa, q0a, Ta, wa, e = rows[go], qa[go], q0a[go], Ta[go], wa[go], e[go]
-            St = St[..., go]
-        J = _jacobian_from_states(calibrated, St, "world")
-        qa = qa + _step(J, e, _damping(nominal, qa))
-        iterations[rows] += 1
+        V, S = _states(calibrated, qa, every=True)
+        e, res = _errors(S, Ra, pa)
+        quantities = _singular_quantities(setup.calibrated, qa)
+        lost = ((quantities * signs) <= 0.0).any(axis=1)  # the configuration changed
+        lost |= np.abs(qa - q0a).max(axis=1) > DEVIATION_LIMIT_RAD
+        done = (res < tolerance).all(axis=1) & ~lost
+        stop = done | lost
+        if it == max_iter:
+            stop[:] = True
+        if stop.any():
+            r = rows[stop]
+            q[r], residual[r], iterations[r] = qa[stop], res[stop], it
+            code[r] = np.where(done[stop], OK, np.where(lost[stop], NOT_CONVERGED, -1))
+            go = ~stop
+            if not go.any():
+                break
+            rows, qa, q0a, Ra, pa, signs = rows[go], qa[go], q0a[go], Ra[go], pa[go], signs[go]
+            V, S, e, quantities = V[..., go], S[..., go], e[go], quantities[go]
+        J = _jacobian_from_states(calibrated, V, S, "world")
+        qa = qa + _step(J, e, _damping(_margins(quantities)))
 
     unfinished = code < 0
-    if np.any(unfinished):
-        code[unfinished] = _singular_code(nominal, q[unfinished])
-    _, margin = _limit_margins(q, calibrated.joint_limits)
+    if unfinished.any():
+        code[unfinished] = _singular_code(setup.calibrated, q[unfinished])
+    _, margin = _limit_margins(q, calibrated.joint_limits[:, 0], calibrated.joint_limits[:, 1])
     code[(code == OK) & (margin < 0.0)] = JOINT_LIMIT
     dq = q - q_nom
     if single:
@@ -237,8 +264,8 @@ def ik_precise(
             q=q[0],
             ok=bool(code[0] == OK),
             iterations=int(iterations[0]),
-            position_residual_mm=float(pos[0]),
-            orientation_residual_rad=float(rot[0]),
+            position_residual_mm=float(residual[0, 0]),
+            orientation_residual_rad=float(residual[0, 1]),
             dq_from_nominal=dq[0],
             reason=IK_REASONS[int(code[0])],
             config=ALL_CONFIGS[int(want[0])],
@@ -247,28 +274,19 @@ def ik_precise(
         q=q,
         ok=code == OK,
         iterations=iterations,
-        position_residual_mm=pos,
-        orientation_residual_rad=rot,
+        position_residual_mm=residual[:, 0],
+        orientation_residual_rad=residual[:, 1],
         dq_from_nominal=dq,
         reason=_REASON_ARRAY[code],
         config=configs_from_index(want),
     )
 
 
-def _nominal_q(nominal, T, config, near_b, want) -> np.ndarray:
-    """What the nominal model alone would command in the same configurations (N, 6)."""
-    st = puma_structure(nominal)
-    if near_b is None or config is not None:
-        return _nominal_arrays(st, T, config, near_b)[0]
-    q_all = _all_branches(st, T, near_b)[0]
-    return q_all[np.arange(len(T)), want]
-
-
-def _singular_code(nominal: RobotModel, q: np.ndarray) -> np.ndarray:
+def _singular_code(st, q: np.ndarray) -> np.ndarray:
     """For iterates that ran out of steps: the singularity whose damping zone they are in."""
-    m = singularity_margins(nominal, q)
+    m = _margins(_singular_quantities(st, q))
     code = np.full(len(q), NOT_CONVERGED)
-    code[np.asarray(m.wrist) < DAMPING_ZONE["wrist"]] = WRIST_SINGULAR
-    code[np.asarray(m.elbow_rad) < DAMPING_ZONE["elbow_rad"]] = ELBOW_SINGULAR
-    code[np.asarray(m.shoulder_mm) < DAMPING_ZONE["shoulder_mm"]] = SHOULDER_SINGULAR
+    code[m[:, 2] < DAMPING_ZONE["wrist"]] = WRIST_SINGULAR
+    code[m[:, 1] < DAMPING_ZONE["elbow_rad"]] = ELBOW_SINGULAR
+    code[m[:, 0] < DAMPING_ZONE["shoulder_mm"]] = SHOULDER_SINGULAR
     return code

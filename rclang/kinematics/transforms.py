@@ -234,12 +234,19 @@ def validate_pose(T, *, name: str = "pose", tol: float = 1e-6) -> np.ndarray:
     T = np.asarray(T, dtype=float)
     if T.ndim not in (2, 3) or T.shape[-2:] != (4, 4):
         raise ValueError(f"{name} must have shape (4, 4) or (N, 4, 4), got {T.shape}")
-    if not np.all(np.isfinite(T)):
+    if not np.isfinite(T).all():
         raise ValueError(f"{name} contains NaN or infinity")
-    if np.any(np.abs(T[..., 3, :] - (0.0, 0.0, 0.0, 1.0)) > tol):
+    if np.abs(T[..., 3, :] - _HOMOGENEOUS_ROW).max(initial=0.0) > tol:
         raise ValueError(f"{name} is not homogeneous: its last row must be (0, 0, 0, 1)")
     R = T[..., :3, :3]
-    gram = np.swapaxes(R, -1, -2) @ R
-    if np.any(np.abs(gram - np.eye(3)) > tol) or np.any(np.linalg.det(R) < 0):
+    # Orthonormal columns leave det(R) = ±1; the sign tells a rotation from a reflection.
+    if (
+        np.abs(R.swapaxes(-1, -2) @ R - _I3).max(initial=0.0) > tol
+        or np.linalg.det(R).min(initial=1.0) < 0.0
+    ):
         raise ValueError(f"{name} has a rotation part that is not orthonormal and right-handed")
     return T
+
+
+_HOMOGENEOUS_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+_I3 = np.eye(3)
