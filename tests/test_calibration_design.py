@@ -62,8 +62,8 @@ from rclang.calibration.synthetic import (  # noqa: E402
     random_errors,
     synthetic_measurements,
 )
-from rclang.calibration.validate import singularity_margins, workspace_joints  # noqa: E402
-from rclang.kinematics import fk  # noqa: E402
+from rclang.calibration.validate import workspace_joints  # noqa: E402
+from rclang.kinematics import fk, singularity_margins  # noqa: E402
 
 needs_ik = pytest.mark.skipif(not hasattr(_kin, "ik_nominal"), reason="needs kinematics.ik_nominal")
 FRAMES, IDS = plate_mark_frames()
@@ -75,7 +75,7 @@ def test_plate_design_is_reachable_varied_observable_and_holds_out_validation_ma
     assert len(d.q) == 50 and d.rank == 25 and d.condition_number < 100
     lim = NOMINAL.joint_limits
     assert np.all((d.q >= lim[:, 0]) & (d.q <= lim[:, 1]))
-    assert np.all(singularity_margins(NOMINAL, d.q).clear_of(0.1, 5.0, 50.0))
+    assert np.all(singularity_margins(NOMINAL, d.q).clear_of(0.1, np.radians(5.0), 50.0))
     np.testing.assert_allclose(fk(NOMINAL, d.q), d.seat, atol=1e-6)
     assert np.all(d.tilt_rad <= np.radians(30.0) + 1e-9) and np.any(d.tilt_rad > 0)
     assert len(set(d.config)) >= 6 and np.ptp(d.q[:, 5]) > np.radians(90)

@@ -3,23 +3,11 @@
 import numpy as np
 
 from rclang.calibration import identify
-from rclang.calibration.synthetic import random_errors, random_joints, synthetic_measurements
-from rclang.calibration.validate import predicted_error, singularity_margins, workspace_joints
-from rclang.kinematics import fk, puma560
+from rclang.calibration.synthetic import random_errors, synthetic_measurements
+from rclang.calibration.validate import predicted_error, workspace_joints
+from rclang.kinematics import fk, puma560, singularity_margins
 
 NOMINAL = puma560()
-
-
-def test_margins_agree_with_the_puma_closed_form_angles():
-    q = random_joints(NOMINAL, 500, np.random.default_rng(0))
-    m = singularity_margins(NOMINAL, q)
-    np.testing.assert_allclose(m.sin_q5, np.abs(np.sin(q[:, 4])), atol=1e-12)
-    stretched = np.radians(90.0) + np.arctan2(20.32, 433.07)  # MATH.md §8: +92.7°, folded -87.3°
-    off = np.degrees(np.abs(np.angle(np.exp(1j * (q[:, 2] - stretched)))))
-    np.testing.assert_allclose(m.elbow_deg, np.minimum(off, 180.0 - off), atol=1e-9)
-    w = fk(NOMINAL.with_base_tool(tool=np.eye(4)), q)[:, :3, 3]  # tool at the wrist centre
-    rho = np.sqrt(np.maximum(np.hypot(w[:, 0], w[:, 1]) ** 2 - 149.09**2, 0.0))
-    np.testing.assert_allclose(m.rho_mm, rho, atol=1e-8)
 
 
 def test_workspace_set_is_fixed_within_limits_clear_of_singularities_and_above_the_plate():
@@ -28,7 +16,7 @@ def test_workspace_set_is_fixed_within_limits_clear_of_singularities_and_above_t
     np.testing.assert_array_equal(W, workspace_joints(NOMINAL))
     lim = NOMINAL.joint_limits
     assert np.all((lim[:, 0] <= W) & (lim[:, 1] >= W))
-    assert np.all(singularity_margins(NOMINAL, W).clear_of(0.1, 5.0, 50.0))
+    assert np.all(singularity_margins(NOMINAL, W).clear_of(0.1, np.radians(5.0), 50.0))
     assert np.all(fk(NOMINAL, W)[:, 2, 3] > 200.0)
     assert not np.array_equal(W[:50], workspace_joints(NOMINAL, 50, seed=1))
 

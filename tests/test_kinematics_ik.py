@@ -230,6 +230,15 @@ def test_singularity_margins_measure_the_three_distances():
     assert one.wrist == pytest.approx(m.wrist[0]) and isinstance(one.shoulder_mm, float)
 
 
+def test_clear_of_needs_every_margin_at_least_the_given_one():
+    m = singularity_margins(PUMA, random_reachable_joints(200, seed=6))
+    thresholds = (np.median(m.wrist), np.median(m.elbow_rad), np.median(m.shoulder_mm))
+    expected = (m.wrist >= thresholds[0]) & (m.elbow_rad >= thresholds[1])
+    expected &= m.shoulder_mm >= thresholds[2]
+    np.testing.assert_array_equal(m.clear_of(*thresholds), expected)
+    assert 0 < expected.sum() < len(expected)
+
+
 def test_folded_and_stretched_elbow_angles_have_zero_elbow_margin():
     for q3 in np.radians([92.6866, -87.3134]):
         m = singularity_margins(PUMA, np.array([0.0, 0.0, q3, 0.0, 1.0, 0.0]))

@@ -23,10 +23,9 @@ from itertools import product
 
 import numpy as np
 
-from ..kinematics import RobotModel
+from ..kinematics import RobotModel, singularity_margins
 from ..kinematics.transforms import roty, rotz, trans
 from .identify import analyse_identifiability, tip_and_position_jacobian
-from .validate import singularity_margins
 
 __all__ = [
     "CONFIGS",
@@ -45,7 +44,7 @@ CONFIGS = tuple(
 )
 DEFAULT_CONFIG = "righty,above,noflip"
 #: Comfortable margins from the singularities for a planned touch (CELL.md warning thresholds).
-COMFORT = {"sin_q5": 0.1, "elbow_deg": 5.0, "rho_mm": 50.0}
+COMFORT = {"wrist": 0.1, "elbow_rad": np.radians(5.0), "shoulder_mm": 50.0}
 HOVER_ABOVE_SURFACE_MM = 30.0
 VALIDATION_ABOVE_SURFACE_MM = 10.0
 #: Depth of the cone's apex below the plate's surface (the mark frame's origin, CELL.md).

@@ -14,67 +14,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kinematics import RobotModel, fk_frames
+from ..kinematics import RobotModel, fk_frames, singularity_margins
 from .identify import tip_and_position_jacobian
 
 __all__ = [
     "PLATE_SURFACE_Z_MM",
     "PredictedError",
-    "SingularityMargins",
     "predicted_error",
-    "singularity_margins",
     "workspace_joints",
 ]
 
 #: The plate's top surface, world z (CELL.md).
 PLATE_SURFACE_Z_MM = 200.0
 #: MATH.md section 8's "away from singularities", used for the workspace set.
-WORKSPACE_MARGINS = {"sin_q5": 0.1, "elbow_deg": 5.0, "rho_mm": 50.0}
-
-
-@dataclass(frozen=True, eq=False)
-class SingularityMargins:
-    """Per pose: |sin| of the wrist angle, the elbow's angle from stretched/folded, and ρ.
-
-    `rho_mm` is the wrist centre's distance from joint 1's axis within the arm's plane (MATH.md §8).
-    """
-
-    sin_q5: np.ndarray
-    elbow_deg: np.ndarray
-    rho_mm: np.ndarray
-
-    def clear_of(self, sin_q5: float, elbow_deg: float, rho_mm: float) -> np.ndarray:
-        """(N,) bool: every margin at least the given one."""
-        return (self.sin_q5 >= sin_q5) & (self.elbow_deg >= elbow_deg) & (self.rho_mm >= rho_mm)
-
-
-def _unit_perp(v: np.ndarray, axis: np.ndarray) -> np.ndarray:
-    v = v - np.sum(v * axis, axis=-1, keepdims=True) * axis
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
-
-
-def singularity_margins(model: RobotModel, q) -> SingularityMargins:
-    """Margins of joints q (N, 6) from the wrist, elbow and shoulder singularities of a PUMA-like arm.
-
-    Computed from the frames, so they hold for the nominal and a calibrated model alike: the wrist
-    is singular where z4 ∥ z6, the elbow where the wrist centre, joint 3's axis and joint 2's axis
-    are coplanar, the shoulder where ρ = 0.
-    """
-    F = fk_frames(model, np.atleast_2d(q))
-    z = F[:, :, :3, 2]
-    o = F[:, :, :3, 3]
-    wrist = o[:, 5]
-    sin_q5 = np.linalg.norm(np.cross(z[:, 4], z[:, 6]), axis=-1)
-    upper = _unit_perp(o[:, 3] - o[:, 2], z[:, 3])
-    fore = _unit_perp(wrist - o[:, 3], z[:, 3])
-    cos_elbow = np.abs(np.clip(np.sum(upper * fore, axis=-1), -1.0, 1.0))
-    elbow_deg = np.degrees(np.arccos(cos_elbow))
-    w = wrist - o[:, 1]
-    along1 = np.sum(w * z[:, 1], axis=-1)
-    r2 = np.sum(w * w, axis=-1) - along1**2
-    offset = np.sum(w * z[:, 2], axis=-1)
-    rho = np.sqrt(np.maximum(r2 - offset**2, 0.0))
-    return SingularityMargins(sin_q5=sin_q5, elbow_deg=elbow_deg, rho_mm=rho)
+WORKSPACE_MARGINS = {"wrist": 0.1, "elbow_rad": np.radians(5.0), "shoulder_mm": 50.0}
 
 
 def workspace_joints(

@@ -246,7 +246,7 @@ def _jacobian_from_states(
     Jc = np.empty((n, 2, 3, N))  # (joint, v | ω, axis, sample), computed with N contiguous
     np.subtract(zd[:, :3], zd[:, 3:], out=Jc[:, 0])
     Jc[:, 1] = z
-    if not np.all(model.revolute):
+    if not _chain(model).all_revolute:
         prismatic = ~model.revolute
         Jc[prismatic, 0] = Jc[prismatic, 1]
         Jc[prismatic, 1] = 0.0

@@ -105,6 +105,14 @@ class SingularityMargins:
     elbow_rad: float | np.ndarray
     shoulder_mm: float | np.ndarray
 
+    def clear_of(self, wrist: float, elbow_rad: float, shoulder_mm: float) -> bool | np.ndarray:
+        """Every margin at least the given one (bool, or (N,) bool)."""
+        return (
+            (self.wrist >= wrist)
+            & (self.elbow_rad >= elbow_rad)
+            & (self.shoulder_mm >= shoulder_mm)
+        )
+
 
 @dataclass(frozen=True, eq=False)
 class _Puma:
@@ -141,6 +149,7 @@ class _Puma:
     k5x: np.ndarray  # -σ4σ5σ3: θ5's cosine from v3 = m33 / σ3
     k6: np.ndarray  # (8, 2): θ6 = atan2(k6[1]·v2, k6[0]·v1)
     offsets: np.ndarray  # (6,) θ offsets
+    arm_offsets: np.ndarray  # (3,) what q2, q3, q5 add to give θ2, θ3 - φ, θ5
     lower: np.ndarray  # (6,) joint limits
     upper: np.ndarray
     turn_up_below: np.ndarray  # (6,) a joint below this moves up a turn (see `_place_in_limits`)
@@ -194,6 +203,7 @@ def puma_structure(model: RobotModel, *, exact: bool = True) -> _Puma:
     D = float(d[1] + d[2])
     a2 = float(a[2])
     L = float(np.hypot(a[3], d[3]))
+    phi = float(np.arctan2(s3 * d[3], a[3]))
     right_sign = float(np.sign(s1 * D)) if D != 0.0 else 1.0
     kr = right_sign * _BRANCH_SHOULDER
     # "above" puts the elbow on the side of the shoulder-wrist line given by the sign convention
@@ -212,7 +222,7 @@ def puma_structure(model: RobotModel, *, exact: bool = True) -> _Puma:
         s1d1=s1 * float(d[0]),
         a2=a2,
         L=L,
-        phi=float(np.arctan2(s3 * d[3], a[3])),
+        phi=phi,
         C0=a2 * a2 + L * L,
         C1=1.0 / (2.0 * a2 * L),
         sgn_a2=float(np.sign(a2)),
@@ -226,6 +236,7 @@ def puma_structure(model: RobotModel, *, exact: bool = True) -> _Puma:
         k5x=np.full(8, -s4 * s5 * s3),
         k6=np.stack([kw * s4 * s3, -kw * s4 * s3], axis=1),
         offsets=np.array(la["theta_rad"]),
+        arm_offsets=la["theta_rad"][[1, 2, 4]] - np.array([0.0, phi, 0.0]),
         lower=lower,
         upper=upper,
         turn_up_below=np.minimum(lower, middle - np.pi),
@@ -242,7 +253,14 @@ def _stacked(structures: tuple[_Puma, ...]) -> _Puma:
         v = np.stack([np.asarray(getattr(st, name), dtype=float) for st in structures])
         if name in ("left", "right"):
             v = v[:, None]  # (M, 1, 4, 4) against poses (M, N, 4, 4)
-        elif name in ("offsets", "lower", "upper", "turn_up_below", "turn_down_above"):
+        elif name in (
+            "offsets",
+            "arm_offsets",
+            "lower",
+            "upper",
+            "turn_up_below",
+            "turn_down_above",
+        ):
             v = v[:, None, None]  # (M, 1, 1, 6) against joint values (M, N, B, 6)
         elif name == "k6":
             v = v[:, None]  # (M, 1, 8, 2)
@@ -314,13 +332,11 @@ def _solve(st: _Puma, TW: np.ndarray, sel: slice, q4_theta) -> tuple[np.ndarray,
     code = np.where(wrist_sing, WRIST_SINGULAR, OK)
     code = np.where(np.abs(cc) >= _ELBOW_SINGULAR_COS, ELBOW_SINGULAR, code)
     code = np.where(rho < SHOULDER_SINGULAR_MM, SHOULDER_SINGULAR, code)
-    reach = c * st.sgn_a2
-    far = reach > 1.0 + 1e-12
-    close = (reach < -1.0 - 1e-12) | (rho2 < -1e-9)
-    unreachable = far | close
+    unreachable = (np.abs(c) > 1.0 + 1e-12) | (rho2 < -1e-9)
     if unreachable.any():
-        code = np.where(far, TOO_FAR, code)
-        code = np.where(close, TOO_CLOSE, code)
+        reach = c * st.sgn_a2
+        code = np.where(reach > 1.0 + 1e-12, TOO_FAR, code)
+        code = np.where((reach < -1.0 - 1e-12) | (rho2 < -1e-9), TOO_CLOSE, code)
         theta[np.broadcast_to(unreachable, code.shape)] = np.nan
     return theta, code
 
@@ -407,7 +423,9 @@ def _as_near(near, N: int) -> np.ndarray | None:
     near = np.asarray(near, dtype=float)
     if near.shape not in ((6,), (N, 6)) or not np.isfinite(near).all():
         raise ValueError(f"near must be 6 finite joint values or ({N}, 6), got shape {near.shape}")
-    return np.broadcast_to(near, (N, 6))
+    if near.ndim == 2:
+        return near
+    return near[None] if N == 1 else np.broadcast_to(near, (N, 6))
 
 
 def _q4_hint(st: _Puma, near: np.ndarray | None):
@@ -514,8 +532,7 @@ def _singular_quantities(st: _Puma, q: np.ndarray) -> np.ndarray:
     arm plane), sin(θ3 - φ) and sin θ5. Their signs are the shoulder, elbow and wrist bits of the
     configuration (`kr`, `ke`, `kw` of the branch), their sizes the distances from the three
     singularities (`_margins`)."""
-    a = (q + st.offsets).take(_ARM_ANGLES, axis=-1)  # θ2, θ3, θ5
-    a[..., 1] -= st.phi
+    a = q.take(_ARM_ANGLES, axis=-1) + st.arm_offsets  # θ2, θ3 - φ, θ5
     c, s = np.cos(a), np.sin(a)
     ux = st.a2 + st.L * c[..., 1]
     uy = st.L * s[..., 1]

@@ -133,41 +133,36 @@ def _errors(S: np.ndarray, R_target: np.ndarray, p_target: np.ndarray):
     positions (k, 3), in world axes, and the residuals (k, 2): position mm, rotation angle rad.
 
     The tool-frame error of MATH.md section 6, rotated into the world: with the Jacobian in world
-    axes as well, the Newton step J⁻¹·δT is the same as in tool axes. The rotation error is the
-    log of E = R_target·R_toolᵀ: its axis·sin from E's antisymmetric part, its angle from that
-    and the trace.
+    axes as well, the Newton step J⁻¹·δT is the same as in tool axes. The rotation error of
+    E = R_target·R_toolᵀ is taken as its axis·sin θ (E's antisymmetric part), which is the log to
+    within θ²/6 (1e-7 relative at the milliradians Newton starts from); the residual is the
+    angle θ itself, from sin θ and the trace.
     """
     E = (R_target @ S[:3].transpose(2, 0, 1)).reshape(-1, 9)
-    k = len(E)
-    e = np.empty((k, 6))
+    e = np.empty((len(E), 6))
     np.subtract(p_target, S[3].T, out=e[:, :3])
-    axis_sin = (E.take(_VEE_PLUS, axis=1) - E.take(_VEE_MINUS, axis=1)) * 0.5
-    res = np.empty((k, 2))
-    np.einsum("ij,ij->i", e[:, :3], e[:, :3], out=res[:, 0])
-    sin_angle = np.sqrt(np.einsum("ij,ij->i", axis_sin, axis_sin))
-    np.arctan2(sin_angle, (E[:, 0] + E[:, 4] + E[:, 8] - 1.0) * 0.5, out=res[:, 1])
-    np.multiply(axis_sin, (res[:, 1] / np.maximum(sin_angle, 1e-300))[:, None], out=e[:, 3:])
-    np.sqrt(res[:, 0], out=res[:, 0])
+    np.subtract(E.take(_VEE_PLUS, axis=1), E.take(_VEE_MINUS, axis=1), out=e[:, 3:])
+    e[:, 3:] *= 0.5
+    res = np.sqrt((e * e).reshape(-1, 2, 3).sum(axis=2))  # position, sin θ
+    np.arctan2(res[:, 1], (E.take(_TRACE, axis=1).sum(axis=1) - 1.0) * 0.5, out=res[:, 1])
     return e, res
 
 
 _VEE_PLUS = np.array([7, 2, 3])  # E21, E02, E10
 _VEE_MINUS = np.array([5, 6, 1])  # E12, E20, E01
+_TRACE = np.array([0, 4, 8])
 
 
-def _damping(margins: np.ndarray) -> np.ndarray:
-    """λ (k,) in mm from the singularity margins (k, 3): zero outside the damping zone, rising to
-    DAMPING_MAX at a singularity."""
-    w = (1.0 - margins * _INVERSE_ZONE).max(axis=1)
-    return DAMPING_MAX * np.minimum(np.maximum(w, 0.0), 1.0)
-
-
-def _step(J: np.ndarray, e: np.ndarray, lam: np.ndarray) -> np.ndarray:
-    """Newton step δq (k, 6): J⁻¹ e where undamped, damped least squares where λ > 0."""
-    plain = lam == 0.0
-    if plain.all():
+def _step(J: np.ndarray, e: np.ndarray, margins: np.ndarray) -> np.ndarray:
+    """Newton step δq (k, 6): J⁻¹ e, or damped least squares inside the damping zone, where the
+    damping λ (mm) rises from zero at the zone's edge to DAMPING_MAX at a singularity."""
+    inside = margins < _ZONE
+    if not inside.any():
         dq = np.linalg.solve(J, e[..., None])[..., 0]
     else:
+        w = (1.0 - margins / _ZONE).max(axis=1)
+        lam = DAMPING_MAX * np.minimum(np.maximum(w, 0.0), 1.0)
+        plain = lam == 0.0
         dq = np.empty((len(J), 6))
         dq[plain] = np.linalg.solve(J[plain], e[plain][..., None])[..., 0]
         damped = ~plain
@@ -176,17 +171,14 @@ def _step(J: np.ndarray, e: np.ndarray, lam: np.ndarray) -> np.ndarray:
         A = Js.swapaxes(1, 2) @ Js + (lam[damped] ** 2)[:, None, None] * np.eye(6)
         b = np.einsum("kji,kj->ki", Js, es)
         dq[damped] = np.linalg.solve(A, b[..., None])[..., 0]
-    biggest = np.abs(dq).max(axis=1)
-    if (biggest > STEP_LIMIT_RAD).any():
-        dq *= np.minimum(1.0, STEP_LIMIT_RAD / biggest)[:, None]
+    if (np.abs(dq) > STEP_LIMIT_RAD).any():
+        dq *= np.minimum(1.0, STEP_LIMIT_RAD / np.abs(dq).max(axis=1))[:, None]
     return dq
 
 
 _ROW_WEIGHTS = np.array([1.0, 1.0, 1.0, ROTATION_WEIGHT_MM, ROTATION_WEIGHT_MM, ROTATION_WEIGHT_MM])
-#: The order of `_singular_quantities`: ρ (shoulder), elbow, wrist.
-_INVERSE_ZONE = 1.0 / np.array(
-    [DAMPING_ZONE["shoulder_mm"], DAMPING_ZONE["elbow_rad"], DAMPING_ZONE["wrist"]]
-)
+#: The damping zone in the order of `_margins`: ρ (shoulder), elbow, wrist.
+_ZONE = np.array([DAMPING_ZONE["shoulder_mm"], DAMPING_ZONE["elbow_rad"], DAMPING_ZONE["wrist"]])
 
 
 def ik_precise(
@@ -222,10 +214,11 @@ def ik_precise(
     q = q0.copy()
     code = np.where((start_code == TOO_FAR) | (start_code == TOO_CLOSE), start_code, -1)
     iterations = np.zeros(N, dtype=int)
-    residual = np.full((N, 2), np.nan)  # position mm, rotation rad
+    residual = np.empty((N, 2))  # position mm, rotation rad
+    residual.fill(np.nan)
     tolerance = np.array([tol_mm, tol_rad])
     # The rows still iterating, kept compact so that finished rows cost nothing.
-    rows = np.flatnonzero(code < 0)
+    rows = (code < 0).nonzero()[0]
     qa, q0a = q0[rows], q0[rows]
     Ra, pa = T[rows, :3, :3], T[rows, :3, 3]
     signs = setup.branch_signs[want[rows]]
@@ -251,7 +244,7 @@ def ik_precise(
             rows, qa, q0a, Ra, pa, signs = rows[go], qa[go], q0a[go], Ra[go], pa[go], signs[go]
             V, S, e, quantities = V[..., go], S[..., go], e[go], quantities[go]
         J = _jacobian_from_states(calibrated, V, S, "world")
-        qa = qa + _step(J, e, _damping(_margins(quantities)))
+        qa = qa + _step(J, e, _margins(quantities))
 
     unfinished = code < 0
     if unfinished.any():
