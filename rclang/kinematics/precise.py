@@ -153,14 +153,14 @@ _VEE_MINUS = np.array([5, 6, 1])  # E12, E20, E01
 _TRACE = np.array([0, 4, 8])
 
 
-def _step(J: np.ndarray, e: np.ndarray, margins: np.ndarray) -> np.ndarray:
-    """Newton step δq (k, 6): J⁻¹ e, or damped least squares inside the damping zone, where the
-    damping λ (mm) rises from zero at the zone's edge to DAMPING_MAX at a singularity."""
-    inside = margins < _ZONE
-    if not inside.any():
+def _step(J: np.ndarray, e: np.ndarray, quantities: np.ndarray) -> np.ndarray:
+    """Newton step δq (k, 6): J⁻¹ e, or damped least squares inside the damping zone (from the
+    singular quantities (k, 3)), where the damping λ (mm) rises from zero at the zone's edge to
+    DAMPING_MAX at a singularity."""
+    if not (np.abs(quantities) < _ZONE_QUANTITIES).any():
         dq = np.linalg.solve(J, e[..., None])[..., 0]
     else:
-        w = (1.0 - margins / _ZONE).max(axis=1)
+        w = (1.0 - _margins(quantities) / _ZONE).max(axis=1)
         lam = DAMPING_MAX * np.minimum(np.maximum(w, 0.0), 1.0)
         plain = lam == 0.0
         dq = np.empty((len(J), 6))
@@ -179,6 +179,8 @@ def _step(J: np.ndarray, e: np.ndarray, margins: np.ndarray) -> np.ndarray:
 _ROW_WEIGHTS = np.array([1.0, 1.0, 1.0, ROTATION_WEIGHT_MM, ROTATION_WEIGHT_MM, ROTATION_WEIGHT_MM])
 #: The damping zone in the order of `_margins`: ρ (shoulder), elbow, wrist.
 _ZONE = np.array([DAMPING_ZONE["shoulder_mm"], DAMPING_ZONE["elbow_rad"], DAMPING_ZONE["wrist"]])
+#: The same zone on the quantities themselves (the elbow's as a sine).
+_ZONE_QUANTITIES = np.array([_ZONE[0], np.sin(_ZONE[1]), _ZONE[2]])
 
 
 def ik_precise(
@@ -244,7 +246,7 @@ def ik_precise(
             rows, qa, q0a, Ra, pa, signs = rows[go], qa[go], q0a[go], Ra[go], pa[go], signs[go]
             V, S, e, quantities = V[..., go], S[..., go], e[go], quantities[go]
         J = _jacobian_from_states(calibrated, V, S, "world")
-        qa = qa + _step(J, e, _margins(quantities))
+        qa = qa + _step(J, e, quantities)
 
     unfinished = code < 0
     if unfinished.any():

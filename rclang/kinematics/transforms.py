@@ -236,7 +236,8 @@ def validate_pose(T, *, name: str = "pose", tol: float = 1e-6) -> np.ndarray:
         raise ValueError(f"{name} must have shape (4, 4) or (N, 4, 4), got {T.shape}")
     if not np.isfinite(T).all():
         raise ValueError(f"{name} contains NaN or infinity")
-    if np.abs(T[..., 3, :] - _HOMOGENEOUS_ROW).max(initial=0.0) > tol:
+    last = T[..., 3, :]
+    if not (last == _HOMOGENEOUS_ROW).all() and np.abs(last - _HOMOGENEOUS_ROW).max() > tol:
         raise ValueError(f"{name} is not homogeneous: its last row must be (0, 0, 0, 1)")
     R = T[..., :3, :3]
     # Orthonormal columns leave det(R) = ±1; the sign tells a rotation from a reflection.
