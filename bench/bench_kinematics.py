@@ -1,6 +1,6 @@
 """Kinematics timings: rclang beside roboticstoolbox-python in the same run, as ratios.
 
-    python bench/bench_kinematics.py [--quick]
+    python bench/bench_kinematics.py [--quick] [--cpu]
 
 Prints per-call and batched figures for fk, the Jacobian, `ik_solutions`, `ik_nominal` and
 `ik_precise`, with the targets of docs/performance.md. roboticstoolbox columns are left empty when
@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 import timeit
 from pathlib import Path
 
@@ -34,9 +35,9 @@ from rclang.kinematics.transforms import rotz, slerp_rotation
 TABLE1 = Path(__file__).resolve().parent.parent / "tests" / "data" / "table1-puma560.json"
 
 
-def best_seconds(fn, number: int, repeat: int) -> float:
+def best_seconds(fn, number: int, repeat: int, timer=time.perf_counter) -> float:
     """Best of `repeat` runs of `number` calls, per call (the least disturbed by other load)."""
-    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number
+    return min(timeit.Timer(fn, timer=timer).repeat(number=number, repeat=repeat)) / number
 
 
 def table1_perturbed(model):
@@ -76,8 +77,15 @@ def straight_path(model, n: int) -> np.ndarray:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    parser.add_argument(
+        "--cpu",
+        action="store_true",
+        help="time by the process's CPU time (every thread's) instead of the wall clock: on a "
+        "shared machine it leaves out the time other processes hold the cores",
+    )
     args = parser.parse_args(argv)
     repeat = 3 if args.quick else 7
+    timer = time.process_time if args.cpu else time.perf_counter
 
     puma = puma560()
     cal = table1_perturbed(puma)
@@ -92,8 +100,10 @@ def main(argv=None) -> int:
     rows = []  # (name, seconds, rtb seconds or None, target text)
 
     def add(name, fn, number, target, rtb_fn=None, rtb_number=None):
-        ours = best_seconds(fn, number, repeat)
-        theirs = None if rtb_fn is None else best_seconds(rtb_fn, rtb_number or number, repeat)
+        ours = best_seconds(fn, number, repeat, timer)
+        theirs = (
+            None if rtb_fn is None else best_seconds(rtb_fn, rtb_number or number, repeat, timer)
+        )
         rows.append((name, ours, theirs, target))
 
     try:
@@ -165,6 +175,7 @@ def main(argv=None) -> int:
         "",
     )
 
+    print(f"{'wall clock' if not args.cpu else 'CPU time'}, best of {repeat}")
     print(f"{'operation':44} {'rclang':>11} {'rtb':>11} {'ratio':>7}  target")
     for name, ours, theirs, target in rows:
         ratio = "" if theirs is None else f"{ours / theirs:.2f}"

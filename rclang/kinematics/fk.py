@@ -131,27 +131,33 @@ def _phases(model: RobotModel) -> np.ndarray:
     )
 
 
-def _states(model: RobotModel, q2: np.ndarray, every: bool) -> tuple[np.ndarray | None, np.ndarray]:
+def _states(
+    model: RobotModel, q2: np.ndarray, keep: slice | None
+) -> tuple[np.ndarray | None, np.ndarray]:
     """One pass down the chain for joint values q2 (N, n): (V, S).
 
     S (4, 3, N) is the tool's pose as a column stack (S[j] is column j, S[3] the origin). With
-    `every`, V (n, 6, 3, N) holds every link's weighted rows (see `_Chain`): frame i's z axis is
-    V[i - 1, 4] and, for a revolute joint, its origin V[i - 1, 5], which is all the Jacobian needs;
-    `_frames` gives whole frames. One 6x6 product and one weighting per link.
+    `keep` (`_FRAME_ROWS` or `_AXIS_ROWS`), V (n, k, 3, N) holds those of every link's weighted
+    rows (see `_Chain`): `_AXIS_ROWS` are frame i's z axis and, for a revolute joint, its origin,
+    which is all the Jacobian needs; `_frames` makes whole frames of `_FRAME_ROWS`.
     """
     N = len(q2)
     if N <= _BLOCK:
-        return _states_block(model, q2, every)
+        V, S = _states_block(model, q2, keep is not None)
+        return (None if keep is None else V[:, keep]), S
     n = model.n_joints
-    V = np.empty((n, 6, 3, N)) if every else None
+    V = None if keep is None else np.empty((n, len(range(6)[keep]), 3, N))
     S = np.empty((4, 3, N))
     for lo in range(0, N, _BLOCK):
         hi = min(lo + _BLOCK, N)
-        Vb, S[..., lo:hi] = _states_block(model, q2[lo:hi], every)
-        if every:
-            V[..., lo:hi] = Vb
+        Vb, S[..., lo:hi] = _states_block(model, q2[lo:hi], keep is not None)
+        if keep is not None:
+            V[..., lo:hi] = Vb[:, keep]
     return V, S
 
+
+_FRAME_ROWS = slice(0, 6)
+_AXIS_ROWS = slice(4, 6)
 
 #: Configurations per pass down the chain. A block keeps each link's 6 x 3·_BLOCK product in the
 #: cache and below the size at which BLAS starts threads, which for such thin products cost more
@@ -160,6 +166,7 @@ _BLOCK = 1024
 
 
 def _states_block(model: RobotModel, q2: np.ndarray, every: bool):
+    """`_states` for one block: every link's rows V (n, 6, 3, N) if `every`, and S."""
     ch = _chain(model)
     N = q2.shape[0]
     n = len(ch.phases)
@@ -196,7 +203,7 @@ def _poses(S: np.ndarray) -> np.ndarray:
 def fk(model: RobotModel, q) -> np.ndarray:
     """World pose of the tool point: (4, 4) for q (n,), (N, 4, 4) for q (N, n). mm, rad."""
     q2, single = _as_batch(model, q)
-    T = _poses(_states(model, q2, every=False)[1])
+    T = _poses(_states(model, q2, None)[1])
     return T[0] if single else T
 
 
@@ -206,7 +213,7 @@ def fk_frames(model: RobotModel, q) -> np.ndarray:
     Shape (n + 2, 4, 4) for q (n,), (N, n + 2, 4, 4) for q (N, n).
     """
     q2, single = _as_batch(model, q)
-    F = _frames(model, *_states(model, q2, every=True))
+    F = _frames(model, *_states(model, q2, _FRAME_ROWS))
     return F[0] if single else F
 
 
@@ -235,12 +242,12 @@ _CROSS_D = np.array([2, 0, 1, 1, 2, 0])
 
 
 def _jacobian_from_states(
-    model: RobotModel, V: np.ndarray, S: np.ndarray, frame: str
+    model: RobotModel, A: np.ndarray, S: np.ndarray, frame: str
 ) -> np.ndarray:
-    """Geometric Jacobian (N, 6, n) from the rows V and the tool's columns S of `_states`."""
-    n, N = len(V), S.shape[2]
-    z = V[:, 4]  # (n, 3, N): joint i moves about / along z of frame i
-    d = S[3] - V[:, 5]  # from frame i's origin (a revolute joint's) to the tool point
+    """Geometric Jacobian (N, 6, n) from the `_AXIS_ROWS` A and the tool's columns S of `_states`."""
+    n, N = len(A), S.shape[2]
+    z = A[:, 0]  # (n, 3, N): joint i moves about / along z of frame i
+    d = S[3] - A[:, 1]  # from frame i's origin (a revolute joint's) to the tool point
     zd = z.take(_CROSS_Z, axis=1)
     zd *= d.take(_CROSS_D, axis=1)
     Jc = np.empty((n, 2, 3, N))  # (joint, v | ω, axis, sample), computed with N contiguous
@@ -270,7 +277,7 @@ def jacobian(model: RobotModel, q, frame: str = "world") -> np.ndarray:
     """
     _check_frame(frame)
     q2, single = _as_batch(model, q)
-    J = _jacobian_from_states(model, *_states(model, q2, every=True), frame)
+    J = _jacobian_from_states(model, *_states(model, q2, _AXIS_ROWS), frame)
     return J[0] if single else J
 
 
@@ -278,8 +285,8 @@ def fk_and_jacobian(model: RobotModel, q, frame: str = "world") -> tuple[np.ndar
     """`fk` and `jacobian` from one pass over the chain (what iterative solvers need)."""
     _check_frame(frame)
     q2, single = _as_batch(model, q)
-    V, S = _states(model, q2, every=True)
-    J = _jacobian_from_states(model, V, S, frame)
+    A, S = _states(model, q2, _AXIS_ROWS)
+    J = _jacobian_from_states(model, A, S, frame)
     T = _poses(S)
     return (T[0], J[0]) if single else (T, J)
 

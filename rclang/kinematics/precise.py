@@ -25,7 +25,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .config import ALL_CONFIGS, Config, configs_from_index
-from .fk import _jacobian_from_states, _states
+from .fk import _AXIS_ROWS, _jacobian_from_states, _states
 from .ik import (
     _REASON_ARRAY,
     ELBOW_SINGULAR,
@@ -227,7 +227,7 @@ def ik_precise(
     for it in range(int(max_iter) + 1):
         if rows.size == 0:
             break
-        V, S = _states(calibrated, qa, every=True)
+        A, S = _states(calibrated, qa, _AXIS_ROWS)
         e, res = _errors(S, Ra, pa)
         quantities = _singular_quantities(setup.calibrated, qa)
         lost = ((quantities * signs) <= 0.0).any(axis=1)  # the configuration changed
@@ -244,8 +244,8 @@ def ik_precise(
             if not go.any():
                 break
             rows, qa, q0a, Ra, pa, signs = rows[go], qa[go], q0a[go], Ra[go], pa[go], signs[go]
-            V, S, e, quantities = V[..., go], S[..., go], e[go], quantities[go]
-        J = _jacobian_from_states(calibrated, V, S, "world")
+            A, S, e, quantities = A[..., go], S[..., go], e[go], quantities[go]
+        J = _jacobian_from_states(calibrated, A, S, "world")
         qa = qa + _step(J, e, quantities)
 
     unfinished = code < 0

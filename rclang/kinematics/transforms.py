@@ -234,6 +234,8 @@ def validate_pose(T, *, name: str = "pose", tol: float = 1e-6) -> np.ndarray:
     T = np.asarray(T, dtype=float)
     if T.ndim not in (2, 3) or T.shape[-2:] != (4, 4):
         raise ValueError(f"{name} must have shape (4, 4) or (N, 4, 4), got {T.shape}")
+    if T.size == 0:
+        return T
     if not np.isfinite(T).all():
         raise ValueError(f"{name} contains NaN or infinity")
     last = T[..., 3, :]
@@ -241,10 +243,7 @@ def validate_pose(T, *, name: str = "pose", tol: float = 1e-6) -> np.ndarray:
         raise ValueError(f"{name} is not homogeneous: its last row must be (0, 0, 0, 1)")
     R = T[..., :3, :3]
     # Orthonormal columns leave det(R) = ±1; the sign tells a rotation from a reflection.
-    if (
-        np.abs(R.swapaxes(-1, -2) @ R - _I3).max(initial=0.0) > tol
-        or np.linalg.det(R).min(initial=1.0) < 0.0
-    ):
+    if np.abs(R.swapaxes(-1, -2) @ R - _I3).max() > tol or (np.linalg.det(R) < 0.0).any():
         raise ValueError(f"{name} has a rotation part that is not orthonormal and right-handed")
     return T
 
