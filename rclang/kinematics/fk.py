@@ -1,7 +1,8 @@
 """Forward kinematics, the geometric Jacobian and the paper's observation matrix H.
 
 One code path serves a single configuration and a batch: every function takes q of shape (n,) or
-(N, n) and loops only over the links, never over N.
+(N, n) and loops only over the links (and over blocks of `_BLOCK` configurations), never over the
+configurations one by one.
 """
 
 from __future__ import annotations
