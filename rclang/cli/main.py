@@ -8,13 +8,27 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from .. import __version__
 
+# rclang's matrices are small (tens of columns): BLAS worker threads give nothing and, on a busy
+# machine, spin-wait for cores (an identification measured 0.3 s instead of 10 ms). One thread,
+# unless the user says otherwise; this must happen before numpy is first imported.
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
 #: command name -> (module in rclang.cli, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
+    "run": ("run_cmd", "check a program, then run it on the simulated cell"),
+    "check": ("check_cmd", "check a program without running it"),
+    "calibrate": (
+        "calibrate_cmd",
+        "probe the plate, identify the robot's geometry, validate and save a calibration",
+    ),
     "demo": ("demo", "show the nominal positioning error on the plate, measured by the tracker"),
+    "repl": ("repl_cmd", "statements line by line against a live simulated cell"),
     "params": ("params_cmd", "show, compare, restore or export a robot's stored calibrations"),
 }
 

@@ -108,7 +108,8 @@ class _Setup:
     """What `ik_precise` derives from a (calibrated, nominal) pair once."""
 
     closed_forms: object  # the start model's and the nominal's closed forms, stacked
-    calibrated: object  # the calibrated arm's near-PUMA constants (configuration, singularities)
+    calibrated: object  # the start's constants: the calibrated lengths and offsets on the nominal
+    # structure, for the configuration and the singularities of the iterates
     branch_signs: np.ndarray  # (8, 3): signs of (ρ, sin(θ3 - φ), sin θ5) in each configuration
 
 
@@ -117,12 +118,11 @@ def _setup(calibrated: RobotModel, nominal: RobotModel) -> _Setup:
     cached = calibrated._solver_cache.get("precise")
     if cached is not None and cached[0]() is nominal:
         return cached[1]
-    start = _start_model(calibrated, nominal)
-    near = puma_structure(calibrated, exact=False)
+    start = puma_structure(_start_model(calibrated, nominal))
     setup = _Setup(
-        closed_forms=_stacked((puma_structure(start), puma_structure(nominal))),
-        calibrated=near,
-        branch_signs=np.stack([near.kr, near.ke, near.kw], axis=1),
+        closed_forms=_stacked((start, puma_structure(nominal))),
+        calibrated=start,
+        branch_signs=np.stack([start.kr, start.ke, start.kw], axis=1),
     )
     calibrated._solver_cache["precise"] = (weakref.ref(nominal), setup)
     return setup
