@@ -94,6 +94,7 @@ MODULES = {
     "api/session.py": "api",
     "cli/calibrate_cmd.py": "cli",
     "cli/calibrate_plot.py": "cli",
+    "cli/run_plot.py": "cli",
     "api/probe_robot.py": "api",
     "api/calibrate.py": "api",
 }

@@ -16,10 +16,6 @@ from .robot_args import UsageError, add_robot_arguments, simulated_identity
 
 __all__ = ["add_arguments", "run"]
 
-PLOT_INSTALL_HINT = (
-    "--plot needs matplotlib: pip install 'rclang[plot]' (or pip install matplotlib)"
-)
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
@@ -131,8 +127,9 @@ def _store(args):
 
 def _run(args: argparse.Namespace, robot: str) -> int:
     from ..params import StoreError
+    from .common import can_plot
 
-    plot = args.plot is not None and _can_plot()
+    plot = args.plot is not None and can_plot("calibrate")
     try:
         run = _from_measurements(args) if args.measurements else _on_cell(args, robot)
     except StoreError as e:
@@ -219,15 +216,6 @@ def _save_measurements(path: str, run, robot: str) -> None:
         write_measurements_csv(path, run.measurements, robot=robot)
     except OSError as e:
         print(f"rclang calibrate: cannot write {path}: {e.strerror}", file=sys.stderr)
-
-
-def _can_plot() -> bool:
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        print(f"rclang calibrate: {PLOT_INSTALL_HINT}; continuing without it", file=sys.stderr)
-        return False
-    return True
 
 
 # ----- progress ----------------------------------------------------------------------------------

@@ -1,4 +1,5 @@
-"""What the program-running commands share: reading a program and printing diagnostics."""
+"""What the commands share: reading a program, printing diagnostics, and whether `--plot` can
+draw (matplotlib is the optional `plot` extra)."""
 
 from __future__ import annotations
 
@@ -6,7 +7,11 @@ import sys
 
 from .robot_args import UsageError
 
-__all__ = ["fail_usage", "print_diagnostic", "read_program"]
+__all__ = ["PLOT_INSTALL_HINT", "can_plot", "fail_usage", "print_diagnostic", "read_program"]
+
+PLOT_INSTALL_HINT = (
+    "--plot needs matplotlib: pip install 'rclang[plot]' (or pip install matplotlib)"
+)
 
 
 def read_program(path: str) -> str:
@@ -27,3 +32,13 @@ def print_diagnostic(d) -> None:
 def fail_usage(command: str, e: UsageError) -> int:
     print(f"rclang {command}: error: {e}", file=sys.stderr)
     return 2
+
+
+def can_plot(command: str) -> bool:
+    """Whether matplotlib can be imported; if not, say how to install it (the command goes on)."""
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        print(f"rclang {command}: {PLOT_INSTALL_HINT}; continuing without it", file=sys.stderr)
+        return False
+    return True

@@ -12,11 +12,16 @@ tip_z_mm` (the external instrument's reading of the tip, taken every 0.1 s at th
 sample, empty in the other rows). The hidden true geometry never appears in it. Reading the
 instrument for the trace advances its noise stream, so `measure tip` values differ from a run
 without `--trace`.
+
+`--plot FILE.png` draws the joints over time and the tool path in 3D with the arm at a few
+instants (rclang/cli/run_plot.py; matplotlib, the `plot` extra: without it the command says how to
+install it and runs on). A program stopped by a runtime error is drawn up to where it stopped.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from .robot_args import TRUTHS, UsageError, simulated_identity
@@ -42,6 +47,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--trace", metavar="FILE.csv", help="write a per-sample CSV trace")
     parser.add_argument(
+        "--plot", metavar="FILE.png", help="draw the joints and the tool path (matplotlib)"
+    )
+    parser.add_argument(
         "--pace",
         type=float,
         default=0.0,
@@ -51,7 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .common import fail_usage, read_program
+    from .common import can_plot, fail_usage, read_program
 
     try:
         simulated_identity(args.truth, args.truth_seed)
@@ -59,21 +67,27 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError("--seed must be >= 0")
         if not args.pace >= 0.0:
             raise UsageError("--pace must be >= 0")
+        if args.plot and not os.path.isdir(os.path.dirname(os.path.abspath(args.plot))):
+            raise UsageError(f"cannot write {args.plot}: no such directory")
         text = read_program(args.file)
     except UsageError as e:
         return fail_usage("run", e)
+    recorder = None
+    if args.plot and can_plot("run"):
+        from .run_plot import SampleRecorder
+
+        recorder = SampleRecorder()
     if not args.trace:
-        return _run(args, text, None)
+        return _run(args, text, None, recorder)
     try:
         with open(args.trace, "w", encoding="utf-8", newline="") as trace:
-            return _run(args, text, trace)
+            return _run(args, text, trace, recorder)
     except OSError as e:
         return fail_usage("run", UsageError(f"cannot write {args.trace}: {e.strerror}"))
 
 
-def _run(args, text: str, trace) -> int:
-    from ..api import CheckFailed, Session
-    from ..lang.errors import RclError
+def _run(args, text: str, trace, recorder) -> int:
+    from ..api import Session
     from ..params import ParameterStore, default_store_dir
     from ..sim import SimulatedCell
     from .calibrate_cmd import Progress
@@ -91,7 +105,22 @@ def _run(args, text: str, trace) -> int:
         on_warning=print_diagnostic,
         trace=trace,
         on_progress=progress,
+        on_sample=recorder,
     )
+    try:
+        code = _run_program(args, session, text)
+    finally:
+        progress.close()
+    if recorder is not None and code in (0, 1):
+        code = max(code, _write_plot(args, session, recorder))
+    return code
+
+
+def _run_program(args, session, text: str) -> int:
+    from ..api import CheckFailed
+    from ..lang.errors import RclError
+    from .common import print_diagnostic
+
     try:
         session.run_program(text, filename=args.file)
     except CheckFailed as e:
@@ -107,6 +136,24 @@ def _run(args, text: str, trace) -> int:
     except KeyboardInterrupt:
         print(f"{args.file}: interrupted", file=sys.stderr)
         return 130
-    finally:
-        progress.close()
+    return 0
+
+
+def _write_plot(args, session, recorder) -> int:
+    """Draw what ran; 0, or 1 when the file cannot be written."""
+    import numpy as np
+
+    from ..sim.plate import plate_top_corners_world
+    from .run_plot import RecordedRun, plot_run
+
+    run = recorder.recorded()
+    if len(run.t_s) == 0:  # nothing moved: draw the arm where it stands
+        now = session.state()
+        run = RecordedRun(np.array([now.time_s]), now.joints_rad[None], now.tip_mm[None])
+    try:
+        plot_run(run, session.model, args.plot, title=args.file, plate=plate_top_corners_world())
+    except OSError as e:
+        print(f"rclang run: cannot write {args.plot}: {e.strerror}", file=sys.stderr)
+        return 1
+    print(f"plot written to {args.plot}", file=sys.stderr)
     return 0

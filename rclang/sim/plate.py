@@ -39,6 +39,7 @@ __all__ = [
     "mark_world",
     "plate_contact",
     "plate_frame",
+    "plate_top_corners_world",
 ]
 
 PLATE_CENTRE_WORLD_MM = (500.0, 0.0, 200.0)
@@ -56,6 +57,13 @@ _CENTRE_INDEX = (GRID_SIZE - 1) / 2
 def plate_frame() -> np.ndarray:
     """`PLATE` in the world: (4, 4), origin at the grid centre on the top surface, z up."""
     return trans(*PLATE_CENTRE_WORLD_MM)
+
+
+def plate_top_corners_world() -> np.ndarray:
+    """The corners (4, 3) of the plate's top surface in the world, mm, in order around it."""
+    h = PLATE_HALF_SIZE_MM
+    around = np.array([[-h, -h, 0.0], [h, -h, 0.0], [h, h, 0.0], [-h, h, 0.0]])
+    return around + np.asarray(PLATE_CENTRE_WORLD_MM)
 
 
 def _check_index(i, j) -> tuple[int, int]:
