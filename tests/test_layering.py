@@ -97,6 +97,7 @@ MODULES = {
     "cli/run_plot.py": "cli",
     "api/probe_robot.py": "api",
     "api/calibrate.py": "api",
+    "api/advice.py": "api",
 }
 
 

@@ -3,11 +3,15 @@
 A goal whose previous motion is known is planned from where that motion ends, with the planner
 itself (so `rclang check` uses its numbers: IK at every servo sample of a straight line, joint
 limits, singularity thresholds, the configuration a line must keep, the precise IK for `pmove`);
-a goal with an unknown start is checked alone. The lang checker decides which findings are errors
-(certain to be reached, not caught) and which are warnings.
+a goal with an unknown start is checked alone, and its findings then speak of the goal. A goal
+that its configuration cannot reach (a joint beyond its limit, a refused singularity) names the
+configuration, with a hint naming one that reaches it when there is one. The lang checker decides
+which findings are errors (certain to be reached, not caught) and which are warnings.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
@@ -15,6 +19,7 @@ from ..controller import MotionError, Singular, Unreachable
 from ..controller import planner as pl
 from ..kinematics import CalibrationSource, CalibrationSourceError, Config, ik_nominal, ik_solutions
 from ..lang.host import Finding, GoalCheck
+from .advice import asked_configuration, config_advice, is_about_configuration
 from .host import NOT_CALIBRATED_HINT
 
 __all__ = ["MotionChecker"]
@@ -56,9 +61,11 @@ class MotionChecker:
         try:
             q_end, warnings = self._plan(g, q_prev, calibrated)
         except MotionError as e:
-            findings.append(
-                Finding("error", _sentence(g, e.message), e.kind, e.details.get("hint"))
-            )
+            message = e.message if q_prev is not None else _alone(e.message)
+            hint = e.details.get("hint")
+            if is_about_configuration(e) and g.t6 is not None:
+                message, hint = self._configurations(g, q_prev, message, hint)
+            findings.append(Finding("error", _sentence(g, message), e.kind, hint))
             return findings
         self._ends[id(g)] = (g, q_end)
         for w in warnings:
@@ -114,6 +121,15 @@ class MotionChecker:
             return cal.model, None
         return cal.model.with_base_tool(tool=g.settings.tool), None
 
+    def _configurations(self, g: GoalCheck, q_prev, message: str, hint):
+        """A goal out of the motion's configuration: name it, and hint at one that reaches it."""
+        asked = asked_configuration(self.model, g.settings, q_prev)
+        if asked is None:
+            return message, hint
+        tool = g.settings.tool
+        advice = config_advice(self.model.with_base_tool(tool=tool), g.t6 @ tool, asked)
+        return advice.message(message), advice.hint(hint, line=g.settings.mode == "cartesian")
+
     def _plan(self, g: GoalCheck, q_prev, calibrated):
         """The goal's joints and the planner's warnings, planned from q_prev (or alone)."""
         s = g.settings
@@ -156,15 +172,18 @@ def _some_solution(model, target, config) -> np.ndarray:
 
 
 def _goal_singularity(model, q: np.ndarray) -> tuple:
-    """Warnings for a joint motion's goal near a singularity (a joint motion is not refused)."""
+    """Warnings for a joint motion's goal near a singularity (a joint motion is not refused),
+    worded for the goal (its only sample)."""
     try:
-        return pl.singularity_check(model, q[None])
+        found = pl.singularity_check(model, q[None])
     except Singular as e:
-        return (pl.PlanWarning("near_singular", e.message, which=e.which),)
+        return (pl.PlanWarning("near_singular", _alone(e.message), which=e.which),)
+    return tuple(replace(w, message=_alone(w.message)) for w in found)
 
 
 def _alone(message: str) -> str:
-    """A planner message about a goal checked alone, whose only sample is the goal itself."""
+    """A planner message about a goal checked alone (or a joint motion's goal checked by itself),
+    whose only sample is the goal."""
     if "the motion passes" in message:
         return message.replace("the motion passes", "the goal is").rsplit(" at ", 1)[0]
     return message.replace("at the start", "at the goal").replace("at sample 0", "at the goal")

@@ -40,6 +40,7 @@ from ..lang.host import (
     Wait,
 )
 from ..lang.source import Span
+from .advice import asked_configuration, config_advice, is_about_configuration
 from .samples import SampleSink
 
 __all__ = ["NOT_CALIBRATED_HINT", "ArmHost", "CalibrationService"]
@@ -279,7 +280,7 @@ class ArmHost:
         try:
             return self._plan_checked(request, handle, start)
         except MotionError as e:
-            raise _about(e, request) from None
+            raise _about(_advised(self.model, e, request, start), request) from None
         except ValueError as e:  # a plan the planner cannot make from this state
             raise MotionError(f"{_what(request)}: {e}", request=request) from None
 
@@ -561,6 +562,23 @@ def _what(request: MotionRequest) -> str:
     if request.goal is not None:
         return f"`{request.verb}` to `{request.goal.text}`"
     return f"`{request.text or request.verb}`"
+
+
+def _advised(model, e: MotionError, request: MotionRequest, start) -> MotionError:
+    """A joint-limit or singularity error of a goal its configuration cannot reach, naming the
+    configuration, with a hint naming one that reaches it."""
+    goal = request.goal
+    if goal is None or goal.moving or not is_about_configuration(e):
+        return e
+    asked = asked_configuration(model, request.settings, start.q)
+    if asked is None:
+        return e
+    target = goal.t6(start.t_s) @ goal.tool
+    advice = config_advice(model.with_base_tool(tool=goal.tool), target, asked)
+    if advice.reaches:
+        return e
+    hint = advice.hint(e.details.get("hint"), line=request.settings.mode == "cartesian")
+    return type(e)(advice.message(e.message), **dict(e.details, hint=hint))
 
 
 def _about(e: MotionError, request: MotionRequest) -> MotionError:

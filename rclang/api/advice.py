@@ -1,0 +1,98 @@
+"""Which arm configurations reach a goal: for errors that a configuration causes, the host's and
+the checker's messages name it and their hints name one that reaches the goal."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..controller import JointLimit, MotionError, Singular
+from ..controller import planner as pl
+from ..kinematics import Config, ik_solutions
+
+__all__ = [
+    "ConfigAdvice",
+    "asked_configuration",
+    "config_advice",
+    "is_about_configuration",
+    "reaching_configurations",
+    "spoken",
+]
+
+
+def spoken(config: Config) -> str:
+    """A configuration as the language writes it: `righty, above, flip`."""
+    return ", ".join(_words(config))
+
+
+def _words(config: Config) -> tuple[str, str, str]:
+    return config.shoulder, config.elbow, config.wrist
+
+
+def reaching_configurations(model, target) -> tuple[Config, ...]:
+    """The configurations whose nominal solution of `target` (the tool point's world pose, by
+    `model`) is within the joint limits and clear of the refused singularities, in
+    `ik_solutions`' order."""
+    reaching = []
+    for r in ik_solutions(model, target):
+        if str(r.reason) != "ok":
+            continue
+        try:
+            pl.singularity_check(model, np.asarray(r.q)[None])
+        except Singular:
+            continue
+        reaching.append(r.config)
+    return tuple(reaching)
+
+
+@dataclass(frozen=True)
+class ConfigAdvice:
+    """Whether the configuration `asked` reaches the goal, and the reaching one nearest it
+    (fewest differing words; None when no configuration reaches the goal)."""
+
+    asked: Config
+    reaches: bool
+    other: Config | None
+
+    def message(self, message: str) -> str:
+        return message if self.reaches else f"{message} in configuration {spoken(self.asked)}"
+
+    def hint(self, hint: str | None, *, line: bool) -> str | None:
+        """The hint to give (`line`: the motion is a straight line, which keeps the arm's
+        configuration)."""
+        if self.reaches or self.other is None:
+            return hint
+        setting = f"`config {spoken(self.other)}`"
+        if line:
+            return (
+                f"another configuration reaches it: set {setting} and get into it with a joint "
+                "motion first (a straight line keeps the arm's configuration)"
+            )
+        return f"another configuration reaches it: {setting}"
+
+
+def config_advice(model, target, asked: Config) -> ConfigAdvice:
+    """Advice for a goal `target` (tool point, world) asked in configuration `asked`."""
+    reaching = reaching_configurations(model, target)
+    if asked in reaching:
+        return ConfigAdvice(asked, True, None)
+    differs = lambda c: sum(a != b for a, b in zip(_words(c), _words(asked), strict=True))  # noqa: E731
+    other = min(reaching, key=differs) if reaching else None  # min keeps the order among equals
+    return ConfigAdvice(asked, False, other)
+
+
+def is_about_configuration(error: MotionError) -> bool:
+    """Errors another configuration may avoid: a joint beyond its limit, a refused singularity."""
+    return isinstance(error, JointLimit | Singular)
+
+
+def asked_configuration(model, settings, q_start) -> Config | None:
+    """The configuration a motion with these settings asks for: the one named, or for a line
+    under `config auto` the arm's at the start `q_start` (None: unknown); None when the motion
+    may choose (a joint motion under `config auto`)."""
+    if settings.config != ("auto",):
+        return Config.parse(settings.config_text)
+    if settings.mode == "cartesian" and q_start is not None:
+        return Config.of(model, q_start)
+    return None

@@ -1,0 +1,97 @@
+"""Motion errors a configuration causes: located at the goal, naming the configuration, with a hint
+naming one that reaches the goal; the planner's other wordings as the user reads them."""
+
+import pytest
+
+import rclang
+from rclang.api.advice import config_advice, reaching_configurations
+from rclang.kinematics import Config, puma560
+from rclang.kinematics.transforms import trans
+from rclang.lang.errors import RclError
+from rclang.sim import mark_world
+
+# From HOME's configuration (righty, above, noflip) joint 4 would pass its upper limit here.
+LOW_CORNER = "PLATE * mark(0, 0) * trsl(0, 0, -50)"
+
+
+def only_error(src: str):
+    errors = rclang.check(src).errors
+    assert len(errors) == 1, [d.format() for d in rclang.check(src).diagnostics]
+    return errors[0]
+
+
+def runtime_error(src: str) -> RclError:
+    session = rclang.Session()
+    with pytest.raises(RclError) as info:
+        session.execute(src, wait=True)
+    return info.value
+
+
+def test_a_line_whose_goal_is_out_of_its_configuration_is_an_error_at_the_goal():
+    e = only_error(f"mode cartesian\nmove {LOW_CORNER}")
+    assert e.message == (
+        "`move`: joint 4 would pass its upper limit by 10 deg at the goal "
+        "in configuration righty, above, noflip"
+    )
+    assert "at the start" not in e.message
+    assert e.hint.startswith("another configuration reaches it: set `config righty, above, flip`")
+    assert "joint motion first" in e.hint
+
+
+def test_a_joint_motion_in_a_named_configuration_hints_at_one_that_reaches_the_goal():
+    e = only_error(f"move {LOW_CORNER} config righty, above, noflip")
+    assert e.message.endswith("at the goal in configuration righty, above, noflip")
+    assert e.hint == "another configuration reaches it: `config righty, above, flip`"
+
+
+def test_following_the_hint_reaches_the_goal():
+    src = (
+        "config righty, above, flip\n"
+        "move PLATE * mark(0, 0) * trsl(0, 0, -60)\n"
+        f"mode cartesian\nmove {LOW_CORNER}\n"
+    )
+    assert rclang.check(src).ok
+    result = rclang.run(src)
+    assert [m.config for m in result.motions] == ["righty,above,flip"] * 2
+
+
+def test_at_run_time_the_error_names_the_configuration_and_hints_too():
+    e = runtime_error(f"move {LOW_CORNER} config righty, above, noflip")
+    assert "at the goal in configuration righty, above, noflip" in e.message
+    assert e.hint == "another configuration reaches it: `config righty, above, flip`"
+    # From HOME the line meets the wrist singularity on the way, before the goal's joint limit.
+    e = runtime_error(f"mode cartesian\nmove {LOW_CORNER}")
+    assert "wrist singularity (|sin q5| = 0.019) at 84% of the motion" in e.message
+    assert "righty, above, noflip" in e.message and "`config righty, above, flip`" in e.hint
+
+
+def test_an_error_no_configuration_avoids_gets_no_configuration_hint():
+    e = only_error("move trsl(2000 mm, 0, 500 mm)")
+    assert e.message == "`move`: out of reach (too far)" and e.hint is None
+
+
+def test_advice_prefers_the_reaching_configuration_nearest_the_asked_one():
+    model = puma560()
+    target = mark_world(0, 0) @ trans(0, 0, -50)
+    reaching = reaching_configurations(model, target)
+    assert Config.parse("righty,above,noflip") not in reaching
+    advice = config_advice(model, target, Config.parse("righty,above,noflip"))
+    assert not advice.reaches and advice.other == Config.parse("righty,above,flip")
+    far = config_advice(model, trans(2000, 0, 500), Config())
+    assert far.other is None and far.hint("as it was", line=False) == "as it was"
+    assert far.message("joint 4 ...") == "joint 4 ... in configuration righty, above, noflip"
+
+
+def test_a_joint_motions_goal_near_a_singularity_is_worded_for_the_goal():
+    src = "move PLATE * mark(3, 3) * trsl(0, 0, -50)\nmove PLATE * mark(1, 0) * trsl(0, 0, -10)"
+    (w,) = rclang.check(src).warnings
+    assert w.message == "`move`: the goal is too close to the wrist singularity (|sin q5| = 0.0057)"
+
+
+def test_a_line_failing_part_way_says_how_far_along():
+    src = (
+        "move PLATE * mark(3, 3) * trsl(0, 0, -50)\nmode cartesian\n"
+        "move PLATE * mark(1, 0) * trsl(0, 0, -10)"
+    )
+    e = only_error(src)
+    assert "wrist singularity (|sin q5| = 0.02) at 83% of the motion" in e.message
