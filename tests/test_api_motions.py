@@ -175,24 +175,32 @@ def test_pmove_that_cannot_converge_is_an_error_not_a_nominal_move():
 
 
 @pytest.mark.parametrize(
-    "guard, reason",
-    [("force z < -5 N", "force"), ("travel > 15 mm", "travel"), ("time > 300 ms", "time")],
+    "guard, reason, words",
+    [
+        ("force z < -5 N", "force", "force z < -5 N"),
+        ("force > 4 N", "force", "force > 4 N"),
+        ("travel > 15 mm", "travel", "travel > 15 mm"),
+        ("time > 300 ms", "time", "time > 0.3 s"),
+    ],
 )
-def test_guarded_motions_report_the_condition_that_ended_them(guard, reason):
+def test_guarded_motions_report_the_condition_that_ended_them_in_the_programs_words(
+    guard, reason, words
+):
     src = f"""
 move {HOVER}
 r = move {HOVER} * trsl(0, 0, 60 mm) mode cartesian speed 20 mm/s until {guard}
 print r.reason, r.triggered
 """
     r = run(src)
-    assert r.output[0].split()[0] == reason
-    assert r.motions[1].reason == reason
+    assert r.output[0] == f"{reason} {words}"
+    assert r.motions[1].reason == reason and r.motions[1].triggered == words
 
 
 def test_a_guarded_motion_that_reaches_its_goal_raises_guard_not_triggered():
     src = f"move {HOVER}\nmove {HOVER} * trsl(0, 0, 10 mm) mode cartesian until force z < -5 N"
     e = error_of(src)
-    assert e.kind == "GuardNotTriggered" and "none of its conditions" in e.message
+    assert e.kind == "GuardNotTriggered"
+    assert e.message.endswith("reached the goal with none of its conditions met (force z < -5 N)")
 
 
 def test_an_unguarded_motion_into_the_plate_is_a_collision_and_the_arm_stays_at_contact():

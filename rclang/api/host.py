@@ -21,8 +21,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..controller import (
+    GUARD_QUANTITIES,
     Controller,
     Execution,
+    GuardCondition,
     GuardNotTriggered,
     MotionError,
     capabilities,
@@ -396,7 +398,8 @@ class ArmHost:
             raise e.error from None
         self._ran(e, ex)
         if ex.triggered is not None:
-            self._finish(e, reason=_REASONS[ex.triggered.quantity], triggered=str(ex.triggered))
+            words = _guard_text(ex.triggered)
+            self._finish(e, reason=words.split()[0], triggered=words)
             if self._queue:
                 try:
                     self._replan_from(0, self._rest_state())
@@ -406,7 +409,7 @@ class ArmHost:
                     raise type(err)(err.message, **dict(err.details, request=failed)) from None
         elif ex.complete or len(remaining) == 0:
             if e.request.guard:
-                conditions = ", ".join(str(c) for c in e.request.guard)
+                conditions = ", ".join(_guard_text(c) for c in e.request.guard)
                 error = GuardNotTriggered(
                     f"{_what(e.request)}: reached the goal with none of its conditions met "
                     f"({conditions})",
@@ -533,15 +536,22 @@ def _precise_info(e: _Entry, model) -> PreciseInfo | None:
     )
 
 
-_REASONS = {
-    "force_x": "force",
-    "force_y": "force",
-    "force_z": "force",
+#: Each guard quantity as a program writes it (`until force z < -5 N`); its first word is the
+#: motion result's `reason`.
+_GUARD_WORDS = {
+    "force_x": "force x",
+    "force_y": "force y",
+    "force_z": "force z",
     "force_norm": "force",
     "torque_norm": "torque",
     "travel_mm": "travel",
     "time_s": "time",
 }
+
+
+def _guard_text(c: GuardCondition) -> str:
+    """A guard condition in the program's words: `force z < -2 N`, `travel > 25 mm`."""
+    return f"{_GUARD_WORDS[c.quantity]} {c.op} {c.threshold:g} {GUARD_QUANTITIES[c.quantity]}"
 
 
 def _keep_up(goal, tool: np.ndarray, t0_s: float, limits: pl.MotionLimits) -> None:
