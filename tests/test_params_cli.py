@@ -146,7 +146,7 @@ def test_truth_options_are_a_shorthand_for_the_simulated_identity(tmp_path, caps
     assert code == 1 and "no calibration of robot 'sim-random-0'" in err
     for bad in (["--truth-seed", "3"], ["--truth", "hayati1988", "--truth-seed", "1"]):
         code, _, err = _run(capsys, "show", *bad, *args)
-        assert code == 2 and "--truth-seed goes with --truth random" in err
+        assert code == 2 and "a truth seed only applies to truth 'random'" in err
     code, _, err = _run(capsys, "show", "--robot", "x", "--truth", "nominal", *args)
     assert code == 2
 

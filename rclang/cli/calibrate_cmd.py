@@ -12,7 +12,13 @@ import argparse
 import json
 import sys
 
-from .robot_args import UsageError, add_robot_arguments, simulated_identity
+from .robot_args import (
+    DEFAULT_TRUTH,
+    UsageError,
+    add_cell_arguments,
+    check_cell_arguments,
+    simulated_identity,
+)
 
 __all__ = ["add_arguments", "run"]
 
@@ -21,18 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--points", type=int, metavar="N", help="touches of the plate's marks (default 50)"
     )
-    parser.add_argument(
-        "--store",
-        metavar="DIR",
-        help="store directory (default: $RCLANG_STORE, else $XDG_DATA_HOME/rclang/store)",
-    )
-    add_robot_arguments(parser)
-    parser.add_argument(
-        "--seed",
-        type=int,
-        metavar="N",
-        help="seeds the measurement noise, the instrument and the pose selection (default 0)",
-    )
+    add_cell_arguments(parser, robot=True)  # --seed also seeds the pose selection
     parser.add_argument(
         "--robust", action="store_true", help="reject mis-seated touches from the fit"
     )
@@ -61,10 +56,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _check_usage(args: argparse.Namespace) -> None:
     if args.points is not None and args.points < 1:
         raise UsageError("--points must be a positive whole number")
-    if args.seed is not None and args.seed < 0:
-        raise UsageError("--seed must be a non-negative whole number")
-    if args.truth_seed is not None and args.truth_seed < 0:
-        raise UsageError("--truth-seed must be a non-negative whole number")
     if args.measurements is not None:
         clash = [
             name
@@ -88,9 +79,7 @@ def _check_usage(args: argparse.Namespace) -> None:
         )
     if args.model is not None:
         raise UsageError("--model goes with --measurements")
-    if args.truth_seed is not None and args.truth is None:
-        raise UsageError("--truth-seed goes with --truth random")
-    simulated_identity(args.truth or "hayati1988", args.truth_seed)
+    check_cell_arguments(args)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -98,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         _check_usage(args)
         if args.measurements is None:
-            robot = simulated_identity(args.truth or "hayati1988", args.truth_seed)
+            robot = simulated_identity(args.truth, args.truth_seed)
         return _run(args, robot)
     except UsageError as e:
         print(f"rclang calibrate: error: {e}", file=sys.stderr)
@@ -159,7 +148,7 @@ def _on_cell(args, robot: str):
     from ..sim import SimulatedCell
 
     seed = 0 if args.seed is None else args.seed
-    cell = SimulatedCell(args.truth or "hayati1988", args.truth_seed, seed=seed)
+    cell = SimulatedCell(args.truth or DEFAULT_TRUTH, args.truth_seed, seed=seed)
     progress = Progress(sys.stderr)
     try:
         return calibrate_cell(

@@ -8,20 +8,14 @@ from __future__ import annotations
 
 import argparse
 
-from .robot_args import UsageError, add_robot_arguments, resolve_robot
+from .robot_args import UsageError, add_cell_arguments, resolve_robot
 
 __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", metavar="FILE", help="the program (.rcl)")
-    parser.add_argument(
-        "--store",
-        metavar="DIR",
-        help="parameter store `pmove` is checked against "
-        "(default: $RCLANG_STORE, else $XDG_DATA_HOME/rclang/store)",
-    )
-    add_robot_arguments(parser)
+    add_cell_arguments(parser, robot=True, seed=False)
 
 
 def run(args: argparse.Namespace) -> int:

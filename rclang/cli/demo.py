@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .robot_args import UsageError, add_cell_arguments, check_cell_arguments
+
 #: Validation marks: rows 3-6 (away from the wrist singularity that a vertical peg meets over
 #: rows 1-2 and from joint 3's limit near row 0), columns 0, 1, 2, 4, 6.
 VALIDATION_MARKS = tuple((i, j) for i in (3, 4, 5, 6) for j in (0, 1, 2, 4, 6))
@@ -20,14 +22,7 @@ CONTACT_GUARD_N = 2.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--truth",
-        default="hayati1988",
-        choices=("hayati1988", "random", "nominal"),
-        help="the simulated robot's hidden geometry (default: hayati1988)",
-    )
-    parser.add_argument("--truth-seed", type=int, metavar="N", help="with --truth random")
-    parser.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    add_cell_arguments(parser, store=False)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -39,12 +34,13 @@ def run(args: argparse.Namespace) -> int:
     from ..kinematics.transforms import trans
     from ..sim import SimulatedCell, mark_world
     from ..sim.plate import MARK_DEPTH_MM
+    from .common import fail_usage
 
     try:
-        cell = SimulatedCell(truth=args.truth, truth_seed=args.truth_seed, seed=args.seed)
-    except ValueError as exc:
-        print(f"rclang demo: {exc}", file=sys.stderr)
-        return 2
+        check_cell_arguments(args)
+    except UsageError as e:
+        return fail_usage("demo", e)
+    cell = SimulatedCell(truth=args.truth, truth_seed=args.truth_seed, seed=args.seed)
     guard = [GuardCondition("force_norm", ">", CONTACT_GUARD_N)]
 
     def above(i: int, j: int, height_mm: float) -> np.ndarray:

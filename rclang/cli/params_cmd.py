@@ -10,19 +10,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .robot_args import UsageError, add_robot_arguments, resolve_robot
+from .robot_args import UsageError, add_cell_arguments, resolve_robot
 
 __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     common = argparse.ArgumentParser(add_help=False)
-    add_robot_arguments(common)
-    common.add_argument(
-        "--store",
-        metavar="DIR",
-        help="store directory (default: $RCLANG_STORE, else $XDG_DATA_HOME/rclang/store)",
-    )
+    add_cell_arguments(common, robot=True, seed=False)
     common.add_argument("--json", action="store_true", help="print one JSON document")
     sub = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
 

@@ -9,26 +9,13 @@ from __future__ import annotations
 
 import argparse
 
-from .robot_args import TRUTHS, UsageError, simulated_identity
+from .robot_args import UsageError, add_cell_arguments, check_cell_arguments
 
 __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--store",
-        metavar="DIR",
-        help="parameter store (default: $RCLANG_STORE, else $XDG_DATA_HOME/rclang/store)",
-    )
-    parser.add_argument(
-        "--truth", choices=TRUTHS, default="hayati1988", help="the simulated arm's true geometry"
-    )
-    parser.add_argument(
-        "--truth-seed", type=int, metavar="N", help="with --truth random: which random robot"
-    )
-    parser.add_argument(
-        "--seed", type=int, default=0, metavar="N", help="seeds measurement noise (default 0)"
-    )
+    add_cell_arguments(parser)
     parser.add_argument(
         "--pace",
         type=float,
@@ -47,9 +34,7 @@ def run(args: argparse.Namespace) -> int:
     from .common import fail_usage
 
     try:
-        simulated_identity(args.truth, args.truth_seed)
-        if args.seed < 0:
-            raise UsageError("--seed must be >= 0")
+        check_cell_arguments(args)
         if not 0.0 <= args.pace < float("inf"):
             raise UsageError("--pace must be a number >= 0")
     except UsageError as e:

@@ -1,7 +1,11 @@
-"""`--robot ID` and its shorthand `--truth NAME [--truth-seed N]`, for commands that name a robot.
+"""The options that choose the cell and the robot, for every command that has them.
 
-The simulated robots' identities are `sim-hayati1988`, `sim-random-<truth seed>` and `sim-nominal`
-(docs/calibration.md); a real arm's driver reports its own.
+`add_cell_arguments` gives `--store DIR`, the simulated cell's `--truth NAME [--truth-seed N]`,
+its noise `--seed N` and, for commands that name a robot, `--robot ID` (a simulated robot's
+identity is the shorthand `--truth NAME [--truth-seed N]`). The truths and their identities
+(`sim-hayati1988`, `sim-random-<truth seed>`, `sim-nominal`) are the simulator's
+(`rclang.sim.truth`, docs/calibration.md); a real arm's driver reports its own. Building the parser
+imports nothing heavy: the truth is checked when a command runs.
 """
 
 from __future__ import annotations
@@ -10,48 +14,76 @@ import argparse
 from collections.abc import Sequence
 
 __all__ = [
-    "DEFAULT_ROBOT",
-    "TRUTHS",
+    "DEFAULT_TRUTH",
     "UsageError",
-    "add_robot_arguments",
+    "add_cell_arguments",
+    "check_cell_arguments",
     "resolve_robot",
     "simulated_identity",
 ]
 
-TRUTHS = ("hayati1988", "random", "nominal")
-DEFAULT_ROBOT = "sim-hayati1988"
+DEFAULT_TRUTH = "hayati1988"
+
+STORE_HELP = "parameter store (default: $RCLANG_STORE, else $XDG_DATA_HOME/rclang/store)"
 
 
 class UsageError(Exception):
     """Options that do not fit together: the command prints the message and exits 2."""
 
 
-def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
+def add_cell_arguments(
+    parser: argparse.ArgumentParser, *, robot: bool = False, seed: bool = True, store: bool = True
+) -> None:
+    """`--store`, `--truth`, `--truth-seed` and `--seed` (without `seed`, none), and with
+    `robot` also `--robot ID`; then `--truth` and `--seed` have no default (None: not given),
+    since `--robot` may name the robot instead."""
+    if store:
+        parser.add_argument("--store", metavar="DIR", help=STORE_HELP)
     group = parser.add_argument_group("robot")
-    group.add_argument(
-        "--robot",
-        metavar="ID",
-        help=f"robot identity (default: {DEFAULT_ROBOT}, or the only robot in the store)",
-    )
+    if robot:
+        group.add_argument(
+            "--robot",
+            metavar="ID",
+            help=f"robot identity (default: the only robot in the store, else the simulated "
+            f"{DEFAULT_TRUTH} one)",
+        )
     group.add_argument(
         "--truth",
-        choices=TRUTHS,
-        help="shorthand for a simulated robot's identity (sim-hayati1988, sim-random-N, ...)",
+        metavar="NAME",
+        default=None if robot else DEFAULT_TRUTH,
+        help=f"the simulated arm's true geometry: {DEFAULT_TRUTH} (default), random or nominal"
+        + (" (a shorthand for its identity: sim-hayati1988, sim-random-N, ...)" if robot else ""),
     )
     group.add_argument(
         "--truth-seed", type=int, metavar="N", help="with --truth random: which random robot"
     )
+    if seed:
+        group.add_argument(
+            "--seed",
+            type=int,
+            default=None if robot else 0,
+            metavar="N",
+            help="seeds the randomness: measurement noise, the instrument, a calibration's pose "
+            "selection (default 0)",
+        )
 
 
-def simulated_identity(truth: str, truth_seed: int | None = None) -> str:
-    """The identity of the simulated robot with that truth (`sim-random-<seed>`, seed 0 default)."""
-    if truth not in TRUTHS:
-        raise UsageError(f"--truth must be one of {', '.join(TRUTHS)}, not {truth!r}")
-    if truth_seed is not None and truth != "random":
-        raise UsageError("--truth-seed goes with --truth random only")
-    if truth == "random":
-        return f"sim-random-{0 if truth_seed is None else truth_seed}"
-    return f"sim-{truth}"
+def simulated_identity(truth: str | None, truth_seed: int | None = None) -> str:
+    """The identity of the simulated robot with that truth (None: the default one), by the
+    simulator's rules; a truth or seed it refuses is a usage error."""
+    from ..sim.truth import resolve_truth
+
+    try:
+        return resolve_truth(DEFAULT_TRUTH if truth is None else truth, truth_seed).identity
+    except ValueError as e:
+        raise UsageError(f"--truth/--truth-seed: {e}") from None
+
+
+def check_cell_arguments(args: argparse.Namespace) -> None:
+    """The simulated cell's options as given: a truth the simulator knows, a seed >= 0."""
+    simulated_identity(args.truth, args.truth_seed)
+    if getattr(args, "seed", None) is not None and args.seed < 0:
+        raise UsageError("--seed must be a whole number >= 0")
 
 
 def resolve_robot(args: argparse.Namespace, present: Sequence[str] = ()) -> str:
@@ -61,13 +93,12 @@ def resolve_robot(args: argparse.Namespace, present: Sequence[str] = ()) -> str:
     if args.robot is not None:
         return args.robot
     if args.truth is not None or args.truth_seed is not None:
-        if args.truth is None:
-            raise UsageError("--truth-seed goes with --truth random")
         return simulated_identity(args.truth, args.truth_seed)
     if len(present) == 1:
         return present[0]
-    if len(present) > 1 and DEFAULT_ROBOT not in present:
+    default = simulated_identity(None)
+    if len(present) > 1 and default not in present:
         raise UsageError(
             f"the store holds several robots ({', '.join(present)}): choose one with --robot"
         )
-    return DEFAULT_ROBOT
+    return default

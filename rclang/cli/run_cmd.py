@@ -24,27 +24,14 @@ import argparse
 import os
 import sys
 
-from .robot_args import TRUTHS, UsageError, simulated_identity
+from .robot_args import UsageError, add_cell_arguments, check_cell_arguments
 
 __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", metavar="FILE", help="the program (.rcl)")
-    parser.add_argument(
-        "--store",
-        metavar="DIR",
-        help="parameter store (default: $RCLANG_STORE, else $XDG_DATA_HOME/rclang/store)",
-    )
-    parser.add_argument(
-        "--truth", choices=TRUTHS, default="hayati1988", help="the simulated arm's true geometry"
-    )
-    parser.add_argument(
-        "--truth-seed", type=int, metavar="N", help="with --truth random: which random robot"
-    )
-    parser.add_argument(
-        "--seed", type=int, default=0, metavar="N", help="seeds measurement noise (default 0)"
-    )
+    add_cell_arguments(parser)
     parser.add_argument("--trace", metavar="FILE.csv", help="write a per-sample CSV trace")
     parser.add_argument(
         "--plot", metavar="FILE.png", help="draw the joints and the tool path (matplotlib)"
@@ -62,9 +49,7 @@ def run(args: argparse.Namespace) -> int:
     from .common import can_plot, fail_usage, read_program
 
     try:
-        simulated_identity(args.truth, args.truth_seed)
-        if args.seed < 0:
-            raise UsageError("--seed must be >= 0")
+        check_cell_arguments(args)
         if not args.pace >= 0.0:
             raise UsageError("--pace must be >= 0")
         if args.plot and not os.path.isdir(os.path.dirname(os.path.abspath(args.plot))):

@@ -1,0 +1,76 @@
+"""The cell and robot options: one definition for every command, the simulator's truth rules."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from rclang.cli.main import build_parser, main
+from rclang.cli.robot_args import UsageError, simulated_identity
+from rclang.sim.truth import TRUTHS, resolve_truth
+
+ROOT = Path(__file__).resolve().parent.parent
+CELL = ["--store", "s", "--truth", "random", "--truth-seed", "4", "--seed", "2"]
+
+
+def cell_options(namespace) -> dict:
+    return {k: getattr(namespace, k) for k in ("store", "truth", "truth_seed", "seed")}
+
+
+def test_run_and_repl_take_the_same_cell_options_with_the_same_defaults():
+    parser = build_parser()
+    run, repl = parser.parse_args(["run", "p.rcl"]), parser.parse_args(["repl"])
+    assert cell_options(run) == cell_options(repl)
+    assert cell_options(run) == {
+        "store": None,
+        "truth": "hayati1988",
+        "truth_seed": None,
+        "seed": 0,
+    }
+    given = [cell_options(parser.parse_args(argv + CELL)) for argv in (["run", "p.rcl"], ["repl"])]
+    assert given[0] == given[1] == {"store": "s", "truth": "random", "truth_seed": 4, "seed": 2}
+
+
+def test_commands_that_name_a_robot_leave_truth_and_seed_unset_when_not_given():
+    parser = build_parser()
+    calibrate = parser.parse_args(["calibrate"])
+    check = parser.parse_args(["check", "p.rcl"])
+    assert calibrate.robot is calibrate.truth is calibrate.seed is None
+    assert check.robot is check.truth is None and not hasattr(check, "seed")
+
+
+@pytest.mark.parametrize("truth", TRUTHS)
+def test_identities_are_the_simulators(truth):
+    seed = 7 if truth == "random" else None
+    assert simulated_identity(truth, seed) == resolve_truth(truth, seed).identity
+
+
+@pytest.mark.parametrize(
+    "truth, seed, words",
+    [
+        ("bogus", None, "choose one of hayati1988, random, nominal"),
+        ("random", -1, "non-negative"),
+        ("nominal", 3, "only applies to truth 'random'"),
+        (None, 3, "only applies to truth 'random'"),
+    ],
+)
+def test_truths_the_simulator_refuses_are_usage_errors(truth, seed, words):
+    with pytest.raises(UsageError, match=words):
+        simulated_identity(truth, seed)
+
+
+@pytest.mark.parametrize("command", [["run", "p.rcl"], ["repl"], ["calibrate"], ["demo"]])
+def test_every_command_refuses_an_unknown_truth_before_doing_anything(command, capsys):
+    assert main([*command, "--truth", "bogus"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown truth 'bogus'" in err and "Traceback" not in err
+
+
+def test_building_the_parser_imports_nothing_heavy():
+    code = (
+        "import sys; from rclang.cli.main import build_parser; build_parser(); "
+        "print(sorted(m for m in ('numpy', 'rclang.sim') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert out.stdout.strip() == "[]", out.stderr
