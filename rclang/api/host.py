@@ -268,9 +268,9 @@ class ArmHost:
         """The last part a motion's controller ran (its guard, contact and seating report)."""
         return self._entry(handle).last
 
-    def stop(self) -> None:
-        """Drop the queue and stop the arm."""
-        self._abort()
+    def stop(self, why: str = "the arm was stopped") -> None:
+        """Drop the queue and stop the arm; the motions dropped report `why` when read."""
+        self._abort(why)
 
     # ---- planning --------------------------------------------------------------------------------
 
@@ -356,7 +356,17 @@ class ArmHost:
 
     def _run(self, *, until_t: float | None = None, through: _Entry | None = None, within=None):
         """Run the queue: to its end, to time `until_t`, or until `through` has ended; `within`:
-        only while that entry runs."""
+        only while that entry runs. A KeyboardInterrupt met on the way (inside the controller or
+        between its chunks) stops the arm and drops the queue before it goes on up, and the host
+        takes up the controller's clock: the next motion plans from where the arm really is."""
+        try:
+            self._run_queue(until_t, through, within)
+        except KeyboardInterrupt:
+            self._abort("the program was interrupted")
+            self._last_sample_t = max(self._last_sample_t, self.now())
+            raise
+
+    def _run_queue(self, until_t: float | None, through: _Entry | None, within) -> None:
         while self._queue:
             e = self._queue[0]
             if through is not None and (through.result or through.error):
@@ -467,13 +477,12 @@ class ArmHost:
         e.error = error
         self._abort()
 
-    def _abort(self) -> None:
-        """Stop the arm and drop the queue; motions that never ran report why when read."""
+    def _abort(self, why: str = "a motion before it failed") -> None:
+        """Stop the arm and drop the queue; the motions dropped report `why` when read."""
         for e in self._queue:
             if e.result is None and e.error is None:
-                e.error = MotionError(
-                    f"{_what(e.request)} did not run: a motion before it failed", request=e.request
-                )
+                how = "did not run" if e.t_begin is None else "was stopped part-way"
+                e.error = MotionError(f"{_what(e.request)} {how}: {why}", request=e.request)
         self._queue.clear()
         self.controller.stop()
 

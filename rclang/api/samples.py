@@ -92,7 +92,7 @@ class SampleSink:
 
     def check_cancel(self, host) -> None:
         if self.cancelled():
-            host.stop()
+            host.stop("the program was cancelled")
             self._origin = None
             raise Cancelled("the program was cancelled while the arm was moving")
 

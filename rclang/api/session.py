@@ -334,7 +334,7 @@ class Session:
     def reset(self) -> None:
         """Forget the program's names and settings and the queue; a default cell starts afresh
         (a given controller stays where it is). The store is kept."""
-        self.host.stop()
+        self.host.stop("the session was reset")
         self._build()
 
     # ---- plumbing --------------------------------------------------------------------------------

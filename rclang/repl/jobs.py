@@ -95,7 +95,7 @@ class Foreground:
         Without a terminal there is no view: Ctrl-C reaches `interrupt` as a signal."""
         self.cancel.clear()
         if not self.interactive:
-            return await asyncio.to_thread(job)
+            return await self._outlast(asyncio.ensure_future(asyncio.to_thread(job)))
         loop = asyncio.get_running_loop()
         kept_keys = []
         app = self._view(kept_keys)
@@ -114,6 +114,11 @@ class Foreground:
             await app.run_async(pre_run=start, handle_sigint=True)
         except EOFError:
             pass  # the input closed (end of a piped script): let the job finish without the view
+        except (
+            asyncio.CancelledError
+        ):  # Ctrl-C as asyncio delivers it: the view is gone, not the job
+            asyncio.current_task().uncancel()
+            self.interrupt()
         finally:
             with self._lock:
                 self._app = None
@@ -122,7 +127,21 @@ class Foreground:
                 self.echo(line)
             if kept_keys:
                 store_typeahead(app.input, kept_keys)
-        return await worker
+        return await self._outlast(worker)
+
+    async def _outlast(self, worker: asyncio.Future):
+        """The job's outcome, whatever reaches this loop meanwhile: a Ctrl-C that arrives as a
+        KeyboardInterrupt or as this task's cancellation (asyncio's own SIGINT handling) is the
+        same request to cancel, and the job is still waited for, so the session is never left
+        part-way through a statement while the worker still drives the arm."""
+        while True:
+            try:
+                return await asyncio.shield(worker)
+            except asyncio.CancelledError:
+                asyncio.current_task().uncancel()
+                self.interrupt()
+            except KeyboardInterrupt:
+                self.interrupt()
 
     # ---- the view --------------------------------------------------------------------------------
 
