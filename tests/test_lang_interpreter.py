@@ -18,6 +18,7 @@ from rclang.lang.errors import (
     UnitError,
     UserError,
 )
+from rclang.lang.parser import parse_expression
 
 
 def test_let_assignment_and_print_with_units():
@@ -112,6 +113,13 @@ def test_cancel_callable_is_checked_every_step():
     assert e.value.span.line == 4
 
 
+def test_current_is_the_last_statement_run_and_the_call_site_once_a_procedure_returns():
+    _, interp = run("proc p()\n  print 1\nend\nlet a = 1\np()\nlet b = 2")
+    assert interp.current.line == 6
+    _, interp = run("proc p()\n  print 1\nend\nlet a = 1\np()")
+    assert interp.current.line == 5
+
+
 def test_runtime_errors_carry_the_procedure_frames():
     src = "proc inner(d)\n  assert d < 1\nend\nproc outer(d)\n  inner(d)\nend\nouter(5)"
     with pytest.raises(AssertFailed) as e:
@@ -123,6 +131,14 @@ def test_runtime_errors_carry_the_procedure_frames():
 def test_deep_recursion_is_a_located_error_not_a_crash():
     with pytest.raises(RclRuntimeError, match="nested deeper"):
         run("proc f(n)\n  f(n + 1)\nend\nf(0)")
+
+
+def test_evaluating_an_endless_func_is_a_located_error_not_a_crash():
+    _, interp = run("func f(x) = f(x) + 1")
+    expr = parse_expression("2 * f(1)", "repl")
+    with pytest.raises(RclRuntimeError, match="nested too deeply") as e:
+        interp.evaluate(expr)
+    assert e.value.span == expr.span
 
 
 def test_pose_accessors_and_builders():
