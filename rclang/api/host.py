@@ -21,8 +21,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..controller import (
+    GUARD_QUANTITIES,
     Controller,
     Execution,
+    GuardCondition,
     GuardNotTriggered,
     MotionError,
     capabilities,
@@ -40,6 +42,7 @@ from ..lang.host import (
     Wait,
 )
 from ..lang.source import Span
+from .advice import asked_configuration, config_advice, is_about_configuration
 from .samples import SampleSink
 
 __all__ = ["NOT_CALIBRATED_HINT", "ArmHost", "CalibrationService"]
@@ -265,9 +268,9 @@ class ArmHost:
         """The last part a motion's controller ran (its guard, contact and seating report)."""
         return self._entry(handle).last
 
-    def stop(self) -> None:
-        """Drop the queue and stop the arm."""
-        self._abort()
+    def stop(self, why: str = "the arm was stopped") -> None:
+        """Drop the queue and stop the arm; the motions dropped report `why` when read."""
+        self._abort(why)
 
     # ---- planning --------------------------------------------------------------------------------
 
@@ -279,7 +282,7 @@ class ArmHost:
         try:
             return self._plan_checked(request, handle, start)
         except MotionError as e:
-            raise _about(e, request) from None
+            raise _about(_advised(self.model, e, request, start), request) from None
         except ValueError as e:  # a plan the planner cannot make from this state
             raise MotionError(f"{_what(request)}: {e}", request=request) from None
 
@@ -353,7 +356,17 @@ class ArmHost:
 
     def _run(self, *, until_t: float | None = None, through: _Entry | None = None, within=None):
         """Run the queue: to its end, to time `until_t`, or until `through` has ended; `within`:
-        only while that entry runs."""
+        only while that entry runs. A KeyboardInterrupt met on the way (inside the controller or
+        between its chunks) stops the arm and drops the queue before it goes on up, and the host
+        takes up the controller's clock: the next motion plans from where the arm really is."""
+        try:
+            self._run_queue(until_t, through, within)
+        except KeyboardInterrupt:
+            self._abort("the program was interrupted")
+            self._last_sample_t = max(self._last_sample_t, self.now())
+            raise
+
+    def _run_queue(self, until_t: float | None, through: _Entry | None, within) -> None:
         while self._queue:
             e = self._queue[0]
             if through is not None and (through.result or through.error):
@@ -395,7 +408,8 @@ class ArmHost:
             raise e.error from None
         self._ran(e, ex)
         if ex.triggered is not None:
-            self._finish(e, reason=_REASONS[ex.triggered.quantity], triggered=str(ex.triggered))
+            words = _guard_text(ex.triggered)
+            self._finish(e, reason=words.split()[0], triggered=words)
             if self._queue:
                 try:
                     self._replan_from(0, self._rest_state())
@@ -405,7 +419,7 @@ class ArmHost:
                     raise type(err)(err.message, **dict(err.details, request=failed)) from None
         elif ex.complete or len(remaining) == 0:
             if e.request.guard:
-                conditions = ", ".join(str(c) for c in e.request.guard)
+                conditions = ", ".join(_guard_text(c) for c in e.request.guard)
                 error = GuardNotTriggered(
                     f"{_what(e.request)}: reached the goal with none of its conditions met "
                     f"({conditions})",
@@ -463,13 +477,12 @@ class ArmHost:
         e.error = error
         self._abort()
 
-    def _abort(self) -> None:
-        """Stop the arm and drop the queue; motions that never ran report why when read."""
+    def _abort(self, why: str = "a motion before it failed") -> None:
+        """Stop the arm and drop the queue; the motions dropped report `why` when read."""
         for e in self._queue:
             if e.result is None and e.error is None:
-                e.error = MotionError(
-                    f"{_what(e.request)} did not run: a motion before it failed", request=e.request
-                )
+                how = "did not run" if e.t_begin is None else "was stopped part-way"
+                e.error = MotionError(f"{_what(e.request)} {how}: {why}", request=e.request)
         self._queue.clear()
         self.controller.stop()
 
@@ -532,15 +545,22 @@ def _precise_info(e: _Entry, model) -> PreciseInfo | None:
     )
 
 
-_REASONS = {
-    "force_x": "force",
-    "force_y": "force",
-    "force_z": "force",
+#: Each guard quantity as a program writes it (`until force z < -5 N`); its first word is the
+#: motion result's `reason`.
+_GUARD_WORDS = {
+    "force_x": "force x",
+    "force_y": "force y",
+    "force_z": "force z",
     "force_norm": "force",
     "torque_norm": "torque",
     "travel_mm": "travel",
     "time_s": "time",
 }
+
+
+def _guard_text(c: GuardCondition) -> str:
+    """A guard condition in the program's words: `force z < -2 N`, `travel > 25 mm`."""
+    return f"{_GUARD_WORDS[c.quantity]} {c.op} {c.threshold:g} {GUARD_QUANTITIES[c.quantity]}"
 
 
 def _keep_up(goal, tool: np.ndarray, t0_s: float, limits: pl.MotionLimits) -> None:
@@ -561,6 +581,23 @@ def _what(request: MotionRequest) -> str:
     if request.goal is not None:
         return f"`{request.verb}` to `{request.goal.text}`"
     return f"`{request.text or request.verb}`"
+
+
+def _advised(model, e: MotionError, request: MotionRequest, start) -> MotionError:
+    """A joint-limit or singularity error of a goal its configuration cannot reach, naming the
+    configuration, with a hint naming one that reaches it."""
+    goal = request.goal
+    if goal is None or goal.moving or not is_about_configuration(e):
+        return e
+    asked = asked_configuration(model, request.settings, start.q)
+    if asked is None:
+        return e
+    target = goal.t6(start.t_s) @ goal.tool
+    advice = config_advice(model.with_base_tool(tool=goal.tool), target, asked)
+    if advice.reaches:
+        return e
+    hint = advice.hint(e.details.get("hint"), line=request.settings.mode == "cartesian")
+    return type(e)(advice.message(e.message), **dict(e.details, hint=hint))
 
 
 def _about(e: MotionError, request: MotionRequest) -> MotionError:
