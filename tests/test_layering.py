@@ -108,8 +108,10 @@ MODULES = {
     "api/session.py": "api",
     "cli/calibrate_cmd.py": "cli",
     "cli/calibrate_plot.py": "cli",
+    "cli/run_plot.py": "cli",
     "api/probe_robot.py": "api",
     "api/calibrate.py": "api",
+    "api/advice.py": "api",
 }
 
 
