@@ -130,3 +130,55 @@ def test_report_fields_and_json_keys_are_one_vocabulary():
     assert {f.name for f in fields(CalibrationReport)} - {"error"} == set(report.to_json())
     names = {f.name for f in fields(ValidationReport)}
     assert {"marks", "nominal_rms_mm", "precise_rms_mm", "predicted_workspace_rms_mm"} <= names
+
+
+PROBE_AFTER_CALIBRATING = """\
+let cal = calibrate using PEG on PLATE points 30
+const DOWN = rotx(180 deg)
+var SURFACE = PLATE * trsl(0, 0, 8 mm)
+pos TOUCH : T6 * PEG = SURFACE * trsl(37.5 mm, 0, 0) * DOWN
+move PLATE * trsl(37.5 mm, 0, 40 mm) * DOWN
+r = move PLATE * trsl(37.5 mm, 0, -10 mm) * DOWN mode cartesian speed 20 mm/s until force z < -2 N
+waitfor completed
+let seen = measure tip
+update SURFACE from TOUCH
+"""
+
+
+def test_after_a_calibrate_statement_peg_is_the_calibrated_tool_and_t6_peg_is_the_tip():
+    from rclang.api import Session
+
+    store = InMemoryStore()
+    s = Session(store=store)
+    s.execute(PROBE_AFTER_CALIBRATING, wait=True)
+    cal = store.current("sim-hayati1988")
+    assert s.evaluate("cal.ok") and s.evaluate("r.reason") == "force"
+    assert np.allclose(s.evaluate("PEG").m, cal.model.tool)
+    seen = s.evaluate("seen").v
+    tip = s.evaluate("(T6 * PEG).p").v
+    assert np.linalg.norm(tip - seen) < 0.15  # the instrument's noise and the fit's residual
+    assert abs(s.evaluate("SURFACE.z").value - seen[2]) < 0.15  # `update` solved from the same tip
+    assert np.allclose(s.state().tip_mm, tip)
+
+    s.execute("G = PLATE * trsl(100 mm, 50 mm, 60 mm) * DOWN\np = pmove G\nwaitfor completed")
+    assert np.linalg.norm(s.evaluate("(p.t6 * PEG).p").v - s.evaluate("G.p").v) < 0.01
+    nominal_tip = s.evaluate("(p.t6_nominal * PEG).p").v
+    assert np.linalg.norm(nominal_tip - s.evaluate("G.p").v) > 0.1  # the nominal view stays nominal
+    assert not any("another tool" in w.message for w in s.warnings)
+
+    again = Session(store=store)  # a calibration already in the store is current from the start
+    assert np.allclose(again.evaluate("PEG").m, cal.model.tool)
+
+
+def test_calibrating_again_with_the_calibrated_peg_starts_from_its_nominal_geometry():
+    from api_support import calibrated, errors_with
+
+    from rclang.api import Session
+
+    store = InMemoryStore()
+    store.save(calibrated(errors_with(**{"tool.z": 0.4, "tool.x": -0.2})))
+    asked = []
+    s = Session(store=store, calibration=lambda request, host: asked.append(request) or 0)
+    assert np.allclose(s.evaluate("PEG.p").v, (-0.2, 0.0, 175.4))
+    s.execute("calibrate using PEG on PLATE points 30 dry")
+    assert np.allclose(asked[0].tool, puma560().tool)

@@ -20,7 +20,7 @@ from ..controller import planner as pl
 from ..kinematics import CalibrationSource, CalibrationSourceError, Config, ik_nominal, ik_solutions
 from ..lang.host import Finding, GoalCheck
 from .advice import asked_configuration, config_advice, is_about_configuration
-from .host import NOT_CALIBRATED_HINT
+from .host import NOT_CALIBRATED_HINT, is_probe_tool
 
 __all__ = ["MotionChecker"]
 
@@ -117,7 +117,7 @@ class MotionChecker:
                 "NotCalibrated",
                 "use this robot's store (--store DIR) or calibrate this robot",
             )
-        if np.allclose(g.settings.tool, cal.tool, atol=1e-9):
+        if is_probe_tool(g.settings.tool, cal):
             return cal.model, None
         return cal.model.with_base_tool(tool=g.settings.tool), None
 

@@ -45,7 +45,14 @@ from ..lang.source import Span
 from .advice import asked_configuration, config_advice, is_about_configuration
 from .samples import SampleSink
 
-__all__ = ["NOT_CALIBRATED_HINT", "ArmHost", "CalibrationService"]
+__all__ = [
+    "NOT_CALIBRATED_HINT",
+    "ArmHost",
+    "CalibrationService",
+    "calibrated_tool",
+    "current_calibration",
+    "is_probe_tool",
+]
 
 NOT_CALIBRATED_HINT = (
     "calibrate first: `calibrate using PEG on PLATE` in the program, or `rclang calibrate` "
@@ -137,6 +144,11 @@ class ArmHost:
     def t6_nominal(self) -> np.ndarray:
         return fk(self._flange, self.joints())
 
+    def tool(self) -> np.ndarray:
+        """`PEG`, flange to tip: the model's tool, the calibrated one while a calibration made
+        with it is current."""
+        return calibrated_tool(self.model, self.current_calibration())
+
     def results(self) -> tuple[MotionResult, ...]:
         """Results of the motions that have ended, in the order they were queued."""
         return tuple(e.result for e in self._entries.values() if e.result is not None)
@@ -148,11 +160,7 @@ class ArmHost:
     def current_calibration(self) -> CalibratedModel | None:
         """This robot's current calibration, or None (also when the source cannot give one: the
         reported poses then stay nominal; `pmove` says why)."""
-        try:
-            cal = self.store.current(self.identity)
-        except CalibrationSourceError:
-            return None
-        return cal if cal is not None and cal.robot == self.identity else None
+        return current_calibration(self.store, self.identity)
 
     def calibration_for_pmove(self, span: Span | None) -> CalibratedModel:
         """The calibration `pmove` uses; `NotCalibrated` (saying how to get one) when there is none
@@ -256,6 +264,9 @@ class ArmHost:
         if self.calibration_service is None:
             raise RclRuntimeError("this session has no calibration service", request.span)
         self._run()
+        if np.allclose(request.tool, self.tool(), atol=1e-9):
+            # A calibration identifies the probe tool's errors from its nominal geometry.
+            request = replace(request, tool=np.asarray(self.model.tool))
         return self.calibration_service(request, self)
 
     # ---- for a calibration service and other hosts ------------------------------------------------
@@ -303,7 +314,7 @@ class ArmHost:
     def _calibrated_with_tool(self, cal: CalibratedModel, goal, span):
         """The calibrated robot carrying the motion's tool: the calibrated probe tool itself, or
         another tool on the calibrated flange (whose own errors were not calibrated)."""
-        if np.allclose(goal.tool, cal.tool, atol=1e-9):
+        if is_probe_tool(goal.tool, cal):
             return cal.model
         self.warn(
             f"the calibration was made with another tool: only the probe tool's tip position was "
@@ -485,6 +496,29 @@ class ArmHost:
                 e.error = MotionError(f"{_what(e.request)} {how}: {why}", request=e.request)
         self._queue.clear()
         self.controller.stop()
+
+
+def current_calibration(store: CalibrationSource, identity: str) -> CalibratedModel | None:
+    """Robot `identity`'s current calibration in `store`, or None (also when the store cannot
+    give a usable one)."""
+    try:
+        cal = store.current(identity)
+    except CalibrationSourceError:
+        return None
+    return cal if cal is not None and cal.robot == identity else None
+
+
+def calibrated_tool(model, cal: CalibratedModel | None) -> np.ndarray:
+    """`model`'s tool as `cal` identified it (its tool offsets, d6 folded in) when `cal` was made
+    with that tool; else the nominal one."""
+    if cal is not None and np.allclose(cal.tool, model.tool, atol=1e-9):
+        return np.asarray(cal.model.tool)
+    return np.asarray(model.tool)
+
+
+def is_probe_tool(tool: np.ndarray, cal: CalibratedModel) -> bool:
+    """Whether `tool` is the one `cal` was made with, nominal or as calibrated."""
+    return np.allclose(tool, cal.tool, atol=1e-9) or np.allclose(tool, cal.model.tool, atol=1e-9)
 
 
 def _limits(limits: pl.MotionLimits, request: MotionRequest) -> pl.MotionLimits:

@@ -25,7 +25,7 @@ from ..lang.source import Diagnostic, Span
 from ..lang.values import Joints, Pose
 from ..params import InMemoryStore
 from .checks import MotionChecker
-from .host import ArmHost, CalibrationService
+from .host import ArmHost, CalibrationService, calibrated_tool, current_calibration
 from .samples import SampleSink, Trace
 
 __all__ = [
@@ -215,7 +215,7 @@ class Session:
             self.controller,
             model=self.model,
             calibration=self.store,
-            calibration_service=self._service,
+            calibration_service=self._calibrate,
             limits=self.limits.motion,
             warn=self._warn,
             sink=SampleSink(**self._sink_args),
@@ -223,6 +223,8 @@ class Session:
             on_progress=self.on_progress,
         )
         self.predeclared = {**_host_names(self.controller, self.model), **self._extra_names}
+        if "PEG" not in self._extra_names:
+            self.predeclared["PEG"] = Pose(self.host.tool())
         self.interpreter = Interpreter(
             self.host,
             predeclared=self.predeclared,
@@ -238,6 +240,7 @@ class Session:
         """Parse and run `text` in the session's global scope; with `wait`, also let the queued
         motions run to completion. Raises a located `RclError` (the session stays usable)."""
         program = parse(text, filename or self.filename)
+        self._follow_calibration()
         try:
             self.interpreter.execute(program)
         except RclError as e:
@@ -249,6 +252,7 @@ class Session:
         """The value of one expression `text` (`T6.p`, `r.reason`) in the session's global scope;
         a procedure it calls may queue motions, which `wait()` lets run. Raises a located
         `RclError` (a syntax error when `text` is not one expression)."""
+        self._follow_calibration()
         return self.interpreter.evaluate(parse_expression(text, filename or self.filename))
 
     def wait(self) -> None:
@@ -267,6 +271,7 @@ class Session:
     def check(self, text: str, *, filename: str | None = None):
         """The static pass over `text` as a program of its own, against this session's arm and
         store: a `lang.check.CheckResult` (syntax errors become its diagnostics)."""
+        self._follow_calibration()
         return _check_text(
             text,
             filename or self.filename,
@@ -345,6 +350,23 @@ class Session:
 
     # ---- plumbing --------------------------------------------------------------------------------
 
+    def _calibrate(self, request, host):
+        report = self._service(request, host)
+        self._follow_calibration()
+        return report
+
+    def _follow_calibration(self) -> None:
+        """`PEG` is the tool as calibrated while a calibration made with it is current: one a
+        `calibrate` statement made, or one that came into the store since the last statement."""
+        if "PEG" in self._extra_names:
+            return
+        tool = self.host.tool()
+        peg = self.predeclared.get("PEG")
+        if isinstance(peg, Pose) and np.array_equal(peg.m, tool):
+            return
+        self.predeclared["PEG"] = Pose(tool)
+        self.interpreter.redeclare("PEG", Pose(tool))
+
     def _print(self, line: str) -> None:
         self.output.append(line)
         self._write(line)
@@ -398,11 +420,14 @@ def check(source: str, *, filename: str = "<string>", model=None, predeclared=No
     names = cell_names(puma560()) if model is None else {"PEG": Pose(np.asarray(model.tool)),
                                                          "BASE": Pose(np.asarray(model.base))}  # fmt: skip
     model = puma560() if model is None else model
+    store = InMemoryStore() if store is None else store
+    identity = robot or DEFAULT_ROBOT
+    names["PEG"] = Pose(calibrated_tool(model, current_calibration(store, identity)))
     names.update(predeclared or {})
     checker = MotionChecker(
         model,
-        store=InMemoryStore() if store is None else store,
-        identity=robot or DEFAULT_ROBOT,
+        store=store,
+        identity=identity,
         contact_depth=_plate_depth() if "PLATE" in names and "mark" in names else None,
     )
     return _check_text(source, filename, predeclared=names, motion_check=checker)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from contextlib import contextmanager
+from dataclasses import replace
 
 import numpy as np
 
@@ -268,6 +269,15 @@ class Interpreter:
         return None
 
     # ---- names -----------------------------------------------------------------------------------
+
+    def redeclare(self, name: str, value) -> None:
+        """A host's predeclared name takes a new value (the calibrated `PEG` once a calibration
+        is current): later reads see it, and so does the sticky `tool` when it names it."""
+        self.predeclared[name] = value
+        self.globals.parent.declare(name, "predeclared", value, None)
+        s = self.motions.settings
+        if s.tool_name == name and isinstance(value, Pose):
+            self.motions.settings = replace(s, tool=value.m)
 
     def _declare(self, scope: Scope, name: str, kind: str, value, span: Span):
         existing = scope.lookup(name)
