@@ -306,6 +306,23 @@ print r.reason
     assert math.isclose((track.t6 @ puma560().tool)[1, 3], -300 + 80 * t_end, abs_tol=0.5)
 
 
+def test_a_conveyor_faster_than_the_line_is_refused_by_the_planner_as_unreachable():
+    src = """
+func BELT(t) = trsl(0, 160 mm/s * t, 0)
+pos TRACK : T6 * PEG = BELT * trsl(600 mm, -300 mm, 250 mm) * rotx(180 deg)
+move trsl(600 mm, -150 mm, 320 mm) * rotx(180 deg)
+try
+    move TRACK mode cartesian speed 150 mm/s
+except Unreachable as e
+    print e.reason
+    print e.message
+end
+"""
+    r = run(src)
+    assert r.output[0] == "too_fast"
+    assert "the goal moves at" in r.output[1] and "faster than the line's 150 mm/s" in r.output[1]
+
+
 @pytest.mark.parametrize("watched", [{}, {"cancel": threading.Event()}])
 def test_waiting_past_the_end_of_a_motion_runs_on_into_the_next(watched):
     s = rclang.Session(**watched)

@@ -544,8 +544,6 @@ def _plan_segment(model, request: MotionRequest, start, calibrated, limits, labe
     goal = request.goal
     tool = goal.tool
     target = (lambda t: goal.at(t) @ tool) if goal.moving else goal.t6(start.t_s) @ tool
-    if goal.moving and s.mode == "cartesian":
-        _keep_up(goal, tool, start.t_s, limits)
     precision = pl.DEFAULT_PRECISION
     if request.tol_mm is not None:
         precision = replace(precision, tol_mm=request.tol_mm)
@@ -595,19 +593,6 @@ _GUARD_WORDS = {
 def _guard_text(c: GuardCondition) -> str:
     """A guard condition in the program's words: `force z < -2 N`, `travel > 25 mm`."""
     return f"{_GUARD_WORDS[c.quantity]} {c.op} {c.threshold:g} {GUARD_QUANTITIES[c.quantity]}"
-
-
-def _keep_up(goal, tool: np.ndarray, t0_s: float, limits: pl.MotionLimits) -> None:
-    """Refuse a line toward a goal that moves as fast as the line may: it would never arrive."""
-    probe_s = 0.5
-    p = (goal.at(np.array([t0_s, t0_s + probe_s])) @ tool)[:, :3, 3]
-    speed = float(np.linalg.norm(p[1] - p[0])) / probe_s
-    if speed >= 0.9 * limits.linear_speed_mm_s:
-        raise MotionError(
-            f"the goal moves at {speed:.0f} mm/s and the line may go {limits.linear_speed_mm_s:.0f}"
-            " mm/s: it would not catch up",
-            hint="raise the `speed` well above the goal's",
-        )
 
 
 def _what(request: MotionRequest) -> str:
