@@ -33,6 +33,8 @@ CASES = {
     "check_errors": ["check", "tests/golden/cases/check_errors.rcl"],
     "check_warnings": ["check", "tests/golden/cases/check_warnings.rcl"],
     "check_syntax_error": ["check", "tests/golden/cases/syntax_error.rcl"],
+    "check_movej_joints": ["check", "tests/golden/cases/movej_joints.rcl"],
+    "run_movej_joints": ["run", "tests/golden/cases/movej_joints.rcl"],
     "check_usage_robot_and_truth": [
         "check", "tests/golden/cases/check_warnings.rcl", "--robot", "x", "--truth", "nominal",
     ],

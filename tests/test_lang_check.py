@@ -172,3 +172,19 @@ def test_a_position_combined_with_an_offset_warns_and_hints_an_equation_that_par
 def test_a_position_moved_to_on_its_own_or_with_approach_does_not_warn():
     assert check(_TOUCH + "move TOUCH\nmove TOUCH approach 30 mm\nprint TOUCH.p").diagnostics == ()
     assert [d.span.col for d in check(_TOUCH + "print inv(BASE) * TOUCH").diagnostics] == [19]
+
+
+def test_a_known_movej_goal_of_the_wrong_length_is_an_error_before_running():
+    from rclang.api import check as api_check
+    from rclang.lang import check as check_mod
+    from rclang.lang import parser
+
+    for goal, n in (("(195, -110)", 2), ("joints(1, 2, 3)", 3), ("(1, 2, 3, 4, 5, 6, 7)", 7)):
+        (d,) = api_check(f"movej {goal}\n").diagnostics
+        assert d.is_error and d.code == "TypeError" and d.span.col == 1
+        assert d.message == f"`movej` needs 6 joint values (this arm has 6 joints), got {n}"
+    program = parser.parse("movej (0, 0, 0, 0, 0, 0)\n", "t.rcl")
+    (d,) = check_mod.check(program, joint_count=7).diagnostics
+    assert "needs 7 joint values" in d.message
+    caught = api_check("let q = (195, -110)\ntry\n  movej q\nexcept\nend\n")
+    assert [d.severity for d in caught.diagnostics] == ["warning"]

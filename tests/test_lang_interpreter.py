@@ -14,6 +14,7 @@ from rclang.lang.errors import (
     Cancelled,
     MotionFailed,
     RclRuntimeError,
+    RclTypeError,
     StepLimit,
     UnitError,
     UserError,
@@ -229,6 +230,23 @@ def test_reading_a_result_waits_for_that_motion():
     out, _ = run("r = move PLATE until force < 3 N\nprint r.reason, last.ok", host)
     assert out == ["force true"]
     assert ("result", 1) in host.waits
+
+
+class _SevenJointHost(RecordingHost):
+    def joints(self):
+        return np.zeros(7)
+
+
+def test_a_movej_goal_of_the_wrong_length_is_a_catchable_type_error_counted_by_the_host():
+    host = _SevenJointHost()
+    with pytest.raises(
+        RclTypeError, match=r"needs 7 joint values \(this arm has 7 joints\), got 6"
+    ):
+        run("movej (0, -90, 180, 0, 0, 0)", host)
+    out, _ = run("let q = (195, -110)\ntry\n  movej q\nexcept TypeError as e\n  print e.line\nend",
+                 RecordingHost())  # fmt: skip
+    assert out == ["3"]
+    assert host.requests == []
 
 
 def test_movej_depart_stop_and_waits_reach_the_host():

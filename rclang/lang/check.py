@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from ..kinematics import RobotModel
 from . import ast
 from .check_motion import Context, KnownMotions
 from .check_types import ExprTypes, Reporter, Sym, lookup
@@ -59,21 +60,28 @@ def check(
     predeclared: Mapping[str, object] | None = None,
     motion_check: MotionCheck | None = None,
     settings: Settings | None = None,
+    joint_count: int | None = None,
 ) -> CheckResult:
     """Check a parsed program against the host's predeclared names; `motion_check` is called for
-    every motion whose goal is known before running."""
-    return _Checker(predeclared or {}, motion_check, settings).run(program)
+    every motion whose goal is known before running. `joint_count` is the arm's number of joints;
+    by default the motion hook's robot model (its `model`) gives it, when it has one."""
+    if joint_count is None:
+        model = getattr(motion_check, "model", None)
+        joint_count = model.n_joints if isinstance(model, RobotModel) else None
+    return _Checker(predeclared or {}, motion_check, settings, joint_count).run(program)
 
 
 class _Checker:
     """Checks statements, declarations and procedure bodies; expressions are typed by an
     `ExprTypes`, motion statements by a `KnownMotions`."""
 
-    def __init__(self, predeclared, motion_check, settings) -> None:
+    def __init__(self, predeclared, motion_check, settings, joint_count) -> None:
         self.reporter = Reporter()
         self.report = self.reporter.report
         self.types = ExprTypes(self.reporter, self.call_proc)
-        self.motions = KnownMotions(self.types, dict(predeclared), motion_check, settings)
+        self.motions = KnownMotions(
+            self.types, dict(predeclared), motion_check, settings, joint_count
+        )
         self.root: dict[str, Sym] = {}
         for name, fn in BUILTINS.items():
             self.root[name] = Sym("builtin", ty_of(fn), None, fn)

@@ -16,7 +16,7 @@ from .errors import RclError
 from .host import Finding, GoalCheck, MotionCheck, Settings
 from .interpreter import Interpreter
 from .library import Ty, slot
-from .motions import config_problems, guard_slot
+from .motions import config_problems, guard_slot, joint_goal_problem
 from .runtime import UNKNOWN, Unknowable
 from .values import ANGULAR_SPEED, SPEED
 
@@ -43,11 +43,13 @@ class Context:
 
 class KnownMotions:
     """Checks motion statements and keeps what is known before running: the static scope, the
-    settings in force, the last known goal (`previous`) and whether `calibrate` has run."""
+    settings in force, the last known goal (`previous`) and whether `calibrate` has run.
+    `joint_count`: the arm's number of joints (None: not known before running)."""
 
     def __init__(self, types: ExprTypes, predeclared: dict, motion_check: MotionCheck | None,
-                 settings: Settings | None) -> None:  # fmt: skip
+                 settings: Settings | None, joint_count: int | None = None) -> None:  # fmt: skip
         self.types = types
+        self.joint_count = joint_count
         self.report = types.report
         self.predeclared = predeclared
         self.motion_check = motion_check
@@ -165,6 +167,13 @@ class KnownMotions:
                 goal = ("joints", joints)
         except _NOT_KNOWN:
             goal = None
+        if isinstance(goal, tuple):
+            problem = joint_goal_problem(goal[1], self.joint_count)
+            if problem is not None:
+                # The host's hook plans only goals the arm can take; this one fails as it runs.
+                maybe = not ctx.certain or "TypeError" in ctx.caught
+                self.report("warning" if maybe else "error", problem, m.span, code="TypeError")
+                goal = None
         if goal is None or (not isinstance(goal, tuple) and goal.moving):
             self.previous = None
             return

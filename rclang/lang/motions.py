@@ -44,7 +44,7 @@ from .values import (
     type_name,
 )
 
-__all__ = ["Motions", "config_problems", "guard_slot"]
+__all__ = ["Motions", "config_problems", "guard_slot", "joint_goal_problem"]
 
 _CONFIG_AXES = (("righty", "lefty"), ("above", "below"), ("noflip", "flip"))
 _GUARD_QUANTITY = {
@@ -215,6 +215,10 @@ class Motions:
                 joints = slot("joints").coerce(q)
             except RclError as err:
                 raise err.located(m.target.span) from None
+            n_joints = len(self._call(lambda h: h.joints(), m.span))
+            problem = joint_goal_problem(joints, n_joints)
+            if problem is not None:
+                raise RclTypeError(problem, m.span)
             request = MotionRequest("movej", settings, joints_rad=joints, guard=guard,
                                     span=m.span, text=text)  # fmt: skip
         else:
@@ -290,6 +294,19 @@ class Motions:
 def guard_slot(c: ast.GuardCond) -> str:
     """The library slot a guard's threshold fills (`force`, `torque`, `length` or `time`)."""
     return _GUARD_QUANTITY[(c.quantity, c.axis)][1]
+
+
+def joint_goal_problem(q: np.ndarray, n_joints: int | None) -> str | None:
+    """Why `q` cannot be a `movej` goal for an arm of `n_joints` joints (None: it can; an unknown
+    count checks the values only). The host's planner takes only a finite (n,) vector."""
+    if n_joints is not None and np.shape(q) != (n_joints,):
+        return (
+            f"`movej` needs {n_joints} joint values (this arm has {n_joints} joints), "
+            f"got {np.size(q)}"
+        )
+    if not np.all(np.isfinite(q)):
+        return "`movej` needs finite joint values"
+    return None
 
 
 def config_problems(words: tuple[str, ...]) -> list[str]:
