@@ -35,6 +35,7 @@ CASES = {
     "check_syntax_error": ["check", "tests/golden/cases/syntax_error.rcl"],
     "check_movej_joints": ["check", "tests/golden/cases/movej_joints.rcl"],
     "run_movej_joints": ["run", "tests/golden/cases/movej_joints.rcl"],
+    "check_motion_values": ["check", "tests/golden/cases/motion_values.rcl"],
     "check_usage_robot_and_truth": [
         "check", "tests/golden/cases/check_warnings.rcl", "--robot", "x", "--truth", "nominal",
     ],

@@ -188,3 +188,15 @@ def test_a_known_movej_goal_of_the_wrong_length_is_an_error_before_running():
     assert "needs 7 joint values" in d.message
     caught = api_check("let q = (195, -110)\ntry\n  movej q\nexcept\nend\n")
     assert [d.severity for d in caught.diagnostics] == ["warning"]
+
+
+def test_a_known_motion_number_out_of_range_is_an_error_and_a_warning_where_it_may_not_run():
+    assert _codes("speed 0 mm/s\nstop -3 s\nmove PLATE approach -1 mm") == [
+        ("error", "RuntimeError", 1),
+        ("error", "RuntimeError", 2),
+        ("error", "RuntimeError", 3),
+    ]
+    assert _codes("const T = -5 ms\nif true\n  transition T\nend") == [
+        ("warning", "RuntimeError", 3)
+    ]
+    assert _codes("proc p(s)\n  speed s\nend\nconst s = -1 mm/s\np(5 mm/s)") == []

@@ -249,6 +249,20 @@ def test_a_movej_goal_of_the_wrong_length_is_a_catchable_type_error_counted_by_t
     assert host.requests == []
 
 
+@pytest.mark.parametrize(
+    "statement",
+    ["speed 0 mm/s", "speed -5 mm/s", "speed 10 mm/s, -1 deg/s", "transition -5 ms",
+     "stop -3 s", "waitfor -1 s", "move PLATE approach -3 mm", "pmove PLATE tol 0 mm",
+     "depart -10 mm", "stop 1e400 s", "move PLATE * trsl(0, 0, 1e400 mm)"],
+)  # fmt: skip
+def test_a_motion_number_out_of_range_is_a_located_runtime_error_before_the_host(statement):
+    host = RecordingHost()
+    with pytest.raises(RclRuntimeError, match=r"must be|not finite") as caught:
+        run(f"let x = 1\n{statement}\nmovej HOME", host)
+    assert caught.value.span.line == 2
+    assert host.requests == [] and host.waits == []
+
+
 def test_movej_depart_stop_and_waits_reach_the_host():
     host = RecordingHost()
     run("movej HOME\nmovej (0, -90, 180, 0, 0, 0)\ndepart 50 mm\nstop 300 ms\n"

@@ -174,11 +174,14 @@ class _Checker:
             case ast.Update():
                 self.update(s, env)
             case ast.Setting(option=option):
-                motions.settings = motions.option(option, env, motions.settings)
+                motions.settings = motions.option(option, env, motions.settings, ctx)
             case ast.Motion() | ast.Measure() | ast.Calibrate():
                 self.rvalue(s, env, ctx)
             case ast.Stop(duration=d) | ast.WaitTime(duration=d):
                 types.slot_arg("time", d, env)
+                motions.known_value(
+                    "stop" if isinstance(s, ast.Stop) else "waitfor", "time", d, ctx
+                )
                 if isinstance(s, ast.Stop):
                     motions.previous = None
             case ast.WaitMotion(percent=p):

@@ -16,7 +16,7 @@ from .errors import RclError
 from .host import Finding, GoalCheck, MotionCheck, Settings
 from .interpreter import Interpreter
 from .library import Ty, slot
-from .motions import config_problems, guard_slot, joint_goal_problem
+from .motions import config_problems, guard_slot, joint_goal_problem, value_hint, value_problem
 from .runtime import UNKNOWN, Unknowable
 from .values import ANGULAR_SPEED, SPEED
 
@@ -80,12 +80,37 @@ class KnownMotions:
 
     # ---- statements ------------------------------------------------------------------------------
 
-    def option(self, option: ast.Option, env, settings: Settings) -> Settings:
+    def known_value(self, what: str, slot_name: str, expr, ctx: Context) -> bool:
+        """A number of a motion statement known before running, checked against the range `what`
+        allows (as the statement will check it); False when it is out of the range."""
+        if ctx.in_proc:
+            return True  # a procedure's names are its parameters, not the globals known here
+        try:
+            value = slot(slot_name).coerce(self.static.evaluate(expr))
+        except _NOT_KNOWN:
+            return True
+        problem = value_problem(what, slot_name, value)
+        if problem is not None:
+            maybe = not ctx.certain or "RuntimeError" in ctx.caught
+            self.report("warning" if maybe else "error", problem, expr.span, value_hint(what),
+                        "RuntimeError")  # fmt: skip
+        return problem is None
+
+    def option(self, option: ast.Option, env, settings: Settings, ctx: Context) -> Settings:
+        name = option.name
+        if name == "transition":
+            self.known_value("transition", "time", option.args[0], ctx)
+        elif name == "speed":
+            for arg in option.args:
+                ty = self.types.expr(arg, env)
+                dim = ty.dim if ty.kind == "quantity" else None
+                which = "angular_speed" if dim == ANGULAR_SPEED else "speed"
+                if dim in (None, SPEED, ANGULAR_SPEED):
+                    self.known_value("speed", which, arg, ctx)
         try:
             return self.static.motions.apply_option(settings, option, self.static.globals)
         except _NOT_KNOWN:
             pass
-        name = option.name
         if name == "tool":
             sym = lookup(env, option.words[0])
             if sym is None:
@@ -123,15 +148,17 @@ class KnownMotions:
     def motion(self, m: ast.Motion, env, ctx: Context) -> Ty:
         settings = self.settings
         approach = None
+        valid = True
         for option in m.options:
             if option.name in ("approach", "tol"):
                 self.types.slot_arg("length", option.args[0], env)
+                valid &= self.known_value(option.name, "length", option.args[0], ctx)
                 if option.name == "tol" and m.verb != "pmove":
                     self.report("warning", "`tol` applies to `pmove` only", option.span)
                 if option.name == "approach":
                     approach = option.args[0]
             else:
-                settings = self.option(option, env, settings)
+                settings = self.option(option, env, settings, ctx)
         for c in m.guard:
             self.types.slot_arg(guard_slot(c), c.value, env)
         if m.verb in ("move", "pmove"):
@@ -143,11 +170,15 @@ class KnownMotions:
                             m.target.span, code="TypeError")  # fmt: skip
         else:
             self.types.slot_arg("length", m.target, env)
+            valid &= self.known_value("depart", "length", m.target, ctx)
         if m.verb == "pmove" and settings.tool_name not in ("PEG",) and "PEG" in self.predeclared:
             self.report("warning", f"`pmove` with tool `{settings.tool_name}`: the calibration "
                         "covers the arm and the probe tool, not this tool's own errors",
                         m.span, code="NotCalibrated")  # fmt: skip
-        self._goal_check(m, settings, approach, ctx)
+        if valid:
+            self._goal_check(m, settings, approach, ctx)
+        else:
+            self.previous = None
         return RESULT
 
     # ---- goals known before running --------------------------------------------------------------

@@ -139,9 +139,12 @@ class Interpreter:
     @contextmanager
     def _contained(self, where: Callable[[], Span | None]):
         """Python's own exceptions as RclErrors located at `where()`: a user's program must never
-        show a traceback. `Unknowable` passes: the static pass's evaluation stops on it."""
+        show a traceback. `Unknowable` passes: the static pass's evaluation stops on it. NumPy's
+        floating-point warnings are silenced: an infinite or undefined value is refused, located,
+        where it would be used."""
         try:
-            yield
+            with np.errstate(all="ignore"):
+                yield
         except (RclError, Unknowable):
             raise
         except _Return:

@@ -41,10 +41,18 @@ from .values import (
     Quantity,
     Vec,
     in_unit,
+    show,
     type_name,
 )
 
-__all__ = ["Motions", "config_problems", "guard_slot", "joint_goal_problem"]
+__all__ = [
+    "Motions",
+    "config_problems",
+    "guard_slot",
+    "joint_goal_problem",
+    "value_hint",
+    "value_problem",
+]
 
 _CONFIG_AXES = (("righty", "lefty"), ("above", "below"), ("noflip", "flip"))
 _GUARD_QUANTITY = {
@@ -55,6 +63,17 @@ _GUARD_QUANTITY = {
     ("torque", None): ("torque_norm", "torque"),
     ("travel", None): ("travel_mm", "length"),
     ("time", None): ("time_s", "time"),
+}
+# What a motion statement's numbers may be, by the word that gives them: (the least value in
+# internal units, whether the least itself is allowed, a hint). The planner takes nothing else.
+_RANGES = {
+    "speed": (0.0, False, "leave `speed` out for the planner's default"),
+    "transition": (0.0, True, "`transition 0 s` (the default) stops exactly between motions"),
+    "stop": (0.0, True, None),
+    "waitfor": (0.0, True, None),
+    "tol": (0.0, False, "leave `tol` out for the solver's default"),
+    "approach": (0.0, True, "`approach` stops short of the goal, back along the tool's z"),
+    "depart": (0.0, True, "`depart` backs away along the tool's z; `move` to go forward"),
 }
 _GUARD_UNIT = {"force": "N", "torque": "Nm", "length": "mm", "time": "s"}
 _GUARD_DIM = {"force": FORCE, "torque": TORQUE, "length": LENGTH, "time": TIME}
@@ -83,14 +102,14 @@ class Motions:
             case ast.Motion() | ast.Measure() | ast.Calibrate():
                 self.rvalue(stmt, scope)
             case ast.Stop(duration=duration):
-                dwell = self.ev.slot("time", duration, scope)
+                dwell = self._ranged("stop", "time", duration, scope)
                 self._submit(MotionRequest("stop", self.settings, dwell_s=dwell, span=stmt.span,
                                            text=stmt.span.text()), stmt.span)  # fmt: skip
             case ast.WaitCompleted():
                 self._call(lambda h: h.wait(Wait("completed")), stmt.span)
                 self.mid_motion = False
             case ast.WaitTime(duration=duration):
-                seconds = self.ev.slot("time", duration, scope)
+                seconds = self._ranged("waitfor", "time", duration, scope)
                 self._call(lambda h: h.wait(Wait("time", duration_s=seconds)), stmt.span)
                 self.mid_motion = True
             case ast.WaitMotion(percent=percent):
@@ -158,7 +177,10 @@ class Motions:
             return np.broadcast_to(m, (*t.shape, 4, 4)) if m.ndim == 2 else m
 
         # Evaluate once now, so a bad goal fails at the statement, not later inside the planner.
-        at(np.array([start_t]))
+        if not np.all(np.isfinite(at(np.array([start_t])))):
+            raise RclRuntimeError(
+                "the goal is not finite: a value in it is infinite or not a number", target.span
+            )
         return Goal(at, tool, tool_name, moving, frozenset(reads), target.span.text(), span)
 
     def apply_option(self, s: Settings, option: ast.Option, scope: Scope) -> Settings:
@@ -175,16 +197,18 @@ class Motions:
                 raise RclTypeError(f"`{tool_name}` is {type_name(v)}, not a tool", option.span)
             return replace(s, tool_name=tool_name, tool=v.m)
         if name == "transition":
-            return replace(s, transition_s=self.ev.slot("time", option.args[0], scope))
+            return replace(
+                s, transition_s=self._ranged("transition", "time", option.args[0], scope)
+            )
         if name == "speed":
             changes = {}
             for i, arg in enumerate(option.args):
                 v = self.ev.eval(arg, scope)
                 dim = v.dim if isinstance(v, Quantity) else (SPEED if i == 0 else ANGULAR_SPEED)
                 if dim == SPEED:
-                    changes["speed_mm_s"] = self.ev.slot("speed", arg, scope)
+                    changes["speed_mm_s"] = self._ranged("speed", "speed", arg, scope)
                 elif dim == ANGULAR_SPEED:
-                    changes["speed_rad_s"] = self.ev.slot("angular_speed", arg, scope)
+                    changes["speed_rad_s"] = self._ranged("speed", "angular_speed", arg, scope)
                 else:
                     raise UnitError(f"a speed is mm/s or deg/s, got {type_name(v)}", arg.span)
             return replace(s, **changes)
@@ -198,9 +222,9 @@ class Motions:
         tol_mm = None
         for option in m.options:
             if option.name == "approach":
-                approach_mm = self.ev.slot("length", option.args[0], scope)
+                approach_mm = self._ranged("approach", "length", option.args[0], scope)
             elif option.name == "tol":
-                tol_mm = self.ev.slot("length", option.args[0], scope)
+                tol_mm = self._ranged("tol", "length", option.args[0], scope)
             else:
                 settings = self.apply_option(settings, option, scope)
         guard = tuple(self._guard(c, scope) for c in m.guard)
@@ -222,7 +246,7 @@ class Motions:
             request = MotionRequest("movej", settings, joints_rad=joints, guard=guard,
                                     span=m.span, text=text)  # fmt: skip
         else:
-            distance = self.ev.slot("length", m.target, scope)
+            distance = self._ranged("depart", "length", m.target, scope)
             request = MotionRequest("depart", settings, distance_mm=distance, guard=guard,
                                     span=m.span, text=text)  # fmt: skip
         handle = self._submit(request, m.span)
@@ -276,6 +300,14 @@ class Motions:
         if term.kind == "var":
             self._call(lambda h: h.var_changed(stmt.term), stmt.span)
 
+    def _ranged(self, what: str, slot_name: str, expr: ast.Expr, scope: Scope) -> float:
+        """The value of `expr` for the slot, refused when out of the range `what` allows."""
+        value = self.ev.slot(slot_name, expr, scope)
+        problem = value_problem(what, slot_name, value)
+        if problem is not None:
+            raise RclRuntimeError(problem, expr.span, hint=value_hint(what))
+        return value
+
     def _settle(self, span: Span) -> None:
         """Before a reading of the arm (`update`, `measure tip`): let the queued motions finish,
         so the reading is of where the program has sent the arm, unless the program has just
@@ -307,6 +339,26 @@ def joint_goal_problem(q: np.ndarray, n_joints: int | None) -> str | None:
     if not np.all(np.isfinite(q)):
         return "`movej` needs finite joint values"
     return None
+
+
+def value_problem(what: str, slot_name: str, value) -> str | None:
+    """Why `value` (internal units, filling the library slot `slot_name`) cannot be the number
+    `what` gives (`speed`, `transition`, `stop`, `waitfor`, `tol`, `approach`, `depart`)."""
+    least, closed, _ = _RANGES[what]
+    v = np.asarray(value, dtype=float)
+    dim = slot(slot_name).dim
+    if not np.all(np.isfinite(v)):
+        return f"`{what}` must be finite, got {show(Quantity(value, dim))}"
+    if np.all(v >= least if closed else v > least):
+        return None
+    least_text = show(Quantity(least, dim))
+    bound = f"{least_text} or more" if closed else f"more than {least_text}"
+    return f"`{what}` must be {bound}, got {show(Quantity(value, dim))}"
+
+
+def value_hint(what: str) -> str | None:
+    """What to write instead of a `value_problem`."""
+    return _RANGES[what][2]
 
 
 def config_problems(words: tuple[str, ...]) -> list[str]:
