@@ -200,3 +200,12 @@ def test_a_known_motion_number_out_of_range_is_an_error_and_a_warning_where_it_m
         ("warning", "RuntimeError", 3)
     ]
     assert _codes("proc p(s)\n  speed s\nend\nconst s = -1 mm/s\np(5 mm/s)") == []
+
+
+def test_a_second_let_of_a_name_in_one_scope_is_an_error_that_hints_at_assignment():
+    (d,) = check("let x = 5 mm\nlet x = 6 mm").diagnostics
+    assert (d.code, d.span.line, d.message) == ("NameError", 2, "`x` is already declared at line 1")
+    assert d.hint == "assign with `x = 6 mm` instead"
+    loops = "for k in 1 .. 2\n  let e = k\nend\nfor k in 1 .. 2\n  let e = k\nend"
+    assert _codes(loops) == [("error", "NameError", 5)]
+    assert _codes("proc p(a)\n  let y = a\nend\np(1)\np(2)") == []

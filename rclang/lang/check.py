@@ -101,7 +101,9 @@ class _Checker:
 
     # ---- names -----------------------------------------------------------------------------------
 
-    def declare(self, env, name, kind, ty, span, node=None) -> None:
+    def declare(self, env, name, kind, ty, span, node=None, value=None) -> None:
+        """Declare `name` in the innermost scope; `value`: the declaration's expression, for the
+        hint when `name` is already there."""
         if name in RESERVED:
             self.report("error", f"`{name}` is reserved: it names {RESERVED[name]}", span,
                         "choose another name", "NameError")  # fmt: skip
@@ -117,10 +119,12 @@ class _Checker:
                         "choose another name", "NameError")  # fmt: skip
             return
         here = env[0].get(name)
-        relet = kind == "let" and here is not None and here.kind in ASSIGNABLE
-        if here is not None and here.span != span and not relet:
+        # A procedure's body is checked once per call site: its declarations meet themselves.
+        if here is not None and here.span != span:
             where = f" at line {here.span.line}" if here.span else ""
             hint = "assign with `NAME = value` to change a `var` or `let`"
+            if value is not None and here.kind in ASSIGNABLE:
+                hint = f"assign with `{name} = {value.span.text()}` instead"
             self.report("error", f"`{name}` is already declared{where}", span, hint, "NameError")
         env[0][name] = Sym(kind, ty, span, node)
 
@@ -161,7 +165,7 @@ class _Checker:
                 if kind == "tool" and ty.kind not in ("pose", "any"):
                     self.report("error", f"a tool is a pose, got {ty.text()}", value.span,
                                 code="TypeError")  # fmt: skip
-                self.declare(env, name, kind, ty, s.name_span)
+                self.declare(env, name, kind, ty, s.name_span, value=value)
                 if len(env) == 2:
                     motions.bind(name, kind, motions.value(kind, value, ctx.certain), s.name_span)
             case ast.FuncDecl(name=name, params=params, body=body):
@@ -191,7 +195,7 @@ class _Checker:
                 pass
             case ast.Let(name=name, value=value):
                 ty = self.rvalue(value, env, ctx)
-                self.declare(env, name, "let", ty, s.name_span)
+                self.declare(env, name, "let", ty, s.name_span, value=value)
                 v = motions.value("let", value, ctx.certain and len(env) == 2)
                 motions.bind(name, "let", v, s.name_span)
             case ast.Assign(name=name, value=value):
