@@ -170,3 +170,26 @@ def test_parser_tables_are_cached_in_the_user_cache_directory(tmp_path):
     code = "from rclang.lang.parser import parse; parse('let x = 1')"
     subprocess.run([sys.executable, "-c", code], env=env, check=True, cwd=tmp_path)
     assert len(list((tmp_path / "rclang").glob("grammar-*-lark*.lalr"))) == 1
+
+
+def test_statement_keywords_are_the_grammar_s_statement_starts():
+    words = parser.statement_keywords()
+    assert {"move", "movej", "let", "print", "if", "proc", "waitfor", "speed"} <= words
+    assert not words & {"true", "false", "not", "end", "until", "from"}
+
+
+@pytest.mark.parametrize(
+    ("text", "message", "hint"),
+    [
+        ("prnt 1\n", "unknown statement `prnt`", "did you mean `print`"),
+        ("  wailtfor 1 s\n", "unknown statement `wailtfor`", "did you mean `waitfor`"),
+        ("print 1 + measure tip\n", "`measure tip` is a statement", "let m = measure tip"),
+        ("print near(move PLATE, T6, 1 mm)\n", "`move` is a statement", "let r = move ..."),
+        ("move PLATE until time > 1 s until force > 2 N\n", "one `until` per motion",
+         "`move PLATE until time > 1 s, force > 2 N`"),
+    ],
+)  # fmt: skip
+def test_a_misplaced_word_is_named_for_what_it_is(text, message, hint):
+    with pytest.raises(RclSyntaxError) as caught:
+        parser.parse(text)
+    assert message in caught.value.message and hint in caught.value.hint

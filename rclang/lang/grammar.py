@@ -13,7 +13,14 @@ import re
 from importlib import resources
 from pathlib import Path
 
-__all__ = ["grammar_hash", "grammar_text", "keywords", "terminal_pattern", "word_sets"]
+__all__ = [
+    "grammar_hash",
+    "grammar_text",
+    "keyword_terminals",
+    "keywords",
+    "terminal_pattern",
+    "word_sets",
+]
 
 _PACKAGED = "_grammar/rclang.lark"
 _CHECKOUT = Path(__file__).resolve().parents[2] / "grammar" / "rclang.lark"
@@ -52,6 +59,17 @@ def keywords() -> frozenset[str]:
         elif re.fullmatch(rf"\s*{_WORD}\s*", m.group(1)):
             words.update(re.findall(_WORD, m.group(1)))
     return frozenset(words)
+
+
+@functools.cache
+def keyword_terminals() -> dict[str, str]:
+    """The terminals that are one word, by name: `{"IF": "if", "MOVE": "move", ...}`."""
+    found = {}
+    for line in _without_comments(grammar_text()).splitlines():
+        m = re.match(rf"^([A-Z_][A-Z0-9_]*)(?:\.\d+)?:\s*{_WORD}\s*$", line)
+        if m:
+            found[m.group(1)] = m.group(2)
+    return found
 
 
 @functools.cache

@@ -7,19 +7,20 @@ made from its tokens and children. Nothing of Lark leaves this module.
 
 from __future__ import annotations
 
+import functools
 import os
 import re
 import threading
 from pathlib import Path
 
 from . import ast
-from .errors import RclSyntaxError
-from .grammar import grammar_hash, grammar_text
+from .errors import RclSyntaxError, nearest_names
+from .grammar import grammar_hash, grammar_text, keyword_terminals, keywords
 from .source import Source, Span
 
-__all__ = ["cache_dir", "is_incomplete", "parse", "parse_expression"]
+__all__ = ["cache_dir", "is_incomplete", "parse", "parse_expression", "statement_keywords"]
 
-_lock = threading.Lock()
+_lock = threading.RLock()  # statement_keywords() is also asked while a parse fails
 _parser = None
 _transformer = None
 
@@ -90,6 +91,22 @@ def parse_expression(text: str, name: str = "<string>") -> ast.Expr:
             "expected one expression", program.body[0].span if program.body else None
         )
     return program.body[0].expr
+
+
+@functools.cache
+def statement_keywords() -> frozenset[str]:
+    """The keywords a statement can begin with (`move`, `let`, `print`, ...): the one-word
+    terminals the parser accepts where a statement starts, less those that begin a value."""
+    with _lock:
+        parser = _lark()
+
+        def accepted(prefix: str) -> set[str]:
+            state = parser.parse_interactive(prefix)
+            state.exhaust_lexer()
+            return state.accepts()
+
+        words = keyword_terminals()
+        return frozenset(words[t] for t in accepted("") - accepted("print (") if t in words)
 
 
 def is_incomplete(text: str) -> bool:
@@ -402,6 +419,9 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
         unit = _unknown_unit(source, token)
         if unit is not None:
             return unit
+    misplaced = _misplaced(source, token, span)
+    if misplaced is not None:
+        return misplaced
     label = _label(e)
     found = _describe(token)
     if label == "unclosed" or (token.type == "_NL" and _unclosed_bracket(source.text, token.line)):
@@ -429,6 +449,56 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
         message, hint, _ = _LABELS["statement_end"]
         return RclSyntaxError(message.format(found=found), span, hint=hint)
     return RclSyntaxError(f"unexpected {found}", span, hint=_expected_hint(e.expected))
+
+
+_STATEMENT_WORDS = ("measure", "move", "pmove", "movej", "depart", "calibrate")
+
+
+def _misplaced(source: Source, token, span: Span) -> RclSyntaxError | None:
+    """A token that is wrong because of what comes before it on its line: a second `until`, a
+    statement word inside an expression, or a statement that starts with an unknown word."""
+    if token.type in ("_NL", "$END"):
+        return None
+    line = source.line(token.line)
+    before = line[: token.column - 1]
+    if token.value == "until" and re.search(r"\buntil\b", before):
+        joined = before.rstrip() + ", " + line[token.column - 1 + len("until") :].strip()
+        return RclSyntaxError(
+            "one `until` per motion; join the conditions with commas",
+            span,
+            hint=f"`{joined.strip()}`",
+        )
+    inner = re.search(r"(\S.*?)\s*\b([a-z]+)\s*$", before)
+    if inner and inner.group(2) in _STATEMENT_WORDS:
+        head = inner.group(1)
+        if not re.fullmatch(r"(let\s+)?[A-Za-z_]\w*\s*=", head):
+            word = inner.group(2)
+            what, name, example = (
+                ("measure tip", "m", "measure tip")
+                if word == "measure"
+                else (word, "r", f"{word} ...")
+            )
+            return RclSyntaxError(
+                f"`{what}` is a statement, not part of an expression",
+                source.span(token.line, inner.start(2) + 1, token.line, inner.end(2) + 1),
+                hint=f"write `let {name} = {example}` on a line of its own first, then use `{name}`",
+            )
+    first = re.fullmatch(r"\s*([A-Za-z_]\w*)\s*", before)
+    if first and first.group(1) not in keywords():
+        word = first.group(1)
+        near = nearest_names(word, statement_keywords())
+        hint = (
+            f"did you mean {' or '.join(f'`{n}`' for n in near)}?"
+            if near
+            else "a statement starts with a keyword such as `let`, `move` or `print`, "
+            "or assigns a name: `NAME = value`"
+        )
+        return RclSyntaxError(
+            f"unknown statement `{word}`",
+            source.span(token.line, first.start(1) + 1, token.line, first.end(1) + 1),
+            hint=hint,
+        )
+    return None
 
 
 def _unknown_unit(source: Source, token) -> RclSyntaxError | None:
