@@ -117,3 +117,14 @@ def test_adding_a_number_to_a_compound_quantity_hints_with_writable_rclang():
         arith("+", Quantity(2.0, (3, 0, -1, 0)), 1)
     assert caught.value.hint == "give the number a unit, e.g. `3 mm * 1 mm * 1 mm / 1 s`"
     assert "^" not in caught.value.hint
+
+
+def test_the_checker_and_the_runtime_name_a_value_s_type_alike():
+    from rclang.kinematics import transforms as tf
+    from rclang.lang.library import ty_of
+    from rclang.lang.values import Joints, Pose, type_name
+
+    values = [True, 2, "s", (1, 2), [1], Pose(tf.trans(1, 2, 3)), Joints(np.zeros(6)),
+              BUILTINS["trsl"]]  # fmt: skip
+    assert [ty_of(v).text() for v in values] == [type_name(v) for v in values]
+    assert type_name(Joints(np.zeros(6))) == "a joint vector"

@@ -253,8 +253,9 @@ class _Checker:
             case ast.Try(body=body, handlers=handlers):
                 self.try_(body, handlers, env, ctx)
             case ast.ExprStmt(expr=expr):
+                errors_before = self.reporter.errors_seen
                 types.expr(expr, env)
-                if not isinstance(expr, ast.Call):
+                if not isinstance(expr, ast.Call) and self.reporter.errors_seen == errors_before:
                     self.report("warning", "this value is computed and then unused", s.span)
 
     def rvalue(self, e, env, ctx: Context) -> Ty:
@@ -311,6 +312,17 @@ class _Checker:
         self.motions.bind(s.name, "pos", PosValue(s) if len(t6) == 1 else UNKNOWN, s.name_span)
 
     def update(self, s: ast.Update, env) -> None:
+        roles = (
+            (s.pos, "a position equation (declared with `pos`) after `from`"),
+            (s.term, "a `var` or `hold` term of the position's right side before `from`"),
+        )
+        for name, role in roles:
+            if name in RESERVED:
+                self.report("error", f"`update TERM from POS` needs {role}; `{name}` is reserved: "
+                            f"it names {RESERVED[name]}", s.span,
+                            "declare `pos P : T6 * PEG = ... * TERM * ...`, then write "
+                            "`update TERM from P`", "NameError")  # fmt: skip
+                return
         pos = lookup(env, s.pos)
         term = lookup(env, s.term)
         if pos is None:

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from . import ast
-from .errors import UnknownName
+from .errors import UnknownName, joints_hint
 from .library import ANY, BOOL, JOINTS, NUMBER, POSE, STRING, Builtin, Ty, quantity_ty, slot
 from .runtime import RESULT_FIELDS
 from .scope import RESERVED
@@ -98,8 +98,10 @@ class Reporter:
     def __init__(self) -> None:
         self.diags: dict[tuple, Diagnostic] = {}
         self.calls: list[tuple[str, Span | None]] = []
+        self.errors_seen = 0  # errors reported, repeats included
 
     def report(self, severity, message, span, hint=None, code="") -> None:
+        self.errors_seen += severity == "error"
         key = (severity, message, span)
         if key not in self.diags:
             notes = tuple(f"in {name}, called at {at}" for name, at in reversed(self.calls) if at)
@@ -141,7 +143,8 @@ class ExprTypes:
     def expect_pose(self, e, env) -> None:
         ty = self.expr(e, env)
         if ty.kind not in ("pose", "any"):
-            self.report("error", f"expected a pose, got {ty.text()}", e.span, code="TypeError")
+            hint = joints_hint(e.span.text()) if ty.kind == "joints" else None
+            self.report("error", f"expected a pose, got {ty.text()}", e.span, hint, "TypeError")
 
     def condition(self, e, env) -> None:
         ty = self.expr(e, env)

@@ -31,6 +31,7 @@ __all__ = [
     "UnitError",
     "UnknownName",
     "UserError",
+    "joints_hint",
     "nearest_names",
 ]
 
@@ -103,11 +104,23 @@ class UnknownName(RclError):
     def __init__(
         self, name: str, known: Iterable[str], span: Span | None = None, what="name", owner=None
     ):
-        near = nearest_names(name, known)
+        near = nearest_names(name, set(known) - {name})
         hint = f"did you mean {' or '.join(f'`{n}`' for n in near)}?" if near else None
         message = f"{owner} has no field `{name}`" if owner else f"unknown {what} `{name}`"
+        if what == "name" and name in _NOT_IN_THE_LANGUAGE:
+            message, hint = _NOT_IN_THE_LANGUAGE[name]
         super().__init__(message, span, hint=hint)
         self.name = name
+
+
+# Words of other languages that programs reach for, with what to write instead.
+_NOT_IN_THE_LANGUAGE = {
+    "break": (
+        "loops have no `break`",
+        "end a loop through its condition: `while not done`, with `done = true` in the body",
+    ),
+    "continue": ("loops have no `continue`", "skip the rest of the body with an `if`"),
+}
 
 
 class UnitError(RclError):
@@ -209,3 +222,8 @@ def nearest_names(name: str, known: Iterable[str], n: int = 3) -> list[str]:
         lower = {k.lower(): k for k in known}
         near = [lower[k] for k in difflib.get_close_matches(name.lower(), lower, n=n, cutoff=0.6)]
     return near
+
+
+def joints_hint(text: str) -> str:
+    """The hint for a joint vector `text` where a pose is expected."""
+    return f"`{text}` is a joint position: `movej {text}` moves to it"

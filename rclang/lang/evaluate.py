@@ -12,7 +12,7 @@ import numpy as np
 
 from ..kinematics import transforms as tf
 from . import ast
-from .errors import RclError, RclRuntimeError, RclTypeError, UnknownName
+from .errors import RclError, RclRuntimeError, RclTypeError, UnknownName, joints_hint
 from .host import MotionHost
 from .library import Builtin, slot
 from .runtime import UNKNOWN, Closure, ResultRef, Unknowable, host_call
@@ -21,6 +21,7 @@ from .source import Span
 from .values import (
     TIME,
     UNITS,
+    Joints,
     Pose,
     Quantity,
     Vec,
@@ -116,7 +117,8 @@ class Evaluator:
     def pose(self, expr: ast.Expr, scope: Scope, at) -> np.ndarray:
         v = self.eval(expr, scope, at)
         if not isinstance(v, Pose):
-            raise RclTypeError(f"expected a pose, got {type_name(v)}", expr.span)
+            hint = joints_hint(expr.span.text()) if isinstance(v, Joints) else None
+            raise RclTypeError(f"expected a pose, got {type_name(v)}", expr.span, hint=hint)
         return v.m
 
     def solve(self, decl: ast.PosDecl, scope: Scope, at, approach_mm: float = 0.0) -> np.ndarray:

@@ -62,7 +62,17 @@ class Ty:
             return dim_text(self.dim)
         if self.kind == "vector":
             return f"a vector of {dim_text(self.dim)}" if self.dim else "a vector"
-        named = {"any": "a value", "nothing": "nothing", "result": "a motion result"}
+        # The runtime's names for the same values (`values.type_name`).
+        named = {
+            "any": "a value",
+            "nothing": "nothing",
+            "result": "a motion result",
+            "joints": "a joint vector",
+            "bool": "a boolean",
+            "builtin": "a function",
+            "func": "a func term",
+            "proc": "a procedure",
+        }
         return named.get(
             self.kind, f"an {self.kind}" if self.kind[0] in "aeiou" else f"a {self.kind}"
         )
