@@ -5,6 +5,8 @@ import threading
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from lang_support import RecordingHost, run
 
 from rclang.controller import Unreachable
@@ -336,3 +338,16 @@ def test_t6_and_reserved_frames():
     host = RecordingHost()
     host.t6_pose = tf.trans(1, 2, 3)
     assert run("print T6.p, WORLD.x, BASE.z", host)[0] == ["(1.000, 2.000, 3.000) mm 0 mm 660 mm"]
+
+
+@settings(max_examples=60, derandomize=True)
+@given(
+    st.lists(st.sampled_from(["in f, called at a:1:1", "in g, called at a:2:1", "x"]), max_size=40)
+)
+def test_collapsed_notes_stand_for_every_note_and_repeat_no_cycle(notes):
+    from rclang.lang.source import collapse_repeats
+
+    out = collapse_repeats(tuple(notes))
+    more = [int(n.split()[1]) for n in out if n.startswith("... ")]
+    assert len(out) - len(more) + sum(more) == len(notes)
+    assert all(not (a == b == c) for a, b, c in zip(out, out[1:], out[2:], strict=False))

@@ -12,9 +12,10 @@ with `warning:` for warnings. Lines and columns are 1-based; a span's end column
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
-__all__ = ["Diagnostic", "Source", "Span", "format_diagnostic"]
+__all__ = ["Diagnostic", "Source", "Span", "collapse_repeats", "format_diagnostic"]
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -94,8 +95,37 @@ def format_diagnostic(
                 lines.append(f"    {_caret_line(text, span.col, end_col)}")
     if hint:
         lines.append(f"hint: {hint}")
-    lines.extend(f"note: {note}" for note in notes)
+    lines.extend(f"note: {note}" for note in collapse_repeats(tuple(notes)))
     return "\n".join(lines)
+
+
+_LONGEST_CYCLE = 4
+_CALL = re.compile(r"in (\S+), called at ")
+
+
+def collapse_repeats(notes: tuple[str, ...]) -> list[str]:
+    """Notes with each run of a repeated cycle (a recursion's call frames: `g` calling `g`, or
+    `f` and `g` calling each other) given once, then how many more times it repeats."""
+    out: list[str] = []
+    i = 0
+    while i < len(notes):
+        for period in range(1, _LONGEST_CYCLE + 1):
+            block = notes[i : i + period]
+            reps = 1
+            while notes[i + reps * period : i + (reps + 1) * period] == block:
+                reps += 1
+            if reps > 2:
+                out.extend(block)
+                more = (reps - 1) * period
+                names = list(dict.fromkeys(m.group(1) for n in block if (m := _CALL.match(n))))
+                what = f"calls of {' and '.join(names)}" if names else "of the same"
+                out.append(f"... {more} more {what}")
+                i += reps * period
+                break
+        else:
+            out.append(notes[i])
+            i += 1
+    return out
 
 
 @dataclass(frozen=True, slots=True)
