@@ -1,4 +1,4 @@
-"""The session in docs/repl.md is what the REPL prints for those inputs."""
+"""The sessions in docs/repl.md and README.md are what the REPL prints for those inputs."""
 
 import asyncio
 import io
@@ -9,20 +9,37 @@ from repl_support import cell
 from rclang.repl.app import Repl
 from rclang.repl.jobs import Foreground
 
-DOC = Path(__file__).resolve().parent.parent / "docs" / "repl.md"
+ROOT = Path(__file__).resolve().parent.parent
+DOC = ROOT / "docs" / "repl.md"
+README = ROOT / "README.md"
 
 
-def _first_session() -> tuple[str, list[str]]:
-    text = DOC.read_text()
-    block = text.split("## A short session", 1)[1].split("    $ rclang repl", 1)[1]
-    lines = [line[4:] for line in block.split("\n\n")[0].splitlines()[1:]]
+def _session(lines: list[str]) -> tuple[str, list[str]]:
     inputs = [line[5:] for line in lines if line.startswith(("rcl> ", "...  "))]
     printed = [line for line in lines if not line.startswith(("rcl> ", "...  "))]
     return "\n".join(inputs) + "\n", printed
 
 
+def _first_session() -> tuple[str, list[str]]:
+    text = DOC.read_text()
+    block = text.split("## A short session", 1)[1].split("    $ rclang repl", 1)[1]
+    return _session([line[4:] for line in block.split("\n\n")[0].splitlines()[1:]])
+
+
+def _readme_session() -> tuple[str, list[str]]:
+    block = README.read_text().split("## A REPL session", 1)[1].split("\n## ", 1)[0]
+    return _session([line[4:] for line in block.splitlines() if line.startswith("    ")])
+
+
 def test_the_documented_session_prints_what_the_doc_says():
-    source, expected = _first_session()
+    _replay(*_first_session())
+
+
+def test_the_readme_s_session_prints_what_the_readme_says():
+    _replay(*_readme_session())
+
+
+def _replay(source: str, expected: list[str]) -> None:
     printed: list[str] = []
     foreground = Foreground(printed.append, interactive=False)
     repl = Repl(cell()(foreground), foreground, echo=printed.append, lines=io.StringIO(source))
