@@ -335,3 +335,26 @@ def test_a_model_file_that_is_not_json_is_a_runtime_failure(default_run, tmp_pat
     )  # fmt: skip
     doc = one_document(out)
     assert code == 1 and "MODEL.json" in doc["error"] and list(tmp_path.iterdir()) == [bad]
+
+
+def test_robot_option_contradicting_the_file_s_robot_line_is_a_usage_error(default_run, tmp_path):
+    store = tmp_path / "store"
+    code, out, err = rclang(
+        "calibrate", "--measurements", str(default_run[4]), "--robot", "sim-random-3",
+        "--store", str(store), "--json",
+    )  # fmt: skip
+    assert code == 2 and out == ""
+    assert "sim-random-3" in err and "sim-hayati1988" in err
+    assert not store.exists()
+
+
+def test_robot_option_names_a_file_without_a_robot_line_or_agrees_with_it(default_run, tmp_path):
+    lines = default_run[4].read_text().splitlines()
+    bare = tmp_path / "bare.csv"
+    bare.write_text("\n".join(line for line in lines if not line.startswith("#")) + "\n")
+    for csv, k in ((bare, "a"), (default_run[4], "b")):
+        code, out, _ = rclang(
+            "calibrate", "--measurements", str(csv), "--robot", "sim-hayati1988",
+            "--store", str(tmp_path / k), "--json",
+        )  # fmt: skip
+        assert code == 0 and one_document(out)["robot"] == "sim-hayati1988"

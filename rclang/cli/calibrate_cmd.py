@@ -179,6 +179,13 @@ def _from_measurements(args):
         model = puma560() if args.model in (None, "puma560") else load_model_json(args.model)
     except MeasurementFileError as e:
         raise _Failure(str(e)) from None
+    if args.robot and found.robot and args.robot != found.robot:
+        # one arm's measurements calibrate that arm only (never save them under another identity)
+        raise UsageError(
+            f"--robot {args.robot} contradicts {args.measurements}'s '# robot: {found.robot}' "
+            f"line: these are measurements of {found.robot}; drop --robot, or correct the file's "
+            "robot line if it names the wrong arm"
+        )
     robot = args.robot or found.robot
     if not robot:
         raise UsageError(
