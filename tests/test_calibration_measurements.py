@@ -86,6 +86,33 @@ def test_a_bad_file_is_refused_naming_file_and_line(tmp_path, body, message):
         read_measurements_csv(path)
 
 
+def test_a_spreadsheet_s_utf8_csv_with_a_byte_order_mark_reads_the_same(tmp_path):
+    meas = _meas()
+    plain, bom = tmp_path / "m.csv", tmp_path / "excel.csv"
+    write_measurements_csv(plain, meas, robot="sim-hayati1988")
+    bom.write_bytes(b"\xef\xbb\xbf" + plain.read_bytes())
+    back = read_measurements_csv(bom)
+    assert back.robot == "sim-hayati1988"
+    np.testing.assert_array_equal(back.measurements.q, read_measurements_csv(plain).measurements.q)
+    np.testing.assert_array_equal(back.measurements.tip_mm, meas.tip_mm)
+
+
+def test_a_file_that_is_not_utf8_is_refused_by_name(tmp_path):
+    path = tmp_path / "latin.csv"
+    path.write_bytes(b"# robot: caf\xe9\nq1_deg,x_mm,y_mm,z_mm\n1,2,3,4\n")
+    with pytest.raises(MeasurementFileError, match=r"latin\.csv: not UTF-8"):
+        read_measurements_csv(path)
+
+
+def test_a_model_json_with_a_byte_order_mark_reads_and_one_not_utf8_is_refused(tmp_path):
+    path = tmp_path / "MODEL.json"
+    path.write_bytes(b"\xef\xbb\xbf" + json.dumps({"rows": PUMA560_ROWS}).encode())
+    assert load_model_json(path).n_joints == 6
+    path.write_bytes(b'{"name": "caf\xe9", "rows": []}')
+    with pytest.raises(MeasurementFileError, match=r"MODEL\.json: not UTF-8"):
+        load_model_json(path)
+
+
 def test_a_missing_file_is_refused_by_name(tmp_path):
     with pytest.raises(MeasurementFileError, match=r"nope\.csv: cannot read"):
         read_measurements_csv(tmp_path / "nope.csv")

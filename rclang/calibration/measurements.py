@@ -1,6 +1,6 @@
 """Measurements and robot models from files: the CSV that `rclang calibrate --measurements` reads.
 
-CSV: `#` lines are comments (a `# robot: ID` line names the robot); the first other line is the
+CSV (UTF-8, a leading byte order mark allowed): `#` lines are comments (a `# robot: ID` line names the robot); the first other line is the
 header `q1_deg,...,qn_deg,x_mm,y_mm,z_mm[,mark]`. A joint column may end in `_deg` or `_rad`
 (`_mm` or `_m` for a prismatic joint), a tip column in `_mm` or `_m`; tips are world coordinates.
 `mark` is `i:j` (the plate's mark, 0-based) or empty. Writing gives the same format, so a file
@@ -91,9 +91,14 @@ def read_measurements_csv(path) -> MeasurementFile:
     """Read a measurement CSV; raises `MeasurementFileError` naming file:line on a bad row."""
     path = str(path)
     try:
-        text = Path(path).read_text()
+        # utf-8-sig: spreadsheets' "CSV UTF-8" starts the file with a byte order mark
+        text = Path(path).read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise MeasurementFileError(f"{path}: cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise MeasurementFileError(
+            f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})"
+        ) from None
     robot = ""
     factors: list[float] | None = None
     n_joints, has_mark = 0, False
@@ -162,16 +167,20 @@ def write_measurements_csv(
         if has_mark:
             cells.append(f"{mark[0]}:{mark[1]}" if np.all(mark >= 0) else "")
         lines.append(",".join(cells))
-    Path(path).write_text("\n".join(lines) + "\n")
+    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
 def load_model_json(path) -> RobotModel:
     """A robot model from MODEL.json; raises `MeasurementFileError` naming the file and problem."""
     path = str(path)
     try:
-        doc = json.loads(Path(path).read_text())
+        doc = json.loads(Path(path).read_text(encoding="utf-8-sig"))
     except OSError as exc:
         raise MeasurementFileError(f"{path}: cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise MeasurementFileError(
+            f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})"
+        ) from None
     except json.JSONDecodeError as exc:
         raise MeasurementFileError(f"{path}:{exc.lineno}: not valid JSON: {exc.msg}") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("rows"), list):
