@@ -113,6 +113,12 @@ def test_export_json_is_lossless(store, capsys, tmp_path):
     assert_same_calibration(decode_calibration(doc["calibration"]), store.current(ROBOT))
 
 
+def test_export_to_a_file_that_cannot_be_written_exits_1_naming_it(store, capsys, tmp_path):
+    where = str(tmp_path / "no" / "such" / "dir" / "cal.json")
+    code, out, err = _run(capsys, "export", "-o", where, "--store", str(store.directory))
+    assert code == 1 and out == "" and f"cannot write {where}" in err
+
+
 def test_export_csv_has_one_row_per_parameter_in_mm_and_deg(store, capsys):
     code, out, _ = _run(capsys, "export", "1", "--format", "csv", "--store", str(store.directory))
     assert code == 0

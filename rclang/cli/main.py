@@ -2,6 +2,7 @@
 
 Each subcommand lives in its own module of this package with `add_arguments(parser)` and
 `run(args) -> int`; the modules are imported only when their command runs, so start-up stays light.
+A command whose stdout reader goes away (a pipe into `head`) stops quietly with `EXIT_BROKEN_PIPE`.
 """
 
 from __future__ import annotations
@@ -51,13 +52,45 @@ def _command_module(module: str):
     return importlib.import_module(f"rclang.cli.{module}")
 
 
+#: The exit status when the reader of stdout goes away (`rclang params history | head`): what the
+#: shell reports for a program killed by SIGPIPE (128 + 13), as `cat` or `git log` give there.
+EXIT_BROKEN_PIPE = 141
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; its exit status. A closed stdout ends the command quietly."""
+    try:
+        try:
+            return _dispatch(argv)
+        finally:
+            # pipes are block-buffered: the write that finds the reader gone may be this one
+            sys.stdout.flush()
+    except BrokenPipeError:
+        _discard_stdout()
+        return EXIT_BROKEN_PIPE
+
+
+def _dispatch(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help(sys.stderr)
         return 2
     return int(_command_module(args._module).run(args) or 0)
+
+
+def _discard_stdout() -> None:
+    """Point stdout's descriptor at the null device, so the interpreter's last flush of what is
+    still buffered does not fail again and print a traceback."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # not a file (captured in-process)
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, fd)
+    finally:
+        os.close(devnull)
 
 
 if __name__ == "__main__":

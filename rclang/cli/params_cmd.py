@@ -57,13 +57,17 @@ def run(args: argparse.Namespace) -> int:
     except UsageError as e:
         print(f"rclang params {args.action}: error: {e}", file=sys.stderr)
         return 2
-    except (StoreError, OSError) as e:
-        message = str(e) if isinstance(e, StoreError) else f"{e.filename}: {e.strerror}"
+    except (StoreError, _OutputFailed) as e:
+        message = str(e)
         if args.json:
             _print_json({"ok": False, "error": message, "robot": robot})
         else:
             print(f"rclang params {args.action}: {message}", file=sys.stderr)
         return 1
+
+
+class _OutputFailed(Exception):
+    """The output file cannot be written (nothing in the store changed)."""
 
 
 # ----- the actions ------------------------------------------------------------------------------
@@ -244,8 +248,11 @@ def _export(args, store, robot: str) -> int:
     cal = _calibration(store, robot, args.version)
     text = _csv(cal) if args.format == "csv" else _json_export(cal)
     if args.output:
-        with open(args.output, "w", encoding="utf-8") as f:
-            f.write(text)
+        try:
+            with open(args.output, "w", encoding="utf-8") as f:
+                f.write(text)
+        except OSError as e:
+            raise _OutputFailed(f"cannot write {args.output}: {e.strerror}") from None
     else:
         sys.stdout.write(text)
     return 0

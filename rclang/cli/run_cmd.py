@@ -85,7 +85,7 @@ def _run(args, text: str, trace, recorder) -> int:
         controller=cell,
         store=ParameterStore(args.store or default_store_dir()),
         seed=args.seed,
-        output=lambda line: print(line, flush=True),
+        output=_print_line,
         pace=args.pace,
         on_warning=print_diagnostic,
         trace=trace,
@@ -99,6 +99,22 @@ def _run(args, text: str, trace, recorder) -> int:
     if recorder is not None and code in (0, 1):
         code = max(code, _write_plot(args, session, recorder))
     return code
+
+
+class _ReaderGone(BaseException):
+    """The reader of the printed lines went away: the program stops there, as a program killed by
+    SIGPIPE would. A BaseException, so no `try` of the program and no host catches it."""
+
+    def __init__(self, error: BrokenPipeError):
+        super().__init__(str(error))
+        self.error = error
+
+
+def _print_line(line: str) -> None:
+    try:
+        print(line, flush=True)
+    except BrokenPipeError as e:
+        raise _ReaderGone(e) from None
 
 
 def _run_program(args, session, text: str) -> int:
@@ -118,6 +134,8 @@ def _run_program(args, session, text: str) -> int:
     except RclError as e:
         print(e.format(), file=sys.stderr)
         return 1
+    except _ReaderGone as e:
+        raise e.error from None  # the entry point ends the command quietly
     except KeyboardInterrupt:
         print(f"{args.file}: interrupted", file=sys.stderr)
         return 130

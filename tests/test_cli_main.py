@@ -1,0 +1,48 @@
+"""The `rclang` entry point itself: what every command shares."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from params_helpers import make_calibration
+
+from rclang.cli.main import EXIT_BROKEN_PIPE
+from rclang.params import ParameterStore
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def closed_pipe_run(*argv):
+    """Run `python -m rclang ARGV` with stdout a pipe whose reader is already gone."""
+    child = subprocess.Popen(
+        [sys.executable, "-m", "rclang", *argv],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    child.stdout.close()  # the reader goes away before the command writes a byte
+    err = child.stderr.read().decode()
+    return child.wait(timeout=60), err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ("params", "export"),
+        ("params", "history", "--json"),
+    ],
+)
+def test_a_reader_that_goes_away_ends_the_command_quietly(tmp_path, argv):
+    store = ParameterStore(tmp_path)
+    store.save(make_calibration(0))
+    code, err = closed_pipe_run(*argv, "--store", str(tmp_path))
+    assert code == EXIT_BROKEN_PIPE == 141
+    assert err == ""
+
+
+def test_a_program_whose_output_is_not_read_stops_quietly(tmp_path):
+    program = tmp_path / "p.rcl"
+    program.write_text("".join(f'print "line {k}"\n' for k in range(3)))
+    code, err = closed_pipe_run("run", str(program), "--store", str(tmp_path))
+    assert code == EXIT_BROKEN_PIPE and err == ""
