@@ -113,6 +113,26 @@ def test_export_json_is_lossless(store, capsys, tmp_path):
     assert_same_calibration(decode_calibration(doc["calibration"]), store.current(ROBOT))
 
 
+@pytest.mark.parametrize("form", ["json", "csv"])
+def test_export_to_a_file_with_json_prints_what_was_written(store, capsys, tmp_path, form):
+    out_file = tmp_path / f"cal.{form}"
+    code, out, _ = _run(
+        capsys, "export", "1", "--format", form, "-o", str(out_file), "--json",
+        "--store", str(store.directory),
+    )  # fmt: skip
+    assert code == 0
+    doc = json.loads(out)
+    assert doc == {
+        "ok": True,
+        "robot": ROBOT,
+        "version": 1,
+        "format": form,
+        "written": str(out_file),
+        "store": store.where(ROBOT),
+    }
+    assert out_file.read_text().startswith("{" if form == "json" else f"# robot: {ROBOT}")
+
+
 def test_export_to_a_file_that_cannot_be_written_exits_1_naming_it(store, capsys, tmp_path):
     where = str(tmp_path / "no" / "such" / "dir" / "cal.json")
     code, out, err = _run(capsys, "export", "-o", where, "--store", str(store.directory))

@@ -243,18 +243,32 @@ def _use(args, store, robot: str) -> int:
 
 
 def _export(args, store, robot: str) -> int:
-    if args.json and args.format == "csv":
-        raise UsageError("--json and --format csv contradict each other")
+    """The calibration on stdout, or written to `--output`; then `--json` prints what was
+    written as the one document on stdout."""
+    if args.json and args.format == "csv" and not args.output:
+        raise UsageError("--json and --format csv contradict each other (without --output)")
     cal = _calibration(store, robot, args.version)
-    text = _csv(cal) if args.format == "csv" else _json_export(cal)
-    if args.output:
-        try:
-            with open(args.output, "w", encoding="utf-8") as f:
-                f.write(text)
-        except OSError as e:
-            raise _OutputFailed(f"cannot write {args.output}: {e.strerror}") from None
-    else:
+    form = args.format or "json"
+    text = _csv(cal) if form == "csv" else _json_export(cal)
+    if not args.output:
         sys.stdout.write(text)
+        return 0
+    try:
+        with open(args.output, "w", encoding="utf-8") as f:
+            f.write(text)
+    except OSError as e:
+        raise _OutputFailed(f"cannot write {args.output}: {e.strerror}") from None
+    if args.json:
+        _print_json(
+            {
+                "ok": True,
+                "robot": robot,
+                "version": cal.version,
+                "format": form,
+                "written": args.output,
+                "store": store.where(robot),
+            }
+        )
     return 0
 
 
