@@ -358,3 +358,19 @@ def test_robot_option_names_a_file_without_a_robot_line_or_agrees_with_it(defaul
             "--store", str(tmp_path / k), "--json",
         )  # fmt: skip
         assert code == 0 and one_document(out)["robot"] == "sim-hayati1988"
+
+
+def test_the_parameter_table_keeps_its_columns_for_held_rows_of_either_unit(default_run, tmp_path):
+    code, out, _ = rclang(
+        "calibrate", "--measurements", str(default_run[4]), "--store", str(tmp_path)
+    )
+    lines = out.splitlines()
+    start = next(k for k, line in enumerate(lines) if line.startswith("parameter"))
+    header, rows = lines[start], lines[start + 1 : start + 38]
+    assert code == 0 and len(rows) == 37
+    unit_at = header.index("unit")
+    held = [r for r in rows if "held" in r]
+    assert {r.split()[-1] for r in rows if "held" not in r} == {"mm", "deg"}
+    assert {r[unit_at:].split()[0] for r in held} == {"mm", "deg"}  # both units are held
+    assert all(r[unit_at:].split()[0] in ("mm", "deg") for r in rows)
+    assert len({r.index("held") for r in held}) == 1  # the notes start in one column

@@ -12,6 +12,7 @@ import argparse
 import json
 import sys
 
+from .common import table
 from .robot_args import (
     DEFAULT_TRUTH,
     UsageError,
@@ -255,6 +256,15 @@ class Progress:
 # ----- the human-readable report -----------------------------------------------------------------
 
 
+def _parameter_row(p, held: dict) -> tuple[str, ...]:
+    """One row of the parameter table; `held`: what each held parameter is absorbed by."""
+    if p.identifiable:
+        return (p.name, f"{p.estimate:.4f}", f"{p.std:.4f}", p.unit, "")
+    on = ", ".join(held.get(p.name, ()))
+    why = f"held (absorbed by {on})" if on else "held (no effect on the tip)"
+    return (p.name, "", "", p.unit, why)
+
+
 def render(report) -> str:
     """The report as text: the fit, the parameters, the validation (mm, deg)."""
     lines = [f"robot {report.robot}"]
@@ -278,15 +288,12 @@ def render(report) -> str:
         f"sigma {report.sigma_mm:.3f} mm, RMS {report.fit_rms_mm:.3f} mm "
         f"(x {x:.3f}, y {y:.3f}, z {z:.3f}; 3D {report.fit_rms_3d_mm:.3f})"
     )
-    held = {u.name: u for u in report.unidentifiable}
-    lines.append(f"{'parameter':<10} {'estimate':>10} {'std':>9}  unit")
-    for p in report.parameters:
-        if p.identifiable:
-            lines.append(f"{p.name:<10} {p.estimate:>10.4f} {p.std:>9.4f}  {p.unit}")
-        else:
-            on = ", ".join(held[p.name].dependent_on) if p.name in held else ""
-            why = f"held (absorbed by {on})" if on else "held (no effect on the tip)"
-            lines.append(f"{p.name:<10} {'':>10} {'':>9}  {p.unit}  {why}")
+    held = {u.name: u.dependent_on for u in report.unidentifiable}
+    lines += table(
+        ("parameter", "estimate", "std", "unit", ""),
+        [_parameter_row(p, held) for p in report.parameters],
+        "<>><<",
+    )
     v = report.validation
     if v is not None:
         lines.append(f"validation on {len(v.marks)} visits of held-out marks (3D tip error, mm):")

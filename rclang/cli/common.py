@@ -1,5 +1,5 @@
-"""What the commands share: reading a program, printing diagnostics, and whether `--plot` can
-draw (matplotlib is the optional `plot` extra)."""
+"""What the commands share: reading a program, printing diagnostics, text tables, and whether
+`--plot` can draw (matplotlib is the optional `plot` extra)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,14 @@ import sys
 
 from .robot_args import UsageError
 
-__all__ = ["PLOT_INSTALL_HINT", "can_plot", "fail_usage", "print_diagnostic", "read_program"]
+__all__ = [
+    "PLOT_INSTALL_HINT",
+    "can_plot",
+    "fail_usage",
+    "print_diagnostic",
+    "read_program",
+    "table",
+]
 
 PLOT_INSTALL_HINT = (
     "--plot needs matplotlib: pip install 'rclang[plot]' (or pip install matplotlib)"
@@ -42,3 +49,18 @@ def can_plot(command: str) -> bool:
         print(f"rclang {command}: {PLOT_INSTALL_HINT}; continuing without it", file=sys.stderr)
         return False
     return True
+
+
+def table(header: tuple[str, ...], rows: list[tuple[str, ...]], align: str) -> list[str]:
+    """Text lines of a table: each column as wide as its widest cell, `align` one `<` (left) or
+    `>` (right) per column, two spaces between columns, no trailing blanks."""
+    widths = [max(len(r[k]) for r in [header, *rows]) for k in range(len(header))]
+
+    def line(cells):
+        parts = [
+            c.ljust(w) if a == "<" else c.rjust(w)
+            for c, w, a in zip(cells, widths, align, strict=True)
+        ]
+        return "  ".join(parts).rstrip()
+
+    return [line(header), *(line(r) for r in rows)]

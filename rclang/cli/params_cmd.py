@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .common import table
 from .robot_args import UsageError, add_cell_arguments, resolve_robot
 
 __all__ = ["add_arguments", "run"]
@@ -122,7 +123,7 @@ def _show(args, store, robot: str) -> int:
         )
         for p in _parameters(cal)
     ]
-    lines += _table(("parameter", "estimate", "std", "unit", ""), rows, "<>><<")
+    lines += table(("parameter", "estimate", "std", "unit", ""), rows, "<>><<")
     print("\n".join(lines))
     return 0
 
@@ -158,7 +159,7 @@ def _history(args, store, robot: str) -> int:
         for s in summaries
     ]
     lines = [f"robot {robot}: {plural(len(history), 'calibration')} in {store.where(robot)}", ""]
-    lines += _table(("version", "created", "points", "sigma_mm", "fit_rms_mm", ""), rows, "><>>><")
+    lines += table(("version", "created", "points", "sigma_mm", "fit_rms_mm", ""), rows, "><>>><")
     print("\n".join(lines))
     return 0
 
@@ -217,7 +218,7 @@ def _diff(args, store, robot: str) -> int:
         )
         for p in params
     ]
-    lines += _table(("parameter", f"v{args.v1}", f"v{args.v2}", "change", "unit"), rows, "<>>><")
+    lines += table(("parameter", f"v{args.v1}", f"v{args.v2}", "change", "unit"), rows, "<>>><")
     print("\n".join(lines))
     return 0
 
@@ -411,19 +412,6 @@ def _number(x, *, sign: bool = True) -> str:
 
 def _optional(x) -> str:
     return "-" if x is None else f"{x:.4f}"
-
-
-def _table(header: tuple[str, ...], rows: list[tuple[str, ...]], align: str) -> list[str]:
-    widths = [max(len(r[k]) for r in [header, *rows]) for k in range(len(header))]
-
-    def line(cells):
-        parts = [
-            c.ljust(w) if a == "<" else c.rjust(w)
-            for c, w, a in zip(cells, widths, align, strict=True)
-        ]
-        return "  ".join(parts).rstrip()
-
-    return [line(header), *(line(r) for r in rows)]
 
 
 def _print_json(doc: dict) -> None:
