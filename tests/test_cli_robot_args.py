@@ -37,7 +37,24 @@ def test_commands_that_name_a_robot_leave_truth_and_seed_unset_when_not_given():
     calibrate = parser.parse_args(["calibrate"])
     check = parser.parse_args(["check", "p.rcl"])
     assert calibrate.robot is calibrate.truth is calibrate.seed is None
-    assert check.robot is check.truth is None and not hasattr(check, "seed")
+    assert check.robot is check.truth is check.seed is None
+
+
+def test_check_takes_run_s_cell_options_and_its_seed_changes_nothing(tmp_path, capsys):
+    program = tmp_path / "p.rcl"
+    program.write_text("pmove PLATE * mark(4, 2) * trsl(0, 0, -30 mm)\n")
+    options = ["--store", str(tmp_path / "s"), "--truth", "random", "--truth-seed", "4"]
+    assert cell_options(build_parser().parse_args(["check", "p.rcl", *CELL])) == cell_options(
+        build_parser().parse_args(["run", "p.rcl", *CELL])
+    )
+    seen = []
+    for seed in ([], ["--seed", "2"], ["--seed", "9"]):
+        code = main(["check", str(program), *options, *seed])
+        seen.append((code, *capsys.readouterr()))
+    assert seen[0][0] == 2 and "sim-random-4" in seen[0][2]  # pmove without its calibration
+    assert seen[1] == seen[0] and seen[2] == seen[0]
+    assert main(["check", str(program), *options, "--seed", "-1"]) == 2
+    assert "--seed must be" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("truth", TRUTHS)

@@ -1,21 +1,24 @@
 """`rclang check FILE`: parse, names, units, and every motion goal known before running.
 
 One located diagnostic per problem on stderr, a summary on stdout. Exit 0 with only warnings (or
-none), 2 on any error or a usage error.
+none), 2 on any error or a usage error. It takes `rclang run`'s cell options, so a script can give
+both commands the same ones; `--seed` is checked and changes nothing (checking draws no noise).
 """
 
 from __future__ import annotations
 
 import argparse
 
-from .robot_args import UsageError, add_cell_arguments, resolve_robot
+from .robot_args import UsageError, add_cell_arguments, check_cell_arguments, resolve_robot
 
 __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", metavar="FILE", help="the program (.rcl)")
-    add_cell_arguments(parser, robot=True, seed=False)
+    add_cell_arguments(
+        parser, robot=True, seed_help="accepted as `rclang run` takes it; checking draws no noise"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -26,6 +29,7 @@ def run(args: argparse.Namespace) -> int:
 
     store = ParameterStore(args.store or default_store_dir())
     try:
+        check_cell_arguments(args)
         robot = resolve_robot(args, store.identities())
         text = read_program(args.file)
     except UsageError as e:

@@ -32,11 +32,17 @@ class UsageError(Exception):
 
 
 def add_cell_arguments(
-    parser: argparse.ArgumentParser, *, robot: bool = False, seed: bool = True, store: bool = True
+    parser: argparse.ArgumentParser,
+    *,
+    robot: bool = False,
+    seed: bool = True,
+    store: bool = True,
+    seed_help: str = "",
 ) -> None:
     """`--store`, `--truth`, `--truth-seed` and `--seed` (without `seed`, none), and with
     `robot` also `--robot ID`; then `--truth` and `--seed` have no default (None: not given),
-    since `--robot` may name the robot instead."""
+    since `--robot` may name the robot instead. `seed_help`: what `--seed` does for this command,
+    where that is not the usual."""
     if store:
         parser.add_argument("--store", metavar="DIR", help=STORE_HELP)
     group = parser.add_argument_group("robot")
@@ -63,7 +69,8 @@ def add_cell_arguments(
             type=int,
             default=None if robot else 0,
             metavar="N",
-            help="seeds the randomness: measurement noise, the instrument, a calibration's pose "
+            help=seed_help
+            or "seeds the randomness: measurement noise, the instrument, a calibration's pose "
             "selection (default 0)",
         )
 
