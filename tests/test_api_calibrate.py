@@ -38,10 +38,10 @@ def test_a_dry_calibrate_statement_plans_without_moving_or_saving():
     cell, store = SimulatedCell(), InMemoryStore()
     out = run_program(
         "cal = calibrate using PEG on PLATE points 40 dry\n"
-        "print cal.ok, cal.dry, cal.points_used, cal.rank\n",
+        "print cal.ok, cal.dry, cal.points_planned, cal.points_used, cal.rank\n",
         CalibratingHost(cell, store),
     )
-    assert out == ["true true 40 25"]
+    assert out == ["true true 40 0 25"]
     assert cell.now() == 0.0 and store.identities() == ()
 
 
@@ -74,8 +74,25 @@ def test_the_request_s_plate_places_the_marks():
 def test_the_report_mirrors_the_json_document():
     run = calibrate_cell(SimulatedCell(), InMemoryStore(), points=30, dry=True)
     doc = run.report.to_json()
-    assert doc["ok"] and doc["points_used"] == 30 and doc["sigma_mm"] is None
+    assert doc["ok"] and doc["points_planned"] == 30 and doc["points_used"] == 0
+    assert doc["sigma_mm"] is None and doc["store_version"] is None
     assert [u["name"] for u in doc["unidentifiable"]] == [u.name for u in run.report.unidentifiable]
+
+
+NOT_FOUND = ("error", "store_version", "sigma_mm", "fit_rms_mm", "fit_rms_xyz_mm", "fit_rms_3d_mm")
+
+
+def test_a_dry_report_reads_the_same_in_a_program_and_in_the_json():
+    cell, store = SimulatedCell(), InMemoryStore()
+    names = ("points_requested", "points_planned", "points_used", "rank", *NOT_FOUND)
+    out = run_program(
+        "d = calibrate using PEG on PLATE points 30 dry\n"
+        + "".join(f"print d.{n}\n" for n in names),
+        CalibratingHost(cell, store),
+    )
+    doc = calibrate_cell(SimulatedCell(), InMemoryStore(), points=30, dry=True).report.to_json()
+    assert out == ["30", "30", "0", "25", *["nothing"] * len(NOT_FOUND)]
+    assert [doc[n] for n in names] == [30, 30, 0, 25, *[None] * len(NOT_FOUND)]
 
 
 def test_the_probe_robot_satisfies_the_probe_protocol():
@@ -127,7 +144,7 @@ def test_report_fields_and_json_keys_are_one_vocabulary():
     from rclang.api.calibrate import CalibrationReport, ValidationReport
 
     report = calibrate_cell(SimulatedCell(), InMemoryStore(), points=30, dry=True).report
-    assert {f.name for f in fields(CalibrationReport)} - {"error"} == set(report.to_json())
+    assert {f.name for f in fields(CalibrationReport)} == set(report.to_json())
     names = {f.name for f in fields(ValidationReport)}
     assert {"marks", "nominal_rms_mm", "precise_rms_mm", "predicted_workspace_rms_mm"} <= names
 

@@ -104,7 +104,8 @@ def test_json_carries_the_documented_fields_in_mm_and_deg(default_run):
     doc = one_document(default_run[1])
     assert doc.keys() >= TOP_KEYS and doc["validation"].keys() >= VALIDATION_KEYS
     assert doc["robot"] == "sim-hayati1988" and doc["store_version"] == 1
-    assert doc["points_requested"] == 50 and 40 <= doc["points_used"] <= 50
+    assert doc["points_requested"] == doc["points_planned"] == 50 and 40 <= doc["points_used"] <= 50
+    assert doc["error"] is None and doc["dry"] is False
     assert len(doc["identifiable"]) == 25 and len(doc["unidentifiable"]) == 12
     assert len(doc["fit_rms_xyz_mm"]) == 3 and isinstance(doc["fit_rms_3d_mm"], float)
     assert abs(doc["sigma_mm"] - 0.1) < 0.03
@@ -262,7 +263,8 @@ def test_dry_run_plans_and_checks_without_saving(tmp_path):
     code, out, _ = rclang("calibrate", "--dry-run", "--store", str(tmp_path), "--json")
     doc = one_document(out)
     assert code == 0 and doc["dry"] is True and doc["validation"] is None
-    assert doc["points_used"] == 50 and len(doc["identifiable"]) == 25
+    assert doc["points_planned"] == 50 and doc["points_used"] == 0
+    assert len(doc["identifiable"]) == 25 and doc["parameters"] == [] and doc["sigma_mm"] is None
     assert doc["condition_number"] < 100 and doc["store_version"] is None
     assert list(tmp_path.iterdir()) == []
 

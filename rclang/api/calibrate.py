@@ -110,47 +110,48 @@ class ValidationReport:
 class CalibrationReport:
     """What a calibration did, field for field the `rclang calibrate --json` document.
 
-    `ok` is the one success flag; a refusal has `error` set and nothing saved. `dry`: the poses
-    were planned and checked only (`points_used` is then the number planned). `skipped`: planned
-    touches that gave no measurement; `rejected`: measurements the robust fit left out.
-    `store_version` is the saved version (0 when nothing was saved). `seconds`: wall time;
-    `virtual_seconds`: the controller's clock time the routine took.
+    `ok` is the one success flag; a refusal has `error` set and nothing saved (`error` is None
+    otherwise). `dry`: the poses were planned and checked only, nothing measured. Counts are 0
+    when there is nothing to count: `points_planned` (the touches the pose design chose; 0 for
+    measurements recorded elsewhere), `points_used` (measurements in the fit), `skipped` (planned
+    touches that gave no measurement), `rejected` (measurements the robust fit left out). A figure
+    that was not found is None (JSON null), never a stand-in: `rank` and `condition_number` where
+    no poses were analysed, the fit's `sigma_mm` and RMS figures where nothing was fitted (a dry
+    run), `store_version` where nothing was saved. `seconds`: wall time; `virtual_seconds`: the
+    controller's clock time the routine took.
     """
 
     ok: bool
     robot: str
-    error: str = ""
+    error: str | None = None
     dry: bool = False
     points_requested: int = 0
+    points_planned: int = 0
     points_used: int = 0
     skipped: tuple[Skipped, ...] = ()
     rejected: tuple[Rejected, ...] = ()
     identifiable: tuple[str, ...] = ()
     unidentifiable: tuple[Unidentifiable, ...] = ()
-    rank: int = 0
-    condition_number: float = math.nan
-    sigma_mm: float = math.nan
-    fit_rms_mm: float = math.nan
-    fit_rms_xyz_mm: tuple[float, ...] = ()
-    fit_rms_3d_mm: float = math.nan
+    rank: int | None = None
+    condition_number: float | None = None
+    sigma_mm: float | None = None
+    fit_rms_mm: float | None = None
+    fit_rms_xyz_mm: tuple[float, ...] | None = None
+    fit_rms_3d_mm: float | None = None
     parameters: tuple[ParameterReport, ...] = ()
     warnings: tuple[str, ...] = ()
     validation: ValidationReport | None = None
     tool: str = ""
-    store_version: int = 0
+    store_version: int | None = None
     seconds: float = 0.0
     virtual_seconds: float = 0.0
 
     def to_json(self) -> dict:
-        """The JSON document: NaN as null; a refusal is `{"ok": false, "error", "robot"}`."""
+        """The JSON document: every field, NaN as null; a refusal is `{"ok": false, "error",
+        "robot"}`."""
         if not self.ok:
             return {"ok": False, "error": self.error, "robot": self.robot}
-        doc = _plain(self)
-        del doc["error"]
-        if doc["store_version"] == 0:
-            doc["store_version"] = None
-        doc["validation"] = None if self.validation is None else _plain(self.validation)
-        return doc
+        return _plain(self)
 
 
 def _plain(obj):
@@ -270,7 +271,7 @@ def calibrate_cell(
         return _refusal(robot, f"no usable pose design: {e}", t0, clock)
     if dry:
         return CalibrationRun(
-            _dry_report(robot, model, design, tool_name, t0, clock), design=design
+            _dry_report(robot, model, design, points, tool_name, t0, clock), design=design
         )
 
     zone = PlateZone(plate, *(PLATE_HALF_SIZE_MM,) * 2)
@@ -313,6 +314,7 @@ def calibrate_cell(
         model,
         fit,
         points_requested=points,
+        points_planned=len(design.q),
         skipped=run.skipped,
         validation=validation,
         tool_name=tool_name,
@@ -372,6 +374,7 @@ def _fit_report(
     tool_name,
     store_version,
     seconds,
+    points_planned=0,
     skipped=(),
     validation=None,
     extra_warnings=(),
@@ -381,6 +384,7 @@ def _fit_report(
         ok=True,
         robot=robot,
         points_requested=points_requested,
+        points_planned=points_planned,
         points_used=fit.points_used,
         skipped=tuple(skipped),
         rejected=fit.rejected,
@@ -402,14 +406,15 @@ def _fit_report(
     )
 
 
-def _dry_report(robot, model, design: Design, tool_name, t0, clock) -> CalibrationReport:
+def _dry_report(robot, model, design: Design, points, tool_name, t0, clock) -> CalibrationReport:
+    """The plan's report: what the poses identify; nothing measured, fitted or saved."""
     ana = identifiability(model, design.q)
     return CalibrationReport(
         ok=True,
         robot=robot,
         dry=True,
-        points_requested=len(design.q),
-        points_used=len(design.q),
+        points_requested=points,
+        points_planned=len(design.q),
         identifiable=tuple(n for n, m in zip(ana.names, ana.identifiable, strict=True) if m),
         unidentifiable=ana.unidentifiable,
         rank=ana.rank,

@@ -270,7 +270,7 @@ def render(report) -> str:
     lines = [f"robot {report.robot}"]
     if report.dry:
         lines.append(
-            f"dry run: {report.points_used} touches planned and checked; rank {report.rank}, "
+            f"dry run: {report.points_planned} touches planned and checked; rank {report.rank}, "
             f"condition number {report.condition_number:.1f}; nothing moved, nothing saved"
         )
         return "\n".join(lines)
