@@ -199,3 +199,60 @@ def test_calibrating_again_with_the_calibrated_peg_starts_from_its_nominal_geome
     assert np.allclose(s.evaluate("PEG.p").v, (-0.2, 0.0, 175.4))
     s.execute("calibrate using PEG on PLATE points 30 dry")
     assert np.allclose(asked[0].tool, puma560().tool)
+
+
+def hold_the_lock(store, robot: str, holder: str) -> int:
+    """Take `robot`'s store lock as another writer would (a descriptor of its own)."""
+    import fcntl
+    import os
+
+    store.directory.mkdir(parents=True, exist_ok=True)
+    fd = os.open(store.directory / f"{robot}.lock", os.O_RDWR | os.O_CREAT, 0o666)
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    os.pwrite(fd, holder.encode(), 0)
+    return fd
+
+
+def test_a_held_store_lock_refuses_the_calibration_before_the_arm_moves(tmp_path):
+    import os
+
+    from rclang.params import ParameterStore
+
+    store, cell = ParameterStore(tmp_path), SimulatedCell()
+    fd = hold_the_lock(store, "sim-hayati1988", "pid 4242 on bench, rclang params use 1")
+    try:
+        run = calibrate_cell(cell, store, points=30)
+    finally:
+        os.close(fd)
+    assert not run.report.ok and "pid 4242 on bench" in run.report.error
+    assert cell.now() == 0.0 and run.measurements is None
+    assert store.identities() == ()
+
+
+def test_measurements_of_a_calibration_the_store_refused_are_kept_beside_it(tmp_path):
+    import os
+
+    from rclang.calibration.measurements import read_measurements_csv
+    from rclang.cli.main import main
+    from rclang.params import ParameterStore
+
+    store, taken = ParameterStore(tmp_path), []
+
+    def another_writer_arrives(i, n, status):
+        if status.startswith("validation") and not taken:  # after the touches, before saving
+            taken.append(hold_the_lock(store, "sim-hayati1988", "pid 4242 on bench"))
+
+    try:
+        run = calibrate_cell(SimulatedCell(), store, points=30, on_progress=another_writer_arrives)
+    finally:
+        os.close(taken[0])
+    report = run.report
+    assert not report.ok and "pid 4242 on bench" in report.error
+    (kept,) = tmp_path.glob("sim-hayati1988.measurements-*.csv")
+    assert f"kept in {kept}" in report.error and f"--measurements {kept}" in report.error
+    back = read_measurements_csv(kept)
+    assert back.robot == "sim-hayati1988" and len(back.measurements) == len(run.measurements)
+    np.testing.assert_array_equal(back.measurements.tip_mm, run.measurements.tip_mm)
+    assert store.identities() == ()
+    assert main(["calibrate", "--measurements", str(kept), "--store", str(tmp_path)]) == 0
+    assert len(store.current("sim-hayati1988").measurements) == len(run.measurements)

@@ -206,6 +206,8 @@ def test_a_bad_document_is_refused_naming_it_and_never_overwritten(open_store, c
         store.save(make_calibration(4))
     with pytest.raises(error):
         store.use(ROBOT, 1)
+    with pytest.raises(error):
+        store.check_writable(ROBOT)
     assert store.raw(ROBOT) == data
 
 
@@ -255,6 +257,48 @@ def test_a_second_writer_is_refused_while_the_first_writes(store, open_store):
     del store._write
     assert store.save(make_calibration(1)) == 2
     assert len(store.history(ROBOT)) == 2
+
+
+def test_a_writable_store_passes_the_check_and_keeps_its_documents(store):
+    store.check_writable(ROBOT)
+    assert store.identities() == () and store.raw(ROBOT) is None
+    store.save(make_calibration())
+    raw = store.raw(ROBOT)
+    store.check_writable(ROBOT)
+    assert store.raw(ROBOT) == raw and store.save(make_calibration(1)) == 2
+    if isinstance(store, ParameterStore):  # the lock was released and no temporary is left
+        assert sorted(os.listdir(store.directory)) == [f"{ROBOT}.json", f"{ROBOT}.lock"]
+        assert (store.directory / f"{ROBOT}.lock").read_bytes() == b""
+
+
+def test_the_writability_check_names_the_holder_of_the_lock(store, open_store):
+    other = store if isinstance(store, InMemoryStore) else open_store()
+    write = store._write
+    refusals = []
+
+    def write_while_another_checks(identity, data):
+        with pytest.raises(StoreLocked) as caught:
+            other.check_writable(ROBOT)
+        refusals.append(caught.value)
+        write(identity, data)
+
+    store._write = write_while_another_checks
+    store.save(make_calibration())
+    (refused,) = refusals
+    assert refused.holder in str(refused) and refused.holder.startswith(("pid ", "thread "))
+    del store._write
+    other.check_writable(ROBOT)  # free again once the writer is done
+
+
+def test_the_writability_check_refuses_a_directory_it_cannot_write(tmp_path, monkeypatch):
+    taken = tmp_path / "a-file"
+    taken.write_text("not a directory")
+    with pytest.raises(StoreError, match="cannot open the store"):
+        ParameterStore(taken).check_writable(ROBOT)
+    store = ParameterStore(tmp_path / "store")
+    monkeypatch.setattr(store, "_temporary_name", lambda identity: tmp_path / "no" / "t.tmp")
+    with pytest.raises(StoreError, match=rf"{ROBOT}\.json: cannot write: No such file"):
+        store.check_writable(ROBOT)
 
 
 def test_both_stores_write_the_same_document(tmp_path):

@@ -7,31 +7,36 @@ whose fields are those of `rclang calibrate --json` (one vocabulary: a program r
 `cal.validation.precise_rms_mm`, the JSON carries `validation.precise_rms_mm`). Lengths are mm;
 the parameters' estimates and deviations are in their `unit` (mm or deg), as in the JSON.
 
-Nothing is written unless the calibration succeeds: a refusal (too few points, a degenerate pose
+Nothing is saved unless the calibration succeeds: a refusal (too few points, a degenerate pose
 set, a failed fit, an unusable store) returns a report with `ok` false and its `error`, and the
-store stays as it was, byte for byte. A refusal that can be foreseen is found before the arm moves.
+store stays as it was, byte for byte. A refusal that can be foreseen is found before the arm moves,
+a held store lock included; if the save still fails after the probe, the measurements are written
+beside the store, and the refusal says where.
 """
 
 from __future__ import annotations
 
 import datetime
 import math
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, fields, is_dataclass
+from pathlib import Path
 
 import numpy as np
 
 from ..calibration import CalibrationRefused, Rejected, Unidentifiable, identifiability, identify
 from ..calibration.design import CONFIGS, Design, DesignError, plan_design
 from ..calibration.identify import MIN_DOF, reference_rank
+from ..calibration.measurements import write_measurements_csv
 from ..calibration.probe import Skipped, probe
 from ..calibration.validate import predicted_error, workspace_joints
 from ..controller import GuardCondition, MotionError
 from ..kinematics import CalibratedModel, Measurements, RobotModel
 from ..kinematics.puma import PUMA560_HOME_RAD
 from ..lang.host import CalibrateRequest
-from ..params import StoreError
+from ..params import ParameterStore, StoreError
 from ..sim.plate import GRID_SIZE, PLATE_HALF_SIZE_MM, mark_frame, plate_frame
 from .probe_robot import CellProbe, PlateZone
 
@@ -258,7 +263,7 @@ def calibrate_cell(
     report = on_progress or (lambda i, n, status: None)
     model = controller.model if tool is None else controller.model.with_base_tool(tool=tool)
     try:
-        store.history(robot)
+        store.history(robot)  # strict; a dry run writes nothing, not even the lock file
     except StoreError as e:
         return _refusal(robot, str(e), t0, clock)
     if refusal := _foreseen_refusal(model, points):
@@ -274,6 +279,10 @@ def calibrate_cell(
             _dry_report(robot, model, design, points, tool_name, t0, clock), design=design
         )
 
+    try:
+        store.check_writable(robot)  # a held lock found now, not after minutes of probing
+    except StoreError as e:
+        return _refusal(robot, str(e), t0, clock)
     zone = PlateZone(plate, *(PLATE_HALF_SIZE_MM,) * 2)
     home = PUMA560_HOME_RAD if home is None else home
     arm = CellProbe(controller, zone, home, model=model)
@@ -295,8 +304,9 @@ def calibrate_cell(
     try:
         version = store.save(calibrated)
     except StoreError as e:
+        kept = _keep_measurements(store, robot, meas, model)
         return CalibrationRun(
-            CalibrationReport(ok=False, robot=robot, error=str(e), seconds=clock() - t0),
+            CalibrationReport(ok=False, robot=robot, error=f"{e}; {kept}", seconds=clock() - t0),
             measurements=meas,
             design=design,
         )
@@ -342,7 +352,7 @@ def calibrate_measurements(
     elsewhere and save them under `robot`. No validation (the report's is None)."""
     t0 = clock()
     try:
-        store.history(robot)
+        store.check_writable(robot)
         fit = identify(nominal, measurements, sigma_mm=sigma_mm, robust=robust)
     except (StoreError, CalibrationRefused) as e:
         return _refusal(robot, getattr(e, "reason", str(e)), t0, clock)
@@ -363,6 +373,28 @@ def calibrate_measurements(
         seconds=clock() - t0,
     )
     return CalibrationRun(out, measurements=measurements, calibration=store.get(robot, version))
+
+
+def _keep_measurements(store, robot: str, meas: Measurements, model: RobotModel) -> str:
+    """Write the measurements of a calibration the store refused beside the store (else in the
+    temporary directory), as `--save-measurements` writes them, so `rclang calibrate
+    --measurements` can save them later; says where (a store with no directory keeps them in the
+    returned run only)."""
+    if not isinstance(store, ParameterStore):
+        return "the measurements were not saved"
+    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
+    name = f"{robot}.measurements-{stamp}.csv"
+    for directory in (store.directory, Path(tempfile.gettempdir())):
+        path = directory / name
+        try:
+            write_measurements_csv(path, meas, robot=robot, revolute=model.revolute)
+        except OSError:
+            continue
+        return (
+            f"the {len(meas)} measurements are kept in {path}: once the store can be written, "
+            f"save them with `rclang calibrate --measurements {path} --store {store.directory}`"
+        )
+    return "the measurements could not be written anywhere either"
 
 
 def _fit_report(

@@ -243,6 +243,10 @@ class _Store(abc.ABC):
         """Hold the robot's write lock, or raise `StoreLocked` naming the holder."""
 
     @abc.abstractmethod
+    def _check_can_write(self, identity: str) -> None:
+        """Raise `StoreError` if a new document for the robot could not be written now."""
+
+    @abc.abstractmethod
     def _names(self) -> list[str]:
         """The identities with a document."""
 
@@ -297,6 +301,17 @@ class _Store(abc.ABC):
         return None if found is None else found[0]
 
     # ----- writing --------------------------------------------------------------------------
+
+    def check_writable(self, identity: str) -> None:
+        """Raise the `StoreError` a `save` for the robot would meet now, without saving: the lock
+        is free (taken and released at once; `StoreLocked` names the holder), the robot's current
+        document loads strictly, and a new one can be written beside it. For a caller about to do
+        long work whose result it will save (a calibration probes for minutes): a lock taken
+        after this check still refuses that save."""
+        check_identity(identity)
+        with self._lock(identity):
+            self._load(identity)
+            self._check_can_write(identity)
 
     def save(self, calibrated: CalibratedModel) -> int:
         """Append a calibration to its robot's history and make it current; returns its version.
@@ -415,6 +430,16 @@ class ParameterStore(_Store):
         finally:
             os.close(fd)
 
+    def _check_can_write(self, identity: str) -> None:
+        # exactly what a write does first: a temporary beside the document (a leftover of a
+        # process killed here is removed by the next writer, as any temporary is)
+        tmp = self._temporary_name(identity)
+        try:
+            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+            tmp.unlink()
+        except OSError as e:
+            raise StoreError(f"{self.path(identity)}: cannot write: {e.strerror}") from None
+
     def _temporary_name(self, identity: str) -> Path:
         return self.directory / f".{identity}.{secrets.token_hex(8)}.tmp"
 
@@ -482,6 +507,9 @@ class InMemoryStore(_Store):
     def _write(self, identity: str, data: bytes) -> None:
         self._documents[identity] = data
         self._generation[identity] = self._generation.get(identity, 0) + 1
+
+    def _check_can_write(self, identity: str) -> None:
+        """A dict can always take a document."""
 
     def _names(self) -> list[str]:
         return list(self._documents)
