@@ -1,30 +1,41 @@
 """rclang: a robot motion language in the tradition of RCCL, with a calibrated precision move.
 
-Nothing heavy is imported here: the embedding API (`run`, `check`, `Session`, ...) loads on first
-use, through the module's `__getattr__`.
+Nothing heavy is imported here: the embedding API (`run`, `check`, `Session`, ...) and the error
+types load on first use, through the module's `__getattr__`.
 """
+
+from importlib import import_module
 
 __version__ = "0.1.0"
 
-_API = (
-    "ArmHost",
-    "ArmState",
-    "CheckFailed",
-    "Limits",
-    "RunResult",
-    "Session",
-    "check",
-    "run",
-)
+#: Each lazily exported name and the module (relative to the package) that defines it.
+_LAZY = {
+    **dict.fromkeys(
+        ("ArmHost", "ArmState", "CheckFailed", "Limits", "RunResult", "Session", "check", "run"),
+        ".api",
+    ),
+    **dict.fromkeys(("RclError", "NotCalibrated"), ".lang.errors"),
+    **dict.fromkeys(
+        (
+            "MotionError",
+            "Unreachable",
+            "JointLimit",
+            "Singular",
+            "ConfigUnavailable",
+            "Collision",
+            "GuardNotTriggered",
+            "NotConverged",
+        ),
+        ".controller.errors",
+    ),
+}
 
-__all__ = ["__version__", *_API]
+__all__ = ["__version__", *_LAZY]
 
 
 def __getattr__(name: str):
-    if name in _API:
-        from . import api
-
-        return getattr(api, name)
+    if name in _LAZY:
+        return getattr(import_module(_LAZY[name], __name__), name)
     raise AttributeError(f"module 'rclang' has no attribute {name!r}")
 
 

@@ -36,6 +36,38 @@ print(sorted(m for m in {HEAVY!r} if m in sys.modules))
     assert out.stdout.strip() == "[]"
 
 
+def test_import_rclang_loads_nothing_until_a_name_is_used():
+    code = f"""
+import sys
+import rclang
+print(sorted(m for m in sys.modules if m == "numpy" or m.startswith("rclang.")))
+assert issubclass(rclang.Unreachable, rclang.MotionError)
+assert issubclass(rclang.CheckFailed, rclang.RclError)
+assert issubclass(rclang.NotCalibrated, rclang.RclError)
+print(sorted(m for m in {HEAVY!r} if m in sys.modules))
+"""
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
+    )
+    assert out.stdout.split("\n")[:2] == ["[]", "[]"]
+
+
+def test_a_motion_error_at_run_time_is_caught_by_its_exported_class():
+    # In a branch the checker cannot be sure the goal is reached, so the program runs.
+    with pytest.raises(rclang.Unreachable) as info:
+        rclang.run(f"move {HOVER}\nif T6.z > 0 mm\n    move trsl(3 m, 0, 0)\nend")
+    e = info.value
+    assert isinstance(e, rclang.RclError) and isinstance(e, rclang.MotionError)
+    assert e.kind == "Unreachable" and e.span.line == 3 and e.reason == "too_far"
+    assert not e.result.ok and e.result.error is e
+    with pytest.raises(rclang.NotCalibrated):
+        rclang.run(f"if T6.z > 0 mm\n    pmove {HOVER}\nend")
+    with pytest.raises(rclang.Collision):
+        rclang.run(
+            f"move {HOVER}\nif T6.z > 0 mm\n    move PLATE * trsl(0, 0, -100 mm) * rotx(180 deg)\nend"
+        )
+
+
 def test_run_reports_output_motions_and_the_final_state():
     lines = []
     r = rclang.run(f"move {HOVER}\nprint 1 + 2", output=lines.append)

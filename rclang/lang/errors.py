@@ -10,6 +10,7 @@ program runs.
 from __future__ import annotations
 
 import difflib
+import functools
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -154,12 +155,21 @@ class MotionFailed(RclError):
     """A controller or planner `MotionError` at the statement that met it.
 
     `motion` is the original error with its details (goal, joint, margin); `except Unreachable`
-    matches it through its kind and `except MotionError` through the base.
+    matches it through its kind and `except MotionError` through the base. In Python it is also
+    an instance of the motion error's class (one raised for an `Unreachable` is an `Unreachable`,
+    its details read as attributes), so a host catches it by either.
     """
 
+    def __new__(cls, error: motion_errors.MotionError, *args, **kw):
+        if cls is MotionFailed:
+            cls = _failed_as(type(_original(error)))
+        return super().__new__(cls, error)
+
     def __init__(self, error: motion_errors.MotionError, span: Span | None = None, **kw) -> None:
+        error = _original(error)
         super().__init__(error.message, span, **kw)
         self.motion = error
+        self.details = error.details
 
     @property
     def kind(self) -> str:  # type: ignore[override]
@@ -173,6 +183,16 @@ class MotionFailed(RclError):
             if isinstance(cls, type) and issubclass(cls, motion_errors.MotionError)
         ]
         return (*dict.fromkeys(names), "Error")
+
+
+def _original(error: motion_errors.MotionError) -> motion_errors.MotionError:
+    return error.motion if isinstance(error, MotionFailed) else error
+
+
+@functools.cache
+def _failed_as(motion_class: type) -> type:
+    """The `MotionFailed` that is also a `motion_class`."""
+    return type(motion_class.__name__, (MotionFailed, motion_class), {"__module__": __name__})
 
 
 def _motion_kinds() -> frozenset[str]:
