@@ -27,8 +27,12 @@ def runtime_error(src: str) -> RclError:
     return info.value
 
 
+# After a branch the arm may be anywhere: the next motion is checked alone, at its goal.
+SOMEWHERE = "if T6.z > 0 mm\n    movej HOME\nend\n"
+
+
 def test_a_line_whose_goal_is_out_of_its_configuration_is_an_error_at_the_goal():
-    e = only_error(f"mode cartesian\nmove {LOW_CORNER}")
+    e = only_error(f"{SOMEWHERE}mode cartesian\nmove {LOW_CORNER}")
     assert e.message == (
         "`move`: joint 4 would pass its upper limit by 10 deg at the goal "
         "in configuration righty, above, noflip"
@@ -65,8 +69,16 @@ def test_at_run_time_the_error_names_the_configuration_and_hints_too():
     assert "righty, above, noflip" in e.message and "`config righty, above, flip`" in e.hint
 
 
+def test_the_first_line_is_checked_from_home_as_it_runs():
+    e = only_error(f"mode cartesian\nmove {LOW_CORNER}")
+    assert "wrist singularity (|sin q5| = 0.019) at 84% of the motion" in e.message
+    assert e.message == runtime_error(f"mode cartesian\nmove {LOW_CORNER}").message.replace(
+        f" to `{LOW_CORNER}`", ""
+    )
+
+
 def test_an_error_no_configuration_avoids_gets_no_configuration_hint():
-    e = only_error("move trsl(2000 mm, 0, 500 mm)")
+    e = only_error(f"{SOMEWHERE}move trsl(2000 mm, 0, 500 mm)")
     assert e.message == "`move`: out of reach (too far)" and e.hint is None
 
 

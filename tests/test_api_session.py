@@ -210,6 +210,48 @@ def test_the_documented_examples_hold():
     assert namespace["result"].ok
 
 
+BELOW_THE_PLATE = "PLATE * trsl(0, 0, -100 mm) * rotx(180 deg)"  # its path from HOME crosses it
+
+
+def test_check_refuses_a_first_motion_whose_path_from_home_crosses_the_plate():
+    errors = rclang.check(f"move {BELOW_THE_PLATE}").errors
+    assert [d.code for d in errors] == ["Collision"]
+    assert errors[0].message.startswith("the path runs the peg into the plate")
+    assert "joint motion's tool path crosses the plate" in errors[0].hint
+    with pytest.raises(rclang.Collision):  # what the check foresaw
+        rclang.run(f"if T6.z > 0 mm\n    move {BELOW_THE_PLATE}\nend")
+
+
+def test_a_path_into_the_plate_that_may_not_run_or_is_caught_is_a_warning():
+    for src in (
+        f"if T6.z > 0 mm\n    move {BELOW_THE_PLATE}\nend",
+        f"try\n    move {BELOW_THE_PLATE}\nexcept Collision\n    print 1\nend",
+    ):
+        result = rclang.check(src)
+        assert result.ok and [d.code for d in result.warnings] == ["Collision"]
+
+
+def test_check_follows_known_motions_over_the_plate_and_clear_of_it():
+    over = "PLATE * trsl(0, 0, 60 mm) * rotx(180 deg)"
+    assert rclang.check(f"move {over}\nmovej HOME").ok
+    under = "movej (197.3, -173.9, 2.9, 0, -9, 17.3)"  # the peg 100 mm below the plate's top
+    src = f"move {over}\n{under}\nmovej HOME\nmove {BELOW_THE_PLATE}"
+    assert [(d.code, d.span.line) for d in rclang.check(src).errors] == [
+        ("Collision", 2),
+        ("Collision", 3),  # back up through it
+        ("Collision", 4),
+    ]
+    # A guarded motion ends where its guard stops it, not at its goal inside the plate.
+    probe = (
+        "move PLATE * trsl(37.5 mm, 0, -10 mm) * rotx(180 deg) mode cartesian until force z < -5 N"
+    )
+    assert rclang.check(f"move {over}\n{probe}\nmove {over}").ok
+    # A session checks from where its arm is.
+    s = rclang.Session()
+    s.execute(f"move {over}", wait=True)
+    assert [d.code for d in s.check(under).errors] == ["Collision"]
+
+
 def test_check_refuses_a_line_to_a_goal_inside_the_singularity_threshold_and_warns_for_joints():
     goal = "PLATE * mark(1, 0) * trsl(0, 0, -22 mm)"  # |sin q5| = 0.016 < 0.02
     line = rclang.check(f"move {goal} mode cartesian")

@@ -1,9 +1,12 @@
 """The checker's motion hook: every goal known before running, checked as the planner would.
 
-A goal whose previous motion is known is planned from where that motion ends, with the planner
-itself (so `rclang check` uses its numbers: IK at every servo sample of a straight line, joint
-limits, singularity thresholds, the configuration a line must keep, the precise IK for `pmove`);
-a goal with an unknown start is checked alone, and its findings then speak of the goal. A goal
+A goal whose previous motion is known is planned from where that motion ends, and the program's
+first motion from where the arm is when the program starts, with the planner itself (so `rclang
+check` uses its numbers: IK at every servo sample of a straight line, joint limits, singularity
+thresholds, the configuration a line must keep, the precise IK for `pmove`); the planned tool
+point is tested against the cell's obstacles at every sample (an unguarded path into the plate is
+a protective stop). A goal with an unknown start is checked alone, and its findings then speak of
+the goal. A goal
 that its configuration cannot reach (a joint beyond its limit, a refused singularity) names the
 configuration, with a hint naming one that reaches it when there is one. The lang checker decides
 which findings are errors (certain to be reached, not caught) and which are warnings.
@@ -17,7 +20,14 @@ import numpy as np
 
 from ..controller import MotionError, Singular, Unreachable
 from ..controller import planner as pl
-from ..kinematics import CalibrationSource, CalibrationSourceError, Config, ik_nominal, ik_solutions
+from ..kinematics import (
+    CalibrationSource,
+    CalibrationSourceError,
+    Config,
+    fk,
+    ik_nominal,
+    ik_solutions,
+)
 from ..lang.host import Finding, GoalCheck
 from .advice import asked_configuration, config_advice, is_about_configuration
 from .host import NOT_CALIBRATED_HINT, is_probe_tool
@@ -31,7 +41,8 @@ _COLLISION_DEPTH_MM = 0.5
 class MotionChecker:
     """`MotionCheck` for a host: `model` the nominal robot, `store` the calibration source and
     `identity` the robot `pmove` would ask it about, `contact_depth(points (N, 3)) -> (N,)` mm the
-    cell's obstacles (None: none known), `limits` the planner's."""
+    cell's obstacles (None: none known), `limits` the planner's, `start_joints` (n,) rad where
+    the arm is when the program starts (None: unknown, its first motion is checked alone)."""
 
     def __init__(
         self,
@@ -41,12 +52,14 @@ class MotionChecker:
         identity: str,
         contact_depth=None,
         limits: pl.MotionLimits = pl.DEFAULT_LIMITS,
+        start_joints=None,
     ) -> None:
         self.model = model
         self.store = store
         self.identity = identity
         self.contact_depth = contact_depth
         self.limits = limits
+        self.start_joints = None if start_joints is None else np.asarray(start_joints, float)
         self._ends: dict[int, tuple[GoalCheck, np.ndarray]] = {}
 
     def __call__(self, g: GoalCheck) -> list[Finding]:
@@ -56,10 +69,9 @@ class MotionChecker:
             calibrated, finding = self._calibration(g)
             if finding is not None:
                 findings.append(finding)
-        previous = self._ends.get(id(g.previous)) if g.previous is not None else None
-        q_prev = None if previous is None or previous[0] is not g.previous else previous[1]
+        q_prev = self._start(g)
         try:
-            q_end, warnings = self._plan(g, q_prev, calibrated)
+            plan, warnings = self._plan(g, q_prev, calibrated)
         except MotionError as e:
             message = e.message if q_prev is not None else _alone(e.message)
             hint = e.details.get("hint")
@@ -67,6 +79,7 @@ class MotionChecker:
                 message, hint = self._configurations(g, q_prev, message, hint)
             findings.append(Finding("error", _sentence(g, message), e.kind, hint))
             return findings
+        q_end = plan.end_q
         self._ends[id(g)] = (g, q_end)
         for w in warnings:
             message = w.message if q_prev is not None else _alone(w.message)
@@ -83,19 +96,53 @@ class MotionChecker:
                         "`config` to keep one",
                     )
                 )
-        if g.t6 is not None and not g.guarded and self.contact_depth is not None:
-            tip = (g.t6 @ self.model.tool)[:3, 3]
-            depth = float(self.contact_depth(tip[None])[0])
-            if depth > _COLLISION_DEPTH_MM:
-                findings.append(
-                    Finding(
-                        "error",
-                        f"the goal puts the peg {depth:.1f} mm into the plate: a protective stop",
-                        "Collision",
-                        "guard the motion (`until force z < -5 N`) to touch the plate",
-                    )
-                )
+        if not g.guarded and self.contact_depth is not None:
+            collision = self._collision(g, plan, along=q_prev is not None)
+            if collision is not None:
+                findings.append(collision)
         return findings
+
+    def _start(self, g: GoalCheck) -> np.ndarray | None:
+        """Where the motion starts: the end of the known motion before it, the arm's joints for
+        the program's first motion, else unknown (None), as after a guarded motion, which ends
+        wherever its guard stops it."""
+        if g.previous is None:
+            return self.start_joints if g.first else None
+        if g.previous.guarded:
+            return None
+        previous = self._ends.get(id(g.previous))
+        return None if previous is None or previous[0] is not g.previous else previous[1]
+
+    def _collision(self, g: GoalCheck, plan, *, along: bool) -> Finding | None:
+        """An unguarded motion that takes the tool point into the plate (by the nominal model): at
+        its goal, or `along` its planned path (its start known), a protective stop."""
+        tool = g.settings.tool
+        model = self.model.with_base_tool(tool=tool)
+        goal = g.t6 @ tool if g.t6 is not None else fk(model, plan.end_q)
+        depth = float(self.contact_depth(goal[None, :3, 3])[0])
+        if depth > _COLLISION_DEPTH_MM:
+            return Finding(
+                "error",
+                f"the goal puts the peg {depth:.1f} mm into the plate: a protective stop",
+                "Collision",
+                "guard the motion (`until force z < -5 N`) to touch the plate",
+            )
+        if not along or len(plan.trajectory) == 0:
+            return None
+        path = plan.trajectory
+        depths = self.contact_depth(fk(model, path.q)[:, :3, 3])
+        inside = depths > _COLLISION_DEPTH_MM
+        if not inside.any():
+            return None
+        k = int(np.argmax(inside))
+        way = "its straight line" if plan.kind == "cartesian" else "the joint motion's tool path"
+        return Finding(
+            "error",
+            f"the path runs the peg into the plate {path.t_s[k] - plan.start.t_s:.2f} s into the "
+            f"motion (up to {float(depths.max()):.1f} mm deep): a protective stop",
+            "Collision",
+            f"{way} crosses the plate: go by a point clear of it first",
+        )
 
     def _calibration(self, g: GoalCheck):
         try:
@@ -131,13 +178,13 @@ class MotionChecker:
         return advice.message(message), advice.hint(hint, line=g.settings.mode == "cartesian")
 
     def _plan(self, g: GoalCheck, q_prev, calibrated):
-        """The goal's joints and the planner's warnings, planned from q_prev (or alone)."""
+        """The planned motion and the planner's warnings, planned from q_prev (or alone)."""
         s = g.settings
         config = None if s.config == ("auto",) else s.config_text
         if g.verb == "movej":
             start = pl.MotionState.at_rest(g.joints_rad if q_prev is None else q_prev)
             plan = pl.plan_joint(self.model, start, g.joints_rad, limits=self.limits)
-            return plan.end_q, ()
+            return plan, ()
         tool = s.tool
         model = self.model.with_base_tool(tool=tool)
         target = g.t6 @ tool
@@ -149,7 +196,7 @@ class MotionChecker:
         near = tuple(w for w in plan.warnings if w.kind == "near_singular")
         if s.mode != "cartesian":
             near = _goal_singularity(model, plan.end_q)
-        return plan.end_q, near
+        return plan, near
 
 
 def _some_solution(model, target, config) -> np.ndarray:

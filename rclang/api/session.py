@@ -313,6 +313,7 @@ class Session:
             identity=self.controller.identity,
             contact_depth=_plate_depth() if isinstance(self.controller, SimulatedCell) else None,
             limits=self.limits.motion,
+            start_joints=None if self.host.queued() else self.host.joints(),
         )
 
     # ---- what a REPL or host reads -----------------------------------------------------------------
@@ -412,14 +413,15 @@ def check(source: str, *, filename: str = "<string>", model=None, predeclared=No
     """Check a program without running it (for editors): a `CheckResult` of located diagnostics.
 
     `model` is the nominal robot (default: the simulated cell's PUMA 560, whose PLATE, mark, PEG
-    and HOME are then predeclared); `store` the calibration source `pmove` is checked against
+    and HOME are then predeclared, and where the program's first motion starts from HOME); `store` the calibration source `pmove` is checked against
     (None: an empty one in memory); `robot` the identity asked of it (default sim-hayati1988).
     """
     from ..kinematics import puma560
 
-    names = cell_names(puma560()) if model is None else {"PEG": Pose(np.asarray(model.tool)),
-                                                         "BASE": Pose(np.asarray(model.base))}  # fmt: skip
-    model = puma560() if model is None else model
+    cell = model is None
+    names = cell_names(puma560()) if cell else {"PEG": Pose(np.asarray(model.tool)),
+                                                "BASE": Pose(np.asarray(model.base))}  # fmt: skip
+    model = puma560() if cell else model
     store = InMemoryStore() if store is None else store
     identity = robot or DEFAULT_ROBOT
     names["PEG"] = Pose(calibrated_tool(model, current_calibration(store, identity)))
@@ -429,6 +431,7 @@ def check(source: str, *, filename: str = "<string>", model=None, predeclared=No
         store=store,
         identity=identity,
         contact_depth=_plate_depth() if "PLATE" in names and "mark" in names else None,
+        start_joints=PUMA560_HOME_RAD if cell else None,
     )
     return _check_text(source, filename, predeclared=names, motion_check=checker)
 

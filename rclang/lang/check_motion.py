@@ -55,6 +55,7 @@ class KnownMotions:
         self.settings = self.static.settings
         self.previous: GoalCheck | None = None
         self.calibrate_seen = False
+        self.moved = False  # a motion (or `calibrate`) was met: the arm may be elsewhere
 
     # ---- values known before running -------------------------------------------------------------
 
@@ -115,6 +116,7 @@ class KnownMotions:
         if e.points is not None:
             self.types.slot_arg("int", e.points, env)
         self.calibrate_seen = self.calibrate_seen or not e.dry
+        self.moved = self.moved or not e.dry
         self.previous = None
         return Ty("record")
 
@@ -146,6 +148,7 @@ class KnownMotions:
                         "covers the arm and the probe tool, not this tool's own errors",
                         m.span, code="NotCalibrated")  # fmt: skip
         self._goal_check(m, settings, approach, ctx)
+        self.moved = True
         return RESULT
 
     # ---- goals known before running --------------------------------------------------------------
@@ -173,7 +176,7 @@ class KnownMotions:
         else:
             t6, joints = goal.t6(0.0), None
         known = GoalCheck(m.verb, settings, t6, joints, self.previous, ctx.certain, ctx.caught,
-                          self.calibrate_seen, m.span, bool(m.guard))  # fmt: skip
+                          self.calibrate_seen, m.span, bool(m.guard), not self.moved)  # fmt: skip
         self.previous = known
         if self.motion_check is None:
             return

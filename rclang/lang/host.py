@@ -219,7 +219,8 @@ class GoalCheck:
     in program order (None when the motion before was not known), for configuration changes and
     straight-line segments. `certain`: the statement runs whenever the program does (not inside a
     branch, loop or handler). `caught`: error kinds an enclosing `try` catches. `calibrated_before`:
-    a `calibrate` statement may run before it.
+    a `calibrate` statement may run before it. `first`: no motion can have run before it, so it
+    starts where the arm is when the program starts.
     """
 
     verb: str
@@ -232,6 +233,7 @@ class GoalCheck:
     calibrated_before: bool
     span: Span | None
     guarded: bool = False
+    first: bool = False
 
 
 @dataclass(frozen=True)
