@@ -16,7 +16,19 @@ from .library import ANY, BOOL, JOINTS, NUMBER, POSE, STRING, Builtin, Ty, quant
 from .runtime import RESULT_FIELDS
 from .scope import RESERVED
 from .source import Diagnostic, Span
-from .values import ANGLE, DIMENSIONLESS, FORCE, LENGTH, TIME, TORQUE, UNITS, dim_text
+from .values import (
+    ANGLE,
+    DIMENSIONLESS,
+    FORCE,
+    LENGTH,
+    TIME,
+    TORQUE,
+    UNITS,
+    Dim,
+    combine_dims,
+    dim_text,
+    mismatch_hint,
+)
 
 __all__ = ["RESULT", "ExprTypes", "Reporter", "Sym", "lookup"]
 
@@ -66,6 +78,10 @@ class Sym:
     ty: Ty
     span: Span | None
     node: object = None
+
+
+def _dim(ty: Ty) -> Dim:
+    return ty.dim if ty.kind == "quantity" else DIMENSIONLESS
 
 
 def lookup(env, name) -> Sym | None:
@@ -152,6 +168,9 @@ class ExprTypes:
                     return ANY
                 return POSE if sym.kind in ("func", "pos") else sym.ty
             case ast.Binary(op=op, left=left, right=right):
+                if op == "*":
+                    self._position_in_product(left, right, env)
+                    self._position_in_product(right, None, env)
                 return self._binary(op, self.expr(left, env), self.expr(right, env), e)
             case ast.Unary(operand=operand):
                 ty = self.expr(operand, env)
@@ -187,7 +206,7 @@ class ExprTypes:
                 ty = self.expr(obj, env)
                 self.slot_arg("int", i, env)
                 if ty.kind == "vector":
-                    return quantity_ty(ty.dim)
+                    return quantity_ty(ty.dim) if ty.dim is not None else ANY
                 if ty.kind == "joints":
                     return Ty("quantity", ANGLE)
                 if ty.kind not in ("tuple", "list", "any"):
@@ -199,31 +218,46 @@ class ExprTypes:
                 return Ty("tuple" if isinstance(e, ast.TupleExpr) else "list")
         return ANY
 
+    def _position_in_product(self, e, offset, env) -> None:
+        """Warn where a position is a factor: read as a value it is the flange pose its equation
+        solves for, so composed with an offset and used as a target, the tool is applied on top
+        of it once more. The hint writes the offset (`offset`, the factor after it) into a copy
+        of the position's own equation."""
+        if not isinstance(e, ast.Name):
+            return
+        sym = lookup(env, e.id)
+        if sym is None or sym.kind != "pos" or not isinstance(sym.node, ast.PosDecl):
+            return
+        decl = sym.node
+        lhs = decl.lhs[0].span.join(decl.lhs[-1].span).text() or "T6 * PEG"
+        rhs = decl.rhs.span.text() or "..."
+        extra = (offset.span.text() if offset is not None else "") or "trsl(0, 0, -30 mm)"
+        near = f"NEAR_{e.id}"
+        self.report("warning", f"`{e.id}` is a position: in a product it stands for its solved "
+                    "flange pose `T6`, not for where the tool is", e.span,
+                    f"put the offset inside an equation, `pos {near} : {lhs} = {rhs} * {extra}`, "
+                    f"then `move {near}`; or stop short of it with `move {e.id} approach 30 mm`")  # fmt: skip
+
     def _binary(self, op, a: Ty, b: Ty, e) -> Ty:
         if "any" in (a.kind, b.kind):
             return ANY
         numeric = ("number", "quantity")
         if a.kind in numeric and b.kind in numeric:
-            da = a.dim if a.kind == "quantity" else DIMENSIONLESS
-            db = b.dim if b.kind == "quantity" else DIMENSIONLESS
+            da, db = _dim(a), _dim(b)
             if op in "+-":
                 if da != db:
                     verb = "add" if op == "+" else "subtract"
-                    hint = None
-                    if DIMENSIONLESS in (da, db):
-                        hint = "give the number a unit"
                     self.report("error", f"cannot {verb} {dim_text(da)} and {dim_text(db)}",
-                                e.span, hint, "UnitError")  # fmt: skip
+                                e.span, mismatch_hint(da, db), "UnitError")  # fmt: skip
                     return ANY
                 return a
-            sign = 1 if op == "*" else -1
-            return quantity_ty(tuple(x + sign * y for x, y in zip(da, db, strict=True)))
+            return quantity_ty(combine_dims(op, da, db))
         if op == "*" and a.kind == "pose" and b.kind in ("pose", "vector"):
             return b if b.kind == "vector" else POSE
         if op in "*/" and a.kind == "vector" and b.kind in numeric:
-            return Ty("vector", None)
+            return Ty("vector", None if a.dim is None else combine_dims(op, a.dim, _dim(b)))
         if op == "*" and b.kind == "vector" and a.kind in numeric:
-            return Ty("vector", None)
+            return Ty("vector", None if b.dim is None else combine_dims(op, _dim(a), b.dim))
         if op in "+-" and a.kind == "vector" and b.kind == "vector":
             if a.dim is not None and b.dim is not None and a.dim != b.dim:
                 self.report("error", "cannot combine vectors of different dimensions", e.span,
