@@ -196,6 +196,19 @@ print r.reason, r.triggered
     assert r.motions[1].reason == reason and r.motions[1].triggered == words
 
 
+def test_every_guard_a_program_writes_is_worded_back_as_written():
+    from rclang.lang.motions import GUARD_QUANTITY
+
+    unit = {"force": "N", "torque": "Nm", "length": "mm", "time": "s"}
+    written = [
+        f"{' '.join(w for w in words if w)} > 100000 {unit[slot]}"
+        for words, (_, slot) in GUARD_QUANTITY.items()
+    ]
+    src = f"move {HOVER}\nmove {HOVER} * trsl(0, 0, 5 mm) until {', '.join(written)}"
+    e = error_of(src)
+    assert e.kind == "GuardNotTriggered" and e.message.endswith(f"({', '.join(written)})")
+
+
 def test_a_guarded_motion_that_reaches_its_goal_raises_guard_not_triggered():
     src = f"move {HOVER}\nmove {HOVER} * trsl(0, 0, 10 mm) mode cartesian until force z < -5 N"
     e = error_of(src)

@@ -41,6 +41,7 @@ from ..lang.host import (
     PreciseInfo,
     Wait,
 )
+from ..lang.motions import GUARD_QUANTITY
 from ..lang.source import Span
 from .advice import asked_configuration, config_advice, is_about_configuration
 from .samples import SampleSink
@@ -577,16 +578,10 @@ def _precise_info(e: _Entry, model) -> PreciseInfo | None:
     )
 
 
-#: Each guard quantity as a program writes it (`until force z < -5 N`); its first word is the
-#: motion result's `reason`.
+#: Each guard quantity as a program writes it (`until force z < -5 N`), the language's table
+#: read backwards; its first word is the motion result's `reason`.
 _GUARD_WORDS = {
-    "force_x": "force x",
-    "force_y": "force y",
-    "force_z": "force z",
-    "force_norm": "force",
-    "torque_norm": "torque",
-    "travel_mm": "travel",
-    "time_s": "time",
+    quantity: " ".join(w for w in words if w) for words, (quantity, _) in GUARD_QUANTITY.items()
 }
 
 

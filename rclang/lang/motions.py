@@ -44,10 +44,11 @@ from .values import (
     type_name,
 )
 
-__all__ = ["Motions", "config_problems", "guard_slot"]
+__all__ = ["GUARD_QUANTITY", "Motions", "config_problems", "guard_slot"]
 
 _CONFIG_AXES = (("righty", "lefty"), ("above", "below"), ("noflip", "flip"))
-_GUARD_QUANTITY = {
+#: A guard condition as a program writes it, (word, axis or None), to its quantity and slot.
+GUARD_QUANTITY = {
     ("force", "x"): ("force_x", "force"),
     ("force", "y"): ("force_y", "force"),
     ("force", "z"): ("force_z", "force"),
@@ -226,7 +227,7 @@ class Motions:
         return self.last
 
     def _guard(self, c: ast.GuardCond, scope: Scope) -> GuardCondition:
-        quantity, slot_name = _GUARD_QUANTITY[(c.quantity, c.axis)]
+        quantity, slot_name = GUARD_QUANTITY[(c.quantity, c.axis)]
         internal = self.ev.slot(slot_name, c.value, scope)
         unit = _GUARD_UNIT[slot_name]
         threshold = float(in_unit(Quantity(internal, _GUARD_DIM[slot_name]), unit))
@@ -289,7 +290,7 @@ class Motions:
 
 def guard_slot(c: ast.GuardCond) -> str:
     """The library slot a guard's threshold fills (`force`, `torque`, `length` or `time`)."""
-    return _GUARD_QUANTITY[(c.quantity, c.axis)][1]
+    return GUARD_QUANTITY[(c.quantity, c.axis)][1]
 
 
 def config_problems(words: tuple[str, ...]) -> list[str]:
