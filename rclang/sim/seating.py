@@ -2,12 +2,19 @@
 
 After a guarded descent stops on force with the tip on a cone wall, the wrist's compliance lets the
 tip slide: the controller presses along the peg with `SEAT_PRELOAD_N` and yields to the contact's
-lateral force. Each iteration moves the tip by the net force (contact plus preload) times the
-compliance 1/k (k the contact stiffness: a step that lands on the local equilibrium of the
-penetration), at most `SEAT_MAX_STEP_MM`, and the joints follow through the true robot's Jacobian
-with the orientation held. On a 45° wall the tip slides down the generator by about 0.7 mm per
-iteration until it settles just beyond the apex (by preload / k); the preload is then released
-tenfold per iteration and the tip comes to rest at the apex with no force. Each iteration stands for `SEAT_STEP_S` of virtual time.
+force. The equilibrium sought is the minimum of the potential ½·k·depth² − preload·(axis·tip) (k the
+contact stiffness), and each iteration is a Newton step on it: the net force (contact plus preload)
+through the contact's stiffness matrix K = −∂F/∂tip, kept within a trust region of
+`SEAT_MAX_STEP_MM` (how far the wrist yields in one iteration). On a frictionless wall K has
+stiffness only along the wall's normal, so the step lands on the equilibrium penetration across the
+wall and slides the full millimetre along it, however small the preload's component along the wall
+(a peg tilted 30° toward the wall it presses on keeps only a quarter of its preload along it: a
+plain force-times-compliance step would creep there at a quarter of a millimetre per iteration).
+Past the apex the contact pulls the tip toward the apex point with K = k·I, and one step lands on
+the equilibrium just beyond it (preload / k along the peg). The preload is then released tenfold
+per iteration, each step again landing on the equilibrium, and the tip comes to rest at the apex
+with no force. The joints follow each step through the true robot's Jacobian with the orientation
+held. Each iteration stands for `SEAT_STEP_S` of virtual time.
 
 The cone admits the peg only if the peg's axis is within the cone's half-angle of the plate's
 normal; a peg tilted further would press its side against the rim, and does not seat.
@@ -21,7 +28,7 @@ import numpy as np
 
 from ..kinematics import RobotModel, fk, fk_and_jacobian
 from ..kinematics.transforms import so3_log
-from .contact import CONTACT_STIFFNESS_N_PER_MM, contact_force_world
+from .contact import contact_force_world
 from .plate import MARK_CONE_HALF_ANGLE_RAD, Seat, plate_contact, plate_frame
 
 __all__ = [
@@ -43,8 +50,10 @@ SEAT_MAX_ITERATIONS = 50
 SEAT_TOLERANCE_MM = 1e-6
 #: Once settled the preload is released by this factor per iteration, the tip rising to the apex.
 SEAT_RELEASE_FACTOR = 0.1
-#: The slide has settled in the apex once a step is this small (on a wall it is ~0.7 mm).
+#: The slide has settled in the apex once a step is this small (on a wall it is ~1 mm).
 _SETTLED_MM = 0.01
+#: Finite-difference step for the contact's stiffness matrix, mm.
+_PROBE_MM = 1e-5
 #: Damping of the joint step (rad-scale units): it only acts near a singularity.
 _DAMPING = 1e-3
 
@@ -102,15 +111,15 @@ def seat_peg(
     path = []
     for _ in range(max_iterations):
         T, J = fk_and_jacobian(model, q, frame="world")
-        contact = plate_contact(T[None, :3, 3], seat)
+        tip = T[:3, 3]
+        contact = plate_contact(tip[None], seat)
         if not contact.in_dimple[0]:
             return _failed(path, n, "left_dimple", "the tip slid out of the dimple")
-        step = (contact_force_world(contact)[0] + preload * axis) / CONTACT_STIFFNESS_N_PER_MM
+        force, stiffness = _force_and_stiffness(tip, seat)
+        step = _trust_region_step(force + preload * axis, stiffness, SEAT_MAX_STEP_MM)
         size = np.linalg.norm(step)
         if releasing and size < SEAT_TOLERANCE_MM:
             return Seating(np.array(path).reshape(-1, n), True, len(path), "seated", "seated")
-        if size > SEAT_MAX_STEP_MM:
-            step *= SEAT_MAX_STEP_MM / size
         twist = np.concatenate([step, so3_log(R_hold @ T[:3, :3].T)])
         q = q + _damped_solve(J, twist)
         if np.any(q < lo) or np.any(q > hi):
@@ -122,6 +131,39 @@ def seat_peg(
     return _failed(
         path, n, "not_converged", f"the peg did not come to rest in {max_iterations} iterations"
     )
+
+
+def _force_and_stiffness(tip: np.ndarray, seat: Seat) -> tuple[np.ndarray, np.ndarray]:
+    """The contact force on the tip (3,) N and its stiffness matrix K = −∂F/∂tip (3, 3) N/mm,
+    symmetric, by central differences over the contact model (so it holds for any of its surfaces:
+    a wall, the apex, the plate's top)."""
+    probes = tip + np.concatenate([np.zeros((1, 3)), np.eye(3) * _PROBE_MM, -np.eye(3) * _PROBE_MM])
+    F = contact_force_world(plate_contact(probes, seat))
+    K = -(F[1:4] - F[4:7]).T / (2 * _PROBE_MM)
+    return F[0], (K + K.T) / 2
+
+
+def _trust_region_step(force: np.ndarray, stiffness: np.ndarray, radius_mm: float) -> np.ndarray:
+    """The step s (3,) mm minimising the local potential −force·s + ½ sᵀKs within |s| <= radius.
+
+    The Newton step K⁻¹·force where K is stiff enough to keep it inside; else the boundary solution
+    (K + λI)⁻¹·force with λ > 0 found by Newton's method on 1/|s(λ)| − 1/radius (which is nearly
+    linear in λ, so a few iterations suffice).
+    """
+    mu, V = np.linalg.eigh(stiffness)
+    mu = np.maximum(mu, 0.0)  # the contact's potential is convex; rounding may leave -0
+    c = V.T @ force
+    floor = 1e-9 * max(float(mu[-1]), 1.0)
+    lam = 0.0 if mu[0] > floor else floor
+    norm = float(np.linalg.norm(c / (mu + lam)))
+    for _ in range(30):
+        if norm <= radius_mm * (1 + 1e-9):
+            break
+        d = mu + lam
+        dnorm = -float(np.sum(c**2 / d**3)) / norm
+        lam += (1.0 / radius_mm - 1.0 / norm) * norm**2 / -dnorm
+        norm = float(np.linalg.norm(c / (mu + lam)))
+    return V @ (c / (mu + lam))
 
 
 def _damped_solve(J: np.ndarray, twist: np.ndarray) -> np.ndarray:
