@@ -6,6 +6,7 @@ import pytest
 from rclang.api.calibrate import calibrate_cell, calibration_service, plate_marks
 from rclang.api.probe_robot import CellProbe, PlateZone
 from rclang.calibration.probe import ProbeRobot
+from rclang.controller import Singular
 from rclang.kinematics import fk, puma560
 from rclang.kinematics.transforms import trans
 from rclang.lang.host import CalibrateRequest
@@ -130,3 +131,39 @@ def test_report_fields_and_json_keys_are_one_vocabulary():
     assert {f.name for f in fields(CalibrationReport)} - {"error"} == set(report.to_json())
     names = {f.name for f in fields(ValidationReport)}
     assert {"marks", "nominal_rms_mm", "precise_rms_mm", "predicted_workspace_rms_mm"} <= names
+
+
+@pytest.mark.parametrize("truth_seed", [5, 8])
+def test_a_calibration_of_a_random_robot_loses_no_touch(truth_seed):
+    cell = SimulatedCell(truth="random", truth_seed=truth_seed, seed=truth_seed)
+    report = calibrate_cell(cell, InMemoryStore(), seed=truth_seed).report
+    assert report.ok and report.points_used == 50
+    assert len(report.skipped) <= 1 and all(s.replacement >= 50 for s in report.skipped)
+
+
+class BlockedDescents(SimulatedCell):
+    """A cell whose second and fifth guarded descents stop at a singularity before moving."""
+
+    def __init__(self):
+        super().__init__()
+        self.guarded = 0
+
+    def execute(self, trajectory, guard=None, *, until_t=None):
+        if guard is not None and trajectory.label == "probe":
+            self.guarded += 1
+            if self.guarded in (2, 5):
+                raise Singular("blocked for the test", which="wrist")
+        return super().execute(trajectory, guard, until_t=until_t)
+
+
+def test_touches_that_fail_for_their_pose_are_replaced_by_spares_and_reported():
+    run = calibrate_cell(BlockedDescents(), InMemoryStore())
+    report = run.report
+    assert report.ok and report.points_used == 50 and len(run.measurements) == 50
+    assert [s.index for s in report.skipped] == [1, 4]
+    assert all(s.reason.startswith("Singular") for s in report.skipped)
+    spares = [s.replacement for s in report.skipped]
+    assert len(set(spares)) == 2 and min(spares) >= 50
+    assert any("2 touches gave no measurement" in w for w in report.warnings)
+    doc = report.to_json()
+    assert [s["replacement"] for s in doc["skipped"]] == spares

@@ -148,7 +148,18 @@ def test_the_store_keeps_the_calibration_with_its_tool_and_measurements(default_
     cal = ParameterStore(store).current("sim-hayati1988")
     assert cal.version == 1
     np.testing.assert_array_equal(cal.tool, puma560().tool)
-    assert len(cal.measurements) == doc["points_requested"] - len(doc["skipped"])
+    unreplaced = [s for s in doc["skipped"] if s["replacement"] < 0]
+    assert len(cal.measurements) == doc["points_requested"] - len(unreplaced)
+
+
+def test_no_touch_is_lost_on_the_default_and_a_random_robot(default_run, random_run):
+    for run in (default_run, random_run):
+        doc = one_document(run[1])
+        assert doc["points_used"] == doc["points_requested"] == 50
+        assert len(doc["skipped"]) <= 1
+        assert all(
+            set(s) == {"index", "mark", "reason", "config", "replacement"} for s in doc["skipped"]
+        )
 
 
 def test_plot_is_written(default_run):

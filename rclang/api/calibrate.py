@@ -111,8 +111,9 @@ class CalibrationReport:
     """What a calibration did, field for field the `rclang calibrate --json` document.
 
     `ok` is the one success flag; a refusal has `error` set and nothing saved. `dry`: the poses
-    were planned and checked only (`points_used` is then the number planned). `skipped`: planned
-    touches that gave no measurement; `rejected`: measurements the robust fit left out.
+    were planned and checked only (`points_used` is then the number planned). `skipped`: touches
+    that gave no measurement (each with the spare touch that replaced it, if one did); `rejected`:
+    measurements the robust fit left out.
     `store_version` is the saved version (0 when nothing was saved). `seconds`: wall time;
     `virtual_seconds`: the controller's clock time the routine took.
     """
@@ -299,11 +300,13 @@ def calibrate_cell(
             measurements=meas,
             design=design,
         )
+    replaced = sum(s.replacement >= 0 for s in run.skipped)
     skipped_warnings = tuple(
         w
         for w in (
             run.skipped
-            and f"{len(run.skipped)} of {points} planned touches gave no measurement (see skipped)",
+            and f"{len(run.skipped)} touches gave no measurement (see skipped), {replaced} of "
+            f"them replaced by spare touches: {len(meas)} of {points} planned measured",
             parked,
         )
         if w

@@ -5,8 +5,9 @@ Every motion is planned whole from the arm's present state and executed on the c
 virtual clock. Moving between two points near the plate goes up, across and down: the tip rises
 straight to `clear_mm` above the plate's surface, crosses (checked: the nominal tip stays at least
 `margin_mm` above the surface wherever it is over the plate), and comes down onto the goal. A
-crossing that would dip toward the plate (a change of arm configuration swings the arm) goes by
-`home`, the controller's position clear of the plate. The short vertical legs are not checked: they
+crossing that would dip toward the plate goes, in the same arm configuration, along a straight
+line at the clear height, else (a change of arm configuration swings the arm) by `home`, the
+controller's position clear of the plate. The short vertical legs are not checked: they
 run along the marks' axes, inside the dimples' cones.
 """
 
@@ -16,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..calibration.design import CLEAR_ABOVE_SURFACE_MM
 from ..controller import (
     Collision,
     GuardCondition,
@@ -31,8 +33,9 @@ from ..kinematics.transforms import so3_log
 
 __all__ = ["CellProbe", "PlateZone", "Reached"]
 
-#: Rise to this height above the plate's surface before crossing to another point.
-CLEAR_MM = 60.0
+#: Rise to this height above the plate's surface before crossing to another point (the pose
+#: design checks the way up to it).
+CLEAR_MM = CLEAR_ABOVE_SURFACE_MM
 #: A crossing keeps the nominal tip at least this far above the surface over the plate.
 MARGIN_MM = 20.0
 #: ... with the tool turned by less than this ...
@@ -201,11 +204,23 @@ class CellProbe:
         raise AssertionError("unreachable")  # the loop returns or raises
 
     def _cross(self, plan) -> None:
-        """Run a joint motion across the plate if it keeps clear of it, else go by `home`."""
+        """Run a joint motion across the plate if it keeps clear of it; else, in the same arm
+        configuration, a straight line to where it ends (level, at the height the legs rise
+        to: it cannot dip) if the line arrives at the same joints; else go by `home`."""
         if self._clear(plan.trajectory.q):
             self._execute(plan.trajectory, ())
             return
         goal = plan.end_q
+        if Config.of(self.model, goal) == self._config_now():
+            try:
+                line = plan_line(self.model, self._state(), fk(self.model, goal), label="calibrate")
+            except MotionError:
+                line = None
+            # ... ending on the joint plan's joints: the wrist placed as the pose design expects
+            same_end = line is not None and np.allclose(line.end_q, goal, atol=1e-6)
+            if same_end and self._clear(line.trajectory.q):
+                self._execute(line.trajectory, ())
+                return
         for q in (self.home, goal):
             leg = plan_joint(self.model, self._state(), q, label="calibrate")
             if not self._clear(leg.trajectory.q):

@@ -6,7 +6,14 @@ inside the mark's 45° cone) about several azimuths, and rotated about its own a
 varies. Each candidate is checked before it is offered: the seat pose and the hover pose 30 mm
 above the surface are reachable in the same configuration, within the joint limits, and clear of
 the singularities by comfortable margins (|sin q5| >= 0.1, the elbow 5° from stretched/folded,
-ρ >= 50 mm: the planner's warning thresholds, not its refusal ones).
+ρ >= 50 mm: the planner's warning thresholds, not its refusal ones). So is the whole descent the
+probe will drive (`descent_check`): the straight line down the mark's axis from
+`CLEAR_ABOVE_SURFACE_MM` (where the probe rises to between marks) through the hover pose to
+`DESCENT_OVERTRAVEL_MM` beyond the apex (`descent_end`), sampled, stays in the candidate's
+configuration, within the joint limits and clear of the singularities by twice the planner's
+refusal thresholds; and at the seat every joint keeps inside its limits by what the true robot may
+need there (its tip up to `TRUTH_POSITION_MM` and `TRUTH_ROTATION_RAD` from the nominal's, through
+the inverse Jacobian) plus a planning margin.
 
 Selection: D-optimal (maximum det of the information matrix Σ AᵢᵀAᵢ, Aᵢ the whitened, column-scaled
 world position H of the identifiable parameters at candidate i), by a greedy build followed by
@@ -18,24 +25,32 @@ Validation marks are chosen first and never touched in the fit (at least 20).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import product
 
 import numpy as np
 
-from ..kinematics import RobotModel
+from ..kinematics import RobotModel, jacobian
 from ..kinematics.transforms import roty, rotz, trans
 from .identify import analyse_identifiability, tip_and_position_jacobian
 from .validate import singularity_margins
 
 __all__ = [
+    "CLEAR_ABOVE_SURFACE_MM",
     "CONFIGS",
     "DEFAULT_CONFIG",
+    "DESCENT_OVERTRAVEL_MM",
+    "DescentCheck",
     "Design",
     "DesignError",
+    "Spares",
+    "Touch",
     "candidate_poses",
     "d_optimal",
+    "descent_check",
+    "descent_end",
     "plan_design",
+    "replacements",
     "validation_joints",
 ]
 
@@ -46,7 +61,26 @@ CONFIGS = tuple(
 DEFAULT_CONFIG = "righty,above,noflip"
 #: Comfortable margins from the singularities for a planned touch (CELL.md warning thresholds).
 COMFORT = {"sin_q5": 0.1, "elbow_deg": 5.0, "rho_mm": 50.0}
+#: The planner's refusal thresholds (CELL.md), in `kinematics.singularity_margins`' terms, which
+#: the planner measures them with; a descent keeps `DESCENT_SINGULAR_FACTOR` times them.
+REFUSE = {"wrist": 0.02, "elbow_rad": np.radians(1.0), "shoulder_mm": 10.0}
+DESCENT_SINGULAR_FACTOR = 2.0
 HOVER_ABOVE_SURFACE_MM = 30.0
+#: Between marks the probe rises this high above the surface, straight up the mark's axis.
+CLEAR_ABOVE_SURFACE_MM = 60.0
+#: The guarded descent aims this far beyond the apex (the probe's overtravel).
+DESCENT_OVERTRAVEL_MM = 10.0
+#: Samples along a descent (4 mm apart): away from the singularities a joint's path is smooth on
+#: that scale, far within `LIMIT_MARGIN_RAD` of straight between samples.
+DESCENT_SAMPLES = 21
+#: Every joint keeps this far inside its limits along the descent and at the seat, rad.
+LIMIT_MARGIN_RAD = np.radians(1.0)
+#: How far the true robot's tip may lie from the nominal's at the same joints: the seating moves
+#: the joints by the inverse Jacobian of that (simulated truths reach 10 mm and 0.8° at the plate).
+TRUTH_POSITION_MM = 10.0
+TRUTH_ROTATION_RAD = np.radians(1.0)
+#: Neighbouring samples of a descent closer than this in every joint: no jump of branch, rad.
+BRANCH_JUMP_RAD = 0.2
 VALIDATION_ABOVE_SURFACE_MM = 10.0
 #: Depth of the cone's apex below the plate's surface (the mark frame's origin, CELL.md).
 MARK_DEPTH_MM = 12.0
@@ -69,14 +103,44 @@ class Candidates:
 
 
 @dataclass(frozen=True, eq=False)
+class Spares:
+    """Checked candidates a design did not choose, kept to replace touches that fail: `q` (K, n)
+    nominal joints at the seat, `seat` and `hover` (K, 4, 4), `config` names, `marks` (K, 2),
+    `tilt_rad` (K,), and `info` (K, 3, p) their whitened, column-scaled position H blocks (the
+    design's own scaling)."""
+
+    q: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    seat: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 4)))
+    hover: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 4)))
+    config: tuple[str, ...] = ()
+    marks: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=int))
+    tilt_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    info: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 0)))
+
+
+@dataclass(frozen=True)
+class Touch:
+    """One touch of a design, planned or spare: the hover and seat poses (4, 4), world, the arm
+    configuration, the mark's id and the peg's tilt."""
+
+    hover: np.ndarray
+    seat: np.ndarray
+    config: str
+    mark: tuple[int, int]
+    tilt_rad: float
+
+
+@dataclass(frozen=True, eq=False)
 class Design:
     """A measurement plan and its held-out validation marks.
 
     Touches (N): `q` nominal joints at the seat, `seat` and `hover` tool poses (world), `config`
-    names, `marks` (N, 2) ids, `tilt_rad`. Validation (V): `validation_marks` (V, 2) ids,
-    `validation_poses` (V, 4, 4), the validation points (10 mm above the surface, peg normal), and
-    `validation_configs`, per mark the configurations that reach it (the default first if it does).
-    `condition_number` and `rank` are those of the identification on the planned joints.
+    names, `marks` (N, 2) ids, `tilt_rad`, `info` (N, 3, p) their whitened, column-scaled position
+    H blocks. Validation (V): `validation_marks` (V, 2) ids, `validation_poses` (V, 4, 4), the
+    validation points (10 mm above the surface, peg normal), and `validation_configs`, per mark the
+    configurations that reach it (the default first if it does). `condition_number` and `rank` are
+    those of the identification on the planned joints. `spares`: the other checked candidates;
+    touch index N + k is spare k (`touch`, `replacements`).
     """
 
     q: np.ndarray
@@ -91,7 +155,48 @@ class Design:
     rank: int
     condition_number: float
     candidates: int
+    info: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 0)))
+    spares: Spares = field(default_factory=Spares)
     ok: bool = True
+
+    def touch(self, index: int) -> Touch:
+        """Touch `index`: planned below N, spare `index - N` from N on."""
+        n = len(self.q)
+        src, k = (self, index) if index < n else (self.spares, index - n)
+        return Touch(
+            hover=src.hover[k],
+            seat=src.seat[k],
+            config=src.config[k],
+            mark=(int(src.marks[k][0]), int(src.marks[k][1])),
+            tilt_rad=float(src.tilt_rad[k]),
+        )
+
+
+def replacements(design: Design, kept: Sequence[int], failed: Sequence[int] = ()) -> np.ndarray:
+    """Spare touches (indices from N on) ranked, best first, by the D-optimal gain each adds to
+    the touches `kept` (indices, planned or spare): det(I + Aₖ M⁻¹ Aₖᵀ) with M the information of
+    the kept ones. Left out: the kept and `failed` touches themselves, and spares at the mark and
+    in the configuration of a failed one (they would meet the same limit or obstacle)."""
+    n, spares = len(design.q), design.spares
+    K = len(spares.q)
+    if K == 0:
+        return np.zeros(0, dtype=int)
+    blocks = np.concatenate([design.info, spares.info])
+    A = spares.info
+    p = A.shape[2]
+    M = 1e-6 * np.einsum("kip,kip->", A, A) / K * np.eye(p)
+    kept = np.asarray(kept, dtype=int)
+    M += np.einsum("kip,kiq->pq", blocks[kept], blocks[kept])
+    gain = _gains(A, np.linalg.inv(M))
+    out = np.zeros(K, dtype=bool)
+    used = np.concatenate([kept, np.asarray(failed, dtype=int)])
+    out[used[used >= n] - n] = True
+    for f in failed:
+        t = design.touch(int(f))
+        same = (spares.marks == t.mark).all(axis=1) & (np.array(spares.config) == t.config)
+        out |= same
+    order = np.argsort(-gain, kind="stable")
+    return n + order[~out[order]]
 
 
 def _peg_rotations(max_tilt_rad: float, tilts: int, azimuths: int, spins: int) -> np.ndarray:
@@ -118,7 +223,7 @@ def candidate_poses(
     *,
     max_tilt_rad: float = np.radians(30.0),
     tilts: int = 2,
-    azimuths: int = 4,
+    azimuths: int = 6,
     spins: int = 3,
     configs: Sequence[str] = CONFIGS,
 ) -> Candidates:
@@ -142,7 +247,8 @@ def candidate_poses(
         ok &= okh
         ok &= _comfortable(model, q, ok) & _comfortable(model, qh, ok)
         k = np.flatnonzero(ok)
-        parts.append((q[k], k, np.full(len(k), c)))
+        descent = descent_check(model, hover[k], seat[k], config)
+        parts.append((descent.q_seat[descent.ok], k[descent.ok], np.full(int(descent.ok.sum()), c)))
     q = np.concatenate([p[0] for p in parts])
     k = np.concatenate([p[1] for p in parts])
     return Candidates(
@@ -153,6 +259,109 @@ def candidate_poses(
         mark_index=mark_index[k],
         tilt_rad=tilt[k],
     )
+
+
+@dataclass(frozen=True, eq=False)
+class DescentCheck:
+    """The descents of K candidates checked (`descent_check`): per candidate, `reachable` (the
+    closed form solves every sample), `within_limits` (reachable, within the limits along the
+    descent and, with the truth's margin, at the seat), `clear` (of the singularities),
+    `same_config` (continuous in the joints, so on one branch), and `ok` all of them; `q_seat` (K, n) the nominal joints at the seat as the descent reaches them
+    (NaN where unreachable) and `seat_margin_rad` (K, n) the margin each joint needs there."""
+
+    ok: np.ndarray
+    reachable: np.ndarray
+    within_limits: np.ndarray
+    clear: np.ndarray
+    same_config: np.ndarray
+    q_seat: np.ndarray
+    seat_margin_rad: np.ndarray
+
+
+def descent_end(
+    hover: np.ndarray, seat: np.ndarray, overtravel_mm: float = DESCENT_OVERTRAVEL_MM
+) -> np.ndarray:
+    """Where a guarded descent aims: `overtravel_mm` beyond the seat on the line from the hover
+    pose through it (the mark's axis, so that a tilted peg's tip still runs into the apex), the peg
+    as at the seat. hover, seat (4, 4) or (K, 4, 4)."""
+    hover = np.asarray(hover, dtype=float)
+    end = np.array(seat, dtype=float)
+    way = end[..., :3, 3] - hover[..., :3, 3]
+    end[..., :3, 3] += overtravel_mm * way / np.linalg.norm(way, axis=-1, keepdims=True)
+    return end
+
+
+def descent_check(
+    model: RobotModel,
+    hover: np.ndarray,
+    seat: np.ndarray,
+    config: str,
+    *,
+    overtravel_mm: float = DESCENT_OVERTRAVEL_MM,
+    rise_mm: float = CLEAR_ABOVE_SURFACE_MM - HOVER_ABOVE_SURFACE_MM,
+    samples: int = DESCENT_SAMPLES,
+) -> DescentCheck:
+    """Check the descents through `hover` (K, 4, 4) toward `seat` (K, 4, 4) in `config`.
+
+    The probe arrives `rise_mm` above the hover pose (the wrist joints placed mid-range), comes
+    down to it, descends along the straight line to `descent_end` (the orientation held: hover
+    and seat share it) until the touch, and after the seating rises back the same way; the planner
+    checks each of these lines whole. So the one line from `rise_mm` above the hover pose to the
+    descent's end is sampled, solved in one batch, its joints unwrapped from the top and checked.
+    At the seat the true robot's joints differ from the nominal's by up to
+    |J⁻¹|·(`TRUTH_POSITION_MM`, `TRUTH_ROTATION_RAD`) per joint (rows of the inverse Jacobian,
+    worst case over directions): the seat keeps that inside the limits on top of
+    `LIMIT_MARGIN_RAD`.
+    """
+    from ..kinematics import ik_nominal
+    from ..kinematics import singularity_margins as kinematic_margins
+
+    hover = np.asarray(hover, dtype=float)
+    seat = np.asarray(seat, dtype=float)
+    K, S, n = len(seat), int(samples), model.n_joints
+    end = descent_end(hover, seat, overtravel_mm)[:, :3, 3]
+    top = descent_end(seat, hover, rise_mm)[:, :3, 3]
+    s = np.linspace(0.0, 1.0, S)
+    poses = np.repeat(seat[:, None], S, axis=1)
+    poses[:, :, :3, 3] = top[:, None] + s[None, :, None] * (end - top)[:, None]
+    lo, hi = model.joint_limits.T
+    middle = (lo + hi) / 2
+    line = ik_nominal(model, poses.reshape(-1, 4, 4), config=config, near=middle)
+    solved = np.isin(np.asarray(line.reason), ("ok", "joint_limit")).reshape(K, S)
+    reachable = solved.all(axis=1)
+    q = np.where(solved[..., None], np.asarray(line.q).reshape(K, S, n), middle)
+    steps = np.diff(q, axis=1)
+    steps[..., model.revolute] = np.mod(steps[..., model.revolute] + np.pi, 2 * np.pi) - np.pi
+    q = np.concatenate([q[:, :1], q[:, :1] + np.cumsum(steps, axis=1)], axis=1)
+    # The closed form keeps every sample on the configuration's branch, and a branch changes only
+    # through a singularity: a path continuous in the joints and clear of the singularities keeps
+    # its configuration.
+    same_config = np.all(np.abs(steps) <= BRANCH_JUMP_RAD, axis=(1, 2))
+    margins = kinematic_margins(model, q.reshape(-1, n))
+    clear = np.ones(K * S, dtype=bool)
+    for name, threshold in REFUSE.items():
+        clear &= getattr(margins, name) >= DESCENT_SINGULAR_FACTOR * threshold
+    clear = clear.reshape(K, S).all(axis=1)
+    along = np.all((q >= lo + LIMIT_MARGIN_RAD) & (q <= hi - LIMIT_MARGIN_RAD), axis=(1, 2))
+
+    nearest = np.argmin(np.linalg.norm(poses[:, :, :3, 3] - seat[:, None, :3, 3], axis=2), axis=1)
+    at_seat = ik_nominal(model, seat, config=config, near=q[np.arange(K), nearest])
+    q_seat = np.where(reachable[:, None], np.asarray(at_seat.q).reshape(K, n), np.nan)
+    Jinv = np.linalg.pinv(jacobian(model, np.where(reachable[:, None], q_seat, middle)))
+    seat_margin = (
+        np.linalg.norm(Jinv[:, :, :3], axis=2) * TRUTH_POSITION_MM
+        + np.linalg.norm(Jinv[:, :, 3:], axis=2) * TRUTH_ROTATION_RAD
+        + LIMIT_MARGIN_RAD
+    )
+    inside = np.all((q_seat >= lo + seat_margin) & (q_seat <= hi - seat_margin), axis=1)
+    within = along & inside & reachable
+    ok = within & clear & same_config
+    return DescentCheck(ok, reachable, within, clear, same_config, q_seat, seat_margin)
+
+
+def _gains(A: np.ndarray, Minv: np.ndarray) -> np.ndarray:
+    """(K,) det(I + Aₖ M⁻¹ Aₖᵀ): the factor by which adding candidate k multiplies det M."""
+    return np.linalg.det(np.eye(3) + (A @ Minv) @ A.swapaxes(1, 2))
 
 
 def d_optimal(A: np.ndarray, n: int, *, passes: int = 4) -> np.ndarray:
@@ -170,13 +379,8 @@ def d_optimal(A: np.ndarray, n: int, *, passes: int = 4) -> np.ndarray:
     chosen: list[int] = []
     taken = np.zeros(K, dtype=bool)
 
-    At = A.swapaxes(1, 2)
-
-    def gains(Minv):
-        return np.linalg.det(np.eye(3) + (A @ Minv) @ At)
-
     for _ in range(n):
-        g = gains(np.linalg.inv(M))
+        g = _gains(A, np.linalg.inv(M))
         g[taken] = -np.inf
         k = int(np.argmax(g))
         chosen.append(k)
@@ -187,7 +391,7 @@ def d_optimal(A: np.ndarray, n: int, *, passes: int = 4) -> np.ndarray:
         for slot in range(n):
             j = chosen[slot]
             Mj = M - A[j].T @ A[j]
-            g = gains(np.linalg.inv(Mj))
+            g = _gains(A, np.linalg.inv(Mj))
             g[taken] = -np.inf
             k = int(np.argmax(g))
             own = np.linalg.det(np.eye(3) + A[j] @ np.linalg.solve(Mj, A[j].T))
@@ -285,12 +489,14 @@ def plan_design(
     A = J[:, :, ana.identifiable] / ana.column_norms[ana.identifiable]
     pick = d_optimal(A, n)
     chosen = analyse_identifiability(J[pick].reshape(-1, P), model.parameter_names())
+    rest = np.setdiff1d(np.arange(len(cand.q)), pick)
+    marks = ids[fit_marks][cand.mark_index]
     return Design(
         q=cand.q[pick],
         seat=cand.seat[pick],
         hover=cand.hover[pick],
         config=tuple(CONFIGS[c] for c in cand.config[pick]),
-        marks=ids[fit_marks][cand.mark_index[pick]],
+        marks=marks[pick],
         tilt_rad=cand.tilt_rad[pick],
         validation_marks=ids[val],
         validation_poses=vpose[val],
@@ -298,4 +504,14 @@ def plan_design(
         rank=chosen.rank,
         condition_number=chosen.condition_number,
         candidates=len(cand.q),
+        info=A[pick],
+        spares=Spares(
+            q=cand.q[rest],
+            seat=cand.seat[rest],
+            hover=cand.hover[rest],
+            config=tuple(CONFIGS[c] for c in cand.config[rest]),
+            marks=marks[rest],
+            tilt_rad=cand.tilt_rad[rest],
+            info=A[rest],
+        ),
     )

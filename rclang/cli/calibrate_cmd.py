@@ -249,6 +249,7 @@ class Progress:
             return
         if self._counter is None or i == 0:
             self._start(n)
+        self._counter.total = n  # grows when a failed touch is replaced
         self._counter.label = status
         self._counter.items_completed = i
         self._bar.invalidate()
@@ -285,7 +286,8 @@ def render(report) -> str:
         f" ({len(report.skipped)} skipped, {len(report.rejected)} rejected)"
     )
     for s in report.skipped:
-        lines.append(f"  skipped touch {s.index} at mark {s.mark}: {s.reason}")
+        instead = f" (replaced by touch {s.replacement})" if s.replacement >= 0 else ""
+        lines.append(f"  skipped touch {s.index} at mark {s.mark}: {s.reason}{instead}")
     for r in report.rejected:
         lines.append(f"  rejected point {r.index} (mark {r.mark}): {r.reason}")
     x, y, z = report.fit_rms_xyz_mm
