@@ -175,24 +175,32 @@ def test_pmove_that_cannot_converge_is_an_error_not_a_nominal_move():
 
 
 @pytest.mark.parametrize(
-    "guard, reason",
-    [("force z < -5 N", "force"), ("travel > 15 mm", "travel"), ("time > 300 ms", "time")],
+    "guard, reason, words",
+    [
+        ("force z < -5 N", "force", "force z < -5 N"),
+        ("force > 4 N", "force", "force > 4 N"),
+        ("travel > 15 mm", "travel", "travel > 15 mm"),
+        ("time > 300 ms", "time", "time > 0.3 s"),
+    ],
 )
-def test_guarded_motions_report_the_condition_that_ended_them(guard, reason):
+def test_guarded_motions_report_the_condition_that_ended_them_in_the_programs_words(
+    guard, reason, words
+):
     src = f"""
 move {HOVER}
 r = move {HOVER} * trsl(0, 0, 60 mm) mode cartesian speed 20 mm/s until {guard}
 print r.reason, r.triggered
 """
     r = run(src)
-    assert r.output[0].split()[0] == reason
-    assert r.motions[1].reason == reason
+    assert r.output[0] == f"{reason} {words}"
+    assert r.motions[1].reason == reason and r.motions[1].triggered == words
 
 
 def test_a_guarded_motion_that_reaches_its_goal_raises_guard_not_triggered():
     src = f"move {HOVER}\nmove {HOVER} * trsl(0, 0, 10 mm) mode cartesian until force z < -5 N"
     e = error_of(src)
-    assert e.kind == "GuardNotTriggered" and "none of its conditions" in e.message
+    assert e.kind == "GuardNotTriggered"
+    assert e.message.endswith("reached the goal with none of its conditions met (force z < -5 N)")
 
 
 def test_an_unguarded_motion_into_the_plate_is_a_collision_and_the_arm_stays_at_contact():
@@ -250,6 +258,35 @@ print SURFACE.z > 199 mm, SURFACE.z < 202 mm
     assert run(src).output == ("force", "true true")
 
 
+def test_update_right_after_a_guarded_motion_reads_where_it_stopped():
+    src = """
+var SURFACE = PLATE * trsl(37.5 mm, 0, 10 mm)
+pos HOVER : T6 * PEG = SURFACE * rotx(180 deg) * trsl(0, 0, -40 mm)
+pos TOUCH : T6 * PEG = SURFACE * rotx(180 deg)
+pos DEEP : T6 * PEG = SURFACE * rotx(180 deg) * trsl(0, 0, 30 mm)
+move HOVER
+move DEEP mode cartesian speed 20 mm/s until force z < -5 N, travel > 60 mm
+update SURFACE from TOUCH
+let seen = measure tip
+print SURFACE.z > 199 mm, SURFACE.z < 202 mm, seen.z < 201 mm
+"""
+    assert run(src).output == ("true true true",)
+
+
+def test_a_reading_after_a_partial_wait_is_taken_mid_motion():
+    src = f"""
+move {HOVER}
+move {HOVER} * trsl(0, 0, -100 mm)
+waitfor motion 50%
+let mid = measure tip
+let done = measure tip
+waitfor completed
+let final = measure tip
+print distance(mid, final) > 10 mm, distance(mid, done) < 1 mm
+"""
+    assert run(src).output == ("true true",)
+
+
 def test_on_sample_sees_every_executed_sample_with_its_commanded_pose():
     from rclang.sim import SimulatedCell
 
@@ -296,3 +333,44 @@ print r.reason
     track = r.motions[1]
     t_end = r.state.time_s - r.motions[2].duration_s
     assert math.isclose((track.t6 @ puma560().tool)[1, 3], -300 + 80 * t_end, abs_tol=0.5)
+
+
+def test_a_conveyor_faster_than_the_line_is_refused_by_the_planner_as_unreachable():
+    src = """
+func BELT(t) = trsl(0, 160 mm/s * t, 0)
+pos TRACK : T6 * PEG = BELT * trsl(600 mm, -300 mm, 250 mm) * rotx(180 deg)
+move trsl(600 mm, -150 mm, 320 mm) * rotx(180 deg)
+try
+    move TRACK mode cartesian speed 150 mm/s
+except Unreachable as e
+    print e.reason
+    print e.message
+end
+"""
+    r = run(src)
+    assert r.output[0] == "too_fast"
+    assert "the goal moves at" in r.output[1] and "faster than the line's 150 mm/s" in r.output[1]
+
+
+@pytest.mark.parametrize("watched", [{}, {"cancel": threading.Event()}])
+def test_waiting_past_the_end_of_a_motion_runs_on_into_the_next(watched):
+    s = rclang.Session(**watched)
+    s.execute(f"move {HOVER}\nmove PLATE * mark(5, 4) * trsl(0, 0, -30 mm)\nwaitfor 1.4 s")
+    assert s.host.results()[0].duration_s < 1.2 and s.state().time_s == pytest.approx(1.4)
+    s.wait()
+    assert [r.reason for r in s.host.results()] == ["done", "done"]
+
+
+def test_a_program_that_calibrates_then_uses_pmove_gets_the_new_calibration():
+    src = """
+const G = PLATE * mark(4, 2) * trsl(0, 0, -10 mm)
+cal = calibrate using PEG on PLATE points 30
+p = pmove G
+waitfor completed
+let b = measure tip
+print p.calibration_version, distance(b, G) < 0.3 mm
+"""
+    progress = []
+    r = run(src, on_progress=lambda i, n, status: progress.append(i))
+    assert r.output == ("1 true",)
+    assert r.state.calibration_version == 1 and progress

@@ -64,8 +64,8 @@ from rclang.calibration.synthetic import (  # noqa: E402
     random_errors,
     synthetic_measurements,
 )
-from rclang.calibration.validate import singularity_margins, workspace_joints  # noqa: E402
-from rclang.kinematics import fk  # noqa: E402
+from rclang.calibration.validate import workspace_joints  # noqa: E402
+from rclang.kinematics import fk, singularity_margins  # noqa: E402
 from rclang.kinematics.transforms import rotx, trans  # noqa: E402
 
 needs_ik = pytest.mark.skipif(not hasattr(_kin, "ik_nominal"), reason="needs kinematics.ik_nominal")
@@ -78,7 +78,7 @@ def test_plate_design_is_reachable_varied_observable_and_holds_out_validation_ma
     assert len(d.q) == 50 and d.rank == 25 and d.condition_number < 100
     lim = NOMINAL.joint_limits
     assert np.all((d.q >= lim[:, 0]) & (d.q <= lim[:, 1]))
-    assert np.all(singularity_margins(NOMINAL, d.q).clear_of(0.1, 5.0, 50.0))
+    assert np.all(singularity_margins(NOMINAL, d.q).clear_of(0.1, np.radians(5.0), 50.0))
     np.testing.assert_allclose(fk(NOMINAL, d.q), d.seat, atol=1e-6)
     assert np.all(d.tilt_rad <= np.radians(30.0) + 1e-9) and np.any(d.tilt_rad > 0)
     # both shoulders and both wrists; the elbow-below configurations reach the plate only near
@@ -168,7 +168,7 @@ def test_the_descent_check_refuses_a_line_that_passes_a_singularity_between_its_
     hover, seat = trans(85, -420, 310) @ DOWN, trans(175, -440, -145) @ DOWN
     ends = [_kin.ik_nominal(NOMINAL, T, config=CONFIG) for T in (hover, seat)]
     assert all(e.ok for e in ends)
-    assert np.all(singularity_margins(NOMINAL, np.array([e.q for e in ends])).sin_q5 > 0.15)
+    assert np.all(singularity_margins(NOMINAL, np.array([e.q for e in ends])).wrist > 0.15)
     check = descent_check(NOMINAL, hover[None], seat[None], CONFIG)
     assert not check.ok[0] and not check.clear[0]
     assert check.within_limits[0] and check.same_config[0]

@@ -1,8 +1,10 @@
 """The static pass: names, units, arity, kinds, and the motion hook's findings placed by policy."""
 
 import numpy as np
-from lang_support import check
+import pytest
+from lang_support import check, run
 
+from rclang.lang.errors import RclRuntimeError, UnitError
 from rclang.lang.host import Finding
 
 
@@ -63,6 +65,22 @@ def test_unknown_except_kind_and_uncatchable_kinds():
     assert [d.span.line for d in check(src).errors] == [3, 5]
 
 
+def test_an_unknown_except_kind_suggests_the_nearest_or_lists_them_all():
+    near, far = check("try\n  print 1\nexcept Unreachabel\nend\ntry\nexcept Zzz\nend").errors
+    assert near.message == "unknown error kind `Unreachabel`" and "`Unreachable`" in near.hint
+    assert far.hint.startswith("kinds: ") and "Unreachable" in far.hint
+
+
+@pytest.mark.parametrize(
+    "words", ["righty, lefty", "auto, righty", "above, below", "righty, righty", "flip, noflip"]
+)
+def test_conflicting_config_words_are_refused_before_running_as_when_run(words):
+    (d,) = check(f"config {words}").errors
+    with pytest.raises(RclRuntimeError) as run_error:
+        run(f"config {words}")
+    assert d.message == run_error.value.message and d.span.line == 1
+
+
 def test_pos_equation_needs_t6_once():
     assert _codes("pos P : PEG = PLATE")[0][0] == "error"
     assert _codes("pos P : T6 * PEG = PLATE") == []
@@ -104,3 +122,53 @@ def test_not_calibrated_is_a_warning_after_calibrate():
 def test_pmove_with_a_user_tool_warns():
     src = "tool G = trsl(0, 0, 100 mm)\ntool G\npmove PLATE"
     assert _codes(src) == [("warning", "NotCalibrated", 3)]
+
+
+def _messages(text):
+    return [(d.span.line, d.message) for d in check(text).diagnostics]
+
+
+def test_an_assignment_gives_the_name_the_dimension_of_the_product():
+    found = _messages("let x = 1 mm\nx = x * x\nprint x + 1 mm * 1 mm\nprint x + 1 mm")
+    assert found == [
+        (2, "`x` was a length (mm) and now gets a quantity in mm²"),
+        (4, "cannot add a quantity in mm² and a length (mm)"),
+    ]
+
+
+def test_quotients_and_scaled_vectors_keep_exact_dimensions():
+    found = _messages("let y = 2 mm / 1 s\nprint y + 1 mm\nlet w = vec(1, 2, 3) * 2 mm\nprint w.x")
+    assert found == [(2, "cannot add a speed (mm/s) and a length (mm)")]
+    assert _messages("let w = vec(1, 2, 3) / 2 s\nprint w.x + 1 mm") == [
+        (2, "cannot add a speed (mm/s) and a length (mm)")
+    ]
+
+
+def test_a_dimension_that_differs_between_branches_is_left_to_the_run():
+    branch = "let x = 1 mm\nif x > 0 mm\n  x = x * x\nend\nprint x + 1"
+    assert [line for line, _ in _messages(branch)] == [3]
+    both = "let x = 1 mm\nif x > 0 mm\n  x = 2 mm\nelse\n  x = 3 mm\nend\nprint x + 1"
+    assert _messages(both)[-1] == (7, "cannot add a length (mm) and a number")
+
+
+def test_a_dimension_changed_in_a_loop_is_unknown_after_it():
+    loop = "let x = 1\nfor i in 1 .. 3\n  x = x * 1 mm\nend\nprint x + 1"
+    assert _messages(loop) == [(3, "`x` was a number and now gets a length (mm)")]
+    with pytest.raises(UnitError, match="cannot add a quantity in mm³ and a number"):
+        run(loop)
+
+
+_TOUCH = "var SURFACE = PLATE * mark(1, 1)\npos TOUCH : T6 * PEG = SURFACE * rotx(180 deg)\n"
+
+
+def test_a_position_combined_with_an_offset_warns_and_hints_an_equation_that_parses():
+    (d,) = check(_TOUCH + "move TOUCH * trsl(0, 0, 30 mm)").diagnostics
+    assert d.severity == "warning" and d.span.line == 3 and "flange pose `T6`" in d.message
+    equation = d.hint.split("`")[1]
+    assert equation == "pos NEAR_TOUCH : T6 * PEG = SURFACE * rotx(180 deg) * trsl(0, 0, 30 mm)"
+    assert check(_TOUCH + equation + "\nmove NEAR_TOUCH").diagnostics == ()
+
+
+def test_a_position_moved_to_on_its_own_or_with_approach_does_not_warn():
+    assert check(_TOUCH + "move TOUCH\nmove TOUCH approach 30 mm\nprint TOUCH.p").diagnostics == ()
+    assert [d.span.col for d in check(_TOUCH + "print inv(BASE) * TOUCH").diagnostics] == [19]

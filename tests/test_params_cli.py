@@ -75,6 +75,13 @@ def test_history_lists_every_version_and_marks_the_current(store, capsys):
     assert doc["current"] == 3 and doc["calibrations"][2]["restored_from"] == 1
 
 
+def test_history_of_one_calibration_says_calibration_in_the_singular(tmp_path, capsys):
+    single = ParameterStore(tmp_path / "single")
+    single.save(make_calibration(0))
+    code, out, _ = _run(capsys, "history", "--store", str(single.directory))
+    assert code == 0 and f"robot {ROBOT}: 1 calibration in" in out
+
+
 def test_diff_shows_the_change_of_each_parameter(store, capsys):
     code, out, _ = _run(capsys, "diff", "1", "2", "--json", "--store", str(store.directory))
     assert code == 0
@@ -146,7 +153,7 @@ def test_truth_options_are_a_shorthand_for_the_simulated_identity(tmp_path, caps
     assert code == 1 and "no calibration of robot 'sim-random-0'" in err
     for bad in (["--truth-seed", "3"], ["--truth", "hayati1988", "--truth-seed", "1"]):
         code, _, err = _run(capsys, "show", *bad, *args)
-        assert code == 2 and "--truth-seed goes with --truth random" in err
+        assert code == 2 and "a truth seed only applies to truth 'random'" in err
     code, _, err = _run(capsys, "show", "--robot", "x", "--truth", "nominal", *args)
     assert code == 2
 

@@ -21,8 +21,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..controller import (
+    GUARD_QUANTITIES,
     Controller,
     Execution,
+    GuardCondition,
     GuardNotTriggered,
     MotionError,
     capabilities,
@@ -40,9 +42,17 @@ from ..lang.host import (
     Wait,
 )
 from ..lang.source import Span
+from .advice import asked_configuration, config_advice, is_about_configuration
 from .samples import SampleSink
 
-__all__ = ["NOT_CALIBRATED_HINT", "ArmHost", "CalibrationService"]
+__all__ = [
+    "NOT_CALIBRATED_HINT",
+    "ArmHost",
+    "CalibrationService",
+    "calibrated_tool",
+    "current_calibration",
+    "is_probe_tool",
+]
 
 NOT_CALIBRATED_HINT = (
     "calibrate first: `calibrate using PEG on PLATE` in the program, or `rclang calibrate` "
@@ -134,6 +144,11 @@ class ArmHost:
     def t6_nominal(self) -> np.ndarray:
         return fk(self._flange, self.joints())
 
+    def tool(self) -> np.ndarray:
+        """`PEG`, flange to tip: the model's tool, the calibrated one while a calibration made
+        with it is current."""
+        return calibrated_tool(self.model, self.current_calibration())
+
     def results(self) -> tuple[MotionResult, ...]:
         """Results of the motions that have ended, in the order they were queued."""
         return tuple(e.result for e in self._entries.values() if e.result is not None)
@@ -145,11 +160,7 @@ class ArmHost:
     def current_calibration(self) -> CalibratedModel | None:
         """This robot's current calibration, or None (also when the source cannot give one: the
         reported poses then stay nominal; `pmove` says why)."""
-        try:
-            cal = self.store.current(self.identity)
-        except CalibrationSourceError:
-            return None
-        return cal if cal is not None and cal.robot == self.identity else None
+        return current_calibration(self.store, self.identity)
 
     def calibration_for_pmove(self, span: Span | None) -> CalibratedModel:
         """The calibration `pmove` uses; `NotCalibrated` (saying how to get one) when there is none
@@ -253,6 +264,9 @@ class ArmHost:
         if self.calibration_service is None:
             raise RclRuntimeError("this session has no calibration service", request.span)
         self._run()
+        if np.allclose(request.tool, self.tool(), atol=1e-9):
+            # A calibration identifies the probe tool's errors from its nominal geometry.
+            request = replace(request, tool=np.asarray(self.model.tool))
         return self.calibration_service(request, self)
 
     # ---- for a calibration service and other hosts ------------------------------------------------
@@ -265,72 +279,42 @@ class ArmHost:
         """The last part a motion's controller ran (its guard, contact and seating report)."""
         return self._entry(handle).last
 
-    def stop(self) -> None:
-        """Drop the queue and stop the arm."""
-        self._abort()
+    def stop(self, why: str = "the arm was stopped") -> None:
+        """Drop the queue and stop the arm; the motions dropped report `why` when read."""
+        self._abort(why)
 
     # ---- planning --------------------------------------------------------------------------------
 
     def _rest_state(self) -> pl.MotionState:
         return pl.MotionState.at_rest(self.joints(), self.now())
 
-    def _limits(self, request: MotionRequest) -> pl.MotionLimits:
-        s = request.settings
-        if request.verb == "movej" or (s.mode == "joint" and request.verb != "depart"):
-            return self.limits.with_speed(joint_rad_s=s.speed_rad_s)
-        return self.limits.with_speed(linear_mm_s=s.speed_mm_s, angular_rad_s=s.speed_rad_s)
-
     def _plan(self, request: MotionRequest, handle: MotionHandle, start) -> _Entry:
         """Plan one request from `start`: the entry, or a located MotionError."""
         try:
             return self._plan_checked(request, handle, start)
         except MotionError as e:
-            raise _about(e, request) from None
+            raise _about(_advised(self.model, e, request, start), request) from None
         except ValueError as e:  # a plan the planner cannot make from this state
             raise MotionError(f"{_what(request)}: {e}", request=request) from None
 
     def _plan_checked(self, request: MotionRequest, handle: MotionHandle, start) -> _Entry:
-        verb, s = request.verb, request.settings
-        label = f"{verb}#{handle.id}"
-        limits = self._limits(request)
-        cal = None
-        tool = s.tool
-        if verb == "stop":
-            plan = pl.dwell(self.model, start, request.dwell_s, label=label)
-        elif verb == "movej":
-            plan = pl.plan_joint(self.model, start, request.joints_rad, limits=limits, label=label)
-        elif verb == "depart":
-            model = self.model.with_base_tool(tool=tool)
-            plan = pl.depart(model, start, request.distance_mm, limits=limits, label=label)
-        else:
-            goal = request.goal
-            tool = goal.tool
-            model = self.model.with_base_tool(tool=tool)
-            calibrated = None
-            if verb == "pmove":
-                cal = self.calibration_for_pmove(request.span)
-                calibrated = self._calibrated_with_tool(cal, goal, request.span)
-            target = (lambda t: goal.at(t) @ tool) if goal.moving else goal.t6(start.t_s) @ tool
-            if goal.moving and s.mode == "cartesian":
-                _keep_up(goal, tool, start.t_s, limits)
-            config = None if s.config == ("auto",) else s.config_text
-            precision = pl.DEFAULT_PRECISION
-            if request.tol_mm is not None:
-                precision = replace(precision, tol_mm=request.tol_mm)
-            how = pl.plan_line if s.mode == "cartesian" else pl.plan_to_pose
-            plan = how(model, start, target, config=config, calibrated=calibrated,
-                       limits=limits, precision=precision, label=label)  # fmt: skip
+        cal = calibrated = None
+        tool = request.settings.tool if request.goal is None else request.goal.tool
+        if request.verb == "pmove":
+            cal = self.calibration_for_pmove(request.span)
+            calibrated = self._calibrated_with_tool(cal, request.goal, request.span)
+        plan = _plan_segment(
+            self.model, request, start, calibrated, self.limits, f"{request.verb}#{handle.id}"
+        )
         for w in plan.warnings:
             self.warn(f"{_what(request)}: {w.message}", request.span)
-        report = self.model.with_base_tool(tool=tool)
-        if cal is not None:
-            report = calibrated
+        report = self.model.with_base_tool(tool=tool) if cal is None else calibrated
         return _Entry(handle, request, plan, np.asarray(tool), report, cal)
 
     def _calibrated_with_tool(self, cal: CalibratedModel, goal, span):
         """The calibrated robot carrying the motion's tool: the calibrated probe tool itself, or
         another tool on the calibrated flange (whose own errors were not calibrated)."""
-        if np.allclose(goal.tool, cal.tool, atol=1e-9):
+        if is_probe_tool(goal.tool, cal):
             return cal.model
         self.warn(
             f"the calibration was made with another tool: only the probe tool's tip position was "
@@ -383,7 +367,17 @@ class ArmHost:
 
     def _run(self, *, until_t: float | None = None, through: _Entry | None = None, within=None):
         """Run the queue: to its end, to time `until_t`, or until `through` has ended; `within`:
-        only while that entry runs."""
+        only while that entry runs. A KeyboardInterrupt met on the way (inside the controller or
+        between its chunks) stops the arm and drops the queue before it goes on up, and the host
+        takes up the controller's clock: the next motion plans from where the arm really is."""
+        try:
+            self._run_queue(until_t, through, within)
+        except KeyboardInterrupt:
+            self._abort("the program was interrupted")
+            self._last_sample_t = max(self._last_sample_t, self.now())
+            raise
+
+    def _run_queue(self, until_t: float | None, through: _Entry | None, within) -> None:
         while self._queue:
             e = self._queue[0]
             if through is not None and (through.result or through.error):
@@ -405,6 +399,10 @@ class ArmHost:
             e.config_before = str(Config.of(self.model, e.plan.start.q))
         remaining = e.plan.trajectory.after(self._last_sample_t)
         stop_t = self.sink.chunk_end(self.now(), until_t)
+        if stop_t is not None and len(remaining) and stop_t >= remaining.end_t:
+            # Run to the segment's end, no further: the controller's clock would otherwise move
+            # past the start of the segment queued after it.
+            stop_t = None
         try:
             if e.request.guard:
                 ex = self.controller.execute(remaining, e.request.guard, until_t=stop_t)
@@ -421,7 +419,8 @@ class ArmHost:
             raise e.error from None
         self._ran(e, ex)
         if ex.triggered is not None:
-            self._finish(e, reason=_REASONS[ex.triggered.quantity], triggered=str(ex.triggered))
+            words = _guard_text(ex.triggered)
+            self._finish(e, reason=words.split()[0], triggered=words)
             if self._queue:
                 try:
                     self._replan_from(0, self._rest_state())
@@ -431,7 +430,7 @@ class ArmHost:
                     raise type(err)(err.message, **dict(err.details, request=failed)) from None
         elif ex.complete or len(remaining) == 0:
             if e.request.guard:
-                conditions = ", ".join(str(c) for c in e.request.guard)
+                conditions = ", ".join(_guard_text(c) for c in e.request.guard)
                 error = GuardNotTriggered(
                     f"{_what(e.request)}: reached the goal with none of its conditions met "
                     f"({conditions})",
@@ -481,46 +480,109 @@ class ArmHost:
             t6_nominal=None if cal is None else t6_nominal,
             triggered=triggered,
             wrench=wrench,
-            precise=self._precise_info(e),
+            precise=_precise_info(e, self.model),
         )
         self._queue.remove(e)
-
-    def _precise_info(self, e: _Entry) -> PreciseInfo | None:
-        """For `pmove`: the plan's worst predicted residual and iterations over its samples, and
-        at the goal the orientation residual and the joints' difference from the nominal IK."""
-        if e.calibration is None:
-            return None
-        goal = fk(e.report_model, e.plan.end_q)
-        at_goal = ik_precise(
-            e.report_model, goal, nominal=self.model.with_base_tool(tool=e.tool), near=e.plan.end_q
-        )
-        return PreciseInfo(
-            residual_mm=float(np.nanmax([e.plan.residual_mm_max, at_goal.position_residual_mm])),
-            residual_rad=float(at_goal.orientation_residual_rad),
-            iterations=int(e.plan.iterations_max),
-            calibration_version=e.calibration.version,
-            dq_from_nominal=np.asarray(at_goal.dq_from_nominal),
-        )
 
     def _fail(self, e: _Entry, error: MotionError) -> None:
         e.error = error
         self._abort()
 
-    def _abort(self) -> None:
-        """Stop the arm and drop the queue; motions that never ran report why when read."""
+    def _abort(self, why: str = "a motion before it failed") -> None:
+        """Stop the arm and drop the queue; the motions dropped report `why` when read."""
         for e in self._queue:
             if e.result is None and e.error is None:
-                e.error = MotionError(
-                    f"{_what(e.request)} did not run: a motion before it failed", request=e.request
-                )
+                how = "did not run" if e.t_begin is None else "was stopped part-way"
+                e.error = MotionError(f"{_what(e.request)} {how}: {why}", request=e.request)
         self._queue.clear()
         self.controller.stop()
 
 
-_REASONS = {
-    "force_x": "force",
-    "force_y": "force",
-    "force_z": "force",
+def current_calibration(store: CalibrationSource, identity: str) -> CalibratedModel | None:
+    """Robot `identity`'s current calibration in `store`, or None (also when the store cannot
+    give a usable one)."""
+    try:
+        cal = store.current(identity)
+    except CalibrationSourceError:
+        return None
+    return cal if cal is not None and cal.robot == identity else None
+
+
+def calibrated_tool(model, cal: CalibratedModel | None) -> np.ndarray:
+    """`model`'s tool as `cal` identified it (its tool offsets, d6 folded in) when `cal` was made
+    with that tool; else the nominal one."""
+    if cal is not None and np.allclose(cal.tool, model.tool, atol=1e-9):
+        return np.asarray(cal.model.tool)
+    return np.asarray(model.tool)
+
+
+def is_probe_tool(tool: np.ndarray, cal: CalibratedModel) -> bool:
+    """Whether `tool` is the one `cal` was made with, nominal or as calibrated."""
+    return np.allclose(tool, cal.tool, atol=1e-9) or np.allclose(tool, cal.model.tool, atol=1e-9)
+
+
+def _limits(limits: pl.MotionLimits, request: MotionRequest) -> pl.MotionLimits:
+    """The language's `speed`: a joint cap for joint motions, the line speeds for lines."""
+    s = request.settings
+    if request.verb == "movej" or (s.mode == "joint" and request.verb != "depart"):
+        return limits.with_speed(joint_rad_s=s.speed_rad_s)
+    return limits.with_speed(linear_mm_s=s.speed_mm_s, angular_rad_s=s.speed_rad_s)
+
+
+def _plan_segment(model, request: MotionRequest, start, calibrated, limits, label):
+    """The planner's checked segment for one request from `start` (`calibrated`: the robot
+    `pmove` solves with)."""
+    verb, s = request.verb, request.settings
+    limits = _limits(limits, request)
+    if verb == "stop":
+        return pl.dwell(model, start, request.dwell_s, label=label)
+    if verb == "movej":
+        return pl.plan_joint(model, start, request.joints_rad, limits=limits, label=label)
+    if verb == "depart":
+        with_tool = model.with_base_tool(tool=s.tool)
+        return pl.depart(with_tool, start, request.distance_mm, limits=limits, label=label)
+    goal = request.goal
+    tool = goal.tool
+    target = (lambda t: goal.at(t) @ tool) if goal.moving else goal.t6(start.t_s) @ tool
+    precision = pl.DEFAULT_PRECISION
+    if request.tol_mm is not None:
+        precision = replace(precision, tol_mm=request.tol_mm)
+    how = pl.plan_line if s.mode == "cartesian" else pl.plan_to_pose
+    return how(
+        model.with_base_tool(tool=tool),
+        start,
+        target,
+        config=None if s.config == ("auto",) else s.config_text,
+        calibrated=calibrated,
+        limits=limits,
+        precision=precision,
+        label=label,
+    )
+
+
+def _precise_info(e: _Entry, model) -> PreciseInfo | None:
+    """For `pmove`: the plan's worst predicted residual and iterations over its samples, and at
+    the goal the orientation residual and the joints' difference from the nominal IK."""
+    if e.calibration is None:
+        return None
+    goal = fk(e.report_model, e.plan.end_q)
+    nominal = model.with_base_tool(tool=e.tool)
+    at_goal = ik_precise(e.report_model, goal, nominal=nominal, near=e.plan.end_q)
+    return PreciseInfo(
+        residual_mm=float(np.nanmax([e.plan.residual_mm_max, at_goal.position_residual_mm])),
+        residual_rad=float(at_goal.orientation_residual_rad),
+        iterations=int(e.plan.iterations_max),
+        calibration_version=e.calibration.version,
+        dq_from_nominal=np.asarray(at_goal.dq_from_nominal),
+    )
+
+
+#: Each guard quantity as a program writes it (`until force z < -5 N`); its first word is the
+#: motion result's `reason`.
+_GUARD_WORDS = {
+    "force_x": "force x",
+    "force_y": "force y",
+    "force_z": "force z",
     "force_norm": "force",
     "torque_norm": "torque",
     "travel_mm": "travel",
@@ -528,17 +590,9 @@ _REASONS = {
 }
 
 
-def _keep_up(goal, tool: np.ndarray, t0_s: float, limits: pl.MotionLimits) -> None:
-    """Refuse a line toward a goal that moves as fast as the line may: it would never arrive."""
-    probe_s = 0.5
-    p = (goal.at(np.array([t0_s, t0_s + probe_s])) @ tool)[:, :3, 3]
-    speed = float(np.linalg.norm(p[1] - p[0])) / probe_s
-    if speed >= 0.9 * limits.linear_speed_mm_s:
-        raise MotionError(
-            f"the goal moves at {speed:.0f} mm/s and the line may go {limits.linear_speed_mm_s:.0f}"
-            " mm/s: it would not catch up",
-            hint="raise the `speed` well above the goal's",
-        )
+def _guard_text(c: GuardCondition) -> str:
+    """A guard condition in the program's words: `force z < -2 N`, `travel > 25 mm`."""
+    return f"{_GUARD_WORDS[c.quantity]} {c.op} {c.threshold:g} {GUARD_QUANTITIES[c.quantity]}"
 
 
 def _what(request: MotionRequest) -> str:
@@ -546,6 +600,23 @@ def _what(request: MotionRequest) -> str:
     if request.goal is not None:
         return f"`{request.verb}` to `{request.goal.text}`"
     return f"`{request.text or request.verb}`"
+
+
+def _advised(model, e: MotionError, request: MotionRequest, start) -> MotionError:
+    """A joint-limit or singularity error of a goal its configuration cannot reach, naming the
+    configuration, with a hint naming one that reaches it."""
+    goal = request.goal
+    if goal is None or goal.moving or not is_about_configuration(e):
+        return e
+    asked = asked_configuration(model, request.settings, start.q)
+    if asked is None:
+        return e
+    target = goal.t6(start.t_s) @ goal.tool
+    advice = config_advice(model.with_base_tool(tool=goal.tool), target, asked)
+    if advice.reaches:
+        return e
+    hint = advice.hint(e.details.get("hint"), line=request.settings.mode == "cartesian")
+    return type(e)(advice.message(e.message), **dict(e.details, hint=hint))
 
 
 def _about(e: MotionError, request: MotionRequest) -> MotionError:

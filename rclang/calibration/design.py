@@ -30,10 +30,9 @@ from itertools import product
 
 import numpy as np
 
-from ..kinematics import RobotModel, jacobian
+from ..kinematics import RobotModel, jacobian, singularity_margins
 from ..kinematics.transforms import roty, rotz, trans
 from .identify import analyse_identifiability, tip_and_position_jacobian
-from .validate import singularity_margins
 
 __all__ = [
     "CLEAR_ABOVE_SURFACE_MM",
@@ -60,9 +59,8 @@ CONFIGS = tuple(
 )
 DEFAULT_CONFIG = "righty,above,noflip"
 #: Comfortable margins from the singularities for a planned touch (CELL.md warning thresholds).
-COMFORT = {"sin_q5": 0.1, "elbow_deg": 5.0, "rho_mm": 50.0}
-#: The planner's refusal thresholds (CELL.md), in `kinematics.singularity_margins`' terms, which
-#: the planner measures them with; a descent keeps `DESCENT_SINGULAR_FACTOR` times them.
+COMFORT = {"wrist": 0.1, "elbow_rad": np.radians(5.0), "shoulder_mm": 50.0}
+#: The planner's refusal thresholds (CELL.md); a descent keeps `DESCENT_SINGULAR_FACTOR` times them.
 REFUSE = {"wrist": 0.02, "elbow_rad": np.radians(1.0), "shoulder_mm": 10.0}
 DESCENT_SINGULAR_FACTOR = 2.0
 HOVER_ABOVE_SURFACE_MM = 30.0
@@ -266,8 +264,9 @@ class DescentCheck:
     """The descents of K candidates checked (`descent_check`): per candidate, `reachable` (the
     closed form solves every sample), `within_limits` (reachable, within the limits along the
     descent and, with the truth's margin, at the seat), `clear` (of the singularities),
-    `same_config` (continuous in the joints, so on one branch), and `ok` all of them; `q_seat` (K, n) the nominal joints at the seat as the descent reaches them
-    (NaN where unreachable) and `seat_margin_rad` (K, n) the margin each joint needs there."""
+    `same_config` (continuous in the joints, so on one branch), and `ok` all of them; `q_seat`
+    (K, n) the nominal joints at the seat as the descent reaches them (NaN where unreachable) and
+    `seat_margin_rad` (K, n) the margin each joint needs there."""
 
     ok: np.ndarray
     reachable: np.ndarray
@@ -314,7 +313,6 @@ def descent_check(
     `LIMIT_MARGIN_RAD`.
     """
     from ..kinematics import ik_nominal
-    from ..kinematics import singularity_margins as kinematic_margins
 
     hover = np.asarray(hover, dtype=float)
     seat = np.asarray(seat, dtype=float)
@@ -337,10 +335,8 @@ def descent_check(
     # through a singularity: a path continuous in the joints and clear of the singularities keeps
     # its configuration.
     same_config = np.all(np.abs(steps) <= BRANCH_JUMP_RAD, axis=(1, 2))
-    margins = kinematic_margins(model, q.reshape(-1, n))
-    clear = np.ones(K * S, dtype=bool)
-    for name, threshold in REFUSE.items():
-        clear &= getattr(margins, name) >= DESCENT_SINGULAR_FACTOR * threshold
+    refuse = {k: v * DESCENT_SINGULAR_FACTOR for k, v in REFUSE.items()}
+    clear = singularity_margins(model, q.reshape(-1, n)).clear_of(**refuse)
     clear = clear.reshape(K, S).all(axis=1)
     along = np.all((q >= lo + LIMIT_MARGIN_RAD) & (q <= hi - LIMIT_MARGIN_RAD), axis=(1, 2))
 

@@ -8,24 +8,19 @@ from __future__ import annotations
 
 import argparse
 
-from .robot_args import UsageError, add_robot_arguments, resolve_robot
+from .robot_args import UsageError, add_cell_arguments, resolve_robot
 
 __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", metavar="FILE", help="the program (.rcl)")
-    parser.add_argument(
-        "--store",
-        metavar="DIR",
-        help="parameter store `pmove` is checked against "
-        "(default: $RCLANG_STORE, else $XDG_DATA_HOME/rclang/store)",
-    )
-    add_robot_arguments(parser)
+    add_cell_arguments(parser, robot=True, seed=False)
 
 
 def run(args: argparse.Namespace) -> int:
     from ..api import check
+    from ..lang.values import plural
     from ..params import ParameterStore, default_store_dir
     from .common import fail_usage, print_diagnostic, read_program
 
@@ -39,6 +34,5 @@ def run(args: argparse.Namespace) -> int:
     for d in result.diagnostics:
         print_diagnostic(d)
     errors, warnings = len(result.errors), len(result.warnings)
-    plural = lambda n, word: f"{n} {word}{'s' * (n != 1)}"  # noqa: E731
     print(f"{args.file}: {plural(errors, 'error')}, {plural(warnings, 'warning')}")
     return 0 if result.ok else 2

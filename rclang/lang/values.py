@@ -37,15 +37,20 @@ __all__ = [
     "Record",
     "Vec",
     "arith",
+    "combine_dims",
     "compare",
     "dim_text",
+    "fixed",
     "get_field",
     "in_unit",
     "make_quantity",
+    "mismatch_hint",
     "negate",
+    "plural",
     "show",
     "truthy",
     "type_name",
+    "unit_example",
 ]
 
 # A dimension is its exponents over (length, angle, time, force).
@@ -92,16 +97,45 @@ _NAMED = {
 _BASE_UNITS = ("mm", "rad", "s", "N")
 
 
+_SUPERSCRIPT = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _power(unit: str, e: int) -> str:
+    return unit if e == 1 else unit + str(e).translate(_SUPERSCRIPT)
+
+
 def _unit_of(dim: Dim) -> str:
+    """The unit a dimension is shown in: a named one (`mm/s`), else a product of base units
+    (`mm²`, `mm²/s`, `1/s`); compound units are for reading only, a program cannot write them."""
     if dim in _NAMED:
         return _NAMED[dim][1]
-    num = [f"{u}^{e}" if e != 1 else u for u, e in zip(_BASE_UNITS, dim, strict=True) if e > 0]
-    den = [f"{u}^{-e}" if e != -1 else u for u, e in zip(_BASE_UNITS, dim, strict=True) if e < 0]
-    return "*".join(num or ["1"]) + ("/" + "/".join(den) if den else "")
+    pairs = list(zip(_BASE_UNITS, dim, strict=True))
+    num = "·".join(_power(u, e) for u, e in pairs if e > 0) or "1"
+    den = "·".join(_power(u, -e) for u, e in pairs if e < 0)
+    return f"{num}/{den}" if den else num
+
+
+def unit_example(dim: Dim, number: str = "3") -> str:
+    """An rclang expression for `number` of the dimension, as a program can write it: `3 mm`, or
+    for a dimension without a unit of its own a product of unit literals (`3 mm * 1 mm / 1 s`)."""
+    if dim in _NAMED:
+        return f"{number} {_NAMED[dim][1]}".rstrip()
+    pairs = list(zip(_BASE_UNITS, dim, strict=True))
+    num = [u for u, e in pairs for _ in range(max(e, 0))]
+    den = [u for u, e in pairs for _ in range(max(-e, 0))]
+    text = " * ".join([f"{number} {num[0]}", *(f"1 {u}" for u in num[1:])]) if num else number
+    return text + "".join(f" / 1 {u}" for u in den)
+
+
+def mismatch_hint(a: Dim, b: Dim) -> str | None:
+    """The hint for adding or subtracting a bare number and a quantity (None otherwise)."""
+    if DIMENSIONLESS not in (a, b) or a == b:
+        return None
+    return f"give the number a unit, e.g. `{unit_example(b if a == DIMENSIONLESS else a)}`"
 
 
 def dim_text(dim: Dim) -> str:
-    """`a length (mm)`, `an angle (deg)`, `mm^2` for unnamed ones."""
+    """`a length (mm)`, `an angle (deg)`; `a quantity in mm²` for unnamed ones."""
     if dim == DIMENSIONLESS:
         return "a number"
     if dim in _NAMED:
@@ -214,7 +248,8 @@ def _value_of(v):
     return v.value if isinstance(v, Quantity) else v
 
 
-def _combine(op: str, a: Dim, b: Dim) -> Dim:
+def combine_dims(op: str, a: Dim, b: Dim) -> Dim:
+    """The dimension of `a op b` for op in * /."""
     sign = 1 if op == "*" else -1
     return tuple(x + sign * y for x, y in zip(a, b, strict=True))
 
@@ -227,18 +262,15 @@ def arith(op: str, a, b):
         if op in "+-":
             if da != db:
                 verb = "add" if op == "+" else "subtract"
-                hint = None
-                if DIMENSIONLESS in (da, db):
-                    other = db if da == DIMENSIONLESS else da
-                    hint = f"give the number a unit, e.g. `3 {_unit_of(other)}`"
+                hint = mismatch_hint(da, db)
                 raise UnitError(f"cannot {verb} {dim_text(da)} and {dim_text(db)}", hint=hint)
             return _q(x + y if op == "+" else x - y, da)
         if op == "*":
-            return _q(x * y, _combine("*", da, db))
+            return _q(x * y, combine_dims("*", da, db))
         if np.any(np.asarray(y) == 0):
             raise RclRuntimeError("division by zero")
         result = x / y
-        return _q(result, _combine("/", da, db))
+        return _q(result, combine_dims("/", da, db))
     if op == "*":
         if isinstance(a, Pose) and isinstance(b, Pose):
             return Pose(np.matmul(a.m, b.m))
@@ -246,13 +278,13 @@ def arith(op: str, a, b):
             p = np.einsum("...ij,...j->...i", a.m[..., :3, :3], b.v) + a.m[..., :3, 3]
             return Vec(p, LENGTH)
         if isinstance(b, Vec) and da is not None:
-            return Vec(np.asarray(_value_of(a))[..., None] * b.v, _combine("*", da, b.dim))
+            return Vec(np.asarray(_value_of(a))[..., None] * b.v, combine_dims("*", da, b.dim))
         if isinstance(a, Vec) and db is not None:
-            return Vec(a.v * np.asarray(_value_of(b))[..., None], _combine("*", a.dim, db))
+            return Vec(a.v * np.asarray(_value_of(b))[..., None], combine_dims("*", a.dim, db))
     if op == "/" and isinstance(a, Vec) and db is not None:
         if np.any(np.asarray(_value_of(b)) == 0):
             raise RclRuntimeError("division by zero")
-        return Vec(a.v / np.asarray(_value_of(b))[..., None], _combine("/", a.dim, db))
+        return Vec(a.v / np.asarray(_value_of(b))[..., None], combine_dims("/", a.dim, db))
     if op in "+-" and isinstance(a, Vec) and isinstance(b, Vec):
         if a.dim != b.dim:
             raise UnitError(f"cannot combine vectors of {dim_text(a.dim)} and {dim_text(b.dim)}")
@@ -387,8 +419,15 @@ def index(v, i):
 # ---- printing ------------------------------------------------------------------------------------
 
 
-def _num(x: float, digits: int = 3) -> str:
-    return f"{float(x) + 0.0:.{digits}f}"
+def fixed(x: float, digits: int = 3, *, sign: bool = False) -> str:
+    """`x` with `digits` decimals (a leading `+` or `-` with `sign`). Rounding first turns float
+    noise like -1e-12 into 0.0 rather than printing `-0.000`."""
+    return f"{round(float(x), digits) + 0.0:{'+' if sign else ''}.{digits}f}"
+
+
+def plural(n: int, word: str) -> str:
+    """`1 calibration`, `2 calibrations`."""
+    return f"{n} {word}{'s' * (n != 1)}"
 
 
 def _general(x) -> str:
@@ -417,15 +456,15 @@ def show(v, *, nested: bool = False) -> str:
             return f"{len(v.m)} poses"
         p = v.m[:3, 3]
         rpy = tf.rpy_from_rotation(v.m[:3, :3]) / _DEG
-        xyz = ", ".join(f"{_num(c)} mm" for c in p)
-        angles = ", ".join(f"{_num(a)} deg" for a in rpy)
+        xyz = ", ".join(f"{fixed(c)} mm" for c in p)
+        angles = ", ".join(f"{fixed(a)} deg" for a in rpy)
         return f"trsl({xyz}) * rpy({angles})"
     if isinstance(v, Vec):
         _, unit = _display(Quantity(0.0, v.dim))
         scale = UNITS[unit][0] if unit in UNITS else 1.0
-        return "(" + ", ".join(_num(c / scale) for c in np.ravel(v.v)) + f") {unit}".rstrip()
+        return "(" + ", ".join(fixed(c / scale) for c in np.ravel(v.v)) + f") {unit}".rstrip()
     if isinstance(v, Joints):
-        return "joints(" + ", ".join(_num(a / _DEG) for a in v.q) + ") deg"
+        return "joints(" + ", ".join(fixed(a / _DEG) for a in v.q) + ") deg"
     if isinstance(v, tuple):
         inner = ", ".join(show(x, nested=True) for x in v)
         return f"({inner},)" if len(v) == 1 else f"({inner})"

@@ -1,0 +1,148 @@
+"""The read-run-print loop: the prompt reads a complete input, the foreground runs it against the
+session, the result or the located error is printed, and the session lives on.
+
+Ctrl-C at the prompt clears the input; while a statement runs it cancels that statement. Ctrl-D on
+an empty line (or `:quit`) leaves.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import signal
+import threading
+from collections.abc import Callable
+from typing import TextIO
+
+from ..lang.errors import RclError
+from ..lang.parser import is_incomplete
+from .complete import ReplCompleter
+from .describe import result_line, toolbar_text
+from .helpers import HELP_TOPICS, HELPERS, run_helper
+from .jobs import Foreground
+from .lookup import name_values, run_input
+from .prompt import build_prompt
+from .protocol import ReplSession
+
+__all__ = ["BANNER", "Repl", "read_input", "run_repl"]
+
+BANNER = "rclang {version} on {identity}. :help for help, Ctrl-D to leave."
+
+_LABEL_WIDTH = 40
+
+
+def _label(text: str) -> str:
+    first = text.strip().splitlines()[0]
+    return first if len(first) <= _LABEL_WIDTH else first[: _LABEL_WIDTH - 3] + "..."
+
+
+class Repl:
+    """One session at the keyboard: `await run()` until the user leaves; returns the exit status.
+
+    With `lines` (a text stream, when standard input is not a terminal) inputs are read from it
+    without the prompt's interface, a block ending where its `end` completes it.
+    """
+
+    def __init__(
+        self,
+        session: ReplSession,
+        foreground: Foreground,
+        *,
+        echo: Callable[[str], None],
+        history=None,
+        lines: TextIO | None = None,
+        input=None,
+        output=None,
+    ) -> None:
+        self.session = session
+        self.foreground = foreground
+        self.echo = echo
+        self._lines = lines
+        self._toolbar = ""
+        if lines is not None:
+            return
+        arguments = {"names": session.names, "topics": lambda: HELP_TOPICS, "path": "path"}
+        completer = ReplCompleter(
+            lambda: name_values(session),
+            {name: arguments.get(h.argument) for name, h in HELPERS.items()},
+        )
+        self.prompt = build_prompt(
+            completer=completer,
+            history=history,
+            toolbar=lambda: self._toolbar,
+            is_incomplete=is_incomplete,
+            input=input,
+            output=output,
+        )
+
+    async def run(self) -> int:
+        from .. import __version__
+
+        self.echo(BANNER.format(version=__version__, identity=self.session.controller.identity))
+        while True:
+            try:
+                text = await self._read()
+            except KeyboardInterrupt:
+                continue
+            except EOFError:
+                return 0
+            if not text.strip():
+                continue
+            if text.lstrip().startswith(":"):
+                if not await run_helper(self, text):
+                    return 0
+            else:
+                await self.run_source(text, "<repl>", _label(text))
+
+    async def _read(self) -> str:
+        if self._lines is None:
+            self._toolbar = toolbar_text(self.session.state())
+            return await self.prompt.prompt_async()
+        return await asyncio.to_thread(read_input, self._lines)
+
+    async def run_source(self, text: str, filename: str, label: str) -> None:
+        """Run text in the session; print its motions' results and a final expression's value, or
+        the located error. Nothing here ends the session."""
+        try:
+            ran = await self.foreground.run(lambda: run_input(self.session, text, filename), label)
+        except RclError as e:
+            self.echo(e.format())
+            return
+        except Exception as e:  # a fault of rclang's own: say so, and keep the user's session
+            self.echo(f"internal error: {type(e).__name__}: {e}")
+            return
+        for result in ran.results:
+            self.echo(result_line(result))
+        if ran.shown:
+            self.echo(ran.shown)
+
+
+def read_input(lines: TextIO) -> str:
+    """One input from a stream: a line, or the lines up to the one that completes a block.
+    Raises EOFError at the end of the stream."""
+    text = ""
+    while True:
+        line = lines.readline()
+        if not line:
+            if text:
+                return text  # an open block at the end: the parser says what is missing
+            raise EOFError
+        text += line
+        if text.lstrip().startswith(":") or not is_incomplete(text):
+            return text
+
+
+def run_repl(repl: Repl) -> int:
+    """Run the REPL on this thread's own event loop until the user leaves.
+
+    Ctrl-C outside the prompt and the running view (a signal, in the main thread) only asks the
+    foreground job to stop; it never ends the REPL.
+    """
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = (
+        signal.signal(signal.SIGINT, lambda *_: repl.foreground.interrupt()) if in_main else None
+    )
+    try:
+        return asyncio.run(repl.run())
+    finally:
+        if in_main:
+            signal.signal(signal.SIGINT, previous)
