@@ -171,8 +171,9 @@ def _step(J: np.ndarray, e: np.ndarray, quantities: np.ndarray) -> np.ndarray:
         A = Js.swapaxes(1, 2) @ Js + (lam[damped] ** 2)[:, None, None] * np.eye(6)
         b = np.einsum("kji,kj->ki", Js, es)
         dq[damped] = np.linalg.solve(A, b[..., None])[..., 0]
-    if (np.abs(dq) > STEP_LIMIT_RAD).any():
-        dq *= np.minimum(1.0, STEP_LIMIT_RAD / np.abs(dq).max(axis=1))[:, None]
+    largest = np.abs(dq).max(axis=1)
+    if largest.max() > STEP_LIMIT_RAD:
+        dq *= np.minimum(1.0, STEP_LIMIT_RAD / largest)[:, None]
     return dq
 
 
@@ -232,11 +233,12 @@ def ik_precise(
         quantities = _singular_quantities(setup.calibrated, qa)
         lost = ((quantities * signs) <= 0.0).any(axis=1)  # the configuration changed
         lost |= np.abs(qa - q0a).max(axis=1) > DEVIATION_LIMIT_RAD
-        done = (res < tolerance).all(axis=1) & ~lost
-        stop = done | lost
+        converged = (res < tolerance).all(axis=1)
+        stop = converged | lost
         if it == max_iter:
             stop[:] = True
         if stop.any():
+            done = converged & ~lost
             r = rows[stop]
             q[r], residual[r], iterations[r] = qa[stop], res[stop], it
             code[r] = np.where(done[stop], OK, np.where(lost[stop], NOT_CONVERGED, -1))
