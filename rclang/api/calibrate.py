@@ -118,12 +118,13 @@ class CalibrationReport:
     `ok` is the one success flag; a refusal has `error` set and nothing saved (`error` is None
     otherwise). `dry`: the poses were planned and checked only, nothing measured. Counts are 0
     when there is nothing to count: `points_planned` (the touches the pose design chose; 0 for
-    measurements recorded elsewhere), `points_used` (measurements in the fit), `skipped` (planned
-    touches that gave no measurement), `rejected` (measurements the robust fit left out). A figure
-    that was not found is None (JSON null), never a stand-in: `rank` and `condition_number` where
-    no poses were analysed, the fit's `sigma_mm` and RMS figures where nothing was fitted (a dry
-    run), `store_version` where nothing was saved. `seconds`: wall time; `virtual_seconds`: the
-    controller's clock time the routine took.
+    measurements recorded elsewhere), `points_used` (measurements in the fit), `skipped` (touches
+    that gave no measurement, each with the spare touch that replaced it, if one did), `rejected`
+    (measurements the robust fit left out). A figure that was not found is None (JSON null),
+    never a stand-in: `rank` and `condition_number` where no poses were analysed, the fit's
+    `sigma_mm` and RMS figures where nothing was fitted (a dry run), `store_version` where
+    nothing was saved. `seconds`: wall time; `virtual_seconds`: the controller's clock time the
+    routine took.
     """
 
     ok: bool
@@ -310,11 +311,13 @@ def calibrate_cell(
             measurements=meas,
             design=design,
         )
+    replaced = sum(s.replacement >= 0 for s in run.skipped)
     skipped_warnings = tuple(
         w
         for w in (
             run.skipped
-            and f"{len(run.skipped)} of {points} planned touches gave no measurement (see skipped)",
+            and f"{len(run.skipped)} touches gave no measurement (see skipped), {replaced} of "
+            f"them replaced by spare touches: {len(meas)} of {points} planned measured",
             parked,
         )
         if w
