@@ -87,18 +87,23 @@ def _mark(path: str, lineno: int, cell: str) -> tuple[int, int]:
     return (int(m[1]), int(m[2]))
 
 
-def read_measurements_csv(path) -> MeasurementFile:
-    """Read a measurement CSV; raises `MeasurementFileError` naming file:line on a bad row."""
-    path = str(path)
+def _read_text(path: str) -> str:
+    """A text file's contents, or a `MeasurementFileError` naming the file."""
     try:
         # utf-8-sig: spreadsheets' "CSV UTF-8" starts the file with a byte order mark
-        text = Path(path).read_text(encoding="utf-8-sig")
+        return Path(path).read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise MeasurementFileError(f"{path}: cannot read: {exc.strerror}") from None
     except UnicodeDecodeError as exc:
         raise MeasurementFileError(
             f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})"
         ) from None
+
+
+def read_measurements_csv(path) -> MeasurementFile:
+    """Read a measurement CSV; raises `MeasurementFileError` naming file:line on a bad row."""
+    path = str(path)
+    text = _read_text(path)
     robot = ""
     factors: list[float] | None = None
     n_joints, has_mark = 0, False
@@ -174,13 +179,7 @@ def load_model_json(path) -> RobotModel:
     """A robot model from MODEL.json; raises `MeasurementFileError` naming the file and problem."""
     path = str(path)
     try:
-        doc = json.loads(Path(path).read_text(encoding="utf-8-sig"))
-    except OSError as exc:
-        raise MeasurementFileError(f"{path}: cannot read: {exc.strerror}") from None
-    except UnicodeDecodeError as exc:
-        raise MeasurementFileError(
-            f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})"
-        ) from None
+        doc = json.loads(_read_text(path))
     except json.JSONDecodeError as exc:
         raise MeasurementFileError(f"{path}:{exc.lineno}: not valid JSON: {exc.msg}") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("rows"), list):
