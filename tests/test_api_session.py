@@ -231,6 +231,36 @@ def test_a_path_into_the_plate_that_may_not_run_or_is_caught_is_a_warning():
         assert result.ok and [d.code for d in result.warnings] == ["Collision"]
 
 
+SHORT_TOOL = (
+    "tool GRIPPER = trsl(0, 0, 140 mm)\n"  # 35 mm short of the peg that stays mounted
+    "const G = PLATE * mark(4, 3) * trsl(0, 0, -22 mm)\n"
+    "move G\n"
+    "tool GRIPPER\n"
+)
+
+
+@pytest.mark.parametrize("goal", ["move G", "pmove G tol 0.001 mm"])
+def test_check_tests_the_mounted_peg_against_the_plate_whatever_tool_is_declared(goal):
+    errors = [d for d in rclang.check(SHORT_TOOL + goal).errors if d.code == "Collision"]
+    assert [d.span.line for d in errors] == [5]
+    assert "the peg into the plate" in errors[0].message
+    with pytest.raises(rclang.Collision):  # what the check foresaw
+        rclang.run(SHORT_TOOL + f"if T6.z > 0 mm\n    {goal}\nend", store=perfect_store())
+
+
+def test_check_still_tests_a_declared_tool_point_beyond_the_peg():
+    src = (
+        "tool LONG = trsl(0, 0, 210 mm)\n"
+        "const G = PLATE * mark(4, 3) * trsl(0, 0, -30 mm)\n"
+        "move G\n"
+        "tool LONG\n"
+        "move PLATE * mark(4, 3) * trsl(0, 0, 15 mm)\n"
+    )
+    errors = rclang.check(src).errors
+    assert [(d.code, d.span.line) for d in errors] == [("Collision", 5)]
+    assert "the tool point" in errors[0].message
+
+
 def test_check_follows_known_motions_over_the_plate_and_clear_of_it():
     over = "PLATE * trsl(0, 0, 60 mm) * rotx(180 deg)"
     assert rclang.check(f"move {over}\nmovej HOME").ok

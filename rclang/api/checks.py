@@ -61,6 +61,7 @@ class MotionChecker:
         self.limits = limits
         self.start_joints = None if start_joints is None else np.asarray(start_joints, float)
         self._ends: dict[int, tuple[GoalCheck, np.ndarray]] = {}
+        self._flange = model.with_base_tool(tool=np.eye(4))
 
     def __call__(self, g: GoalCheck) -> list[Finding]:
         findings: list[Finding] = []
@@ -114,35 +115,44 @@ class MotionChecker:
         return None if previous is None or previous[0] is not g.previous else previous[1]
 
     def _collision(self, g: GoalCheck, plan, *, along: bool) -> Finding | None:
-        """An unguarded motion that takes the tool point into the plate (by the nominal model): at
-        its goal, or `along` its planned path (its start known), a protective stop."""
-        tool = g.settings.tool
-        model = self.model.with_base_tool(tool=tool)
-        goal = g.t6 @ tool if g.t6 is not None else fk(model, plan.end_q)
-        depth = float(self.contact_depth(goal[None, :3, 3])[0])
-        if depth > _COLLISION_DEPTH_MM:
+        """An unguarded motion that takes a tool point into the plate (by the nominal model): at
+        its goal, or `along` its planned path (its start known), a protective stop. The mounted
+        tool is always the probe peg (the model's tool), whatever tool point the program declares:
+        the peg's tip is tested, and the declared tool point too when it is another."""
+        points = _tool_points(self.model.tool, g.settings.tool)
+        goal = g.t6 if g.t6 is not None else fk(self._flange, plan.end_q)
+        depths = self._depths(goal[None], points)[0]
+        if depths.max() > _COLLISION_DEPTH_MM:
+            k = int(np.argmax(depths))
             return Finding(
                 "error",
-                f"the goal puts the peg {depth:.1f} mm into the plate: a protective stop",
+                f"the goal puts {points[k][0]} {depths[k]:.1f} mm into the plate: a protective "
+                "stop",
                 "Collision",
                 "guard the motion (`until force z < -5 N`) to touch the plate",
             )
         if not along or len(plan.trajectory) == 0:
             return None
         path = plan.trajectory
-        depths = self.contact_depth(fk(model, path.q)[:, :3, 3])
-        inside = depths > _COLLISION_DEPTH_MM
+        depths = self._depths(fk(self._flange, path.q), points)
+        inside = (depths > _COLLISION_DEPTH_MM).any(axis=1)
         if not inside.any():
             return None
         k = int(np.argmax(inside))
+        who = points[int(np.argmax(depths[k]))][0]
         way = "its straight line" if plan.kind == "cartesian" else "the joint motion's tool path"
         return Finding(
             "error",
-            f"the path runs the peg into the plate {path.t_s[k] - plan.start.t_s:.2f} s into the "
+            f"the path runs {who} into the plate {path.t_s[k] - plan.start.t_s:.2f} s into the "
             f"motion (up to {float(depths.max()):.1f} mm deep): a protective stop",
             "Collision",
             f"{way} crosses the plate: go by a point clear of it first",
         )
+
+    def _depths(self, flanges: np.ndarray, points) -> np.ndarray:
+        """Depth (N, P) mm in the plate of each named tool point at each flange pose (N, 4, 4)."""
+        tips = np.stack([flanges[:, :3, :] @ tool[:, 3] for _, tool in points], axis=1)
+        return self.contact_depth(tips.reshape(-1, 3)).reshape(len(flanges), len(points))
 
     def _calibration(self, g: GoalCheck):
         try:
@@ -197,6 +207,15 @@ class MotionChecker:
         if s.mode != "cartesian":
             near = _goal_singularity(model, plan.end_q)
         return plan, near
+
+
+def _tool_points(peg: np.ndarray, tool: np.ndarray) -> tuple[tuple[str, np.ndarray], ...]:
+    """The tool points a motion can put into the plate, named: the mounted peg's tip, and the
+    declared tool point when it is another."""
+    peg = np.asarray(peg, float)
+    if np.allclose(tool, peg, atol=1e-9):
+        return (("the peg", peg),)
+    return (("the peg", peg), ("the tool point", np.asarray(tool, float)))
 
 
 def _some_solution(model, target, config) -> np.ndarray:
