@@ -1,14 +1,18 @@
 """`rclang run` beyond the golden transcripts: the trace file and `python -m rclang`."""
 
 import csv
+import json
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from rclang.api import TRACE_COLUMNS
 from rclang.cli.main import main
+from rclang.params import ParameterStore
+from tests.params_helpers import make_calibration
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -45,3 +49,33 @@ def test_python_dash_m_rclang_is_the_command(tmp_path):
     assert out.returncode == 2
     assert "p.rcl:2:9: error: cannot add a length (mm) and a time (s)" in out.stderr
     assert "Traceback" not in out.stderr
+
+
+def _wrong_type(path: Path) -> None:
+    doc = json.loads(path.read_text())
+    doc["current"]["parameters"][8]["error"] = "oops"
+    path.write_text(json.dumps(doc))
+
+
+CORRUPTIONS = {
+    "wrong type": _wrong_type,
+    "not JSON": lambda path: path.write_text("{not json"),
+}
+PMOVE = "pmove PLATE * mark(4, 3) * trsl(0, 0, -30 mm)"
+
+
+@pytest.mark.parametrize("kind", CORRUPTIONS)
+@pytest.mark.parametrize("program", [PMOVE, f"if T6.z > 0 mm\n    {PMOVE}\nend"])
+def test_a_corrupt_store_names_its_file_and_the_way_out_not_calibrating_first(
+    tmp_path, capsys, kind, program
+):
+    store = tmp_path / "s"
+    ParameterStore(store).save(make_calibration())
+    document = store / "sim-hayati1988.json"
+    CORRUPTIONS[kind](document)
+    (tmp_path / "p.rcl").write_text(program + "\n")
+    code = main(["run", str(tmp_path / "p.rcl"), "--store", str(store)])
+    assert code == (2 if program == PMOVE else 1)  # the check refuses what it sees for certain
+    hint = next(line for line in capsys.readouterr().err.splitlines() if line.startswith("hint:"))
+    assert str(document) in hint and "move it aside" in hint and "--store" in hint
+    assert "rclang params" in hint and "calibrate first" not in hint

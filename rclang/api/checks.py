@@ -30,7 +30,7 @@ from ..kinematics import (
 )
 from ..lang.host import Finding, GoalCheck
 from .advice import asked_configuration, config_advice, is_about_configuration
-from .host import NOT_CALIBRATED_HINT, is_probe_tool
+from .host import NOT_CALIBRATED_HINT, is_probe_tool, unusable_store_hint
 
 __all__ = ["MotionChecker"]
 
@@ -159,7 +159,8 @@ class MotionChecker:
             cal = self.store.current(self.identity)
         except CalibrationSourceError as e:
             return None, Finding("error", f"the calibration store cannot be used: {e}",
-                                 "NotCalibrated", NOT_CALIBRATED_HINT)  # fmt: skip
+                                 "NotCalibrated",
+                                 unusable_store_hint(self.store, self.identity))  # fmt: skip
         if cal is None:
             return None, Finding(
                 "error",

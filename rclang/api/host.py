@@ -53,12 +53,25 @@ __all__ = [
     "calibrated_tool",
     "current_calibration",
     "is_probe_tool",
+    "unusable_store_hint",
 ]
 
 NOT_CALIBRATED_HINT = (
     "calibrate first: `calibrate using PEG on PLATE` in the program, or `rclang calibrate` "
     "(then run with the same --store)"
 )
+
+
+def unusable_store_hint(store: CalibrationSource, identity: str) -> str:
+    """How to get past a store file that cannot be used (corrupt, foreign): `calibrate` refuses
+    to overwrite it, so calibrating first is no way out."""
+    where = store.where(identity) if callable(getattr(store, "where", None)) else "its file"
+    return (
+        f"the store's file {where} cannot be used and is never overwritten: move it aside (then "
+        f"calibrate again), see what it holds with `rclang params history --robot {identity}`, "
+        "or run with another --store"
+    )
+
 
 #: A `calibrate` statement's service: it runs the probe routine through the host (its controller,
 #: planner and store) and returns the report the program receives.
@@ -170,7 +183,9 @@ class ArmHost:
             cal = self.store.current(self.identity)
         except CalibrationSourceError as e:
             raise NotCalibrated(
-                f"the calibration store cannot be used: {e}", span, hint=NOT_CALIBRATED_HINT
+                f"the calibration store cannot be used: {e}",
+                span,
+                hint=unusable_store_hint(self.store, self.identity),
             ) from None
         if cal is None:
             raise NotCalibrated(
