@@ -172,3 +172,40 @@ def test_a_position_combined_with_an_offset_warns_and_hints_an_equation_that_par
 def test_a_position_moved_to_on_its_own_or_with_approach_does_not_warn():
     assert check(_TOUCH + "move TOUCH\nmove TOUCH approach 30 mm\nprint TOUCH.p").diagnostics == ()
     assert [d.span.col for d in check(_TOUCH + "print inv(BASE) * TOUCH").diagnostics] == [19]
+
+
+def test_a_known_movej_goal_of_the_wrong_length_is_an_error_before_running():
+    from rclang.api import check as api_check
+    from rclang.lang import check as check_mod
+    from rclang.lang import parser
+
+    for goal, n in (("(195, -110)", 2), ("joints(1, 2, 3)", 3), ("(1, 2, 3, 4, 5, 6, 7)", 7)):
+        (d,) = api_check(f"movej {goal}\n").diagnostics
+        assert d.is_error and d.code == "TypeError" and d.span.col == 1
+        assert d.message == f"`movej` needs 6 joint values (this arm has 6 joints), got {n}"
+    program = parser.parse("movej (0, 0, 0, 0, 0, 0)\n", "t.rcl")
+    (d,) = check_mod.check(program, joint_count=7).diagnostics
+    assert "needs 7 joint values" in d.message
+    caught = api_check("let q = (195, -110)\ntry\n  movej q\nexcept\nend\n")
+    assert [d.severity for d in caught.diagnostics] == ["warning"]
+
+
+def test_a_known_motion_number_out_of_range_is_an_error_and_a_warning_where_it_may_not_run():
+    assert _codes("speed 0 mm/s\nstop -3 s\nmove PLATE approach -1 mm") == [
+        ("error", "RuntimeError", 1),
+        ("error", "RuntimeError", 2),
+        ("error", "RuntimeError", 3),
+    ]
+    assert _codes("const T = -5 ms\nif true\n  transition T\nend") == [
+        ("warning", "RuntimeError", 3)
+    ]
+    assert _codes("proc p(s)\n  speed s\nend\nconst s = -1 mm/s\np(5 mm/s)") == []
+
+
+def test_a_second_let_of_a_name_in_one_scope_is_an_error_that_hints_at_assignment():
+    (d,) = check("let x = 5 mm\nlet x = 6 mm").diagnostics
+    assert (d.code, d.span.line, d.message) == ("NameError", 2, "`x` is already declared at line 1")
+    assert d.hint == "assign with `x = 6 mm` instead"
+    loops = "for k in 1 .. 2\n  let e = k\nend\nfor k in 1 .. 2\n  let e = k\nend"
+    assert _codes(loops) == [("error", "NameError", 5)]
+    assert _codes("proc p(a)\n  let y = a\nend\np(1)\np(2)") == []

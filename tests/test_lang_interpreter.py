@@ -14,6 +14,7 @@ from rclang.lang.errors import (
     Cancelled,
     MotionFailed,
     RclRuntimeError,
+    RclTypeError,
     StepLimit,
     UnitError,
     UserError,
@@ -229,6 +230,37 @@ def test_reading_a_result_waits_for_that_motion():
     out, _ = run("r = move PLATE until force < 3 N\nprint r.reason, last.ok", host)
     assert out == ["force true"]
     assert ("result", 1) in host.waits
+
+
+class _SevenJointHost(RecordingHost):
+    def joints(self):
+        return np.zeros(7)
+
+
+def test_a_movej_goal_of_the_wrong_length_is_a_catchable_type_error_counted_by_the_host():
+    host = _SevenJointHost()
+    with pytest.raises(
+        RclTypeError, match=r"needs 7 joint values \(this arm has 7 joints\), got 6"
+    ):
+        run("movej (0, -90, 180, 0, 0, 0)", host)
+    out, _ = run("let q = (195, -110)\ntry\n  movej q\nexcept TypeError as e\n  print e.line\nend",
+                 RecordingHost())  # fmt: skip
+    assert out == ["3"]
+    assert host.requests == []
+
+
+@pytest.mark.parametrize(
+    "statement",
+    ["speed 0 mm/s", "speed -5 mm/s", "speed 10 mm/s, -1 deg/s", "transition -5 ms",
+     "stop -3 s", "waitfor -1 s", "move PLATE approach -3 mm", "pmove PLATE tol 0 mm",
+     "depart -10 mm", "stop 1e400 s", "move PLATE * trsl(0, 0, 1e400 mm)"],
+)  # fmt: skip
+def test_a_motion_number_out_of_range_is_a_located_runtime_error_before_the_host(statement):
+    host = RecordingHost()
+    with pytest.raises(RclRuntimeError, match=r"must be|not finite") as caught:
+        run(f"let x = 1\n{statement}\nmovej HOME", host)
+    assert caught.value.span.line == 2
+    assert host.requests == [] and host.waits == []
 
 
 def test_movej_depart_stop_and_waits_reach_the_host():

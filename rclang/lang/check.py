@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from ..kinematics import RobotModel
 from . import ast
 from .check_motion import Context, KnownMotions
 from .check_types import ExprTypes, Reporter, Sym, lookup
@@ -59,21 +60,28 @@ def check(
     predeclared: Mapping[str, object] | None = None,
     motion_check: MotionCheck | None = None,
     settings: Settings | None = None,
+    joint_count: int | None = None,
 ) -> CheckResult:
     """Check a parsed program against the host's predeclared names; `motion_check` is called for
-    every motion whose goal is known before running."""
-    return _Checker(predeclared or {}, motion_check, settings).run(program)
+    every motion whose goal is known before running. `joint_count` is the arm's number of joints;
+    by default the motion hook's robot model (its `model`) gives it, when it has one."""
+    if joint_count is None:
+        model = getattr(motion_check, "model", None)
+        joint_count = model.n_joints if isinstance(model, RobotModel) else None
+    return _Checker(predeclared or {}, motion_check, settings, joint_count).run(program)
 
 
 class _Checker:
     """Checks statements, declarations and procedure bodies; expressions are typed by an
     `ExprTypes`, motion statements by a `KnownMotions`."""
 
-    def __init__(self, predeclared, motion_check, settings) -> None:
+    def __init__(self, predeclared, motion_check, settings, joint_count) -> None:
         self.reporter = Reporter()
         self.report = self.reporter.report
         self.types = ExprTypes(self.reporter, self.call_proc)
-        self.motions = KnownMotions(self.types, dict(predeclared), motion_check, settings)
+        self.motions = KnownMotions(
+            self.types, dict(predeclared), motion_check, settings, joint_count
+        )
         self.root: dict[str, Sym] = {}
         for name, fn in BUILTINS.items():
             self.root[name] = Sym("builtin", ty_of(fn), None, fn)
@@ -93,7 +101,9 @@ class _Checker:
 
     # ---- names -----------------------------------------------------------------------------------
 
-    def declare(self, env, name, kind, ty, span, node=None) -> None:
+    def declare(self, env, name, kind, ty, span, node=None, value=None) -> None:
+        """Declare `name` in the innermost scope; `value`: the declaration's expression, for the
+        hint when `name` is already there."""
         if name in RESERVED:
             self.report("error", f"`{name}` is reserved: it names {RESERVED[name]}", span,
                         "choose another name", "NameError")  # fmt: skip
@@ -109,10 +119,12 @@ class _Checker:
                         "choose another name", "NameError")  # fmt: skip
             return
         here = env[0].get(name)
-        relet = kind == "let" and here is not None and here.kind in ASSIGNABLE
-        if here is not None and here.span != span and not relet:
+        # A procedure's body is checked once per call site: its declarations meet themselves.
+        if here is not None and here.span != span:
             where = f" at line {here.span.line}" if here.span else ""
             hint = "assign with `NAME = value` to change a `var` or `let`"
+            if value is not None and here.kind in ASSIGNABLE:
+                hint = f"assign with `{name} = {value.span.text()}` instead"
             self.report("error", f"`{name}` is already declared{where}", span, hint, "NameError")
         env[0][name] = Sym(kind, ty, span, node)
 
@@ -153,7 +165,7 @@ class _Checker:
                 if kind == "tool" and ty.kind not in ("pose", "any"):
                     self.report("error", f"a tool is a pose, got {ty.text()}", value.span,
                                 code="TypeError")  # fmt: skip
-                self.declare(env, name, kind, ty, s.name_span)
+                self.declare(env, name, kind, ty, s.name_span, value=value)
                 if len(env) == 2:
                     motions.bind(name, kind, motions.value(kind, value, ctx.certain), s.name_span)
             case ast.FuncDecl(name=name, params=params, body=body):
@@ -166,11 +178,14 @@ class _Checker:
             case ast.Update():
                 self.update(s, env)
             case ast.Setting(option=option):
-                motions.settings = motions.option(option, env, motions.settings)
+                motions.settings = motions.option(option, env, motions.settings, ctx)
             case ast.Motion() | ast.Measure() | ast.Calibrate():
                 self.rvalue(s, env, ctx)
             case ast.Stop(duration=d) | ast.WaitTime(duration=d):
                 types.slot_arg("time", d, env)
+                motions.known_value(
+                    "stop" if isinstance(s, ast.Stop) else "waitfor", "time", d, ctx
+                )
                 if isinstance(s, ast.Stop):
                     motions.previous = None
             case ast.WaitMotion(percent=p):
@@ -180,7 +195,7 @@ class _Checker:
                 pass
             case ast.Let(name=name, value=value):
                 ty = self.rvalue(value, env, ctx)
-                self.declare(env, name, "let", ty, s.name_span)
+                self.declare(env, name, "let", ty, s.name_span, value=value)
                 v = motions.value("let", value, ctx.certain and len(env) == 2)
                 motions.bind(name, "let", v, s.name_span)
             case ast.Assign(name=name, value=value):
