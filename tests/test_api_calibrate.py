@@ -6,6 +6,7 @@ import pytest
 from rclang.api.calibrate import calibrate_cell, calibration_service, plate_marks
 from rclang.api.probe_robot import CellProbe, PlateZone
 from rclang.calibration.probe import ProbeRobot
+from rclang.controller import Singular
 from rclang.kinematics import fk, puma560
 from rclang.kinematics.transforms import trans
 from rclang.lang.host import CalibrateRequest
@@ -38,10 +39,10 @@ def test_a_dry_calibrate_statement_plans_without_moving_or_saving():
     cell, store = SimulatedCell(), InMemoryStore()
     out = run_program(
         "cal = calibrate using PEG on PLATE points 40 dry\n"
-        "print cal.ok, cal.dry, cal.points_used, cal.rank\n",
+        "print cal.ok, cal.dry, cal.points_planned, cal.points_used, cal.rank\n",
         CalibratingHost(cell, store),
     )
-    assert out == ["true true 40 25"]
+    assert out == ["true true 40 0 25"]
     assert cell.now() == 0.0 and store.identities() == ()
 
 
@@ -74,8 +75,25 @@ def test_the_request_s_plate_places_the_marks():
 def test_the_report_mirrors_the_json_document():
     run = calibrate_cell(SimulatedCell(), InMemoryStore(), points=30, dry=True)
     doc = run.report.to_json()
-    assert doc["ok"] and doc["points_used"] == 30 and doc["sigma_mm"] is None
+    assert doc["ok"] and doc["points_planned"] == 30 and doc["points_used"] == 0
+    assert doc["sigma_mm"] is None and doc["store_version"] is None
     assert [u["name"] for u in doc["unidentifiable"]] == [u.name for u in run.report.unidentifiable]
+
+
+NOT_FOUND = ("error", "store_version", "sigma_mm", "fit_rms_mm", "fit_rms_xyz_mm", "fit_rms_3d_mm")
+
+
+def test_a_dry_report_reads_the_same_in_a_program_and_in_the_json():
+    cell, store = SimulatedCell(), InMemoryStore()
+    names = ("points_requested", "points_planned", "points_used", "rank", *NOT_FOUND)
+    out = run_program(
+        "d = calibrate using PEG on PLATE points 30 dry\n"
+        + "".join(f"print d.{n}\n" for n in names),
+        CalibratingHost(cell, store),
+    )
+    doc = calibrate_cell(SimulatedCell(), InMemoryStore(), points=30, dry=True).report.to_json()
+    assert out == ["30", "30", "0", "25", *["nothing"] * len(NOT_FOUND)]
+    assert [doc[n] for n in names] == [30, 30, 0, 25, *[None] * len(NOT_FOUND)]
 
 
 def test_the_probe_robot_satisfies_the_probe_protocol():
@@ -127,9 +145,45 @@ def test_report_fields_and_json_keys_are_one_vocabulary():
     from rclang.api.calibrate import CalibrationReport, ValidationReport
 
     report = calibrate_cell(SimulatedCell(), InMemoryStore(), points=30, dry=True).report
-    assert {f.name for f in fields(CalibrationReport)} - {"error"} == set(report.to_json())
+    assert {f.name for f in fields(CalibrationReport)} == set(report.to_json())
     names = {f.name for f in fields(ValidationReport)}
     assert {"marks", "nominal_rms_mm", "precise_rms_mm", "predicted_workspace_rms_mm"} <= names
+
+
+@pytest.mark.parametrize("truth_seed", [5, 8])
+def test_a_calibration_of_a_random_robot_loses_no_touch(truth_seed):
+    cell = SimulatedCell(truth="random", truth_seed=truth_seed, seed=truth_seed)
+    report = calibrate_cell(cell, InMemoryStore(), seed=truth_seed).report
+    assert report.ok and report.points_used == 50
+    assert len(report.skipped) <= 1 and all(s.replacement >= 50 for s in report.skipped)
+
+
+class BlockedDescents(SimulatedCell):
+    """A cell whose second and fifth guarded descents stop at a singularity before moving."""
+
+    def __init__(self):
+        super().__init__()
+        self.guarded = 0
+
+    def execute(self, trajectory, guard=None, *, until_t=None):
+        if guard is not None and trajectory.label == "probe":
+            self.guarded += 1
+            if self.guarded in (2, 5):
+                raise Singular("blocked for the test", which="wrist")
+        return super().execute(trajectory, guard, until_t=until_t)
+
+
+def test_touches_that_fail_for_their_pose_are_replaced_by_spares_and_reported():
+    run = calibrate_cell(BlockedDescents(), InMemoryStore())
+    report = run.report
+    assert report.ok and report.points_used == 50 and len(run.measurements) == 50
+    assert [s.index for s in report.skipped] == [1, 4]
+    assert all(s.reason.startswith("Singular") for s in report.skipped)
+    spares = [s.replacement for s in report.skipped]
+    assert len(set(spares)) == 2 and min(spares) >= 50
+    assert any("2 touches gave no measurement" in w for w in report.warnings)
+    doc = report.to_json()
+    assert [s["replacement"] for s in doc["skipped"]] == spares
 
 
 PROBE_AFTER_CALIBRATING = """\
@@ -182,3 +236,60 @@ def test_calibrating_again_with_the_calibrated_peg_starts_from_its_nominal_geome
     assert np.allclose(s.evaluate("PEG.p").v, (-0.2, 0.0, 175.4))
     s.execute("calibrate using PEG on PLATE points 30 dry")
     assert np.allclose(asked[0].tool, puma560().tool)
+
+
+def hold_the_lock(store, robot: str, holder: str) -> int:
+    """Take `robot`'s store lock as another writer would (a descriptor of its own)."""
+    import fcntl
+    import os
+
+    store.directory.mkdir(parents=True, exist_ok=True)
+    fd = os.open(store.directory / f"{robot}.lock", os.O_RDWR | os.O_CREAT, 0o666)
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    os.pwrite(fd, holder.encode(), 0)
+    return fd
+
+
+def test_a_held_store_lock_refuses_the_calibration_before_the_arm_moves(tmp_path):
+    import os
+
+    from rclang.params import ParameterStore
+
+    store, cell = ParameterStore(tmp_path), SimulatedCell()
+    fd = hold_the_lock(store, "sim-hayati1988", "pid 4242 on bench, rclang params use 1")
+    try:
+        run = calibrate_cell(cell, store, points=30)
+    finally:
+        os.close(fd)
+    assert not run.report.ok and "pid 4242 on bench" in run.report.error
+    assert cell.now() == 0.0 and run.measurements is None
+    assert store.identities() == ()
+
+
+def test_measurements_of_a_calibration_the_store_refused_are_kept_beside_it(tmp_path):
+    import os
+
+    from rclang.calibration.measurements import read_measurements_csv
+    from rclang.cli.main import main
+    from rclang.params import ParameterStore
+
+    store, taken = ParameterStore(tmp_path), []
+
+    def another_writer_arrives(i, n, status):
+        if status.startswith("validation") and not taken:  # after the touches, before saving
+            taken.append(hold_the_lock(store, "sim-hayati1988", "pid 4242 on bench"))
+
+    try:
+        run = calibrate_cell(SimulatedCell(), store, points=30, on_progress=another_writer_arrives)
+    finally:
+        os.close(taken[0])
+    report = run.report
+    assert not report.ok and "pid 4242 on bench" in report.error
+    (kept,) = tmp_path.glob("sim-hayati1988.measurements-*.csv")
+    assert f"kept in {kept}" in report.error and f"--measurements {kept}" in report.error
+    back = read_measurements_csv(kept)
+    assert back.robot == "sim-hayati1988" and len(back.measurements) == len(run.measurements)
+    np.testing.assert_array_equal(back.measurements.tip_mm, run.measurements.tip_mm)
+    assert store.identities() == ()
+    assert main(["calibrate", "--measurements", str(kept), "--store", str(tmp_path)]) == 0
+    assert len(store.current("sim-hayati1988").measurements) == len(run.measurements)

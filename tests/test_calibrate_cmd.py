@@ -104,7 +104,8 @@ def test_json_carries_the_documented_fields_in_mm_and_deg(default_run):
     doc = one_document(default_run[1])
     assert doc.keys() >= TOP_KEYS and doc["validation"].keys() >= VALIDATION_KEYS
     assert doc["robot"] == "sim-hayati1988" and doc["store_version"] == 1
-    assert doc["points_requested"] == 50 and 40 <= doc["points_used"] <= 50
+    assert doc["points_requested"] == doc["points_planned"] == 50 and 40 <= doc["points_used"] <= 50
+    assert doc["error"] is None and doc["dry"] is False
     assert len(doc["identifiable"]) == 25 and len(doc["unidentifiable"]) == 12
     assert len(doc["fit_rms_xyz_mm"]) == 3 and isinstance(doc["fit_rms_3d_mm"], float)
     assert abs(doc["sigma_mm"] - 0.1) < 0.03
@@ -148,7 +149,18 @@ def test_the_store_keeps_the_calibration_with_its_tool_and_measurements(default_
     cal = ParameterStore(store).current("sim-hayati1988")
     assert cal.version == 1
     np.testing.assert_array_equal(cal.tool, puma560().tool)
-    assert len(cal.measurements) == doc["points_requested"] - len(doc["skipped"])
+    unreplaced = [s for s in doc["skipped"] if s["replacement"] < 0]
+    assert len(cal.measurements) == doc["points_requested"] - len(unreplaced)
+
+
+def test_no_touch_is_lost_on_the_default_and_a_random_robot(default_run, random_run):
+    for run in (default_run, random_run):
+        doc = one_document(run[1])
+        assert doc["points_used"] == doc["points_requested"] == 50
+        assert len(doc["skipped"]) <= 1
+        assert all(
+            set(s) == {"index", "mark", "reason", "config", "replacement"} for s in doc["skipped"]
+        )
 
 
 def test_plot_is_written(default_run):
@@ -262,7 +274,8 @@ def test_dry_run_plans_and_checks_without_saving(tmp_path):
     code, out, _ = rclang("calibrate", "--dry-run", "--store", str(tmp_path), "--json")
     doc = one_document(out)
     assert code == 0 and doc["dry"] is True and doc["validation"] is None
-    assert doc["points_used"] == 50 and len(doc["identifiable"]) == 25
+    assert doc["points_planned"] == 50 and doc["points_used"] == 0
+    assert len(doc["identifiable"]) == 25 and doc["parameters"] == [] and doc["sigma_mm"] is None
     assert doc["condition_number"] < 100 and doc["store_version"] is None
     assert list(tmp_path.iterdir()) == []
 
@@ -335,3 +348,42 @@ def test_a_model_file_that_is_not_json_is_a_runtime_failure(default_run, tmp_pat
     )  # fmt: skip
     doc = one_document(out)
     assert code == 1 and "MODEL.json" in doc["error"] and list(tmp_path.iterdir()) == [bad]
+
+
+def test_robot_option_contradicting_the_file_s_robot_line_is_a_usage_error(default_run, tmp_path):
+    store = tmp_path / "store"
+    code, out, err = rclang(
+        "calibrate", "--measurements", str(default_run[4]), "--robot", "sim-random-3",
+        "--store", str(store), "--json",
+    )  # fmt: skip
+    assert code == 2 and out == ""
+    assert "sim-random-3" in err and "sim-hayati1988" in err
+    assert not store.exists()
+
+
+def test_robot_option_names_a_file_without_a_robot_line_or_agrees_with_it(default_run, tmp_path):
+    lines = default_run[4].read_text().splitlines()
+    bare = tmp_path / "bare.csv"
+    bare.write_text("\n".join(line for line in lines if not line.startswith("#")) + "\n")
+    for csv, k in ((bare, "a"), (default_run[4], "b")):
+        code, out, _ = rclang(
+            "calibrate", "--measurements", str(csv), "--robot", "sim-hayati1988",
+            "--store", str(tmp_path / k), "--json",
+        )  # fmt: skip
+        assert code == 0 and one_document(out)["robot"] == "sim-hayati1988"
+
+
+def test_the_parameter_table_keeps_its_columns_for_held_rows_of_either_unit(default_run, tmp_path):
+    code, out, _ = rclang(
+        "calibrate", "--measurements", str(default_run[4]), "--store", str(tmp_path)
+    )
+    lines = out.splitlines()
+    start = next(k for k, line in enumerate(lines) if line.startswith("parameter"))
+    header, rows = lines[start], lines[start + 1 : start + 38]
+    assert code == 0 and len(rows) == 37
+    unit_at = header.index("unit")
+    held = [r for r in rows if "held" in r]
+    assert {r.split()[-1] for r in rows if "held" not in r} == {"mm", "deg"}
+    assert {r[unit_at:].split()[0] for r in held} == {"mm", "deg"}  # both units are held
+    assert all(r[unit_at:].split()[0] in ("mm", "deg") for r in rows)
+    assert len({r.index("held") for r in held}) == 1  # the notes start in one column

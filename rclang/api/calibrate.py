@@ -7,31 +7,36 @@ whose fields are those of `rclang calibrate --json` (one vocabulary: a program r
 `cal.validation.precise_rms_mm`, the JSON carries `validation.precise_rms_mm`). Lengths are mm;
 the parameters' estimates and deviations are in their `unit` (mm or deg), as in the JSON.
 
-Nothing is written unless the calibration succeeds: a refusal (too few points, a degenerate pose
+Nothing is saved unless the calibration succeeds: a refusal (too few points, a degenerate pose
 set, a failed fit, an unusable store) returns a report with `ok` false and its `error`, and the
-store stays as it was, byte for byte. A refusal that can be foreseen is found before the arm moves.
+store stays as it was, byte for byte. A refusal that can be foreseen is found before the arm moves,
+a held store lock included; if the save still fails after the probe, the measurements are written
+beside the store, and the refusal says where.
 """
 
 from __future__ import annotations
 
 import datetime
 import math
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, fields, is_dataclass
+from pathlib import Path
 
 import numpy as np
 
 from ..calibration import CalibrationRefused, Rejected, Unidentifiable, identifiability, identify
 from ..calibration.design import CONFIGS, Design, DesignError, plan_design
 from ..calibration.identify import MIN_DOF, reference_rank
+from ..calibration.measurements import write_measurements_csv
 from ..calibration.probe import Skipped, probe
 from ..calibration.validate import predicted_error, workspace_joints
 from ..controller import GuardCondition, MotionError
 from ..kinematics import CalibratedModel, Measurements, RobotModel
 from ..kinematics.puma import PUMA560_HOME_RAD
 from ..lang.host import CalibrateRequest
-from ..params import StoreError
+from ..params import ParameterStore, StoreError
 from ..sim.plate import GRID_SIZE, PLATE_HALF_SIZE_MM, mark_frame, plate_frame
 from .probe_robot import CellProbe, PlateZone
 
@@ -110,47 +115,49 @@ class ValidationReport:
 class CalibrationReport:
     """What a calibration did, field for field the `rclang calibrate --json` document.
 
-    `ok` is the one success flag; a refusal has `error` set and nothing saved. `dry`: the poses
-    were planned and checked only (`points_used` is then the number planned). `skipped`: planned
-    touches that gave no measurement; `rejected`: measurements the robust fit left out.
-    `store_version` is the saved version (0 when nothing was saved). `seconds`: wall time;
-    `virtual_seconds`: the controller's clock time the routine took.
+    `ok` is the one success flag; a refusal has `error` set and nothing saved (`error` is None
+    otherwise). `dry`: the poses were planned and checked only, nothing measured. Counts are 0
+    when there is nothing to count: `points_planned` (the touches the pose design chose; 0 for
+    measurements recorded elsewhere), `points_used` (measurements in the fit), `skipped` (touches
+    that gave no measurement, each with the spare touch that replaced it, if one did), `rejected`
+    (measurements the robust fit left out). A figure that was not found is None (JSON null),
+    never a stand-in: `rank` and `condition_number` where no poses were analysed, the fit's
+    `sigma_mm` and RMS figures where nothing was fitted (a dry run), `store_version` where
+    nothing was saved. `seconds`: wall time; `virtual_seconds`: the controller's clock time the
+    routine took.
     """
 
     ok: bool
     robot: str
-    error: str = ""
+    error: str | None = None
     dry: bool = False
     points_requested: int = 0
+    points_planned: int = 0
     points_used: int = 0
     skipped: tuple[Skipped, ...] = ()
     rejected: tuple[Rejected, ...] = ()
     identifiable: tuple[str, ...] = ()
     unidentifiable: tuple[Unidentifiable, ...] = ()
-    rank: int = 0
-    condition_number: float = math.nan
-    sigma_mm: float = math.nan
-    fit_rms_mm: float = math.nan
-    fit_rms_xyz_mm: tuple[float, ...] = ()
-    fit_rms_3d_mm: float = math.nan
+    rank: int | None = None
+    condition_number: float | None = None
+    sigma_mm: float | None = None
+    fit_rms_mm: float | None = None
+    fit_rms_xyz_mm: tuple[float, ...] | None = None
+    fit_rms_3d_mm: float | None = None
     parameters: tuple[ParameterReport, ...] = ()
     warnings: tuple[str, ...] = ()
     validation: ValidationReport | None = None
     tool: str = ""
-    store_version: int = 0
+    store_version: int | None = None
     seconds: float = 0.0
     virtual_seconds: float = 0.0
 
     def to_json(self) -> dict:
-        """The JSON document: NaN as null; a refusal is `{"ok": false, "error", "robot"}`."""
+        """The JSON document: every field, NaN as null; a refusal is `{"ok": false, "error",
+        "robot"}`."""
         if not self.ok:
             return {"ok": False, "error": self.error, "robot": self.robot}
-        doc = _plain(self)
-        del doc["error"]
-        if doc["store_version"] == 0:
-            doc["store_version"] = None
-        doc["validation"] = None if self.validation is None else _plain(self.validation)
-        return doc
+        return _plain(self)
 
 
 def _plain(obj):
@@ -257,7 +264,7 @@ def calibrate_cell(
     report = on_progress or (lambda i, n, status: None)
     model = controller.model if tool is None else controller.model.with_base_tool(tool=tool)
     try:
-        store.history(robot)
+        store.history(robot)  # strict; a dry run writes nothing, not even the lock file
     except StoreError as e:
         return _refusal(robot, str(e), t0, clock)
     if refusal := _foreseen_refusal(model, points):
@@ -270,9 +277,13 @@ def calibrate_cell(
         return _refusal(robot, f"no usable pose design: {e}", t0, clock)
     if dry:
         return CalibrationRun(
-            _dry_report(robot, model, design, tool_name, t0, clock), design=design
+            _dry_report(robot, model, design, points, tool_name, t0, clock), design=design
         )
 
+    try:
+        store.check_writable(robot)  # a held lock found now, not after minutes of probing
+    except StoreError as e:
+        return _refusal(robot, str(e), t0, clock)
     zone = PlateZone(plate, *(PLATE_HALF_SIZE_MM,) * 2)
     home = PUMA560_HOME_RAD if home is None else home
     arm = CellProbe(controller, zone, home, model=model)
@@ -294,16 +305,19 @@ def calibrate_cell(
     try:
         version = store.save(calibrated)
     except StoreError as e:
+        kept = _keep_measurements(store, robot, meas, model)
         return CalibrationRun(
-            CalibrationReport(ok=False, robot=robot, error=str(e), seconds=clock() - t0),
+            CalibrationReport(ok=False, robot=robot, error=f"{e}; {kept}", seconds=clock() - t0),
             measurements=meas,
             design=design,
         )
+    replaced = sum(s.replacement >= 0 for s in run.skipped)
     skipped_warnings = tuple(
         w
         for w in (
             run.skipped
-            and f"{len(run.skipped)} of {points} planned touches gave no measurement (see skipped)",
+            and f"{len(run.skipped)} touches gave no measurement (see skipped), {replaced} of "
+            f"them replaced by spare touches: {len(meas)} of {points} planned measured",
             parked,
         )
         if w
@@ -313,6 +327,7 @@ def calibrate_cell(
         model,
         fit,
         points_requested=points,
+        points_planned=len(design.q),
         skipped=run.skipped,
         validation=validation,
         tool_name=tool_name,
@@ -340,7 +355,7 @@ def calibrate_measurements(
     elsewhere and save them under `robot`. No validation (the report's is None)."""
     t0 = clock()
     try:
-        store.history(robot)
+        store.check_writable(robot)
         fit = identify(nominal, measurements, sigma_mm=sigma_mm, robust=robust)
     except (StoreError, CalibrationRefused) as e:
         return _refusal(robot, getattr(e, "reason", str(e)), t0, clock)
@@ -363,6 +378,28 @@ def calibrate_measurements(
     return CalibrationRun(out, measurements=measurements, calibration=store.get(robot, version))
 
 
+def _keep_measurements(store, robot: str, meas: Measurements, model: RobotModel) -> str:
+    """Write the measurements of a calibration the store refused beside the store (else in the
+    temporary directory), as `--save-measurements` writes them, so `rclang calibrate
+    --measurements` can save them later; says where (a store with no directory keeps them in the
+    returned run only)."""
+    if not isinstance(store, ParameterStore):
+        return "the measurements were not saved"
+    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
+    name = f"{robot}.measurements-{stamp}.csv"
+    for directory in (store.directory, Path(tempfile.gettempdir())):
+        path = directory / name
+        try:
+            write_measurements_csv(path, meas, robot=robot, revolute=model.revolute)
+        except OSError:
+            continue
+        return (
+            f"the {len(meas)} measurements are kept in {path}: once the store can be written, "
+            f"save them with `rclang calibrate --measurements {path} --store {store.directory}`"
+        )
+    return "the measurements could not be written anywhere either"
+
+
 def _fit_report(
     robot,
     model,
@@ -372,6 +409,7 @@ def _fit_report(
     tool_name,
     store_version,
     seconds,
+    points_planned=0,
     skipped=(),
     validation=None,
     extra_warnings=(),
@@ -381,6 +419,7 @@ def _fit_report(
         ok=True,
         robot=robot,
         points_requested=points_requested,
+        points_planned=points_planned,
         points_used=fit.points_used,
         skipped=tuple(skipped),
         rejected=fit.rejected,
@@ -402,14 +441,15 @@ def _fit_report(
     )
 
 
-def _dry_report(robot, model, design: Design, tool_name, t0, clock) -> CalibrationReport:
+def _dry_report(robot, model, design: Design, points, tool_name, t0, clock) -> CalibrationReport:
+    """The plan's report: what the poses identify; nothing measured, fitted or saved."""
     ana = identifiability(model, design.q)
     return CalibrationReport(
         ok=True,
         robot=robot,
         dry=True,
-        points_requested=len(design.q),
-        points_used=len(design.q),
+        points_requested=points,
+        points_planned=len(design.q),
         identifiable=tuple(n for n, m in zip(ana.names, ana.identifiable, strict=True) if m),
         unidentifiable=ana.unidentifiable,
         rank=ana.rank,

@@ -41,6 +41,7 @@ from ..lang.host import (
     PreciseInfo,
     Wait,
 )
+from ..lang.motions import GUARD_QUANTITY
 from ..lang.source import Span
 from .advice import asked_configuration, config_advice, is_about_configuration
 from .samples import SampleSink
@@ -52,12 +53,25 @@ __all__ = [
     "calibrated_tool",
     "current_calibration",
     "is_probe_tool",
+    "unusable_store_hint",
 ]
 
 NOT_CALIBRATED_HINT = (
     "calibrate first: `calibrate using PEG on PLATE` in the program, or `rclang calibrate` "
     "(then run with the same --store)"
 )
+
+
+def unusable_store_hint(store: CalibrationSource, identity: str) -> str:
+    """How to get past a store file that cannot be used (corrupt, foreign): `calibrate` refuses
+    to overwrite it, so calibrating first is no way out."""
+    where = store.where(identity) if callable(getattr(store, "where", None)) else "its file"
+    return (
+        f"the store's file {where} cannot be used and is never overwritten: move it aside (then "
+        f"calibrate again), see what it holds with `rclang params history --robot {identity}`, "
+        "or run with another --store"
+    )
+
 
 #: A `calibrate` statement's service: it runs the probe routine through the host (its controller,
 #: planner and store) and returns the report the program receives.
@@ -169,7 +183,9 @@ class ArmHost:
             cal = self.store.current(self.identity)
         except CalibrationSourceError as e:
             raise NotCalibrated(
-                f"the calibration store cannot be used: {e}", span, hint=NOT_CALIBRATED_HINT
+                f"the calibration store cannot be used: {e}",
+                span,
+                hint=unusable_store_hint(self.store, self.identity),
             ) from None
         if cal is None:
             raise NotCalibrated(
@@ -577,16 +593,10 @@ def _precise_info(e: _Entry, model) -> PreciseInfo | None:
     )
 
 
-#: Each guard quantity as a program writes it (`until force z < -5 N`); its first word is the
-#: motion result's `reason`.
+#: Each guard quantity as a program writes it (`until force z < -5 N`), the language's table
+#: read backwards; its first word is the motion result's `reason`.
 _GUARD_WORDS = {
-    "force_x": "force x",
-    "force_y": "force y",
-    "force_z": "force z",
-    "force_norm": "force",
-    "torque_norm": "torque",
-    "travel_mm": "travel",
-    "time_s": "time",
+    quantity: " ".join(w for w in words if w) for words, (quantity, _) in GUARD_QUANTITY.items()
 }
 
 

@@ -12,6 +12,7 @@ import argparse
 import json
 import sys
 
+from .common import table
 from .robot_args import (
     DEFAULT_TRUTH,
     UsageError,
@@ -179,6 +180,13 @@ def _from_measurements(args):
         model = puma560() if args.model in (None, "puma560") else load_model_json(args.model)
     except MeasurementFileError as e:
         raise _Failure(str(e)) from None
+    if args.robot and found.robot and args.robot != found.robot:
+        # one arm's measurements calibrate that arm only (never save them under another identity)
+        raise UsageError(
+            f"--robot {args.robot} contradicts {args.measurements}'s '# robot: {found.robot}' "
+            f"line: these are measurements of {found.robot}; drop --robot, or correct the file's "
+            "robot line if it names the wrong arm"
+        )
     robot = args.robot or found.robot
     if not robot:
         raise UsageError(
@@ -226,6 +234,7 @@ class Progress:
             return
         if self._counter is None or i == 0:
             self._start(n)
+        self._counter.total = n  # grows when a failed touch is replaced
         self._counter.label = status
         self._counter.items_completed = i
         self._bar.invalidate()
@@ -248,12 +257,21 @@ class Progress:
 # ----- the human-readable report -----------------------------------------------------------------
 
 
+def _parameter_row(p, held: dict) -> tuple[str, ...]:
+    """One row of the parameter table; `held`: what each held parameter is absorbed by."""
+    if p.identifiable:
+        return (p.name, f"{p.estimate:.4f}", f"{p.std:.4f}", p.unit, "")
+    on = ", ".join(held.get(p.name, ()))
+    why = f"held (absorbed by {on})" if on else "held (no effect on the tip)"
+    return (p.name, "", "", p.unit, why)
+
+
 def render(report) -> str:
     """The report as text: the fit, the parameters, the validation (mm, deg)."""
     lines = [f"robot {report.robot}"]
     if report.dry:
         lines.append(
-            f"dry run: {report.points_used} touches planned and checked; rank {report.rank}, "
+            f"dry run: {report.points_planned} touches planned and checked; rank {report.rank}, "
             f"condition number {report.condition_number:.1f}; nothing moved, nothing saved"
         )
         return "\n".join(lines)
@@ -262,7 +280,8 @@ def render(report) -> str:
         f" ({len(report.skipped)} skipped, {len(report.rejected)} rejected)"
     )
     for s in report.skipped:
-        lines.append(f"  skipped touch {s.index} at mark {s.mark}: {s.reason}")
+        instead = f" (replaced by touch {s.replacement})" if s.replacement >= 0 else ""
+        lines.append(f"  skipped touch {s.index} at mark {s.mark}: {s.reason}{instead}")
     for r in report.rejected:
         lines.append(f"  rejected point {r.index} (mark {r.mark}): {r.reason}")
     x, y, z = report.fit_rms_xyz_mm
@@ -271,15 +290,12 @@ def render(report) -> str:
         f"sigma {report.sigma_mm:.3f} mm, RMS {report.fit_rms_mm:.3f} mm "
         f"(x {x:.3f}, y {y:.3f}, z {z:.3f}; 3D {report.fit_rms_3d_mm:.3f})"
     )
-    held = {u.name: u for u in report.unidentifiable}
-    lines.append(f"{'parameter':<10} {'estimate':>10} {'std':>9}  unit")
-    for p in report.parameters:
-        if p.identifiable:
-            lines.append(f"{p.name:<10} {p.estimate:>10.4f} {p.std:>9.4f}  {p.unit}")
-        else:
-            on = ", ".join(held[p.name].dependent_on) if p.name in held else ""
-            why = f"held (absorbed by {on})" if on else "held (no effect on the tip)"
-            lines.append(f"{p.name:<10} {'':>10} {'':>9}  {p.unit}  {why}")
+    held = {u.name: u.dependent_on for u in report.unidentifiable}
+    lines += table(
+        ("parameter", "estimate", "std", "unit", ""),
+        [_parameter_row(p, held) for p in report.parameters],
+        "<>><<",
+    )
     v = report.validation
     if v is not None:
         lines.append(f"validation on {len(v.marks)} visits of held-out marks (3D tip error, mm):")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .common import table
 from .robot_args import UsageError, add_cell_arguments, resolve_robot
 
 __all__ = ["add_arguments", "run"]
@@ -57,13 +58,17 @@ def run(args: argparse.Namespace) -> int:
     except UsageError as e:
         print(f"rclang params {args.action}: error: {e}", file=sys.stderr)
         return 2
-    except (StoreError, OSError) as e:
-        message = str(e) if isinstance(e, StoreError) else f"{e.filename}: {e.strerror}"
+    except (StoreError, _OutputFailed) as e:
+        message = str(e)
         if args.json:
             _print_json({"ok": False, "error": message, "robot": robot})
         else:
             print(f"rclang params {args.action}: {message}", file=sys.stderr)
         return 1
+
+
+class _OutputFailed(Exception):
+    """The output file cannot be written (nothing in the store changed)."""
 
 
 # ----- the actions ------------------------------------------------------------------------------
@@ -118,7 +123,7 @@ def _show(args, store, robot: str) -> int:
         )
         for p in _parameters(cal)
     ]
-    lines += _table(("parameter", "estimate", "std", "unit", ""), rows, "<>><<")
+    lines += table(("parameter", "estimate", "std", "unit", ""), rows, "<>><<")
     print("\n".join(lines))
     return 0
 
@@ -154,7 +159,7 @@ def _history(args, store, robot: str) -> int:
         for s in summaries
     ]
     lines = [f"robot {robot}: {plural(len(history), 'calibration')} in {store.where(robot)}", ""]
-    lines += _table(("version", "created", "points", "sigma_mm", "fit_rms_mm", ""), rows, "><>>><")
+    lines += table(("version", "created", "points", "sigma_mm", "fit_rms_mm", ""), rows, "><>>><")
     print("\n".join(lines))
     return 0
 
@@ -213,7 +218,7 @@ def _diff(args, store, robot: str) -> int:
         )
         for p in params
     ]
-    lines += _table(("parameter", f"v{args.v1}", f"v{args.v2}", "change", "unit"), rows, "<>>><")
+    lines += table(("parameter", f"v{args.v1}", f"v{args.v2}", "change", "unit"), rows, "<>>><")
     print("\n".join(lines))
     return 0
 
@@ -239,15 +244,32 @@ def _use(args, store, robot: str) -> int:
 
 
 def _export(args, store, robot: str) -> int:
-    if args.json and args.format == "csv":
-        raise UsageError("--json and --format csv contradict each other")
+    """The calibration on stdout, or written to `--output`; then `--json` prints what was
+    written as the one document on stdout."""
+    if args.json and args.format == "csv" and not args.output:
+        raise UsageError("--json and --format csv contradict each other (without --output)")
     cal = _calibration(store, robot, args.version)
-    text = _csv(cal) if args.format == "csv" else _json_export(cal)
-    if args.output:
+    form = args.format or "json"
+    text = _csv(cal) if form == "csv" else _json_export(cal)
+    if not args.output:
+        sys.stdout.write(text)
+        return 0
+    try:
         with open(args.output, "w", encoding="utf-8") as f:
             f.write(text)
-    else:
-        sys.stdout.write(text)
+    except OSError as e:
+        raise _OutputFailed(f"cannot write {args.output}: {e.strerror}") from None
+    if args.json:
+        _print_json(
+            {
+                "ok": True,
+                "robot": robot,
+                "version": cal.version,
+                "format": form,
+                "written": args.output,
+                "store": store.where(robot),
+            }
+        )
     return 0
 
 
@@ -390,19 +412,6 @@ def _number(x, *, sign: bool = True) -> str:
 
 def _optional(x) -> str:
     return "-" if x is None else f"{x:.4f}"
-
-
-def _table(header: tuple[str, ...], rows: list[tuple[str, ...]], align: str) -> list[str]:
-    widths = [max(len(r[k]) for r in [header, *rows]) for k in range(len(header))]
-
-    def line(cells):
-        parts = [
-            c.ljust(w) if a == "<" else c.rjust(w)
-            for c, w, a in zip(cells, widths, align, strict=True)
-        ]
-        return "  ".join(parts).rstrip()
-
-    return [line(header), *(line(r) for r in rows)]
 
 
 def _print_json(doc: dict) -> None:

@@ -57,6 +57,7 @@ class KnownMotions:
         self.settings = self.static.settings
         self.previous: GoalCheck | None = None
         self.calibrate_seen = False
+        self.moved = False  # a motion (or `calibrate`) was met: the arm may be elsewhere
 
     # ---- values known before running -------------------------------------------------------------
 
@@ -142,6 +143,7 @@ class KnownMotions:
         if e.points is not None:
             self.types.slot_arg("int", e.points, env)
         self.calibrate_seen = self.calibrate_seen or not e.dry
+        self.moved = self.moved or not e.dry
         self.previous = None
         return Ty("record")
 
@@ -179,6 +181,7 @@ class KnownMotions:
             self._goal_check(m, settings, approach, ctx)
         else:
             self.previous = None
+        self.moved = True
         return RESULT
 
     # ---- goals known before running --------------------------------------------------------------
@@ -213,7 +216,7 @@ class KnownMotions:
         else:
             t6, joints = goal.t6(0.0), None
         known = GoalCheck(m.verb, settings, t6, joints, self.previous, ctx.certain, ctx.caught,
-                          self.calibrate_seen, m.span, bool(m.guard))  # fmt: skip
+                          self.calibrate_seen, m.span, bool(m.guard), not self.moved)  # fmt: skip
         self.previous = known
         if self.motion_check is None:
             return

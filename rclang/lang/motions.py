@@ -46,6 +46,7 @@ from .values import (
 )
 
 __all__ = [
+    "GUARD_QUANTITY",
     "Motions",
     "config_problems",
     "guard_slot",
@@ -55,7 +56,8 @@ __all__ = [
 ]
 
 _CONFIG_AXES = (("righty", "lefty"), ("above", "below"), ("noflip", "flip"))
-_GUARD_QUANTITY = {
+#: A guard condition as a program writes it, (word, axis or None), to its quantity and slot.
+GUARD_QUANTITY = {
     ("force", "x"): ("force_x", "force"),
     ("force", "y"): ("force_y", "force"),
     ("force", "z"): ("force_z", "force"),
@@ -254,7 +256,7 @@ class Motions:
         return self.last
 
     def _guard(self, c: ast.GuardCond, scope: Scope) -> GuardCondition:
-        quantity, slot_name = _GUARD_QUANTITY[(c.quantity, c.axis)]
+        quantity, slot_name = GUARD_QUANTITY[(c.quantity, c.axis)]
         internal = self.ev.slot(slot_name, c.value, scope)
         unit = _GUARD_UNIT[slot_name]
         threshold = float(in_unit(Quantity(internal, _GUARD_DIM[slot_name]), unit))
@@ -325,7 +327,7 @@ class Motions:
 
 def guard_slot(c: ast.GuardCond) -> str:
     """The library slot a guard's threshold fills (`force`, `torque`, `length` or `time`)."""
-    return _GUARD_QUANTITY[(c.quantity, c.axis)][1]
+    return GUARD_QUANTITY[(c.quantity, c.axis)][1]
 
 
 def joint_goal_problem(q: np.ndarray, n_joints: int | None) -> str | None:
