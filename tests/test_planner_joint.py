@@ -239,3 +239,19 @@ def test_blend_refuses_segments_that_do_not_join():
     c = plan_joint(PUMA, MotionState.at_rest(GOAL, a.end_t), VIA)
     with pytest.raises(ValueError, match="planned from where"):
         blend(a, c, 0.2, model=PUMA)
+
+
+def test_a_segment_of_hours_is_refused_not_sampled():
+    """A speed set by mistake must not make the planner allocate hours of servo samples."""
+    from rclang.controller import MotionError
+    from rclang.controller.planner import MotionLimits, MotionState, dwell, plan_joint
+    from rclang.kinematics import puma560
+    from rclang.kinematics.puma import PUMA560_HOME_RAD
+
+    model = puma560()
+    start = MotionState.at_rest(PUMA560_HOME_RAD)
+    crawl = MotionLimits().with_speed(scale=1e-9)
+    with pytest.raises(MotionError, match="longer than the 3600 s"):
+        plan_joint(model, start, PUMA560_HOME_RAD + 0.5, limits=crawl)
+    with pytest.raises(MotionError, match="the dwell would last"):
+        dwell(model, start, 1e7)

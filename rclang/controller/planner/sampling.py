@@ -10,16 +10,35 @@ import numpy as np
 
 from ...kinematics import RobotModel
 from ..profile import Profile, quintic_bridge, smooth_profile
+from ..errors import MotionError
 from ..protocol import SERVO_DT_S, Trajectory
 from .checks import _LIMIT_TOL, _check_joint_limits, _worst_ratio
 from .results import PlanWarning
 from .state import MotionLimits, MotionState, _derivatives
 
 
+#: The longest one segment may last (s). Samples are held in memory, 250 a second; a segment of
+#: hours only comes from a speed set by mistake (`speed 1e-9 mm/s`) and is refused, not sampled.
+MAX_SEGMENT_S = 3600.0
+
+
+def servo_periods(duration_s: float, what: str = "the motion") -> int:
+    """The number K >= 1 of whole servo periods that cover duration_s; a `MotionError` beyond
+    `MAX_SEGMENT_S`."""
+    if not duration_s <= MAX_SEGMENT_S:
+        raise MotionError(
+            f"{what} would last {duration_s:.4g} s, longer than the {MAX_SEGMENT_S:g} s one "
+            "segment may take",
+            duration_s=duration_s,
+            hint="raise the speed, or split the motion",
+        )
+    return max(1, math.ceil(duration_s / SERVO_DT_S - 1e-9))
+
+
 def _sample_times(profile: Profile) -> tuple[Profile, np.ndarray]:
     """The profile stretched to a whole number K >= 1 of servo periods, and the local sample
     times k·dt, k = 1 … K (the last exactly at the end)."""
-    K = max(1, math.ceil(profile.duration_s / SERVO_DT_S - 1e-9))
+    K = servo_periods(profile.duration_s)
     return profile.scaled_to(K * SERVO_DT_S), np.arange(1, K + 1) * SERVO_DT_S
 
 
