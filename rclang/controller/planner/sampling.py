@@ -9,13 +9,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...kinematics import RobotModel
-from ..profile import Profile, quintic_bridge, smooth_profile
 from ..errors import MotionError
+from ..profile import Profile, quintic_bridge, smooth_profile
 from ..protocol import SERVO_DT_S, Trajectory
 from .checks import _LIMIT_TOL, _check_joint_limits, _worst_ratio
 from .results import PlanWarning
 from .state import MotionLimits, MotionState, _derivatives
-
 
 #: The longest one segment may last (s). Samples are held in memory, 250 a second; a segment of
 #: hours only comes from a speed set by mistake (`speed 1e-9 mm/s`) and is refused, not sampled.
