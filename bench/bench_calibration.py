@@ -2,7 +2,7 @@
 synthetic sets, the whole `rclang calibrate` command, and a Monte Carlo end to end through the
 simulated probe (touches, seating, the instrument).
 
-    /work/venv/bin/python bench/bench_calibration.py [--seeds 20] [--no-peer] [--no-monte-carlo]
+    python bench/bench_calibration.py [--seeds 20] [--no-peer] [--no-monte-carlo]
         [--e2e-seeds 10] [--no-e2e]
 
 Targets (2-core machine, H batched): 50 measurements <= 30 ms, 5,000 <= 2 s; the command <= 3 s

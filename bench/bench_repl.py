@@ -1,7 +1,7 @@
 """REPL start-up: wall time from spawning `python -m rclang repl` under a pseudo-terminal to the
 first prompt drawn, then Ctrl-D. The store and the history go to a temporary directory.
 
-    /work/venv/bin/python bench/bench_repl.py [--runs N]
+    python bench/bench_repl.py [--runs N]
 
 Prints each run and the median; the target is <= 1 s (docs/repl.md).
 """
