@@ -351,3 +351,22 @@ def test_collapsed_notes_stand_for_every_note_and_repeat_no_cycle(notes):
     more = [int(n.split()[1]) for n in out if n.startswith("... ")]
     assert len(out) - len(more) + sum(more) == len(notes)
     assert all(not (a == b == c) for a, b, c in zip(out, out[1:], out[2:], strict=False))
+
+
+@pytest.mark.parametrize("use", ["mark(n, 0)", "[1, 2][n - n]"])
+def test_an_infinite_or_undefined_whole_number_is_a_type_error_not_an_internal_error(use):
+    with pytest.raises(RclTypeError, match=r"whole number, got (inf|nan)") as e:
+        run(f"let n = 1e308 * 10\nprint {use}")
+    assert e.value.span.line == 2
+
+
+@pytest.mark.parametrize("stop", ["n", "n - n"])
+def test_a_for_loop_to_infinity_or_nan_is_a_located_type_error(stop):
+    with pytest.raises(RclTypeError, match=r"`for` counts whole numbers, got (inf|nan)") as e:
+        run(f"let n = 1e308 * 10\nfor i in 1 .. {stop}\nend")
+    assert (e.value.span.line, e.value.span.col) == (2, 15)
+
+
+def test_round_keeps_infinity_and_rounds_finite_numbers_to_whole_ones():
+    out, _ = run("let n = 1e308 * 10\nprint round(n), round(-n), round(3.7), round(-2.2)")
+    assert out == ["inf -inf 4 -2"]

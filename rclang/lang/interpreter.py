@@ -43,7 +43,7 @@ from .runtime import (
 )
 from .scope import ASSIGNABLE, RESERVED, Scope
 from .source import Span
-from .values import Pose, show, type_name
+from .values import Pose, is_whole, show, type_name
 
 __all__ = [
     "DEFAULT_STEP_LIMIT",
@@ -227,7 +227,7 @@ class Interpreter:
         first = self.expressions.eval(stmt.start, scope)
         last = self.expressions.eval(stmt.stop, scope)
         for end, v in ((stmt.start, first), (stmt.stop, last)):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or float(v) != int(v):
+            if not is_whole(v):
                 raise RclTypeError(f"`for` counts whole numbers, got {show(v)}", end.span)
         binding = self._declare(scope, stmt.var, "loop", int(first), stmt.span)
         i = int(first)

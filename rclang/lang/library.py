@@ -32,6 +32,7 @@ from .values import (
     Quantity,
     Vec,
     dim_text,
+    is_whole,
     type_name,
 )
 
@@ -178,9 +179,15 @@ def _as_number(v):
 
 def _as_int(v) -> int:
     v = _as_number(v)
-    if np.ndim(v) or float(v) != int(v):
+    if not is_whole(v):
         raise RclTypeError(f"expected a whole number, got {v!r}")
     return int(v)
+
+
+def _round(x):
+    # infinity and NaN have no nearest whole number: they stay what they are, as arithmetic keeps them
+    r = np.round(x)
+    return int(r) if np.ndim(r) == 0 and math.isfinite(r) else r
 
 
 def _expect(cls, what):
@@ -418,7 +425,7 @@ _BUILTIN_LIST = [
     Builtin("cos", (("angle",),), NUMBER, lambda a: _scalar(np.cos(a)), "cosine"),
     Builtin("tan", (("angle",),), NUMBER, lambda a: _scalar(np.tan(a)), "tangent"),
     Builtin("atan2", (("any", "any"),), ANGLE_TY, _atan2, "the angle of (x, y): atan2(y, x)"),
-    Builtin("round", (("number",),), NUMBER, lambda x: int(np.round(x)), "nearest whole number"),
+    Builtin("round", (("number",),), NUMBER, _round, "nearest whole number"),
     Builtin("len", (("seq",),), NUMBER, len, "number of items"),
     Builtin("joints", (("angle", "angle", "..."),), JOINTS,
             lambda *q: Joints(np.array(q, dtype=float)), "a joint vector from angles"),

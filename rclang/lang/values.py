@@ -43,6 +43,7 @@ __all__ = [
     "fixed",
     "get_field",
     "in_unit",
+    "is_whole",
     "make_quantity",
     "mismatch_hint",
     "negate",
@@ -207,6 +208,11 @@ def _q(value, dim):
 
 def _number(x) -> bool:
     return isinstance(x, (int, float, np.ndarray)) and not isinstance(x, bool)
+
+
+def is_whole(x) -> bool:
+    """A plain number that is a whole number; infinity and NaN are not (they have no int)."""
+    return _number(x) and np.ndim(x) == 0 and math.isfinite(x) and float(x) == int(x)
 
 
 def type_name(v) -> str:
@@ -400,8 +406,9 @@ def get_field(v, name: str):
 
 def index(v, i):
     """`v[i]`, 0-based, for tuples, lists, vectors and joint vectors."""
-    if not (_number(i) and float(i) == int(i)):
-        raise RclTypeError(f"an index must be a whole number, got {type_name(i)}")
+    if not is_whole(i):
+        what = type_name(i) if not _number(i) or np.ndim(i) else show(i)
+        raise RclTypeError(f"an index must be a whole number, got {what}")
     i = int(i)
     if isinstance(v, (tuple, list)):
         items = v
