@@ -79,3 +79,10 @@ def test_a_corrupt_store_names_its_file_and_the_way_out_not_calibrating_first(
     hint = next(line for line in capsys.readouterr().err.splitlines() if line.startswith("hint:"))
     assert str(document) in hint and "move it aside" in hint and "--store" in hint
     assert "rclang params" in hint and "calibrate first" not in hint
+
+
+def test_a_program_saved_with_a_utf8_byte_order_mark_runs(tmp_path, capsys):
+    program = tmp_path / "bom.rcl"
+    program.write_bytes('\ufeffprint "hi"\r\nprint 1 mm\r\n'.encode())
+    assert main(["run", str(program), "--store", str(tmp_path / "s")]) == 0
+    assert capsys.readouterr().out == "hi\n1 mm\n"

@@ -193,3 +193,34 @@ def test_a_misplaced_word_is_named_for_what_it_is(text, message, hint):
     with pytest.raises(RclSyntaxError) as caught:
         parser.parse(text)
     assert message in caught.value.message and hint in caught.value.hint
+
+
+@pytest.mark.parametrize("separator", ["\f", "\u2028", "\x1c"])
+def test_a_form_feed_or_unicode_line_separator_does_not_shift_the_lines_an_error_shows(separator):
+    text = f"# a comment with {separator} inside\nprint 1\nprint nope\n"
+    diagnostics = check(text)
+    (d,) = [d for d in diagnostics if d.severity == "error"]
+    assert (d.span.line, d.span.text()) == (3, "nope")
+    assert "    print nope\n" in d.format()
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("\ufeffprint 1", "unexpected byte order mark U+FEFF"),
+        ("print 1\rprint 2", "unexpected carriage return U+000D"),
+        ("print\u00a01", "unexpected no-break space U+00A0"),
+        ("print 1\x01", "unexpected invisible character U+0001"),
+    ],
+)
+def test_an_invisible_character_is_named_by_its_code_point(text, message):
+    with pytest.raises(RclSyntaxError) as e:
+        parser.parse(text, "test.rcl")
+    assert e.value.message == message
+
+
+def test_a_non_ascii_letter_in_a_name_hints_that_names_are_ascii():
+    with pytest.raises(RclSyntaxError) as e:
+        parser.parse("let é = 3", "test.rcl")
+    assert (e.value.message, e.value.span.col) == ("unexpected character `é`", 5)
+    assert "names are ASCII" in e.value.hint

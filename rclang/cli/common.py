@@ -24,7 +24,8 @@ PLOT_INSTALL_HINT = (
 def read_program(path: str) -> str:
     """The program's text; a missing or unreadable file is a usage error."""
     try:
-        with open(path, encoding="utf-8") as f:
+        # utf-8-sig: editors on Windows start a UTF-8 file with a byte order mark
+        with open(path, encoding="utf-8-sig") as f:
             return f.read()
     except OSError as e:
         raise UsageError(f"cannot read {path}: {e.strerror}") from None

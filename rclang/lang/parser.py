@@ -325,10 +325,10 @@ def _token_span(token, source: Source) -> Span:
     return source.span(token.line, token.column, token.line, max(end_col, token.column + 1))
 
 
-def _open_blocks(text: str) -> list[tuple[str, int, int]]:
+def _open_blocks(source: Source) -> list[tuple[str, int, int]]:
     """The blocks left open at the end, as (keyword, line, column), innermost last."""
     stack = []
-    for number, line in enumerate(text.splitlines(), 1):
+    for number, line in enumerate(source.lines, 1):
         m = re.match(r"[\t ]*([A-Za-z_]\w*)", line)
         if m is None:
             continue
@@ -364,12 +364,11 @@ def _label(error) -> str | None:
     return error.match_examples(_parse_example, examples, use_accepts=True)
 
 
-def _unclosed_bracket(text: str, line: int) -> tuple[str, str, int] | None:
+def _unclosed_bracket(source: Source, line: int) -> tuple[str, str, int] | None:
     """The innermost bracket left open on a line, outside strings: (open, close, column)."""
     stack = []
     in_string = False
-    src = text.splitlines()[line - 1] if 0 < line <= len(text.splitlines()) else ""
-    for col, ch in enumerate(src, 1):
+    for col, ch in enumerate(source.line(line), 1):
         if in_string:
             if ch == '"':
                 in_string = False
@@ -385,6 +384,9 @@ def _unclosed_bracket(text: str, line: int) -> tuple[str, str, int] | None:
     return stack[-1] if stack else None
 
 
+_INVISIBLE = {"\ufeff": "byte order mark", "\r": "carriage return", "\u00a0": "no-break space"}
+
+
 def _syntax_error(e, source: Source) -> RclSyntaxError:
     import lark
 
@@ -397,11 +399,17 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
                 "unterminated string", span, hint='a string ends with `"` on the same line'
             )
         span = source.span(e.line, e.column)
-        return RclSyntaxError(f"unexpected character `{char}`", span)
+        if not char.isprintable() or char.isspace():
+            # an invisible character would show as nothing between the backquotes
+            name = _INVISIBLE.get(char, "invisible character")
+            hint = "end each line with `\\n` (or `\\r\\n`)" if char == "\r" else None
+            return RclSyntaxError(f"unexpected {name} U+{ord(char):04X}", span, hint=hint)
+        hint = "names are ASCII: letters A-Z and a-z, digits and `_`" if char.isalpha() else None
+        return RclSyntaxError(f"unexpected character `{char}`", span, hint=hint)
 
     token = e.token
     if token.type == "$END":
-        open_blocks = _open_blocks(source.text)
+        open_blocks = _open_blocks(source)
         if open_blocks:
             word, line, col = open_blocks[-1]
             last = len(source.lines)
@@ -424,8 +432,8 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
         return misplaced
     label = _label(e)
     found = _describe(token)
-    if label == "unclosed" or (token.type == "_NL" and _unclosed_bracket(source.text, token.line)):
-        bracket = _unclosed_bracket(source.text, token.line)
+    if label == "unclosed" or (token.type == "_NL" and _unclosed_bracket(source, token.line)):
+        bracket = _unclosed_bracket(source, token.line)
         if bracket is not None:
             open_, close, col = bracket
             message, hint, _ = _LABELS["unclosed"]

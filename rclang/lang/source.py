@@ -27,7 +27,12 @@ class Source:
     lines: tuple[str, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "lines", tuple(self.text.splitlines()))
+        # Lines as the lexer counts them: only `\n` ends one (str.splitlines would also break at
+        # a form feed or a Unicode line separator, and every later line number would be off).
+        lines = self.text.split("\n")
+        if lines[-1] == "":
+            lines.pop()
+        object.__setattr__(self, "lines", tuple(line.removesuffix("\r") for line in lines))
 
     def line(self, number: int) -> str:
         """Line `number` (1-based) without its newline; empty beyond the end."""

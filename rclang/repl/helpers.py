@@ -104,7 +104,7 @@ async def _load(repl: ReplContext, arg: str) -> bool:
         repl.echo("usage: :load FILE")
         return True
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a byte order mark is not the program's
     except (OSError, UnicodeDecodeError) as e:
         repl.echo(f"cannot read {path}: {getattr(e, 'strerror', None) or e}")
         return True
