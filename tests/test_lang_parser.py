@@ -198,8 +198,7 @@ def test_a_misplaced_word_is_named_for_what_it_is(text, message, hint):
 @pytest.mark.parametrize("separator", ["\f", "\u2028", "\x1c"])
 def test_a_form_feed_or_unicode_line_separator_does_not_shift_the_lines_an_error_shows(separator):
     text = f"# a comment with {separator} inside\nprint 1\nprint nope\n"
-    diagnostics = check(text)
-    (d,) = [d for d in diagnostics if d.severity == "error"]
+    (d,) = check(text).errors
     assert (d.span.line, d.span.text()) == (3, "nope")
     assert "    print nope\n" in d.format()
 
