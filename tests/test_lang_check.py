@@ -209,3 +209,12 @@ def test_a_second_let_of_a_name_in_one_scope_is_an_error_that_hints_at_assignmen
     loops = "for k in 1 .. 2\n  let e = k\nend\nfor k in 1 .. 2\n  let e = k\nend"
     assert _codes(loops) == [("error", "NameError", 5)]
     assert _codes("proc p(a)\n  let y = a\nend\np(1)\np(2)") == []
+
+
+def test_checking_a_goal_with_an_infinite_value_prints_no_numpy_warning():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = check("move trsl(1e400, 0, 0) * rotx(1e400)")
+    assert result.ok

@@ -460,3 +460,12 @@ def test_any_line_is_either_straight_and_within_limits_or_refused_with_a_motion_
         assert _off_line_mm(F, T0[:3, 3], goal[:3, 3]).max() < 1e-6
     assert np.all(so3_log(F[-1][:3, :3].T @ goal[:3, :3]) < 1e-9)
     assert _within_joint_limits(_joint_series(plan), slack=2e-3)
+
+
+@pytest.mark.parametrize("distance_mm", [1e300, -1e160])
+def test_a_line_to_a_goal_whose_distance_overflows_is_unreachable_at_the_goal(distance_mm):
+    with pytest.raises(Unreachable) as e:
+        depart(PUMA, START, distance_mm)
+    assert (e.value.details["reason"], e.value.details["fraction"]) == ("too_far", 1.0)
+    with pytest.raises(Unreachable, match="too far"):
+        plan_line(PUMA, START, trans(distance_mm, 0.0, 0.0))

@@ -255,3 +255,14 @@ def test_a_segment_of_hours_is_refused_not_sampled():
         plan_joint(model, start, PUMA560_HOME_RAD + 0.5, limits=crawl)
     with pytest.raises(MotionError, match="the dwell would last"):
         dwell(model, start, 1e7)
+
+
+def test_a_dwell_of_hours_hints_shorter_waits_not_a_higher_speed():
+    from rclang.controller import MotionError
+    from rclang.controller.planner import MotionState, dwell
+    from rclang.kinematics import puma560
+    from rclang.kinematics.puma import PUMA560_HOME_RAD
+
+    with pytest.raises(MotionError) as e:
+        dwell(puma560(), MotionState.at_rest(PUMA560_HOME_RAD), 7200.0)
+    assert "speed" not in e.value.details["hint"] and "3600 s" in e.value.details["hint"]

@@ -14,6 +14,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..kinematics import RobotModel
 from . import ast
 from .check_motion import Context, KnownMotions
@@ -68,7 +70,9 @@ def check(
     if joint_count is None:
         model = getattr(motion_check, "model", None)
         joint_count = model.n_joints if isinstance(model, RobotModel) else None
-    return _Checker(predeclared or {}, motion_check, settings, joint_count).run(program)
+    # The program's own infinities and NaNs are findings (or the run's errors), not NumPy warnings.
+    with np.errstate(all="ignore"):
+        return _Checker(predeclared or {}, motion_check, settings, joint_count).run(program)
 
 
 class _Checker:

@@ -10,7 +10,14 @@ from ...kinematics import Config, RobotModel, fk
 from ..protocol import SERVO_DT_S, Trajectory
 from .checks import _check_joint_limits
 from .results import PlannedMotion
-from .sampling import _as_joints, _finish, _joint_profile, _sample_times, servo_periods
+from .sampling import (
+    MAX_SEGMENT_S,
+    _as_joints,
+    _finish,
+    _joint_profile,
+    _sample_times,
+    servo_periods,
+)
 from .state import DEFAULT_LIMITS, MotionLimits, MotionState
 
 
@@ -60,7 +67,9 @@ def dwell(
         raise ValueError(f"a dwell needs a finite duration >= 0 s, got {duration_s}")
     if start.moving:
         raise ValueError("a dwell starts from rest: plan it after a segment that stops")
-    K = servo_periods(duration_s, "the dwell")
+    K = servo_periods(
+        duration_s, "the dwell", f"wait in steps of at most {MAX_SEGMENT_S:g} s (a loop of them)"
+    )
     t = start.t_s + np.arange(1, K + 1) * SERVO_DT_S
     return PlannedMotion(
         trajectory=Trajectory(t, np.repeat(start.q[None], K, axis=0), label),

@@ -8,7 +8,7 @@ import numpy as np
 
 from ...kinematics import Config, RobotModel, fk
 from ...kinematics.transforms import angle_between_rad, slerp_rotation, trans, validate_pose
-from ..errors import ConfigUnavailable
+from ..errors import ConfigUnavailable, Unreachable
 from ..profile import Profile, smooth_profile
 from .checks import _check_joint_limits
 from .joint import plan_joint
@@ -33,7 +33,18 @@ from .state import DEFAULT_LIMITS, MotionLimits, MotionState
 def _line_profile(T0: np.ndarray, G: np.ndarray, limits: MotionLimits) -> Profile:
     """The normalised profile s(t) in [0, 1] of the line from T0 to G: the slower of the linear
     and the angular limits governs."""
-    length_mm = float(np.linalg.norm(G[:3, 3] - T0[:3, 3]))
+    with np.errstate(over="ignore"):
+        length_mm = float(np.linalg.norm(G[:3, 3] - T0[:3, 3]))
+    if not np.isfinite(length_mm):
+        # The length's square overflows (a goal some 1e154 mm away): far out of any arm's reach.
+        raise Unreachable(
+            "out of reach (too far) at the goal",
+            reason="too_far",
+            index=-1,
+            t_s=float("nan"),
+            fraction=1.0,
+            goal=np.array(G),
+        )
     angle_rad = float(angle_between_rad(T0, G))
     speed, accel = [], []
     if length_mm > 0.0:

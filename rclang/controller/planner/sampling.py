@@ -21,15 +21,17 @@ from .state import MotionLimits, MotionState, _derivatives
 MAX_SEGMENT_S = 3600.0
 
 
-def servo_periods(duration_s: float, what: str = "the motion") -> int:
-    """The number K >= 1 of whole servo periods that cover duration_s; a `MotionError` beyond
-    `MAX_SEGMENT_S`."""
+def servo_periods(
+    duration_s: float, what: str = "the motion", hint: str = "raise the speed, or split the motion"
+) -> int:
+    """The number K >= 1 of whole servo periods that cover duration_s; a `MotionError` (with
+    `hint`) beyond `MAX_SEGMENT_S`."""
     if not duration_s <= MAX_SEGMENT_S:
         raise MotionError(
             f"{what} would last {duration_s:.4g} s, longer than the {MAX_SEGMENT_S:g} s one "
             "segment may take",
             duration_s=duration_s,
-            hint="raise the speed, or split the motion",
+            hint=hint,
         )
     return max(1, math.ceil(duration_s / SERVO_DT_S - 1e-9))
 
