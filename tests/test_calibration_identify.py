@@ -236,3 +236,13 @@ def test_a_robust_calibration_survives_the_store_codec():
     np.testing.assert_array_equal(cal.residuals_mm, fit.residuals_mm)
     info = jsonable(cal.info)
     assert info["rejected"][0]["index"] == 5 and info["rejected"][0]["mark"] == [5, 0]
+
+
+@pytest.mark.parametrize("robust", [False, True])
+def test_a_point_metres_from_the_nominal_tip_is_refused_by_name_not_as_a_fit_that_diverged(robust):
+    _, meas = _case(6)
+    bad = _with_bad_touches(meas, {9: [1e9, 0.0, 0.0], 20: [0.0, 300.0, 0.0]})
+    with pytest.raises(CalibrationRefused) as e:
+        identify(NOMINAL, bad, robust=robust)
+    assert "2 points lie more than 100 mm" in str(e.value)
+    assert "the worst point 9 (mark 2:1) at 1e+09 mm" in str(e.value)

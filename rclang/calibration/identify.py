@@ -69,6 +69,8 @@ CONDITION_REFUSE = 1e4
 MIN_DOF = 10
 #: Poses in the random design whose rank a usable pose set must reach (CELL.md "degenerate").
 REFERENCE_POSES = 200
+#: A measured tip this far (mm) from the nominal model's is no geometry error: a wrong row.
+GROSS_MISFIT_MM = 100.0
 
 
 class CalibrationRefused(Exception):
@@ -428,6 +430,25 @@ def _mark_of(measurements: Measurements, i: int) -> tuple[int, int] | None:
     return None if np.any(m < 0) else (int(m[0]), int(m[1]))
 
 
+def _refuse_gross_misfits(nominal: RobotModel, measurements: Measurements) -> None:
+    """Refuse, naming the worst, points whose tip the nominal model misses by more than
+    GROSS_MISFIT_MM: the linearised fit cannot converge from there, and no --robust helps."""
+    p0, _ = tip_and_position_jacobian(nominal, np.zeros(nominal.n_parameters), measurements.q)
+    with np.errstate(over="ignore", invalid="ignore"):
+        miss = np.linalg.norm(measurements.tip_mm - p0, axis=1)
+    gross = np.flatnonzero(~(miss <= GROSS_MISFIT_MM))
+    if len(gross):
+        worst = int(gross[np.argmax(miss[gross])])
+        mark = _mark_of(measurements, worst)
+        at = "" if mark is None else f" (mark {mark[0]}:{mark[1]})"
+        raise CalibrationRefused(
+            f"{len(gross)} {'point lies' if len(gross) == 1 else 'points lie'} more than "
+            f"{GROSS_MISFIT_MM:g} mm from where the nominal model puts the tip, the worst "
+            f"point {worst}{at} at {miss[worst]:.4g} mm: no geometry "
+            "error explains that; check those rows' joints and positions, and the robot and model"
+        )
+
+
 def identify(
     nominal: RobotModel,
     measurements: Measurements,
@@ -457,6 +478,7 @@ def identify(
         raise ValueError("measurements contain NaN or infinity")
     sig = _sigma_per_axis(sigma_mm, M)
     warnings: list[str] = []
+    _refuse_gross_misfits(nominal, measurements)
 
     ref = reference_rank(nominal) if identifiable is None else int(np.count_nonzero(identifiable))
     if 3 * M - ref < MIN_DOF:
