@@ -246,3 +246,13 @@ def test_a_point_metres_from_the_nominal_tip_is_refused_by_name_not_as_a_fit_tha
         identify(NOMINAL, bad, robust=robust)
     assert "2 points lie more than 100 mm" in str(e.value)
     assert "the worst point 9 (mark 2:1) at 1e+09 mm" in str(e.value)
+
+
+def test_measurements_that_repeat_exactly_are_warned_about():
+    _, meas = _case(6)
+    assert not any("repeat" in w for w in identify(NOMINAL, meas).warnings)
+    doubled = Measurements(
+        np.vstack([meas.q, meas.q[:3]]), np.vstack([meas.tip_mm, meas.tip_mm[:3]])
+    )
+    fit = identify(NOMINAL, doubled)
+    assert sum("3 points repeat an earlier one exactly" in w for w in fit.warnings) == 1

@@ -479,6 +479,13 @@ def identify(
     sig = _sigma_per_axis(sigma_mm, M)
     warnings: list[str] = []
     _refuse_gross_misfits(nominal, measurements)
+    repeats = M - len(np.unique(np.column_stack([q, tip]), axis=0))
+    if repeats:
+        # noise never repeats to the last digit: these are copies, and they shrink the stds
+        warnings.append(
+            f"{repeats} {'point repeats' if repeats == 1 else 'points repeat'} an earlier one "
+            "exactly (the same touch recorded twice?): the standard deviations are too small"
+        )
 
     ref = reference_rank(nominal) if identifiable is None else int(np.count_nonzero(identifiable))
     if 3 * M - ref < MIN_DOF:
