@@ -267,3 +267,14 @@ def test_python_m_rclang_params_exits_with_the_documented_codes(store, tmp_path)
     assert missing.returncode == 1 and "no calibration version 9" in missing.stderr
     assert "Traceback" not in missing.stderr
     assert rclang("show", "--truth-seed", "2").returncode == 2
+
+
+def test_export_to_a_csv_file_without_format_writes_csv_and_to_a_json_file_json(
+    store, capsys, tmp_path
+):
+    for name in ("cal.csv", "cal.json"):
+        out_file = tmp_path / name
+        code, _, _ = _run(capsys, "export", "-o", str(out_file), "--store", str(store.directory))
+        assert code == 0
+        text = out_file.read_text()
+        assert text.startswith("# robot:") if name.endswith(".csv") else json.loads(text)

@@ -38,7 +38,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "export", parents=[common], help="write a calibration as JSON (lossless) or CSV"
     )
     export.add_argument("version", nargs="?", type=int, metavar="VERSION")
-    export.add_argument("--format", choices=("json", "csv"), help="default json")
+    export.add_argument(
+        "--format", choices=("json", "csv"), help="default: csv for an --output FILE.csv, else json"
+    )
     export.add_argument("--output", "-o", metavar="FILE", help="write here instead of stdout")
 
 
@@ -249,7 +251,9 @@ def _export(args, store, robot: str) -> int:
     if args.json and args.format == "csv" and not args.output:
         raise UsageError("--json and --format csv contradict each other (without --output)")
     cal = _calibration(store, robot, args.version)
-    form = args.format or "json"
+    form = args.format or (
+        "csv" if args.output and args.output.lower().endswith(".csv") else "json"
+    )
     text = _csv(cal) if form == "csv" else _json_export(cal)
     if not args.output:
         sys.stdout.write(text)
