@@ -311,3 +311,38 @@ def test_a_store_that_cannot_answer_is_a_not_calibrated_error_with_its_reason():
     assert [d.code for d in rclang.check(f"pmove {HOVER}", store=Broken()).errors] == [
         "NotCalibrated"
     ]
+
+
+@pytest.mark.parametrize(
+    ("call", "error", "words"),
+    [
+        (lambda: rclang.run(b"print 1"), TypeError, "got bytes: decode it first"),
+        (lambda: rclang.run(Path("p.rcl")), TypeError, "got a path"),
+        (lambda: rclang.check(None), TypeError, "source must be the program's text"),
+        (lambda: rclang.run("print 1", seed="3"), TypeError, "seed must be a whole number"),
+        (lambda: rclang.run("print 1", seed=1.5), TypeError, "seed must be a whole number"),
+        (lambda: rclang.run("print 1", pace="fast"), TypeError, "pace must be a number"),
+        (lambda: rclang.run("print 1", store="/tmp/s"), TypeError, "ParameterStore(directory)"),
+        (lambda: rclang.check("print 1", store="/tmp/s"), TypeError, "ParameterStore"),
+        (lambda: rclang.run("print 1", limits=5), TypeError, "limits must be an rclang.Limits"),
+        (lambda: rclang.run("print 1", controller="sim"), TypeError, "lacks identity, model"),
+        (lambda: rclang.run("print 1", model="puma560"), TypeError, "must be a RobotModel"),
+        (lambda: rclang.run("print 1", trace="t.csv"), TypeError, "trace must be a text stream"),
+        (lambda: rclang.run("print 1", on_sample=3), TypeError, "on_sample must be a callable"),
+        (lambda: rclang.run("print 1", predeclared=[1]), TypeError, "must be a mapping"),
+        (lambda: rclang.run("print 1", predeclared={"T6": 5}), ValueError, "the language's own"),
+        (lambda: rclang.run("print 1", predeclared={"a b": 5}), ValueError, "is not a name"),
+        (lambda: rclang.Session().execute(b"print 1"), TypeError, "got bytes"),
+    ],
+)
+def test_an_argument_of_the_wrong_kind_is_refused_at_once_naming_it(call, error, words):
+    with pytest.raises(error) as e:
+        call()
+    assert words in str(e.value)
+
+
+def test_a_bare_numpy_transform_as_a_predeclared_name_is_refused_with_the_wrapper_to_use():
+    with pytest.raises(TypeError, match=r"Pose\(m\)"):
+        rclang.run("print X.p", predeclared={"X": np.eye(4)})
+    result = rclang.run("print X.p, N, S", predeclared={"X": Pose(np.eye(4)), "N": 2, "S": "a"})
+    assert result.output == ("(0.000, 0.000, 0.000) mm 2 a",)

@@ -106,6 +106,7 @@ MODULES = {
     "api/samples.py": "api",
     "api/checks.py": "api",
     "api/session.py": "api",
+    "api/arguments.py": "api",
     "cli/calibrate_cmd.py": "cli",
     "cli/calibrate_plot.py": "cli",
     "cli/run_plot.py": "cli",

@@ -24,6 +24,7 @@ from ..lang.parser import parse, parse_expression
 from ..lang.source import Diagnostic, Span
 from ..lang.values import Joints, Pose
 from ..params import InMemoryStore
+from . import arguments as argcheck
 from .checks import MotionChecker
 from .host import ArmHost, CalibrationService, calibrated_tool, current_calibration
 from .samples import SampleSink, Trace
@@ -181,24 +182,28 @@ class Session:
         trace=None,
         on_progress=None,
     ) -> None:
-        self.filename = filename
-        self._given_controller = controller
-        self._seed = 0 if seed is None else int(seed)
-        self._given_model = model
-        self._extra_names = dict(predeclared or {})
-        self.store = InMemoryStore() if store is None else store
-        self.limits = limits or Limits()
+        self.filename = str(filename)
+        self._given_controller = argcheck.checked_controller(controller)
+        self._seed = argcheck.checked_seed(seed)
+        self._given_model = argcheck.checked_model(model)
+        self._extra_names = argcheck.checked_predeclared(predeclared)
+        self.store = InMemoryStore() if store is None else argcheck.checked_store(store)
+        self.limits = argcheck.checked_limits(limits) or Limits()
         self._write = _writer(output)
         self._cancel = cancel
-        self._on_warning = on_warning
+        self._on_warning = argcheck.callable_or_none(on_warning, "on_warning")
         self._sink_args = dict(
-            on_sample=on_sample,
-            pace=pace,
+            on_sample=argcheck.callable_or_none(on_sample, "on_sample"),
+            pace=argcheck.checked_pace(pace),
             cancel=cancel,
-            trace=None if trace is None else Trace(trace),
+            trace=None if trace is None else Trace(argcheck.checked_stream(trace, "trace")),
         )
-        self._service = _probe_routine if calibration is None else calibration
-        self.on_progress = on_progress
+        self._service = (
+            _probe_routine
+            if calibration is None
+            else argcheck.callable_or_none(calibration, "calibration")
+        )
+        self.on_progress = argcheck.callable_or_none(on_progress, "on_progress")
         self._build()
 
     def _build(self) -> None:
@@ -239,7 +244,7 @@ class Session:
     def execute(self, text: str, *, filename: str | None = None, wait: bool = False) -> None:
         """Parse and run `text` in the session's global scope; with `wait`, also let the queued
         motions run to completion. Raises a located `RclError` (the session stays usable)."""
-        program = parse(text, filename or self.filename)
+        program = parse(argcheck.source_text(text, "text"), filename or self.filename)
         self._follow_calibration()
         try:
             self.interpreter.execute(program)
@@ -253,6 +258,7 @@ class Session:
         a procedure it calls may queue motions, which `wait()` lets run. Raises a located
         `RclError` (a syntax error when `text` is not one expression)."""
         self._follow_calibration()
+        text = argcheck.source_text(text, "text")
         return self.interpreter.evaluate(parse_expression(text, filename or self.filename))
 
     def wait(self) -> None:
@@ -397,8 +403,9 @@ def _config_text(model, q) -> str:
 def _check_text(text, filename, *, predeclared, motion_check):
     from ..lang.errors import RclSyntaxError
 
+    text = argcheck.source_text(text)
     try:
-        program = parse(text, filename)
+        program = parse(text, str(filename))
     except RclSyntaxError as e:
         return lang_check.CheckResult((e.diagnostic(),))
     peg = predeclared.get("PEG")
@@ -418,14 +425,15 @@ def check(source: str, *, filename: str = "<string>", model=None, predeclared=No
     """
     from ..kinematics import puma560
 
-    cell = model is None
+    cell = argcheck.checked_model(model) is None
+    extra = argcheck.checked_predeclared(predeclared)
     names = cell_names(puma560()) if cell else {"PEG": Pose(np.asarray(model.tool)),
                                                 "BASE": Pose(np.asarray(model.base))}  # fmt: skip
     model = puma560() if cell else model
-    store = InMemoryStore() if store is None else store
+    store = InMemoryStore() if store is None else argcheck.checked_store(store)
     identity = robot or DEFAULT_ROBOT
     names["PEG"] = Pose(calibrated_tool(model, current_calibration(store, identity)))
-    names.update(predeclared or {})
+    names.update(extra)
     checker = MotionChecker(
         model,
         store=store,
