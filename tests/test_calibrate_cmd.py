@@ -387,3 +387,20 @@ def test_the_parameter_table_keeps_its_columns_for_held_rows_of_either_unit(defa
     assert {r[unit_at:].split()[0] for r in held} == {"mm", "deg"}  # both units are held
     assert all(r[unit_at:].split()[0] in ("mm", "deg") for r in rows)
     assert len({r.index("held") for r in held}) == 1  # the notes start in one column
+
+
+@pytest.mark.parametrize(
+    ("option", "name", "words"),
+    [
+        ("--plot", "no/p.png", "no such directory"),
+        ("--plot", "p.xyz", "cannot write a .xyz file"),
+        ("--save-measurements", "no/m.csv", "no such directory"),
+    ],
+)
+def test_an_output_file_that_cannot_be_written_is_a_usage_error_before_the_arm_moves(
+    tmp_path, option, name, words
+):
+    store = tmp_path / "store"
+    code, out, err = rclang("calibrate", "--store", str(store), option, str(tmp_path / name))
+    assert code == 2 and out == "" and words in err and option in err
+    assert not store.exists()

@@ -113,3 +113,14 @@ def test_the_drawn_arm_ends_at_the_recorded_tool_point(tmp_path):
     run = recorder.recorded()
     ends = fk_frames(puma560(), run.q_rad)[:, -1, :3, 3]
     np.testing.assert_allclose(ends, run.tool_mm, atol=1e-9)
+
+
+def test_a_plot_of_an_unknown_file_type_is_a_usage_error_before_anything_runs(tmp_path, capsys):
+    code, out, err = rclang_run(tmp_path, capsys, 'print "ran"\n', "--plot", str(tmp_path / "p.x"))
+    assert code == 2 and out == "" and "cannot write a .x file" in err and "png" in err
+
+
+def test_a_plot_named_without_an_extension_is_a_png_under_that_very_name(tmp_path, capsys):
+    code, _, err = rclang_run(tmp_path, capsys, PROGRAM, "--plot", str(tmp_path / "plot"))
+    assert code == 0 and f"plot written to {tmp_path / 'plot'}" in err
+    assert (tmp_path / "plot").read_bytes()[:8] == PNG_SIGNATURE

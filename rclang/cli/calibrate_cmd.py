@@ -83,10 +83,20 @@ def _check_usage(args: argparse.Namespace) -> None:
     check_cell_arguments(args)
 
 
+def _check_outputs(args) -> None:
+    from .common import PLOT_FORMATS, check_output_path
+
+    if args.plot is not None:
+        check_output_path("--plot", args.plot, PLOT_FORMATS)
+    if args.save_measurements is not None:
+        check_output_path("--save-measurements", args.save_measurements)
+
+
 def run(args: argparse.Namespace) -> int:
     robot = args.robot or ""
     try:
         _check_usage(args)
+        _check_outputs(args)
         if args.measurements is None:
             robot = simulated_identity(args.truth, args.truth_seed)
         return _run(args, robot)
@@ -125,8 +135,9 @@ def _run(args: argparse.Namespace, robot: str) -> int:
     except StoreError as e:
         raise _Failure(str(e)) from None
     report = run.report
+    code = 0
     if args.save_measurements and run.measurements is not None:
-        _save_measurements(args.save_measurements, run, report.robot)
+        code = _save_measurements(args.save_measurements, run, report.robot)
     if args.json:
         print(json.dumps(report.to_json()))
     elif report.ok:
@@ -139,9 +150,14 @@ def _run(args: argparse.Namespace, robot: str) -> int:
     if plot and not report.dry:
         from .calibrate_plot import plot_report
 
-        plot_report(report, args.plot)
+        try:
+            plot_report(report, args.plot)
+        except (OSError, ValueError) as e:
+            why = e.strerror if isinstance(e, OSError) else e
+            print(f"rclang calibrate: cannot write {args.plot}: {why}", file=sys.stderr)
+            return 1
         print(f"plot written to {args.plot}", file=sys.stderr)
-    return 0
+    return code
 
 
 def _on_cell(args, robot: str):
@@ -206,13 +222,16 @@ def _from_measurements(args):
     )
 
 
-def _save_measurements(path: str, run, robot: str) -> None:
+def _save_measurements(path: str, run, robot: str) -> int:
+    """Write the measurements; 0, or 1 (said on stderr) when the file cannot be written."""
     from ..calibration.measurements import write_measurements_csv
 
     try:
         write_measurements_csv(path, run.measurements, robot=robot)
     except OSError as e:
         print(f"rclang calibrate: cannot write {path}: {e.strerror}", file=sys.stderr)
+        return 1
+    return 0
 
 
 # ----- progress ----------------------------------------------------------------------------------

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .common import plot_format
+
 __all__ = ["plot_report"]
 
 
@@ -38,4 +40,4 @@ def plot_report(report, path: str) -> None:
         ax.set_xticks(x, [p.name for p in ps], rotation=45)
         ax.set_ylabel(f"error ({unit})")
         ax.set_title(f"identified errors from nominal ({unit}), bars ±3 std")
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, format=plot_format(path))

@@ -10,7 +10,9 @@ from .robot_args import UsageError
 __all__ = [
     "PLOT_INSTALL_HINT",
     "can_plot",
+    "check_output_path",
     "fail_usage",
+    "plot_format",
     "print_diagnostic",
     "read_program",
     "table",
@@ -19,6 +21,35 @@ __all__ = [
 PLOT_INSTALL_HINT = (
     "--plot needs matplotlib: pip install 'rclang[plot]' (or pip install matplotlib)"
 )
+
+
+def plot_format(path: str) -> str:
+    """The format a plot is written in: its name's extension, png when it has none."""
+    import os
+
+    return os.path.splitext(path)[1].lstrip(".").lower() or "png"
+
+
+#: The file types matplotlib writes (by the name's extension; none means png).
+PLOT_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp",
+                "gif", "avif", "pgf", "raw", "rgba")  # fmt: skip
+
+
+def check_output_path(option: str, path: str, formats: tuple[str, ...] = ()) -> None:
+    """A usage error, before anything runs, for an output file whose directory does not exist or
+    (with `formats`) whose extension names none of them."""
+    import os
+
+    if not os.path.isdir(os.path.dirname(os.path.abspath(path))):
+        raise UsageError(f"{option}: cannot write {path}: no such directory")
+    if os.path.isdir(path):
+        raise UsageError(f"{option}: cannot write {path}: it is a directory")
+    ext = plot_format(path) if formats else ""
+    if formats and ext not in formats:
+        raise UsageError(
+            f"{option}: cannot write a .{ext} file; the name's extension chooses the format, one "
+            f"of {', '.join(formats)}"
+        )
 
 
 def read_program(path: str) -> str:

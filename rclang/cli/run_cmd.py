@@ -21,7 +21,6 @@ install it and runs on). A program stopped by a runtime error is drawn up to whe
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
 from .robot_args import UsageError, add_cell_arguments, check_cell_arguments
@@ -46,14 +45,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .common import can_plot, fail_usage, read_program
+    from .common import PLOT_FORMATS, can_plot, check_output_path, fail_usage, read_program
 
     try:
         check_cell_arguments(args)
         if not args.pace >= 0.0:
             raise UsageError("--pace must be >= 0")
-        if args.plot and not os.path.isdir(os.path.dirname(os.path.abspath(args.plot))):
-            raise UsageError(f"cannot write {args.plot}: no such directory")
+        if args.plot:
+            check_output_path("--plot", args.plot, PLOT_FORMATS)
         text = read_program(args.file)
     except UsageError as e:
         return fail_usage("run", e)
@@ -155,8 +154,9 @@ def _write_plot(args, session, recorder) -> int:
         run = RecordedRun(np.array([now.time_s]), now.joints_rad[None], now.tip_mm[None])
     try:
         plot_run(run, session.model, args.plot, title=args.file, plate=plate_top_corners_world())
-    except OSError as e:
-        print(f"rclang run: cannot write {args.plot}: {e.strerror}", file=sys.stderr)
+    except (OSError, ValueError) as e:
+        why = e.strerror if isinstance(e, OSError) else e
+        print(f"rclang run: cannot write {args.plot}: {why}", file=sys.stderr)
         return 1
     print(f"plot written to {args.plot}", file=sys.stderr)
     return 0

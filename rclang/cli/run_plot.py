@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kinematics import fk_frames
+from .common import plot_format
 
 __all__ = ["RecordedRun", "SampleRecorder", "plot_run"]
 
@@ -157,4 +158,4 @@ def plot_run(run: RecordedRun, model, path: str, *, title: str, plate=None) -> N
     space.set_title("tool path and arm, world frame")
     space.view_init(elev=22, azim=-62)
     fig.legend(*space.get_legend_handles_labels(), loc="outside right center", fontsize=9)
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=100, format=plot_format(path))
