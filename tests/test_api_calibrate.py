@@ -293,3 +293,26 @@ def test_measurements_of_a_calibration_the_store_refused_are_kept_beside_it(tmp_
     assert store.identities() == ()
     assert main(["calibrate", "--measurements", str(kept), "--store", str(tmp_path)]) == 0
     assert len(store.current("sim-hayati1988").measurements) == len(run.measurements)
+
+
+def test_a_refused_calibrate_statement_whose_report_is_dropped_is_a_located_runtime_error():
+    from rclang.lang.errors import RclRuntimeError
+
+    cell, store = SimulatedCell(), InMemoryStore()
+    with pytest.raises(RclRuntimeError, match="`calibrate` was refused: too few points") as e:
+        run_program(
+            'calibrate using PEG on PLATE points 8\nprint "after"\n', CalibratingHost(cell, store)
+        )
+    assert e.value.span.line == 1 and "cal.ok" in e.value.hint
+    assert store.identities() == ()
+
+
+def test_a_calibrate_statement_of_no_points_or_fewer_is_refused_before_anything_moves():
+    from rclang.lang.errors import RclRuntimeError
+
+    cell = SimulatedCell()
+    with pytest.raises(RclRuntimeError, match="needs 1 point or more, got -3"):
+        run_program(
+            "c = calibrate using PEG on PLATE points -3\n", CalibratingHost(cell, InMemoryStore())
+        )
+    assert cell.now() == 0.0

@@ -39,6 +39,7 @@ from .values import (
     TORQUE,
     Pose,
     Quantity,
+    Record,
     Vec,
     in_unit,
     show,
@@ -101,7 +102,18 @@ class Motions:
         match stmt:
             case ast.Setting(option=option):
                 self.settings = self.apply_option(self.settings, option, scope)
-            case ast.Motion() | ast.Measure() | ast.Calibrate():
+            case ast.Calibrate():
+                report = self.rvalue(stmt, scope)
+                fields = report.fields if isinstance(report, Record) else {}
+                if fields.get("ok") is False:
+                    # the report is dropped: a refusal nobody reads must not pass in silence
+                    raise RclRuntimeError(
+                        f"`calibrate` was refused: {fields.get('error')}; nothing was saved",
+                        stmt.span,
+                        hint="bind the report (`cal = calibrate ...`) and test `cal.ok` to carry "
+                        "on after a refusal",
+                    )
+            case ast.Motion() | ast.Measure():
                 self.rvalue(stmt, scope)
             case ast.Stop(duration=duration):
                 dwell = self._ranged("stop", "time", duration, scope)
@@ -268,6 +280,8 @@ class Motions:
         if not isinstance(tool, Pose) or not isinstance(plate, Pose):
             raise RclTypeError("`calibrate` needs a tool and a plate, both poses", c.span)
         points = 50 if c.points is None else self.ev.slot("int", c.points, scope)
+        if points < 1:
+            raise RclRuntimeError(f"`calibrate` needs 1 point or more, got {points}", c.points.span)
         request = CalibrateRequest(c.tool, tool.m, c.plate, plate.m, points, c.dry, c.span)
         self.mid_motion = False
         return to_value(self._call(lambda h: h.calibrate(request), c.span))
