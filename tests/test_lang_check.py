@@ -218,3 +218,21 @@ def test_checking_a_goal_with_an_infinite_value_prints_no_numpy_warning():
         warnings.simplefilter("error")
         result = check("move trsl(1e400, 0, 0) * rotx(1e400)")
     assert result.ok
+
+
+def test_a_procedure_declared_inside_a_procedure_never_called_is_checked_without_a_crash():
+    result = check("proc f()\n  proc g()\n    print nope\n  end\nend")
+    (error,) = result.errors
+    assert (error.span.line, error.message) == (3, "unknown name `nope`")
+
+
+@pytest.mark.parametrize("decl", ["proc f(a, b, a)\nend", "func f(a, a) = trsl(0, 0, 0)"])
+def test_a_parameter_named_twice_is_an_error(decl):
+    (error,) = check(decl).errors
+    assert error.message == "`f` names its parameter `a` twice"
+
+
+def test_a_func_that_calls_itself_through_another_is_checked_without_a_crash():
+    src = "func F(t) = trsl(0, 0, 1 mm)\nfunc G(t) = F(t) * G(t)\nprint G(1 s)"
+    result = check(src)
+    assert [d.message for d in result.errors] == ["unknown function `G`"]

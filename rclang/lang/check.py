@@ -98,8 +98,15 @@ class _Checker:
     def run(self, program: ast.Program) -> CheckResult:
         env = [dict(), self.root]
         self.block(program.body, env, Context())
-        for name, decl in self.procs.items():
-            if name not in self.called:
+        checked: set[str] = set()
+        # Checking a body may declare the procedures nested in it: go on until none is left.
+        while pending := [
+            (name, decl)
+            for name, decl in self.procs.items()
+            if name not in self.called and name not in checked
+        ]:
+            for name, decl in pending:
+                checked.add(name)
                 self.check_proc(decl, [ANY] * len(decl.params), env, None)
         return CheckResult(self.reporter.in_order())
 
@@ -173,6 +180,7 @@ class _Checker:
                 if len(env) == 2:
                     motions.bind(name, kind, motions.value(kind, value, ctx.certain), s.name_span)
             case ast.FuncDecl(name=name, params=params, body=body):
+                self.repeated_params(s)
                 local = {p: Sym("param", ANY, s.span) for p in params}
                 types.expr(body, [local, *env])
                 self.declare(env, name, "func", Ty("func"), s.name_span, s)
@@ -238,6 +246,7 @@ class _Checker:
                 _merge(before, [before, _types_of(env)])
                 motions.previous = None
             case ast.Proc(name=name):
+                self.repeated_params(s)
                 self.declare(env, name, "proc", Ty("proc"), s.name_span, s)
                 self.procs.setdefault(name, s)
                 motions.bind(name, "proc", UNKNOWN, s.name_span)
@@ -348,6 +357,14 @@ class _Checker:
         self.motions.rebind(s.term)
 
     # ---- procedures ------------------------------------------------------------------------------
+
+    def repeated_params(self, node: ast.Proc | ast.FuncDecl) -> None:
+        seen: set[str] = set()
+        for p in node.params:
+            if p in seen:
+                self.report("error", f"`{node.name}` names its parameter `{p}` twice",
+                            node.name_span, hint="give each parameter its own name")  # fmt: skip
+            seen.add(p)
 
     def call_proc(self, node: ast.Proc, args: list[Ty], env, call_span) -> Ty:
         self.called.add(node.name)

@@ -124,6 +124,7 @@ class ExprTypes:
     def __init__(self, reporter: Reporter, call_proc: Callable[..., Ty]) -> None:
         self.report = reporter.report
         self._call_proc = call_proc
+        self._expanding: set[int] = set()  # the funcs whose bodies are being typed, by id
 
     def unknown(self, name, env, span, what="name") -> None:
         visible = set(RESERVED)
@@ -321,10 +322,16 @@ class ExprTypes:
                             f"{len(args)}", e.span, code="TypeError")  # fmt: skip
                 return ANY
             if isinstance(node, ast.FuncDecl):
+                if id(node) in self._expanding:  # a func that calls itself: the run says so
+                    return ANY
                 local = {
                     p: Sym("param", t, node.span) for p, t in zip(node.params, args, strict=True)
                 }
-                return self.expr(node.body, [local, *env[-2:]])
+                self._expanding.add(id(node))
+                try:
+                    return self.expr(node.body, [local, *env[-2:]])
+                finally:
+                    self._expanding.discard(id(node))
             return self._call_proc(node, args, env, e.span)
         if sym.ty.kind != "any":
             self.report("error", f"`{name}` is {sym.ty.text()}, not a function", e.func.span,
