@@ -236,3 +236,19 @@ def test_a_func_that_calls_itself_through_another_is_checked_without_a_crash():
     src = "func F(t) = trsl(0, 0, 1 mm)\nfunc G(t) = F(t) * G(t)\nprint G(1 s)"
     result = check(src)
     assert [d.message for d in result.errors] == ["unknown function `G`"]
+
+
+@pytest.mark.parametrize(
+    ("src", "message"),
+    [
+        ("print max(3)", "`max` takes 2 or more arguments, got 1"),
+        ("print round(1, 2)", "`round` takes 1 argument, got 2"),
+        ("proc f(a)\nend\nf(1, 2)", "`f` takes 1 argument, got 2"),
+        (
+            "pos P : T6 = PLATE\nupdate PLATE from P",
+            "`PLATE` is provided by the host and cannot be updated",
+        ),
+    ],
+)
+def test_arity_and_kind_messages_say_what_is_accepted_in_plain_words(src, message):
+    assert [d.message for d in check(src).errors] == [message]

@@ -56,6 +56,10 @@ class CheckResult:
         return "\n".join(d.format() for d in self.diagnostics)
 
 
+#: How a kind of name is spoken of where it does not fit (`PLATE` is provided by the host).
+_KIND_TEXT = {"predeclared": "provided by the host", "builtin": "a builtin function"}
+
+
 def check(
     program: ast.Program,
     *,
@@ -352,7 +356,8 @@ class _Checker:
             self.report("error", f"`{s.term}` must appear once as a term of `{s.pos}`'s right side",
                         s.span)  # fmt: skip
         if term.kind not in ASSIGNABLE:
-            self.report("error", f"`{s.term}` is a {term.kind} and cannot be updated", s.span,
+            what = _KIND_TEXT.get(term.kind, f"a {term.kind}")
+            self.report("error", f"`{s.term}` is {what} and cannot be updated", s.span,
                         "declare it `var` (or `hold`)")  # fmt: skip
         self.motions.rebind(s.term)
 

@@ -28,6 +28,7 @@ from .values import (
     combine_dims,
     dim_text,
     mismatch_hint,
+    plural,
 )
 
 __all__ = ["RESULT", "ExprTypes", "Reporter", "Sym", "lookup"]
@@ -307,7 +308,7 @@ class ExprTypes:
         if isinstance(node, Builtin):
             slots = node.signature_for(len(args))
             if slots is None:
-                self.report("error", f"`{name}` takes {node.arity_text()} arguments, got "
+                self.report("error", f"`{name}` takes {node.arity_text()}, got "
                             f"{len(args)}", e.span, code="TypeError")  # fmt: skip
                 return ANY
             for s, t, a in zip(slots, args, e.args, strict=True):
@@ -318,7 +319,7 @@ class ExprTypes:
             return node.return_type(args)
         if isinstance(node, (ast.Proc, ast.FuncDecl)):
             if len(args) != len(node.params):
-                self.report("error", f"`{name}` takes {len(node.params)} arguments, got "
+                self.report("error", f"`{name}` takes {plural(len(node.params), 'argument')}, got "
                             f"{len(args)}", e.span, code="TypeError")  # fmt: skip
                 return ANY
             if isinstance(node, ast.FuncDecl):

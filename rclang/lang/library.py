@@ -289,10 +289,11 @@ class Builtin:
         return None
 
     def arity_text(self) -> str:
+        """How many arguments it takes, with the noun: `1 argument`, `2 or 3 arguments`."""
         counts = []
         for sig in self.signatures:
-            counts.append(f"{len(sig) - 2} or more" if sig and sig[-1] == "..." else str(len(sig)))
-        return " or ".join(counts)
+            counts.append(f"{len(sig) - 1} or more" if sig and sig[-1] == "..." else str(len(sig)))
+        return " or ".join(counts) + (" argument" if counts == ["1"] else " arguments")
 
     def return_type(self, args: list[Ty]) -> Ty:
         return self.returns(args) if callable(self.returns) else self.returns
@@ -300,9 +301,7 @@ class Builtin:
     def call(self, args: list):
         slots = self.signature_for(len(args))
         if slots is None:
-            raise RclTypeError(
-                f"`{self.name}` takes {self.arity_text()} arguments, got {len(args)}"
-            )
+            raise RclTypeError(f"`{self.name}` takes {self.arity_text()}, got {len(args)}")
         return self.fn(*(s.coerce(a) for s, a in zip(slots, args, strict=True)))
 
     def show(self) -> str:

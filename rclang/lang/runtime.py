@@ -18,7 +18,7 @@ from .errors import MotionFailed, RclError, RclRuntimeError, RclTypeError, Unkno
 from .host import MotionHandle, MotionHost, MotionRequest, MotionResult
 from .scope import Scope
 from .source import Span
-from .values import FORCE, LENGTH, TIME, TORQUE, Joints, Pose, Quantity, Record, Vec
+from .values import FORCE, LENGTH, TIME, TORQUE, Joints, Pose, Quantity, Record, Vec, plural
 
 __all__ = [
     "RESULT_FIELDS",
@@ -72,7 +72,7 @@ class Closure:
         decl = self.decl
         if len(args) != len(decl.params):
             raise RclTypeError(
-                f"`{decl.name}` takes {len(decl.params)} arguments, got {len(args)}", span
+                f"`{decl.name}` takes {plural(len(decl.params), 'argument')}, got {len(args)}", span
             )
         local = Scope(self.scope)
         for p, a in zip(decl.params, args, strict=True):
