@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 from params_helpers import make_calibration
 
-from rclang.cli.main import EXIT_BROKEN_PIPE
+from rclang.cli.main import EXIT_BROKEN_PIPE, main
 from rclang.params import ParameterStore
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -46,3 +46,25 @@ def test_a_program_whose_output_is_not_read_stops_quietly(tmp_path):
     program.write_text("".join(f'print "line {k}"\n' for k in range(3)))
     code, err = closed_pipe_run("run", str(program), "--store", str(tmp_path))
     assert code == EXIT_BROKEN_PIPE and err == ""
+
+
+@pytest.mark.parametrize(
+    ("argv", "usage"),
+    [
+        (["run", "a.rcl", "b.rcl"], "usage: rclang run "),
+        (["params", "history", "extra"], "usage: rclang params history "),
+        (["calibrate", "--bogus"], "usage: rclang calibrate "),
+    ],
+)
+def test_an_unrecognized_argument_is_reported_with_the_command_s_own_usage(argv, usage, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and err.startswith(usage) and "unrecognized arguments" in err
+
+
+def test_an_infinite_pace_is_a_usage_error(tmp_path, capsys):
+    program = tmp_path / "p.rcl"
+    program.write_text("print 1\n")
+    assert main(["run", str(program), "--pace", "inf"]) == 2
+    assert "--pace must be a number >= 0" in capsys.readouterr().err

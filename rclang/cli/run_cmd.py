@@ -49,8 +49,8 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         check_cell_arguments(args)
-        if not args.pace >= 0.0:
-            raise UsageError("--pace must be >= 0")
+        if not 0.0 <= args.pace < float("inf"):
+            raise UsageError("--pace must be a number >= 0")
         if args.plot:
             check_output_path("--plot", args.plot, PLOT_FORMATS)
         text = read_program(args.file)
