@@ -346,3 +346,11 @@ def test_a_bare_numpy_transform_as_a_predeclared_name_is_refused_with_the_wrappe
         rclang.run("print X.p", predeclared={"X": np.eye(4)})
     result = rclang.run("print X.p, N, S", predeclared={"X": Pose(np.eye(4)), "N": 2, "S": "a"})
     assert result.output == ("(0.000, 0.000, 0.000) mm 2 a",)
+
+
+def test_checking_pmove_for_an_identity_that_names_no_store_file_is_a_located_error(tmp_path):
+    from rclang.params import ParameterStore
+
+    result = rclang.check(f"pmove {HOVER}", store=ParameterStore(tmp_path), robot="bad/id")
+    (error,) = result.errors
+    assert "cannot name a store file" in error.message and error.span.line == 1

@@ -91,3 +91,12 @@ def test_building_the_parser_imports_nothing_heavy():
     )
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
     assert out.stdout.strip() == "[]", out.stderr
+
+
+def test_check_with_a_robot_identity_that_names_no_file_is_a_usage_error(tmp_path, capsys):
+
+    program = tmp_path / "p.rcl"
+    program.write_text("pmove PLATE * mark(3, 3) * trsl(0, 0, -50 mm)\n")
+    code = main(["check", str(program), "--robot", "bad/id", "--store", str(tmp_path / "s")])
+    err = capsys.readouterr().err
+    assert code == 2 and "rclang check: error: robot identity 'bad/id' cannot name" in err

@@ -64,8 +64,12 @@ NOT_CALIBRATED_HINT = (
 
 def unusable_store_hint(store: CalibrationSource, identity: str) -> str:
     """How to get past a store file that cannot be used (corrupt, foreign): `calibrate` refuses
-    to overwrite it, so calibrating first is no way out."""
-    where = store.where(identity) if callable(getattr(store, "where", None)) else "its file"
+    to overwrite it, so calibrating first is no way out. Empty when the identity itself names no
+    file (the error says why)."""
+    try:
+        where = store.where(identity) if callable(getattr(store, "where", None)) else "its file"
+    except CalibrationSourceError:
+        return ""
     return (
         f"the store's file {where} cannot be used and is never overwritten: move it aside (then "
         f"calibrate again), see what it holds with `rclang params history --robot {identity}`, "

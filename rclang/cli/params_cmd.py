@@ -46,16 +46,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..params import ParameterStore, StoreError, default_store_dir
-    from ..params.store import check_identity
 
     store = ParameterStore(args.store if args.store else default_store_dir())
     robot = args.robot
     try:
         robot = resolve_robot(args, store.identities())
-        try:
-            check_identity(robot)
-        except StoreError as e:
-            raise UsageError(str(e)) from None
         return _ACTIONS[args.action](args, store, robot)
     except UsageError as e:
         print(f"rclang params {args.action}: error: {e}", file=sys.stderr)

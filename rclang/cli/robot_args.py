@@ -94,11 +94,18 @@ def check_cell_arguments(args: argparse.Namespace) -> None:
 
 
 def resolve_robot(args: argparse.Namespace, present: Sequence[str] = ()) -> str:
-    """The robot the options name; else the only one `present`, else the default simulated one."""
+    """The robot the options name (a `--robot` that cannot name a store file is a usage error);
+    else the only one `present`, else the default simulated one."""
     if args.robot is not None and (args.truth is not None or args.truth_seed is not None):
         raise UsageError("give either --robot or --truth/--truth-seed, not both")
     if args.robot is not None:
-        return args.robot
+        from ..params import StoreError
+        from ..params.store import check_identity
+
+        try:
+            return check_identity(args.robot)
+        except StoreError as e:  # it could never name a store file
+            raise UsageError(str(e)) from None
     if args.truth is not None or args.truth_seed is not None:
         return simulated_identity(args.truth, args.truth_seed)
     if len(present) == 1:
