@@ -94,7 +94,6 @@ def test_building_the_parser_imports_nothing_heavy():
 
 
 def test_check_with_a_robot_identity_that_names_no_file_is_a_usage_error(tmp_path, capsys):
-
     program = tmp_path / "p.rcl"
     program.write_text("pmove PLATE * mark(3, 3) * trsl(0, 0, -50 mm)\n")
     code = main(["check", str(program), "--robot", "bad/id", "--store", str(tmp_path / "s")])
