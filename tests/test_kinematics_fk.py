@@ -1,5 +1,7 @@
 """Forward kinematics, Jacobians and H, against finite differences and independent computations."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -186,3 +188,22 @@ def test_bad_joint_input_is_a_clear_value_error(bad):
 def test_perturb_rejects_wrong_length():
     with pytest.raises(ValueError, match="37"):
         perturb(PUMA, np.zeros(36))
+
+
+@pytest.mark.parametrize(
+    ("row", "words"),
+    [
+        ({"alpha": "x", "a": 0, "theta": 0, "d": 0}, "row 1: alpha must be a number, got 'x'"),
+        ({"alpha": 0, "a": None, "theta": 0, "d": 0}, "row 1: a must be a number, got None"),
+        ({"alpha": 0, "a": 0, "theta": float("nan"), "d": 0}, "row 1: theta must be finite"),
+        (7, "row 1: expected alpha, a, theta and d by name, got 7"),
+    ],
+)
+def test_a_table_row_that_is_not_numbers_by_name_is_refused_naming_the_row_and_key(row, words):
+    with pytest.raises(ValueError, match=re.escape(words)):
+        RobotModel.from_table([row])
+
+
+def test_a_table_of_numpy_numbers_is_accepted():
+    row = {"alpha": np.float64(90.0), "a": np.int64(0), "theta": 0, "d": np.float32(10.0)}
+    assert RobotModel.from_table([row]).links[0].d_mm == 10.0

@@ -11,6 +11,7 @@ The chain is `world_T_tool = base · T_1(q_1) · … · T_n(q_n) · tool`.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
@@ -103,12 +104,20 @@ class RobotModel:
         """
         links, limits = [], []
         for k, row in enumerate(rows, start=1):
+            if not isinstance(row, Mapping):
+                raise ValueError(f"row {k}: expected alpha, a, theta and d by name, got {row!r}")
             unknown = set(row) - {"alpha", "a", "theta", "d", "beta", "type", "limits", "parallel"}
             if unknown:
                 raise ValueError(f"row {k}: unknown keys {sorted(unknown)}")
             missing = {"alpha", "a", "theta", "d"} - set(row)
             if missing:
                 raise ValueError(f"row {k}: missing keys {sorted(missing)}")
+            for key in ("alpha", "a", "theta", "d", "beta"):
+                value = row.get(key, 0.0)
+                if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                    raise ValueError(f"row {k}: {key} must be a number, got {value!r}")
+                if not np.isfinite(value):
+                    raise ValueError(f"row {k}: {key} must be finite, got {value!r}")
             joint_type = str(row.get("type", "R")).upper()
             parallel = "beta" in row or bool(row.get("parallel", False))
             links.append(
