@@ -223,3 +223,15 @@ def test_a_non_ascii_letter_in_a_name_hints_that_names_are_ascii():
         parser.parse("let é = 3", "test.rcl")
     assert (e.value.message, e.value.span.col) == ("unexpected character `é`", 5)
     assert "names are ASCII" in e.value.hint
+
+
+def test_an_unknown_escape_in_a_string_is_a_located_error_not_dropped():
+    with pytest.raises(RclSyntaxError) as e:
+        parser.parse('print "C:\\dir"', "test.rcl")
+    assert (e.value.message, e.value.span.col, e.value.span.end_col) == (
+        "unknown escape `\\d` in a string",
+        10,
+        12,
+    )
+    program = parser.parse('print "a\\tb \\"q\\" \\\\ \\n"', "test.rcl")
+    assert program.body[0].args[0].value == 'a\tb "q" \\ \n'

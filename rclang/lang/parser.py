@@ -546,8 +546,19 @@ def _expected_hint(expected) -> str | None:
 # ---- the transformer -----------------------------------------------------------------------------
 
 
+_ESCAPES = {"n": "\n", "t": "\t", '"': '"', "\\": "\\"}
+
+
 def _unescape(body: str) -> str:
-    return re.sub(r"\\(.)", lambda m: {"n": "\n", "t": "\t"}.get(m.group(1), m.group(1)), body)
+    return re.sub(r"\\(.)", lambda m: _ESCAPES[m.group(1)], body)
+
+
+def _unknown_escape(body: str) -> int | None:
+    """Where (0-based, in the string's body) the first backslash that starts no escape is."""
+    for m in re.finditer(r"\\(.)", body):
+        if m.group(1) not in _ESCAPES:
+            return m.start()
+    return None
 
 
 _QUANTITY = re.compile(r"([0-9.eE+-]+)[ \t]*(.+)")
@@ -788,7 +799,16 @@ def _make_transformer():
             return ast.QuantityLit(float(number), unit, self._sp(tok))
 
         def string(self, tok):
-            return ast.String(_unescape(str(tok)[1:-1]), self._sp(tok))
+            body = str(tok)[1:-1]
+            bad = _unknown_escape(body)
+            if bad is not None:
+                col = tok.column + 1 + bad
+                raise RclSyntaxError(
+                    f"unknown escape `\\{body[bad + 1]}` in a string",
+                    Span(self.source.name, tok.line, col, tok.line, col + 2, self.source),
+                    hint='the escapes are `\\n`, `\\t`, `\\"` and `\\\\` (a backslash)',
+                )
+            return ast.String(_unescape(body), self._sp(tok))
 
         def true(self, tok):
             return ast.Bool(True, self._sp(tok))
