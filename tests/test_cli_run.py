@@ -86,3 +86,15 @@ def test_a_program_saved_with_a_utf8_byte_order_mark_runs(tmp_path, capsys):
     program.write_bytes('\ufeffprint "hi"\r\nprint 1 mm\r\n'.encode())
     assert main(["run", str(program), "--store", str(tmp_path / "s")]) == 0
     assert capsys.readouterr().out == "hi\n1 mm\n"
+
+
+def test_a_refused_program_s_findings_are_printed_once_each_in_source_order(tmp_path, capsys):
+    program = tmp_path / "p.rcl"
+    program.write_text(
+        "print nope\ntry\n  pmove PLATE * mark(3, 3) * trsl(0, 0, -50 mm)\nexcept\nend\n"
+    )
+    assert main(["run", str(program), "--store", str(tmp_path / "s")]) == 2
+    err = capsys.readouterr().err
+    located = [line for line in err.splitlines() if line.startswith(str(program))]
+    assert [line.split(": ")[1] for line in located] == ["error", "warning", "not run"]
+    assert located[0].startswith(f"{program}:1:7:") and located[1].startswith(f"{program}:3:3:")

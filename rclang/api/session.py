@@ -289,10 +289,11 @@ class Session:
         """Check `text` (refusing it with `CheckFailed` on any error), run it, wait for its
         motions, and report. A runtime error is raised with `.result` the partial report."""
         result = self.check(text, filename=filename)
+        if not result.ok:
+            # every finding, warnings too, in source order: `diagnostics` holds them all
+            raise CheckFailed(result.diagnostics)
         for d in result.warnings:
             self._emit(d)
-        if not result.ok:
-            raise CheckFailed(result.diagnostics)
         try:
             self.execute(text, filename=filename, wait=True)
         except RclError as e:

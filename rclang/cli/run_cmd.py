@@ -125,8 +125,7 @@ def _run_program(args, session, text: str) -> int:
         session.run_program(text, filename=args.file)
     except CheckFailed as e:
         for d in e.diagnostics:
-            if d.is_error:
-                print_diagnostic(d)
+            print_diagnostic(d)
         n = sum(d.is_error for d in e.diagnostics)
         print(f"{args.file}: not run: {n} error{'s' * (n != 1)}", file=sys.stderr)
         return 2
