@@ -127,19 +127,20 @@ class _Puma:
     right: (
         np.ndarray
     )  # (4, 4): tool⁻¹ · Trans(z, -d6), so left · T · right sits at the wrist centre
-    s1: float  # signs of the ±90° twists α1, α3
-    s3: float
-    D2: float  # (d2 + d3)²
-    mD: float  # -σ1·(d2 + d3)
-    s1d1: float  # σ1·d1
-    a2: float
-    L: float
-    phi: float
-    C0: float  # a2² + L²
-    C1: float  # 1 / (2·a2·L)
-    sgn_a2: float
-    alpha4: float
-    alpha5: float
+    # Scalars are 0-d arrays: numpy combines those with small arrays faster than Python floats.
+    s1: np.ndarray  # signs of the ±90° twists α1, α3
+    s3: np.ndarray
+    D2: np.ndarray  # (d2 + d3)²
+    mD: np.ndarray  # -σ1·(d2 + d3)
+    s1d1: np.ndarray  # σ1·d1
+    a2: np.ndarray
+    L: np.ndarray
+    phi: np.ndarray
+    C0: np.ndarray  # a2² + L²
+    C1: np.ndarray  # 1 / (2·a2·L)
+    sgn_a2: np.ndarray
+    alpha4: np.ndarray
+    alpha5: np.ndarray
     # Per-branch sign tables (8,), in ALL_CONFIGS order:
     kr: np.ndarray  # sign of ρ (shoulder)
     ke: np.ndarray  # sign of sin(θ3 - φ) (elbow)
@@ -148,11 +149,12 @@ class _Puma:
     kw: np.ndarray
     k5x: np.ndarray  # -σ4σ5σ3: θ5's cosine from v3 = m33 / σ3
     k6: np.ndarray  # (8, 2): θ6 = atan2(k6[1]·v2, k6[0]·v1)
-    offsets: np.ndarray  # (6,) θ offsets
     arm_offsets: np.ndarray  # (3,) what q2, q3, q5 add to give θ2, θ3 - φ, θ5
-    lower: np.ndarray  # (6,) joint limits
+    # Joint tables (6, 1, 1), joint-major like the solver's θ (6, …, B):
+    offsets: np.ndarray  # θ offsets
+    lower: np.ndarray  # joint limits
     upper: np.ndarray
-    turn_up_below: np.ndarray  # (6,) a joint below this moves up a turn (see `_place_in_limits`)
+    turn_up_below: np.ndarray  # a joint below this moves up a turn (see `_place_in_limits`)
     turn_down_above: np.ndarray
 
 
@@ -215,19 +217,19 @@ def puma_structure(model: RobotModel, *, exact: bool = True) -> _Puma:
     st = _Puma(
         left=inv(model.base @ frame0),
         right=inv(model.tool) @ _trans_z(-float(d[5])),
-        s1=s1,
-        s3=s3,
-        D2=D * D,
-        mD=-s1 * D,
-        s1d1=s1 * float(d[0]),
-        a2=a2,
-        L=L,
-        phi=phi,
-        C0=a2 * a2 + L * L,
-        C1=1.0 / (2.0 * a2 * L),
-        sgn_a2=float(np.sign(a2)),
-        alpha4=float(alpha[4]),
-        alpha5=float(alpha[5]),
+        s1=np.array(s1),
+        s3=np.array(s3),
+        D2=np.array(D * D),
+        mD=np.array(-s1 * D),
+        s1d1=np.array(s1 * float(d[0])),
+        a2=np.array(a2),
+        L=np.array(L),
+        phi=np.array(phi),
+        C0=np.array(a2 * a2 + L * L),
+        C1=np.array(1.0 / (2.0 * a2 * L)),
+        sgn_a2=np.array(np.sign(a2)),
+        alpha4=np.array(float(alpha[4])),
+        alpha5=np.array(float(alpha[5])),
         kr=kr,
         ke=ke,
         kw4=kw * s5 * -(s1 * s3),
@@ -235,33 +237,37 @@ def puma_structure(model: RobotModel, *, exact: bool = True) -> _Puma:
         kw=kw,
         k5x=np.full(8, -s4 * s5 * s3),
         k6=np.stack([kw * s4 * s3, -kw * s4 * s3], axis=1),
-        offsets=np.array(la["theta_rad"]),
         arm_offsets=la["theta_rad"][[1, 2, 4]] - np.array([0.0, phi, 0.0]),
-        lower=lower,
-        upper=upper,
-        turn_up_below=np.minimum(lower, middle - np.pi),
-        turn_down_above=np.maximum(upper, middle + np.pi),
+        offsets=_joint_major(la["theta_rad"]),
+        lower=_joint_major(lower),
+        upper=_joint_major(upper),
+        turn_up_below=_joint_major(np.minimum(lower, middle - np.pi)),
+        turn_down_above=_joint_major(np.maximum(upper, middle + np.pi)),
     )
     model._solver_cache[key] = st
     return st
 
 
+def _joint_major(values) -> np.ndarray:
+    """(6, 1, 1) from six joint values, to broadcast against θ (6, …, B)."""
+    return np.array(values, dtype=float).reshape(-1, 1, 1)
+
+
+_JOINT_TABLES = ("offsets", "lower", "upper", "turn_up_below", "turn_down_above")
+
+
 def _stacked(structures: tuple[_Puma, ...]) -> _Puma:
-    """Several models' constants with a leading model axis, for one pass over (M, N, B) arrays."""
+    """Several models' constants with a model axis, for one pass over (M, N, B) arrays (joint
+    tables: (6, M, N, B))."""
     fields = {}
     for name in _Puma.__dataclass_fields__:
         v = np.stack([np.asarray(getattr(st, name), dtype=float) for st in structures])
         if name in ("left", "right"):
             v = v[:, None]  # (M, 1, 4, 4) against poses (M, N, 4, 4)
-        elif name in (
-            "offsets",
-            "arm_offsets",
-            "lower",
-            "upper",
-            "turn_up_below",
-            "turn_down_above",
-        ):
-            v = v[:, None, None]  # (M, 1, 1, 6) against joint values (M, N, B, 6)
+        elif name in _JOINT_TABLES:
+            v = v.transpose(1, 0, 2, 3)  # (6, M, 1, 1)
+        elif name == "arm_offsets":
+            v = v[:, None, None]  # (M, 1, 1, 3) against joint values (M, N, B, 6)
         elif name == "k6":
             v = v[:, None]  # (M, 1, 8, 2)
         elif v.ndim == 2:
@@ -282,64 +288,69 @@ def _trans_z(z: float) -> np.ndarray:
 
 
 def _solve(st: _Puma, TW: np.ndarray, sel: slice, q4_theta) -> tuple[np.ndarray, np.ndarray]:
-    """θ (…, B, 6) and the closed form's own reason code (…, B) for wrist-centre poses TW (…, 4, 4)
-    (`left · T · right`), on the branches `sel` of ALL_CONFIGS (all eight or one).
+    """θ (6, …, B), joint-major, and the closed form's own reason code (…, B) for wrist-centre
+    poses TW (…, 4, 4) (`left · T · right`), on the branches `sel` of ALL_CONFIGS (all eight or
+    one).
 
     All branches in one pass: the shoulder, elbow and wrist choices are sign tables over the
     branch axis. The code covers reach and singularities; limits come later. `q4_theta`
-    (broadcasting to (…, 1)) is θ4 to take at a wrist singularity.
+    (broadcasting to (…, 1)) is θ4 to take at a wrist singularity. For a single pose numpy's cost
+    per call dominates, so θ is joint-major (each joint's row written contiguously) and the codes
+    other than `ok` are worked out only for a batch that has some.
     """
     px, py, pz = TW[..., 0, 3:], TW[..., 1, 3:], TW[..., 2, 3:]  # (…, 1)
     rho2 = px * px + py * py - st.D2
-    rho = np.sqrt(np.maximum(rho2, 0.0))
-    vx = st.kr[..., sel] * rho  # (…, B)
     h = st.s1 * pz - st.s1d1
     c = (rho2 + h * h - st.C0) * st.C1  # cos(θ3 - φ), (…, 1)
-    cc = np.minimum(np.maximum(c, -1.0), 1.0)
+    cc = np.minimum(np.maximum(c, _MINUS_ONE), _ONE)
+    rho = np.sqrt(np.maximum(rho2, _ZERO))
+    vx = st.kr[..., sel] * rho  # (…, B)
     e = st.ke[..., sel] * np.arccos(cc)  # θ3 - φ
-    theta = np.empty((*vx.shape, 6))
-    np.subtract(np.arctan2(py, px), np.arctan2(st.mD, vx), out=theta[..., 0])
-    np.subtract(
-        np.arctan2(h, vx), np.arctan2(st.L * np.sin(e), st.a2 + st.L * cc), out=theta[..., 1]
-    )
-    np.add(e, st.phi, out=theta[..., 2])
-    t1 = theta[..., 0]
-    t23 = theta[..., 1] + theta[..., 2]
-    c1, s1_, c23, s23 = np.cos(t1), np.sin(t1), np.cos(t23), np.sin(t23)
+    theta = np.empty((6, *vx.shape))
+    np.subtract(np.arctan2(py, px), np.arctan2(st.mD, vx), out=theta[0])
+    np.subtract(np.arctan2(h, vx), np.arctan2(st.L * np.sin(e), st.a2 + st.L * cc), out=theta[1])
+    np.add(e, st.phi, out=theta[2])
+    t23 = theta[1] + theta[2]
+    c1, s1_, c23, s23 = np.cos(theta[0]), np.sin(theta[0]), np.cos(t23), np.sin(t23)
 
     # The wrist: R's rows turned by -θ1 about z, then by θ23 in the arm plane, give the entries of
     # M = (R_03·Rot(x, α3))ᵀ·R_06 that θ4..θ6 need.
     R = TW[..., None, :3, :3]  # (…, 1, 3, 3)
     r0, r1, r2 = R[..., 0, :], R[..., 1, :], R[..., 2, :]
-    c1_, s1c = c1[..., None], s1_[..., None]
-    rx = c1_ * r0 + s1c * r1  # (…, B, 3): (n'x, o'x, a'x)
+    rx = c1[..., None] * r0 + s1_[..., None] * r1  # (…, B, 3): (n'x, o'x, a'x)
     ay = c1 * r1[..., 2] - s1_ * r0[..., 2]  # a'y
     m13 = c23 * rx[..., 2] + (st.s1 * s23) * r2[..., 2]
     v = s23[..., None] * rx - (st.s1 * c23)[..., None] * r2  # (m31, m32, m33) / σ3
     y4 = st.kw4[..., sel] * ay
     x4 = st.kw5[..., sel] * m13
     s5abs = np.hypot(y4, x4)
-    np.arctan2(y4, x4, out=theta[..., 3])
-    np.arctan2(st.kw[..., sel] * s5abs, st.k5x[..., sel] * v[..., 2], out=theta[..., 4])
+    np.arctan2(y4, x4, out=theta[3])
+    np.arctan2(st.kw[..., sel] * s5abs, st.k5x[..., sel] * v[..., 2], out=theta[4])
     k6 = v[..., :2] * st.k6[..., sel, :]
-    np.arctan2(k6[..., 1], k6[..., 0], out=theta[..., 5])
+    np.arctan2(k6[..., 1], k6[..., 0], out=theta[5])
 
     wrist_sing = s5abs < WRIST_SINGULAR_SIN
+    # Unreachable poses are among these too: |c| > 1 clips to |cc| = 1, and ρ² < 0 gives ρ = 0.
+    elbow_sing = np.abs(cc) >= _ELBOW_SINGULAR_COS
+    shoulder_sing = rho < SHOULDER_SINGULAR_MM
+    if not (elbow_sing | shoulder_sing | wrist_sing).any():
+        return theta, np.zeros(wrist_sing.shape, dtype=np.intp)
     if wrist_sing.any():
         _fill_singular_wrist(st, TW, theta, wrist_sing, q4_theta)
-
     # Reasons of the closed form itself, the later ones taking precedence.
     code = np.where(wrist_sing, WRIST_SINGULAR, OK)
-    code = np.where(np.abs(cc) >= _ELBOW_SINGULAR_COS, ELBOW_SINGULAR, code)
-    code = np.where(rho < SHOULDER_SINGULAR_MM, SHOULDER_SINGULAR, code)
-    unreachable = (np.abs(c) > 1.0 + 1e-12) | (rho2 < -1e-9)
-    if unreachable.any():
-        reach = c * st.sgn_a2
-        code = np.where(reach > 1.0 + 1e-12, TOO_FAR, code)
-        code = np.where((reach < -1.0 - 1e-12) | (rho2 < -1e-9), TOO_CLOSE, code)
-        theta[np.broadcast_to(unreachable, code.shape)] = np.nan
+    code = np.where(elbow_sing, ELBOW_SINGULAR, code)
+    code = np.where(shoulder_sing, SHOULDER_SINGULAR, code)
+    reach = c * st.sgn_a2
+    inside = rho2 < -1e-9
+    code = np.where(reach > 1.0 + 1e-12, TOO_FAR, code)
+    code = np.where((reach < -1.0 - 1e-12) | inside, TOO_CLOSE, code)
+    unreachable = (np.abs(c) > 1.0 + 1e-12) | inside
+    theta[:, np.broadcast_to(unreachable, code.shape)] = np.nan
     return theta, code
 
+
+_ZERO, _ONE, _MINUS_ONE = np.array(0.0), np.array(1.0), np.array(-1.0)
 
 #: |cos(θ3 - φ)| at or beyond this counts as stretched or folded: within ELBOW_SINGULAR_RAD, or
 #: closer than a pose resolves in float64 (its rounding moves cos(θ3 - φ) by a few ulps there,
@@ -354,18 +365,18 @@ def _fill_singular_wrist(st: _Puma, TW, theta, mask, q4_theta) -> None:
     def at(x):
         return np.broadcast_to(x, mask.shape)[mask]
 
-    th = theta[mask]  # (k, 6)
+    th = theta[:, mask]  # (6, k)
     R = np.broadcast_to(TW[..., None, :3, :3], (*mask.shape, 3, 3))[mask]
     s1, s3 = at(st.s1), at(st.s3)
     Q = (
-        rotz(th[:, 0])[:, :3, :3]
+        rotz(th[0])[:, :3, :3]
         @ rotx(s1 * np.pi / 2)[:, :3, :3]
-        @ rotz(th[:, 1] + th[:, 2])[:, :3, :3]
+        @ rotz(th[1] + th[2])[:, :3, :3]
         @ rotx(s3 * np.pi / 2)[:, :3, :3]
     )
     M = Q.swapaxes(1, 2) @ R
     t4 = at(q4_theta)
-    t5 = np.where(np.cos(th[:, 4]) >= 0.0, 0.0, np.pi)
+    t5 = np.where(np.cos(th[4]) >= 0.0, 0.0, np.pi)
     W = (
         rotz(t4)[:, :3, :3]
         @ rotx(at(st.alpha4))[:, :3, :3]
@@ -373,43 +384,51 @@ def _fill_singular_wrist(st: _Puma, TW, theta, mask, q4_theta) -> None:
         @ rotx(at(st.alpha5))[:, :3, :3]
     )
     Z = W.swapaxes(1, 2) @ M
-    th[:, 3] = t4
-    th[:, 4] = t5
-    th[:, 5] = np.arctan2(Z[:, 1, 0], Z[:, 0, 0])
-    theta[mask] = th
+    th[3] = t4
+    th[4] = t5
+    th[5] = np.arctan2(Z[:, 1, 0], Z[:, 0, 0])
+    theta[:, mask] = th
 
 
 def _place_in_limits(st: _Puma, q: np.ndarray, ref) -> np.ndarray:
-    """Shift each joint by a multiple of 2π: nearest `ref` inside its limits when possible, else
-    as little beyond them as possible (`ref` within the limits, or 0).
+    """Shift each joint of q (6, …) by a multiple of 2π: nearest `ref` inside its limits when
+    possible, else as little beyond them as possible (`ref` within the limits, or 0).
 
     From the turn nearest `ref`, a joint below its lower limit moves up a turn when that fits or
     overshoots the upper limit by less, i.e. when it lies below min(lower, middle - π); above the
     upper limit likewise, down a turn.
     """
-    x = q + _TWO_PI * np.rint((ref - q) * (1.0 / _TWO_PI))
+    x = q + _TWO_PI * np.rint((ref - q) * _INV_TWO_PI)
     x += (x < st.turn_up_below) * _TWO_PI
     x -= (x > st.turn_down_above) * _TWO_PI
     return x
 
 
-_TWO_PI = 2.0 * np.pi
+_TWO_PI = np.array(2.0 * np.pi)
+_INV_TWO_PI = np.array(0.5 / np.pi)
 
 
-def _limit_margins(q: np.ndarray, lower, upper) -> tuple[np.ndarray, np.ndarray]:
-    """Worst joint (1-based, 0 where q is NaN) and its margin inside the limits (rad, < 0 beyond)."""
+def _limit_margins(q: np.ndarray, lower, upper, axis: int) -> tuple[np.ndarray, np.ndarray]:
+    """Worst joint (1-based, 0 where q is NaN) and its margin inside the limits (rad, < 0 beyond),
+    over the joint axis `axis` of q."""
     m = np.minimum(q - lower, upper - q)
-    margin = m.min(axis=-1)
-    return (m.argmin(axis=-1) + 1) * (margin == margin), margin
+    margin = m.min(axis=axis)
+    return (m.argmin(axis=axis) + 1) * (margin == margin), margin
 
 
 def _finish(st: _Puma, theta: np.ndarray, code: np.ndarray, ref) -> tuple:
-    """Joint values in the model's convention, placed within limits; codes with `joint_limit`;
-    the worst joint (1-based, 0 where q is NaN) and its margin inside the limits (rad)."""
+    """Joint values (6, …) in the model's convention, placed within limits; codes with
+    `joint_limit`; the worst joint (1-based, 0 where q is NaN) and its margin inside the limits
+    (rad)."""
     q = _place_in_limits(st, theta - st.offsets, ref)
-    joint, margin = _limit_margins(q, st.lower, st.upper)
+    joint, margin = _limit_margins(q, st.lower, st.upper, axis=0)
     code = np.where(margin < 0.0, JOINT_LIMIT, code)
     return q, code, joint, margin
+
+
+def _joint_last(q: np.ndarray) -> np.ndarray:
+    """(…, 6) from joint-major (6, …), contiguous."""
+    return np.ascontiguousarray(q.transpose(*range(1, q.ndim), 0))
 
 
 def _as_poses(T) -> tuple[np.ndarray, bool]:
@@ -431,8 +450,8 @@ def _as_near(near, N: int) -> np.ndarray | None:
 def _q4_hint(st: _Puma, near: np.ndarray | None):
     """θ4 to take at a wrist singularity, broadcasting to (…, N, 1): from `near`, else q4 = 0."""
     if near is None:
-        return st.offsets[..., 3]
-    return near[:, 3:4] + st.offsets[..., 3]
+        return st.offsets[3]
+    return near[:, 3:4] + st.offsets[3]
 
 
 _ALL = slice(None)
@@ -448,7 +467,8 @@ def ik_solutions(model: RobotModel, T) -> tuple[IKResult, ...]:
     st = puma_structure(model)
     T, single = _as_poses(T)
     theta, code = _solve(st, st.left @ T @ st.right, _ALL, _q4_hint(st, None))
-    q, code, joint, margin = _finish(st, theta, code, 0.0)
+    q, code, joint, margin = _finish(st, theta, code, _ZERO)
+    q = _joint_last(q)  # (N, 8, 6)
     if single:
         codes, joints, margins = code[0].tolist(), joint[0].tolist(), margin[0].tolist()
         return tuple(
@@ -509,19 +529,23 @@ def _nominal_arrays(st: _Puma, T: np.ndarray, config, near_b: np.ndarray | None)
     """
     N = len(T)
     TW = st.left @ T @ st.right
+    # near as (6, N, 1), or (6, 1, N, 1) against a stacked structure's (6, M, N, B).
+    lead = (1,) * (st.offsets.ndim - 3)
+    ref = _ZERO if near_b is None else near_b.T.reshape(6, *lead, N, 1)
     if near_b is not None and config is None:
         theta, code = _solve(st, TW, _ALL, _q4_hint(st, near_b))
-        q, code, joint, margin = _finish(st, theta, code, near_b[:, None, :])
-        dist = ((q - near_b[:, None, :]) ** 2).sum(axis=-1)
-        cost = np.where(np.isnan(dist), 1e300, dist + np.where(code == OK, 0.0, 1e200))
+        q, code, joint, margin = _finish(st, theta, code, ref)
+        d = q - ref
+        # Nearest first; a solution that is not ok only after every ok one, NaN ones last.
+        cost = np.fmin((d * d).sum(axis=0) + (code != OK) * 1e200, 1e300)
         b = cost.reshape(-1, N, 8)[0].argmin(axis=1)
         rows = np.arange(N)
-        return q[..., rows, b, :], code[..., rows, b], b, joint[..., rows, b], margin[..., rows, b]
-    cfg = Config.coerce(config)
-    theta, code = _solve(st, TW, slice(cfg.index, cfg.index + 1), _q4_hint(st, near_b))
-    ref = 0.0 if near_b is None else near_b[:, None, :]
+        q = _joint_last(q[..., rows, b])
+        return q, code[..., rows, b], b, joint[..., rows, b], margin[..., rows, b]
+    k = Config.coerce(config).index
+    theta, code = _solve(st, TW, slice(k, k + 1), _q4_hint(st, near_b))
     q, code, joint, margin = _finish(st, theta, code, ref)
-    return q[..., 0, :], code[..., 0], np.full(N, cfg.index), joint[..., 0], margin[..., 0]
+    return _joint_last(q[..., 0]), code[..., 0], np.full(N, k), joint[..., 0], margin[..., 0]
 
 
 # ----- singularity distances and the configuration of joint values -------------------------------

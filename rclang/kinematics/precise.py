@@ -128,29 +128,31 @@ def _setup(calibrated: RobotModel, nominal: RobotModel) -> _Setup:
     return setup
 
 
-def _errors(S: np.ndarray, R_target: np.ndarray, p_target: np.ndarray):
-    """Errors (k, 6) of tool column stacks S (4, 3, k) against target rotations (k, 3, 3) and
-    positions (k, 3), in world axes, and the residuals (k, 2): position mm, rotation angle rad.
+def _errors(S: np.ndarray, R_half: np.ndarray, p_target: np.ndarray):
+    """Errors (k, 6) of tool column stacks S (4, 3, k) against half the target rotations
+    (k, 3, 3) and the target positions (k, 3), in world axes, and the residuals (k, 2): position
+    mm, rotation angle rad.
 
     The tool-frame error of MATH.md section 6, rotated into the world: with the Jacobian in world
     axes as well, the Newton step J⁻¹·δT is the same as in tool axes. The rotation error of
-    E = R_target·R_toolᵀ is taken as its axis·sin θ (E's antisymmetric part), which is the log to
-    within θ²/6 (1e-7 relative at the milliradians Newton starts from); the residual is the
-    angle θ itself, from sin θ and the trace.
+    E = R_target·R_toolᵀ is taken as its axis·sin θ (E's antisymmetric part, which the halved
+    target gives without a further product), the log to within θ²/6 (1e-7 relative at the
+    milliradians Newton starts from); the residual is the angle θ itself, from sin θ and the
+    trace.
     """
-    E = (R_target @ S[:3].transpose(2, 0, 1)).reshape(-1, 9)
+    E = (R_half @ S[:3].transpose(2, 0, 1)).reshape(-1, 9)  # E / 2
     e = np.empty((len(E), 6))
     np.subtract(p_target, S[3].T, out=e[:, :3])
-    np.subtract(E.take(_VEE_PLUS, axis=1), E.take(_VEE_MINUS, axis=1), out=e[:, 3:])
-    e[:, 3:] *= 0.5
-    res = np.sqrt((e * e).reshape(-1, 2, 3).sum(axis=2))  # position, sin θ
-    np.arctan2(res[:, 1], (E.take(_TRACE, axis=1).sum(axis=1) - 1.0) * 0.5, out=res[:, 1])
+    pairs = E.take(_VEE_PAIRS, axis=1)
+    np.subtract(pairs[:, :3], pairs[:, 3:], out=e[:, 3:])
+    res = np.sqrt((e * e) @ _SUM_OF_SQUARES)  # position, sin θ
+    np.arctan2(res[:, 1], E @ _TRACE - 0.5, out=res[:, 1])
     return e, res
 
 
-_VEE_PLUS = np.array([7, 2, 3])  # E21, E02, E10
-_VEE_MINUS = np.array([5, 6, 1])  # E12, E20, E01
-_TRACE = np.array([0, 4, 8])
+_VEE_PAIRS = np.array([7, 2, 3, 5, 6, 1])  # (E21, E02, E10) minus (E12, E20, E01)
+_SUM_OF_SQUARES = np.kron(np.eye(2), np.ones((3, 1)))  # (6, 2): position rows, rotation rows
+_TRACE = np.eye(3).ravel()
 
 
 def _step(J: np.ndarray, e: np.ndarray, quantities: np.ndarray) -> np.ndarray:
@@ -223,7 +225,7 @@ def ik_precise(
     # The rows still iterating, kept compact so that finished rows cost nothing.
     rows = (code < 0).nonzero()[0]
     qa, q0a = q0[rows], q0[rows]
-    Ra, pa = T[rows, :3, :3], T[rows, :3, 3]
+    Ra, pa = 0.5 * T[rows, :3, :3], T[rows, :3, 3]  # half rotations: see `_errors`
     signs = setup.branch_signs[want[rows]]
     for it in range(int(max_iter) + 1):
         if rows.size == 0:
@@ -253,7 +255,7 @@ def ik_precise(
     unfinished = code < 0
     if unfinished.any():
         code[unfinished] = _singular_code(setup.calibrated, q[unfinished])
-    _, margin = _limit_margins(q, calibrated.joint_limits[:, 0], calibrated.joint_limits[:, 1])
+    _, margin = _limit_margins(q, *calibrated.joint_limits.T, axis=1)
     code[(code == OK) & (margin < 0.0)] = JOINT_LIMIT
     dq = q - q_nom
     if single:
