@@ -209,3 +209,46 @@ def test_a_second_let_of_a_name_in_one_scope_is_an_error_that_hints_at_assignmen
     loops = "for k in 1 .. 2\n  let e = k\nend\nfor k in 1 .. 2\n  let e = k\nend"
     assert _codes(loops) == [("error", "NameError", 5)]
     assert _codes("proc p(a)\n  let y = a\nend\np(1)\np(2)") == []
+
+
+def test_checking_a_goal_with_an_infinite_value_prints_no_numpy_warning():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = check("move trsl(1e400, 0, 0) * rotx(1e400)")
+    assert result.ok
+
+
+def test_a_procedure_declared_inside_a_procedure_never_called_is_checked_without_a_crash():
+    result = check("proc f()\n  proc g()\n    print nope\n  end\nend")
+    (error,) = result.errors
+    assert (error.span.line, error.message) == (3, "unknown name `nope`")
+
+
+@pytest.mark.parametrize("decl", ["proc f(a, b, a)\nend", "func f(a, a) = trsl(0, 0, 0)"])
+def test_a_parameter_named_twice_is_an_error(decl):
+    (error,) = check(decl).errors
+    assert error.message == "`f` names its parameter `a` twice"
+
+
+def test_a_func_that_calls_itself_through_another_is_checked_without_a_crash():
+    src = "func F(t) = trsl(0, 0, 1 mm)\nfunc G(t) = F(t) * G(t)\nprint G(1 s)"
+    result = check(src)
+    assert [d.message for d in result.errors] == ["unknown function `G`"]
+
+
+@pytest.mark.parametrize(
+    ("src", "message"),
+    [
+        ("print max(3)", "`max` takes 2 or more arguments, got 1"),
+        ("print round(1, 2)", "`round` takes 1 argument, got 2"),
+        ("proc f(a)\nend\nf(1, 2)", "`f` takes 1 argument, got 2"),
+        (
+            "pos P : T6 = PLATE\nupdate PLATE from P",
+            "`PLATE` is provided by the host and cannot be updated",
+        ),
+    ],
+)
+def test_arity_and_kind_messages_say_what_is_accepted_in_plain_words(src, message):
+    assert [d.message for d in check(src).errors] == [message]

@@ -38,22 +38,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "export", parents=[common], help="write a calibration as JSON (lossless) or CSV"
     )
     export.add_argument("version", nargs="?", type=int, metavar="VERSION")
-    export.add_argument("--format", choices=("json", "csv"), help="default json")
+    export.add_argument(
+        "--format", choices=("json", "csv"), help="default: csv for an --output FILE.csv, else json"
+    )
     export.add_argument("--output", "-o", metavar="FILE", help="write here instead of stdout")
 
 
 def run(args: argparse.Namespace) -> int:
     from ..params import ParameterStore, StoreError, default_store_dir
-    from ..params.store import check_identity
 
     store = ParameterStore(args.store if args.store else default_store_dir())
     robot = args.robot
     try:
         robot = resolve_robot(args, store.identities())
-        try:
-            check_identity(robot)
-        except StoreError as e:
-            raise UsageError(str(e)) from None
         return _ACTIONS[args.action](args, store, robot)
     except UsageError as e:
         print(f"rclang params {args.action}: error: {e}", file=sys.stderr)
@@ -249,7 +246,9 @@ def _export(args, store, robot: str) -> int:
     if args.json and args.format == "csv" and not args.output:
         raise UsageError("--json and --format csv contradict each other (without --output)")
     cal = _calibration(store, robot, args.version)
-    form = args.format or "json"
+    form = args.format or (
+        "csv" if args.output and args.output.lower().endswith(".csv") else "json"
+    )
     text = _csv(cal) if form == "csv" else _json_export(cal)
     if not args.output:
         sys.stdout.write(text)

@@ -14,6 +14,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..kinematics import RobotModel
 from . import ast
 from .check_motion import Context, KnownMotions
@@ -54,6 +56,10 @@ class CheckResult:
         return "\n".join(d.format() for d in self.diagnostics)
 
 
+#: How a kind of name is spoken of where it does not fit (`PLATE` is provided by the host).
+_KIND_TEXT = {"predeclared": "provided by the host", "builtin": "a builtin function"}
+
+
 def check(
     program: ast.Program,
     *,
@@ -68,7 +74,9 @@ def check(
     if joint_count is None:
         model = getattr(motion_check, "model", None)
         joint_count = model.n_joints if isinstance(model, RobotModel) else None
-    return _Checker(predeclared or {}, motion_check, settings, joint_count).run(program)
+    # The program's own infinities and NaNs are findings (or the run's errors), not NumPy warnings.
+    with np.errstate(all="ignore"):
+        return _Checker(predeclared or {}, motion_check, settings, joint_count).run(program)
 
 
 class _Checker:
@@ -94,8 +102,15 @@ class _Checker:
     def run(self, program: ast.Program) -> CheckResult:
         env = [dict(), self.root]
         self.block(program.body, env, Context())
-        for name, decl in self.procs.items():
-            if name not in self.called:
+        checked: set[str] = set()
+        # Checking a body may declare the procedures nested in it: go on until none is left.
+        while pending := [
+            (name, decl)
+            for name, decl in self.procs.items()
+            if name not in self.called and name not in checked
+        ]:
+            for name, decl in pending:
+                checked.add(name)
                 self.check_proc(decl, [ANY] * len(decl.params), env, None)
         return CheckResult(self.reporter.in_order())
 
@@ -169,6 +184,7 @@ class _Checker:
                 if len(env) == 2:
                     motions.bind(name, kind, motions.value(kind, value, ctx.certain), s.name_span)
             case ast.FuncDecl(name=name, params=params, body=body):
+                self.repeated_params(s)
                 local = {p: Sym("param", ANY, s.span) for p in params}
                 types.expr(body, [local, *env])
                 self.declare(env, name, "func", Ty("func"), s.name_span, s)
@@ -234,6 +250,7 @@ class _Checker:
                 _merge(before, [before, _types_of(env)])
                 motions.previous = None
             case ast.Proc(name=name):
+                self.repeated_params(s)
                 self.declare(env, name, "proc", Ty("proc"), s.name_span, s)
                 self.procs.setdefault(name, s)
                 motions.bind(name, "proc", UNKNOWN, s.name_span)
@@ -339,11 +356,20 @@ class _Checker:
             self.report("error", f"`{s.term}` must appear once as a term of `{s.pos}`'s right side",
                         s.span)  # fmt: skip
         if term.kind not in ASSIGNABLE:
-            self.report("error", f"`{s.term}` is a {term.kind} and cannot be updated", s.span,
+            what = _KIND_TEXT.get(term.kind, f"a {term.kind}")
+            self.report("error", f"`{s.term}` is {what} and cannot be updated", s.span,
                         "declare it `var` (or `hold`)")  # fmt: skip
         self.motions.rebind(s.term)
 
     # ---- procedures ------------------------------------------------------------------------------
+
+    def repeated_params(self, node: ast.Proc | ast.FuncDecl) -> None:
+        seen: set[str] = set()
+        for p in node.params:
+            if p in seen:
+                self.report("error", f"`{node.name}` names its parameter `{p}` twice",
+                            node.name_span, hint="give each parameter its own name")  # fmt: skip
+            seen.add(p)
 
     def call_proc(self, node: ast.Proc, args: list[Ty], env, call_span) -> Ty:
         self.called.add(node.name)

@@ -28,6 +28,7 @@ from .values import (
     combine_dims,
     dim_text,
     mismatch_hint,
+    plural,
 )
 
 __all__ = ["RESULT", "ExprTypes", "Reporter", "Sym", "lookup"]
@@ -124,6 +125,7 @@ class ExprTypes:
     def __init__(self, reporter: Reporter, call_proc: Callable[..., Ty]) -> None:
         self.report = reporter.report
         self._call_proc = call_proc
+        self._expanding: set[int] = set()  # the funcs whose bodies are being typed, by id
 
     def unknown(self, name, env, span, what="name") -> None:
         visible = set(RESERVED)
@@ -306,7 +308,7 @@ class ExprTypes:
         if isinstance(node, Builtin):
             slots = node.signature_for(len(args))
             if slots is None:
-                self.report("error", f"`{name}` takes {node.arity_text()} arguments, got "
+                self.report("error", f"`{name}` takes {node.arity_text()}, got "
                             f"{len(args)}", e.span, code="TypeError")  # fmt: skip
                 return ANY
             for s, t, a in zip(slots, args, e.args, strict=True):
@@ -317,14 +319,20 @@ class ExprTypes:
             return node.return_type(args)
         if isinstance(node, (ast.Proc, ast.FuncDecl)):
             if len(args) != len(node.params):
-                self.report("error", f"`{name}` takes {len(node.params)} arguments, got "
+                self.report("error", f"`{name}` takes {plural(len(node.params), 'argument')}, got "
                             f"{len(args)}", e.span, code="TypeError")  # fmt: skip
                 return ANY
             if isinstance(node, ast.FuncDecl):
+                if id(node) in self._expanding:  # a func that calls itself: the run says so
+                    return ANY
                 local = {
                     p: Sym("param", t, node.span) for p, t in zip(node.params, args, strict=True)
                 }
-                return self.expr(node.body, [local, *env[-2:]])
+                self._expanding.add(id(node))
+                try:
+                    return self.expr(node.body, [local, *env[-2:]])
+                finally:
+                    self._expanding.discard(id(node))
             return self._call_proc(node, args, env, e.span)
         if sym.ty.kind != "any":
             self.report("error", f"`{name}` is {sym.ty.text()}, not a function", e.func.span,

@@ -32,6 +32,7 @@ from .values import (
     Quantity,
     Vec,
     dim_text,
+    is_whole,
     type_name,
 )
 
@@ -178,9 +179,15 @@ def _as_number(v):
 
 def _as_int(v) -> int:
     v = _as_number(v)
-    if np.ndim(v) or float(v) != int(v):
+    if not is_whole(v):
         raise RclTypeError(f"expected a whole number, got {v!r}")
     return int(v)
+
+
+def _round(x):
+    # infinity and NaN have no nearest whole number: they stay what they are, as arithmetic keeps them
+    r = np.round(x)
+    return int(r) if np.ndim(r) == 0 and math.isfinite(r) else r
 
 
 def _expect(cls, what):
@@ -282,10 +289,11 @@ class Builtin:
         return None
 
     def arity_text(self) -> str:
+        """How many arguments it takes, with the noun: `1 argument`, `2 or 3 arguments`."""
         counts = []
         for sig in self.signatures:
-            counts.append(f"{len(sig) - 2} or more" if sig and sig[-1] == "..." else str(len(sig)))
-        return " or ".join(counts)
+            counts.append(f"{len(sig) - 1} or more" if sig and sig[-1] == "..." else str(len(sig)))
+        return " or ".join(counts) + (" argument" if counts == ["1"] else " arguments")
 
     def return_type(self, args: list[Ty]) -> Ty:
         return self.returns(args) if callable(self.returns) else self.returns
@@ -293,9 +301,7 @@ class Builtin:
     def call(self, args: list):
         slots = self.signature_for(len(args))
         if slots is None:
-            raise RclTypeError(
-                f"`{self.name}` takes {self.arity_text()} arguments, got {len(args)}"
-            )
+            raise RclTypeError(f"`{self.name}` takes {self.arity_text()}, got {len(args)}")
         return self.fn(*(s.coerce(a) for s, a in zip(slots, args, strict=True)))
 
     def show(self) -> str:
@@ -418,7 +424,7 @@ _BUILTIN_LIST = [
     Builtin("cos", (("angle",),), NUMBER, lambda a: _scalar(np.cos(a)), "cosine"),
     Builtin("tan", (("angle",),), NUMBER, lambda a: _scalar(np.tan(a)), "tangent"),
     Builtin("atan2", (("any", "any"),), ANGLE_TY, _atan2, "the angle of (x, y): atan2(y, x)"),
-    Builtin("round", (("number",),), NUMBER, lambda x: int(np.round(x)), "nearest whole number"),
+    Builtin("round", (("number",),), NUMBER, _round, "nearest whole number"),
     Builtin("len", (("seq",),), NUMBER, len, "number of items"),
     Builtin("joints", (("angle", "angle", "..."),), JOINTS,
             lambda *q: Joints(np.array(q, dtype=float)), "a joint vector from angles"),
