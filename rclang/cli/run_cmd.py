@@ -21,6 +21,7 @@ install it and runs on). A program stopped by a runtime error is drawn up to whe
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from .robot_args import UsageError, add_cell_arguments, check_cell_arguments
@@ -53,6 +54,8 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError("--pace must be a number >= 0")
         if args.plot:
             check_output_path("--plot", args.plot, PLOT_FORMATS)
+        if args.trace:
+            check_output_path("--trace", args.trace)
         text = read_program(args.file)
     except UsageError as e:
         return fail_usage("run", e)
@@ -63,11 +66,30 @@ def run(args: argparse.Namespace) -> int:
         recorder = SampleRecorder()
     if not args.trace:
         return _run(args, text, None, recorder)
+    import tempfile
+
+    # The trace goes to a file beside its name and takes the name once the program has run (to the
+    # end or to its error): a program refused before it runs leaves no header-only file, and an
+    # earlier trace of that name stands.
+    where = os.path.dirname(os.path.abspath(args.trace))
     try:
-        with open(args.trace, "w", encoding="utf-8", newline="") as trace:
-            return _run(args, text, trace, recorder)
+        fd, part = tempfile.mkstemp(".part", f".{os.path.basename(args.trace)}.", where, text=True)
     except OSError as e:
         return fail_usage("run", UsageError(f"cannot write {args.trace}: {e.strerror}"))
+    refused = False
+    try:
+        with open(fd, "w", encoding="utf-8", newline="") as trace:
+            code = _run(args, text, trace, recorder)
+        refused = code == 2
+    finally:
+        if refused:
+            os.unlink(part)
+        else:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(part, 0o666 & ~umask)  # what open() would have given, not mkstemp's 0600
+            os.replace(part, args.trace)
+    return code
 
 
 def _run(args, text: str, trace, recorder) -> int:
