@@ -252,3 +252,10 @@ def test_a_func_that_calls_itself_through_another_is_checked_without_a_crash():
 )
 def test_arity_and_kind_messages_say_what_is_accepted_in_plain_words(src, message):
     assert [d.message for d in check(src).errors] == [message]
+
+
+@pytest.mark.parametrize("motion", ["movej HOME approach 10 mm", "depart 5 mm approach 3 mm"])
+def test_approach_on_a_motion_that_ignores_it_is_warned_about(motion):
+    (warning,) = check(motion).warnings
+    assert warning.message.startswith("`approach` applies to `move` and `pmove` only")
+    assert not check("move PLATE * mark(3, 3) * trsl(0, 0, -50 mm) approach 10 mm").warnings

@@ -157,6 +157,9 @@ class KnownMotions:
                 valid &= self.known_value(option.name, "length", option.args[0], ctx)
                 if option.name == "tol" and m.verb != "pmove":
                     self.report("warning", "`tol` applies to `pmove` only", option.span)
+                if option.name == "approach" and m.verb not in ("move", "pmove"):
+                    self.report("warning", f"`approach` applies to `move` and `pmove` only; "
+                                f"`{m.verb}` ignores it", option.span)  # fmt: skip
                 if option.name == "approach":
                     approach = option.args[0]
             else:
