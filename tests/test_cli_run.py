@@ -114,3 +114,15 @@ def test_a_program_refused_before_it_runs_leaves_no_trace_and_an_earlier_trace_s
         "p.rcl",
         "t.csv",
     ]
+
+
+@pytest.mark.parametrize("program", [PMOVE, f"if T6.z > 0 mm\n    {PMOVE}\nend"])
+def test_pmove_on_a_store_of_another_robot_only_names_the_robots_it_holds(
+    tmp_path, capsys, program
+):
+    store = tmp_path / "s"
+    ParameterStore(store).save(make_calibration(robot="sim-random-3"))
+    (tmp_path / "p.rcl").write_text(program + "\n")
+    assert main(["run", str(tmp_path / "p.rcl"), "--store", str(store)]) in (1, 2)
+    hint = next(line for line in capsys.readouterr().err.splitlines() if line.startswith("hint:"))
+    assert "calibrations of sim-random-3 only" in hint and "--truth" in hint

@@ -30,7 +30,7 @@ from ..kinematics import (
 )
 from ..lang.host import Finding, GoalCheck
 from .advice import asked_configuration, config_advice, is_about_configuration
-from .host import NOT_CALIBRATED_HINT, is_probe_tool, unusable_store_hint
+from .host import is_probe_tool, not_calibrated_hint, unusable_store_hint
 
 __all__ = ["MotionChecker"]
 
@@ -166,7 +166,7 @@ class MotionChecker:
                 "error",
                 f"`pmove` needs a calibration of robot `{self.identity}`, and the store has none",
                 "NotCalibrated",
-                NOT_CALIBRATED_HINT,
+                not_calibrated_hint(self.store, self.identity),
             )
         if cal.robot != self.identity:
             return None, Finding(

@@ -53,6 +53,7 @@ __all__ = [
     "calibrated_tool",
     "current_calibration",
     "is_probe_tool",
+    "not_calibrated_hint",
     "unusable_store_hint",
 ]
 
@@ -60,6 +61,22 @@ NOT_CALIBRATED_HINT = (
     "calibrate first: `calibrate using PEG on PLATE` in the program, or `rclang calibrate` "
     "(then run with the same --store)"
 )
+
+
+def not_calibrated_hint(store: CalibrationSource, identity: str) -> str:
+    """How to get a calibration of `identity`; when the store holds other robots' only, which
+    (a calibration made with another `--truth` is the usual reason)."""
+    try:
+        present = tuple(store.identities()) if callable(getattr(store, "identities", None)) else ()
+    except (CalibrationSourceError, OSError):
+        present = ()
+    others = [robot for robot in present if robot != identity]
+    if not others:
+        return NOT_CALIBRATED_HINT
+    return (
+        f"{NOT_CALIBRATED_HINT}; this store holds calibrations of {', '.join(others)} only (a "
+        "simulated robot's are used with the --truth and --truth-seed they were made with)"
+    )
 
 
 def unusable_store_hint(store: CalibrationSource, identity: str) -> str:
@@ -195,7 +212,7 @@ class ArmHost:
             raise NotCalibrated(
                 f"no calibration for robot `{self.identity}` in the parameter store",
                 span,
-                hint=NOT_CALIBRATED_HINT,
+                hint=not_calibrated_hint(self.store, self.identity),
             )
         if cal.robot != self.identity:
             raise NotCalibrated(
