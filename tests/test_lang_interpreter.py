@@ -1,6 +1,7 @@
 """The interpreter: every non-motion statement, steps and cancel, and its side of the motion
 protocol (goals, settings, guards, waits, results, errors) against a recording host."""
 
+import re
 import threading
 
 import numpy as np
@@ -15,6 +16,7 @@ from rclang.lang.errors import (
     AssertFailed,
     Cancelled,
     MotionFailed,
+    RclError,
     RclRuntimeError,
     RclTypeError,
     StepLimit,
@@ -370,3 +372,25 @@ def test_a_for_loop_to_infinity_or_nan_is_a_located_type_error(stop):
 def test_round_keeps_infinity_and_rounds_finite_numbers_to_whole_ones():
     out, _ = run("let n = 1e308 * 10\nprint round(n), round(-n), round(3.7), round(-2.2)")
     assert out == ["inf -inf 4 -2"]
+
+
+def test_fmt_gives_fixed_decimals_in_the_display_unit_right_aligned_to_a_width():
+    out, _ = run('print "|" + fmt(3.14159, 2) + "|" + fmt(2.5 mm, 2, 9) + "|" + fmt(1 m, 0) + "|"')
+    assert out == ["|3.14|  2.50 mm|1000 mm|"]
+    out, _ = run("print fmt(90 deg, 1), fmt(-0.0000001, 3), fmt(1e308 * 10, 1)")
+    assert out == ["90.0 deg 0.000 inf"]
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        ("fmt(HOME, 2)", "`fmt` formats a number or a quantity, got a joint vector"),
+        ("fmt(1, 16)", "`fmt` takes 0 to 15 decimals, got 16"),
+        ("fmt(1, 2, -1)", "`fmt` pads to a width of 0 to 200 characters, got -1"),
+        ("fmt(1, 2.5)", "expected a whole number, got 2.5"),
+    ],
+)
+def test_fmt_refuses_what_it_cannot_format_with_a_located_error(call, message):
+    with pytest.raises(RclError, match=re.escape(message)) as e:
+        run(f"print {call}")
+    assert (e.value.span.line, e.value.span.col) == (1, 7)

@@ -33,6 +33,7 @@ from .values import (
     Vec,
     dim_text,
     is_whole,
+    show_fixed,
     type_name,
 )
 
@@ -374,6 +375,14 @@ def _atan2(y, x):
     return Quantity(np.arctan2(value(y), value(x)), ANGLE)
 
 
+def _fmt(v, digits: int, width: int = 0) -> str:
+    if not 0 <= digits <= 15:
+        raise RclRuntimeError(f"`fmt` takes 0 to 15 decimals, got {digits}")
+    if not 0 <= width <= 200:
+        raise RclRuntimeError(f"`fmt` pads to a width of 0 to 200 characters, got {width}")
+    return show_fixed(v, digits).rjust(width)
+
+
 def _near(a, b, tol_mm):
     return bool(np.all(np.linalg.norm(np.asarray(a) - np.asarray(b), axis=-1) <= tol_mm))
 
@@ -426,6 +435,8 @@ _BUILTIN_LIST = [
     Builtin("atan2", (("any", "any"),), ANGLE_TY, _atan2, "the angle of (x, y): atan2(y, x)"),
     Builtin("round", (("number",),), NUMBER, _round, "nearest whole number"),
     Builtin("len", (("seq",),), NUMBER, len, "number of items"),
+    Builtin("fmt", (("any", "int"), ("any", "int", "int")), STRING, _fmt,
+            "text of a number or quantity with fixed decimals: fmt(x, digits[, width])"),
     Builtin("joints", (("angle", "angle", "..."),), JOINTS,
             lambda *q: Joints(np.array(q, dtype=float)), "a joint vector from angles"),
 ]  # fmt: skip

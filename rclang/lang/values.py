@@ -432,6 +432,17 @@ def fixed(x: float, digits: int = 3, *, sign: bool = False) -> str:
     return f"{round(float(x), digits) + 0.0:{'+' if sign else ''}.{digits}f}"
 
 
+def show_fixed(v, digits: int) -> str:
+    """A number, or a quantity in its display unit with the unit, with exactly `digits` decimals
+    (the language's `fmt`)."""
+    if isinstance(v, Quantity) and np.ndim(v.value) == 0:
+        value, unit = _display(v)
+        return f"{fixed(value, digits)} {unit}".rstrip()
+    if _number(v) and np.ndim(v) == 0:
+        return fixed(v, digits)
+    raise RclTypeError(f"`fmt` formats a number or a quantity, got {type_name(v)}")
+
+
 def plural(n: int, word: str) -> str:
     """`1 calibration`, `2 calibrations`."""
     return f"{n} {word}{'s' * (n != 1)}"
