@@ -118,9 +118,9 @@ class SingularityMargins:
 class _Puma:
     """The constants of the closed form, read off a model once.
 
-    Each field broadcasts against the solver's arrays (…, B) over poses and branches: plain floats
-    and (8,) branch tables for one model; for several models solved in one pass (`_stacked`) the
-    same fields carry a leading model axis.
+    Each field broadcasts against the solver's arrays (…, B) over poses and branches: 0-d arrays,
+    (8,) branch tables and (6, 1, 1) joint tables for one model; for several models solved in one
+    pass (`_stacked`) the same fields carry a model axis.
     """
 
     left: np.ndarray  # (4, 4): (base · Rot(x, α0) · Trans(x, a0))⁻¹
