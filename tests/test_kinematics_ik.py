@@ -161,6 +161,12 @@ def test_a_point_inside_the_shoulder_cylinder_is_too_close():
         assert sol.reason == "too_close" and not sol.ok
 
 
+def test_a_point_beyond_reach_on_the_shoulder_axis_is_too_far_not_too_close():
+    # Straight above joint 1's axis, inside the cylinder and out of reach: too far says what to do.
+    for sol in ik_solutions(PUMA, _pose_at((0.0, 0.0, 3000.0))):
+        assert sol.reason == "too_far" and not sol.ok
+
+
 def test_joint_limit_names_the_joint_and_how_far_beyond():
     hi = PUMA.joint_limits[4, 1]
     q = np.array([np.pi, -1.2, 1.5, 0.3, hi + 0.05, 0.2])

@@ -343,8 +343,9 @@ def _solve(st: _Puma, TW: np.ndarray, sel: slice, q4_theta) -> tuple[np.ndarray,
     code = np.where(shoulder_sing, SHOULDER_SINGULAR, code)
     reach = c * st.sgn_a2
     inside = rho2 < -1e-9
-    code = np.where(reach > 1.0 + 1e-12, TOO_FAR, code)
+    # Beyond reach is the first thing to say of a pose that is also inside the shoulder cylinder.
     code = np.where((reach < -1.0 - 1e-12) | inside, TOO_CLOSE, code)
+    code = np.where(reach > 1.0 + 1e-12, TOO_FAR, code)
     unreachable = (np.abs(c) > 1.0 + 1e-12) | inside
     theta[:, np.broadcast_to(unreachable, code.shape)] = np.nan
     return theta, code
