@@ -25,6 +25,7 @@ __all__ = [
     "MeasurementFile",
     "MeasurementFileError",
     "load_model_json",
+    "measurements_csv",
     "read_measurements_csv",
     "write_measurements_csv",
 ]
@@ -156,7 +157,14 @@ def _is_float(cell: str) -> bool:
 def write_measurements_csv(
     path, measurements: Measurements, *, robot: str = "", revolute=None
 ) -> None:
-    """Write measurements in the format `read_measurements_csv` reads (degrees and mm).
+    """Write measurements in the format `read_measurements_csv` reads (`measurements_csv`)."""
+    Path(path).write_text(
+        measurements_csv(measurements, robot=robot, revolute=revolute), encoding="utf-8"
+    )
+
+
+def measurements_csv(measurements: Measurements, *, robot: str = "", revolute=None) -> str:
+    """Measurements as the text `read_measurements_csv` reads (degrees and mm).
 
     `revolute` (n,) says which joints are angles (default: all); prismatic joints are written in mm.
     """
@@ -172,7 +180,7 @@ def write_measurements_csv(
         if has_mark:
             cells.append(f"{mark[0]}:{mark[1]}" if np.all(mark >= 0) else "")
         lines.append(",".join(cells))
-    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return "\n".join(lines) + "\n"
 
 
 def load_model_json(path) -> RobotModel:

@@ -12,7 +12,7 @@ import argparse
 import json
 import sys
 
-from .common import table
+from .common import replacing, table
 from .robot_args import (
     DEFAULT_TRUTH,
     UsageError,
@@ -224,10 +224,11 @@ def _from_measurements(args):
 
 def _save_measurements(path: str, run, robot: str) -> int:
     """Write the measurements; 0, or 1 (said on stderr) when the file cannot be written."""
-    from ..calibration.measurements import write_measurements_csv
+    from ..calibration.measurements import measurements_csv
 
     try:
-        write_measurements_csv(path, run.measurements, robot=robot)
+        with replacing(path) as (f, _):
+            f.write(measurements_csv(run.measurements, robot=robot))
     except OSError as e:
         print(f"rclang calibrate: cannot write {path}: {e.strerror}", file=sys.stderr)
         return 1

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import table
+from .common import replacing, table
 from .robot_args import UsageError, add_cell_arguments, resolve_robot
 
 __all__ = ["add_arguments", "run"]
@@ -254,7 +254,7 @@ def _export(args, store, robot: str) -> int:
         sys.stdout.write(text)
         return 0
     try:
-        with open(args.output, "w", encoding="utf-8") as f:
+        with replacing(args.output) as (f, _):
             f.write(text)
     except OSError as e:
         raise _OutputFailed(f"cannot write {args.output}: {e.strerror}") from None

@@ -21,7 +21,6 @@ install it and runs on). A program stopped by a runtime error is drawn up to whe
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
 from .robot_args import UsageError, add_cell_arguments, check_cell_arguments
@@ -66,29 +65,19 @@ def run(args: argparse.Namespace) -> int:
         recorder = SampleRecorder()
     if not args.trace:
         return _run(args, text, None, recorder)
-    import tempfile
+    from .common import replacing
 
-    # The trace goes to a file beside its name and takes the name once the program has run (to the
-    # end or to its error): a program refused before it runs leaves no header-only file, and an
-    # earlier trace of that name stands.
-    where = os.path.dirname(os.path.abspath(args.trace))
+    # The trace takes its name once the program has run (to the end or to its error): a program
+    # refused before it runs leaves no header-only file, and an earlier trace of that name stands.
     try:
-        fd, part = tempfile.mkstemp(".part", f".{os.path.basename(args.trace)}.", where, text=True)
+        with replacing(args.trace) as (trace, discard):
+            code = _run(args, text, trace, recorder)
+            if code == 2:
+                discard()
+    except BrokenPipeError:
+        raise  # stdout's reader went away: the command's own exit
     except OSError as e:
         return fail_usage("run", UsageError(f"cannot write {args.trace}: {e.strerror}"))
-    refused = False
-    try:
-        with open(fd, "w", encoding="utf-8", newline="") as trace:
-            code = _run(args, text, trace, recorder)
-        refused = code == 2
-    finally:
-        if refused:
-            os.unlink(part)
-        else:
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(part, 0o666 & ~umask)  # what open() would have given, not mkstemp's 0600
-            os.replace(part, args.trace)
     return code
 
 
