@@ -394,3 +394,15 @@ def test_fmt_refuses_what_it_cannot_format_with_a_located_error(call, message):
     with pytest.raises(RclError, match=re.escape(message)) as e:
         run(f"print {call}")
     assert (e.value.span.line, e.value.span.col) == (1, 7)
+
+
+def test_sqrt_of_an_area_is_a_length_and_of_a_length_a_unit_error():
+    out, _ = run("let a = 3 mm * 4 mm\nprint sqrt(4 mm * 4 mm + 3 mm * 3 mm), sqrt(16)")
+    assert out == ["5 mm 4"]
+    with pytest.raises(UnitError, match=r"the square root of a length \(mm\) has no unit"):
+        run("print sqrt(3 mm)")
+
+
+def test_near_refuses_a_negative_tolerance():
+    with pytest.raises(RclRuntimeError, match="`near` needs a tolerance of 0 or more, got -2 mm"):
+        run("print near(trsl(0, 0, 0), trsl(0, 0, 0), -2 mm)")

@@ -361,9 +361,22 @@ def _extreme(pick):
 
 
 def _sqrt(x):
+    if isinstance(x, Quantity):
+        if any(k % 2 for k in x.dim):
+            raise UnitError(f"the square root of {dim_text(x.dim)} has no unit")
+        return Quantity(_sqrt(x.value), tuple(k // 2 for k in x.dim))
+    x = _as_number(x)
     if np.any(np.asarray(x) < 0):
         raise RclRuntimeError("square root of a negative number")
     return np.sqrt(x) if np.ndim(x) else math.sqrt(x)
+
+
+def _sqrt_ty(args: list[Ty]) -> Ty:
+    """A number's root is a number, an area's a length (a quantity whose powers all halve)."""
+    t = args[0] if args else ANY
+    if t.kind == "quantity" and not any(k % 2 for k in t.dim):
+        return quantity_ty(tuple(k // 2 for k in t.dim))
+    return NUMBER if t.kind == "number" else ANY
 
 
 def _atan2(y, x):
@@ -384,6 +397,8 @@ def _fmt(v, digits: int, width: int = 0) -> str:
 
 
 def _near(a, b, tol_mm):
+    if np.any(np.asarray(tol_mm) < 0):
+        raise RclRuntimeError(f"`near` needs a tolerance of 0 or more, got {tol_mm:g} mm")
     return bool(np.all(np.linalg.norm(np.asarray(a) - np.asarray(b), axis=-1) <= tol_mm))
 
 
@@ -428,7 +443,8 @@ _BUILTIN_LIST = [
     Builtin("abs", (("any",),), _same_kind("abs"), _abs, "absolute value"),
     Builtin("min", (("any", "any", "..."),), _same_kind("min"), _extreme(min), "the smallest"),
     Builtin("max", (("any", "any", "..."),), _same_kind("max"), _extreme(max), "the largest"),
-    Builtin("sqrt", (("number",),), NUMBER, _sqrt, "square root of a number"),
+    Builtin("sqrt", (("any",),), _sqrt_ty, _sqrt,
+            "square root of a number, or of a quantity such as an area (mm² gives mm)"),
     Builtin("sin", (("angle",),), NUMBER, lambda a: _scalar(np.sin(a)), "sine"),
     Builtin("cos", (("angle",),), NUMBER, lambda a: _scalar(np.cos(a)), "cosine"),
     Builtin("tan", (("angle",),), NUMBER, lambda a: _scalar(np.tan(a)), "tangent"),
