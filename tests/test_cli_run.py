@@ -126,3 +126,17 @@ def test_pmove_on_a_store_of_another_robot_only_names_the_robots_it_holds(
     assert main(["run", str(tmp_path / "p.rcl"), "--store", str(store)]) in (1, 2)
     hint = next(line for line in capsys.readouterr().err.splitlines() if line.startswith("hint:"))
     assert "calibrations of sim-random-3 only" in hint and "--truth" in hint
+
+
+def test_a_program_on_standard_input_runs_and_its_errors_name_stdin(tmp_path, monkeypatch, capsys):
+    import io
+
+    store = ["--store", str(tmp_path / "s")]
+    monkeypatch.setattr(sys, "stdin", io.StringIO('\ufeffprint "from a pipe"\n'))
+    assert main(["run", "-", *store]) == 0
+    assert capsys.readouterr().out == "from a pipe\n"
+    monkeypatch.setattr(sys, "stdin", io.StringIO("let x = 1 mm + 1 deg\n"))
+    assert main(["check", "-", *store]) == 2
+    out, err = capsys.readouterr()
+    assert "<stdin>:1:9: error: cannot add a length (mm) and an angle (deg)" in out + err
+    assert "<stdin>: 1 error, 0 warnings" in out + err

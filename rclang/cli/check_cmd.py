@@ -15,7 +15,9 @@ __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("file", metavar="FILE", help="the program (.rcl)")
+    parser.add_argument(
+        "file", metavar="FILE", help="the program (.rcl); - reads it from standard input"
+    )
     add_cell_arguments(
         parser, robot=True, seed_help="accepted as `rclang run` takes it; checking draws no noise"
     )
@@ -31,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         check_cell_arguments(args)
         robot = resolve_robot(args, store.identities())
-        text = read_program(args.file)
+        args.file, text = read_program(args.file)
     except UsageError as e:
         return fail_usage("check", e)
     result = check(text, filename=args.file, store=store, robot=robot)

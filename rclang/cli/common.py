@@ -86,12 +86,19 @@ def replacing(path: str) -> Iterator[tuple[TextIO, Callable[[], None]]]:
             os.unlink(part)
 
 
-def read_program(path: str) -> str:
-    """The program's text; a missing or unreadable file is a usage error."""
+#: FILE for a program on standard input, and the name its diagnostics give it.
+STDIN_FILE, STDIN_NAME = "-", "<stdin>"
+
+
+def read_program(path: str) -> tuple[str, str]:
+    """The program's name for diagnostics and its text (`-`: standard input); a missing or
+    unreadable file is a usage error."""
     try:
+        if path == STDIN_FILE:
+            return STDIN_NAME, sys.stdin.read().removeprefix("\ufeff")
         # utf-8-sig: editors on Windows start a UTF-8 file with a byte order mark
         with open(path, encoding="utf-8-sig") as f:
-            return f.read()
+            return path, f.read()
     except OSError as e:
         raise UsageError(f"cannot read {path}: {e.strerror}") from None
     except UnicodeDecodeError:

@@ -29,7 +29,9 @@ __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("file", metavar="FILE", help="the program (.rcl)")
+    parser.add_argument(
+        "file", metavar="FILE", help="the program (.rcl); - reads it from standard input"
+    )
     add_cell_arguments(parser)
     parser.add_argument("--trace", metavar="FILE.csv", help="write a per-sample CSV trace")
     parser.add_argument(
@@ -55,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
             check_output_path("--plot", args.plot, PLOT_FORMATS)
         if args.trace:
             check_output_path("--trace", args.trace)
-        text = read_program(args.file)
+        args.file, text = read_program(args.file)
     except UsageError as e:
         return fail_usage("run", e)
     recorder = None
