@@ -325,10 +325,12 @@ def _token_span(token, source: Source) -> Span:
     return source.span(token.line, token.column, token.line, max(end_col, token.column + 1))
 
 
-def _open_blocks(source: Source) -> list[tuple[str, int, int]]:
-    """The blocks left open at the end, as (keyword, line, column), innermost last."""
+def _open_blocks(source: Source, before_line: int | None = None) -> list[tuple[str, int, int]]:
+    """The blocks left open at the end (or before line `before_line`), as (keyword, line,
+    column), innermost last."""
     stack = []
-    for number, line in enumerate(source.lines, 1):
+    lines = source.lines if before_line is None else source.lines[: before_line - 1]
+    for number, line in enumerate(lines, 1):
         m = re.match(r"[\t ]*([A-Za-z_]\w*)", line)
         if m is None:
             continue
@@ -422,6 +424,14 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
 
     span = _token_span(token, source)
     if token.type in _CLOSERS_OUTSIDE_BLOCK and "END" not in e.expected:
+        open_blocks = _open_blocks(source, before_line=token.line)
+        if token.type == "END" and open_blocks and open_blocks[-1][0] == "try":
+            _, line, _ = open_blocks[-1]
+            return RclSyntaxError(
+                f"the `try` at line {line} has no `except` before its `end`",
+                span,
+                hint="add `except` (every error), or `except Unreachable as e`, and what to do then",
+            )
         return RclSyntaxError(_CLOSERS_OUTSIDE_BLOCK[token.type], span)
     if token.type == "NAME":
         unit = _unknown_unit(source, token)
@@ -460,6 +470,29 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
 
 
 _STATEMENT_WORDS = ("measure", "move", "pmove", "movej", "depart", "calibrate")
+_COMPARISON = re.compile(r"==|!=|<=|>=|<|>")
+_STRING = re.compile(r'"(?:\\.|[^"\\])*"')
+
+
+def _slip(line: str, before: str, token, span: Span) -> RclSyntaxError | None:
+    """Habits from other languages that the grammar cannot name: chained comparisons, a number
+    without its leading zero, `in` as a unit."""
+    code_before = _STRING.sub('""', before)
+    if token.type == "COMP_OP" and _COMPARISON.search(code_before):
+        return RclSyntaxError(
+            "comparisons do not chain", span, hint="write `a < b and b < c` for `a < b < c`"
+        )
+    after = line[token.column :]
+    if token.value == "." and after[:1].isdigit() and not re.search(r"[\w)\]]\s*$", before):
+        digits = re.match(r"\d+", after).group()
+        return RclSyntaxError(
+            "a number starts with a digit", span, hint=f"write `0.{digits}` for `.{digits}`"
+        )
+    if token.value == "in" and re.search(r"\d\s*$", code_before):
+        return RclSyntaxError(
+            "`in` is not a unit", span, hint="lengths are in mm, cm or m: 25.4 mm to the inch"
+        )
+    return None
 
 
 def _misplaced(source: Source, token, span: Span) -> RclSyntaxError | None:
@@ -491,6 +524,9 @@ def _misplaced(source: Source, token, span: Span) -> RclSyntaxError | None:
                 source.span(token.line, inner.start(2) + 1, token.line, inner.end(2) + 1),
                 hint=f"write `let {name} = {example}` on a line of its own first, then use `{name}`",
             )
+    slip = _slip(line, before, token, span)
+    if slip is not None:
+        return slip
     first = re.fullmatch(r"\s*([A-Za-z_]\w*)\s*", before)
     if first and first.group(1) not in keywords():
         word = first.group(1)
