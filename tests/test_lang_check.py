@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 from lang_support import check, run
 
-from rclang.lang.errors import RclRuntimeError, UnitError
+from rclang.lang.errors import RclRuntimeError, RclSyntaxError, UnitError
 from rclang.lang.host import Finding
+from rclang.lang.parser import parse
 
 
 def _codes(text, **kw):
@@ -227,9 +228,10 @@ def test_a_procedure_declared_inside_a_procedure_never_called_is_checked_without
 
 
 @pytest.mark.parametrize("decl", ["proc f(a, b, a)\nend", "func f(a, a) = trsl(0, 0, 0)"])
-def test_a_parameter_named_twice_is_an_error(decl):
-    (error,) = check(decl).errors
-    assert error.message == "`f` names its parameter `a` twice"
+def test_a_parameter_named_twice_is_an_error_of_the_parse_so_the_repl_sees_it_too(decl):
+    with pytest.raises(RclSyntaxError, match="`f` names its parameter `a` twice") as e:
+        parse(decl)
+    assert (e.value.span.line, e.value.span.col) == (1, 6)
 
 
 def test_a_func_that_calls_itself_through_another_is_checked_without_a_crash():

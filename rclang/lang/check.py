@@ -184,7 +184,6 @@ class _Checker:
                 if len(env) == 2:
                     motions.bind(name, kind, motions.value(kind, value, ctx.certain), s.name_span)
             case ast.FuncDecl(name=name, params=params, body=body):
-                self.repeated_params(s)
                 local = {p: Sym("param", ANY, s.span) for p in params}
                 types.expr(body, [local, *env])
                 self.declare(env, name, "func", Ty("func"), s.name_span, s)
@@ -250,7 +249,6 @@ class _Checker:
                 _merge(before, [before, _types_of(env)])
                 motions.previous = None
             case ast.Proc(name=name):
-                self.repeated_params(s)
                 self.declare(env, name, "proc", Ty("proc"), s.name_span, s)
                 self.procs.setdefault(name, s)
                 motions.bind(name, "proc", UNKNOWN, s.name_span)
@@ -362,14 +360,6 @@ class _Checker:
         self.motions.rebind(s.term)
 
     # ---- procedures ------------------------------------------------------------------------------
-
-    def repeated_params(self, node: ast.Proc | ast.FuncDecl) -> None:
-        seen: set[str] = set()
-        for p in node.params:
-            if p in seen:
-                self.report("error", f"`{node.name}` names its parameter `{p}` twice",
-                            node.name_span, hint="give each parameter its own name")  # fmt: skip
-            seen.add(p)
 
     def call_proc(self, node: ast.Proc, args: list[Ty], env, call_span) -> Ty:
         self.called.add(node.name)

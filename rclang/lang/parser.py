@@ -642,7 +642,19 @@ def _make_transformer():
         def tool_decl(self, kw, name, value):
             return self._decl("tool", kw, name, value)
 
+        def _distinct(self, name, params) -> None:
+            seen: set[str] = set()
+            for p in params or ():
+                if p in seen:
+                    raise RclSyntaxError(
+                        f"`{name}` names its parameter `{p}` twice",
+                        self._sp(name),
+                        hint="give each parameter its own name",
+                    )
+                seen.add(p)
+
         def func_decl(self, kw, name, params, body):
+            self._distinct(name, params)
             return ast.FuncDecl(
                 str(name), params or (), body, self._sp(kw).join(body.span), self._sp(name)
             )
@@ -761,6 +773,7 @@ def _make_transformer():
             return ast.For(str(var), start, stop, body, self._sp(kw).join(stop.span))
 
         def proc_stmt(self, kw, name, params, body, _end):
+            self._distinct(name, params)
             return ast.Proc(
                 str(name), params or (), body, self._sp(kw).join(self._sp(name)), self._sp(name)
             )
