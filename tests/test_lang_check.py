@@ -217,7 +217,7 @@ def test_checking_a_goal_with_an_infinite_value_prints_no_numpy_warning():
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        result = check("move trsl(1e400, 0, 0) * rotx(1e400)")
+        result = check("const N = 1e308 * 10\nmove trsl(N, 0, 0) * rotx(N)")
     assert result.ok
 
 

@@ -257,7 +257,7 @@ def test_a_movej_goal_of_the_wrong_length_is_a_catchable_type_error_counted_by_t
     "statement",
     ["speed 0 mm/s", "speed -5 mm/s", "speed 10 mm/s, -1 deg/s", "transition -5 ms",
      "stop -3 s", "waitfor -1 s", "move PLATE approach -3 mm", "pmove PLATE tol 0 mm",
-     "depart -10 mm", "stop 1e400 s", "move PLATE * trsl(0, 0, 1e400 mm)"],
+     "depart -10 mm", "stop 1e308 * 10 s", "move PLATE * trsl(0, 0, 1e308 mm * 10)"],
 )  # fmt: skip
 def test_a_motion_number_out_of_range_is_a_located_runtime_error_before_the_host(statement):
     host = RecordingHost()

@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 import os
 import re
+import sys
 import threading
 from pathlib import Path
 
@@ -841,11 +842,21 @@ def _make_transformer():
         def number(self, tok):
             text = str(tok)
             value = int(text) if text.isdigit() else float(text)
+            self._finite(text, value, tok)
             return ast.Number(value, self._sp(tok))
 
         def quantity(self, tok):
             number, unit = _QUANTITY.match(str(tok)).groups()
+            self._finite(number, float(number), tok)
             return ast.QuantityLit(float(number), unit, self._sp(tok))
+
+        def _finite(self, text: str, value, tok) -> None:
+            if abs(value) <= sys.float_info.max:  # an int compares exactly, however long
+                return
+            shown = text if len(text) <= 20 else f"{text[:12]}… ({len(text)} characters)"
+            raise RclSyntaxError(
+                f"`{shown}` is beyond the largest number (about 1.8e308)", self._sp(tok)
+            )
 
         def string(self, tok):
             body = str(tok)[1:-1]
