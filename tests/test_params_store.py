@@ -454,3 +454,12 @@ def test_any_calibration_saved_is_what_current_returns(cal):
     assert_same_calibration(
         InMemoryStore({cal.robot: store.raw(cal.robot)}).get(cal.robot, 1), stored
     )
+
+
+@pytest.mark.parametrize("below", ["", "sub/store"])
+def test_a_store_path_that_is_or_runs_through_a_file_says_which_file(tmp_path, below):
+    blocker = tmp_path / "plain"
+    blocker.write_text("not a store\n")
+    store = ParameterStore(blocker / below if below else blocker)
+    with pytest.raises(StoreError, match=f"cannot be a directory: {blocker} is a file"):
+        store.history("sim-hayati1988")

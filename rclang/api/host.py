@@ -15,6 +15,7 @@ view. Samples run are handed to a `SampleSink` (pacing, the per-sample callback,
 from __future__ import annotations
 
 import itertools
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
@@ -87,6 +88,8 @@ def unusable_store_hint(store: CalibrationSource, identity: str) -> str:
         where = store.where(identity) if callable(getattr(store, "where", None)) else "its file"
     except CalibrationSourceError:
         return ""
+    if where != "its file" and not os.path.isdir(os.path.dirname(where)):
+        return ""  # the store is not a directory: the error says so
     return (
         f"the store's file {where} cannot be used and is never overwritten: move it aside (then "
         f"calibrate again), see what it holds with `rclang params history --robot {identity}`, "

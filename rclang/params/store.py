@@ -388,6 +388,12 @@ class ParameterStore(_Store):
                 data = f.read()
         except FileNotFoundError:
             return None
+        except NotADirectoryError:
+            blocker = next(p for p in (self.directory, *self.directory.parents) if p.exists())
+            raise StoreError(
+                f"the store {self.directory} cannot be a directory: {blocker} is a file; give "
+                "--store a directory (one that does not exist yet is made)"
+            ) from None
         except OSError as e:
             raise StoreError(f"{path}: cannot read: {e.strerror}") from None
         return data, (st.st_ino, st.st_mtime_ns, st.st_size)
