@@ -1,5 +1,5 @@
 """docs/language.md: every example parses, the complete ones run as shown, and every statement form
-the grammar has appears in an example.
+the grammar has appears in an example, and every builtin, field and error kind is named.
 
 Blocks, by info string: ```rcl parses (a fragment whose names are defined elsewhere); ```rcl run
 runs through `rclang.run` on the simulated cell (store in memory, seed 0), its printed lines
@@ -16,9 +16,12 @@ import pytest
 
 import rclang
 from rclang.lang import ast
-from rclang.lang.errors import RclError
+from rclang.lang.errors import CATCHABLE_KINDS, RclError
 from rclang.lang.grammar import grammar_text
+from rclang.lang.library import BUILTINS
 from rclang.lang.parser import parse
+from rclang.lang.runtime import RESULT_FIELDS
+from rclang.lang.values import FIELDS
 from tests.docs_support import DOCS, fenced_blocks, output_matches
 
 LANGUAGE = DOCS / "language.md"
@@ -134,3 +137,20 @@ def test_every_statement_form_of_the_grammar_has_an_example_in_the_reference():
         shown |= _forms(parse(block.text, _filename(block)))
     missing = _grammar_forms() - shown
     assert not missing, f"docs/language.md has no example of: {sorted(missing)}"
+
+
+def _words_in_inline_code(text: str) -> set[str]:
+    prose = re.sub(r"^```.*?^```$", "", text, flags=re.S | re.M)
+    return {w for code in re.findall(r"`([^`\n]+)`", prose) for w in re.findall(r"\w+", code)}
+
+
+def test_every_builtin_field_and_error_kind_of_the_language_is_named_in_the_reference():
+    named = _words_in_inline_code(LANGUAGE.read_text(encoding="utf-8"))
+    language = {
+        "builtin": set(BUILTINS),
+        "motion result field": set(RESULT_FIELDS),
+        "value field": {f for fields in FIELDS.values() for f in fields},
+        "error kind": set(CATCHABLE_KINDS),
+    }
+    missing = {what: sorted(names - named) for what, names in language.items() if names - named}
+    assert not missing, f"docs/language.md does not name: {missing}"
