@@ -261,3 +261,40 @@ def test_approach_on_a_motion_that_ignores_it_is_warned_about(motion):
     (warning,) = check(motion).warnings
     assert warning.message.startswith("`approach` applies to `move` and `pmove` only")
     assert not check("move PLATE * mark(3, 3) * trsl(0, 0, -50 mm) approach 10 mm").warnings
+
+
+@pytest.mark.parametrize(
+    "motion",
+    ["movej HOME speed 20 mm/s", "move PLATE * mark(3, 3) * trsl(0, 0, -30 mm) speed 30 mm/s"],
+)
+def test_a_linear_speed_on_a_joint_motion_is_warned_about_as_ignored(motion):
+    result = check(motion)
+    (warning,) = result.warnings
+    assert "a speed in mm/s is ignored" in warning.message and result.ok
+
+
+@pytest.mark.parametrize(
+    "motion",
+    [
+        "movej HOME speed 20 deg/s",
+        "move PLATE * mark(3, 3) * trsl(0, 0, -30 mm) mode cartesian speed 30 mm/s",
+        "move PLATE * mark(3, 3) * trsl(0, 0, -30 mm) speed 30 mm/s, 20 deg/s",
+    ],
+)
+def test_a_speed_the_motion_uses_is_not_warned_about(motion):
+    assert not check(motion).warnings
+
+
+def test_a_calibrate_statement_of_no_points_is_refused_by_the_check():
+    (error,) = check("let cal = calibrate using PEG on PLATE points 0 dry").errors
+    assert error.message == "`calibrate` needs 1 point or more, got 0"
+    (warning,) = check(
+        "if false\n  let c = calibrate using PEG on PLATE points 0 dry\nend"
+    ).warnings
+    assert warning.message == "`calibrate` needs 1 point or more, got 0"
+
+
+@pytest.mark.parametrize("expr", ["trsl(1, 2, 3) == trsl(1, 2, 3)", "HOME != HOME"])
+def test_comparing_poses_or_joints_with_equality_is_refused_by_the_check(expr):
+    (error,) = check(f"print {expr}").errors
+    assert error.message.startswith("cannot compare a") and "`near(A, B, tolerance)`" in error.hint

@@ -280,7 +280,7 @@ class _Checker:
             case ast.Measure():
                 return Ty("vector", LENGTH)
             case ast.Calibrate():
-                return self.motions.calibrate(e, env)
+                return self.motions.calibrate(e, env, ctx)
         return self.types.expr(e, env)
 
     def try_(self, body, handlers, env, ctx: Context) -> None:

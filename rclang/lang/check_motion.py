@@ -18,7 +18,7 @@ from .interpreter import Interpreter
 from .library import Ty, slot
 from .motions import config_problems, guard_slot, joint_goal_problem, value_hint, value_problem
 from .runtime import UNKNOWN, Unknowable
-from .values import ANGULAR_SPEED, SPEED
+from .values import ANGULAR_SPEED, SPEED, is_whole
 
 __all__ = ["Context", "KnownMotions"]
 
@@ -97,6 +97,33 @@ class KnownMotions:
                         "RuntimeError")  # fmt: skip
         return problem is None
 
+    def known_points(self, expr, ctx: Context) -> None:
+        """A `calibrate` statement's point count, known before running, is 1 or more."""
+        if ctx.in_proc:
+            return
+        try:
+            points = self.static.evaluate(expr)
+        except _NOT_KNOWN:
+            return
+        if is_whole(points) and points < 1:
+            maybe = not ctx.certain or "RuntimeError" in ctx.caught
+            self.report("warning" if maybe else "error",
+                        f"`calibrate` needs 1 point or more, got {points}", expr.span,
+                        "the default is 50", "RuntimeError")  # fmt: skip
+
+    def linear_speed_on_joint_motion(self, m: ast.Motion, settings: Settings, env) -> None:
+        """A joint motion's speed is its joints' (deg/s): a statement's mm/s alone would be
+        silently ignored."""
+        joint = m.verb == "movej" or (m.verb in ("move", "pmove") and settings.mode == "joint")
+        for option in m.options:
+            if not joint or option.name != "speed":
+                continue
+            dims = [self.types.expr(arg, env).dim for arg in option.args]
+            if dims and all(d == SPEED for d in dims):
+                self.report("warning", f"`{m.verb}` here is a joint motion: its speed is in deg/s "
+                            "and a speed in mm/s is ignored", option.span,
+                            "give deg/s, or `mode cartesian` for a straight line at that speed")  # fmt: skip
+
     def option(self, option: ast.Option, env, settings: Settings, ctx: Context) -> Settings:
         name = option.name
         if name == "transition":
@@ -132,7 +159,7 @@ class KnownMotions:
                 self.report("error", problem, option.span)
         return settings
 
-    def calibrate(self, e: ast.Calibrate, env) -> Ty:
+    def calibrate(self, e: ast.Calibrate, env, ctx: Context) -> Ty:
         for name in (e.tool, e.plate):
             sym = lookup(env, name)
             if sym is None:
@@ -142,6 +169,7 @@ class KnownMotions:
                             code="TypeError")  # fmt: skip
         if e.points is not None:
             self.types.slot_arg("int", e.points, env)
+            self.known_points(e.points, ctx)
         self.calibrate_seen = self.calibrate_seen or not e.dry
         self.moved = self.moved or not e.dry
         self.previous = None
@@ -164,6 +192,7 @@ class KnownMotions:
                     approach = option.args[0]
             else:
                 settings = self.option(option, env, settings, ctx)
+        self.linear_speed_on_joint_motion(m, settings, env)
         for c in m.guard:
             self.types.slot_arg(guard_slot(c), c.value, env)
         if m.verb in ("move", "pmove"):

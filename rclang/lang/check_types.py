@@ -185,9 +185,14 @@ class ExprTypes:
             case ast.Compare(op=op, left=left, right=right):
                 a, b = self.expr(left, env), self.expr(right, env)
                 numeric = ("number", "quantity")
+                geometric = [t for t in (a, b) if t.kind in ("pose", "vector", "joints")]
                 if a.kind in numeric and b.kind in numeric and a != b:
                     self.report("error", f"cannot compare {a.text()} with {b.text()}", e.span,
                                 code="UnitError")  # fmt: skip
+                elif geometric and op in ("==", "!="):
+                    self.report("error", f"cannot compare {geometric[0].text()} with `{op}`",
+                                e.span, "compare poses with `near(A, B, tolerance)` or "
+                                "`distance(A, B)`", code="TypeError")  # fmt: skip
                 elif (
                     op not in ("==", "!=")
                     and "any" not in (a.kind, b.kind)
