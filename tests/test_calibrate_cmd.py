@@ -303,7 +303,8 @@ def test_plot_without_matplotlib_says_how_to_install(default_run, tmp_path, monk
 )
 def test_usage_errors_exit_2_without_touching_the_store(argv, tmp_path):
     code, out, err = rclang("calibrate", "--store", str(tmp_path), "--json", *argv)
-    assert code == 2 and out == "" and "error" in err
+    assert code == 2 and "error" in err
+    assert json.loads(out)["usage"] is True
     assert list(tmp_path.iterdir()) == []
 
 
@@ -356,7 +357,7 @@ def test_robot_option_contradicting_the_file_s_robot_line_is_a_usage_error(defau
         "calibrate", "--measurements", str(default_run[4]), "--robot", "sim-random-3",
         "--store", str(store), "--json",
     )  # fmt: skip
-    assert code == 2 and out == ""
+    assert code == 2 and json.loads(out)["usage"] is True
     assert "sim-random-3" in err and "sim-hayati1988" in err
     assert not store.exists()
 
@@ -404,3 +405,11 @@ def test_an_output_file_that_cannot_be_written_is_a_usage_error_before_the_arm_m
     code, out, err = rclang("calibrate", "--store", str(store), option, str(tmp_path / name))
     assert code == 2 and out == "" and words in err and option in err
     assert not store.exists()
+
+
+def test_a_usage_error_with_json_still_prints_one_document_on_stdout(tmp_path, capsys):
+    code = main(["calibrate", "--json", "--points", "0", "--store", str(tmp_path / "s")])
+    out, err = capsys.readouterr()
+    assert code == 2 and "--points must be a positive whole number" in err
+    doc = json.loads(out)
+    assert doc["ok"] is False and doc["usage"] is True and "--points" in doc["error"]

@@ -102,6 +102,8 @@ def run(args: argparse.Namespace) -> int:
         return _run(args, robot)
     except UsageError as e:
         print(f"rclang calibrate: error: {e}", file=sys.stderr)
+        if args.json:  # a script reading stdout still gets its one document
+            print(json.dumps({"ok": False, "error": str(e), "usage": True, "robot": robot}))
         return 2
     except _Failure as e:
         _fail(args, str(e), robot)
