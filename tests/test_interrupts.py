@@ -2,12 +2,16 @@
 every Ctrl-C into the session's cancel path."""
 
 import asyncio
+import contextlib
+import io
+import json
 import threading
 
 import numpy as np
 import pytest
 
 import rclang
+from rclang.cli.main import main
 from rclang.kinematics.puma import PUMA560_HOME_RAD
 from rclang.lang.errors import RclError
 from rclang.repl.jobs import Foreground
@@ -101,3 +105,59 @@ def test_ctrl_c_reaching_the_repls_loop_cancels_the_statement_and_waits_for_it()
     home = lambda: session.execute("movej HOME", wait=True)  # noqa: E731
     asyncio.run(foreground.run(home, "movej"))  # the next statement clears the cancel event
     assert np.allclose(session.state().joints_rad, PUMA560_HOME_RAD)
+
+
+def _rclang(*argv):
+    """The command in-process: (exit code, stderr)."""
+    err = io.StringIO()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+        code = main(list(argv))
+    return code, err.getvalue()
+
+
+def test_ctrl_c_during_rclang_calibrate_exits_130_saying_the_store_is_unchanged(
+    tmp_path, monkeypatch
+):
+    store = tmp_path / "store"
+    assert _rclang("calibrate", "--points", "12", "--store", str(store))[0] == 0
+    before = (store / "sim-hayati1988.json").read_bytes()
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("rclang.api.calibrate.probe", interrupted)
+    code, err = _rclang("calibrate", "--store", str(store))
+    assert code == 130
+    assert err.strip() == "rclang calibrate: interrupted; the parameter store is unchanged"
+    assert (store / "sim-hayati1988.json").read_bytes() == before
+
+
+def test_ctrl_c_just_after_the_save_names_the_version_saved(tmp_path, monkeypatch):
+    from rclang.params import ParameterStore
+
+    save = ParameterStore.save
+
+    def save_then_interrupt(self, calibrated):
+        save(self, calibrated)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ParameterStore, "save", save_then_interrupt)
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+        code = main(["calibrate", "--points", "12", "--store", str(tmp_path), "--json"])
+    assert code == 130
+    assert json.loads(out.getvalue()) == {
+        "ok": False,
+        "error": "interrupted after saving version 1 of sim-hayati1988",
+        "robot": "sim-hayati1988",
+    }
+    assert ParameterStore(tmp_path).current("sim-hayati1988").version == 1
+
+
+def test_ctrl_c_in_any_command_is_one_line_and_exit_130(tmp_path, monkeypatch):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("rclang.sim.SimulatedCell.execute", interrupted)
+    code, err = _rclang("demo")
+    assert (code, err) == (130, "rclang: interrupted\n")

@@ -99,7 +99,12 @@ def run(args: argparse.Namespace) -> int:
         _check_outputs(args)
         if args.measurements is None:
             robot = simulated_identity(args.truth, args.truth_seed)
-        return _run(args, robot)
+        before = _saved_version(args, robot)
+        try:
+            return _run(args, robot)
+        except KeyboardInterrupt:
+            _fail(args, _interrupted(args, robot, before), robot)
+            return 130
     except UsageError as e:
         print(f"rclang calibrate: error: {e}", file=sys.stderr)
         return 2
@@ -117,6 +122,27 @@ def _fail(args, message: str, robot: str) -> None:
         print(json.dumps({"ok": False, "error": message, "robot": robot}))
     else:
         print(f"rclang calibrate: {message}", file=sys.stderr)
+
+
+def _interrupted(args, robot: str, before: int | None) -> str:
+    """What Ctrl-C left: the store as it was, or (stopped just after saving) the new version."""
+    if not robot:  # --measurements naming the robot in the file only: it was not read yet
+        return "interrupted"
+    after = _saved_version(args, robot)
+    if after != before:
+        return f"interrupted after saving version {after} of {robot}"
+    return "interrupted; the parameter store is unchanged"
+
+
+def _saved_version(args, robot: str) -> int | None:
+    """The robot's current version in the store (None: none, or no robot or store to read)."""
+    from ..params import StoreError
+
+    try:
+        current = _store(args).current(robot) if robot else None
+    except StoreError:
+        return None
+    return None if current is None else current.version
 
 
 def _store(args):

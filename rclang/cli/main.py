@@ -56,18 +56,26 @@ def _command_module(module: str):
 #: shell reports for a program killed by SIGPIPE (128 + 13), as `cat` or `git log` give there.
 EXIT_BROKEN_PIPE = 141
 
+#: The exit status of a command stopped by Ctrl-C: what the shell reports for SIGINT (128 + 2).
+EXIT_INTERRUPTED = 130
+
 
 def main(argv: list[str] | None = None) -> int:
-    """Run one command; its exit status. A closed stdout ends the command quietly."""
+    """Run one command; its exit status. A closed stdout ends the command quietly; Ctrl-C ends it
+    with one line on stderr."""
+    parser = build_parser()
     try:
         try:
-            return _dispatch(argv)
+            return _dispatch(parser, argv)
         finally:
             # pipes are block-buffered: the write that finds the reader gone may be this one
             sys.stdout.flush()
     except BrokenPipeError:
         _discard_stdout()
         return EXIT_BROKEN_PIPE
+    except KeyboardInterrupt:
+        print(f"{parser.prog}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 def _innermost(parser: argparse.ArgumentParser, args) -> argparse.ArgumentParser:
@@ -80,8 +88,7 @@ def _innermost(parser: argparse.ArgumentParser, args) -> argparse.ArgumentParser
         parser = subs[0].choices[chosen]
 
 
-def _dispatch(argv: list[str] | None) -> int:
-    parser = build_parser()
+def _dispatch(parser: argparse.ArgumentParser, argv: list[str] | None) -> int:
     args, extra = parser.parse_known_args(argv)
     if extra:
         # argparse would report these with the top-level usage; the command's own is the one
