@@ -106,3 +106,45 @@ def test_a_stream_gives_whole_blocks_one_input_at_a_time():
         pass
     else:
         raise AssertionError("the end of the stream is EOFError")
+
+
+def test_a_history_file_that_cannot_be_opened_is_said_once_and_kept_in_memory(tmp_path):
+    said = []
+    history = open_history(tmp_path, said.append)  # a directory where the file should be
+    assert said == [f"history is not kept: {tmp_path}: Is a directory"]
+    with driven(cell(), history=history) as d:
+        d.send('print "kept"\r')
+        d.wait_line("kept")
+        d.finish()
+    assert list(history.get_strings()) == ['print "kept"']
+
+
+def test_a_history_file_that_cannot_be_read_when_the_prompt_starts_is_said_once(tmp_path):
+    path = tmp_path / "history"
+    said = []
+    history = open_history(path, said.append)
+    path.unlink()
+    path.mkdir()
+    with driven(cell(), history=history) as d:
+        d.send('print "one"\r')
+        d.wait_line("one")
+        d.finish()
+    assert said == [f"history is no longer kept in {path}: Is a directory"]
+    assert list(history.get_strings()) == ['print "one"']
+
+
+def test_a_history_write_that_fails_later_is_said_once_and_the_session_goes_on(tmp_path):
+    path = tmp_path / "history"
+    said = []
+    history = open_history(path, said.append)
+    with driven(cell(), history=history) as d:
+        d.send('print "one"\r')
+        d.wait_line("one")
+        assert '+print "one"' in path.read_text()
+        path.unlink()
+        path.mkdir()  # every append now fails, as on a full disk
+        d.send('print "two"\r')
+        d.wait_line("two")
+        d.finish()
+    assert said == [f"history is no longer kept in {path}: Is a directory"]
+    assert list(history.get_strings()) == ['print "one"', 'print "two"']

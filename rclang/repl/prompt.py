@@ -54,14 +54,45 @@ def history_path(
 
 
 def open_history(path: Path, warn: Callable[[str], None]) -> History:
-    """A file history at `path`; in memory (with a warning) when its directory cannot be made."""
+    """A file history at `path`; in memory (with a warning) when it cannot be read and appended
+    to, and from the first write that fails on (a full disk, a file made read-only meanwhile)."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.touch(exist_ok=True)
+        with open(path, "ab"), open(path, "rb"):  # what FileHistory does: read it, append to it
+            pass
     except OSError as e:
         warn(f"history is not kept: {path}: {e.strerror}")
         return InMemoryHistory()
-    return FileHistory(str(path))
+    return _FileHistory(path, warn)
+
+
+class _FileHistory(FileHistory):
+    """A file history that, when reading or writing it fails, says so once and keeps the history
+    in memory: an exception here would reach prompt_toolkit's event loop."""
+
+    def __init__(self, path: Path, warn: Callable[[str], None]) -> None:
+        super().__init__(str(path))
+        self._warn: Callable[[str], None] | None = warn
+
+    def _failed(self, e: OSError) -> None:
+        if self._warn is not None:
+            self._warn(f"history is no longer kept in {self.filename}: {e.strerror}")
+            self._warn = None
+
+    def load_history_strings(self):
+        try:
+            return list(super().load_history_strings())
+        except OSError as e:
+            self._failed(e)
+            return []
+
+    def store_string(self, string: str) -> None:
+        if self._warn is None:
+            return
+        try:
+            super().store_string(string)
+        except OSError as e:
+            self._failed(e)
 
 
 def _is_helper(text: str) -> bool:
