@@ -298,3 +298,15 @@ def test_a_calibrate_statement_of_no_points_is_refused_by_the_check():
 def test_comparing_poses_or_joints_with_equality_is_refused_by_the_check(expr):
     (error,) = check(f"print {expr}").errors
     assert error.message.startswith("cannot compare a") and "`near(A, B, tolerance)`" in error.hint
+
+
+def test_an_expression_nested_beyond_pythons_stack_is_a_located_error_not_a_crash():
+    flat_sum = " + ".join(["1"] * 2000)
+    (d,) = check(f"print 1\nif true\n  let x = {flat_sum}\nend").diagnostics
+    assert (d.severity, d.message, d.span.line, d.span.col) == (
+        "error",
+        "expressions or calls nested too deeply",
+        3,
+        3,
+    )
+    assert "let" in d.hint

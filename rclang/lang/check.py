@@ -170,7 +170,11 @@ class _Checker:
 
     def block(self, body, env, ctx: Context) -> None:
         for stmt in body:
-            self.stmt(stmt, env, ctx)
+            try:
+                self.stmt(stmt, env, ctx)
+            except RecursionError:  # the checker recurses over the tree as the run would
+                self.report("error", "expressions or calls nested too deeply", stmt.span,
+                            "compute it in steps, one `let` for each part", "RuntimeError")  # fmt: skip
 
     def stmt(self, s, env, ctx: Context) -> None:
         types, motions = self.types, self.motions
