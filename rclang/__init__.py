@@ -22,6 +22,7 @@ _LAZY = {
             "JointLimit",
             "Singular",
             "ConfigUnavailable",
+            "ControllerFault",
             "Collision",
             "GuardNotTriggered",
             "NotConverged",

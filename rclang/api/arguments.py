@@ -112,6 +112,13 @@ def checked_controller(controller):
             f"controller must implement the Controller protocol; {_kind(controller)} lacks "
             + ", ".join(missing)
         )
+    if not isinstance(controller.model, RobotModel):
+        raise TypeError(f"controller.model must be a RobotModel, got {_kind(controller.model)}")
+    if not isinstance(controller.identity, str) or not controller.identity:
+        raise TypeError(
+            "controller.identity must be a non-empty string naming the robot (its calibrations "
+            f"are stored under it), got {_kind(controller.identity)}"
+        )
     return controller
 
 

@@ -45,6 +45,7 @@ from ..lang.host import (
 from ..lang.motions import GUARD_QUANTITY
 from ..lang.source import Span
 from .advice import asked_configuration, config_advice, is_about_configuration
+from .faults import checked_clock, checked_joints, executed, fault
 from .samples import SampleSink
 
 __all__ = [
@@ -158,7 +159,8 @@ class ArmHost:
         self._ids = itertools.count(1)
         self._queue: list[_Entry] = []
         self._entries: dict[int, _Entry] = {}
-        self._last_sample_t = controller.now()
+        self._clock_s: float | None = None
+        self._last_sample_t = self.now()
         self._flange = self.model.with_base_tool(tool=np.eye(4))
 
     # ---- state -----------------------------------------------------------------------------------
@@ -168,10 +170,11 @@ class ArmHost:
         return self.controller.identity
 
     def now(self) -> float:
-        return float(self.controller.now())
+        self._clock_s = checked_clock(self.controller, self._clock_s)
+        return self._clock_s
 
     def joints(self) -> np.ndarray:
-        return np.asarray(self.controller.joints(), dtype=float)
+        return checked_joints(self.controller, self.model.n_joints, self.model.joint_limits)
 
     def t6(self) -> np.ndarray:
         """The flange in the world, through the calibrated model when one is current."""
@@ -443,21 +446,20 @@ class ArmHost:
             # Run to the segment's end, no further: the controller's clock would otherwise move
             # past the start of the segment queued after it.
             stop_t = None
+        before_s = self.now()
+        guard = (e.request.guard,) if e.request.guard else ()
         try:
-            if e.request.guard:
-                ex = self.controller.execute(remaining, e.request.guard, until_t=stop_t)
-            else:
-                ex = self.controller.execute(remaining, until_t=stop_t)
+            ex = executed(self.controller, self.model.n_joints, remaining, *guard, until_t=stop_t)
+            self._ran(e, ex)
+            ran_nothing = len(remaining) and not (len(ex.t_s) or ex.complete or ex.triggered)
+            if ran_nothing and self.now() <= before_s:
+                raise fault(self.controller, _STALLED)
         except MotionError as err:
             ran = err.details.get("execution")
             if isinstance(ran, Execution):
                 self._ran(e, ran)
             self._fail(e, _about(err, e.request))
             raise e.error from None
-        except ValueError as err:
-            self._fail(e, MotionError(f"the controller refused the motion: {err}"))
-            raise e.error from None
-        self._ran(e, ex)
         if ex.triggered is not None:
             words = _guard_text(ex.triggered)
             self._finish(e, reason=words.split()[0], triggered=words)
@@ -490,10 +492,16 @@ class ArmHost:
 
     def _idle(self, until_t: float) -> None:
         """Let time run with nothing queued: the arm holds still (a dwell, run in chunks)."""
-        while self.now() < until_t - _EPS_S:
-            stop_t = self.sink.chunk_end(self.now(), until_t)
-            hold = pl.dwell(self.model, self._rest_state(), stop_t - self.now(), label="idle")
-            ex = self.controller.execute(hold.trajectory, until_t=stop_t)
+        while (before_s := self.now()) < until_t - _EPS_S:
+            stop_t = self.sink.chunk_end(before_s, until_t)
+            hold = pl.dwell(self.model, self._rest_state(), stop_t - before_s, label="idle")
+            try:
+                ex = executed(self.controller, self.model.n_joints, hold.trajectory, until_t=stop_t)
+                if self.now() <= before_s:
+                    raise fault(self.controller, _STALLED)
+            except MotionError:
+                self._abort("the controller failed")
+                raise
             if len(ex.t_s):
                 self._last_sample_t = float(ex.t_s[-1])
                 self.sink.samples(self, ex.t_s, ex.q, self.model)
@@ -536,6 +544,12 @@ class ArmHost:
                 e.error = MotionError(f"{_what(e.request)} {how}: {why}", request=e.request)
         self._queue.clear()
         self.controller.stop()
+
+
+_STALLED = (
+    "ran no sample of the trajectory and its clock stood still: execute() must run the samples "
+    "up to until_t (all of them when it is None)"
+)
 
 
 def current_calibration(store: CalibrationSource, identity: str) -> CalibratedModel | None:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..controller import MotionError
+from ..controller import ControllerFault, MotionError
 from ..controller import planner as pl
 from ..kinematics.puma import PUMA560_HOME_RAD
 from ..lang import check as lang_check
@@ -297,7 +297,10 @@ class Session:
         try:
             self.execute(text, filename=filename, wait=True)
         except RclError as e:
-            e.result = self._report(e)
+            try:
+                e.result = self._report(e)
+            except ControllerFault:  # a controller that has failed may not say where the arm is
+                e.result = None
             raise
         return self._report(None)
 

@@ -3,6 +3,7 @@
 from .errors import (
     Collision,
     ConfigUnavailable,
+    ControllerFault,
     GuardNotTriggered,
     JointLimit,
     MotionError,
@@ -29,6 +30,7 @@ __all__ = [
     "Collision",
     "ConfigUnavailable",
     "Controller",
+    "ControllerFault",
     "Execution",
     "GuardCondition",
     "GuardNotTriggered",

@@ -9,6 +9,7 @@ from __future__ import annotations
 __all__ = [
     "Collision",
     "ConfigUnavailable",
+    "ControllerFault",
     "GuardNotTriggered",
     "JointLimit",
     "MotionError",
@@ -79,3 +80,12 @@ class NotConverged(MotionError):
     """The precise (calibrated) inverse kinematics did not converge to its tolerance."""
 
     kind = "NotConverged"
+
+
+class ControllerFault(MotionError):
+    """The controller itself failed: it raised, or answered what the protocol does not allow (an
+    `execute` result that is not an `Execution` of the arm's joints, joints of the wrong count or
+    not finite, a clock that is not finite, goes back or stands still). `controller` names it.
+
+    Its language kind is `MotionError`'s: a program's `except MotionError` catches it.
+    """
