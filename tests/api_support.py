@@ -1,8 +1,11 @@
-"""Shared pieces for the API tests: a calibration store holding a known calibrated model."""
+"""Shared pieces for the API tests: a calibration store holding a known calibrated model, and
+docs/embedding.md's custom controller."""
 
 import numpy as np
 
+from rclang.controller import Execution
 from rclang.kinematics import CalibratedModel, puma560
+from rclang.kinematics.puma import PUMA560_HOME_RAD
 from rclang.params import InMemoryStore
 from rclang.sim.truth import resolve_truth, true_errors
 
@@ -35,3 +38,34 @@ def errors_with(**values) -> np.ndarray:
     for name, v in values.items():
         e[names.index(name)] = v
     return e
+
+
+class IdealArm:
+    """docs/embedding.md's custom controller: it follows every sample exactly."""
+
+    identity = "ideal-puma-1"
+
+    def __init__(self, model=None, joints_rad=PUMA560_HOME_RAD):
+        self.model = puma560() if model is None else model
+        self._q = np.array(joints_rad, dtype=float)
+        self._t = 0.0
+
+    def joints(self):
+        return self._q.copy()
+
+    def now(self):
+        return self._t
+
+    def execute(self, trajectory, *, until_t=None):
+        k = len(trajectory)
+        if until_t is not None:
+            k = int(np.searchsorted(trajectory.t_s, until_t, side="right"))
+        t, q = trajectory.t_s[:k], trajectory.q[:k]
+        if k:
+            self._q, self._t = np.array(q[-1]), float(t[-1])
+        if until_t is not None:
+            self._t = max(self._t, float(until_t))
+        return Execution(t, q, complete=k == len(trajectory))
+
+    def stop(self):
+        pass

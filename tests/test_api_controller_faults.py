@@ -8,44 +8,12 @@ import pytest
 
 import rclang
 from rclang.controller import ControllerFault, Execution
-from rclang.kinematics import puma560
-from rclang.kinematics.puma import PUMA560_HOME_RAD
+from tests.api_support import IdealArm
 
 PROGRAM = (
     "move trsl(600 mm, 100 mm, 400 mm) * rotx(180 deg)\nwaitfor completed\nwaitfor 200 ms\n"
     "print (T6 * PEG).p"
 )
-
-
-class IdealArm:
-    """docs/embedding.md's custom controller: it follows every sample exactly."""
-
-    identity = "ideal-puma-1"
-
-    def __init__(self):
-        self.model = puma560()
-        self._q = np.array(PUMA560_HOME_RAD)
-        self._t = 0.0
-
-    def joints(self):
-        return self._q.copy()
-
-    def now(self):
-        return self._t
-
-    def execute(self, trajectory, *, until_t=None):
-        k = len(trajectory)
-        if until_t is not None:
-            k = int(np.searchsorted(trajectory.t_s, until_t, side="right"))
-        t, q = trajectory.t_s[:k], trajectory.q[:k]
-        if k:
-            self._q, self._t = np.array(q[-1]), float(t[-1])
-        if until_t is not None:
-            self._t = max(self._t, float(until_t))
-        return Execution(t, q, complete=k == len(trajectory))
-
-    def stop(self):
-        pass
 
 
 class Raises(IdealArm):

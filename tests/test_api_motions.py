@@ -387,3 +387,37 @@ print p.calibration_version, distance(b, G) < 0.3 mm
     r = run(src, on_progress=lambda i, n, status: progress.append(i))
     assert r.output == ("1 true",)
     assert r.state.calibration_version == 1 and progress
+
+
+SIX_R_NOT_A_PUMA = [
+    {"alpha": 90, "a": 0, "theta": 0, "d": 400},
+    {"alpha": 0, "a": 500, "theta": 90, "d": 0},
+    {"alpha": 90, "a": 50, "theta": 0, "d": 0},
+    {"alpha": -90, "a": 0, "theta": 0, "d": 450},
+    {"alpha": 90, "a": 0, "theta": 0, "d": 0},
+    {"alpha": 0, "a": 0, "theta": 0, "d": 100},
+]
+
+
+@pytest.mark.parametrize("verb", ["move", "pmove"])
+def test_a_pose_goal_on_an_arm_without_a_closed_form_says_so_and_points_to_movej(verb):
+    from rclang.kinematics import RobotModel
+    from tests.api_support import IdealArm
+
+    model = RobotModel.from_table(SIX_R_NOT_A_PUMA, name="arm6")
+    arm = IdealArm(model, np.zeros(6))
+    with pytest.raises(rclang.CheckFailed) as info:
+        rclang.run(f"{verb} trsl(500 mm, 100 mm, 600 mm) * rotx(180 deg)", controller=arm)
+    (d,) = [
+        d for d in info.value.diagnostics if "closed-form" in d.message
+    ]  # pmove: uncalibrated too
+    assert d.is_error and d.message.startswith(
+        f"`{verb}`: the robot model 'arm6' has no closed-form inverse kinematics, which a motion "
+        "to a pose needs: the PUMA solution needs a1 = 0"
+    )
+    assert "`movej`" in d.hint
+    # at run time too (in a branch the checker cannot decide), and movej works
+    program = "movej (10, 20, 30, 0, 0, 0)\nif T6.z > 0 mm\n  move trsl(500 mm, 0, 600 mm)\nend"
+    with pytest.raises(rclang.MotionError, match="no closed-form inverse kinematics") as info:
+        rclang.run(program, controller=IdealArm(model, np.zeros(6)))
+    assert info.value.span.line == 3

@@ -9,7 +9,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ...kinematics import Config, RobotModel, fk, ik_nominal, ik_precise
-from ..errors import ConfigUnavailable, NotConverged, Singular, Unreachable
+from ...kinematics.ik import NoClosedForm
+from ..errors import ConfigUnavailable, MotionError, NotConverged, Singular, Unreachable
 from ..profile import Profile
 from .checks import _LIMIT_TOL, _dynamics_ratio, _joint_limit_error, _where, singularity_check
 from .results import PlannedMotion, PlanWarning
@@ -42,6 +43,17 @@ DEFAULT_PRECISION = Precision()
 
 
 def _solve(model, calibrated, poses, config, near, precision: Precision) -> _Solved:
+    try:
+        return _solve_poses(model, calibrated, poses, config, near, precision)
+    except NoClosedForm as e:
+        raise MotionError(
+            f"the robot model {model.name!r} has no closed-form inverse kinematics, which a "
+            f"motion to a pose needs: {str(e).removeprefix('no closed form: ')}",
+            hint="move this arm by its joints, with `movej` to joint values",
+        ) from None
+
+
+def _solve_poses(model, calibrated, poses, config, near, precision: Precision) -> _Solved:
     M = len(poses)
     if calibrated is None:
         r = ik_nominal(model, poses, config=config, near=near)
