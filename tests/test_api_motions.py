@@ -421,3 +421,28 @@ def test_a_pose_goal_on_an_arm_without_a_closed_form_says_so_and_points_to_movej
     with pytest.raises(rclang.MotionError, match="no closed-form inverse kinematics") as info:
         rclang.run(program, controller=IdealArm(model, np.zeros(6)))
     assert info.value.span.line == 3
+
+
+THREE_R = [
+    {"alpha": 0, "a": 0, "theta": 0, "d": 0},
+    {"alpha": 90, "a": 300, "theta": 0, "d": 0},
+    {"alpha": 0, "a": 250, "theta": 0, "d": 0},
+]
+
+
+def test_an_arm_of_three_joints_moves_by_its_joints_given_its_own_limits():
+    from rclang.controller.planner import MotionLimits
+    from rclang.kinematics import RobotModel
+    from tests.api_support import IdealArm
+
+    model = RobotModel.from_table(THREE_R, name="arm3")
+    program = (
+        "r = movej joints(10 deg, 20 deg, 30 deg)\nwaitfor completed\nprint r.reason, T6.z > 0 mm"
+    )
+    with pytest.raises(ValueError, match=r"the model 'arm3' has 3 .* with 3 values each"):
+        rclang.run(program, controller=IdealArm(model, np.zeros(3)))
+    limits = rclang.Limits(
+        motion=MotionLimits(joint_speed_rad_s=[1.0] * 3, joint_accel_rad_s2=[3.0] * 3)
+    )
+    result = rclang.run(program, controller=IdealArm(model, np.zeros(3)), limits=limits)
+    assert result.ok and result.output == ("done true",)

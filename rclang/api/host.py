@@ -81,6 +81,12 @@ def not_calibrated_hint(store: CalibrationSource, identity: str) -> str:
     )
 
 
+def config_text(model, q) -> str:
+    """The arm's configuration as words (`righty,above,noflip`), empty for an arm without one."""
+    config = Config.of(model, q)
+    return "" if config is None else str(config)
+
+
 def unusable_store_hint(store: CalibrationSource, identity: str) -> str:
     """How to get past a store file that cannot be used (corrupt, foreign): `calibrate` refuses
     to overwrite it, so calibrating first is no way out. Empty when the identity itself names no
@@ -150,7 +156,15 @@ class ArmHost:
         self.model = controller.model if model is None else model
         self.store = calibration
         self.calibration_service = calibration_service
-        self.limits = limits.for_model(self.model)
+        try:
+            self.limits = limits.for_model(self.model)
+        except ValueError as e:
+            n = self.model.n_joints
+            raise ValueError(
+                f"{e} (the default limits are the PUMA 560's): give the arm's own, "
+                "limits=rclang.Limits(motion=rclang.controller.planner.MotionLimits("
+                f"joint_speed_rad_s=..., joint_accel_rad_s2=...)) with {n} values each"
+            ) from None
         self.warn = warn
         self.sink = sink or SampleSink()
         self.seed = seed
@@ -439,7 +453,7 @@ class ArmHost:
         """Run one chunk of the first queued entry."""
         if e.t_begin is None:
             e.t_begin = e.plan.start.t_s
-            e.config_before = str(Config.of(self.model, e.plan.start.q))
+            e.config_before = config_text(self.model, e.plan.start.q)
         remaining = e.plan.trajectory.after(self._last_sample_t)
         stop_t = self.sink.chunk_end(self.now(), until_t)
         if stop_t is not None and len(remaining) and stop_t >= remaining.end_t:
@@ -512,7 +526,7 @@ class ArmHost:
         cal = self.current_calibration()
         t6_nominal = fk(self._flange, q)
         t6 = t6_nominal if cal is None else fk(cal.model.with_base_tool(tool=np.eye(4)), q)
-        config = str(Config.of(self.model, q))
+        config = config_text(self.model, q)
         wrench = None
         if e.last is not None and e.last.wrench is not None and len(e.last.wrench):
             wrench = np.array(e.last.wrench[-1])

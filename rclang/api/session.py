@@ -26,7 +26,13 @@ from ..lang.values import Joints, Pose
 from ..params import InMemoryStore
 from . import arguments as argcheck
 from .checks import MotionChecker
-from .host import ArmHost, CalibrationService, calibrated_tool, current_calibration
+from .host import (
+    ArmHost,
+    CalibrationService,
+    calibrated_tool,
+    config_text,
+    current_calibration,
+)
 from .samples import SampleSink, Trace
 
 __all__ = [
@@ -347,7 +353,7 @@ class Session:
             joints_rad=q,
             t6=t6,
             tip_mm=(t6 @ tool)[:3, 3],
-            config=_config_text(self.model, q),
+            config=config_text(self.model, q),
             calibration_version=None if cal is None else cal.version,
             time_s=self.host.now(),
             queued=self.host.queued(),
@@ -393,15 +399,6 @@ class Session:
     def _where(self) -> Span | None:
         """The statement running now (for errors raised while the arm moved)."""
         return self.interpreter.current
-
-
-def _config_text(model, q) -> str:
-    from ..kinematics import Config
-
-    try:
-        return str(Config.of(model, q))
-    except ValueError:
-        return ""
 
 
 def _check_text(text, filename, *, predeclared, motion_check):

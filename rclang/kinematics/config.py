@@ -106,14 +106,14 @@ class Config:
     def of(model, q):
         """The configuration of joint values q (n,) -> Config, or (N, n) -> (N,) object array.
 
-        Computed from the model's frames by the geometric definitions (module docstring); the
-        model must be a 6R arm.
+        Computed from the model's frames by the geometric definitions (module docstring). None for
+        an arm that is not 6R, which has no such configurations.
         """
         from .fk import fk_frames
 
         q = np.asarray(q, dtype=float)
         if model.n_joints != 6 or not np.all(model.revolute):
-            raise ValueError("configurations are defined for 6R arms")
+            return None
         F = fk_frames(model, q)
         theta5 = q[..., 4] + model.links[4].theta_rad
         idx = config_index_from_frames(F, theta5)
