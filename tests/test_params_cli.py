@@ -95,6 +95,23 @@ def test_diff_shows_the_change_of_each_parameter(store, capsys):
     assert f"{int(sum(p['changed'] for p in doc['parameters']))} of 37 parameters changed" in out
 
 
+def test_diff_compares_two_robots_versions_named_robot_colon_version(store, capsys):
+    store.save(make_calibration(5, robot="sim-random-1"))
+    where = ["--store", str(store.directory)]
+    code, out, _ = _run(capsys, "diff", f"{ROBOT}:2", "sim-random-1:1", "--json", *where)
+    assert code == 0
+    doc = json.loads(out)
+    assert (doc["robot_a"], doc["a"], doc["robot_b"], doc["b"]) == (ROBOT, 2, "sim-random-1", 1)
+    a, b = store.get(ROBOT, 2), store.get("sim-random-1", 1)
+    params = {p["name"]: p for p in doc["parameters"]}
+    assert params["d4"]["delta"] == pytest.approx(b.parameter("d4")[0] - a.parameter("d4")[0])
+    code, out, _ = _run(capsys, "diff", "1", "sim-random-1:1", "--robot", ROBOT, *where)
+    assert code == 0 and f"robot sim-random-1 version 1 against robot {ROBOT} version 1" in out
+    with pytest.raises(SystemExit) as e:
+        main(["params", "diff", "1", "x:y", *where])
+    assert e.value.code == 2 and "expected VERSION or ROBOT:VERSION" in capsys.readouterr().err
+
+
 def test_use_makes_an_old_version_current_as_a_new_one(store, capsys):
     code, out, _ = _run(capsys, "use", "1", "--store", str(store.directory))
     assert code == 0 and "version 1 is current again, as version 3" in out

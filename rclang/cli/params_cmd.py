@@ -28,8 +28,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     show.add_argument("version", nargs="?", type=int, metavar="VERSION")
     sub.add_parser("history", parents=[common], help="every calibration of the robot")
     compare = sub.add_parser("diff", parents=[common], help="two calibrations side by side")
-    compare.add_argument("v1", type=int, metavar="V1")
-    compare.add_argument("v2", type=int, metavar="V2")
+    for name in ("v1", "v2"):
+        compare.add_argument(
+            name,
+            type=_version_ref,
+            metavar=name.upper(),
+            help="a version of the robot, or ROBOT:VERSION for another robot's",
+        )
     use = sub.add_parser(
         "use", parents=[common], help="make an earlier calibration current (as a new version)"
     )
@@ -50,7 +55,9 @@ def run(args: argparse.Namespace) -> int:
     store = ParameterStore(args.store if args.store else default_store_dir())
     robot = args.robot
     try:
-        robot = resolve_robot(args, store.identities())
+        named = args.action == "diff" and args.robot is None and args.v1[0] and args.v2[0]
+        # A diff of two named robots' versions needs no --robot.
+        robot = args.v2[0] if named else resolve_robot(args, store.identities())
         return _ACTIONS[args.action](args, store, robot)
     except UsageError as e:
         print(f"rclang params {args.action}: error: {e}", file=sys.stderr)
@@ -161,12 +168,25 @@ def _history(args, store, robot: str) -> int:
     return 0
 
 
+def _version_ref(text: str) -> tuple[str | None, int]:
+    """`3` (the robot's version 3) or `sim-random-1:3` (another robot's)."""
+    robot, _, version = text.rpartition(":")
+    try:
+        return (robot or None), int(version)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected VERSION or ROBOT:VERSION, got {text!r}"
+        ) from None
+
+
 def _diff(args, store, robot: str) -> int:
     import numpy as np
 
     from ..params import diff
 
-    a, b = store.get(robot, args.v1), store.get(robot, args.v2)
+    (robot_a, v1), (robot_b, v2) = args.v1, args.v2
+    robot_a, robot_b = robot_a or robot, robot_b or robot
+    a, b = store.get(robot_a, v1), store.get(robot_b, v2)
     d = diff(a, b)
     scale = np.where(d.is_angle, 180.0 / np.pi, 1.0)
     params = [
@@ -186,9 +206,11 @@ def _diff(args, store, robot: str) -> int:
         _print_json(
             {
                 "ok": True,
-                "robot": robot,
-                "a": args.v1,
-                "b": args.v2,
+                "robot": robot_b,
+                "a": v1,
+                "b": v2,
+                "robot_a": robot_a,
+                "robot_b": robot_b,
                 "nominal_changed": d.nominal_changed,
                 "tool_changed": d.tool_changed,
                 "sigma_a_mm": _finite_or_none(d.sigma_a_mm),
@@ -197,7 +219,11 @@ def _diff(args, store, robot: str) -> int:
             }
         )
         return 0
-    lines = [f"robot {robot}: version {args.v2} against version {args.v1}"]
+    lines = [
+        f"robot {robot_b}: version {v2} against version {v1}"
+        if robot_a == robot_b
+        else f"robot {robot_b} version {v2} against robot {robot_a} version {v1}"
+    ]
     if d.nominal_changed:
         lines.append("the nominal models differ")
     if d.tool_changed:
@@ -215,7 +241,8 @@ def _diff(args, store, robot: str) -> int:
         )
         for p in params
     ]
-    lines += table(("parameter", f"v{args.v1}", f"v{args.v2}", "change", "unit"), rows, "<>>><")
+    heads = (f"v{v1}", f"v{v2}") if robot_a == robot_b else (f"{robot_a}:{v1}", f"{robot_b}:{v2}")
+    lines += table(("parameter", *heads, "change", "unit"), rows, "<>>><")
     print("\n".join(lines))
     return 0
 
