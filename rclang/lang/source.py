@@ -84,6 +84,22 @@ def _caret_line(text: str, col: int, end_col: int) -> str:
     return prefix + "^" * width
 
 
+#: A longer source line is shown as a window of this many characters around the span.
+_WIDEST_LINE = 120
+
+
+def _window(text: str, col: int, end_col: int) -> tuple[str, int, int]:
+    """The source line as shown and the span's columns in it: a long line (a generated program)
+    is cut to the part around the span's start, with `…` where it goes on."""
+    if len(text) <= _WIDEST_LINE:
+        return text, col, end_col
+    start = max(0, min(col - 1 - 20, len(text) - (_WIDEST_LINE - 2)))
+    stop = start + _WIDEST_LINE - 2
+    head, tail = ("…" if start > 0 else ""), ("…" if stop < len(text) else "")
+    shift = start - len(head)
+    return head + text[start:stop] + tail, col - shift, min(end_col, stop + 1) - shift
+
+
 def format_diagnostic(
     severity: str, message: str, span: Span | None, hint: str | None = None, notes=()
 ) -> str:
@@ -96,8 +112,9 @@ def format_diagnostic(
             text = span.source.line(span.line)
             if text.strip():
                 end_col = span.end_col if span.end_line == span.line else len(text) + 1
+                text, col, end_col = _window(text, span.col, end_col)
                 lines.append(f"    {text}")
-                lines.append(f"    {_caret_line(text, span.col, end_col)}")
+                lines.append(f"    {_caret_line(text, col, end_col)}")
     if hint:
         lines.append(f"hint: {hint}")
     lines.extend(f"note: {note}" for note in collapse_repeats(tuple(notes)))
