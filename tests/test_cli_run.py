@@ -140,3 +140,15 @@ def test_a_program_on_standard_input_runs_and_its_errors_name_stdin(tmp_path, mo
     out, err = capsys.readouterr()
     assert "<stdin>:1:9: error: cannot add a length (mm) and an angle (deg)" in out + err
     assert "<stdin>: 1 error, 0 warnings" in out + err
+
+
+def test_max_steps_sets_the_step_limit_and_its_hint_names_the_option(tmp_path, capsys):
+    program = tmp_path / "loop.rcl"
+    program.write_text("let n = 0\nfor i in 1 .. 50\n  n = n + 1\nend\nprint n\n")
+    store = ["--store", str(tmp_path / "s")]
+    assert main(["run", str(program), "--max-steps", "20", *store]) == 1
+    assert "ran 20 steps without finishing" in capsys.readouterr().err
+    assert main(["run", str(program), "--max-steps", "200", *store]) == 0
+    assert capsys.readouterr().out == "50\n"
+    assert main(["run", str(program), "--max-steps", "0", *store]) == 2
+    assert "--max-steps must be a whole number >= 1" in capsys.readouterr().err

@@ -44,6 +44,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="F",
         help="wall-clock seconds per virtual second (default 0: as fast as possible)",
     )
+    parser.add_argument(
+        "--max-steps",
+        type=int,
+        default=None,
+        metavar="N",
+        help="statements and loop iterations before the program is stopped (default 1,000,000)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -53,6 +60,8 @@ def run(args: argparse.Namespace) -> int:
         check_cell_arguments(args)
         if not 0.0 <= args.pace < float("inf"):
             raise UsageError("--pace must be a number >= 0")
+        if args.max_steps is not None and args.max_steps < 1:
+            raise UsageError("--max-steps must be a whole number >= 1")
         if args.plot:
             check_output_path("--plot", args.plot, PLOT_FORMATS)
         if args.trace:
@@ -84,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args, text: str, trace, recorder) -> int:
-    from ..api import Session
+    from ..api import Limits, Session
     from ..params import ParameterStore, default_store_dir
     from ..sim import SimulatedCell
     from .calibrate_cmd import Progress
@@ -103,6 +112,7 @@ def _run(args, text: str, trace, recorder) -> int:
         trace=trace,
         on_progress=progress,
         on_sample=recorder,
+        limits=None if args.max_steps is None else Limits(steps=args.max_steps),
     )
     try:
         code = _run_program(args, session, text)

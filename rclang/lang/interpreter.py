@@ -163,7 +163,8 @@ class Interpreter:
             raise StepLimit(
                 f"the program ran {self.step_limit} steps without finishing",
                 span,
-                hint="a loop that never ends? the host sets the limit",
+                hint="a loop that never ends? the limit is the host's: `rclang run --max-steps N`, "
+                "or `Limits(steps=N)` when embedding",
             )
         if self._cancelled():
             raise Cancelled("the program was cancelled", span)
