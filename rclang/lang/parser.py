@@ -473,6 +473,7 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
 _STATEMENT_WORDS = ("measure", "move", "pmove", "movej", "depart", "calibrate")
 _COMPARISON = re.compile(r"==|!=|<=|>=|<|>")
 _STRING = re.compile(r'"(?:\\.|[^"\\])*"')
+_NUMBER_AT_END = re.compile(r"(?:^|[^\w.])\d+(?:\.\d*)?(?:[eE][-+]?\d+)?\s*$")
 
 
 def _slip(line: str, before: str, token, span: Span) -> RclSyntaxError | None:
@@ -489,7 +490,7 @@ def _slip(line: str, before: str, token, span: Span) -> RclSyntaxError | None:
         return RclSyntaxError(
             "a number starts with a digit", span, hint=f"write `0.{digits}` for `.{digits}`"
         )
-    if token.value == "in" and re.search(r"\d\s*$", code_before):
+    if token.value == "in" and _NUMBER_AT_END.search(code_before):
         return RclSyntaxError(
             "`in` is not a unit", span, hint="lengths are in mm, cm or m: 25.4 mm to the inch"
         )
