@@ -446,3 +446,13 @@ def test_an_arm_of_three_joints_moves_by_its_joints_given_its_own_limits():
     )
     result = rclang.run(program, controller=IdealArm(model, np.zeros(3)), limits=limits)
     assert result.ok and result.output == ("done true",)
+
+
+def test_a_caught_errors_missing_field_names_its_kind_and_lists_the_fields_it_has():
+    err = error_of(
+        "try\n  move PLATE * mark(0, 1) * trsl(0, 0, -80 mm)\n  waitfor completed\n"
+        "except JointLimit as e\n  print e.reason\nend"
+    )
+    assert err.message == "a JointLimit error has no field `reason`"
+    assert err.span.line == 5
+    assert "`joint`" in err.hint and "`kind`" in err.hint and "`message`" in err.hint

@@ -108,7 +108,12 @@ class ErrorValue:
         details = e.motion.details if isinstance(e, MotionFailed) else {}
         if name in details:
             return to_value(details[name])
-        raise UnknownName(name, [*plain, *details], owner="an error")
+        fields = list(dict.fromkeys([*plain, *details]))
+        err = UnknownName(name, fields, owner=f"a {e.kind} error")
+        if err.hint is None:
+            # The fields differ by kind, so say which this error has.
+            err.hint = "its fields are " + ", ".join(f"`{f}`" for f in fields)
+        raise err
 
     def show(self) -> str:
         return f"{self.error.kind}: {self.error.message}"
