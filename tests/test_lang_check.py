@@ -294,10 +294,16 @@ def test_a_calibrate_statement_of_no_points_is_refused_by_the_check():
     assert warning.message == "`calibrate` needs 1 point or more, got 0"
 
 
-@pytest.mark.parametrize("expr", ["trsl(1, 2, 3) == trsl(1, 2, 3)", "HOME != HOME"])
-def test_comparing_poses_or_joints_with_equality_is_refused_by_the_check(expr):
+@pytest.mark.parametrize("expr", ["trsl(1, 2, 3) == trsl(1, 2, 3)", "vec(1, 2, 3) != T6.p"])
+def test_comparing_poses_or_positions_with_equality_is_refused_by_the_check(expr):
     (error,) = check(f"print {expr}").errors
     assert error.message.startswith("cannot compare a") and "`near(A, B, tolerance)`" in error.hint
+
+
+def test_comparing_joint_vectors_with_equality_hints_at_comparing_joint_by_joint():
+    """`near` and `distance` refuse joint vectors, so the hint must not send the user there."""
+    (error,) = check("print HOME != HOME").errors
+    assert "near" not in error.hint and "abs(a[i] - b[i])" in error.hint
 
 
 def test_an_expression_nested_beyond_pythons_stack_is_a_located_error_not_a_crash():

@@ -406,3 +406,9 @@ def test_sqrt_of_an_area_is_a_length_and_of_a_length_a_unit_error():
 def test_near_refuses_a_negative_tolerance():
     with pytest.raises(RclRuntimeError, match="`near` needs a tolerance of 0 or more, got -2 mm"):
         run("print near(trsl(0, 0, 0), trsl(0, 0, 0), -2 mm)")
+
+
+def test_comparing_joint_vectors_at_run_time_hints_at_comparing_joint_by_joint():
+    with pytest.raises(RclTypeError) as e:
+        run("let q = HOME\nlet same = q == HOME")
+    assert "near" not in e.value.hint and "abs(a[i] - b[i])" in e.value.hint

@@ -27,6 +27,7 @@ from .values import (
     Dim,
     combine_dims,
     dim_text,
+    equality_hint,
     mismatch_hint,
     plural,
 )
@@ -191,8 +192,8 @@ class ExprTypes:
                                 code="UnitError")  # fmt: skip
                 elif geometric and op in ("==", "!="):
                     self.report("error", f"cannot compare {geometric[0].text()} with `{op}`",
-                                e.span, "compare poses with `near(A, B, tolerance)` or "
-                                "`distance(A, B)`", code="TypeError")  # fmt: skip
+                                e.span, equality_hint(geometric[0].kind == "joints"),
+                                code="TypeError")  # fmt: skip
                 elif (
                     op not in ("==", "!=")
                     and "any" not in (a.kind, b.kind)

@@ -333,13 +333,21 @@ def compare(op: str, a, b) -> bool:
         return bool(result) if np.ndim(result) == 0 else result
     if op in ("==", "!="):
         if isinstance(a, (Pose, Vec, Joints)) or isinstance(b, (Pose, Vec, Joints)):
+            geometric = a if isinstance(a, (Pose, Vec, Joints)) else b
             raise RclTypeError(
-                f"cannot compare {type_name(a)} with `{op}`",
-                hint="compare poses with `near(A, B, tolerance)` or `distance(A, B)`",
+                f"cannot compare {type_name(geometric)} with `{op}`",
+                hint=equality_hint(isinstance(geometric, Joints)),
             )
         same = type(a) is type(b) and a == b
         return same if op == "==" else not same
     raise RclTypeError(f"cannot order {type_name(a)} and {type_name(b)} with `{op}`")
+
+
+def equality_hint(joints: bool) -> str:
+    """What to write instead of `==` on geometric values; `near` and `distance` take no joints."""
+    if joints:
+        return "compare the joints one at a time: `abs(a[i] - b[i]) < 0.01 deg`"
+    return "compare poses with `near(A, B, tolerance)` or `distance(A, B)`"
 
 
 def truthy(v, what: str = "a condition") -> bool:
