@@ -20,6 +20,9 @@ CASES = {
     "run_pick_place": ["run", "programs/pick_place.rcl"],
     "run_probing": ["run", "programs/probing.rcl"],
     "run_conveyor": ["run", "programs/conveyor.rcl"],
+    "run_palletize": ["run", "programs/palletize.rcl"],
+    "run_fallback": ["run", "programs/fallback.rcl"],
+    "run_via_points": ["run", "programs/via_points.rcl"],
     "run_probing_random_truth": [
         "run", "programs/probing.rcl", "--truth", "random", "--truth-seed", "3", "--seed", "1",
     ],
