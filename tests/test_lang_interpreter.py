@@ -412,3 +412,8 @@ def test_comparing_joint_vectors_at_run_time_hints_at_comparing_joint_by_joint()
     with pytest.raises(RclTypeError) as e:
         run("let q = HOME\nlet same = q == HOME")
     assert "near" not in e.value.hint and "abs(a[i] - b[i])" in e.value.hint
+
+
+def test_a_half_turn_prints_as_plus_180_degrees_from_either_side():
+    out, _ = run("print rotx(-180 deg)\nprint rotx(180 deg) * rotx(1e-12 deg)")
+    assert all("rpy(180.000 deg, 0.000 deg, 0.000 deg)" in line for line in out)

@@ -483,7 +483,8 @@ def show(v, *, nested: bool = False) -> str:
         p = v.m[:3, 3]
         rpy = tf.rpy_from_rotation(v.m[:3, :3]) / _DEG
         xyz = ", ".join(f"{fixed(c)} mm" for c in p)
-        angles = ", ".join(f"{fixed(a)} deg" for a in rpy)
+        # A half turn reads +180 whichever side of it float noise puts the angle.
+        angles = ", ".join(f"{fixed(a).replace('-180.000', '180.000')} deg" for a in rpy)
         return f"trsl({xyz}) * rpy({angles})"
     if isinstance(v, Vec):
         _, unit = _display(Quantity(0.0, v.dim))
