@@ -407,7 +407,11 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
             name = _INVISIBLE.get(char, "invisible character")
             hint = "end each line with `\\n` (or `\\r\\n`)" if char == "\r" else None
             return RclSyntaxError(f"unexpected {name} U+{ord(char):04X}", span, hint=hint)
-        hint = "names are ASCII: letters A-Z and a-z, digits and `_`" if char.isalpha() else None
+        hint = (
+            "names are ASCII: letters A-Z and a-z, digits and `_`"
+            if char.isalpha()
+            else _NO_SUCH_OPERATOR.get(char)
+        )
         return RclSyntaxError(f"unexpected character `{char}`", span, hint=hint)
 
     token = e.token
@@ -471,6 +475,12 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
 
 
 _STATEMENT_WORDS = ("measure", "move", "pmove", "movej", "depart", "calibrate")
+_NO_SUCH_OPERATOR = {
+    "%": "rclang has no remainder operator",
+    "&": "`and` joins conditions",
+    "|": "`or` joins conditions",
+    "!": "`not` negates a condition (`!=` compares)",
+}
 _COMPARISON = re.compile(r"==|!=|<=|>=|<|>")
 _STRING = re.compile(r'"(?:\\.|[^"\\])*"')
 _NUMBER_AT_END = re.compile(r"(?:^|[^\w.])\d+(?:\.\d*)?(?:[eE][-+]?\d+)?\s*$")
@@ -489,6 +499,10 @@ def _slip(line: str, before: str, token, span: Span) -> RclSyntaxError | None:
         digits = re.match(r"\d+", after).group()
         return RclSyntaxError(
             "a number starts with a digit", span, hint=f"write `0.{digits}` for `.{digits}`"
+        )
+    if token.value == "*" and code_before.endswith("*"):
+        return RclSyntaxError(
+            "there is no `**`", span, hint="a power is a product: `x * x`, or `sqrt` for a root"
         )
     if token.value == "in" and _NUMBER_AT_END.search(code_before):
         return RclSyntaxError(
