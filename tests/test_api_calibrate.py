@@ -316,3 +316,19 @@ def test_a_calibrate_statement_of_no_points_or_fewer_is_refused_before_anything_
             "c = calibrate using PEG on PLATE points -3\n", CalibratingHost(cell, InMemoryStore())
         )
     assert cell.now() == 0.0
+
+
+def test_a_misspelt_field_of_a_calibrate_report_is_found_before_the_arm_moves():
+    import rclang
+
+    src = (
+        "let cal = calibrate using PEG on PLATE points 50 dry\n"
+        "print cal.version, cal.validation.precise_rms\n"
+        "print cal.store_version, cal.validation.precise_rms_mm, cal.parameters"
+    )
+    errors = rclang.check(src).errors
+    assert [(e.span.line, e.message) for e in errors] == [
+        (2, "the report has no field `version`"),
+        (2, "the report has no field `precise_rms`"),
+    ]
+    assert "`store_version`" in errors[0].hint

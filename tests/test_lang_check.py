@@ -316,3 +316,21 @@ def test_an_expression_nested_beyond_pythons_stack_is_a_located_error_not_a_cras
         3,
     )
     assert "let" in d.hint
+
+
+def test_record_shape_names_a_dataclass_fields_nesting_those_that_hold_one():
+    from dataclasses import dataclass
+
+    from rclang.lang.runtime import record_shape
+
+    @dataclass
+    class Inner:
+        rms_mm: float
+
+    @dataclass
+    class Outer:
+        ok: bool
+        inner: Inner | None
+        many: tuple[Inner, ...]
+
+    assert record_shape(Outer) == {"ok": None, "inner": {"rms_mm": None}, "many": None}

@@ -14,6 +14,7 @@ which findings are errors (certain to be reached, not caught) and which are warn
 
 from __future__ import annotations
 
+import functools
 from dataclasses import replace
 
 import numpy as np
@@ -62,6 +63,11 @@ class MotionChecker:
         self.start_joints = None if start_joints is None else np.asarray(start_joints, float)
         self._ends: dict[int, tuple[GoalCheck, np.ndarray]] = {}
         self._flange = model.with_base_tool(tool=np.eye(4))
+
+    @property
+    def calibrate_report(self) -> dict:
+        """The fields a `calibrate` statement's report holds, for the checker."""
+        return _calibrate_report_shape()
 
     def __call__(self, g: GoalCheck) -> list[Finding]:
         findings: list[Finding] = []
@@ -258,3 +264,11 @@ def _alone(message: str) -> str:
 
 def _sentence(g: GoalCheck, message: str) -> str:
     return f"`{g.verb}`: {message}"
+
+
+@functools.cache
+def _calibrate_report_shape() -> dict:
+    from ..lang.runtime import record_shape
+    from .calibrate import CalibrationReport
+
+    return record_shape(CalibrationReport)

@@ -173,7 +173,8 @@ class KnownMotions:
         self.calibrate_seen = self.calibrate_seen or not e.dry
         self.moved = self.moved or not e.dry
         self.previous = None
-        return Ty("record")
+        # The host may say what its report holds, so a misspelt field is found before the run.
+        return Ty("record", shape=getattr(self.motion_check, "calibrate_report", None))
 
     def motion(self, m: ast.Motion, env, ctx: Context) -> Ty:
         settings = self.settings

@@ -282,6 +282,13 @@ class ExprTypes:
         return ANY
 
     def _field(self, ty: Ty, name: str, e) -> Ty:
+        if ty.kind == "record" and ty.shape is not None:
+            if name not in ty.shape:
+                err = UnknownName(name, ty.shape, e.span, owner="the report")
+                self.report("error", err.message, e.span, err.hint, "NameError")
+                return ANY
+            inner = ty.shape[name]
+            return ANY if inner is None else Ty("record", shape=inner)
         table = {
             "pose": _POSE_FIELD_TYPES,
             "vector": {"x": None, "y": None, "z": None},

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -58,6 +58,8 @@ class Ty:
 
     kind: str
     dim: Dim | None = None
+    #: For a record whose fields the host declared: {name: nested shape, or None}.
+    shape: dict | None = field(default=None, compare=False)
 
     def text(self) -> str:
         if self.kind == "quantity":

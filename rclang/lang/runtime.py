@@ -7,6 +7,8 @@ waits for the motion.
 
 from __future__ import annotations
 
+import types
+import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, fields, is_dataclass
 
@@ -195,6 +197,24 @@ class ResultRef:
     def show(self) -> str:
         r = self.resolve()
         return f"{r.verb}: {'ok' if r.ok else 'failed'}, reason {r.reason}, config {r.config}"
+
+
+def record_shape(cls) -> dict:
+    """The fields of the Record `to_value` makes of an instance of the dataclass `cls`: {name:
+    the nested shape of a field that holds a dataclass (or None), else None}; for the checker,
+    which a host tells what a structured value it returns will hold."""
+    hints = typing.get_type_hints(cls)
+    shape = {}
+    for f in fields(cls):
+        t = hints.get(f.name)
+        union = typing.get_origin(t) in (typing.Union, types.UnionType)
+        classes = [c for c in (typing.get_args(t) if union else (t,)) if _is_dataclass_type(c)]
+        shape[f.name] = record_shape(classes[0]) if classes else None
+    return shape
+
+
+def _is_dataclass_type(t) -> bool:
+    return isinstance(t, type) and is_dataclass(t)
 
 
 def to_value(obj):
