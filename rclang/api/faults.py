@@ -33,15 +33,21 @@ def _failed(controller, call: str, e: Exception) -> ControllerFault:
     return fault(controller, f"failed in {call}: {type(e).__name__}: {e}")
 
 
-def checked_joints(controller, n_joints: int, limits: np.ndarray | None = None) -> np.ndarray:
-    """`controller.joints()` as (n,) float, rad, within `limits` (n, 2) rad when given; a
-    `ControllerFault` for anything else."""
+def _answer(controller, call: str):
+    """`controller.<call>()`: a `MotionError` it raises passes as it is, any other exception is
+    its fault."""
     try:
-        raw = controller.joints()
+        return getattr(controller, call)()
     except MotionError:
         raise
     except Exception as e:
-        raise _failed(controller, "joints()", e) from e
+        raise _failed(controller, f"{call}()", e) from e
+
+
+def checked_joints(controller, n_joints: int, limits: np.ndarray | None = None) -> np.ndarray:
+    """`controller.joints()` as (n,) float, rad, within `limits` (n, 2) rad when given; a
+    `ControllerFault` for anything else."""
+    raw = _answer(controller, "joints")
     try:
         q = np.asarray(raw, dtype=float)
     except (TypeError, ValueError):
@@ -72,12 +78,7 @@ def _degrees(q: np.ndarray) -> str:
 
 def checked_clock(controller, last_s: float | None) -> float:
     """`controller.now()` as a float, s: finite and not before `last_s` (the last reading)."""
-    try:
-        raw = controller.now()
-    except MotionError:
-        raise
-    except Exception as e:
-        raise _failed(controller, "now()", e) from e
+    raw = _answer(controller, "now")
     try:
         t = float(raw)
     except (TypeError, ValueError):
