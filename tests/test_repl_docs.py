@@ -43,5 +43,7 @@ def _replay(source: str, expected: list[str]) -> None:
     printed: list[str] = []
     foreground = Foreground(printed.append, interactive=False)
     repl = Repl(cell()(foreground), foreground, echo=printed.append, lines=io.StringIO(source))
-    assert asyncio.run(repl.run()) == 0
+    status = asyncio.run(repl.run())
     assert "\n".join(printed).splitlines() == expected
+    # Piped, the status says whether any input failed.
+    assert status == int(any(": error: " in line for line in expected))

@@ -1,9 +1,14 @@
 """The REPL driven headless through prompt_toolkit's pipe input on the simulated cell: blocks,
 errors, completion, Ctrl-C during a paced motion and during a loop, Ctrl-D."""
 
+import asyncio
+import io
 import threading
 
 from repl_support import cell, driven
+
+from rclang.repl.app import Repl
+from rclang.repl.jobs import Foreground
 
 # From HOME, a joint move of about 135 degrees: over a second at the default joint speeds.
 LONG_MOVE = "movej (60, -90, 0, 0, -45, 0)"
@@ -107,3 +112,39 @@ def test_calibration_shows_a_progress_bar_while_it_runs_and_then_its_store_versi
         d.wait_line("1")
         d.finish()
     assert all(s.startswith("[") for s in seen)
+
+
+def _piped(source: str) -> tuple[int, str]:
+    printed: list[str] = []
+    foreground = Foreground(printed.append, interactive=False)
+    lines = io.StringIO(source)
+    status = asyncio.run(
+        Repl(cell()(foreground), foreground, echo=printed.append, lines=lines).run()
+    )
+    return status, "\n".join(printed)
+
+
+def test_piped_inputs_that_all_succeed_leave_with_status_0():
+    status, text = _piped('let x = 2\nprint "x is", x\n')
+    assert status == 0
+    assert "x is 2" in text
+
+
+def test_a_piped_input_that_fails_makes_the_status_1_after_the_rest_has_run():
+    status, text = _piped('let x = 10 mm + 5 deg\nprint "after the error"\n')
+    assert status == 1
+    assert "error: cannot add a length (mm) and an angle (deg)" in text
+    assert "after the error" in text
+
+
+def test_a_piped_helper_that_fails_makes_the_status_1():
+    assert _piped(":load /nonexistent/program.rcl\n")[0] == 1
+    assert _piped(":nosuchhelper\n")[0] == 1
+    assert _piped(":where\n:help\n")[0] == 0
+
+
+def test_an_error_at_the_terminal_does_not_change_the_status_on_leaving():
+    with driven(cell()) as d:
+        d.send("let x = 10 mm + 5 deg\r")
+        d.wait_printed("^")
+        assert d.finish() == 0

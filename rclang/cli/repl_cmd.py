@@ -2,7 +2,7 @@
 
 Motions are paced in real time by default (`--pace 1.0`), so a person sees them happen and can stop
 them with Ctrl-C; `--pace 0` runs them as fast as possible. Exit 0 when the user leaves, 2 on a
-usage error.
+usage error; reading from a pipe or file, 1 when any input failed.
 """
 
 from __future__ import annotations

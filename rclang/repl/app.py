@@ -39,7 +39,8 @@ class Repl:
     """One session at the keyboard: `await run()` until the user leaves; returns the exit status.
 
     With `lines` (a text stream, when standard input is not a terminal) inputs are read from it
-    without the prompt's interface, a block ending where its `end` completes it.
+    without the prompt's interface, a block ending where its `end` completes it, and the status
+    is 1 when any input failed (a script's caller learns of it), else 0.
     """
 
     def __init__(
@@ -58,6 +59,7 @@ class Repl:
         self.echo = echo
         self._lines = lines
         self._toolbar = ""
+        self.failed = False  # some input ended in an error
         if lines is not None:
             return
         arguments = {"names": session.names, "topics": lambda: HELP_TOPICS, "path": "path"}
@@ -84,14 +86,22 @@ class Repl:
             except KeyboardInterrupt:
                 continue
             except EOFError:
-                return 0
+                return self._status()
             if not text.strip():
                 continue
             if text.lstrip().startswith(":"):
                 if not await run_helper(self, text):
-                    return 0
+                    return self._status()
             else:
                 await self.run_source(text, "<repl>", _label(text))
+
+    def report_error(self, text: str) -> None:
+        """Print what went wrong with an input; the session goes on."""
+        self.failed = True
+        self.echo(text)
+
+    def _status(self) -> int:
+        return int(self.failed and self._lines is not None)
 
     async def _read(self) -> str:
         if self._lines is None:
@@ -105,10 +115,10 @@ class Repl:
         try:
             ran = await self.foreground.run(lambda: run_input(self.session, text, filename), label)
         except RclError as e:
-            self.echo(e.format())
+            self.report_error(e.format())
             return
         except Exception as e:  # a fault of rclang's own: say so, and keep the user's session
-            self.echo(f"internal error: {type(e).__name__}: {e}")
+            self.report_error(f"internal error: {type(e).__name__}: {e}")
             return
         for result in ran.results:
             self.echo(result_line(result))

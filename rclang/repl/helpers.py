@@ -30,6 +30,8 @@ class ReplContext(Protocol):
     session: ReplSession
     echo: Callable[[str], None]
 
+    def report_error(self, text: str) -> None: ...
+
     async def run_source(self, text: str, filename: str, label: str) -> None: ...
 
 
@@ -54,7 +56,7 @@ async def _help(repl: ReplContext, arg: str) -> bool:
     else:
         near = nearest_names(topic, [*HELP_TOPICS, *(h[1:] for h in HELPERS)])
         hint = f" (did you mean {' or '.join(near)}?)" if near else ""
-        repl.echo(f"no help on {topic!r}{hint}; topics: {', '.join(HELP_TOPICS)}")
+        repl.report_error(f"no help on {topic!r}{hint}; topics: {', '.join(HELP_TOPICS)}")
     return True
 
 
@@ -67,12 +69,12 @@ async def _show(repl: ReplContext, arg: str) -> bool:
     name = arg.strip()
     names = name_values(repl.session)
     if not name:
-        repl.echo("usage: :show NAME (a pose, a position or any other value)")
+        repl.report_error("usage: :show NAME (a pose, a position or any other value)")
         return True
     if name not in names:
         near = nearest_names(name, names)
         hint = f"; did you mean {' or '.join(near)}?" if near else ""
-        repl.echo(f"unknown name {name!r}{hint}")
+        repl.report_error(f"unknown name {name!r}{hint}")
         return True
     try:
         value = names[name] if names[name] is not None else evaluate_name(repl.session, name)
@@ -84,7 +86,7 @@ async def _show(repl: ReplContext, arg: str) -> bool:
         else:
             repl.echo(f"{name} = {value_text(value)}")
     except RclError as e:
-        repl.echo(e.format())
+        repl.report_error(e.format())
     return True
 
 
@@ -101,12 +103,12 @@ async def _params(repl: ReplContext, arg: str) -> bool:
 async def _load(repl: ReplContext, arg: str) -> bool:
     path = Path(arg.strip()).expanduser()
     if not arg.strip():
-        repl.echo("usage: :load FILE")
+        repl.report_error("usage: :load FILE")
         return True
     try:
         text = path.read_text(encoding="utf-8-sig")  # a byte order mark is not the program's
     except (OSError, UnicodeDecodeError) as e:
-        repl.echo(f"cannot read {path}: {getattr(e, 'strerror', None) or e}")
+        repl.report_error(f"cannot read {path}: {getattr(e, 'strerror', None) or e}")
         return True
     await repl.run_source(text, str(path), f"load {path.name}")
     return True
@@ -150,7 +152,7 @@ async def run_helper(repl: ReplContext, line: str) -> bool:
     if helper is None:
         near = nearest_names(command, HELPERS)
         hint = f"; did you mean {' or '.join(near)}?" if near else ""
-        repl.echo(f"unknown helper {command}{hint} (:help lists them)")
+        repl.report_error(f"unknown helper {command}{hint} (:help lists them)")
         return True
     return await helper.run(repl, arg)
 
