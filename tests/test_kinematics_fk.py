@@ -207,3 +207,13 @@ def test_a_table_row_that_is_not_numbers_by_name_is_refused_naming_the_row_and_k
 def test_a_table_of_numpy_numbers_is_accepted():
     row = {"alpha": np.float64(90.0), "a": np.int64(0), "theta": 0, "d": np.float32(10.0)}
     assert RobotModel.from_table([row]).links[0].d_mm == 10.0
+
+
+def test_a_batch_larger_than_one_pass_gives_each_configuration_its_own_pose_and_jacobian():
+    # Long batches go down the chain in blocks; every block boundary must be seamless.
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-np.pi, np.pi, size=(2600, 6))
+    T, J = fk(PUMA, q), jacobian(PUMA, q, frame="tool")
+    for k in (0, 1023, 1024, 2047, 2048, 2599):
+        np.testing.assert_allclose(fk(PUMA, q[k]), T[k], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(jacobian(PUMA, q[k], frame="tool"), J[k], rtol=0, atol=1e-9)

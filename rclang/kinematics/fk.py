@@ -248,11 +248,15 @@ def _jacobian_from_states(
     """Geometric Jacobian (N, 6, n) from the `_AXIS_ROWS` A and the tool's columns S of `_states`."""
     n, N = len(A), S.shape[2]
     z = A[:, 0]  # (n, 3, N): joint i moves about / along z of frame i
-    d = S[3] - A[:, 1]  # from frame i's origin (a revolute joint's) to the tool point
-    zd = z.take(_CROSS_Z, axis=1)
-    zd *= d.take(_CROSS_D, axis=1)
     Jc = np.empty((n, 2, 3, N))  # (joint, v | ω, axis, sample), computed with N contiguous
-    np.subtract(zd[:, :3], zd[:, 3:], out=Jc[:, 0])
+    # z x d block by block, as `_states` goes: a whole batch's gathered copies leave the cache
+    # and cost three times as much.
+    for lo in range(0, N, _BLOCK):
+        b = slice(lo, lo + _BLOCK)
+        d = S[3, :, b] - A[:, 1, :, b]  # from frame i's origin (a revolute joint's) to the tool
+        zd = z[..., b].take(_CROSS_Z, axis=1)
+        zd *= d.take(_CROSS_D, axis=1)
+        np.subtract(zd[:, :3], zd[:, 3:], out=Jc[:, 0, :, b])
     Jc[:, 1] = z
     if not _chain(model).all_revolute:
         prismatic = ~model.revolute
