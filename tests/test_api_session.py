@@ -354,3 +354,32 @@ def test_checking_pmove_for_an_identity_that_names_no_store_file_is_a_located_er
     result = rclang.check(f"pmove {HOVER}", store=ParameterStore(tmp_path), robot="bad/id")
     (error,) = result.errors
     assert "cannot name a store file" in error.message and error.span.line == 1
+
+
+def test_a_long_program_keeps_its_motions_outcomes_not_their_trajectories():
+    import tracemalloc
+
+    from rclang.sim import SimulatedCell
+
+    loop = """
+let i = 0
+while i < {n}
+  movej (200 deg, -110 deg, -10 deg, 0, -60 deg, 15 deg)
+  movej (190 deg, -110 deg, -10 deg, 0, -60 deg, 15 deg)
+  i = i + 1
+end
+"""
+    session = rclang.Session(
+        controller=SimulatedCell(log_capacity=10), store=InMemoryStore(), filename="loop.rcl"
+    )
+    session.execute(loop.format(n=10), wait=True)
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        session.execute(loop.format(n=50), wait=True)
+        kept = tracemalloc.get_traced_memory()[0] - before
+    finally:
+        tracemalloc.stop()
+    assert len(session.motion_results()) == 120
+    # A motion's result is a few poses (about 2 kB); its trajectory and samples were ten times that.
+    assert kept / 100 < 6_000, kept / 100

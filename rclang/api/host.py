@@ -128,6 +128,15 @@ class _Entry:
     error: MotionError | None = None
 
 
+@dataclass(frozen=True, eq=False)
+class _Ended:
+    """What is kept of a motion once it has ended: its outcome, not its plan or samples (a program
+    of many motions would otherwise hold every trajectory it ran)."""
+
+    result: MotionResult | None
+    error: MotionError | None
+
+
 class ArmHost:
     """The `MotionHost` of a session: plans with `controller.planner`, executes on `controller`.
 
@@ -172,7 +181,7 @@ class ArmHost:
         self.capabilities = capabilities(controller)
         self._ids = itertools.count(1)
         self._queue: list[_Entry] = []
-        self._entries: dict[int, _Entry] = {}
+        self._entries: dict[int, _Entry | _Ended] = {}  # in the order queued
         self._clock_s: float | None = None
         self._last_sample_t = self.now()
         self._flange = self.model.with_base_tool(tool=np.eye(4))
@@ -416,13 +425,15 @@ class ArmHost:
 
     # ---- execution -------------------------------------------------------------------------------
 
-    def _entry(self, handle: MotionHandle) -> _Entry:
+    def _entry(self, handle: MotionHandle) -> _Entry | _Ended:
         try:
             return self._entries[handle.id]
         except KeyError:
             raise ValueError(f"unknown motion handle {handle.id}") from None
 
-    def _run(self, *, until_t: float | None = None, through: _Entry | None = None, within=None):
+    def _run(
+        self, *, until_t: float | None = None, through: _Entry | _Ended | None = None, within=None
+    ):
         """Run the queue: to its end, to time `until_t`, or until `through` has ended; `within`:
         only while that entry runs. A KeyboardInterrupt met on the way (inside the controller or
         between its chunks) stops the arm and drops the queue before it goes on up, and the host
@@ -434,7 +445,7 @@ class ArmHost:
             self._last_sample_t = max(self._last_sample_t, self.now())
             raise
 
-    def _run_queue(self, until_t: float | None, through: _Entry | None, within) -> None:
+    def _run_queue(self, until_t: float | None, through: _Entry | _Ended | None, within) -> None:
         while self._queue:
             e = self._queue[0]
             if through is not None and (through.result or through.error):
@@ -545,10 +556,15 @@ class ArmHost:
             precise=_precise_info(e, self.model),
         )
         self._queue.remove(e)
+        self._ended(e)
 
     def _fail(self, e: _Entry, error: MotionError) -> None:
         e.error = error
+        self._ended(e)
         self._abort()
+
+    def _ended(self, e: _Entry) -> None:
+        self._entries[e.handle.id] = _Ended(e.result, e.error)
 
     def _abort(self, why: str = "a motion before it failed") -> None:
         """Stop the arm and drop the queue; the motions dropped report `why` when read."""
@@ -556,6 +572,7 @@ class ArmHost:
             if e.result is None and e.error is None:
                 how = "did not run" if e.t_begin is None else "was stopped part-way"
                 e.error = MotionError(f"{_what(e.request)} {how}: {why}", request=e.request)
+            self._ended(e)
         self._queue.clear()
         self.controller.stop()
 
