@@ -273,6 +273,35 @@ def test_a_linear_speed_on_a_joint_motion_is_warned_about_as_ignored(motion):
     assert "a speed in mm/s is ignored" in warning.message and result.ok
 
 
+def test_a_bare_speed_number_on_a_joint_motion_is_warned_about_as_ignored_mm_s():
+    (warning,) = check("movej HOME speed 20").warnings
+    assert "a speed in mm/s is ignored" in warning.message
+
+
+_ABOVE = "PLATE * mark(3, 3) * trsl(0, 0, -30 mm)"
+
+
+@pytest.mark.parametrize("setting", ["speed 10", "speed 10 mm/s"])
+def test_a_sticky_linear_speed_no_line_uses_is_warned_about_at_the_joint_motion(setting):
+    result = check(f"{setting}\nmove {_ABOVE}\nmovej HOME")
+    (warning,) = result.warnings
+    assert warning.span.line == 2 and "10 mm/s" in warning.message and "line 1" in warning.message
+    assert "deg/s" in warning.hint and result.ok
+
+
+@pytest.mark.parametrize(
+    "program",
+    [
+        f"mode cartesian\nspeed 80 mm/s\nmove {_ABOVE}\nmode joint\nmovej HOME",
+        f"speed 80 mm/s\ndepart 10 mm\nmove {_ABOVE}",
+        f"speed 80 mm/s, 30 deg/s\nmove {_ABOVE}",
+        f"speed 80 mm/s\nmove {_ABOVE} speed 30 deg/s",
+    ],
+)
+def test_a_sticky_linear_speed_a_straight_line_uses_or_with_deg_s_is_not_warned_about(program):
+    assert not check(program).warnings
+
+
 @pytest.mark.parametrize(
     "motion",
     [

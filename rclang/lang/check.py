@@ -197,7 +197,7 @@ class _Checker:
             case ast.Update():
                 self.update(s, env)
             case ast.Setting(option=option):
-                motions.settings = motions.option(option, env, motions.settings, ctx)
+                motions.sticky(option, env, ctx)
             case ast.Motion() | ast.Measure() | ast.Calibrate():
                 self.rvalue(s, env, ctx)
             case ast.Stop(duration=d) | ast.WaitTime(duration=d):

@@ -56,6 +56,9 @@ class KnownMotions:
         self.static = Interpreter(predeclared=predeclared, settings=settings)
         self.settings = self.static.settings
         self.previous: GoalCheck | None = None
+        # A sticky `speed` of mm/s alone that no straight line has used yet: a joint motion under
+        # it runs at its joints' speed, which a `speed 10` written to slow the arm did not mean.
+        self.unused_linear_speed: ast.Option | None = None
         self.calibrate_seen = False
         self.moved = False  # a motion (or `calibrate`) was met: the arm may be elsewhere
 
@@ -111,18 +114,51 @@ class KnownMotions:
                         f"`calibrate` needs 1 point or more, got {points}", expr.span,
                         "the default is 50", "RuntimeError")  # fmt: skip
 
+    def linear_only(self, option: ast.Option, env) -> bool:
+        """A `speed` that gives mm/s and no deg/s (a bare number first is mm/s, as it runs)."""
+        dims = []
+        for i, arg in enumerate(option.args):
+            ty = self.types.expr(arg, env)
+            if ty.kind == "number":
+                dims.append(SPEED if i == 0 else ANGULAR_SPEED)
+            elif ty.kind == "quantity":
+                dims.append(ty.dim)
+            else:
+                return False
+        return SPEED in dims and ANGULAR_SPEED not in dims
+
+    def sticky(self, option: ast.Option, env, ctx: Context) -> None:
+        """A setting on its own line: it changes the settings every later motion starts from."""
+        errors_before = self.types.reporter.errors_seen
+        self.settings = self.option(option, env, self.settings, ctx)
+        if option.name == "speed":
+            refused = self.types.reporter.errors_seen > errors_before  # its own error says enough
+            linear = not refused and self.linear_only(option, env)
+            self.unused_linear_speed = option if linear else None
+
     def linear_speed_on_joint_motion(self, m: ast.Motion, settings: Settings, env) -> None:
-        """A joint motion's speed is its joints' (deg/s): a statement's mm/s alone would be
-        silently ignored."""
+        """A joint motion's speed is its joints' (deg/s): a speed of mm/s alone, on the statement
+        or set before it and not used by a straight line since, would be silently ignored."""
         joint = m.verb == "movej" or (m.verb in ("move", "pmove") and settings.mode == "joint")
-        for option in m.options:
-            if not joint or option.name != "speed":
-                continue
-            dims = [self.types.expr(arg, env).dim for arg in option.args]
-            if dims and all(d == SPEED for d in dims):
+        speeds = [option for option in m.options if option.name == "speed"]
+        if not joint:
+            self.unused_linear_speed = None
+            return
+        hint = "give deg/s, or `mode cartesian` for a straight line at that speed"
+        for option in speeds:
+            if self.linear_only(option, env):
                 self.report("warning", f"`{m.verb}` here is a joint motion: its speed is in deg/s "
-                            "and a speed in mm/s is ignored", option.span,
-                            "give deg/s, or `mode cartesian` for a straight line at that speed")  # fmt: skip
+                            "and a speed in mm/s is ignored", option.span, hint)  # fmt: skip
+        sticky = self.unused_linear_speed
+        if sticky is not None and not speeds:
+            known = settings.speed_mm_s
+            value = f" {known:g} mm/s" if known is not None else ""
+            self.report("warning", f"`{m.verb}` here is a joint motion: the speed{value} set at "
+                        f"line {sticky.span.line} is for straight lines, and this motion runs at "
+                        "its joints' speed", m.span,
+                        f"give deg/s as well (`speed{value}, 30 deg/s`), or `mode cartesian` "
+                        "before it for a straight line")  # fmt: skip
+            self.unused_linear_speed = None
 
     def option(self, option: ast.Option, env, settings: Settings, ctx: Context) -> Settings:
         name = option.name

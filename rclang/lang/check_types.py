@@ -124,6 +124,7 @@ class ExprTypes:
     with the arguments' types and returns the type it returns."""
 
     def __init__(self, reporter: Reporter, call_proc: Callable[..., Ty]) -> None:
+        self.reporter = reporter
         self.report = reporter.report
         self._call_proc = call_proc
         self._expanding: set[int] = set()  # the funcs whose bodies are being typed, by id
