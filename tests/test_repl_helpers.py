@@ -148,3 +148,12 @@ def test_a_history_write_that_fails_later_is_said_once_and_the_session_goes_on(t
         d.finish()
     assert said == [f"history is no longer kept in {path}: Is a directory"]
     assert list(history.get_strings()) == ['print "one"', 'print "two"']
+
+
+def test_the_joint_target_help_motion_shows_is_one_the_arm_can_take():
+    import rclang
+    from rclang.repl.helpers import HELP_TOPICS
+
+    line = next(t for t in HELP_TOPICS["motion"]().splitlines() if t.startswith("movej"))
+    result = rclang.check(line.split("   ")[0])
+    assert result.ok and not result.warnings, [d.message for d in result.diagnostics]

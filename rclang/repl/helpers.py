@@ -169,7 +169,7 @@ Ctrl-D      leave (on an empty line)"""
 _MOTION = """\
 move P                nominal inverse kinematics to pose or position P (waits in the REPL)
 pmove P [tol 0.01 mm] precision move through the current calibration
-movej (0, -90, 180, 0, 0, 0)   joint target in degrees
+movej (180, -120, 0, 0, -45, 0)   joint target in degrees
 depart 50 mm          back along the tool's z
 move P until force z < -5 N, travel > 25 mm   guarded: the first condition ends it
 settings (sticky, or on one statement): mode joint|cartesian, speed 50 mm/s, transition 100 ms,
@@ -196,7 +196,8 @@ HELP_TOPICS: dict[str, Callable[[], str]] = {
     "motion": lambda: _MOTION,
     "results": lambda: "a motion result's fields: " + ", ".join(RESULT_FIELDS),
     "units": lambda: (
-        UNITS_HINT + "; a bare number is mm in a length slot, degrees in an angle slot"
+        UNITS_HINT + "; a bare number is mm in a length slot, degrees in an angle slot, seconds"
+        " in a time slot, mm/s (a second one deg/s) in `speed`, N and Nm in force and torque guards"
     ),
     "words": _words,
 }
