@@ -32,6 +32,12 @@ def test_the_quick_start_installs_and_runs_an_example_program_then_the_tests():
     assert {"pytest", "hypothesis"} <= {re.split(r"[<>=\[]", d)[0] for d in extras["test"]}
 
 
+def test_the_quick_start_demo_keeps_its_calibration_out_of_the_default_store():
+    # The tutorial's outputs are those of an arm with no calibration in the default store.
+    demo, _ = _quick_start()
+    assert re.search(r"rclang run programs/\S+\.rcl --store \S+", demo)
+
+
 def test_the_taste_of_the_language_prints_what_the_readme_shows():
     (program,) = [b for b in BLOCKS if b.kind == "rcl"]
     shown = BLOCKS[BLOCKS.index(program) + 1]
