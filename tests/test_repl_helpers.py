@@ -157,3 +157,18 @@ def test_the_joint_target_help_motion_shows_is_one_the_arm_can_take():
     line = next(t for t in HELP_TOPICS["motion"]().splitlines() if t.startswith("movej"))
     result = rclang.check(line.split("   ")[0])
     assert result.ok and not result.warnings, [d.message for d in result.diagnostics]
+
+
+def test_explain_after_a_failed_motion_explains_the_failure_not_the_motion_before_it():
+    above = "PLATE * mark(4, 3) * trsl(0, 0, -30 mm)"
+    with driven(cell()) as d:
+        d.send(f"move {above}\r")
+        d.wait_printed("move: done")
+        d.send(f"move {above} until force z < -5 N\r")
+        d.wait_printed("none of its conditions met")
+        d.send(":explain\r")
+        d.wait_printed("the last motion failed (GuardNotTriggered)")
+        assert "because it reached its goal" not in d.text
+        d.send(f"move {above} * trsl(0, 0, -30 mm)\r:explain\r")
+        d.wait_printed("because it reached its goal")
+        d.finish()

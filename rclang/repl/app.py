@@ -13,7 +13,7 @@ import threading
 from collections.abc import Callable
 from typing import TextIO
 
-from ..lang.errors import RclError
+from ..lang.errors import MotionFailed, RclError
 from ..lang.parser import is_incomplete
 from .complete import ReplCompleter
 from .describe import result_line, toolbar_text
@@ -58,6 +58,8 @@ class Repl:
         self.echo = echo
         self._lines = lines
         self._toolbar = ""
+        # The motion error that ended the latest motion, which left no result for `:explain`.
+        self.motion_failure: MotionFailed | None = None
         if lines is not None:
             return
         arguments = {"names": session.names, "topics": lambda: HELP_TOPICS, "path": "path"}
@@ -105,11 +107,15 @@ class Repl:
         try:
             ran = await self.foreground.run(lambda: run_input(self.session, text, filename), label)
         except RclError as e:
+            if isinstance(e, MotionFailed):
+                self.motion_failure = e
             self.echo(e.format())
             return
         except Exception as e:  # a fault of rclang's own: say so, and keep the user's session
             self.echo(f"internal error: {type(e).__name__}: {e}")
             return
+        if ran.results:
+            self.motion_failure = None
         for result in ran.results:
             self.echo(result_line(result))
         if ran.shown:

@@ -15,6 +15,7 @@ from .protocol import ArmState
 
 __all__ = [
     "explain_text",
+    "failure_text",
     "joints_text",
     "result_line",
     "solutions_text",
@@ -119,6 +120,18 @@ def solutions_text(model, t6: np.ndarray, name: str) -> str:
             text = "no solution"
         lines.append(f" {mark} {config:<20} {text}   {'' if sol.ok else sol.reason}".rstrip())
     lines.append(" * the default configuration; a negative margin is beyond the limit")
+    return "\n".join(lines)
+
+
+def failure_text(e, state) -> str:
+    """`:explain` after a motion that failed: the error, and where the failure left the arm."""
+    lines = [f"the last motion failed ({e.kind}): {e.message}"]
+    if e.hint:
+        lines.append(f"hint: {e.hint}")
+    lines += [
+        f"the arm is at joints {joints_text(state.joints_rad, 3)}, configuration {state.config}",
+        "`last` still holds the motion before it",
+    ]
     return "\n".join(lines)
 
 

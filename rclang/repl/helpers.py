@@ -12,12 +12,12 @@ from typing import Protocol
 import numpy as np
 
 from ..kinematics import CalibrationSourceError
-from ..lang.errors import RclError, nearest_names
+from ..lang.errors import MotionFailed, RclError, nearest_names
 from ..lang.interpreter import RESULT_FIELDS, PosValue
 from ..lang.parser import UNITS_HINT
 from ..lang.values import Pose, plural, show
 from .complete import language_words
-from .describe import explain_text, solutions_text, value_text, where_text
+from .describe import explain_text, failure_text, solutions_text, value_text, where_text
 from .lookup import evaluate_name, goal_t6, last_result, name_values
 from .protocol import ReplSession
 
@@ -29,6 +29,7 @@ class ReplContext(Protocol):
 
     session: ReplSession
     echo: Callable[[str], None]
+    motion_failure: MotionFailed | None
 
     async def run_source(self, text: str, filename: str, label: str) -> None: ...
 
@@ -89,7 +90,10 @@ async def _show(repl: ReplContext, arg: str) -> bool:
 
 
 async def _explain(repl: ReplContext, arg: str) -> bool:
-    repl.echo(explain_text(last_result(repl.session)))
+    if repl.motion_failure is not None:
+        repl.echo(failure_text(repl.motion_failure, repl.session.state()))
+    else:
+        repl.echo(explain_text(last_result(repl.session)))
     return True
 
 
