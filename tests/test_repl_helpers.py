@@ -172,3 +172,11 @@ def test_explain_after_a_failed_motion_explains_the_failure_not_the_motion_befor
         d.send(f"move {above} * trsl(0, 0, -30 mm)\r:explain\r")
         d.wait_printed("because it reached its goal")
         d.finish()
+
+
+def test_show_of_an_expression_says_it_takes_a_name_and_how_to_see_the_value():
+    with driven(cell()) as d:
+        d.send("const ABOVE = PLATE * mark(4, 3) * trsl(0, 0, -30 mm)\r:show ABOVE.p\r")
+        d.wait_printed("`:show` takes a name")
+        d.finish()
+    assert "type `ABOVE.p` on its own to see its value" in d.text

@@ -70,6 +70,9 @@ async def _show(repl: ReplContext, arg: str) -> bool:
     if not name:
         repl.echo("usage: :show NAME (a pose, a position or any other value)")
         return True
+    if name not in names and not name.isidentifier():
+        repl.echo(f"`:show` takes a name; type `{name}` on its own to see its value")
+        return True
     if name not in names:
         near = nearest_names(name, names)
         hint = f"; did you mean {' or '.join(near)}?" if near else ""
