@@ -148,3 +148,35 @@ def test_a_history_write_that_fails_later_is_said_once_and_the_session_goes_on(t
         d.finish()
     assert said == [f"history is no longer kept in {path}: Is a directory"]
     assert list(history.get_strings()) == ['print "one"', 'print "two"']
+
+
+def test_the_joint_target_help_motion_shows_is_one_the_arm_can_take():
+    import rclang
+    from rclang.repl.helpers import HELP_TOPICS
+
+    line = next(t for t in HELP_TOPICS["motion"]().splitlines() if t.startswith("movej"))
+    result = rclang.check(line.split("   ")[0])
+    assert result.ok and not result.warnings, [d.message for d in result.diagnostics]
+
+
+def test_explain_after_a_failed_motion_explains_the_failure_not_the_motion_before_it():
+    above = "PLATE * mark(4, 3) * trsl(0, 0, -30 mm)"
+    with driven(cell()) as d:
+        d.send(f"move {above}\r")
+        d.wait_printed("move: done")
+        d.send(f"move {above} until force z < -5 N\r")
+        d.wait_printed("none of its conditions met")
+        d.send(":explain\r")
+        d.wait_printed("the last motion failed (GuardNotTriggered)")
+        assert "because it reached its goal" not in d.text
+        d.send(f"move {above} * trsl(0, 0, -30 mm)\r:explain\r")
+        d.wait_printed("because it reached its goal")
+        d.finish()
+
+
+def test_show_of_an_expression_says_it_takes_a_name_and_how_to_see_the_value():
+    with driven(cell()) as d:
+        d.send("const ABOVE = PLATE * mark(4, 3) * trsl(0, 0, -30 mm)\r:show ABOVE.p\r")
+        d.wait_printed("`:show` takes a name")
+        d.finish()
+    assert "type `ABOVE.p` on its own to see its value" in d.text

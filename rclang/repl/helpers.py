@@ -12,12 +12,12 @@ from typing import Protocol
 import numpy as np
 
 from ..kinematics import CalibrationSourceError
-from ..lang.errors import RclError, nearest_names
+from ..lang.errors import MotionFailed, RclError, nearest_names
 from ..lang.interpreter import RESULT_FIELDS, PosValue
 from ..lang.parser import UNITS_HINT
 from ..lang.values import Pose, plural, show
 from .complete import language_words
-from .describe import explain_text, solutions_text, value_text, where_text
+from .describe import explain_text, failure_text, solutions_text, value_text, where_text
 from .lookup import evaluate_name, goal_t6, last_result, name_values
 from .protocol import ReplSession
 
@@ -29,6 +29,7 @@ class ReplContext(Protocol):
 
     session: ReplSession
     echo: Callable[[str], None]
+    motion_failure: MotionFailed | None
 
     def report_error(self, text: str) -> None: ...
 
@@ -71,6 +72,9 @@ async def _show(repl: ReplContext, arg: str) -> bool:
     if not name:
         repl.report_error("usage: :show NAME (a pose, a position or any other value)")
         return True
+    if name not in names and not name.isidentifier():
+        repl.report_error(f"`:show` takes a name; type `{name}` on its own to see its value")
+        return True
     if name not in names:
         near = nearest_names(name, names)
         hint = f"; did you mean {' or '.join(near)}?" if near else ""
@@ -91,7 +95,10 @@ async def _show(repl: ReplContext, arg: str) -> bool:
 
 
 async def _explain(repl: ReplContext, arg: str) -> bool:
-    repl.echo(explain_text(last_result(repl.session)))
+    if repl.motion_failure is not None:
+        repl.echo(failure_text(repl.motion_failure, repl.session.state()))
+    else:
+        repl.echo(explain_text(last_result(repl.session)))
     return True
 
 
@@ -171,7 +178,7 @@ Ctrl-D      leave (on an empty line)"""
 _MOTION = """\
 move P                nominal inverse kinematics to pose or position P (waits in the REPL)
 pmove P [tol 0.01 mm] precision move through the current calibration
-movej (0, -90, 180, 0, 0, 0)   joint target in degrees
+movej (180, -120, 0, 0, -45, 0)   joint target in degrees
 depart 50 mm          back along the tool's z
 move P until force z < -5 N, travel > 25 mm   guarded: the first condition ends it
 settings (sticky, or on one statement): mode joint|cartesian, speed 50 mm/s, transition 100 ms,
@@ -198,7 +205,8 @@ HELP_TOPICS: dict[str, Callable[[], str]] = {
     "motion": lambda: _MOTION,
     "results": lambda: "a motion result's fields: " + ", ".join(RESULT_FIELDS),
     "units": lambda: (
-        UNITS_HINT + "; a bare number is mm in a length slot, degrees in an angle slot"
+        UNITS_HINT + "; a bare number is mm in a length slot, degrees in an angle slot, seconds"
+        " in a time slot, mm/s (a second one deg/s) in `speed`, N and Nm in force and torque guards"
     ),
     "words": _words,
 }
