@@ -417,6 +417,36 @@ def test_blended_lines_are_continuous_through_the_via():
     np.testing.assert_allclose(fk(PUMA, b2.trajectory.q[-1]), GOAL, atol=1e-9)
 
 
+def _tool_speed_mm_s(q):
+    p = fk(PUMA, q)[:, :3, 3]
+    return np.linalg.norm(np.diff(p, axis=0), axis=1) / SERVO_DT_S
+
+
+def _blended_lines(vias, transition_s, speed_mm_s):
+    limits = DEFAULT_LIMITS.with_speed(linear_mm_s=speed_mm_s)
+    plans = [plan_line(PUMA, START, vias[0], limits=limits)]
+    for via in vias[1:]:
+        plans.append(plan_line(PUMA, plans[-1].end_state, via, limits=limits))
+        plans[-2], plans[-1] = blend(plans[-2], plans[-1], transition_s, model=PUMA)
+    return np.vstack([Q0] + [p.trajectory.q for p in plans])
+
+
+def test_blended_collinear_lines_keep_the_line_speed_through_the_vias():
+    # Three 100 mm pieces of one straight line at 100 mm/s: blending may not surge at the joins.
+    vias = [trans(0.0, 100.0 * k, 0.0) @ T0 for k in (1, 2, 3)]
+    q = _blended_lines(vias, 0.1, 100.0)
+    speed = _tool_speed_mm_s(q)
+    assert speed.max() < 100.0 * 1.01
+    cruise = speed[int(1.0 / SERVO_DT_S) : -int(1.0 / SERVO_DT_S)]
+    assert cruise.min() > 100.0 * 0.95
+
+
+def test_a_blended_corner_is_no_faster_than_its_lines():
+    vias = [trans(0.0, 150.0, 0.0) @ T0, trans(0.0, 150.0, -150.0) @ T0]
+    q = _blended_lines(vias, 0.15, 200.0)
+    assert _tool_speed_mm_s(q).max() < 200.0 * 1.01
+
+
 def test_depart_backs_off_along_the_tool_z():
     plan = depart(PUMA, START, 50.0)
     F = fk(PUMA, plan.trajectory.q)

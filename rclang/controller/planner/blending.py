@@ -28,15 +28,18 @@ def blend(
     position, velocity and acceleration at both ends, so the arm passes near the via point without
     stopping.
 
-    Each segment gives up at least transition/2, and at least its ramp (its decelerating end, the
-    other's accelerating start: the parts where a rest-to-rest segment slows for the via), so the
-    quintic joins the two segments' travelling motions as in Paul's constant-velocity scheme. The
-    quintic lasts the transition if every joint then keeps its speed and acceleration limits, and
-    longer, up to the time the replaced parts took, when not; the time saved moves `second`
-    earlier (a moving goal is then tracked with that lead). `first` now ends at the middle of the
-    blend, and `second` starts from there. Segments too short for the transition give up all they
-    can (`transition_shortened` warning). Transition 0 is an exact stop: both come back unchanged.
-    The quintic is checked for joint limits.
+    As in Paul's constant-velocity scheme, each segment gives up the part it would travel in
+    transition/2 at the speed it has where the blend takes over, and at least its ramp (its
+    decelerating end, the other's accelerating start: the parts where a rest-to-rest segment slows
+    for the via), so the quintic joins the two segments' travelling motions. The quintic lasts as
+    long as those parts take at those speeds (the transition, or the two ramps at cruise speed when
+    they are longer), so the arm keeps its pace through the via instead of hurrying over the ramps'
+    length; longer, up to the time the replaced parts took, where a joint would otherwise pass its
+    speed or acceleration limit. The time saved moves `second` earlier (a moving goal is then
+    tracked with that lead). `first` now ends at the middle of the blend, and `second` starts from
+    there. Segments too short for the transition give up all they can (`transition_shortened`
+    warning). Transition 0 is an exact stop: both come back unchanged. The quintic is checked for
+    joint limits.
     """
     limits = limits.for_model(model)
     if not (transition_s >= 0.0 and math.isfinite(transition_s)):
@@ -48,11 +51,22 @@ def blend(
     K, L = len(A), len(B)
     if h == 0 or K < 2 or L < 2:
         return first, second
-    cA = min(max(h, math.ceil(first.ramp_out_s / SERVO_DT_S - 1e-9)), K - 1)
-    cB = min(max(h, math.ceil(second.ramp_in_s / SERVO_DT_S - 1e-9)), L - 1)
+    SA = np.vstack([first.start.q, A.q])
+    SB = np.vstack([A.q[-1], B.q])
+    qdA, qddA = _derivatives(SA)
+    qdB, qddB = _derivatives(SB)
+    # Servo periods each part takes at the speed where the blend takes it over, by its length.
+    pace_A = _periods_at_pace(SA[::-1], qdA[::-1])
+    pace_B = _periods_at_pace(SB, qdB)
+    cA, dA = _part_for(pace_A, h, first.ramp_out_s)
+    cB, dB = _part_for(pace_B, h, second.ramp_in_s)
+    i0, i1 = K - cA, cB  # bridge from SA[i0] (A's sample at t0) to SB[i1] (B's sample)
+    t0 = float(A.t_s[i0 - 1])
+    full = cA + cB  # a quintic as long as what it replaces saves no time
+    d0 = max(2, min(math.ceil(dA + dB - 1e-9), full))
     warnings: tuple[PlanWarning, ...] = ()
-    if min(cA, cB) < h:
-        used = 2 * min(cA, cB) * SERVO_DT_S
+    if _cut_short(pace_A, cA, h) or _cut_short(pace_B, cB, h):
+        used = d0 * SERVO_DT_S
         warnings = (
             PlanWarning(
                 "transition_shortened",
@@ -61,14 +75,6 @@ def blend(
                 threshold=transition_s,
             ),
         )
-    SA = np.vstack([first.start.q, A.q])
-    SB = np.vstack([A.q[-1], B.q])
-    qdA, qddA = _derivatives(SA)
-    qdB, qddB = _derivatives(SB)
-    i0, i1 = K - cA, cB  # bridge from SA[i0] (A's sample at t0) to SB[i1] (B's sample)
-    t0 = float(A.t_s[i0 - 1])
-    full = cA + cB  # a quintic as long as what it replaces saves no time
-    d0 = min(2 * min(h, cA, cB), full)
     candidates = sorted({min(full, math.ceil(d0 * 1.05**k)) for k in range(60)} | {full})
     best = None
     for d in candidates:
@@ -116,3 +122,32 @@ def blend(
             warnings=second.warnings + warnings,
         ),
     )
+
+
+def _periods_at_pace(S: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """For samples S (M, n) running away from a via at S[0], entry c: the servo periods the
+    path from S[0] to S[c] takes at the fastest joint speed on it (inf where the arm is at rest)."""
+    length = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(S, axis=0), axis=1))])
+    speed = np.maximum.accumulate(np.linalg.norm(qd, axis=1)) * SERVO_DT_S
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pace = np.where(speed > 0.0, length / speed, np.inf)
+    pace[0] = 0.0
+    return pace
+
+
+def _part_for(pace: np.ndarray, h: int, ramp_s: float) -> tuple[int, float]:
+    """The samples a segment gives up (at least its ramp, then until the part takes h periods at
+    its pace), and the periods the blend may spend on them: their pace, or the time they took
+    when they are the whole segment (it starts from rest there, so no faster than it did)."""
+    last = len(pace) - 2
+    ramp = min(math.ceil(ramp_s / SERVO_DT_S - 1e-9), last)
+    enough = np.flatnonzero(pace[ramp:last] >= h - 1e-9)
+    if len(enough):
+        part = ramp + int(enough[0])
+        return part, float(pace[part])
+    return last, float(last)
+
+
+def _cut_short(pace: np.ndarray, part: int, h: int) -> bool:
+    """Whether a segment gave up all it has, shorter than h periods."""
+    return part == len(pace) - 2 and part < h
