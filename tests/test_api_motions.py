@@ -136,6 +136,17 @@ print distance(a, G) > 1 mm, distance(b, G) < 0.1 mm
     assert not np.allclose(p.t6, p.t6_nominal, atol=0.1)
 
 
+def test_a_dwell_and_an_idle_wait_after_pmove_report_the_pose_the_arm_holds():
+    # The arm does not move while it dwells or waits, so neither may its commanded tool pose.
+    src = f"pmove {HOVER}\nstop 100 ms\nwaitfor completed\nwaitfor 100 ms"
+    seen = []
+    run(src, store=perfect_store(), on_sample=lambda t, q, pose: seen.append(pose[:3, 3]))
+    p = np.array(seen)
+    goal = mark_world(4, 2)[:3, 3] + [0.0, 0.0, 30.0]  # 30 mm above, the peg pointing down
+    np.testing.assert_allclose(p[-1], goal, atol=1e-5)
+    assert np.linalg.norm(np.diff(p[-45:], axis=0), axis=1).max() < 1e-9
+
+
 def test_t6_uses_the_current_calibration():
     store = perfect_store()
     s = rclang.Session(store=store)

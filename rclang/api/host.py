@@ -175,6 +175,8 @@ class ArmHost:
         self._entries: dict[int, _Entry] = {}
         self._clock_s: float | None = None
         self._last_sample_t = self.now()
+        # The model of the last motion run: the arm holds its commanded pose while it stands still.
+        self._held_report = self.model
         self._flange = self.model.with_base_tool(tool=np.eye(4))
 
     # ---- state -----------------------------------------------------------------------------------
@@ -254,6 +256,7 @@ class ArmHost:
         previous = self._queue[-1] if self._queue else None
         start = previous.plan.end_state if previous else self._rest_state()
         entry = self._plan(request, handle, start)
+        self._hold_pose_of(previous, entry)
         if previous is not None:
             self._blend(previous, entry)
         self._queue.append(entry)
@@ -380,6 +383,12 @@ class ArmHost:
         )
         return cal.model.with_base_tool(tool=goal.tool)
 
+    def _hold_pose_of(self, previous: _Entry | None, entry: _Entry) -> None:
+        """A dwell reports the pose the motion before it commands (a `pmove`'s through the
+        calibrated model), not the nominal model's view of the same joints."""
+        if entry.request.verb == "stop":
+            entry.report_model = self._held_report if previous is None else previous.report_model
+
     def _blend(self, previous: _Entry, entry: _Entry) -> None:
         """Paul's blend of the new segment into the one queued before it, where it can apply."""
         transition = entry.request.settings.transition_s
@@ -409,6 +418,7 @@ class ArmHost:
             fresh = self._plan(e.request, e.handle, start)
             e.plan, e.tool, e.report_model = fresh.plan, fresh.tool, fresh.report_model
             e.calibration = fresh.calibration
+            self._hold_pose_of(previous, e)
             if previous is not None and previous.t_begin is None:
                 self._blend(previous, e)
             previous = e
@@ -502,6 +512,7 @@ class ArmHost:
         e.last = ex
         if len(ex.t_s):
             self._last_sample_t = float(ex.t_s[-1])
+            self._held_report = e.report_model
             self.sink.samples(self, ex.t_s, ex.q, e.report_model)
 
     def _idle(self, until_t: float) -> None:
@@ -518,7 +529,7 @@ class ArmHost:
                 raise
             if len(ex.t_s):
                 self._last_sample_t = float(ex.t_s[-1])
-                self.sink.samples(self, ex.t_s, ex.q, self.model)
+                self.sink.samples(self, ex.t_s, ex.q, self._held_report)
             self.sink.check_cancel(self)
 
     def _finish(self, e: _Entry, *, reason: str, triggered: str | None) -> None:
