@@ -5,8 +5,10 @@ The observation equation is the paper's, position rows only, rotated into the wo
     p_measured - p_model(x) = world_R_tool · H[0:3, :] · δx + noise
 
 iterated (Gauss-Newton with step halving) until the step is negligible, each row weighted by the
-inverse of its noise variance (the paper's minimum-variance estimate), so the covariance of the
-estimate is `(Jᵀ W J)⁻¹`.
+inverse of its assumed noise variance (the paper's minimum-variance estimate). The noise is then
+estimated from the residuals, σ̂² = σ² · rᵀWr / (3N - p), and the covariance of the estimate is
+`(rᵀWr / (3N - p)) · (Jᵀ W J)⁻¹`: the deviations follow the noise the measurements show, not the
+one assumed (which sets only the rows' relative weights and the warnings' yardstick).
 
 Which parameters the data can see is found numerically from the stacked, whitened position H at the
 nominal model: columns whose effect is zero up to rounding (θ6 and the tool's orientation for a tip
@@ -558,25 +560,28 @@ def identify(
         for i in order
     )
 
+    dof = 3 * int(used.sum()) - len(free)
+    variance_factor = float(fit.r @ fit.r) / dof
+    sigma_expected = float(np.sqrt(np.mean(sig[used] ** 2)))
+    sigma_hat = sigma_expected * np.sqrt(variance_factor)
+
+    # The covariance takes the noise the residuals show (the a-posteriori variance factor), not
+    # the one assumed: a noisier (or quieter) cell than assumed still gets honest deviations.
     _, s, Vt = np.linalg.svd(fit.A, full_matrices=False)
-    cov_s = (Vt.T / s**2) @ Vt
+    cov_s = variance_factor * (Vt.T / s**2) @ Vt
     cov = np.zeros((P, P))
     cov[np.ix_(free, free)] = cov_s / np.outer(fit.scale, fit.scale)
     std = np.full(P, np.nan)
     std[free] = np.sqrt(np.diag(cov)[free])
     condition = float(s[0] / s[-1])
-
-    dof = 3 * int(used.sum()) - len(free)
-    variance_factor = float(fit.r @ fit.r) / dof
-    sigma_expected = float(np.sqrt(np.mean(sig[used] ** 2)))
-    sigma_hat = sigma_expected * np.sqrt(variance_factor)
     from scipy.special import chdtri
 
     if variance_factor > chdtri(dof, 1e-3) / dof:
         warnings.append(
             f"the fit residual (sigma {sigma_hat:.3f} mm) is well above the expected measurement "
-            f"noise ({sigma_expected:.3f} mm): the model does not explain the measurements "
-            "(wrong model, tool, units or joint convention?)"
+            f"noise ({sigma_expected:.3f} mm): the measurements are noisier than expected, or the "
+            "model does not explain them (wrong model, tool, units or joint convention?); the "
+            "standard deviations are those of the noise found"
         )
     if condition > CONDITION_WARN:
         warnings.append(

@@ -1,0 +1,56 @@
+"""Are the reported uncertainties honest? Coverage of the truth, noise levels, outliers, copies."""
+
+import numpy as np
+import pytest
+
+from rclang.calibration import identify
+from rclang.calibration.synthetic import random_errors, random_joints, synthetic_measurements
+from rclang.kinematics import Measurements, fk, puma560
+
+NOMINAL = puma560()
+
+
+def _z_scores(noise_mm: float, assumed_mm: float, truths: int = 12, n: int = 50) -> np.ndarray:
+    """Estimate minus the truth in the reduced parameterization (the noise-free fit on the same
+    poses), in reported standard deviations, pooled over the identifiable parameters of
+    `truths` random robots."""
+    z = []
+    for seed in range(truths):
+        rng = np.random.default_rng(500 + seed)
+        true = NOMINAL.perturb(random_errors(NOMINAL, rng))
+        q = random_joints(NOMINAL, n, rng)
+        fit = identify(
+            NOMINAL, synthetic_measurements(true, q, rng, sigma_mm=noise_mm), sigma_mm=assumed_mm
+        )
+        noise_free = Measurements(q, fk(true, q)[:, :3, 3])
+        ref = identify(NOMINAL, noise_free, identifiable=fit.identifiable, sigma_mm=assumed_mm)
+        k = fit.identifiable
+        z.append((fit.estimate - ref.estimate)[k] / fit.std[k])
+    return np.concatenate(z)
+
+
+@pytest.mark.parametrize("noise_mm", [0.1, 0.03, 0.3])
+def test_the_truth_lies_within_one_two_three_reported_sigmas_as_often_as_a_normal_says(noise_mm):
+    # the noise assumed is 0.1 mm each time: the deviations must follow the noise the residuals
+    # show; a factor 2 in sigma would put 95% (or 38%) within one sigma, and E[z²] at 1/4 (or 4)
+    z = np.abs(_z_scores(noise_mm, assumed_mm=0.1))
+    assert len(z) == 12 * 25
+    assert np.mean(z <= 1) == pytest.approx(0.683, abs=0.08)
+    assert np.mean(z <= 2) == pytest.approx(0.954, abs=0.04)
+    assert np.mean(z <= 3) >= 0.98
+    assert 0.7 < np.mean(z**2) < 1.4
+
+
+def test_the_deviations_scale_with_the_noise_the_residuals_show():
+    rng = np.random.default_rng(40)
+    true = NOMINAL.perturb(random_errors(NOMINAL, rng))
+    q = random_joints(NOMINAL, 60, rng)
+    noise = rng.normal(size=(60, 3))
+    clean = fk(true, q)[:, :3, 3]
+    small = identify(NOMINAL, Measurements(q, clean + 0.02 * noise))
+    large = identify(NOMINAL, Measurements(q, clean + 0.5 * noise))
+    k = small.identifiable
+    # the same noise pattern, 25 times larger: every deviation 25 times larger (the fit is linear
+    # enough at these levels that the ratio holds to a percent)
+    np.testing.assert_allclose(large.std[k] / small.std[k], 25.0, rtol=0.02)
+    assert large.sigma_mm / small.sigma_mm == pytest.approx(25.0, rel=0.02)
