@@ -54,3 +54,45 @@ def test_the_deviations_scale_with_the_noise_the_residuals_show():
     # enough at these levels that the ratio holds to a percent)
     np.testing.assert_allclose(large.std[k] / small.std[k], 25.0, rtol=0.02)
     assert large.sigma_mm / small.sigma_mm == pytest.approx(25.0, rel=0.02)
+
+
+def _noisy_case(seed: int, noise_mm: float, n: int = 50):
+    rng = np.random.default_rng(seed)
+    true = NOMINAL.perturb(random_errors(NOMINAL, rng))
+    q = random_joints(NOMINAL, n, rng)
+    return synthetic_measurements(true, q, rng, sigma_mm=noise_mm)
+
+
+def test_a_noisier_cell_than_assumed_flags_no_point_as_an_outlier_and_rejects_none():
+    meas = _noisy_case(41, noise_mm=0.3)
+    fit = identify(NOMINAL, meas, robust=True)
+    assert fit.rejected == () and fit.points_used == 50
+    assert not any(w.startswith("point ") for w in fit.warnings)
+    assert any("noisier than expected" in w for w in fit.warnings)
+    assert not any(w.startswith("point ") for w in identify(NOMINAL, meas).warnings)
+
+
+def test_a_gross_outlier_in_a_noisier_cell_is_still_found_and_named():
+    meas = _noisy_case(42, noise_mm=0.3)
+    tip = np.array(meas.tip_mm)
+    tip[17] += [0.0, 0.0, 5.0]
+    bad = Measurements(meas.q, tip)
+    fit = identify(NOMINAL, bad, robust=True)
+    assert [r.index for r in fit.rejected] == [17]
+    assert fit.rejected[0].residual_mm == pytest.approx(5.0, abs=1.0)
+    plain = identify(NOMINAL, bad)
+    assert any(w.startswith("point 17 is ") for w in plain.warnings)
+
+
+def test_an_exact_copy_of_a_point_is_left_out_so_the_deviations_do_not_shrink():
+    meas = _noisy_case(43, noise_mm=0.1)
+    once = identify(NOMINAL, meas)
+    twice = identify(
+        NOMINAL,
+        Measurements(np.vstack([meas.q, meas.q]), np.vstack([meas.tip_mm, meas.tip_mm])),
+    )
+    assert twice.points_used == 50 and not np.any(twice.used[50:])
+    k = once.identifiable
+    np.testing.assert_allclose(twice.std[k], once.std[k], rtol=1e-9)
+    np.testing.assert_allclose(twice.estimate, once.estimate, atol=1e-12)
+    assert any("50 points repeat an earlier one exactly" in w for w in twice.warnings)

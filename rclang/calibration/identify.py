@@ -419,6 +419,15 @@ def _studentized(fit: _Fit) -> np.ndarray:
     return np.sqrt(np.maximum((r * g).sum(axis=(1, 2)), 0.0))
 
 
+def _outlyingness(t: np.ndarray) -> np.ndarray:
+    """Studentized residuals in units of the larger of the assumed noise and the noise the points
+    show (their median against chi2(3)'s), so a cell noisier than assumed has no outliers for it
+    while one bad touch, which leaves the median alone, stands out."""
+    from scipy.special import chdtri
+
+    return t / np.sqrt(max(1.0, float(np.median(t**2)) / chdtri(3, 0.5)))
+
+
 def _chi2_3_for_sigma(k: float) -> float:
     """The 3D studentized residual as rare as a k-sigma deviation on one axis."""
     # scipy.special, not scipy.stats: the same functions at a fraction of the import time
@@ -481,22 +490,28 @@ def identify(
     sig = _sigma_per_axis(sigma_mm, M)
     warnings: list[str] = []
     _refuse_gross_misfits(nominal, measurements)
-    repeats = M - len(np.unique(np.column_stack([q, tip]), axis=0))
-    if repeats:
-        # noise never repeats to the last digit: these are copies, and they shrink the stds
+    # noise never repeats to the last digit: a copy is the same touch recorded twice, and fitting
+    # it would shrink the standard deviations as if it were a second measurement
+    used = np.zeros(M, dtype=bool)
+    used[np.unique(np.column_stack([q, tip]), axis=0, return_index=True)[1]] = True
+    distinct = int(used.sum())
+    if distinct < M:
+        repeats = M - distinct
         warnings.append(
             f"{repeats} {'point repeats' if repeats == 1 else 'points repeat'} an earlier one "
-            "exactly (the same touch recorded twice?): the standard deviations are too small"
+            "exactly (the same touch recorded twice?): the copies are left out of the fit"
         )
 
     ref = reference_rank(nominal) if identifiable is None else int(np.count_nonzero(identifiable))
-    if 3 * M - ref < MIN_DOF:
+    if 3 * distinct - ref < MIN_DOF:
         raise CalibrationRefused(
-            f"too few points: {M} points give {3 * M} coordinates for {ref} parameters, "
+            f"too few points: {distinct} points give {3 * distinct} coordinates for {ref} parameters, "
             f"fewer than {MIN_DOF} degrees of freedom to estimate the noise"
         )
     ana = analyse_identifiability(
-        (tip_and_position_jacobian(nominal, np.zeros(P), q)[1] / sig[..., None]).reshape(-1, P),
+        (tip_and_position_jacobian(nominal, np.zeros(P), q[used])[1] / sig[used, :, None]).reshape(
+            -1, P
+        ),
         names,
     )
     if identifiable is None:
@@ -520,12 +535,11 @@ def identify(
         )
     free = np.flatnonzero(mask)
 
-    used = np.ones(M, dtype=bool)
     threshold = _chi2_3_for_sigma(reject_sigma)
-    order: list[int] = []
+    order: list[tuple[int, float]] = []
     while True:
         fit = _gauss_newton(nominal, q[used], tip[used], sig[used], free, x0, max_iter)
-        t = _studentized(fit)
+        t = _outlyingness(_studentized(fit))
         worst = int(np.argmax(t))
         if t[worst] <= threshold:
             break
@@ -536,14 +550,17 @@ def identify(
                 "the robust option would reject it"
             )
             break
-        if len(order) + 1 > max_reject_fraction * M or 3 * (used.sum() - 1) - len(free) < MIN_DOF:
+        if (
+            len(order) + 1 > max_reject_fraction * distinct
+            or 3 * (used.sum() - 1) - len(free) < MIN_DOF
+        ):
             warnings.append(
                 f"point {index} is {t[worst]:.1f} sigma from the fit, but no more points may be "
                 "rejected"
             )
             break
         used[index] = False
-        order.append(index)
+        order.append((index, float(t[worst])))
         x0 = fit.x
 
     x = fit.x
@@ -554,10 +571,9 @@ def identify(
             index=i,
             mark=_mark_of(measurements, i),
             residual_mm=float(np.linalg.norm(residuals[i])),
-            reason=f"{np.linalg.norm(residuals[i] / sig[i]):.1f} sigma from the fit without it, "
-            f"beyond {reject_sigma:g} sigma",
+            reason=f"{t_i:.1f} sigma from the fit without it, beyond {reject_sigma:g} sigma",
         )
-        for i in order
+        for i, t_i in order
     )
 
     dof = 3 * int(used.sum()) - len(free)
