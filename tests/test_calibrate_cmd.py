@@ -255,7 +255,7 @@ def test_robust_option_names_the_bad_touches(default_run, tmp_path):
     assert doc["points_used"] == len(rows) - 2
 
 
-def test_degenerate_measurements_are_refused_and_the_store_is_unchanged(default_run, tmp_path):
+def test_one_touch_recorded_many_times_is_refused_and_the_store_is_unchanged(default_run, tmp_path):
     lines = default_run[4].read_text().splitlines()
     header = [line for line in lines if line[:1] in ("#", "q")]
     row = next(line for line in lines if line[:1] not in ("#", "q"))
@@ -266,7 +266,9 @@ def test_degenerate_measurements_are_refused_and_the_store_is_unchanged(default_
     before = (store / "sim-hayati1988.json").read_bytes()
     code, out, _ = rclang("calibrate", "--measurements", str(bad), "--store", str(store), "--json")
     doc = one_document(out)
-    assert code == 1 and "degenerate" in doc["error"]
+    assert code == 1 and doc["error"].startswith(
+        "too few points: 1 point gives (29 exact copies left out) 3 coordinates"
+    )
     assert (store / "sim-hayati1988.json").read_bytes() == before
 
 

@@ -504,9 +504,11 @@ def identify(
 
     ref = reference_rank(nominal) if identifiable is None else int(np.count_nonzero(identifiable))
     if 3 * distinct - ref < MIN_DOF:
+        copies = f" ({M - distinct} exact copies left out)" if distinct < M else ""
         raise CalibrationRefused(
-            f"too few points: {distinct} points give {3 * distinct} coordinates for {ref} parameters, "
-            f"fewer than {MIN_DOF} degrees of freedom to estimate the noise"
+            f"too few points: {distinct} {'point gives' if distinct == 1 else 'points give'}"
+            f"{copies} {3 * distinct} coordinates for {ref} parameters, fewer than {MIN_DOF} "
+            "degrees of freedom to estimate the noise"
         )
     ana = analyse_identifiability(
         (tip_and_position_jacobian(nominal, np.zeros(P), q[used])[1] / sig[used, :, None]).reshape(
