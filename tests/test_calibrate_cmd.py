@@ -272,6 +272,48 @@ def test_one_touch_recorded_many_times_is_refused_and_the_store_is_unchanged(def
     assert (store / "sim-hayati1988.json").read_bytes() == before
 
 
+def test_touches_of_one_plate_row_are_refused_as_lying_on_one_line(default_run, tmp_path):
+    lines = default_run[4].read_text().splitlines()
+    header = [line for line in lines if line[:1] in ("#", "q")]
+    row0 = [
+        line
+        for line in lines
+        if line[:1] not in ("#", "q") and line.endswith((",0:0", ",0:2", ",0:4", ",0:6"))
+    ]
+    assert len(row0) >= 12  # enough points: the refusal is for the line they lie on
+    one_row = tmp_path / "row0.csv"
+    one_row.write_text("\n".join(header + row0) + "\n")
+    store = tmp_path / "store"
+    shutil.copytree(default_run[3], store)
+    before = (store / "sim-hayati1988.json").read_bytes()
+    code, out, err = rclang("calibrate", "--measurements", str(one_row), "--store", str(store))
+    assert code == 1 and out == "" and "Traceback" not in err
+    # these are the apexes of two marks: a rotation about the line moves the tips only through
+    # their offsets from it, so the rank reaches 25 at a condition number above 1e4 (once saved)
+    assert "refused: degenerate pose set: the measured tips lie along one straight line" in err
+    assert (store / "sim-hayati1988.json").read_bytes() == before
+
+
+def test_a_set_conditioned_worse_at_the_fitted_model_than_the_refusal_allows_is_refused(
+    default_run, monkeypatch
+):
+    import importlib
+
+    from rclang.calibration import CalibrationRefused, identifiability, identify
+
+    identify_module = importlib.import_module("rclang.calibration.identify")
+
+    meas = read_measurements_csv(default_run[4]).measurements
+    row0 = meas.marks[:, 0] == 0
+    one_line = type(meas)(meas.q[row0], meas.tip_mm[row0], meas.marks[row0])
+    monkeypatch.setattr(identify_module, "_collinear", lambda tip: False)  # past the line
+    assert identifiability(puma560(), one_line.q).condition_number < 1e4
+    with pytest.raises(
+        CalibrationRefused, match=r"condition number .* at the fitted model is above"
+    ):
+        identify(puma560(), one_line)
+
+
 def test_dry_run_plans_and_checks_without_saving(tmp_path):
     code, out, _ = rclang("calibrate", "--dry-run", "--store", str(tmp_path), "--json")
     doc = one_document(out)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rclang.calibration import identify
+from rclang.calibration import CalibrationRefused, identify
 from rclang.calibration.synthetic import random_errors, random_joints, synthetic_measurements
 from rclang.kinematics import Measurements, fk, puma560
 
@@ -96,3 +96,39 @@ def test_an_exact_copy_of_a_point_is_left_out_so_the_deviations_do_not_shrink():
     np.testing.assert_allclose(twice.std[k], once.std[k], rtol=1e-9)
     np.testing.assert_allclose(twice.estimate, once.estimate, atol=1e-12)
     assert any("50 points repeat an earlier one exactly" in w for w in twice.warnings)
+
+
+def _touches_of_one_row(row: int):
+    """Touches of the marks of one plate row only: their apexes lie along one straight line."""
+    from rclang.calibration.design import plan_design
+    from rclang.calibration.synthetic import plate_mark_frames
+
+    frames, ids = plate_mark_frames()
+    design = plan_design(NOMINAL, frames, ids, 50, seed=0)
+    on_row = design.spares.marks[:, 0] == row
+    return design.spares.q[on_row][:50], design.spares.marks[on_row][:50]
+
+
+def test_touches_along_one_row_are_refused_naming_the_unseen_direction_and_the_line():
+    q, marks = _touches_of_one_row(3)
+    rng = np.random.default_rng(44)
+    true = NOMINAL.perturb(random_errors(NOMINAL, rng))
+    meas = synthetic_measurements(true, q, rng, marks=marks)
+    with pytest.raises(CalibrationRefused) as e:
+        identify(NOMINAL, meas)
+    reason = str(e.value)
+    assert reason.startswith("degenerate pose set: it identifies 24 of 37 parameters")
+    assert (
+        "cannot tell base.r" in reason and "the measured tips lie along one straight line" in reason
+    )
+
+
+def test_a_constant_q6_is_refused_naming_the_tool_offsets_it_cannot_see():
+    rng = np.random.default_rng(45)
+    q = random_joints(NOMINAL, 50, rng)
+    q[:, 5] = 0.3
+    meas = synthetic_measurements(NOMINAL, q, rng)
+    with pytest.raises(CalibrationRefused) as e:
+        identify(NOMINAL, meas)
+    assert "cannot tell tool.x from" in str(e.value) and "tool.y from" in str(e.value)
+    assert "straight line" not in str(e.value)

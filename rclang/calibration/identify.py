@@ -37,6 +37,7 @@ __all__ = [
     "analyse_identifiability",
     "identifiability",
     "identify",
+    "reference_identifiability",
     "reference_rank",
     "tip_and_position_jacobian",
 ]
@@ -71,6 +72,9 @@ CONDITION_REFUSE = 1e4
 MIN_DOF = 10
 #: Poses in the random design whose rank a usable pose set must reach (CELL.md "degenerate").
 REFERENCE_POSES = 200
+VARY_THE_POSES = "vary the poses (marks across the plate, arm configurations, tilt, q6)"
+#: Tips whose second principal spread is below this fraction of the first lie along one line.
+COLLINEAR_RTOL = 0.05
 #: A measured tip this far (mm) from the nominal model's is no geometry error: a wrong row.
 GROSS_MISFIT_MM = 100.0
 
@@ -353,12 +357,55 @@ def identifiability(model: RobotModel, q, sigma_mm=0.1) -> Identifiability:
     )
 
 
-def reference_rank(model: RobotModel) -> int:
-    """The rank a 200-pose random design within the joint limits reaches for this model and tool."""
+def reference_identifiability(model: RobotModel) -> Identifiability:
+    """What a 200-pose random design within the joint limits identifies for this model and tool."""
     rng = np.random.default_rng(0)
     lim = model.joint_limits
     q = rng.uniform(lim[:, 0], lim[:, 1], size=(REFERENCE_POSES, model.n_joints))
-    return identifiability(model, q).rank
+    return identifiability(model, q)
+
+
+def reference_rank(model: RobotModel) -> int:
+    """The rank a 200-pose random design within the joint limits reaches for this model and tool."""
+    return reference_identifiability(model).rank
+
+
+def _collinear(tip: np.ndarray) -> bool:
+    """Whether the tips lie along one straight line (their second principal spread is small)."""
+    spread = np.linalg.svd(tip - tip.mean(axis=0), compute_uv=False)
+    return bool(spread[1] <= COLLINEAR_RTOL * spread[0])
+
+
+def _degenerate(ana: Identifiability, reference: Identifiability, collinear: bool) -> str:
+    """Why a pose set cannot be used: the rank it reaches against the random design's, the
+    parameters that design identifies and these poses cannot tell from others, and whether the
+    tips lie on one line (a rotation about it moves them only by their few mm off the line)."""
+    seen = dict(zip(reference.names, reference.identifiable, strict=True))
+    parts = [
+        f"{u.name} from {', '.join(u.dependent_on)}" if u.dependent_on else f"{u.name} at all"
+        for u in ana.unidentifiable
+        if seen[u.name]
+    ]
+    problems = []
+    if ana.rank < reference.rank:
+        problems.append(
+            f"it identifies {ana.rank} of {len(ana.names)} parameters where a random design "
+            f"reaches {reference.rank}"
+        )
+    if parts:
+        problems.append(f"these poses cannot tell {'; '.join(parts)}")
+    if collinear:
+        problems.append(
+            "the measured tips lie along one straight line, so no rotation about it is seen"
+        )
+    return f"degenerate pose set: {'; '.join(problems)}; {VARY_THE_POSES}"
+
+
+def _ill_conditioned(condition: float, where: str) -> str:
+    return (
+        f"degenerate pose set: condition number {condition:.3g} of the identifiable position H "
+        f"{where} is above {CONDITION_REFUSE:g}; {VARY_THE_POSES}"
+    )
 
 
 # ----- the fit -------------------------------------------------------------------------------------
@@ -502,7 +549,8 @@ def identify(
             "exactly (the same touch recorded twice?): the copies are left out of the fit"
         )
 
-    ref = reference_rank(nominal) if identifiable is None else int(np.count_nonzero(identifiable))
+    reference = None if identifiable is not None else reference_identifiability(nominal)
+    ref = int(np.count_nonzero(identifiable)) if reference is None else reference.rank
     if 3 * distinct - ref < MIN_DOF:
         copies = f" ({M - distinct} exact copies left out)" if distinct < M else ""
         raise CalibrationRefused(
@@ -517,16 +565,11 @@ def identify(
         names,
     )
     if identifiable is None:
-        if ana.rank < ref:
-            raise CalibrationRefused(
-                f"degenerate pose set: it identifies {ana.rank} of {P} parameters where a random "
-                f"design reaches {ref}; vary the poses (arm configurations, tilt, q6)"
-            )
+        collinear = _collinear(tip[used])
+        if ana.rank < ref or collinear:
+            raise CalibrationRefused(_degenerate(ana, reference, collinear))
         if ana.condition_number > CONDITION_REFUSE:
-            raise CalibrationRefused(
-                f"degenerate pose set: condition number {ana.condition_number:.3g} of the "
-                f"identifiable position H is above {CONDITION_REFUSE:g}"
-            )
+            raise CalibrationRefused(_ill_conditioned(ana.condition_number, "at the nominal model"))
         mask, unid = ana.identifiable, ana.unidentifiable
     else:
         mask = np.asarray(identifiable, dtype=bool)
@@ -592,6 +635,9 @@ def identify(
     std = np.full(P, np.nan)
     std[free] = np.sqrt(np.diag(cov)[free])
     condition = float(s[0] / s[-1])
+    if identifiable is None and condition > CONDITION_REFUSE:
+        # near a degenerate set the conditioning moves with the errors: the fit's own counts too
+        raise CalibrationRefused(_ill_conditioned(condition, "at the fitted model"))
     from scipy.special import chdtri
 
     if variance_factor > chdtri(dof, 1e-3) / dof:
