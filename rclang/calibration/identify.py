@@ -5,8 +5,10 @@ The observation equation is the paper's, position rows only, rotated into the wo
     p_measured - p_model(x) = world_R_tool · H[0:3, :] · δx + noise
 
 iterated (Gauss-Newton with step halving) until the step is negligible, each row weighted by the
-inverse of its noise variance (the paper's minimum-variance estimate), so the covariance of the
-estimate is `(Jᵀ W J)⁻¹`.
+inverse of its assumed noise variance (the paper's minimum-variance estimate). The noise is then
+estimated from the residuals, σ̂² = σ² · rᵀWr / (3N - p), and the covariance of the estimate is
+`(rᵀWr / (3N - p)) · (Jᵀ W J)⁻¹`: the deviations follow the noise the measurements show, not the
+one assumed (which sets only the rows' relative weights and the warnings' yardstick).
 
 Which parameters the data can see is found numerically from the stacked, whitened position H at the
 nominal model: columns whose effect is zero up to rounding (θ6 and the tool's orientation for a tip
@@ -35,6 +37,7 @@ __all__ = [
     "analyse_identifiability",
     "identifiability",
     "identify",
+    "reference_identifiability",
     "reference_rank",
     "tip_and_position_jacobian",
 ]
@@ -69,6 +72,9 @@ CONDITION_REFUSE = 1e4
 MIN_DOF = 10
 #: Poses in the random design whose rank a usable pose set must reach (CELL.md "degenerate").
 REFERENCE_POSES = 200
+VARY_THE_POSES = "vary the poses (marks across the plate, arm configurations, tilt, q6)"
+#: Tips whose second principal spread is below this fraction of the first lie along one line.
+COLLINEAR_RTOL = 0.05
 #: A measured tip this far (mm) from the nominal model's is no geometry error: a wrong row.
 GROSS_MISFIT_MM = 100.0
 
@@ -351,12 +357,55 @@ def identifiability(model: RobotModel, q, sigma_mm=0.1) -> Identifiability:
     )
 
 
-def reference_rank(model: RobotModel) -> int:
-    """The rank a 200-pose random design within the joint limits reaches for this model and tool."""
+def reference_identifiability(model: RobotModel) -> Identifiability:
+    """What a 200-pose random design within the joint limits identifies for this model and tool."""
     rng = np.random.default_rng(0)
     lim = model.joint_limits
     q = rng.uniform(lim[:, 0], lim[:, 1], size=(REFERENCE_POSES, model.n_joints))
-    return identifiability(model, q).rank
+    return identifiability(model, q)
+
+
+def reference_rank(model: RobotModel) -> int:
+    """The rank a 200-pose random design within the joint limits reaches for this model and tool."""
+    return reference_identifiability(model).rank
+
+
+def _collinear(tip: np.ndarray) -> bool:
+    """Whether the tips lie along one straight line (their second principal spread is small)."""
+    spread = np.linalg.svd(tip - tip.mean(axis=0), compute_uv=False)
+    return bool(spread[1] <= COLLINEAR_RTOL * spread[0])
+
+
+def _degenerate(ana: Identifiability, reference: Identifiability, collinear: bool) -> str:
+    """Why a pose set cannot be used: the rank it reaches against the random design's, the
+    parameters that design identifies and these poses cannot tell from others, and whether the
+    tips lie on one line (a rotation about it moves them only by their few mm off the line)."""
+    seen = dict(zip(reference.names, reference.identifiable, strict=True))
+    parts = [
+        f"{u.name} from {', '.join(u.dependent_on)}" if u.dependent_on else f"{u.name} at all"
+        for u in ana.unidentifiable
+        if seen[u.name]
+    ]
+    problems = []
+    if ana.rank < reference.rank:
+        problems.append(
+            f"it identifies {ana.rank} of {len(ana.names)} parameters where a random design "
+            f"reaches {reference.rank}"
+        )
+    if parts:
+        problems.append(f"these poses cannot tell {'; '.join(parts)}")
+    if collinear:
+        problems.append(
+            "the measured tips lie along one straight line, so no rotation about it is seen"
+        )
+    return f"degenerate pose set: {'; '.join(problems)}; {VARY_THE_POSES}"
+
+
+def _ill_conditioned(condition: float, where: str) -> str:
+    return (
+        f"degenerate pose set: condition number {condition:.3g} of the identifiable position H "
+        f"{where} is above {CONDITION_REFUSE:g}; {VARY_THE_POSES}"
+    )
 
 
 # ----- the fit -------------------------------------------------------------------------------------
@@ -415,6 +464,15 @@ def _studentized(fit: _Fit) -> np.ndarray:
     r = fit.r.reshape(m, 3, 1)
     g = np.linalg.pinv(np.eye(3) - hat, hermitian=True) @ r
     return np.sqrt(np.maximum((r * g).sum(axis=(1, 2)), 0.0))
+
+
+def _outlyingness(t: np.ndarray) -> np.ndarray:
+    """Studentized residuals in units of the larger of the assumed noise and the noise the points
+    show (their median against chi2(3)'s), so a cell noisier than assumed has no outliers for it
+    while one bad touch, which leaves the median alone, stands out."""
+    from scipy.special import chdtri
+
+    return t / np.sqrt(max(1.0, float(np.median(t**2)) / chdtri(3, 0.5)))
 
 
 def _chi2_3_for_sigma(k: float) -> float:
@@ -479,35 +537,39 @@ def identify(
     sig = _sigma_per_axis(sigma_mm, M)
     warnings: list[str] = []
     _refuse_gross_misfits(nominal, measurements)
-    repeats = M - len(np.unique(np.column_stack([q, tip]), axis=0))
-    if repeats:
-        # noise never repeats to the last digit: these are copies, and they shrink the stds
+    # noise never repeats to the last digit: a copy is the same touch recorded twice, and fitting
+    # it would shrink the standard deviations as if it were a second measurement
+    used = np.zeros(M, dtype=bool)
+    used[np.unique(np.column_stack([q, tip]), axis=0, return_index=True)[1]] = True
+    distinct = int(used.sum())
+    if distinct < M:
+        repeats = M - distinct
         warnings.append(
             f"{repeats} {'point repeats' if repeats == 1 else 'points repeat'} an earlier one "
-            "exactly (the same touch recorded twice?): the standard deviations are too small"
+            "exactly (the same touch recorded twice?): the copies are left out of the fit"
         )
 
-    ref = reference_rank(nominal) if identifiable is None else int(np.count_nonzero(identifiable))
-    if 3 * M - ref < MIN_DOF:
+    reference = None if identifiable is not None else reference_identifiability(nominal)
+    ref = int(np.count_nonzero(identifiable)) if reference is None else reference.rank
+    if 3 * distinct - ref < MIN_DOF:
+        copies = f" ({M - distinct} exact copies left out)" if distinct < M else ""
         raise CalibrationRefused(
-            f"too few points: {M} points give {3 * M} coordinates for {ref} parameters, "
-            f"fewer than {MIN_DOF} degrees of freedom to estimate the noise"
+            f"too few points: {distinct} {'point gives' if distinct == 1 else 'points give'}"
+            f"{copies} {3 * distinct} coordinates for {ref} parameters, fewer than {MIN_DOF} "
+            "degrees of freedom to estimate the noise"
         )
     ana = analyse_identifiability(
-        (tip_and_position_jacobian(nominal, np.zeros(P), q)[1] / sig[..., None]).reshape(-1, P),
+        (tip_and_position_jacobian(nominal, np.zeros(P), q[used])[1] / sig[used, :, None]).reshape(
+            -1, P
+        ),
         names,
     )
     if identifiable is None:
-        if ana.rank < ref:
-            raise CalibrationRefused(
-                f"degenerate pose set: it identifies {ana.rank} of {P} parameters where a random "
-                f"design reaches {ref}; vary the poses (arm configurations, tilt, q6)"
-            )
+        collinear = _collinear(tip[used])
+        if ana.rank < ref or collinear:
+            raise CalibrationRefused(_degenerate(ana, reference, collinear))
         if ana.condition_number > CONDITION_REFUSE:
-            raise CalibrationRefused(
-                f"degenerate pose set: condition number {ana.condition_number:.3g} of the "
-                f"identifiable position H is above {CONDITION_REFUSE:g}"
-            )
+            raise CalibrationRefused(_ill_conditioned(ana.condition_number, "at the nominal model"))
         mask, unid = ana.identifiable, ana.unidentifiable
     else:
         mask = np.asarray(identifiable, dtype=bool)
@@ -518,12 +580,11 @@ def identify(
         )
     free = np.flatnonzero(mask)
 
-    used = np.ones(M, dtype=bool)
     threshold = _chi2_3_for_sigma(reject_sigma)
-    order: list[int] = []
+    order: list[tuple[int, float]] = []
     while True:
         fit = _gauss_newton(nominal, q[used], tip[used], sig[used], free, x0, max_iter)
-        t = _studentized(fit)
+        t = _outlyingness(_studentized(fit))
         worst = int(np.argmax(t))
         if t[worst] <= threshold:
             break
@@ -534,14 +595,17 @@ def identify(
                 "the robust option would reject it"
             )
             break
-        if len(order) + 1 > max_reject_fraction * M or 3 * (used.sum() - 1) - len(free) < MIN_DOF:
+        if (
+            len(order) + 1 > max_reject_fraction * distinct
+            or 3 * (used.sum() - 1) - len(free) < MIN_DOF
+        ):
             warnings.append(
                 f"point {index} is {t[worst]:.1f} sigma from the fit, but no more points may be "
                 "rejected"
             )
             break
         used[index] = False
-        order.append(index)
+        order.append((index, float(t[worst])))
         x0 = fit.x
 
     x = fit.x
@@ -552,31 +616,36 @@ def identify(
             index=i,
             mark=_mark_of(measurements, i),
             residual_mm=float(np.linalg.norm(residuals[i])),
-            reason=f"{np.linalg.norm(residuals[i] / sig[i]):.1f} sigma from the fit without it, "
-            f"beyond {reject_sigma:g} sigma",
+            reason=f"{t_i:.1f} sigma from the fit without it, beyond {reject_sigma:g} sigma",
         )
-        for i in order
+        for i, t_i in order
     )
-
-    _, s, Vt = np.linalg.svd(fit.A, full_matrices=False)
-    cov_s = (Vt.T / s**2) @ Vt
-    cov = np.zeros((P, P))
-    cov[np.ix_(free, free)] = cov_s / np.outer(fit.scale, fit.scale)
-    std = np.full(P, np.nan)
-    std[free] = np.sqrt(np.diag(cov)[free])
-    condition = float(s[0] / s[-1])
 
     dof = 3 * int(used.sum()) - len(free)
     variance_factor = float(fit.r @ fit.r) / dof
     sigma_expected = float(np.sqrt(np.mean(sig[used] ** 2)))
     sigma_hat = sigma_expected * np.sqrt(variance_factor)
+
+    # The covariance takes the noise the residuals show (the a-posteriori variance factor), not
+    # the one assumed: a noisier (or quieter) cell than assumed still gets honest deviations.
+    _, s, Vt = np.linalg.svd(fit.A, full_matrices=False)
+    cov_s = variance_factor * (Vt.T / s**2) @ Vt
+    cov = np.zeros((P, P))
+    cov[np.ix_(free, free)] = cov_s / np.outer(fit.scale, fit.scale)
+    std = np.full(P, np.nan)
+    std[free] = np.sqrt(np.diag(cov)[free])
+    condition = float(s[0] / s[-1])
+    if identifiable is None and condition > CONDITION_REFUSE:
+        # near a degenerate set the conditioning moves with the errors: the fit's own counts too
+        raise CalibrationRefused(_ill_conditioned(condition, "at the fitted model"))
     from scipy.special import chdtri
 
     if variance_factor > chdtri(dof, 1e-3) / dof:
         warnings.append(
             f"the fit residual (sigma {sigma_hat:.3f} mm) is well above the expected measurement "
-            f"noise ({sigma_expected:.3f} mm): the model does not explain the measurements "
-            "(wrong model, tool, units or joint convention?)"
+            f"noise ({sigma_expected:.3f} mm): the measurements are noisier than expected, or the "
+            "model does not explain them (wrong model, tool, units or joint convention?); the "
+            "standard deviations are those of the noise found"
         )
     if condition > CONDITION_WARN:
         warnings.append(
