@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from rclang.calibration import CalibrationRefused, identifiability, identify
+from rclang.calibration.identify import reference_identifiability as reference_identifiability_of
 from rclang.calibration.identify import tip_and_position_jacobian
 from rclang.calibration.synthetic import random_errors, random_joints, synthetic_measurements
 from rclang.kinematics import Measurements, fk, puma560
@@ -256,3 +257,35 @@ def test_measurements_that_repeat_exactly_are_warned_about():
     )
     fit = identify(NOMINAL, doubled)
     assert sum("3 points repeat an earlier one exactly" in w for w in fit.warnings) == 1
+
+
+def test_the_reference_analysis_is_kept_per_geometry_and_equals_a_fresh_one():
+    from rclang.calibration.identify import _reference_design
+
+    kept = reference_identifiability_of(NOMINAL)
+    assert reference_identifiability_of(puma560()) is kept  # the same numbers, another object
+    fresh = identifiability(NOMINAL, _reference_design(NOMINAL))
+    assert (kept.names, kept.rank, kept.unidentifiable) == (
+        fresh.names,
+        fresh.rank,
+        fresh.unidentifiable,
+    )
+    assert kept.condition_number == fresh.condition_number
+    for name in ("identifiable", "singular_values", "column_norms", "null_space"):
+        np.testing.assert_array_equal(getattr(kept, name), getattr(fresh, name))
+        assert not getattr(kept, name).flags.writeable
+
+
+def test_another_tool_gets_its_own_reference_analysis_and_the_cache_stays_bounded():
+    from rclang.calibration.identify import REFERENCE_CACHE_SIZE, _reference_cache
+    from rclang.kinematics.transforms import trans
+
+    peg = reference_identifiability_of(NOMINAL)
+    off_axis = puma560(tool=trans(30.0, 0.0, 175.0))
+    other = reference_identifiability_of(off_axis)
+    assert other is not peg
+    assert other.rank > peg.rank  # a tip off the joint-6 axis sees theta6
+    for k in range(REFERENCE_CACHE_SIZE + 2):
+        reference_identifiability_of(puma560(tool=trans(0.0, 0.0, 100.0 + k)))
+    assert len(_reference_cache) == REFERENCE_CACHE_SIZE
+    assert reference_identifiability_of(NOMINAL).rank == peg.rank

@@ -21,7 +21,10 @@ d2, d6 before tool.z, θ5 and α5 before a5 and d5, the tool's orientation last.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -357,12 +360,59 @@ def identifiability(model: RobotModel, q, sigma_mm=0.1) -> Identifiability:
     )
 
 
-def reference_identifiability(model: RobotModel) -> Identifiability:
-    """What a 200-pose random design within the joint limits identifies for this model and tool."""
+#: Reference analyses kept, the least recently used dropped first: a session calibrates one arm
+#: with a few tools, and each analysis (the H of 200 poses and its SVD) took a quarter of the time
+#: of identifying 50 points, nine tenths with OpenBLAS's threads on a loaded machine.
+REFERENCE_CACHE_SIZE = 8
+_reference_cache: OrderedDict[tuple, Identifiability] = OrderedDict()
+_reference_lock = threading.Lock()
+
+
+def _geometry_key(model: RobotModel) -> tuple:
+    """What the reference design and its analysis depend on (not the name or provenance): models
+    are frozen, and one built again from the same numbers (`with_base_tool`, `puma560()`) hits."""
+    return (
+        model.links,
+        model.joint_limits.tobytes(),
+        model.base.tobytes(),
+        model.tool.tobytes(),
+    )
+
+
+def _frozen(ana: Identifiability) -> Identifiability:
+    """The analysis with read-only arrays, safe to hand to every caller."""
+    arrays = {}
+    for name in ("identifiable", "singular_values", "column_norms", "null_space"):
+        a = np.array(getattr(ana, name))
+        a.setflags(write=False)
+        arrays[name] = a
+    return replace(ana, **arrays)
+
+
+def _reference_design(model: RobotModel) -> np.ndarray:
+    """The 200 random joint vectors (REFERENCE_POSES, n) within the limits, the same every time."""
     rng = np.random.default_rng(0)
     lim = model.joint_limits
-    q = rng.uniform(lim[:, 0], lim[:, 1], size=(REFERENCE_POSES, model.n_joints))
-    return identifiability(model, q)
+    return rng.uniform(lim[:, 0], lim[:, 1], size=(REFERENCE_POSES, model.n_joints))
+
+
+def reference_identifiability(model: RobotModel) -> Identifiability:
+    """What a 200-pose random design within the joint limits identifies for this model and tool.
+
+    Computed once per geometry (the last REFERENCE_CACHE_SIZE kept); the arrays are read-only.
+    """
+    key = _geometry_key(model)
+    with _reference_lock:
+        found = _reference_cache.get(key)
+        if found is not None:
+            _reference_cache.move_to_end(key)
+            return found
+    ana = _frozen(identifiability(model, _reference_design(model)))
+    with _reference_lock:
+        _reference_cache[key] = ana
+        while len(_reference_cache) > REFERENCE_CACHE_SIZE:
+            _reference_cache.popitem(last=False)
+    return ana
 
 
 def reference_rank(model: RobotModel) -> int:
@@ -419,18 +469,27 @@ class _Fit:
     scale: np.ndarray  # the column norms taken off
     r: np.ndarray  # whitened residuals (3m,)
 
+    @cached_property
+    def singular(self) -> tuple[np.ndarray, np.ndarray]:
+        """(s, Vt) of A, which both the leverages and the covariance need."""
+        _, s, Vt = np.linalg.svd(self.A, full_matrices=False)
+        return s, Vt
 
-def _gauss_newton(nominal, q, tip, sig, free, x0, max_iter) -> _Fit:
+
+def _gauss_newton(nominal, q, tip, sig, free, x0, max_iter, start=None) -> _Fit:
+    """`start`: the tips and Jacobian (`tip_and_position_jacobian`) at x0 or nominal, if known."""
     P = nominal.n_parameters
 
-    def evaluate(x):
-        p, J = tip_and_position_jacobian(nominal, x, q)
+    def whiten(p, J):
         r = ((tip - p) / sig).ravel()
         Jw = (J / sig[..., None]).reshape(-1, P)[:, free]
         return r, Jw
 
+    def evaluate(x):
+        return whiten(*tip_and_position_jacobian(nominal, x, q))
+
     x = np.zeros(P) if x0 is None else np.array(x0, dtype=float)
-    r, Jw = evaluate(x)
+    r, Jw = evaluate(x) if start is None else whiten(*start)
     cost = r @ r
     for it in range(1, max_iter + 1):
         scale = np.linalg.norm(Jw, axis=0)
@@ -458,7 +517,7 @@ def _gauss_newton(nominal, q, tip, sig, free, x0, max_iter) -> _Fit:
 def _studentized(fit: _Fit) -> np.ndarray:
     """Per point, the 3D whitened residual with its leverage taken out: ~ sqrt(chi2(3)) if clean."""
     m = len(fit.r) // 3
-    _, s, Vt = np.linalg.svd(fit.A, full_matrices=False)
+    s, Vt = fit.singular
     B = (fit.A @ Vt.T / s).reshape(m, 3, -1)  # rows of U: hat = U Uᵀ
     hat = B @ B.swapaxes(1, 2)
     r = fit.r.reshape(m, 3, 1)
@@ -488,10 +547,9 @@ def _mark_of(measurements: Measurements, i: int) -> tuple[int, int] | None:
     return None if np.any(m < 0) else (int(m[0]), int(m[1]))
 
 
-def _refuse_gross_misfits(nominal: RobotModel, measurements: Measurements) -> None:
-    """Refuse, naming the worst, points whose tip the nominal model misses by more than
+def _refuse_gross_misfits(measurements: Measurements, p0: np.ndarray) -> None:
+    """Refuse, naming the worst, points whose tip the nominal model (at p0) misses by more than
     GROSS_MISFIT_MM: the linearised fit cannot converge from there, and no --robust helps."""
-    p0, _ = tip_and_position_jacobian(nominal, np.zeros(nominal.n_parameters), measurements.q)
     with np.errstate(over="ignore", invalid="ignore"):
         miss = np.linalg.norm(measurements.tip_mm - p0, axis=1)
     gross = np.flatnonzero(~(miss <= GROSS_MISFIT_MM))
@@ -536,7 +594,9 @@ def identify(
         raise ValueError("measurements contain NaN or infinity")
     sig = _sigma_per_axis(sigma_mm, M)
     warnings: list[str] = []
-    _refuse_gross_misfits(nominal, measurements)
+    # the nominal model's tips and Jacobian serve the misfit check, the analysis and the first step
+    p0, J0 = tip_and_position_jacobian(nominal, np.zeros(P), q)
+    _refuse_gross_misfits(measurements, p0)
     # noise never repeats to the last digit: a copy is the same touch recorded twice, and fitting
     # it would shrink the standard deviations as if it were a second measurement
     used = np.zeros(M, dtype=bool)
@@ -558,12 +618,7 @@ def identify(
             f"{copies} {3 * distinct} coordinates for {ref} parameters, fewer than {MIN_DOF} "
             "degrees of freedom to estimate the noise"
         )
-    ana = analyse_identifiability(
-        (tip_and_position_jacobian(nominal, np.zeros(P), q[used])[1] / sig[used, :, None]).reshape(
-            -1, P
-        ),
-        names,
-    )
+    ana = analyse_identifiability((J0[used] / sig[used, :, None]).reshape(-1, P), names)
     if identifiable is None:
         collinear = _collinear(tip[used])
         if ana.rank < ref or collinear:
@@ -582,8 +637,9 @@ def identify(
 
     threshold = _chi2_3_for_sigma(reject_sigma)
     order: list[tuple[int, float]] = []
+    start = None if x0 is not None else (p0[used], J0[used])
     while True:
-        fit = _gauss_newton(nominal, q[used], tip[used], sig[used], free, x0, max_iter)
+        fit = _gauss_newton(nominal, q[used], tip[used], sig[used], free, x0, max_iter, start)
         t = _outlyingness(_studentized(fit))
         worst = int(np.argmax(t))
         if t[worst] <= threshold:
@@ -606,11 +662,10 @@ def identify(
             break
         used[index] = False
         order.append((index, float(t[worst])))
-        x0 = fit.x
+        x0, start = fit.x, None
 
     x = fit.x
-    p_all, _ = tip_and_position_jacobian(nominal, x, q)
-    residuals = tip - p_all
+    residuals = tip - fk(nominal.perturb(x), q)[:, :3, 3]
     rejected = tuple(
         Rejected(
             index=i,
@@ -628,7 +683,7 @@ def identify(
 
     # The covariance takes the noise the residuals show (the a-posteriori variance factor), not
     # the one assumed: a noisier (or quieter) cell than assumed still gets honest deviations.
-    _, s, Vt = np.linalg.svd(fit.A, full_matrices=False)
+    s, Vt = fit.singular
     cov_s = variance_factor * (Vt.T / s**2) @ Vt
     cov = np.zeros((P, P))
     cov[np.ix_(free, free)] = cov_s / np.outer(fit.scale, fit.scale)
