@@ -343,6 +343,11 @@ def test_plot_without_matplotlib_says_how_to_install(default_run, tmp_path, monk
         ["--measurements", "x.csv", "--points", "20"],
         ["--measurements", "x.csv", "--truth", "random"],
         ["--model", "puma560"],
+        ["--noise-mm", "0"],
+        ["--noise-mm", "-0.1"],
+        ["--noise-mm", "nan"],
+        ["--noise-mm", "inf"],
+        ["--measurements", "x.csv", "--robot", "arm-1", "--noise-mm", "nan"],
     ],
 )
 def test_usage_errors_exit_2_without_touching_the_store(argv, tmp_path):
@@ -457,3 +462,65 @@ def test_a_usage_error_with_json_still_prints_one_document_on_stdout(tmp_path, c
     assert code == 2 and "--points must be a positive whole number" in err
     doc = json.loads(out)
     assert doc["ok"] is False and doc["usage"] is True and "--points" in doc["error"]
+
+
+def _quiet_file(tmp_path, outlier_mm: float = 0.0):
+    """50 random poses of a random robot measured with 0.01 mm of noise; point 7 off by
+    `outlier_mm` in z."""
+    from rclang.calibration.measurements import measurements_csv
+    from rclang.calibration.synthetic import random_errors, random_joints, synthetic_measurements
+    from rclang.kinematics import Measurements
+
+    rng = np.random.default_rng(21)
+    nominal = puma560()
+    true = nominal.perturb(random_errors(nominal, rng))
+    meas = synthetic_measurements(true, random_joints(nominal, 50, rng), rng, sigma_mm=0.01)
+    tip = np.array(meas.tip_mm)
+    tip[7, 2] += outlier_mm
+    path = tmp_path / f"quiet-{outlier_mm:g}.csv"
+    path.write_text(measurements_csv(Measurements(meas.q, tip), robot="arm-1"))
+    return path
+
+
+def test_a_quiet_file_given_its_noise_finds_an_outlier_the_assumed_cell_noise_misses(tmp_path):
+    def calibrate(path, *noise):
+        store = tmp_path / f"store-{len(list(tmp_path.iterdir()))}"
+        code, out, _ = rclang(
+            "calibrate", "--measurements", str(path), "--robust", "--store", str(store),
+            "--json", *noise,
+        )  # fmt: skip
+        assert code == 0
+        return one_document(out), store
+
+    clean, _ = calibrate(_quiet_file(tmp_path), "--noise-mm", "0.01")
+    assert clean["sigma_expected_mm"] == 0.01 and clean["rejected"] == []
+    assert not any("noisier than expected" in w for w in clean["warnings"])
+    assert 0.007 < clean["sigma_mm"] < 0.013
+
+    bad = _quiet_file(tmp_path, outlier_mm=0.2)
+    found, store = calibrate(bad, "--noise-mm", "0.01")
+    assert [r["index"] for r in found["rejected"]] == [7]
+    assert not any("noisier than expected" in w for w in found["warnings"])
+    assert ParameterStore(store).current("arm-1").info["sigma_expected_mm"] == 0.01
+
+    missed, _ = calibrate(bad)
+    assert missed["sigma_expected_mm"] == 0.1 and missed["rejected"] == []
+    assert not any("point 7" in w for w in missed["warnings"])
+
+
+def test_the_text_report_says_what_noise_it_assumed(tmp_path):
+    code, out, _ = rclang(
+        "calibrate", "--measurements", str(_quiet_file(tmp_path)), "--noise-mm", "0.01",
+        "--store", str(tmp_path / "s"),
+    )  # fmt: skip
+    assert code == 0 and "(0.01 assumed)" in out
+
+
+def test_on_the_simulated_cell_the_noise_option_is_the_cell_s_and_the_fit_assumes_it(tmp_path):
+    code, out, _ = rclang(
+        "calibrate", "--noise-mm", "0.02", "--points", "20", "--store", str(tmp_path), "--json"
+    )
+    doc = one_document(out)
+    assert code == 0 and doc["sigma_expected_mm"] == 0.02
+    assert 0.01 < doc["sigma_mm"] < 0.03  # the default cell's 0.1 mm would show here
+    assert not any("noisier than expected" in w for w in doc["warnings"])

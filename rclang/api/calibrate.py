@@ -123,8 +123,10 @@ class CalibrationReport:
     (measurements the robust fit left out). A figure that was not found is None (JSON null),
     never a stand-in: `rank` and `condition_number` where no poses were analysed, the fit's
     `sigma_mm` and RMS figures where nothing was fitted (a dry run), `store_version` where
-    nothing was saved. `seconds`: wall time; `virtual_seconds`: the controller's clock time the
-    routine took.
+    nothing was saved. `sigma_expected_mm` is the measurement noise assumed (given, not found:
+    the rows' weights, the yardstick of the warnings and of the outliers), beside the fit's
+    `sigma_mm`. `seconds`: wall time; `virtual_seconds`: the controller's clock time the routine
+    took.
     """
 
     ok: bool
@@ -141,6 +143,7 @@ class CalibrationReport:
     rank: int | None = None
     condition_number: float | None = None
     sigma_mm: float | None = None
+    sigma_expected_mm: float | None = None
     fit_rms_mm: float | None = None
     fit_rms_xyz_mm: tuple[float, ...] | None = None
     fit_rms_3d_mm: float | None = None
@@ -255,6 +258,7 @@ def calibrate_cell(
 
     `tool` (4, 4): the probe tool, flange to tip (default: the controller model's). `plate`: the
     plate's world frame (default: the cell's). `seed` chooses among equally good pose designs.
+    `sigma_mm`: the measurement noise per world axis the design and the fit assume (the cell's).
     `home`: joints clear of the plate, where crossings that would dip toward it go by and where
     the arm ends (default: the PUMA's documented HOME).
     `on_progress(i, n, status)` hears of each touch and then of each validation visit.
@@ -277,7 +281,8 @@ def calibrate_cell(
         return _refusal(robot, f"no usable pose design: {e}", t0, clock)
     if dry:
         return CalibrationRun(
-            _dry_report(robot, model, design, points, tool_name, t0, clock), design=design
+            _dry_report(robot, model, design, points, tool_name, sigma_mm, t0, clock),
+            design=design,
         )
 
     try:
@@ -352,7 +357,8 @@ def calibrate_measurements(
     clock: Callable[[], float] = time.perf_counter,
 ) -> CalibrationRun:
     """Identify `nominal`'s errors (its tool: the probe tool used) from measurements recorded
-    elsewhere and save them under `robot`. No validation (the report's is None)."""
+    elsewhere and save them under `robot`, assuming `sigma_mm` of noise per world axis. No
+    validation (the report's is None)."""
     t0 = clock()
     try:
         store.check_writable(robot)
@@ -428,6 +434,7 @@ def _fit_report(
         rank=fit.rank,
         condition_number=fit.condition_number,
         sigma_mm=fit.sigma_mm,
+        sigma_expected_mm=fit.sigma_expected_mm,
         fit_rms_mm=fit.fit_rms_mm,
         fit_rms_xyz_mm=tuple(float(v) for v in fit.fit_rms_xyz_mm),
         fit_rms_3d_mm=fit.fit_rms_3d_mm,
@@ -441,7 +448,9 @@ def _fit_report(
     )
 
 
-def _dry_report(robot, model, design: Design, points, tool_name, t0, clock) -> CalibrationReport:
+def _dry_report(
+    robot, model, design: Design, points, tool_name, sigma_mm, t0, clock
+) -> CalibrationReport:
     """The plan's report: what the poses identify; nothing measured, fitted or saved."""
     ana = identifiability(model, design.q)
     return CalibrationReport(
@@ -454,6 +463,7 @@ def _dry_report(robot, model, design: Design, points, tool_name, t0, clock) -> C
         unidentifiable=ana.unidentifiable,
         rank=ana.rank,
         condition_number=design.condition_number,
+        sigma_expected_mm=float(sigma_mm),
         tool=tool_name,
         seconds=clock() - t0,
     )

@@ -204,6 +204,7 @@ class Identification:
                 "fit_rms_mm": self.fit_rms_mm,
                 "fit_rms_xyz_mm": self.fit_rms_xyz_mm.tolist(),
                 "fit_rms_3d_mm": self.fit_rms_3d_mm,
+                "sigma_expected_mm": self.sigma_expected_mm,
                 "iterations": self.iterations,
                 "rejected": [
                     {
@@ -678,7 +679,9 @@ def identify(
 
     dof = 3 * int(used.sum()) - len(free)
     variance_factor = float(fit.r @ fit.r) / dof
-    sigma_expected = float(np.sqrt(np.mean(sig[used] ** 2)))
+    # the RMS taken relative to the largest: a noise given as one number is reported as given
+    largest = float(sig[used].max())
+    sigma_expected = largest * float(np.sqrt(np.mean((sig[used] / largest) ** 2)))
     sigma_hat = sigma_expected * np.sqrt(variance_factor)
 
     # The covariance takes the noise the residuals show (the a-posteriori variance factor), not

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
 from .common import replacing, table
@@ -29,6 +30,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--points", type=int, metavar="N", help="touches of the plate's marks (default 50)"
     )
     add_cell_arguments(parser, robot=True)  # --seed also seeds the pose selection
+    parser.add_argument(
+        "--noise-mm",
+        type=float,
+        metavar="SIGMA",
+        help="the measurement noise per axis, mm: of the measurements file, or the simulated "
+        "cell's; the fit's weights, warnings and outlier test assume it (default 0.1)",
+    )
     parser.add_argument(
         "--robust", action="store_true", help="reject mis-seated touches from the fit"
     )
@@ -57,6 +65,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _check_usage(args: argparse.Namespace) -> None:
     if args.points is not None and args.points < 1:
         raise UsageError("--points must be a positive whole number")
+    if args.noise_mm is not None and not (0 < args.noise_mm < math.inf):
+        raise UsageError(f"--noise-mm must be a positive number of mm, got {args.noise_mm:g}")
     if args.measurements is not None:
         clash = [
             name
@@ -189,11 +199,13 @@ def _run(args: argparse.Namespace, robot: str) -> int:
 
 
 def _on_cell(args, robot: str):
-    from ..api.calibrate import calibrate_cell
+    from ..api.calibrate import SIGMA_MM, calibrate_cell
     from ..sim import SimulatedCell
 
     seed = 0 if args.seed is None else args.seed
-    cell = SimulatedCell(args.truth or DEFAULT_TRUTH, args.truth_seed, seed=seed)
+    # a simulated cell's noise is known: the fit assumes the noise the cell has
+    noise_mm = SIGMA_MM if args.noise_mm is None else args.noise_mm
+    cell = SimulatedCell(args.truth or DEFAULT_TRUTH, args.truth_seed, seed=seed, noise_mm=noise_mm)
     progress = Progress(sys.stderr)
     try:
         return calibrate_cell(
@@ -204,13 +216,14 @@ def _on_cell(args, robot: str):
             robust=args.robust,
             dry=args.dry_run,
             on_progress=progress,
+            sigma_mm=noise_mm,
         )
     finally:
         progress.close()
 
 
 def _from_measurements(args):
-    from ..api.calibrate import calibrate_measurements
+    from ..api.calibrate import SIGMA_MM, calibrate_measurements
     from ..calibration.measurements import (
         MeasurementFileError,
         load_model_json,
@@ -246,7 +259,12 @@ def _from_measurements(args):
             f"{model.name} has {model.n_joints}"
         )
     return calibrate_measurements(
-        model, found.measurements, _store(args), robot=robot, robust=args.robust
+        model,
+        found.measurements,
+        _store(args),
+        robot=robot,
+        robust=args.robust,
+        sigma_mm=SIGMA_MM if args.noise_mm is None else args.noise_mm,
     )
 
 
@@ -335,7 +353,8 @@ def render(report) -> str:
     x, y, z = report.fit_rms_xyz_mm
     lines.append(
         f"fit: rank {report.rank}, condition number {report.condition_number:.1f}, "
-        f"sigma {report.sigma_mm:.3f} mm, RMS {report.fit_rms_mm:.3f} mm "
+        f"sigma {report.sigma_mm:.3f} mm ({report.sigma_expected_mm:.3g} assumed), "
+        f"RMS {report.fit_rms_mm:.3f} mm "
         f"(x {x:.3f}, y {y:.3f}, z {z:.3f}; 3D {report.fit_rms_3d_mm:.3f})"
     )
     held = {u.name: u.dependent_on for u in report.unidentifiable}
