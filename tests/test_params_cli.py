@@ -295,3 +295,16 @@ def test_export_to_a_csv_file_without_format_writes_csv_and_to_a_json_file_json(
         assert code == 0
         text = out_file.read_text()
         assert text.startswith("# robot:") if name.endswith(".csv") else json.loads(text)
+
+
+def test_show_gives_the_noise_the_fit_assumed_where_the_calibration_recorded_it(tmp_path, capsys):
+    store = ParameterStore(tmp_path)
+    info = make_calibration().info
+    store.save(make_calibration(info={**info, "sigma_expected_mm": 0.02}))
+    code, out, _ = _run(capsys, "show", "--store", str(tmp_path))
+    assert code == 0 and "noise sigma 0.1000 mm (0.02 assumed)" in out
+    code, out, _ = _run(capsys, "show", "--json", "--store", str(tmp_path))
+    assert json.loads(out)["sigma_expected_mm"] == 0.02
+    store.save(make_calibration(info={**info, "sigma_expected_mm": "0.02"}))
+    code, out, _ = _run(capsys, "show", "--store", str(tmp_path))
+    assert code == 0 and "assumed" not in out

@@ -391,13 +391,24 @@ def _summary(cal, current_version: int) -> dict:
         "restored_from": cal.info.get("restored_from"),
         "measurement_count": 0 if cal.measurements is None else len(cal.measurements),
         "sigma_mm": _finite_or_none(cal.sigma_mm),
+        "sigma_expected_mm": _assumed_noise(cal.info),
         "fit_rms_mm": rms,
         "fit_rms_xyz_mm": rms_xyz,
     }
 
 
+def _assumed_noise(info: dict) -> float | None:
+    """The noise the fit assumed, mm, where the calibration recorded it (older ones did not)."""
+    x = info.get("sigma_expected_mm")
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return None
+    return _finite_or_none(x)
+
+
 def _fit_line(s: dict) -> str:
     text = f"{s['measurement_count']} measurements, noise sigma {_optional(s['sigma_mm'])} mm"
+    if s["sigma_expected_mm"] is not None:
+        text += f" ({s['sigma_expected_mm']:.3g} assumed)"
     if s["fit_rms_mm"] is not None:
         x, y, z = s["fit_rms_xyz_mm"]
         text += f", fit RMS {s['fit_rms_mm']:.4f} mm (x {x:.4f}, y {y:.4f}, z {z:.4f})"
