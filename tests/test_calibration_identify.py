@@ -289,3 +289,22 @@ def test_another_tool_gets_its_own_reference_analysis_and_the_cache_stays_bounde
         reference_identifiability_of(puma560(tool=trans(0.0, 0.0, 100.0 + k)))
     assert len(_reference_cache) == REFERENCE_CACHE_SIZE
     assert reference_identifiability_of(NOMINAL).rank == peg.rank
+
+
+def test_a_second_identification_with_the_same_model_and_tool_does_not_analyse_the_design_again(
+    monkeypatch,
+):
+    import sys
+
+    _, meas = _case(14)
+    first = identify(NOMINAL, meas)
+
+    def analysed_again(*args, **kwargs):
+        raise AssertionError("the reference design was analysed again")
+
+    monkeypatch.setattr(
+        sys.modules["rclang.calibration.identify"], "identifiability", analysed_again
+    )
+    again = identify(puma560(), meas)
+    np.testing.assert_array_equal(again.estimate, first.estimate)
+    np.testing.assert_array_equal(again.covariance, first.covariance)
