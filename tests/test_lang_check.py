@@ -245,6 +245,7 @@ def test_a_func_that_calls_itself_through_another_is_checked_without_a_crash():
     [
         ("print max(3)", "`max` takes 2 or more arguments, got 1"),
         ("print round(1, 2)", "`round` takes 1 argument, got 2"),
+        ("print mod(7)", "`mod` takes 2 arguments, got 1"),
         ("proc f(a)\nend\nf(1, 2)", "`f` takes 1 argument, got 2"),
         (
             "pos P : T6 = PLATE\nupdate PLATE from P",
@@ -363,3 +364,13 @@ def test_record_shape_names_a_dataclass_fields_nesting_those_that_hold_one():
         many: tuple[Inner, ...]
 
     assert record_shape(Outer) == {"ok": None, "inner": {"rms_mm": None}, "many": None}
+
+
+@pytest.mark.parametrize("call", ["floor(3 mm)", "ceil(2 s)", "mod(370 deg, 3)", "mod(7, 2 mm)"])
+def test_whole_number_functions_refuse_a_quantity_before_running(call):
+    (error,) = check(f"print {call}").errors
+    assert error.code == "UnitError"
+    assert error.message.startswith(f"`{call[: call.index('(')]}`: expected a number, got ")
+    assert not check(
+        f"print {call.replace(' mm', '').replace(' s', '').replace(' deg', '')}"
+    ).errors

@@ -23,6 +23,7 @@ from rclang.lang.errors import (
     UnitError,
     UserError,
 )
+from rclang.lang.library import BUILTINS
 from rclang.lang.parser import parse_expression
 
 
@@ -372,6 +373,34 @@ def test_a_for_loop_to_infinity_or_nan_is_a_located_type_error(stop):
 def test_round_keeps_infinity_and_rounds_finite_numbers_to_whole_ones():
     out, _ = run("let n = 1e308 * 10\nprint round(n), round(-n), round(3.7), round(-2.2)")
     assert out == ["inf -inf 4 -2"]
+
+
+def test_floor_and_ceil_give_the_whole_numbers_below_and_above_and_keep_infinity():
+    out, _ = run(
+        "let n = 1e308 * 10\nprint floor(2.7), ceil(2.2), floor(-2.5), ceil(-2.5), floor(4), ceil(-n)"
+    )
+    assert out == ["2 3 -3 -2 4 -inf"]
+
+
+def test_mod_of_whole_numbers_is_a_whole_number_with_the_sign_of_the_divisor():
+    out, _ = run("print mod(7, 3), mod(-1, 3), mod(1, -3), mod(7.5, 2), mod(6, 3)")
+    assert out == ["1 2 -2 1.5 0"]
+
+
+@settings(max_examples=200, derandomize=True, deadline=None)
+@given(st.integers(-10_000, 10_000), st.integers(-50, 50).filter(bool))
+def test_mod_and_floor_divide_a_whole_number_back_into_itself(a, b):
+    q = BUILTINS["floor"].call([a / b])
+    r = BUILTINS["mod"].call([a, b])
+    assert isinstance(q, int) and isinstance(r, int)
+    assert q * b + r == a
+    assert 0 <= r * (1 if b > 0 else -1) < abs(b)
+
+
+def test_mod_by_zero_is_a_located_runtime_error():
+    with pytest.raises(RclRuntimeError, match="`mod` by zero has no remainder") as e:
+        run("let k = 0\nprint mod(5, k)")
+    assert (e.value.span.line, e.value.span.col) == (2, 7)
 
 
 def test_fmt_gives_fixed_decimals_in_the_display_unit_right_aligned_to_a_width():

@@ -187,10 +187,25 @@ def _as_int(v) -> int:
     return int(v)
 
 
-def _round(x):
-    # infinity and NaN have no nearest whole number: they stay what they are, as arithmetic keeps them
-    r = np.round(x)
+def _whole(r):
+    # infinity and NaN have no whole number: they stay what they are, as arithmetic keeps them
     return int(r) if np.ndim(r) == 0 and math.isfinite(r) else r
+
+
+def _round(x):
+    return _whole(np.round(x))
+
+
+def _mod(a, b):
+    """The remainder of a / b, floored as `floor` is, so it takes the sign of b and
+    `a == floor(a / b) * b + mod(a, b)`."""
+    if np.any(np.asarray(b) == 0):
+        raise RclRuntimeError("`mod` by zero has no remainder")
+    with np.errstate(invalid="ignore"):  # mod(inf, b) is NaN, as inf - inf is
+        r = np.mod(a, b)
+    if np.ndim(r):
+        return r
+    return int(r) if is_whole(a) and is_whole(b) else float(r)
 
 
 def _expect(cls, what):
@@ -452,6 +467,12 @@ _BUILTIN_LIST = [
     Builtin("tan", (("angle",),), NUMBER, lambda a: _scalar(np.tan(a)), "tangent"),
     Builtin("atan2", (("any", "any"),), ANGLE_TY, _atan2, "the angle of (x, y): atan2(y, x)"),
     Builtin("round", (("number",),), NUMBER, _round, "nearest whole number"),
+    Builtin("floor", (("number",),), NUMBER, lambda x: _whole(np.floor(x)),
+            "the largest whole number not above x"),
+    Builtin("ceil", (("number",),), NUMBER, lambda x: _whole(np.ceil(x)),
+            "the smallest whole number not below x"),
+    Builtin("mod", (("number", "number"),), NUMBER, _mod,
+            "the remainder of a / b, with the sign of b: mod(-1, 3) is 2"),
     Builtin("len", (("seq",),), NUMBER, len, "number of items"),
     Builtin("fmt", (("any", "int"), ("any", "int", "int")), STRING, _fmt,
             "text of a number or quantity with fixed decimals: fmt(x, digits[, width])"),

@@ -476,7 +476,7 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
 
 _STATEMENT_WORDS = ("measure", "move", "pmove", "movej", "depart", "calibrate")
 _NO_SUCH_OPERATOR = {
-    "%": "rclang has no remainder operator",
+    "%": "rclang has no remainder operator: `mod(a, b)` is the remainder of a / b",
     "&": "`and` joins conditions",
     "|": "`or` joins conditions",
     "!": "`not` negates a condition (`!=` compares)",
