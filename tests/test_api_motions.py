@@ -2,6 +2,7 @@
 
 import math
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -467,3 +468,12 @@ def test_a_caught_errors_missing_field_names_its_kind_and_lists_the_fields_it_ha
     assert err.message == "a JointLimit error has no field `reason`"
     assert err.span.line == 5
     assert "`joint`" in err.hint and "`kind`" in err.hint and "`message`" in err.hint
+
+
+def test_the_conveyor_program_follows_its_part_however_late_the_clock_is():
+    # minutes of virtual time, as a `calibrate` before it takes
+    program = (Path(__file__).resolve().parent.parent / "programs" / "conveyor.rcl").read_text()
+    early = run(program)
+    late = run("waitfor 300 s\n" + program)
+    assert late.output == early.output
+    assert late.state.time_s > 300 + early.state.time_s - 0.01

@@ -374,3 +374,23 @@ def test_whole_number_functions_refuse_a_quantity_before_running(call):
     assert not check(
         f"print {call.replace(' mm', '').replace(' s', '').replace(' deg', '')}"
     ).errors
+
+
+def test_now_is_a_time_and_a_unit_mistake_with_it_is_found_before_running():
+    assert not check("let t0 = now()\nwaitfor 2 s\nprint now() - t0 > 1 s").diagnostics
+    (error,) = check("print now() + 5 mm").errors
+    assert error.code == "UnitError" and error.message == "cannot add a time (s) and a length (mm)"
+
+
+@pytest.mark.parametrize(
+    ("src", "where"),
+    [
+        ("func F(t) = trsl(0, 1 mm/s * now(), 0)", "a func term"),
+        ("func F(t) = trsl(0, 1 mm/s * (t - now()), 0)\nprint F(2 s)", "a func term"),
+        ("pos P : T6 * PEG = PLATE * trsl(0, 0, now() / 1 s)", "a position equation"),
+    ],
+)
+def test_now_in_what_a_motion_samples_is_refused_before_running(src, where):
+    (error,) = check(src).errors
+    assert error.message.startswith(f"`now()` cannot be read in {where}: ")
+    assert error.span.text() == "now()"

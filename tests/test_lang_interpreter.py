@@ -446,3 +446,41 @@ def test_comparing_joint_vectors_at_run_time_hints_at_comparing_joint_by_joint()
 def test_a_half_turn_prints_as_plus_180_degrees_from_either_side():
     out, _ = run("print rotx(-180 deg)\nprint rotx(180 deg) * rotx(1e-12 deg)")
     assert all("rpy(180.000 deg, 0.000 deg, 0.000 deg)" in line for line in out)
+
+
+def test_now_is_the_clock_once_the_queued_motions_have_ended():
+    host = RecordingHost()
+    host.clock = 250.0
+    out, _ = run("move trsl(500, 0, 300)\nlet t0 = now()\nprint t0, now() - t0", host)
+    assert out == ["250 s 0 s"]
+    assert [w.kind for w in host.waits] == ["completed", "completed"]
+
+
+def test_now_after_a_partial_wait_is_read_mid_motion_without_waiting():
+    host = RecordingHost()
+    out, _ = run("move trsl(500, 0, 300)\nwaitfor 1.5 s\nprint now()", host)
+    assert out == ["1.5 s"]
+    assert [w.kind for w in host.waits] == ["time"]
+
+
+def test_a_func_term_follows_a_part_from_the_time_now_read():
+    host = RecordingHost()
+    host.clock = 200.0
+    run("let t0 = now()\nfunc BELT(t) = trsl(0, 80 mm/s * t, 0)\n"
+        "func PART(t) = BELT(t - t0) * trsl(500, 0, 300)\nmove PART", host)  # fmt: skip
+    poses = host.requests[0].goal.at(np.array([200.0, 201.0, 202.5]))
+    np.testing.assert_allclose(poses[:, 1, 3], [0.0, 80.0, 200.0])
+
+
+@pytest.mark.parametrize(
+    ("src", "where"),
+    [
+        ("func F(t) = trsl(0, 1 mm/s * now(), 0)\nmove F * trsl(500, 0, 300)", "a func term"),
+        ("pos P : T6 = trsl(500, 0, 1 mm/s * now())\nmove P", "a position equation"),
+    ],
+)
+def test_now_in_what_a_motion_samples_is_a_located_runtime_error(src, where):
+    with pytest.raises(RclRuntimeError, match=f"`now\\(\\)` cannot be read in {where}") as e:
+        run(src, RecordingHost())
+    assert e.value.span.text() == "now()"
+    assert "let t0 = now()" in e.value.hint

@@ -45,6 +45,8 @@ def test_help_lists_the_helpers_and_answers_topics():
         d.wait_printed("units are mm")
         d.send(":help show\r")
         d.wait_printed(":show NAME\n")
+        d.send(":help functions\r")
+        d.wait_printed("the cell's mark(i, j)")
         d.send(":help unitz\r")
         d.wait_printed("no help on 'unitz' (did you mean units")
         d.send(":nope\r")
@@ -52,6 +54,8 @@ def test_help_lists_the_helpers_and_answers_topics():
         d.finish()
     for helper in (":where", ":show", ":explain", ":params", ":load", ":reset", ":quit"):
         assert f"  {helper}" in d.text
+    for usage in ("now()  ", "floor(number)  ", "mod(number, number)  ", "trsl(vector)  "):
+        assert usage in d.text
 
 
 def test_load_runs_a_file_into_the_session_and_reports_its_errors_by_file(tmp_path):

@@ -93,6 +93,9 @@ def test_tab_completes_names_in_scope_keywords_and_result_fields():
         d.send("whi\t")
         d.wait_typed("while")
         d.send("\x03")
+        d.send("let k = flo\t")  # the builtins are names in scope
+        d.wait_typed("let k = floor")
+        d.send("\x03")
         d.finish()
 
 

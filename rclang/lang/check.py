@@ -189,7 +189,8 @@ class _Checker:
                     motions.bind(name, kind, motions.value(kind, value, ctx.certain), s.name_span)
             case ast.FuncDecl(name=name, params=params, body=body):
                 local = {p: Sym("param", ANY, s.span) for p in params}
-                types.expr(body, [local, *env])
+                with types.sampled("a func term"):
+                    types.expr(body, [local, *env])
                 self.declare(env, name, "func", Ty("func"), s.name_span, s)
                 motions.bind(name, "func", UNKNOWN, s.name_span)
             case ast.PosDecl():
@@ -323,10 +324,11 @@ class _Checker:
             self.report("error", f"the left side of `{s.name}` {what} `T6`",
                         s.lhs[0].span.join(s.lhs[-1].span),
                         "write it as `T6 * TOOL`: the flange, then the tool")  # fmt: skip
-        for t in s.lhs:
-            if not (isinstance(t, ast.Name) and t.id == "T6"):
-                self.types.expect_pose(t, env)
-        self.types.expect_pose(s.rhs, env)
+        with self.types.sampled("a position equation"):
+            for t in s.lhs:
+                if not (isinstance(t, ast.Name) and t.id == "T6"):
+                    self.types.expect_pose(t, env)
+            self.types.expect_pose(s.rhs, env)
         self.declare(env, s.name, "pos", POSE, s.name_span, s)
         self.motions.bind(s.name, "pos", PosValue(s) if len(t6) == 1 else UNKNOWN, s.name_span)
 

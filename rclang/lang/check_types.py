@@ -8,10 +8,11 @@ mismatch among literals, constants and expressions over them is a `UnitError`, n
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 from . import ast
-from .errors import UnknownName, joints_hint
+from .errors import UnknownName, joints_hint, reading_in_samples
 from .library import ANY, BOOL, JOINTS, NUMBER, POSE, STRING, Builtin, Ty, quantity_ty, slot
 from .runtime import RESULT_FIELDS
 from .scope import RESERVED
@@ -128,6 +129,18 @@ class ExprTypes:
         self.report = reporter.report
         self._call_proc = call_proc
         self._expanding: set[int] = set()  # the funcs whose bodies are being typed, by id
+        # What is being typed that a motion evaluates at its samples, innermost last.
+        self._sampled: list[str] = []
+
+    @contextmanager
+    def sampled(self, where: str):
+        """Type expressions that a motion evaluates at its samples (`a func term`, `a position
+        equation`), where a reading of the arm such as `now()` is refused."""
+        self._sampled.append(where)
+        try:
+            yield
+        finally:
+            self._sampled.pop()
 
     def unknown(self, name, env, span, what="name") -> None:
         visible = set(RESERVED)
@@ -320,6 +333,9 @@ class ExprTypes:
             return ANY
         node = sym.node
         if isinstance(node, Builtin):
+            if node.reading and self._sampled:
+                message, hint = reading_in_samples(name, self._sampled[-1])
+                self.report("error", message, e.span, hint, "RuntimeError")
             slots = node.signature_for(len(args))
             if slots is None:
                 self.report("error", f"`{name}` takes {node.arity_text()}, got "
@@ -344,7 +360,8 @@ class ExprTypes:
                 }
                 self._expanding.add(id(node))
                 try:
-                    return self.expr(node.body, [local, *env[-2:]])
+                    with self.sampled("a func term"):
+                        return self.expr(node.body, [local, *env[-2:]])
                 finally:
                     self._expanding.discard(id(node))
             return self._call_proc(node, args, env, e.span)

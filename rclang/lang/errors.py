@@ -34,6 +34,7 @@ __all__ = [
     "UserError",
     "joints_hint",
     "nearest_names",
+    "reading_in_samples",
 ]
 
 
@@ -247,3 +248,14 @@ def nearest_names(name: str, known: Iterable[str], n: int = 3) -> list[str]:
 def joints_hint(text: str) -> str:
     """The hint for a joint vector `text` where a pose is expected."""
     return f"`{text}` is a joint position: `movej {text}` moves to it"
+
+
+def reading_in_samples(name: str, where: str) -> tuple[str, str]:
+    """Why a reading such as `now()` is refused in a func term or a position equation, and the
+    hint: both are evaluated at every sample of a motion, each at the sample's own time."""
+    return (
+        f"`{name}()` cannot be read in {where}: it is evaluated at every sample of a motion, "
+        "at the sample's time",
+        "read the clock in a statement before, `let t0 = now()`, and use `t - t0` in a func "
+        "term, whose parameter `t` is the sample's time",
+    )

@@ -12,7 +12,14 @@ import numpy as np
 
 from ..kinematics import transforms as tf
 from . import ast
-from .errors import RclError, RclRuntimeError, RclTypeError, UnknownName, joints_hint
+from .errors import (
+    RclError,
+    RclRuntimeError,
+    RclTypeError,
+    UnknownName,
+    joints_hint,
+    reading_in_samples,
+)
 from .host import MotionHost
 from .library import Builtin, slot
 from .runtime import UNKNOWN, Closure, ResultRef, Unknowable, host_call
@@ -42,7 +49,7 @@ class Evaluator:
 
     host: the arm (T6 and the clock are read from it). predeclared: the host's names (for BASE).
     run_proc: runs a procedure's body for a call, returning its value. last: the last motion's
-    result, or None.
+    result, or None. settle: lets the queued motions finish before a reading (`now()`).
     """
 
     def __init__(
@@ -52,11 +59,16 @@ class Evaluator:
         *,
         run_proc: Callable[[Closure, list, Span], object],
         last: Callable[[], ResultRef | None],
+        settle: Callable[[Span], None],
     ) -> None:
         self.host = host
         self.predeclared = predeclared
         self._run_proc = run_proc
         self._last = last
+        self._settle = settle
+        # What is being evaluated over a motion's samples ("a func term", "a position
+        # equation"), innermost last: a reading of the arm has no place there.
+        self._sampled: list[str] = []
 
     def eval(self, e: ast.Expr, scope: Scope, at=None):
         """The value of `e`; `at`: sample times (M,) while a goal is evaluated."""
@@ -124,9 +136,13 @@ class Evaluator:
     def solve(self, decl: ast.PosDecl, scope: Scope, at, approach_mm: float = 0.0) -> np.ndarray:
         """T6 = inv(L) · RHS · trsl(0, 0, -approach) · inv(TOOL) for `L * T6 * TOOL = RHS`."""
         k = decl.t6_index
-        m = self.pose(decl.rhs, scope, at)
-        pre = [self.pose(t, scope, at) for t in decl.lhs[:k]]
-        post = [self.pose(t, scope, at) for t in decl.lhs[k + 1 :]]
+        self._sampled.append("a position equation")
+        try:
+            m = self.pose(decl.rhs, scope, at)
+            pre = [self.pose(t, scope, at) for t in decl.lhs[:k]]
+            post = [self.pose(t, scope, at) for t in decl.lhs[k + 1 :]]
+        finally:
+            self._sampled.pop()
         if approach_mm:
             m = m @ tf.trans(0.0, 0.0, -approach_mm)
         for p in reversed(pre):
@@ -183,6 +199,8 @@ class Evaluator:
             raise Unknowable(name)
         if isinstance(fn, Builtin):
             try:
+                if fn.reading:
+                    return self._read(fn, args, e.span)
                 return fn.call(args)
             except RclError as err:
                 raise err.located(e.span) from None
@@ -193,7 +211,18 @@ class Evaluator:
         raise RclTypeError(f"`{name}` is {type_name(fn)}, not a function", e.func.span)
 
     def _call_func(self, fn: Closure, args: list, span: Span):
-        return self.eval(fn.decl.body, fn.frame(args, span))
+        self._sampled.append("a func term")
+        try:
+            return self.eval(fn.decl.body, fn.frame(args, span))
+        finally:
+            self._sampled.pop()
+
+    def _read(self, fn: Builtin, args: list, span: Span):
+        if self._sampled:
+            message, hint = reading_in_samples(fn.name, self._sampled[-1])
+            raise RclRuntimeError(message, span, hint=hint)
+        self._settle(span)
+        return host_call(self.host, lambda h: fn.call(args, host=h), span)
 
 
 def product(mats: list[np.ndarray]) -> np.ndarray:

@@ -106,7 +106,11 @@ class Interpreter:
         peg = self.predeclared.get("PEG")
         tool = peg.m if isinstance(peg, Pose) else np.eye(4)
         self.expressions = Evaluator(
-            host, self.predeclared, run_proc=self._call_proc, last=lambda: self.motions.last
+            host,
+            self.predeclared,
+            run_proc=self._call_proc,
+            last=lambda: self.motions.last,
+            settle=lambda span: self.motions.settle(span),
         )
         self.motions = Motions(host, self.expressions, settings or Settings(tool=tool))
         self.depth = 0

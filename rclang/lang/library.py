@@ -294,6 +294,10 @@ class Builtin:
     returns: Ty | Callable[[list[Ty]], Ty]
     fn: Callable
     doc: str = ""
+    #: A reading of the arm's controller: `fn` takes the host first. The interpreter lets the
+    #: queued motions finish before it, as before `measure tip`, and refuses it where a motion's
+    #: samples are evaluated (a func term, a position equation), which have a time of their own.
+    reading: bool = False
 
     def signature_for(self, n: int) -> tuple[Slot, ...] | None:
         for sig in self.signatures:
@@ -308,6 +312,8 @@ class Builtin:
 
     def arity_text(self) -> str:
         """How many arguments it takes, with the noun: `1 argument`, `2 or 3 arguments`."""
+        if self.signatures == ((),):
+            return "no arguments"
         counts = []
         for sig in self.signatures:
             counts.append(f"{len(sig) - 1} or more" if sig and sig[-1] == "..." else str(len(sig)))
@@ -316,11 +322,13 @@ class Builtin:
     def return_type(self, args: list[Ty]) -> Ty:
         return self.returns(args) if callable(self.returns) else self.returns
 
-    def call(self, args: list):
+    def call(self, args: list, host=None):
+        """The function of `args`; a reading also takes the host (the arm) to read."""
         slots = self.signature_for(len(args))
         if slots is None:
             raise RclTypeError(f"`{self.name}` takes {self.arity_text()}, got {len(args)}")
-        return self.fn(*(s.coerce(a) for s, a in zip(slots, args, strict=True)))
+        coerced = [s.coerce(a) for s, a in zip(slots, args, strict=True)]
+        return self.fn(host, *coerced) if self.reading else self.fn(*coerced)
 
     def show(self) -> str:
         return f"<function {self.name}>"
@@ -468,12 +476,14 @@ _BUILTIN_LIST = [
     Builtin("atan2", (("any", "any"),), ANGLE_TY, _atan2, "the angle of (x, y): atan2(y, x)"),
     Builtin("round", (("number",),), NUMBER, _round, "nearest whole number"),
     Builtin("floor", (("number",),), NUMBER, lambda x: _whole(np.floor(x)),
-            "the largest whole number not above x"),
+            "the whole number at or below: floor(-2.5) is -3"),
     Builtin("ceil", (("number",),), NUMBER, lambda x: _whole(np.ceil(x)),
-            "the smallest whole number not below x"),
+            "the whole number at or above: ceil(2.1) is 3"),
     Builtin("mod", (("number", "number"),), NUMBER, _mod,
-            "the remainder of a / b, with the sign of b: mod(-1, 3) is 2"),
+            "mod(a, b): the remainder of a / b, with the sign of b: mod(-1, 3) is 2"),
     Builtin("len", (("seq",),), NUMBER, len, "number of items"),
+    Builtin("now", ((),), Ty("quantity", TIME), lambda host: Quantity(float(host.now()), TIME),
+            "the virtual time, once the queued motions have ended", reading=True),
     Builtin("fmt", (("any", "int"), ("any", "int", "int")), STRING, _fmt,
             "text of a number or quantity with fixed decimals: fmt(x, digits[, width])"),
     Builtin("joints", (("angle", "angle", "..."),), JOINTS,

@@ -143,7 +143,7 @@ class Motions:
             case ast.Motion():
                 return self._motion(e, scope)
             case ast.Measure():
-                self._settle(e.span)
+                self.settle(e.span)
                 tip = self._call(lambda h: h.measure_tip(), e.span)
                 return Vec(np.asarray(tip, dtype=float), LENGTH)
             case ast.Calibrate():
@@ -302,7 +302,7 @@ class Motions:
         if term is None or term.kind not in ASSIGNABLE:
             raise RclRuntimeError(f"`{stmt.term}` cannot be updated: declare it `var`", stmt.span)
         k = decl.t6_index
-        self._settle(stmt.span)
+        self.settle(stmt.span)
         t6 = np.asarray(self._call(lambda h: h.t6(), stmt.span), dtype=float)
         lhs = product(
             [self.ev.pose(t, scope, None) for t in decl.lhs[:k]]
@@ -324,8 +324,8 @@ class Motions:
             raise RclRuntimeError(problem, expr.span, hint=value_hint(what))
         return value
 
-    def _settle(self, span: Span) -> None:
-        """Before a reading of the arm (`update`, `measure tip`): let the queued motions finish,
+    def settle(self, span: Span) -> None:
+        """Before a reading of the arm (`update`, `measure tip`, `now()`): let the queued motions finish,
         so the reading is of where the program has sent the arm, unless the program has just
         waited to a point mid-motion."""
         if not self.mid_motion:

@@ -14,6 +14,7 @@ import numpy as np
 from ..kinematics import CalibrationSourceError
 from ..lang.errors import MotionFailed, RclError, nearest_names
 from ..lang.interpreter import RESULT_FIELDS, PosValue
+from ..lang.library import BUILTINS
 from ..lang.parser import UNITS_HINT
 from ..lang.values import Pose, plural, show
 from .complete import language_words
@@ -196,11 +197,23 @@ def _overview() -> str:
     return "\n".join(lines)
 
 
+def _functions() -> str:
+    """The language's builtins, each with what its arguments take and what it gives."""
+    rows = [
+        (" | ".join(f"{b.name}({', '.join(sig)})" for sig in b.signatures), b.doc)
+        for b in BUILTINS.values()
+    ]
+    width = max(len(usage) for usage, _ in rows)
+    lines = [f"{usage:<{width}}  {doc}" for usage, doc in rows]
+    return "\n".join([*lines, "and the cell's mark(i, j); docs/language.md has them all"])
+
+
 def _words() -> str:
     return textwrap.fill(" ".join(sorted(language_words())), 96)
 
 
 HELP_TOPICS: dict[str, Callable[[], str]] = {
+    "functions": _functions,
     "keys": lambda: _KEYS,
     "motion": lambda: _MOTION,
     "results": lambda: "a motion result's fields: " + ", ".join(RESULT_FIELDS),
