@@ -44,3 +44,19 @@ def test_the_paper_s_experiment_runs_end_to_end_and_beats_the_paper():
     assert table["calibrated model (pmove), RMS"] <= 0.10
     cal = store.current("sim-hayati1988")
     assert cal is not None and cal.version == 1
+
+
+def test_move_against_pmove_prints_a_table_whose_columns_line_up_with_its_header():
+    from rclang.api import run
+    from rclang.params import InMemoryStore
+
+    result = run((PROGRAMS / "precision.rcl").read_text(), filename="precision.rcl",
+                 store=InMemoryStore())  # fmt: skip
+    assert result.ok
+    header = next(line for line in result.output if line.startswith("goal"))
+    rows = [line for line in result.output if re.match(r"\s+\d+\s", line)]
+    assert len(rows) == 5
+    for row in rows:
+        assert len(row) == len(header), row
+        residual = row[-len("pmove IK residual") :]
+        assert re.fullmatch(r" *\d+\.\d{6} mm", residual), row
