@@ -139,6 +139,10 @@ def test_validation_visits_at_least_20_held_out_marks_default_configuration_firs
 def test_progress_goes_to_stderr_and_no_touch_collides(default_run):
     _, _, err, _, _, _ = default_run
     assert "[0/50]" in err and "[50/50]" in err and "validation" in err
+    # not a terminal: the start, every tenth and the end of the touches, then of the visits
+    steps = [line.split("]")[0] + "]" for line in err.splitlines() if line.startswith("[")]
+    assert steps[:11] == [f"[{i}/50]" for i in range(0, 51, 5)]
+    assert steps[11] == "[0/29]" and steps[-1] == "[29/29]" and len(steps) == 22
     doc = one_document(default_run[1])
     assert not any("Collision" in s["reason"] for s in doc["skipped"])
 
@@ -457,3 +461,16 @@ def test_a_usage_error_with_json_still_prints_one_document_on_stdout(tmp_path, c
     assert code == 2 and "--points must be a positive whole number" in err
     doc = json.loads(out)
     assert doc["ok"] is False and doc["usage"] is True and "--points" in doc["error"]
+
+
+def test_progress_off_a_terminal_is_a_plain_line_at_the_start_each_tenth_and_the_end():
+    import io
+
+    from rclang.cli.calibrate_cmd import Progress
+
+    stream = io.StringIO()
+    progress = Progress(stream)
+    for i in range(21):
+        progress(i, 20, f"mark {i}")
+    progress.close()
+    assert stream.getvalue().splitlines() == [f"[{i}/20] mark {i}" for i in range(0, 21, 2)]

@@ -114,6 +114,7 @@ MODULES = {
     "api/probe_robot.py": "api",
     "api/calibrate.py": "api",
     "api/advice.py": "api",
+    "api/progress.py": "api",
 }
 
 

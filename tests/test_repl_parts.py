@@ -13,7 +13,7 @@ from rclang.lang.host import MotionResult, PreciseInfo
 from rclang.lang.values import Pose, Record
 from rclang.repl.complete import ReplCompleter, fields_of, language_words
 from rclang.repl.describe import explain_text, result_line, solutions_text, where_text
-from rclang.repl.jobs import progress_bar_text
+from rclang.repl.jobs import Foreground, progress_bar_text
 from rclang.repl.prompt import history_path
 
 
@@ -127,3 +127,11 @@ def test_a_long_record_is_echoed_one_field_a_line_with_long_lists_elided():
     assert "  ok = true" in lines and "  marks = [40 items]" in lines
     assert "  fit = [0.1, 0.2]" in lines and "  validation = ValidationReport(...)" in lines
     assert value_text(inner) == "ValidationReport(rms_mm=0.05)"
+
+
+def test_without_a_terminal_calibration_progress_is_a_bar_line_per_tenth():
+    printed = []
+    foreground = Foreground(printed.append, interactive=False)
+    for i in range(51):
+        foreground.progress(i, 50, f"touch {i}")
+    assert printed == [progress_bar_text(i, 50, f"touch {i}") for i in range(0, 51, 5)]

@@ -2,8 +2,9 @@
 or identify from measurements recorded elsewhere (`--measurements FILE.csv --robot ID`).
 
 With `--json`, stdout carries one JSON document and nothing else; progress and diagnostics go to
-stderr (a progress bar on a terminal, plain lines otherwise). Exit 0 on success, 1 on a refusal or
-a runtime failure (the store unchanged), 2 on a usage error.
+stderr (a progress bar on a terminal; otherwise plain lines, at the start, every tenth and the end
+of the touches and of the validation visits). Exit 0 on success, 1 on a refusal or a runtime
+failure (the store unchanged), 2 on a usage error.
 """
 
 from __future__ import annotations
@@ -267,18 +268,25 @@ def _save_measurements(path: str, run, robot: str) -> int:
 
 
 class Progress:
-    """`on_progress(i, n, status)` on a stream: a prompt_toolkit progress bar on a terminal, plain
-    lines otherwise. A new bar (or heading) starts whenever the count restarts."""
+    """`on_progress(i, n, status)` on a stream: a prompt_toolkit progress bar on a terminal;
+    otherwise plain `[i/n] status` lines, only the start, every tenth and the end of each count,
+    so a log keeps a few lines of a calibration rather than one per touch. A new bar starts
+    whenever the count restarts."""
 
     def __init__(self, stream) -> None:
+        from ..api.progress import SparseProgress
+
         self.stream = stream
         self.tty = bool(getattr(stream, "isatty", lambda: False)())
         self._bar = None
         self._counter = None
+        self._lines = SparseProgress(
+            lambda i, n, status: print(f"[{i}/{n}] {status}", file=self.stream, flush=True)
+        )
 
     def __call__(self, i: int, n: int, status: str) -> None:
         if not self.tty:
-            print(f"[{i}/{n}] {status}", file=self.stream, flush=True)
+            self._lines(i, n, status)
             return
         if self._counter is None or i == 0:
             self._start(n)

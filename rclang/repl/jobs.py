@@ -22,6 +22,8 @@ from prompt_toolkit.input.typeahead import store_typeahead
 from prompt_toolkit.key_binding import KeyBindings
 from prompt_toolkit.layout import FormattedTextControl, Layout, Window
 
+from ..api.progress import SparseProgress
+
 __all__ = ["Foreground", "progress_bar_text"]
 
 T = TypeVar("T")
@@ -55,6 +57,10 @@ class Foreground:
         self._lock = threading.Lock()
         self._pending: list[str] = []
         self._progress: tuple[int, int, str] | None = None
+        # Without the view (no terminal), progress is printed as lines: a few of each count.
+        self._progress_lines = SparseProgress(
+            lambda i, n, status: self.echo(progress_bar_text(i, n, status))
+        )
         self._app: Application | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
         self._label = ""
@@ -80,7 +86,7 @@ class Foreground:
             self._progress = (i, n, status)
             app = self._app
         if app is None:
-            self.echo(progress_bar_text(i, n, status))
+            self._progress_lines(i, n, status)
         else:
             app.invalidate()
 
