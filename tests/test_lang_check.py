@@ -245,6 +245,7 @@ def test_a_func_that_calls_itself_through_another_is_checked_without_a_crash():
     [
         ("print max(3)", "`max` takes 2 or more arguments, got 1"),
         ("print round(1, 2)", "`round` takes 1 argument, got 2"),
+        ("print mod(7)", "`mod` takes 2 arguments, got 1"),
         ("proc f(a)\nend\nf(1, 2)", "`f` takes 1 argument, got 2"),
         (
             "pos P : T6 = PLATE\nupdate PLATE from P",
@@ -363,3 +364,33 @@ def test_record_shape_names_a_dataclass_fields_nesting_those_that_hold_one():
         many: tuple[Inner, ...]
 
     assert record_shape(Outer) == {"ok": None, "inner": {"rms_mm": None}, "many": None}
+
+
+@pytest.mark.parametrize("call", ["floor(3 mm)", "ceil(2 s)", "mod(370 deg, 3)", "mod(7, 2 mm)"])
+def test_whole_number_functions_refuse_a_quantity_before_running(call):
+    (error,) = check(f"print {call}").errors
+    assert error.code == "UnitError"
+    assert error.message.startswith(f"`{call[: call.index('(')]}`: expected a number, got ")
+    assert not check(
+        f"print {call.replace(' mm', '').replace(' s', '').replace(' deg', '')}"
+    ).errors
+
+
+def test_now_is_a_time_and_a_unit_mistake_with_it_is_found_before_running():
+    assert not check("let t0 = now()\nwaitfor 2 s\nprint now() - t0 > 1 s").diagnostics
+    (error,) = check("print now() + 5 mm").errors
+    assert error.code == "UnitError" and error.message == "cannot add a time (s) and a length (mm)"
+
+
+@pytest.mark.parametrize(
+    ("src", "where"),
+    [
+        ("func F(t) = trsl(0, 1 mm/s * now(), 0)", "a func term"),
+        ("func F(t) = trsl(0, 1 mm/s * (t - now()), 0)\nprint F(2 s)", "a func term"),
+        ("pos P : T6 * PEG = PLATE * trsl(0, 0, now() / 1 s)", "a position equation"),
+    ],
+)
+def test_now_in_what_a_motion_samples_is_refused_before_running(src, where):
+    (error,) = check(src).errors
+    assert error.message.startswith(f"`now()` cannot be read in {where}: ")
+    assert error.span.text() == "now()"

@@ -23,6 +23,7 @@ from rclang.lang.errors import (
     UnitError,
     UserError,
 )
+from rclang.lang.library import BUILTINS
 from rclang.lang.parser import parse_expression
 
 
@@ -374,6 +375,34 @@ def test_round_keeps_infinity_and_rounds_finite_numbers_to_whole_ones():
     assert out == ["inf -inf 4 -2"]
 
 
+def test_floor_and_ceil_give_the_whole_numbers_below_and_above_and_keep_infinity():
+    out, _ = run(
+        "let n = 1e308 * 10\nprint floor(2.7), ceil(2.2), floor(-2.5), ceil(-2.5), floor(4), ceil(-n)"
+    )
+    assert out == ["2 3 -3 -2 4 -inf"]
+
+
+def test_mod_of_whole_numbers_is_a_whole_number_with_the_sign_of_the_divisor():
+    out, _ = run("print mod(7, 3), mod(-1, 3), mod(1, -3), mod(7.5, 2), mod(6, 3)")
+    assert out == ["1 2 -2 1.5 0"]
+
+
+@settings(max_examples=200, derandomize=True, deadline=None)
+@given(st.integers(-10_000, 10_000), st.integers(-50, 50).filter(bool))
+def test_mod_and_floor_divide_a_whole_number_back_into_itself(a, b):
+    q = BUILTINS["floor"].call([a / b])
+    r = BUILTINS["mod"].call([a, b])
+    assert isinstance(q, int) and isinstance(r, int)
+    assert q * b + r == a
+    assert 0 <= r * (1 if b > 0 else -1) < abs(b)
+
+
+def test_mod_by_zero_is_a_located_runtime_error():
+    with pytest.raises(RclRuntimeError, match="`mod` by zero has no remainder") as e:
+        run("let k = 0\nprint mod(5, k)")
+    assert (e.value.span.line, e.value.span.col) == (2, 7)
+
+
 def test_fmt_gives_fixed_decimals_in_the_display_unit_right_aligned_to_a_width():
     out, _ = run('print "|" + fmt(3.14159, 2) + "|" + fmt(2.5 mm, 2, 9) + "|" + fmt(1 m, 0) + "|"')
     assert out == ["|3.14|  2.50 mm|1000 mm|"]
@@ -417,3 +446,41 @@ def test_comparing_joint_vectors_at_run_time_hints_at_comparing_joint_by_joint()
 def test_a_half_turn_prints_as_plus_180_degrees_from_either_side():
     out, _ = run("print rotx(-180 deg)\nprint rotx(180 deg) * rotx(1e-12 deg)")
     assert all("rpy(180.000 deg, 0.000 deg, 0.000 deg)" in line for line in out)
+
+
+def test_now_is_the_clock_once_the_queued_motions_have_ended():
+    host = RecordingHost()
+    host.clock = 250.0
+    out, _ = run("move trsl(500, 0, 300)\nlet t0 = now()\nprint t0, now() - t0", host)
+    assert out == ["250 s 0 s"]
+    assert [w.kind for w in host.waits] == ["completed", "completed"]
+
+
+def test_now_after_a_partial_wait_is_read_mid_motion_without_waiting():
+    host = RecordingHost()
+    out, _ = run("move trsl(500, 0, 300)\nwaitfor 1.5 s\nprint now()", host)
+    assert out == ["1.5 s"]
+    assert [w.kind for w in host.waits] == ["time"]
+
+
+def test_a_func_term_follows_a_part_from_the_time_now_read():
+    host = RecordingHost()
+    host.clock = 200.0
+    run("let t0 = now()\nfunc BELT(t) = trsl(0, 80 mm/s * t, 0)\n"
+        "func PART(t) = BELT(t - t0) * trsl(500, 0, 300)\nmove PART", host)  # fmt: skip
+    poses = host.requests[0].goal.at(np.array([200.0, 201.0, 202.5]))
+    np.testing.assert_allclose(poses[:, 1, 3], [0.0, 80.0, 200.0])
+
+
+@pytest.mark.parametrize(
+    ("src", "where"),
+    [
+        ("func F(t) = trsl(0, 1 mm/s * now(), 0)\nmove F * trsl(500, 0, 300)", "a func term"),
+        ("pos P : T6 = trsl(500, 0, 1 mm/s * now())\nmove P", "a position equation"),
+    ],
+)
+def test_now_in_what_a_motion_samples_is_a_located_runtime_error(src, where):
+    with pytest.raises(RclRuntimeError, match=f"`now\\(\\)` cannot be read in {where}") as e:
+        run(src, RecordingHost())
+    assert e.value.span.text() == "now()"
+    assert "let t0 = now()" in e.value.hint
