@@ -187,10 +187,25 @@ def _as_int(v) -> int:
     return int(v)
 
 
-def _round(x):
-    # infinity and NaN have no nearest whole number: they stay what they are, as arithmetic keeps them
-    r = np.round(x)
+def _whole(r):
+    # infinity and NaN have no whole number: they stay what they are, as arithmetic keeps them
     return int(r) if np.ndim(r) == 0 and math.isfinite(r) else r
+
+
+def _round(x):
+    return _whole(np.round(x))
+
+
+def _mod(a, b):
+    """The remainder of a / b, floored as `floor` is, so it takes the sign of b and
+    `a == floor(a / b) * b + mod(a, b)`."""
+    if np.any(np.asarray(b) == 0):
+        raise RclRuntimeError("`mod` by zero has no remainder")
+    with np.errstate(invalid="ignore"):  # mod(inf, b) is NaN, as inf - inf is
+        r = np.mod(a, b)
+    if np.ndim(r):
+        return r
+    return int(r) if is_whole(a) and is_whole(b) else float(r)
 
 
 def _expect(cls, what):
@@ -279,6 +294,10 @@ class Builtin:
     returns: Ty | Callable[[list[Ty]], Ty]
     fn: Callable
     doc: str = ""
+    #: A reading of the arm's controller: `fn` takes the host first. The interpreter lets the
+    #: queued motions finish before it, as before `measure tip`, and refuses it where a motion's
+    #: samples are evaluated (a func term, a position equation), which have a time of their own.
+    reading: bool = False
 
     def signature_for(self, n: int) -> tuple[Slot, ...] | None:
         for sig in self.signatures:
@@ -293,6 +312,8 @@ class Builtin:
 
     def arity_text(self) -> str:
         """How many arguments it takes, with the noun: `1 argument`, `2 or 3 arguments`."""
+        if self.signatures == ((),):
+            return "no arguments"
         counts = []
         for sig in self.signatures:
             counts.append(f"{len(sig) - 1} or more" if sig and sig[-1] == "..." else str(len(sig)))
@@ -301,11 +322,13 @@ class Builtin:
     def return_type(self, args: list[Ty]) -> Ty:
         return self.returns(args) if callable(self.returns) else self.returns
 
-    def call(self, args: list):
+    def call(self, args: list, host=None):
+        """The function of `args`; a reading also takes the host (the arm) to read."""
         slots = self.signature_for(len(args))
         if slots is None:
             raise RclTypeError(f"`{self.name}` takes {self.arity_text()}, got {len(args)}")
-        return self.fn(*(s.coerce(a) for s, a in zip(slots, args, strict=True)))
+        coerced = [s.coerce(a) for s, a in zip(slots, args, strict=True)]
+        return self.fn(host, *coerced) if self.reading else self.fn(*coerced)
 
     def show(self) -> str:
         return f"<function {self.name}>"
@@ -452,7 +475,15 @@ _BUILTIN_LIST = [
     Builtin("tan", (("angle",),), NUMBER, lambda a: _scalar(np.tan(a)), "tangent"),
     Builtin("atan2", (("any", "any"),), ANGLE_TY, _atan2, "the angle of (x, y): atan2(y, x)"),
     Builtin("round", (("number",),), NUMBER, _round, "nearest whole number"),
+    Builtin("floor", (("number",),), NUMBER, lambda x: _whole(np.floor(x)),
+            "the whole number at or below: floor(-2.5) is -3"),
+    Builtin("ceil", (("number",),), NUMBER, lambda x: _whole(np.ceil(x)),
+            "the whole number at or above: ceil(2.1) is 3"),
+    Builtin("mod", (("number", "number"),), NUMBER, _mod,
+            "mod(a, b): the remainder of a / b, with the sign of b: mod(-1, 3) is 2"),
     Builtin("len", (("seq",),), NUMBER, len, "number of items"),
+    Builtin("now", ((),), Ty("quantity", TIME), lambda host: Quantity(float(host.now()), TIME),
+            "the virtual time, once the queued motions have ended", reading=True),
     Builtin("fmt", (("any", "int"), ("any", "int", "int")), STRING, _fmt,
             "text of a number or quantity with fixed decimals: fmt(x, digits[, width])"),
     Builtin("joints", (("angle", "angle", "..."),), JOINTS,
