@@ -10,15 +10,22 @@ wall. The end-to-end figures are scored against the simulator's hidden truth (`t
 test-only entry point: this bench is a measurement, like the tests).
 pybotics (if installed) fits the same kind of problem, its own way: scipy's Levenberg-Marquardt
 over a masked parameter vector with per-pose Python forward kinematics, on Table 1's PUMA with a
-comparable set of 25 free parameters.
+comparable set of 25 free parameters. Like the `rclang` command, the bench runs OpenBLAS on one
+thread unless OPENBLAS_NUM_THREADS says otherwise (docs/performance.md says why); both libraries
+are timed that way.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
+
+# Before numpy loads, as the command does.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np
 
