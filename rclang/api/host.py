@@ -46,7 +46,7 @@ from ..lang.motions import GUARD_QUANTITY
 from ..lang.source import Span
 from .advice import asked_configuration, config_advice, is_about_configuration
 from .faults import checked_clock, checked_joints, executed, fault
-from .samples import SampleSink
+from .samples import HostCallbackError, SampleSink
 
 __all__ = [
     "NOT_CALIBRATED_HINT",
@@ -446,12 +446,16 @@ class ArmHost:
     ):
         """Run the queue: to its end, to time `until_t`, or until `through` has ended; `within`:
         only while that entry runs. A KeyboardInterrupt met on the way (inside the controller or
-        between its chunks) stops the arm and drops the queue before it goes on up, and the host
-        takes up the controller's clock: the next motion plans from where the arm really is."""
+        between its chunks), or an error of the host's own callbacks, stops the arm and drops the
+        queue before it goes on up, and the host takes up the controller's clock: the next motion
+        plans from where the arm really is, at rest, instead of resuming a motion mid-flight."""
         try:
             self._run_queue(until_t, through, within)
-        except KeyboardInterrupt:
-            self._abort("the program was interrupted")
+        except (KeyboardInterrupt, HostCallbackError) as e:
+            if isinstance(e, KeyboardInterrupt):
+                self._abort("the program was interrupted")
+            else:
+                self._abort(f"the host's {e.callback} raised {type(e.error).__name__}")
             self._last_sample_t = max(self._last_sample_t, self.now())
             raise
 

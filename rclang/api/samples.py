@@ -19,10 +19,39 @@ from ..kinematics import fk
 from ..kinematics.transforms import rpy_from_rotation
 from ..lang.errors import Cancelled
 
-__all__ = ["TRACE_COLUMNS", "SampleSink", "Trace", "cancel_check"]
+__all__ = ["TRACE_COLUMNS", "HostCallbackError", "SampleSink", "Trace", "cancel_check", "hosts_own"]
 
 #: How far behind wall-clock time pacing may fall before it stops trying to catch up (s).
 _PACE_SLACK_S = 0.25
+
+
+class HostCallbackError(BaseException):
+    """An exception the host's own callback or stream raised while a program ran (`on_sample`,
+    `output`, `on_warning`, `on_progress`, the trace). A BaseException, so it goes through the
+    program untouched: no `try` of the program catches it and it is not reported as an internal
+    error of rclang's; the arm is stopped and the session raises the host's `error` itself."""
+
+    def __init__(self, callback: str, error: Exception) -> None:
+        super().__init__(f"{callback} raised {type(error).__name__}: {error}")
+        self.callback = callback
+        self.error = error
+
+
+def hosts_own(callback: str, fn: Callable | None, *, passes: tuple[type, ...] = ()):
+    """`fn` with its exceptions carried as `HostCallbackError`s naming `callback` (but those of
+    the types `passes`, which are the program's to see); None stays None."""
+    if fn is None:
+        return None
+
+    def call(*args):
+        try:
+            return fn(*args)
+        except passes:
+            raise
+        except Exception as e:
+            raise HostCallbackError(callback, e) from None
+
+    return call
 
 
 def cancel_check(cancel) -> Callable[[], bool]:
@@ -52,7 +81,7 @@ class SampleSink:
     ) -> None:
         if not (pace >= 0.0 and np.isfinite(pace)):
             raise ValueError(f"pace must be a finite number >= 0, got {pace!r}")
-        self.on_sample = on_sample
+        self.on_sample = hosts_own("on_sample", on_sample)
         self.pace = float(pace)
         self.cancelled = cancel_check(cancel)
         self.trace = trace
@@ -123,6 +152,7 @@ class Trace:
     def __init__(self, stream: TextIO) -> None:
         self.stream = stream
         stream.write(",".join(TRACE_COLUMNS) + "\n")
+        self._write = hosts_own("the trace stream", stream.write)
 
     def write(self, t_s, q, poses, tip_mm) -> None:
         K = len(t_s)
@@ -134,4 +164,4 @@ class Trace:
             lines[k] += "," + empty
         if tip_mm is not None:
             lines[-1] = lines[-1][: -len(empty) - 1] + "," + ",".join(f"{v:.4f}" for v in tip_mm)
-        self.stream.write("\n".join(lines) + "\n")
+        self._write("\n".join(lines) + "\n")

@@ -7,6 +7,7 @@ over them and an interpreter whose global names persist between `execute` calls 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
@@ -33,7 +34,7 @@ from .host import (
     config_text,
     current_calibration,
 )
-from .samples import SampleSink, Trace
+from .samples import HostCallbackError, SampleSink, Trace, hosts_own
 
 __all__ = [
     "DEFAULT_ROBOT",
@@ -146,6 +147,22 @@ def _probe_routine(request, host):
     return calibration_service(request, host)
 
 
+def _raising_hosts_own(method):
+    """The session's entry point, raising an exception of the host's own callbacks as the host's
+    (its type and its traceback from the callback), not as the carrier that took it through the
+    program."""
+
+    @functools.wraps(method)
+    def call(*args, **kwargs):
+        try:
+            return method(*args, **kwargs)
+        except HostCallbackError as e:
+            error = e.error
+        raise error
+
+    return call
+
+
 def _writer(output) -> Callable[[str], None]:
     if output is None:
         return lambda line: None
@@ -195,9 +212,11 @@ class Session:
         self._extra_names = argcheck.checked_predeclared(predeclared)
         self.store = InMemoryStore() if store is None else argcheck.checked_store(store)
         self.limits = argcheck.checked_limits(limits) or Limits()
-        self._write = _writer(output)
+        self._write = hosts_own("output", _writer(output))
         self._cancel = cancel
-        self._on_warning = argcheck.callable_or_none(on_warning, "on_warning")
+        self._on_warning = hosts_own(
+            "on_warning", argcheck.callable_or_none(on_warning, "on_warning")
+        )
         self._sink_args = dict(
             on_sample=argcheck.callable_or_none(on_sample, "on_sample"),
             pace=argcheck.checked_pace(pace),
@@ -207,9 +226,15 @@ class Session:
         self._service = (
             _probe_routine
             if calibration is None
-            else argcheck.callable_or_none(calibration, "calibration")
+            else hosts_own(
+                "calibration service",
+                argcheck.callable_or_none(calibration, "calibration"),
+                passes=(RclError, MotionError),  # the program's own errors
+            )
         )
-        self.on_progress = argcheck.callable_or_none(on_progress, "on_progress")
+        self.on_progress = hosts_own(
+            "on_progress", argcheck.callable_or_none(on_progress, "on_progress")
+        )
         self._build()
 
     def _build(self) -> None:
@@ -247,6 +272,7 @@ class Session:
 
     # ---- running ---------------------------------------------------------------------------------
 
+    @_raising_hosts_own
     def execute(self, text: str, *, filename: str | None = None, wait: bool = False) -> None:
         """Parse and run `text` in the session's global scope; with `wait`, also let the queued
         motions run to completion. Raises a located `RclError` (the session stays usable)."""
@@ -259,6 +285,7 @@ class Session:
         if wait:
             self.wait()
 
+    @_raising_hosts_own
     def evaluate(self, text: str, *, filename: str | None = None):
         """The value of one expression `text` (`T6.p`, `r.reason`) in the session's global scope;
         a procedure it calls may queue motions, which `wait()` lets run. Raises a located
@@ -267,6 +294,7 @@ class Session:
         text = argcheck.source_text(text, "text")
         return self.interpreter.evaluate(parse_expression(text, filename or self.filename))
 
+    @_raising_hosts_own
     def wait(self) -> None:
         """Let every queued motion run; errors are located at the statement that queued them."""
         from ..lang.host import Wait
@@ -291,6 +319,7 @@ class Session:
             motion_check=self._motion_checker(),
         )
 
+    @_raising_hosts_own
     def run_program(self, text: str, *, filename: str | None = None) -> RunResult:
         """Check `text` (refusing it with `CheckFailed` on any error), run it, wait for its
         motions, and report. A runtime error is raised with `.result` the partial report."""

@@ -1,0 +1,98 @@
+"""The host's own callbacks and streams (on_sample, output, the trace, ...): an exception they
+raise is the host's, raised as it is once the arm has stopped, never a program error."""
+
+import io
+import threading
+
+import numpy as np
+import pytest
+
+import rclang
+from rclang.lang.errors import RclError
+from rclang.sim import SimulatedCell
+
+HOVER = "PLATE * mark(4, 2) * trsl(0, 0, -30 mm)"
+OTHER = "PLATE * mark(2, 4) * trsl(0, 0, -30 mm)"
+
+
+class VisualiserDied(Exception):
+    pass
+
+
+def failing_once_after(t_fail_s: float):
+    """An on_sample that raises the first time it sees a sample later than `t_fail_s`."""
+    failed = []
+
+    def on_sample(t, q, pose):
+        if t > t_fail_s and not failed:
+            failed.append(t)
+            raise VisualiserDied("the window was closed")
+
+    return on_sample
+
+
+class FailingStream(io.StringIO):
+    """A text stream that takes `good` writes, then raises as a closed pipe would."""
+
+    def __init__(self, good: int) -> None:
+        super().__init__()
+        self.good = good
+
+    def write(self, text: str) -> int:
+        if self.good <= 0:
+            raise VisualiserDied("the reader went away")
+        self.good -= 1
+        return super().write(text)
+
+
+@pytest.mark.parametrize(
+    "program",
+    [
+        f"move {HOVER}\nwaitfor completed\nprint 1",
+        f"r = move {HOVER}\nprint r.reason",
+        f'try\n    move {HOVER}\n    waitfor completed\nexcept\n    print "caught"\nend',
+    ],
+    ids=["waitfor", "result read", "inside try"],
+)
+def test_an_on_sample_error_met_by_a_waiting_statement_is_raised_as_the_hosts_own(program):
+    with pytest.raises(VisualiserDied, match="the window was closed") as info:
+        rclang.run(program, on_sample=failing_once_after(0.3))
+    assert not isinstance(info.value, RclError)
+
+
+@pytest.mark.parametrize(
+    "callbacks",
+    [
+        lambda: {"output": FailingStream(good=0)},
+        lambda: {"trace": FailingStream(good=1)},  # the header, then the first rows fail
+        lambda: {"on_sample": failing_once_after(0.0)},
+    ],
+    ids=["output", "trace", "on_sample"],
+)
+def test_a_failing_callback_or_stream_of_the_host_is_raised_as_the_hosts_own(callbacks):
+    program = f"move {HOVER}\nwaitfor completed\nprint T6.p\nmove {OTHER}"
+    with pytest.raises(VisualiserDied) as info:
+        rclang.run(program, **callbacks())
+    assert not isinstance(info.value, RclError)
+
+
+def test_an_on_sample_error_stops_the_arm_and_drops_the_queue():
+    cell = SimulatedCell()
+    session = rclang.Session(
+        controller=cell, on_sample=failing_once_after(0.3), cancel=threading.Event()
+    )
+    session.execute(f"r = move {HOVER}\nmove {OTHER}")
+    with pytest.raises(VisualiserDied):
+        session.wait()
+    state = session.state()
+    assert state.queued == 0
+    assert 0.3 < state.time_s < 0.5, "stopped where the callback failed, mid-motion"
+    with pytest.raises(RclError, match="stopped part-way: the host's on_sample raised"):
+        session.execute("print r.reason")
+    # The next motion starts at rest where the arm stands, not in the dropped one's stride.
+    stopped_at = cell.joints()
+    session.execute(f"move {OTHER}", wait=True)
+    log = cell.sample_log()
+    after = log.t_s > state.time_s
+    assert np.allclose(log.q[after][0], stopped_at, atol=1e-3)
+    assert np.allclose(session.state().tip_mm, [425.0, 75.0, 218.0], atol=1e-6)
