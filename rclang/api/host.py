@@ -33,7 +33,7 @@ from ..controller import (
 from ..controller import planner as pl
 from ..kinematics import CalibratedModel, CalibrationSource, CalibrationSourceError, Config, fk
 from ..kinematics.precise import ik_precise
-from ..lang.errors import NotCalibrated, RclRuntimeError
+from ..lang.errors import Cancelled, NotCalibrated, RclRuntimeError
 from ..lang.host import (
     CalibrateRequest,
     MotionHandle,
@@ -521,7 +521,11 @@ class ArmHost:
                 self._fail(e, error)
                 raise error
             self._finish(e, reason="done", triggered=None)
-        self.sink.check_cancel(self)
+        try:
+            self.sink.check_cancel(self)
+        except Cancelled as c:
+            c.motion_span = e.request.span
+            raise
 
     def _ran(self, e: _Entry, ex: Execution) -> None:
         e.last = ex

@@ -296,7 +296,8 @@ class Session:
 
     @_raising_hosts_own
     def wait(self) -> None:
-        """Let every queued motion run; errors are located at the statement that queued them."""
+        """Let every queued motion run; errors, a cancel too, are located at the statement that
+        queued the motion they stopped."""
         from ..lang.host import Wait
 
         try:
@@ -306,7 +307,7 @@ class Session:
             span = getattr(request, "span", None)
             raise MotionFailed(e, span, hint=e.details.get("hint")) from None
         except Cancelled as e:
-            raise e.located(self._where()) from None
+            raise e.located(e.motion_span or self._where()) from None
 
     def check(self, text: str, *, filename: str | None = None):
         """The static pass over `text` as a program of its own, against this session's arm and

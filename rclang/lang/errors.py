@@ -160,8 +160,13 @@ class StepLimit(RclError):
 
 
 class Cancelled(RclError):
+    """The host's cancel stopped the program. `motion_span` is the statement of the motion the
+    arm was running when it stopped (None when it stood still): where a cancel met after the last
+    statement, while the session lets the queue run, is located."""
+
     kind = "Cancelled"
     catchable = False
+    motion_span: Span | None = None
 
 
 class MotionFailed(RclError):
