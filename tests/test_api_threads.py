@@ -2,12 +2,15 @@
 reads while a calibration comes into the store."""
 
 import threading
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 import rclang
+from rclang.kinematics import fk
 from rclang.sim import SimulatedCell
+from tests.api_support import calibrated, errors_with
 
 HOVER = "PLATE * mark(4, 2) * trsl(0, 0, -30 mm)"
 OTHER = "PLATE * mark(2, 4) * trsl(0, 0, -30 mm)"
@@ -74,3 +77,34 @@ def test_after_a_cancel_mid_motion_the_arm_and_clock_go_on_from_where_it_stopped
     assert np.all(np.diff(log.t_s) > 0), "the clock never went back"
     assert np.max(np.abs(np.diff(log.q, axis=0))) < 0.01, "the arm never jumped"
     np.testing.assert_allclose(session.state().tip_mm, [425.0, 75.0, 218.0], atol=1e-6)
+
+
+class ArrivingCalibration:
+    """A calibration source into which a new calibration comes right after the next reading, as
+    when another process saves one while this one reads the arm's state."""
+
+    def __init__(self, old, new) -> None:
+        self.old, self.new = old, new
+        self.old_readings_left = None  # None: the new one has not been announced
+
+    def arrive_after_next_reading(self) -> None:
+        self.old_readings_left = 1
+
+    def current(self, identity):
+        if self.old_readings_left is None or self.old_readings_left > 0:
+            if self.old_readings_left:
+                self.old_readings_left -= 1
+            return self.old
+        return self.new
+
+
+def test_the_state_reports_its_pose_through_the_calibration_version_it_names():
+    old = replace(calibrated(errors_with(a2=0.5)), version=1)
+    new = replace(calibrated(errors_with(a2=-0.5)), version=2)
+    source = ArrivingCalibration(old, new)
+    session = rclang.Session(store=source)
+    source.arrive_after_next_reading()
+    state = session.state()
+    through = {1: old, 2: new}[state.calibration_version]
+    flange = through.model.with_base_tool(tool=np.eye(4))
+    np.testing.assert_allclose(state.t6, fk(flange, state.joints_rad), atol=1e-9)

@@ -203,7 +203,11 @@ class ArmHost:
 
     def t6(self) -> np.ndarray:
         """The flange in the world, through the calibrated model when one is current."""
-        cal = self.current_calibration()
+        return self.t6_through(self.current_calibration())
+
+    def t6_through(self, cal: CalibratedModel | None) -> np.ndarray:
+        """The flange in the world through `cal` (None: the nominal model): for a caller that
+        reports the calibration version beside the pose, from one reading of the store."""
         model = self._flange if cal is None else cal.model.with_base_tool(tool=np.eye(4))
         return fk(model, self.joints())
 

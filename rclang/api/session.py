@@ -376,8 +376,8 @@ class Session:
 
     def state(self) -> ArmState:
         q = self.host.joints()
-        cal = self.host.current_calibration()
-        t6 = self.host.t6()
+        cal = self.host.current_calibration()  # once: a calibration may come in meanwhile
+        t6 = self.host.t6_through(cal)
         tool = self.interpreter.settings.tool
         return ArmState(
             joints_rad=q,
