@@ -463,3 +463,31 @@ def test_a_store_path_that_is_or_runs_through_a_file_says_which_file(tmp_path, b
     store = ParameterStore(blocker / below if below else blocker)
     with pytest.raises(StoreError, match=f"cannot be a directory: {blocker} is a file"):
         store.history("sim-hayati1988")
+
+
+def test_a_memory_store_reading_overtaken_by_a_save_is_not_kept_as_the_current_one():
+    """A reader whose look-up a writer in another thread overtakes sees the old document or the
+    new one, and the next reading sees the new one (it used to keep the old one, cached under
+    the new generation, until the next save)."""
+    import threading
+
+    store = InMemoryStore()
+    store.save(make_calibration(0))
+    assert store.current(ROBOT).version == 1
+
+    class SavedWhileRead(dict):
+        pending = make_calibration(1)
+
+        def get(self, key, default=None):
+            value = super().get(key, default)
+            if self.pending is not None:
+                cal, self.pending = self.pending, None
+                writer = threading.Thread(target=store.save, args=(cal,))
+                writer.start()
+                writer.join(10.0)
+                assert not writer.is_alive()
+            return value
+
+    store._documents = SavedWhileRead(store._documents)
+    assert store.current(ROBOT).version in (1, 2)
+    assert store.current(ROBOT).version == 2

@@ -495,8 +495,12 @@ class InMemoryStore(_Store):
 
     def __init__(self, documents: Mapping[str, bytes] | None = None):
         super().__init__()
-        self._documents: dict[str, bytes] = dict(documents or {})
-        self._generation: dict[str, int] = {}
+        # Each document with its generation, replaced as one item: a reader takes both in one
+        # look-up, never new bytes with the old key (or old bytes with the new one, which the
+        # cache would then keep as the document's current reading).
+        self._documents: dict[str, tuple[bytes, int]] = {
+            identity: (data, 0) for identity, data in (documents or {}).items()
+        }
         self._held: dict[str, str] = {}
         self._guard = threading.Lock()
 
@@ -507,12 +511,11 @@ class InMemoryStore(_Store):
         return f"memory:{identity}"
 
     def _read(self, identity: str) -> tuple[bytes, object] | None:
-        data = self._documents.get(identity)
-        return None if data is None else (data, self._generation.get(identity, 0))
+        return self._documents.get(identity)
 
     def _write(self, identity: str, data: bytes) -> None:
-        self._documents[identity] = data
-        self._generation[identity] = self._generation.get(identity, 0) + 1
+        _, generation = self._documents.get(identity, (b"", 0))
+        self._documents[identity] = (data, generation + 1)
 
     def _check_can_write(self, identity: str) -> None:
         """A dict can always take a document."""
