@@ -14,7 +14,7 @@ _LAZY = {
         ("ArmHost", "ArmState", "CheckFailed", "Limits", "RunResult", "Session", "check", "run"),
         ".api",
     ),
-    **dict.fromkeys(("RclError", "NotCalibrated"), ".lang.errors"),
+    **dict.fromkeys(("RclError", "NotCalibrated", "Cancelled", "StepLimit"), ".lang.errors"),
     **dict.fromkeys(
         (
             "MotionError",

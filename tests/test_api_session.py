@@ -383,3 +383,61 @@ end
     assert len(session.motion_results()) == 120
     # A motion's result is a few poses (about 2 kB); its trajectory and samples were ten times that.
     assert kept / 100 < 6_000, kept / 100
+
+
+def _documented_parameters(doc: str, call: str) -> list[tuple[str, object]]:
+    """`call(...)`'s parameters in docs/embedding.md's signature block: (name, default) pairs, the
+    default `inspect.Parameter.empty` where none is written."""
+    import ast
+    import inspect
+
+    text = re.search(rf"^    {re.escape(call)}\((.*?)\)", doc, re.S | re.M).group(1)
+    out = []
+    for part in (p.strip() for p in text.split(",")):
+        if part == "*":
+            continue
+        name, _, default = part.partition("=")
+        out.append((name, ast.literal_eval(default) if default else inspect.Parameter.empty))
+    return out
+
+
+def test_the_signatures_in_the_embedding_docs_are_the_codes():
+    import inspect
+
+    doc = (ROOT / "docs" / "embedding.md").read_text()
+    for call, fn in (("rclang.run", rclang.run), ("rclang.check", rclang.check)):
+        code = [(p.name, p.default) for p in inspect.signature(fn).parameters.values()]
+        assert code == _documented_parameters(doc, call), call
+    # "rclang.Session(same parameters as run, filename="<session>")"
+    session = inspect.signature(rclang.Session).parameters
+    run = inspect.signature(rclang.run).parameters
+    assert set(session) == set(run) - {"source"}
+    assert session["filename"].default == "<session>"
+
+
+def test_every_public_name_is_documented_and_every_documented_name_exists():
+    import importlib
+
+    doc = (ROOT / "docs" / "embedding.md").read_text()
+    for name in rclang.__all__:
+        if name != "__version__":
+            assert f"`rclang.{name}`" in doc or re.search(rf"\b{name}\b", doc), name
+    for dotted in set(re.findall(r"\brclang(?:\.[A-Za-z_]\w*)+", doc)):
+        parts = dotted.split(".")
+        for k in range(len(parts), 0, -1):
+            try:
+                obj = importlib.import_module(".".join(parts[:k]))
+                break
+            except ImportError:
+                continue
+        for attr in parts[k:]:
+            assert hasattr(obj, attr), dotted
+            obj = getattr(obj, attr)
+
+
+def test_a_host_catches_a_cancel_by_its_exported_name():
+    cancel = lambda: True  # noqa: E731
+    with pytest.raises(rclang.Cancelled):
+        rclang.run("print 1", cancel=cancel)
+    with pytest.raises(rclang.StepLimit):
+        rclang.run("while true\n    let x = 1\nend", limits=rclang.Limits(steps=50))

@@ -447,7 +447,7 @@ def _check_text(text, filename, *, predeclared, motion_check):
 
 
 def check(source: str, *, filename: str = "<string>", model=None, predeclared=None, store=None,
-          robot: str | None = None):  # fmt: skip
+          robot: str | None = None) -> lang_check.CheckResult:  # fmt: skip
     """Check a program without running it (for editors): a `CheckResult` of located diagnostics.
 
     `model` is the nominal robot (default: the simulated cell's PUMA 560, whose PLATE, mark, PEG
@@ -475,13 +475,29 @@ def check(source: str, *, filename: str = "<string>", model=None, predeclared=No
     return _check_text(source, filename, predeclared=names, motion_check=checker)
 
 
-def run(source: str, *, filename: str = "<string>", controller=None, model=None, predeclared=None,
-        store=None, seed=None, output=None, on_sample=None, limits=None, cancel=None,
-        **options) -> RunResult:  # fmt: skip
+def run(
+    source: str,
+    *,
+    filename: str = "<string>",
+    controller=None,
+    model=None,
+    predeclared: Mapping[str, object] | None = None,
+    store=None,
+    seed: int | None = None,
+    output=None,
+    on_sample=None,
+    limits: Limits | None = None,
+    cancel=None,
+    pace: float = 0.0,
+    on_warning: Callable[[Diagnostic], None] | None = None,
+    trace=None,
+    calibration: CalibrationService | None = None,
+    on_progress=None,
+) -> RunResult:
     """Check and run a program on `controller` (default: the simulated cell seeded by `seed`),
     wait for its motions and report: a `RunResult`. Raises `CheckFailed` before moving when the
     static pass finds an error, or the located runtime error (its `.result` the partial report).
-    Other keyword options go to `Session` (pace, on_warning, trace, calibration, on_progress)."""
+    The parameters are `Session`'s."""
     session = Session(
         filename=filename,
         controller=controller,
@@ -493,6 +509,10 @@ def run(source: str, *, filename: str = "<string>", controller=None, model=None,
         on_sample=on_sample,
         limits=limits,
         cancel=cancel,
-        **options,
+        pace=pace,
+        on_warning=on_warning,
+        trace=trace,
+        calibration=calibration,
+        on_progress=on_progress,
     )
     return session.run_program(source, filename=filename)

@@ -155,6 +155,8 @@ class NotCalibrated(RclError):
 
 
 class StepLimit(RclError):
+    """The program ran more steps (statements and loop iterations) than the host allows."""
+
     kind = "StepLimit"
     catchable = False
 
