@@ -441,3 +441,14 @@ def test_a_host_catches_a_cancel_by_its_exported_name():
         rclang.run("print 1", cancel=cancel)
     with pytest.raises(rclang.StepLimit):
         rclang.run("while true\n    let x = 1\nend", limits=rclang.Limits(steps=50))
+
+
+def test_the_step_limit_bounds_each_execute_not_the_sessions_life():
+    s = rclang.Session(limits=rclang.Limits(steps=20))
+    for _ in range(50):  # 50 statements in all, more than the limit, in calls of one
+        s.execute("print 1")
+    s.evaluate("T6.p")
+    with pytest.raises(rclang.StepLimit, match="ran 20 steps"):
+        s.execute("let i = 0\nwhile i < 30\n    i = i + 1\nend")
+    s.execute("print 2")  # the next call starts its count afresh
+    assert s.output[-1] == "2"

@@ -75,7 +75,8 @@ class Interpreter:
 
     host: the arm (None: motion statements are errors). predeclared: the host's names (PLATE,
     mark, PEG, HOME, BASE, ...), as language values or `Builtin`s. output: receives each printed
-    line. step_limit: statements (and loop iterations) before `StepLimit`. cancel: a callable
+    line. step_limit: statements (and loop iterations) one `execute` or `evaluate` may run before
+    `StepLimit` (a long-lived session runs any number of them). cancel: a callable
     returning True, or an object with `is_set()`, checked at every step.
     """
 
@@ -127,12 +128,14 @@ class Interpreter:
 
     def execute(self, program: ast.Program) -> None:
         """Run a program's statements in the global scope. Raises RclError (located)."""
+        self.steps = 0
         with self._contained(lambda: self._current):
             self._block(program.body, self.globals)
 
     def evaluate(self, expr: ast.Expr, scope: Scope | None = None):
         """The value of one expression in the global scope (or `scope`). Raises RclError
         (located)."""
+        self.steps = 0
         with self._contained(lambda: expr.span):
             return self.expressions.eval(expr, scope or self.globals)
 
