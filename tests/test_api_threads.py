@@ -108,3 +108,16 @@ def test_the_state_reports_its_pose_through_the_calibration_version_it_names():
     through = {1: old, 2: new}[state.calibration_version]
     flange = through.model.with_base_tool(tool=np.eye(4))
     np.testing.assert_allclose(state.t6, fk(flange, state.joints_rad), atol=1e-9)
+
+
+def test_a_cancel_left_set_refuses_the_next_statement_saying_to_clear_it():
+    cancel = threading.Event()
+    cancel.set()
+    session = rclang.Session(cancel=cancel)
+    with pytest.raises(rclang.Cancelled) as info:
+        session.execute("print 1")
+    assert "before its first statement ran" in info.value.message
+    assert "event.clear()" in info.value.hint
+    cancel.clear()
+    session.execute("print 2")
+    assert session.output == ["2"]

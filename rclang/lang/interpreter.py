@@ -170,6 +170,14 @@ class Interpreter:
                 "or `Limits(steps=N)` when embedding",
             )
         if self._cancelled():
+            if self.steps == 1:
+                raise Cancelled(
+                    "the program was cancelled before its first statement ran: the cancel is "
+                    "still set",
+                    span,
+                    hint="a cancel event stays set until the host clears it (`event.clear()`) "
+                    "once the run it stopped has ended",
+                )
             raise Cancelled("the program was cancelled", span)
 
     def _block(self, body, scope: Scope) -> None:
