@@ -452,3 +452,11 @@ def test_the_step_limit_bounds_each_execute_not_the_sessions_life():
         s.execute("let i = 0\nwhile i < 30\n    i = i + 1\nend")
     s.execute("print 2")  # the next call starts its count afresh
     assert s.output[-1] == "2"
+
+
+def test_the_session_docstring_names_every_parameter():
+    import inspect
+
+    doc = inspect.getdoc(rclang.Session)
+    missing = [p for p in inspect.signature(rclang.Session).parameters if f"`{p}" not in doc]
+    assert missing == []

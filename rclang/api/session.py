@@ -54,8 +54,9 @@ DEFAULT_ROBOT = "sim-hayati1988"
 
 @dataclass(frozen=True)
 class Limits:
-    """Bounds on a run: interpreter `steps` (statements and loop iterations) and the planner's
-    `motion` limits (joint and Cartesian speeds and accelerations)."""
+    """Bounds on a run: interpreter `steps` (statements and loop iterations of one run, `execute`
+    or `evaluate` call) and the planner's `motion` limits (joint and Cartesian speeds and
+    accelerations)."""
 
     steps: int = DEFAULT_STEP_LIMIT
     motion: pl.MotionLimits = pl.DEFAULT_LIMITS
@@ -183,7 +184,10 @@ class Session:
     lines (a callable or a text stream); `on_sample(t_s, q, pose)` sees every executed sample;
     `limits` a `Limits`; `cancel` a `threading.Event` or callable that stops a running program
     from another thread; `pace` wall seconds per virtual second (0: as fast as possible);
-    `on_warning(diagnostic)` receives warnings; `trace` a text stream for the per-sample CSV.
+    `on_warning(diagnostic)` receives warnings; `trace` a text stream for the per-sample CSV;
+    `on_progress(i, n, status)` hears of a `calibrate` statement's touches and validation visits;
+    `filename` names the statements in errors. An exception of the host's own callbacks is
+    raised as it is, once the arm has stopped.
     """
 
     def __init__(
