@@ -33,7 +33,7 @@ from ..controller import (
 from ..controller import planner as pl
 from ..kinematics import CalibratedModel, CalibrationSource, CalibrationSourceError, Config, fk
 from ..kinematics.precise import ik_precise
-from ..lang.errors import NotCalibrated, RclRuntimeError
+from ..lang.errors import Cancelled, NotCalibrated, RclRuntimeError
 from ..lang.host import (
     CalibrateRequest,
     MotionHandle,
@@ -46,7 +46,7 @@ from ..lang.motions import GUARD_QUANTITY
 from ..lang.source import Span
 from .advice import asked_configuration, config_advice, is_about_configuration
 from .faults import checked_clock, checked_joints, executed, fault
-from .samples import SampleSink
+from .samples import HostCallbackError, SampleSink
 
 __all__ = [
     "NOT_CALIBRATED_HINT",
@@ -203,7 +203,11 @@ class ArmHost:
 
     def t6(self) -> np.ndarray:
         """The flange in the world, through the calibrated model when one is current."""
-        cal = self.current_calibration()
+        return self.t6_through(self.current_calibration())
+
+    def t6_through(self, cal: CalibratedModel | None) -> np.ndarray:
+        """The flange in the world through `cal` (None: the nominal model): for a caller that
+        reports the calibration version beside the pose, from one reading of the store."""
         model = self._flange if cal is None else cal.model.with_base_tool(tool=np.eye(4))
         return fk(model, self.joints())
 
@@ -446,12 +450,16 @@ class ArmHost:
     ):
         """Run the queue: to its end, to time `until_t`, or until `through` has ended; `within`:
         only while that entry runs. A KeyboardInterrupt met on the way (inside the controller or
-        between its chunks) stops the arm and drops the queue before it goes on up, and the host
-        takes up the controller's clock: the next motion plans from where the arm really is."""
+        between its chunks), or an error of the host's own callbacks, stops the arm and drops the
+        queue before it goes on up, and the host takes up the controller's clock: the next motion
+        plans from where the arm really is, at rest, instead of resuming a motion mid-flight."""
         try:
             self._run_queue(until_t, through, within)
-        except KeyboardInterrupt:
-            self._abort("the program was interrupted")
+        except (KeyboardInterrupt, HostCallbackError) as e:
+            if isinstance(e, KeyboardInterrupt):
+                self._abort("the program was interrupted")
+            else:
+                self._abort(f"the host's {e.callback} raised {type(e.error).__name__}")
             self._last_sample_t = max(self._last_sample_t, self.now())
             raise
 
@@ -517,7 +525,11 @@ class ArmHost:
                 self._fail(e, error)
                 raise error
             self._finish(e, reason="done", triggered=None)
-        self.sink.check_cancel(self)
+        try:
+            self.sink.check_cancel(self)
+        except Cancelled as c:
+            c.motion_span = e.request.span
+            raise
 
     def _ran(self, e: _Entry, ex: Execution) -> None:
         e.last = ex

@@ -7,6 +7,7 @@ over them and an interpreter whose global names persist between `execute` calls 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
@@ -33,7 +34,7 @@ from .host import (
     config_text,
     current_calibration,
 )
-from .samples import SampleSink, Trace
+from .samples import HostCallbackError, SampleSink, Trace, hosts_own
 
 __all__ = [
     "DEFAULT_ROBOT",
@@ -53,8 +54,9 @@ DEFAULT_ROBOT = "sim-hayati1988"
 
 @dataclass(frozen=True)
 class Limits:
-    """Bounds on a run: interpreter `steps` (statements and loop iterations) and the planner's
-    `motion` limits (joint and Cartesian speeds and accelerations)."""
+    """Bounds on a run: interpreter `steps` (statements and loop iterations of one run, `execute`
+    or `evaluate` call) and the planner's `motion` limits (joint and Cartesian speeds and
+    accelerations)."""
 
     steps: int = DEFAULT_STEP_LIMIT
     motion: pl.MotionLimits = pl.DEFAULT_LIMITS
@@ -146,6 +148,22 @@ def _probe_routine(request, host):
     return calibration_service(request, host)
 
 
+def _raising_hosts_own(method):
+    """The session's entry point, raising an exception of the host's own callbacks as the host's
+    (its type and its traceback from the callback), not as the carrier that took it through the
+    program."""
+
+    @functools.wraps(method)
+    def call(*args, **kwargs):
+        try:
+            return method(*args, **kwargs)
+        except HostCallbackError as e:
+            error = e.error
+        raise error
+
+    return call
+
+
 def _writer(output) -> Callable[[str], None]:
     if output is None:
         return lambda line: None
@@ -166,7 +184,10 @@ class Session:
     lines (a callable or a text stream); `on_sample(t_s, q, pose)` sees every executed sample;
     `limits` a `Limits`; `cancel` a `threading.Event` or callable that stops a running program
     from another thread; `pace` wall seconds per virtual second (0: as fast as possible);
-    `on_warning(diagnostic)` receives warnings; `trace` a text stream for the per-sample CSV.
+    `on_warning(diagnostic)` receives warnings; `trace` a text stream for the per-sample CSV;
+    `on_progress(i, n, status)` hears of a `calibrate` statement's touches and validation visits;
+    `filename` names the statements in errors. An exception of the host's own callbacks is
+    raised as it is, once the arm has stopped.
     """
 
     def __init__(
@@ -195,9 +216,11 @@ class Session:
         self._extra_names = argcheck.checked_predeclared(predeclared)
         self.store = InMemoryStore() if store is None else argcheck.checked_store(store)
         self.limits = argcheck.checked_limits(limits) or Limits()
-        self._write = _writer(output)
+        self._write = hosts_own("output", _writer(output))
         self._cancel = cancel
-        self._on_warning = argcheck.callable_or_none(on_warning, "on_warning")
+        self._on_warning = hosts_own(
+            "on_warning", argcheck.callable_or_none(on_warning, "on_warning")
+        )
         self._sink_args = dict(
             on_sample=argcheck.callable_or_none(on_sample, "on_sample"),
             pace=argcheck.checked_pace(pace),
@@ -207,9 +230,15 @@ class Session:
         self._service = (
             _probe_routine
             if calibration is None
-            else argcheck.callable_or_none(calibration, "calibration")
+            else hosts_own(
+                "calibration service",
+                argcheck.callable_or_none(calibration, "calibration"),
+                passes=(RclError, MotionError),  # the program's own errors
+            )
         )
-        self.on_progress = argcheck.callable_or_none(on_progress, "on_progress")
+        self.on_progress = hosts_own(
+            "on_progress", argcheck.callable_or_none(on_progress, "on_progress")
+        )
         self._build()
 
     def _build(self) -> None:
@@ -247,6 +276,7 @@ class Session:
 
     # ---- running ---------------------------------------------------------------------------------
 
+    @_raising_hosts_own
     def execute(self, text: str, *, filename: str | None = None, wait: bool = False) -> None:
         """Parse and run `text` in the session's global scope; with `wait`, also let the queued
         motions run to completion. Raises a located `RclError` (the session stays usable)."""
@@ -259,6 +289,7 @@ class Session:
         if wait:
             self.wait()
 
+    @_raising_hosts_own
     def evaluate(self, text: str, *, filename: str | None = None):
         """The value of one expression `text` (`T6.p`, `r.reason`) in the session's global scope;
         a procedure it calls may queue motions, which `wait()` lets run. Raises a located
@@ -267,8 +298,10 @@ class Session:
         text = argcheck.source_text(text, "text")
         return self.interpreter.evaluate(parse_expression(text, filename or self.filename))
 
+    @_raising_hosts_own
     def wait(self) -> None:
-        """Let every queued motion run; errors are located at the statement that queued them."""
+        """Let every queued motion run; errors, a cancel too, are located at the statement that
+        queued the motion they stopped."""
         from ..lang.host import Wait
 
         try:
@@ -278,7 +311,7 @@ class Session:
             span = getattr(request, "span", None)
             raise MotionFailed(e, span, hint=e.details.get("hint")) from None
         except Cancelled as e:
-            raise e.located(self._where()) from None
+            raise e.located(e.motion_span or self._where()) from None
 
     def check(self, text: str, *, filename: str | None = None):
         """The static pass over `text` as a program of its own, against this session's arm and
@@ -291,6 +324,7 @@ class Session:
             motion_check=self._motion_checker(),
         )
 
+    @_raising_hosts_own
     def run_program(self, text: str, *, filename: str | None = None) -> RunResult:
         """Check `text` (refusing it with `CheckFailed` on any error), run it, wait for its
         motions, and report. A runtime error is raised with `.result` the partial report."""
@@ -346,8 +380,8 @@ class Session:
 
     def state(self) -> ArmState:
         q = self.host.joints()
-        cal = self.host.current_calibration()
-        t6 = self.host.t6()
+        cal = self.host.current_calibration()  # once: a calibration may come in meanwhile
+        t6 = self.host.t6_through(cal)
         tool = self.interpreter.settings.tool
         return ArmState(
             joints_rad=q,
@@ -417,7 +451,7 @@ def _check_text(text, filename, *, predeclared, motion_check):
 
 
 def check(source: str, *, filename: str = "<string>", model=None, predeclared=None, store=None,
-          robot: str | None = None):  # fmt: skip
+          robot: str | None = None) -> lang_check.CheckResult:  # fmt: skip
     """Check a program without running it (for editors): a `CheckResult` of located diagnostics.
 
     `model` is the nominal robot (default: the simulated cell's PUMA 560, whose PLATE, mark, PEG
@@ -445,13 +479,29 @@ def check(source: str, *, filename: str = "<string>", model=None, predeclared=No
     return _check_text(source, filename, predeclared=names, motion_check=checker)
 
 
-def run(source: str, *, filename: str = "<string>", controller=None, model=None, predeclared=None,
-        store=None, seed=None, output=None, on_sample=None, limits=None, cancel=None,
-        **options) -> RunResult:  # fmt: skip
+def run(
+    source: str,
+    *,
+    filename: str = "<string>",
+    controller=None,
+    model=None,
+    predeclared: Mapping[str, object] | None = None,
+    store=None,
+    seed: int | None = None,
+    output=None,
+    on_sample=None,
+    limits: Limits | None = None,
+    cancel=None,
+    pace: float = 0.0,
+    on_warning: Callable[[Diagnostic], None] | None = None,
+    trace=None,
+    calibration: CalibrationService | None = None,
+    on_progress=None,
+) -> RunResult:
     """Check and run a program on `controller` (default: the simulated cell seeded by `seed`),
     wait for its motions and report: a `RunResult`. Raises `CheckFailed` before moving when the
     static pass finds an error, or the located runtime error (its `.result` the partial report).
-    Other keyword options go to `Session` (pace, on_warning, trace, calibration, on_progress)."""
+    The parameters are `Session`'s."""
     session = Session(
         filename=filename,
         controller=controller,
@@ -463,6 +513,10 @@ def run(source: str, *, filename: str = "<string>", controller=None, model=None,
         on_sample=on_sample,
         limits=limits,
         cancel=cancel,
-        **options,
+        pace=pace,
+        on_warning=on_warning,
+        trace=trace,
+        calibration=calibration,
+        on_progress=on_progress,
     )
     return session.run_program(source, filename=filename)
