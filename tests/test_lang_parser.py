@@ -1,6 +1,8 @@
 """The parser: every statement form reaches the AST, errors are located RclSyntaxErrors, the REPL's
 completeness test, and no input ever escapes as a Python traceback."""
 
+from pathlib import Path
+
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -235,3 +237,23 @@ def test_an_unknown_escape_in_a_string_is_a_located_error_not_dropped():
     )
     program = parser.parse('print "a\\tb \\"q\\" \\\\ \\n"', "test.rcl")
     assert program.body[0].args[0].value == 'a\tb "q" \\ \n'
+
+
+def test_the_parser_tables_appear_whole_under_their_name_or_not_at_all(tmp_path):
+    # Tables are written under another name and moved into place: a process starting meanwhile
+    # never reads a half-written file under the final name.
+    written = []
+
+    def build(cache):
+        written.append(cache)
+        Path(cache).write_bytes(b"tables")
+        return "parser"
+
+    final = tmp_path / "grammar.lalr"
+    assert parser._cached(build, str(final)) == "parser"
+    assert written[0] != str(final)
+    assert final.read_bytes() == b"tables"
+    assert [p.name for p in tmp_path.iterdir()] == ["grammar.lalr"]
+    # Present tables are read where they are.
+    assert parser._cached(build, str(final)) == "parser"
+    assert written[1] == str(final)

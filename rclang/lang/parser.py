@@ -7,6 +7,7 @@ made from its tokens and children. Nothing of Lark leaves this module.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 import re
@@ -50,16 +51,37 @@ def _lark():
         import lark
 
         _transformer = _make_transformer()
-        _parser = lark.Lark(
-            grammar_text(),
-            parser="lalr",
-            lexer="contextual",
-            propagate_positions=True,
-            maybe_placeholders=True,
-            transformer=_transformer,
-            cache=_cache_file(),
-        )
+
+        def build(cache: str | bool):
+            return lark.Lark(
+                grammar_text(),
+                parser="lalr",
+                lexer="contextual",
+                propagate_positions=True,
+                maybe_placeholders=True,
+                transformer=_transformer,
+                cache=cache,
+            )
+
+        _parser = _cached(build, _cache_file())
     return _parser
+
+
+def _cached(build, path: str | bool):
+    """`build(cache)` reading the tables from `path`, or, when there are none yet, writing them
+    beside it and moving them into place whole: processes starting together on a fresh machine
+    read no half-written tables (Lark would take those for damaged and build again)."""
+    if not path or os.path.exists(path):
+        return build(path)
+    partial = f"{path}.{os.getpid()}-{threading.get_ident()}.tmp"
+    try:
+        parser = build(partial)
+        with contextlib.suppress(OSError):  # an unwritable cache costs start-up time only
+            os.replace(partial, path)
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(partial)  # left only when the move failed
+    return parser
 
 
 def _prepared(text: str) -> str:
