@@ -2,8 +2,9 @@
 
 import numpy as np
 import pytest
-from lang_support import check, run
+from lang_support import check, predeclared, run
 
+from rclang.lang.check import check as check_program
 from rclang.lang.errors import RclRuntimeError, RclSyntaxError, UnitError
 from rclang.lang.host import Finding
 from rclang.lang.parser import parse
@@ -313,6 +314,42 @@ def test_a_sticky_linear_speed_a_straight_line_uses_or_with_deg_s_is_not_warned_
 )
 def test_a_speed_the_motion_uses_is_not_warned_about(motion):
     assert not check(motion).warnings
+
+
+@pytest.mark.parametrize(
+    "program",
+    [
+        "speed 10 mm/s\nmovej HOME",
+        "movej HOME speed 20 mm/s, 30 deg/s",
+        "let v = 10 mm/s\nfor i in 1 .. 2\n  v = v * 2\nend\nspeed v\nmovej HOME speed v",
+        "speed 5 N\nmovej HOME speed 2 s",
+    ],
+)
+def test_each_speed_argument_is_typed_once(program, monkeypatch):
+    from rclang.lang.check_types import ExprTypes
+
+    typed = []
+    original = ExprTypes.expr
+
+    def spy(self, e, env):
+        typed.append(e)
+        return original(self, e, env)
+
+    monkeypatch.setattr(ExprTypes, "expr", spy)
+    parsed = parse(program, "test.rcl")
+    check_program(parsed, predeclared=predeclared())
+    speed_args = [a for s in parsed.body for o in _speed_options(s) for a in o.args]
+    assert speed_args and all(sum(t is a for t in typed) == 1 for a in speed_args)
+
+
+def _speed_options(stmt):
+    from rclang.lang import ast
+
+    if isinstance(stmt, ast.Setting):
+        return [stmt.option] if stmt.option.name == "speed" else []
+    if isinstance(stmt, ast.Motion):
+        return [o for o in stmt.options if o.name == "speed"]
+    return []
 
 
 def test_a_calibrate_statement_of_no_points_is_refused_by_the_check():

@@ -114,11 +114,12 @@ class KnownMotions:
                         f"`calibrate` needs 1 point or more, got {points}", expr.span,
                         "the default is 50", "RuntimeError")  # fmt: skip
 
-    def linear_only(self, option: ast.Option, env) -> bool:
-        """A `speed` that gives mm/s and no deg/s (a bare number first is mm/s, as it runs)."""
+    @staticmethod
+    def _linear_only(tys: list[Ty]) -> bool:
+        """Whether a `speed` whose arguments are of the types `tys` gives mm/s and no deg/s (a bare
+        number first is mm/s, as it runs)."""
         dims = []
-        for i, arg in enumerate(option.args):
-            ty = self.types.expr(arg, env)
+        for i, ty in enumerate(tys):
             if ty.kind == "number":
                 dims.append(SPEED if i == 0 else ANGULAR_SPEED)
             elif ty.kind == "quantity":
@@ -130,25 +131,25 @@ class KnownMotions:
     def sticky(self, option: ast.Option, env, ctx: Context) -> None:
         """A setting on its own line: it changes the settings every later motion starts from."""
         errors_before = self.types.reporter.errors_seen
-        self.settings = self.option(option, env, self.settings, ctx)
+        self.settings, linear = self.option(option, env, self.settings, ctx)
         if option.name == "speed":
             refused = self.types.reporter.errors_seen > errors_before  # its own error says enough
-            linear = not refused and self.linear_only(option, env)
-            self.unused_linear_speed = option if linear else None
+            self.unused_linear_speed = option if linear and not refused else None
 
-    def linear_speed_on_joint_motion(self, m: ast.Motion, settings: Settings, env) -> None:
+    def linear_speed_on_joint_motion(self, m: ast.Motion, settings: Settings,
+                                     linear: list[ast.Option]) -> None:  # fmt: skip
         """A joint motion's speed is its joints' (deg/s): a speed of mm/s alone, on the statement
-        or set before it and not used by a straight line since, would be silently ignored."""
+        (`linear`: its `speed` options that give mm/s alone) or set before it and not used by a
+        straight line since, would be silently ignored."""
         joint = m.verb == "movej" or (m.verb in ("move", "pmove") and settings.mode == "joint")
         speeds = [option for option in m.options if option.name == "speed"]
         if not joint:
             self.unused_linear_speed = None
             return
         hint = "give deg/s, or `mode cartesian` for a straight line at that speed"
-        for option in speeds:
-            if self.linear_only(option, env):
-                self.report("warning", f"`{m.verb}` here is a joint motion: its speed is in deg/s "
-                            "and a speed in mm/s is ignored", option.span, hint)  # fmt: skip
+        for option in linear:
+            self.report("warning", f"`{m.verb}` here is a joint motion: its speed is in deg/s "
+                        "and a speed in mm/s is ignored", option.span, hint)  # fmt: skip
         sticky = self.unused_linear_speed
         if sticky is not None and not speeds:
             known = settings.speed_mm_s
@@ -160,19 +161,23 @@ class KnownMotions:
                         "before it for a straight line")  # fmt: skip
             self.unused_linear_speed = None
 
-    def option(self, option: ast.Option, env, settings: Settings, ctx: Context) -> Settings:
+    def option(self, option: ast.Option, env, settings: Settings,
+               ctx: Context) -> tuple[Settings, bool]:  # fmt: skip
+        """`settings` with the option applied where its value is known before running, and whether
+        it is a `speed` that gives mm/s and no deg/s. Each argument is typed once."""
         name = option.name
+        tys = [self.types.expr(arg, env) for arg in option.args] if name == "speed" else []
         if name == "transition":
             self.known_value("transition", "time", option.args[0], ctx)
         elif name == "speed":
-            for arg in option.args:
-                ty = self.types.expr(arg, env)
+            for arg, ty in zip(option.args, tys, strict=True):
                 dim = ty.dim if ty.kind == "quantity" else None
                 which = "angular_speed" if dim == ANGULAR_SPEED else "speed"
                 if dim in (None, SPEED, ANGULAR_SPEED):
                     self.known_value("speed", which, arg, ctx)
+        linear = name == "speed" and self._linear_only(tys)
         try:
-            return self.static.motions.apply_option(settings, option, self.static.globals)
+            return self.static.motions.apply_option(settings, option, self.static.globals), linear
         except _NOT_KNOWN:
             pass
         if name == "tool":
@@ -185,15 +190,14 @@ class KnownMotions:
         elif name == "transition":
             self.types.slot_arg("time", option.args[0], env)
         elif name == "speed":
-            for arg in option.args:
-                ty = self.types.expr(arg, env)
+            for arg, ty in zip(option.args, tys, strict=True):
                 if ty.kind == "quantity" and ty.dim not in (SPEED, ANGULAR_SPEED):
                     self.report("error", f"a speed is mm/s or deg/s, got {ty.text()}", arg.span,
                                 code="UnitError")  # fmt: skip
         elif name == "config":
             for problem in config_problems(option.words):
                 self.report("error", problem, option.span)
-        return settings
+        return settings, linear
 
     def calibrate(self, e: ast.Calibrate, env, ctx: Context) -> Ty:
         for name in (e.tool, e.plate):
@@ -216,6 +220,7 @@ class KnownMotions:
         settings = self.settings
         approach = None
         valid = True
+        linear = []
         for option in m.options:
             if option.name in ("approach", "tol"):
                 self.types.slot_arg("length", option.args[0], env)
@@ -228,8 +233,10 @@ class KnownMotions:
                 if option.name == "approach":
                     approach = option.args[0]
             else:
-                settings = self.option(option, env, settings, ctx)
-        self.linear_speed_on_joint_motion(m, settings, env)
+                settings, linear_only = self.option(option, env, settings, ctx)
+                if linear_only:
+                    linear.append(option)
+        self.linear_speed_on_joint_motion(m, settings, linear)
         for c in m.guard:
             self.types.slot_arg(guard_slot(c), c.value, env)
         if m.verb in ("move", "pmove"):
