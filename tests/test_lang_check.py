@@ -413,6 +413,23 @@ def test_whole_number_functions_refuse_a_quantity_before_running(call):
     ).errors
 
 
+@pytest.mark.parametrize(
+    ("call", "hint"),
+    [
+        ("floor(x)", "floor(x / 1 mm)"),
+        ("round(t)", "round(t / 1 s)"),
+        ("ceil(a)", "ceil(a / 1 deg)"),
+        ("floor(x * x)", "floor(x * x / (1 mm * 1 mm))"),
+        ("mod(x + 1 mm, 4)", "mod((x + 1 mm) / 1 mm, 4)"),
+        ("mod(x, 2 mm)", "mod(x / 1 mm, 2 mm / 1 mm)"),
+    ],
+)
+def test_a_quantity_given_a_whole_number_function_is_told_to_divide_by_its_unit(call, hint):
+    errors = check(f"let x = 3 mm\nlet t = 2 s\nlet a = 30 deg\nprint {call}").errors
+    assert errors and all(e.hint == f"divide by a unit first: {hint}" for e in errors)
+    assert not check(f"let x = 3 mm\nlet t = 2 s\nlet a = 30 deg\nprint {hint}").diagnostics
+
+
 def test_now_is_a_time_and_a_unit_mistake_with_it_is_found_before_running():
     assert not check("let t0 = now()\nwaitfor 2 s\nprint now() - t0 > 1 s").diagnostics
     (error,) = check("print now() + 5 mm").errors

@@ -397,6 +397,22 @@ def test_mod_and_floor_divide_a_whole_number_back_into_itself(a, b):
     assert 0 <= r * (1 if b > 0 else -1) < abs(b)
 
 
+@pytest.mark.parametrize(
+    ("call", "hint"),
+    [
+        ("floor(q[0])", "floor(q[0] / 1 mm)"),
+        ("mod(q[1], 2)", "mod(q[1] / 1 s, 2)"),
+        ("round(q[0] * q[1])", "round(q[0] * q[1] / (1 mm * 1 s))"),
+    ],
+)
+def test_a_quantity_a_whole_number_function_meets_while_running_is_told_its_unit(call, hint):
+    with pytest.raises(UnitError, match="expected a number, got ") as e:
+        run(f"let q = [2.5 mm, 7 s]\nprint {call}")
+    assert e.value.hint == f"divide by a unit first: {hint}" and e.value.span.line == 2
+    out, _ = run(f"let q = [2.5 mm, 7 s]\nprint {hint}")
+    assert len(out) == 1
+
+
 def test_mod_by_zero_is_a_located_runtime_error():
     with pytest.raises(RclRuntimeError, match="`mod` by zero has no remainder") as e:
         run("let k = 0\nprint mod(5, k)")

@@ -341,11 +341,14 @@ class ExprTypes:
                 self.report("error", f"`{name}` takes {node.arity_text()}, got "
                             f"{len(args)}", e.span, code="TypeError")  # fmt: skip
                 return ANY
+            dims = [t.dim if t.kind == "quantity" else None for t in args]
+            hint = node.unit_hint(list(zip(e.args, dims, strict=True)))
             for s, t, a in zip(slots, args, e.args, strict=True):
                 problem = s.check(t)
                 if problem:
                     code = "UnitError" if t.kind in ("quantity", "number") else "TypeError"
-                    self.report("error", f"`{name}`: {problem}", a.span, code=code)
+                    self.report("error", f"`{name}`: {problem}", a.span,
+                                hint if code == "UnitError" else None, code)  # fmt: skip
             return node.return_type(args)
         if isinstance(node, (ast.Proc, ast.FuncDecl)):
             if len(args) != len(node.params):

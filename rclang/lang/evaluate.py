@@ -16,6 +16,7 @@ from .errors import (
     RclError,
     RclRuntimeError,
     RclTypeError,
+    UnitError,
     UnknownName,
     joints_hint,
     reading_in_samples,
@@ -202,6 +203,11 @@ class Evaluator:
                 if fn.reading:
                     return self._read(fn, args, e.span)
                 return fn.call(args)
+            except UnitError as err:
+                if err.hint is None:
+                    dims = [a.dim if isinstance(a, Quantity) else None for a in args]
+                    err.hint = fn.unit_hint(list(zip(e.args, dims, strict=True)))
+                raise err.located(e.span) from None
             except RclError as err:
                 raise err.located(e.span) from None
         if isinstance(fn, Closure):

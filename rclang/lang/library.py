@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..kinematics import transforms as tf
+from . import ast
 from .errors import RclRuntimeError, RclTypeError, UnitError
 from .values import (
     ANGLE,
@@ -35,6 +36,7 @@ from .values import (
     is_whole,
     show_fixed,
     type_name,
+    unit_example,
 )
 
 __all__ = [
@@ -329,6 +331,27 @@ class Builtin:
             raise RclTypeError(f"`{self.name}` takes {self.arity_text()}, got {len(args)}")
         coerced = [s.coerce(a) for s, a in zip(slots, args, strict=True)]
         return self.fn(host, *coerced) if self.reading else self.fn(*coerced)
+
+    def unit_hint(self, args: list[tuple[ast.Expr, Dim | None]]) -> str | None:
+        """For a call that gives a quantity where a number is expected (`floor(x)` of a length):
+        the call written with each such argument divided by its own unit, `floor(x / 1 mm)`.
+        `args`: each argument's expression and its dimension (None: not a quantity)."""
+        slots = self.signature_for(len(args))
+        if slots is None:
+            return None
+        written, divided = [], False
+        for s, (e, dim) in zip(slots, args, strict=True):
+            text = e.span.text() or "x"
+            if s.name == "number" and dim is not None and dim != DIMENSIONLESS:
+                unit = unit_example(dim, "1")
+                unit = f"({unit})" if " " in unit.removeprefix("1 ") else unit
+                loose = isinstance(e, ast.Binary) and e.op in "+-"  # binds more loosely than `/`
+                text = f"({text})" if loose else text
+                text, divided = f"{text} / {unit}", True
+            written.append(text)
+        if not divided:
+            return None
+        return f"divide by a unit first: {self.name}({', '.join(written)})"
 
     def show(self) -> str:
         return f"<function {self.name}>"
