@@ -318,6 +318,37 @@ def test_a_calibrate_statement_of_no_points_or_fewer_is_refused_before_anything_
     assert cell.now() == 0.0
 
 
+@pytest.mark.parametrize(
+    ("noise", "sigma"), [("noise 0.05 mm", 0.05), ("noise 0.2", 0.2), ("", 0.1)]
+)
+def test_a_calibrate_statement_s_noise_is_the_noise_the_design_and_the_fit_assume(noise, sigma):
+    cell, store = SimulatedCell(), InMemoryStore()
+    out = run_program(
+        f"cal = calibrate using PEG on PLATE points 30 {noise} dry\nprint cal.sigma_expected_mm\n",
+        CalibratingHost(cell, store),
+    )
+    assert out == [f"{sigma:g}"] and cell.now() == 0.0
+
+
+def test_a_calibrate_statement_s_noise_reaches_the_service_in_mm():
+    from rclang.api import Session
+
+    asked = []
+    s = Session(calibration=lambda request, host: asked.append(request) or 0)
+    s.execute("calibrate using PEG on PLATE points 30 noise 0.005 cm\ncalibrate using PEG on PLATE")
+    assert [r.noise_mm for r in asked] == [pytest.approx(0.05), None]
+
+
+def test_a_calibrate_statement_s_noise_known_only_while_running_is_refused_located():
+    from rclang.lang.errors import RclRuntimeError
+
+    cell = SimulatedCell()
+    program = "proc cal(s)\n  let c = calibrate using PEG on PLATE noise s\nend\ncal(-0.1 mm)\n"
+    with pytest.raises(RclRuntimeError, match=r"`noise` must be more than 0 mm, got -0.1 mm") as e:
+        run_program(program, CalibratingHost(cell, InMemoryStore()))
+    assert (e.value.span.line, e.value.span.text()) == (2, "s") and cell.now() == 0.0
+
+
 def test_a_misspelt_field_of_a_calibrate_report_is_found_before_the_arm_moves():
     import rclang
 

@@ -361,6 +361,33 @@ def test_a_calibrate_statement_of_no_points_is_refused_by_the_check():
     assert warning.message == "`calibrate` needs 1 point or more, got 0"
 
 
+@pytest.mark.parametrize(
+    ("noise", "message"),
+    [
+        ("0 mm", "`noise` must be more than 0 mm, got 0 mm"),
+        ("-0.05", "`noise` must be more than 0 mm, got -0.05 mm"),
+        ("1e308 * 10 mm", "`noise` must be finite, got inf mm"),
+    ],
+)
+def test_a_calibrate_statement_s_noise_known_before_running_is_positive_and_finite(noise, message):
+    (error,) = check(f"let cal = calibrate using PEG on PLATE noise {noise} dry").errors
+    assert (error.message, error.code, error.span.text()) == (message, "RuntimeError", noise)
+    (warning,) = check(
+        f"if false\n  let c = calibrate using PEG on PLATE points 30 noise {noise} dry\nend"
+    ).warnings
+    assert warning.message == message
+
+
+def test_a_calibrate_statement_s_noise_is_a_length_a_bare_number_in_mm():
+    assert not check("let c = calibrate using PEG on PLATE points 30 noise 0.05 dry").diagnostics
+    assert not check("let c = calibrate using PEG on PLATE noise 50 mm / 1000 dry").diagnostics
+    (error,) = check("let c = calibrate using PEG on PLATE noise 2 deg dry").errors
+    assert (error.code, error.message) == (
+        "UnitError",
+        "expected a length (mm), got an angle (deg)",
+    )
+
+
 @pytest.mark.parametrize("expr", ["trsl(1, 2, 3) == trsl(1, 2, 3)", "vec(1, 2, 3) != T6.p"])
 def test_comparing_poses_or_positions_with_equality_is_refused_by_the_check(expr):
     (error,) = check(f"print {expr}").errors

@@ -55,6 +55,22 @@ def test_guard_and_options_are_kept_in_order():
     ]
 
 
+def test_calibrate_takes_points_noise_and_dry_in_that_order():
+    c = parser.parse("c = calibrate using PEG on PLATE points 30 noise 0.05 mm dry").body[0].value
+    assert (c.points.value, c.noise.value, c.noise.unit, c.dry) == (30, 0.05, "mm", True)
+    c = parser.parse("calibrate using PEG on PLATE noise sigma").body[0]
+    assert (c.points, c.noise.id, c.dry, c.span.text()) == (
+        None,
+        "sigma",
+        False,
+        c.span.source.text,
+    )
+    for wrong in ("noise 1 mm points 30", "dry noise 1 mm", "noise"):
+        with pytest.raises(RclSyntaxError) as e:
+            parser.parse(f"calibrate using PEG on PLATE {wrong}")
+        assert "[points N] [noise SIGMA] [dry]" in e.value.message, wrong
+
+
 def test_spans_start_at_the_keyword_and_cover_the_statement():
     s = parser.parse("\n  const A = trsl(1, 2, 3)\n").body[0]
     assert (s.span.line, s.span.col, s.span.end_col) == (2, 3, 26)
@@ -118,7 +134,7 @@ WORDS = [
     ".", "p", "waitfor", "motion", "50%", "completed", "\n", "\n", "\n", "+", "/", "and", "not",
     "true", "@", '"', "const", "var", "hold", "func", "tool", "update", "from", "speed", "mode",
     "cartesian", "config", "righty", "depart", "stop", "200 ms", "measure", "tip", "calibrate",
-    "using", "on", "PLATE", "points", "dry", "assert", "error", "mark", "HOME", "movej", "pmove",
+    "using", "on", "PLATE", "points", "noise", "dry", "assert", "error", "mark", "HOME", "movej", "pmove",
 ]  # fmt: skip
 SEEDS = [
     TOUR,

@@ -552,9 +552,10 @@ def _visit(arm: CellProbe, T, mark, config, model, cal: CalibratedModel) -> Vali
 
 
 def calibration_service(request: CalibrateRequest, host) -> CalibrationReport:
-    """The `calibrate using TOOL on PLATE points N [dry]` statement, run through a language host:
-    `calibrate_cell` on the host's `controller`, saving into its `store` (the parameter store its
-    `pmove` reads), with its `seed` and `on_progress`."""
+    """The `calibrate using TOOL on PLATE points N [noise SIGMA] [dry]` statement, run through a
+    language host: `calibrate_cell` on the host's `controller`, saving into its `store` (the
+    parameter store its `pmove` reads), with its `seed` and `on_progress`. The statement's `noise`
+    is the `sigma_mm` the design and the fit assume (default the cell's, `SIGMA_MM`)."""
     return calibrate_cell(
         host.controller,
         host.store,
@@ -564,5 +565,6 @@ def calibration_service(request: CalibrateRequest, host) -> CalibrationReport:
         plate=request.plate,
         seed=host.seed,
         dry=request.dry,
+        sigma_mm=SIGMA_MM if request.noise_mm is None else request.noise_mm,
         on_progress=host.on_progress,
     ).report

@@ -236,11 +236,12 @@ class Measure(Stmt, Expr):
 
 @_node
 class Calibrate(Stmt, Expr):
-    """`calibrate using TOOL on PLATE [points N] [dry]`."""
+    """`calibrate using TOOL on PLATE [points N] [noise SIGMA] [dry]`."""
 
     tool: str
     plate: str
     points: Expr | None
+    noise: Expr | None
     dry: bool
     span: Span
 

@@ -210,6 +210,9 @@ class KnownMotions:
         if e.points is not None:
             self.types.slot_arg("int", e.points, env)
             self.known_points(e.points, ctx)
+        if e.noise is not None:
+            self.types.slot_arg("length", e.noise, env)
+            self.known_value("noise", "length", e.noise, ctx)
         self.calibrate_seen = self.calibrate_seen or not e.dry
         self.moved = self.moved or not e.dry
         self.previous = None

@@ -167,7 +167,8 @@ class Wait:
 
 @dataclass(frozen=True, eq=False)
 class CalibrateRequest:
-    """`calibrate using TOOL on PLATE points N [dry]`, evaluated."""
+    """`calibrate using TOOL on PLATE points N [noise SIGMA] [dry]`, evaluated. `noise_mm`: the
+    measurement noise per world axis the identification is to assume (None: the service's own)."""
 
     tool_name: str
     tool: np.ndarray
@@ -176,6 +177,7 @@ class CalibrateRequest:
     points: int
     dry: bool
     span: Span | None = None
+    noise_mm: float | None = None
 
 
 @runtime_checkable

@@ -77,6 +77,12 @@ _RANGES = {
     "tol": (0.0, False, "leave `tol` out for the solver's default"),
     "approach": (0.0, True, "`approach` stops short of the goal, back along the tool's z"),
     "depart": (0.0, True, "`depart` backs away along the tool's z; `move` to go forward"),
+    "noise": (
+        0.0,
+        False,
+        "the measurement noise per axis, e.g. `noise 0.1 mm`; leave it out for "
+        "the calibration's default",
+    ),
 }
 _GUARD_UNIT = {"force": "N", "torque": "Nm", "length": "mm", "time": "s"}
 _GUARD_DIM = {"force": FORCE, "torque": TORQUE, "length": LENGTH, "time": TIME}
@@ -282,7 +288,10 @@ class Motions:
         points = 50 if c.points is None else self.ev.slot("int", c.points, scope)
         if points < 1:
             raise RclRuntimeError(f"`calibrate` needs 1 point or more, got {points}", c.points.span)
-        request = CalibrateRequest(c.tool, tool.m, c.plate, plate.m, points, c.dry, c.span)
+        noise_mm = None if c.noise is None else self._ranged("noise", "length", c.noise, scope)
+        request = CalibrateRequest(
+            c.tool, tool.m, c.plate, plate.m, points, c.dry, c.span, noise_mm=noise_mm
+        )
         self.mid_motion = False
         return to_value(self._call(lambda h: h.calibrate(request), c.span))
 
@@ -359,7 +368,8 @@ def joint_goal_problem(q: np.ndarray, n_joints: int | None) -> str | None:
 
 def value_problem(what: str, slot_name: str, value) -> str | None:
     """Why `value` (internal units, filling the library slot `slot_name`) cannot be the number
-    `what` gives (`speed`, `transition`, `stop`, `waitfor`, `tol`, `approach`, `depart`)."""
+    `what` gives (`speed`, `transition`, `stop`, `waitfor`, `tol`, `approach`, `depart`,
+    `calibrate`'s `noise`)."""
     least, closed, _ = _RANGES[what]
     v = np.asarray(value, dtype=float)
     dim = slot(slot_name).dim

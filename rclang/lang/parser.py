@@ -264,7 +264,7 @@ _LABELS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
         ("proc p\n", "proc p(1)\n", "proc (x)\n", "proc\n", "proc p(x\n", "proc p(x,)\n"),
     ),
     "calibrate": (
-        "`calibrate` reads `calibrate using TOOL on PLATE [points N] [dry]`",
+        "`calibrate` reads `calibrate using TOOL on PLATE [points N] [noise SIGMA] [dry]`",
         None,
         (
             "calibrate\n",
@@ -273,6 +273,10 @@ _LABELS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
             "calibrate using PEG on\n",
             "calibrate PEG\n",
             "calibrate using PEG on PLATE points\n",
+            "calibrate using PEG on PLATE noise\n",
+            "calibrate using PEG on PLATE points 30 noise\n",
+            "calibrate using PEG on PLATE noise 1 mm points 30\n",
+            "calibrate using PEG on PLATE dry points 30\n",
         ),
     ),
     "update": (
@@ -757,10 +761,11 @@ def _make_transformer():
         def measure(self, kw):
             return ast.Measure(self._sp(kw))
 
-        def calibrate(self, kw, tool, plate, points, dry):
-            end = self._sp(dry) if dry is not None else points.span if points else self._sp(plate)
+        def calibrate(self, kw, tool, plate, points, noise, dry):
+            last = next((e.span for e in (noise, points) if e is not None), self._sp(plate))
+            end = self._sp(dry) if dry is not None else last
             return ast.Calibrate(
-                str(tool), str(plate), points, dry is not None, self._sp(kw).join(end)
+                str(tool), str(plate), points, noise, dry is not None, self._sp(kw).join(end)
             )
 
         # plain statements
