@@ -117,6 +117,17 @@ def test_check_returns_located_diagnostics_for_editors():
     assert [d.code for d in syntax.diagnostics] == ["SyntaxError"]
 
 
+def test_a_session_s_check_starts_from_the_sticky_settings_its_run_starts_from():
+    s = rclang.Session(store=perfect_store())
+    assert s.check(f"pmove {HOVER}").diagnostics == ()
+    s.execute("tool GRIPPER = trsl(0, 0, 200 mm)\ntool GRIPPER\nspeed 10 mm/s")
+    (warning,) = s.check(f"pmove {HOVER}").diagnostics
+    assert warning.code == "NotCalibrated" and "tool `GRIPPER`" in warning.message
+    # whether a straight line has used that speed since is not in the settings: no guess
+    assert s.check("movej HOME").diagnostics == ()
+    assert [d.code for d in s.check("speed 10 mm/s\nmovej HOME").warnings] == [""]
+
+
 def test_check_makes_motion_errors_that_may_not_happen_warnings():
     caught = rclang.check("try\n  move trsl(3 m, 0, 0)\nexcept Unreachable\nend")
     assert caught.ok and [d.code for d in caught.warnings] == ["Unreachable"]

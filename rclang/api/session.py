@@ -315,13 +315,15 @@ class Session:
 
     def check(self, text: str, *, filename: str | None = None):
         """The static pass over `text` as a program of its own, against this session's arm and
-        store: a `lang.check.CheckResult` (syntax errors become its diagnostics)."""
+        store and from the sticky settings in force (the mode, speed, tool, ... the run starts
+        from): a `lang.check.CheckResult` (syntax errors become its diagnostics)."""
         self._follow_calibration()
         return _check_text(
             text,
             filename or self.filename,
             predeclared=self.predeclared,
             motion_check=self._motion_checker(),
+            settings=self.interpreter.settings,
         )
 
     @_raising_hosts_own
@@ -435,7 +437,7 @@ class Session:
         return self.interpreter.current
 
 
-def _check_text(text, filename, *, predeclared, motion_check):
+def _check_text(text, filename, *, predeclared, motion_check, settings=None):
     from ..lang.errors import RclSyntaxError
 
     text = argcheck.source_text(text)
@@ -444,7 +446,8 @@ def _check_text(text, filename, *, predeclared, motion_check):
     except RclSyntaxError as e:
         return lang_check.CheckResult((e.diagnostic(),))
     peg = predeclared.get("PEG")
-    settings = Settings(tool=peg.m) if isinstance(peg, Pose) else None
+    if settings is None and isinstance(peg, Pose):
+        settings = Settings(tool=peg.m)
     return lang_check.check(
         program, predeclared=predeclared, motion_check=motion_check, settings=settings
     )
