@@ -2,8 +2,9 @@
 
 import numpy as np
 import pytest
-from lang_support import check, run
+from lang_support import check, predeclared, run
 
+from rclang.lang.check import check as check_program
 from rclang.lang.errors import RclRuntimeError, RclSyntaxError, UnitError
 from rclang.lang.host import Finding
 from rclang.lang.parser import parse
@@ -315,6 +316,42 @@ def test_a_speed_the_motion_uses_is_not_warned_about(motion):
     assert not check(motion).warnings
 
 
+@pytest.mark.parametrize(
+    "program",
+    [
+        "speed 10 mm/s\nmovej HOME",
+        "movej HOME speed 20 mm/s, 30 deg/s",
+        "let v = 10 mm/s\nfor i in 1 .. 2\n  v = v * 2\nend\nspeed v\nmovej HOME speed v",
+        "speed 5 N\nmovej HOME speed 2 s",
+    ],
+)
+def test_each_speed_argument_is_typed_once(program, monkeypatch):
+    from rclang.lang.check_types import ExprTypes
+
+    typed = []
+    original = ExprTypes.expr
+
+    def spy(self, e, env):
+        typed.append(e)
+        return original(self, e, env)
+
+    monkeypatch.setattr(ExprTypes, "expr", spy)
+    parsed = parse(program, "test.rcl")
+    check_program(parsed, predeclared=predeclared())
+    speed_args = [a for s in parsed.body for o in _speed_options(s) for a in o.args]
+    assert speed_args and all(sum(t is a for t in typed) == 1 for a in speed_args)
+
+
+def _speed_options(stmt):
+    from rclang.lang import ast
+
+    if isinstance(stmt, ast.Setting):
+        return [stmt.option] if stmt.option.name == "speed" else []
+    if isinstance(stmt, ast.Motion):
+        return [o for o in stmt.options if o.name == "speed"]
+    return []
+
+
 def test_a_calibrate_statement_of_no_points_is_refused_by_the_check():
     (error,) = check("let cal = calibrate using PEG on PLATE points 0 dry").errors
     assert error.message == "`calibrate` needs 1 point or more, got 0"
@@ -322,6 +359,33 @@ def test_a_calibrate_statement_of_no_points_is_refused_by_the_check():
         "if false\n  let c = calibrate using PEG on PLATE points 0 dry\nend"
     ).warnings
     assert warning.message == "`calibrate` needs 1 point or more, got 0"
+
+
+@pytest.mark.parametrize(
+    ("noise", "message"),
+    [
+        ("0 mm", "`noise` must be more than 0 mm, got 0 mm"),
+        ("-0.05", "`noise` must be more than 0 mm, got -0.05 mm"),
+        ("1e308 * 10 mm", "`noise` must be finite, got inf mm"),
+    ],
+)
+def test_a_calibrate_statement_s_noise_known_before_running_is_positive_and_finite(noise, message):
+    (error,) = check(f"let cal = calibrate using PEG on PLATE noise {noise} dry").errors
+    assert (error.message, error.code, error.span.text()) == (message, "RuntimeError", noise)
+    (warning,) = check(
+        f"if false\n  let c = calibrate using PEG on PLATE points 30 noise {noise} dry\nend"
+    ).warnings
+    assert warning.message == message
+
+
+def test_a_calibrate_statement_s_noise_is_a_length_a_bare_number_in_mm():
+    assert not check("let c = calibrate using PEG on PLATE points 30 noise 0.05 dry").diagnostics
+    assert not check("let c = calibrate using PEG on PLATE noise 50 mm / 1000 dry").diagnostics
+    (error,) = check("let c = calibrate using PEG on PLATE noise 2 deg dry").errors
+    assert (error.code, error.message) == (
+        "UnitError",
+        "expected a length (mm), got an angle (deg)",
+    )
 
 
 @pytest.mark.parametrize("expr", ["trsl(1, 2, 3) == trsl(1, 2, 3)", "vec(1, 2, 3) != T6.p"])
@@ -374,6 +438,23 @@ def test_whole_number_functions_refuse_a_quantity_before_running(call):
     assert not check(
         f"print {call.replace(' mm', '').replace(' s', '').replace(' deg', '')}"
     ).errors
+
+
+@pytest.mark.parametrize(
+    ("call", "hint"),
+    [
+        ("floor(x)", "floor(x / 1 mm)"),
+        ("round(t)", "round(t / 1 s)"),
+        ("ceil(a)", "ceil(a / 1 deg)"),
+        ("floor(x * x)", "floor(x * x / (1 mm * 1 mm))"),
+        ("mod(x + 1 mm, 4)", "mod((x + 1 mm) / 1 mm, 4)"),
+        ("mod(x, 2 mm)", "mod(x / 1 mm, 2 mm / 1 mm)"),
+    ],
+)
+def test_a_quantity_given_a_whole_number_function_is_told_to_divide_by_its_unit(call, hint):
+    errors = check(f"let x = 3 mm\nlet t = 2 s\nlet a = 30 deg\nprint {call}").errors
+    assert errors and all(e.hint == f"divide by a unit first: {hint}" for e in errors)
+    assert not check(f"let x = 3 mm\nlet t = 2 s\nlet a = 30 deg\nprint {hint}").diagnostics
 
 
 def test_now_is_a_time_and_a_unit_mistake_with_it_is_found_before_running():
