@@ -348,10 +348,6 @@ class ArmHost:
         """Submit a motion and wait for it: what a synchronous caller (the probe routine) needs."""
         return self.result(self.submit(request))
 
-    def execution_of(self, handle: MotionHandle) -> Execution | None:
-        """The last part a motion's controller ran (its guard, contact and seating report)."""
-        return self._entry(handle).last
-
     def stop(self, why: str = "the arm was stopped") -> None:
         """Drop the queue and stop the arm; the motions dropped report `why` when read."""
         self._abort(why)
