@@ -456,6 +456,14 @@ def test_now_is_the_clock_once_the_queued_motions_have_ended():
     assert [w.kind for w in host.waits] == ["completed", "completed"]
 
 
+def test_now_without_an_arm_says_there_is_no_clock_to_read_not_no_arm_to_move():
+    with pytest.raises(RclRuntimeError) as e:
+        run("let t = now()")
+    message = e.value.message
+    assert message.startswith("`now()` reads the arm's controller (the virtual time")
+    assert "move" not in message and e.value.span.text() == "now()"
+
+
 def test_now_after_a_partial_wait_is_read_mid_motion_without_waiting():
     host = RecordingHost()
     out, _ = run("move trsl(500, 0, 300)\nwaitfor 1.5 s\nprint now()", host)

@@ -221,6 +221,13 @@ class Evaluator:
         if self._sampled:
             message, hint = reading_in_samples(fn.name, self._sampled[-1])
             raise RclRuntimeError(message, span, hint=hint)
+        if self.host is None:
+            what = f" ({fn.doc})" if fn.doc else ""
+            raise RclRuntimeError(
+                f"`{fn.name}()` reads the arm's controller{what}, and this interpreter has none",
+                span,
+                hint="run it in an `rclang.Session`, or give the Interpreter a MotionHost",
+            )
         self._settle(span)
         return host_call(self.host, lambda h: fn.call(args, host=h), span)
 
