@@ -1,5 +1,6 @@
-"""The host's own callbacks and streams (on_sample, output, the trace, ...): an exception they
-raise is the host's, raised as it is once the arm has stopped, never a program error."""
+"""The host's own callbacks, streams and functions (on_sample, output, the trace, a predeclared
+Builtin, ...): an exception they raise is the host's, raised as it is once the arm has stopped,
+never a program error."""
 
 import io
 import threading
@@ -96,3 +97,53 @@ def test_an_on_sample_error_stops_the_arm_and_drops_the_queue():
     after = log.t_s > state.time_s
     assert np.allclose(log.q[after][0], stopped_at, atol=1e-3)
     assert np.allclose(session.state().tip_mm, [425.0, 75.0, 218.0], atol=1e-6)
+
+
+def _sensor(fail_after: int):
+    """A host's function `sensor()` (a length) that raises after `fail_after` good calls."""
+    from rclang.lang.library import LENGTH_TY, Builtin
+    from rclang.lang.values import LENGTH, Quantity
+
+    calls = []
+
+    def read():
+        calls.append(1)
+        if len(calls) > fail_after:
+            raise VisualiserDied("the sensor is unplugged")
+        return Quantity(10.0, LENGTH)
+
+    return {"sensor": Builtin("sensor", ((),), LENGTH_TY, read, "a length")}
+
+
+@pytest.mark.parametrize(
+    "program",
+    [
+        "let h = sensor()\nprint h",
+        'try\n    let h = sensor()\nexcept\n    print "caught"\nend',
+    ],
+    ids=["statement", "inside try"],
+)
+def test_a_hosts_function_that_raises_is_the_hosts_error_not_an_internal_one(program):
+    with pytest.raises(VisualiserDied, match="unplugged") as info:
+        rclang.run(program, predeclared=_sensor(fail_after=0))
+    assert not isinstance(info.value, RclError)
+
+
+def test_a_hosts_function_that_raises_drops_the_motions_queued_before_it():
+    session = rclang.Session(predeclared=_sensor(fail_after=0))
+    session.execute(f"r = move {HOVER}")
+    with pytest.raises(VisualiserDied):
+        session.execute("print sensor()")
+    assert session.state().queued == 0 and session.state().time_s == 0.0
+    with pytest.raises(RclError, match="did not run: the host's function `sensor` raised"):
+        session.execute("print r.reason")
+    session.execute(f"move {HOVER}", wait=True)  # the session goes on
+    assert np.allclose(session.state().tip_mm, [575.0, -75.0, 218.0], atol=1e-6)
+
+
+def test_a_hosts_function_raising_during_the_static_pass_leaves_the_value_unknown():
+    names = _sensor(fail_after=0)
+    result = rclang.check("const H = sensor()\nprint H", predeclared=names)
+    assert result.ok, result.format()
+    with pytest.raises(VisualiserDied):
+        rclang.run("const H = sensor()\nprint H", predeclared=names)

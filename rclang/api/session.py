@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -149,9 +149,10 @@ def _probe_routine(request, host):
 
 
 def _raising_hosts_own(method):
-    """The session's entry point, raising an exception of the host's own callbacks as the host's
-    (its type and its traceback from the callback), not as the carrier that took it through the
-    program."""
+    """The session's entry point, raising an exception of the host's own callbacks and functions
+    as the host's (its type and its traceback from the callback), not as the carrier that took it
+    through the program. One met while no motion ran (a host's function a statement called) stops
+    the arm and drops the queue first, as one met while the arm moves does."""
 
     @functools.wraps(method)
     def call(*args, **kwargs):
@@ -159,9 +160,27 @@ def _raising_hosts_own(method):
             return method(*args, **kwargs)
         except HostCallbackError as e:
             error = e.error
+            session = args[0]
+            if session.host.queued():  # met between motions, by a host's function: stop there
+                session.host.stop(f"the host's {e.callback} raised {type(error).__name__}")
         raise error
 
     return call
+
+
+def _hosts_builtins(names: Mapping[str, object]) -> dict[str, Builtin]:
+    """The host's own functions among `names`, their exceptions carried as the host's (as its
+    callbacks' are), but for the program's own errors, which a program's `try` may catch. Only
+    the running program's: the static pass, which may call them too, sees their exceptions as
+    values it cannot know, and leaves them to the run."""
+    return {
+        name: replace(
+            fn,
+            fn=hosts_own(f"function `{name}`", fn.fn, passes=(RclError, MotionError)),
+        )
+        for name, fn in names.items()
+        if isinstance(fn, Builtin)
+    }
 
 
 def _writer(output) -> Callable[[str], None]:
@@ -186,7 +205,8 @@ class Session:
     from another thread; `pace` wall seconds per virtual second (0: as fast as possible);
     `on_warning(diagnostic)` receives warnings; `trace` a text stream for the per-sample CSV;
     `on_progress(i, n, status)` hears of a `calibrate` statement's touches and validation visits;
-    `filename` names the statements in errors. An exception of the host's own callbacks is
+    `filename` names the statements in errors. An exception of the host's own callbacks, or of
+    its functions among `predeclared` (but an `RclError` or `MotionError`, the program's own), is
     raised as it is, once the arm has stopped.
     """
 
@@ -267,7 +287,7 @@ class Session:
             self.predeclared["PEG"] = Pose(self.host.tool())
         self.interpreter = Interpreter(
             self.host,
-            predeclared=self.predeclared,
+            predeclared={**self.predeclared, **_hosts_builtins(self._extra_names)},
             output=self._print,
             step_limit=self.limits.steps,
             cancel=self._cancel,
