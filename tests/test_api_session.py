@@ -356,12 +356,7 @@ def test_checking_pmove_for_an_identity_that_names_no_store_file_is_a_located_er
     assert "cannot name a store file" in error.message and error.span.line == 1
 
 
-def test_a_long_program_keeps_its_motions_outcomes_not_their_trajectories():
-    import tracemalloc
-
-    from rclang.sim import SimulatedCell
-
-    loop = """
+_LOOP = """
 let i = 0
 while i < {n}
   movej (200 deg, -110 deg, -10 deg, 0, -60 deg, 15 deg)
@@ -369,20 +364,94 @@ while i < {n}
   i = i + 1
 end
 """
+
+
+def _kept_bytes(session, text: str, *, first: str = "") -> int:
+    """The memory still held after `session` runs `text` (tracemalloc's count), having run
+    `first` traced too (so what `text` replaces of it counts as freed)."""
+    import gc
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        if first:
+            session.execute(first, wait=True)
+        gc.collect()
+        before = tracemalloc.get_traced_memory()[0]
+        session.execute(text, wait=True)
+        gc.collect()
+        return tracemalloc.get_traced_memory()[0] - before
+    finally:
+        tracemalloc.stop()
+
+
+def test_a_long_program_keeps_its_motions_outcomes_not_their_trajectories():
+    from rclang.sim import SimulatedCell
+
     session = rclang.Session(
         controller=SimulatedCell(log_capacity=10), store=InMemoryStore(), filename="loop.rcl"
     )
-    session.execute(loop.format(n=10), wait=True)
-    tracemalloc.start()
-    try:
-        before = tracemalloc.get_traced_memory()[0]
-        session.execute(loop.format(n=50), wait=True)
-        kept = tracemalloc.get_traced_memory()[0] - before
-    finally:
-        tracemalloc.stop()
+    session.execute(_LOOP.format(n=10), wait=True)
+    kept = _kept_bytes(session, _LOOP.format(n=50))
     assert len(session.motion_results()) == 120
     # A motion's result is a few poses (about 2 kB); its trajectory and samples were ten times that.
     assert kept / 100 < 6_000, kept / 100
+
+
+@pytest.fixture(scope="module")
+def weeks_long_session():
+    """A session keeping a history of 50 that binds `first` to a motion, then runs 2,000 more:
+    (the session, the memory the last 150 of them kept)."""
+    from tests.api_support import IdealArm
+
+    session = rclang.Session(controller=IdealArm(), history=50)
+    session.execute("first = movej (180 deg, -110 deg, -10 deg, 0, -60 deg, 15 deg)")
+    session.execute(_LOOP.format(n=900), wait=True)
+    # The next 50 motions replace the whole history, so only the last 150 may add to it.
+    kept = _kept_bytes(session, _LOOP.format(n=75), first=_LOOP.format(n=25))
+    return session, kept
+
+
+def test_memory_per_motion_is_flat_once_the_history_is_full(weeks_long_session):
+    session, kept = weeks_long_session
+    assert len(session.motion_results()) == 50 and session.motion_count() == 2001
+    # Unbounded, each motion kept its result: about 0.9 kB on this arm (1.6 kB on the cell's).
+    assert kept / 150 < 200, kept / 150
+
+
+def test_a_bound_result_still_reads_after_2000_later_motions(weeks_long_session):
+    session, _ = weeks_long_session
+    assert session.evaluate("first.reason") == "done"
+    q = session.evaluate("first.q").q
+    assert np.allclose(np.degrees(q[:3]), [180.0, -110.0, -10.0], atol=1e-6)
+    # The latest results are the loop's, oldest first.
+    assert [np.degrees(r.q[0]).round(6) for r in session.motion_results()[-2:]] == [200.0, 190.0]
+
+
+def test_a_result_no_longer_bound_is_forgotten_once_its_motion_has_ended():
+    session = rclang.Session(history=1)
+    session.execute(f"r = move {HOVER}\nr = depart 10 mm\nmove {HOVER}", wait=True)
+    assert len(session.host._entries) == 2, "r's motion (the depart) and last's only"
+    assert session.evaluate("r.verb") == "depart" and session.evaluate("last.verb") == "move"
+    assert len(session.motion_results()) == 1 and session.motion_count() == 3
+
+
+def test_a_program_run_on_a_session_reports_its_own_output_motions_and_warnings():
+    session = rclang.Session(history=3)
+    session.execute(f'print "earlier"\nmove {HOVER}', wait=True)
+    result = session.run_program(
+        f"let i = 0\nwhile i < 5\n  print i\n  i = i + 1\nend\nmove {HOVER}\ndepart 5 mm"
+    )
+    assert result.output == ("2", "3", "4")  # the latest `history` of its five lines
+    assert [m.verb for m in result.motions] == ["move", "depart"]
+    assert session.output == ["2", "3", "4"] and session.motion_count() == 3
+
+
+def test_history_must_be_a_whole_number_of_one_or_more():
+    with pytest.raises(ValueError, match="history must be a whole number >= 1, got 0"):
+        rclang.Session(history=0)
+    with pytest.raises(TypeError, match="history must be a whole number"):
+        rclang.run("print 1", history=2.5)
 
 
 def _documented_parameters(doc: str, call: str) -> list[tuple[str, object]]:

@@ -135,3 +135,14 @@ def test_without_a_terminal_calibration_progress_is_a_bar_line_per_tenth():
     for i in range(51):
         foreground.progress(i, 50, f"touch {i}")
     assert printed == [progress_bar_text(i, 50, f"touch {i}") for i in range(0, 51, 5)]
+
+
+def test_an_input_that_ran_more_motions_than_the_session_keeps_shows_the_latest_and_counts_the_rest():
+    import rclang
+    from rclang.repl.lookup import run_input
+
+    session = rclang.Session(history=2)
+    session.execute("move PLATE * mark(4, 2) * trsl(0, 0, -30 mm)", wait=True)
+    ran = run_input(session, "depart 5 mm\ndepart 5 mm\ndepart 5 mm", "<repl>")
+    assert [r.verb for r in ran.results] == ["depart", "depart"] and ran.earlier == 1
+    assert run_input(session, "print 1", "<repl>").results == ()

@@ -5,6 +5,7 @@ programs; `calibrate` (the probe routine) loads only when a program calibrates."
 from .host import ArmHost, CalibrationService
 from .samples import TRACE_COLUMNS
 from .session import (
+    DEFAULT_HISTORY,
     DEFAULT_ROBOT,
     ArmState,
     CheckFailed,
@@ -17,6 +18,7 @@ from .session import (
 )
 
 __all__ = [
+    "DEFAULT_HISTORY",
     "DEFAULT_ROBOT",
     "TRACE_COLUMNS",
     "ArmHost",

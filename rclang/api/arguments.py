@@ -67,6 +67,21 @@ def checked_seed(seed) -> int:
     return value
 
 
+def checked_history(history) -> int:
+    """A whole number >= 1: how many recent results, lines and warnings a session keeps."""
+    if isinstance(history, bool):
+        raise TypeError("history must be a whole number >= 1, got a bool")
+    try:
+        value = operator.index(history)
+    except TypeError:
+        raise TypeError(
+            f"history must be a whole number >= 1, got {_kind(history)} {history!r}"
+        ) from None
+    if value < 1:
+        raise ValueError(f"history must be a whole number >= 1, got {value}")
+    return value
+
+
 def checked_pace(pace) -> float:
     if isinstance(pace, bool) or not isinstance(pace, (int, float, np.integer, np.floating)):
         raise TypeError(f"pace must be a number of seconds >= 0, got {_kind(pace)}")

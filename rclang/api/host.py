@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import itertools
 import os
+import weakref
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
@@ -49,6 +51,7 @@ from .faults import checked_clock, checked_joints, executed, fault
 from .samples import HostCallbackError, SampleSink
 
 __all__ = [
+    "DEFAULT_HISTORY",
     "NOT_CALIBRATED_HINT",
     "ArmHost",
     "CalibrationService",
@@ -104,6 +107,11 @@ def unusable_store_hint(store: CalibrationSource, identity: str) -> str:
     )
 
 
+#: How many results of the most recent motions a host keeps for `results()` (and a session its
+#: most recent printed lines and warnings): a controller that runs for weeks must not keep every
+#: motion it ran. A program's own handles keep their motions' outcomes however old.
+DEFAULT_HISTORY = 1000
+
 #: A `calibrate` statement's service: it runs the probe routine through the host (its controller,
 #: planner and store) and returns the report the program receives.
 CalibrationService = Callable[[CalibrateRequest, "ArmHost"], object]
@@ -130,8 +138,8 @@ class _Entry:
 
 @dataclass(frozen=True, eq=False)
 class _Ended:
-    """What is kept of a motion once it has ended: its outcome, not its plan or samples (a program
-    of many motions would otherwise hold every trajectory it ran)."""
+    """What is kept of a motion once it has ended, while its handle lives: its outcome, not its
+    plan or samples (a program of many motions would otherwise hold every trajectory it ran)."""
 
     result: MotionResult | None
     error: MotionError | None
@@ -145,7 +153,11 @@ class ArmHost:
     `limits` are the planner's motion limits; `warn(message, span)` receives warnings (planner
     warnings, a calibration made with another tool); `sink` receives every executed chunk.
     `seed` and `on_progress(i, n, status)` are for the calibration service (pose selection and
-    its progress display).
+    its progress display). `history` is how many of the latest results `results()` keeps.
+
+    A motion's outcome is kept while its `MotionHandle` lives (a program's binding, `last`, a
+    caller's variable hold it) and, once the motion has ended, for no one else: a program that
+    drops its handles keeps no more than the `history` of recent results, however long it runs.
     """
 
     def __init__(
@@ -160,6 +172,7 @@ class ArmHost:
         sink: SampleSink | None = None,
         seed: int = 0,
         on_progress: Callable[[int, int, str], None] | None = None,
+        history: int = DEFAULT_HISTORY,
     ) -> None:
         self.controller = controller
         self.model = controller.model if model is None else model
@@ -181,7 +194,13 @@ class ArmHost:
         self.capabilities = capabilities(controller)
         self._ids = itertools.count(1)
         self._queue: list[_Entry] = []
-        self._entries: dict[int, _Entry | _Ended] = {}  # in the order queued
+        # Keyed by the handle itself, weakly: an ended motion's outcome goes with its last handle.
+        # A queued entry holds its handle, so it stays until it ends.
+        self._entries: weakref.WeakKeyDictionary[MotionHandle, _Entry | _Ended] = (
+            weakref.WeakKeyDictionary()
+        )
+        self._recent: deque[MotionResult] = deque(maxlen=history)
+        self._ended_count = 0
         self._clock_s: float | None = None
         self._last_sample_t = self.now()
         # The model of the last motion run: the arm holds its commanded pose while it stands still.
@@ -220,8 +239,15 @@ class ArmHost:
         return calibrated_tool(self.model, self.current_calibration())
 
     def results(self) -> tuple[MotionResult, ...]:
-        """Results of the motions that have ended, in the order they were queued."""
-        return tuple(e.result for e in self._entries.values() if e.result is not None)
+        """Results of the most recent motions that have ended with one (`history` of them at
+        most), in the order they were queued."""
+        return tuple(self._recent)
+
+    def results_count(self) -> int:
+        """How many motions have ended with a result since this host began (a running count:
+        the results of the latest `results_count() - before` of them, up to `history`, are the
+        tail of `results()`)."""
+        return self._ended_count
 
     def queued(self) -> int:
         """Motions queued or running."""
@@ -273,7 +299,7 @@ class ArmHost:
         if previous is not None:
             self._blend(previous, entry)
         self._queue.append(entry)
-        self._entries[handle.id] = entry
+        self._entries[handle] = entry
         return handle
 
     def wait(self, until: Wait) -> None:
@@ -437,7 +463,7 @@ class ArmHost:
 
     def _entry(self, handle: MotionHandle) -> _Entry | _Ended:
         try:
-            return self._entries[handle.id]
+            return self._entries[handle]
         except KeyError:
             raise ValueError(f"unknown motion handle {handle.id}") from None
 
@@ -575,6 +601,8 @@ class ArmHost:
             precise=_precise_info(e, self.model),
         )
         self._queue.remove(e)
+        self._recent.append(e.result)
+        self._ended_count += 1
         self._ended(e)
 
     def _fail(self, e: _Entry, error: MotionError) -> None:
@@ -583,7 +611,7 @@ class ArmHost:
         self._abort()
 
     def _ended(self, e: _Entry) -> None:
-        self._entries[e.handle.id] = _Ended(e.result, e.error)
+        self._entries[e.handle] = _Ended(e.result, e.error)
 
     def _abort(self, why: str = "a motion before it failed") -> None:
         """Stop the arm and drop the queue; the motions dropped report `why` when read."""

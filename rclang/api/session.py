@@ -8,6 +8,7 @@ over them and an interpreter whose global names persist between `execute` calls 
 from __future__ import annotations
 
 import functools
+from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 
@@ -28,6 +29,7 @@ from ..params import InMemoryStore
 from . import arguments as argcheck
 from .checks import MotionChecker
 from .host import (
+    DEFAULT_HISTORY,
     ArmHost,
     CalibrationService,
     calibrated_tool,
@@ -37,6 +39,7 @@ from .host import (
 from .samples import HostCallbackError, SampleSink, Trace, hosts_own
 
 __all__ = [
+    "DEFAULT_HISTORY",
     "DEFAULT_ROBOT",
     "ArmState",
     "CheckFailed",
@@ -80,7 +83,9 @@ class ArmState:
 @dataclass(frozen=True, eq=False)
 class RunResult:
     """A program's run: the lines it printed, its motions' results in order, the final state and
-    the warnings met. `ok` is False when it stopped on `error` (which `run` also raises)."""
+    the warnings met, each the program's own (not those of earlier calls on the session) and
+    each the most recent `history` of them when the program made more. `ok` is False when it
+    stopped on `error` (which `run` also raises)."""
 
     ok: bool
     output: tuple[str, ...]
@@ -205,7 +210,10 @@ class Session:
     from another thread; `pace` wall seconds per virtual second (0: as fast as possible);
     `on_warning(diagnostic)` receives warnings; `trace` a text stream for the per-sample CSV;
     `on_progress(i, n, status)` hears of a `calibrate` statement's touches and validation visits;
-    `filename` names the statements in errors. An exception of the host's own callbacks, or of
+    `filename` names the statements in errors; `history` how many of the most recent motion
+    results, printed lines and warnings the session keeps (`motion_results()`, `output`,
+    `warnings`; a result the program holds, `r = move X`, is kept as long as it holds it). An
+    exception of the host's own callbacks, or of
     its functions among `predeclared` (but an `RclError` or `MotionError`, the program's own), is
     raised as it is, once the arm has stopped.
     """
@@ -228,8 +236,10 @@ class Session:
         on_warning: Callable[[Diagnostic], None] | None = None,
         trace=None,
         on_progress=None,
+        history: int = DEFAULT_HISTORY,
     ) -> None:
         self.filename = str(filename)
+        self.history = argcheck.checked_history(history)
         self._given_controller = argcheck.checked_controller(controller)
         self._seed = argcheck.checked_seed(seed)
         self._given_model = argcheck.checked_model(model)
@@ -269,8 +279,9 @@ class Session:
         else:
             self.controller = self._given_controller
         self.model = self.controller.model if self._given_model is None else self._given_model
-        self.output: list[str] = []
-        self.warnings: list[Diagnostic] = []
+        self._output: deque[str] = deque(maxlen=self.history)
+        self._warnings: deque[Diagnostic] = deque(maxlen=self.history)
+        self._printed = self._warned = 0
         self.host = ArmHost(
             self.controller,
             model=self.model,
@@ -281,6 +292,7 @@ class Session:
             sink=SampleSink(**self._sink_args),
             seed=self._seed,
             on_progress=self.on_progress,
+            history=self.history,
         )
         self.predeclared = {**_host_names(self.controller, self.model), **self._extra_names}
         if "PEG" not in self._extra_names:
@@ -352,25 +364,31 @@ class Session:
         if not result.ok:
             # every finding, warnings too, in source order: `diagnostics` holds them all
             raise CheckFailed(result.diagnostics)
+        marks = self._marks()
         for d in result.warnings:
             self._emit(d)
         try:
             self.execute(text, filename=filename, wait=True)
         except RclError as e:
             try:
-                e.result = self._report(e)
+                e.result = self._report(e, marks)
             except ControllerFault:  # a controller that has failed may not say where the arm is
                 e.result = None
             raise
-        return self._report(None)
+        return self._report(None, marks)
 
-    def _report(self, error: RclError | None) -> RunResult:
+    def _marks(self) -> tuple[int, int, int]:
+        """The running counts of lines, warnings and motion results, to report a run's own."""
+        return self._printed, self._warned, self.host.results_count()
+
+    def _report(self, error: RclError | None, marks: tuple[int, int, int]) -> RunResult:
+        printed, warned, ended = marks
         return RunResult(
             ok=error is None,
-            output=tuple(self.output),
-            motions=self.motion_results(),
+            output=_latest(self._output, self._printed - printed),
+            motions=_latest(self.host.results(), self.host.results_count() - ended),
             state=self.state(),
-            warnings=tuple(self.warnings),
+            warnings=_latest(self._warnings, self._warned - warned),
             error=error,
         )
 
@@ -388,9 +406,26 @@ class Session:
 
     # ---- what a REPL or host reads -----------------------------------------------------------------
 
+    @property
+    def output(self) -> list[str]:
+        """The most recent lines printed (`history` of them at most), oldest first."""
+        return list(self._output)
+
+    @property
+    def warnings(self) -> list[Diagnostic]:
+        """The most recent warnings met (`history` of them at most), oldest first."""
+        return list(self._warnings)
+
     def motion_results(self) -> tuple:
-        """Results of the motions that have ended, in the order they were queued."""
+        """Results of the most recent motions that have ended (`history` of them at most), in
+        the order they were queued."""
         return self.host.results()
+
+    def motion_count(self) -> int:
+        """How many motions have ended with a result since the session began or was reset: a
+        running count, so `motion_count() - before` of the latest results (up to `history`) are
+        those of what ran since `before` was read."""
+        return self.host.results_count()
 
     def names(self) -> list[str]:
         """Every name a statement can use here (for completion)."""
@@ -439,20 +474,28 @@ class Session:
         self.interpreter.redeclare("PEG", Pose(tool))
 
     def _print(self, line: str) -> None:
-        self.output.append(line)
+        self._output.append(line)
+        self._printed += 1
         self._write(line)
 
     def _warn(self, message: str, span: Span | None) -> None:
         self._emit(Diagnostic("warning", message, span))
 
     def _emit(self, d: Diagnostic) -> None:
-        self.warnings.append(d)
+        self._warnings.append(d)
+        self._warned += 1
         if self._on_warning is not None:
             self._on_warning(d)
 
     def _where(self) -> Span | None:
         """The statement running now (for errors raised while the arm moved)."""
         return self.interpreter.current
+
+
+def _latest(items, n: int) -> tuple:
+    """The last `n` of `items` (all of them kept when fewer are)."""
+    items = tuple(items)
+    return items[len(items) - min(n, len(items)) :]
 
 
 def _check_text(text, filename, *, predeclared, motion_check):
@@ -517,6 +560,7 @@ def run(
     trace=None,
     calibration: CalibrationService | None = None,
     on_progress=None,
+    history: int = DEFAULT_HISTORY,
 ) -> RunResult:
     """Check and run a program on `controller` (default: the simulated cell seeded by `seed`),
     wait for its motions and report: a `RunResult`. Raises `CheckFailed` before moving when the
@@ -538,5 +582,6 @@ def run(
         trace=trace,
         calibration=calibration,
         on_progress=on_progress,
+        history=history,
     )
     return session.run_program(source, filename=filename)

@@ -126,6 +126,11 @@ class Repl:
             return
         if ran.results:
             self.motion_failure = None
+        if ran.earlier:
+            shown = len(ran.results)
+            self.echo(
+                f"({ran.earlier} motions ran before these {shown}; their results are not kept)"
+            )
         for result in ran.results:
             self.echo(result_line(result))
         if ran.shown:

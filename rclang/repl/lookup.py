@@ -25,11 +25,13 @@ __all__ = ["Ran", "evaluate_name", "goal_t6", "last_result", "name_values", "run
 
 @dataclass(frozen=True, eq=False)
 class Ran:
-    """What one input did: the motions it ran, in order, and the text of its value (empty when it
-    was statements, or an expression without a value)."""
+    """What one input did: the motions it ran, in order (the most recent the session keeps, when
+    it ran more: `earlier` is how many before them are no longer kept), and the text of its value
+    (empty when it was statements, or an expression without a value)."""
 
     results: tuple[MotionResult, ...]
     shown: str
+    earlier: int = 0
 
 
 def value_of(session: ReplSession, name: str) -> object:
@@ -67,7 +69,7 @@ def last_result(session: ReplSession) -> MotionResult | None:
 
 def run_input(session: ReplSession, text: str, filename: str) -> Ran:
     """Run one input, waiting for its motions. Raises the located `RclError`."""
-    before = len(session.motion_results())
+    before = session.motion_count()
     program = parse(text, filename)
     shown = ""
     if len(program.body) == 1 and isinstance(program.body[0], ast.ExprStmt):
@@ -76,4 +78,7 @@ def run_input(session: ReplSession, text: str, filename: str) -> Ran:
         shown = "" if value is None else value_text(value)
     else:
         session.execute(text, filename=filename, wait=True)
-    return Ran(tuple(session.motion_results()[before:]), shown)
+    ran = session.motion_count() - before
+    kept = tuple(session.motion_results())
+    results = kept[len(kept) - min(ran, len(kept)) :]
+    return Ran(results, shown, earlier=ran - len(results))

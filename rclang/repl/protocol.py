@@ -62,7 +62,13 @@ class ReplSession(Protocol):
         ...
 
     def motion_results(self) -> Sequence[MotionResult]:
-        """The results of the motions that have ended, in the order they were queued."""
+        """The results of the most recent motions that have ended, in the order they were
+        queued (a bounded history: the session keeps so many)."""
+        ...
+
+    def motion_count(self) -> int:
+        """How many motions have ended with a result so far: a running count, so the results of
+        what one input ran are the tail of `motion_results()`."""
         ...
 
     def names(self) -> Sequence[str]:
