@@ -1,5 +1,6 @@
 """The wheel carries the grammar, and the installed loader finds it there."""
 
+import re
 import subprocess
 import sys
 import zipfile
@@ -56,3 +57,12 @@ def test_the_installed_package_parses_with_the_shipped_grammar(wheel, tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert str(tmp_path) in done.stdout and done.stdout.strip().endswith("ok")
+
+
+def test_help_that_points_into_docs_says_the_docs_come_with_the_source():
+    # an installed wheel has no docs/: a bare path would send its user to a file that is not there
+    from rclang.repl.helpers import HELP_TOPICS
+
+    for topic, text in HELP_TOPICS.items():
+        for mention in re.finditer(r"docs/\S+\.md", text()):
+            assert text()[mention.end() :].startswith(" in the source"), (topic, mention[0])

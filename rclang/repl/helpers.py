@@ -205,7 +205,14 @@ def _functions() -> str:
     ]
     width = max(len(usage) for usage, _ in rows)
     lines = [f"{usage:<{width}}  {doc}" for usage, doc in rows]
-    return "\n".join([*lines, "and the cell's mark(i, j); docs/language.md has them all"])
+    # docs/ comes with the source, not with an installed wheel: say so, not only the path
+    return "\n".join(
+        [
+            *lines,
+            "and the cell's mark(i, j); the language reference (docs/language.md in the "
+            "source) has them all",
+        ]
+    )
 
 
 def _words() -> str:
