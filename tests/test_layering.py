@@ -95,6 +95,7 @@ MODULES = {
     "cli/__init__.py": "cli",
     "cli/main.py": "cli",
     "cli/demo.py": "cli",
+    "cli/examples_cmd.py": "cli",
     "cli/params_cmd.py": "cli",
     "cli/robot_args.py": "cli",
     "cli/repl_cmd.py": "cli",

@@ -59,6 +59,44 @@ def test_the_installed_package_parses_with_the_shipped_grammar(wheel, tmp_path):
     assert str(tmp_path) in done.stdout and done.stdout.strip().endswith("ok")
 
 
+def test_the_wheel_ships_every_example_program(wheel):
+    with zipfile.ZipFile(wheel) as zf:
+        shipped = {
+            Path(n).name: zf.read(n).decode()
+            for n in zf.namelist()
+            if n.startswith("rclang/_programs/")
+        }
+    programs = {p.name: p.read_text() for p in (ROOT / "programs").glob("*.rcl")}
+    assert shipped == programs
+
+
+def test_the_installed_package_lists_and_copies_its_examples(wheel, tmp_path):
+    """Unpacked alone, `rclang examples --copy` gives the programs the docs tell users to run."""
+    site = tmp_path / "site"
+    with zipfile.ZipFile(wheel) as zf:
+        zf.extractall(site)
+    env = {"PYTHONPATH": str(site), "XDG_CACHE_HOME": str(tmp_path / "cache"), "PATH": ""}
+
+    def rclang(*argv):
+        return subprocess.run(
+            [sys.executable, "-m", "rclang", *argv],
+            cwd=tmp_path,
+            env=env,
+            capture_output=True,
+            text=True,
+        )
+
+    listed = rclang("examples")
+    assert listed.returncode == 0, listed.stderr
+    assert "precision " in listed.stdout
+    copied = rclang("examples", "--copy", "programs")
+    assert copied.returncode == 0, copied.stderr
+    names = sorted(p.name for p in (tmp_path / "programs").iterdir())
+    assert names == sorted(p.name for p in (ROOT / "programs").glob("*.rcl"))
+    checked = rclang("check", "programs/precision.rcl", "--store", str(tmp_path / "store"))
+    assert checked.returncode == 0, checked.stderr
+
+
 def test_help_that_points_into_docs_says_the_docs_come_with_the_source():
     # an installed wheel has no docs/: a bare path would send its user to a file that is not there
     from rclang.repl.helpers import HELP_TOPICS

@@ -29,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "probe the plate, identify the robot's geometry, validate and save a calibration",
     ),
     "demo": ("demo", "show the nominal positioning error on the plate, measured by the tracker"),
+    "examples": ("examples_cmd", "list the example programs, print one or copy them all out"),
     "repl": ("repl_cmd", "statements line by line against a live simulated cell"),
     "params": ("params_cmd", "show, compare, restore or export a robot's stored calibrations"),
 }
