@@ -104,3 +104,15 @@ def test_help_that_points_into_docs_says_the_docs_come_with_the_source():
     for topic, text in HELP_TOPICS.items():
         for mention in re.finditer(r"docs/\S+\.md", text()):
             assert text()[mention.end() :].startswith(" in the source"), (topic, mention[0])
+
+
+def test_the_wheel_s_metadata_names_the_licence_and_carries_its_text(wheel):
+    with zipfile.ZipFile(wheel) as zf:
+        (metadata,) = [n for n in zf.namelist() if n.endswith(".dist-info/METADATA")]
+        fields = zf.read(metadata).decode().split("\n\n", 1)[0].splitlines()
+        (licence,) = [n for n in zf.namelist() if n.endswith(".dist-info/licenses/LICENSE")]
+        assert zf.read(licence).decode() == (ROOT / "LICENSE").read_text()
+    assert "License-Expression: MIT" in fields
+    assert "Requires-Python: >=3.11" in fields
+    assert "Classifier: Programming Language :: Python :: 3.11" in fields
+    assert "Description-Content-Type: text/markdown" in fields
