@@ -33,6 +33,24 @@ _LAZY = {
 
 __all__ = ["__version__", *_LAZY]
 
+# Type checkers read these imports (they take any name TYPE_CHECKING as typing's); at run time
+# they never happen, and `typing` itself is not imported, so `import rclang` stays light.
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    from .api import ArmHost, ArmState, CheckFailed, Limits, RunResult, Session, check, run
+    from .controller.errors import (
+        Collision,
+        ConfigUnavailable,
+        ControllerFault,
+        GuardNotTriggered,
+        JointLimit,
+        MotionError,
+        NotConverged,
+        Singular,
+        Unreachable,
+    )
+    from .lang.errors import Cancelled, NotCalibrated, RclError, StepLimit
+
 
 def __getattr__(name: str):
     if name in _LAZY:

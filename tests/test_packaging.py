@@ -116,3 +116,31 @@ def test_the_wheel_s_metadata_names_the_licence_and_carries_its_text(wheel):
     assert "Requires-Python: >=3.11" in fields
     assert "Classifier: Programming Language :: Python :: 3.11" in fields
     assert "Description-Content-Type: text/markdown" in fields
+
+
+def test_the_wheel_marks_the_package_as_typed(wheel):
+    with zipfile.ZipFile(wheel) as zf:
+        assert "rclang/py.typed" in zf.namelist()
+
+
+def test_type_checkers_see_every_lazy_export_from_the_module_that_defines_it():
+    """`rclang.run` is loaded on first use; a type checker reads it from the TYPE_CHECKING
+    imports instead, which must name each lazy export and its module."""
+    import ast
+
+    import rclang
+
+    tree = ast.parse((ROOT / "rclang" / "__init__.py").read_text())
+    (block,) = [
+        n for n in tree.body if isinstance(n, ast.If) and ast.unparse(n.test) == "TYPE_CHECKING"
+    ]
+    seen = {a.name: "." + i.module for i in block.body for a in i.names}
+    assert seen == rclang._LAZY
+    out = subprocess.run(
+        [sys.executable, "-c", "import sys, rclang; print('typing' in sys.modules)"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert out.stdout.strip() == "False"

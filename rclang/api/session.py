@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import ParamSpec, TypeVar
 
 import numpy as np
 
@@ -148,13 +149,17 @@ def _probe_routine(request, host):
     return calibration_service(request, host)
 
 
-def _raising_hosts_own(method):
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+
+def _raising_hosts_own(method: Callable[_P, _R]) -> Callable[_P, _R]:
     """The session's entry point, raising an exception of the host's own callbacks as the host's
     (its type and its traceback from the callback), not as the carrier that took it through the
     program."""
 
     @functools.wraps(method)
-    def call(*args, **kwargs):
+    def call(*args: _P.args, **kwargs: _P.kwargs) -> _R:
         try:
             return method(*args, **kwargs)
         except HostCallbackError as e:
@@ -313,7 +318,7 @@ class Session:
         except Cancelled as e:
             raise e.located(e.motion_span or self._where()) from None
 
-    def check(self, text: str, *, filename: str | None = None):
+    def check(self, text: str, *, filename: str | None = None) -> lang_check.CheckResult:
         """The static pass over `text` as a program of its own, against this session's arm and
         store: a `lang.check.CheckResult` (syntax errors become its diagnostics)."""
         self._follow_calibration()
