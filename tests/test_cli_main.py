@@ -68,3 +68,19 @@ def test_an_infinite_pace_is_a_usage_error(tmp_path, capsys):
     program.write_text("print 1\n")
     assert main(["run", str(program), "--pace", "inf"]) == 2
     assert "--pace must be a number >= 0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["run", "check"])
+def test_run_and_check_of_a_program_import_nothing_heavy(tmp_path, command):
+    program = tmp_path / "p.rcl"
+    program.write_text("move PLATE * mark(4, 3) * trsl(0, 0, -30 mm)\nprint T6.p\n")
+    heavy = ("scipy", "prompt_toolkit", "pygments", "matplotlib")
+    code = (
+        "import sys; from rclang.cli.main import main; "
+        f"code = main([{command!r}, {str(program)!r}, '--store', {str(tmp_path / 's')!r}]); "
+        f"print(code, sorted(m for m in {heavy!r} if m in sys.modules))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
+    )
+    assert out.stdout.splitlines()[-1] == "0 []", out.stdout + out.stderr
