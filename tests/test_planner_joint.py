@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from rclang.controller import SERVO_DT_S, JointLimit
@@ -57,15 +57,20 @@ joint_goals = st.lists(st.floats(0.02, 0.98), min_size=6, max_size=6).map(
 
 @settings(max_examples=30, derandomize=True, deadline=None)
 @given(joint_goals, joint_goals)
+@example(_at(*[0.02] * 5, 0.5), _at(*[0.02] * 5, 0.5) + np.r_[0, 0, 0, 0, 1e-7, 0])
 def test_joint_move_ends_exactly_at_the_goal_within_every_limit(q0, q1):
     plan = plan_joint(PUMA, MotionState.at_rest(q0, 2.0), q1)
     traj = plan.trajectory
     assert np.array_equal(traj.q[-1], q1) and np.array_equal(plan.end_q, q1)
     np.testing.assert_allclose(traj.t_s, 2.0 + SERVO_DT_S * np.arange(1, len(traj) + 1))
     assert _within_limits(_series(plan))
-    # It starts and ends at rest: the first and last steps are tiny against the peak speed.
-    steps = np.abs(np.diff(_series(plan), axis=0)).max(axis=1)
-    assert steps[0] <= 0.01 * steps.max() and steps[-1] <= 0.01 * steps.max()
+    # It starts and ends at rest: the speed of the first step is reached from rest, and that of
+    # the last brought to rest, within the acceleration limit. (Measured against the peak speed
+    # instead, a move of a hair, one sample long, would fail: its one step is its peak.)
+    series = _series(plan)
+    reach = A * SERVO_DT_S**2 * (1 + 1e-9)
+    assert np.all(np.abs(series[1] - series[0]) <= reach)
+    assert np.all(np.abs(series[-1] - series[-2]) <= reach)
 
 
 @settings(max_examples=30, derandomize=True, deadline=None)
