@@ -19,7 +19,8 @@ ALLOWED = {
     "api": {"kinematics", "controller", "calibration", "params", "sim", "lang"},
     "repl": {"kinematics", "controller", "calibration", "params", "sim", "lang", "api"},
     "cli": {"kinematics", "controller", "calibration", "params", "sim", "lang", "api", "repl"},
-    "top": {"api", "cli"},
+    # the package's top also re-exports the error types where they are defined (lang, controller)
+    "top": {"api", "cli", "controller", "lang"},
 }
 
 MODULES = {
