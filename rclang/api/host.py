@@ -200,7 +200,7 @@ class ArmHost:
             weakref.WeakKeyDictionary()
         )
         self._recent: deque[MotionResult] = deque(maxlen=history)
-        self._ended_count = 0
+        self._results_count = 0
         self._clock_s: float | None = None
         self._last_sample_t = self.now()
         # The model of the last motion run: the arm holds its commanded pose while it stands still.
@@ -247,7 +247,7 @@ class ArmHost:
         """How many motions have ended with a result since this host began (a running count:
         the results of the latest `results_count() - before` of them, up to `history`, are the
         tail of `results()`)."""
-        return self._ended_count
+        return self._results_count
 
     def queued(self) -> int:
         """Motions queued or running."""
@@ -477,13 +477,16 @@ class ArmHost:
         plans from where the arm really is, at rest, instead of resuming a motion mid-flight."""
         try:
             self._run_queue(until_t, through, within)
-        except (KeyboardInterrupt, HostCallbackError) as e:
-            if isinstance(e, KeyboardInterrupt):
-                self._abort("the program was interrupted")
-            else:
-                self._abort(f"the host's {e.callback} raised {type(e.error).__name__}")
-            self._last_sample_t = max(self._last_sample_t, self.now())
+        except KeyboardInterrupt:
+            self._stop_where_it_is("the program was interrupted")
             raise
+        except HostCallbackError as e:
+            self._stop_where_it_is(e.why)
+            raise
+
+    def _stop_where_it_is(self, why: str) -> None:
+        self._abort(why)
+        self._last_sample_t = max(self._last_sample_t, self.now())
 
     def _run_queue(self, until_t: float | None, through: _Entry | _Ended | None, within) -> None:
         while self._queue:
@@ -602,7 +605,7 @@ class ArmHost:
         )
         self._queue.remove(e)
         self._recent.append(e.result)
-        self._ended_count += 1
+        self._results_count += 1
         self._ended(e)
 
     def _fail(self, e: _Entry, error: MotionError) -> None:

@@ -36,6 +36,11 @@ class HostCallbackError(BaseException):
         self.callback = callback
         self.error = error
 
+    @property
+    def why(self) -> str:
+        """What the motions it stopped or dropped report."""
+        return f"the host's {self.callback} raised {type(self.error).__name__}"
+
 
 def hosts_own(callback: str, fn: Callable | None, *, passes: tuple[type, ...] = ()):
     """`fn` with its exceptions carried as `HostCallbackError`s naming `callback` (but those of

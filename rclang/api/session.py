@@ -172,7 +172,7 @@ def _raising_hosts_own(method: Callable[_P, _R]) -> Callable[_P, _R]:
             error = e.error
             session = args[0]
             if session.host.queued():  # met between motions, by a host's function: stop there
-                session.host.stop(f"the host's {e.callback} raised {type(error).__name__}")
+                session.host.stop(e.why)
         raise error
 
     return call
