@@ -218,9 +218,8 @@ class Session:
     `filename` names the statements in errors; `history` how many of the most recent motion
     results, printed lines and warnings the session keeps (`motion_results()`, `output`,
     `warnings`; a result the program holds, `r = move X`, is kept as long as it holds it). An
-    exception of the host's own callbacks, or of
-    its functions among `predeclared` (but an `RclError` or `MotionError`, the program's own), is
-    raised as it is, once the arm has stopped.
+    exception of the host's own callbacks, or of its functions among `predeclared` (but an
+    `RclError` or `MotionError`, the program's own), is raised as it is, once the arm has stopped.
     """
 
     def __init__(
@@ -309,7 +308,6 @@ class Session:
             step_limit=self.limits.steps,
             cancel=self._cancel,
         )
-        self._handles: list = []
 
     # ---- running ---------------------------------------------------------------------------------
 
