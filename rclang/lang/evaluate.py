@@ -6,7 +6,8 @@ evaluated over a motion, so that `func` terms (and the positions built on them) 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -137,13 +138,10 @@ class Evaluator:
     def solve(self, decl: ast.PosDecl, scope: Scope, at, approach_mm: float = 0.0) -> np.ndarray:
         """T6 = inv(L) · RHS · trsl(0, 0, -approach) · inv(TOOL) for `L * T6 * TOOL = RHS`."""
         k = decl.t6_index
-        self._sampled.append("a position equation")
-        try:
+        with self._sampling("a position equation"):
             m = self.pose(decl.rhs, scope, at)
             pre = [self.pose(t, scope, at) for t in decl.lhs[:k]]
             post = [self.pose(t, scope, at) for t in decl.lhs[k + 1 :]]
-        finally:
-            self._sampled.pop()
         if approach_mm:
             m = m @ tf.trans(0.0, 0.0, -approach_mm)
         for p in reversed(pre):
@@ -217,9 +215,16 @@ class Evaluator:
         raise RclTypeError(f"`{name}` is {type_name(fn)}, not a function", e.func.span)
 
     def _call_func(self, fn: Closure, args: list, span: Span):
-        self._sampled.append("a func term")
-        try:
+        with self._sampling("a func term"):
             return self.eval(fn.decl.body, fn.frame(args, span))
+
+    @contextmanager
+    def _sampling(self, where: str) -> Iterator[None]:
+        """Evaluate what a motion evaluates at its samples (`where`), where a reading of the arm
+        is refused: each sample has a time of its own."""
+        self._sampled.append(where)
+        try:
+            yield
         finally:
             self._sampled.pop()
 
