@@ -2,13 +2,15 @@
 
 The wheel carries `programs/*.rcl` as `rclang/_programs/` (pyproject force-include), so an
 installation that has no checkout beside it still has the programs the docs run; a checkout run from
-its root has only `programs/`. Exit 0, 1 when copying would overwrite a file (nothing is written
-then), 2 for an unknown example or a destination that cannot be a directory.
+its root has only `programs/`. Exit 0; 1 when copying would overwrite a file (nothing is written
+then) or cannot write into the directory; 2 for an unknown example, NAME and --copy together, or
+a destination that is a file.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from importlib import resources
 from pathlib import Path
 
@@ -88,8 +90,6 @@ def _lookup(programs: dict[str, str], name: str) -> str:
 
 
 def _copy(programs: dict[str, str], folder: Path) -> int:
-    import sys
-
     if folder.exists() and not folder.is_dir():
         raise UsageError(f"--copy: {folder} is a file, not a directory")
     targets = {folder / f"{name}.rcl": text for name, text in programs.items()}
