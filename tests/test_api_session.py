@@ -440,9 +440,15 @@ def test_a_bound_result_still_reads_after_2000_later_motions(weeks_long_session)
 
 
 def test_a_result_no_longer_bound_is_forgotten_once_its_motion_has_ended():
+    import gc
+    import weakref
+
     session = rclang.Session(history=1)
-    session.execute(f"r = move {HOVER}\nr = depart 10 mm\nmove {HOVER}", wait=True)
-    assert len(session.host._entries) == 2, "r's motion (the depart) and last's only"
+    session.execute(f"r = move {HOVER}", wait=True)
+    first = weakref.ref(session.motion_results()[0])
+    session.execute(f"r = depart 10 mm\nmove {HOVER}", wait=True)
+    gc.collect()
+    assert first() is None, "r is bound again, `last` is a later motion, the history is full"
     assert session.evaluate("r.verb") == "depart" and session.evaluate("last.verb") == "move"
     assert len(session.motion_results()) == 1 and session.motion_count() == 3
 
