@@ -515,6 +515,22 @@ def _gauss_newton(nominal, q, tip, sig, free, x0, max_iter, start=None) -> _Fit:
     raise CalibrationRefused(f"the fit did not converge in {max_iter} iterations")
 
 
+def _covariance(
+    fit: _Fit, free: np.ndarray, n_parameters: int, variance_factor: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The estimate's covariance (P, P) and standard deviations (P,) in the parameters' units
+    (mm, rad), zero and NaN for the parameters held. It takes the noise the residuals show (the
+    a-posteriori `variance_factor`), not the one assumed: a noisier (or quieter) cell than
+    assumed still gets honest deviations."""
+    s, Vt = fit.singular
+    cov_s = variance_factor * (Vt.T / s**2) @ Vt
+    cov = np.zeros((n_parameters, n_parameters))
+    cov[np.ix_(free, free)] = cov_s / np.outer(fit.scale, fit.scale)
+    std = np.full(n_parameters, np.nan)
+    std[free] = np.sqrt(np.diag(cov)[free])
+    return cov, std
+
+
 def _studentized(fit: _Fit) -> np.ndarray:
     """Per point, the 3D whitened residual with its leverage taken out: ~ sqrt(chi2(3)) if clean."""
     m = len(fit.r) // 3
@@ -684,14 +700,8 @@ def identify(
     sigma_expected = largest * float(np.sqrt(np.mean((sig[used] / largest) ** 2)))
     sigma_hat = sigma_expected * np.sqrt(variance_factor)
 
-    # The covariance takes the noise the residuals show (the a-posteriori variance factor), not
-    # the one assumed: a noisier (or quieter) cell than assumed still gets honest deviations.
-    s, Vt = fit.singular
-    cov_s = variance_factor * (Vt.T / s**2) @ Vt
-    cov = np.zeros((P, P))
-    cov[np.ix_(free, free)] = cov_s / np.outer(fit.scale, fit.scale)
-    std = np.full(P, np.nan)
-    std[free] = np.sqrt(np.diag(cov)[free])
+    cov, std = _covariance(fit, free, P, variance_factor)
+    s, _ = fit.singular
     condition = float(s[0] / s[-1])
     if identifiable is None and condition > CONDITION_REFUSE:
         # near a degenerate set the conditioning moves with the errors: the fit's own counts too
