@@ -334,9 +334,9 @@ class Motions:
         return value
 
     def settle(self, span: Span) -> None:
-        """Before a reading of the arm (`update`, `measure tip`, `now()`): let the queued motions finish,
-        so the reading is of where the program has sent the arm, unless the program has just
-        waited to a point mid-motion."""
+        """Before a reading of the arm (`update`, `measure tip`, `now()`): let the queued motions
+        finish, so the reading is of where the program has sent the arm, unless the program has
+        just waited to a point mid-motion."""
         if not self.mid_motion:
             self._call(lambda h: h.wait(Wait("completed")), span)
 
