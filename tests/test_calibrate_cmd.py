@@ -541,3 +541,12 @@ def test_progress_off_a_terminal_is_a_plain_line_at_the_start_each_tenth_and_the
         progress(i, 20, f"mark {i}")
     progress.close()
     assert stream.getvalue().splitlines() == [f"[{i}/20] mark {i}" for i in range(0, 21, 2)]
+
+
+def test_the_noise_option_s_help_gives_the_default_the_routine_assumes(capsys):
+    from rclang.api.calibrate import SIGMA_MM
+
+    with pytest.raises(SystemExit):
+        main(["calibrate", "--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    assert f"assume it (default {SIGMA_MM:g})" in help_text
