@@ -75,6 +75,7 @@ CONDITION_REFUSE = 1e4
 MIN_DOF = 10
 #: Poses in the random design whose rank a usable pose set must reach (CELL.md "degenerate").
 REFERENCE_POSES = 200
+#: What every refusal of a pose set as degenerate or ill-conditioned ends by advising.
 VARY_THE_POSES = "vary the poses (marks across the plate, arm configurations, tilt, q6)"
 #: Tips whose second principal spread is below this fraction of the first lie along one line.
 COLLINEAR_RTOL = 0.05
