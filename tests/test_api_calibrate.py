@@ -330,6 +330,28 @@ def test_a_calibrate_statement_s_noise_is_the_noise_the_design_and_the_fit_assum
     assert out == [f"{sigma:g}"] and cell.now() == 0.0
 
 
+@pytest.mark.parametrize("noise", ["1e-300 mm", "1e-9 mm"])
+def test_a_calibrate_statement_s_noise_below_a_nanometre_is_refused_by_the_report(noise):
+    cell, store = SimulatedCell(), InMemoryStore()
+    out = run_program(
+        f"cal = calibrate using PEG on PLATE points 30 noise {noise} dry\nprint cal.ok\n"
+        "print cal.error\n",
+        CalibratingHost(cell, store),
+    )
+    assert out[0] == "false" and "at least 1e-06 mm" in out[1]
+    assert cell.now() == 0.0 and store.identities() == ()
+
+
+def test_measurements_fitted_with_a_noise_below_a_nanometre_are_refused_not_a_crash():
+    from rclang.api.calibrate import calibrate_measurements
+    from rclang.kinematics import Measurements
+
+    q = np.tile(np.linspace(-0.5, 0.5, 6), (20, 1)) + np.linspace(0, 1, 20)[:, None]
+    meas = Measurements(q=q, tip_mm=fk(puma560(), q)[:, :3, 3])
+    run = calibrate_measurements(puma560(), meas, InMemoryStore(), robot="arm", sigma_mm=1e-300)
+    assert not run.report.ok and "at least 1e-06 mm" in run.report.error
+
+
 def test_a_calibrate_statement_s_noise_reaches_the_service_in_mm():
     from rclang.api import Session
 

@@ -351,6 +351,8 @@ def test_plot_without_matplotlib_says_how_to_install(default_run, tmp_path, monk
         ["--noise-mm", "-0.1"],
         ["--noise-mm", "nan"],
         ["--noise-mm", "inf"],
+        ["--noise-mm", "1e-300"],
+        ["--measurements", "x.csv", "--robot", "arm-1", "--noise-mm", "1e-9"],
         ["--measurements", "x.csv", "--robot", "arm-1", "--noise-mm", "nan"],
     ],
 )

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..calibration import CalibrationRefused, Rejected, Unidentifiable, identifiability, identify
 from ..calibration.design import CONFIGS, Design, DesignError, plan_design
-from ..calibration.identify import MIN_DOF, reference_rank
+from ..calibration.identify import MIN_DOF, MIN_SIGMA_MM, reference_rank
 from ..calibration.measurements import write_measurements_csv
 from ..calibration.probe import Skipped, probe
 from ..calibration.validate import predicted_error, workspace_joints
@@ -225,6 +225,16 @@ def _parameters(model: RobotModel, estimate, std, mask) -> tuple[ParameterReport
     )
 
 
+def _noise_refusal(sigma_mm: float) -> str:
+    """Why the design and the fit cannot assume `sigma_mm` of noise ('' when they can)."""
+    if MIN_SIGMA_MM <= sigma_mm < math.inf:
+        return ""
+    return (
+        f"the measurement noise assumed must be finite and at least {MIN_SIGMA_MM:g} mm "
+        f"(no instrument measures finer than a nanometre), got {sigma_mm:g} mm"
+    )
+
+
 def _foreseen_refusal(model: RobotModel, points: int) -> str:
     """The refusal `identify` would give for too few points, found before the arm moves."""
     ref = reference_rank(model)
@@ -267,6 +277,8 @@ def calibrate_cell(
     robot = controller.identity
     report = on_progress or (lambda i, n, status: None)
     model = controller.model if tool is None else controller.model.with_base_tool(tool=tool)
+    if refusal := _noise_refusal(sigma_mm):
+        return _refusal(robot, refusal, t0, clock)
     try:
         store.history(robot)  # strict; a dry run writes nothing, not even the lock file
     except StoreError as e:
@@ -360,6 +372,8 @@ def calibrate_measurements(
     elsewhere and save them under `robot`, assuming `sigma_mm` of noise per world axis. No
     validation (the report's is None)."""
     t0 = clock()
+    if refusal := _noise_refusal(sigma_mm):
+        return _refusal(robot, refusal, t0, clock)
     try:
         store.check_writable(robot)
         fit = identify(nominal, measurements, sigma_mm=sigma_mm, robust=robust)

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..kinematics import RobotModel, jacobian, singularity_margins
 from ..kinematics.transforms import roty, rotz, trans
-from .identify import analyse_identifiability, tip_and_position_jacobian
+from .identify import analyse_identifiability, sigma_per_axis, tip_and_position_jacobian
 
 __all__ = [
     "CLEAR_ABOVE_SURFACE_MM",
@@ -480,7 +480,7 @@ def plan_design(
         raise DesignError(f"{n} points requested but only {len(cand.q)} candidates are reachable")
     P = model.n_parameters
     _, J = tip_and_position_jacobian(model, np.zeros(P), cand.q)
-    J = J / sigma_mm
+    J = J / sigma_per_axis(sigma_mm, len(cand.q))[:, :, None]
     ana = analyse_identifiability(J.reshape(-1, P), model.parameter_names())
     A = J[:, :, ana.identifiable] / ana.column_norms[ana.identifiable]
     pick = d_optimal(A, n)

@@ -32,6 +32,7 @@ from ..kinematics import CalibratedModel, Measurements, RobotModel, fk, observat
 
 __all__ = [
     "HOLD_LAST",
+    "MIN_SIGMA_MM",
     "CalibrationRefused",
     "Identifiability",
     "Identification",
@@ -42,6 +43,7 @@ __all__ = [
     "identify",
     "reference_identifiability",
     "reference_rank",
+    "sigma_per_axis",
     "tip_and_position_jacobian",
 ]
 
@@ -61,6 +63,10 @@ HOLD_LAST = (
     "tool.ry",
     "tool.rz",
 )
+
+#: The least measurement noise a design or fit assumes, mm: no instrument that touches a plate
+#: measures finer than a nanometre, and far below it the rows whitened by 1/sigma overflow.
+MIN_SIGMA_MM = 1e-6
 
 #: A column this small relative to the largest has no effect on the tip (rounding only).
 ZERO_COLUMN_RTOL = 1e-9
@@ -272,11 +278,13 @@ def tip_and_position_jacobian(
     return T[:, :3, 3], J
 
 
-def _sigma_per_axis(sigma_mm, n: int) -> np.ndarray:
+def sigma_per_axis(sigma_mm, n: int) -> np.ndarray:
+    """The noise per axis of `n` points, (n, 3) mm, from one number, one per point or (n, 3);
+    ValueError when any is not finite or is below `MIN_SIGMA_MM`."""
     s = np.asarray(sigma_mm, dtype=float)
     s = np.broadcast_to(s[:, None] if s.ndim == 1 else s, (n, 3))
-    if not np.all(np.isfinite(s)) or np.any(s <= 0):
-        raise ValueError("measurement noise sigma must be positive and finite")
+    if not np.all(np.isfinite(s)) or np.any(s < MIN_SIGMA_MM):
+        raise ValueError(f"measurement noise sigma must be finite and at least {MIN_SIGMA_MM:g} mm")
     return np.array(s)
 
 
@@ -355,7 +363,7 @@ def identifiability(model: RobotModel, q, sigma_mm=0.1) -> Identifiability:
     """Identifiability of `model`'s parameters from tip positions at joints q (N, n)."""
     q = np.asarray(q, dtype=float)
     _, J = tip_and_position_jacobian(model, np.zeros(model.n_parameters), q)
-    sig = _sigma_per_axis(sigma_mm, len(q))
+    sig = sigma_per_axis(sigma_mm, len(q))
     return analyse_identifiability(
         (J / sig[..., None]).reshape(-1, model.n_parameters), model.parameter_names()
     )
@@ -593,7 +601,7 @@ def identify(
         raise ValueError(f"measurements have {q.shape[1]} joints, the model {nominal.n_joints}")
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(tip))):
         raise ValueError("measurements contain NaN or infinity")
-    sig = _sigma_per_axis(sigma_mm, M)
+    sig = sigma_per_axis(sigma_mm, M)
     warnings: list[str] = []
     # the nominal model's tips and Jacobian serve the misfit check, the analysis and the first step
     p0, J0 = tip_and_position_jacobian(nominal, np.zeros(P), q)

@@ -66,8 +66,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _check_usage(args: argparse.Namespace) -> None:
     if args.points is not None and args.points < 1:
         raise UsageError("--points must be a positive whole number")
-    if args.noise_mm is not None and not (0 < args.noise_mm < math.inf):
-        raise UsageError(f"--noise-mm must be a positive number of mm, got {args.noise_mm:g}")
+    from ..calibration.identify import MIN_SIGMA_MM
+
+    if args.noise_mm is not None and not (MIN_SIGMA_MM <= args.noise_mm < math.inf):
+        raise UsageError(
+            f"--noise-mm must be a positive number of mm, at least {MIN_SIGMA_MM:g} (a nanometre), "
+            f"got {args.noise_mm:g}"
+        )
     if args.measurements is not None:
         clash = [
             name
