@@ -54,3 +54,12 @@ def test_copy_into_a_file_or_with_a_name_is_a_usage_error(tmp_path, capsys):
     assert "is a file, not a directory" in capsys.readouterr().err
     assert main(["examples", "tour", "--copy", str(tmp_path)]) == 2
     assert "give NAME or --copy DIR, not both" in capsys.readouterr().err
+
+
+def test_copy_into_an_empty_path_is_a_usage_error_not_the_current_directory(
+    tmp_path, capsys, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)
+    assert main(["examples", "--copy", ""]) == 2
+    assert "--copy ." in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []

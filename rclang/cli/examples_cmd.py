@@ -63,6 +63,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         if args.name is not None and args.copy is not None:
             raise UsageError("give NAME or --copy DIR, not both")
+        if args.copy == "":
+            # an empty DIR (an unset variable, say) would be the current directory unasked
+            raise UsageError("--copy: DIR is empty; `--copy .` writes into this directory")
         if args.copy is not None:
             return _copy(programs, Path(args.copy))
         if args.name is not None:
