@@ -427,18 +427,18 @@ def test_fmt_gives_fixed_decimals_in_the_display_unit_right_aligned_to_a_width()
 
 
 @pytest.mark.parametrize(
-    ("call", "message"),
+    ("call", "message", "col"),
     [
-        ("fmt(HOME, 2)", "`fmt` formats a number or a quantity, got a joint vector"),
-        ("fmt(1, 16)", "`fmt` takes 0 to 15 decimals, got 16"),
-        ("fmt(1, 2, -1)", "`fmt` pads to a width of 0 to 200 characters, got -1"),
-        ("fmt(1, 2.5)", "expected a whole number, got 2.5"),
+        ("fmt(HOME, 2)", "`fmt` formats a number or a quantity, got a joint vector", 7),
+        ("fmt(1, 16)", "`fmt` takes 0 to 15 decimals, got 16", 7),
+        ("fmt(1, 2, -1)", "`fmt` pads to a width of 0 to 200 characters, got -1", 7),
+        ("fmt(1, 2.5)", "`fmt`: expected a whole number, got 2.5", 14),
     ],
 )
-def test_fmt_refuses_what_it_cannot_format_with_a_located_error(call, message):
+def test_fmt_refuses_what_it_cannot_format_with_a_located_error(call, message, col):
     with pytest.raises(RclError, match=re.escape(message)) as e:
         run(f"print {call}")
-    assert (e.value.span.line, e.value.span.col) == (1, 7)
+    assert (e.value.span.line, e.value.span.col) == (1, col)
 
 
 def test_sqrt_of_an_area_is_a_length_and_of_a_length_a_unit_error():
@@ -508,3 +508,16 @@ def test_now_in_what_a_motion_samples_is_a_located_runtime_error(src, where):
         run(src, RecordingHost())
     assert e.value.span.text() == "now()"
     assert "let t0 = now()" in e.value.hint
+
+
+@pytest.mark.parametrize(
+    ("call", "col"), [("floor(q[0])", 13), ("mod(3, q[1])", 14), ("sin(q[1])", 11)]
+)
+def test_a_builtin_s_argument_of_the_wrong_kind_met_while_running_is_named_as_the_check_names_it(
+    call, col
+):
+    with pytest.raises(RclError) as e:
+        run(f'let q = [2.5 mm, "a"]\nprint {call}')
+    name = call[: call.index("(")]
+    assert e.value.message.startswith(f"`{name}`: expected ")
+    assert (e.value.span.line, e.value.span.col) == (2, col)

@@ -16,7 +16,8 @@ import numpy as np
 
 from ..kinematics import transforms as tf
 from . import ast
-from .errors import RclRuntimeError, RclTypeError, UnitError
+from .errors import RclError, RclRuntimeError, RclTypeError, UnitError
+from .source import Span
 from .values import (
     ANGLE,
     ANGULAR_SPEED,
@@ -324,12 +325,21 @@ class Builtin:
     def return_type(self, args: list[Ty]) -> Ty:
         return self.returns(args) if callable(self.returns) else self.returns
 
-    def call(self, args: list, host=None):
-        """The function of `args`; a reading also takes the host (the arm) to read."""
+    def call(self, args: list, host=None, spans: list[Span] | None = None):
+        """The function of `args`; a reading also takes the host (the arm) to read. An argument
+        of the wrong kind is named as the check names it (`floor`: expected a number, ...) and
+        located at its entry of `spans`, the arguments' source."""
         slots = self.signature_for(len(args))
         if slots is None:
             raise RclTypeError(f"`{self.name}` takes {self.arity_text()}, got {len(args)}")
-        coerced = [s.coerce(a) for s, a in zip(slots, args, strict=True)]
+        coerced = []
+        for k, (s, a) in enumerate(zip(slots, args, strict=True)):
+            try:
+                coerced.append(s.coerce(a))
+            except RclError as err:
+                err.message = f"`{self.name}`: {err.message}"
+                err.args = (err.message,)
+                raise err.located(spans[k] if spans else None) from None
         return self.fn(host, *coerced) if self.reading else self.fn(*coerced)
 
     def unit_hint(self, args: list[tuple[ast.Expr, Dim | None]]) -> str | None:
