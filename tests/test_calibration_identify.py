@@ -308,3 +308,10 @@ def test_a_second_identification_with_the_same_model_and_tool_does_not_analyse_t
     again = identify(puma560(), meas)
     np.testing.assert_array_equal(again.estimate, first.estimate)
     np.testing.assert_array_equal(again.covariance, first.covariance)
+
+
+def test_the_noisier_than_expected_warning_shows_a_tiny_expected_noise_in_its_digits():
+    _, meas = _case(5, sigma_mm=0.1)
+    fit = identify(NOMINAL, meas, sigma_mm=1e-5)
+    (warning,) = [w for w in fit.warnings if "well above the expected measurement noise" in w]
+    assert "noise (1e-05 mm)" in warning

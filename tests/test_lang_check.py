@@ -475,3 +475,10 @@ def test_now_in_what_a_motion_samples_is_refused_before_running(src, where):
     (error,) = check(src).errors
     assert error.message.startswith(f"`now()` cannot be read in {where}: ")
     assert error.span.text() == "now()"
+
+
+def test_a_name_holding_a_builtin_is_called_as_the_builtin_and_a_number_is_not():
+    assert not check("let f = floor\nprint f(2.5)").errors
+    assert run("let f = floor\nprint f(2.5)")[0] == ["2"]
+    (error,) = check("let g = 3\nprint g(1)").errors
+    assert error.message == "`g` is a number, not a function"

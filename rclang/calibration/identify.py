@@ -719,8 +719,8 @@ def identify(
 
     if variance_factor > chdtri(dof, 1e-3) / dof:
         warnings.append(
-            f"the fit residual (sigma {sigma_hat:.3f} mm) is well above the expected measurement "
-            f"noise ({sigma_expected:.3f} mm): the measurements are noisier than expected, or the "
+            f"the fit residual (sigma {sigma_hat:.3g} mm) is well above the expected measurement "
+            f"noise ({sigma_expected:.3g} mm): the measurements are noisier than expected, or the "
             "model does not explain them (wrong model, tool, units or joint convention?); the "
             "standard deviations are those of the noise found"
         )

@@ -368,7 +368,8 @@ class ExprTypes:
                 finally:
                     self._expanding.discard(id(node))
             return self._call_proc(node, args, env, e.span)
-        if sym.ty.kind != "any":
+        # A name holding a builtin (`let f = floor`) is called as the builtin; the run checks it.
+        if sym.ty.kind not in ("any", "builtin"):
             self.report("error", f"`{name}` is {sym.ty.text()}, not a function", e.func.span,
                         code="TypeError")  # fmt: skip
         return ANY
