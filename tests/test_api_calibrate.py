@@ -161,14 +161,15 @@ def test_a_calibration_of_a_random_robot_loses_no_touch(truth_seed):
 class BlockedDescents(SimulatedCell):
     """A cell whose second and fifth guarded descents stop at a singularity before moving."""
 
-    def __init__(self):
+    def __init__(self, blocked=(2, 5)):
         super().__init__()
         self.guarded = 0
+        self.blocked = blocked
 
     def execute(self, trajectory, guard=None, *, until_t=None):
         if guard is not None and trajectory.label == "probe":
             self.guarded += 1
-            if self.guarded in (2, 5):
+            if self.blocked is all or self.guarded in self.blocked:
                 raise Singular("blocked for the test", which="wrist")
         return super().execute(trajectory, guard, until_t=until_t)
 
@@ -184,6 +185,13 @@ def test_touches_that_fail_for_their_pose_are_replaced_by_spares_and_reported():
     assert any("2 touches gave no measurement" in w for w in report.warnings)
     doc = report.to_json()
     assert [s["replacement"] for s in doc["skipped"]] == spares
+
+
+def test_a_refusal_after_touches_that_gave_no_measurement_says_how_many_and_why():
+    report = calibrate_cell(BlockedDescents(blocked=all), InMemoryStore(), points=12).report
+    assert not report.ok and report.error.startswith("too few points")
+    assert "touches gave no measurement and 0 did" in report.error
+    assert "Singular" in report.error and "blocked for the test" in report.error
 
 
 PROBE_AFTER_CALIBRATING = """\

@@ -311,8 +311,9 @@ def calibrate_cell(
         fit = identify(model, meas, sigma_mm=sigma_mm, robust=robust)
     except CalibrationRefused as e:
         arm.park()  # a refusal says why; where the arm ends up is secondary
+        error = e.reason + _lost_touches(run.skipped, len(meas))
         return CalibrationRun(
-            CalibrationReport(ok=False, robot=robot, error=e.reason, seconds=clock() - t0),
+            CalibrationReport(ok=False, robot=robot, error=error, seconds=clock() - t0),
             measurements=meas,
             design=design,
         )
@@ -355,6 +356,18 @@ def calibrate_cell(
     )
     saved = store.get(robot, version)
     return CalibrationRun(out, measurements=meas, calibration=saved, design=design)
+
+
+def _lost_touches(skipped, measured: int) -> str:
+    """What a refusal adds when touches gave no measurement: how many, and the commonest why."""
+    if not skipped:
+        return ""
+    reasons = [s.reason for s in skipped]
+    commonest = max(set(reasons), key=reasons.count)
+    return (
+        f" ({len(skipped)} touches gave no measurement and {measured} did; the commonest "
+        f"reason, {reasons.count(commonest)} times: {commonest})"
+    )
 
 
 def calibrate_measurements(
