@@ -591,81 +591,92 @@ def _refuse_gross_misfits(measurements: Measurements, p0: np.ndarray) -> None:
         )
 
 
-def identify(
-    nominal: RobotModel,
-    measurements: Measurements,
-    *,
-    sigma_mm=0.1,
-    robust: bool = False,
-    reject_sigma: float = 4.0,
-    max_reject_fraction: float = 0.2,
-    identifiable: np.ndarray | None = None,
-    x0: np.ndarray | None = None,
-    max_iter: int = 50,
-) -> Identification:
-    """Identify `nominal`'s errors from measured world tip positions.
+def _first_occurrences(q: np.ndarray, tip_mm: np.ndarray) -> np.ndarray:
+    """(M,) bool: the points that are no exact copy of an earlier one (joints in rad, tips in mm).
 
-    `nominal.tool` must be the probe tool the measurements were made with. `sigma_mm` is the
-    measurement noise per world axis (scalar, (M,) or (M, 3)). `robust` rejects, one at a time
-    and worst first, points whose studentized residual is beyond `reject_sigma` (at most
-    `max_reject_fraction` of them). `identifiable` forces the parameter mask (default: found from
-    the data). Raises `CalibrationRefused` on too few points, a degenerate pose set or a failed fit.
-    """
-    q, tip = measurements.q, measurements.tip_mm
-    M, P = len(q), nominal.n_parameters
-    names = nominal.parameter_names()
-    if q.shape[1] != nominal.n_joints:
-        raise ValueError(f"measurements have {q.shape[1]} joints, the model {nominal.n_joints}")
-    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(tip))):
-        raise ValueError("measurements contain NaN or infinity")
-    sig = sigma_per_axis(sigma_mm, M)
-    warnings: list[str] = []
-    # the nominal model's tips and Jacobian serve the misfit check, the analysis and the first step
-    p0, J0 = tip_and_position_jacobian(nominal, np.zeros(P), q)
-    _refuse_gross_misfits(measurements, p0)
-    # noise never repeats to the last digit: a copy is the same touch recorded twice, and fitting
-    # it would shrink the standard deviations as if it were a second measurement
-    used = np.zeros(M, dtype=bool)
-    used[np.unique(np.column_stack([q, tip]), axis=0, return_index=True)[1]] = True
-    distinct = int(used.sum())
-    if distinct < M:
-        repeats = M - distinct
-        warnings.append(
-            f"{repeats} {'point repeats' if repeats == 1 else 'points repeat'} an earlier one "
-            "exactly (the same touch recorded twice?): the copies are left out of the fit"
-        )
+    Noise never repeats to the last digit: a copy is the same touch recorded twice, and fitting it
+    would shrink the standard deviations as if it were a second measurement."""
+    first = np.zeros(len(q), dtype=bool)
+    first[np.unique(np.column_stack([q, tip_mm]), axis=0, return_index=True)[1]] = True
+    return first
 
-    reference = None if identifiable is not None else reference_identifiability(nominal)
-    ref = int(np.count_nonzero(identifiable)) if reference is None else reference.rank
-    if 3 * distinct - ref < MIN_DOF:
-        copies = f" ({M - distinct} exact copies left out)" if distinct < M else ""
+
+def _refuse_too_few(distinct: int, copies: int, n_parameters: int) -> None:
+    """Refuse `distinct` points (3 coordinates each, in mm) that leave fewer than MIN_DOF degrees
+    of freedom over `n_parameters` to estimate the noise; `copies` exact copies were left out."""
+    if 3 * distinct - n_parameters < MIN_DOF:
+        left_out = f" ({copies} exact copies left out)" if copies else ""
         raise CalibrationRefused(
             f"too few points: {distinct} {'point gives' if distinct == 1 else 'points give'}"
-            f"{copies} {3 * distinct} coordinates for {ref} parameters, fewer than {MIN_DOF} "
-            "degrees of freedom to estimate the noise"
+            f"{left_out} {3 * distinct} coordinates for {n_parameters} parameters, fewer than "
+            f"{MIN_DOF} degrees of freedom to estimate the noise"
         )
-    ana = analyse_identifiability((J0[used] / sig[used, :, None]).reshape(-1, P), names)
+
+
+def _parameter_mask(
+    ana: Identifiability,
+    reference: Identifiability | None,
+    identifiable: np.ndarray | None,
+    tip_mm: np.ndarray,
+) -> tuple[np.ndarray, tuple[Unidentifiable, ...]]:
+    """The (P,) mask of the parameters to fit and why each other one is held.
+
+    Found from the analysis `ana` of the used points (tips (N, 3) mm), refused when it falls short
+    of the random design's `reference`, unless `identifiable` forces the mask (then `reference` is
+    None and the held ones the analysis does not explain are held by request)."""
     if identifiable is None:
-        collinear = _collinear(tip[used])
-        if ana.rank < ref or collinear:
+        collinear = _collinear(tip_mm)
+        if ana.rank < reference.rank or collinear:
             raise CalibrationRefused(_degenerate(ana, reference, collinear))
         if ana.condition_number > CONDITION_REFUSE:
             raise CalibrationRefused(_ill_conditioned(ana.condition_number, "at the nominal model"))
-        mask, unid = ana.identifiable, ana.unidentifiable
-    else:
-        mask = np.asarray(identifiable, dtype=bool)
-        found = {u.name: u for u in ana.unidentifiable}
-        unid = tuple(
-            found.get(names[k], Unidentifiable(names[k], "held by request", ()))
-            for k in np.flatnonzero(~mask)
-        )
-    free = np.flatnonzero(mask)
+        return ana.identifiable, ana.unidentifiable
+    mask = np.asarray(identifiable, dtype=bool)
+    found = {u.name: u for u in ana.unidentifiable}
+    names = ana.names
+    unid = tuple(
+        found.get(names[k], Unidentifiable(names[k], "held by request", ()))
+        for k in np.flatnonzero(~mask)
+    )
+    return mask, unid
 
+
+@dataclass(frozen=True, eq=False)
+class _RobustFit:
+    """The last fit of the rejection loop, the points in it, and the points left out in order."""
+
+    fit: _Fit
+    used: np.ndarray  # (M,) bool
+    order: tuple[tuple[int, float], ...]  # (point index, its outlyingness in sigma) per rejection
+    warnings: tuple[str, ...]
+
+
+def _fit_rejecting_outliers(
+    nominal: RobotModel,
+    q: np.ndarray,
+    tip_mm: np.ndarray,
+    sig_mm: np.ndarray,
+    free: np.ndarray,
+    used: np.ndarray,
+    x0: np.ndarray | None,
+    start: tuple[np.ndarray, np.ndarray] | None,
+    max_iter: int,
+    *,
+    robust: bool,
+    reject_sigma: float,
+    max_reject_fraction: float,
+) -> _RobustFit:
+    """Fit the `used` points (joints (M, n) rad, tips and noise (M, 3) mm), then, while the most
+    outlying point is beyond `reject_sigma` (in sigma of one axis), leave it out and fit again
+    from the last estimate, at most `max_reject_fraction` of the points and never below MIN_DOF.
+    Without `robust` the first such point is only warned of. `start` is as `_gauss_newton`'s."""
+    used = used.copy()
+    distinct = int(used.sum())
     threshold = _chi2_3_for_sigma(reject_sigma)
     order: list[tuple[int, float]] = []
-    start = None if x0 is not None else (p0[used], J0[used])
+    warnings: list[str] = []
     while True:
-        fit = _gauss_newton(nominal, q[used], tip[used], sig[used], free, x0, max_iter, start)
+        fit = _gauss_newton(nominal, q[used], tip_mm[used], sig_mm[used], free, x0, max_iter, start)
         t = _outlyingness(_studentized(fit))
         worst = int(np.argmax(t))
         if t[worst] <= threshold:
@@ -689,39 +700,49 @@ def identify(
         used[index] = False
         order.append((index, float(t[worst])))
         x0, start = fit.x, None
+    return _RobustFit(fit=fit, used=used, order=tuple(order), warnings=tuple(warnings))
 
-    x = fit.x
-    residuals = tip - fk(nominal.perturb(x), q)[:, :3, 3]
-    rejected = tuple(
+
+def _rejected(
+    measurements: Measurements,
+    residuals_mm: np.ndarray,
+    order: tuple[tuple[int, float], ...],
+    reject_sigma: float,
+) -> tuple[Rejected, ...]:
+    """The `Rejected` record of each (point index, outlyingness in sigma) in `order`, with the
+    point's 3D residual (mm) from the world tip residuals (M, 3) of the final fit."""
+    return tuple(
         Rejected(
             index=i,
             mark=_mark_of(measurements, i),
-            residual_mm=float(np.linalg.norm(residuals[i])),
+            residual_mm=float(np.linalg.norm(residuals_mm[i])),
             reason=f"{t_i:.1f} sigma from the fit without it, beyond {reject_sigma:g} sigma",
         )
         for i, t_i in order
     )
 
-    dof = 3 * int(used.sum()) - len(free)
-    variance_factor = float(fit.r @ fit.r) / dof
-    # the RMS taken relative to the largest: a noise given as one number is reported as given
-    largest = float(sig[used].max())
-    sigma_expected = largest * float(np.sqrt(np.mean((sig[used] / largest) ** 2)))
-    sigma_hat = sigma_expected * np.sqrt(variance_factor)
 
-    cov, std = _covariance(fit, free, P, variance_factor)
-    s, _ = fit.singular
-    condition = float(s[0] / s[-1])
-    if identifiable is None and condition > CONDITION_REFUSE:
-        # near a degenerate set the conditioning moves with the errors: the fit's own counts too
-        raise CalibrationRefused(_ill_conditioned(condition, "at the fitted model"))
+def _expected_sigma_mm(sig_mm: np.ndarray) -> float:
+    """The RMS of the assumed noise per axis (N, 3), mm, taken relative to the largest so that a
+    noise given as one number is reported exactly as given."""
+    largest = float(sig_mm.max())
+    return largest * float(np.sqrt(np.mean((sig_mm / largest) ** 2)))
+
+
+def _fit_warnings(
+    variance_factor: float, dof: int, sigma_mm: float, sigma_expected_mm: float, condition: float
+) -> list[str]:
+    """Warnings on a fit whose residuals show (a-posteriori noise `sigma_mm`, over `dof` degrees
+    of freedom) far more noise than `sigma_expected_mm`, or whose identifiable H's `condition`
+    number is above CONDITION_WARN."""
     from scipy.special import chdtri
 
+    warnings = []
     if variance_factor > chdtri(dof, 1e-3) / dof:
         warnings.append(
-            f"the fit residual (sigma {sigma_hat:.3g} mm) is well above the expected measurement "
-            f"noise ({sigma_expected:.3g} mm): the measurements are noisier than expected, or the "
-            "model does not explain them (wrong model, tool, units or joint convention?); the "
+            f"the fit residual (sigma {sigma_mm:.3g} mm) is well above the expected measurement "
+            f"noise ({sigma_expected_mm:.3g} mm): the measurements are noisier than expected, or "
+            "the model does not explain them (wrong model, tool, units or joint convention?); the "
             "standard deviations are those of the noise found"
         )
     if condition > CONDITION_WARN:
@@ -729,10 +750,91 @@ def identify(
             f"condition number {condition:.0f} of the identifiable position H is above "
             f"{CONDITION_WARN:g}: some parameters are poorly observed; vary the poses more"
         )
+    return warnings
+
+
+def identify(
+    nominal: RobotModel,
+    measurements: Measurements,
+    *,
+    sigma_mm=0.1,
+    robust: bool = False,
+    reject_sigma: float = 4.0,
+    max_reject_fraction: float = 0.2,
+    identifiable: np.ndarray | None = None,
+    x0: np.ndarray | None = None,
+    max_iter: int = 50,
+) -> Identification:
+    """Identify `nominal`'s errors from measured world tip positions.
+
+    `nominal.tool` must be the probe tool the measurements were made with. `sigma_mm` is the
+    measurement noise per world axis (scalar, (M,) or (M, 3)). `robust` rejects, one at a time
+    and worst first, points whose studentized residual is beyond `reject_sigma` (at most
+    `max_reject_fraction` of them). `identifiable` forces the parameter mask (default: found from
+    the data). Raises `CalibrationRefused` on too few points, a degenerate pose set or a failed fit.
+    """
+    q, tip = measurements.q, measurements.tip_mm
+    M, P = len(q), nominal.n_parameters
+    if q.shape[1] != nominal.n_joints:
+        raise ValueError(f"measurements have {q.shape[1]} joints, the model {nominal.n_joints}")
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(tip))):
+        raise ValueError("measurements contain NaN or infinity")
+    sig = sigma_per_axis(sigma_mm, M)
+    warnings: list[str] = []
+    # the nominal model's tips and Jacobian serve the misfit check, the analysis and the first step
+    p0, J0 = tip_and_position_jacobian(nominal, np.zeros(P), q)
+    _refuse_gross_misfits(measurements, p0)
+    used = _first_occurrences(q, tip)
+    distinct = int(used.sum())
+    if distinct < M:
+        repeats = M - distinct
+        warnings.append(
+            f"{repeats} {'point repeats' if repeats == 1 else 'points repeat'} an earlier one "
+            "exactly (the same touch recorded twice?): the copies are left out of the fit"
+        )
+
+    reference = None if identifiable is not None else reference_identifiability(nominal)
+    ref = int(np.count_nonzero(identifiable)) if reference is None else reference.rank
+    _refuse_too_few(distinct, M - distinct, ref)
+    ana = analyse_identifiability(
+        (J0[used] / sig[used, :, None]).reshape(-1, P), nominal.parameter_names()
+    )
+    mask, unid = _parameter_mask(ana, reference, identifiable, tip[used])
+    free = np.flatnonzero(mask)
+
+    robust_fit = _fit_rejecting_outliers(
+        nominal,
+        q,
+        tip,
+        sig,
+        free,
+        used,
+        x0,
+        None if x0 is not None else (p0[used], J0[used]),
+        max_iter,
+        robust=robust,
+        reject_sigma=reject_sigma,
+        max_reject_fraction=max_reject_fraction,
+    )
+    fit, used = robust_fit.fit, robust_fit.used
+    warnings.extend(robust_fit.warnings)
+    residuals = tip - fk(nominal.perturb(fit.x), q)[:, :3, 3]
+
+    dof = 3 * int(used.sum()) - len(free)
+    variance_factor = float(fit.r @ fit.r) / dof
+    sigma_expected = _expected_sigma_mm(sig[used])
+    sigma_hat = sigma_expected * np.sqrt(variance_factor)
+    cov, std = _covariance(fit, free, P, variance_factor)
+    s, _ = fit.singular
+    condition = float(s[0] / s[-1])
+    if identifiable is None and condition > CONDITION_REFUSE:
+        # near a degenerate set the conditioning moves with the errors: the fit's own counts too
+        raise CalibrationRefused(_ill_conditioned(condition, "at the fitted model"))
+    warnings.extend(_fit_warnings(variance_factor, dof, sigma_hat, sigma_expected, condition))
     ru = residuals[used]
     return Identification(
         nominal=nominal,
-        estimate=x,
+        estimate=fit.x,
         std=std,
         identifiable=mask,
         covariance=cov,
@@ -747,7 +849,7 @@ def identify(
         fit_rms_3d_mm=float(np.sqrt(np.mean(np.sum(ru**2, axis=1)))),
         iterations=fit.iterations,
         dof=dof,
-        rejected=rejected,
+        rejected=_rejected(measurements, residuals, robust_fit.order, reject_sigma),
         unidentifiable=unid,
         warnings=tuple(warnings),
     )
