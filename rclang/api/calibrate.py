@@ -47,6 +47,7 @@ __all__ = [
     "ParameterReport",
     "ValidationReport",
     "ValidationVisit",
+    "assumed_noise_mm",
     "calibrate_cell",
     "calibrate_measurements",
     "calibration_service",
@@ -57,6 +58,13 @@ __all__ = [
 VALIDATION_GUARD = (GuardCondition("force_norm", ">", 2.0),)
 #: The expected measurement noise per world axis (CELL.md), mm.
 SIGMA_MM = 0.1
+
+
+def assumed_noise_mm(noise_mm: float | None) -> float:
+    """The measurement noise per world axis a design and a fit assume, mm: `noise_mm` where one is
+    given, else the cell's `SIGMA_MM`."""
+    return SIGMA_MM if noise_mm is None else noise_mm
+
 
 Progress = Callable[[int, int, str], None]
 
@@ -592,6 +600,6 @@ def calibration_service(request: CalibrateRequest, host) -> CalibrationReport:
         plate=request.plate,
         seed=host.seed,
         dry=request.dry,
-        sigma_mm=SIGMA_MM if request.noise_mm is None else request.noise_mm,
+        sigma_mm=assumed_noise_mm(request.noise_mm),
         on_progress=host.on_progress,
     ).report

@@ -205,12 +205,12 @@ def _run(args: argparse.Namespace, robot: str) -> int:
 
 
 def _on_cell(args, robot: str):
-    from ..api.calibrate import SIGMA_MM, calibrate_cell
+    from ..api.calibrate import assumed_noise_mm, calibrate_cell
     from ..sim import SimulatedCell
 
     seed = 0 if args.seed is None else args.seed
     # a simulated cell's noise is known: the fit assumes the noise the cell has
-    noise_mm = SIGMA_MM if args.noise_mm is None else args.noise_mm
+    noise_mm = assumed_noise_mm(args.noise_mm)
     cell = SimulatedCell(args.truth or DEFAULT_TRUTH, args.truth_seed, seed=seed, noise_mm=noise_mm)
     progress = Progress(sys.stderr)
     try:
@@ -229,7 +229,7 @@ def _on_cell(args, robot: str):
 
 
 def _from_measurements(args):
-    from ..api.calibrate import SIGMA_MM, calibrate_measurements
+    from ..api.calibrate import assumed_noise_mm, calibrate_measurements
     from ..calibration.measurements import (
         MeasurementFileError,
         load_model_json,
@@ -270,7 +270,7 @@ def _from_measurements(args):
         _store(args),
         robot=robot,
         robust=args.robust,
-        sigma_mm=SIGMA_MM if args.noise_mm is None else args.noise_mm,
+        sigma_mm=assumed_noise_mm(args.noise_mm),
     )
 
 
