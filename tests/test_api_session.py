@@ -464,6 +464,18 @@ def test_a_program_run_on_a_session_reports_its_own_output_motions_and_warnings(
     assert session.output == ["2", "3", "4"] and session.motion_count() == 3
 
 
+def test_the_results_since_a_count_are_what_ran_after_it_as_far_as_the_history_keeps():
+    session = rclang.Session(history=2)
+    session.execute(f"move {HOVER}", wait=True)
+    before = session.motion_count()
+    assert session.motion_results_since(before) == ()
+    session.execute("depart 5 mm\ndepart 6 mm", wait=True)
+    assert [r.verb for r in session.motion_results_since(before)] == ["depart", "depart"]
+    session.execute(f"move {HOVER}", wait=True)
+    assert [r.verb for r in session.motion_results_since(before + 2)] == ["move"]
+    assert [r.verb for r in session.motion_results_since(before)] == ["depart", "move"]
+
+
 def test_history_must_be_a_whole_number_of_one_or_more():
     with pytest.raises(ValueError, match="history must be a whole number >= 1, got 0"):
         rclang.Session(history=0)

@@ -391,7 +391,7 @@ class Session:
         return RunResult(
             ok=error is None,
             output=_latest(self._output, self._printed - printed),
-            motions=_latest(self.host.results(), self.host.results_count() - ended),
+            motions=self.motion_results_since(ended),
             state=self.state(),
             warnings=_latest(self._warnings, self._warned - warned),
             error=error,
@@ -431,6 +431,12 @@ class Session:
         running count, so `motion_count() - before` of the latest results (up to `history`) are
         those of what ran since `before` was read."""
         return self.host.results_count()
+
+    def motion_results_since(self, count: int) -> tuple:
+        """Results of the motions that ended since `motion_count()` was `count`, in the order
+        they were queued: the latest `motion_count() - count` of `motion_results()`, all of those
+        kept when more ran than the history holds."""
+        return _latest(self.host.results(), self.host.results_count() - count)
 
     def names(self) -> list[str]:
         """Every name a statement can use here (for completion)."""

@@ -79,6 +79,5 @@ def run_input(session: ReplSession, text: str, filename: str) -> Ran:
     else:
         session.execute(text, filename=filename, wait=True)
     ran = session.motion_count() - before
-    kept = tuple(session.motion_results())
-    results = kept[len(kept) - min(ran, len(kept)) :]
+    results = tuple(session.motion_results_since(before))
     return Ran(results, shown, earlier=ran - len(results))

@@ -71,6 +71,10 @@ class ReplSession(Protocol):
         what one input ran are the tail of `motion_results()`."""
         ...
 
+    def motion_results_since(self, count: int) -> Sequence[MotionResult]:
+        """The kept results of the motions that ended since `motion_count()` was `count`."""
+        ...
+
     def names(self) -> Sequence[str]:
         """Every name a statement can use (for completion)."""
         ...
