@@ -488,26 +488,27 @@ def plan_design(
     rest = np.setdiff1d(np.arange(len(cand.q)), pick)
     marks = ids[fit_marks][cand.mark_index]
     return Design(
-        q=cand.q[pick],
-        seat=cand.seat[pick],
-        hover=cand.hover[pick],
-        config=tuple(CONFIGS[c] for c in cand.config[pick]),
-        marks=marks[pick],
-        tilt_rad=cand.tilt_rad[pick],
+        **_touches(cand, marks, A, pick),
         validation_marks=ids[val],
         validation_poses=vpose[val],
         validation_configs=tuple(c for c, v in zip(vconfigs, val, strict=True) if v),
         rank=chosen.rank,
         condition_number=chosen.condition_number,
         candidates=len(cand.q),
-        info=A[pick],
-        spares=Spares(
-            q=cand.q[rest],
-            seat=cand.seat[rest],
-            hover=cand.hover[rest],
-            config=tuple(CONFIGS[c] for c in cand.config[rest]),
-            marks=marks[rest],
-            tilt_rad=cand.tilt_rad[rest],
-            info=A[rest],
-        ),
+        spares=Spares(**_touches(cand, marks, A, rest)),
+    )
+
+
+def _touches(cand: Candidates, marks: np.ndarray, info: np.ndarray, index: np.ndarray) -> dict:
+    """The touch fields `Design` and `Spares` share, for the candidates at `index` (K,): joints
+    (K, n) rad, seat and hover poses (K, 4, 4) mm, configuration names, marks (K, 2), tilts (K,)
+    rad and the whitened, column-scaled position H blocks `info` (K, 3, p)."""
+    return dict(
+        q=cand.q[index],
+        seat=cand.seat[index],
+        hover=cand.hover[index],
+        config=tuple(CONFIGS[c] for c in cand.config[index]),
+        marks=marks[index],
+        tilt_rad=cand.tilt_rad[index],
+        info=info[index],
     )
