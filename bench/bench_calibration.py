@@ -31,6 +31,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from timing import best_of
+
 from rclang.calibration import identify
 from rclang.calibration.synthetic import (
     random_errors,
@@ -44,15 +46,6 @@ TARGETS_S = {50: 0.030, 5000: 2.0}
 COMMAND_TARGET_S = 3.0
 
 
-def _best_of(fn, repeat: int) -> float:
-    best = np.inf
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
-
-
 def bench_identify(sizes=(50, 500, 5000)) -> dict[int, float]:
     nominal = puma560()
     rng = np.random.default_rng(0)
@@ -61,7 +54,7 @@ def bench_identify(sizes=(50, 500, 5000)) -> dict[int, float]:
     for n in sizes:
         meas = synthetic_measurements(true, random_joints(nominal, n, rng), rng)
         identify(nominal, meas)  # warm: scipy.stats import, caches
-        out[n] = _best_of(lambda m=meas: identify(nominal, m), 5 if n <= 500 else 2)
+        out[n] = best_of(lambda m=meas: identify(nominal, m), 5 if n <= 500 else 2)
     return out
 
 

@@ -19,6 +19,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from timing import best_of
+
 from rclang.lang import parser
 from rclang.lang.grammar import terminal_pattern
 from rclang.lang.interpreter import Interpreter
@@ -74,11 +76,7 @@ def bench_parse() -> None:
     text = generated_program()
     tokens = count_tokens(text)
     parser.parse("let warm = 1\n")  # build or load the tables first: start-up is not throughput
-    best = float("inf")
-    for _ in range(3):
-        t0 = time.perf_counter()
-        parser.parse(text, "bench.rcl")
-        best = min(best, time.perf_counter() - t0)
+    best = best_of(lambda: parser.parse(text, "bench.rcl"), 3)
     rate = tokens / best
     print(f"parse + AST, positions on: {LINES} lines, {tokens} tokens ({tokens / LINES:.1f}/line)")
     verdict = "ok" if rate >= TARGET_TOKENS_PER_S else "BELOW TARGET"

@@ -7,9 +7,9 @@ than the motion lasts. Run: `python bench/bench_planner.py`.
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
+from timing import best_of
 
 from rclang.controller.planner import (
     MotionState,
@@ -23,14 +23,8 @@ from rclang.kinematics import fk, puma560
 from rclang.kinematics.puma import PUMA560_HOME_RAD
 from rclang.kinematics.transforms import rotz, trans
 
-
-def _best_of(fn, repeats: int = 7) -> float:
-    best = math.inf
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
+#: Runs of each plan timed, the best kept.
+REPEATS = 7
 
 
 def _row(name: str, seconds: float, motion_s: float, samples: int) -> str:
@@ -68,7 +62,7 @@ def main() -> None:
     }
     for name, fn in cases.items():
         plan = fn()
-        print(_row(name, _best_of(fn), plan.duration_s, len(plan.trajectory)))
+        print(_row(name, best_of(fn, REPEATS), plan.duration_s, len(plan.trajectory)))
 
     first = plan_line(model, start, goal, calibrated=calibrated)
     k = len(first.trajectory) // 2
@@ -78,7 +72,7 @@ def main() -> None:
     print(
         _row(
             "pmove re-plan from mid-line (moving start)",
-            _best_of(lambda: plan_line(model, state, new_goal, calibrated=calibrated)),
+            best_of(lambda: plan_line(model, state, new_goal, calibrated=calibrated), REPEATS),
             again.duration_s,
             len(again.trajectory),
         )
@@ -87,7 +81,7 @@ def main() -> None:
     print(
         _row(
             "blend of two lines, 200 ms transition",
-            _best_of(lambda: blend(first, second, 0.2, model=model)),
+            best_of(lambda: blend(first, second, 0.2, model=model), REPEATS),
             first.duration_s + second.duration_s,
             len(first.trajectory) + len(second.trajectory),
         )
