@@ -63,10 +63,13 @@ def test_an_unrecognized_argument_is_reported_with_the_command_s_own_usage(argv,
     assert e.value.code == 2 and err.startswith(usage) and "unrecognized arguments" in err
 
 
-def test_an_infinite_pace_is_a_usage_error(tmp_path, capsys):
+@pytest.mark.parametrize("command", ["run", "repl"])
+@pytest.mark.parametrize("pace", ["inf", "-1"])
+def test_an_infinite_or_negative_pace_is_a_usage_error(tmp_path, capsys, command, pace):
     program = tmp_path / "p.rcl"
     program.write_text("print 1\n")
-    assert main(["run", str(program), "--pace", "inf"]) == 2
+    args = [str(program)] if command == "run" else []
+    assert main([command, *args, "--pace", pace]) == 2
     assert "--pace must be a number >= 0" in capsys.readouterr().err
 
 

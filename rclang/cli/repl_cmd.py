@@ -35,8 +35,6 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         check_cell_arguments(args)
-        if not 0.0 <= args.pace < float("inf"):
-            raise UsageError("--pace must be a number >= 0")
     except UsageError as e:
         return fail_usage("repl", e)
     from ..repl.start import start

@@ -87,10 +87,13 @@ def simulated_identity(truth: str | None, truth_seed: int | None = None) -> str:
 
 
 def check_cell_arguments(args: argparse.Namespace) -> None:
-    """The simulated cell's options as given: a truth the simulator knows, a seed >= 0."""
+    """The simulated cell's options as given: a truth the simulator knows, a seed >= 0, and where
+    the command has one, a finite `--pace` >= 0 (wall-clock seconds per virtual second)."""
     simulated_identity(args.truth, args.truth_seed)
     if getattr(args, "seed", None) is not None and args.seed < 0:
         raise UsageError("--seed must be a whole number >= 0")
+    if hasattr(args, "pace") and not 0.0 <= args.pace < float("inf"):
+        raise UsageError("--pace must be a number >= 0")
 
 
 def resolve_robot(args: argparse.Namespace, present: Sequence[str] = ()) -> str:

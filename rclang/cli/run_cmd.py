@@ -58,8 +58,6 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         check_cell_arguments(args)
-        if not 0.0 <= args.pace < float("inf"):
-            raise UsageError("--pace must be a number >= 0")
         if args.max_steps is not None and args.max_steps < 1:
             raise UsageError("--max-steps must be a whole number >= 1")
         if args.plot:
