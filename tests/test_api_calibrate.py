@@ -187,6 +187,21 @@ def test_touches_that_fail_for_their_pose_are_replaced_by_spares_and_reported():
     assert [s["replacement"] for s in doc["skipped"]] == spares
 
 
+@pytest.mark.parametrize("points", [1, 8])
+def test_too_few_points_are_refused_before_the_arm_moves_as_the_fit_would_refuse_them(points):
+    from rclang.calibration import CalibrationRefused, identify
+    from rclang.calibration.synthetic import random_joints, synthetic_measurements
+
+    cell = SimulatedCell()
+    report = calibrate_cell(cell, InMemoryStore(), points=points).report
+    assert not report.ok and cell.now() == 0.0
+    rng = np.random.default_rng(0)
+    meas = synthetic_measurements(cell.model, random_joints(cell.model, points, rng), rng)
+    with pytest.raises(CalibrationRefused) as refused:
+        identify(cell.model, meas)
+    assert report.error == refused.value.reason
+
+
 def test_a_refusal_after_touches_that_gave_no_measurement_says_how_many_and_why():
     report = calibrate_cell(BlockedDescents(blocked=all), InMemoryStore(), points=12).report
     assert not report.ok and report.error.startswith("too few points")

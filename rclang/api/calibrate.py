@@ -28,7 +28,7 @@ import numpy as np
 
 from ..calibration import CalibrationRefused, Rejected, Unidentifiable, identifiability, identify
 from ..calibration.design import CONFIGS, Design, DesignError, plan_design
-from ..calibration.identify import MIN_DOF, MIN_SIGMA_MM, reference_rank
+from ..calibration.identify import MIN_SIGMA_MM, reference_rank, too_few_points
 from ..calibration.measurements import write_measurements_csv
 from ..calibration.probe import Skipped, probe
 from ..calibration.validate import predicted_error, workspace_joints
@@ -245,13 +245,7 @@ def _noise_refusal(sigma_mm: float) -> str:
 
 def _foreseen_refusal(model: RobotModel, points: int) -> str:
     """The refusal `identify` would give for too few points, found before the arm moves."""
-    ref = reference_rank(model)
-    if 3 * points - ref < MIN_DOF:
-        return (
-            f"too few points: {points} points give {3 * points} coordinates for {ref} "
-            f"parameters, fewer than {MIN_DOF} degrees of freedom to estimate the noise"
-        )
-    return ""
+    return too_few_points(points, reference_rank(model))
 
 
 def calibrate_cell(

@@ -45,6 +45,7 @@ __all__ = [
     "reference_rank",
     "sigma_per_axis",
     "tip_and_position_jacobian",
+    "too_few_points",
 ]
 
 #: Columns that enter the identifiability basis last, in this order: of a dependent set the member
@@ -601,16 +602,18 @@ def _first_occurrences(q: np.ndarray, tip_mm: np.ndarray) -> np.ndarray:
     return first
 
 
-def _refuse_too_few(distinct: int, copies: int, n_parameters: int) -> None:
-    """Refuse `distinct` points (3 coordinates each, in mm) that leave fewer than MIN_DOF degrees
-    of freedom over `n_parameters` to estimate the noise; `copies` exact copies were left out."""
-    if 3 * distinct - n_parameters < MIN_DOF:
-        left_out = f" ({copies} exact copies left out)" if copies else ""
-        raise CalibrationRefused(
-            f"too few points: {distinct} {'point gives' if distinct == 1 else 'points give'}"
-            f"{left_out} {3 * distinct} coordinates for {n_parameters} parameters, fewer than "
-            f"{MIN_DOF} degrees of freedom to estimate the noise"
-        )
+def too_few_points(points: int, n_parameters: int, copies: int = 0) -> str:
+    """Why `points` distinct points (3 coordinates each) cannot identify `n_parameters`: fewer
+    than MIN_DOF degrees of freedom are left to estimate the noise ('' when enough are); `copies`
+    exact copies were left out."""
+    if 3 * points - n_parameters >= MIN_DOF:
+        return ""
+    left_out = f" ({copies} exact copies left out)" if copies else ""
+    return (
+        f"too few points: {points} {'point gives' if points == 1 else 'points give'}"
+        f"{left_out} {3 * points} coordinates for {n_parameters} parameters, fewer than "
+        f"{MIN_DOF} degrees of freedom to estimate the noise"
+    )
 
 
 def _parameter_mask(
@@ -795,7 +798,8 @@ def identify(
 
     reference = None if identifiable is not None else reference_identifiability(nominal)
     ref = int(np.count_nonzero(identifiable)) if reference is None else reference.rank
-    _refuse_too_few(distinct, M - distinct, ref)
+    if refusal := too_few_points(distinct, ref, M - distinct):
+        raise CalibrationRefused(refusal)
     ana = analyse_identifiability(
         (J0[used] / sig[used, :, None]).reshape(-1, P), nominal.parameter_names()
     )
