@@ -71,6 +71,8 @@ HEADER = "q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_mm,y_mm,z_mm,mark\n"
         ),
         (HEADER + "1,2,3,4,5,6,7,8\n", r"b\.csv:2: 8 values where the header has 10"),
         (HEADER + "1,2,3,4,5,6,7,8,9,a1\n", r"b\.csv:2: mark 'a1'"),
+        (HEADER + "1,2,3,4,5,6,7,8,9,-1:0\n", r"b\.csv:2: mark '-1:0' is not of the form i:j"),
+        (HEADER + "1,2,3,4,5,6,7,8,9," + "9" * 30 + ":1\n", r"b\.csv:2: mark '9{30}:1'"),
         (HEADER + "1,2,3,4,5,6,7,8,nan,\n", r"b\.csv:2: NaN"),
         ("# robot: x\nq1_deg,x_mm,q2_deg,y_mm,z_mm\n", r"b\.csv:2: column 3 'q2_deg'"),
         ("q1_deg,x_mm,y_mm,w_mm\n", r"b\.csv:1: unexpected column 'w_mm'"),
@@ -84,6 +86,12 @@ def test_a_bad_file_is_refused_naming_file_and_line(tmp_path, body, message):
     path.write_text(body)
     with pytest.raises(MeasurementFileError, match=message):
         read_measurements_csv(path)
+
+
+def test_a_mark_may_have_spaces_around_its_colon(tmp_path):
+    path = tmp_path / "m.csv"
+    path.write_text(HEADER + "1,2,3,4,5,6,7,8,9, 2 : 3 \n")
+    assert read_measurements_csv(path).measurements.marks.tolist() == [[2, 3]]
 
 
 def test_a_spreadsheet_s_utf8_csv_with_a_byte_order_mark_reads_the_same(tmp_path):

@@ -33,6 +33,8 @@ __all__ = [
 _FACTOR = {"deg": np.pi / 180.0, "rad": 1.0, "mm": 1.0, "m": 1000.0}
 _JOINT = re.compile(r"^q(\d+)_(deg|rad|mm|m)$")
 _TIP = re.compile(r"^([xyz])_(mm|m)$")
+# a plate has a few marks a side: nine digits keep a mark within the integers an array holds
+_MARK = re.compile(r"(\d{1,9})\s*:\s*(\d{1,9})")
 _ROBOT = re.compile(r"^#\s*robot\s*:\s*(\S+)\s*$", re.IGNORECASE)
 
 
@@ -82,9 +84,12 @@ def _mark(path: str, lineno: int, cell: str) -> tuple[int, int]:
     cell = cell.strip()
     if not cell:
         return (-1, -1)
-    m = re.fullmatch(r"(\d+):(\d+)", cell)
+    m = _MARK.fullmatch(cell)
     if not m:
-        raise MeasurementFileError(f"{path}:{lineno}: mark {cell!r} is not of the form i:j")
+        raise MeasurementFileError(
+            f"{path}:{lineno}: mark {cell!r} is not of the form i:j (the plate's row and column, "
+            "as 0:3) nor empty"
+        )
     return (int(m[1]), int(m[2]))
 
 
