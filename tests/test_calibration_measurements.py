@@ -78,6 +78,12 @@ HEADER = "q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_mm,y_mm,z_mm,mark\n"
         ("q1_deg,x_mm,y_mm,w_mm\n", r"b\.csv:1: unexpected column 'w_mm'"),
         ("q1_deg,x_mm,y_mm\n", r"b\.csv:1: the header needs"),
         (HEADER, r"b\.csv: no measurements"),
+        ("# robot:\n" + HEADER, r"b\.csv:1: '# robot: ' does not name a robot"),
+        ("# robot: arm 2\n" + HEADER, r"b\.csv:1: '# robot: arm 2' does not name a robot"),
+        (
+            "# robot: arm-1\n# robot: arm-1\n# Robot: arm-2\n" + HEADER,
+            r"b\.csv:3: a second robot line names arm-2, line 1 named arm-1",
+        ),
         ("# only a comment\n", r"b\.csv: no header"),
     ],
 )

@@ -35,7 +35,7 @@ _JOINT = re.compile(r"^q(\d+)_(deg|rad|mm|m)$")
 _TIP = re.compile(r"^([xyz])_(mm|m)$")
 # a plate has a few marks a side: nine digits keep a mark within the integers an array holds
 _MARK = re.compile(r"(\d{1,9})\s*:\s*(\d{1,9})")
-_ROBOT = re.compile(r"^#\s*robot\s*:\s*(\S+)\s*$", re.IGNORECASE)
+_ROBOT = re.compile(r"^#\s*robot\s*:(.*)$", re.IGNORECASE)
 
 
 class MeasurementFileError(ValueError):
@@ -93,6 +93,22 @@ def _mark(path: str, lineno: int, cell: str) -> tuple[int, int]:
     return (int(m[1]), int(m[2]))
 
 
+def _robot(path: str, lineno: int, name: str, robot: str, robot_line: int) -> tuple[str, int]:
+    """The robot a `# robot:` line names, checked against an earlier one; and its line."""
+    if not name or len(name.split()) != 1:
+        raise MeasurementFileError(
+            f"{path}:{lineno}: '# robot: {name}' does not name a robot: write '# robot: ID' with "
+            "the arm's identity (one word), or remove the line"
+        )
+    if robot and name != robot:
+        # one file, one arm: never guess which of two named arms the rows are of
+        raise MeasurementFileError(
+            f"{path}:{lineno}: a second robot line names {name}, line {robot_line} named {robot}: "
+            "keep the one the measurements are of"
+        )
+    return name, robot_line or lineno
+
+
 def _read_text(path: str) -> str:
     """A text file's contents, or a `MeasurementFileError` naming the file."""
     try:
@@ -110,7 +126,7 @@ def read_measurements_csv(path) -> MeasurementFile:
     """Read a measurement CSV; raises `MeasurementFileError` naming file:line on a bad row."""
     path = str(path)
     text = _read_text(path)
-    robot = ""
+    robot, robot_line = "", 0
     factors: list[float] | None = None
     n_joints, has_mark = 0, False
     rows, marks = [], []
@@ -120,7 +136,7 @@ def read_measurements_csv(path) -> MeasurementFile:
             continue
         if line.startswith("#"):
             if m := _ROBOT.match(line):
-                robot = m[1]
+                robot, robot_line = _robot(path, lineno, m[1].strip(), robot, robot_line)
             continue
         cells = line.split(",")
         if factors is None:
