@@ -111,10 +111,44 @@ def test_a_spreadsheet_s_utf8_csv_with_a_byte_order_mark_reads_the_same(tmp_path
     np.testing.assert_array_equal(back.measurements.tip_mm, meas.tip_mm)
 
 
-def test_a_file_that_is_not_utf8_is_refused_by_name(tmp_path):
+def test_a_line_that_is_not_utf8_is_refused_naming_it_and_what_to_do(tmp_path):
     path = tmp_path / "latin.csv"
     path.write_bytes(b"# robot: caf\xe9\nq1_deg,x_mm,y_mm,z_mm\n1,2,3,4\n")
-    with pytest.raises(MeasurementFileError, match=r"latin\.csv: not UTF-8"):
+    with pytest.raises(
+        MeasurementFileError, match=r"latin\.csv:1: not UTF-8 text \(byte 0xE9.*UTF-8"
+    ):
+        read_measurements_csv(path)
+    path.write_bytes(b"q1_deg,x_mm,y_mm,z_mm\n1,2,3\xb04\n")
+    with pytest.raises(MeasurementFileError, match=r"latin\.csv:2: not UTF-8 text \(byte 0xB0"):
+        read_measurements_csv(path)
+
+
+def test_latin1_bytes_in_a_comment_are_let_be(tmp_path):
+    meas = _meas()
+    plain, latin = tmp_path / "m.csv", tmp_path / "latin.csv"
+    write_measurements_csv(plain, meas, robot="sim-hayati1988")
+    latin.write_bytes("# opérateur: José, 23 °C\n".encode("latin-1") + plain.read_bytes())
+    back = read_measurements_csv(latin)
+    assert back.robot == "sim-hayati1988"
+    np.testing.assert_array_equal(back.measurements.tip_mm, meas.tip_mm)
+
+
+@pytest.mark.parametrize("encoding", ["utf-16", "utf-16-be"])
+def test_a_utf16_file_with_its_byte_order_mark_reads_the_same(tmp_path, encoding):
+    meas = _meas()
+    plain, wide = tmp_path / "m.csv", tmp_path / "unicode.csv"
+    write_measurements_csv(plain, meas, robot="sim-hayati1988")
+    bom = b"\xfe\xff" if encoding == "utf-16-be" else b""
+    wide.write_bytes(bom + plain.read_text().encode(encoding))
+    back = read_measurements_csv(wide)
+    assert back.robot == "sim-hayati1988"
+    np.testing.assert_array_equal(back.measurements.tip_mm, meas.tip_mm)
+
+
+def test_utf16_without_a_byte_order_mark_is_refused_saying_what_to_do(tmp_path):
+    path = tmp_path / "wide.csv"
+    path.write_bytes("q1_deg,x_mm,y_mm,z_mm\n1,2,3,4\n".encode("utf-16-le"))
+    with pytest.raises(MeasurementFileError, match=r"wide\.csv:1: NUL bytes.*save it as CSV UTF-8"):
         read_measurements_csv(path)
 
 

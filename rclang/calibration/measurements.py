@@ -109,23 +109,62 @@ def _robot(path: str, lineno: int, name: str, robot: str, robot_line: int) -> tu
     return name, robot_line or lineno
 
 
-def _read_text(path: str) -> str:
-    """A text file's contents, or a `MeasurementFileError` naming the file."""
+def _read_bytes(path: str) -> bytes:
     try:
-        # utf-8-sig: spreadsheets' "CSV UTF-8" starts the file with a byte order mark
-        return Path(path).read_text(encoding="utf-8-sig")
+        return Path(path).read_bytes()
     except OSError as exc:
         raise MeasurementFileError(f"{path}: cannot read: {exc.strerror}") from None
+
+
+def _read_text(path: str) -> str:
+    """A UTF-8 text file's contents, or a `MeasurementFileError` naming the file."""
+    try:
+        # utf-8-sig: spreadsheets' "CSV UTF-8" starts the file with a byte order mark
+        return _read_bytes(path).decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise MeasurementFileError(
-            f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})"
+            f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}): save it as UTF-8"
+        ) from None
+
+
+def _csv_text(path: str) -> str:
+    """A measurement file's text: UTF-8 (bytes that are not stay escaped, for `_line` to judge),
+    or UTF-16 with its byte order mark, as a spreadsheet's "Unicode text" is written."""
+    data = _read_bytes(path)
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        try:
+            return data.decode("utf-16")
+        except UnicodeDecodeError as exc:
+            raise MeasurementFileError(
+                f"{path}: not UTF-16 text after its byte order mark ({exc.reason} at byte "
+                f"{exc.start}): save it as CSV UTF-8"
+            ) from None
+    return data.decode("utf-8-sig", errors="surrogateescape")
+
+
+def _line(path: str, lineno: int, line: str, robot: re.Match | None) -> None:
+    """Refuse a line that is not text; a comment's other bytes are let be (it is not read)."""
+    if "\x00" in line:
+        raise MeasurementFileError(
+            f"{path}:{lineno}: NUL bytes: not a text file, or UTF-16 without a byte order mark; "
+            "save it as CSV UTF-8"
+        )
+    if line.startswith("#") and not robot:
+        return
+    try:
+        line.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        byte = line[exc.start].encode("utf-8", errors="surrogateescape")
+        raise MeasurementFileError(
+            f"{path}:{lineno}: not UTF-8 text (byte 0x{byte.hex().upper()}, as Latin-1 or "
+            "Windows-1252 write it): save the file as CSV UTF-8"
         ) from None
 
 
 def read_measurements_csv(path) -> MeasurementFile:
     """Read a measurement CSV; raises `MeasurementFileError` naming file:line on a bad row."""
     path = str(path)
-    text = _read_text(path)
+    text = _csv_text(path)
     robot, robot_line = "", 0
     factors: list[float] | None = None
     n_joints, has_mark = 0, False
@@ -134,8 +173,11 @@ def read_measurements_csv(path) -> MeasurementFile:
         line = raw.strip()
         if not line:
             continue
+        m = _ROBOT.match(line)
+        if not line.isascii() or "\x00" in line:
+            _line(path, lineno, line, m)
         if line.startswith("#"):
-            if m := _ROBOT.match(line):
+            if m:
                 robot, robot_line = _robot(path, lineno, m[1].strip(), robot, robot_line)
             continue
         cells = line.split(",")
