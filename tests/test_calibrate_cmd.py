@@ -429,6 +429,25 @@ def test_robot_option_names_a_file_without_a_robot_line_or_agrees_with_it(defaul
         assert code == 0 and one_document(out)["robot"] == "sim-hayati1988"
 
 
+def test_columns_not_read_are_named_on_stderr_and_the_fit_is_the_same(default_run, tmp_path):
+    robot, header, *rows = default_run[4].read_text().splitlines()
+    extra = tmp_path / "extra.csv"
+    extra.write_text(
+        "\n".join([robot, header + ",operator", *(row + ",ana" for row in rows)]) + "\n"
+    )
+    code, out, err = rclang(
+        "calibrate", "--measurements", str(extra), "--store", str(tmp_path / "s"), "--json"
+    )
+    assert code == 0 and "extra.csv: columns not read: operator" in err
+    again = one_document(out)
+    code, out, err = rclang(
+        "calibrate", "--measurements", str(default_run[4]), "--store", str(tmp_path / "t"), "--json"
+    )
+    assert "not read" not in err
+    a, b = ([p["estimate"] for p in doc["parameters"]] for doc in (one_document(out), again))
+    assert a == b
+
+
 def test_the_parameter_table_keeps_its_columns_for_held_rows_of_either_unit(default_run, tmp_path):
     code, out, _ = rclang(
         "calibrate", "--measurements", str(default_run[4]), "--store", str(tmp_path)

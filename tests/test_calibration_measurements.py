@@ -74,9 +74,15 @@ HEADER = "q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_mm,y_mm,z_mm,mark\n"
         (HEADER + "1,2,3,4,5,6,7,8,9,-1:0\n", r"b\.csv:2: mark '-1:0' is not of the form i:j"),
         (HEADER + "1,2,3,4,5,6,7,8,9," + "9" * 30 + ":1\n", r"b\.csv:2: mark '9{30}:1'"),
         (HEADER + "1,2,3,4,5,6,7,8,nan,\n", r"b\.csv:2: NaN"),
-        ("# robot: x\nq1_deg,x_mm,q2_deg,y_mm,z_mm\n", r"b\.csv:2: column 3 'q2_deg'"),
-        ("q1_deg,x_mm,y_mm,w_mm\n", r"b\.csv:1: unexpected column 'w_mm'"),
-        ("q1_deg,x_mm,y_mm\n", r"b\.csv:1: the header needs"),
+        ("q1_deg,x_mm,y_mm,w_mm\n", r"b\.csv:1: the header has no column z"),
+        ("q1_deg,q2_deg,q4_deg,x_mm,y_mm,z_mm\n", r"b\.csv:1: the header has no column q3"),
+        ("x_mm,y_mm,z_mm,id\n", r"b\.csv:1: the header has no column q1"),
+        ("q0_deg,q1_deg,x_mm,y_mm,z_mm\n", r"b\.csv:1: column 1 'q0_deg': joints are numbered"),
+        ("q1_deg,x_mm,y_mm,z_mm,y_m\n", r"b\.csv:1: column 5 'y_m' repeats column 3 'y_mm'"),
+        ("q1_deg,q1_rad,x_mm,y_mm,z_mm\n", r"b\.csv:1: column 2 'q1_rad' repeats column 1"),
+        ("q1_deg,x_mm,y_mm,z_mm,mark,mark\n", r"b\.csv:1: column 6 'mark' repeats column 5"),
+        ("q1_deg,x_in,y_mm,z_mm\n", r"b\.csv:1: column 2 'x_in': give joints as qN_deg"),
+        ("q1,x_mm,y_mm,z_mm\n", r"b\.csv:1: column 1 'q1': give joints as qN_deg"),
         (HEADER, r"b\.csv: no measurements"),
         ("# robot:\n" + HEADER, r"b\.csv:1: '# robot: ' does not name a robot"),
         ("# robot: arm 2\n" + HEADER, r"b\.csv:1: '# robot: arm 2' does not name a robot"),
@@ -92,6 +98,24 @@ def test_a_bad_file_is_refused_naming_file_and_line(tmp_path, body, message):
     path.write_text(body)
     with pytest.raises(MeasurementFileError, match=message):
         read_measurements_csv(path)
+
+
+def test_columns_in_any_order_and_columns_not_read_give_the_same_measurements(tmp_path):
+    meas = _meas()
+    plain, other = tmp_path / "m.csv", tmp_path / "other.csv"
+    write_measurements_csv(plain, meas, robot="sim-hayati1988")
+    robot, header, *rows = plain.read_text().splitlines()
+    order = [9, 6, 7, 8, 5, 4, 3, 2, 1, 0]  # mark first, the tip, then the joints backwards
+    lines = [robot, "point_id,Timestamp," + ",".join(header.upper().split(",")[k] for k in order)]
+    for n, row in enumerate(rows):
+        cells = row.split(",")
+        lines.append(f"P{n},2024-05-01T10:00:{n:02d}," + ",".join(cells[k] for k in order))
+    other.write_text("\n".join(lines) + "\n")
+    back = read_measurements_csv(other)
+    assert back.ignored == ("point_id", "timestamp")
+    np.testing.assert_array_equal(back.measurements.q, read_measurements_csv(plain).measurements.q)
+    np.testing.assert_array_equal(back.measurements.tip_mm, meas.tip_mm)
+    np.testing.assert_array_equal(back.measurements.marks, meas.marks)
 
 
 def test_a_mark_may_have_spaces_around_its_colon(tmp_path):

@@ -32,6 +32,8 @@ __all__ = [
 
 _FACTOR = {"deg": np.pi / 180.0, "rad": 1.0, "mm": 1.0, "m": 1000.0}
 _JOINT = re.compile(r"^q(\d+)_(deg|rad|mm|m)$")
+# q1, x, q1_grad, x_in: what could be meant for a joint or the tip (refused, not ignored)
+_LIKE_OURS = re.compile(r"^(q\d+|[xyz])(_.*)?$")
 _TIP = re.compile(r"^([xyz])_(mm|m)$")
 # a plate has a few marks a side: nine digits keep a mark within the integers an array holds
 _MARK = re.compile(r"(\d{1,9})\s*:\s*(\d{1,9})")
@@ -46,38 +48,75 @@ class MeasurementFileError(ValueError):
 class MeasurementFile:
     """What a measurement CSV holds: the measurements (rad/mm, world mm) and the robot named in it.
 
-    `robot` is "" when the file has no `# robot:` line.
+    `robot` is "" when the file has no `# robot:` line; `ignored` names the columns not read
+    (a timestamp, a point's id).
     """
 
     measurements: Measurements
     robot: str
     path: str
+    ignored: tuple[str, ...] = ()
 
 
-def _header(path: str, lineno: int, cells: list[str]) -> tuple[list[float], int, bool]:
+@dataclass(frozen=True)
+class _Columns:
+    """Where the header puts each quantity: `index` [q1..qn, x, y, z] (0-based columns) and the
+    factors to rad/mm, the mark's column (-1: none), the width and the columns not read."""
+
+    index: tuple[int, ...]
+    factors: tuple[float, ...]
+    n_joints: int
+    mark: int
+    width: int
+    ignored: tuple[str, ...]
+
+
+def _header(path: str, lineno: int, cells: list[str]) -> _Columns:
     names = [c.strip().lower() for c in cells]
-    joints, tips = [], {}
-    has_mark = bool(names) and names[-1] == "mark"
-    for k, name in enumerate(names[:-1] if has_mark else names):
-        if m := _JOINT.match(name):
-            if int(m[1]) != len(joints) + 1 or tips:
-                raise MeasurementFileError(
-                    f"{path}:{lineno}: column {k + 1} {name!r}: joints must come first, "
-                    "as q1, q2, ... in order"
-                )
-            joints.append(_FACTOR[m[2]])
-        elif (m := _TIP.match(name)) and m[1] not in tips:
-            tips[m[1]] = _FACTOR[m[2]]
-        else:
+    where: dict[str, tuple[int, float]] = {}  # "q1".., "x", "y", "z", "mark" -> (column, factor)
+    ignored = []
+    for k, name in enumerate(names):
+        if m := _JOINT.match(name) or _TIP.match(name):
+            key, factor = m[1] if m[1] in "xyz" else f"q{int(m[1])}", _FACTOR[m[2]]
+        elif name == "mark":
+            key, factor = "mark", 1.0
+        elif _LIKE_OURS.match(name):
+            # a quantity we read in a unit we do not: never ignore it (it could be the only x)
             raise MeasurementFileError(
-                f"{path}:{lineno}: unexpected column {name!r}; expected a header like "
-                "q1_deg,...,q6_deg,x_mm,y_mm,z_mm[,mark]"
+                f"{path}:{lineno}: column {k + 1} {name!r}: give joints as qN_deg or qN_rad (qN_mm "
+                "or qN_m when prismatic) and the tip as x_mm, y_mm, z_mm (or _m); rename or remove "
+                "the column"
             )
-    if not joints or list(tips) != ["x", "y", "z"]:
+        else:
+            ignored.append(name or f"column {k + 1}")
+            continue
+        if key in where:
+            raise MeasurementFileError(
+                f"{path}:{lineno}: column {k + 1} {name!r} repeats column {where[key][0] + 1} "
+                f"{names[where[key][0]]!r}: keep one"
+            )
+        where[key] = (k, factor)
+    if "q0" in where:
         raise MeasurementFileError(
-            f"{path}:{lineno}: the header needs joint columns q1.. then x, y, z (in that order)"
+            f"{path}:{lineno}: column {where['q0'][0] + 1} {names[where['q0'][0]]!r}: joints are "
+            "numbered from q1"
         )
-    return [*joints, tips["x"], tips["y"], tips["z"]], len(joints), has_mark
+    n_joints = sum(key.startswith("q") for key in where)
+    wanted = [f"q{j + 1}" for j in range(n_joints)] + ["x", "y", "z"]
+    missing = [key for key in wanted if key not in where]
+    if missing or n_joints == 0:
+        raise MeasurementFileError(
+            f"{path}:{lineno}: the header has no column {' '.join(missing) or 'q1'}: it needs "
+            "q1.., x, y, z, each with its unit, as q1_deg,...,q6_deg,x_mm,y_mm,z_mm[,mark]"
+        )
+    return _Columns(
+        index=tuple(where[key][0] for key in wanted),
+        factors=tuple(where[key][1] for key in wanted),
+        n_joints=n_joints,
+        mark=where["mark"][0] if "mark" in where else -1,
+        width=len(names),
+        ignored=tuple(ignored),
+    )
 
 
 def _mark(path: str, lineno: int, cell: str) -> tuple[int, int]:
@@ -166,8 +205,7 @@ def read_measurements_csv(path) -> MeasurementFile:
     path = str(path)
     text = _csv_text(path)
     robot, robot_line = "", 0
-    factors: list[float] | None = None
-    n_joints, has_mark = 0, False
+    cols: _Columns | None = None
     rows, marks = [], []
     for lineno, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
@@ -181,32 +219,33 @@ def read_measurements_csv(path) -> MeasurementFile:
                 robot, robot_line = _robot(path, lineno, m[1].strip(), robot, robot_line)
             continue
         cells = line.split(",")
-        if factors is None:
-            factors, n_joints, has_mark = _header(path, lineno, cells)
+        if cols is None:
+            cols = _header(path, lineno, cells)
             continue
-        width = len(factors) + has_mark
-        if len(cells) != width:
+        if len(cells) != cols.width:
             raise MeasurementFileError(
-                f"{path}:{lineno}: {len(cells)} values where the header has {width} columns"
+                f"{path}:{lineno}: {len(cells)} values where the header has {cols.width} columns"
             )
+        picked = [cells[k] for k in cols.index]
         try:
-            values = [float(c) for c in cells[: len(factors)]]
+            values = [float(c) for c in picked]
         except ValueError:
-            bad = next(c for c in cells[: len(factors)] if not _is_float(c))
+            bad = next(c for c in picked if not _is_float(c))
             raise MeasurementFileError(
                 f"{path}:{lineno}: {bad.strip()!r} is not a number"
             ) from None
         if not np.all(np.isfinite(values)):
             raise MeasurementFileError(f"{path}:{lineno}: NaN or infinity in a measurement")
         rows.append(values)
-        marks.append(_mark(path, lineno, cells[-1]) if has_mark else (-1, -1))
-    if factors is None:
+        marks.append(_mark(path, lineno, cells[cols.mark]) if cols.mark >= 0 else (-1, -1))
+    if cols is None:
         raise MeasurementFileError(f"{path}: no header line (q1_deg,...,x_mm,y_mm,z_mm)")
     if not rows:
         raise MeasurementFileError(f"{path}: no measurements after the header")
-    data = np.array(rows) * np.array(factors)
-    meas = Measurements(q=data[:, :n_joints], tip_mm=data[:, n_joints:], marks=np.array(marks))
-    return MeasurementFile(measurements=meas, robot=robot, path=path)
+    data = np.array(rows) * np.array(cols.factors)
+    n = cols.n_joints
+    meas = Measurements(q=data[:, :n], tip_mm=data[:, n:], marks=np.array(marks))
+    return MeasurementFile(measurements=meas, robot=robot, path=path, ignored=cols.ignored)
 
 
 def _is_float(cell: str) -> bool:

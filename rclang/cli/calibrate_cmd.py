@@ -243,6 +243,12 @@ def _from_measurements(args):
         model = puma560() if args.model in (None, "puma560") else load_model_json(args.model)
     except MeasurementFileError as e:
         raise _Failure(str(e)) from None
+    if found.ignored:
+        print(
+            f"rclang calibrate: note: {args.measurements}: columns not read: "
+            + ", ".join(found.ignored),
+            file=sys.stderr,
+        )
     if args.robot and found.robot and args.robot != found.robot:
         # one arm's measurements calibrate that arm only (never save them under another identity)
         raise UsageError(
