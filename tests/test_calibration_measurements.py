@@ -118,6 +118,69 @@ def test_columns_in_any_order_and_columns_not_read_give_the_same_measurements(tm
     np.testing.assert_array_equal(back.measurements.marks, meas.marks)
 
 
+def _rewritten(tmp_path, cell):
+    """The good file and its rows rewritten cell by cell, `cell(text, is_mark) -> text`, joined
+    by what `cell` returns for the separator (`cell(",", None)`)."""
+    meas = _meas()
+    plain, other = tmp_path / "m.csv", tmp_path / "other.csv"
+    write_measurements_csv(plain, meas, robot="sim-hayati1988")
+    robot, *lines = plain.read_text().splitlines()
+    sep = cell(",", None)
+    out = [sep.join(cell(c, k == 9) for k, c in enumerate(line.split(","))) for line in lines]
+    other.write_text("\r\n".join([robot, *out]) + "\r\n")
+    return meas, other
+
+
+@pytest.mark.parametrize(
+    "cell",
+    [
+        lambda c, mark: "\t" if mark is None else c,
+        lambda c, mark: ";" if mark is None else c,
+        lambda c, mark: ";" if mark is None else c if mark else c.replace(".", ","),
+        lambda c, mark: "\t" if mark is None else c if mark else c.replace(".", ","),
+        lambda c, mark: "," if mark is None else f'"{c}"',
+        lambda c, mark: ";" if mark is None else f'"{c.replace(".", ",")}"',
+    ],
+    ids=["tabs", "semicolons", "semicolons-decimal-commas", "tabs-decimal-commas", "quoted",
+         "quoted-semicolons-decimal-commas"],
+)  # fmt: skip
+def test_a_spreadsheet_s_separators_decimal_commas_and_quotes_read_the_same(tmp_path, cell):
+    meas, other = _rewritten(tmp_path, cell)
+    back = read_measurements_csv(other)
+    assert back.robot == "sim-hayati1988"
+    np.testing.assert_allclose(back.measurements.q, meas.q, rtol=0, atol=1e-13)
+    np.testing.assert_array_equal(back.measurements.tip_mm, meas.tip_mm)
+    np.testing.assert_array_equal(back.measurements.marks, meas.marks)
+
+
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        (
+            HEADER + "1.5,2,3,4,5,6,7,8,9,\n1,5,2,3,4,5,6,7,8,9,\n",
+            r"b\.csv:3: 11 values where the header has 10 columns \(numbers with decimal commas",
+        ),
+        (HEADER + '"1,5",2,3,4,5,6,7,8,9,\n', r"b\.csv:2: '1,5' is not a number \(numbers with"),
+        (
+            HEADER.replace(",", ";") + "1,5;2;3;4;5;6;7;8;9;\n1;2;3;4;5;6;7.5;8;9;\n",
+            r"b\.csv:3: decimal commas \(from line 2\) and decimal points \(from line 3\)",
+        ),
+        (
+            HEADER.replace(",", "\t") + "1.234,5\t2\t3\t4\t5\t6\t7\t8\t9\t\n",
+            r"b\.csv:2: decimal commas \(from line 2\) and decimal points \(from line 2\)",
+        ),
+        (HEADER + '"1,2,3,4,5,6,7,8,9,\n', r"b\.csv:2: bad quoting"),
+    ],
+)
+def test_decimal_commas_that_could_be_misread_are_refused_saying_what_to_do(
+    tmp_path, body, message
+):
+    path = tmp_path / "b.csv"
+    path.write_text(body)
+    with pytest.raises(MeasurementFileError, match=message):
+        read_measurements_csv(path)
+
+
 def test_a_mark_may_have_spaces_around_its_colon(tmp_path):
     path = tmp_path / "m.csv"
     path.write_text(HEADER + "1,2,3,4,5,6,7,8,9, 2 : 3 \n")

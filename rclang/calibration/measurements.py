@@ -206,6 +206,8 @@ def read_measurements_csv(path) -> MeasurementFile:
     text = _csv_text(path)
     robot, robot_line = "", 0
     cols: _Columns | None = None
+    sep = ","
+    decimal_seen: dict[str, int] = {}  # "." or "," -> the first line that used it
     rows, marks = [], []
     for lineno, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
@@ -218,21 +220,27 @@ def read_measurements_csv(path) -> MeasurementFile:
             if m:
                 robot, robot_line = _robot(path, lineno, m[1].strip(), robot, robot_line)
             continue
-        cells = line.split(",")
         if cols is None:
-            cols = _header(path, lineno, cells)
+            sep = _separator(line)
+            cols = _header(path, lineno, _cells(path, lineno, raw, sep))
             continue
+        cells = _cells(path, lineno, raw, sep)
         if len(cells) != cols.width:
+            hint = _DECIMAL_COMMA_HINT if sep == "," and len(cells) > cols.width else ""
             raise MeasurementFileError(
-                f"{path}:{lineno}: {len(cells)} values where the header has {cols.width} columns"
+                f"{path}:{lineno}: {len(cells)} values where the header has {cols.width} "
+                f"columns{hint}"
             )
         picked = [cells[k] for k in cols.index]
+        if sep != ",":
+            picked = _decimal_points(path, lineno, picked, decimal_seen)
         try:
             values = [float(c) for c in picked]
         except ValueError:
             bad = next(c for c in picked if not _is_float(c))
+            hint = _DECIMAL_COMMA_HINT if "," in bad else ""
             raise MeasurementFileError(
-                f"{path}:{lineno}: {bad.strip()!r} is not a number"
+                f"{path}:{lineno}: {bad.strip()!r} is not a number{hint}"
             ) from None
         if not np.all(np.isfinite(values)):
             raise MeasurementFileError(f"{path}:{lineno}: NaN or infinity in a measurement")
@@ -246,6 +254,44 @@ def read_measurements_csv(path) -> MeasurementFile:
     n = cols.n_joints
     meas = Measurements(q=data[:, :n], tip_mm=data[:, n:], marks=np.array(marks))
     return MeasurementFile(measurements=meas, robot=robot, path=path, ignored=cols.ignored)
+
+
+_DECIMAL_COMMA_HINT = (
+    " (numbers with decimal commas need the columns separated by ';' or tabs, as a spreadsheet "
+    "set to such a locale writes them)"
+)
+
+
+def _separator(header: str) -> str:
+    """The header's separator: the commonest of comma, semicolon and tab (a comma on a tie)."""
+    return max((",", ";", "\t"), key=header.count)
+
+
+def _cells(path: str, lineno: int, raw: str, sep: str) -> list[str]:
+    if '"' not in raw:
+        return raw.split(sep)
+    import csv
+
+    try:
+        return next(csv.reader([raw], delimiter=sep, strict=True))
+    except csv.Error as exc:
+        raise MeasurementFileError(f"{path}:{lineno}: bad quoting: {exc}") from None
+
+
+def _decimal_points(path: str, lineno: int, cells: list[str], seen: dict[str, int]) -> list[str]:
+    """Cells with their decimal commas made points, in a file whose columns are not separated by
+    commas; one file uses one decimal mark (a mix could hide thousands separators)."""
+    joined = "".join(cells)
+    for mark in ",.":
+        if mark in joined:
+            seen.setdefault(mark, lineno)
+    if len(seen) == 2:
+        raise MeasurementFileError(
+            f"{path}:{lineno}: decimal commas (from line {seen[',']}) and decimal points (from "
+            f"line {seen['.']}) in one file: a comma could be a thousands separator; write the "
+            "numbers with one decimal mark and no thousands separators"
+        )
+    return [c.replace(",", ".") for c in cells] if "," in seen else cells
 
 
 def _is_float(cell: str) -> bool:
