@@ -448,6 +448,23 @@ def test_columns_not_read_are_named_on_stderr_and_the_fit_is_the_same(default_ru
     assert a == b
 
 
+def test_a_file_with_a_joint_column_too_few_for_the_model_says_what_to_do(default_run, tmp_path):
+    robot, header, *rows = default_run[4].read_text().splitlines()
+    short = tmp_path / "short.csv"
+    drop = header.split(",").index("q6_deg")
+    short.write_text(
+        "\n".join(
+            [robot, *(",".join(c for k, c in enumerate(r.split(",")) if k != drop)
+                      for r in (header, *rows))]
+        ) + "\n"
+    )  # fmt: skip
+    code, out, _ = rclang(
+        "calibrate", "--measurements", str(short), "--store", str(tmp_path / "s"), "--json"
+    )
+    error = one_document(out)["error"]
+    assert code == 1 and "short.csv: 5 joint columns" in error and "--model" in error
+
+
 def test_the_parameter_table_keeps_its_columns_for_held_rows_of_either_unit(default_run, tmp_path):
     code, out, _ = rclang(
         "calibrate", "--measurements", str(default_run[4]), "--store", str(tmp_path)

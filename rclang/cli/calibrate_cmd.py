@@ -267,8 +267,9 @@ def _from_measurements(args):
         raise UsageError(str(e)) from None
     if found.measurements.q.shape[1] != model.n_joints:
         raise _Failure(
-            f"{args.measurements}: {found.measurements.q.shape[1]} joints, but the model "
-            f"{model.name} has {model.n_joints}"
+            f"{args.measurements}: {found.measurements.q.shape[1]} joint columns, but the model "
+            f"{model.name} has {model.n_joints} joints: give one column per joint (q1.. in the "
+            "header), or --model MODEL.json for the arm measured"
         )
     return calibrate_measurements(
         model,
