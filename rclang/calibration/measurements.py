@@ -1,10 +1,13 @@
 """Measurements and robot models from files: the CSV that `rclang calibrate --measurements` reads.
 
-CSV (UTF-8, a leading byte order mark allowed): `#` lines are comments (a `# robot: ID` line names the robot); the first other line is the
-header `q1_deg,...,qn_deg,x_mm,y_mm,z_mm[,mark]`. A joint column may end in `_deg` or `_rad`
-(`_mm` or `_m` for a prismatic joint), a tip column in `_mm` or `_m`; tips are world coordinates.
-`mark` is `i:j` (the plate's mark, 0-based) or empty. Writing gives the same format, so a file
-round-trips.
+CSV: `#` lines are comments (a `# robot: ID` line names the robot); the first other line is the
+header `q1_deg,...,qn_deg,x_mm,y_mm,z_mm[,mark]`, its columns in any order and any case, others
+(a timestamp) not read. A joint column may end in `_deg` or `_rad` (`_mm` or `_m` for a prismatic
+joint), a tip column in `_mm` or `_m`; tips are world coordinates. `mark` is `i:j` (the plate's
+mark, 0-based) or empty. UTF-8 (a byte order mark allowed) or UTF-16 with its mark; comma,
+semicolon or tab separators, quoted cells, and decimal commas where the separator is not a comma
+(docs/calibration.md, "Measurement files from elsewhere"). Writing gives the plain format, so a
+file round-trips.
 
 MODEL.json: `{"rows": [...as for RobotModel.from_table...], "base": 4x4, "tool": 4x4}` in mm, with
 optional `"name"`.
