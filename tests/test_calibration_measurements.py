@@ -71,11 +71,25 @@ HEADER = "q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_mm,y_mm,z_mm,mark\n"
         ),
         (HEADER + "1,2,3,4,5,6,7,8\n", r"b\.csv:2: 8 values where the header has 10"),
         (HEADER + "1,2,3,4,5,6,7,8,9,a1\n", r"b\.csv:2: mark 'a1'"),
+        (HEADER + "1,2,3,4,5,6,7,8,9,-1:0\n", r"b\.csv:2: mark '-1:0' is not of the form i:j"),
+        (HEADER + "1,2,3,4,5,6,7,8,9," + "9" * 30 + ":1\n", r"b\.csv:2: mark '9{30}:1'"),
         (HEADER + "1,2,3,4,5,6,7,8,nan,\n", r"b\.csv:2: NaN"),
-        ("# robot: x\nq1_deg,x_mm,q2_deg,y_mm,z_mm\n", r"b\.csv:2: column 3 'q2_deg'"),
-        ("q1_deg,x_mm,y_mm,w_mm\n", r"b\.csv:1: unexpected column 'w_mm'"),
-        ("q1_deg,x_mm,y_mm\n", r"b\.csv:1: the header needs"),
+        ("q1_deg,x_mm,y_mm,w_mm\n", r"b\.csv:1: the header has no column z"),
+        ("q1_deg,q2_deg,q4_deg,x_mm,y_mm,z_mm\n", r"b\.csv:1: the header has no column q3"),
+        ("x_mm,y_mm,z_mm,id\n", r"b\.csv:1: the header has no column q1"),
+        ("q0_deg,q1_deg,x_mm,y_mm,z_mm\n", r"b\.csv:1: column 1 'q0_deg': joints are numbered"),
+        ("q1_deg,x_mm,y_mm,z_mm,y_m\n", r"b\.csv:1: column 5 'y_m' repeats column 3 'y_mm'"),
+        ("q1_deg,q1_rad,x_mm,y_mm,z_mm\n", r"b\.csv:1: column 2 'q1_rad' repeats column 1"),
+        ("q1_deg,x_mm,y_mm,z_mm,mark,mark\n", r"b\.csv:1: column 6 'mark' repeats column 5"),
+        ("q1_deg,x_in,y_mm,z_mm\n", r"b\.csv:1: column 2 'x_in': give joints as qN_deg"),
+        ("q1,x_mm,y_mm,z_mm\n", r"b\.csv:1: column 1 'q1': give joints as qN_deg"),
         (HEADER, r"b\.csv: no measurements"),
+        ("# robot:\n" + HEADER, r"b\.csv:1: '# robot: ' does not name a robot"),
+        ("# robot: arm 2\n" + HEADER, r"b\.csv:1: '# robot: arm 2' does not name a robot"),
+        (
+            "# robot: arm-1\n# robot: arm-1\n# Robot: arm-2\n" + HEADER,
+            r"b\.csv:3: a second robot line names arm-2, line 1 named arm-1",
+        ),
         ("# only a comment\n", r"b\.csv: no header"),
     ],
 )
@@ -84,6 +98,93 @@ def test_a_bad_file_is_refused_naming_file_and_line(tmp_path, body, message):
     path.write_text(body)
     with pytest.raises(MeasurementFileError, match=message):
         read_measurements_csv(path)
+
+
+def test_columns_in_any_order_and_columns_not_read_give_the_same_measurements(tmp_path):
+    meas = _meas()
+    plain, other = tmp_path / "m.csv", tmp_path / "other.csv"
+    write_measurements_csv(plain, meas, robot="sim-hayati1988")
+    robot, header, *rows = plain.read_text().splitlines()
+    order = [9, 6, 7, 8, 5, 4, 3, 2, 1, 0]  # mark first, the tip, then the joints backwards
+    lines = [robot, "point_id,Timestamp," + ",".join(header.upper().split(",")[k] for k in order)]
+    for n, row in enumerate(rows):
+        cells = row.split(",")
+        lines.append(f"P{n},2024-05-01T10:00:{n:02d}," + ",".join(cells[k] for k in order))
+    other.write_text("\n".join(lines) + "\n")
+    back = read_measurements_csv(other)
+    assert back.ignored == ("point_id", "timestamp")
+    np.testing.assert_array_equal(back.measurements.q, read_measurements_csv(plain).measurements.q)
+    np.testing.assert_array_equal(back.measurements.tip_mm, meas.tip_mm)
+    np.testing.assert_array_equal(back.measurements.marks, meas.marks)
+
+
+def _rewritten(tmp_path, cell):
+    """The good file and its rows rewritten cell by cell, `cell(text, is_mark) -> text`, joined
+    by what `cell` returns for the separator (`cell(",", None)`)."""
+    meas = _meas()
+    plain, other = tmp_path / "m.csv", tmp_path / "other.csv"
+    write_measurements_csv(plain, meas, robot="sim-hayati1988")
+    robot, *lines = plain.read_text().splitlines()
+    sep = cell(",", None)
+    out = [sep.join(cell(c, k == 9) for k, c in enumerate(line.split(","))) for line in lines]
+    other.write_text("\r\n".join([robot, *out]) + "\r\n")
+    return meas, other
+
+
+@pytest.mark.parametrize(
+    "cell",
+    [
+        lambda c, mark: "\t" if mark is None else c,
+        lambda c, mark: ";" if mark is None else c,
+        lambda c, mark: ";" if mark is None else c if mark else c.replace(".", ","),
+        lambda c, mark: "\t" if mark is None else c if mark else c.replace(".", ","),
+        lambda c, mark: "," if mark is None else f'"{c}"',
+        lambda c, mark: ";" if mark is None else f'"{c.replace(".", ",")}"',
+    ],
+    ids=["tabs", "semicolons", "semicolons-decimal-commas", "tabs-decimal-commas", "quoted",
+         "quoted-semicolons-decimal-commas"],
+)  # fmt: skip
+def test_a_spreadsheet_s_separators_decimal_commas_and_quotes_read_the_same(tmp_path, cell):
+    meas, other = _rewritten(tmp_path, cell)
+    back = read_measurements_csv(other)
+    assert back.robot == "sim-hayati1988"
+    np.testing.assert_allclose(back.measurements.q, meas.q, rtol=0, atol=1e-13)
+    np.testing.assert_array_equal(back.measurements.tip_mm, meas.tip_mm)
+    np.testing.assert_array_equal(back.measurements.marks, meas.marks)
+
+
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        (
+            HEADER + "1.5,2,3,4,5,6,7,8,9,\n1,5,2,3,4,5,6,7,8,9,\n",
+            r"b\.csv:3: 11 values where the header has 10 columns \(numbers with decimal commas",
+        ),
+        (HEADER + '"1,5",2,3,4,5,6,7,8,9,\n', r"b\.csv:2: '1,5' is not a number \(numbers with"),
+        (
+            HEADER.replace(",", ";") + "1,5;2;3;4;5;6;7;8;9;\n1;2;3;4;5;6;7.5;8;9;\n",
+            r"b\.csv:3: decimal commas \(from line 2\) and decimal points \(from line 3\)",
+        ),
+        (
+            HEADER.replace(",", "\t") + "1.234,5\t2\t3\t4\t5\t6\t7\t8\t9\t\n",
+            r"b\.csv:2: decimal commas \(from line 2\) and decimal points \(from line 2\)",
+        ),
+        (HEADER + '"1,2,3,4,5,6,7,8,9,\n', r"b\.csv:2: bad quoting"),
+    ],
+)
+def test_decimal_commas_that_could_be_misread_are_refused_saying_what_to_do(
+    tmp_path, body, message
+):
+    path = tmp_path / "b.csv"
+    path.write_text(body)
+    with pytest.raises(MeasurementFileError, match=message):
+        read_measurements_csv(path)
+
+
+def test_a_mark_may_have_spaces_around_its_colon(tmp_path):
+    path = tmp_path / "m.csv"
+    path.write_text(HEADER + "1,2,3,4,5,6,7,8,9, 2 : 3 \n")
+    assert read_measurements_csv(path).measurements.marks.tolist() == [[2, 3]]
 
 
 def test_a_spreadsheet_s_utf8_csv_with_a_byte_order_mark_reads_the_same(tmp_path):
@@ -97,10 +198,44 @@ def test_a_spreadsheet_s_utf8_csv_with_a_byte_order_mark_reads_the_same(tmp_path
     np.testing.assert_array_equal(back.measurements.tip_mm, meas.tip_mm)
 
 
-def test_a_file_that_is_not_utf8_is_refused_by_name(tmp_path):
+def test_a_line_that_is_not_utf8_is_refused_naming_it_and_what_to_do(tmp_path):
     path = tmp_path / "latin.csv"
     path.write_bytes(b"# robot: caf\xe9\nq1_deg,x_mm,y_mm,z_mm\n1,2,3,4\n")
-    with pytest.raises(MeasurementFileError, match=r"latin\.csv: not UTF-8"):
+    with pytest.raises(
+        MeasurementFileError, match=r"latin\.csv:1: not UTF-8 text \(byte 0xE9.*UTF-8"
+    ):
+        read_measurements_csv(path)
+    path.write_bytes(b"q1_deg,x_mm,y_mm,z_mm\n1,2,3\xb04\n")
+    with pytest.raises(MeasurementFileError, match=r"latin\.csv:2: not UTF-8 text \(byte 0xB0"):
+        read_measurements_csv(path)
+
+
+def test_latin1_bytes_in_a_comment_are_let_be(tmp_path):
+    meas = _meas()
+    plain, latin = tmp_path / "m.csv", tmp_path / "latin.csv"
+    write_measurements_csv(plain, meas, robot="sim-hayati1988")
+    latin.write_bytes("# opérateur: José, 23 °C\n".encode("latin-1") + plain.read_bytes())
+    back = read_measurements_csv(latin)
+    assert back.robot == "sim-hayati1988"
+    np.testing.assert_array_equal(back.measurements.tip_mm, meas.tip_mm)
+
+
+@pytest.mark.parametrize("encoding", ["utf-16", "utf-16-be"])
+def test_a_utf16_file_with_its_byte_order_mark_reads_the_same(tmp_path, encoding):
+    meas = _meas()
+    plain, wide = tmp_path / "m.csv", tmp_path / "unicode.csv"
+    write_measurements_csv(plain, meas, robot="sim-hayati1988")
+    bom = b"\xfe\xff" if encoding == "utf-16-be" else b""
+    wide.write_bytes(bom + plain.read_text().encode(encoding))
+    back = read_measurements_csv(wide)
+    assert back.robot == "sim-hayati1988"
+    np.testing.assert_array_equal(back.measurements.tip_mm, meas.tip_mm)
+
+
+def test_utf16_without_a_byte_order_mark_is_refused_saying_what_to_do(tmp_path):
+    path = tmp_path / "wide.csv"
+    path.write_bytes("q1_deg,x_mm,y_mm,z_mm\n1,2,3,4\n".encode("utf-16-le"))
+    with pytest.raises(MeasurementFileError, match=r"wide\.csv:1: NUL bytes.*save it as CSV UTF-8"):
         read_measurements_csv(path)
 
 

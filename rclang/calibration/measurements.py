@@ -1,10 +1,13 @@
 """Measurements and robot models from files: the CSV that `rclang calibrate --measurements` reads.
 
-CSV (UTF-8, a leading byte order mark allowed): `#` lines are comments (a `# robot: ID` line names the robot); the first other line is the
-header `q1_deg,...,qn_deg,x_mm,y_mm,z_mm[,mark]`. A joint column may end in `_deg` or `_rad`
-(`_mm` or `_m` for a prismatic joint), a tip column in `_mm` or `_m`; tips are world coordinates.
-`mark` is `i:j` (the plate's mark, 0-based) or empty. Writing gives the same format, so a file
-round-trips.
+CSV: `#` lines are comments (a `# robot: ID` line names the robot); the first other line is the
+header `q1_deg,...,qn_deg,x_mm,y_mm,z_mm[,mark]`, its columns in any order and any case, others
+(a timestamp) not read. A joint column may end in `_deg` or `_rad` (`_mm` or `_m` for a prismatic
+joint), a tip column in `_mm` or `_m`; tips are world coordinates. `mark` is `i:j` (the plate's
+mark, 0-based) or empty. UTF-8 (a byte order mark allowed) or UTF-16 with its mark; comma,
+semicolon or tab separators, quoted cells, and decimal commas where the separator is not a comma
+(docs/calibration.md, "Measurement files from elsewhere"). Writing gives the plain format, so a
+file round-trips.
 
 MODEL.json: `{"rows": [...as for RobotModel.from_table...], "base": 4x4, "tool": 4x4}` in mm, with
 optional `"name"`.
@@ -32,8 +35,12 @@ __all__ = [
 
 _FACTOR = {"deg": np.pi / 180.0, "rad": 1.0, "mm": 1.0, "m": 1000.0}
 _JOINT = re.compile(r"^q(\d+)_(deg|rad|mm|m)$")
+# q1, x, q1_grad, x_in: what could be meant for a joint or the tip (refused, not ignored)
+_LIKE_OURS = re.compile(r"^(q\d+|[xyz])(_.*)?$")
 _TIP = re.compile(r"^([xyz])_(mm|m)$")
-_ROBOT = re.compile(r"^#\s*robot\s*:\s*(\S+)\s*$", re.IGNORECASE)
+# a plate has a few marks a side: nine digits keep a mark within the integers an array holds
+_MARK = re.compile(r"(\d{1,9})\s*:\s*(\d{1,9})")
+_ROBOT = re.compile(r"^#\s*robot\s*:(.*)$", re.IGNORECASE)
 
 
 class MeasurementFileError(ValueError):
@@ -44,106 +51,250 @@ class MeasurementFileError(ValueError):
 class MeasurementFile:
     """What a measurement CSV holds: the measurements (rad/mm, world mm) and the robot named in it.
 
-    `robot` is "" when the file has no `# robot:` line.
+    `robot` is "" when the file has no `# robot:` line; `ignored` names the columns not read
+    (a timestamp, a point's id).
     """
 
     measurements: Measurements
     robot: str
     path: str
+    ignored: tuple[str, ...] = ()
 
 
-def _header(path: str, lineno: int, cells: list[str]) -> tuple[list[float], int, bool]:
+@dataclass(frozen=True)
+class _Columns:
+    """Where the header puts each quantity: `index` [q1..qn, x, y, z] (0-based columns) and the
+    factors to rad/mm, the mark's column (-1: none), the width and the columns not read."""
+
+    index: tuple[int, ...]
+    factors: tuple[float, ...]
+    n_joints: int
+    mark: int
+    width: int
+    ignored: tuple[str, ...]
+
+
+def _header(path: str, lineno: int, cells: list[str]) -> _Columns:
     names = [c.strip().lower() for c in cells]
-    joints, tips = [], {}
-    has_mark = bool(names) and names[-1] == "mark"
-    for k, name in enumerate(names[:-1] if has_mark else names):
-        if m := _JOINT.match(name):
-            if int(m[1]) != len(joints) + 1 or tips:
-                raise MeasurementFileError(
-                    f"{path}:{lineno}: column {k + 1} {name!r}: joints must come first, "
-                    "as q1, q2, ... in order"
-                )
-            joints.append(_FACTOR[m[2]])
-        elif (m := _TIP.match(name)) and m[1] not in tips:
-            tips[m[1]] = _FACTOR[m[2]]
-        else:
+    where: dict[str, tuple[int, float]] = {}  # "q1".., "x", "y", "z", "mark" -> (column, factor)
+    ignored = []
+    for k, name in enumerate(names):
+        if m := _JOINT.match(name) or _TIP.match(name):
+            key, factor = m[1] if m[1] in "xyz" else f"q{int(m[1])}", _FACTOR[m[2]]
+        elif name == "mark":
+            key, factor = "mark", 1.0
+        elif _LIKE_OURS.match(name):
+            # a quantity we read in a unit we do not: never ignore it (it could be the only x)
             raise MeasurementFileError(
-                f"{path}:{lineno}: unexpected column {name!r}; expected a header like "
-                "q1_deg,...,q6_deg,x_mm,y_mm,z_mm[,mark]"
+                f"{path}:{lineno}: column {k + 1} {name!r}: give joints as qN_deg or qN_rad (qN_mm "
+                "or qN_m when prismatic) and the tip as x_mm, y_mm, z_mm (or _m); rename or remove "
+                "the column"
             )
-    if not joints or list(tips) != ["x", "y", "z"]:
+        else:
+            ignored.append(name or f"column {k + 1}")
+            continue
+        if key in where:
+            raise MeasurementFileError(
+                f"{path}:{lineno}: column {k + 1} {name!r} repeats column {where[key][0] + 1} "
+                f"{names[where[key][0]]!r}: keep one"
+            )
+        where[key] = (k, factor)
+    if "q0" in where:
         raise MeasurementFileError(
-            f"{path}:{lineno}: the header needs joint columns q1.. then x, y, z (in that order)"
+            f"{path}:{lineno}: column {where['q0'][0] + 1} {names[where['q0'][0]]!r}: joints are "
+            "numbered from q1"
         )
-    return [*joints, tips["x"], tips["y"], tips["z"]], len(joints), has_mark
+    n_joints = sum(key.startswith("q") for key in where)
+    wanted = [f"q{j + 1}" for j in range(n_joints)] + ["x", "y", "z"]
+    missing = [key for key in wanted if key not in where]
+    if missing or n_joints == 0:
+        raise MeasurementFileError(
+            f"{path}:{lineno}: the header has no column {' '.join(missing) or 'q1'}: it needs "
+            "q1.., x, y, z, each with its unit, as q1_deg,...,q6_deg,x_mm,y_mm,z_mm[,mark]"
+        )
+    return _Columns(
+        index=tuple(where[key][0] for key in wanted),
+        factors=tuple(where[key][1] for key in wanted),
+        n_joints=n_joints,
+        mark=where["mark"][0] if "mark" in where else -1,
+        width=len(names),
+        ignored=tuple(ignored),
+    )
 
 
 def _mark(path: str, lineno: int, cell: str) -> tuple[int, int]:
     cell = cell.strip()
     if not cell:
         return (-1, -1)
-    m = re.fullmatch(r"(\d+):(\d+)", cell)
+    m = _MARK.fullmatch(cell)
     if not m:
-        raise MeasurementFileError(f"{path}:{lineno}: mark {cell!r} is not of the form i:j")
+        raise MeasurementFileError(
+            f"{path}:{lineno}: mark {cell!r} is not of the form i:j (the plate's row and column, "
+            "as 0:3) nor empty"
+        )
     return (int(m[1]), int(m[2]))
 
 
-def _read_text(path: str) -> str:
-    """A text file's contents, or a `MeasurementFileError` naming the file."""
+def _robot(path: str, lineno: int, name: str, robot: str, robot_line: int) -> tuple[str, int]:
+    """The robot a `# robot:` line names, checked against an earlier one; and its line."""
+    if not name or len(name.split()) != 1:
+        raise MeasurementFileError(
+            f"{path}:{lineno}: '# robot: {name}' does not name a robot: write '# robot: ID' with "
+            "the arm's identity (one word), or remove the line"
+        )
+    if robot and name != robot:
+        # one file, one arm: never guess which of two named arms the rows are of
+        raise MeasurementFileError(
+            f"{path}:{lineno}: a second robot line names {name}, line {robot_line} named {robot}: "
+            "keep the one the measurements are of"
+        )
+    return name, robot_line or lineno
+
+
+def _read_bytes(path: str) -> bytes:
     try:
-        # utf-8-sig: spreadsheets' "CSV UTF-8" starts the file with a byte order mark
-        return Path(path).read_text(encoding="utf-8-sig")
+        return Path(path).read_bytes()
     except OSError as exc:
         raise MeasurementFileError(f"{path}: cannot read: {exc.strerror}") from None
+
+
+def _read_text(path: str) -> str:
+    """A UTF-8 text file's contents, or a `MeasurementFileError` naming the file."""
+    try:
+        # utf-8-sig: spreadsheets' "CSV UTF-8" starts the file with a byte order mark
+        return _read_bytes(path).decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise MeasurementFileError(
-            f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})"
+            f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}): save it as UTF-8"
+        ) from None
+
+
+def _csv_text(path: str) -> str:
+    """A measurement file's text: UTF-8 (bytes that are not stay escaped, for `_line` to judge),
+    or UTF-16 with its byte order mark, as a spreadsheet's "Unicode text" is written."""
+    data = _read_bytes(path)
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        try:
+            return data.decode("utf-16")
+        except UnicodeDecodeError as exc:
+            raise MeasurementFileError(
+                f"{path}: not UTF-16 text after its byte order mark ({exc.reason} at byte "
+                f"{exc.start}): save it as CSV UTF-8"
+            ) from None
+    return data.decode("utf-8-sig", errors="surrogateescape")
+
+
+def _line(path: str, lineno: int, line: str, robot: re.Match | None) -> None:
+    """Refuse a line that is not text; a comment's other bytes are let be (it is not read)."""
+    if "\x00" in line:
+        raise MeasurementFileError(
+            f"{path}:{lineno}: NUL bytes: not a text file, or UTF-16 without a byte order mark; "
+            "save it as CSV UTF-8"
+        )
+    if line.startswith("#") and not robot:
+        return
+    try:
+        line.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        byte = line[exc.start].encode("utf-8", errors="surrogateescape")
+        raise MeasurementFileError(
+            f"{path}:{lineno}: not UTF-8 text (byte 0x{byte.hex().upper()}, as Latin-1 or "
+            "Windows-1252 write it): save the file as CSV UTF-8"
         ) from None
 
 
 def read_measurements_csv(path) -> MeasurementFile:
     """Read a measurement CSV; raises `MeasurementFileError` naming file:line on a bad row."""
     path = str(path)
-    text = _read_text(path)
-    robot = ""
-    factors: list[float] | None = None
-    n_joints, has_mark = 0, False
+    text = _csv_text(path)
+    robot, robot_line = "", 0
+    cols: _Columns | None = None
+    sep = ","
+    decimal_seen: dict[str, int] = {}  # "." or "," -> the first line that used it
     rows, marks = [], []
     for lineno, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
         if not line:
             continue
+        m = _ROBOT.match(line)
+        if not line.isascii() or "\x00" in line:
+            _line(path, lineno, line, m)
         if line.startswith("#"):
-            if m := _ROBOT.match(line):
-                robot = m[1]
+            if m:
+                robot, robot_line = _robot(path, lineno, m[1].strip(), robot, robot_line)
             continue
-        cells = line.split(",")
-        if factors is None:
-            factors, n_joints, has_mark = _header(path, lineno, cells)
+        if cols is None:
+            sep = _separator(line)
+            cols = _header(path, lineno, _cells(path, lineno, raw, sep))
             continue
-        width = len(factors) + has_mark
-        if len(cells) != width:
+        cells = _cells(path, lineno, raw, sep)
+        if len(cells) != cols.width:
+            hint = _DECIMAL_COMMA_HINT if sep == "," and len(cells) > cols.width else ""
             raise MeasurementFileError(
-                f"{path}:{lineno}: {len(cells)} values where the header has {width} columns"
+                f"{path}:{lineno}: {len(cells)} values where the header has {cols.width} "
+                f"columns{hint}"
             )
+        picked = [cells[k] for k in cols.index]
+        if sep != ",":
+            picked = _decimal_points(path, lineno, picked, decimal_seen)
         try:
-            values = [float(c) for c in cells[: len(factors)]]
+            values = [float(c) for c in picked]
         except ValueError:
-            bad = next(c for c in cells[: len(factors)] if not _is_float(c))
+            bad = next(c for c in picked if not _is_float(c))
+            hint = _DECIMAL_COMMA_HINT if "," in bad else ""
             raise MeasurementFileError(
-                f"{path}:{lineno}: {bad.strip()!r} is not a number"
+                f"{path}:{lineno}: {bad.strip()!r} is not a number{hint}"
             ) from None
         if not np.all(np.isfinite(values)):
             raise MeasurementFileError(f"{path}:{lineno}: NaN or infinity in a measurement")
         rows.append(values)
-        marks.append(_mark(path, lineno, cells[-1]) if has_mark else (-1, -1))
-    if factors is None:
+        marks.append(_mark(path, lineno, cells[cols.mark]) if cols.mark >= 0 else (-1, -1))
+    if cols is None:
         raise MeasurementFileError(f"{path}: no header line (q1_deg,...,x_mm,y_mm,z_mm)")
     if not rows:
         raise MeasurementFileError(f"{path}: no measurements after the header")
-    data = np.array(rows) * np.array(factors)
-    meas = Measurements(q=data[:, :n_joints], tip_mm=data[:, n_joints:], marks=np.array(marks))
-    return MeasurementFile(measurements=meas, robot=robot, path=path)
+    data = np.array(rows) * np.array(cols.factors)
+    n = cols.n_joints
+    meas = Measurements(q=data[:, :n], tip_mm=data[:, n:], marks=np.array(marks))
+    return MeasurementFile(measurements=meas, robot=robot, path=path, ignored=cols.ignored)
+
+
+_DECIMAL_COMMA_HINT = (
+    " (numbers with decimal commas need the columns separated by ';' or tabs, as a spreadsheet "
+    "set to such a locale writes them)"
+)
+
+
+def _separator(header: str) -> str:
+    """The header's separator: the commonest of comma, semicolon and tab (a comma on a tie)."""
+    return max((",", ";", "\t"), key=header.count)
+
+
+def _cells(path: str, lineno: int, raw: str, sep: str) -> list[str]:
+    if '"' not in raw:
+        return raw.split(sep)
+    import csv
+
+    try:
+        return next(csv.reader([raw], delimiter=sep, strict=True))
+    except csv.Error as exc:
+        raise MeasurementFileError(f"{path}:{lineno}: bad quoting: {exc}") from None
+
+
+def _decimal_points(path: str, lineno: int, cells: list[str], seen: dict[str, int]) -> list[str]:
+    """Cells with their decimal commas made points, in a file whose columns are not separated by
+    commas; one file uses one decimal mark (a mix could hide thousands separators)."""
+    joined = "".join(cells)
+    for mark in ",.":
+        if mark in joined:
+            seen.setdefault(mark, lineno)
+    if len(seen) == 2:
+        raise MeasurementFileError(
+            f"{path}:{lineno}: decimal commas (from line {seen[',']}) and decimal points (from "
+            f"line {seen['.']}) in one file: a comma could be a thousands separator; write the "
+            "numbers with one decimal mark and no thousands separators"
+        )
+    return [c.replace(",", ".") for c in cells] if "," in seen else cells
 
 
 def _is_float(cell: str) -> bool:

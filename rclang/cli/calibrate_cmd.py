@@ -243,6 +243,12 @@ def _from_measurements(args):
         model = puma560() if args.model in (None, "puma560") else load_model_json(args.model)
     except MeasurementFileError as e:
         raise _Failure(str(e)) from None
+    if found.ignored:
+        print(
+            f"rclang calibrate: note: {args.measurements}: columns not read: "
+            + ", ".join(found.ignored),
+            file=sys.stderr,
+        )
     if args.robot and found.robot and args.robot != found.robot:
         # one arm's measurements calibrate that arm only (never save them under another identity)
         raise UsageError(
@@ -261,8 +267,9 @@ def _from_measurements(args):
         raise UsageError(str(e)) from None
     if found.measurements.q.shape[1] != model.n_joints:
         raise _Failure(
-            f"{args.measurements}: {found.measurements.q.shape[1]} joints, but the model "
-            f"{model.name} has {model.n_joints}"
+            f"{args.measurements}: {found.measurements.q.shape[1]} joint columns, but the model "
+            f"{model.name} has {model.n_joints} joints: give one column per joint (q1.. in the "
+            "header), or --model MODEL.json for the arm measured"
         )
     return calibrate_measurements(
         model,
