@@ -588,3 +588,98 @@ def test_the_noise_option_s_help_gives_the_default_the_routine_assumes(capsys):
         main(["calibrate", "--help"])
     help_text = " ".join(capsys.readouterr().out.split())
     assert f"assume it (default {SIGMA_MM:g})" in help_text
+
+
+def _file_with_comments(tmp_path, name: str, meas, header=None) -> tuple:
+    """`meas` written with a comment line after the header and a blank line before the last row,
+    so a point's line is not its index plus a constant; (path, line of each point)."""
+    from rclang.calibration.measurements import measurements_csv
+
+    robot, head, *rows = measurements_csv(meas, robot="arm-1").splitlines()
+    lines = [robot, header or head, "# touched on the bench", *rows[:-1], "", rows[-1]]
+    path = tmp_path / name
+    path.write_text("\n".join(lines) + "\n")
+    return path, [4 + k for k in range(len(rows) - 1)] + [len(lines)]
+
+
+def _synthetic(points: int = 50):
+    from rclang.calibration.synthetic import random_errors, random_joints, synthetic_measurements
+
+    rng = np.random.default_rng(21)
+    nominal = puma560()
+    true = nominal.perturb(random_errors(nominal, rng))
+    return synthetic_measurements(true, random_joints(nominal, points, rng), rng, sigma_mm=0.01)
+
+
+def test_an_outlier_is_named_by_its_file_line_warned_of_and_rejected(tmp_path):
+    from rclang.kinematics import Measurements
+
+    meas = _synthetic()
+    tip = np.array(meas.tip_mm)
+    tip[7, 2] += 0.2
+    path, line = _file_with_comments(tmp_path, "out.csv", Measurements(meas.q, tip))
+    code, out, _ = rclang(
+        "calibrate", "--measurements", str(path), "--noise-mm", "0.01", "--store",
+        str(tmp_path / "s1"),
+    )  # fmt: skip
+    assert code == 0 and f"warning: point 7 ({path}:{line[7]}) is " in out
+    code, out, _ = rclang(
+        "calibrate", "--measurements", str(path), "--noise-mm", "0.01", "--robust", "--store",
+        str(tmp_path / "s2"),
+    )  # fmt: skip
+    assert code == 0 and f"  rejected point 7 ({path}:{line[7]}): " in out
+
+
+def test_a_tip_far_from_the_model_is_refused_naming_its_file_line(tmp_path):
+    from rclang.kinematics import Measurements
+
+    meas = _synthetic()
+    tip = np.array(meas.tip_mm)
+    tip[49, 0] += 300.0
+    path, line = _file_with_comments(tmp_path, "far.csv", Measurements(meas.q, tip))
+    code, out, _ = rclang(
+        "calibrate", "--measurements", str(path), "--store", str(tmp_path), "--json"
+    )
+    doc = one_document(out)
+    assert code == 1 and f"the worst point 49 ({path}:{line[49]}) at 3" in doc["error"]
+
+
+def test_millimetres_in_metre_columns_are_refused_naming_the_worst_file_line(tmp_path):
+    meas = _synthetic()
+    worst = int(np.argmax(np.linalg.norm(meas.tip_mm, axis=1)))
+    metres = "q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_m,y_m,z_m"
+    path, line = _file_with_comments(tmp_path, "m.csv", meas, header=metres)
+    code, _, err = rclang("calibrate", "--measurements", str(path), "--store", str(tmp_path))
+    assert code == 1
+    assert "50 points lie more than 100 mm from where the nominal model puts the tip" in err
+    assert f"the worst point {worst} ({path}:{line[worst]}) at " in err
+
+
+def test_exact_copies_and_too_few_points_name_their_file_lines(tmp_path):
+    from rclang.kinematics import Measurements
+
+    meas = _synthetic()
+    with_copies = Measurements(
+        np.vstack([meas.q, meas.q[[4]]]), np.vstack([meas.tip_mm, meas.tip_mm[[4]]])
+    )
+    path, line = _file_with_comments(tmp_path, "copies.csv", with_copies)
+    code, out, _ = rclang("calibrate", "--measurements", str(path), "--store", str(tmp_path / "s"))
+    assert code == 0
+    assert (
+        "the copies are left out of the fit: "
+        f"point 50 ({path}:{line[50]}) repeats point 4 ({path}:{line[4]})\n" in out
+    )
+
+    few = Measurements(
+        np.vstack([meas.q[:5], meas.q[:2]]), np.vstack([meas.tip_mm[:5], meas.tip_mm[:2]])
+    )
+    path, line = _file_with_comments(tmp_path, "few.csv", few)
+    code, out, _ = rclang(
+        "calibrate", "--measurements", str(path), "--store", str(tmp_path), "--json"
+    )
+    error = one_document(out)["error"]
+    assert code == 1 and error.startswith("too few points: 5 points give (2 exact copies left out)")
+    assert error.endswith(
+        f"({path}:{line[0]} to {path}:{line[6]}; point 5 ({path}:{line[5]}) repeats point 0 "
+        f"({path}:{line[0]}); point 6 ({path}:{line[6]}) repeats point 1 ({path}:{line[1]}))"
+    )

@@ -284,3 +284,27 @@ def test_a_bad_model_file_is_refused_naming_the_problem(tmp_path, text, message)
 def test_measurements_keep_marks_as_integers():
     m = Measurements(np.zeros((2, 6)), np.zeros((2, 3)))
     assert m.marks.dtype.kind == "i"
+
+
+@pytest.mark.parametrize(
+    "row",
+    ["1.5,2,3,4,5,6,7,8,9,0:1,17.25", "1.5,2,3,4,5,6,7,8,9,,0:1", "1.5,2,3,4,5,6,7,8,9,0:1,p7"],
+    ids=["a-number-too-many", "an-empty-cell-too-many", "an-id-too-many"],
+)
+def test_a_row_with_an_ordinary_extra_value_is_refused_without_the_decimal_comma_hint(
+    tmp_path, row
+):
+    path = tmp_path / "b.csv"
+    path.write_text(HEADER + row + "\n")
+    with pytest.raises(MeasurementFileError) as refused:
+        read_measurements_csv(path)
+    assert str(refused.value).endswith("b.csv:2: 11 values where the header has 10 columns")
+
+
+def test_each_measurement_keeps_the_line_it_was_read_from(tmp_path):
+    path = tmp_path / "m.csv"
+    row = "1,2,3,4,5,6,7,8,9,"
+    path.write_text(f"# robot: arm-1\n\n{HEADER}{row}\n# a comment\n\n{row}\r\n{row}\n")
+    found = read_measurements_csv(path)
+    assert found.lines == (4, 7, 8)
+    assert found.where(1) == f"{path}:7"

@@ -382,16 +382,18 @@ def calibrate_measurements(
     sigma_mm: float = SIGMA_MM,
     tool_name: str = "",
     clock: Callable[[], float] = time.perf_counter,
+    where: Callable[[int], str] | None = None,
 ) -> CalibrationRun:
     """Identify `nominal`'s errors (its tool: the probe tool used) from measurements recorded
     elsewhere and save them under `robot`, assuming `sigma_mm` of noise per world axis. No
-    validation (the report's is None)."""
+    validation (the report's is None). `where(i)` names where measurement i came from (a file's
+    line, `FILE:LINE`) in the refusals and warnings that name a point."""
     t0 = clock()
     if refusal := _noise_refusal(sigma_mm):
         return _refusal(robot, refusal, t0, clock)
     try:
         store.check_writable(robot)
-        fit = identify(nominal, measurements, sigma_mm=sigma_mm, robust=robust)
+        fit = identify(nominal, measurements, sigma_mm=sigma_mm, robust=robust, where=where)
     except (StoreError, CalibrationRefused) as e:
         return _refusal(robot, getattr(e, "reason", str(e)), t0, clock)
     calibrated = fit.to_calibrated_model(

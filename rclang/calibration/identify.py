@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
@@ -574,7 +575,22 @@ def _mark_of(measurements: Measurements, i: int) -> tuple[int, int] | None:
     return None if np.any(m < 0) else (int(m[0]), int(m[1]))
 
 
-def _refuse_gross_misfits(measurements: Measurements, p0: np.ndarray) -> None:
+#: Where point i came from (a file's line, as `FILE:LINE`), named beside its index; or None.
+PointSource = Callable[[int], str] | None
+
+#: Copies named in the warning on exact copies; the rest are counted.
+COPIES_NAMED = 3
+
+
+def _point(i: int, where: PointSource, mark: tuple[int, int] | None = None) -> str:
+    """`point i`, with its mark and where it came from when known."""
+    about = ([f"mark {mark[0]}:{mark[1]}"] if mark is not None else []) + (
+        [where(i)] if where is not None else []
+    )
+    return f"point {i}" + (f" ({', '.join(about)})" if about else "")
+
+
+def _refuse_gross_misfits(measurements: Measurements, p0: np.ndarray, where: PointSource) -> None:
     """Refuse, naming the worst, points whose tip the nominal model (at p0) misses by more than
     GROSS_MISFIT_MM: the linearised fit cannot converge from there, and no --robust helps."""
     with np.errstate(over="ignore", invalid="ignore"):
@@ -582,37 +598,57 @@ def _refuse_gross_misfits(measurements: Measurements, p0: np.ndarray) -> None:
     gross = np.flatnonzero(~(miss <= GROSS_MISFIT_MM))
     if len(gross):
         worst = int(gross[np.argmax(miss[gross])])
-        mark = _mark_of(measurements, worst)
-        at = "" if mark is None else f" (mark {mark[0]}:{mark[1]})"
         raise CalibrationRefused(
             f"{len(gross)} {'point lies' if len(gross) == 1 else 'points lie'} more than "
             f"{GROSS_MISFIT_MM:g} mm from where the nominal model puts the tip, the worst "
-            f"point {worst}{at} at {miss[worst]:.4g} mm: no geometry "
-            "error explains that; check those rows' joints and positions, and the robot and model"
+            f"{_point(worst, where, _mark_of(measurements, worst))} at {miss[worst]:.4g} mm: no "
+            "geometry error explains that; check those rows' joints and positions, and the robot "
+            "and model"
         )
 
 
-def _first_occurrences(q: np.ndarray, tip_mm: np.ndarray) -> np.ndarray:
-    """(M,) bool: the points that are no exact copy of an earlier one (joints in rad, tips in mm).
+def _originals(q: np.ndarray, tip_mm: np.ndarray) -> np.ndarray:
+    """(M,) int: for each point, the first point it is an exact copy of (itself when none;
+    joints in rad, tips in mm).
 
     Noise never repeats to the last digit: a copy is the same touch recorded twice, and fitting it
     would shrink the standard deviations as if it were a second measurement."""
-    first = np.zeros(len(q), dtype=bool)
-    first[np.unique(np.column_stack([q, tip_mm]), axis=0, return_index=True)[1]] = True
-    return first
+    _, first, inverse = np.unique(
+        np.column_stack([q, tip_mm]), axis=0, return_index=True, return_inverse=True
+    )
+    return first[inverse.ravel()]
 
 
-def too_few_points(points: int, n_parameters: int, copies: int = 0) -> str:
+def _copies(original: np.ndarray, where: PointSource) -> str:
+    """The first COPIES_NAMED exact copies, each with the point it repeats ('' when none)."""
+    copies = np.flatnonzero(original != np.arange(len(original)))
+    named = [
+        f"{_point(int(c), where)} repeats {_point(int(original[c]), where)}"
+        for c in copies[:COPIES_NAMED]
+    ]
+    more = len(copies) - len(named)
+    return "; ".join(named) + (f"; and {more} more" if more else "")
+
+
+def _span(m: int, where: PointSource, copies: str) -> str:
+    """Where the `m` points came from (first to last) and which are copies, for a refusal."""
+    span = (
+        "" if where is None or m == 0 else where(0) if m == 1 else f"{where(0)} to {where(m - 1)}"
+    )
+    return "; ".join(part for part in (span, copies) if part)
+
+
+def too_few_points(points: int, n_parameters: int, copies: int = 0, span: str = "") -> str:
     """Why `points` distinct points (3 coordinates each) cannot identify `n_parameters`: fewer
     than MIN_DOF degrees of freedom are left to estimate the noise ('' when enough are); `copies`
-    exact copies were left out."""
+    exact copies were left out; `span` says where the points are (a file's lines)."""
     if 3 * points - n_parameters >= MIN_DOF:
         return ""
     left_out = f" ({copies} exact copies left out)" if copies else ""
     return (
         f"too few points: {points} {'point gives' if points == 1 else 'points give'}"
         f"{left_out} {3 * points} coordinates for {n_parameters} parameters, fewer than "
-        f"{MIN_DOF} degrees of freedom to estimate the noise"
+        f"{MIN_DOF} degrees of freedom to estimate the noise" + (f" ({span})" if span else "")
     )
 
 
@@ -668,6 +704,7 @@ def _fit_rejecting_outliers(
     robust: bool,
     reject_sigma: float,
     max_reject_fraction: float,
+    where: PointSource,
 ) -> _RobustFit:
     """Fit the `used` points (joints (M, n) rad, tips and noise (M, 3) mm), then, while the most
     outlying point is beyond `reject_sigma` (in sigma of one axis), leave it out and fit again
@@ -687,7 +724,8 @@ def _fit_rejecting_outliers(
         index = int(np.flatnonzero(used)[worst])
         if not robust:
             warnings.append(
-                f"point {index} is {t[worst]:.1f} sigma from the fit (a mis-seated touch?); "
+                f"{_point(index, where)} is {t[worst]:.1f} sigma from the fit (a mis-seated "
+                "touch?); "
                 "the robust option would reject it"
             )
             break
@@ -696,8 +734,8 @@ def _fit_rejecting_outliers(
             or 3 * (used.sum() - 1) - len(free) < MIN_DOF
         ):
             warnings.append(
-                f"point {index} is {t[worst]:.1f} sigma from the fit, but no more points may be "
-                "rejected"
+                f"{_point(index, where)} is {t[worst]:.1f} sigma from the fit, but no more "
+                "points may be rejected"
             )
             break
         used[index] = False
@@ -767,6 +805,7 @@ def identify(
     identifiable: np.ndarray | None = None,
     x0: np.ndarray | None = None,
     max_iter: int = 50,
+    where: PointSource = None,
 ) -> Identification:
     """Identify `nominal`'s errors from measured world tip positions.
 
@@ -774,7 +813,9 @@ def identify(
     measurement noise per world axis (scalar, (M,) or (M, 3)). `robust` rejects, one at a time
     and worst first, points whose studentized residual is beyond `reject_sigma` (at most
     `max_reject_fraction` of them). `identifiable` forces the parameter mask (default: found from
-    the data). Raises `CalibrationRefused` on too few points, a degenerate pose set or a failed fit.
+    the data). `where(i)` names where point i came from (as `FILE:LINE`) in the refusals and
+    warnings that name a point. Raises `CalibrationRefused` on too few points, a degenerate pose
+    set or a failed fit.
     """
     q, tip = measurements.q, measurements.tip_mm
     M, P = len(q), nominal.n_parameters
@@ -786,19 +827,21 @@ def identify(
     warnings: list[str] = []
     # the nominal model's tips and Jacobian serve the misfit check, the analysis and the first step
     p0, J0 = tip_and_position_jacobian(nominal, np.zeros(P), q)
-    _refuse_gross_misfits(measurements, p0)
-    used = _first_occurrences(q, tip)
+    _refuse_gross_misfits(measurements, p0, where)
+    original = _originals(q, tip)
+    used = original == np.arange(M)
     distinct = int(used.sum())
+    copies = _copies(original, where)
     if distinct < M:
         repeats = M - distinct
         warnings.append(
             f"{repeats} {'point repeats' if repeats == 1 else 'points repeat'} an earlier one "
-            "exactly (the same touch recorded twice?): the copies are left out of the fit"
+            f"exactly (the same touch recorded twice?): the copies are left out of the fit: {copies}"
         )
 
     reference = None if identifiable is not None else reference_identifiability(nominal)
     ref = int(np.count_nonzero(identifiable)) if reference is None else reference.rank
-    if refusal := too_few_points(distinct, ref, M - distinct):
+    if refusal := too_few_points(distinct, ref, M - distinct, _span(M, where, copies)):
         raise CalibrationRefused(refusal)
     ana = analyse_identifiability(
         (J0[used] / sig[used, :, None]).reshape(-1, P), nominal.parameter_names()
@@ -819,6 +862,7 @@ def identify(
         robust=robust,
         reject_sigma=reject_sigma,
         max_reject_fraction=max_reject_fraction,
+        where=where,
     )
     fit, used = robust_fit.fit, robust_fit.used
     warnings.extend(robust_fit.warnings)

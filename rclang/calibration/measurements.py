@@ -52,13 +52,18 @@ class MeasurementFile:
     """What a measurement CSV holds: the measurements (rad/mm, world mm) and the robot named in it.
 
     `robot` is "" when the file has no `# robot:` line; `ignored` names the columns not read
-    (a timestamp, a point's id).
+    (a timestamp, a point's id); `lines` holds each measurement's line in the file (1-based).
     """
 
     measurements: Measurements
     robot: str
     path: str
     ignored: tuple[str, ...] = ()
+    lines: tuple[int, ...] = ()
+
+    def where(self, i: int) -> str:
+        """Where measurement i is, as `FILE:LINE`, the form of the reader's own refusals."""
+        return f"{self.path}:{self.lines[i]}"
 
 
 @dataclass(frozen=True)
@@ -211,7 +216,7 @@ def read_measurements_csv(path) -> MeasurementFile:
     cols: _Columns | None = None
     sep = ","
     decimal_seen: dict[str, int] = {}  # "." or "," -> the first line that used it
-    rows, marks = [], []
+    rows, marks, linenos = [], [], []
     for lineno, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
         if not line:
@@ -229,7 +234,8 @@ def read_measurements_csv(path) -> MeasurementFile:
             continue
         cells = _cells(path, lineno, raw, sep)
         if len(cells) != cols.width:
-            hint = _DECIMAL_COMMA_HINT if sep == "," and len(cells) > cols.width else ""
+            split = sep == "," and _split_decimal_commas(cells, cols.width)
+            hint = _DECIMAL_COMMA_HINT if split else ""
             raise MeasurementFileError(
                 f"{path}:{lineno}: {len(cells)} values where the header has {cols.width} "
                 f"columns{hint}"
@@ -248,6 +254,7 @@ def read_measurements_csv(path) -> MeasurementFile:
         if not np.all(np.isfinite(values)):
             raise MeasurementFileError(f"{path}:{lineno}: NaN or infinity in a measurement")
         rows.append(values)
+        linenos.append(lineno)
         marks.append(_mark(path, lineno, cells[cols.mark]) if cols.mark >= 0 else (-1, -1))
     if cols is None:
         raise MeasurementFileError(f"{path}: no header line (q1_deg,...,x_mm,y_mm,z_mm)")
@@ -256,13 +263,35 @@ def read_measurements_csv(path) -> MeasurementFile:
     data = np.array(rows) * np.array(cols.factors)
     n = cols.n_joints
     meas = Measurements(q=data[:, :n], tip_mm=data[:, n:], marks=np.array(marks))
-    return MeasurementFile(measurements=meas, robot=robot, path=path, ignored=cols.ignored)
+    return MeasurementFile(
+        measurements=meas, robot=robot, path=path, ignored=cols.ignored, lines=tuple(linenos)
+    )
 
 
 _DECIMAL_COMMA_HINT = (
     " (numbers with decimal commas need the columns separated by ';' or tabs, as a spreadsheet "
     "set to such a locale writes them)"
 )
+
+
+_WHOLE = re.compile(r"[+-]?\d+")
+_DIGITS = re.compile(r"\d+")
+
+
+def _split_decimal_commas(cells: list[str], width: int) -> bool:
+    """Whether a comma-separated row with more cells than the header's `width` looks like numbers
+    with decimal commas split apart: no decimal point, and enough adjacent pairs of a whole
+    number and a run of digits (`12`, `5` from `12,5`) to make up the extra cells."""
+    cells = [c.strip() for c in cells]
+    if any("." in c for c in cells):
+        return False
+    pairs, k = 0, 0
+    while k + 1 < len(cells):
+        if _WHOLE.fullmatch(cells[k]) and _DIGITS.fullmatch(cells[k + 1]):
+            pairs, k = pairs + 1, k + 2
+        else:
+            k += 1
+    return pairs >= len(cells) - width > 0
 
 
 def _separator(header: str) -> str:

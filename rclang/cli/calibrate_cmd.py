@@ -175,7 +175,9 @@ def _run(args: argparse.Namespace, robot: str) -> int:
 
     plot = args.plot is not None and can_plot("calibrate")
     try:
-        run = _from_measurements(args) if args.measurements else _on_cell(args, robot)
+        run, where = (
+            _from_measurements(args) if args.measurements else (_on_cell(args, robot), None)
+        )
     except StoreError as e:
         raise _Failure(str(e)) from None
     report = run.report
@@ -185,7 +187,7 @@ def _run(args: argparse.Namespace, robot: str) -> int:
     if args.json:
         print(json.dumps(report.to_json()))
     elif report.ok:
-        print(render(report))
+        print(render(report, where))
     if not report.ok:
         if not args.json:
             print(f"rclang calibrate: refused: {report.error}", file=sys.stderr)
@@ -271,14 +273,16 @@ def _from_measurements(args):
             f"{model.name} has {model.n_joints} joints: give one column per joint (q1.. in the "
             "header), or --model MODEL.json for the arm measured"
         )
-    return calibrate_measurements(
+    run = calibrate_measurements(
         model,
         found.measurements,
         _store(args),
         robot=robot,
         robust=args.robust,
         sigma_mm=assumed_noise_mm(args.noise_mm),
+        where=found.where,
     )
+    return run, found.where
 
 
 def _save_measurements(path: str, run, robot: str) -> int:
@@ -352,8 +356,9 @@ def _parameter_row(p, held: dict) -> tuple[str, ...]:
     return (p.name, "", "", p.unit, why)
 
 
-def render(report) -> str:
-    """The report as text: the fit, the parameters, the validation (mm, deg)."""
+def render(report, where=None) -> str:
+    """The report as text: the fit, the parameters, the validation (mm, deg). `where(i)` names
+    where measurement i came from (`FILE:LINE`), beside each rejected point."""
     lines = [f"robot {report.robot}"]
     if report.dry:
         lines.append(
@@ -369,7 +374,11 @@ def render(report) -> str:
         instead = f" (replaced by touch {s.replacement})" if s.replacement >= 0 else ""
         lines.append(f"  skipped touch {s.index} at mark {s.mark}: {s.reason}{instead}")
     for r in report.rejected:
-        lines.append(f"  rejected point {r.index} (mark {r.mark}): {r.reason}")
+        about = ([f"mark {r.mark[0]}:{r.mark[1]}"] if r.mark is not None else []) + (
+            [where(r.index)] if where is not None else []
+        )
+        at = f" ({', '.join(about)})" if about else ""
+        lines.append(f"  rejected point {r.index}{at}: {r.reason}")
     x, y, z = report.fit_rms_xyz_mm
     lines.append(
         f"fit: rank {report.rank}, condition number {report.condition_number:.1f}, "
