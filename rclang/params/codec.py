@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from itertools import chain
 
 import numpy as np
 
@@ -112,6 +113,10 @@ def _int(v, where: str) -> int:
 
 # ----- arrays -----------------------------------------------------------------------------------
 
+# exact types: a JSON true is a bool, which is an int to isinstance but never a number here
+_NUMBERS = frozenset({float, int})
+_INTEGERS = frozenset({int})
+
 
 def _leaves(data, shape: tuple[int | None, ...], where: str) -> list:
     """The leaves of nested lists of the given shape (None: any length), row-major."""
@@ -128,10 +133,31 @@ def _leaves(data, shape: tuple[int | None, ...], where: str) -> list:
     return out
 
 
+def _table(data, shape, kinds: frozenset[type]) -> np.ndarray | None:
+    """A (rows, columns) list of lists whose every leaf's type is one of `kinds`, as an array
+    converted in one numpy call; None when it is anything else, for the leaf-by-leaf path to
+    name the bad value. A table of measurements has a million numbers: one Python call per
+    number is what made a large calibration slow to load."""
+    if len(shape) != 2 or not isinstance(data, list) or not data:
+        return None
+    rows, columns = shape
+    if (rows is not None and len(data) != rows) or not all(type(r) is list for r in data):
+        return None
+    if set(map(len, data)) != {columns} or not set(map(type, chain.from_iterable(data))) <= kinds:
+        return None
+    try:
+        return np.array(data, dtype=float if float in kinds else int)
+    except OverflowError:
+        return None
+
+
 def _decode_floats(
     data, shape, where: str, *, allow_nan: bool = False, allow_inf: bool = False
 ) -> np.ndarray:
     """Nested lists of numbers as an array; only the leading dimension may be open (None)."""
+    fast = _table(data, shape, _NUMBERS)
+    if fast is not None and np.isfinite(fast).all():
+        return fast
     leaves = _leaves(data, shape, where)
     values = [_decode_float(v, w, allow_nan=allow_nan, allow_inf=allow_inf) for v, w in leaves]
     return np.array(values, dtype=float).reshape(_full_shape(data, shape))
@@ -142,6 +168,9 @@ def _full_shape(data, shape) -> tuple[int, ...]:
 
 
 def _decode_ints(data, shape, where: str) -> np.ndarray:
+    fast = _table(data, shape, _INTEGERS)
+    if fast is not None:
+        return fast
     leaves = _leaves(data, shape, where)
     values = [_int(v, w) for v, w in leaves]
     return np.array(values, dtype=int).reshape(_full_shape(data, shape))
@@ -149,7 +178,13 @@ def _decode_ints(data, shape, where: str) -> np.ndarray:
 
 def _encode_floats(a) -> list:
     a = np.asarray(a, dtype=float)
-    return [_encode_floats(row) for row in a] if a.ndim > 1 else [_encode_float(x) for x in a]
+    if np.isfinite(a).all():
+        return a.tolist()
+    out = a.astype(object)
+    out[np.isnan(a)] = None
+    out[a == math.inf] = "inf"
+    out[a == -math.inf] = "-inf"
+    return out.tolist()
 
 
 def _pose(data, where: str) -> np.ndarray:

@@ -14,6 +14,7 @@ import contextlib
 import datetime
 import fcntl
 import json
+import math
 import os
 import re
 import secrets
@@ -23,6 +24,7 @@ import sys
 import threading
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, replace
+from itertools import chain
 from pathlib import Path
 
 import numpy as np
@@ -117,12 +119,24 @@ def _flat(v) -> bool:
     return not isinstance(v, dict | list)
 
 
+def _is_float_table(v: list) -> bool:
+    if not all(type(row) is list for row in v):
+        return False
+    values = list(chain.from_iterable(v))
+    return set(map(type, values)) == {float} and all(map(math.isfinite, values))
+
+
 def _dump(v, indent: str) -> str:
     inner = indent + "  "
     if isinstance(v, dict) and not all(_flat(x) for x in v.values()):
         items = [f"{inner}{json.dumps(k)}: {_dump(x, inner)}" for k, x in v.items()]
         return "{\n" + ",\n".join(items) + "\n" + indent + "}"
     if isinstance(v, list) and not all(_flat(x) for x in v):
+        if _is_float_table(v):
+            # a table of measurements: a row per line, each number as json.dumps writes a
+            # finite float (its repr), without a json.dumps call per row
+            rows = (f"{inner}[{', '.join(map(float.__repr__, row))}]" for row in v)
+            return "[\n" + ",\n".join(rows) + "\n" + indent + "]"
         return "[\n" + ",\n".join(inner + _dump(x, inner) for x in v) + "\n" + indent + "]"
     return json.dumps(v, allow_nan=False, ensure_ascii=False)
 
