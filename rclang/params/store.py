@@ -119,11 +119,14 @@ def _flat(v) -> bool:
     return not isinstance(v, dict | list)
 
 
-def _is_float_table(v: list) -> bool:
+def _is_number_table(v: list) -> bool:
     if not all(type(row) is list for row in v):
         return False
     values = list(chain.from_iterable(v))
-    return set(map(type, values)) == {float} and all(map(math.isfinite, values))
+    try:
+        return set(map(type, values)) <= {float, int} and all(map(math.isfinite, values))
+    except OverflowError:  # an int beyond a float's range: the general path writes it
+        return False
 
 
 def _dump(v, indent: str) -> str:
@@ -132,10 +135,10 @@ def _dump(v, indent: str) -> str:
         items = [f"{inner}{json.dumps(k)}: {_dump(x, inner)}" for k, x in v.items()]
         return "{\n" + ",\n".join(items) + "\n" + indent + "}"
     if isinstance(v, list) and not all(_flat(x) for x in v):
-        if _is_float_table(v):
+        if _is_number_table(v):
             # a table of measurements: a row per line, each number as json.dumps writes a
-            # finite float (its repr), without a json.dumps call per row
-            rows = (f"{inner}[{', '.join(map(float.__repr__, row))}]" for row in v)
+            # finite float or an int (its repr), without a json.dumps call per row
+            rows = (f"{inner}[{', '.join(map(repr, row))}]" for row in v)
             return "[\n" + ",\n".join(rows) + "\n" + indent + "]"
         return "[\n" + ",\n".join(inner + _dump(x, inner) for x in v) + "\n" + indent + "]"
     return json.dumps(v, allow_nan=False, ensure_ascii=False)
