@@ -146,6 +146,36 @@ def _broken(mutate):
             "expected an integer",
         ),
         (
+            lambda d: d["measurements"]["q"][5].__setitem__(1, True),
+            "calibration.measurements.q[5][1]",
+            "expected a number, got true",
+        ),
+        (
+            lambda d: d["measurements"]["tip_mm"][7].__setitem__(2, None),
+            "calibration.measurements.tip_mm[7][2]",
+            "expected a number, got null",
+        ),
+        (
+            lambda d: d["measurements"]["tip_mm"][3].__setitem__(0, "inf"),
+            "calibration.measurements.tip_mm[3][0]",
+            "expected a number",
+        ),
+        (
+            lambda d: d["measurements"]["marks"][9].__setitem__(1, False),
+            "calibration.measurements.marks[9][1]",
+            "expected an integer, got false",
+        ),
+        (
+            lambda d: d["measurements"]["q"].__setitem__(4, 0.5),
+            "calibration.measurements.q[4]",
+            "expected a list",
+        ),
+        (
+            lambda d: d["residuals_mm"][6].append(0.0),
+            "calibration.residuals_mm[6]",
+            "expected 3 entries",
+        ),
+        (
             lambda d: d.update(measurement_count=3),
             "calibration.measurement_count",
             "does not match",

@@ -4,10 +4,12 @@ import json
 import os
 import stat
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
+from hypothesis import strategies as st
 from params_helpers import assert_same_calibration, calibrations, make_calibration
 
 from rclang.kinematics import CalibrationSource, CalibrationSourceError
@@ -22,6 +24,7 @@ from rclang.params import (
     default_store_dir,
     diff,
 )
+from rclang.params.store import dumps_document
 
 ROBOT = "sim-hayati1988"
 
@@ -491,3 +494,35 @@ def test_a_memory_store_reading_overtaken_by_a_save_is_not_kept_as_the_current_o
     store._documents = SavedWhileRead(store._documents)
     assert store.current(ROBOT).version in (1, 2)
     assert store.current(ROBOT).version == 2
+
+
+_SCHEMA1 = Path(__file__).parent / "data" / "params-store-schema1.json"
+
+
+def test_a_document_written_by_an_earlier_rclang_reads_and_is_written_back_to_the_byte(tmp_path):
+    # written by the store before tables were encoded in whole-array calls: two calibrations
+    # of five and four measurements
+    (tmp_path / "sim-hayati1988.json").write_bytes(_SCHEMA1.read_bytes())
+    store = ParameterStore(tmp_path)
+    first, second = store.history("sim-hayati1988")
+    assert (first.version, second.version) == (1, 2)
+    assert_same_calibration(first, make_calibration(1, m=5, version=1, created=first.created))
+    assert_same_calibration(second, make_calibration(2, m=4, version=2, created=second.created))
+    assert second.measurements.q.tobytes() == make_calibration(2, m=4).measurements.q.tobytes()
+    copy = InMemoryStore()
+    copy.save(first)
+    copy.save(second)
+    assert copy.raw("sim-hayati1988") == _SCHEMA1.read_bytes()
+
+
+_NUMBER = st.one_of(st.floats(allow_nan=False, allow_infinity=False), st.integers(-(2**70), 2**70))
+
+
+@settings(max_examples=60, derandomize=True, deadline=None)
+@given(st.lists(st.lists(_NUMBER, min_size=1, max_size=4), min_size=1, max_size=5))
+def test_a_table_of_numbers_is_written_as_json_writes_each_row(rows):
+    lines = dumps_document({"table": rows}).splitlines()
+    assert lines[2:-2] == [f"    {json.dumps(row)}," for row in rows[:-1]] + [
+        f"    {json.dumps(rows[-1])}"
+    ]
+    assert json.loads("\n".join(lines)) == {"table": rows}
