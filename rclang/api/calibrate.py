@@ -51,6 +51,7 @@ __all__ = [
     "calibrate_cell",
     "calibrate_measurements",
     "calibration_service",
+    "noise_refusal",
     "plate_marks",
 ]
 
@@ -233,7 +234,7 @@ def _parameters(model: RobotModel, estimate, std, mask) -> tuple[ParameterReport
     )
 
 
-def _noise_refusal(sigma_mm: float) -> str:
+def noise_refusal(sigma_mm: float) -> str:
     """Why the design and the fit cannot assume `sigma_mm` of noise ('' when they can)."""
     if MIN_SIGMA_MM <= sigma_mm < math.inf:
         return ""
@@ -279,7 +280,7 @@ def calibrate_cell(
     robot = controller.identity
     report = on_progress or (lambda i, n, status: None)
     model = controller.model if tool is None else controller.model.with_base_tool(tool=tool)
-    if refusal := _noise_refusal(sigma_mm):
+    if refusal := noise_refusal(sigma_mm):
         return _refusal(robot, refusal, t0, clock)
     try:
         store.history(robot)  # strict; a dry run writes nothing, not even the lock file
@@ -389,7 +390,7 @@ def calibrate_measurements(
     validation (the report's is None). `where(i)` names where measurement i came from (a file's
     line, `FILE:LINE`) in the refusals and warnings that name a point."""
     t0 = clock()
-    if refusal := _noise_refusal(sigma_mm):
+    if refusal := noise_refusal(sigma_mm):
         return _refusal(robot, refusal, t0, clock)
     try:
         store.check_writable(robot)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 
 from .common import replacing, table
@@ -66,13 +65,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _check_usage(args: argparse.Namespace) -> None:
     if args.points is not None and args.points < 1:
         raise UsageError("--points must be a positive whole number")
-    from ..calibration.identify import MIN_SIGMA_MM
+    from ..api.calibrate import noise_refusal
 
-    if args.noise_mm is not None and not (MIN_SIGMA_MM <= args.noise_mm < math.inf):
-        raise UsageError(
-            f"--noise-mm must be a positive number of mm, at least {MIN_SIGMA_MM:g} (a nanometre), "
-            f"got {args.noise_mm:g}"
-        )
+    if args.noise_mm is not None and (why := noise_refusal(args.noise_mm)):
+        raise UsageError(f"--noise-mm: {why}")
     if args.measurements is not None:
         clash = [
             name
