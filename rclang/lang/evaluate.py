@@ -200,7 +200,7 @@ class Evaluator:
             try:
                 if fn.reading:
                     return self._read(fn, args, e.span)
-                return fn.call(args, spans=[a.span for a in e.args])
+                return fn.call(args, sources=e.args)
             except UnitError as err:
                 if err.hint is None:
                     dims = [a.dim if isinstance(a, Quantity) else None for a in args]

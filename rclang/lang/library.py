@@ -9,7 +9,7 @@ with arguments already in internal units.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,7 +17,6 @@ import numpy as np
 from ..kinematics import transforms as tf
 from . import ast
 from .errors import RclError, RclRuntimeError, RclTypeError, UnitError
-from .source import Span
 from .values import (
     ANGLE,
     ANGULAR_SPEED,
@@ -325,10 +324,10 @@ class Builtin:
     def return_type(self, args: list[Ty]) -> Ty:
         return self.returns(args) if callable(self.returns) else self.returns
 
-    def call(self, args: list, host=None, spans: list[Span] | None = None):
+    def call(self, args: list, host=None, sources: Sequence[ast.Expr] | None = None):
         """The function of `args`; a reading also takes the host (the arm) to read. An argument
         of the wrong kind is named as the check names it (`floor`: expected a number, ...) and
-        located at its entry of `spans`, the arguments' source."""
+        located at its entry of `sources`, the arguments' expressions."""
         slots = self.signature_for(len(args))
         if slots is None:
             raise RclTypeError(f"`{self.name}` takes {self.arity_text()}, got {len(args)}")
@@ -339,7 +338,7 @@ class Builtin:
             except RclError as err:
                 err.message = f"`{self.name}`: {err.message}"
                 err.args = (err.message,)
-                raise err.located(spans[k] if spans else None) from None
+                raise err.located(sources[k].span if sources else None) from None
         return self.fn(host, *coerced) if self.reading else self.fn(*coerced)
 
     def unit_hint(self, args: list[tuple[ast.Expr, Dim | None]]) -> str | None:
