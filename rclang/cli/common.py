@@ -31,8 +31,6 @@ PLOT_INSTALL_HINT = (
 
 def plot_format(path: str) -> str:
     """The format a plot is written in: its name's extension, png when it has none."""
-    import os
-
     return os.path.splitext(path)[1].lstrip(".").lower() or "png"
 
 
@@ -44,14 +42,11 @@ PLOT_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", 
 def check_output_path(option: str, path: str, formats: tuple[str, ...] = ()) -> None:
     """A usage error, before anything runs, for an output file whose directory does not exist or
     (with `formats`) whose extension names none of them."""
-    import os
-
     if not os.path.isdir(os.path.dirname(os.path.abspath(path))):
         raise UsageError(f"{option}: cannot write {path}: no such directory")
     if os.path.isdir(path):
         raise UsageError(f"{option}: cannot write {path}: it is a directory")
-    ext = plot_format(path) if formats else ""
-    if formats and ext not in formats:
+    if formats and (ext := plot_format(path)) not in formats:
         raise UsageError(
             f"{option}: cannot write a .{ext} file; the name's extension chooses the format, one "
             f"of {', '.join(formats)}"
