@@ -14,7 +14,7 @@ import json
 import math
 import sys
 
-from .common import replacing, table
+from .common import PLOT_FORMATS, can_plot, check_output_path, replacing, table
 from .robot_args import (
     DEFAULT_TRUTH,
     UsageError,
@@ -100,8 +100,6 @@ def _check_usage(args: argparse.Namespace) -> None:
 
 
 def _check_outputs(args) -> None:
-    from .common import PLOT_FORMATS, check_output_path
-
     if args.plot is not None:
         check_output_path("--plot", args.plot, PLOT_FORMATS)
     if args.save_measurements is not None:
@@ -171,7 +169,6 @@ def _store(args):
 
 def _run(args: argparse.Namespace, robot: str) -> int:
     from ..params import StoreError
-    from .common import can_plot
 
     plot = args.plot is not None and can_plot("calibrate")
     try:

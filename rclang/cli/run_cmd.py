@@ -54,7 +54,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .common import PLOT_FORMATS, can_plot, check_output_path, fail_usage, read_program
+    from .common import (
+        PLOT_FORMATS,
+        can_plot,
+        check_output_path,
+        fail_usage,
+        read_program,
+        replacing,
+    )
 
     try:
         check_cell_arguments(args)
@@ -74,8 +81,6 @@ def run(args: argparse.Namespace) -> int:
         recorder = SampleRecorder()
     if not args.trace:
         return _run(args, text, None, recorder)
-    from .common import replacing
-
     # The trace takes its name once the program has run (to the end or to its error): a program
     # refused before it runs leaves no header-only file, and an earlier trace of that name stands.
     try:
