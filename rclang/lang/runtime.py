@@ -110,11 +110,11 @@ class ErrorValue:
         details = e.motion.details if isinstance(e, MotionFailed) else {}
         if name in details:
             return to_value(details[name])
-        fields = list(dict.fromkeys([*plain, *details]))
-        err = UnknownName(name, fields, owner=f"a {e.kind} error")
+        known = list(dict.fromkeys([*plain, *details]))
+        err = UnknownName(name, known, owner=f"a {e.kind} error")
         if err.hint is None:
             # The fields differ by kind, so say which this error has.
-            err.hint = "its fields are " + ", ".join(f"`{f}`" for f in fields)
+            err.hint = "its fields are " + ", ".join(f"`{f}`" for f in known)
         raise err
 
     def show(self) -> str:
