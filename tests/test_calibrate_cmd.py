@@ -683,3 +683,33 @@ def test_exact_copies_and_too_few_points_name_their_file_lines(tmp_path):
         f"({path}:{line[0]} to {path}:{line[6]}; point 5 ({path}:{line[5]}) repeats point 0 "
         f"({path}:{line[0]}); point 6 ({path}:{line[6]}) repeats point 1 ({path}:{line[1]}))"
     )
+
+
+def test_saved_measurements_of_an_arm_with_a_prismatic_joint_keep_it_in_mm(tmp_path):
+    from rclang.calibration.measurements import measurements_csv
+    from rclang.calibration.synthetic import random_errors, synthetic_measurements
+    from rclang.kinematics import RobotModel
+
+    rows = [
+        {"alpha": 0, "a": 0, "theta": 10, "d": 300, "type": "R", "limits": [-170, 170]},
+        {"alpha": -90, "a": 50, "theta": 0, "d": 100, "type": "P", "limits": [0, 400]},
+        {"alpha": 0, "a": 250, "theta": -20, "d": 12, "limits": [-170, 170]},
+        {"alpha": 45, "a": 0, "theta": 0, "d": 80, "limits": [-170, 170]},
+    ]
+    model = tmp_path / "MODEL.json"
+    model.write_text(json.dumps({"rows": rows}))
+    arm = RobotModel.from_table(rows)
+    rng = np.random.default_rng(3)
+    lo, hi = arm.joint_limits.T
+    q = rng.uniform(lo, hi, size=(60, 4))
+    meas = synthetic_measurements(arm.perturb(random_errors(arm, rng)), q, rng, sigma_mm=0.01)
+    given = tmp_path / "arm.csv"
+    given.write_text(measurements_csv(meas, robot="slide-arm", revolute=arm.revolute))
+    saved = tmp_path / "saved.csv"
+    code, _, err = rclang(
+        "calibrate", "--measurements", str(given), "--model", str(model), "--noise-mm", "0.01",
+        "--save-measurements", str(saved), "--store", str(tmp_path / "s"),
+    )  # fmt: skip
+    assert code == 0, err
+    assert saved.read_text().splitlines()[1] == "q1_deg,q2_mm,q3_deg,q4_deg,x_mm,y_mm,z_mm"
+    np.testing.assert_allclose(read_measurements_csv(saved).measurements.q, meas.q, atol=1e-6)

@@ -168,15 +168,17 @@ def _run(args: argparse.Namespace, robot: str) -> int:
 
     plot = args.plot is not None and can_plot("calibrate")
     try:
-        run, where = (
-            _from_measurements(args) if args.measurements else (_on_cell(args, robot), None)
+        # the model's joint kinds write a saved file's joint columns (a prismatic one in mm)
+        run, where, model = (
+            _from_measurements(args) if args.measurements else (_on_cell(args, robot), None, None)
         )
     except StoreError as e:
         raise _Failure(str(e)) from None
     report = run.report
     code = 0
     if args.save_measurements and run.measurements is not None:
-        code = _save_measurements(args.save_measurements, run, report.robot)
+        revolute = None if model is None else model.revolute
+        code = _save_measurements(args.save_measurements, run, report.robot, revolute)
     if args.json:
         print(json.dumps(report.to_json()))
     elif report.ok:
@@ -275,16 +277,17 @@ def _from_measurements(args):
         sigma_mm=assumed_noise_mm(args.noise_mm),
         where=found.where,
     )
-    return run, found.where
+    return run, found.where, model
 
 
-def _save_measurements(path: str, run, robot: str) -> int:
-    """Write the measurements; 0, or 1 (said on stderr) when the file cannot be written."""
+def _save_measurements(path: str, run, robot: str, revolute=None) -> int:
+    """Write the measurements (`revolute`: which joints are angles, default all); 0, or 1 (said
+    on stderr) when the file cannot be written."""
     from ..calibration.measurements import measurements_csv
 
     try:
         with replacing(path) as (f, _):
-            f.write(measurements_csv(run.measurements, robot=robot))
+            f.write(measurements_csv(run.measurements, robot=robot, revolute=revolute))
     except OSError as e:
         print(f"rclang calibrate: cannot write {path}: {e.strerror}", file=sys.stderr)
         return 1
