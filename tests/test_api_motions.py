@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import rclang
+from rclang.controller import planner as pl
 from rclang.kinematics import fk, puma560
 from rclang.kinematics.puma import PUMA560_HOME_RAD
 from rclang.lang.errors import RclError
@@ -146,6 +147,133 @@ def test_a_dwell_and_an_idle_wait_after_pmove_report_the_pose_the_arm_holds():
     goal = mark_world(4, 2)[:3, 3] + [0.0, 0.0, 30.0]  # 30 mm above, the peg pointing down
     np.testing.assert_allclose(p[-1], goal, atol=1e-5)
     assert np.linalg.norm(np.diff(p[-45:], axis=0), axis=1).max() < 1e-9
+
+
+#: Goals over the plate, the peg 30 mm above a mark and pointing down into it.
+OVER_MARKS = ((3, 0), (4, 3), (5, 6), (6, 1))
+
+
+def departures(verb, store, marks=OVER_MARKS, between=""):
+    """For each mark: `verb` to 30 mm above it, `depart 50 mm`, each end measured with the
+    tracker. The sideways (mm) and length (mm, minus 50) errors of the tip's measured way back
+    from the goal's tool z, and the depart's result."""
+    s = rclang.Session(store=store, seed=0)
+    found = []
+    for i, j in marks:
+        s.execute(
+            f"{verb} PLATE * mark({i}, {j}) * trsl(0, 0, -30 mm)\n{between}let a = measure tip\n"
+            "d = depart 50 mm\nlet b = measure tip",
+            wait=True,
+        )
+        way = s.evaluate("b").v - s.evaluate("a").v
+        back = -mark_world(i, j)[:3, 2]  # a mark's z points into the plate
+        along = float(way @ back)
+        d = s.motion_results()[-1]
+        found.append((float(np.linalg.norm(way - along * back)), along - 50.0, d))
+    return found
+
+
+def test_a_depart_after_pmove_backs_off_along_the_true_tool_axis():
+    # Measured: 0.009-0.017 mm sideways, -0.014..+0.035 mm long (a nominal depart after the same
+    # pmoves: 0.18-0.24 mm sideways, +0.10..+0.17 mm long).
+    for sideways, length, d in departures("pmove", perfect_store()):
+        assert sideways < 0.05 and abs(length) < 0.05
+        assert d.precise.calibration_version == 1 and d.precise.iterations >= 1
+        assert d.precise.residual_mm < 1e-3
+
+
+def test_a_depart_after_a_move_stays_nominal_and_its_result_says_so():
+    # Measured: 0.11-0.18 mm sideways, +0.10..+0.18 mm long: the nominal model's tool z.
+    found = departures("move", perfect_store())
+    assert max(sideways for sideways, _, _ in found) > 0.1
+    assert all(d.precise is None for _, _, d in found)
+    s = rclang.Session(store=perfect_store())
+    s.execute(f"move {HOVER}\nd = depart 50 mm", wait=True)
+    assert s.evaluate("d.precise") is False
+    with pytest.raises(RclError) as info:
+        s.evaluate("d.residual")
+    assert info.value.kind == "TypeError" and "a nominal `depart`" in info.value.message
+
+
+def test_a_depart_after_a_dwell_after_pmove_is_precise_and_so_is_the_depart_after_it():
+    ((sideways, length, d),) = departures("pmove", perfect_store(), [(4, 3)], "stop 200 ms\n")
+    assert sideways < 0.05 and abs(length) < 0.05 and d.precise is not None
+    r = run(f"pmove {HOVER}\ndepart 20 mm\ndepart 20 mm", store=perfect_store())
+    assert [m.precise is not None for m in r.motions] == [True, True, True]
+
+
+def test_a_pmove_and_a_depart_queued_with_a_transition_blend_and_end_on_the_true_tool_axis():
+    src = """
+const G = PLATE * mark(4, 3) * trsl(0, 0, -30 mm)
+pmove G
+d = depart 50 mm transition 150 ms
+let b = measure tip
+print distance(b, G * trsl(0, 0, -50 mm)) < 0.05 mm, d.precise, d.calibration_version
+"""
+    blended = run(src, store=perfect_store())
+    exact = run(src.replace(" transition 150 ms", ""), store=perfect_store())
+    assert blended.output == exact.output == ("true true 1",)
+    assert blended.state.time_s < exact.state.time_s - 0.1
+
+
+def test_a_depart_plans_with_the_calibration_and_tol_of_the_pmove_it_leaves(monkeypatch):
+    from rclang.api import host as host_module
+
+    seen = []
+    depart = host_module.pl.depart
+
+    def watched(model, start, distance_mm, **kw):
+        seen.append((kw["calibrated"], kw["precision"].tol_mm))
+        return depart(model, start, distance_mm, **kw)
+
+    monkeypatch.setattr(host_module.pl, "depart", watched)
+    store = perfect_store()
+    run(f"pmove {HOVER} tol 0.2 mm\ndepart 10 mm\nmove {HOVER}\ndepart 10 mm", store=store)
+    (calibrated_model, tol_mm), (nominal, _) = seen
+    assert calibrated_model is store.current("sim-hayati1988").model and tol_mm == 0.2
+    assert nominal is None
+
+
+def test_a_depart_after_pmove_whose_calibration_is_gone_is_a_located_not_calibrated_error():
+    class Forgets:
+        def __init__(self):
+            self.kept = perfect_store()
+
+        def current(self, identity):
+            return self.kept.current(identity) if self.kept else None
+
+    store = Forgets()
+    s = rclang.Session(store=store)
+    s.execute(f"pmove {HOVER}", wait=True)
+    store.kept = None
+    with pytest.raises(RclError) as info:
+        s.execute("x = 1\ndepart 50 mm", wait=True)
+    e = info.value
+    assert e.kind == "NotCalibrated" and e.span.line == 2
+    assert "follows a `pmove`" in e.message and "no calibration for robot" in e.message
+    assert "calibrate" in e.hint and "move T6 * PEG * trsl(0, 0, -50 mm)" in e.hint
+    assert s.host.queued() == 0
+
+
+def test_a_depart_after_a_calibrate_leaves_the_probe_routine_s_last_motion_nominally():
+    def probe(request, host):
+        # as the probe routine does, straight on the controller: it ends at a nominal pose
+        if not request.dry:
+            start = pl.MotionState.at_rest(host.joints(), host.now())
+            host.controller.execute(pl.plan_joint(host.model, start, PUMA560_HOME_RAD).trajectory)
+        return 0
+
+    src = f"pmove {HOVER}\ncalibrate using PEG on PLATE\nd = depart 50 mm"
+    r = run(src, store=perfect_store(), calibration=probe)
+    assert r.motions[-1].verb == "depart" and r.motions[-1].precise is None
+    dry = run(src.replace("PLATE\n", "PLATE dry\n"), store=perfect_store(), calibration=probe)
+    assert dry.motions[-1].precise is not None
+
+
+def test_check_says_of_a_depart_after_pmove_what_it_says_of_the_pmove():
+    src = f"pmove {HOVER}\ndepart 50 mm"
+    assert [(d.code, d.span.line) for d in rclang.check(src).errors] == [("NotCalibrated", 1)]
+    assert rclang.check(src, store=perfect_store()).diagnostics == ()
 
 
 def test_t6_uses_the_current_calibration():

@@ -31,7 +31,7 @@ from ..kinematics import (
 )
 from ..lang.host import Finding, GoalCheck
 from .advice import asked_configuration, config_advice, is_about_configuration
-from .host import is_probe_tool, not_calibrated_hint, unusable_store_hint
+from .host import calibrated_with_tool, not_calibrated_hint, unusable_store_hint
 
 __all__ = ["MotionChecker"]
 
@@ -181,9 +181,7 @@ class MotionChecker:
                 "NotCalibrated",
                 "use this robot's store (--store DIR) or calibrate this robot",
             )
-        if is_probe_tool(g.settings.tool, cal):
-            return cal.model, None
-        return cal.model.with_base_tool(tool=g.settings.tool), None
+        return calibrated_with_tool(cal, g.settings.tool), None
 
     def _configurations(self, g: GoalCheck, q_prev, message: str, hint):
         """A goal out of the motion's configuration: name it, and hint at one that reaches it."""

@@ -9,7 +9,9 @@ queue is planned again from there and re-checked; a failure stops the arm with a
 
 Poses reported to the program (`T6`, `update`, results) use the calibrated model when the
 calibration source has a current calibration for this robot; results then also carry the nominal
-view. Samples run are handed to a `SampleSink` (pacing, the per-sample callback, a trace).
+view. A `depart` leaving a motion whose pose was defined through the calibrated model (a `pmove`,
+or a dwell or `depart` after one) is planned through it too, with the calibration current then.
+Samples run are handed to a `SampleSink` (pacing, the per-sample callback, a trace).
 """
 
 from __future__ import annotations
@@ -56,6 +58,7 @@ __all__ = [
     "ArmHost",
     "CalibrationService",
     "calibrated_tool",
+    "calibrated_with_tool",
     "current_calibration",
     "is_probe_tool",
     "not_calibrated_hint",
@@ -129,6 +132,9 @@ class _Entry:
     tool: np.ndarray  # flange to the tool point the motion commands
     report_model: object  # the RobotModel that gives the commanded tool pose (nominal/calibrated)
     calibration: CalibratedModel | None = None
+    # Set when the motion's poses are defined through the calibrated model (a `pmove`, a `depart`
+    # from one, a dwell holding one): the precision a `depart` leaving it is planned with.
+    precision: pl.Precision | None = None
     t_begin: float | None = None
     config_before: str = ""
     last: Execution | None = None
@@ -205,6 +211,7 @@ class ArmHost:
         self._last_sample_t = self.now()
         # The model of the last motion run: the arm holds its commanded pose while it stands still.
         self._held_report = self.model
+        self._held_precision: pl.Precision | None = None
         self._flange = self.model.with_base_tool(tool=np.eye(4))
 
     # ---- state -----------------------------------------------------------------------------------
@@ -294,7 +301,7 @@ class ArmHost:
             )
         previous = self._queue[-1] if self._queue else None
         start = previous.plan.end_state if previous else self._rest_state()
-        entry = self._plan(request, handle, start)
+        entry = self._plan(request, handle, start, self._precision_left(previous))
         self._hold_pose_of(previous, entry)
         if previous is not None:
             self._blend(previous, entry)
@@ -366,7 +373,12 @@ class ArmHost:
         if np.allclose(request.tool, self.tool(), atol=1e-9):
             # A calibration identifies the probe tool's errors from its nominal geometry.
             request = replace(request, tool=np.asarray(self.model.tool))
-        return self.calibration_service(request, self)
+        try:
+            return self.calibration_service(request, self)
+        finally:
+            if not request.dry:
+                # The probe routine's nominal motions are the last the arm ran, not ours.
+                self._held_report, self._held_precision = self.model, None
 
     # ---- for a calibration service and other hosts ------------------------------------------------
 
@@ -383,46 +395,78 @@ class ArmHost:
     def _rest_state(self) -> pl.MotionState:
         return pl.MotionState.at_rest(self.joints(), self.now())
 
-    def _plan(self, request: MotionRequest, handle: MotionHandle, start) -> _Entry:
-        """Plan one request from `start`: the entry, or a located MotionError."""
+    def _precision_left(self, previous: _Entry | None) -> pl.Precision | None:
+        """The precision of the motion a new one leaves: the one queued before it, else the
+        last one run (None: nominal)."""
+        return self._held_precision if previous is None else previous.precision
+
+    def _plan(self, request: MotionRequest, handle: MotionHandle, start, leaves) -> _Entry:
+        """Plan one request from `start`, leaving a motion of precision `leaves` (None: nominal):
+        the entry, or a located MotionError."""
         try:
-            return self._plan_checked(request, handle, start)
+            return self._plan_checked(request, handle, start, leaves)
         except MotionError as e:
             raise _about(_advised(self.model, e, request, start), request) from None
         except ValueError as e:  # a plan the planner cannot make from this state
             raise MotionError(f"{_what(request)}: {e}", request=request) from None
 
-    def _plan_checked(self, request: MotionRequest, handle: MotionHandle, start) -> _Entry:
-        cal = calibrated = None
+    def _plan_checked(self, request: MotionRequest, handle, start, leaves) -> _Entry:
+        cal = calibrated = precision = None
         tool = request.settings.tool if request.goal is None else request.goal.tool
         if request.verb == "pmove":
             cal = self.calibration_for_pmove(request.span)
-            calibrated = self._calibrated_with_tool(cal, request.goal, request.span)
+            calibrated = calibrated_with_tool(cal, tool)
+            precision = pl.DEFAULT_PRECISION
+            if request.tol_mm is not None:
+                precision = replace(precision, tol_mm=request.tol_mm)
+            if not is_probe_tool(tool, cal):
+                self.warn(
+                    "the calibration was made with another tool: only the probe tool's tip "
+                    f"position was calibrated, `{request.goal.tool_name}` moves on the calibrated "
+                    "arm with its nominal geometry",
+                    request.span,
+                )
+        elif request.verb == "depart" and leaves is not None:
+            # The pose it leaves was defined through the calibrated model: so is the line back.
+            cal = self._calibration_for_depart(request)
+            calibrated, precision = calibrated_with_tool(cal, tool), leaves
         plan = _plan_segment(
-            self.model, request, start, calibrated, self.limits, f"{request.verb}#{handle.id}"
+            self.model,
+            request,
+            start,
+            calibrated,
+            precision or pl.DEFAULT_PRECISION,
+            self.limits,
+            f"{request.verb}#{handle.id}",
         )
         for w in plan.warnings:
             self.warn(f"{_what(request)}: {w.message}", request.span)
         report = self.model.with_base_tool(tool=tool) if cal is None else calibrated
-        return _Entry(handle, request, plan, np.asarray(tool), report, cal)
+        return _Entry(handle, request, plan, np.asarray(tool), report, cal, precision=precision)
 
-    def _calibrated_with_tool(self, cal: CalibratedModel, goal, span):
-        """The calibrated robot carrying the motion's tool: the calibrated probe tool itself, or
-        another tool on the calibrated flange (whose own errors were not calibrated)."""
-        if is_probe_tool(goal.tool, cal):
-            return cal.model
-        self.warn(
-            f"the calibration was made with another tool: only the probe tool's tip position was "
-            f"calibrated, `{goal.tool_name}` moves on the calibrated arm with its nominal geometry",
-            span,
-        )
-        return cal.model.with_base_tool(tool=goal.tool)
+    def _calibration_for_depart(self, request: MotionRequest) -> CalibratedModel:
+        """The calibration a `depart` leaving a precise motion uses, pmove's; when there is none
+        any more, `NotCalibrated`: a nominal line would back off askew of the tool's true z."""
+        try:
+            return self.calibration_for_pmove(request.span)
+        except NotCalibrated as e:
+            s = request.settings
+            raise NotCalibrated(
+                f"this `depart` follows a `pmove`, so it backs off along the tool's z through "
+                f"the calibrated model, which is no longer available: {e.message}",
+                request.span,
+                hint=f"{e.hint}; or, once the arm stands still, back off by the nominal model: "
+                f"`move T6 * {s.tool_name} * trsl(0, 0, -{request.distance_mm:g} mm) mode "
+                "cartesian`",
+            ) from None
 
     def _hold_pose_of(self, previous: _Entry | None, entry: _Entry) -> None:
         """A dwell reports the pose the motion before it commands (a `pmove`'s through the
-        calibrated model), not the nominal model's view of the same joints."""
+        calibrated model), not the nominal model's view of the same joints, and a `depart` after
+        it leaves that motion's pose."""
         if entry.request.verb == "stop":
             entry.report_model = self._held_report if previous is None else previous.report_model
+            entry.precision = self._precision_left(previous)
 
     def _blend(self, previous: _Entry, entry: _Entry) -> None:
         """Paul's blend of the new segment into the one queued before it, where it can apply."""
@@ -450,9 +494,9 @@ class ArmHost:
         """Plan queue entries k, k+1, ... again, the first from `start`, blending as asked."""
         previous = self._queue[k - 1] if k > 0 else None
         for e in self._queue[k:]:
-            fresh = self._plan(e.request, e.handle, start)
+            fresh = self._plan(e.request, e.handle, start, self._precision_left(previous))
             e.plan, e.tool, e.report_model = fresh.plan, fresh.tool, fresh.report_model
-            e.calibration = fresh.calibration
+            e.calibration, e.precision = fresh.calibration, fresh.precision
             self._hold_pose_of(previous, e)
             if previous is not None and previous.t_begin is None:
                 self._blend(previous, e)
@@ -560,7 +604,7 @@ class ArmHost:
         e.last = ex
         if len(ex.t_s):
             self._last_sample_t = float(ex.t_s[-1])
-            self._held_report = e.report_model
+            self._held_report, self._held_precision = e.report_model, e.precision
             self.sink.samples(self, ex.t_s, ex.q, e.report_model)
 
     def _idle(self, until_t: float) -> None:
@@ -664,9 +708,15 @@ def _limits(limits: pl.MotionLimits, request: MotionRequest) -> pl.MotionLimits:
     return limits.with_speed(linear_mm_s=s.speed_mm_s, angular_rad_s=s.speed_rad_s)
 
 
-def _plan_segment(model, request: MotionRequest, start, calibrated, limits, label):
-    """The planner's checked segment for one request from `start` (`calibrated`: the robot
-    `pmove` solves with)."""
+def calibrated_with_tool(cal: CalibratedModel, tool: np.ndarray):
+    """The calibrated robot carrying `tool`: the calibrated probe tool itself, or another tool on
+    the calibrated flange (whose own errors were not calibrated)."""
+    return cal.model if is_probe_tool(tool, cal) else cal.model.with_base_tool(tool=tool)
+
+
+def _plan_segment(model, request: MotionRequest, start, calibrated, precision, limits, label):
+    """The planner's checked segment for one request from `start` (`calibrated`: the robot a
+    precise motion solves with, to `precision`)."""
     verb, s = request.verb, request.settings
     limits = _limits(limits, request)
     if verb == "stop":
@@ -674,14 +724,18 @@ def _plan_segment(model, request: MotionRequest, start, calibrated, limits, labe
     if verb == "movej":
         return pl.plan_joint(model, start, request.joints_rad, limits=limits, label=label)
     if verb == "depart":
-        with_tool = model.with_base_tool(tool=s.tool)
-        return pl.depart(with_tool, start, request.distance_mm, limits=limits, label=label)
+        return pl.depart(
+            model.with_base_tool(tool=s.tool),
+            start,
+            request.distance_mm,
+            calibrated=calibrated,
+            limits=limits,
+            precision=precision,
+            label=label,
+        )
     goal = request.goal
     tool = goal.tool
     target = (lambda t: goal.at(t) @ tool) if goal.moving else goal.t6(start.t_s) @ tool
-    precision = pl.DEFAULT_PRECISION
-    if request.tol_mm is not None:
-        precision = replace(precision, tol_mm=request.tol_mm)
     how = pl.plan_line if s.mode == "cartesian" else pl.plan_to_pose
     return how(
         model.with_base_tool(tool=tool),
@@ -696,8 +750,9 @@ def _plan_segment(model, request: MotionRequest, start, calibrated, limits, labe
 
 
 def _precise_info(e: _Entry, model) -> PreciseInfo | None:
-    """For `pmove`: the plan's worst predicted residual and iterations over its samples, and at
-    the goal the orientation residual and the joints' difference from the nominal IK."""
+    """For a precise motion (`pmove`, a `depart` from one): the plan's worst predicted residual
+    and iterations over its samples, and at the goal the orientation residual and the joints'
+    difference from the nominal IK."""
     if e.calibration is None:
         return None
     goal = fk(e.report_model, e.plan.end_q)

@@ -63,6 +63,7 @@ _RESULT_FIELD_TYPES = {
     "force": Ty("vector", FORCE),
     "torque": Ty("vector", TORQUE),
     "verb": STRING,
+    "precise": BOOL,
     "residual": Ty("quantity", LENGTH),
     "residual_angle": Ty("quantity", ANGLE),
     "iterations": NUMBER,

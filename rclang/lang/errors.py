@@ -150,7 +150,8 @@ class UserError(RclRuntimeError):
 
 
 class NotCalibrated(RclError):
-    """`pmove` with no calibration for this robot (the host raises it, with how to get one)."""
+    """`pmove`, or a `depart` that leaves one, with no calibration for this robot (the host raises
+    it, with how to get one)."""
 
     kind = "NotCalibrated"
 

@@ -90,8 +90,9 @@ class MotionRequest:
     """One motion statement, evaluated.
 
     verb: `move` (nominal IK), `pmove` (the calibrated model), `movej` (joint target), `depart`
-    (back along the tool's z by `distance_mm` from where the previous motion ends) or `stop` (a
-    dwell of `dwell_s`, an exact stop). `goal` is set for move/pmove, `joints_rad` for movej.
+    (back along the tool's z by `distance_mm` from where the previous motion ends, through the
+    calibrated model when that motion's pose was defined through it) or `stop` (a dwell of
+    `dwell_s`, an exact stop). `goal` is set for move/pmove, `joints_rad` for movej.
     `guard` is any-of; `tol_mm` is pmove's position tolerance (None: the solver's default).
     """
 
@@ -118,8 +119,9 @@ class MotionHandle:
 
 @dataclass(frozen=True, eq=False)
 class PreciseInfo:
-    """What `pmove` adds to its result: the corrected IK's predicted residuals, iterations, the
-    joint difference from the nominal solution and the calibration version it used."""
+    """What a precise motion (`pmove`, a `depart` that leaves one) adds to its result: the
+    corrected IK's predicted residuals, iterations, the joint difference from the nominal solution
+    and the calibration version it used."""
 
     residual_mm: float
     residual_rad: float

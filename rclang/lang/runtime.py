@@ -135,6 +135,7 @@ RESULT_FIELDS = (
     "force",
     "torque",
     "verb",
+    "precise",
     "residual",
     "residual_angle",
     "iterations",
@@ -147,7 +148,10 @@ def _result_field(r: MotionResult, name: str):
     precise = r.precise
     if name in ("residual", "residual_angle", "iterations", "calibration_version", "dq_nominal"):
         if precise is None:
-            raise RclTypeError(f"`{name}` is reported by `pmove` only; this was a `{r.verb}`")
+            raise RclTypeError(
+                f"`{name}` is reported by a precise motion only (`pmove`, and a `depart` that "
+                f"leaves one); this was a nominal `{r.verb}`"
+            )
         return {
             "residual": lambda: Quantity(precise.residual_mm, LENGTH),
             "residual_angle": lambda: Quantity(precise.residual_rad, (0, 1, 0, 0)),
@@ -171,6 +175,7 @@ def _result_field(r: MotionResult, name: str):
             np.zeros(3) if wrench is None else np.asarray(wrench[3:]) * 1000.0, TORQUE
         ),
         "verb": lambda: r.verb,
+        "precise": lambda: precise is not None,
     }
     if name not in getters:
         raise UnknownName(name, RESULT_FIELDS, owner="a motion result")
