@@ -58,6 +58,21 @@ def test_explain_gives_the_precise_minus_nominal_joints_of_a_pmove():
     assert explain_text(None) == "no motion has run yet"
 
 
+def test_a_depart_s_line_and_explain_say_whether_it_backed_off_through_the_calibrated_model():
+    precise = PreciseInfo(2e-7, 1e-9, 2, 3, np.radians([0.1, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    t6 = fk(puma560().with_base_tool(tool=np.eye(4)), PUMA560_HOME_RAD)
+    nominal_view = t6.copy()
+    nominal_view[0, 3] += 2.0
+    r = _result(verb="depart", precise=precise, t6_nominal=nominal_view)
+    assert "2 iterations, calibration v3" in result_line(r)
+    text = explain_text(r)
+    assert "a precise depart: it leaves a precise motion" in text
+    assert "2.000 mm from where the calibrated model has it: the correction depart made" in text
+    nominal = explain_text(_result(verb="depart"))
+    assert "a nominal depart: it leaves a nominal motion" in nominal
+    assert "calibration v" not in result_line(_result(verb="depart"))
+
+
 def test_show_lists_eight_solutions_that_reach_the_goal():
     model = puma560()
     t6 = fk(model.with_base_tool(tool=np.eye(4)), PUMA560_HOME_RAD)

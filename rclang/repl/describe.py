@@ -153,10 +153,21 @@ def explain_text(r: MotionResult | None) -> str:
     lines.append(f"configuration {r.config} ({changed})")
     lines.append(f"ended at joints {joints_text(r.q, 3)}")
     if r.precise is None:
-        lines.append("a nominal move: the nominal model's inverse kinematics, no correction")
+        if r.verb == "depart":
+            lines.append(
+                "a nominal depart: it leaves a nominal motion, so it backs off along the nominal "
+                "model's tool z"
+            )
+        else:
+            lines.append("a nominal move: the nominal model's inverse kinematics, no correction")
         return "\n".join(lines)
     p = r.precise
     dq = np.asarray(p.dq_from_nominal, dtype=float)
+    if r.verb == "depart":
+        lines.append(
+            "a precise depart: it leaves a precise motion, so it backs off along the tool's z "
+            "through the calibrated model"
+        )
     lines += [
         f"precise minus nominal joints {joints_text(dq, 4)}",
         f"largest difference {np.degrees(np.max(np.abs(dq))):.4f} deg at joint "
@@ -168,6 +179,6 @@ def explain_text(r: MotionResult | None) -> str:
         offset = np.linalg.norm(np.asarray(r.t6_nominal)[:3, 3] - np.asarray(r.t6)[:3, 3])
         lines.append(
             f"the nominal model puts this flange {offset:.3f} mm from where the calibrated model "
-            "has it: the correction pmove made"
+            f"has it: the correction {r.verb} made"
         )
     return "\n".join(lines)
