@@ -107,6 +107,20 @@ def test_the_step_limit_stops_a_runaway_program():
     assert info.value.kind == "StepLimit"
 
 
+def test_run_program_parses_its_text_once(monkeypatch):
+    import rclang.api.session as session_module
+
+    parsed = []
+    real_parse = session_module.parse
+    monkeypatch.setattr(
+        session_module, "parse", lambda *a, **k: parsed.append(a) or real_parse(*a, **k)
+    )
+    printed = []
+    result = rclang.Session(output=printed.append).run_program("let n = 2\nprint n * 3")
+    assert result.ok and printed == ["6"]
+    assert len(parsed) == 1
+
+
 def test_check_returns_located_diagnostics_for_editors():
     result = rclang.check(
         f"move {HOVER}\nlet x = 1 mm + 1 s\nmove trsl(3 m, 0, 0)", filename="e.rcl"

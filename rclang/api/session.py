@@ -315,7 +315,9 @@ class Session:
     def execute(self, text: str, *, filename: str | None = None, wait: bool = False) -> None:
         """Parse and run `text` in the session's global scope; with `wait`, also let the queued
         motions run to completion. Raises a located `RclError` (the session stays usable)."""
-        program = parse(argcheck.source_text(text, "text"), filename or self.filename)
+        self._execute(parse(argcheck.source_text(text, "text"), filename or self.filename), wait)
+
+    def _execute(self, program, wait: bool) -> None:
         self._follow_calibration()
         try:
             self.interpreter.execute(program)
@@ -352,8 +354,12 @@ class Session:
         """The static pass over `text` as a program of its own, against this session's arm and
         store and from the sticky settings in force (the mode, speed, tool, ... the run starts
         from): a `lang.check.CheckResult` (syntax errors become its diagnostics)."""
+        return self._parse_and_check(text, filename)[1]
+
+    def _parse_and_check(self, text, filename) -> tuple:
+        """The parsed program (None after a syntax error) and its check."""
         self._follow_calibration()
-        return _check_text(
+        return _parse_and_check(
             text,
             filename or self.filename,
             predeclared=self.predeclared,
@@ -365,7 +371,8 @@ class Session:
     def run_program(self, text: str, *, filename: str | None = None) -> RunResult:
         """Check `text` (refusing it with `CheckFailed` on any error), run it, wait for its
         motions, and report. A runtime error is raised with `.result` the partial report."""
-        result = self.check(text, filename=filename)
+        # The text is parsed once: the check and the run share its tree.
+        program, result = self._parse_and_check(text, filename)
         if not result.ok:
             # every finding, warnings too, in source order: `diagnostics` holds them all
             raise CheckFailed(result.diagnostics)
@@ -373,7 +380,7 @@ class Session:
         for d in result.warnings:
             self._emit(d)
         try:
-            self.execute(text, filename=filename, wait=True)
+            self._execute(program, wait=True)
         except RclError as e:
             try:
                 e.result = self._report(e, marks)
@@ -509,18 +516,19 @@ def _latest(items, n: int) -> tuple:
     return items[len(items) - min(n, len(items)) :]
 
 
-def _check_text(text, filename, *, predeclared, motion_check, settings=None):
+def _parse_and_check(text, filename, *, predeclared, motion_check, settings=None) -> tuple:
+    """The parsed program (None after a syntax error) and its `CheckResult`."""
     from ..lang.errors import RclSyntaxError
 
     text = argcheck.source_text(text)
     try:
         program = parse(text, str(filename))
     except RclSyntaxError as e:
-        return lang_check.CheckResult((e.diagnostic(),))
+        return None, lang_check.CheckResult((e.diagnostic(),))
     peg = predeclared.get("PEG")
     if settings is None and isinstance(peg, Pose):
         settings = Settings(tool=peg.m)
-    return lang_check.check(
+    return program, lang_check.check(
         program, predeclared=predeclared, motion_check=motion_check, settings=settings
     )
 
@@ -551,7 +559,7 @@ def check(source: str, *, filename: str = "<string>", model=None, predeclared=No
         contact_depth=_plate_depth() if "PLATE" in names and "mark" in names else None,
         start_joints=PUMA560_HOME_RAD if cell else None,
     )
-    return _check_text(source, filename, predeclared=names, motion_check=checker)
+    return _parse_and_check(source, filename, predeclared=names, motion_check=checker)[1]
 
 
 def run(
