@@ -482,3 +482,28 @@ def test_a_name_holding_a_builtin_is_called_as_the_builtin_and_a_number_is_not()
     assert run("let f = floor\nprint f(2.5)")[0] == ["2"]
     (error,) = check("let g = 3\nprint g(1)").errors
     assert error.message == "`g` is a number, not a function"
+
+
+def test_a_field_an_error_of_plain_kinds_lacks_is_refused_before_running():
+    text = (
+        'try\n  error "x"\nexcept UserError, AssertionError as e\n  print e.mesage, e.nosuch\nend'
+    )
+    first, second = check(text).diagnostics
+    assert (first.code, first.span.line, first.span.col) == ("NameError", 4, 9)
+    assert first.message == "a UserError or AssertionError error has no field `mesage`"
+    assert first.hint == "did you mean `message`?"
+    assert second.hint == "its fields are `kind`, `message`, `line`, `hint`"
+    (d,) = check("try\n  assert false\nexcept AssertionError as e\n  print e.x\nend").diagnostics
+    assert d.message == "an AssertionError error has no field `x`"
+
+
+def test_the_known_fields_of_a_plain_error_have_their_types():
+    text = 'try\n  error "x"\nexcept RuntimeError as e\n  print e.line + 1 mm\nend'
+    (d,) = check(text).diagnostics
+    assert d.code == "UnitError" and "a number" in d.message
+
+
+@pytest.mark.parametrize("kinds", ["Error", "MotionError", "JointLimit", "UserError, Singular"])
+def test_an_error_that_may_be_a_motion_s_leaves_its_details_to_the_run(kinds):
+    text = f"try\n  movej HOME\nexcept {kinds} as e\n  print e.reason, e.joint\nend"
+    assert check(text).diagnostics == ()

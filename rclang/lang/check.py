@@ -20,7 +20,7 @@ from ..kinematics import RobotModel
 from . import ast
 from .check_motion import Context, KnownMotions
 from .check_types import ExprTypes, Reporter, Sym, lookup
-from .errors import CATCHABLE_KINDS, UnknownName
+from .errors import CATCHABLE_KINDS, PLAIN_KINDS, UnknownName
 from .host import MotionCheck, Settings
 from .library import ANY, BUILTINS, NUMBER, POSE, Ty, ty_of
 from .runtime import UNKNOWN, PosValue
@@ -310,7 +310,7 @@ class _Checker:
         for h in handlers:
             _restore(start)
             if h.name is not None:
-                env[0][h.name] = Sym("let", ERROR, h.span)
+                env[0][h.name] = Sym("let", _error_ty(h.kinds), h.span)
                 self.motions.bind(h.name, "let", UNKNOWN, h.span)
             self.block(h.body, env, ctx.inner())
             outcomes.append(_types_of(env))
@@ -389,6 +389,14 @@ class _Checker:
             self.motions.settings = saved_settings
         kinds = {t for t in ctx.returns if t.kind != "any"}
         return kinds.pop() if len(kinds) == 1 else ANY
+
+
+def _error_ty(kinds) -> Ty:
+    """What `except KINDS as e` binds: an error whose fields are known when every kind it names
+    carries no motion details (a bare `except`, `Error` and the motion kinds may)."""
+    if kinds and set(kinds) <= PLAIN_KINDS:
+        return Ty("error", kinds=tuple(kinds))
+    return ERROR
 
 
 # ---- flow of types -------------------------------------------------------------------------------

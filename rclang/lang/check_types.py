@@ -12,7 +12,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 
 from . import ast
-from .errors import UnknownName, joints_hint, reading_in_samples
+from .errors import ERROR_FIELDS, UnknownName, error_has_no_field, joints_hint, reading_in_samples
 from .library import ANY, BOOL, JOINTS, NUMBER, POSE, STRING, Builtin, Ty, quantity_ty, slot
 from .runtime import RESULT_FIELDS
 from .scope import RESERVED
@@ -70,6 +70,8 @@ _RESULT_FIELD_TYPES = {
     "dq_nominal": JOINTS,
 }
 assert set(_RESULT_FIELD_TYPES) == set(RESULT_FIELDS)
+_ERROR_FIELD_TYPES = {"kind": STRING, "message": STRING, "line": NUMBER, "hint": STRING}
+assert tuple(_ERROR_FIELD_TYPES) == ERROR_FIELDS
 
 
 @dataclass
@@ -303,6 +305,12 @@ class ExprTypes:
                 return ANY
             inner = ty.shape[name]
             return ANY if inner is None else Ty("record", shape=inner)
+        if ty.kind == "error" and ty.kinds:
+            if name not in _ERROR_FIELD_TYPES:
+                err = error_has_no_field(name, ty.kinds, ERROR_FIELDS, e.span)
+                self.report("error", err.message, e.span, err.hint, "NameError")
+                return ANY
+            return _ERROR_FIELD_TYPES[name]
         table = {
             "pose": _POSE_FIELD_TYPES,
             "vector": {"x": None, "y": None, "z": None},

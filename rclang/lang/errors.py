@@ -19,6 +19,8 @@ from .source import Diagnostic, Span, format_diagnostic
 
 __all__ = [
     "CATCHABLE_KINDS",
+    "ERROR_FIELDS",
+    "PLAIN_KINDS",
     "AssertFailed",
     "Cancelled",
     "Frame",
@@ -32,6 +34,7 @@ __all__ = [
     "UnitError",
     "UnknownName",
     "UserError",
+    "error_has_no_field",
     "joints_hint",
     "nearest_names",
     "reading_in_samples",
@@ -240,6 +243,25 @@ CATCHABLE_KINDS = _motion_kinds() | frozenset(
         )
     }
 )
+
+
+#: The kinds whose errors carry no motion details: the fields of theirs are ERROR_FIELDS only.
+PLAIN_KINDS = CATCHABLE_KINDS - _motion_kinds() - {RclError.kind}
+
+#: The fields every caught error has (`except KIND as e`); a motion error adds its details.
+ERROR_FIELDS = ("kind", "message", "line", "hint")
+
+
+def error_has_no_field(name: str, kinds: Iterable[str], known: Iterable[str], span=None):
+    """The `NameError` for `e.name` of an error of one of `kinds` whose fields are `known`: the
+    fields differ by kind, so the hint lists them when none is near `name`."""
+    kinds = list(kinds)
+    article = "an" if kinds[0][0] in "AEIO" else "a"  # a UnitError, a UserError
+    known = list(known)
+    err = UnknownName(name, known, span, owner=f"{article} {' or '.join(kinds)} error")
+    if err.hint is None:
+        err.hint = "its fields are " + ", ".join(f"`{f}`" for f in known)
+    return err
 
 
 def nearest_names(name: str, known: Iterable[str], n: int = 3) -> list[str]:

@@ -62,6 +62,8 @@ class Ty:
     dim: Dim | None = None
     #: For a record whose fields the host declared: {name: nested shape, or None}.
     shape: dict | None = field(default=None, compare=False)
+    #: For an error an `except` binds when every kind it names carries no motion details: them.
+    kinds: tuple[str, ...] | None = field(default=None, compare=False)
 
     def text(self) -> str:
         if self.kind == "quantity":

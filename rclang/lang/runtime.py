@@ -16,7 +16,15 @@ import numpy as np
 
 from ..controller import MotionError
 from . import ast
-from .errors import MotionFailed, RclError, RclRuntimeError, RclTypeError, UnknownName
+from .errors import (
+    ERROR_FIELDS,
+    MotionFailed,
+    RclError,
+    RclRuntimeError,
+    RclTypeError,
+    UnknownName,
+    error_has_no_field,
+)
 from .host import MotionHandle, MotionHost, MotionRequest, MotionResult
 from .scope import Scope
 from .source import Span
@@ -99,23 +107,19 @@ class ErrorValue:
 
     def get_field(self, name: str):
         e = self.error
-        plain = {
-            "kind": e.kind,
-            "message": e.message,
-            "line": e.span.line if e.span else 0,
-            "hint": e.hint or "",
-        }
+        plain = dict(
+            zip(
+                ERROR_FIELDS,
+                (e.kind, e.message, e.span.line if e.span else 0, e.hint or ""),
+                strict=True,
+            )
+        )
         if name in plain:
             return plain[name]
         details = e.motion.details if isinstance(e, MotionFailed) else {}
         if name in details:
             return to_value(details[name])
-        known = list(dict.fromkeys([*plain, *details]))
-        err = UnknownName(name, known, owner=f"a {e.kind} error")
-        if err.hint is None:
-            # The fields differ by kind, so say which this error has.
-            err.hint = "its fields are " + ", ".join(f"`{f}`" for f in known)
-        raise err
+        raise error_has_no_field(name, [e.kind], dict.fromkeys([*plain, *details]))
 
     def show(self) -> str:
         return f"{self.error.kind}: {self.error.message}"
