@@ -507,3 +507,28 @@ def test_the_known_fields_of_a_plain_error_have_their_types():
 def test_an_error_that_may_be_a_motion_s_leaves_its_details_to_the_run(kinds):
     text = f"try\n  movej HOME\nexcept {kinds} as e\n  print e.reason, e.joint\nend"
     assert check(text).diagnostics == ()
+
+
+@pytest.mark.parametrize(
+    ("use", "at"),
+    [("move F", "2:6"), ("pos P : T6 * PEG = PLATE * F\nmove P", "2:28"), ("print F.z", "2:7")],
+)
+def test_a_func_used_as_a_term_is_checked_with_the_time_as_its_argument(use, at):
+    (d,) = check(f"func F(x) = trsl(0, 0, x)\n{use}").diagnostics
+    assert d.code == "UnitError" and d.message == "`trsl`: expected a length (mm), got a time (s)"
+    assert (d.span.line, d.span.col) == (1, 24)
+    assert d.notes == (f"in F, called at test.rcl:{at}",)
+    assert check(f"func F(t) = trsl(0, 0, 10 mm/s * t)\n{use}").diagnostics == ()
+
+
+def test_a_func_used_as_a_term_takes_one_argument():
+    (d,) = check("func F(a, b) = trsl(0, 0, 0)\nmove F").diagnostics
+    assert d.code == "TypeError" and (d.span.line, d.span.col) == (2, 6)
+    assert d.message == "`F` is used as a term, which gives it the time, but it takes 2 arguments"
+    assert check("func F(a, b) = trsl(0, 0, 0)\nmove F(1 s, 2 s)").diagnostics == ()
+
+
+def test_a_finding_in_a_func_s_body_names_the_call_it_comes_from():
+    text = "func F(t) = trsl(0, 0, 10 mm/s * t)\nprint F(2 s)\nprint F(2 mm)"
+    (d,) = check(text).diagnostics
+    assert d.span.line == 1 and d.notes == ("in F, called at test.rcl:3:7",)

@@ -188,7 +188,9 @@ class ExprTypes:
                 if sym is None:
                     self.unknown(name, env, e.span)
                     return ANY
-                return POSE if sym.kind in ("func", "pos") else sym.ty
+                if sym.kind == "func" and isinstance(sym.node, ast.FuncDecl):
+                    return self._func_term(sym.node, env, e.span)
+                return POSE if sym.kind == "pos" else sym.ty
             case ast.Binary(op=op, left=left, right=right):
                 if op == "*":
                     self._position_in_product(left, right, env)
@@ -329,6 +331,32 @@ class ExprTypes:
             return quantity_ty(ty.dim) if ty.dim is not None else ANY
         return table[name]
 
+    def _func_term(self, node: ast.FuncDecl, env, span) -> Ty:
+        """A func used as a bare term: a motion evaluates it with the samples' times."""
+        if len(node.params) != 1:
+            self.report("error", f"`{node.name}` is used as a term, which gives it the time, but "
+                        f"it takes {plural(len(node.params), 'argument')}", span,
+                        f"a func term takes the time: `func {node.name}(t) = ...`, or call it: "
+                        f"`{node.name}(...)`", "TypeError")  # fmt: skip
+            return POSE
+        self._func_body(node, [Ty("quantity", TIME)], env, span)
+        return POSE
+
+    def _func_body(self, node: ast.FuncDecl, args: list[Ty], env, span) -> Ty:
+        """The type of a func's body for arguments of types `args`, its findings noted as in
+        the func, called at `span`."""
+        if id(node) in self._expanding:  # a func that calls itself: the run says so
+            return ANY
+        local = {p: Sym("param", t, node.span) for p, t in zip(node.params, args, strict=True)}
+        self._expanding.add(id(node))
+        self.reporter.calls.append((node.name, span))
+        try:
+            with self.sampled("a func term"):
+                return self.expr(node.body, [local, *env[-2:]])
+        finally:
+            self.reporter.calls.pop()
+            self._expanding.discard(id(node))
+
     def _call(self, e: ast.Call, env) -> Ty:
         args = [self.expr(a, env) for a in e.args]
         if not isinstance(e.func, ast.Name):
@@ -364,17 +392,7 @@ class ExprTypes:
                             f"{len(args)}", e.span, code="TypeError")  # fmt: skip
                 return ANY
             if isinstance(node, ast.FuncDecl):
-                if id(node) in self._expanding:  # a func that calls itself: the run says so
-                    return ANY
-                local = {
-                    p: Sym("param", t, node.span) for p, t in zip(node.params, args, strict=True)
-                }
-                self._expanding.add(id(node))
-                try:
-                    with self.sampled("a func term"):
-                        return self.expr(node.body, [local, *env[-2:]])
-                finally:
-                    self._expanding.discard(id(node))
+                return self._func_body(node, args, env, e.span)
             return self._call_proc(node, args, env, e.span)
         # A name holding a builtin (`let f = floor`) is called as the builtin; the run checks it.
         if sym.ty.kind not in ("any", "builtin"):
