@@ -18,3 +18,18 @@ def test_a_line_of_ordinary_length_is_shown_whole():
     source = Source("p.rcl", "let y = 1 mm + 2 deg")
     _, shown, caret = format_diagnostic("error", "m", source.span(1, 9, 1, 21)).splitlines()
     assert shown == "    let y = 1 mm + 2 deg" and caret == "            ^^^^^^^^^^^^"
+
+
+def test_the_caret_counts_wide_characters_as_two_columns_and_combining_marks_as_none():
+    text = 'print "日本 e\u0301", 日本'
+    source = Source("p.rcl", text)
+    col = text.rindex("日") + 1
+    _, shown, caret = format_diagnostic("error", "m", source.span(1, col, 1, col + 2)).splitlines()
+    # the 4 leading spaces, `print "`, two wide characters, ` e` and its accent, `", `
+    assert caret == " " * (4 + 7 + 4 + 2 + 3) + "^" * 4
+
+
+def test_the_caret_under_a_span_of_wide_characters_is_as_wide_as_they_are():
+    source = Source("p.rcl", 'print "日本語" + 1 mm')
+    _, _, caret = format_diagnostic("error", "m", source.span(1, 7, 1, 19)).splitlines()
+    assert caret == " " * 10 + "^" * 15

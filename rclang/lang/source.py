@@ -13,6 +13,7 @@ with `warning:` for warnings. Lines and columns are 1-based; a span's end column
 from __future__ import annotations
 
 import re
+import unicodedata
 from dataclasses import dataclass, field
 
 __all__ = ["Diagnostic", "Source", "Span", "collapse_repeats", "format_diagnostic"]
@@ -77,11 +78,20 @@ class Span:
         return f"{self.file}:{self.line}:{self.col}"
 
 
+def _columns(ch: str) -> int:
+    """How many terminal columns `ch` takes: two for a wide East Asian character, none for a
+    combining mark."""
+    if unicodedata.combining(ch):
+        return 0
+    return 2 if unicodedata.east_asian_width(ch) in "WF" else 1
+
+
 def _caret_line(text: str, col: int, end_col: int) -> str:
-    # Keep the tabs of the source line so the caret stays under the column it names.
-    prefix = "".join(ch if ch == "\t" else " " for ch in text[: col - 1])
-    width = max(1, min(end_col, len(text) + 1) - col)
-    return prefix + "^" * width
+    # Keep the tabs of the source line, and the width of the characters before and under the
+    # span, so the caret stays under the column it names on a terminal.
+    prefix = "".join(ch if ch == "\t" else " " * _columns(ch) for ch in text[: col - 1])
+    width = sum(_columns(ch) for ch in text[col - 1 : min(end_col, len(text) + 1) - 1])
+    return prefix + "^" * max(1, width)
 
 
 #: A longer source line is shown as a window of this many characters around the span.
