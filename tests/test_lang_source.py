@@ -24,7 +24,7 @@ def test_the_caret_counts_wide_characters_as_two_columns_and_combining_marks_as_
     text = 'print "日本 e\u0301", 日本'
     source = Source("p.rcl", text)
     col = text.rindex("日") + 1
-    _, shown, caret = format_diagnostic("error", "m", source.span(1, col, 1, col + 2)).splitlines()
+    *_, caret = format_diagnostic("error", "m", source.span(1, col, 1, col + 2)).splitlines()
     # the 4 leading spaces, `print "`, two wide characters, ` e` and its accent, `", `
     assert caret == " " * (4 + 7 + 4 + 2 + 3) + "^" * 4
 
