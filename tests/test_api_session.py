@@ -572,3 +572,18 @@ def test_the_session_docstring_names_every_parameter():
     doc = inspect.getdoc(rclang.Session)
     missing = [p for p in inspect.signature(rclang.Session).parameters if f"`{p}" not in doc]
     assert missing == []
+
+
+def test_a_warned_motion_in_a_loop_is_warned_about_once_by_the_check_and_the_run():
+    text = (
+        "move PLATE * mark(2, 4) * trsl(0, 0, -60 mm)\nfor i in 1 .. 3\n"
+        "  move PLATE * mark(2, 4) * trsl(0, 0, -20 mm) mode cartesian\n  depart 40 mm\nend"
+    )
+    warned = []
+    result = rclang.Session(on_warning=warned.append).run_program(text)
+    assert result.ok
+    at_line_3 = [d.message for d in warned if d.span.line == 3]
+    assert at_line_3 == [
+        "`move`: the motion passes near the wrist singularity (|sin q5| = 0.053) at the goal"
+    ]
+    assert len(result.warnings) == len(warned) == len({(d.span.line, d.message) for d in warned})

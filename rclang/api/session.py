@@ -286,6 +286,9 @@ class Session:
         self._output: deque[str] = deque(maxlen=self.history)
         self._warnings: deque[Diagnostic] = deque(maxlen=self.history)
         self._printed = self._warned = 0
+        # What the warnings of the text running now have said: a motion in a loop, or one the
+        # check warned about, is not warned about again each time it is planned.
+        self._said: set[tuple] = set()
         self.host = ArmHost(
             self.controller,
             model=self.model,
@@ -315,7 +318,9 @@ class Session:
     def execute(self, text: str, *, filename: str | None = None, wait: bool = False) -> None:
         """Parse and run `text` in the session's global scope; with `wait`, also let the queued
         motions run to completion. Raises a located `RclError` (the session stays usable)."""
-        self._execute(parse(argcheck.source_text(text, "text"), filename or self.filename), wait)
+        program = parse(argcheck.source_text(text, "text"), filename or self.filename)
+        self._said.clear()
+        self._execute(program, wait)
 
     def _execute(self, program, wait: bool) -> None:
         self._follow_calibration()
@@ -377,6 +382,7 @@ class Session:
             # every finding, warnings too, in source order: `diagnostics` holds them all
             raise CheckFailed(result.diagnostics)
         marks = self._marks()
+        self._said.clear()
         for d in result.warnings:
             self._emit(d)
         try:
@@ -500,6 +506,10 @@ class Session:
         self._emit(Diagnostic("warning", message, span))
 
     def _emit(self, d: Diagnostic) -> None:
+        key = _said(d)
+        if key in self._said:
+            return
+        self._said.add(key)
         self._warnings.append(d)
         self._warned += 1
         if self._on_warning is not None:
@@ -508,6 +518,13 @@ class Session:
     def _where(self) -> Span | None:
         """The statement running now (for errors raised while the arm moved)."""
         return self.interpreter.current
+
+
+def _said(d: Diagnostic) -> tuple:
+    """What a warning says, and where: its message after the motion it names (the check writes
+    `` `move`: ``, the run `` `move` to `B`: ``), at its statement's start."""
+    where = None if d.span is None else (d.span.file, d.span.line, d.span.col)
+    return where, d.message.partition("`: ")[2] or d.message
 
 
 def _latest(items, n: int) -> tuple:
