@@ -12,7 +12,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 
 from . import ast
-from .errors import UnknownName, joints_hint, reading_in_samples
+from .errors import ERROR_FIELDS, UnknownName, error_has_no_field, joints_hint, reading_in_samples
 from .library import ANY, BOOL, JOINTS, NUMBER, POSE, STRING, Builtin, Ty, quantity_ty, slot
 from .runtime import RESULT_FIELDS
 from .scope import RESERVED
@@ -71,6 +71,8 @@ _RESULT_FIELD_TYPES = {
     "dq_nominal": JOINTS,
 }
 assert set(_RESULT_FIELD_TYPES) == set(RESULT_FIELDS)
+_ERROR_FIELD_TYPES = {"kind": STRING, "message": STRING, "line": NUMBER, "hint": STRING}
+assert tuple(_ERROR_FIELD_TYPES) == ERROR_FIELDS
 
 
 @dataclass
@@ -187,7 +189,9 @@ class ExprTypes:
                 if sym is None:
                     self.unknown(name, env, e.span)
                     return ANY
-                return POSE if sym.kind in ("func", "pos") else sym.ty
+                if sym.kind == "func" and isinstance(sym.node, ast.FuncDecl):
+                    return self._func_term(sym.node, env, e.span)
+                return POSE if sym.kind == "pos" else sym.ty
             case ast.Binary(op=op, left=left, right=right):
                 if op == "*":
                     self._position_in_product(left, right, env)
@@ -304,6 +308,12 @@ class ExprTypes:
                 return ANY
             inner = ty.shape[name]
             return ANY if inner is None else Ty("record", shape=inner)
+        if ty.kind == "error" and ty.kinds:
+            if name not in _ERROR_FIELD_TYPES:
+                err = error_has_no_field(name, ty.kinds, ERROR_FIELDS, e.span)
+                self.report("error", err.message, e.span, err.hint, "NameError")
+                return ANY
+            return _ERROR_FIELD_TYPES[name]
         table = {
             "pose": _POSE_FIELD_TYPES,
             "vector": {"x": None, "y": None, "z": None},
@@ -321,6 +331,32 @@ class ExprTypes:
         if ty.kind == "vector":
             return quantity_ty(ty.dim) if ty.dim is not None else ANY
         return table[name]
+
+    def _func_term(self, node: ast.FuncDecl, env, span) -> Ty:
+        """A func used as a bare term: a motion evaluates it with the samples' times."""
+        if len(node.params) != 1:
+            self.report("error", f"`{node.name}` is used as a term, which gives it the time, but "
+                        f"it takes {plural(len(node.params), 'argument')}", span,
+                        f"a func term takes the time: `func {node.name}(t) = ...`, or call it: "
+                        f"`{node.name}(...)`", "TypeError")  # fmt: skip
+            return POSE
+        self._func_body(node, [Ty("quantity", TIME)], env, span)
+        return POSE
+
+    def _func_body(self, node: ast.FuncDecl, args: list[Ty], env, span) -> Ty:
+        """The type of a func's body for arguments of types `args`, its findings noted as in
+        the func, called at `span`."""
+        if id(node) in self._expanding:  # a func that calls itself: the run says so
+            return ANY
+        local = {p: Sym("param", t, node.span) for p, t in zip(node.params, args, strict=True)}
+        self._expanding.add(id(node))
+        self.reporter.calls.append((node.name, span))
+        try:
+            with self.sampled("a func term"):
+                return self.expr(node.body, [local, *env[-2:]])
+        finally:
+            self.reporter.calls.pop()
+            self._expanding.discard(id(node))
 
     def _call(self, e: ast.Call, env) -> Ty:
         args = [self.expr(a, env) for a in e.args]
@@ -357,17 +393,7 @@ class ExprTypes:
                             f"{len(args)}", e.span, code="TypeError")  # fmt: skip
                 return ANY
             if isinstance(node, ast.FuncDecl):
-                if id(node) in self._expanding:  # a func that calls itself: the run says so
-                    return ANY
-                local = {
-                    p: Sym("param", t, node.span) for p, t in zip(node.params, args, strict=True)
-                }
-                self._expanding.add(id(node))
-                try:
-                    with self.sampled("a func term"):
-                        return self.expr(node.body, [local, *env[-2:]])
-                finally:
-                    self._expanding.discard(id(node))
+                return self._func_body(node, args, env, e.span)
             return self._call_proc(node, args, env, e.span)
         # A name holding a builtin (`let f = floor`) is called as the builtin; the run checks it.
         if sym.ty.kind not in ("any", "builtin"):
