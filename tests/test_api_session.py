@@ -128,6 +128,30 @@ def test_a_session_s_check_starts_from_the_sticky_settings_its_run_starts_from()
     assert [d.code for d in s.check("speed 10 mm/s\nmovej HOME").warnings] == [""]
 
 
+def test_a_session_s_check_and_run_program_know_the_names_its_earlier_statements_left():
+    s = rclang.Session()
+    s.execute(f"const H = {HOVER}\nlet FAR = trsl(3 m, 0, 0)")
+    assert s.check("move H").ok
+    assert [d.code for d in s.check("move FAR").errors] == ["Unreachable"]
+    assert s.run_program("move H").ok
+    with pytest.raises(rclang.CheckFailed):
+        s.run_program("move FAR")
+
+
+def test_a_checked_execute_refuses_an_error_before_running_and_carries_the_sticky_speed():
+    warned = []
+    s = rclang.Session(on_warning=warned.append)
+    with pytest.raises(rclang.CheckFailed) as info:
+        s.execute('print "before"\nmove trsl(3 m, 0, 0)', check=True)
+    assert s.output == [] and info.value.diagnostics[0].code == "Unreachable"
+    s.execute("speed 10 mm/s", check=True)
+    s.execute("movej HOME", check=True, wait=True)
+    (w,) = warned
+    assert "set by the earlier input `speed 10 mm/s`" in w.message
+    s.evaluate("T6.z", check=True)
+    assert len(warned) == 1  # a value asked for is not an unused one
+
+
 def test_check_makes_motion_errors_that_may_not_happen_warnings():
     caught = rclang.check("try\n  move trsl(3 m, 0, 0)\nexcept Unreachable\nend")
     assert caught.ok and [d.code for d in caught.warnings] == ["Unreachable"]

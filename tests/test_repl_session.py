@@ -151,3 +151,54 @@ def test_an_error_at_the_terminal_does_not_change_the_status_on_leaving():
         d.send("let x = 10 mm + 5 deg\r")
         d.wait_printed("^")
         assert d.finish() == 0
+
+
+def test_a_joint_motion_after_an_earlier_input_set_a_speed_in_mm_s_warns_before_it_runs():
+    status, text = _piped("speed 10 mm/s\n:show T6\nmovej HOME\n")
+    assert status == 0
+    warning = "<repl>:1:1: warning: `movej` here is a joint motion: the speed 10 mm/s set by the"
+    assert warning in text
+    assert text.index(warning) < text.index("movej: done")
+
+
+def test_a_loaded_file_with_a_goal_out_of_reach_is_refused_before_any_of_it_runs(tmp_path):
+    program = tmp_path / "far.rcl"
+    program.write_text('print "before"\nmove trsl(3 m, 0, 0)\n')
+    status, text = _piped(f":load {program}\n")
+    assert status == 1
+    assert f"{program}:2:1: error: `move`: out of reach (too far) at the goal" in text
+    assert "before" not in text
+
+
+def test_a_unit_error_the_run_would_not_reach_is_found_in_the_input():
+    status, text = _piped("if T6.z < 0 mm\n  let gap = 1 mm + 1 deg\nend\n")
+    assert status == 1
+    assert "<repl>:2:13: error: cannot add a length (mm) and an angle (deg)" in text
+
+
+def test_an_input_is_checked_with_the_names_and_values_earlier_inputs_left():
+    status, text = _piped(
+        "let far = trsl(3 m, 0, 0)\n"
+        "let x = 1\n"
+        "let x = 2\n"  # declaring again in a later input is allowed, as it runs
+        "proc show_gap(d)\n"
+        '  print "gap"\n'
+        "  print d + 5 deg\n"
+        "end\n"
+        'print "ready", x\n'
+        "move far\n"
+        "show_gap(3 mm)\n"
+    )
+    assert status == 1
+    assert "ready 2" in text
+    assert "<repl>:1:1: error: `move`: out of reach (too far) at the goal" in text
+    assert "<repl>:3:9: error: cannot add a length (mm) and an angle (deg)" in text
+    assert "in show_gap, called at <repl>:1:1" in text
+    assert "gap\n" not in text + "\n"  # the procedure did not start
+    assert text.count("error:") == 2
+
+
+def test_an_expression_on_its_own_is_not_an_unused_value_and_a_procedure_s_warning_shows_once():
+    status, text = _piped("T6.z\nproc idle()\n  3 mm\nend\nidle()\nidle()\n")
+    assert status == 0
+    assert text.count("this value is computed and then unused") == 1

@@ -18,12 +18,13 @@ import numpy as np
 from ..controller import ControllerFault, MotionError
 from ..controller import planner as pl
 from ..kinematics.puma import PUMA560_HOME_RAD
+from ..lang import ast
 from ..lang import check as lang_check
-from ..lang.errors import Cancelled, MotionFailed, RclError, RclRuntimeError
+from ..lang.errors import Cancelled, MotionFailed, RclError, RclRuntimeError, RclSyntaxError
 from ..lang.host import Settings
 from ..lang.interpreter import DEFAULT_STEP_LIMIT, Interpreter
 from ..lang.library import BUILTINS, POSE, Builtin
-from ..lang.parser import parse, parse_expression
+from ..lang.parser import only_expression, parse
 from ..lang.source import Diagnostic, Span
 from ..lang.values import Joints, Pose
 from ..params import InMemoryStore
@@ -286,6 +287,7 @@ class Session:
         self._output: deque[str] = deque(maxlen=self.history)
         self._warnings: deque[Diagnostic] = deque(maxlen=self.history)
         self._printed = self._warned = 0
+        self._unused_linear_speed = None
         self.host = ArmHost(
             self.controller,
             model=self.model,
@@ -312,11 +314,15 @@ class Session:
     # ---- running ---------------------------------------------------------------------------------
 
     @_raising_hosts_own
-    def execute(self, text: str, *, filename: str | None = None, wait: bool = False) -> None:
+    def execute(
+        self, text: str, *, filename: str | None = None, wait: bool = False, check: bool = False
+    ) -> None:
         """Parse and run `text` in the session's global scope; with `wait`, also let the queued
-        motions run to completion. Raises a located `RclError` (the session stays usable)."""
-        program = parse(argcheck.source_text(text, "text"), filename or self.filename)
-        self._follow_calibration()
+        motions run to completion. With `check`, `text` goes through the static pass first, as
+        `check` sees it: an error (a syntax error too) refuses it with `CheckFailed` before
+        anything runs, and its warnings go to `on_warning` before it runs. Raises a located
+        `RclError` (the session stays usable)."""
+        program = self._program(text, filename, check)
         try:
             self.interpreter.execute(program)
         except RclError as e:
@@ -325,13 +331,40 @@ class Session:
             self.wait()
 
     @_raising_hosts_own
-    def evaluate(self, text: str, *, filename: str | None = None):
+    def evaluate(self, text: str, *, filename: str | None = None, check: bool = False):
         """The value of one expression `text` (`T6.p`, `r.reason`) in the session's global scope;
-        a procedure it calls may queue motions, which `wait()` lets run. Raises a located
-        `RclError` (a syntax error when `text` is not one expression)."""
-        self._follow_calibration()
+        a procedure it calls may queue motions, which `wait()` lets run. With `check`, the static
+        pass sees it first, as `execute` does. Raises a located `RclError` (a syntax error when
+        `text` is not one expression)."""
+        program = self._program(text, filename, check, value_shown=True)
+        return self.interpreter.evaluate(only_expression(program))
+
+    def _program(self, text, filename, check: bool, value_shown: bool = False) -> ast.Program:
+        """`text` parsed, and with `check` through the static pass (refused on an error, its
+        warnings emitted). Statements run unchecked may use the sticky speed unseen: what the
+        session knew of it is gone (an expression read unchecked, as the REPL's helpers read
+        names, keeps it)."""
         text = argcheck.source_text(text, "text")
-        return self.interpreter.evaluate(parse_expression(text, filename or self.filename))
+        filename = filename or self.filename
+        self._follow_calibration()
+        if not check:
+            if not value_shown:
+                self._unused_linear_speed = None
+            return parse(text, filename)
+        try:
+            program = parse(text, filename)
+        except RclSyntaxError as e:
+            raise CheckFailed((e.diagnostic(),)) from None
+        if value_shown:
+            only_expression(program)  # not one expression: refused as it is, before checking
+        result = self._check_program(program, value_shown)
+        if not result.ok:
+            # every finding, warnings too, in source order: `diagnostics` holds them all
+            raise CheckFailed(result.diagnostics)
+        for d in result.warnings:
+            self._emit(d)
+        self._unused_linear_speed = result.unused_linear_speed
+        return program
 
     @_raising_hosts_own
     def wait(self) -> None:
@@ -348,32 +381,41 @@ class Session:
         except Cancelled as e:
             raise e.located(e.motion_span or self._where()) from None
 
-    def check(self, text: str, *, filename: str | None = None) -> lang_check.CheckResult:
-        """The static pass over `text` as a program of its own, against this session's arm and
-        store and from the sticky settings in force (the mode, speed, tool, ... the run starts
-        from): a `lang.check.CheckResult` (syntax errors become its diagnostics)."""
+    def check(
+        self, text: str, *, filename: str | None = None, value_shown: bool = False
+    ) -> lang_check.CheckResult:
+        """The static pass over `text` as it would run next in this session: against its arm and
+        store, from the names its earlier statements defined (with their values now) and the
+        sticky settings in force (the mode, speed, tool, ... the run starts from): a
+        `lang.check.CheckResult` (syntax errors become its diagnostics). `value_shown`: `text`
+        is one expression whose value is shown, not an unused one."""
         self._follow_calibration()
-        return _check_text(
-            text,
-            filename or self.filename,
+        text = argcheck.source_text(text)
+        try:
+            program = parse(text, filename or self.filename)
+        except RclSyntaxError as e:
+            return lang_check.CheckResult((e.diagnostic(),))
+        return self._check_program(program, value_shown)
+
+    def _check_program(self, program: ast.Program, value_shown: bool) -> lang_check.CheckResult:
+        return lang_check.check(
+            program,
             predeclared=self.predeclared,
             motion_check=self._motion_checker(),
             settings=self.interpreter.settings,
+            earlier=lang_check.Earlier(self.interpreter.globals.names, self._unused_linear_speed),
+            value_shown=value_shown,
         )
 
     @_raising_hosts_own
     def run_program(self, text: str, *, filename: str | None = None) -> RunResult:
         """Check `text` (refusing it with `CheckFailed` on any error), run it, wait for its
         motions, and report. A runtime error is raised with `.result` the partial report."""
-        result = self.check(text, filename=filename)
-        if not result.ok:
-            # every finding, warnings too, in source order: `diagnostics` holds them all
-            raise CheckFailed(result.diagnostics)
         marks = self._marks()
-        for d in result.warnings:
-            self._emit(d)
         try:
-            self.execute(text, filename=filename, wait=True)
+            self.execute(text, filename=filename, wait=True, check=True)
+        except CheckFailed:
+            raise  # nothing ran
         except RclError as e:
             try:
                 e.result = self._report(e, marks)
@@ -509,17 +551,14 @@ def _latest(items, n: int) -> tuple:
     return items[len(items) - min(n, len(items)) :]
 
 
-def _check_text(text, filename, *, predeclared, motion_check, settings=None):
-    from ..lang.errors import RclSyntaxError
-
+def _check_text(text, filename, *, predeclared, motion_check):
     text = argcheck.source_text(text)
     try:
         program = parse(text, str(filename))
     except RclSyntaxError as e:
         return lang_check.CheckResult((e.diagnostic(),))
     peg = predeclared.get("PEG")
-    if settings is None and isinstance(peg, Pose):
-        settings = Settings(tool=peg.m)
+    settings = Settings(tool=peg.m) if isinstance(peg, Pose) else None
     return lang_check.check(
         program, predeclared=predeclared, motion_check=motion_check, settings=settings
     )

@@ -12,7 +12,7 @@ builders over them) are evaluated, so that a motion to a known goal can be check
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -23,12 +23,12 @@ from .check_types import ExprTypes, Reporter, Sym, lookup
 from .errors import CATCHABLE_KINDS, UnknownName
 from .host import MotionCheck, Settings
 from .library import ANY, BUILTINS, NUMBER, POSE, Ty, ty_of
-from .runtime import UNKNOWN, PosValue
-from .scope import ASSIGNABLE, RESERVED
+from .runtime import UNKNOWN, Closure, ErrorValue, PosValue
+from .scope import ASSIGNABLE, RESERVED, Binding
 from .source import Diagnostic
 from .values import LENGTH
 
-__all__ = ["CheckResult", "check"]
+__all__ = ["CheckResult", "Earlier", "check"]
 
 ERROR = Ty("error")
 _UNCATCHABLE = {"StepLimit", "Cancelled", "SyntaxError"}
@@ -36,9 +36,12 @@ _UNCATCHABLE = {"StepLimit", "Cancelled", "SyntaxError"}
 
 @dataclass(frozen=True)
 class CheckResult:
-    """The checker's findings, in source order. `ok`: no errors (warnings allowed)."""
+    """The checker's findings, in source order. `ok`: no errors (warnings allowed).
+    `unused_linear_speed`: the sticky `speed` of mm/s alone that no straight line had used by the
+    program's end (None: none), which a program run after it in the same session starts from."""
 
     diagnostics: tuple[Diagnostic, ...]
+    unused_linear_speed: ast.Option | None = field(default=None, compare=False, repr=False)
 
     @property
     def errors(self) -> tuple[Diagnostic, ...]:
@@ -56,6 +59,16 @@ class CheckResult:
         return "\n".join(d.format() for d in self.diagnostics)
 
 
+@dataclass(frozen=True)
+class Earlier:
+    """What a program continues from when it runs after others in one session (a REPL's earlier
+    inputs): the global names they left, as the interpreter binds them, and their sticky `speed`
+    of mm/s alone that no straight line has used since (`CheckResult.unused_linear_speed`)."""
+
+    names: Mapping[str, Binding]
+    unused_linear_speed: ast.Option | None = None
+
+
 #: How a kind of name is spoken of where it does not fit (`PLATE` is provided by the host).
 _KIND_TEXT = {"predeclared": "provided by the host", "builtin": "a builtin function"}
 
@@ -67,16 +80,54 @@ def check(
     motion_check: MotionCheck | None = None,
     settings: Settings | None = None,
     joint_count: int | None = None,
+    earlier: Earlier | None = None,
+    value_shown: bool = False,
 ) -> CheckResult:
     """Check a parsed program against the host's predeclared names; `motion_check` is called for
     every motion whose goal is known before running. `joint_count` is the arm's number of joints;
-    by default the motion hook's robot model (its `model`) gives it, when it has one."""
+    by default the motion hook's robot model (its `model`) gives it, when it has one. `earlier`:
+    the names and the sticky speed of the programs run before this one in the same session, with
+    their values as they are now. `value_shown`: the program is one expression whose value is
+    shown (a REPL's input), so it is not an unused value."""
     if joint_count is None:
         model = getattr(motion_check, "model", None)
         joint_count = model.n_joints if isinstance(model, RobotModel) else None
+    checker = _Checker(predeclared or {}, motion_check, settings, joint_count)
+    if earlier is not None:
+        checker.continue_from(earlier)
+    checker.value_shown = value_shown
     # The program's own infinities and NaNs are findings (or the run's errors), not NumPy warnings.
     with np.errstate(all="ignore"):
-        return _Checker(predeclared or {}, motion_check, settings, joint_count).run(program)
+        return checker.run(program)
+
+
+def _located_in(d: Diagnostic, source) -> bool:
+    return d.span is None or d.span.source is None or d.span.source is source
+
+
+def _earlier_sym(binding: Binding) -> Sym:
+    """How the checker knows a name an earlier program bound: a procedure or func term by its
+    declaration (its body is checked where it is called), a position by its equation, a value by
+    its type."""
+    value = binding.value
+    if isinstance(value, Closure):
+        ty = Ty("func") if value.is_func else Ty("proc")
+        return Sym(binding.kind, ty, binding.span, value.decl)
+    if isinstance(value, PosValue):
+        return Sym(binding.kind, POSE, binding.span, value.decl)
+    if isinstance(value, ErrorValue):
+        return Sym(binding.kind, ERROR, binding.span)
+    return Sym(binding.kind, ty_of(value), binding.span)
+
+
+def _earlier_value(binding: Binding):
+    """An earlier name's value as the static pass may use it: a value of the language, or a
+    position; unknown for a procedure (the static pass runs none) or a motion's result (reading
+    one may wait for the arm)."""
+    value = binding.value
+    if isinstance(value, PosValue) or ty_of(value) is not ANY:
+        return value
+    return UNKNOWN
 
 
 class _Checker:
@@ -98,6 +149,18 @@ class _Checker:
         self.checking: set[str] = set()
         self.called: set[str] = set()
         self.procs: dict[str, ast.Proc] = {}
+        self.value_shown = False
+        self.continued = False  # from earlier programs of the session
+
+    def continue_from(self, earlier: Earlier) -> None:
+        """Start from the names and the sticky speed earlier programs of the session left: their
+        globals sit beside the host's names, so this program may declare one of them again, as a
+        later input of a REPL may."""
+        for name, binding in earlier.names.items():
+            self.root[name] = _earlier_sym(binding)
+            self.motions.bind(name, binding.kind, _earlier_value(binding), binding.span)
+        self.motions.unused_linear_speed = earlier.unused_linear_speed
+        self.continued = True
 
     def run(self, program: ast.Program) -> CheckResult:
         env = [dict(), self.root]
@@ -112,7 +175,12 @@ class _Checker:
             for name, decl in pending:
                 checked.add(name)
                 self.check_proc(decl, [ANY] * len(decl.params), env, None)
-        return CheckResult(self.reporter.in_order())
+        found = self.reporter.in_order()
+        # A warning inside a procedure an earlier program defined was that program's to give;
+        # an error, found with this call's arguments, stops this one.
+        if self.continued:
+            found = tuple(d for d in found if d.is_error or _located_in(d, program.source))
+        return CheckResult(found, self.motions.unused_linear_speed)
 
     # ---- names -----------------------------------------------------------------------------------
 
@@ -275,7 +343,8 @@ class _Checker:
             case ast.ExprStmt(expr=expr):
                 errors_before = self.reporter.errors_seen
                 types.expr(expr, env)
-                if not isinstance(expr, ast.Call) and self.reporter.errors_seen == errors_before:
+                unused = not isinstance(expr, ast.Call) and not self.value_shown
+                if unused and self.reporter.errors_seen == errors_before:
                     self.report("warning", "this value is computed and then unused", s.span)
 
     def rvalue(self, e, env, ctx: Context) -> Ty:

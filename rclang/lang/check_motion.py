@@ -154,9 +154,14 @@ class KnownMotions:
         if sticky is not None and not speeds:
             known = settings.speed_mm_s
             value = f" {known:g} mm/s" if known is not None else ""
-            self.report("warning", f"`{m.verb}` here is a joint motion: the speed{value} set at "
-                        f"line {sticky.span.line} is for straight lines, and this motion runs at "
-                        "its joints' speed", m.span,
+            where = f"at line {sticky.span.line}"
+            if sticky.span.file != m.span.file:  # by a program run before in the session
+                where = f"by `{sticky.span.text()}` at {sticky.span}"
+            elif sticky.span.source is not m.span.source:
+                where = f"by the earlier input `{sticky.span.text()}`"
+            self.report("warning", f"`{m.verb}` here is a joint motion: the speed{value} set "
+                        f"{where} is for straight lines, and this motion runs at its joints' "
+                        "speed", m.span,
                         f"give deg/s as well (`speed{value}, 30 deg/s`), or `mode cartesian` "
                         "before it for a straight line")  # fmt: skip
             self.unused_linear_speed = None

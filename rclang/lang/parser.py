@@ -20,7 +20,14 @@ from .errors import RclSyntaxError, nearest_names
 from .grammar import grammar_hash, grammar_text, keyword_terminals, keywords
 from .source import Source, Span
 
-__all__ = ["cache_dir", "is_incomplete", "parse", "parse_expression", "statement_keywords"]
+__all__ = [
+    "cache_dir",
+    "is_incomplete",
+    "only_expression",
+    "parse",
+    "parse_expression",
+    "statement_keywords",
+]
 
 _lock = threading.RLock()  # statement_keywords() is also asked while a parse fails
 _parser = None
@@ -108,7 +115,11 @@ def parse(text: str, name: str = "<string>") -> ast.Program:
 
 def parse_expression(text: str, name: str = "<string>") -> ast.Expr:
     """Parse one expression (for a REPL's inspection helpers)."""
-    program = parse(text, name)
+    return only_expression(parse(text, name))
+
+
+def only_expression(program: ast.Program) -> ast.Expr:
+    """The one expression a parsed program is; a syntax error when it is anything else."""
     if len(program.body) != 1 or not isinstance(program.body[0], ast.ExprStmt):
         raise RclSyntaxError(
             "expected one expression", program.body[0].span if program.body else None

@@ -68,16 +68,18 @@ def last_result(session: ReplSession) -> MotionResult | None:
 
 
 def run_input(session: ReplSession, text: str, filename: str) -> Ran:
-    """Run one input, waiting for its motions. Raises the located `RclError`."""
+    """Check one input as `rclang run` checks a program, from what the session knows (its names,
+    its sticky settings, where the arm is), then run it, waiting for its motions. Raises the
+    located `RclError`: `CheckFailed` when the check refused it and nothing ran."""
     before = session.motion_count()
     program = parse(text, filename)
     shown = ""
     if len(program.body) == 1 and isinstance(program.body[0], ast.ExprStmt):
-        value = session.evaluate(text, filename=filename)
+        value = session.evaluate(text, filename=filename, check=True)
         session.wait()
         shown = "" if value is None else value_text(value)
     else:
-        session.execute(text, filename=filename, wait=True)
+        session.execute(text, filename=filename, wait=True, check=True)
     ran = session.motion_count() - before
     results = tuple(session.motion_results_since(before))
     return Ran(results, shown, earlier=ran - len(results))

@@ -48,13 +48,17 @@ class ReplSession(Protocol):
     #: The interpreter whose global scope persists between inputs.
     interpreter: Interpreter
 
-    def execute(self, text: str, *, filename: str | None = None, wait: bool = False) -> None:
-        """Run statements in the persistent scope (with `wait`, until their motions end); raise
-        the language's located `RclError` on failure, the session staying usable."""
+    def execute(
+        self, text: str, *, filename: str | None = None, wait: bool = False, check: bool = False
+    ) -> None:
+        """Run statements in the persistent scope (with `wait`, until their motions end; with
+        `check`, through the static pass first, its warnings reported and an error refusing
+        them); raise the language's located `RclError` on failure, the session staying usable."""
         ...
 
-    def evaluate(self, text: str, *, filename: str | None = None) -> object:
-        """The value of one expression in the persistent scope; raise the located `RclError`."""
+    def evaluate(self, text: str, *, filename: str | None = None, check: bool = False) -> object:
+        """The value of one expression in the persistent scope (with `check`, through the static
+        pass first); raise the located `RclError`."""
         ...
 
     def wait(self) -> None:
