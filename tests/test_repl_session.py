@@ -202,3 +202,18 @@ def test_an_expression_on_its_own_is_not_an_unused_value_and_a_procedure_s_warni
     status, text = _piped("T6.z\nproc idle()\n  3 mm\nend\nidle()\nidle()\n")
     assert status == 0
     assert text.count("this value is computed and then unused") == 1
+
+
+def test_ctrl_d_inside_an_open_block_abandons_it_with_a_line_and_the_repl_goes_on():
+    with driven(cell()) as d:
+        d.send("for i in 1 .. 3\r")
+        d.send('  print "in the loop", i\r')
+        d.send("\x04")
+        d.wait_printed("abandoned the open `for` block (Ctrl-D)")
+        d.send('print "still here"\r')
+        d.wait_line("still here")
+        d.send("\x1b[A\x1b[A")  # Up twice: the abandoned block is in the history
+        d.wait_typed('for i in 1 .. 3\n  print "in the loop", i\n')
+        d.send("\x03")
+        assert d.finish() == 0
+    assert "in the loop" not in d.text

@@ -2,7 +2,7 @@
 session, the result or the located error is printed, and the session lives on.
 
 Ctrl-C at the prompt clears the input; while a statement runs it cancels that statement. Ctrl-D on
-an empty line (or `:quit`) leaves.
+an empty line (or `:quit`) leaves; inside an open block it abandons the block.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from .describe import result_line, toolbar_text
 from .helpers import HELP_TOPICS, HELPERS, run_helper
 from .jobs import Foreground
 from .lookup import name_values, run_input
-from .prompt import build_prompt
+from .prompt import BlockAbandoned, build_prompt
 from .protocol import ReplSession
 
 __all__ = ["BANNER", "Repl", "read_input", "run_repl"]
@@ -86,6 +86,9 @@ class Repl:
             try:
                 text = await self._read()
             except KeyboardInterrupt:
+                continue
+            except BlockAbandoned as e:
+                self.echo(e.message())
                 continue
             except EOFError:
                 return self._status()

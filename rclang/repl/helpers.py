@@ -174,7 +174,8 @@ Tab         complete keywords, names in scope, fields after `name.` and helpers
 Up / Down   history (kept between sessions); Ctrl-R searches it
 Ctrl-C      at the prompt: clear the input; while a statement runs: stop it (the motion, the
             loop or the program) and keep the session
-Ctrl-D      leave (on an empty line)"""
+Ctrl-D      on an empty line: leave; inside an open block: abandon the block (Up brings it
+            back)"""
 
 _MOTION = """\
 move P                nominal inverse kinematics to pose or position P (waits in the REPL)

@@ -13,8 +13,9 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from prompt_toolkit import PromptSession
+from prompt_toolkit.application.current import get_app
 from prompt_toolkit.completion import Completer
-from prompt_toolkit.filters import completion_is_selected, has_completions
+from prompt_toolkit.filters import Condition, completion_is_selected, has_completions
 from prompt_toolkit.history import FileHistory, History, InMemoryHistory
 from prompt_toolkit.key_binding import KeyBindings
 from prompt_toolkit.lexers import PygmentsLexer
@@ -25,6 +26,7 @@ from ..lang.lexer import RclangLexer
 __all__ = [
     "CONTINUATION",
     "PROMPT",
+    "BlockAbandoned",
     "build_prompt",
     "enter_submits_complete_input",
     "history_path",
@@ -99,9 +101,34 @@ def _is_helper(text: str) -> bool:
     return text.lstrip().startswith(":")
 
 
+class BlockAbandoned(Exception):
+    """Ctrl-D inside an open block: the block is dropped (and kept in the history); `text` is
+    what had been typed of it."""
+
+    def __init__(self, text: str) -> None:
+        super().__init__(text)
+        self.text = text
+
+    def message(self) -> str:
+        words = self.text.split()
+        return f"abandoned the open `{words[0]}` block (Ctrl-D); Up brings it back to finish it"
+
+
 def enter_submits_complete_input(is_incomplete: Callable[[str], bool]) -> KeyBindings:
-    """Enter accepts a selected completion, submits complete input and otherwise opens a line."""
+    """Enter accepts a selected completion, submits complete input and otherwise opens a line;
+    Ctrl-D inside an open block abandons it (on an empty line it still leaves)."""
     kb = KeyBindings()
+
+    @Condition
+    def in_open_block() -> bool:
+        text = get_app().current_buffer.text
+        return bool(text.strip()) and not _is_helper(text) and is_incomplete(text)
+
+    @kb.add("c-d", filter=in_open_block)
+    def _(event) -> None:
+        buffer = event.current_buffer
+        buffer.append_to_history()
+        event.app.exit(exception=BlockAbandoned(buffer.text))
 
     @kb.add("enter", filter=has_completions & completion_is_selected)
     def _(event) -> None:
