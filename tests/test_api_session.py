@@ -488,6 +488,21 @@ def test_a_program_run_on_a_session_reports_its_own_output_motions_and_warnings(
     assert session.output == ["2", "3", "4"] and session.motion_count() == 3
 
 
+def test_a_run_result_says_how_many_of_its_motions_the_history_bound_dropped():
+    cut = rclang.run(f"move {HOVER}\ndepart 5 mm\ndepart 6 mm\ndepart 7 mm", history=2)
+    assert [m.verb for m in cut.motions] == ["depart", "depart"] and cut.motions_dropped == 2
+    session = rclang.Session(history=3)
+    session.execute(f"move {HOVER}\ndepart 5 mm", wait=True)  # earlier: not the program's
+    whole = session.run_program("depart 6 mm")
+    assert len(whole.motions) == 1 and whole.motions_dropped == 0
+    with pytest.raises(RclError) as info:
+        session.run_program(
+            'depart 1 mm\ndepart 2 mm\ndepart 3 mm\ndepart 4 mm\nwaitfor completed\nerror "stop"'
+        )
+    partial = info.value.result
+    assert len(partial.motions) == 3 and partial.motions_dropped == 1
+
+
 def test_the_results_since_a_count_are_what_ran_after_it_as_far_as_the_history_keeps():
     session = rclang.Session(history=2)
     session.execute(f"move {HOVER}", wait=True)

@@ -86,8 +86,9 @@ class ArmState:
 class RunResult:
     """A program's run: the lines it printed, its motions' results in order, the final state and
     the warnings met, each the program's own (not those of earlier calls on the session) and
-    each the most recent `history` of them when the program made more. `ok` is False when it
-    stopped on `error` (which `run` also raises)."""
+    each the most recent `history` of them when the program made more. `motions_dropped` is how
+    many of its motions ended before those in `motions` and are no longer kept (0: `motions` holds
+    them all). `ok` is False when it stopped on `error` (which `run` also raises)."""
 
     ok: bool
     output: tuple[str, ...]
@@ -95,6 +96,7 @@ class RunResult:
     state: ArmState
     warnings: tuple[Diagnostic, ...] = ()
     error: RclError | None = None
+    motions_dropped: int = 0
 
 
 class CheckFailed(RclError):
@@ -430,13 +432,15 @@ class Session:
 
     def _report(self, error: RclError | None, marks: tuple[int, int, int]) -> RunResult:
         printed, warned, ended = marks
+        motions = self.motion_results_since(ended)
         return RunResult(
             ok=error is None,
             output=_latest(self._output, self._printed - printed),
-            motions=self.motion_results_since(ended),
+            motions=motions,
             state=self.state(),
             warnings=_latest(self._warnings, self._warned - warned),
             error=error,
+            motions_dropped=self.host.results_count() - ended - len(motions),
         )
 
     def _motion_checker(self) -> MotionChecker:
