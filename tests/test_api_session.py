@@ -152,6 +152,16 @@ def test_a_checked_execute_refuses_an_error_before_running_and_carries_the_stick
     assert len(warned) == 1  # a value asked for is not an unused one
 
 
+def test_a_warning_the_check_gave_a_motion_is_not_given_again_when_it_runs():
+    result = rclang.run(
+        "move PLATE * mark(2, 2) * trsl(0, 0, -30 mm)\n"
+        "mode cartesian\n"
+        "move PLATE * mark(6, 6) * trsl(0, 0, -30 mm)"  # a line starting near the wrist singularity
+    )
+    near = [d for d in result.warnings if d.span.line == 3]
+    assert len(near) == 1 and "passes near the wrist singularity" in near[0].message
+
+
 def test_check_makes_motion_errors_that_may_not_happen_warnings():
     caught = rclang.check("try\n  move trsl(3 m, 0, 0)\nexcept Unreachable\nend")
     assert caught.ok and [d.code for d in caught.warnings] == ["Unreachable"]

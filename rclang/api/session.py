@@ -290,6 +290,8 @@ class Session:
         self._warnings: deque[Diagnostic] = deque(maxlen=self.history)
         self._printed = self._warned = 0
         self._unused_linear_speed = None
+        # The warnings the static pass gave the text running now, which its run does not repeat.
+        self._foreseen: frozenset[tuple[Span | None, str]] = frozenset()
         self.host = ArmHost(
             self.controller,
             model=self.model,
@@ -349,6 +351,7 @@ class Session:
         text = argcheck.source_text(text, "text")
         filename = filename or self.filename
         self._follow_calibration()
+        self._foreseen = frozenset()
         if not check:
             if not value_shown:
                 self._unused_linear_speed = None
@@ -365,6 +368,7 @@ class Session:
             raise CheckFailed(result.diagnostics)
         for d in result.warnings:
             self._emit(d)
+        self._foreseen = frozenset((d.span, _finding(d.message)) for d in result.warnings)
         self._unused_linear_speed = result.unused_linear_speed
         return program
 
@@ -536,6 +540,8 @@ class Session:
         self._write(line)
 
     def _warn(self, message: str, span: Span | None) -> None:
+        if (span, _finding(message)) in self._foreseen:
+            return  # the static pass gave it for this statement before the run
         self._emit(Diagnostic("warning", message, span))
 
     def _emit(self, d: Diagnostic) -> None:
@@ -547,6 +553,12 @@ class Session:
     def _where(self) -> Span | None:
         """The statement running now (for errors raised while the arm moved)."""
         return self.interpreter.current
+
+
+def _finding(message: str) -> str:
+    """What a motion's warning says beyond naming the motion: the check names it `move`, the
+    run `move` to `GOAL`; the planner's finding after it is the same."""
+    return message.partition("`: ")[2] or message
 
 
 def _latest(items, n: int) -> tuple:
