@@ -223,6 +223,19 @@ def test_session_evaluates_an_expression_in_its_scope_with_located_errors():
         s.evaluate("let m = 1")
 
 
+def test_evaluating_nothing_or_statements_is_located_and_says_what_to_give():
+    s = rclang.Session()
+    with pytest.raises(RclSyntaxError) as nothing:
+        s.evaluate("  ", filename="e")
+    assert str(nothing.value.span) == "e:1:1" and "`T6.p`" in nothing.value.hint
+    with pytest.raises(RclSyntaxError) as statements:
+        s.evaluate("print 1\nprint 2", check=True)
+    assert statements.value.message == "expected one expression, got 2 statements"
+    assert "are run, not evaluated" in statements.value.hint
+    with pytest.raises(TypeError, match="text must be"):
+        s.check(None)
+
+
 def test_store_none_stays_in_memory_and_never_writes_the_users_files(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "data"))
     monkeypatch.delenv("RCLANG_STORE", raising=False)

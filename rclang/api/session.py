@@ -396,7 +396,7 @@ class Session:
         `lang.check.CheckResult` (syntax errors become its diagnostics). `value_shown`: `text`
         is one expression whose value is shown, not an unused one."""
         self._follow_calibration()
-        text = argcheck.source_text(text)
+        text = argcheck.source_text(text, "text")
         try:
             program = parse(text, filename or self.filename)
         except RclSyntaxError as e:

@@ -120,11 +120,22 @@ def parse_expression(text: str, name: str = "<string>") -> ast.Expr:
 
 def only_expression(program: ast.Program) -> ast.Expr:
     """The one expression a parsed program is; a syntax error when it is anything else."""
-    if len(program.body) != 1 or not isinstance(program.body[0], ast.ExprStmt):
+    body = program.body
+    if len(body) == 1 and isinstance(body[0], ast.ExprStmt):
+        return body[0].expr
+    if not body:
         raise RclSyntaxError(
-            "expected one expression", program.body[0].span if program.body else None
+            "expected one expression, got nothing",
+            program.source.span(1, 1),
+            hint="give a value to read, such as `T6.p` or `r.reason`",
         )
-    return program.body[0].expr
+    raise RclSyntaxError(
+        "expected one expression, got a statement" if len(body) == 1 else
+        f"expected one expression, got {len(body)} statements",
+        body[0].span,
+        hint="an expression gives a value, such as `T6.p` or `r.reason`; statements (`let`, "
+        "`move`, `print`, ...) are run, not evaluated",
+    )  # fmt: skip
 
 
 @functools.cache
