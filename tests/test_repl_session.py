@@ -217,3 +217,12 @@ def test_ctrl_d_inside_an_open_block_abandons_it_with_a_line_and_the_repl_goes_o
         d.send("\x03")
         assert d.finish() == 0
     assert "in the loop" not in d.text
+
+
+def test_a_helper_that_takes_no_argument_refuses_one_and_does_nothing():
+    status, text = _piped("let x = 2\n:reset x\nprint x\n:quit now\nprint x + 1\n")
+    assert status == 1
+    assert (
+        ":reset takes no argument: :reset (forget your names, settings and queued motions)" in text
+    )
+    assert "reset:" not in text and "\n2\n" in text + "\n" and text.endswith("3")

@@ -162,6 +162,10 @@ async def run_helper(repl: ReplContext, line: str) -> bool:
         hint = f"; did you mean {' or '.join(near)}?" if near else ""
         repl.report_error(f"unknown helper {command}{hint} (:help lists them)")
         return True
+    if arg.strip() and not helper.argument:
+        # `:reset x` must not forget every name when only `x` was meant
+        repl.report_error(f"{command} takes no argument: {helper.usage} ({helper.summary})")
+        return True
     return await helper.run(repl, arg)
 
 
