@@ -142,6 +142,40 @@ def test_a_session_s_check_starts_from_the_sticky_settings_its_run_starts_from()
     assert [d.code for d in s.check("speed 10 mm/s\nmovej HOME").warnings] == [""]
 
 
+def test_a_session_s_check_and_run_program_know_the_names_its_earlier_statements_left():
+    s = rclang.Session()
+    s.execute(f"const H = {HOVER}\nlet FAR = trsl(3 m, 0, 0)")
+    assert s.check("move H").ok
+    assert [d.code for d in s.check("move FAR").errors] == ["Unreachable"]
+    assert s.run_program("move H").ok
+    with pytest.raises(rclang.CheckFailed):
+        s.run_program("move FAR")
+
+
+def test_a_checked_execute_refuses_an_error_before_running_and_carries_the_sticky_speed():
+    warned = []
+    s = rclang.Session(on_warning=warned.append)
+    with pytest.raises(rclang.CheckFailed) as info:
+        s.execute('print "before"\nmove trsl(3 m, 0, 0)', check=True)
+    assert s.output == [] and info.value.diagnostics[0].code == "Unreachable"
+    s.execute("speed 10 mm/s", check=True)
+    s.execute("movej HOME", check=True, wait=True)
+    (w,) = warned
+    assert "set by the earlier input `speed 10 mm/s`" in w.message
+    s.evaluate("T6.z", check=True)
+    assert len(warned) == 1  # a value asked for is not an unused one
+
+
+def test_a_warning_the_check_gave_a_motion_is_not_given_again_when_it_runs():
+    result = rclang.run(
+        "move PLATE * mark(2, 2) * trsl(0, 0, -30 mm)\n"
+        "mode cartesian\n"
+        "move PLATE * mark(6, 6) * trsl(0, 0, -30 mm)"  # a line starting near the wrist singularity
+    )
+    near = [d for d in result.warnings if d.span.line == 3]
+    assert len(near) == 1 and "passes near the wrist singularity" in near[0].message
+
+
 def test_check_makes_motion_errors_that_may_not_happen_warnings():
     caught = rclang.check("try\n  move trsl(3 m, 0, 0)\nexcept Unreachable\nend")
     assert caught.ok and [d.code for d in caught.warnings] == ["Unreachable"]
@@ -201,6 +235,19 @@ def test_session_evaluates_an_expression_in_its_scope_with_located_errors():
     assert (e.value.span.file, e.value.span.col) == ("repl", 1)
     with pytest.raises(RclSyntaxError, match="expected one expression"):
         s.evaluate("let m = 1")
+
+
+def test_evaluating_nothing_or_statements_is_located_and_says_what_to_give():
+    s = rclang.Session()
+    with pytest.raises(RclSyntaxError) as nothing:
+        s.evaluate("  ", filename="e")
+    assert str(nothing.value.span) == "e:1:1" and "`T6.p`" in nothing.value.hint
+    with pytest.raises(RclSyntaxError) as statements:
+        s.evaluate("print 1\nprint 2", check=True)
+    assert statements.value.message == "expected one expression, got 2 statements"
+    assert "are run, not evaluated" in statements.value.hint
+    with pytest.raises(TypeError, match="text must be"):
+        s.check(None)
 
 
 def test_store_none_stays_in_memory_and_never_writes_the_users_files(tmp_path, monkeypatch):
@@ -476,6 +523,21 @@ def test_a_program_run_on_a_session_reports_its_own_output_motions_and_warnings(
     assert result.output == ("2", "3", "4")  # the latest `history` of its five lines
     assert [m.verb for m in result.motions] == ["move", "depart"]
     assert session.output == ["2", "3", "4"] and session.motion_count() == 3
+
+
+def test_a_run_result_says_how_many_of_its_motions_the_history_bound_dropped():
+    cut = rclang.run(f"move {HOVER}\ndepart 5 mm\ndepart 6 mm\ndepart 7 mm", history=2)
+    assert [m.verb for m in cut.motions] == ["depart", "depart"] and cut.motions_dropped == 2
+    session = rclang.Session(history=3)
+    session.execute(f"move {HOVER}\ndepart 5 mm", wait=True)  # earlier: not the program's
+    whole = session.run_program("depart 6 mm")
+    assert len(whole.motions) == 1 and whole.motions_dropped == 0
+    with pytest.raises(RclError) as info:
+        session.run_program(
+            'depart 1 mm\ndepart 2 mm\ndepart 3 mm\ndepart 4 mm\nwaitfor completed\nerror "stop"'
+        )
+    partial = info.value.result
+    assert len(partial.motions) == 3 and partial.motions_dropped == 1
 
 
 def test_the_results_since_a_count_are_what_ran_after_it_as_far_as_the_history_keeps():

@@ -151,3 +151,78 @@ def test_an_error_at_the_terminal_does_not_change_the_status_on_leaving():
         d.send("let x = 10 mm + 5 deg\r")
         d.wait_printed("^")
         assert d.finish() == 0
+
+
+def test_a_joint_motion_after_an_earlier_input_set_a_speed_in_mm_s_warns_before_it_runs():
+    status, text = _piped("speed 10 mm/s\n:show T6\nmovej HOME\n")
+    assert status == 0
+    warning = "<repl>:1:1: warning: `movej` here is a joint motion: the speed 10 mm/s set by the"
+    assert warning in text
+    assert text.index(warning) < text.index("movej: done")
+
+
+def test_a_loaded_file_with_a_goal_out_of_reach_is_refused_before_any_of_it_runs(tmp_path):
+    program = tmp_path / "far.rcl"
+    program.write_text('print "before"\nmove trsl(3 m, 0, 0)\n')
+    status, text = _piped(f":load {program}\n")
+    assert status == 1
+    assert f"{program}:2:1: error: `move`: out of reach (too far) at the goal" in text
+    assert "before" not in text
+
+
+def test_a_unit_error_the_run_would_not_reach_is_found_in_the_input():
+    status, text = _piped("if T6.z < 0 mm\n  let gap = 1 mm + 1 deg\nend\n")
+    assert status == 1
+    assert "<repl>:2:13: error: cannot add a length (mm) and an angle (deg)" in text
+
+
+def test_an_input_is_checked_with_the_names_and_values_earlier_inputs_left():
+    status, text = _piped(
+        "let far = trsl(3 m, 0, 0)\n"
+        "let x = 1\n"
+        "let x = 2\n"  # declaring again in a later input is allowed, as it runs
+        "proc show_gap(d)\n"
+        '  print "gap"\n'
+        "  print d + 5 deg\n"
+        "end\n"
+        'print "ready", x\n'
+        "move far\n"
+        "show_gap(3 mm)\n"
+    )
+    assert status == 1
+    assert "ready 2" in text
+    assert "<repl>:1:1: error: `move`: out of reach (too far) at the goal" in text
+    assert "<repl>:3:9: error: cannot add a length (mm) and an angle (deg)" in text
+    assert "in show_gap, called at <repl>:1:1" in text
+    assert "gap\n" not in text + "\n"  # the procedure did not start
+    assert text.count("error:") == 2
+
+
+def test_an_expression_on_its_own_is_not_an_unused_value_and_a_procedure_s_warning_shows_once():
+    status, text = _piped("T6.z\nproc idle()\n  3 mm\nend\nidle()\nidle()\n")
+    assert status == 0
+    assert text.count("this value is computed and then unused") == 1
+
+
+def test_ctrl_d_inside_an_open_block_abandons_it_with_a_line_and_the_repl_goes_on():
+    with driven(cell()) as d:
+        d.send("for i in 1 .. 3\r")
+        d.send('  print "in the loop", i\r')
+        d.send("\x04")
+        d.wait_printed("abandoned the open `for` block (Ctrl-D)")
+        d.send('print "still here"\r')
+        d.wait_line("still here")
+        d.send("\x1b[A\x1b[A")  # Up twice: the abandoned block is in the history
+        d.wait_typed('for i in 1 .. 3\n  print "in the loop", i\n')
+        d.send("\x03")
+        assert d.finish() == 0
+    assert "in the loop" not in d.text
+
+
+def test_a_helper_that_takes_no_argument_refuses_one_and_does_nothing():
+    status, text = _piped("let x = 2\n:reset x\nprint x\n:quit now\nprint x + 1\n")
+    assert status == 1
+    assert (
+        ":reset takes no argument: :reset (forget your names, settings and queued motions)" in text
+    )
+    assert "reset:" not in text and "\n2\n" in text + "\n" and text.endswith("3")

@@ -18,12 +18,13 @@ import numpy as np
 from ..controller import ControllerFault, MotionError
 from ..controller import planner as pl
 from ..kinematics.puma import PUMA560_HOME_RAD
+from ..lang import ast
 from ..lang import check as lang_check
-from ..lang.errors import Cancelled, MotionFailed, RclError, RclRuntimeError
+from ..lang.errors import Cancelled, MotionFailed, RclError, RclRuntimeError, RclSyntaxError
 from ..lang.host import Settings
 from ..lang.interpreter import DEFAULT_STEP_LIMIT, Interpreter
 from ..lang.library import BUILTINS, POSE, Builtin
-from ..lang.parser import parse, parse_expression
+from ..lang.parser import only_expression, parse
 from ..lang.source import Diagnostic, Span
 from ..lang.values import Joints, Pose
 from ..params import InMemoryStore
@@ -85,8 +86,9 @@ class ArmState:
 class RunResult:
     """A program's run: the lines it printed, its motions' results in order, the final state and
     the warnings met, each the program's own (not those of earlier calls on the session) and
-    each the most recent `history` of them when the program made more. `ok` is False when it
-    stopped on `error` (which `run` also raises)."""
+    each the most recent `history` of them when the program made more. `motions_dropped` is how
+    many of its motions ended before those in `motions` and are no longer kept (0: `motions` holds
+    them all). `ok` is False when it stopped on `error` (which `run` also raises)."""
 
     ok: bool
     output: tuple[str, ...]
@@ -94,6 +96,7 @@ class RunResult:
     state: ArmState
     warnings: tuple[Diagnostic, ...] = ()
     error: RclError | None = None
+    motions_dropped: int = 0
 
 
 class CheckFailed(RclError):
@@ -286,8 +289,9 @@ class Session:
         self._output: deque[str] = deque(maxlen=self.history)
         self._warnings: deque[Diagnostic] = deque(maxlen=self.history)
         self._printed = self._warned = 0
-        # What the warnings of the text running now have said: a motion in a loop, or one the
-        # check warned about, is not warned about again each time it is planned.
+        self._unused_linear_speed = None
+        # What the warnings of the text running now have said, where: its run repeats neither
+        # what the static pass gave nor, for a motion in a loop, what an earlier pass gave.
         self._said: set[tuple] = set()
         self.host = ArmHost(
             self.controller,
@@ -315,15 +319,15 @@ class Session:
     # ---- running ---------------------------------------------------------------------------------
 
     @_raising_hosts_own
-    def execute(self, text: str, *, filename: str | None = None, wait: bool = False) -> None:
+    def execute(
+        self, text: str, *, filename: str | None = None, wait: bool = False, check: bool = False
+    ) -> None:
         """Parse and run `text` in the session's global scope; with `wait`, also let the queued
-        motions run to completion. Raises a located `RclError` (the session stays usable)."""
-        program = parse(argcheck.source_text(text, "text"), filename or self.filename)
-        self._said.clear()
-        self._execute(program, wait)
-
-    def _execute(self, program, wait: bool) -> None:
-        self._follow_calibration()
+        motions run to completion. With `check`, `text` goes through the static pass first, as
+        `check` sees it: an error (a syntax error too) refuses it with `CheckFailed` before
+        anything runs, and its warnings go to `on_warning` before it runs. Raises a located
+        `RclError` (the session stays usable)."""
+        program = self._program(text, filename, check)
         try:
             self.interpreter.execute(program)
         except RclError as e:
@@ -332,13 +336,41 @@ class Session:
             self.wait()
 
     @_raising_hosts_own
-    def evaluate(self, text: str, *, filename: str | None = None):
+    def evaluate(self, text: str, *, filename: str | None = None, check: bool = False):
         """The value of one expression `text` (`T6.p`, `r.reason`) in the session's global scope;
-        a procedure it calls may queue motions, which `wait()` lets run. Raises a located
-        `RclError` (a syntax error when `text` is not one expression)."""
-        self._follow_calibration()
+        a procedure it calls may queue motions, which `wait()` lets run. With `check`, the static
+        pass sees it first, as `execute` does. Raises a located `RclError` (a syntax error when
+        `text` is not one expression)."""
+        program = self._program(text, filename, check, value_shown=True)
+        return self.interpreter.evaluate(only_expression(program))
+
+    def _program(self, text, filename, check: bool, value_shown: bool = False) -> ast.Program:
+        """`text` parsed, and with `check` through the static pass (refused on an error, its
+        warnings emitted). Statements run unchecked may use the sticky speed unseen: what the
+        session knew of it is gone (an expression read unchecked, as the REPL's helpers read
+        names, keeps it)."""
         text = argcheck.source_text(text, "text")
-        return self.interpreter.evaluate(parse_expression(text, filename or self.filename))
+        filename = filename or self.filename
+        self._follow_calibration()
+        self._said.clear()
+        if not check:
+            if not value_shown:
+                self._unused_linear_speed = None
+            return parse(text, filename)
+        try:
+            program = parse(text, filename)
+        except RclSyntaxError as e:
+            raise CheckFailed((e.diagnostic(),)) from None
+        if value_shown:
+            only_expression(program)  # not one expression: refused as it is, before checking
+        result = self._check_program(program, value_shown)
+        if not result.ok:
+            # every finding, warnings too, in source order: `diagnostics` holds them all
+            raise CheckFailed(result.diagnostics)
+        for d in result.warnings:
+            self._emit(d)
+        self._unused_linear_speed = result.unused_linear_speed
+        return program
 
     @_raising_hosts_own
     def wait(self) -> None:
@@ -355,38 +387,41 @@ class Session:
         except Cancelled as e:
             raise e.located(e.motion_span or self._where()) from None
 
-    def check(self, text: str, *, filename: str | None = None) -> lang_check.CheckResult:
-        """The static pass over `text` as a program of its own, against this session's arm and
-        store and from the sticky settings in force (the mode, speed, tool, ... the run starts
-        from): a `lang.check.CheckResult` (syntax errors become its diagnostics)."""
-        return self._parse_and_check(text, filename)[1]
-
-    def _parse_and_check(self, text, filename) -> tuple:
-        """The parsed program (None after a syntax error) and its check."""
+    def check(
+        self, text: str, *, filename: str | None = None, value_shown: bool = False
+    ) -> lang_check.CheckResult:
+        """The static pass over `text` as it would run next in this session: against its arm and
+        store, from the names its earlier statements defined (with their values now) and the
+        sticky settings in force (the mode, speed, tool, ... the run starts from): a
+        `lang.check.CheckResult` (syntax errors become its diagnostics). `value_shown`: `text`
+        is one expression whose value is shown, not an unused one."""
         self._follow_calibration()
-        return _parse_and_check(
-            text,
-            filename or self.filename,
+        text = argcheck.source_text(text, "text")
+        try:
+            program = parse(text, filename or self.filename)
+        except RclSyntaxError as e:
+            return lang_check.CheckResult((e.diagnostic(),))
+        return self._check_program(program, value_shown)
+
+    def _check_program(self, program: ast.Program, value_shown: bool) -> lang_check.CheckResult:
+        return lang_check.check(
+            program,
             predeclared=self.predeclared,
             motion_check=self._motion_checker(),
             settings=self.interpreter.settings,
+            earlier=lang_check.Earlier(self.interpreter.globals.names, self._unused_linear_speed),
+            value_shown=value_shown,
         )
 
     @_raising_hosts_own
     def run_program(self, text: str, *, filename: str | None = None) -> RunResult:
         """Check `text` (refusing it with `CheckFailed` on any error), run it, wait for its
         motions, and report. A runtime error is raised with `.result` the partial report."""
-        # The text is parsed once: the check and the run share its tree.
-        program, result = self._parse_and_check(text, filename)
-        if not result.ok:
-            # every finding, warnings too, in source order: `diagnostics` holds them all
-            raise CheckFailed(result.diagnostics)
         marks = self._marks()
-        self._said.clear()
-        for d in result.warnings:
-            self._emit(d)
         try:
-            self._execute(program, wait=True)
+            self.execute(text, filename=filename, wait=True, check=True)
+        except CheckFailed:
+            raise  # nothing ran
         except RclError as e:
             try:
                 e.result = self._report(e, marks)
@@ -401,13 +436,15 @@ class Session:
 
     def _report(self, error: RclError | None, marks: tuple[int, int, int]) -> RunResult:
         printed, warned, ended = marks
+        motions = self.motion_results_since(ended)
         return RunResult(
             ok=error is None,
             output=_latest(self._output, self._printed - printed),
-            motions=self.motion_results_since(ended),
+            motions=motions,
             state=self.state(),
             warnings=_latest(self._warnings, self._warned - warned),
             error=error,
+            motions_dropped=self.host.results_count() - ended - len(motions),
         )
 
     def _motion_checker(self) -> MotionChecker:
@@ -522,7 +559,8 @@ class Session:
 
 def _said(d: Diagnostic) -> tuple:
     """What a warning says, and where: its message after the motion it names (the check writes
-    `` `move`: ``, the run `` `move` to `B`: ``), at its statement's start."""
+    `` `move`: ``, the run `` `move` to `B`: ``; the planner's finding after it is the same), at
+    its statement's start."""
     where = None if d.span is None else (d.span.file, d.span.line, d.span.col)
     return where, d.message.partition("`: ")[2] or d.message
 
@@ -533,19 +571,15 @@ def _latest(items, n: int) -> tuple:
     return items[len(items) - min(n, len(items)) :]
 
 
-def _parse_and_check(text, filename, *, predeclared, motion_check, settings=None) -> tuple:
-    """The parsed program (None after a syntax error) and its `CheckResult`."""
-    from ..lang.errors import RclSyntaxError
-
+def _check_text(text, filename, *, predeclared, motion_check):
     text = argcheck.source_text(text)
     try:
         program = parse(text, str(filename))
     except RclSyntaxError as e:
-        return None, lang_check.CheckResult((e.diagnostic(),))
+        return lang_check.CheckResult((e.diagnostic(),))
     peg = predeclared.get("PEG")
-    if settings is None and isinstance(peg, Pose):
-        settings = Settings(tool=peg.m)
-    return program, lang_check.check(
+    settings = Settings(tool=peg.m) if isinstance(peg, Pose) else None
+    return lang_check.check(
         program, predeclared=predeclared, motion_check=motion_check, settings=settings
     )
 
@@ -576,7 +610,7 @@ def check(source: str, *, filename: str = "<string>", model=None, predeclared=No
         contact_depth=_plate_depth() if "PLATE" in names and "mark" in names else None,
         start_joints=PUMA560_HOME_RAD if cell else None,
     )
-    return _parse_and_check(source, filename, predeclared=names, motion_check=checker)[1]
+    return _check_text(source, filename, predeclared=names, motion_check=checker)
 
 
 def run(

@@ -20,7 +20,14 @@ from .errors import RclSyntaxError, nearest_names
 from .grammar import grammar_hash, grammar_text, keyword_terminals, keywords
 from .source import Source, Span
 
-__all__ = ["cache_dir", "is_incomplete", "parse", "parse_expression", "statement_keywords"]
+__all__ = [
+    "cache_dir",
+    "is_incomplete",
+    "only_expression",
+    "parse",
+    "parse_expression",
+    "statement_keywords",
+]
 
 _lock = threading.RLock()  # statement_keywords() is also asked while a parse fails
 _parser = None
@@ -108,12 +115,27 @@ def parse(text: str, name: str = "<string>") -> ast.Program:
 
 def parse_expression(text: str, name: str = "<string>") -> ast.Expr:
     """Parse one expression (for a REPL's inspection helpers)."""
-    program = parse(text, name)
-    if len(program.body) != 1 or not isinstance(program.body[0], ast.ExprStmt):
+    return only_expression(parse(text, name))
+
+
+def only_expression(program: ast.Program) -> ast.Expr:
+    """The one expression a parsed program is; a syntax error when it is anything else."""
+    body = program.body
+    if len(body) == 1 and isinstance(body[0], ast.ExprStmt):
+        return body[0].expr
+    if not body:
         raise RclSyntaxError(
-            "expected one expression", program.body[0].span if program.body else None
+            "expected one expression, got nothing",
+            program.source.span(1, 1),
+            hint="give a value to read, such as `T6.p` or `r.reason`",
         )
-    return program.body[0].expr
+    raise RclSyntaxError(
+        "expected one expression, got a statement" if len(body) == 1 else
+        f"expected one expression, got {len(body)} statements",
+        body[0].span,
+        hint="an expression gives a value, such as `T6.p` or `r.reason`; statements (`let`, "
+        "`move`, `print`, ...) are run, not evaluated",
+    )  # fmt: skip
 
 
 @functools.cache

@@ -162,6 +162,10 @@ async def run_helper(repl: ReplContext, line: str) -> bool:
         hint = f"; did you mean {' or '.join(near)}?" if near else ""
         repl.report_error(f"unknown helper {command}{hint} (:help lists them)")
         return True
+    if arg.strip() and not helper.argument:
+        # `:reset x` must not forget every name when only `x` was meant
+        repl.report_error(f"{command} takes no argument: {helper.usage} ({helper.summary})")
+        return True
     return await helper.run(repl, arg)
 
 
@@ -174,7 +178,8 @@ Tab         complete keywords, names in scope, fields after `name.` and helpers
 Up / Down   history (kept between sessions); Ctrl-R searches it
 Ctrl-C      at the prompt: clear the input; while a statement runs: stop it (the motion, the
             loop or the program) and keep the session
-Ctrl-D      leave (on an empty line)"""
+Ctrl-D      on an empty line: leave; inside an open block: abandon the block (Up brings it
+            back)"""
 
 _MOTION = """\
 move P                nominal inverse kinematics to pose or position P (waits in the REPL)
