@@ -552,6 +552,16 @@ def test_the_results_since_a_count_are_what_ran_after_it_as_far_as_the_history_k
     assert [r.verb for r in session.motion_results_since(before)] == ["depart", "move"]
 
 
+def test_the_count_results_are_asked_since_must_be_a_whole_number_of_zero_or_more():
+    session = rclang.Session()
+    with pytest.raises(TypeError, match="count must be a whole number >= 0, got str 'a'"):
+        session.motion_results_since("a")
+    with pytest.raises(TypeError, match="count must be a whole number >= 0, got float"):
+        session.motion_results_since(1.5)
+    with pytest.raises(ValueError, match="count must be a whole number >= 0, got -1"):
+        session.motion_results_since(-1)
+
+
 def test_history_must_be_a_whole_number_of_one_or_more():
     with pytest.raises(ValueError, match="history must be a whole number >= 1, got 0"):
         rclang.Session(history=0)

@@ -27,6 +27,7 @@ __all__ = [
     "checked_store",
     "checked_stream",
     "source_text",
+    "whole_number",
 ]
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
@@ -54,32 +55,26 @@ def source_text(source, what: str = "source") -> str:
 
 def checked_seed(seed) -> int:
     """A whole number >= 0 (None: 0); a float or a string is refused, never truncated."""
-    if seed is None:
-        return 0
-    if isinstance(seed, bool):
-        raise TypeError("seed must be a whole number >= 0, got a bool")
-    try:
-        value = operator.index(seed)
-    except TypeError:
-        raise TypeError(f"seed must be a whole number >= 0, got {_kind(seed)} {seed!r}") from None
-    if value < 0:
-        raise ValueError(f"seed must be a whole number >= 0, got {value}")
-    return value
+    return 0 if seed is None else whole_number(seed, "seed", 0)
 
 
 def checked_history(history) -> int:
     """A whole number >= 1: how many recent results, lines and warnings a session keeps."""
-    if isinstance(history, bool):
-        raise TypeError("history must be a whole number >= 1, got a bool")
+    return whole_number(history, "history", 1)
+
+
+def whole_number(value, what: str, minimum: int) -> int:
+    """`value` as an int >= `minimum`; a bool, a float or a string is refused, never truncated."""
+    wanted = f"{what} must be a whole number >= {minimum}"
+    if isinstance(value, bool):
+        raise TypeError(f"{wanted}, got a bool")
     try:
-        value = operator.index(history)
+        number = operator.index(value)
     except TypeError:
-        raise TypeError(
-            f"history must be a whole number >= 1, got {_kind(history)} {history!r}"
-        ) from None
-    if value < 1:
-        raise ValueError(f"history must be a whole number >= 1, got {value}")
-    return value
+        raise TypeError(f"{wanted}, got {_kind(value)} {value!r}") from None
+    if number < minimum:
+        raise ValueError(f"{wanted}, got {number}")
+    return number
 
 
 def checked_pace(pace) -> float:

@@ -486,6 +486,7 @@ class Session:
         """Results of the motions that ended since `motion_count()` was `count`, in the order
         they were queued: the latest `motion_count() - count` of `motion_results()`, all of those
         kept when more ran than the history holds."""
+        count = argcheck.whole_number(count, "count", 0)
         return _latest(self.host.results(), self.host.results_count() - count)
 
     def names(self) -> list[str]:
