@@ -26,7 +26,7 @@ def test_show_gives_a_positions_eight_solutions_and_a_plain_values_value():
         d.send("let n = 4\r:show n\r")
         d.wait_line("n = 4")
         d.send(":show nn\r")
-        d.wait_printed("unknown name 'nn'")
+        d.wait_printed("unknown name `nn`")
         d.finish()
     rows = [
         line
@@ -34,7 +34,7 @@ def test_show_gives_a_positions_eight_solutions_and_a_plain_values_value():
         if line[3:8] in ("right", "lefty") and "," in line[3:23]
     ]
     assert len(rows) == 8
-    assert "did you mean n?" in d.text
+    assert "did you mean `n`?" in d.text
 
 
 def test_help_lists_the_helpers_and_answers_topics():
@@ -48,9 +48,9 @@ def test_help_lists_the_helpers_and_answers_topics():
         d.send(":help functions\r")
         d.wait_printed("the cell's mark(i, j)")
         d.send(":help unitz\r")
-        d.wait_printed("no help on 'unitz' (did you mean units")
+        d.wait_printed("no help on `unitz` (did you mean `units`")
         d.send(":nope\r")
-        d.wait_printed("unknown helper :nope")
+        d.wait_printed("unknown helper `:nope`")
         d.finish()
     for helper in (":where", ":show", ":explain", ":params", ":load", ":reset", ":quit"):
         assert f"  {helper}" in d.text

@@ -34,6 +34,7 @@ __all__ = [
     "UnitError",
     "UnknownName",
     "UserError",
+    "did_you_mean",
     "error_has_no_field",
     "joints_hint",
     "nearest_names",
@@ -109,8 +110,7 @@ class UnknownName(RclError):
     def __init__(
         self, name: str, known: Iterable[str], span: Span | None = None, what="name", owner=None
     ):
-        near = nearest_names(name, set(known) - {name})
-        hint = f"did you mean {' or '.join(f'`{n}`' for n in near)}?" if near else None
+        hint = did_you_mean(name, set(known) - {name})
         message = f"{owner} has no field `{name}`" if owner else f"unknown {what} `{name}`"
         if what == "name" and name in _NOT_IN_THE_LANGUAGE:
             message, hint = _NOT_IN_THE_LANGUAGE[name]
@@ -273,6 +273,12 @@ def nearest_names(name: str, known: Iterable[str], n: int = 3) -> list[str]:
         lower = {k.lower(): k for k in known}
         near = [lower[k] for k in difflib.get_close_matches(name.lower(), lower, n=n, cutoff=0.6)]
     return near
+
+
+def did_you_mean(name: str, known: Iterable[str]) -> str | None:
+    """ "did you mean `a` or `b`?" for the known names close to `name`, or None."""
+    near = nearest_names(name, known)
+    return f"did you mean {' or '.join(f'`{n}`' for n in near)}?" if near else None
 
 
 def joints_hint(text: str) -> str:

@@ -16,7 +16,7 @@ import threading
 from pathlib import Path
 
 from . import ast
-from .errors import RclSyntaxError, nearest_names
+from .errors import RclSyntaxError, did_you_mean
 from .grammar import grammar_hash, grammar_text, keyword_terminals, keywords
 from .source import Source, Span
 
@@ -594,11 +594,9 @@ def _misplaced(source: Source, token, span: Span) -> RclSyntaxError | None:
     first = re.fullmatch(r"\s*([A-Za-z_]\w*)\s*", before)
     if first and first.group(1) not in keywords():
         word = first.group(1)
-        near = nearest_names(word, statement_keywords())
         hint = (
-            f"did you mean {' or '.join(f'`{n}`' for n in near)}?"
-            if near
-            else "a statement starts with a keyword such as `let`, `move` or `print`, "
+            did_you_mean(word, statement_keywords())
+            or "a statement starts with a keyword such as `let`, `move` or `print`, "
             "or assigns a name: `NAME = value`"
         )
         return RclSyntaxError(

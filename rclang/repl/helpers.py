@@ -12,7 +12,7 @@ from typing import Protocol
 import numpy as np
 
 from ..kinematics import CalibrationSourceError
-from ..lang.errors import MotionFailed, RclError, nearest_names
+from ..lang.errors import MotionFailed, RclError, did_you_mean
 from ..lang.interpreter import RESULT_FIELDS, PosValue
 from ..lang.library import BUILTINS
 from ..lang.parser import UNITS_HINT
@@ -56,9 +56,9 @@ async def _help(repl: ReplContext, arg: str) -> bool:
         helper = HELPERS[f":{topic}"]
         repl.echo(f"{helper.usage}\n    {helper.summary}")
     else:
-        near = nearest_names(topic, [*HELP_TOPICS, *(h[1:] for h in HELPERS)])
-        hint = f" (did you mean {' or '.join(near)}?)" if near else ""
-        repl.report_error(f"no help on {topic!r}{hint}; topics: {', '.join(HELP_TOPICS)}")
+        near = did_you_mean(topic, [*HELP_TOPICS, *(h[1:] for h in HELPERS)])
+        hint = f" ({near})" if near else ""
+        repl.report_error(f"no help on `{topic}`{hint}; topics: {', '.join(HELP_TOPICS)}")
     return True
 
 
@@ -77,9 +77,8 @@ async def _show(repl: ReplContext, arg: str) -> bool:
         repl.report_error(f"`:show` takes a name; type `{name}` on its own to see its value")
         return True
     if name not in names:
-        near = nearest_names(name, names)
-        hint = f"; did you mean {' or '.join(near)}?" if near else ""
-        repl.report_error(f"unknown name {name!r}{hint}")
+        near = did_you_mean(name, names)
+        repl.report_error(f"unknown name `{name}`" + (f"; {near}" if near else ""))
         return True
     try:
         value = names[name] if names[name] is not None else evaluate_name(repl.session, name)
@@ -158,9 +157,9 @@ async def run_helper(repl: ReplContext, line: str) -> bool:
     command, _, arg = line.strip().partition(" ")
     helper = HELPERS.get(command)
     if helper is None:
-        near = nearest_names(command, HELPERS)
-        hint = f"; did you mean {' or '.join(near)}?" if near else ""
-        repl.report_error(f"unknown helper {command}{hint} (:help lists them)")
+        near = did_you_mean(command, HELPERS)
+        hint = f"; {near}" if near else ""
+        repl.report_error(f"unknown helper `{command}`{hint} (:help lists them)")
         return True
     if arg.strip() and not helper.argument:
         # `:reset x` must not forget every name when only `x` was meant
