@@ -213,6 +213,27 @@ def test_a_misplaced_word_is_named_for_what_it_is(text, message, hint):
     assert message in caught.value.message and hint in caught.value.hint
 
 
+@pytest.mark.parametrize(
+    ("text", "message", "hint"),
+    [
+        ("pmove PLATE\ntol 0.01 mm\n", "`tol` is an option of `pmove`, not a statement",
+         "`pmove GOAL tol 0.01 mm`"),
+        ("  approach 30 mm  # back off\n", "`approach` is an option of `move` and `pmove`",
+         "`move GOAL approach 30 mm`"),
+        ("until force z < -5 N, time > 2 s\n", "`until` is a motion's guard, not a statement",
+         "`move GOAL until force z < -5 N, time > 2 s`"),
+    ],
+)  # fmt: skip
+def test_a_motion_option_on_a_line_of_its_own_says_which_motion_takes_it(text, message, hint):
+    with pytest.raises(RclSyntaxError) as caught:
+        parser.parse(text)
+    word = message.split("`")[1]
+    line = text.splitlines()[-1]
+    assert message in caught.value.message and hint in caught.value.hint
+    assert caught.value.span.col == line.index(word) + 1
+    assert caught.value.span.end_col == line.index(word) + len(word) + 1
+
+
 @pytest.mark.parametrize("separator", ["\f", "\u2028", "\x1c"])
 def test_a_form_feed_or_unicode_line_separator_does_not_shift_the_lines_an_error_shows(separator):
     text = f"# a comment with {separator} inside\nprint 1\nprint nope\n"

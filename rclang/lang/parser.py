@@ -569,6 +569,9 @@ def _misplaced(source: Source, token, span: Span) -> RclSyntaxError | None:
     slip = _slip(line, before, token, span)
     if slip is not None:
         return slip
+    option = _option_alone(source, token)
+    if option is not None:
+        return option
     first = re.fullmatch(r"\s*([A-Za-z_]\w*)\s*", before)
     if first and first.group(1) not in keywords():
         word = first.group(1)
@@ -585,6 +588,33 @@ def _misplaced(source: Source, token, span: Span) -> RclSyntaxError | None:
             hint=hint,
         )
     return None
+
+
+# A motion's option words that are no statement of their own, with the motion that takes each.
+_MOTION_OPTIONS = {
+    "tol": ("an option of `pmove`", "pmove"),
+    "approach": ("an option of `move` and `pmove`", "move"),
+    "until": ("a motion's guard", "move"),
+}
+
+
+def _option_alone(source: Source, token) -> RclSyntaxError | None:
+    """A motion's option written as a statement of its own (`tol 0.01 mm` under a `pmove`): the
+    word alone is a name, so what follows it looks like a second statement."""
+    line = source.line(token.line)
+    first = re.fullmatch(r"\s*([a-z]+)\s*", line[: token.column - 1])
+    if first is None or first.group(1) not in _MOTION_OPTIONS:
+        return None
+    word = first.group(1)
+    what, verb = _MOTION_OPTIONS[word]
+    rest = line[first.end(1) :]
+    comment = _STRING.sub(lambda m: " " * len(m.group()), rest).find("#")
+    rest = (rest if comment < 0 else rest[:comment]).strip()
+    return RclSyntaxError(
+        f"`{word}` is {what}, not a statement",
+        source.span(token.line, first.start(1) + 1, token.line, first.end(1) + 1),
+        hint=f"write it on the motion's line, after the goal: `{verb} GOAL {word} {rest}`",
+    )
 
 
 def _unknown_unit(source: Source, token) -> RclSyntaxError | None:
