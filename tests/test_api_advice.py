@@ -107,3 +107,40 @@ def test_a_line_failing_part_way_says_how_far_along():
     )
     e = only_error(src)
     assert "wrist singularity (|sin q5| = 0.02) at 83% of the motion" in e.message
+
+
+# Both the wrist's configurations reach these goals.
+TILTED = "trsl(500 mm, 0, 300 mm) * rotx(120 deg)"
+TILTED_NEXT = "trsl(520 mm, 0, 300 mm) * rotx(120 deg)"
+
+
+def test_a_line_after_a_motion_s_own_config_says_that_config_held_for_that_motion_only():
+    src = f"move {TILTED} config flip\nmove {TILTED_NEXT} mode cartesian\n"
+    e = only_error(src)
+    assert "the arm is righty,above,flip, not righty,above,noflip" in e.message
+    assert e.hint == (
+        "this line asks the default configuration, righty, above, noflip (the `config flip` on "
+        "the `move` at line 1 held for that motion only): write `config auto` on this line to "
+        "stay in righty, above, flip, or get into righty, above, noflip with a joint motion first"
+    )
+    # The run, its goal unknown to the check, gives the same hint.
+    unknown = f"let B = {TILTED_NEXT}\nif T6.z > 0 mm\n    B = B * trsl(1 mm, 0, 0)\nend\n"
+    ran = runtime_error(f"{unknown}move {TILTED} config flip\nmove B mode cartesian\n")
+    assert ran.hint == e.hint.replace("line 1", "line 5")
+    followed = src.replace("mode cartesian", "mode cartesian config auto")
+    assert rclang.check(followed).ok
+
+
+def test_a_line_refused_for_its_own_or_a_sticky_config_names_that_config_and_what_to_write():
+    own = only_error(f"move {TILTED}\nmove {TILTED_NEXT} mode cartesian config flip\n")
+    assert own.hint == (
+        "this line's `config flip` asks righty, above, flip, and a straight line keeps the arm's "
+        "configuration: make the motion a joint one (`mode joint`) to change it, or write "
+        "`config auto` in its place to stay in righty, above, noflip"
+    )
+    sticky = only_error(f"move {TILTED}\nconfig flip\nmove {TILTED_NEXT} mode cartesian\n")
+    assert sticky.hint == (
+        "the `config flip` at line 2 asks righty, above, flip: write `config auto` on this line "
+        "to stay in righty, above, noflip, or get into righty, above, flip with a joint motion "
+        "first"
+    )

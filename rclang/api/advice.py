@@ -16,6 +16,7 @@ __all__ = [
     "asked_configuration",
     "config_advice",
     "is_about_configuration",
+    "line_config_hint",
     "reaching_configurations",
     "spoken",
 ]
@@ -96,3 +97,46 @@ def asked_configuration(model, settings, q_start) -> Config | None:
     if settings.mode == "cartesian" and q_start is not None:
         return Config.of(model, q_start)
     return None
+
+
+def line_config_hint(settings, span, present: Config, previous=None) -> str:
+    """The hint for a straight line (`settings`, at `span`) refused for asking a configuration
+    the arm, in `present`, is not in: what asked it (the line's own `config`, a sticky `config`,
+    or the default) and what to write instead. `previous` (a `GoalCheck` or `MotionRequest`, when
+    known) is the motion that left the arm there: when its own `config` put the arm in `present`,
+    the hint says that it held for that motion only."""
+    wanted = spoken(Config.parse(settings.config_text))
+    here = spoken(present)
+    asked = settings.config_span
+    stay = f"write `config auto` on this line to stay in {here}"
+    if asked is not None and _on_line(asked, span):
+        return (
+            f"this line's `{asked.text()}` asks {wanted}, and a straight line keeps the arm's "
+            f"configuration: make the motion a joint one (`mode joint`) to change it, or write "
+            f"`config auto` in its place to stay in {here}"
+        )
+    if asked is not None:
+        cause = f"the `{asked.text()}` at line {asked.line} asks {wanted}"
+    else:
+        cause = f"this line asks the default configuration, {wanted}"
+    if previous is not None:
+        left = previous.settings.config_span
+        own = left is not None and _on_line(left, previous.span)
+        if own and Config.parse(previous.settings.config_text) == present:
+            cause += (
+                f" (the `{left.text()}` on the `{previous.verb}` at line {left.line} held for "
+                "that motion only)"
+            )
+    return f"{cause}: {stay}, or get into {wanted} with a joint motion first"
+
+
+def _on_line(option, motion) -> bool:
+    """Whether the span `option` is inside the motion statement at `motion` (its own option)."""
+    return (
+        motion is not None
+        and option.source is motion.source
+        and option.file == motion.file
+        and option.line == motion.line
+        and motion.col < option.col
+        and option.end_col <= motion.end_col
+    )

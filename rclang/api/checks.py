@@ -19,7 +19,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..controller import MotionError, Singular, Unreachable
+from ..controller import ConfigUnavailable, MotionError, Singular, Unreachable
 from ..controller import planner as pl
 from ..kinematics import (
     CalibrationSource,
@@ -30,7 +30,12 @@ from ..kinematics import (
     ik_solutions,
 )
 from ..lang.host import Finding, GoalCheck
-from .advice import asked_configuration, config_advice, is_about_configuration
+from .advice import (
+    asked_configuration,
+    config_advice,
+    is_about_configuration,
+    line_config_hint,
+)
 from .host import calibrated_with_tool, not_calibrated_hint, unusable_store_hint
 
 __all__ = ["MotionChecker"]
@@ -84,6 +89,10 @@ class MotionChecker:
             hint = e.details.get("hint")
             if is_about_configuration(e) and g.t6 is not None:
                 message, hint = self._configurations(g, q_prev, message, hint)
+            if isinstance(e, ConfigUnavailable) and "present" in e.details:
+                previous = g.previous if g.previous is not None and q_prev is not None else None
+                present = Config.parse(e.details["present"])
+                hint = line_config_hint(g.settings, g.span, present, previous)
             findings.append(Finding("error", _sentence(g, message), e.kind, hint))
             return findings
         q_end = plan.end_q

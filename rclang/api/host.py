@@ -27,6 +27,7 @@ import numpy as np
 
 from ..controller import (
     GUARD_QUANTITIES,
+    ConfigUnavailable,
     Controller,
     Execution,
     GuardCondition,
@@ -48,7 +49,12 @@ from ..lang.host import (
 )
 from ..lang.motions import GUARD_QUANTITY
 from ..lang.source import Span
-from .advice import asked_configuration, config_advice, is_about_configuration
+from .advice import (
+    asked_configuration,
+    config_advice,
+    is_about_configuration,
+    line_config_hint,
+)
 from .faults import checked_clock, checked_joints, executed, fault
 from .samples import HostCallbackError, SampleSink
 
@@ -301,7 +307,7 @@ class ArmHost:
             )
         previous = self._queue[-1] if self._queue else None
         start = previous.plan.end_state if previous else self._rest_state()
-        entry = self._plan(request, handle, start, self._precision_left(previous))
+        entry = self._plan(request, handle, start, previous)
         self._hold_pose_of(previous, entry)
         if previous is not None:
             self._blend(previous, entry)
@@ -400,13 +406,14 @@ class ArmHost:
         last one run (None: nominal)."""
         return self._held_precision if previous is None else previous.precision
 
-    def _plan(self, request: MotionRequest, handle: MotionHandle, start, leaves) -> _Entry:
-        """Plan one request from `start`, leaving a motion of precision `leaves` (None: nominal):
-        the entry, or a located MotionError."""
+    def _plan(self, request: MotionRequest, handle: MotionHandle, start, previous) -> _Entry:
+        """Plan one request from `start`, leaving the queued motion `previous` (None: the arm at
+        rest): the entry, or a located MotionError."""
         try:
-            return self._plan_checked(request, handle, start, leaves)
+            return self._plan_checked(request, handle, start, self._precision_left(previous))
         except MotionError as e:
-            raise _about(_advised(self.model, e, request, start), request) from None
+            before = None if previous is None else previous.request
+            raise _about(_advised(self.model, e, request, start, before), request) from None
         except ValueError as e:  # a plan the planner cannot make from this state
             raise MotionError(f"{_what(request)}: {e}", request=request) from None
 
@@ -494,7 +501,7 @@ class ArmHost:
         """Plan queue entries k, k+1, ... again, the first from `start`, blending as asked."""
         previous = self._queue[k - 1] if k > 0 else None
         for e in self._queue[k:]:
-            fresh = self._plan(e.request, e.handle, start, self._precision_left(previous))
+            fresh = self._plan(e.request, e.handle, start, previous)
             e.plan, e.tool, e.report_model = fresh.plan, fresh.tool, fresh.report_model
             e.calibration, e.precision = fresh.calibration, fresh.precision
             self._hold_pose_of(previous, e)
@@ -786,9 +793,15 @@ def _what(request: MotionRequest) -> str:
     return f"`{request.text or request.verb}`"
 
 
-def _advised(model, e: MotionError, request: MotionRequest, start) -> MotionError:
+def _advised(model, e: MotionError, request: MotionRequest, start, previous) -> MotionError:
     """A joint-limit or singularity error of a goal its configuration cannot reach, naming the
-    configuration, with a hint naming one that reaches it."""
+    configuration, with a hint naming one that reaches it; a straight line refused for asking
+    another configuration than the arm's, with a hint saying what asked it (`previous`: the
+    request queued before, when there is one)."""
+    if isinstance(e, ConfigUnavailable) and "present" in e.details:
+        present = Config.parse(e.details["present"])
+        hint = line_config_hint(request.settings, request.span, present, previous)
+        return type(e)(e.message, **dict(e.details, hint=hint))
     goal = request.goal
     if goal is None or goal.moving or not is_about_configuration(e):
         return e

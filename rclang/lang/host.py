@@ -44,7 +44,9 @@ class Settings:
     """The sticky motion settings in force for one motion (after per-statement overrides).
 
     `speed_mm_s` / `speed_rad_s` of None mean the planner's defaults. `tool` is the 4x4 transform
-    from the flange to the tool point of `tool_name` (the host's `PEG` by default).
+    from the flange to the tool point of `tool_name` (the host's `PEG` by default). `config_span`
+    is where the configuration in force was last asked: a `config` statement, or the motion's own
+    `config` option (None: the default).
     """
 
     mode: str = "joint"
@@ -54,6 +56,7 @@ class Settings:
     config: tuple[str, ...] = DEFAULT_CONFIG
     tool_name: str = "PEG"
     tool: np.ndarray = field(default_factory=lambda: np.eye(4))
+    config_span: Span | None = None
 
     @property
     def config_text(self) -> str:

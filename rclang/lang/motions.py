@@ -209,7 +209,8 @@ class Motions:
         if name == "mode":
             return replace(s, mode=option.words[0])
         if name == "config":
-            return replace(s, config=_merge_config(s.config, option.words, option.span))
+            merged = _merge_config(s.config, option.words, option.span)
+            return replace(s, config=merged, config_span=option.span)
         if name == "tool":
             tool_name = option.words[0]
             v = self.ev.lookup(tool_name, scope, option.span)
