@@ -5,7 +5,7 @@ import pytest
 from lang_support import check, predeclared, run
 
 from rclang.lang.check import check as check_program
-from rclang.lang.errors import RclRuntimeError, RclSyntaxError, UnitError
+from rclang.lang.errors import RclError, RclRuntimeError, RclSyntaxError, UnitError
 from rclang.lang.host import Finding
 from rclang.lang.parser import parse
 
@@ -250,12 +250,28 @@ def test_a_func_that_calls_itself_through_another_is_checked_without_a_crash():
         ("proc f(a)\nend\nf(1, 2)", "`f` takes 1 argument, got 2"),
         (
             "pos P : T6 = PLATE\nupdate PLATE from P",
-            "`PLATE` is provided by the host and cannot be updated",
+            "`PLATE` is provided by the cell and cannot be updated",
         ),
     ],
 )
 def test_arity_and_kind_messages_say_what_is_accepted_in_plain_words(src, message):
     assert [d.message for d in check(src).errors] == [message]
+
+
+def test_updating_a_name_the_cell_provides_is_one_error_that_says_to_update_a_var_of_your_own():
+    src = "pos P : T6 * PEG = PLATE * mark(1, 1)\nupdate mark from P"
+    (error,) = check(src).diagnostics
+    assert error.message == "`mark` is provided by the cell and cannot be updated"
+    assert error.hint == (
+        "declare your own frame, `var MARK = mark(1, 1)`, write `MARK` for it in `P`, and update "
+        "that: `update MARK from P`"
+    )
+    followed = "var MARK = mark(1, 1)\npos P : T6 * PEG = PLATE * MARK\nupdate MARK from P"
+    assert check(followed).ok
+    # Unchecked, as a REPL line runs, the run refuses it in the same words.
+    with pytest.raises(RclError) as caught:
+        run(src)
+    assert (caught.value.message, caught.value.hint) == (error.message, error.hint)
 
 
 @pytest.mark.parametrize("motion", ["movej HOME approach 10 mm", "depart 5 mm approach 3 mm"])

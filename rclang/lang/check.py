@@ -23,6 +23,7 @@ from .check_types import ExprTypes, Reporter, Sym, lookup
 from .errors import CATCHABLE_KINDS, PLAIN_KINDS, UnknownName
 from .host import MotionCheck, Settings
 from .library import ANY, BUILTINS, NUMBER, POSE, Ty, ty_of
+from .motions import update_hint, update_problem
 from .runtime import UNKNOWN, PosValue
 from .scope import ASSIGNABLE, RESERVED
 from .source import Diagnostic
@@ -54,10 +55,6 @@ class CheckResult:
 
     def format(self) -> str:
         return "\n".join(d.format() for d in self.diagnostics)
-
-
-#: How a kind of name is spoken of where it does not fit (`PLATE` is provided by the host).
-_KIND_TEXT = {"predeclared": "provided by the host", "builtin": "a builtin function"}
 
 
 def check(
@@ -355,14 +352,14 @@ class _Checker:
         if term is None:
             self.types.unknown(s.term, env, s.span)
             return
+        problem = update_problem(s.term, term.kind)
+        if problem is not None:
+            self.report("error", problem, s.span, update_hint(s.term, term.kind, pos.node))
+            return
         hits = [f for f in ast.factors(pos.node.rhs) if isinstance(f, ast.Name) and f.id == s.term]
         if len(hits) != 1:
             self.report("error", f"`{s.term}` must appear once as a term of `{s.pos}`'s right side",
                         s.span)  # fmt: skip
-        if term.kind not in ASSIGNABLE:
-            what = _KIND_TEXT.get(term.kind, f"a {term.kind}")
-            self.report("error", f"`{s.term}` is {what} and cannot be updated", s.span,
-                        "declare it `var` (or `hold`)")  # fmt: skip
         self.motions.rebind(s.term)
 
     # ---- procedures ------------------------------------------------------------------------------

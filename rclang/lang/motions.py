@@ -52,6 +52,8 @@ __all__ = [
     "config_problems",
     "guard_slot",
     "joint_goal_problem",
+    "update_hint",
+    "update_problem",
     "value_hint",
     "value_problem",
 ]
@@ -302,15 +304,17 @@ class Motions:
         if binding is None or binding.kind != "pos":
             raise RclTypeError(f"`{stmt.pos}` is not a position equation", stmt.span)
         decl = binding.value.decl
+        term = scope.lookup(stmt.term)
+        kind = None if term is None else term.kind
+        problem = update_problem(stmt.term, kind)
+        if problem is not None:
+            raise RclRuntimeError(problem, stmt.span, hint=update_hint(stmt.term, kind, decl))
         factors = ast.factors(decl.rhs)
         hits = [i for i, f in enumerate(factors) if isinstance(f, ast.Name) and f.id == stmt.term]
         if len(hits) != 1:
             raise RclRuntimeError(
                 f"`{stmt.term}` must appear once as a term of `{stmt.pos}`'s right side", stmt.span
             )
-        term = scope.lookup(stmt.term)
-        if term is None or term.kind not in ASSIGNABLE:
-            raise RclRuntimeError(f"`{stmt.term}` cannot be updated: declare it `var`", stmt.span)
         k = decl.t6_index
         self.settle(stmt.span)
         t6 = np.asarray(self._call(lambda h: h.t6(), stmt.span), dtype=float)
@@ -381,6 +385,49 @@ def value_problem(what: str, slot_name: str, value) -> str | None:
     least_text = show(Quantity(least, dim))
     bound = f"{least_text} or more" if closed else f"more than {least_text}"
     return f"`{what}` must be {bound}, got {show(Quantity(value, dim))}"
+
+
+#: What an `update` cannot change, by the kind of its term.
+_NOT_UPDATABLE = {
+    "predeclared": "provided by the cell",
+    "builtin": "a builtin function",
+    "const": "a `const`",
+    "tool": "a `tool`",
+    "func": "a `func`",
+    "pos": "a position equation",
+    "proc": "a procedure",
+}
+
+
+def update_problem(term: str, kind: str | None) -> str | None:
+    """Why `update TERM from POS` cannot change `term`, a name of this kind (None: not
+    declared); None when it can."""
+    if kind in ASSIGNABLE:
+        return None
+    return f"`{term}` is {_NOT_UPDATABLE.get(kind, 'not declared')} and cannot be updated"
+
+
+def update_hint(term: str, kind: str | None, decl: ast.PosDecl | None) -> str:
+    """What to write instead of an `update_problem`: for a name the cell provides, a frame of
+    the program's own in its place in the position `decl` (None: unknown)."""
+    if kind not in ("predeclared", "builtin"):
+        return "declare it `var` (or `hold`) and update that"
+    mine = term.upper() if term != term.upper() else f"MY_{term}"
+    factors = ast.factors(decl.rhs) if decl is not None else []
+    factor = next((f for f in factors if _named(f, term)), None)
+    value = factor.span.text() if factor is not None else "..."
+    pos = decl.name if decl is not None else "POS"
+    return (
+        f"declare your own frame, `var {mine} = {value}`, write `{mine}` for it in `{pos}`, and "
+        f"update that: `update {mine} from {pos}`"
+    )
+
+
+def _named(e: ast.Expr, name: str) -> bool:
+    """Whether the factor `e` is the name, or a call of it."""
+    if isinstance(e, ast.Call):
+        e = e.func
+    return isinstance(e, ast.Name) and e.id == name
 
 
 def value_hint(what: str) -> str | None:
