@@ -160,6 +160,25 @@ def test_a_dimension_changed_in_a_loop_is_unknown_after_it():
         run(loop)
 
 
+@pytest.mark.parametrize(
+    ("assignments", "message"),
+    [
+        ("hold G = trsl(0, 0, 5 mm)\nG = 5", "`G` was a pose and now gets a number"),
+        ("let n = 5\nn = trsl(0, 0, 5 mm)", "`n` was a number and now gets a pose"),
+        ("var P = PLATE\nP = 2 mm", "`P` was a pose and now gets a length (mm)"),
+        ('let s = "a"\ns = true', "`s` was a string and now gets a boolean"),
+    ],
+)
+def test_an_assignment_that_changes_the_kind_of_a_name_is_warned_about_as_a_type_error(
+    assignments, message
+):
+    (warning,) = check(assignments).diagnostics
+    assert (warning.severity, warning.span.line, warning.message) == ("warning", 2, message)
+    assert warning.code == "TypeError"
+    first, second = assignments.split("\n")
+    assert not check(f"{first}\nlet other ={second.split('=', 1)[1]}").diagnostics
+
+
 _TOUCH = "var SURFACE = PLATE * mark(1, 1)\npos TOUCH : T6 * PEG = SURFACE * rotx(180 deg)\n"
 
 

@@ -156,10 +156,10 @@ class _Checker:
             }.get(sym.kind)
             self.report("error", f"cannot assign to `{name}`, a {sym.kind}", s.name_span, hint)
         else:
-            numeric = ("number", "quantity")
-            if sym.ty != ty and sym.ty.kind in numeric and ty.kind in numeric:
+            change = _change(sym.ty, ty)
+            if change is not None:
                 self.report("warning", f"`{name}` was {sym.ty.text()} and now gets {ty.text()}",
-                            s.span, code="UnitError")  # fmt: skip
+                            s.span, code=change)  # fmt: skip
             sym.ty = ty
             self.motions.rebind(name)
 
@@ -411,6 +411,18 @@ def _types_of(env) -> dict[int, tuple[Sym, Ty]]:
 def _restore(types: dict[int, tuple[Sym, Ty]]) -> None:
     for sym, ty in types.values():
         sym.ty = ty
+
+
+def _change(was: Ty, now: Ty) -> str | None:
+    """The error kind a program risks when a name that held `was` gets `now`: a change of
+    units (a length, then an angle or a number) or of kind (a pose, then a number); None when
+    nothing changes or a type is unknown."""
+    numeric = ("number", "quantity")
+    if was == now or "any" in (was.kind, now.kind):
+        return None
+    if was.kind in numeric and now.kind in numeric:
+        return "UnitError"
+    return "TypeError" if was.kind != now.kind else None
 
 
 def _merge(before: dict[int, tuple[Sym, Ty]], outcomes: list[dict[int, tuple[Sym, Ty]]]) -> None:
