@@ -100,6 +100,33 @@ def test_print_never_shows_a_negative_zero_for_float_noise():
     assert show(Pose(noisy)).startswith("trsl(500.000 mm, 0.000 mm, 0.000 mm)")
 
 
+@pytest.mark.parametrize(
+    ("value", "printed"),
+    [
+        (Quantity(-2.85275e-15 * np.pi / 180, (0, 1, 0, 0)), "0 deg"),
+        (make_quantity(3e-14, "mm"), "0 mm"),
+        (np.sin(np.pi), "0"),
+        (0.1 + 0.2 - 0.3, "0"),
+        # Real small values print: a precise motion's residuals, a tolerance in rad.
+        (make_quantity(1e-9, "mm"), "1e-09 mm"),
+        (make_quantity(3.2e-10, "deg"), "3.2e-10 deg"),
+        (make_quantity(1e-9, "rad"), "5.72958e-08 deg"),
+        (make_quantity(2e-12, "mm"), "2e-12 mm"),
+    ],
+)
+def test_print_shows_a_value_within_float_noise_of_zero_in_its_unit_as_0(value, printed):
+    assert show(value) == printed
+
+
+@pytest.mark.parametrize("noise", [0.0, 1e-16, 1e-14])
+def test_a_pose_s_half_turn_prints_as_180_deg_whichever_side_of_it_noise_puts_the_angle(noise):
+    c, s_ = np.cos(np.pi - noise), np.sin(np.pi - noise)
+    for sign in (1, -1):
+        pose = np.eye(4)
+        pose[1:3, 1:3] = [[c, -sign * s_], [sign * s_, c]]
+        assert show(Pose(pose)).endswith("rpy(180.000 deg, 0.000 deg, 0.000 deg)")
+
+
 _EXPONENT = st.integers(-3, 3)
 
 

@@ -27,6 +27,7 @@ __all__ = [
     "DIMENSIONLESS",
     "FORCE",
     "LENGTH",
+    "PRINT_NOISE",
     "SPEED",
     "TIME",
     "TORQUE",
@@ -456,10 +457,22 @@ def plural(n: int, word: str) -> str:
     return f"{n} {word}{'s' * (n != 1)}"
 
 
+#: Float noise in the unit a value prints in (mm, deg, s, N, or 1 for a number): the cell's
+#: computations leave errors near 1e-13 of it on values of its size (lengths to a metre, angles to
+#: a turn), while the smallest real values printed (a precise solution's 1e-9 mm or 3e-10 deg
+#: residual) are far above it.
+PRINT_NOISE = 1e-12
+
+
+def _settled(x: float) -> float:
+    """`x` (in its printed unit) as printed: 0 within float noise of zero (and never -0)."""
+    return 0.0 if abs(x) < PRINT_NOISE else float(x) + 0.0
+
+
 def _general(x) -> str:
     if isinstance(x, (int, np.integer)):
         return str(int(x))
-    return f"{float(x) + 0.0:.6g}"
+    return f"{_settled(x):.6g}"
 
 
 def show(v, *, nested: bool = False) -> str:
@@ -482,9 +495,10 @@ def show(v, *, nested: bool = False) -> str:
             return f"{len(v.m)} poses"
         p = v.m[:3, 3]
         rpy = tf.rpy_from_rotation(v.m[:3, :3]) / _DEG
-        xyz = ", ".join(f"{fixed(c)} mm" for c in p)
         # A half turn reads +180 whichever side of it float noise puts the angle.
-        angles = ", ".join(f"{fixed(a).replace('-180.000', '180.000')} deg" for a in rpy)
+        rpy = np.where(rpy + 180.0 < PRINT_NOISE, rpy + 360.0, rpy)
+        xyz = ", ".join(f"{fixed(c)} mm" for c in p)
+        angles = ", ".join(f"{fixed(a)} deg" for a in rpy)
         return f"trsl({xyz}) * rpy({angles})"
     if isinstance(v, Vec):
         _, unit = _display(Quantity(0.0, v.dim))
