@@ -179,6 +179,22 @@ def test_an_assignment_that_changes_the_kind_of_a_name_is_warned_about_as_a_type
     assert not check(f"{first}\nlet other ={second.split('=', 1)[1]}").diagnostics
 
 
+@pytest.mark.parametrize(
+    ("handler", "noted"),
+    [("except UnitError as e", True), ("except", True), ("except Error", True),
+     ("except TypeError", False)],
+)  # fmt: skip
+def test_a_unit_error_found_before_the_run_stays_an_error_in_a_try_with_a_note_when_it_catches_it(
+    handler, noted
+):
+    src = f'try\n  print 10 mm + 5 deg\n{handler}\n  print "caught"\nend'
+    (error,) = check(src).diagnostics
+    assert (error.severity, error.code, error.span.line) == ("error", "UnitError", 2)
+    note = "a `try` catches only what happens at run time; this is found before the program runs"
+    assert (note in error.notes) is noted
+    assert note not in check("print 10 mm + 5 deg\ntry\n  print 1\nexcept\n  print 2\nend").format()
+
+
 _TOUCH = "var SURFACE = PLATE * mark(1, 1)\npos TOUCH : T6 * PEG = SURFACE * rotx(180 deg)\n"
 
 

@@ -166,12 +166,15 @@ class _Checker:
     # ---- statements ------------------------------------------------------------------------------
 
     def block(self, body, env, ctx: Context) -> None:
+        outer = self.reporter.caught
         for stmt in body:
+            self.reporter.caught = ctx.caught
             try:
                 self.stmt(stmt, env, ctx)
             except RecursionError:  # the checker recurses over the tree as the run would
                 self.report("error", "expressions or calls nested too deeply", stmt.span,
                             "compute it in steps, one `let` for each part", "RuntimeError")  # fmt: skip
+        self.reporter.caught = outer
 
     def stmt(self, s, env, ctx: Context) -> None:
         types, motions = self.types, self.motions

@@ -97,13 +97,21 @@ def lookup(env, name) -> Sym | None:
     return None
 
 
+#: Said of an error the check finds where a `try` around it catches its kind.
+_BEFORE_THE_RUN = (
+    "a `try` catches only what happens at run time; this is found before the program runs"
+)
+
+
 class Reporter:
     """Collects diagnostics once each; `calls` is the stack of procedure calls being checked, so
-    a finding inside a procedure says where it was called from."""
+    a finding inside a procedure says where it was called from; `caught` the kinds the `try`s
+    around the statement being checked catch."""
 
     def __init__(self) -> None:
         self.diags: dict[tuple, Diagnostic] = {}
         self.calls: list[tuple[str, Span | None]] = []
+        self.caught: frozenset[str] = frozenset()
         self.errors_seen = 0  # errors reported, repeats included
 
     def report(self, severity, message, span, hint=None, code="") -> None:
@@ -111,6 +119,9 @@ class Reporter:
         key = (severity, message, span)
         if key not in self.diags:
             notes = tuple(f"in {name}, called at {at}" for name, at in reversed(self.calls) if at)
+            if severity == "error" and code in self.caught:
+                # An error in the program itself: no run reaches the handler that seems to take it.
+                notes = (*notes, _BEFORE_THE_RUN)
             self.diags[key] = Diagnostic(severity, message, span, hint, code, notes)
 
     def in_order(self) -> tuple[Diagnostic, ...]:
