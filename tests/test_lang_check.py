@@ -5,7 +5,7 @@ import pytest
 from lang_support import check, predeclared, run
 
 from rclang.lang.check import check as check_program
-from rclang.lang.errors import RclRuntimeError, RclSyntaxError, UnitError
+from rclang.lang.errors import RclError, RclRuntimeError, RclSyntaxError, UnitError
 from rclang.lang.host import Finding
 from rclang.lang.parser import parse
 
@@ -160,6 +160,41 @@ def test_a_dimension_changed_in_a_loop_is_unknown_after_it():
         run(loop)
 
 
+@pytest.mark.parametrize(
+    ("assignments", "message"),
+    [
+        ("hold G = trsl(0, 0, 5 mm)\nG = 5", "`G` was a pose and now gets a number"),
+        ("let n = 5\nn = trsl(0, 0, 5 mm)", "`n` was a number and now gets a pose"),
+        ("var P = PLATE\nP = 2 mm", "`P` was a pose and now gets a length (mm)"),
+        ('let s = "a"\ns = true', "`s` was a string and now gets a boolean"),
+    ],
+)
+def test_an_assignment_that_changes_the_kind_of_a_name_is_warned_about_as_a_type_error(
+    assignments, message
+):
+    (warning,) = check(assignments).diagnostics
+    assert (warning.severity, warning.span.line, warning.message) == ("warning", 2, message)
+    assert warning.code == "TypeError"
+    first, second = assignments.split("\n")
+    assert not check(f"{first}\nlet other ={second.split('=', 1)[1]}").diagnostics
+
+
+@pytest.mark.parametrize(
+    ("handler", "noted"),
+    [("except UnitError as e", True), ("except", True), ("except Error", True),
+     ("except TypeError", False)],
+)  # fmt: skip
+def test_a_unit_error_found_before_the_run_stays_an_error_in_a_try_with_a_note_when_it_catches_it(
+    handler, noted
+):
+    src = f'try\n  print 10 mm + 5 deg\n{handler}\n  print "caught"\nend'
+    (error,) = check(src).diagnostics
+    assert (error.severity, error.code, error.span.line) == ("error", "UnitError", 2)
+    note = "a `try` catches only what happens at run time; this is found before the program runs"
+    assert (note in error.notes) is noted
+    assert note not in check("print 10 mm + 5 deg\ntry\n  print 1\nexcept\n  print 2\nend").format()
+
+
 _TOUCH = "var SURFACE = PLATE * mark(1, 1)\npos TOUCH : T6 * PEG = SURFACE * rotx(180 deg)\n"
 
 
@@ -250,12 +285,28 @@ def test_a_func_that_calls_itself_through_another_is_checked_without_a_crash():
         ("proc f(a)\nend\nf(1, 2)", "`f` takes 1 argument, got 2"),
         (
             "pos P : T6 = PLATE\nupdate PLATE from P",
-            "`PLATE` is provided by the host and cannot be updated",
+            "`PLATE` is provided by the cell and cannot be updated",
         ),
     ],
 )
 def test_arity_and_kind_messages_say_what_is_accepted_in_plain_words(src, message):
     assert [d.message for d in check(src).errors] == [message]
+
+
+def test_updating_a_name_the_cell_provides_is_one_error_that_says_to_update_a_var_of_your_own():
+    src = "pos P : T6 * PEG = PLATE * mark(1, 1)\nupdate mark from P"
+    (error,) = check(src).diagnostics
+    assert error.message == "`mark` is provided by the cell and cannot be updated"
+    assert error.hint == (
+        "declare your own frame, `var MARK = mark(1, 1)`, write `MARK` for it in `P`, and update "
+        "that: `update MARK from P`"
+    )
+    followed = "var MARK = mark(1, 1)\npos P : T6 * PEG = PLATE * MARK\nupdate MARK from P"
+    assert check(followed).ok
+    # Unchecked, as a REPL line runs, the run refuses it in the same words.
+    with pytest.raises(RclError) as caught:
+        run(src)
+    assert (caught.value.message, caught.value.hint) == (error.message, error.hint)
 
 
 @pytest.mark.parametrize("motion", ["movej HOME approach 10 mm", "depart 5 mm approach 3 mm"])

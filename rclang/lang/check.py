@@ -23,6 +23,7 @@ from .check_types import ExprTypes, Reporter, Sym, lookup
 from .errors import CATCHABLE_KINDS, PLAIN_KINDS, UnknownName
 from .host import MotionCheck, Settings
 from .library import ANY, BUILTINS, NUMBER, POSE, Ty, ty_of
+from .motions import update_hint, update_problem
 from .runtime import UNKNOWN, Closure, ErrorValue, PosValue
 from .scope import ASSIGNABLE, RESERVED, Binding
 from .source import Diagnostic
@@ -67,10 +68,6 @@ class Earlier:
 
     names: Mapping[str, Binding]
     unused_linear_speed: ast.Option | None = None
-
-
-#: How a kind of name is spoken of where it does not fit (`PLATE` is provided by the host).
-_KIND_TEXT = {"predeclared": "provided by the host", "builtin": "a builtin function"}
 
 
 def check(
@@ -227,22 +224,25 @@ class _Checker:
             }.get(sym.kind)
             self.report("error", f"cannot assign to `{name}`, a {sym.kind}", s.name_span, hint)
         else:
-            numeric = ("number", "quantity")
-            if sym.ty != ty and sym.ty.kind in numeric and ty.kind in numeric:
+            change = _change(sym.ty, ty)
+            if change is not None:
                 self.report("warning", f"`{name}` was {sym.ty.text()} and now gets {ty.text()}",
-                            s.span, code="UnitError")  # fmt: skip
+                            s.span, code=change)  # fmt: skip
             sym.ty = ty
             self.motions.rebind(name)
 
     # ---- statements ------------------------------------------------------------------------------
 
     def block(self, body, env, ctx: Context) -> None:
+        outer = self.reporter.caught
         for stmt in body:
+            self.reporter.caught = ctx.caught
             try:
                 self.stmt(stmt, env, ctx)
             except RecursionError:  # the checker recurses over the tree as the run would
                 self.report("error", "expressions or calls nested too deeply", stmt.span,
                             "compute it in steps, one `let` for each part", "RuntimeError")  # fmt: skip
+        self.reporter.caught = outer
 
     def stmt(self, s, env, ctx: Context) -> None:
         types, motions = self.types, self.motions
@@ -424,14 +424,14 @@ class _Checker:
         if term is None:
             self.types.unknown(s.term, env, s.span)
             return
+        problem = update_problem(s.term, term.kind)
+        if problem is not None:
+            self.report("error", problem, s.span, update_hint(s.term, term.kind, pos.node))
+            return
         hits = [f for f in ast.factors(pos.node.rhs) if isinstance(f, ast.Name) and f.id == s.term]
         if len(hits) != 1:
             self.report("error", f"`{s.term}` must appear once as a term of `{s.pos}`'s right side",
                         s.span)  # fmt: skip
-        if term.kind not in ASSIGNABLE:
-            what = _KIND_TEXT.get(term.kind, f"a {term.kind}")
-            self.report("error", f"`{s.term}` is {what} and cannot be updated", s.span,
-                        "declare it `var` (or `hold`)")  # fmt: skip
         self.motions.rebind(s.term)
 
     # ---- procedures ------------------------------------------------------------------------------
@@ -483,6 +483,18 @@ def _types_of(env) -> dict[int, tuple[Sym, Ty]]:
 def _restore(types: dict[int, tuple[Sym, Ty]]) -> None:
     for sym, ty in types.values():
         sym.ty = ty
+
+
+def _change(was: Ty, now: Ty) -> str | None:
+    """The error kind a program risks when a name that held `was` gets `now`: a change of
+    units (a length, then an angle or a number) or of kind (a pose, then a number); None when
+    nothing changes or a type is unknown."""
+    numeric = ("number", "quantity")
+    if was == now or "any" in (was.kind, now.kind):
+        return None
+    if was.kind in numeric and now.kind in numeric:
+        return "UnitError"
+    return "TypeError" if was.kind != now.kind else None
 
 
 def _merge(before: dict[int, tuple[Sym, Ty]], outcomes: list[dict[int, tuple[Sym, Ty]]]) -> None:

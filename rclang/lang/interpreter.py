@@ -304,7 +304,7 @@ class Interpreter:
             raise RclRuntimeError(f"`{name}` is reserved: {RESERVED[name]}", span)
         if existing is not None and existing.kind in ("predeclared", "builtin"):
             raise RclRuntimeError(
-                f"`{name}` is provided by the host and cannot be redeclared", span
+                f"`{name}` is provided by the cell and cannot be redeclared", span
             )
         return scope.declare(name, kind, value, span)
 
