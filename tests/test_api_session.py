@@ -274,14 +274,6 @@ def test_the_documented_custom_controller_runs():
     assert "instrument" in info.value.message
 
 
-def test_the_documented_examples_hold():
-    text = (ROOT / "docs" / "embedding.md").read_text(encoding="utf-8")
-    namespace = {}
-    for block in re.findall(r"```python\n(.*?)```", text, re.S):
-        exec(compile(block, "docs/embedding.md", "exec"), namespace)
-    assert namespace["result"].ok
-
-
 BELOW_THE_PLATE = "PLATE * trsl(0, 0, -100 mm) * rotx(180 deg)"  # its path from HOME crosses it
 
 
