@@ -24,7 +24,10 @@ __all__ = [
 
 DEFAULT_TRUTH = "hayati1988"
 
-STORE_HELP = "parameter store (default: $RCLANG_STORE, else $XDG_DATA_HOME/rclang/store)"
+STORE_HELP = (
+    "parameter store (default: $RCLANG_STORE, else $XDG_DATA_HOME/rclang/store, else "
+    "~/.local/share/rclang/store)"
+)
 
 
 class UsageError(Exception):
