@@ -7,6 +7,7 @@ line for any text on that line.
 
 from __future__ import annotations
 
+import importlib
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,6 +15,25 @@ from pathlib import Path
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 
 _FENCE = re.compile(r"^```(.*)$")
+
+
+def resolve_dotted(dotted: str) -> object | None:
+    """The object a doc's dotted name (`rclang.api.session.Session`) names: the longest module
+    prefix imported, then attributes; None when a part is missing."""
+    parts = dotted.split(".")
+    for k in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:k]))
+            break
+        except ImportError:
+            continue
+    else:
+        return None
+    for attr in parts[k:]:
+        if not hasattr(obj, attr):
+            return None
+        obj = getattr(obj, attr)
+    return obj
 
 
 @dataclass(frozen=True)

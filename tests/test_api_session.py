@@ -15,6 +15,7 @@ from rclang.lang.errors import RclError, RclSyntaxError
 from rclang.lang.values import Pose
 from rclang.params import InMemoryStore
 from tests.api_support import perfect_store
+from tests.docs_support import resolve_dotted
 
 ROOT = Path(__file__).resolve().parent.parent
 HOVER = "PLATE * mark(4, 2) * trsl(0, 0, -30 mm)"
@@ -592,23 +593,13 @@ def test_the_signatures_in_the_embedding_docs_are_the_codes():
 
 
 def test_every_public_name_is_documented_and_every_documented_name_exists():
-    import importlib
 
     doc = (ROOT / "docs" / "embedding.md").read_text()
     for name in rclang.__all__:
         if name != "__version__":
             assert f"`rclang.{name}`" in doc or re.search(rf"\b{name}\b", doc), name
     for dotted in set(re.findall(r"\brclang(?:\.[A-Za-z_]\w*)+", doc)):
-        parts = dotted.split(".")
-        for k in range(len(parts), 0, -1):
-            try:
-                obj = importlib.import_module(".".join(parts[:k]))
-                break
-            except ImportError:
-                continue
-        for attr in parts[k:]:
-            assert hasattr(obj, attr), dotted
-            obj = getattr(obj, attr)
+        assert resolve_dotted(dotted) is not None, dotted
 
 
 def test_a_host_catches_a_cancel_by_its_exported_name():

@@ -14,7 +14,7 @@ import pytest
 
 import rclang.controller.planner as planner
 import rclang.kinematics as kinematics
-from tests.docs_support import DOCS
+from tests.docs_support import DOCS, resolve_dotted
 
 KINEMATICS = DOCS / "kinematics.md"
 PLANNER = DOCS / "planner.md"
@@ -227,13 +227,5 @@ def test_the_planner_page_s_parameter_types_are_the_code_s():
 def test_the_planner_page_s_dotted_names_exist():
     text = PLANNER.read_text(encoding="utf-8")
     for dotted in set(re.findall(r"`((?:controller|rclang)\.[\w.]+)`", text)):
-        parts = ["rclang", *dotted.removeprefix("rclang.").split(".")]
-        for k in range(len(parts), 0, -1):
-            try:
-                obj = importlib.import_module(".".join(parts[:k]))
-                break
-            except ImportError:
-                continue
-        for attr in parts[k:]:
-            assert hasattr(obj, attr), f"docs/planner.md names a missing `{dotted}`"
-            obj = getattr(obj, attr)
+        full = "rclang." + dotted.removeprefix("rclang.")
+        assert resolve_dotted(full) is not None, f"docs/planner.md names a missing `{dotted}`"
