@@ -105,6 +105,7 @@ MODULES = {
     "cli/check_cmd.py": "cli",
     "api/__init__.py": "api",
     "api/host.py": "api",
+    "api/calibrations.py": "api",
     "api/faults.py": "api",
     "api/samples.py": "api",
     "api/checks.py": "api",

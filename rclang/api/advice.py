@@ -7,12 +7,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..controller import JointLimit, MotionError, Singular
+from ..controller import ConfigUnavailable, JointLimit, MotionError, Singular
 from ..controller import planner as pl
 from ..kinematics import Config, ik_solutions
 
 __all__ = [
     "ConfigAdvice",
+    "advised",
     "asked_configuration",
     "config_advice",
     "is_about_configuration",
@@ -140,3 +141,27 @@ def _on_line(option, motion) -> bool:
         and motion.col < option.col
         and option.end_col <= motion.end_col
     )
+
+
+def advised(model, e: MotionError, request, start, previous) -> MotionError:
+    """A joint-limit or singularity error of a goal its configuration cannot reach, naming the
+    configuration, with a hint naming one that reaches it; a straight line refused for asking
+    another configuration than the arm's, with a hint saying what asked it (`request`: the
+    `MotionRequest` planned from `start`; `previous`: the request queued before, when there is
+    one)."""
+    if isinstance(e, ConfigUnavailable) and "present" in e.details:
+        present = Config.parse(e.details["present"])
+        hint = line_config_hint(request.settings, request.span, present, previous)
+        return type(e)(e.message, **dict(e.details, hint=hint))
+    goal = request.goal
+    if goal is None or goal.moving or not is_about_configuration(e):
+        return e
+    asked = asked_configuration(model, request.settings, start.q)
+    if asked is None:
+        return e
+    target = goal.t6(start.t_s) @ goal.tool
+    advice = config_advice(model.with_base_tool(tool=goal.tool), target, asked)
+    if advice.reaches:
+        return e
+    hint = advice.hint(e.details.get("hint"), line=request.settings.mode == "cartesian")
+    return type(e)(advice.message(e.message), **dict(e.details, hint=hint))

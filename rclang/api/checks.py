@@ -36,7 +36,7 @@ from .advice import (
     is_about_configuration,
     line_config_hint,
 )
-from .host import calibrated_with_tool, not_calibrated_hint, unusable_store_hint
+from .calibrations import calibrated_with_tool, not_calibrated_hint, unusable_store_hint
 
 __all__ = ["MotionChecker"]
 

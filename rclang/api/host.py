@@ -17,7 +17,6 @@ Samples run are handed to a `SampleSink` (pacing, the per-sample callback, a tra
 from __future__ import annotations
 
 import itertools
-import os
 import weakref
 from collections import deque
 from collections.abc import Callable
@@ -27,7 +26,6 @@ import numpy as np
 
 from ..controller import (
     GUARD_QUANTITIES,
-    ConfigUnavailable,
     Controller,
     Execution,
     GuardCondition,
@@ -36,7 +34,7 @@ from ..controller import (
     capabilities,
 )
 from ..controller import planner as pl
-from ..kinematics import CalibratedModel, CalibrationSource, CalibrationSourceError, Config, fk
+from ..kinematics import CalibratedModel, CalibrationSource, Config, fk
 from ..kinematics.precise import ik_precise
 from ..lang.errors import Cancelled, NotCalibrated, RclRuntimeError
 from ..lang.host import (
@@ -49,71 +47,24 @@ from ..lang.host import (
 )
 from ..lang.motions import GUARD_QUANTITY
 from ..lang.source import Span
-from .advice import (
-    asked_configuration,
-    config_advice,
-    is_about_configuration,
-    line_config_hint,
+from .advice import advised
+from .calibrations import (
+    calibrated_tool,
+    calibrated_with_tool,
+    calibration_for_pmove,
+    current_calibration,
+    is_probe_tool,
 )
 from .faults import checked_clock, checked_joints, executed, fault
 from .samples import HostCallbackError, SampleSink
 
-__all__ = [
-    "DEFAULT_HISTORY",
-    "NOT_CALIBRATED_HINT",
-    "ArmHost",
-    "CalibrationService",
-    "calibrated_tool",
-    "calibrated_with_tool",
-    "current_calibration",
-    "is_probe_tool",
-    "not_calibrated_hint",
-    "unusable_store_hint",
-]
-
-NOT_CALIBRATED_HINT = (
-    "calibrate first: `calibrate using PEG on PLATE` in the program, or `rclang calibrate` "
-    "(then run with the same --store)"
-)
-
-
-def not_calibrated_hint(store: CalibrationSource, identity: str) -> str:
-    """How to get a calibration of `identity`; when the store holds other robots' only, which
-    (a calibration made with another `--truth` is the usual reason)."""
-    try:
-        present = tuple(store.identities()) if callable(getattr(store, "identities", None)) else ()
-    except (CalibrationSourceError, OSError):
-        present = ()
-    others = [robot for robot in present if robot != identity]
-    if not others:
-        return NOT_CALIBRATED_HINT
-    return (
-        f"{NOT_CALIBRATED_HINT}; this store holds calibrations of {', '.join(others)} only (a "
-        "simulated robot's are used with the --truth and --truth-seed they were made with)"
-    )
+__all__ = ["DEFAULT_HISTORY", "ArmHost", "CalibrationService"]
 
 
 def config_text(model, q) -> str:
     """The arm's configuration as words (`righty,above,noflip`), empty for an arm without one."""
     config = Config.of(model, q)
     return "" if config is None else str(config)
-
-
-def unusable_store_hint(store: CalibrationSource, identity: str) -> str:
-    """How to get past a store file that cannot be used (corrupt, foreign): `calibrate` refuses
-    to overwrite it, so calibrating first is no way out. Empty when the identity itself names no
-    file (the error says why)."""
-    try:
-        where = store.where(identity) if callable(getattr(store, "where", None)) else "its file"
-    except CalibrationSourceError:
-        return ""
-    if where != "its file" and not os.path.isdir(os.path.dirname(where)):
-        return ""  # the store is not a directory: the error says so
-    return (
-        f"the store's file {where} cannot be used and is never overwritten: move it aside (then "
-        f"calibrate again), see what it holds with `rclang params history --robot {identity}`, "
-        "or run with another --store"
-    )
 
 
 #: How many results of the most recent motions a host keeps for `results()` (and a session its
@@ -274,27 +225,7 @@ class ArmHost:
     def calibration_for_pmove(self, span: Span | None) -> CalibratedModel:
         """The calibration `pmove` uses; `NotCalibrated` (saying how to get one) when there is none
         or the source's is unusable."""
-        try:
-            cal = self.store.current(self.identity)
-        except CalibrationSourceError as e:
-            raise NotCalibrated(
-                f"the calibration store cannot be used: {e}",
-                span,
-                hint=unusable_store_hint(self.store, self.identity),
-            ) from None
-        if cal is None:
-            raise NotCalibrated(
-                f"no calibration for robot `{self.identity}` in the parameter store",
-                span,
-                hint=not_calibrated_hint(self.store, self.identity),
-            )
-        if cal.robot != self.identity:
-            raise NotCalibrated(
-                f"the store's calibration is for robot `{cal.robot}`, not `{self.identity}`",
-                span,
-                hint="use this robot's store (--store DIR) or calibrate this robot",
-            )
-        return cal
+        return calibration_for_pmove(self.store, self.identity, span)
 
     # ---- the MotionHost protocol -----------------------------------------------------------------
 
@@ -413,7 +344,7 @@ class ArmHost:
             return self._plan_checked(request, handle, start, self._precision_left(previous))
         except MotionError as e:
             before = None if previous is None else previous.request
-            raise _about(_advised(self.model, e, request, start, before), request) from None
+            raise _about(advised(self.model, e, request, start, before), request) from None
         except ValueError as e:  # a plan the planner cannot make from this state
             raise MotionError(f"{_what(request)}: {e}", request=request) from None
 
@@ -684,41 +615,12 @@ _STALLED = (
 )
 
 
-def current_calibration(store: CalibrationSource, identity: str) -> CalibratedModel | None:
-    """Robot `identity`'s current calibration in `store`, or None (also when the store cannot
-    give a usable one)."""
-    try:
-        cal = store.current(identity)
-    except CalibrationSourceError:
-        return None
-    return cal if cal is not None and cal.robot == identity else None
-
-
-def calibrated_tool(model, cal: CalibratedModel | None) -> np.ndarray:
-    """`model`'s tool as `cal` identified it (its tool offsets, d6 folded in) when `cal` was made
-    with that tool; else the nominal one."""
-    if cal is not None and np.allclose(cal.tool, model.tool, atol=1e-9):
-        return np.asarray(cal.model.tool)
-    return np.asarray(model.tool)
-
-
-def is_probe_tool(tool: np.ndarray, cal: CalibratedModel) -> bool:
-    """Whether `tool` is the one `cal` was made with, nominal or as calibrated."""
-    return np.allclose(tool, cal.tool, atol=1e-9) or np.allclose(tool, cal.model.tool, atol=1e-9)
-
-
 def _limits(limits: pl.MotionLimits, request: MotionRequest) -> pl.MotionLimits:
     """The language's `speed`: a joint cap for joint motions, the line speeds for lines."""
     s = request.settings
     if request.verb == "movej" or (s.mode == "joint" and request.verb != "depart"):
         return limits.with_speed(joint_rad_s=s.speed_rad_s)
     return limits.with_speed(linear_mm_s=s.speed_mm_s, angular_rad_s=s.speed_rad_s)
-
-
-def calibrated_with_tool(cal: CalibratedModel, tool: np.ndarray):
-    """The calibrated robot carrying `tool`: the calibrated probe tool itself, or another tool on
-    the calibrated flange (whose own errors were not calibrated)."""
-    return cal.model if is_probe_tool(tool, cal) else cal.model.with_base_tool(tool=tool)
 
 
 def _plan_segment(model, request: MotionRequest, start, calibrated, precision, limits, label):
@@ -791,29 +693,6 @@ def _what(request: MotionRequest) -> str:
     if request.goal is not None:
         return f"`{request.verb}` to `{request.goal.text}`"
     return f"`{request.text or request.verb}`"
-
-
-def _advised(model, e: MotionError, request: MotionRequest, start, previous) -> MotionError:
-    """A joint-limit or singularity error of a goal its configuration cannot reach, naming the
-    configuration, with a hint naming one that reaches it; a straight line refused for asking
-    another configuration than the arm's, with a hint saying what asked it (`previous`: the
-    request queued before, when there is one)."""
-    if isinstance(e, ConfigUnavailable) and "present" in e.details:
-        present = Config.parse(e.details["present"])
-        hint = line_config_hint(request.settings, request.span, present, previous)
-        return type(e)(e.message, **dict(e.details, hint=hint))
-    goal = request.goal
-    if goal is None or goal.moving or not is_about_configuration(e):
-        return e
-    asked = asked_configuration(model, request.settings, start.q)
-    if asked is None:
-        return e
-    target = goal.t6(start.t_s) @ goal.tool
-    advice = config_advice(model.with_base_tool(tool=goal.tool), target, asked)
-    if advice.reaches:
-        return e
-    hint = advice.hint(e.details.get("hint"), line=request.settings.mode == "cartesian")
-    return type(e)(advice.message(e.message), **dict(e.details, hint=hint))
 
 
 def _about(e: MotionError, request: MotionRequest) -> MotionError:

@@ -29,15 +29,9 @@ from ..lang.source import Diagnostic, Span
 from ..lang.values import Joints, Pose
 from ..params import InMemoryStore
 from . import arguments as argcheck
+from .calibrations import calibrated_tool, current_calibration
 from .checks import MotionChecker
-from .host import (
-    DEFAULT_HISTORY,
-    ArmHost,
-    CalibrationService,
-    calibrated_tool,
-    config_text,
-    current_calibration,
-)
+from .host import DEFAULT_HISTORY, ArmHost, CalibrationService, config_text
 from .samples import HostCallbackError, SampleSink, Trace, hosts_own
 
 __all__ = [
