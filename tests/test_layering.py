@@ -106,6 +106,7 @@ MODULES = {
     "api/__init__.py": "api",
     "api/host.py": "api",
     "api/calibrations.py": "api",
+    "api/planning.py": "api",
     "api/faults.py": "api",
     "api/samples.py": "api",
     "api/checks.py": "api",

@@ -36,7 +36,7 @@ from ..controller import (
 from ..controller import planner as pl
 from ..kinematics import CalibratedModel, CalibrationSource, Config, fk
 from ..kinematics.precise import ik_precise
-from ..lang.errors import Cancelled, NotCalibrated, RclRuntimeError
+from ..lang.errors import Cancelled, RclRuntimeError
 from ..lang.host import (
     CalibrateRequest,
     MotionHandle,
@@ -47,15 +47,9 @@ from ..lang.host import (
 )
 from ..lang.motions import GUARD_QUANTITY
 from ..lang.source import Span
-from .advice import advised
-from .calibrations import (
-    calibrated_tool,
-    calibrated_with_tool,
-    calibration_for_pmove,
-    current_calibration,
-    is_probe_tool,
-)
+from .calibrations import calibrated_tool, calibration_for_pmove, current_calibration
 from .faults import checked_clock, checked_joints, executed, fault
+from .planning import EPS_S, Entry, Held, QueuePlanner, about, what
 from .samples import HostCallbackError, SampleSink
 
 __all__ = ["DEFAULT_HISTORY", "ArmHost", "CalibrationService"]
@@ -75,28 +69,6 @@ DEFAULT_HISTORY = 1000
 #: A `calibrate` statement's service: it runs the probe routine through the host (its controller,
 #: planner and store) and returns the report the program receives.
 CalibrationService = Callable[[CalibrateRequest, "ArmHost"], object]
-
-_EPS_S = 1e-9
-
-
-@dataclass(eq=False)
-class _Entry:
-    """One queued motion: its request, its current plan and, once it has ended, its outcome."""
-
-    handle: MotionHandle
-    request: MotionRequest
-    plan: pl.PlannedMotion
-    tool: np.ndarray  # flange to the tool point the motion commands
-    report_model: object  # the RobotModel that gives the commanded tool pose (nominal/calibrated)
-    calibration: CalibratedModel | None = None
-    # Set when the motion's poses are defined through the calibrated model (a `pmove`, a `depart`
-    # from one, a dwell holding one): the precision a `depart` leaving it is planned with.
-    precision: pl.Precision | None = None
-    t_begin: float | None = None
-    config_before: str = ""
-    last: Execution | None = None
-    result: MotionResult | None = None
-    error: MotionError | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,20 +127,19 @@ class ArmHost:
         self.seed = seed
         self.on_progress = on_progress
         self.capabilities = capabilities(controller)
+        self._planner = QueuePlanner(self.model, self.limits, warn, self.calibration_for_pmove)
         self._ids = itertools.count(1)
-        self._queue: list[_Entry] = []
+        self._queue: list[Entry] = []
         # Keyed by the handle itself, weakly: an ended motion's outcome goes with its last handle.
         # A queued entry holds its handle, so it stays until it ends.
-        self._entries: weakref.WeakKeyDictionary[MotionHandle, _Entry | _Ended] = (
+        self._entries: weakref.WeakKeyDictionary[MotionHandle, Entry | _Ended] = (
             weakref.WeakKeyDictionary()
         )
         self._recent: deque[MotionResult] = deque(maxlen=history)
         self._results_count = 0
         self._clock_s: float | None = None
         self._last_sample_t = self.now()
-        # The model of the last motion run: the arm holds its commanded pose while it stands still.
-        self._held_report = self.model
-        self._held_precision: pl.Precision | None = None
+        self._held = Held(self.model)
         self._flange = self.model.with_base_tool(tool=np.eye(4))
 
     # ---- state -----------------------------------------------------------------------------------
@@ -238,10 +209,9 @@ class ArmHost:
             )
         previous = self._queue[-1] if self._queue else None
         start = previous.plan.end_state if previous else self._rest_state()
-        entry = self._plan(request, handle, start, previous)
-        self._hold_pose_of(previous, entry)
-        if previous is not None:
-            self._blend(previous, entry)
+        entry = self._planner.plan(
+            request, handle, start, previous, self._held, self._last_sample_t
+        )
         self._queue.append(entry)
         self._entries[handle] = entry
         return handle
@@ -288,7 +258,7 @@ class ArmHost:
         else:
             start = e.plan.start
         try:
-            self._replan_from(k, start)
+            self._planner.replan(self._queue, k, start, self._held, self._last_sample_t)
         except MotionError as err:
             self._abort()
             details = dict(err.details, request=e.request)
@@ -315,7 +285,7 @@ class ArmHost:
         finally:
             if not request.dry:
                 # The probe routine's nominal motions are the last the arm ran, not ours.
-                self._held_report, self._held_precision = self.model, None
+                self._held = Held(self.model)
 
     # ---- for a calibration service and other hosts ------------------------------------------------
 
@@ -332,125 +302,16 @@ class ArmHost:
     def _rest_state(self) -> pl.MotionState:
         return pl.MotionState.at_rest(self.joints(), self.now())
 
-    def _precision_left(self, previous: _Entry | None) -> pl.Precision | None:
-        """The precision of the motion a new one leaves: the one queued before it, else the
-        last one run (None: nominal)."""
-        return self._held_precision if previous is None else previous.precision
-
-    def _plan(self, request: MotionRequest, handle: MotionHandle, start, previous) -> _Entry:
-        """Plan one request from `start`, leaving the queued motion `previous` (None: the arm at
-        rest): the entry, or a located MotionError."""
-        try:
-            return self._plan_checked(request, handle, start, self._precision_left(previous))
-        except MotionError as e:
-            before = None if previous is None else previous.request
-            raise _about(advised(self.model, e, request, start, before), request) from None
-        except ValueError as e:  # a plan the planner cannot make from this state
-            raise MotionError(f"{_what(request)}: {e}", request=request) from None
-
-    def _plan_checked(self, request: MotionRequest, handle, start, leaves) -> _Entry:
-        cal = calibrated = precision = None
-        tool = request.settings.tool if request.goal is None else request.goal.tool
-        if request.verb == "pmove":
-            cal = self.calibration_for_pmove(request.span)
-            calibrated = calibrated_with_tool(cal, tool)
-            precision = pl.DEFAULT_PRECISION
-            if request.tol_mm is not None:
-                precision = replace(precision, tol_mm=request.tol_mm)
-            if not is_probe_tool(tool, cal):
-                self.warn(
-                    "the calibration was made with another tool: only the probe tool's tip "
-                    f"position was calibrated, `{request.goal.tool_name}` moves on the calibrated "
-                    "arm with its nominal geometry",
-                    request.span,
-                )
-        elif request.verb == "depart" and leaves is not None:
-            # The pose it leaves was defined through the calibrated model: so is the line back.
-            cal = self._calibration_for_depart(request)
-            calibrated, precision = calibrated_with_tool(cal, tool), leaves
-        plan = _plan_segment(
-            self.model,
-            request,
-            start,
-            calibrated,
-            precision or pl.DEFAULT_PRECISION,
-            self.limits,
-            f"{request.verb}#{handle.id}",
-        )
-        for w in plan.warnings:
-            self.warn(f"{_what(request)}: {w.message}", request.span)
-        report = self.model.with_base_tool(tool=tool) if cal is None else calibrated
-        return _Entry(handle, request, plan, np.asarray(tool), report, cal, precision=precision)
-
-    def _calibration_for_depart(self, request: MotionRequest) -> CalibratedModel:
-        """The calibration a `depart` leaving a precise motion uses, pmove's; when there is none
-        any more, `NotCalibrated`: a nominal line would back off askew of the tool's true z."""
-        try:
-            return self.calibration_for_pmove(request.span)
-        except NotCalibrated as e:
-            s = request.settings
-            raise NotCalibrated(
-                f"this `depart` follows a `pmove`, so it backs off along the tool's z through "
-                f"the calibrated model, which is no longer available: {e.message}",
-                request.span,
-                hint=f"{e.hint}; or, once the arm stands still, back off by the nominal model: "
-                f"`move T6 * {s.tool_name} * trsl(0, 0, -{request.distance_mm:g} mm) mode "
-                "cartesian`",
-            ) from None
-
-    def _hold_pose_of(self, previous: _Entry | None, entry: _Entry) -> None:
-        """A dwell reports the pose the motion before it commands (a `pmove`'s through the
-        calibrated model), not the nominal model's view of the same joints, and a `depart` after
-        it leaves that motion's pose."""
-        if entry.request.verb == "stop":
-            entry.report_model = self._held_report if previous is None else previous.report_model
-            entry.precision = self._precision_left(previous)
-
-    def _blend(self, previous: _Entry, entry: _Entry) -> None:
-        """Paul's blend of the new segment into the one queued before it, where it can apply."""
-        transition = entry.request.settings.transition_s
-        if (
-            transition <= 0.0
-            or "stop" in (previous.request.verb, entry.request.verb)
-            or previous.request.guard
-            or entry.request.guard
-        ):
-            return
-        first, second = pl.blend(
-            previous.plan, entry.plan, transition, model=self.model, limits=self.limits
-        )
-        ran = previous.plan.trajectory.t_s <= self._last_sample_t + _EPS_S
-        if previous.t_begin is not None and not np.array_equal(
-            first.trajectory.q[: int(ran.sum())], previous.plan.trajectory.q[ran]
-        ):
-            return  # the blend would change samples already run: keep the exact stop
-        for w in second.warnings[len(entry.plan.warnings) :]:
-            self.warn(f"{_what(entry.request)}: {w.message}", entry.request.span)
-        previous.plan, entry.plan = first, second
-
-    def _replan_from(self, k: int, start: pl.MotionState) -> None:
-        """Plan queue entries k, k+1, ... again, the first from `start`, blending as asked."""
-        previous = self._queue[k - 1] if k > 0 else None
-        for e in self._queue[k:]:
-            fresh = self._plan(e.request, e.handle, start, previous)
-            e.plan, e.tool, e.report_model = fresh.plan, fresh.tool, fresh.report_model
-            e.calibration, e.precision = fresh.calibration, fresh.precision
-            self._hold_pose_of(previous, e)
-            if previous is not None and previous.t_begin is None:
-                self._blend(previous, e)
-            previous = e
-            start = e.plan.end_state
-
     # ---- execution -------------------------------------------------------------------------------
 
-    def _entry(self, handle: MotionHandle) -> _Entry | _Ended:
+    def _entry(self, handle: MotionHandle) -> Entry | _Ended:
         try:
             return self._entries[handle]
         except KeyError:
             raise ValueError(f"unknown motion handle {handle.id}") from None
 
     def _run(
-        self, *, until_t: float | None = None, through: _Entry | _Ended | None = None, within=None
+        self, *, until_t: float | None = None, through: Entry | _Ended | None = None, within=None
     ):
         """Run the queue: to its end, to time `until_t`, or until `through` has ended; `within`:
         only while that entry runs. A KeyboardInterrupt met on the way (inside the controller or
@@ -470,22 +331,22 @@ class ArmHost:
         self._abort(why)
         self._last_sample_t = max(self._last_sample_t, self.now())
 
-    def _run_queue(self, until_t: float | None, through: _Entry | _Ended | None, within) -> None:
+    def _run_queue(self, until_t: float | None, through: Entry | _Ended | None, within) -> None:
         while self._queue:
             e = self._queue[0]
             if through is not None and (through.result or through.error):
                 return
             if within is not None and e is not within:
                 return
-            if until_t is not None and self.now() >= until_t - _EPS_S:
+            if until_t is not None and self.now() >= until_t - EPS_S:
                 return
             self._step(e, until_t)
         if through is not None and through.error is not None:
             raise through.error
-        if until_t is not None and within is None and self.now() < until_t - _EPS_S:
+        if until_t is not None and within is None and self.now() < until_t - EPS_S:
             self._idle(until_t)
 
-    def _step(self, e: _Entry, until_t: float | None) -> None:
+    def _step(self, e: Entry, until_t: float | None) -> None:
         """Run one chunk of the first queued entry."""
         if e.t_begin is None:
             e.t_begin = e.plan.start.t_s
@@ -508,14 +369,16 @@ class ArmHost:
             ran = err.details.get("execution")
             if isinstance(ran, Execution):
                 self._ran(e, ran)
-            self._fail(e, _about(err, e.request))
+            self._fail(e, about(err, e.request))
             raise e.error from None
         if ex.triggered is not None:
             words = _guard_text(ex.triggered)
             self._finish(e, reason=words.split()[0], triggered=words)
             if self._queue:
                 try:
-                    self._replan_from(0, self._rest_state())
+                    self._planner.replan(
+                        self._queue, 0, self._rest_state(), self._held, self._last_sample_t
+                    )
                 except MotionError as err:
                     failed = err.details.get("request")
                     self._abort()
@@ -524,7 +387,7 @@ class ArmHost:
             if e.request.guard:
                 conditions = ", ".join(_guard_text(c) for c in e.request.guard)
                 error = GuardNotTriggered(
-                    f"{_what(e.request)}: reached the goal with none of its conditions met "
+                    f"{what(e.request)}: reached the goal with none of its conditions met "
                     f"({conditions})",
                     request=e.request,
                     guard=conditions,
@@ -538,16 +401,16 @@ class ArmHost:
             c.motion_span = e.request.span
             raise
 
-    def _ran(self, e: _Entry, ex: Execution) -> None:
+    def _ran(self, e: Entry, ex: Execution) -> None:
         e.last = ex
         if len(ex.t_s):
             self._last_sample_t = float(ex.t_s[-1])
-            self._held_report, self._held_precision = e.report_model, e.precision
+            self._held = Held(e.report_model, e.precision)
             self.sink.samples(self, ex.t_s, ex.q, e.report_model)
 
     def _idle(self, until_t: float) -> None:
         """Let time run with nothing queued: the arm holds still (a dwell, run in chunks)."""
-        while (before_s := self.now()) < until_t - _EPS_S:
+        while (before_s := self.now()) < until_t - EPS_S:
             stop_t = self.sink.chunk_end(before_s, until_t)
             hold = pl.dwell(self.model, self._rest_state(), stop_t - before_s, label="idle")
             try:
@@ -559,10 +422,10 @@ class ArmHost:
                 raise
             if len(ex.t_s):
                 self._last_sample_t = float(ex.t_s[-1])
-                self.sink.samples(self, ex.t_s, ex.q, self._held_report)
+                self.sink.samples(self, ex.t_s, ex.q, self._held.report)
             self.sink.check_cancel(self)
 
-    def _finish(self, e: _Entry, *, reason: str, triggered: str | None) -> None:
+    def _finish(self, e: Entry, *, reason: str, triggered: str | None) -> None:
         q = self.joints()
         cal = self.current_calibration()
         t6_nominal = fk(self._flange, q)
@@ -590,12 +453,12 @@ class ArmHost:
         self._results_count += 1
         self._ended(e)
 
-    def _fail(self, e: _Entry, error: MotionError) -> None:
+    def _fail(self, e: Entry, error: MotionError) -> None:
         e.error = error
         self._ended(e)
         self._abort()
 
-    def _ended(self, e: _Entry) -> None:
+    def _ended(self, e: Entry) -> None:
         self._entries[e.handle] = _Ended(e.result, e.error)
 
     def _abort(self, why: str = "a motion before it failed") -> None:
@@ -603,7 +466,7 @@ class ArmHost:
         for e in self._queue:
             if e.result is None and e.error is None:
                 how = "did not run" if e.t_begin is None else "was stopped part-way"
-                e.error = MotionError(f"{_what(e.request)} {how}: {why}", request=e.request)
+                e.error = MotionError(f"{what(e.request)} {how}: {why}", request=e.request)
             self._ended(e)
         self._queue.clear()
         self.controller.stop()
@@ -615,50 +478,7 @@ _STALLED = (
 )
 
 
-def _limits(limits: pl.MotionLimits, request: MotionRequest) -> pl.MotionLimits:
-    """The language's `speed`: a joint cap for joint motions, the line speeds for lines."""
-    s = request.settings
-    if request.verb == "movej" or (s.mode == "joint" and request.verb != "depart"):
-        return limits.with_speed(joint_rad_s=s.speed_rad_s)
-    return limits.with_speed(linear_mm_s=s.speed_mm_s, angular_rad_s=s.speed_rad_s)
-
-
-def _plan_segment(model, request: MotionRequest, start, calibrated, precision, limits, label):
-    """The planner's checked segment for one request from `start` (`calibrated`: the robot a
-    precise motion solves with, to `precision`)."""
-    verb, s = request.verb, request.settings
-    limits = _limits(limits, request)
-    if verb == "stop":
-        return pl.dwell(model, start, request.dwell_s, label=label)
-    if verb == "movej":
-        return pl.plan_joint(model, start, request.joints_rad, limits=limits, label=label)
-    if verb == "depart":
-        return pl.depart(
-            model.with_base_tool(tool=s.tool),
-            start,
-            request.distance_mm,
-            calibrated=calibrated,
-            limits=limits,
-            precision=precision,
-            label=label,
-        )
-    goal = request.goal
-    tool = goal.tool
-    target = (lambda t: goal.at(t) @ tool) if goal.moving else goal.t6(start.t_s) @ tool
-    how = pl.plan_line if s.mode == "cartesian" else pl.plan_to_pose
-    return how(
-        model.with_base_tool(tool=tool),
-        start,
-        target,
-        config=None if s.config == ("auto",) else s.config_text,
-        calibrated=calibrated,
-        limits=limits,
-        precision=precision,
-        label=label,
-    )
-
-
-def _precise_info(e: _Entry, model) -> PreciseInfo | None:
+def _precise_info(e: Entry, model) -> PreciseInfo | None:
     """For a precise motion (`pmove`, a `depart` from one): the plan's worst predicted residual
     and iterations over its samples, and at the goal the orientation residual and the joints'
     difference from the nominal IK."""
@@ -686,18 +506,3 @@ _GUARD_WORDS = {
 def _guard_text(c: GuardCondition) -> str:
     """A guard condition in the program's words: `force z < -2 N`, `travel > 25 mm`."""
     return f"{_GUARD_WORDS[c.quantity]} {c.op} {c.threshold:g} {GUARD_QUANTITIES[c.quantity]}"
-
-
-def _what(request: MotionRequest) -> str:
-    """The motion as a message names it: its verb and goal."""
-    if request.goal is not None:
-        return f"`{request.verb}` to `{request.goal.text}`"
-    return f"`{request.text or request.verb}`"
-
-
-def _about(e: MotionError, request: MotionRequest) -> MotionError:
-    """The same error, its message naming the motion and its details the request."""
-    if e.details.get("request") is request:
-        return e
-    message = e.message if e.message.startswith("`") else f"{_what(request)}: {e.message}"
-    return type(e)(message, **dict(e.details, request=request))
