@@ -107,6 +107,7 @@ MODULES = {
     "api/host.py": "api",
     "api/calibrations.py": "api",
     "api/planning.py": "api",
+    "api/running.py": "api",
     "api/faults.py": "api",
     "api/samples.py": "api",
     "api/checks.py": "api",

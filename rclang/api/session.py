@@ -31,7 +31,8 @@ from ..params import InMemoryStore
 from . import arguments as argcheck
 from .calibrations import calibrated_tool, current_calibration
 from .checks import MotionChecker
-from .host import DEFAULT_HISTORY, ArmHost, CalibrationService, config_text
+from .host import DEFAULT_HISTORY, ArmHost, CalibrationService
+from .running import config_text
 from .samples import HostCallbackError, SampleSink, Trace, hosts_own
 
 __all__ = [
