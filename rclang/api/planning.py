@@ -6,8 +6,9 @@ blended over the transition time when asked (Paul's blend, in the planner), exce
 would change samples already run. A dwell holds the pose the motion before it commands, and a
 `depart` leaving a motion whose pose was defined through the calibrated model (a `pmove`, or a
 dwell or `depart` after one) is planned through it too, with the calibration current then and
-the precision of the motion it leaves. Re-planning goes through the same steps from a new start,
-so a re-planned queue is one that could have been queued from there.
+the precision of the motion it leaves. Re-planning (after a `var` term a goal reads changed, or
+a guarded motion stopped early) goes through the same steps from the new start, blending into no
+motion that has begun; a remainder that fails its checks is an error, and the host stops the arm.
 """
 
 from __future__ import annotations
