@@ -12,108 +12,34 @@ calibration source has a current calibration for this robot; results then also c
 view. A `depart` leaving a motion whose pose was defined through the calibrated model (a `pmove`,
 or a dwell or `depart` after one) is planned through it too, with the calibration current then.
 Samples run are handed to a `SampleSink` (pacing, the per-sample callback, a trace).
+
+The host reads the arm's state and answers the `MotionHost` protocol; it composes the parts
+that keep the queue: a `QueuePlanner` (`planning`) turns each request into a queue entry and
+plans the rest of the queue again, and a `QueueRunner` (`running`) holds the queue and runs it
+on the controller, ending each motion with its result or its error.
 """
 
 from __future__ import annotations
 
 import itertools
-import os
-import weakref
-from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
-from ..controller import (
-    GUARD_QUANTITIES,
-    ConfigUnavailable,
-    Controller,
-    Execution,
-    GuardCondition,
-    GuardNotTriggered,
-    MotionError,
-    capabilities,
-)
+from ..controller import Controller, MotionError, capabilities
 from ..controller import planner as pl
-from ..kinematics import CalibratedModel, CalibrationSource, CalibrationSourceError, Config, fk
-from ..kinematics.precise import ik_precise
-from ..lang.errors import Cancelled, NotCalibrated, RclRuntimeError
-from ..lang.host import (
-    CalibrateRequest,
-    MotionHandle,
-    MotionRequest,
-    MotionResult,
-    PreciseInfo,
-    Wait,
-)
-from ..lang.motions import GUARD_QUANTITY
+from ..kinematics import CalibratedModel, CalibrationSource, fk
+from ..lang.errors import RclRuntimeError
+from ..lang.host import CalibrateRequest, MotionHandle, MotionRequest, MotionResult, Wait
 from ..lang.source import Span
-from .advice import (
-    asked_configuration,
-    config_advice,
-    is_about_configuration,
-    line_config_hint,
-)
-from .faults import checked_clock, checked_joints, executed, fault
-from .samples import HostCallbackError, SampleSink
+from .calibrations import calibrated_tool, calibration_for_pmove, current_calibration
+from .faults import checked_clock, checked_joints
+from .planning import Held, QueuePlanner
+from .running import QueueRunner
+from .samples import SampleSink
 
-__all__ = [
-    "DEFAULT_HISTORY",
-    "NOT_CALIBRATED_HINT",
-    "ArmHost",
-    "CalibrationService",
-    "calibrated_tool",
-    "calibrated_with_tool",
-    "current_calibration",
-    "is_probe_tool",
-    "not_calibrated_hint",
-    "unusable_store_hint",
-]
-
-NOT_CALIBRATED_HINT = (
-    "calibrate first: `calibrate using PEG on PLATE` in the program, or `rclang calibrate` "
-    "(then run with the same --store)"
-)
-
-
-def not_calibrated_hint(store: CalibrationSource, identity: str) -> str:
-    """How to get a calibration of `identity`; when the store holds other robots' only, which
-    (a calibration made with another `--truth` is the usual reason)."""
-    try:
-        present = tuple(store.identities()) if callable(getattr(store, "identities", None)) else ()
-    except (CalibrationSourceError, OSError):
-        present = ()
-    others = [robot for robot in present if robot != identity]
-    if not others:
-        return NOT_CALIBRATED_HINT
-    return (
-        f"{NOT_CALIBRATED_HINT}; this store holds calibrations of {', '.join(others)} only (a "
-        "simulated robot's are used with the --truth and --truth-seed they were made with)"
-    )
-
-
-def config_text(model, q) -> str:
-    """The arm's configuration as words (`righty,above,noflip`), empty for an arm without one."""
-    config = Config.of(model, q)
-    return "" if config is None else str(config)
-
-
-def unusable_store_hint(store: CalibrationSource, identity: str) -> str:
-    """How to get past a store file that cannot be used (corrupt, foreign): `calibrate` refuses
-    to overwrite it, so calibrating first is no way out. Empty when the identity itself names no
-    file (the error says why)."""
-    try:
-        where = store.where(identity) if callable(getattr(store, "where", None)) else "its file"
-    except CalibrationSourceError:
-        return ""
-    if where != "its file" and not os.path.isdir(os.path.dirname(where)):
-        return ""  # the store is not a directory: the error says so
-    return (
-        f"the store's file {where} cannot be used and is never overwritten: move it aside (then "
-        f"calibrate again), see what it holds with `rclang params history --robot {identity}`, "
-        "or run with another --store"
-    )
+__all__ = ["DEFAULT_HISTORY", "ArmHost", "CalibrationService"]
 
 
 #: How many results of the most recent motions a host keeps for `results()` (and a session its
@@ -124,37 +50,6 @@ DEFAULT_HISTORY = 1000
 #: A `calibrate` statement's service: it runs the probe routine through the host (its controller,
 #: planner and store) and returns the report the program receives.
 CalibrationService = Callable[[CalibrateRequest, "ArmHost"], object]
-
-_EPS_S = 1e-9
-
-
-@dataclass(eq=False)
-class _Entry:
-    """One queued motion: its request, its current plan and, once it has ended, its outcome."""
-
-    handle: MotionHandle
-    request: MotionRequest
-    plan: pl.PlannedMotion
-    tool: np.ndarray  # flange to the tool point the motion commands
-    report_model: object  # the RobotModel that gives the commanded tool pose (nominal/calibrated)
-    calibration: CalibratedModel | None = None
-    # Set when the motion's poses are defined through the calibrated model (a `pmove`, a `depart`
-    # from one, a dwell holding one): the precision a `depart` leaving it is planned with.
-    precision: pl.Precision | None = None
-    t_begin: float | None = None
-    config_before: str = ""
-    last: Execution | None = None
-    result: MotionResult | None = None
-    error: MotionError | None = None
-
-
-@dataclass(frozen=True, eq=False)
-class _Ended:
-    """What is kept of a motion once it has ended, while its handle lives: its outcome, not its
-    plan or samples (a program of many motions would otherwise hold every trajectory it ran)."""
-
-    result: MotionResult | None
-    error: MotionError | None
 
 
 class ArmHost:
@@ -204,20 +99,10 @@ class ArmHost:
         self.seed = seed
         self.on_progress = on_progress
         self.capabilities = capabilities(controller)
+        self._planner = QueuePlanner(self.model, self.limits, warn, self.calibration_for_pmove)
         self._ids = itertools.count(1)
-        self._queue: list[_Entry] = []
-        # Keyed by the handle itself, weakly: an ended motion's outcome goes with its last handle.
-        # A queued entry holds its handle, so it stays until it ends.
-        self._entries: weakref.WeakKeyDictionary[MotionHandle, _Entry | _Ended] = (
-            weakref.WeakKeyDictionary()
-        )
-        self._recent: deque[MotionResult] = deque(maxlen=history)
-        self._results_count = 0
         self._clock_s: float | None = None
-        self._last_sample_t = self.now()
-        # The model of the last motion run: the arm holds its commanded pose while it stands still.
-        self._held_report = self.model
-        self._held_precision: pl.Precision | None = None
+        self._runner = QueueRunner(self, self._planner, history)
         self._flange = self.model.with_base_tool(tool=np.eye(4))
 
     # ---- state -----------------------------------------------------------------------------------
@@ -254,17 +139,17 @@ class ArmHost:
     def results(self) -> tuple[MotionResult, ...]:
         """Results of the most recent motions that have ended with one (`history` of them at
         most), in the order they were queued."""
-        return tuple(self._recent)
+        return tuple(self._runner.recent)
 
     def results_count(self) -> int:
         """How many motions have ended with a result since this host began (a running count:
         the results of the latest `results_count() - before` of them, up to `history`, are the
         tail of `results()`)."""
-        return self._results_count
+        return self._runner.results_count
 
     def queued(self) -> int:
         """Motions queued or running."""
-        return len(self._queue)
+        return len(self._runner.queue)
 
     def current_calibration(self) -> CalibratedModel | None:
         """This robot's current calibration, or None (also when the source cannot give one: the
@@ -274,27 +159,7 @@ class ArmHost:
     def calibration_for_pmove(self, span: Span | None) -> CalibratedModel:
         """The calibration `pmove` uses; `NotCalibrated` (saying how to get one) when there is none
         or the source's is unusable."""
-        try:
-            cal = self.store.current(self.identity)
-        except CalibrationSourceError as e:
-            raise NotCalibrated(
-                f"the calibration store cannot be used: {e}",
-                span,
-                hint=unusable_store_hint(self.store, self.identity),
-            ) from None
-        if cal is None:
-            raise NotCalibrated(
-                f"no calibration for robot `{self.identity}` in the parameter store",
-                span,
-                hint=not_calibrated_hint(self.store, self.identity),
-            )
-        if cal.robot != self.identity:
-            raise NotCalibrated(
-                f"the store's calibration is for robot `{cal.robot}`, not `{self.identity}`",
-                span,
-                hint="use this robot's store (--store DIR) or calibrate this robot",
-            )
-        return cal
+        return calibration_for_pmove(self.store, self.identity, span)
 
     # ---- the MotionHost protocol -----------------------------------------------------------------
 
@@ -305,35 +170,34 @@ class ArmHost:
                 f"`{request.verb} ... until` needs force sensing, which this controller lacks",
                 request=request,
             )
-        previous = self._queue[-1] if self._queue else None
-        start = previous.plan.end_state if previous else self._rest_state()
-        entry = self._plan(request, handle, start, previous)
-        self._hold_pose_of(previous, entry)
-        if previous is not None:
-            self._blend(previous, entry)
-        self._queue.append(entry)
-        self._entries[handle] = entry
+        runner = self._runner
+        previous = runner.queue[-1] if runner.queue else None
+        start = previous.plan.end_state if previous else runner.rest_state()
+        runner.queue_up(
+            self._planner.plan(request, handle, start, previous, runner.held, runner.ran_until_s)
+        )
         return handle
 
     def wait(self, until: Wait) -> None:
+        runner = self._runner
         if until.kind == "completed":
-            self._run()
+            runner.run()
         elif until.kind == "time":
-            self._run(until_t=self.now() + max(0.0, until.duration_s))
+            runner.run(until_t=self.now() + max(0.0, until.duration_s))
         elif until.kind == "motion":
-            if self._queue:
-                e = self._queue[0]
+            if runner.queue:
+                e = runner.queue[0]
                 begin = e.plan.start.t_s if e.t_begin is None else e.t_begin
-                self._run(until_t=begin + until.fraction * (e.plan.end_t - begin), within=e)
+                runner.run(until_t=begin + until.fraction * (e.plan.end_t - begin), within=e)
         elif until.kind == "handle":
-            self._run(through=self._entry(until.handle))
+            runner.run(through=runner.entry(until.handle))
         else:
             raise ValueError(f"unknown wait {until.kind!r}")
 
     def result(self, handle: MotionHandle) -> MotionResult:
-        entry = self._entry(handle)
+        entry = self._runner.entry(handle)
         if entry.result is None and entry.error is None:
-            self._run(through=entry)
+            self._runner.run(through=entry)
         if entry.error is not None:
             raise entry.error
         return entry.result
@@ -341,25 +205,23 @@ class ArmHost:
     def var_changed(self, name: str) -> None:
         """Re-plan from the first queued motion whose goal reads `name` (the running one from its
         present state); a remainder that fails the checks stops the arm."""
+        runner = self._runner
+        queue = runner.queue
         k = next(
-            (
-                i
-                for i, e in enumerate(self._queue)
-                if e.request.goal and name in e.request.goal.reads
-            ),
+            (i for i, e in enumerate(queue) if e.request.goal and name in e.request.goal.reads),
             None,
         )
         if k is None:
             return
-        e = self._queue[k]
+        e = queue[k]
         if e.t_begin is not None:
-            start = pl.state_at(e.plan.trajectory, self._last_sample_t, start=e.plan.start)
+            start = pl.state_at(e.plan.trajectory, runner.ran_until_s, start=e.plan.start)
         else:
             start = e.plan.start
         try:
-            self._replan_from(k, start)
+            runner.replan(k, start)
         except MotionError as err:
-            self._abort()
+            runner.abort()
             details = dict(err.details, request=e.request)
             raise type(err)(
                 f"after `{name}` changed, the rest of the motion fails: {err.message}", **details
@@ -375,7 +237,7 @@ class ArmHost:
     def calibrate(self, request: CalibrateRequest) -> object:
         if self.calibration_service is None:
             raise RclRuntimeError("this session has no calibration service", request.span)
-        self._run()
+        self._runner.run()
         if np.allclose(request.tool, self.tool(), atol=1e-9):
             # A calibration identifies the probe tool's errors from its nominal geometry.
             request = replace(request, tool=np.asarray(self.model.tool))
@@ -384,7 +246,7 @@ class ArmHost:
         finally:
             if not request.dry:
                 # The probe routine's nominal motions are the last the arm ran, not ours.
-                self._held_report, self._held_precision = self.model, None
+                self._runner.held = Held(self.model)
 
     # ---- for a calibration service and other hosts ------------------------------------------------
 
@@ -394,431 +256,4 @@ class ArmHost:
 
     def stop(self, why: str = "the arm was stopped") -> None:
         """Drop the queue and stop the arm; the motions dropped report `why` when read."""
-        self._abort(why)
-
-    # ---- planning --------------------------------------------------------------------------------
-
-    def _rest_state(self) -> pl.MotionState:
-        return pl.MotionState.at_rest(self.joints(), self.now())
-
-    def _precision_left(self, previous: _Entry | None) -> pl.Precision | None:
-        """The precision of the motion a new one leaves: the one queued before it, else the
-        last one run (None: nominal)."""
-        return self._held_precision if previous is None else previous.precision
-
-    def _plan(self, request: MotionRequest, handle: MotionHandle, start, previous) -> _Entry:
-        """Plan one request from `start`, leaving the queued motion `previous` (None: the arm at
-        rest): the entry, or a located MotionError."""
-        try:
-            return self._plan_checked(request, handle, start, self._precision_left(previous))
-        except MotionError as e:
-            before = None if previous is None else previous.request
-            raise _about(_advised(self.model, e, request, start, before), request) from None
-        except ValueError as e:  # a plan the planner cannot make from this state
-            raise MotionError(f"{_what(request)}: {e}", request=request) from None
-
-    def _plan_checked(self, request: MotionRequest, handle, start, leaves) -> _Entry:
-        cal = calibrated = precision = None
-        tool = request.settings.tool if request.goal is None else request.goal.tool
-        if request.verb == "pmove":
-            cal = self.calibration_for_pmove(request.span)
-            calibrated = calibrated_with_tool(cal, tool)
-            precision = pl.DEFAULT_PRECISION
-            if request.tol_mm is not None:
-                precision = replace(precision, tol_mm=request.tol_mm)
-            if not is_probe_tool(tool, cal):
-                self.warn(
-                    "the calibration was made with another tool: only the probe tool's tip "
-                    f"position was calibrated, `{request.goal.tool_name}` moves on the calibrated "
-                    "arm with its nominal geometry",
-                    request.span,
-                )
-        elif request.verb == "depart" and leaves is not None:
-            # The pose it leaves was defined through the calibrated model: so is the line back.
-            cal = self._calibration_for_depart(request)
-            calibrated, precision = calibrated_with_tool(cal, tool), leaves
-        plan = _plan_segment(
-            self.model,
-            request,
-            start,
-            calibrated,
-            precision or pl.DEFAULT_PRECISION,
-            self.limits,
-            f"{request.verb}#{handle.id}",
-        )
-        for w in plan.warnings:
-            self.warn(f"{_what(request)}: {w.message}", request.span)
-        report = self.model.with_base_tool(tool=tool) if cal is None else calibrated
-        return _Entry(handle, request, plan, np.asarray(tool), report, cal, precision=precision)
-
-    def _calibration_for_depart(self, request: MotionRequest) -> CalibratedModel:
-        """The calibration a `depart` leaving a precise motion uses, pmove's; when there is none
-        any more, `NotCalibrated`: a nominal line would back off askew of the tool's true z."""
-        try:
-            return self.calibration_for_pmove(request.span)
-        except NotCalibrated as e:
-            s = request.settings
-            raise NotCalibrated(
-                f"this `depart` follows a `pmove`, so it backs off along the tool's z through "
-                f"the calibrated model, which is no longer available: {e.message}",
-                request.span,
-                hint=f"{e.hint}; or, once the arm stands still, back off by the nominal model: "
-                f"`move T6 * {s.tool_name} * trsl(0, 0, -{request.distance_mm:g} mm) mode "
-                "cartesian`",
-            ) from None
-
-    def _hold_pose_of(self, previous: _Entry | None, entry: _Entry) -> None:
-        """A dwell reports the pose the motion before it commands (a `pmove`'s through the
-        calibrated model), not the nominal model's view of the same joints, and a `depart` after
-        it leaves that motion's pose."""
-        if entry.request.verb == "stop":
-            entry.report_model = self._held_report if previous is None else previous.report_model
-            entry.precision = self._precision_left(previous)
-
-    def _blend(self, previous: _Entry, entry: _Entry) -> None:
-        """Paul's blend of the new segment into the one queued before it, where it can apply."""
-        transition = entry.request.settings.transition_s
-        if (
-            transition <= 0.0
-            or "stop" in (previous.request.verb, entry.request.verb)
-            or previous.request.guard
-            or entry.request.guard
-        ):
-            return
-        first, second = pl.blend(
-            previous.plan, entry.plan, transition, model=self.model, limits=self.limits
-        )
-        ran = previous.plan.trajectory.t_s <= self._last_sample_t + _EPS_S
-        if previous.t_begin is not None and not np.array_equal(
-            first.trajectory.q[: int(ran.sum())], previous.plan.trajectory.q[ran]
-        ):
-            return  # the blend would change samples already run: keep the exact stop
-        for w in second.warnings[len(entry.plan.warnings) :]:
-            self.warn(f"{_what(entry.request)}: {w.message}", entry.request.span)
-        previous.plan, entry.plan = first, second
-
-    def _replan_from(self, k: int, start: pl.MotionState) -> None:
-        """Plan queue entries k, k+1, ... again, the first from `start`, blending as asked."""
-        previous = self._queue[k - 1] if k > 0 else None
-        for e in self._queue[k:]:
-            fresh = self._plan(e.request, e.handle, start, previous)
-            e.plan, e.tool, e.report_model = fresh.plan, fresh.tool, fresh.report_model
-            e.calibration, e.precision = fresh.calibration, fresh.precision
-            self._hold_pose_of(previous, e)
-            if previous is not None and previous.t_begin is None:
-                self._blend(previous, e)
-            previous = e
-            start = e.plan.end_state
-
-    # ---- execution -------------------------------------------------------------------------------
-
-    def _entry(self, handle: MotionHandle) -> _Entry | _Ended:
-        try:
-            return self._entries[handle]
-        except KeyError:
-            raise ValueError(f"unknown motion handle {handle.id}") from None
-
-    def _run(
-        self, *, until_t: float | None = None, through: _Entry | _Ended | None = None, within=None
-    ):
-        """Run the queue: to its end, to time `until_t`, or until `through` has ended; `within`:
-        only while that entry runs. A KeyboardInterrupt met on the way (inside the controller or
-        between its chunks), or an error of the host's own callbacks, stops the arm and drops the
-        queue before it goes on up, and the host takes up the controller's clock: the next motion
-        plans from where the arm really is, at rest, instead of resuming a motion mid-flight."""
-        try:
-            self._run_queue(until_t, through, within)
-        except KeyboardInterrupt:
-            self._stop_where_it_is("the program was interrupted")
-            raise
-        except HostCallbackError as e:
-            self._stop_where_it_is(e.why)
-            raise
-
-    def _stop_where_it_is(self, why: str) -> None:
-        self._abort(why)
-        self._last_sample_t = max(self._last_sample_t, self.now())
-
-    def _run_queue(self, until_t: float | None, through: _Entry | _Ended | None, within) -> None:
-        while self._queue:
-            e = self._queue[0]
-            if through is not None and (through.result or through.error):
-                return
-            if within is not None and e is not within:
-                return
-            if until_t is not None and self.now() >= until_t - _EPS_S:
-                return
-            self._step(e, until_t)
-        if through is not None and through.error is not None:
-            raise through.error
-        if until_t is not None and within is None and self.now() < until_t - _EPS_S:
-            self._idle(until_t)
-
-    def _step(self, e: _Entry, until_t: float | None) -> None:
-        """Run one chunk of the first queued entry."""
-        if e.t_begin is None:
-            e.t_begin = e.plan.start.t_s
-            e.config_before = config_text(self.model, e.plan.start.q)
-        remaining = e.plan.trajectory.after(self._last_sample_t)
-        stop_t = self.sink.chunk_end(self.now(), until_t)
-        if stop_t is not None and len(remaining) and stop_t >= remaining.end_t:
-            # Run to the segment's end, no further: the controller's clock would otherwise move
-            # past the start of the segment queued after it.
-            stop_t = None
-        before_s = self.now()
-        guard = (e.request.guard,) if e.request.guard else ()
-        try:
-            ex = executed(self.controller, self.model.n_joints, remaining, *guard, until_t=stop_t)
-            self._ran(e, ex)
-            ran_nothing = len(remaining) and not (len(ex.t_s) or ex.complete or ex.triggered)
-            if ran_nothing and self.now() <= before_s:
-                raise fault(self.controller, _STALLED)
-        except MotionError as err:
-            ran = err.details.get("execution")
-            if isinstance(ran, Execution):
-                self._ran(e, ran)
-            self._fail(e, _about(err, e.request))
-            raise e.error from None
-        if ex.triggered is not None:
-            words = _guard_text(ex.triggered)
-            self._finish(e, reason=words.split()[0], triggered=words)
-            if self._queue:
-                try:
-                    self._replan_from(0, self._rest_state())
-                except MotionError as err:
-                    failed = err.details.get("request")
-                    self._abort()
-                    raise type(err)(err.message, **dict(err.details, request=failed)) from None
-        elif ex.complete or len(remaining) == 0:
-            if e.request.guard:
-                conditions = ", ".join(_guard_text(c) for c in e.request.guard)
-                error = GuardNotTriggered(
-                    f"{_what(e.request)}: reached the goal with none of its conditions met "
-                    f"({conditions})",
-                    request=e.request,
-                    guard=conditions,
-                )
-                self._fail(e, error)
-                raise error
-            self._finish(e, reason="done", triggered=None)
-        try:
-            self.sink.check_cancel(self)
-        except Cancelled as c:
-            c.motion_span = e.request.span
-            raise
-
-    def _ran(self, e: _Entry, ex: Execution) -> None:
-        e.last = ex
-        if len(ex.t_s):
-            self._last_sample_t = float(ex.t_s[-1])
-            self._held_report, self._held_precision = e.report_model, e.precision
-            self.sink.samples(self, ex.t_s, ex.q, e.report_model)
-
-    def _idle(self, until_t: float) -> None:
-        """Let time run with nothing queued: the arm holds still (a dwell, run in chunks)."""
-        while (before_s := self.now()) < until_t - _EPS_S:
-            stop_t = self.sink.chunk_end(before_s, until_t)
-            hold = pl.dwell(self.model, self._rest_state(), stop_t - before_s, label="idle")
-            try:
-                ex = executed(self.controller, self.model.n_joints, hold.trajectory, until_t=stop_t)
-                if self.now() <= before_s:
-                    raise fault(self.controller, _STALLED)
-            except MotionError:
-                self._abort("the controller failed")
-                raise
-            if len(ex.t_s):
-                self._last_sample_t = float(ex.t_s[-1])
-                self.sink.samples(self, ex.t_s, ex.q, self._held_report)
-            self.sink.check_cancel(self)
-
-    def _finish(self, e: _Entry, *, reason: str, triggered: str | None) -> None:
-        q = self.joints()
-        cal = self.current_calibration()
-        t6_nominal = fk(self._flange, q)
-        t6 = t6_nominal if cal is None else fk(cal.model.with_base_tool(tool=np.eye(4)), q)
-        config = config_text(self.model, q)
-        wrench = None
-        if e.last is not None and e.last.wrench is not None and len(e.last.wrench):
-            wrench = np.array(e.last.wrench[-1])
-        e.result = MotionResult(
-            ok=True,
-            reason=reason,
-            t6=t6,
-            q=q,
-            config=config,
-            config_changed=config != e.config_before,
-            duration_s=self.now() - e.t_begin if reason != "done" else e.plan.end_t - e.t_begin,
-            verb=e.request.verb,
-            t6_nominal=None if cal is None else t6_nominal,
-            triggered=triggered,
-            wrench=wrench,
-            precise=_precise_info(e, self.model),
-        )
-        self._queue.remove(e)
-        self._recent.append(e.result)
-        self._results_count += 1
-        self._ended(e)
-
-    def _fail(self, e: _Entry, error: MotionError) -> None:
-        e.error = error
-        self._ended(e)
-        self._abort()
-
-    def _ended(self, e: _Entry) -> None:
-        self._entries[e.handle] = _Ended(e.result, e.error)
-
-    def _abort(self, why: str = "a motion before it failed") -> None:
-        """Stop the arm and drop the queue; the motions dropped report `why` when read."""
-        for e in self._queue:
-            if e.result is None and e.error is None:
-                how = "did not run" if e.t_begin is None else "was stopped part-way"
-                e.error = MotionError(f"{_what(e.request)} {how}: {why}", request=e.request)
-            self._ended(e)
-        self._queue.clear()
-        self.controller.stop()
-
-
-_STALLED = (
-    "ran no sample of the trajectory and its clock stood still: execute() must run the samples "
-    "up to until_t (all of them when it is None)"
-)
-
-
-def current_calibration(store: CalibrationSource, identity: str) -> CalibratedModel | None:
-    """Robot `identity`'s current calibration in `store`, or None (also when the store cannot
-    give a usable one)."""
-    try:
-        cal = store.current(identity)
-    except CalibrationSourceError:
-        return None
-    return cal if cal is not None and cal.robot == identity else None
-
-
-def calibrated_tool(model, cal: CalibratedModel | None) -> np.ndarray:
-    """`model`'s tool as `cal` identified it (its tool offsets, d6 folded in) when `cal` was made
-    with that tool; else the nominal one."""
-    if cal is not None and np.allclose(cal.tool, model.tool, atol=1e-9):
-        return np.asarray(cal.model.tool)
-    return np.asarray(model.tool)
-
-
-def is_probe_tool(tool: np.ndarray, cal: CalibratedModel) -> bool:
-    """Whether `tool` is the one `cal` was made with, nominal or as calibrated."""
-    return np.allclose(tool, cal.tool, atol=1e-9) or np.allclose(tool, cal.model.tool, atol=1e-9)
-
-
-def _limits(limits: pl.MotionLimits, request: MotionRequest) -> pl.MotionLimits:
-    """The language's `speed`: a joint cap for joint motions, the line speeds for lines."""
-    s = request.settings
-    if request.verb == "movej" or (s.mode == "joint" and request.verb != "depart"):
-        return limits.with_speed(joint_rad_s=s.speed_rad_s)
-    return limits.with_speed(linear_mm_s=s.speed_mm_s, angular_rad_s=s.speed_rad_s)
-
-
-def calibrated_with_tool(cal: CalibratedModel, tool: np.ndarray):
-    """The calibrated robot carrying `tool`: the calibrated probe tool itself, or another tool on
-    the calibrated flange (whose own errors were not calibrated)."""
-    return cal.model if is_probe_tool(tool, cal) else cal.model.with_base_tool(tool=tool)
-
-
-def _plan_segment(model, request: MotionRequest, start, calibrated, precision, limits, label):
-    """The planner's checked segment for one request from `start` (`calibrated`: the robot a
-    precise motion solves with, to `precision`)."""
-    verb, s = request.verb, request.settings
-    limits = _limits(limits, request)
-    if verb == "stop":
-        return pl.dwell(model, start, request.dwell_s, label=label)
-    if verb == "movej":
-        return pl.plan_joint(model, start, request.joints_rad, limits=limits, label=label)
-    if verb == "depart":
-        return pl.depart(
-            model.with_base_tool(tool=s.tool),
-            start,
-            request.distance_mm,
-            calibrated=calibrated,
-            limits=limits,
-            precision=precision,
-            label=label,
-        )
-    goal = request.goal
-    tool = goal.tool
-    target = (lambda t: goal.at(t) @ tool) if goal.moving else goal.t6(start.t_s) @ tool
-    how = pl.plan_line if s.mode == "cartesian" else pl.plan_to_pose
-    return how(
-        model.with_base_tool(tool=tool),
-        start,
-        target,
-        config=None if s.config == ("auto",) else s.config_text,
-        calibrated=calibrated,
-        limits=limits,
-        precision=precision,
-        label=label,
-    )
-
-
-def _precise_info(e: _Entry, model) -> PreciseInfo | None:
-    """For a precise motion (`pmove`, a `depart` from one): the plan's worst predicted residual
-    and iterations over its samples, and at the goal the orientation residual and the joints'
-    difference from the nominal IK."""
-    if e.calibration is None:
-        return None
-    goal = fk(e.report_model, e.plan.end_q)
-    nominal = model.with_base_tool(tool=e.tool)
-    at_goal = ik_precise(e.report_model, goal, nominal=nominal, near=e.plan.end_q)
-    return PreciseInfo(
-        residual_mm=float(np.nanmax([e.plan.residual_mm_max, at_goal.position_residual_mm])),
-        residual_rad=float(at_goal.orientation_residual_rad),
-        iterations=int(e.plan.iterations_max),
-        calibration_version=e.calibration.version,
-        dq_from_nominal=np.asarray(at_goal.dq_from_nominal),
-    )
-
-
-#: Each guard quantity as a program writes it (`until force z < -5 N`), the language's table
-#: read backwards; its first word is the motion result's `reason`.
-_GUARD_WORDS = {
-    quantity: " ".join(w for w in words if w) for words, (quantity, _) in GUARD_QUANTITY.items()
-}
-
-
-def _guard_text(c: GuardCondition) -> str:
-    """A guard condition in the program's words: `force z < -2 N`, `travel > 25 mm`."""
-    return f"{_GUARD_WORDS[c.quantity]} {c.op} {c.threshold:g} {GUARD_QUANTITIES[c.quantity]}"
-
-
-def _what(request: MotionRequest) -> str:
-    """The motion as a message names it: its verb and goal."""
-    if request.goal is not None:
-        return f"`{request.verb}` to `{request.goal.text}`"
-    return f"`{request.text or request.verb}`"
-
-
-def _advised(model, e: MotionError, request: MotionRequest, start, previous) -> MotionError:
-    """A joint-limit or singularity error of a goal its configuration cannot reach, naming the
-    configuration, with a hint naming one that reaches it; a straight line refused for asking
-    another configuration than the arm's, with a hint saying what asked it (`previous`: the
-    request queued before, when there is one)."""
-    if isinstance(e, ConfigUnavailable) and "present" in e.details:
-        present = Config.parse(e.details["present"])
-        hint = line_config_hint(request.settings, request.span, present, previous)
-        return type(e)(e.message, **dict(e.details, hint=hint))
-    goal = request.goal
-    if goal is None or goal.moving or not is_about_configuration(e):
-        return e
-    asked = asked_configuration(model, request.settings, start.q)
-    if asked is None:
-        return e
-    target = goal.t6(start.t_s) @ goal.tool
-    advice = config_advice(model.with_base_tool(tool=goal.tool), target, asked)
-    if advice.reaches:
-        return e
-    hint = advice.hint(e.details.get("hint"), line=request.settings.mode == "cartesian")
-    return type(e)(advice.message(e.message), **dict(e.details, hint=hint))
-
-
-def _about(e: MotionError, request: MotionRequest) -> MotionError:
-    """The same error, its message naming the motion and its details the request."""
-    if e.details.get("request") is request:
-        return e
-    message = e.message if e.message.startswith("`") else f"{_what(request)}: {e.message}"
-    return type(e)(message, **dict(e.details, request=request))
+        self._runner.abort(why)
