@@ -315,3 +315,37 @@ def test_the_noisier_than_expected_warning_shows_a_tiny_expected_noise_in_its_di
     fit = identify(NOMINAL, meas, sigma_mm=1e-5)
     (warning,) = [w for w in fit.warnings if "well above the expected measurement noise" in w]
     assert "noise (1e-05 mm)" in warning
+
+
+def test_the_kinematics_of_a_fit_with_exact_copies_runs_on_the_distinct_points_only(monkeypatch):
+    import sys
+
+    module = sys.modules["rclang.calibration.identify"]
+    _, meas = _case(6)
+    once = identify(NOMINAL, meas)
+    order = np.arange(20 * len(meas)) % len(meas)
+    copied = Measurements(meas.q[order], meas.tip_mm[order], meas.marks[order])
+    rows_seen = []
+
+    def counting(wrapped):
+        def call(model, *args):
+            rows_seen.append(len(args[-1]))
+            return wrapped(model, *args)
+
+        return call
+
+    reference_identifiability_of(NOMINAL)  # its 200 poses are not the fit's
+    monkeypatch.setattr(module, "fk", counting(module.fk))
+    monkeypatch.setattr(
+        module, "tip_and_position_jacobian", counting(module.tip_and_position_jacobian)
+    )
+    fit = identify(NOMINAL, copied)
+    assert rows_seen and max(rows_seen) == len(meas)
+    assert (
+        fit.points_used == len(meas)
+        and fit.used.tolist() == (order == np.arange(len(order))).tolist()
+    )
+    np.testing.assert_allclose(fit.estimate, once.estimate, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fit.std, once.std, rtol=1e-12)
+    np.testing.assert_array_equal(fit.residuals_mm, once.residuals_mm[order])
+    assert any(f"{len(copied) - len(meas)} points repeat an earlier one" in w for w in fit.warnings)

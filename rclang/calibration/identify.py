@@ -825,12 +825,15 @@ def identify(
         raise ValueError("measurements contain NaN or infinity")
     sig = sigma_per_axis(sigma_mm, M)
     warnings: list[str] = []
-    # the nominal model's tips and Jacobian serve the misfit check, the analysis and the first step
-    p0, J0 = tip_and_position_jacobian(nominal, np.zeros(P), q)
-    _refuse_gross_misfits(measurements, p0, where)
     original = _originals(q, tip)
     used = original == np.arange(M)
-    distinct = int(used.sum())
+    # the kinematics runs on the distinct points only, each copy taking its original's figures
+    keep = np.flatnonzero(used)
+    row = np.searchsorted(keep, original)  # each point's row among the distinct ones
+    distinct = len(keep)
+    # the nominal model's tips and Jacobian serve the misfit check, the analysis and the first step
+    p0, J0 = tip_and_position_jacobian(nominal, np.zeros(P), q[keep])
+    _refuse_gross_misfits(measurements, p0[row], where)
     copies = _copies(original, where)
     if distinct < M:
         repeats = M - distinct
@@ -844,7 +847,7 @@ def identify(
     if refusal := too_few_points(distinct, ref, M - distinct, _span(M, where, copies)):
         raise CalibrationRefused(refusal)
     ana = analyse_identifiability(
-        (J0[used] / sig[used, :, None]).reshape(-1, P), nominal.parameter_names()
+        (J0 / sig[keep, :, None]).reshape(-1, P), nominal.parameter_names()
     )
     mask, unid = _parameter_mask(ana, reference, identifiable, tip[used])
     free = np.flatnonzero(mask)
@@ -857,7 +860,7 @@ def identify(
         free,
         used,
         x0,
-        None if x0 is not None else (p0[used], J0[used]),
+        None if x0 is not None else (p0, J0),
         max_iter,
         robust=robust,
         reject_sigma=reject_sigma,
@@ -866,7 +869,7 @@ def identify(
     )
     fit, used = robust_fit.fit, robust_fit.used
     warnings.extend(robust_fit.warnings)
-    residuals = tip - fk(nominal.perturb(fit.x), q)[:, :3, 3]
+    residuals = tip - fk(nominal.perturb(fit.x), q[keep])[row, :3, 3]
 
     dof = 3 * int(used.sum()) - len(free)
     variance_factor = float(fit.r @ fit.r) / dof
