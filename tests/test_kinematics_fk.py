@@ -13,6 +13,7 @@ from rclang.kinematics import (
     observation_matrix,
     perturb,
     puma560,
+    tip_observation_matrix,
 )
 from rclang.kinematics.transforms import inv, rotx, rotz, small_motion, trans
 
@@ -114,6 +115,32 @@ def test_jacobian_matches_central_differences(frame):
             np.testing.assert_allclose(J[:, 3:, i], w, atol=1e-6)
         else:
             np.testing.assert_allclose(J[:, 3:, i], tw[:, 3:], atol=1e-6)
+
+
+def _generic_arm() -> RobotModel:
+    rows = [
+        {"alpha": 0, "a": 0, "theta": 10, "d": 300, "type": "R"},
+        {"alpha": -90, "a": 50, "theta": 0, "d": 100, "type": "P", "limits": [0, 400]},
+        {"alpha": 0, "a": 250, "beta": 1.5, "theta": -20, "d": 12},
+        {"alpha": 45, "a": 0, "theta": 0, "d": 80},
+    ]
+    return RobotModel.from_table(
+        rows, base=trans(100, -50, 20) @ rotz(0.3), tool=trans(0, 10, 60) @ rotx(0.2)
+    )
+
+
+@pytest.mark.parametrize("arm", ["puma", "generic"])
+def test_the_world_tip_observation_matrix_is_the_tool_frame_h_position_rows_rotated(arm):
+    model = PUMA if arm == "puma" else _generic_arm()
+    q = Q if arm == "puma" else RNG.uniform(-1, 1, size=(25, 4)) * [2, 150, 2, 2]
+    tip, J = tip_observation_matrix(model, q)
+    T = fk(model, q)
+    np.testing.assert_array_equal(tip, T[:, :3, 3])
+    expected = T[:, :3, :3] @ observation_matrix(model, q)[:, :3]
+    np.testing.assert_allclose(J, expected, rtol=0, atol=1e-10 * np.abs(expected).max())
+    tip1, J1 = tip_observation_matrix(model, q[3])
+    np.testing.assert_array_equal(tip1, tip[3])
+    np.testing.assert_array_equal(J1, J[3])
 
 
 def test_single_and_batched_calls_agree():

@@ -29,7 +29,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ..kinematics import CalibratedModel, Measurements, RobotModel, fk, observation_matrix
+from ..kinematics import CalibratedModel, Measurements, RobotModel, fk, tip_observation_matrix
 
 __all__ = [
     "HOLD_LAST",
@@ -272,13 +272,10 @@ def tip_and_position_jacobian(
     The Jacobian is world_R_tool · H[0:3] of the perturbed model, made exact in x for the base
     and tool blocks.
     """
-    model = nominal.perturb(x)
-    T = fk(model, q)
-    H = observation_matrix(model, q)
-    J = T[:, :3, :3] @ H[:, :3]
+    tip, J = tip_observation_matrix(nominal.perturb(x), q)
     if np.any(x[:6] != 0) or np.any(x[-6:] != 0):
         J = J @ _chart_correction(nominal, x)
-    return T[:, :3, 3], J
+    return tip, J
 
 
 def sigma_per_axis(sigma_mm, n: int) -> np.ndarray:

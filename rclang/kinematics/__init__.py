@@ -2,7 +2,15 @@
 
 from .calibrated import CalibratedModel, CalibrationSource, CalibrationSourceError, Measurements
 from .config import ALL_CONFIGS, Config
-from .fk import fk, fk_and_jacobian, fk_frames, jacobian, link_transforms, observation_matrix
+from .fk import (
+    fk,
+    fk_and_jacobian,
+    fk_frames,
+    jacobian,
+    link_transforms,
+    observation_matrix,
+    tip_observation_matrix,
+)
 from .ik import (
     IK_REASONS,
     IKResult,
@@ -42,6 +50,7 @@ __all__ = [
     "perturb",
     "puma560",
     "singularity_margins",
+    "tip_observation_matrix",
 ]
 
 

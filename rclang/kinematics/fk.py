@@ -14,7 +14,14 @@ import numpy as np
 from .model import RobotModel
 from .transforms import skew
 
-__all__ = ["fk", "fk_frames", "jacobian", "link_transforms", "observation_matrix"]
+__all__ = [
+    "fk",
+    "fk_frames",
+    "jacobian",
+    "link_transforms",
+    "observation_matrix",
+    "tip_observation_matrix",
+]
 
 
 def _as_batch(model: RobotModel, q) -> tuple[np.ndarray, bool]:
@@ -338,6 +345,28 @@ def _tool_frame_twist_maps(F: np.ndarray) -> np.ndarray:
     return tJ
 
 
+def _world_tip_motion_maps(F: np.ndarray) -> np.ndarray:
+    """(N, k, 3, 6) carrying a small motion (d, δ) in frame i to the world tip's displacement,
+    R_i d + (R_i δ) × (p_tip - o_i): the position rows of t_J_i rotated into the world."""
+    R = F[:, :-1, :3, :3]
+    r = F[:, -1:, :3, 3] - F[:, :-1, :3, 3]
+    maps = np.empty((*R.shape[:2], 3, 6))
+    maps[..., :3] = R
+    maps[..., 3:] = -skew(r) @ R
+    return maps
+
+
+def _columns(model: RobotModel, q2: np.ndarray, maps: np.ndarray, tool: np.ndarray) -> np.ndarray:
+    """H's columns in `parameter_names()` order from the maps of frames 0..n (N, n + 1, k, 6)
+    and the tool block (N, k, 6): base, then the links' (α, a, [β], θ, d), then the tool."""
+    n = q2.shape[1]
+    link_cols = maps[:, 1:] @ _error_jacobians_G(model, q2)  # (N, n, k, 5)
+    keep = np.ones((n, 5), dtype=bool)
+    keep[:, 2] = model.link_arrays["parallel"]
+    link_part = link_cols.transpose(0, 2, 1, 3)[:, :, keep]  # link-major
+    return np.concatenate([maps[:, 0], link_part, tool], axis=2)
+
+
 def observation_matrix(model: RobotModel, q) -> np.ndarray:
     """The paper's H in the tool frame: (6, P) for q (n,), (N, 6, P) for q (N, n).
 
@@ -346,11 +375,22 @@ def observation_matrix(model: RobotModel, q) -> np.ndarray:
     """
     q2, single = _as_batch(model, q)
     F = fk_frames(model, q2)
-    N, n = q2.shape
     tJ = _tool_frame_twist_maps(F)  # frames 0..n
-    link_cols = tJ[:, 1:] @ _error_jacobians_G(model, q2)  # (N, n, 6, 5)
-    keep = np.ones((n, 5), dtype=bool)
-    keep[:, 2] = model.link_arrays["parallel"]
-    link_part = link_cols.transpose(0, 2, 1, 3)[:, :, keep]  # link-major, (α, a, [β], θ, d)
-    H = np.concatenate([tJ[:, 0], link_part, np.broadcast_to(np.eye(6), (N, 6, 6))], axis=2)
+    H = _columns(model, q2, tJ, np.broadcast_to(np.eye(6), (len(q2), 6, 6)))
     return H[0] if single else H
+
+
+def tip_observation_matrix(model: RobotModel, q) -> tuple[np.ndarray, np.ndarray]:
+    """The world tip positions, (3,) or (N, 3) mm, and the position rows of H in world axes,
+    world_R_tool · H[0:3], (3, P) or (N, 3, P): what tip measurements observe.
+
+    Built in the world directly (a fifth of the work of rotating the tool-frame H back), from
+    the one pass over the chain that gives the tips.
+    """
+    q2, single = _as_batch(model, q)
+    F = fk_frames(model, q2)
+    R_tool = F[:, -1, :3, :3]
+    tool = np.concatenate([R_tool, np.zeros_like(R_tool)], axis=2)
+    J = _columns(model, q2, _world_tip_motion_maps(F), tool)
+    tip = F[:, -1, :3, 3]
+    return (tip[0], J[0]) if single else (tip, J)
