@@ -119,7 +119,8 @@ def test_json_carries_the_documented_fields_in_mm_and_deg(default_run):
     for u in doc["unidentifiable"]:
         assert set(u) == {"name", "reason", "dependent_on"}
     for r in doc["rejected"]:
-        assert set(r) == {"index", "mark", "residual_mm", "reason"}
+        assert set(r) == {"index", "mark", "residual_mm", "reason", "source"}
+        assert r["source"] is None  # a touch on the cell comes from no file
 
 
 def test_validation_visits_at_least_20_held_out_marks_default_configuration_first(default_run):
@@ -628,6 +629,23 @@ def test_an_outlier_is_named_by_its_file_line_warned_of_and_rejected(tmp_path):
         str(tmp_path / "s2"),
     )  # fmt: skip
     assert code == 0 and f"  rejected point 7 ({path}:{line[7]}): " in out
+
+
+def test_the_json_names_a_rejected_point_by_its_file_line_as_the_text_does(tmp_path):
+    from rclang.kinematics import Measurements
+
+    meas = _synthetic()
+    tip = np.array(meas.tip_mm)
+    tip[7, 2] += 0.2
+    path, line = _file_with_comments(tmp_path, "out.csv", Measurements(meas.q, tip))
+    code, out, _ = rclang(
+        "calibrate", "--measurements", str(path), "--noise-mm", "0.01", "--robust", "--store",
+        str(tmp_path / "s"), "--json",
+    )  # fmt: skip
+    doc = one_document(out)
+    assert code == 0 and [(r["index"], r["source"]) for r in doc["rejected"]] == [
+        (7, f"{path}:{line[7]}")
+    ]
 
 
 def test_a_tip_far_from_the_model_is_refused_naming_its_file_line(tmp_path):

@@ -110,12 +110,14 @@ class Unidentifiable:
 
 @dataclass(frozen=True)
 class Rejected:
-    """A measurement left out of the fit by the robust option."""
+    """A measurement left out of the fit by the robust option; `source` is where it came from
+    (a file's line, as `FILE:LINE`), None when not known."""
 
     index: int
     mark: tuple[int, int] | None
     residual_mm: float
     reason: str
+    source: str | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -746,15 +748,18 @@ def _rejected(
     residuals_mm: np.ndarray,
     order: tuple[tuple[int, float], ...],
     reject_sigma: float,
+    where: PointSource,
 ) -> tuple[Rejected, ...]:
     """The `Rejected` record of each (point index, outlyingness in sigma) in `order`, with the
-    point's 3D residual (mm) from the world tip residuals (M, 3) of the final fit."""
+    point's 3D residual (mm) from the world tip residuals (M, 3) of the final fit and where it
+    came from."""
     return tuple(
         Rejected(
             index=i,
             mark=_mark_of(measurements, i),
             residual_mm=float(np.linalg.norm(residuals_mm[i])),
             reason=f"{t_i:.1f} sigma from the fit without it, beyond {reject_sigma:g} sigma",
+            source=None if where is None else where(i),
         )
         for i, t_i in order
     )
@@ -897,7 +902,7 @@ def identify(
         fit_rms_3d_mm=float(np.sqrt(np.mean(np.sum(ru**2, axis=1)))),
         iterations=fit.iterations,
         dof=dof,
-        rejected=_rejected(measurements, residuals, robust_fit.order, reject_sigma),
+        rejected=_rejected(measurements, residuals, robust_fit.order, reject_sigma, where),
         unidentifiable=unid,
         warnings=tuple(warnings),
     )

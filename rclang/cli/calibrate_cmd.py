@@ -169,8 +169,8 @@ def _run(args: argparse.Namespace, robot: str) -> int:
     plot = args.plot is not None and can_plot("calibrate")
     try:
         # the model's joint kinds write a saved file's joint columns (a prismatic one in mm)
-        run, where, model = (
-            _from_measurements(args) if args.measurements else (_on_cell(args, robot), None, None)
+        run, model = (
+            _from_measurements(args) if args.measurements else (_on_cell(args, robot), None)
         )
     except StoreError as e:
         raise _Failure(str(e)) from None
@@ -182,7 +182,7 @@ def _run(args: argparse.Namespace, robot: str) -> int:
     if args.json:
         print(json.dumps(report.to_json()))
     elif report.ok:
-        print(render(report, where))
+        print(render(report))
     if not report.ok:
         if not args.json:
             print(f"rclang calibrate: refused: {report.error}", file=sys.stderr)
@@ -277,7 +277,7 @@ def _from_measurements(args):
         sigma_mm=assumed_noise_mm(args.noise_mm),
         where=found.where,
     )
-    return run, found.where, model
+    return run, model
 
 
 def _save_measurements(path: str, run, robot: str, revolute=None) -> int:
@@ -352,9 +352,9 @@ def _parameter_row(p, held: dict) -> tuple[str, ...]:
     return (p.name, "", "", p.unit, why)
 
 
-def render(report, where=None) -> str:
-    """The report as text: the fit, the parameters, the validation (mm, deg). `where(i)` names
-    where measurement i came from (`FILE:LINE`), beside each rejected point."""
+def render(report) -> str:
+    """The report as text: the fit, the parameters, the validation (mm, deg); each rejected
+    point with where it came from (`FILE:LINE`) when known."""
     lines = [f"robot {report.robot}"]
     if report.dry:
         lines.append(
@@ -371,7 +371,7 @@ def render(report, where=None) -> str:
         lines.append(f"  skipped touch {s.index} at mark {s.mark}: {s.reason}{instead}")
     for r in report.rejected:
         about = ([f"mark {r.mark[0]}:{r.mark[1]}"] if r.mark is not None else []) + (
-            [where(r.index)] if where is not None else []
+            [r.source] if r.source is not None else []
         )
         at = f" ({', '.join(about)})" if about else ""
         lines.append(f"  rejected point {r.index}{at}: {r.reason}")
