@@ -308,3 +308,37 @@ def test_each_measurement_keeps_the_line_it_was_read_from(tmp_path):
     found = read_measurements_csv(path)
     assert found.lines == (4, 7, 8)
     assert found.where(1) == f"{path}:7"
+
+
+def test_measurements_that_cannot_be_written_whole_leave_the_earlier_file_and_no_part(tmp_path):
+    """A disk that fills midway (a file size limit in a child process) must not leave a truncated
+    CSV, which would read back as fewer measurements than were taken."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    path = tmp_path / "kept.csv"
+    path.write_text("the earlier file\n")
+    child = (
+        "import resource, signal, sys\n"
+        "import numpy as np\n"
+        "from rclang.calibration.measurements import write_measurements_csv\n"
+        "from rclang.kinematics import Measurements\n"
+        "signal.signal(signal.SIGXFSZ, signal.SIG_IGN)\n"
+        "resource.setrlimit(resource.RLIMIT_FSIZE, (2000, resource.RLIM_INFINITY))\n"
+        "meas = Measurements(np.full((200, 6), 0.1), np.full((200, 3), 500.0))\n"
+        "try:\n"
+        "    write_measurements_csv(sys.argv[1], meas, robot='arm-1')\n"
+        "except OSError as e:\n"
+        "    print('refused', e.strerror)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", child, str(path)],
+        cwd=Path(__file__).resolve().parent.parent,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert out.stdout.startswith("refused"), out.stdout + out.stderr
+    assert path.read_text() == "the earlier file\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["kept.csv"]

@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from rclang.cli.common import replacing
+from rclang.calibration.files import replacing
 
 
 def test_a_file_written_through_replacing_takes_the_name_with_the_usual_permissions(tmp_path):

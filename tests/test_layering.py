@@ -45,6 +45,7 @@ MODULES = {
     "calibration/validate.py": "calibration",
     "calibration/design.py": "calibration",
     "calibration/probe.py": "calibration",
+    "calibration/files.py": "calibration",
     "params/__init__.py": "params",
     "params/codec.py": "params",
     "params/store.py": "params",

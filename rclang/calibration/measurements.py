@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..kinematics import Measurements, RobotModel
+from .files import replacing
 
 __all__ = [
     "MeasurementFile",
@@ -337,10 +338,12 @@ def _is_float(cell: str) -> bool:
 def write_measurements_csv(
     path, measurements: Measurements, *, robot: str = "", revolute=None
 ) -> None:
-    """Write measurements in the format `read_measurements_csv` reads (`measurements_csv`)."""
-    Path(path).write_text(
-        measurements_csv(measurements, robot=robot, revolute=revolute), encoding="utf-8"
-    )
+    """Write measurements in the format `read_measurements_csv` reads (`measurements_csv`), whole
+    or not at all (`files.replacing`): whatever was at `path` stays if the write fails midway.
+    Raises OSError when it cannot be written."""
+    text = measurements_csv(measurements, robot=robot, revolute=revolute)
+    with replacing(str(path)) as (f, _):
+        f.write(text)
 
 
 def measurements_csv(measurements: Measurements, *, robot: str = "", revolute=None) -> str:

@@ -13,7 +13,7 @@ import argparse
 import json
 import sys
 
-from .common import PLOT_FORMATS, can_plot, check_output_path, replacing, table
+from .common import PLOT_FORMATS, can_plot, check_output_path, table
 from .robot_args import (
     DEFAULT_TRUTH,
     UsageError,
@@ -283,11 +283,10 @@ def _from_measurements(args):
 def _save_measurements(path: str, run, robot: str, revolute=None) -> int:
     """Write the measurements (`revolute`: which joints are angles, default all); 0, or 1 (said
     on stderr) when the file cannot be written."""
-    from ..calibration.measurements import measurements_csv
+    from ..calibration.measurements import write_measurements_csv
 
     try:
-        with replacing(path) as (f, _):
-            f.write(measurements_csv(run.measurements, robot=robot, revolute=revolute))
+        write_measurements_csv(path, run.measurements, robot=robot, revolute=revolute)
     except OSError as e:
         print(f"rclang calibrate: cannot write {path}: {e.strerror}", file=sys.stderr)
         return 1

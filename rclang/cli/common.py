@@ -1,14 +1,11 @@
-"""What the commands share: reading a program, printing diagnostics, text tables, writing an
-output file whole or not at all, and whether `--plot` can draw (matplotlib is the optional `plot`
-extra)."""
+"""What the commands share: reading a program, printing diagnostics, text tables, checking an
+output file's path, and whether `--plot` can draw (matplotlib is the optional `plot` extra).
+Output files are written whole or not at all through `rclang.calibration.files.replacing`."""
 
 from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-from typing import TextIO
 
 from .robot_args import UsageError
 
@@ -20,7 +17,6 @@ __all__ = [
     "plot_format",
     "print_diagnostic",
     "read_program",
-    "replacing",
     "table",
 ]
 
@@ -51,34 +47,6 @@ def check_output_path(option: str, path: str, formats: tuple[str, ...] = ()) -> 
             f"{option}: cannot write a .{ext} file; the name's extension chooses the format, one "
             f"of {', '.join(formats)}"
         )
-
-
-@contextmanager
-def replacing(path: str) -> Iterator[tuple[TextIO, Callable[[], None]]]:
-    """A text file that takes `path`'s place when the block ends: until then it is a temporary
-    beside it, so a full disk or an error midway leaves whatever was at `path` as it was.
-
-    Yields (file, discard); after `discard()` the new file is dropped at the end instead. Raises
-    OSError when the temporary cannot be made (no such directory, no permission).
-    """
-    import tempfile
-
-    where = os.path.dirname(os.path.abspath(path))
-    fd, part = tempfile.mkstemp(".part", f".{os.path.basename(path)}.", where, text=True)
-    keep = [True]
-    try:
-        with open(fd, "w", encoding="utf-8", newline="") as f:
-            yield f, lambda: keep.clear()
-            f.flush()
-            os.fsync(f.fileno())
-        if keep:
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(part, 0o666 & ~umask)  # what open() would have given, not mkstemp's 0600
-            os.replace(part, path)
-    finally:
-        if os.path.exists(part):
-            os.unlink(part)
 
 
 #: FILE for a program on standard input, and the name its diagnostics give it.

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import replacing, table
+from .common import table
 from .robot_args import UsageError, add_cell_arguments, resolve_robot
 
 __all__ = ["add_arguments", "run"]
@@ -280,6 +280,8 @@ def _export(args, store, robot: str) -> int:
     if not args.output:
         sys.stdout.write(text)
         return 0
+    from ..calibration.files import replacing
+
     try:
         with replacing(args.output) as (f, _):
             f.write(text)

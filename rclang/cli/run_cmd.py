@@ -54,13 +54,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..calibration.files import replacing
     from .common import (
         PLOT_FORMATS,
         can_plot,
         check_output_path,
         fail_usage,
         read_program,
-        replacing,
     )
 
     try:
