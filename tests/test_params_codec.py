@@ -7,6 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from hypothesis import given, settings
+from hypothesis import strategies as st
 from params_helpers import (
     assert_same_calibration,
     assert_same_model,
@@ -200,3 +201,24 @@ def test_a_malformed_calibration_is_refused_naming_the_place(mutate, where, prob
         decode_calibration(_broken(mutate))
     assert caught.value.where == where
     assert problem in caught.value.problem
+
+
+_LEAF = st.one_of(
+    st.floats(allow_nan=False, allow_infinity=False),
+    st.integers(-(2**40), 2**40),
+    st.booleans(),
+    st.none(),
+    st.text(max_size=2),
+)
+
+
+@settings(max_examples=80, derandomize=True, deadline=None)
+@given(st.lists(st.one_of(st.lists(_LEAF, max_size=3), _LEAF), max_size=4))
+def test_a_number_table_is_a_list_of_lists_of_ints_and_floats_never_bools(v):
+    from rclang.params.codec import is_number_table
+
+    plain = all(isinstance(r, list) and all(type(x) in (int, float) for x in r) for r in v)
+    assert is_number_table(v) == plain
+    assert is_number_table(v, frozenset({int})) == (
+        plain and all(type(x) is int for r in v for x in r)
+    )

@@ -118,6 +118,17 @@ _NUMBERS = frozenset({float, int})
 _INTEGERS = frozenset({int})
 
 
+def is_number_table(data, kinds: frozenset[type] = _NUMBERS) -> bool:
+    """Whether `data` is a list of rows, each a list whose every value's type is one of `kinds`
+    (by default a plain number: int or float, never a bool): the tables of measurements that
+    are read and written whole rather than value by value."""
+    return (
+        isinstance(data, list)
+        and all(type(r) is list for r in data)
+        and set(map(type, chain.from_iterable(data))) <= kinds
+    )
+
+
 def _leaves(data, shape: tuple[int | None, ...], where: str) -> list:
     """The leaves of nested lists of the given shape (None: any length), row-major."""
     if not shape:
@@ -138,12 +149,10 @@ def _table(data, shape, kinds: frozenset[type]) -> np.ndarray | None:
     converted in one numpy call; None when it is anything else, for the leaf-by-leaf path to
     name the bad value. A table of measurements has a million numbers: one Python call per
     number is what made a large calibration slow to load."""
-    if len(shape) != 2 or not isinstance(data, list) or not data:
+    if len(shape) != 2 or not is_number_table(data, kinds) or not data:
         return None
     rows, columns = shape
-    if (rows is not None and len(data) != rows) or not all(type(r) is list for r in data):
-        return None
-    if set(map(len, data)) != {columns} or not set(map(type, chain.from_iterable(data))) <= kinds:
+    if (rows is not None and len(data) != rows) or set(map(len, data)) != {columns}:
         return None
     try:
         return np.array(data, dtype=float if float in kinds else int)

@@ -30,7 +30,13 @@ from pathlib import Path
 import numpy as np
 
 from ..kinematics import CalibratedModel, CalibrationSourceError
-from .codec import CodecError, decode_calibration, encode_calibration, encode_model
+from .codec import (
+    CodecError,
+    decode_calibration,
+    encode_calibration,
+    encode_model,
+    is_number_table,
+)
 
 __all__ = [
     "SCHEMA",
@@ -119,12 +125,11 @@ def _flat(v) -> bool:
     return not isinstance(v, dict | list)
 
 
-def _is_number_table(v: list) -> bool:
-    if not all(type(row) is list for row in v):
+def _is_finite_number_table(v: list) -> bool:
+    if not is_number_table(v):
         return False
-    values = list(chain.from_iterable(v))
     try:
-        return set(map(type, values)) <= {float, int} and all(map(math.isfinite, values))
+        return all(map(math.isfinite, chain.from_iterable(v)))
     except OverflowError:  # an int beyond a float's range: the general path writes it
         return False
 
@@ -135,7 +140,7 @@ def _dump(v, indent: str) -> str:
         items = [f"{inner}{json.dumps(k)}: {_dump(x, inner)}" for k, x in v.items()]
         return "{\n" + ",\n".join(items) + "\n" + indent + "}"
     if isinstance(v, list) and not all(_flat(x) for x in v):
-        if _is_number_table(v):
+        if _is_finite_number_table(v):
             # a table of measurements: a row per line, each number as json.dumps writes a
             # finite float or an int (its repr), without a json.dumps call per row
             rows = (f"{inner}[{', '.join(map(repr, row))}]" for row in v)
