@@ -87,3 +87,30 @@ def test_run_and_check_of_a_program_import_nothing_heavy(tmp_path, command):
         [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
     )
     assert out.stdout.splitlines()[-1] == "0 []", out.stdout + out.stderr
+
+
+@pytest.mark.parametrize(
+    "argv, option",
+    [
+        (["run", "{missing}"], ""),
+        (["check", "{missing}"], ""),
+        (["calibrate", "--measurements", "{missing}", "--robot", "arm-1"], "--measurements: "),
+        (["calibrate", "--measurements", "{dir}", "--robot", "arm-1"], "--measurements: "),
+        (
+            ["calibrate", "--measurements", "{csv}", "--model", "{missing}", "--robot", "arm-1"],
+            "--model: ",
+        ),
+    ],
+)
+def test_an_input_file_that_cannot_be_read_is_a_usage_error_in_every_command(
+    tmp_path, capsys, argv, option
+):
+    csv = tmp_path / "m.csv"
+    csv.write_text("q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_mm,y_mm,z_mm\n")
+    names = {"missing": str(tmp_path / "nope"), "dir": str(tmp_path), "csv": str(csv)}
+    args = [a.format(**names) for a in argv]
+    assert main([*args, "--store", str(tmp_path / "s")]) == 2
+    err = capsys.readouterr().err
+    path = names["dir"] if "{dir}" in argv else names["missing"]
+    assert f"rclang {argv[0]}: error: {option}cannot read {path}: " in err
+    assert not (tmp_path / "s").exists()

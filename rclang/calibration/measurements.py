@@ -28,6 +28,7 @@ from .files import replacing
 __all__ = [
     "MeasurementFile",
     "MeasurementFileError",
+    "UnreadableFile",
     "load_model_json",
     "measurements_csv",
     "read_measurements_csv",
@@ -46,6 +47,16 @@ _ROBOT = re.compile(r"^#\s*robot\s*:(.*)$", re.IGNORECASE)
 
 class MeasurementFileError(ValueError):
     """A measurement or model file that cannot be read; the message names the file and line."""
+
+
+class UnreadableFile(MeasurementFileError):
+    """A file that could not be opened at all (missing, a directory, no permission): `path` and
+    the system's `reason`, for a command to report as the mistake in its arguments it is."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        super().__init__(f"{path}: cannot read: {reason}")
+        self.path = path
+        self.reason = reason
 
 
 @dataclass(frozen=True, eq=False)
@@ -161,7 +172,7 @@ def _read_bytes(path: str) -> bytes:
     try:
         return Path(path).read_bytes()
     except OSError as exc:
-        raise MeasurementFileError(f"{path}: cannot read: {exc.strerror}") from None
+        raise UnreadableFile(path, exc.strerror) from None
 
 
 def _read_text(path: str) -> str:

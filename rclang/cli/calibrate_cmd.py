@@ -229,15 +229,21 @@ def _from_measurements(args):
     from ..api.calibrate import assumed_noise_mm, calibrate_measurements
     from ..calibration.measurements import (
         MeasurementFileError,
+        UnreadableFile,
         load_model_json,
         read_measurements_csv,
     )
     from ..kinematics import puma560
     from ..params.store import StoreError, check_identity
 
+    option = "--model"  # the small file first: a missing one is said at once
     try:
-        found = read_measurements_csv(args.measurements)
         model = puma560() if args.model in (None, "puma560") else load_model_json(args.model)
+        option = "--measurements"
+        found = read_measurements_csv(args.measurements)
+    except UnreadableFile as e:
+        # an input file that is not there is a mistake in the arguments, as for `rclang run`
+        raise UsageError(f"{option}: cannot read {e.path}: {e.reason}") from None
     except MeasurementFileError as e:
         raise _Failure(str(e)) from None
     if found.ignored:
