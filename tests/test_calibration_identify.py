@@ -188,6 +188,18 @@ def test_too_few_points_are_refused():
         identify(NOMINAL, meas)
 
 
+@pytest.mark.parametrize("n_parameters", [1, 6, 24, 25, 26, 27, 37])
+def test_a_refusal_for_too_few_points_says_how_many_are_enough(n_parameters):
+    import re
+
+    from rclang.calibration.identify import too_few_points
+
+    refusal = too_few_points(1, n_parameters)
+    needed = int(re.search(r"at least (\d+) distinct points are needed", refusal)[1])
+    assert too_few_points(needed, n_parameters) == ""
+    assert too_few_points(needed - 1, n_parameters) != ""
+
+
 def test_a_pose_set_with_constant_q6_is_refused_as_degenerate():
     true, meas = _case(9)
     q = np.array(meas.q)

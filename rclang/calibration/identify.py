@@ -644,10 +644,12 @@ def too_few_points(points: int, n_parameters: int, copies: int = 0, span: str = 
     if 3 * points - n_parameters >= MIN_DOF:
         return ""
     left_out = f" ({copies} exact copies left out)" if copies else ""
+    needed = -(-(n_parameters + MIN_DOF) // 3)
     return (
         f"too few points: {points} {'point gives' if points == 1 else 'points give'}"
         f"{left_out} {3 * points} coordinates for {n_parameters} parameters, fewer than "
-        f"{MIN_DOF} degrees of freedom to estimate the noise" + (f" ({span})" if span else "")
+        f"{MIN_DOF} degrees of freedom to estimate the noise; at least {needed} distinct points "
+        "are needed" + (f" ({span})" if span else "")
     )
 
 
