@@ -67,7 +67,7 @@ HEADER = "q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_mm,y_mm,z_mm,mark\n"
     [
         (
             HEADER + "1,2,3,4,5,6,7,8,9,0:1\n1,2,3,4,5,six,7,8,9,\n",
-            r"b\.csv:3: 'six' is not a number",
+            r"b\.csv:3: column 6 'q6_deg': 'six' is not a number",
         ),
         (HEADER + "1,2,3,4,5,6,7,8\n", r"b\.csv:2: 8 values where the header has 10"),
         (HEADER + "1,2,3,4,5,6,7,8,9,a1\n", r"b\.csv:2: mark 'a1'"),
@@ -83,6 +83,20 @@ HEADER = "q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_mm,y_mm,z_mm,mark\n"
         ("q1_deg,x_mm,y_mm,z_mm,mark,mark\n", r"b\.csv:1: column 6 'mark' repeats column 5"),
         ("q1_deg,x_in,y_mm,z_mm\n", r"b\.csv:1: column 2 'x_in': give joints as qN_deg"),
         ("q1,x_mm,y_mm,z_mm\n", r"b\.csv:1: column 1 'q1': give joints as qN_deg"),
+        ("q1_deg,x [mm],y_mm,z_mm\n", r"b\.csv:1: column 2 'x \[mm\]': give joints as qN_deg"),
+        ("q1 (deg),x_mm,y_mm,z_mm\n", r"b\.csv:1: column 1 'q1 \(deg\)': give joints as"),
+        (
+            "q1_deg x_mm y_mm z_mm\n",
+            r"b\.csv:1: the header's names are separated by spaces: separate the columns with",
+        ),
+        (
+            HEADER + ",2,3,4,5,6,7,8,9,\n",
+            r"b\.csv:2: column 1 'q1_deg' is empty: every row needs each joint and the tip",
+        ),
+        (
+            HEADER + "1,2,3,4,5,6,7,8,9,\n" + HEADER.upper(),
+            r"b\.csv:3: the header again \(two files joined\?\): remove this line",
+        ),
         (HEADER, r"b\.csv: no measurements"),
         ("# robot:\n" + HEADER, r"b\.csv:1: '# robot: ' does not name a robot"),
         ("# robot: arm 2\n" + HEADER, r"b\.csv:1: '# robot: arm 2' does not name a robot"),
@@ -160,7 +174,10 @@ def test_a_spreadsheet_s_separators_decimal_commas_and_quotes_read_the_same(tmp_
             HEADER + "1.5,2,3,4,5,6,7,8,9,\n1,5,2,3,4,5,6,7,8,9,\n",
             r"b\.csv:3: 11 values where the header has 10 columns \(numbers with decimal commas",
         ),
-        (HEADER + '"1,5",2,3,4,5,6,7,8,9,\n', r"b\.csv:2: '1,5' is not a number \(numbers with"),
+        (
+            HEADER + '"1,5",2,3,4,5,6,7,8,9,\n',
+            r"b\.csv:2: column 1 'q1_deg': '1,5' is not a number \(numbers with",
+        ),
         (
             HEADER.replace(",", ";") + "1,5;2;3;4;5;6;7;8;9;\n1;2;3;4;5;6;7.5;8;9;\n",
             r"b\.csv:3: decimal commas \(from line 2\) and decimal points \(from line 3\)",
@@ -342,3 +359,22 @@ def test_measurements_that_cannot_be_written_whole_leave_the_earlier_file_and_no
     assert out.stdout.startswith("refused"), out.stdout + out.stderr
     assert path.read_text() == "the earlier file\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["kept.csv"]
+
+
+@pytest.mark.parametrize("sep", [",", ";", "\t"])
+def test_a_spreadsheet_s_sep_line_and_empty_rows_read_as_the_plain_file(tmp_path, sep):
+    meas = synthetic_measurements(
+        puma560(), random_joints(puma560(), 5, np.random.default_rng(3)), np.random.default_rng(4)
+    )
+    plain = tmp_path / "plain.csv"
+    write_measurements_csv(plain, meas, robot="arm-1")
+    robot, header, *rows = plain.read_text().splitlines()
+    empty = sep * header.count(",")
+    cells = [line.replace(",", sep) for line in (header, *rows)]
+    lines = [robot, f"sep={sep}", cells[0], *cells[1:3], empty, *cells[3:], empty, empty]
+    other = tmp_path / "sheet.csv"
+    other.write_text("\n".join(lines) + "\n")
+    back = read_measurements_csv(other)
+    np.testing.assert_array_equal(back.measurements.q, read_measurements_csv(plain).measurements.q)
+    np.testing.assert_array_equal(back.measurements.tip_mm, meas.tip_mm)
+    assert back.lines == (4, 5, 7, 8, 9)

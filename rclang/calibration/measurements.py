@@ -37,12 +37,14 @@ __all__ = [
 
 _FACTOR = {"deg": np.pi / 180.0, "rad": 1.0, "mm": 1.0, "m": 1000.0}
 _JOINT = re.compile(r"^q(\d+)_(deg|rad|mm|m)$")
-# q1, x, q1_grad, x_in: what could be meant for a joint or the tip (refused, not ignored)
-_LIKE_OURS = re.compile(r"^(q\d+|[xyz])(_.*)?$")
+# q1, x, q1_grad, x_in, x [mm], q1 (deg): what could be meant for a joint or the tip (refused,
+# not ignored)
+_LIKE_OURS = re.compile(r"^(q\d+|[xyz])([_\s(\[].*)?$")
 _TIP = re.compile(r"^([xyz])_(mm|m)$")
 # a plate has a few marks a side: nine digits keep a mark within the integers an array holds
 _MARK = re.compile(r"(\d{1,9})\s*:\s*(\d{1,9})")
 _ROBOT = re.compile(r"^#\s*robot\s*:(.*)$", re.IGNORECASE)
+_SEP_LINE = re.compile(r"sep=([,;\t])", re.IGNORECASE)
 
 
 class MeasurementFileError(ValueError):
@@ -89,10 +91,16 @@ class _Columns:
     mark: int
     width: int
     ignored: tuple[str, ...]
+    names: tuple[str, ...]  # every column's name as written, stripped
 
 
 def _header(path: str, lineno: int, cells: list[str]) -> _Columns:
     names = [c.strip().lower() for c in cells]
+    if len(names) == 1 and len(words := names[0].split()) > 1 and _LIKE_OURS.match(words[0]):
+        raise MeasurementFileError(
+            f"{path}:{lineno}: the header's names are separated by spaces: separate the columns "
+            "with commas, semicolons or tabs, as q1_deg,...,q6_deg,x_mm,y_mm,z_mm[,mark]"
+        )
     where: dict[str, tuple[int, float]] = {}  # "q1".., "x", "y", "z", "mark" -> (column, factor)
     ignored = []
     for k, name in enumerate(names):
@@ -136,6 +144,7 @@ def _header(path: str, lineno: int, cells: list[str]) -> _Columns:
         mark=where["mark"][0] if "mark" in where else -1,
         width=len(names),
         ignored=tuple(ignored),
+        names=tuple(c.strip() for c in cells),
     )
 
 
@@ -227,6 +236,7 @@ def read_measurements_csv(path) -> MeasurementFile:
     robot, robot_line = "", 0
     cols: _Columns | None = None
     sep = ","
+    declared_sep = ""  # from a `sep=;` line before the header
     decimal_seen: dict[str, int] = {}  # "." or "," -> the first line that used it
     rows, marks, linenos = [], [], []
     for lineno, raw in enumerate(text.splitlines(), start=1):
@@ -241,10 +251,16 @@ def read_measurements_csv(path) -> MeasurementFile:
                 robot, robot_line = _robot(path, lineno, m[1].strip(), robot, robot_line)
             continue
         if cols is None:
-            sep = _separator(line)
+            if declared := _SEP_LINE.fullmatch(raw.strip(" ")):
+                # a spreadsheet's own line naming the separator (Excel writes and reads it)
+                declared_sep = declared[1]
+                continue
+            sep = declared_sep or _separator(line)
             cols = _header(path, lineno, _cells(path, lineno, raw, sep))
             continue
         cells = _cells(path, lineno, raw, sep)
+        if not any(c.strip() for c in cells):
+            continue  # a spreadsheet's empty row, separators only: a blank line
         if len(cells) != cols.width:
             split = sep == "," and _split_decimal_commas(cells, cols.width)
             hint = _DECIMAL_COMMA_HINT if split else ""
@@ -258,11 +274,7 @@ def read_measurements_csv(path) -> MeasurementFile:
         try:
             values = [float(c) for c in picked]
         except ValueError:
-            bad = next(c for c in picked if not _is_float(c))
-            hint = _DECIMAL_COMMA_HINT if "," in bad else ""
-            raise MeasurementFileError(
-                f"{path}:{lineno}: {bad.strip()!r} is not a number{hint}"
-            ) from None
+            raise _not_a_number(path, lineno, cells, picked, cols) from None
         if not np.all(np.isfinite(values)):
             raise MeasurementFileError(f"{path}:{lineno}: NaN or infinity in a measurement")
         rows.append(values)
@@ -278,6 +290,28 @@ def read_measurements_csv(path) -> MeasurementFile:
     return MeasurementFile(
         measurements=meas, robot=robot, path=path, ignored=cols.ignored, lines=tuple(linenos)
     )
+
+
+def _not_a_number(
+    path: str, lineno: int, cells: list[str], picked: list[str], cols: _Columns
+) -> MeasurementFileError:
+    """Why a row's cell is not a number, naming its column: an empty cell, the header again (two
+    files joined into one), or a cell that is not a number."""
+    if [c.strip().lower() for c in cells] == [n.lower() for n in cols.names]:
+        return MeasurementFileError(
+            f"{path}:{lineno}: the header again (two files joined?): remove this line, or split "
+            "the file where it starts"
+        )
+    k = next(k for k, c in enumerate(picked) if not _is_float(c))
+    column = f"column {cols.index[k] + 1} {cols.names[cols.index[k]]!r}"
+    bad = picked[k].strip()
+    if not bad:
+        return MeasurementFileError(
+            f"{path}:{lineno}: {column} is empty: every row needs each joint and the tip; fill "
+            "it in or remove the row"
+        )
+    hint = _DECIMAL_COMMA_HINT if "," in bad else ""
+    return MeasurementFileError(f"{path}:{lineno}: {column}: {bad!r} is not a number{hint}")
 
 
 _DECIMAL_COMMA_HINT = (
