@@ -526,3 +526,22 @@ def test_a_table_of_numbers_is_written_as_json_writes_each_row(rows):
         f"    {json.dumps(rows[-1])}"
     ]
     assert json.loads("\n".join(lines)) == {"table": rows}
+
+
+@pytest.mark.parametrize("cut", [0.25, 0.5, 0.75, 0.99])
+def test_a_document_cut_short_anywhere_is_called_truncated_and_says_what_to_do(open_store, cut):
+    store = open_store({ROBOT: GOOD_BYTES[: int(len(GOOD_BYTES) * cut)]})
+    with pytest.raises(CorruptStore) as e:
+        store.current(ROBOT)
+    assert "not valid JSON (truncated?)" in str(e.value)
+    assert str(e.value).endswith(
+        "restore it from a backup, or move it aside (keep it) and calibrate again, which starts "
+        "a new file"
+    )
+
+
+def test_a_control_character_in_a_document_is_named_once(open_store):
+    store = open_store({ROBOT: GOOD_BYTES.replace(b'"robot"', b'"ro\x00bot"', 1)})
+    with pytest.raises(CorruptStore) as e:
+        store.current(ROBOT)
+    assert "Invalid control character at line" in str(e.value)

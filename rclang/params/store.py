@@ -174,20 +174,33 @@ def _no_duplicates(pairs):
     return out
 
 
+def _damaged(where: str, what: str) -> CorruptStore:
+    """The refusal of a document whose bytes are damaged (cut short, overwritten), with what to
+    do: the store never repairs a file by guessing."""
+    return CorruptStore(
+        f"{where}: {what}; it is left as it is: restore it from a backup, or move it aside (keep "
+        "it) and calibrate again, which starts a new file"
+    )
+
+
 def _decode_document(data: bytes, where: str, identity: str) -> tuple[CalibratedModel, ...]:
     """All calibrations in the document, oldest first (the current one last); strict."""
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise CorruptStore(f"{where}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+        raise _damaged(where, f"not UTF-8 text ({e.reason} at byte {e.start})") from None
     if not text.strip():
-        raise CorruptStore(f"{where}: the file is empty (truncated?)")
+        raise _damaged(where, "the file is empty (truncated?)")
     try:
         doc = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates)
     except json.JSONDecodeError as e:
-        truncated = " (truncated?)" if e.pos >= len(text.rstrip()) else ""
-        raise CorruptStore(
-            f"{where}: not valid JSON{truncated}: {e.msg} at line {e.lineno} column {e.colno}"
+        # a document is one object: one that does not end with its brace was cut short
+        end = text.rstrip()
+        truncated = " (truncated?)" if e.pos >= len(end) or not end.endswith("}") else ""
+        raise _damaged(
+            where,
+            f"not valid JSON{truncated}: {e.msg.removesuffix(' at')} at line {e.lineno} "
+            f"column {e.colno}",
         ) from None
     except ValueError as e:
         raise CorruptStore(f"{where}: not valid JSON: {e}") from None
