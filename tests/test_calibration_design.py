@@ -49,7 +49,7 @@ def test_d_optimal_is_deterministic_and_at_least_as_good_as_its_greedy_start():
 
 def test_more_points_than_candidates_is_refused():
     _, _, A = _blocks(random_joints(NOMINAL, 10, np.random.default_rng(3)))
-    with pytest.raises(DesignError, match="only 10 candidates"):
+    with pytest.raises(DesignError, match="only 10 candidates are reachable: ask for at most 10"):
         d_optimal(A, 11)
 
 

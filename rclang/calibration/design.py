@@ -360,6 +360,13 @@ def _gains(A: np.ndarray, Minv: np.ndarray) -> np.ndarray:
     return np.linalg.det(np.eye(3) + (A @ Minv) @ A.swapaxes(1, 2))
 
 
+def _more_points_than_candidates(n: int, candidates: int) -> DesignError:
+    return DesignError(
+        f"{n} points requested but only {candidates} candidates are reachable: ask for at most "
+        f"{candidates} points"
+    )
+
+
 def d_optimal(A: np.ndarray, n: int, *, passes: int = 4) -> np.ndarray:
     """Indices of n of the K candidates maximising det(Σ AᵢᵀAᵢ); A is (K, 3, p).
 
@@ -369,7 +376,7 @@ def d_optimal(A: np.ndarray, n: int, *, passes: int = 4) -> np.ndarray:
     """
     K, _, p = A.shape
     if n > K:
-        raise DesignError(f"{n} points requested but only {K} candidates are reachable")
+        raise _more_points_than_candidates(n, K)
     ridge = 1e-6 * np.einsum("kip,kip->", A, A) / K * np.eye(p)
     M = ridge.copy()
     chosen: list[int] = []
@@ -477,7 +484,7 @@ def plan_design(
         model, frames[fit_marks] @ rotz(phase), max_tilt_rad=max_tilt_rad, configs=configs
     )
     if len(cand.q) < n:
-        raise DesignError(f"{n} points requested but only {len(cand.q)} candidates are reachable")
+        raise _more_points_than_candidates(n, len(cand.q))
     P = model.n_parameters
     _, J = tip_and_position_jacobian(model, np.zeros(P), cand.q)
     J = J / sigma_per_axis(sigma_mm, len(cand.q))[:, :, None]
