@@ -408,3 +408,25 @@ def test_a_misspelt_field_of_a_calibrate_report_is_found_before_the_arm_moves():
         (2, "the report has no field `precise_rms`"),
     ]
     assert "`store_version`" in errors[0].hint
+
+
+def test_a_refusal_counts_lost_touches_by_the_kind_of_reason_not_its_figures():
+    from rclang.api.calibrate import _lost_touches
+    from rclang.calibration.probe import Skipped
+
+    reasons = [
+        "the peg did not seat in the mark (slipped)",
+        "force spike: 64 N above 60 N",
+        "force spike: 71 N above 60 N",
+        "no contact: the descent reached its end without touching",
+        "force spike: 88 N above 60 N",
+        "the peg did not seat in the mark (tilted)",
+    ]
+    skipped = [Skipped(k + 3, (0, k), r) for k, r in enumerate(reasons)]
+    assert _lost_touches(skipped, 40) == (
+        " (6 touches gave no measurement and 40 did; the commonest reason, 3 times: force "
+        "spike, as at touch 4: force spike: 64 N above 60 N)"
+    )
+    tie = [Skipped(0, (0, 0), reasons[3]), *skipped[:1], Skipped(9, (1, 1), reasons[3])]
+    tie.append(skipped[5])
+    assert "2 times: no contact, as at touch 0:" in _lost_touches(tie, 1)

@@ -18,8 +18,10 @@ from __future__ import annotations
 
 import datetime
 import math
+import re
 import tempfile
 import time
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, fields, is_dataclass
 from pathlib import Path
@@ -361,15 +363,23 @@ def calibrate_cell(
     return CalibrationRun(out, measurements=meas, calibration=saved, design=design)
 
 
+def _reason_kind(reason: str) -> str:
+    """What a skip's reason says before its figures: `force spike` of `force spike: 64 N above
+    60 N`, `the peg did not seat in the mark` of it with its note."""
+    return re.split(r": | \(", reason, maxsplit=1)[0]
+
+
 def _lost_touches(skipped, measured: int) -> str:
-    """What a refusal adds when touches gave no measurement: how many, and the commonest why."""
+    """What a refusal adds when touches gave no measurement: how many, and the commonest kind of
+    reason (the first of a tie) with the first touch that gave it."""
     if not skipped:
         return ""
-    reasons = [s.reason for s in skipped]
-    commonest = max(set(reasons), key=reasons.count)
+    kinds = [_reason_kind(s.reason) for s in skipped]
+    kind, count = Counter(kinds).most_common(1)[0]
+    first = skipped[kinds.index(kind)]
     return (
         f" ({len(skipped)} touches gave no measurement and {measured} did; the commonest "
-        f"reason, {reasons.count(commonest)} times: {commonest})"
+        f"reason, {count} times: {kind}, as at touch {first.index}: {first.reason})"
     )
 
 
