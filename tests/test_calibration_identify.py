@@ -361,3 +361,41 @@ def test_the_kinematics_of_a_fit_with_exact_copies_runs_on_the_distinct_points_o
     np.testing.assert_allclose(fit.std, once.std, rtol=1e-12)
     np.testing.assert_array_equal(fit.residuals_mm, once.residuals_mm[order])
     assert any(f"{len(copied) - len(meas)} points repeat an earlier one" in w for w in fit.warnings)
+
+
+@pytest.mark.parametrize(
+    "slip, said",
+    [
+        (
+            "joints radians under degrees",
+            "the joints fit if they are radians, not degrees (qN_rad)",
+        ),
+        (
+            "joints degrees under radians",
+            "the joints fit if they are degrees, not radians (qN_deg)",
+        ),
+        ("tips metres under mm", "the tips fit if they are metres, not mm (x_m, y_m, z_m)"),
+        ("tips mm under metres", "the tips fit if they are mm, not metres (x_mm, y_mm, z_mm)"),
+    ],
+)
+def test_every_point_far_from_the_model_in_one_unit_slip_is_refused_naming_the_slip(slip, said):
+    _, meas = _case(6)
+    q, tip = meas.q, meas.tip_mm
+    read_as = {
+        "joints radians under degrees": (q * np.pi / 180, tip),
+        "joints degrees under radians": (q * 180 / np.pi, tip),
+        "tips metres under mm": (q, tip / 1000),
+        "tips mm under metres": (q, tip * 1000),
+    }[slip]
+    with pytest.raises(CalibrationRefused) as e:
+        identify(NOMINAL, Measurements(*read_as))
+    assert str(e.value).endswith(f"{said}: give them in the unit their columns name")
+
+
+def test_points_far_from_the_model_in_no_known_slip_are_refused_asking_to_check_them():
+    _, meas = _case(6)
+    q = np.array(meas.q)
+    q[:, 1] += np.pi / 2  # another zero for joint 2
+    with pytest.raises(CalibrationRefused) as e:
+        identify(NOMINAL, Measurements(q, meas.tip_mm))
+    assert str(e.value).endswith("check those rows' joints and positions, and the robot and model")

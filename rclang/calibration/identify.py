@@ -589,21 +589,50 @@ def _point(i: int, where: PointSource, mark: tuple[int, int] | None = None) -> s
     return f"point {i}" + (f" ({', '.join(about)})" if about else "")
 
 
-def _refuse_gross_misfits(measurements: Measurements, p0: np.ndarray, where: PointSource) -> None:
+def _refuse_gross_misfits(
+    measurements: Measurements, p0: np.ndarray, where: PointSource, slip: Callable[[], str]
+) -> None:
     """Refuse, naming the worst, points whose tip the nominal model (at p0) misses by more than
-    GROSS_MISFIT_MM: the linearised fit cannot converge from there, and no --robust helps."""
+    GROSS_MISFIT_MM: the linearised fit cannot converge from there, and no --robust helps. When
+    most points miss, `slip()` says which unit mix-up would explain them ('' when none does)."""
     with np.errstate(over="ignore", invalid="ignore"):
         miss = np.linalg.norm(measurements.tip_mm - p0, axis=1)
     gross = np.flatnonzero(~(miss <= GROSS_MISFIT_MM))
     if len(gross):
         worst = int(gross[np.argmax(miss[gross])])
+        hint = slip() if 2 * len(gross) > len(miss) else ""
         raise CalibrationRefused(
             f"{len(gross)} {'point lies' if len(gross) == 1 else 'points lie'} more than "
             f"{GROSS_MISFIT_MM:g} mm from where the nominal model puts the tip, the worst "
             f"{_point(worst, where, _mark_of(measurements, worst))} at {miss[worst]:.4g} mm: no "
-            "geometry error explains that; check those rows' joints and positions, and the robot "
-            "and model"
+            "geometry error explains that; "
+            + (hint or "check those rows' joints and positions, and the robot and model")
         )
+
+
+#: The unit mix-ups a measurement file can make, as (what is scaled, factor, what to say): the
+#: joints (revolute ones) or the tips read as given, and what they would be in the other unit.
+UNIT_SLIPS = (
+    ("joints", 180.0 / np.pi, "the joints fit if they are radians, not degrees (qN_rad)"),
+    ("joints", np.pi / 180.0, "the joints fit if they are degrees, not radians (qN_deg)"),
+    ("tips", 1000.0, "the tips fit if they are metres, not mm (x_m, y_m, z_m)"),
+    ("tips", 0.001, "the tips fit if they are mm, not metres (x_mm, y_mm, z_mm)"),
+)
+
+
+def _unit_slip(nominal: RobotModel, q: np.ndarray, tip_mm: np.ndarray) -> str:
+    """Which of `UNIT_SLIPS` brings the nominal model's tips at joints q (rad) within a tenth of
+    GROSS_MISFIT_MM of the measured ones (mm) at most points: what to say, or ''."""
+    for what, factor, say in UNIT_SLIPS:
+        q2 = np.where(nominal.revolute, q * factor, q) if what == "joints" else q
+        with np.errstate(over="ignore", invalid="ignore"):
+            tip2 = tip_mm * factor if what == "tips" else tip_mm
+            if not (np.all(np.isfinite(q2)) and np.all(np.isfinite(tip2))):
+                continue
+            miss = np.linalg.norm(tip2 - fk(nominal, q2)[:, :3, 3], axis=1)
+        if np.median(miss) < 0.1 * GROSS_MISFIT_MM:
+            return f"{say}: give them in the unit their columns name"
+    return ""
 
 
 def _originals(q: np.ndarray, tip_mm: np.ndarray) -> np.ndarray:
@@ -837,7 +866,9 @@ def identify(
     distinct = len(keep)
     # the nominal model's tips and Jacobian serve the misfit check, the analysis and the first step
     p0, J0 = tip_and_position_jacobian(nominal, np.zeros(P), q[keep])
-    _refuse_gross_misfits(measurements, p0[row], where)
+    _refuse_gross_misfits(
+        measurements, p0[row], where, lambda: _unit_slip(nominal, q[keep], tip[keep])
+    )
     copies = _copies(original, where)
     if distinct < M:
         repeats = M - distinct
