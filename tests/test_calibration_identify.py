@@ -399,3 +399,23 @@ def test_points_far_from_the_model_in_no_known_slip_are_refused_asking_to_check_
     with pytest.raises(CalibrationRefused) as e:
         identify(NOMINAL, Measurements(q, meas.tip_mm))
     assert str(e.value).endswith("check those rows' joints and positions, and the robot and model")
+
+
+def test_a_robust_fit_never_evaluates_the_kinematics_twice_at_one_estimate(monkeypatch):
+    import sys
+
+    module = sys.modules["rclang.calibration.identify"]
+    _, meas = _case(6)
+    bad = _with_bad_touches(meas, {11: [0.0, 0.0, 2.0], 30: [1.2, -0.8, 0.0], 40: [0, 1.5, 0]})
+    reference_identifiability_of(NOMINAL)
+    seen = []
+    evaluate = module.tip_and_position_jacobian
+
+    def recording(nominal, x, q):
+        seen.append(np.array(x).tobytes())
+        return evaluate(nominal, x, q)
+
+    monkeypatch.setattr(module, "tip_and_position_jacobian", recording)
+    fit = identify(NOMINAL, bad, robust=True)
+    assert sorted(r.index for r in fit.rejected) == [11, 30, 40]
+    assert len(seen) == len(set(seen))

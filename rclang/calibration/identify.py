@@ -487,20 +487,33 @@ class _Fit:
         return s, Vt
 
 
+def _whiten(
+    tip: np.ndarray, sig: np.ndarray, free: np.ndarray, p: np.ndarray, J: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The residuals of tips (m, 3) mm from the model's p, and the model's Jacobian J (m, 3, P)
+    restricted to the `free` columns, each row divided by its noise sig (m, 3) mm."""
+    r = ((tip - p) / sig).ravel()
+    Jw = (J / sig[..., None]).reshape(-1, J.shape[-1])[:, free]
+    return r, Jw
+
+
+def _without_point(fit: _Fit, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The fit's whitened residuals and Jacobian at its estimate, point k's three rows left out:
+    where the fit without that point starts."""
+    rows = np.ones(len(fit.r), dtype=bool)
+    rows[3 * k : 3 * k + 3] = False
+    return fit.r[rows], (fit.A * fit.scale)[rows]
+
+
 def _gauss_newton(nominal, q, tip, sig, free, x0, max_iter, start=None) -> _Fit:
-    """`start`: the tips and Jacobian (`tip_and_position_jacobian`) at x0 or nominal, if known."""
+    """`start`: the whitened residuals (3m,) and Jacobian (3m, free) at x0 or nominal, if known."""
     P = nominal.n_parameters
 
-    def whiten(p, J):
-        r = ((tip - p) / sig).ravel()
-        Jw = (J / sig[..., None]).reshape(-1, P)[:, free]
-        return r, Jw
-
     def evaluate(x):
-        return whiten(*tip_and_position_jacobian(nominal, x, q))
+        return _whiten(tip, sig, free, *tip_and_position_jacobian(nominal, x, q))
 
     x = np.zeros(P) if x0 is None else np.array(x0, dtype=float)
-    r, Jw = evaluate(x) if start is None else whiten(*start)
+    r, Jw = evaluate(x) if start is None else start
     cost = r @ r
     for it in range(1, max_iter + 1):
         scale = np.linalg.norm(Jw, axis=0)
@@ -739,12 +752,15 @@ def _fit_rejecting_outliers(
     """Fit the `used` points (joints (M, n) rad, tips and noise (M, 3) mm), then, while the most
     outlying point is beyond `reject_sigma` (in sigma of one axis), leave it out and fit again
     from the last estimate, at most `max_reject_fraction` of the points and never below MIN_DOF.
-    Without `robust` the first such point is only warned of. `start` is as `_gauss_newton`'s."""
+    Without `robust` the first such point is only warned of. `start`: the tips and Jacobian
+    (`tip_and_position_jacobian`) of the used points at x0 or nominal, if known."""
     used = used.copy()
     distinct = int(used.sum())
     threshold = _chi2_3_for_sigma(reject_sigma)
     order: list[tuple[int, float]] = []
     warnings: list[str] = []
+    if start is not None:
+        start = _whiten(tip_mm[used], sig_mm[used], free, *start)
     while True:
         fit = _gauss_newton(nominal, q[used], tip_mm[used], sig_mm[used], free, x0, max_iter, start)
         t = _outlyingness(_studentized(fit))
@@ -770,7 +786,8 @@ def _fit_rejecting_outliers(
             break
         used[index] = False
         order.append((index, float(t[worst])))
-        x0, start = fit.x, None
+        # the rows at the estimate are known: the refit does not evaluate them again
+        x0, start = fit.x, _without_point(fit, worst)
     return _RobustFit(fit=fit, used=used, order=tuple(order), warnings=tuple(warnings))
 
 
