@@ -188,6 +188,18 @@ def test_too_few_points_are_refused():
         identify(NOMINAL, meas)
 
 
+@pytest.mark.parametrize("n_parameters", [1, 6, 24, 25, 26, 27, 37])
+def test_a_refusal_for_too_few_points_says_how_many_are_enough(n_parameters):
+    import re
+
+    from rclang.calibration.identify import too_few_points
+
+    refusal = too_few_points(1, n_parameters)
+    needed = int(re.search(r"at least (\d+) distinct points are needed", refusal)[1])
+    assert too_few_points(needed, n_parameters) == ""
+    assert too_few_points(needed - 1, n_parameters) != ""
+
+
 def test_a_pose_set_with_constant_q6_is_refused_as_degenerate():
     true, meas = _case(9)
     q = np.array(meas.q)
@@ -315,3 +327,95 @@ def test_the_noisier_than_expected_warning_shows_a_tiny_expected_noise_in_its_di
     fit = identify(NOMINAL, meas, sigma_mm=1e-5)
     (warning,) = [w for w in fit.warnings if "well above the expected measurement noise" in w]
     assert "noise (1e-05 mm)" in warning
+
+
+def test_the_kinematics_of_a_fit_with_exact_copies_runs_on_the_distinct_points_only(monkeypatch):
+    import sys
+
+    module = sys.modules["rclang.calibration.identify"]
+    _, meas = _case(6)
+    once = identify(NOMINAL, meas)
+    order = np.arange(20 * len(meas)) % len(meas)
+    copied = Measurements(meas.q[order], meas.tip_mm[order], meas.marks[order])
+    rows_seen = []
+
+    def counting(wrapped):
+        def call(model, *args):
+            rows_seen.append(len(args[-1]))
+            return wrapped(model, *args)
+
+        return call
+
+    reference_identifiability_of(NOMINAL)  # its 200 poses are not the fit's
+    monkeypatch.setattr(module, "fk", counting(module.fk))
+    monkeypatch.setattr(
+        module, "tip_and_position_jacobian", counting(module.tip_and_position_jacobian)
+    )
+    fit = identify(NOMINAL, copied)
+    assert rows_seen and max(rows_seen) == len(meas)
+    assert (
+        fit.points_used == len(meas)
+        and fit.used.tolist() == (order == np.arange(len(order))).tolist()
+    )
+    np.testing.assert_allclose(fit.estimate, once.estimate, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fit.std, once.std, rtol=1e-12)
+    np.testing.assert_array_equal(fit.residuals_mm, once.residuals_mm[order])
+    assert any(f"{len(copied) - len(meas)} points repeat an earlier one" in w for w in fit.warnings)
+
+
+@pytest.mark.parametrize(
+    "slip, said",
+    [
+        (
+            "joints radians under degrees",
+            "the joints fit if they are radians, not degrees (qN_rad)",
+        ),
+        (
+            "joints degrees under radians",
+            "the joints fit if they are degrees, not radians (qN_deg)",
+        ),
+        ("tips metres under mm", "the tips fit if they are metres, not mm (x_m, y_m, z_m)"),
+        ("tips mm under metres", "the tips fit if they are mm, not metres (x_mm, y_mm, z_mm)"),
+    ],
+)
+def test_every_point_far_from_the_model_in_one_unit_slip_is_refused_naming_the_slip(slip, said):
+    _, meas = _case(6)
+    q, tip = meas.q, meas.tip_mm
+    read_as = {
+        "joints radians under degrees": (q * np.pi / 180, tip),
+        "joints degrees under radians": (q * 180 / np.pi, tip),
+        "tips metres under mm": (q, tip / 1000),
+        "tips mm under metres": (q, tip * 1000),
+    }[slip]
+    with pytest.raises(CalibrationRefused) as e:
+        identify(NOMINAL, Measurements(*read_as))
+    assert str(e.value).endswith(f"{said}: give them in the unit their columns name")
+
+
+def test_points_far_from_the_model_in_no_known_slip_are_refused_asking_to_check_them():
+    _, meas = _case(6)
+    q = np.array(meas.q)
+    q[:, 1] += np.pi / 2  # another zero for joint 2
+    with pytest.raises(CalibrationRefused) as e:
+        identify(NOMINAL, Measurements(q, meas.tip_mm))
+    assert str(e.value).endswith("check those rows' joints and positions, and the robot and model")
+
+
+def test_a_robust_fit_never_evaluates_the_kinematics_twice_at_one_estimate(monkeypatch):
+    import sys
+
+    module = sys.modules["rclang.calibration.identify"]
+    _, meas = _case(6)
+    bad = _with_bad_touches(meas, {11: [0.0, 0.0, 2.0], 30: [1.2, -0.8, 0.0], 40: [0, 1.5, 0]})
+    reference_identifiability_of(NOMINAL)
+    seen = []
+    evaluate = module.tip_and_position_jacobian
+
+    def recording(nominal, x, q):
+        seen.append(np.array(x).tobytes())
+        return evaluate(nominal, x, q)
+
+    monkeypatch.setattr(module, "tip_and_position_jacobian", recording)
+    fit = identify(NOMINAL, bad, robust=True)
+    assert sorted(r.index for r in fit.rejected) == [11, 30, 40]
+    assert len(seen) == len(set(seen))

@@ -29,7 +29,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ..kinematics import CalibratedModel, Measurements, RobotModel, fk, observation_matrix
+from ..kinematics import CalibratedModel, Measurements, RobotModel, fk, tip_observation_matrix
 
 __all__ = [
     "HOLD_LAST",
@@ -110,12 +110,14 @@ class Unidentifiable:
 
 @dataclass(frozen=True)
 class Rejected:
-    """A measurement left out of the fit by the robust option."""
+    """A measurement left out of the fit by the robust option; `source` is where it came from
+    (a file's line, as `FILE:LINE`), None when not known."""
 
     index: int
     mark: tuple[int, int] | None
     residual_mm: float
     reason: str
+    source: str | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -272,13 +274,10 @@ def tip_and_position_jacobian(
     The Jacobian is world_R_tool · H[0:3] of the perturbed model, made exact in x for the base
     and tool blocks.
     """
-    model = nominal.perturb(x)
-    T = fk(model, q)
-    H = observation_matrix(model, q)
-    J = T[:, :3, :3] @ H[:, :3]
+    tip, J = tip_observation_matrix(nominal.perturb(x), q)
     if np.any(x[:6] != 0) or np.any(x[-6:] != 0):
         J = J @ _chart_correction(nominal, x)
-    return T[:, :3, 3], J
+    return tip, J
 
 
 def sigma_per_axis(sigma_mm, n: int) -> np.ndarray:
@@ -488,20 +487,33 @@ class _Fit:
         return s, Vt
 
 
+def _whiten(
+    tip: np.ndarray, sig: np.ndarray, free: np.ndarray, p: np.ndarray, J: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The residuals of tips (m, 3) mm from the model's p, and the model's Jacobian J (m, 3, P)
+    restricted to the `free` columns, each row divided by its noise sig (m, 3) mm."""
+    r = ((tip - p) / sig).ravel()
+    Jw = (J / sig[..., None]).reshape(-1, J.shape[-1])[:, free]
+    return r, Jw
+
+
+def _without_point(fit: _Fit, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The fit's whitened residuals and Jacobian at its estimate, point k's three rows left out:
+    where the fit without that point starts."""
+    rows = np.ones(len(fit.r), dtype=bool)
+    rows[3 * k : 3 * k + 3] = False
+    return fit.r[rows], (fit.A * fit.scale)[rows]
+
+
 def _gauss_newton(nominal, q, tip, sig, free, x0, max_iter, start=None) -> _Fit:
-    """`start`: the tips and Jacobian (`tip_and_position_jacobian`) at x0 or nominal, if known."""
+    """`start`: the whitened residuals (3m,) and Jacobian (3m, free) at x0 or nominal, if known."""
     P = nominal.n_parameters
 
-    def whiten(p, J):
-        r = ((tip - p) / sig).ravel()
-        Jw = (J / sig[..., None]).reshape(-1, P)[:, free]
-        return r, Jw
-
     def evaluate(x):
-        return whiten(*tip_and_position_jacobian(nominal, x, q))
+        return _whiten(tip, sig, free, *tip_and_position_jacobian(nominal, x, q))
 
     x = np.zeros(P) if x0 is None else np.array(x0, dtype=float)
-    r, Jw = evaluate(x) if start is None else whiten(*start)
+    r, Jw = evaluate(x) if start is None else start
     cost = r @ r
     for it in range(1, max_iter + 1):
         scale = np.linalg.norm(Jw, axis=0)
@@ -590,21 +602,50 @@ def _point(i: int, where: PointSource, mark: tuple[int, int] | None = None) -> s
     return f"point {i}" + (f" ({', '.join(about)})" if about else "")
 
 
-def _refuse_gross_misfits(measurements: Measurements, p0: np.ndarray, where: PointSource) -> None:
+def _refuse_gross_misfits(
+    measurements: Measurements, p0: np.ndarray, where: PointSource, slip: Callable[[], str]
+) -> None:
     """Refuse, naming the worst, points whose tip the nominal model (at p0) misses by more than
-    GROSS_MISFIT_MM: the linearised fit cannot converge from there, and no --robust helps."""
+    GROSS_MISFIT_MM: the linearised fit cannot converge from there, and no --robust helps. When
+    most points miss, `slip()` says which unit mix-up would explain them ('' when none does)."""
     with np.errstate(over="ignore", invalid="ignore"):
         miss = np.linalg.norm(measurements.tip_mm - p0, axis=1)
     gross = np.flatnonzero(~(miss <= GROSS_MISFIT_MM))
     if len(gross):
         worst = int(gross[np.argmax(miss[gross])])
+        hint = slip() if 2 * len(gross) > len(miss) else ""
         raise CalibrationRefused(
             f"{len(gross)} {'point lies' if len(gross) == 1 else 'points lie'} more than "
             f"{GROSS_MISFIT_MM:g} mm from where the nominal model puts the tip, the worst "
             f"{_point(worst, where, _mark_of(measurements, worst))} at {miss[worst]:.4g} mm: no "
-            "geometry error explains that; check those rows' joints and positions, and the robot "
-            "and model"
+            "geometry error explains that; "
+            + (hint or "check those rows' joints and positions, and the robot and model")
         )
+
+
+#: The unit mix-ups a measurement file can make, as (what is scaled, factor, what to say): the
+#: joints (revolute ones) or the tips read as given, and what they would be in the other unit.
+UNIT_SLIPS = (
+    ("joints", 180.0 / np.pi, "the joints fit if they are radians, not degrees (qN_rad)"),
+    ("joints", np.pi / 180.0, "the joints fit if they are degrees, not radians (qN_deg)"),
+    ("tips", 1000.0, "the tips fit if they are metres, not mm (x_m, y_m, z_m)"),
+    ("tips", 0.001, "the tips fit if they are mm, not metres (x_mm, y_mm, z_mm)"),
+)
+
+
+def _unit_slip(nominal: RobotModel, q: np.ndarray, tip_mm: np.ndarray) -> str:
+    """Which of `UNIT_SLIPS` brings the nominal model's tips at joints q (rad) within a tenth of
+    GROSS_MISFIT_MM of the measured ones (mm) at most points: what to say, or ''."""
+    for what, factor, say in UNIT_SLIPS:
+        q2 = np.where(nominal.revolute, q * factor, q) if what == "joints" else q
+        with np.errstate(over="ignore", invalid="ignore"):
+            tip2 = tip_mm * factor if what == "tips" else tip_mm
+            if not (np.all(np.isfinite(q2)) and np.all(np.isfinite(tip2))):
+                continue
+            miss = np.linalg.norm(tip2 - fk(nominal, q2)[:, :3, 3], axis=1)
+        if np.median(miss) < 0.1 * GROSS_MISFIT_MM:
+            return f"{say}: give them in the unit their columns name"
+    return ""
 
 
 def _originals(q: np.ndarray, tip_mm: np.ndarray) -> np.ndarray:
@@ -645,10 +686,12 @@ def too_few_points(points: int, n_parameters: int, copies: int = 0, span: str = 
     if 3 * points - n_parameters >= MIN_DOF:
         return ""
     left_out = f" ({copies} exact copies left out)" if copies else ""
+    needed = -(-(n_parameters + MIN_DOF) // 3)
     return (
         f"too few points: {points} {'point gives' if points == 1 else 'points give'}"
         f"{left_out} {3 * points} coordinates for {n_parameters} parameters, fewer than "
-        f"{MIN_DOF} degrees of freedom to estimate the noise" + (f" ({span})" if span else "")
+        f"{MIN_DOF} degrees of freedom to estimate the noise; at least {needed} distinct points "
+        "are needed" + (f" ({span})" if span else "")
     )
 
 
@@ -709,12 +752,15 @@ def _fit_rejecting_outliers(
     """Fit the `used` points (joints (M, n) rad, tips and noise (M, 3) mm), then, while the most
     outlying point is beyond `reject_sigma` (in sigma of one axis), leave it out and fit again
     from the last estimate, at most `max_reject_fraction` of the points and never below MIN_DOF.
-    Without `robust` the first such point is only warned of. `start` is as `_gauss_newton`'s."""
+    Without `robust` the first such point is only warned of. `start`: the tips and Jacobian
+    (`tip_and_position_jacobian`) of the used points at x0 or nominal, if known."""
     used = used.copy()
     distinct = int(used.sum())
     threshold = _chi2_3_for_sigma(reject_sigma)
     order: list[tuple[int, float]] = []
     warnings: list[str] = []
+    if start is not None:
+        start = _whiten(tip_mm[used], sig_mm[used], free, *start)
     while True:
         fit = _gauss_newton(nominal, q[used], tip_mm[used], sig_mm[used], free, x0, max_iter, start)
         t = _outlyingness(_studentized(fit))
@@ -740,7 +786,8 @@ def _fit_rejecting_outliers(
             break
         used[index] = False
         order.append((index, float(t[worst])))
-        x0, start = fit.x, None
+        # the rows at the estimate are known: the refit does not evaluate them again
+        x0, start = fit.x, _without_point(fit, worst)
     return _RobustFit(fit=fit, used=used, order=tuple(order), warnings=tuple(warnings))
 
 
@@ -749,15 +796,18 @@ def _rejected(
     residuals_mm: np.ndarray,
     order: tuple[tuple[int, float], ...],
     reject_sigma: float,
+    where: PointSource,
 ) -> tuple[Rejected, ...]:
     """The `Rejected` record of each (point index, outlyingness in sigma) in `order`, with the
-    point's 3D residual (mm) from the world tip residuals (M, 3) of the final fit."""
+    point's 3D residual (mm) from the world tip residuals (M, 3) of the final fit and where it
+    came from."""
     return tuple(
         Rejected(
             index=i,
             mark=_mark_of(measurements, i),
             residual_mm=float(np.linalg.norm(residuals_mm[i])),
             reason=f"{t_i:.1f} sigma from the fit without it, beyond {reject_sigma:g} sigma",
+            source=None if where is None else where(i),
         )
         for i, t_i in order
     )
@@ -825,12 +875,17 @@ def identify(
         raise ValueError("measurements contain NaN or infinity")
     sig = sigma_per_axis(sigma_mm, M)
     warnings: list[str] = []
-    # the nominal model's tips and Jacobian serve the misfit check, the analysis and the first step
-    p0, J0 = tip_and_position_jacobian(nominal, np.zeros(P), q)
-    _refuse_gross_misfits(measurements, p0, where)
     original = _originals(q, tip)
     used = original == np.arange(M)
-    distinct = int(used.sum())
+    # the kinematics runs on the distinct points only, each copy taking its original's figures
+    keep = np.flatnonzero(used)
+    row = np.searchsorted(keep, original)  # each point's row among the distinct ones
+    distinct = len(keep)
+    # the nominal model's tips and Jacobian serve the misfit check, the analysis and the first step
+    p0, J0 = tip_and_position_jacobian(nominal, np.zeros(P), q[keep])
+    _refuse_gross_misfits(
+        measurements, p0[row], where, lambda: _unit_slip(nominal, q[keep], tip[keep])
+    )
     copies = _copies(original, where)
     if distinct < M:
         repeats = M - distinct
@@ -844,7 +899,7 @@ def identify(
     if refusal := too_few_points(distinct, ref, M - distinct, _span(M, where, copies)):
         raise CalibrationRefused(refusal)
     ana = analyse_identifiability(
-        (J0[used] / sig[used, :, None]).reshape(-1, P), nominal.parameter_names()
+        (J0 / sig[keep, :, None]).reshape(-1, P), nominal.parameter_names()
     )
     mask, unid = _parameter_mask(ana, reference, identifiable, tip[used])
     free = np.flatnonzero(mask)
@@ -857,7 +912,7 @@ def identify(
         free,
         used,
         x0,
-        None if x0 is not None else (p0[used], J0[used]),
+        None if x0 is not None else (p0, J0),
         max_iter,
         robust=robust,
         reject_sigma=reject_sigma,
@@ -866,7 +921,7 @@ def identify(
     )
     fit, used = robust_fit.fit, robust_fit.used
     warnings.extend(robust_fit.warnings)
-    residuals = tip - fk(nominal.perturb(fit.x), q)[:, :3, 3]
+    residuals = tip - fk(nominal.perturb(fit.x), q[keep])[row, :3, 3]
 
     dof = 3 * int(used.sum()) - len(free)
     variance_factor = float(fit.r @ fit.r) / dof
@@ -897,7 +952,7 @@ def identify(
         fit_rms_3d_mm=float(np.sqrt(np.mean(np.sum(ru**2, axis=1)))),
         iterations=fit.iterations,
         dof=dof,
-        rejected=_rejected(measurements, residuals, robust_fit.order, reject_sigma),
+        rejected=_rejected(measurements, residuals, robust_fit.order, reject_sigma, where),
         unidentifiable=unid,
         warnings=tuple(warnings),
     )

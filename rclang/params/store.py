@@ -30,7 +30,13 @@ from pathlib import Path
 import numpy as np
 
 from ..kinematics import CalibratedModel, CalibrationSourceError
-from .codec import CodecError, decode_calibration, encode_calibration, encode_model
+from .codec import (
+    CodecError,
+    decode_calibration,
+    encode_calibration,
+    encode_model,
+    is_number_table,
+)
 
 __all__ = [
     "SCHEMA",
@@ -119,12 +125,11 @@ def _flat(v) -> bool:
     return not isinstance(v, dict | list)
 
 
-def _is_number_table(v: list) -> bool:
-    if not all(type(row) is list for row in v):
+def _is_finite_number_table(v: list) -> bool:
+    if not is_number_table(v):
         return False
-    values = list(chain.from_iterable(v))
     try:
-        return set(map(type, values)) <= {float, int} and all(map(math.isfinite, values))
+        return all(map(math.isfinite, chain.from_iterable(v)))
     except OverflowError:  # an int beyond a float's range: the general path writes it
         return False
 
@@ -135,7 +140,7 @@ def _dump(v, indent: str) -> str:
         items = [f"{inner}{json.dumps(k)}: {_dump(x, inner)}" for k, x in v.items()]
         return "{\n" + ",\n".join(items) + "\n" + indent + "}"
     if isinstance(v, list) and not all(_flat(x) for x in v):
-        if _is_number_table(v):
+        if _is_finite_number_table(v):
             # a table of measurements: a row per line, each number as json.dumps writes a
             # finite float or an int (its repr), without a json.dumps call per row
             rows = (f"{inner}[{', '.join(map(repr, row))}]" for row in v)
@@ -169,20 +174,33 @@ def _no_duplicates(pairs):
     return out
 
 
+def _damaged(where: str, what: str) -> CorruptStore:
+    """The refusal of a document whose bytes are damaged (cut short, overwritten), with what to
+    do: the store never repairs a file by guessing."""
+    return CorruptStore(
+        f"{where}: {what}; it is left as it is: restore it from a backup, or move it aside (keep "
+        "it) and calibrate again, which starts a new file"
+    )
+
+
 def _decode_document(data: bytes, where: str, identity: str) -> tuple[CalibratedModel, ...]:
     """All calibrations in the document, oldest first (the current one last); strict."""
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise CorruptStore(f"{where}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+        raise _damaged(where, f"not UTF-8 text ({e.reason} at byte {e.start})") from None
     if not text.strip():
-        raise CorruptStore(f"{where}: the file is empty (truncated?)")
+        raise _damaged(where, "the file is empty (truncated?)")
     try:
         doc = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates)
     except json.JSONDecodeError as e:
-        truncated = " (truncated?)" if e.pos >= len(text.rstrip()) else ""
-        raise CorruptStore(
-            f"{where}: not valid JSON{truncated}: {e.msg} at line {e.lineno} column {e.colno}"
+        # a document is one object: one that does not end with its brace was cut short
+        end = text.rstrip()
+        truncated = " (truncated?)" if e.pos >= len(end) or not end.endswith("}") else ""
+        raise _damaged(
+            where,
+            f"not valid JSON{truncated}: {e.msg.removesuffix(' at')} at line {e.lineno} "
+            f"column {e.colno}",
         ) from None
     except ValueError as e:
         raise CorruptStore(f"{where}: not valid JSON: {e}") from None
