@@ -384,7 +384,7 @@ def tip_observation_matrix(model: RobotModel, q) -> tuple[np.ndarray, np.ndarray
     """The world tip positions, (3,) or (N, 3) mm, and the position rows of H in world axes,
     world_R_tool · H[0:3], (3, P) or (N, 3, P): what tip measurements observe.
 
-    Built in the world directly (a fifth of the work of rotating the tool-frame H back), from
+    Built in the world directly (less work than rotating the tool-frame H back), from
     the one pass over the chain that gives the tips.
     """
     q2, single = _as_batch(model, q)
