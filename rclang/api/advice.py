@@ -14,6 +14,7 @@ from ..kinematics import Config, ik_solutions
 __all__ = [
     "ConfigAdvice",
     "advised",
+    "advised_text",
     "asked_configuration",
     "config_advice",
     "is_about_configuration",
@@ -143,25 +144,38 @@ def _on_line(option, motion) -> bool:
     )
 
 
-def advised(model, e: MotionError, request, start, previous) -> MotionError:
-    """A joint-limit or singularity error of a goal its configuration cannot reach, naming the
-    configuration, with a hint naming one that reaches it; a straight line refused for asking
-    another configuration than the arm's, with a hint saying what asked it (`request`: the
-    `MotionRequest` planned from `start`; `previous`: the request queued before, when there is
-    one)."""
+def advised_text(
+    model, e: MotionError, message: str, settings, span, q_start, previous, t6=None, tool=None
+) -> tuple[str, str | None]:
+    """The message (from `message`, `e`'s as the caller words it) and the hint for the motion
+    error `e` of a motion with `settings` at `span` from joints `q_start` (None: unknown): a
+    straight line refused for asking another configuration than the arm's says what asked it
+    (`previous`: the motion before, when known); a joint-limit or singularity error of a goal
+    `t6` (flange, world; None: not known) carrying `tool` that its configuration cannot reach
+    names the configuration, and the hint names one that reaches it."""
+    hint = e.details.get("hint")
     if isinstance(e, ConfigUnavailable) and "present" in e.details:
         present = Config.parse(e.details["present"])
-        hint = line_config_hint(request.settings, request.span, present, previous)
-        return type(e)(e.message, **dict(e.details, hint=hint))
-    goal = request.goal
-    if goal is None or goal.moving or not is_about_configuration(e):
-        return e
-    asked = asked_configuration(model, request.settings, start.q)
+        return message, line_config_hint(settings, span, present, previous)
+    if t6 is None or not is_about_configuration(e):
+        return message, hint
+    asked = asked_configuration(model, settings, q_start)
     if asked is None:
+        return message, hint
+    advice = config_advice(model.with_base_tool(tool=tool), t6 @ tool, asked)
+    return advice.message(message), advice.hint(hint, line=settings.mode == "cartesian")
+
+
+def advised(model, e: MotionError, request, start, previous) -> MotionError:
+    """`e` of the `MotionRequest` `request` planned from `start` with the message and hint of
+    `advised_text` (`previous`: the request queued before, when there is one)."""
+    goal = request.goal
+    known = goal is not None and not goal.moving and is_about_configuration(e)
+    t6, tool = (goal.t6(start.t_s), goal.tool) if known else (None, None)
+    words = advised_text(
+        model, e, e.message, request.settings, request.span, start.q, previous, t6, tool
+    )
+    if words == (e.message, e.details.get("hint")):
         return e
-    target = goal.t6(start.t_s) @ goal.tool
-    advice = config_advice(model.with_base_tool(tool=goal.tool), target, asked)
-    if advice.reaches:
-        return e
-    hint = advice.hint(e.details.get("hint"), line=request.settings.mode == "cartesian")
-    return type(e)(advice.message(e.message), **dict(e.details, hint=hint))
+    message, hint = words
+    return type(e)(message, **dict(e.details, hint=hint))

@@ -19,7 +19,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..controller import ConfigUnavailable, MotionError, Singular, Unreachable
+from ..controller import MotionError, Singular, Unreachable
 from ..controller import planner as pl
 from ..kinematics import (
     CalibrationSource,
@@ -30,12 +30,7 @@ from ..kinematics import (
     ik_solutions,
 )
 from ..lang.host import Finding, GoalCheck
-from .advice import (
-    asked_configuration,
-    config_advice,
-    is_about_configuration,
-    line_config_hint,
-)
+from .advice import advised_text
 from .calibrations import calibrated_with_tool, not_calibrated_hint, unusable_store_hint
 
 __all__ = ["MotionChecker"]
@@ -86,13 +81,10 @@ class MotionChecker:
             plan, warnings = self._plan(g, q_prev, calibrated)
         except MotionError as e:
             message = e.message if q_prev is not None else _alone(e.message)
-            hint = e.details.get("hint")
-            if is_about_configuration(e) and g.t6 is not None:
-                message, hint = self._configurations(g, q_prev, message, hint)
-            if isinstance(e, ConfigUnavailable) and "present" in e.details:
-                previous = g.previous if g.previous is not None and q_prev is not None else None
-                present = Config.parse(e.details["present"])
-                hint = line_config_hint(g.settings, g.span, present, previous)
+            previous = g.previous if q_prev is not None else None
+            message, hint = advised_text(
+                self.model, e, message, g.settings, g.span, q_prev, previous, g.t6, g.settings.tool
+            )
             findings.append(Finding("error", _sentence(g, message), e.kind, hint))
             return findings
         q_end = plan.end_q
@@ -191,15 +183,6 @@ class MotionChecker:
                 "use this robot's store (--store DIR) or calibrate this robot",
             )
         return calibrated_with_tool(cal, g.settings.tool), None
-
-    def _configurations(self, g: GoalCheck, q_prev, message: str, hint):
-        """A goal out of the motion's configuration: name it, and hint at one that reaches it."""
-        asked = asked_configuration(self.model, g.settings, q_prev)
-        if asked is None:
-            return message, hint
-        tool = g.settings.tool
-        advice = config_advice(self.model.with_base_tool(tool=tool), g.t6 @ tool, asked)
-        return advice.message(message), advice.hint(hint, line=g.settings.mode == "cartesian")
 
     def _plan(self, g: GoalCheck, q_prev, calibrated):
         """The planned motion and the planner's warnings, planned from q_prev (or alone)."""
