@@ -93,7 +93,6 @@ class QueuePlanner:
         `held`), planned from `start` and blended into `previous` as asked; `ran_until_s`: the
         last sample run. A failure is a located MotionError."""
         entry = self._plan(request, handle, start, previous, held)
-        self._hold_pose_of(previous, entry, held)
         if previous is not None:
             self._blend(previous, entry, ran_until_s)
         return entry
@@ -108,7 +107,6 @@ class QueuePlanner:
             fresh = self._plan(e.request, e.handle, start, previous, held)
             e.plan, e.tool, e.report_model = fresh.plan, fresh.tool, fresh.report_model
             e.calibration, e.precision = fresh.calibration, fresh.precision
-            self._hold_pose_of(previous, e, held)
             if previous is not None and previous.t_begin is None:
                 self._blend(previous, e, ran_until_s)
             previous = e
@@ -118,14 +116,14 @@ class QueuePlanner:
         """Plan one request from `start`, leaving the queued motion `previous` (None: the arm at
         rest): the entry, or a located MotionError."""
         try:
-            return self._plan_checked(request, handle, start, _precision_left(previous, held))
+            return self._plan_checked(request, handle, start, _left(previous, held))
         except MotionError as e:
             before = None if previous is None else previous.request
             raise about(advised(self.model, e, request, start, before), request) from None
         except ValueError as e:  # a plan the planner cannot make from this state
             raise MotionError(f"{what(request)}: {e}", request=request) from None
 
-    def _plan_checked(self, request: MotionRequest, handle, start, leaves) -> Entry:
+    def _plan_checked(self, request: MotionRequest, handle, start, left: Held) -> Entry:
         cal = calibrated = precision = None
         tool = request.settings.tool if request.goal is None else request.goal.tool
         if request.verb == "pmove":
@@ -141,10 +139,10 @@ class QueuePlanner:
                     "arm with its nominal geometry",
                     request.span,
                 )
-        elif request.verb == "depart" and leaves is not None:
+        elif request.verb == "depart" and left.precision is not None:
             # The pose it leaves was defined through the calibrated model: so is the line back.
             cal = self._calibration_for_depart(request)
-            calibrated, precision = calibrated_with_tool(cal, tool), leaves
+            calibrated, precision = calibrated_with_tool(cal, tool), left.precision
         plan = _plan_segment(
             self.model,
             request,
@@ -157,6 +155,11 @@ class QueuePlanner:
         for w in plan.warnings:
             self.warn(f"{what(request)}: {w.message}", request.span)
         report = self.model.with_base_tool(tool=tool) if cal is None else calibrated
+        if request.verb == "stop":
+            # A dwell reports the pose the motion before it commands (a `pmove`'s through the
+            # calibrated model), not the nominal model's view of the same joints, and a `depart`
+            # after it leaves that motion's pose.
+            report, precision = left.report, left.precision
         return Entry(handle, request, plan, np.asarray(tool), report, cal, precision=precision)
 
     def _calibration_for_depart(self, request: MotionRequest) -> CalibratedModel:
@@ -174,14 +177,6 @@ class QueuePlanner:
                 f"`move T6 * {s.tool_name} * trsl(0, 0, -{request.distance_mm:g} mm) mode "
                 "cartesian`",
             ) from None
-
-    def _hold_pose_of(self, previous: Entry | None, entry: Entry, held: Held) -> None:
-        """A dwell reports the pose the motion before it commands (a `pmove`'s through the
-        calibrated model), not the nominal model's view of the same joints, and a `depart` after
-        it leaves that motion's pose."""
-        if entry.request.verb == "stop":
-            entry.report_model = held.report if previous is None else previous.report_model
-            entry.precision = _precision_left(previous, held)
 
     def _blend(self, previous: Entry, entry: Entry, ran_until_s: float) -> None:
         """Paul's blend of the new segment into the one queued before it, where it can apply."""
@@ -206,10 +201,10 @@ class QueuePlanner:
         previous.plan, entry.plan = first, second
 
 
-def _precision_left(previous: Entry | None, held: Held) -> pl.Precision | None:
-    """The precision of the motion a new one leaves: the one queued before it, else the last one
-    run (None: nominal)."""
-    return held.precision if previous is None else previous.precision
+def _left(previous: Entry | None, held: Held) -> Held:
+    """What a new motion leaves: the pose the one queued before it commands, else the one the
+    arm holds from the last one run."""
+    return held if previous is None else Held(previous.report_model, previous.precision)
 
 
 def _limits(limits: pl.MotionLimits, request: MotionRequest) -> pl.MotionLimits:
