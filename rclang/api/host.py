@@ -99,10 +99,10 @@ class ArmHost:
         self.seed = seed
         self.on_progress = on_progress
         self.capabilities = capabilities(controller)
-        self._planner = QueuePlanner(self.model, self.limits, warn, self.calibration_for_pmove)
+        planner = QueuePlanner(self.model, self.limits, warn, self.calibration_for_pmove)
         self._ids = itertools.count(1)
         self._clock_s: float | None = None
-        self._runner = QueueRunner(self, self._planner, history)
+        self._runner = QueueRunner(self, planner, history)
         self._flange = self.model.with_base_tool(tool=np.eye(4))
 
     # ---- state -----------------------------------------------------------------------------------
@@ -170,12 +170,7 @@ class ArmHost:
                 f"`{request.verb} ... until` needs force sensing, which this controller lacks",
                 request=request,
             )
-        runner = self._runner
-        previous = runner.queue[-1] if runner.queue else None
-        start = previous.plan.end_state if previous else runner.rest_state()
-        runner.queue_up(
-            self._planner.plan(request, handle, start, previous, runner.held, runner.ran_until_s)
-        )
+        self._runner.add(request, handle)
         return handle
 
     def wait(self, until: Wait) -> None:

@@ -22,7 +22,7 @@ from ..controller import planner as pl
 from ..kinematics import Config, fk
 from ..kinematics.precise import ik_precise
 from ..lang.errors import Cancelled
-from ..lang.host import MotionHandle, MotionResult, PreciseInfo
+from ..lang.host import MotionHandle, MotionRequest, MotionResult, PreciseInfo
 from ..lang.motions import GUARD_QUANTITY
 from .faults import executed, fault
 from .planning import EPS_S, Entry, Held, QueuePlanner, about, what
@@ -69,9 +69,14 @@ class QueueRunner:
         self.held = Held(host.model)
         self._flange = host.model.with_base_tool(tool=np.eye(4))
 
-    def queue_up(self, entry: Entry) -> None:
+    def add(self, request: MotionRequest, handle: MotionHandle) -> None:
+        """Plan `request` after the last queued motion (or from where the arm rests) and queue
+        it; a failure is a located MotionError, and nothing is queued."""
+        previous = self.queue[-1] if self.queue else None
+        start = previous.plan.end_state if previous else self.rest_state()
+        entry = self.planner.plan(request, handle, start, previous, self.held, self.ran_until_s)
         self.queue.append(entry)
-        self.outcomes[entry.handle] = entry
+        self.outcomes[handle] = entry
 
     def entry(self, handle: MotionHandle) -> Entry | _Ended:
         try:
