@@ -89,10 +89,9 @@ def check(
     if joint_count is None:
         model = getattr(motion_check, "model", None)
         joint_count = model.n_joints if isinstance(model, RobotModel) else None
-    checker = _Checker(predeclared or {}, motion_check, settings, joint_count)
+    checker = _Checker(predeclared or {}, motion_check, settings, joint_count, value_shown)
     if earlier is not None:
         checker.continue_from(earlier)
-    checker.value_shown = value_shown
     # The program's own infinities and NaNs are findings (or the run's errors), not NumPy warnings.
     with np.errstate(all="ignore"):
         return checker.run(program)
@@ -131,7 +130,7 @@ class _Checker:
     """Checks statements, declarations and procedure bodies; expressions are typed by an
     `ExprTypes`, motion statements by a `KnownMotions`."""
 
-    def __init__(self, predeclared, motion_check, settings, joint_count) -> None:
+    def __init__(self, predeclared, motion_check, settings, joint_count, value_shown) -> None:
         self.reporter = Reporter()
         self.report = self.reporter.report
         self.types = ExprTypes(self.reporter, self.call_proc)
@@ -146,8 +145,7 @@ class _Checker:
         self.checking: set[str] = set()
         self.called: set[str] = set()
         self.procs: dict[str, ast.Proc] = {}
-        self.value_shown = False
-        self.continued = False  # from earlier programs of the session
+        self.value_shown = value_shown
 
     def continue_from(self, earlier: Earlier) -> None:
         """Start from the names and the sticky speed earlier programs of the session left: their
@@ -157,7 +155,6 @@ class _Checker:
             self.root[name] = _earlier_sym(binding)
             self.motions.bind(name, binding.kind, _earlier_value(binding), binding.span)
         self.motions.unused_linear_speed = earlier.unused_linear_speed
-        self.continued = True
 
     def run(self, program: ast.Program) -> CheckResult:
         env = [dict(), self.root]
@@ -173,10 +170,10 @@ class _Checker:
                 checked.add(name)
                 self.check_proc(decl, [ANY] * len(decl.params), env, None)
         found = self.reporter.in_order()
-        # A warning inside a procedure an earlier program defined was that program's to give;
-        # an error, found with this call's arguments, stops this one.
-        if self.continued:
-            found = tuple(d for d in found if d.is_error or _located_in(d, program.source))
+        # A warning located in another program (inside a procedure an earlier program of the
+        # session defined) was that program's to give; an error, found with this call's
+        # arguments, stops this one.
+        found = tuple(d for d in found if d.is_error or _located_in(d, program.source))
         return CheckResult(found, self.motions.unused_linear_speed)
 
     # ---- names -----------------------------------------------------------------------------------
