@@ -541,11 +541,11 @@ def test_a_field_an_error_of_plain_kinds_lacks_is_refused_before_running():
     )
     first, second = check(text).diagnostics
     assert (first.code, first.span.line, first.span.col) == ("NameError", 4, 9)
-    assert first.message == "a UserError or AssertionError error has no field `mesage`"
+    assert first.message == "a UserError or AssertionError has no field `mesage`"
     assert first.hint == "did you mean `message`?"
     assert second.hint == "its fields are `kind`, `message`, `line`, `hint`"
     (d,) = check("try\n  assert false\nexcept AssertionError as e\n  print e.x\nend").diagnostics
-    assert d.message == "an AssertionError error has no field `x`"
+    assert d.message == "an AssertionError has no field `x`"
 
 
 def test_the_known_fields_of_a_plain_error_have_their_types():

@@ -257,9 +257,11 @@ def error_has_no_field(name: str, kinds: Iterable[str], known: Iterable[str], sp
     """The `NameError` for `e.name` of an error of one of `kinds` whose fields are `known`: the
     fields differ by kind, so the hint lists them when none is near `name`."""
     kinds = list(kinds)
-    article = "an" if kinds[0][0] in "AEIO" else "a"  # a UnitError, a UserError
+    article = "an" if kinds[0][0] in "AEIO" else "a"  # a UnitError, an AssertionError
+    # A kind named as an error (`UserError`) takes no second "error"; `a JointLimit error` does.
+    noun = "" if all(k.endswith("Error") for k in kinds) else " error"
     known = list(known)
-    err = UnknownName(name, known, span, owner=f"{article} {' or '.join(kinds)} error")
+    err = UnknownName(name, known, span, owner=f"{article} {' or '.join(kinds)}{noun}")
     if err.hint is None:
         err.hint = "its fields are " + ", ".join(f"`{f}`" for f in known)
     return err
