@@ -14,7 +14,7 @@ from rclang.lang.values import Pose, Record
 from rclang.repl.complete import ReplCompleter, fields_of, language_words
 from rclang.repl.describe import explain_text, result_line, solutions_text, where_text
 from rclang.repl.jobs import Foreground, progress_bar_text
-from rclang.repl.prompt import history_path
+from rclang.repl.prompt import BlockAbandoned, history_path
 
 
 def _result(**changes):
@@ -111,6 +111,13 @@ def test_history_lives_in_the_users_data_directory_unless_given():
     home = history_path(environ={})
     assert home.parts[-4:] == (".local", "share", "rclang", "history")
     assert str(history_path("/tmp/h")) == "/tmp/h"
+
+
+def test_an_abandoned_block_is_named_by_the_outermost_block_left_open():
+    text = "# tally\nlet n = 0\nfor i in 1 .. 3\n  if i > 1\n    n = n + i\n  end\n"
+    assert BlockAbandoned(text).message() == (
+        "abandoned the open `for` block (Ctrl-D); Up brings it back to finish it"
+    )
 
 
 def test_the_progress_bar_fills_with_the_steps_done():

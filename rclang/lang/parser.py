@@ -24,6 +24,7 @@ __all__ = [
     "cache_dir",
     "is_incomplete",
     "only_expression",
+    "outermost_open_block",
     "parse",
     "parse_expression",
     "statement_keywords",
@@ -389,6 +390,12 @@ def _open_blocks(source: Source, before_line: int | None = None) -> list[tuple[s
         elif word == "end" and stack:
             stack.pop()
     return stack
+
+
+def outermost_open_block(text: str) -> str | None:
+    """The keyword of the outermost block `text` leaves open (`for`, `proc`, ...), or None."""
+    blocks = _open_blocks(Source("<input>", text))
+    return blocks[0][0] if blocks else None
 
 
 def _by_state(error) -> None:

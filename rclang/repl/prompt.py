@@ -22,6 +22,7 @@ from prompt_toolkit.lexers import PygmentsLexer
 from prompt_toolkit.styles import Style
 
 from ..lang.lexer import RclangLexer
+from ..lang.parser import outermost_open_block
 
 __all__ = [
     "CONTINUATION",
@@ -110,8 +111,9 @@ class BlockAbandoned(Exception):
         self.text = text
 
     def message(self) -> str:
-        words = self.text.split()
-        return f"abandoned the open `{words[0]}` block (Ctrl-D); Up brings it back to finish it"
+        opener = outermost_open_block(self.text)
+        block = "block" if opener is None else f"`{opener}` block"
+        return f"abandoned the open {block} (Ctrl-D); Up brings it back to finish it"
 
 
 def enter_submits_complete_input(is_incomplete: Callable[[str], bool]) -> KeyBindings:
