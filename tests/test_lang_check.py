@@ -293,6 +293,24 @@ def test_arity_and_kind_messages_say_what_is_accepted_in_plain_words(src, messag
     assert [d.message for d in check(src).errors] == [message]
 
 
+@pytest.mark.parametrize(
+    ("src", "message"),
+    [
+        ("const C = 1\nC = 2", "`C` is a `const` and cannot be assigned"),
+        ("PLATE = trsl(0, 0, 0)", "`PLATE` is provided by the cell and cannot be assigned"),
+        ("floor = 3", "`floor` is a builtin function and cannot be assigned"),
+        ("proc p()\nend\np = 1", "`p` is a procedure and cannot be assigned"),
+    ],
+)
+def test_assigning_a_name_that_cannot_change_says_what_it_is_before_and_during_the_run(
+    src, message
+):
+    assert [d.message for d in check(src).errors] == [message]
+    with pytest.raises(RclRuntimeError) as run_error:
+        run(src)
+    assert run_error.value.message == message
+
+
 def test_updating_a_name_the_cell_provides_is_one_error_that_says_to_update_a_var_of_your_own():
     src = "pos P : T6 * PEG = PLATE * mark(1, 1)\nupdate mark from P"
     (error,) = check(src).diagnostics

@@ -23,7 +23,7 @@ from .check_types import ExprTypes, Reporter, Sym, lookup
 from .errors import CATCHABLE_KINDS, PLAIN_KINDS, UnknownName
 from .host import MotionCheck, Settings
 from .library import ANY, BUILTINS, NUMBER, POSE, Ty, ty_of
-from .motions import update_hint, update_problem
+from .motions import change_problem, update_hint
 from .runtime import UNKNOWN, Closure, ErrorValue, PosValue
 from .scope import ASSIGNABLE, RESERVED, Binding
 from .source import Diagnostic
@@ -219,7 +219,7 @@ class _Checker:
                 "predeclared": "the cell provides it; declare your own name",
                 "builtin": "choose another name",
             }.get(sym.kind)
-            self.report("error", f"cannot assign to `{name}`, a {sym.kind}", s.name_span, hint)
+            self.report("error", change_problem(name, sym.kind, "assigned"), s.name_span, hint)
         else:
             change = _change(sym.ty, ty)
             if change is not None:
@@ -421,7 +421,7 @@ class _Checker:
         if term is None:
             self.types.unknown(s.term, env, s.span)
             return
-        problem = update_problem(s.term, term.kind)
+        problem = change_problem(s.term, term.kind)
         if problem is not None:
             self.report("error", problem, s.span, update_hint(s.term, term.kind, pos.node))
             return

@@ -30,7 +30,7 @@ from .errors import (
 from .evaluate import Evaluator
 from .host import MotionHost, Settings
 from .library import BUILTINS
-from .motions import Motions
+from .motions import Motions, change_problem
 from .runtime import (
     RESULT_FIELDS,
     UNKNOWN,
@@ -314,7 +314,7 @@ class Interpreter:
             self._declare(scope, name, "let", value, stmt.name_span)
             return
         if binding.kind not in ASSIGNABLE:
-            raise RclRuntimeError(f"cannot assign to `{name}`, a {binding.kind}", stmt.name_span)
+            raise RclRuntimeError(change_problem(name, binding.kind, "assigned"), stmt.name_span)
         binding.value = value
         if binding.kind == "var" and self.host is not None:
             host_call(self.host, lambda h: h.var_changed(name), stmt.span)

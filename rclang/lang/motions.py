@@ -49,11 +49,11 @@ from .values import (
 __all__ = [
     "GUARD_QUANTITY",
     "Motions",
+    "change_problem",
     "config_problems",
     "guard_slot",
     "joint_goal_problem",
     "update_hint",
-    "update_problem",
     "value_hint",
     "value_problem",
 ]
@@ -306,7 +306,7 @@ class Motions:
         decl = binding.value.decl
         term = scope.lookup(stmt.term)
         kind = None if term is None else term.kind
-        problem = update_problem(stmt.term, kind)
+        problem = change_problem(stmt.term, kind)
         if problem is not None:
             raise RclRuntimeError(problem, stmt.span, hint=update_hint(stmt.term, kind, decl))
         factors = ast.factors(decl.rhs)
@@ -387,8 +387,8 @@ def value_problem(what: str, slot_name: str, value) -> str | None:
     return f"`{what}` must be {bound}, got {show(Quantity(value, dim))}"
 
 
-#: What an `update` cannot change, by the kind of its term.
-_NOT_UPDATABLE = {
+#: What a name no statement can change is, by its kind, as a message says it.
+_UNCHANGEABLE = {
     "predeclared": "provided by the cell",
     "builtin": "a builtin function",
     "const": "a `const`",
@@ -399,16 +399,17 @@ _NOT_UPDATABLE = {
 }
 
 
-def update_problem(term: str, kind: str | None) -> str | None:
-    """Why `update TERM from POS` cannot change `term`, a name of this kind (None: not
-    declared); None when it can."""
+def change_problem(name: str, kind: str | None, how: str = "updated") -> str | None:
+    """Why a statement cannot change `name`, a name of this kind (None: not declared), as the
+    statement changes it (`update TERM from POS`: `updated`; `NAME = value`: `assigned`); None
+    when it can."""
     if kind in ASSIGNABLE:
         return None
-    return f"`{term}` is {_NOT_UPDATABLE.get(kind, 'not declared')} and cannot be updated"
+    return f"`{name}` is {_UNCHANGEABLE.get(kind, 'not declared')} and cannot be {how}"
 
 
 def update_hint(term: str, kind: str | None, decl: ast.PosDecl | None) -> str:
-    """What to write instead of an `update_problem`: for a name the cell provides, a frame of
+    """What to write instead of an update's `change_problem`: for a name the cell provides, a frame of
     the program's own in its place in the position `decl` (None: unknown)."""
     if kind not in ("predeclared", "builtin"):
         return "declare it `var` (or `hold`) and update that"
