@@ -298,11 +298,13 @@ def test_arity_and_kind_messages_say_what_is_accepted_in_plain_words(src, messag
     [
         ("const C = 1\nC = 2", "`C` is a `const` and cannot be assigned"),
         ("PLATE = trsl(0, 0, 0)", "`PLATE` is provided by the cell and cannot be assigned"),
-        ("floor = 3", "`floor` is a builtin function and cannot be assigned"),
+        ("floor = 3", "`floor` is a built-in function and cannot be assigned"),
         ("proc p()\nend\np = 1", "`p` is a procedure and cannot be assigned"),
+        ("let floor = 2", "`floor` is a built-in function and cannot be redeclared"),
+        ("var PLATE = 2", "`PLATE` is provided by the cell and cannot be redeclared"),
     ],
 )
-def test_assigning_a_name_that_cannot_change_says_what_it_is_before_and_during_the_run(
+def test_assigning_or_redeclaring_a_fixed_name_says_what_it_is_before_and_during_the_run(
     src, message
 ):
     assert [d.message for d in check(src).errors] == [message]

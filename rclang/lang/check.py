@@ -187,12 +187,12 @@ class _Checker:
             return
         existing = lookup(env, name)
         if existing is not None and existing.kind == "predeclared":
-            self.report("error", f"`{name}` is provided by the cell and cannot be redeclared",
+            self.report("error", change_problem(name, existing.kind, "redeclared"),
                         span, f"use the cell's `{name}`, or choose another name such as "
                         f"`MY_{name.upper()}`", "NameError")  # fmt: skip
             return
         if existing is not None and existing.kind == "builtin":
-            self.report("error", f"`{name}` is a built-in function and cannot be redeclared", span,
+            self.report("error", change_problem(name, existing.kind, "redeclared"), span,
                         "choose another name", "NameError")  # fmt: skip
             return
         here = env[0].get(name)

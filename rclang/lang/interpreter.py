@@ -303,9 +303,7 @@ class Interpreter:
         if name in RESERVED:
             raise RclRuntimeError(f"`{name}` is reserved: {RESERVED[name]}", span)
         if existing is not None and existing.kind in ("predeclared", "builtin"):
-            raise RclRuntimeError(
-                f"`{name}` is provided by the cell and cannot be redeclared", span
-            )
+            raise RclRuntimeError(change_problem(name, existing.kind, "redeclared"), span)
         return scope.declare(name, kind, value, span)
 
     def _assign(self, name: str, value, scope: Scope, stmt) -> None:

@@ -390,7 +390,7 @@ def value_problem(what: str, slot_name: str, value) -> str | None:
 #: What a name no statement can change is, by its kind, as a message says it.
 _UNCHANGEABLE = {
     "predeclared": "provided by the cell",
-    "builtin": "a builtin function",
+    "builtin": "a built-in function",
     "const": "a `const`",
     "tool": "a `tool`",
     "func": "a `func`",
