@@ -162,7 +162,7 @@ def test_a_checked_execute_refuses_an_error_before_running_and_carries_the_stick
     s.execute("speed 10 mm/s", check=True)
     s.execute("movej HOME", check=True, wait=True)
     (w,) = warned
-    assert "set by the earlier input `speed 10 mm/s`" in w.message
+    assert "the speed set by the earlier input `speed 10 mm/s` is for straight lines" in w.message
     s.evaluate("T6.z", check=True)
     assert len(warned) == 1  # a value asked for is not an unused one
 

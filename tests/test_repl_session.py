@@ -156,7 +156,10 @@ def test_an_error_at_the_terminal_does_not_change_the_status_on_leaving():
 def test_a_joint_motion_after_an_earlier_input_set_a_speed_in_mm_s_warns_before_it_runs():
     status, text = _piped("speed 10 mm/s\n:show T6\nmovej HOME\n")
     assert status == 0
-    warning = "<repl>:1:1: warning: `movej` here is a joint motion: the speed 10 mm/s set by the"
+    warning = (
+        "<repl>:1:1: warning: `movej` here is a joint motion: the speed set by the earlier input "
+        "`speed 10 mm/s` is"
+    )
     assert warning in text
     assert text.index(warning) < text.index("movej: done")
 

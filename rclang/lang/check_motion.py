@@ -154,12 +154,13 @@ class KnownMotions:
         if sticky is not None and not speeds:
             known = settings.speed_mm_s
             value = f" {known:g} mm/s" if known is not None else ""
-            where = f"at line {sticky.span.line}"
+            where, said = f"at line {sticky.span.line}", value
+            # Where the statement that set it is quoted, it says the speed itself.
             if sticky.span.file != m.span.file:  # by a program run before in the session
-                where = f"by `{sticky.span.text()}` at {sticky.span}"
+                where, said = f"by `{sticky.span.text()}` at {sticky.span}", ""
             elif sticky.span.source is not m.span.source:
-                where = f"by the earlier input `{sticky.span.text()}`"
-            self.report("warning", f"`{m.verb}` here is a joint motion: the speed{value} set "
+                where, said = f"by the earlier input `{sticky.span.text()}`", ""
+            self.report("warning", f"`{m.verb}` here is a joint motion: the speed{said} set "
                         f"{where} is for straight lines, and this motion runs at its joints' "
                         "speed", m.span,
                         f"give deg/s as well (`speed{value}, 30 deg/s`), or `mode cartesian` "
