@@ -419,3 +419,22 @@ def test_a_robust_fit_never_evaluates_the_kinematics_twice_at_one_estimate(monke
     fit = identify(NOMINAL, bad, robust=True)
     assert sorted(r.index for r in fit.rejected) == [11, 30, 40]
     assert len(seen) == len(set(seen))
+
+
+def test_a_robust_fit_finds_the_planted_bad_touches_among_many_and_fits_the_rest_in_full():
+    rng = np.random.default_rng(21)
+    true = NOMINAL.perturb(random_errors(NOMINAL, rng))
+    meas = synthetic_measurements(true, random_joints(NOMINAL, 600, rng), rng)
+    planted = rng.choice(600, 24, replace=False)
+    way = rng.normal(size=(24, 3))
+    tip = np.array(meas.tip_mm)
+    tip[planted] += way / np.linalg.norm(way, axis=1)[:, None] * rng.uniform(1.0, 5.0, (24, 1))
+    bad = Measurements(meas.q, tip)
+    fit = identify(NOMINAL, bad, robust=True)
+    assert sorted(r.index for r in fit.rejected) == sorted(planted.tolist())
+    kept = np.flatnonzero(fit.used)
+    plain = identify(NOMINAL, Measurements(meas.q[kept], tip[kept]))
+    np.testing.assert_allclose(fit.estimate, plain.estimate, atol=1e-9)
+    np.testing.assert_allclose(fit.covariance, plain.covariance, rtol=1e-9, atol=1e-15)
+    assert fit.sigma_mm == pytest.approx(plain.sigma_mm, rel=1e-9)
+    assert plain.warnings == ()

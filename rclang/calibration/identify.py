@@ -497,11 +497,12 @@ def _whiten(
     return r, Jw
 
 
-def _without_point(fit: _Fit, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """The fit's whitened residuals and Jacobian at its estimate, point k's three rows left out:
-    where the fit without that point starts."""
-    rows = np.ones(len(fit.r), dtype=bool)
-    rows[3 * k : 3 * k + 3] = False
+def _without_points(fit: _Fit, points: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """The fit's whitened residuals and Jacobian at its estimate, the three rows of each of
+    `points` left out: where the fit without those points starts."""
+    rows = np.ones(len(fit.r) // 3, dtype=bool)
+    rows[points] = False
+    rows = np.repeat(rows, 3)
     return fit.r[rows], (fit.A * fit.scale)[rows]
 
 
@@ -558,11 +559,50 @@ def _studentized(fit: _Fit) -> np.ndarray:
     """Per point, the 3D whitened residual with its leverage taken out: ~ sqrt(chi2(3)) if clean."""
     m = len(fit.r) // 3
     s, Vt = fit.singular
-    B = (fit.A @ Vt.T / s).reshape(m, 3, -1)  # rows of U: hat = U Uᵀ
+    return _studentized_from((fit.A @ Vt.T / s).reshape(m, 3, -1), fit.r.reshape(m, 3))
+
+
+def _studentized_from(B: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Per point, sqrt(eᵢᵀ (I - Hᵢᵢ)⁻¹ eᵢ) of residuals e (m, 3) whose hat blocks are
+    Hᵢᵢ = Bᵢ Bᵢᵀ, B (m, 3, p) the whitened Jacobian's rows times a square root of (JᵀJ)⁻¹."""
     hat = B @ B.swapaxes(1, 2)
-    r = fit.r.reshape(m, 3, 1)
+    r = e[..., None]
     g = np.linalg.pinv(np.eye(3) - hat, hermitian=True) @ r
     return np.sqrt(np.maximum((r * g).sum(axis=(1, 2)), 0.0))
+
+
+def _rejections_linearised(
+    fit: _Fit, t: np.ndarray, threshold: float, may_reject: Callable[[int], bool]
+) -> list[tuple[int, float]]:
+    """The fit's points (indices into it) to leave out, worst first, each with its outlyingness
+    when it went (`t`, the fit's own, for the first): the rejection loop run on the fit
+    linearised at its estimate, while the worst is beyond `threshold` and `may_reject(k)` lets a
+    (k + 1)-th point go.
+
+    Leaving out a point takes its rows out of the normal equations (a rank-3 downdate of AᵀA and
+    Aᵀr), so each step costs a p x p factorisation and a pass over the rows instead of evaluating
+    the kinematics and fitting again: a few bad touches move the estimate by hundredths of a mm,
+    over which the tips' second-order change is far below the noise."""
+    m = len(fit.r) // 3
+    A = fit.A.reshape(m, 3, -1)
+    r = fit.r.reshape(m, 3)
+    G = fit.A.T @ fit.A
+    b = fit.A.T @ fit.r
+    kept = np.ones(m, dtype=bool)
+    out: list[tuple[int, float]] = []
+    while True:
+        worst = int(np.argmax(t))
+        if t[worst] <= threshold or not may_reject(len(out)):
+            return out
+        kept[worst] = False
+        G -= A[worst].T @ A[worst]
+        b -= A[worst].T @ r[worst]
+        out.append((worst, float(t[worst])))
+        lam, V = np.linalg.eigh(G)
+        root = V / np.sqrt(lam)  # root @ rootᵀ = G⁻¹
+        step = root @ (root.T @ b)
+        t = np.zeros(m)
+        t[kept] = _outlyingness(_studentized_from(A[kept] @ root, r[kept] - A[kept] @ step))
 
 
 def _outlyingness(t: np.ndarray) -> np.ndarray:
@@ -750,15 +790,26 @@ def _fit_rejecting_outliers(
     where: PointSource,
 ) -> _RobustFit:
     """Fit the `used` points (joints (M, n) rad, tips and noise (M, 3) mm), then, while the most
-    outlying point is beyond `reject_sigma` (in sigma of one axis), leave it out and fit again
-    from the last estimate, at most `max_reject_fraction` of the points and never below MIN_DOF.
-    Without `robust` the first such point is only warned of. `start`: the tips and Jacobian
-    (`tip_and_position_jacobian`) of the used points at x0 or nominal, if known."""
+    outlying point is beyond `reject_sigma` (in sigma of one axis), leave it out, at most
+    `max_reject_fraction` of the points and never below MIN_DOF. The points are judged one at a
+    time on the fit linearised at its estimate (`_rejections_linearised`), then the kept ones are
+    fitted again from that estimate, and judged again on that fit (its estimate, covariance and
+    residuals are the result). Without `robust` the first such point is only warned of. `start`:
+    the tips and Jacobian (`tip_and_position_jacobian`) of the used points at x0 or nominal, if
+    known."""
     used = used.copy()
     distinct = int(used.sum())
     threshold = _chi2_3_for_sigma(reject_sigma)
     order: list[tuple[int, float]] = []
     warnings: list[str] = []
+
+    def may_reject(more: int) -> bool:
+        count = len(order) + more + 1
+        return (
+            count <= max_reject_fraction * distinct
+            and 3 * (distinct - count) - len(free) >= MIN_DOF
+        )
+
     if start is not None:
         start = _whiten(tip_mm[used], sig_mm[used], free, *start)
     while True:
@@ -775,19 +826,19 @@ def _fit_rejecting_outliers(
                 "the robust option would reject it"
             )
             break
-        if (
-            len(order) + 1 > max_reject_fraction * distinct
-            or 3 * (used.sum() - 1) - len(free) < MIN_DOF
-        ):
+        if not may_reject(0):
             warnings.append(
                 f"{_point(index, where)} is {t[worst]:.1f} sigma from the fit, but no more "
                 "points may be rejected"
             )
             break
-        used[index] = False
-        order.append((index, float(t[worst])))
+        dropped = _rejections_linearised(fit, t, threshold, may_reject)
+        rows = np.flatnonzero(used)
+        for k, t_k in dropped:
+            used[rows[k]] = False
+            order.append((int(rows[k]), t_k))
         # the rows at the estimate are known: the refit does not evaluate them again
-        x0, start = fit.x, _without_point(fit, worst)
+        x0, start = fit.x, _without_points(fit, [k for k, _ in dropped])
     return _RobustFit(fit=fit, used=used, order=tuple(order), warnings=tuple(warnings))
 
 
