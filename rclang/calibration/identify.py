@@ -298,6 +298,13 @@ def _entry_order(names: list[str]) -> list[int]:
     return [k for k in range(len(names)) if k not in last] + last
 
 
+def _r_factor(A: np.ndarray) -> np.ndarray:
+    """The R of A's QR when A (K, P) is tall, else A: R has A's singular values and right
+    singular vectors, as has any subset of its columns those of the same columns of A, and its
+    SVD is P x P (QR first takes a third of the time of the SVD of 15,000 x 25)."""
+    return np.linalg.qr(A, mode="r") if A.shape[0] > A.shape[1] else A
+
+
 def analyse_identifiability(J_whitened: np.ndarray, names: list[str]) -> Identifiability:
     """Identifiability of the parameters from a stacked whitened position Jacobian (K, P)."""
     K, P = J_whitened.shape
@@ -305,7 +312,8 @@ def analyse_identifiability(J_whitened: np.ndarray, names: list[str]) -> Identif
     zero = norms <= ZERO_COLUMN_RTOL * norms.max()
     live = np.flatnonzero(~zero)
     Js = J_whitened[:, live] / norms[live]
-    _, s, Vt = np.linalg.svd(Js, full_matrices=len(live) > K)
+    Rs = _r_factor(Js)
+    _, s, Vt = np.linalg.svd(Rs, full_matrices=len(live) > K)
     rank = int(np.count_nonzero(s > RANK_RTOL * s[0]))
     # S·Vᵀ has the same column geometry as Js: the greedy basis is built in its small space.
     R = s[:, None] * Vt[: len(s)]
@@ -343,7 +351,7 @@ def analyse_identifiability(J_whitened: np.ndarray, names: list[str]) -> Identif
                     dep,
                 )
             )
-    sk = np.linalg.svd(Js[:, [pos[k] for k in kept_sorted]], compute_uv=False)
+    sk = np.linalg.svd(Rs[:, [pos[k] for k in kept_sorted]], compute_uv=False)
     null = np.zeros((P, P - rank))
     nz = int(zero.sum())
     null[np.flatnonzero(zero), np.arange(nz)] = 1.0
@@ -483,7 +491,7 @@ class _Fit:
     @cached_property
     def singular(self) -> tuple[np.ndarray, np.ndarray]:
         """(s, Vt) of A, which both the leverages and the covariance need."""
-        _, s, Vt = np.linalg.svd(self.A, full_matrices=False)
+        _, s, Vt = np.linalg.svd(_r_factor(self.A), full_matrices=False)
         return s, Vt
 
 
