@@ -378,3 +378,69 @@ def test_a_spreadsheet_s_sep_line_and_empty_rows_read_as_the_plain_file(tmp_path
     np.testing.assert_array_equal(back.measurements.q, read_measurements_csv(plain).measurements.q)
     np.testing.assert_array_equal(back.measurements.tip_mm, meas.tip_mm)
     assert back.lines == (4, 5, 7, 8, 9)
+
+
+_ROW = {"alpha": 0, "a": 0, "theta": 0, "d": 0}
+_SHIFT = [[1, 0, 0, 5], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+
+
+@pytest.mark.parametrize(
+    ("doc", "message"),
+    [
+        ({"name": 5, "rows": [_ROW]}, 'name must be a non-empty string, as "name": "puma560", got 5'),
+        ({"name": " ", "rows": [_ROW]}, "name must be a non-empty string"),
+        ({"rows": []}, "rows is empty: give one object per link"),
+        (
+            {"rows": [_ROW, dict(_ROW, limits=[10, -10])]},
+            "row 2: limits [10, -10] (degrees) have the lower above the upper; write them as "
+            "[lower, upper]: [-10, 10]",
+        ),
+        (
+            {"rows": [dict(_ROW, type="P", limits=[400, 0])]},
+            "row 1: limits [400, 0] (mm) have the lower above the upper",
+        ),
+        ({"rows": [dict(_ROW, limits=[0])]}, "row 1: limits must be [lower, upper], two numbers in degrees, got [0]"),
+        ({"rows": [dict(_ROW, limits="-90,90")]}, "row 1: limits must be [lower, upper]"),
+        ({"rows": [dict(_ROW, limits=[0, "90"])]}, "row 1: limits must be [lower, upper]"),
+        ({"rows": [dict(_ROW, type=1)]}, 'row 1: type must be "R" (revolute) or "P" (prismatic), got 1'),
+        ({"rows": [dict(_ROW, type="revolute")]}, "row 1: type must be \"R\""),
+        ({"rows": [dict(_ROW, a="12")]}, "row 1: a must be a number, got '12' (the link length in mm)"),
+        ({"rows": [_ROW, dict(_ROW, beta=1.5, parallel=False)]}, "row 2: beta is defined only on a parallel (Hayati) link"),
+        ({"rows": [dict(_ROW, parallel="no")]}, "row 1: parallel must be true or false, got 'no'"),
+        ({"rows": [_ROW], "base": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}, "base (the world to the arm's frame 0, mm) must be 4 rows of 4 numbers, as [[1, 0, 0, x],"),
+        ({"rows": [_ROW], "tool": [_SHIFT]}, "tool (the last link's frame to the tip, mm) must be 4 rows of 4 numbers"),
+        ({"rows": [_ROW], "tool": [[1, 0, 0, "5"], *_SHIFT[1:]]}, "tool (the last link's frame to the tip, mm) must be 4 rows of 4 numbers"),
+        ({"rows": [_ROW], "tool": [*_SHIFT[:3], [0, 0, 175, 1]]}, "tool (the last link's frame to the tip, mm): its last row must be [0, 0, 0, 1], got [0, 0, 175, 1]"),
+        (
+            {"rows": [_ROW], "base": [[0.866, -0.5, 0, 0], [0.5, 0.866, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]},
+            "base (the world to the arm's frame 0, mm) is not a rigid transform: the columns of its rotation",
+        ),
+        (
+            {"rows": [_ROW], "base": [[-1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]},
+            "base (the world to the arm's frame 0, mm) is not a rigid transform: its rotation is a reflection",
+        ),
+    ],
+)  # fmt: skip
+def test_a_model_file_field_that_cannot_be_meant_is_refused_naming_it_and_what_to_write(
+    tmp_path, doc, message
+):
+    path = tmp_path / "arm.json"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(MeasurementFileError) as e:
+        load_model_json(path)
+    assert str(e.value).startswith(f"{path}: ")
+    assert message in str(e.value)
+
+
+def test_a_model_file_with_a_rigid_base_written_to_seven_digits_and_a_parallel_row_is_read(
+    tmp_path,
+):
+    c, s = 0.8660254, 0.5
+    base = [[c, -s, 0, 10], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+    rows = [_ROW, dict(_ROW, beta=1.5), dict(_ROW, parallel=True, type="p", limits=[0, 5])]
+    path = tmp_path / "arm.json"
+    path.write_text(json.dumps({"name": "arm", "rows": rows, "base": base, "tool": _SHIFT}))
+    model = load_model_json(path)
+    assert [link.parallel for link in model.links] == [False, True, True]
+    assert model.joint_types == ("R", "R", "P")
+    np.testing.assert_array_equal(model.joint_limits[2], [0.0, 5.0])

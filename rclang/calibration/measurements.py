@@ -10,7 +10,7 @@ semicolon or tab separators, quoted cells, and decimal commas where the separato
 file round-trips.
 
 MODEL.json: `{"rows": [...as for RobotModel.from_table...], "base": 4x4, "tool": 4x4}` in mm, with
-optional `"name"`.
+optional `"name"` (a string); base and tool rigid transforms.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..kinematics import Measurements, RobotModel
+from ..kinematics.transforms import validate_pose
 from .files import replacing
 
 __all__ = [
@@ -412,7 +413,8 @@ def measurements_csv(measurements: Measurements, *, robot: str = "", revolute=No
 
 
 def load_model_json(path) -> RobotModel:
-    """A robot model from MODEL.json; raises `MeasurementFileError` naming the file and problem."""
+    """A robot model from MODEL.json; raises `MeasurementFileError` naming the file, the field
+    (and row) and what to write there."""
     path = str(path)
     try:
         doc = json.loads(_read_text(path))
@@ -423,13 +425,71 @@ def load_model_json(path) -> RobotModel:
     unknown = set(doc) - {"rows", "base", "tool", "name"}
     if unknown:
         raise MeasurementFileError(f"{path}: unknown keys {sorted(unknown)}")
+    if not doc["rows"]:
+        raise MeasurementFileError(
+            f"{path}: rows is empty: give one object per link, from the base out, as "
+            '{"alpha": 0, "a": 0, "theta": 0, "d": 0}'
+        )
+    name = doc.get("name", Path(path).stem)
+    if not isinstance(name, str) or not name.strip():
+        raise MeasurementFileError(
+            f'{path}: name must be a non-empty string, as "name": "puma560", got {name!r}'
+        )
+    base, tool = (_transform(path, doc, key) for key in ("base", "tool"))
     try:
         return RobotModel.from_table(
-            doc["rows"],
-            base=None if "base" not in doc else np.array(doc["base"], dtype=float),
-            tool=None if "tool" not in doc else np.array(doc["tool"], dtype=float),
-            name=str(doc.get("name", Path(path).stem)),
-            provenance=f"from {path}",
+            doc["rows"], base=base, tool=tool, name=name, provenance=f"from {path}"
         )
-    except (ValueError, TypeError, AttributeError, KeyError) as exc:
+    except ValueError as exc:
         raise MeasurementFileError(f"{path}: {exc}") from None
+
+
+#: What a MODEL.json's transform is, for the refusal of one that is not a rigid 4x4.
+_TRANSFORMS = {
+    "base": "the world to the arm's frame 0",
+    "tool": "the last link's frame to the tip",
+}
+_IDENTITY_ROWS = "[[1, 0, 0, x], [0, 1, 0, y], [0, 0, 1, z], [0, 0, 0, 1]]"
+
+
+def _transform(path: str, doc: dict, key: str) -> np.ndarray | None:
+    """MODEL.json's `key` (base or tool) as a 4x4 array, None when absent; refused naming the
+    key unless it is 4 rows of 4 numbers forming a rigid transform (mm)."""
+    if key not in doc:
+        return None
+    value = doc[key]
+    what = f"{path}: {key} ({_TRANSFORMS[key]}, mm)"
+    if not (
+        isinstance(value, list)
+        and len(value) == 4
+        and all(isinstance(row, list) and len(row) == 4 for row in value)
+        and all(
+            isinstance(v, int | float) and not isinstance(v, bool) for row in value for v in row
+        )
+    ):
+        raise MeasurementFileError(
+            f"{what} must be 4 rows of 4 numbers, as {_IDENTITY_ROWS} for a shift by x, y, z, "
+            f"got {json.dumps(value)[:80]}"
+        )
+    T = np.array(value, dtype=float)
+    if not np.all(np.isfinite(T)):
+        raise MeasurementFileError(f"{what} must hold finite numbers, not NaN or Infinity")
+    try:
+        return validate_pose(T, name=key)
+    except ValueError:
+        pass
+    if np.abs(T[3] - [0.0, 0.0, 0.0, 1.0]).max() > 1e-6:
+        raise MeasurementFileError(f"{what}: its last row must be [0, 0, 0, 1], got {value[3]}")
+    R = T[:3, :3]
+    off = float(np.abs(R.T @ R - np.eye(3)).max())
+    if off > 1e-6:
+        raise MeasurementFileError(
+            f"{what} is not a rigid transform: the columns of its rotation (the first three rows "
+            f"and columns) must be unit vectors at right angles, to 1e-6 (they are off by "
+            f"{off:.2g}): write the cosines and sines to at least 7 digits, or "
+            f"{_IDENTITY_ROWS} for a shift only"
+        )
+    raise MeasurementFileError(
+        f"{what} is not a rigid transform: its rotation is a reflection (determinant -1, a "
+        "left-handed frame): check the signs of its first three columns, the frame's x, y, z axes"
+    )

@@ -271,7 +271,8 @@ def _from_measurements(args):
     if found.measurements.q.shape[1] != model.n_joints:
         raise _Failure(
             f"{args.measurements}: {found.measurements.q.shape[1]} joint columns, but the model "
-            f"{model.name} has {model.n_joints} joints: give one column per joint (q1.. in the "
+            f"{model.name} has {model.n_joints} joint{'' if model.n_joints == 1 else 's'}: give "
+            "one column per joint (q1.. in the "
             "header), or --model MODEL.json for the arm measured"
         )
     run = calibrate_measurements(

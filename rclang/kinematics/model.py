@@ -51,6 +51,76 @@ class Link:
 _BASE_TOOL_SUFFIXES = ("x", "y", "z", "rx", "ry", "rz")
 
 
+#: What each number of a table row is, for the refusal of one that is not a number.
+_ROW_NUMBERS = {
+    "alpha": "the twist in degrees",
+    "a": "the link length in mm",
+    "theta": "the joint angle offset in degrees",
+    "d": "the link offset in mm",
+    "beta": "the parallel link's twist about y in degrees",
+}
+
+
+def _table_row(k: int, row) -> tuple[Link, list[float]]:
+    """Link k (from 1) of `RobotModel.from_table` and its limits (rad or mm); ValueError naming
+    the row, the key and what to write."""
+    if not isinstance(row, Mapping):
+        raise ValueError(f"row {k}: expected alpha, a, theta and d by name, got {row!r}")
+    unknown = set(row) - {"alpha", "a", "theta", "d", "beta", "type", "limits", "parallel"}
+    if unknown:
+        raise ValueError(f"row {k}: unknown keys {sorted(unknown)}")
+    missing = {"alpha", "a", "theta", "d"} - set(row)
+    if missing:
+        raise ValueError(f"row {k}: missing keys {sorted(missing)}")
+    for key, meaning in _ROW_NUMBERS.items():
+        value = row.get(key, 0.0)
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise ValueError(f"row {k}: {key} must be a number, got {value!r} ({meaning})")
+        if not np.isfinite(value):
+            raise ValueError(f"row {k}: {key} must be finite, got {value!r} ({meaning})")
+    joint_type = row.get("type", "R")
+    if not isinstance(joint_type, str) or joint_type.upper() not in ("R", "P"):
+        raise ValueError(
+            f'row {k}: type must be "R" (revolute) or "P" (prismatic), got {joint_type!r}'
+        )
+    joint_type = joint_type.upper()
+    parallel = row.get("parallel", "beta" in row)
+    if not isinstance(parallel, bool):
+        raise ValueError(f"row {k}: parallel must be true or false, got {parallel!r}")
+    if "beta" in row and not parallel:
+        raise ValueError(
+            f"row {k}: beta is defined only on a parallel (Hayati) link, and this row says "
+            '"parallel": false; drop beta, or the "parallel": false'
+        )
+    unit = "degrees" if joint_type == "R" else "mm"
+    lim = row.get("limits", (-180.0, 180.0) if joint_type == "R" else (-1000.0, 1000.0))
+    if (
+        isinstance(lim, str | bytes | Mapping)
+        or not isinstance(lim, Sequence | np.ndarray)
+        or len(lim) != 2
+        or any(isinstance(v, bool) or not isinstance(v, numbers.Real) or np.isnan(v) for v in lim)
+    ):
+        raise ValueError(
+            f"row {k}: limits must be [lower, upper], two numbers in {unit}, got {lim!r}"
+        )
+    lo, hi = (float(v) for v in lim)
+    if lo > hi:
+        raise ValueError(
+            f"row {k}: limits [{lo:g}, {hi:g}] ({unit}) have the lower above the upper; write "
+            f"them as [lower, upper]: [{hi:g}, {lo:g}]"
+        )
+    link = Link(
+        alpha_rad=np.radians(float(row["alpha"])),
+        a_mm=float(row["a"]),
+        theta_rad=np.radians(float(row["theta"])),
+        d_mm=float(row["d"]),
+        beta_rad=np.radians(float(row.get("beta", 0.0))),
+        parallel=parallel,
+        joint_type=joint_type,
+    )
+    return link, (list(np.radians([lo, hi])) if joint_type == "R" else [lo, hi])
+
+
 def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
@@ -104,35 +174,9 @@ class RobotModel:
         """
         links, limits = [], []
         for k, row in enumerate(rows, start=1):
-            if not isinstance(row, Mapping):
-                raise ValueError(f"row {k}: expected alpha, a, theta and d by name, got {row!r}")
-            unknown = set(row) - {"alpha", "a", "theta", "d", "beta", "type", "limits", "parallel"}
-            if unknown:
-                raise ValueError(f"row {k}: unknown keys {sorted(unknown)}")
-            missing = {"alpha", "a", "theta", "d"} - set(row)
-            if missing:
-                raise ValueError(f"row {k}: missing keys {sorted(missing)}")
-            for key in ("alpha", "a", "theta", "d", "beta"):
-                value = row.get(key, 0.0)
-                if isinstance(value, bool) or not isinstance(value, numbers.Real):
-                    raise ValueError(f"row {k}: {key} must be a number, got {value!r}")
-                if not np.isfinite(value):
-                    raise ValueError(f"row {k}: {key} must be finite, got {value!r}")
-            joint_type = str(row.get("type", "R")).upper()
-            parallel = "beta" in row or bool(row.get("parallel", False))
-            links.append(
-                Link(
-                    alpha_rad=np.radians(float(row["alpha"])),
-                    a_mm=float(row["a"]),
-                    theta_rad=np.radians(float(row["theta"])),
-                    d_mm=float(row["d"]),
-                    beta_rad=np.radians(float(row.get("beta", 0.0))),
-                    parallel=parallel,
-                    joint_type=joint_type,
-                )
-            )
-            lo, hi = row.get("limits", (-180.0, 180.0) if joint_type == "R" else (-1000.0, 1000.0))
-            limits.append(np.radians([lo, hi]) if joint_type == "R" else [float(lo), float(hi)])
+            link, lim = _table_row(k, row)
+            links.append(link)
+            limits.append(lim)
         return cls(
             links=tuple(links),
             joint_limits=np.array(limits),
