@@ -394,10 +394,45 @@ def test_every_point_far_from_the_model_in_one_unit_slip_is_refused_naming_the_s
 
 def test_points_far_from_the_model_in_no_known_slip_are_refused_asking_to_check_them():
     _, meas = _case(6)
+    tip = meas.tip_mm + np.array([400.0, 0.0, 0.0])  # another world frame
+    with pytest.raises(CalibrationRefused) as e:
+        identify(NOMINAL, Measurements(meas.q, tip))
+    assert str(e.value).endswith("check those rows' joints and positions, and the robot and model")
+
+
+@pytest.mark.parametrize(
+    ("joint", "sign", "offset_deg", "said"),
+    [
+        (1, 1, 90, "the joints fit with 90 deg taken from q2 (another zero for joint 2, as another "
+         "maker's convention has): give q2 in the model's convention, or a --model MODEL.json "
+         "with -90 deg on row 2's theta"),
+        (0, 1, -180, "the joints fit with 180 deg taken from q1 ("),
+        (2, -1, 0, "the joints fit with q3's sign flipped (it turns the other way in the file's "
+         "convention): give q3 in the model's convention"),
+        (4, -1, 90, "the joints fit with q5's sign flipped (it turns the other way in the file's "
+         "convention) and 90 deg added to it: give q5 in the model's convention"),
+        (3, 1, 180, "the joints fit with 180 deg taken from q4"),
+    ],
+)  # fmt: skip
+def test_joints_read_in_another_convention_of_one_joint_are_refused_naming_it(
+    joint, sign, offset_deg, said
+):
+    _, meas = _case(6)
     q = np.array(meas.q)
-    q[:, 1] += np.pi / 2  # another zero for joint 2
+    q[:, joint] = sign * q[:, joint] + np.radians(offset_deg)  # as another convention writes them
     with pytest.raises(CalibrationRefused) as e:
         identify(NOMINAL, Measurements(q, meas.tip_mm))
+    assert said in str(e.value)
+    assert "check those rows" not in str(e.value)
+
+
+def test_rows_far_off_that_no_one_joint_explains_are_not_taken_for_another_joint_convention():
+    # a quarter of the rows 300 mm off: q6's zero, which leaves the tip on its axis alone, would
+    # leave the others fitting, but it does not bring these back
+    _, meas = _case(6)
+    bad = _with_bad_touches(meas, {i: [0.0, 0.0, 300.0] for i in range(0, 50, 4)})
+    with pytest.raises(CalibrationRefused) as e:
+        identify(NOMINAL, bad)
     assert str(e.value).endswith("check those rows' joints and positions, and the robot and model")
 
 

@@ -655,13 +655,15 @@ def _refuse_gross_misfits(
 ) -> None:
     """Refuse, naming the worst, points whose tip the nominal model (at p0) misses by more than
     GROSS_MISFIT_MM: the linearised fit cannot converge from there, and no --robust helps. When
-    most points miss, `slip()` says which unit mix-up would explain them ('' when none does)."""
+    a quarter of the points or more miss, `slip()` says which mix-up of units or joint convention
+    would explain them ('' when none does)."""
     with np.errstate(over="ignore", invalid="ignore"):
         miss = np.linalg.norm(measurements.tip_mm - p0, axis=1)
     gross = np.flatnonzero(~(miss <= GROSS_MISFIT_MM))
     if len(gross):
         worst = int(gross[np.argmax(miss[gross])])
-        hint = slip() if 2 * len(gross) > len(miss) else ""
+        # a file-wide slip shows on many points, a few wrong rows on few
+        hint = slip() if 4 * len(gross) >= len(miss) else ""
         raise CalibrationRefused(
             f"{len(gross)} {'point lies' if len(gross) == 1 else 'points lie'} more than "
             f"{GROSS_MISFIT_MM:g} mm from where the nominal model puts the tip, the worst "
@@ -681,19 +683,71 @@ UNIT_SLIPS = (
 )
 
 
-def _unit_slip(nominal: RobotModel, q: np.ndarray, tip_mm: np.ndarray) -> str:
-    """Which of `UNIT_SLIPS` brings the nominal model's tips at joints q (rad) within a tenth of
-    GROSS_MISFIT_MM of the measured ones (mm) at most points: what to say, or ''."""
+#: Points the convention slips are judged on (evenly spaced over the file): a file-wide slip
+#: shows on every one, and 42 joint hypotheses over 100,000 points would take seconds.
+SLIP_POINTS = 500
+
+
+def _joint_zero_slips(revolute: np.ndarray):
+    """(joint index, sign, offset deg) for each other convention of one joint tried: another
+    zero k · 90° (as -180 to 90) of a revolute joint, its sign flipped, or both; a prismatic
+    joint's sign flipped
+    (a file's joint j read as sign · q_j + offset in the model's convention)."""
+    for j, rev in enumerate(revolute):
+        for sign in (1.0, -1.0):
+            for k in range(4) if rev else range(1):
+                if sign < 0 or k:
+                    yield j, sign, float(np.remainder(k * 90.0 + 180.0, 360.0) - 180.0)
+
+
+def _joint_zero_hint(j: int, sign: float, offset_deg: float, revolute: bool) -> str:
+    """What to say when the file's joint j fits as sign · q + offset (deg) in the model's
+    convention, and what to change."""
+    q = f"q{j + 1}"
+    parts = [f"{q}'s sign flipped (it turns the other way in the file's convention)"] * (sign < 0)
+    if offset_deg:
+        way = "added to" if offset_deg > 0 else "taken from"
+        parts.append(f"{abs(offset_deg):g} deg {way} {'it' if sign < 0 else q}")
+    if sign > 0:
+        parts[-1] += f" (another zero for joint {j + 1}, as another maker's convention has)"
+    model = (
+        f", or a --model MODEL.json with {offset_deg:+g} deg on row {j + 1}'s theta"
+        if sign > 0 and revolute
+        else ""
+    )
+    return f"the joints fit with {' and '.join(parts)}: give {q} in the model's convention{model}"
+
+
+def _slip(nominal: RobotModel, q: np.ndarray, tip_mm: np.ndarray) -> str:
+    """Which of `UNIT_SLIPS`, or else which other convention of one joint
+    (`_joint_zero_slips`), brings the nominal model's tips at joints q (rad) within a tenth of
+    GROSS_MISFIT_MM of the measured ones (mm) at most points, and every point but a few within
+    GROSS_MISFIT_MM: what to say, or ''. Judged on SLIP_POINTS of the points."""
+    pick = np.unique(np.linspace(0, len(q) - 1, min(len(q), SLIP_POINTS)).astype(int))
+    q, tip_mm = q[pick], tip_mm[pick]
+
+    def fits(q2: np.ndarray, tip2: np.ndarray) -> float:
+        """The median miss (mm) when the points fit, else infinity."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            if not (np.all(np.isfinite(q2)) and np.all(np.isfinite(tip2))):
+                return np.inf
+            miss = np.linalg.norm(tip2 - fk(nominal, q2)[:, :3, 3], axis=1)
+        ok = np.median(miss) < 0.1 * GROSS_MISFIT_MM and np.mean(miss > GROSS_MISFIT_MM) < 0.05
+        return float(np.median(miss)) if ok else np.inf
+
     for what, factor, say in UNIT_SLIPS:
         q2 = np.where(nominal.revolute, q * factor, q) if what == "joints" else q
-        with np.errstate(over="ignore", invalid="ignore"):
-            tip2 = tip_mm * factor if what == "tips" else tip_mm
-            if not (np.all(np.isfinite(q2)) and np.all(np.isfinite(tip2))):
-                continue
-            miss = np.linalg.norm(tip2 - fk(nominal, q2)[:, :3, 3], axis=1)
-        if np.median(miss) < 0.1 * GROSS_MISFIT_MM:
+        if np.isfinite(fits(q2, tip_mm * factor if what == "tips" else tip_mm)):
             return f"{say}: give them in the unit their columns name"
-    return ""
+    found = []
+    for j, sign, offset_deg in _joint_zero_slips(nominal.revolute):
+        q2 = np.array(q)
+        q2[:, j] = sign * q[:, j] + np.radians(offset_deg)
+        if np.isfinite(miss := fits(q2, tip_mm)):
+            found.append((miss, _joint_zero_hint(j, sign, offset_deg, nominal.revolute[j])))
+    # the tips cannot tell some apart (q4 + 180 deg moves a tip on the joint-6 axis as q5's
+    # sign flipped does): each that fits is said, the closest first
+    return "; or ".join(hint for _, hint in sorted(found))
 
 
 def _originals(q: np.ndarray, tip_mm: np.ndarray) -> np.ndarray:
@@ -942,9 +996,7 @@ def identify(
     distinct = len(keep)
     # the nominal model's tips and Jacobian serve the misfit check, the analysis and the first step
     p0, J0 = tip_and_position_jacobian(nominal, np.zeros(P), q[keep])
-    _refuse_gross_misfits(
-        measurements, p0[row], where, lambda: _unit_slip(nominal, q[keep], tip[keep])
-    )
+    _refuse_gross_misfits(measurements, p0[row], where, lambda: _slip(nominal, q[keep], tip[keep]))
     copies = _copies(original, where)
     if distinct < M:
         repeats = M - distinct
