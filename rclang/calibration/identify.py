@@ -691,8 +691,8 @@ SLIP_POINTS = 500
 def _joint_zero_slips(revolute: np.ndarray):
     """(joint index, sign, offset deg) for each other convention of one joint tried: another
     zero k · 90° (as -180 to 90) of a revolute joint, its sign flipped, or both; a prismatic
-    joint's sign flipped
-    (a file's joint j read as sign · q_j + offset in the model's convention)."""
+    joint's sign flipped (a file's joint j read as sign · q_j + offset in the model's
+    convention)."""
     for j, rev in enumerate(revolute):
         for sign in (1.0, -1.0):
             for k in range(4) if rev else range(1):
