@@ -298,6 +298,13 @@ def _entry_order(names: list[str]) -> list[int]:
     return [k for k in range(len(names)) if k not in last] + last
 
 
+def _r_factor(A: np.ndarray) -> np.ndarray:
+    """The R of A's QR when A (K, P) is tall, else A: R has A's singular values and right
+    singular vectors, as has any subset of its columns those of the same columns of A, and its
+    SVD is P x P (QR first takes a third of the time of the SVD of 15,000 x 25)."""
+    return np.linalg.qr(A, mode="r") if A.shape[0] > A.shape[1] else A
+
+
 def analyse_identifiability(J_whitened: np.ndarray, names: list[str]) -> Identifiability:
     """Identifiability of the parameters from a stacked whitened position Jacobian (K, P)."""
     K, P = J_whitened.shape
@@ -305,7 +312,8 @@ def analyse_identifiability(J_whitened: np.ndarray, names: list[str]) -> Identif
     zero = norms <= ZERO_COLUMN_RTOL * norms.max()
     live = np.flatnonzero(~zero)
     Js = J_whitened[:, live] / norms[live]
-    _, s, Vt = np.linalg.svd(Js, full_matrices=len(live) > K)
+    Rs = _r_factor(Js)
+    _, s, Vt = np.linalg.svd(Rs, full_matrices=len(live) > K)
     rank = int(np.count_nonzero(s > RANK_RTOL * s[0]))
     # S·Vᵀ has the same column geometry as Js: the greedy basis is built in its small space.
     R = s[:, None] * Vt[: len(s)]
@@ -343,7 +351,7 @@ def analyse_identifiability(J_whitened: np.ndarray, names: list[str]) -> Identif
                     dep,
                 )
             )
-    sk = np.linalg.svd(Js[:, [pos[k] for k in kept_sorted]], compute_uv=False)
+    sk = np.linalg.svd(Rs[:, [pos[k] for k in kept_sorted]], compute_uv=False)
     null = np.zeros((P, P - rank))
     nz = int(zero.sum())
     null[np.flatnonzero(zero), np.arange(nz)] = 1.0
@@ -483,7 +491,7 @@ class _Fit:
     @cached_property
     def singular(self) -> tuple[np.ndarray, np.ndarray]:
         """(s, Vt) of A, which both the leverages and the covariance need."""
-        _, s, Vt = np.linalg.svd(self.A, full_matrices=False)
+        _, s, Vt = np.linalg.svd(_r_factor(self.A), full_matrices=False)
         return s, Vt
 
 
@@ -497,11 +505,12 @@ def _whiten(
     return r, Jw
 
 
-def _without_point(fit: _Fit, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """The fit's whitened residuals and Jacobian at its estimate, point k's three rows left out:
-    where the fit without that point starts."""
-    rows = np.ones(len(fit.r), dtype=bool)
-    rows[3 * k : 3 * k + 3] = False
+def _without_points(fit: _Fit, points: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """The fit's whitened residuals and Jacobian at its estimate, the three rows of each of
+    `points` left out: where the fit without those points starts."""
+    rows = np.ones(len(fit.r) // 3, dtype=bool)
+    rows[points] = False
+    rows = np.repeat(rows, 3)
     return fit.r[rows], (fit.A * fit.scale)[rows]
 
 
@@ -558,11 +567,50 @@ def _studentized(fit: _Fit) -> np.ndarray:
     """Per point, the 3D whitened residual with its leverage taken out: ~ sqrt(chi2(3)) if clean."""
     m = len(fit.r) // 3
     s, Vt = fit.singular
-    B = (fit.A @ Vt.T / s).reshape(m, 3, -1)  # rows of U: hat = U Uᵀ
+    return _studentized_from((fit.A @ Vt.T / s).reshape(m, 3, -1), fit.r.reshape(m, 3))
+
+
+def _studentized_from(B: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Per point, sqrt(eᵢᵀ (I - Hᵢᵢ)⁻¹ eᵢ) of residuals e (m, 3) whose hat blocks are
+    Hᵢᵢ = Bᵢ Bᵢᵀ, B (m, 3, p) the whitened Jacobian's rows times a square root of (JᵀJ)⁻¹."""
     hat = B @ B.swapaxes(1, 2)
-    r = fit.r.reshape(m, 3, 1)
+    r = e[..., None]
     g = np.linalg.pinv(np.eye(3) - hat, hermitian=True) @ r
     return np.sqrt(np.maximum((r * g).sum(axis=(1, 2)), 0.0))
+
+
+def _rejections_linearised(
+    fit: _Fit, t: np.ndarray, threshold: float, may_reject: Callable[[int], bool]
+) -> list[tuple[int, float]]:
+    """The fit's points (indices into it) to leave out, worst first, each with its outlyingness
+    when it went (`t`, the fit's own, for the first): the rejection loop run on the fit
+    linearised at its estimate, while the worst is beyond `threshold` and `may_reject(k)` lets a
+    (k + 1)-th point go.
+
+    Leaving out a point takes its rows out of the normal equations (a rank-3 downdate of AᵀA and
+    Aᵀr), so each step costs a p x p factorisation and a pass over the rows instead of evaluating
+    the kinematics and fitting again: a few bad touches move the estimate by hundredths of a mm,
+    over which the tips' second-order change is far below the noise."""
+    m = len(fit.r) // 3
+    A = fit.A.reshape(m, 3, -1)
+    r = fit.r.reshape(m, 3)
+    G = fit.A.T @ fit.A
+    b = fit.A.T @ fit.r
+    kept = np.ones(m, dtype=bool)
+    out: list[tuple[int, float]] = []
+    while True:
+        worst = int(np.argmax(t))
+        if t[worst] <= threshold or not may_reject(len(out)):
+            return out
+        kept[worst] = False
+        G -= A[worst].T @ A[worst]
+        b -= A[worst].T @ r[worst]
+        out.append((worst, float(t[worst])))
+        lam, V = np.linalg.eigh(G)
+        root = V / np.sqrt(lam)  # root @ rootᵀ = G⁻¹
+        step = root @ (root.T @ b)
+        t = np.zeros(m)
+        t[kept] = _outlyingness(_studentized_from(A[kept] @ root, r[kept] - A[kept] @ step))
 
 
 def _outlyingness(t: np.ndarray) -> np.ndarray:
@@ -607,13 +655,15 @@ def _refuse_gross_misfits(
 ) -> None:
     """Refuse, naming the worst, points whose tip the nominal model (at p0) misses by more than
     GROSS_MISFIT_MM: the linearised fit cannot converge from there, and no --robust helps. When
-    most points miss, `slip()` says which unit mix-up would explain them ('' when none does)."""
+    a quarter of the points or more miss, `slip()` says which mix-up of units or joint convention
+    would explain them ('' when none does)."""
     with np.errstate(over="ignore", invalid="ignore"):
         miss = np.linalg.norm(measurements.tip_mm - p0, axis=1)
     gross = np.flatnonzero(~(miss <= GROSS_MISFIT_MM))
     if len(gross):
         worst = int(gross[np.argmax(miss[gross])])
-        hint = slip() if 2 * len(gross) > len(miss) else ""
+        # a file-wide slip shows on many points, a few wrong rows on few
+        hint = slip() if 4 * len(gross) >= len(miss) else ""
         raise CalibrationRefused(
             f"{len(gross)} {'point lies' if len(gross) == 1 else 'points lie'} more than "
             f"{GROSS_MISFIT_MM:g} mm from where the nominal model puts the tip, the worst "
@@ -633,19 +683,71 @@ UNIT_SLIPS = (
 )
 
 
-def _unit_slip(nominal: RobotModel, q: np.ndarray, tip_mm: np.ndarray) -> str:
-    """Which of `UNIT_SLIPS` brings the nominal model's tips at joints q (rad) within a tenth of
-    GROSS_MISFIT_MM of the measured ones (mm) at most points: what to say, or ''."""
+#: Points the convention slips are judged on (evenly spaced over the file): a file-wide slip
+#: shows on every one, and 42 joint hypotheses over 100,000 points would take seconds.
+SLIP_POINTS = 500
+
+
+def _joint_zero_slips(revolute: np.ndarray):
+    """(joint index, sign, offset deg) for each other convention of one joint tried: another
+    zero k · 90° (as -180 to 90) of a revolute joint, its sign flipped, or both; a prismatic
+    joint's sign flipped (a file's joint j read as sign · q_j + offset in the model's
+    convention)."""
+    for j, rev in enumerate(revolute):
+        for sign in (1.0, -1.0):
+            for k in range(4) if rev else range(1):
+                if sign < 0 or k:
+                    yield j, sign, float(np.remainder(k * 90.0 + 180.0, 360.0) - 180.0)
+
+
+def _joint_zero_hint(j: int, sign: float, offset_deg: float, revolute: bool) -> str:
+    """What to say when the file's joint j fits as sign · q + offset (deg) in the model's
+    convention, and what to change."""
+    q = f"q{j + 1}"
+    parts = [f"{q}'s sign flipped (it turns the other way in the file's convention)"] * (sign < 0)
+    if offset_deg:
+        way = "added to" if offset_deg > 0 else "taken from"
+        parts.append(f"{abs(offset_deg):g} deg {way} {'it' if sign < 0 else q}")
+    if sign > 0:
+        parts[-1] += f" (another zero for joint {j + 1}, as another maker's convention has)"
+    model = (
+        f", or a --model MODEL.json with {offset_deg:+g} deg on row {j + 1}'s theta"
+        if sign > 0 and revolute
+        else ""
+    )
+    return f"the joints fit with {' and '.join(parts)}: give {q} in the model's convention{model}"
+
+
+def _slip(nominal: RobotModel, q: np.ndarray, tip_mm: np.ndarray) -> str:
+    """Which of `UNIT_SLIPS`, or else which other convention of one joint
+    (`_joint_zero_slips`), brings the nominal model's tips at joints q (rad) within a tenth of
+    GROSS_MISFIT_MM of the measured ones (mm) at most points, and every point but a few within
+    GROSS_MISFIT_MM: what to say, or ''. Judged on SLIP_POINTS of the points."""
+    pick = np.unique(np.linspace(0, len(q) - 1, min(len(q), SLIP_POINTS)).astype(int))
+    q, tip_mm = q[pick], tip_mm[pick]
+
+    def fits(q2: np.ndarray, tip2: np.ndarray) -> float:
+        """The median miss (mm) when the points fit, else infinity."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            if not (np.all(np.isfinite(q2)) and np.all(np.isfinite(tip2))):
+                return np.inf
+            miss = np.linalg.norm(tip2 - fk(nominal, q2)[:, :3, 3], axis=1)
+        ok = np.median(miss) < 0.1 * GROSS_MISFIT_MM and np.mean(miss > GROSS_MISFIT_MM) < 0.05
+        return float(np.median(miss)) if ok else np.inf
+
     for what, factor, say in UNIT_SLIPS:
         q2 = np.where(nominal.revolute, q * factor, q) if what == "joints" else q
-        with np.errstate(over="ignore", invalid="ignore"):
-            tip2 = tip_mm * factor if what == "tips" else tip_mm
-            if not (np.all(np.isfinite(q2)) and np.all(np.isfinite(tip2))):
-                continue
-            miss = np.linalg.norm(tip2 - fk(nominal, q2)[:, :3, 3], axis=1)
-        if np.median(miss) < 0.1 * GROSS_MISFIT_MM:
+        if np.isfinite(fits(q2, tip_mm * factor if what == "tips" else tip_mm)):
             return f"{say}: give them in the unit their columns name"
-    return ""
+    found = []
+    for j, sign, offset_deg in _joint_zero_slips(nominal.revolute):
+        q2 = np.array(q)
+        q2[:, j] = sign * q[:, j] + np.radians(offset_deg)
+        if np.isfinite(miss := fits(q2, tip_mm)):
+            found.append((miss, _joint_zero_hint(j, sign, offset_deg, nominal.revolute[j])))
+    # the tips cannot tell some apart (q4 + 180 deg moves a tip on the joint-6 axis as q5's
+    # sign flipped does): each that fits is said, the closest first
+    return "; or ".join(hint for _, hint in sorted(found))
 
 
 def _originals(q: np.ndarray, tip_mm: np.ndarray) -> np.ndarray:
@@ -750,15 +852,26 @@ def _fit_rejecting_outliers(
     where: PointSource,
 ) -> _RobustFit:
     """Fit the `used` points (joints (M, n) rad, tips and noise (M, 3) mm), then, while the most
-    outlying point is beyond `reject_sigma` (in sigma of one axis), leave it out and fit again
-    from the last estimate, at most `max_reject_fraction` of the points and never below MIN_DOF.
-    Without `robust` the first such point is only warned of. `start`: the tips and Jacobian
-    (`tip_and_position_jacobian`) of the used points at x0 or nominal, if known."""
+    outlying point is beyond `reject_sigma` (in sigma of one axis), leave it out, at most
+    `max_reject_fraction` of the points and never below MIN_DOF. The points are judged one at a
+    time on the fit linearised at its estimate (`_rejections_linearised`), then the kept ones are
+    fitted again from that estimate, and judged again on that fit (its estimate, covariance and
+    residuals are the result). Without `robust` the first such point is only warned of. `start`:
+    the tips and Jacobian (`tip_and_position_jacobian`) of the used points at x0 or nominal, if
+    known."""
     used = used.copy()
     distinct = int(used.sum())
     threshold = _chi2_3_for_sigma(reject_sigma)
     order: list[tuple[int, float]] = []
     warnings: list[str] = []
+
+    def may_reject(more: int) -> bool:
+        count = len(order) + more + 1
+        return (
+            count <= max_reject_fraction * distinct
+            and 3 * (distinct - count) - len(free) >= MIN_DOF
+        )
+
     if start is not None:
         start = _whiten(tip_mm[used], sig_mm[used], free, *start)
     while True:
@@ -775,19 +888,19 @@ def _fit_rejecting_outliers(
                 "the robust option would reject it"
             )
             break
-        if (
-            len(order) + 1 > max_reject_fraction * distinct
-            or 3 * (used.sum() - 1) - len(free) < MIN_DOF
-        ):
+        if not may_reject(0):
             warnings.append(
                 f"{_point(index, where)} is {t[worst]:.1f} sigma from the fit, but no more "
                 "points may be rejected"
             )
             break
-        used[index] = False
-        order.append((index, float(t[worst])))
+        dropped = _rejections_linearised(fit, t, threshold, may_reject)
+        rows = np.flatnonzero(used)
+        for k, t_k in dropped:
+            used[rows[k]] = False
+            order.append((int(rows[k]), t_k))
         # the rows at the estimate are known: the refit does not evaluate them again
-        x0, start = fit.x, _without_point(fit, worst)
+        x0, start = fit.x, _without_points(fit, [k for k, _ in dropped])
     return _RobustFit(fit=fit, used=used, order=tuple(order), warnings=tuple(warnings))
 
 
@@ -883,9 +996,7 @@ def identify(
     distinct = len(keep)
     # the nominal model's tips and Jacobian serve the misfit check, the analysis and the first step
     p0, J0 = tip_and_position_jacobian(nominal, np.zeros(P), q[keep])
-    _refuse_gross_misfits(
-        measurements, p0[row], where, lambda: _unit_slip(nominal, q[keep], tip[keep])
-    )
+    _refuse_gross_misfits(measurements, p0[row], where, lambda: _slip(nominal, q[keep], tip[keep]))
     copies = _copies(original, where)
     if distinct < M:
         repeats = M - distinct
