@@ -96,6 +96,10 @@ def _check_usage(args: argparse.Namespace) -> None:
 
 
 def _check_outputs(args) -> None:
+    outputs = {"--plot": args.plot, "--save-measurements": args.save_measurements}
+    given = [option for option, path in outputs.items() if path is not None]
+    if args.dry_run and given:
+        raise UsageError(f"{' and '.join(given)}: a dry run measures nothing, so writes nothing")
     if args.plot is not None:
         check_output_path("--plot", args.plot, PLOT_FORMATS)
     if args.save_measurements is not None:

@@ -5,13 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..calibration.files import replacing
 from .common import plot_format
 
 __all__ = ["plot_report"]
 
 
 def plot_report(report, path: str) -> None:
-    """Write a PNG of `report` (a successful `CalibrationReport`) to `path`."""
+    """Write a picture of `report` (a successful `CalibrationReport`) to `path`, whole or not at
+    all, in the format its extension names."""
     from matplotlib.figure import Figure
 
     v = report.validation
@@ -40,4 +42,5 @@ def plot_report(report, path: str) -> None:
         ax.set_xticks(x, [p.name for p in ps], rotation=45)
         ax.set_ylabel(f"error ({unit})")
         ax.set_title(f"identified errors from nominal ({unit}), bars ±3 std")
-    fig.savefig(path, dpi=110, format=plot_format(path))
+    with replacing(path, binary=True) as (f, _):  # a failure midway leaves an earlier plot
+        fig.savefig(f, dpi=110, format=plot_format(path))

@@ -35,10 +35,24 @@ PLOT_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", 
                 "gif", "avif", "pgf", "raw", "rgba")  # fmt: skip
 
 
+#: FILE for a program on standard input, and the name its diagnostics give it.
+STDIN_FILE, STDIN_NAME = "-", "<stdin>"
+
+
 def check_output_path(option: str, path: str, formats: tuple[str, ...] = ()) -> None:
-    """A usage error, before anything runs, for an output file whose directory does not exist or
-    (with `formats`) whose extension names none of them."""
-    if not os.path.isdir(os.path.dirname(os.path.abspath(path))):
+    """A usage error, before anything runs, for an output file that could not be written at the
+    end: an empty name, `-` (standard output carries the command's own output), a directory
+    that does not exist or cannot be written into, a directory's name, or (with `formats`) an
+    extension that names none of them."""
+    if not path:
+        raise UsageError(f"{option}: the file name is empty")
+    if path == STDIN_FILE:
+        raise UsageError(
+            f"{option}: cannot write to standard output (`-`), which carries the command's own "
+            "output; give a file name"
+        )
+    directory = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(directory):
         raise UsageError(f"{option}: cannot write {path}: no such directory")
     if os.path.isdir(path):
         raise UsageError(f"{option}: cannot write {path}: it is a directory")
@@ -47,10 +61,20 @@ def check_output_path(option: str, path: str, formats: tuple[str, ...] = ()) -> 
             f"{option}: cannot write a .{ext} file; the name's extension chooses the format, one "
             f"of {', '.join(formats)}"
         )
+    _check_writable(option, path, directory)
 
 
-#: FILE for a program on standard input, and the name its diagnostics give it.
-STDIN_FILE, STDIN_NAME = "-", "<stdin>"
+def _check_writable(option: str, path: str, directory: str) -> None:
+    """Make and remove a temporary where the file will be written, as `replacing` will: the
+    one test that permissions, a read-only file system and the process's privileges all pass."""
+    import tempfile
+
+    try:
+        fd, probe = tempfile.mkstemp(".part", f".{os.path.basename(path)}.", directory)
+    except OSError as e:
+        raise UsageError(f"{option}: cannot write {path}: {e.strerror}") from None
+    os.close(fd)
+    os.unlink(probe)
 
 
 def read_program(path: str) -> tuple[str, str]:

@@ -67,19 +67,19 @@ def run(args: argparse.Namespace) -> int:
         check_cell_arguments(args)
         if args.max_steps is not None and args.max_steps < 1:
             raise UsageError("--max-steps must be a whole number >= 1")
-        if args.plot:
+        if args.plot is not None:
             check_output_path("--plot", args.plot, PLOT_FORMATS)
-        if args.trace:
+        if args.trace is not None:
             check_output_path("--trace", args.trace)
         args.file, text = read_program(args.file)
     except UsageError as e:
         return fail_usage("run", e)
     recorder = None
-    if args.plot and can_plot("run"):
+    if args.plot is not None and can_plot("run"):
         from .run_plot import SampleRecorder
 
         recorder = SampleRecorder()
-    if not args.trace:
+    if args.trace is None:
         return _run(args, text, None, recorder)
     # The trace takes its name once the program has run (to the end or to its error): a program
     # refused before it runs leaves no header-only file, and an earlier trace of that name stands.
@@ -90,8 +90,9 @@ def run(args: argparse.Namespace) -> int:
                 discard()
     except BrokenPipeError:
         raise  # stdout's reader went away: the command's own exit
-    except OSError as e:
-        return fail_usage("run", UsageError(f"cannot write {args.trace}: {e.strerror}"))
+    except OSError as e:  # a full disk midway: the program stopped there, the earlier file stands
+        print(f"rclang run: cannot write {args.trace}: {e.strerror}", file=sys.stderr)
+        return 1
     return code
 
 

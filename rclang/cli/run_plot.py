@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..calibration.files import replacing
 from ..kinematics import fk_frames
 from .common import plot_format
 
@@ -99,7 +100,7 @@ def arm_instants(t_s: np.ndarray, q_rad: np.ndarray, count: int = ARM_INSTANTS) 
 
 
 def plot_run(run: RecordedRun, model, path: str, *, title: str, plate=None) -> None:
-    """Write a PNG of `run` to `path`: the joints (deg) over time, and in 3D the tool path with
+    """Write a picture of `run` to `path` (whole or not at all; the format by its extension): the joints (deg) over time, and in 3D the tool path with
     the arm (`model`, its links as segments through the frame origins) at a few instants.
     `plate`, if given, is the (4, 3) world corners (mm) of a rectangle to draw (the plate's top)."""
     from matplotlib import colormaps
@@ -158,4 +159,5 @@ def plot_run(run: RecordedRun, model, path: str, *, title: str, plate=None) -> N
     space.set_title("tool path and arm, world frame")
     space.view_init(elev=22, azim=-62)
     fig.legend(*space.get_legend_handles_labels(), loc="outside right center", fontsize=9)
-    fig.savefig(path, dpi=100, format=plot_format(path))
+    with replacing(path, binary=True) as (f, _):  # a failure midway leaves an earlier plot
+        fig.savefig(f, dpi=100, format=plot_format(path))
