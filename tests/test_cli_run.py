@@ -152,3 +152,23 @@ def test_max_steps_sets_the_step_limit_and_its_hint_names_the_option(tmp_path, c
     assert capsys.readouterr().out == "50\n"
     assert main(["run", str(program), "--max-steps", "0", *store]) == 2
     assert "--max-steps must be a whole number >= 1" in capsys.readouterr().err
+
+
+def test_a_pace_too_slow_to_sleep_at_once_waits_in_bounded_sleeps_until_ctrl_c(
+    tmp_path, capsys, monkeypatch
+):
+    from rclang.api import samples
+
+    slept = []
+
+    def sleep(seconds):
+        slept.append(seconds)
+        raise KeyboardInterrupt  # the user gives up waiting
+
+    monkeypatch.setattr(samples.time, "sleep", sleep)
+    program = tmp_path / "p.rcl"
+    program.write_text("movej HOME\nmove PLATE * mark(3, 3) * trsl(0, 0, -40 mm)\n")
+    code = main(["run", str(program), "--store", str(tmp_path / "s"), "--pace", "1e308"])
+    _, err = capsys.readouterr()
+    assert code == 130 and err == f"{program}: interrupted\n"
+    assert len(slept) == 1 and 0.0 < slept[0] <= 86_400.0

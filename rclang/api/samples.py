@@ -24,6 +24,10 @@ __all__ = ["TRACE_COLUMNS", "HostCallbackError", "SampleSink", "Trace", "cancel_
 #: How far behind wall-clock time pacing may fall before it stops trying to catch up (s).
 _PACE_SLACK_S = 0.25
 
+#: The longest single sleep while pacing (s): a pace as slow as asked (`--pace 1e300`) waits in
+#: steps of this, since one sleep of that length overflows the clock.
+_LONGEST_SLEEP_S = 86_400.0
+
 
 class HostCallbackError(BaseException):
     """An exception the host's own callback or stream raised while a program ran (`on_sample`,
@@ -121,8 +125,9 @@ class SampleSink:
         target = self._origin[0] + self.pace * (t_end_s - self._origin[1])
         if wall > target + _PACE_SLACK_S:
             self._origin = (wall, t_end_s)  # the program paused (a REPL prompt): start afresh
-        elif target > wall:
-            time.sleep(target - wall)
+        else:
+            while (left := target - time.perf_counter()) > 0.0:
+                time.sleep(min(left, _LONGEST_SLEEP_S))
 
     def check_cancel(self, host) -> None:
         if self.cancelled():
