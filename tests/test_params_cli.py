@@ -308,3 +308,28 @@ def test_show_gives_the_noise_the_fit_assumed_where_the_calibration_recorded_it(
     store.save(make_calibration(info={**info, "sigma_expected_mm": "0.02"}))
     code, out, _ = _run(capsys, "show", "--store", str(tmp_path))
     assert code == 0 and "assumed" not in out
+
+
+def test_export_to_dash_writes_to_stdout_and_leaves_no_file_named_dash(
+    store, capsys, tmp_path, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = _run(
+        capsys, "export", "1", "--format", "csv", "-o", "-", "--store", str(store.directory)
+    )
+    assert code == 0 and err == "" and out.startswith(f"# robot: {ROBOT}\n# version: 1\n")
+    assert not (tmp_path / "-").exists()
+
+
+def test_export_to_an_empty_file_name_is_a_usage_error(store, capsys):
+    code, out, err = _run(capsys, "export", "-o", "", "--store", str(store.directory))
+    assert code == 2 and out == "" and "--output: the file name is empty" in err
+
+
+@pytest.mark.parametrize("ref", ["a:b:1", "../etc:1"])
+def test_diff_of_a_robot_that_could_never_name_a_store_file_is_a_usage_error(store, capsys, ref):
+    with pytest.raises(SystemExit) as stopped:
+        main(["params", "diff", ref, "1", "--store", str(store.directory)])
+    out, err = capsys.readouterr()
+    assert stopped.value.code == 2 and out == ""
+    assert "argument V1: robot identity" in err and "cannot name a store file" in err

@@ -25,7 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     show = sub.add_parser(
         "show", parents=[common], help="a calibration's parameters (default: the current one)"
     )
-    show.add_argument("version", nargs="?", type=int, metavar="VERSION")
+    show.add_argument(
+        "version", nargs="?", type=int, metavar="VERSION", help="default: the current one"
+    )
     sub.add_parser("history", parents=[common], help="every calibration of the robot")
     compare = sub.add_parser("diff", parents=[common], help="two calibrations side by side")
     for name in ("v1", "v2"):
@@ -38,15 +40,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     use = sub.add_parser(
         "use", parents=[common], help="make an earlier calibration current (as a new version)"
     )
-    use.add_argument("version", type=int, metavar="VERSION")
+    use.add_argument("version", type=int, metavar="VERSION", help="the version to restore")
     export = sub.add_parser(
         "export", parents=[common], help="write a calibration as JSON (lossless) or CSV"
     )
-    export.add_argument("version", nargs="?", type=int, metavar="VERSION")
+    export.add_argument(
+        "version", nargs="?", type=int, metavar="VERSION", help="default: the current one"
+    )
     export.add_argument(
         "--format", choices=("json", "csv"), help="default: csv for an --output FILE.csv, else json"
     )
-    export.add_argument("--output", "-o", metavar="FILE", help="write here instead of stdout")
+    export.add_argument(
+        "--output", "-o", metavar="FILE", help="write here instead of stdout (- is stdout)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -170,13 +176,18 @@ def _history(args, store, robot: str) -> int:
 
 def _version_ref(text: str) -> tuple[str | None, int]:
     """`3` (the robot's version 3) or `sim-random-1:3` (another robot's)."""
+    from ..params import StoreError
+    from ..params.store import check_identity
+
     robot, _, version = text.rpartition(":")
     try:
-        return (robot or None), int(version)
+        return (check_identity(robot) if robot else None), int(version)
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"expected VERSION or ROBOT:VERSION, got {text!r}"
         ) from None
+    except StoreError as e:  # it could never name a store file, as --robot's
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def _diff(args, store, robot: str) -> int:
@@ -270,14 +281,17 @@ def _use(args, store, robot: str) -> int:
 def _export(args, store, robot: str) -> int:
     """The calibration on stdout, or written to `--output`; then `--json` prints what was
     written as the one document on stdout."""
-    if args.json and args.format == "csv" and not args.output:
+    if args.output == "":
+        raise UsageError("--output: the file name is empty (`-o -`, or no -o, is standard output)")
+    to_stdout = args.output in (None, "-")
+    if args.json and args.format == "csv" and to_stdout:
         raise UsageError("--json and --format csv contradict each other (without --output)")
     cal = _calibration(store, robot, args.version)
     form = args.format or (
-        "csv" if args.output and args.output.lower().endswith(".csv") else "json"
+        "csv" if not to_stdout and args.output.lower().endswith(".csv") else "json"
     )
     text = _csv(cal) if form == "csv" else _json_export(cal)
-    if not args.output:
+    if to_stdout:
         sys.stdout.write(text)
         return 0
     from ..calibration.files import replacing
