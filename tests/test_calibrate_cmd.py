@@ -731,3 +731,28 @@ def test_saved_measurements_of_an_arm_with_a_prismatic_joint_keep_it_in_mm(tmp_p
     assert code == 0, err
     assert saved.read_text().splitlines()[1] == "q1_deg,q2_mm,q3_deg,q4_deg,x_mm,y_mm,z_mm"
     np.testing.assert_allclose(read_measurements_csv(saved).measurements.q, meas.q, atol=1e-6)
+
+
+def test_measurements_dash_reads_them_from_standard_input_and_names_it_stdin(
+    default_run, tmp_path, monkeypatch
+):
+    data = default_run[4].read_bytes()
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(data)))
+    code, out, err = rclang("calibrate", "--measurements", "-", "--store", str(tmp_path), "--json")
+    assert code == 0, err
+    assert one_document(out)["points_used"] == 50
+    headless = b"".join(line for line in io.BytesIO(data) if not line.startswith(b"# robot:"))
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(headless)))
+    code, out, err = rclang("calibrate", "--measurements", "-", "--store", str(tmp_path))
+    assert code == 2 and out == "" and "<stdin> names no robot" in err
+
+
+@pytest.mark.parametrize("option", ["--measurements", "--model"])
+def test_an_empty_input_file_name_is_a_usage_error_never_the_simulated_cell(tmp_path, option):
+    store = tmp_path / "store"
+    extra = [] if option == "--measurements" else ["--measurements", str(tmp_path / "m.csv")]
+    code, out, err = rclang(
+        "calibrate", option, "", "--robot", "arm-1", *extra, "--store", str(store)
+    )
+    assert code == 2 and out == "" and f"{option}: the file name is empty" in err
+    assert not store.exists()

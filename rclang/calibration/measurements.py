@@ -196,10 +196,12 @@ def _read_text(path: str) -> str:
         ) from None
 
 
-def _csv_text(path: str) -> str:
-    """A measurement file's text: UTF-8 (bytes that are not stay escaped, for `_line` to judge),
-    or UTF-16 with its byte order mark, as a spreadsheet's "Unicode text" is written."""
-    data = _read_bytes(path)
+def _csv_text(path: str, data: bytes | None = None) -> str:
+    """A measurement file's text (`data`, else read from `path`): UTF-8 (bytes that are not stay
+    escaped, for `_line` to judge), or UTF-16 with its byte order mark, as a spreadsheet's
+    "Unicode text" is written."""
+    if data is None:
+        data = _read_bytes(path)
     if data.startswith((b"\xff\xfe", b"\xfe\xff")):
         try:
             return data.decode("utf-16")
@@ -230,10 +232,11 @@ def _line(path: str, lineno: int, line: str, robot: re.Match | None) -> None:
         ) from None
 
 
-def read_measurements_csv(path) -> MeasurementFile:
-    """Read a measurement CSV; raises `MeasurementFileError` naming file:line on a bad row."""
+def read_measurements_csv(path, data: bytes | None = None) -> MeasurementFile:
+    """Read a measurement CSV; raises `MeasurementFileError` naming file:line on a bad row.
+    `data`: the file's bytes, already read (standard input); `path` then only names it."""
     path = str(path)
-    text = _csv_text(path)
+    text = _csv_text(path, data)
     robot, robot_line = "", 0
     cols: _Columns | None = None
     sep = ","

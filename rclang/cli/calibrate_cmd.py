@@ -13,7 +13,7 @@ import argparse
 import json
 import sys
 
-from .common import PLOT_FORMATS, can_plot, check_output_path, table
+from .common import PLOT_FORMATS, STDIN_FILE, STDIN_NAME, can_plot, check_output_path, table
 from .robot_args import (
     DEFAULT_TRUTH,
     UsageError,
@@ -46,7 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--measurements",
         metavar="FILE.csv",
-        help="identify from measurements recorded elsewhere (needs --robot or a '# robot:' line)",
+        help="identify from measurements recorded elsewhere (needs --robot or a '# robot:' line); "
+        "- reads them from standard input",
     )
     parser.add_argument(
         "--model",
@@ -69,6 +70,9 @@ def _check_usage(args: argparse.Namespace) -> None:
 
     if args.noise_mm is not None and (why := noise_refusal(args.noise_mm)):
         raise UsageError(f"--noise-mm: {why}")
+    for option, given in (("--measurements", args.measurements), ("--model", args.model)):
+        if given == "":  # an unset variable, say: never the simulated cell unasked
+            raise UsageError(f"{option}: the file name is empty")
     if args.measurements is not None:
         clash = [
             name
@@ -174,7 +178,9 @@ def _run(args: argparse.Namespace, robot: str) -> int:
     try:
         # the model's joint kinds write a saved file's joint columns (a prismatic one in mm)
         run, model = (
-            _from_measurements(args) if args.measurements else (_on_cell(args, robot), None)
+            _from_measurements(args)
+            if args.measurements is not None
+            else (_on_cell(args, robot), None)
         )
     except StoreError as e:
         raise _Failure(str(e)) from None
@@ -244,7 +250,10 @@ def _from_measurements(args):
     try:
         model = puma560() if args.model in (None, "puma560") else load_model_json(args.model)
         option = "--measurements"
-        found = read_measurements_csv(args.measurements)
+        if args.measurements == STDIN_FILE:  # `record | rclang calibrate --measurements - ...`
+            found = read_measurements_csv(STDIN_NAME, sys.stdin.buffer.read())
+        else:
+            found = read_measurements_csv(args.measurements)
     except UnreadableFile as e:
         # an input file that is not there is a mistake in the arguments, as for `rclang run`
         raise UsageError(f"{option}: cannot read {e.path}: {e.reason}") from None
@@ -252,29 +261,26 @@ def _from_measurements(args):
         raise _Failure(str(e)) from None
     if found.ignored:
         print(
-            f"rclang calibrate: note: {args.measurements}: columns not read: "
-            + ", ".join(found.ignored),
+            f"rclang calibrate: note: {found.path}: columns not read: " + ", ".join(found.ignored),
             file=sys.stderr,
         )
     if args.robot and found.robot and args.robot != found.robot:
         # one arm's measurements calibrate that arm only (never save them under another identity)
         raise UsageError(
-            f"--robot {args.robot} contradicts {args.measurements}'s '# robot: {found.robot}' "
+            f"--robot {args.robot} contradicts {found.path}'s '# robot: {found.robot}' "
             f"line: these are measurements of {found.robot}; drop --robot, or correct the file's "
             "robot line if it names the wrong arm"
         )
     robot = args.robot or found.robot
     if not robot:
-        raise UsageError(
-            f"{args.measurements} names no robot: give --robot ID or a '# robot: ID' line"
-        )
+        raise UsageError(f"{found.path} names no robot: give --robot ID or a '# robot: ID' line")
     try:
         check_identity(robot)
     except StoreError as e:
         raise UsageError(str(e)) from None
     if found.measurements.q.shape[1] != model.n_joints:
         raise _Failure(
-            f"{args.measurements}: {found.measurements.q.shape[1]} joint columns, but the model "
+            f"{found.path}: {found.measurements.q.shape[1]} joint columns, but the model "
             f"{model.name} has {model.n_joints} joint{'' if model.n_joints == 1 else 's'}: give "
             "one column per joint (q1.. in the "
             "header), or --model MODEL.json for the arm measured"
