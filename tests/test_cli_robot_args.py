@@ -99,3 +99,23 @@ def test_check_with_a_robot_identity_that_names_no_file_is_a_usage_error(tmp_pat
     code = main(["check", str(program), "--robot", "bad/id", "--store", str(tmp_path / "s")])
     err = capsys.readouterr().err
     assert code == 2 and "rclang check: error: robot identity 'bad/id' cannot name" in err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "p.rcl"],
+        ["check", "p.rcl"],
+        ["calibrate"],
+        ["repl"],
+        ["params", "show"],
+        ["params", "history"],
+        ["params", "use", "1"],
+    ],
+)
+def test_an_empty_store_directory_is_a_usage_error_never_the_default_store(argv, capsys):
+    with pytest.raises(SystemExit) as stopped:
+        main([*argv, "--store", ""])
+    _, err = capsys.readouterr()
+    assert stopped.value.code == 2
+    assert "argument --store: the directory is empty; `--store .` is this directory" in err

@@ -47,7 +47,7 @@ def add_cell_arguments(
     since `--robot` may name the robot instead. `seed_help`: what `--seed` does for this command,
     where that is not the usual."""
     if store:
-        parser.add_argument("--store", metavar="DIR", help=STORE_HELP)
+        parser.add_argument("--store", metavar="DIR", type=_store_dir, help=STORE_HELP)
     group = parser.add_argument_group("robot")
     if robot:
         group.add_argument(
@@ -76,6 +76,12 @@ def add_cell_arguments(
             or "seeds the randomness: measurement noise, the instrument, a calibration's pose "
             "selection (default 0)",
         )
+
+
+def _store_dir(text: str) -> str:
+    if not text:  # an unset variable, say: never the default store unasked
+        raise argparse.ArgumentTypeError("the directory is empty; `--store .` is this directory")
+    return text
 
 
 def simulated_identity(truth: str | None, truth_seed: int | None = None) -> str:
