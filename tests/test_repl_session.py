@@ -3,12 +3,17 @@ errors, completion, Ctrl-C during a paced motion and during a loop, Ctrl-D."""
 
 import asyncio
 import io
+import subprocess
+import sys
 import threading
+from pathlib import Path
 
 from repl_support import cell, driven
 
 from rclang.repl.app import Repl
 from rclang.repl.jobs import Foreground
+
+ROOT = Path(__file__).resolve().parent.parent
 
 # From HOME, a joint move of about 135 degrees: over a second at the default joint speeds.
 LONG_MOVE = "movej (60, -90, 0, 0, -45, 0)"
@@ -229,3 +234,25 @@ def test_a_helper_that_takes_no_argument_refuses_one_and_does_nothing():
         ":reset takes no argument: :reset (forget your names, settings and queued motions)" in text
     )
     assert "reset:" not in text and "\n2\n" in text + "\n" and text.endswith("3")
+
+
+def test_piped_the_results_alone_go_to_stdout_and_the_banner_errors_and_warnings_to_stderr(
+    tmp_path,
+):
+    source = "print foo\nprint 3\nspeed 10 mm/s\nmovej HOME\nif 1 > 0\n"
+    ran = subprocess.run(
+        [sys.executable, "-m", "rclang", "repl", "--pace", "0", "--store", str(tmp_path)],
+        input=source,
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+    )
+    assert ran.returncode == 1
+    out = ran.stdout.splitlines()
+    assert out[0] == "3" and out[1].startswith("movej: done") and len(out) == 2
+    err = ran.stderr
+    assert err.startswith("rclang ") and "Ctrl-D to leave" in err.splitlines()[0]
+    assert "error: unknown name `foo`" in err
+    assert "warning: `movej` here is a joint motion" in err
+    assert "error: missing `end`" in err and "Traceback" not in err

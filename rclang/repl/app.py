@@ -53,10 +53,13 @@ class Repl:
         lines: TextIO | None = None,
         input=None,
         output=None,
+        diagnose: Callable[[str], None] | None = None,
     ) -> None:
         self.session = session
         self.foreground = foreground
         self.echo = echo
+        # the banner and errors (default: `echo`; stderr when piped, stdout keeps the results)
+        self.diagnose = echo if diagnose is None else diagnose
         self._lines = lines
         self._toolbar = ""
         self.failed = False  # some input ended in an error
@@ -81,14 +84,14 @@ class Repl:
     async def run(self) -> int:
         from .. import __version__
 
-        self.echo(BANNER.format(version=__version__, identity=self.session.controller.identity))
+        self.diagnose(BANNER.format(version=__version__, identity=self.session.controller.identity))
         while True:
             try:
                 text = await self._read()
             except KeyboardInterrupt:
                 continue
             except BlockAbandoned as e:
-                self.echo(e.message())
+                self.diagnose(e.message())
                 continue
             except EOFError:
                 return self._status()
@@ -103,7 +106,7 @@ class Repl:
     def report_error(self, text: str) -> None:
         """Print what went wrong with an input; the session goes on."""
         self.failed = True
-        self.echo(text)
+        self.diagnose(text)
 
     def _status(self) -> int:
         return int(self.failed and self._lines is not None)

@@ -43,13 +43,22 @@ class Foreground:
 
     `cancel` is the event handed to the session: Ctrl-C sets it and the session stops at its next
     check (a paced motion between samples, a loop at its next step). `output` and `progress` may be
-    called from the worker; `echo` prints a finished line (stdout, or a test's list).
+    called from the worker; `echo` prints a finished line (stdout, or a test's list), `diagnose`
+    a warning or a progress line (default: `echo`; stderr without a terminal, so that stdout
+    carries only the results).
     """
 
     def __init__(
-        self, echo: Callable[[str], None], *, interactive: bool = True, input=None, output=None
+        self,
+        echo: Callable[[str], None],
+        *,
+        interactive: bool = True,
+        input=None,
+        output=None,
+        diagnose: Callable[[str], None] | None = None,
     ) -> None:
         self.echo = echo
+        self.diagnose = echo if diagnose is None else diagnose
         self.interactive = interactive
         self.cancel = threading.Event()
         self._input = input
@@ -59,7 +68,7 @@ class Foreground:
         self._progress: tuple[int, int, str] | None = None
         # Without the view (no terminal), progress is printed as lines: a few of each count.
         self._progress_lines = SparseProgress(
-            lambda i, n, status: self.echo(progress_bar_text(i, n, status))
+            lambda i, n, status: self.diagnose(progress_bar_text(i, n, status))
         )
         self._app: Application | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -79,6 +88,15 @@ class Foreground:
             first = len(self._pending) == 1
         if first:
             loop.call_soon_threadsafe(self._flush_soon, app)
+
+    def warning(self, text: str) -> None:
+        """A warning the session gave: under the view as a printed line, else to `diagnose`."""
+        with self._lock:
+            shown = self._app is not None
+        if shown:
+            self.output(text)
+        else:
+            self.diagnose(text)
 
     def progress(self, i: int, n: int, status: str) -> None:
         """Calibration progress: step `i` of `n`."""

@@ -17,6 +17,10 @@ def _echo(line: str) -> None:
     print(line, flush=True)
 
 
+def _diagnose(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
 def build_session(
     foreground: Foreground,
     *,
@@ -40,7 +44,7 @@ def build_session(
         output=foreground.output,
         pace=pace,
         cancel=foreground.cancel,
-        on_warning=lambda d: foreground.output(d.format()),
+        on_warning=lambda d: foreground.warning(d.format()),
         on_progress=foreground.progress,
         on_sample=on_sample,
     )
@@ -59,12 +63,14 @@ def start(
     from ..params import ParameterStore, default_store_dir
 
     interactive = sys.stdin.isatty()
-    foreground = Foreground(_echo, interactive=interactive)
+    # piped, stdout carries the results alone (`rclang repl < s.rcl > out`), as `rclang run`'s
+    diagnose = None if interactive else _diagnose
+    foreground = Foreground(_echo, interactive=interactive, diagnose=diagnose)
     store = ParameterStore(store_dir or default_store_dir())
     session = build_session(
         foreground, store=store, truth=truth, truth_seed=truth_seed, seed=seed, pace=pace
     )
     if not interactive:
-        return run_repl(Repl(session, foreground, echo=_echo, lines=sys.stdin))
+        return run_repl(Repl(session, foreground, echo=_echo, lines=sys.stdin, diagnose=diagnose))
     history = open_history(history_path(history_file), lambda m: print(m, file=sys.stderr))
     return run_repl(Repl(session, foreground, echo=_echo, history=history))
