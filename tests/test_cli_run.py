@@ -172,3 +172,10 @@ def test_a_pace_too_slow_to_sleep_at_once_waits_in_bounded_sleeps_until_ctrl_c(
     _, err = capsys.readouterr()
     assert code == 130 and err == f"{program}: interrupted\n"
     assert len(slept) == 1 and 0.0 < slept[0] <= 86_400.0
+
+
+def test_a_step_limit_of_one_says_one_step(tmp_path, capsys):
+    program = tmp_path / "p.rcl"
+    program.write_text("let x = 1\nlet y = 2\n")
+    assert main(["run", str(program), "--store", str(tmp_path / "s"), "--max-steps", "1"]) == 1
+    assert "the program ran 1 step without finishing" in capsys.readouterr().err

@@ -43,7 +43,7 @@ from .runtime import (
 )
 from .scope import ASSIGNABLE, RESERVED, Scope
 from .source import Span
-from .values import Pose, is_whole, show, type_name
+from .values import Pose, is_whole, plural, show, type_name
 
 __all__ = [
     "DEFAULT_STEP_LIMIT",
@@ -168,7 +168,7 @@ class Interpreter:
         self.steps += 1
         if self.steps > self.step_limit:
             raise StepLimit(
-                f"the program ran {self.step_limit} steps without finishing",
+                f"the program ran {plural(self.step_limit, 'step')} without finishing",
                 span,
                 hint="a loop that never ends? the limit is the host's: `rclang run --max-steps N`, "
                 "or `Limits(steps=N)` when embedding",
