@@ -220,9 +220,10 @@ def test_ctrl_d_inside_an_open_block_abandons_it_with_a_line_and_the_repl_goes_o
         d.wait_printed("abandoned the open `for` block (Ctrl-D)")
         d.send('print "still here"\r')
         d.wait_line("still here")
-        d.send("\x1b[A\x1b[A")  # Up twice: the abandoned block is in the history
-        d.wait_typed('for i in 1 .. 3\n  print "in the loop", i\n')
-        d.send("\x03")
+        # The abandoned block is in the history, for Up to bring back (read from the history
+        # itself: keys sent before the new prompt has loaded its history would be lost).
+        history = d.repl.prompt.history.get_strings()
+        assert history[-2:] == ['for i in 1 .. 3\n  print "in the loop", i\n', 'print "still here"']
         assert d.finish() == 0
     assert "in the loop" not in d.text
 
