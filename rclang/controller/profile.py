@@ -85,8 +85,10 @@ def smooth_profile(length: float, speed: float, accel: float) -> Profile:
         raise ValueError(f"a profile needs speed and acceleration > 0, got {speed}, {accel}")
     if length == 0.0:
         return Profile(0.0, 0.0, 0.0, accel)
-    # Both ramps together cover A·Ta²/2 with Ta = 2V/A, i.e. 2V²/A.
-    if length >= 2.0 * speed**2 / accel:
+    # Both ramps together cover A·Ta²/2 with Ta = 2V/A, i.e. 2V²/A, so V is reached when it is at
+    # most sqrt(A·length/2); compared so, a speed far above any reachable one (1e300 mm/s) does not
+    # overflow its square.
+    if speed <= np.sqrt(0.5 * accel * length):
         Ta = 2.0 * speed / accel
         return Profile(float(length), Ta, (length - 2.0 * speed**2 / accel) / speed, float(accel))
     Ta = np.sqrt(2.0 * length / accel)

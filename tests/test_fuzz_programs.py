@@ -1,0 +1,72 @@
+"""Well-formed random programs, run as users run them, end in a located rclang error or run.
+
+The programs come from `program_strategy.programs()`: every part of the language, with operands of
+the right kind and of the wrong one, goals around the plate and far outside the cell. Each is
+checked (`rclang.check`), run (`rclang.run`, against the simulated cell with a calibration in the
+store) and entered into a session one top-level statement at a time, with the check the REPL
+makes and without it. Whatever happens must be an `RclError` whose `format()` works and that is
+not an internal error: a Python exception of any other kind is a traceback the user would see.
+"""
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+
+import rclang
+from tests.api_support import perfect_store
+from tests.program_strategy import Program, programs
+
+STEPS = 5000
+GOAL = "PLATE * mark(3, 3) * trsl(0, 0, -100 mm)"
+
+
+def _located(error: rclang.RclError) -> None:
+    error.format()
+    messages = [error.message, *(d.message for d in getattr(error, "diagnostics", ()))]
+    assert not any(m.startswith("internal error") for m in messages), error.format()
+
+
+def _runs_or_fails_located(program: Program) -> None:
+    text = program.text
+    checked = rclang.check(text, filename="fuzz.rcl", store=perfect_store())
+    for d in checked.diagnostics:
+        d.format()
+        assert not d.message.startswith("internal error"), d.format()
+    limits = rclang.Limits(steps=STEPS)
+    try:
+        rclang.run(text, filename="fuzz.rcl", store=perfect_store(), seed=0, limits=limits)
+    except rclang.RclError as e:
+        _located(e)
+    for check in (True, False):
+        session = rclang.Session(store=perfect_store(), seed=0, limits=limits)
+        for chunk in program.chunks:
+            try:
+                session.execute(chunk, check=check)
+            except rclang.RclError as e:
+                _located(e)
+        try:
+            session.wait()
+        except rclang.RclError as e:
+            _located(e)
+
+
+@pytest.mark.filterwarnings("error")
+@settings(
+    max_examples=25,
+    derandomize=True,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+@given(programs(max_chunks=6))
+def test_well_formed_programs_run_or_stop_at_a_located_error(program):
+    _runs_or_fails_located(program)
+
+
+# ---- what the campaign found, each as the smallest program that showed it -------------------------
+
+
+@pytest.mark.parametrize("speed", ["1e300 mm/s", "1e300 mm/s, 1e300 deg/s"])
+def test_a_line_asked_for_a_speed_beyond_any_reach_runs_at_its_acceleration_limits(speed):
+    fast = rclang.run(f"move {GOAL} speed {speed} mode cartesian")
+    reachable = rclang.run(f"move {GOAL} speed 1e6 mm/s, 1e6 deg/s mode cartesian")
+    assert fast.ok and fast.motions[0].ok
+    assert fast.motions[0].duration_s == pytest.approx(reachable.motions[0].duration_s)
