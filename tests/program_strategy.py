@@ -374,7 +374,7 @@ class _Writer:
 
     def statement(self, depth: int) -> str:
         makers = [
-            self.s_let, self.s_let, self.s_print, self.s_motion, self.s_motion, self.s_motion,
+            self.s_let, self.s_let, self.s_print, *(self.s_motion,) * (6 if self.wild else 3),
             self.s_setting, self.s_wait, self.s_assign, self.s_measure, self.s_assert,
             self.s_transform_decl,
         ]  # fmt: skip
