@@ -70,3 +70,15 @@ def test_a_line_asked_for_a_speed_beyond_any_reach_runs_at_its_acceleration_limi
     reachable = rclang.run(f"move {GOAL} speed 1e6 mm/s, 1e6 deg/s mode cartesian")
     assert fast.ok and fast.motions[0].ok
     assert fast.motions[0].duration_s == pytest.approx(reachable.motions[0].duration_s)
+
+
+@pytest.mark.parametrize(
+    "call", ["min(90 mm, WORLD)", "max(WORLD, 1 mm)", "abs(PLATE)", "sqrt(HOME)"]
+)
+def test_a_pose_or_joint_vector_given_to_abs_min_max_or_sqrt_is_found_before_the_run(call):
+    checked = rclang.check(f"print {call}")
+    assert [d.message.split(": ", 1)[1] for d in checked.errors] == [
+        "expected a number or a quantity, got " + ("a joint vector" if "HOME" in call else "a pose")
+    ]
+    with pytest.raises(rclang.RclError, match="expected a number or a quantity"):
+        rclang.Session().execute(f"print {call}")

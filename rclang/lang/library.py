@@ -146,6 +146,7 @@ class Slot:
             return f"expected {dim_text(self.dim)}, got {t.text()}"
         ok = {
             "number": ("number",),
+            "scalar": ("number", "quantity"),
             "int": ("number",),
             "pose": ("pose",),
             "point": ("pose", "vector"),
@@ -182,6 +183,12 @@ def _as_number(v):
     if isinstance(v, Quantity):
         raise UnitError(f"expected a number, got {dim_text(v.dim)}")
     raise RclTypeError(f"expected a number, got {type_name(v)}")
+
+
+def _as_scalar(v):
+    if _is_number(v) or isinstance(v, Quantity):
+        return v
+    raise RclTypeError(f"expected a number or a quantity, got {type_name(v)}")
 
 
 def _as_int(v) -> int:
@@ -247,6 +254,7 @@ def _as_joints(v) -> np.ndarray:
 
 _COERCE: dict[str, Callable] = {
     "number": _as_number,
+    "scalar": _as_scalar,
     "int": _as_int,
     "pose": lambda v: _expect(Pose, "a pose")(v).m,
     "point": _as_point,
@@ -258,6 +266,7 @@ _COERCE: dict[str, Callable] = {
 }
 _SLOT_TEXT = {
     "number": "a number",
+    "scalar": "a number or a quantity",
     "int": "a whole number",
     "pose": "a pose",
     "point": "a pose or a position",
@@ -499,10 +508,12 @@ _BUILTIN_LIST = [
             "the rotation angle between two orientations"),
     Builtin("near", (("point", "point", "length"),), BOOL, _near,
             "true when two positions are within a distance"),
-    Builtin("abs", (("any",),), _same_kind("abs"), _abs, "absolute value"),
-    Builtin("min", (("any", "any", "..."),), _same_kind("min"), _extreme(min), "the smallest"),
-    Builtin("max", (("any", "any", "..."),), _same_kind("max"), _extreme(max), "the largest"),
-    Builtin("sqrt", (("any",),), _sqrt_ty, _sqrt,
+    Builtin("abs", (("scalar",),), _same_kind("abs"), _abs, "absolute value"),
+    Builtin("min", (("scalar", "scalar", "..."),), _same_kind("min"), _extreme(min),
+            "the smallest"),
+    Builtin("max", (("scalar", "scalar", "..."),), _same_kind("max"), _extreme(max),
+            "the largest"),
+    Builtin("sqrt", (("scalar",),), _sqrt_ty, _sqrt,
             "square root of a number, or of a quantity such as an area (mm² gives mm)"),
     Builtin("sin", (("angle",),), NUMBER, lambda a: _scalar(np.sin(a)), "sine"),
     Builtin("cos", (("angle",),), NUMBER, lambda a: _scalar(np.cos(a)), "cosine"),
