@@ -82,3 +82,11 @@ def test_a_pose_or_joint_vector_given_to_abs_min_max_or_sqrt_is_found_before_the
     ]
     with pytest.raises(rclang.RclError, match="expected a number or a quantity"):
         rclang.Session().execute(f"print {call}")
+
+
+def test_a_calibration_with_a_tool_beyond_any_reach_is_refused_in_its_report():
+    result = rclang.run(
+        "tool FAR = trsl(0, 0, 1e300)\ncal = calibrate using FAR on PLATE points 3 dry\n"
+        "print cal.ok, cal.error"
+    )
+    assert result.output[0].startswith("false too few points")

@@ -299,10 +299,17 @@ def _entry_order(names: list[str]) -> list[int]:
     return [k for k in range(len(names)) if k not in last] + last
 
 
+def _column_norms(J: np.ndarray) -> np.ndarray:
+    """The norms of J's columns, each scaled by its largest entry first, so that the squares of
+    entries above 1e154 (the Jacobian of a tool some 1e160 mm long) do not overflow."""
+    scale = np.max(np.abs(J), axis=0)
+    return scale * np.linalg.norm(J / np.where(scale > 0.0, scale, 1.0), axis=0)
+
+
 def analyse_identifiability(J_whitened: np.ndarray, names: list[str]) -> Identifiability:
     """Identifiability of the parameters from a stacked whitened position Jacobian (K, P)."""
     K, P = J_whitened.shape
-    norms = np.linalg.norm(J_whitened, axis=0)
+    norms = _column_norms(J_whitened)
     zero = norms <= ZERO_COLUMN_RTOL * norms.max()
     live = np.flatnonzero(~zero)
     Js = J_whitened[:, live] / norms[live]
