@@ -527,7 +527,10 @@ class _Writer:
     def s_calibrate(self, depth: int) -> str:
         points = self.pick(("1", "3", "0", "-2", "2.5"))
         noise = f" noise {self.pick(('0.05', '0', '1e-9 mm', '1 deg'))}" if self.chance(0.3) else ""
-        text = f"calibrate using PEG on PLATE points {points}{noise} dry"
+        tool = self.pick(("PEG", *self.tools))
+        plate = self.pick(("PLATE", *self.names["pose"]))
+        dry = " dry" if points not in ("1", "3") or self.chance(0.5) else ""
+        text = f"calibrate using {tool} on {plate} points {points}{noise}{dry}"
         if self.chance(0.5):
             return f"let {self.fresh('cal')} = {text}"
         return text

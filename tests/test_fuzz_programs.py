@@ -90,3 +90,10 @@ def test_a_calibration_with_a_tool_beyond_any_reach_is_refused_in_its_report():
         "print cal.ok, cal.error"
     )
     assert result.output[0].startswith("false too few points")
+
+
+@pytest.mark.parametrize("setting", ["speed true", 'speed "x", 1 deg/s', "speed 1 deg/s, BASE"])
+def test_a_speed_that_is_no_number_or_quantity_is_found_before_the_run(setting):
+    checked = rclang.check(f"if T6.z > 0 mm\n  move {GOAL} {setting}\nend")
+    assert [d.code for d in checked.errors] == ["TypeError"]
+    assert checked.errors[0].message.startswith("a speed is mm/s or deg/s, got a")

@@ -199,6 +199,9 @@ class KnownMotions:
                 if ty.kind == "quantity" and ty.dim not in (SPEED, ANGULAR_SPEED):
                     self.report("error", f"a speed is mm/s or deg/s, got {ty.text()}", arg.span,
                                 code="UnitError")  # fmt: skip
+                elif ty.kind not in ("quantity", "number", "any"):
+                    self.report("error", f"a speed is mm/s or deg/s, got {ty.text()}", arg.span,
+                                code="TypeError")  # fmt: skip
         elif name == "config":
             for problem in config_problems(option.words):
                 self.report("error", problem, option.span)
