@@ -97,3 +97,18 @@ def test_a_speed_that_is_no_number_or_quantity_is_found_before_the_run(setting):
     checked = rclang.check(f"if T6.z > 0 mm\n  move {GOAL} {setting}\nend")
     assert [d.code for d in checked.errors] == ["TypeError"]
     assert checked.errors[0].message.startswith("a speed is mm/s or deg/s, got a")
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("for i in 1 .. 2.5\nend", "`for` counts whole numbers, got 2.5"),
+        ("let n = 3.5\nfor i in 0 .. n\nend", "`for` counts whole numbers, got 3.5"),
+        ("c = calibrate using PEG on PLATE points 2.5 dry", "expected a whole number, got 2.5"),
+    ],
+)
+def test_a_count_known_before_the_run_that_is_not_whole_is_found_by_the_check(text, message):
+    checked = rclang.check(text)
+    assert [(d.code, d.message) for d in checked.errors] == [("TypeError", message)]
+    with pytest.raises(rclang.CheckFailed):
+        rclang.run(text)

@@ -315,6 +315,8 @@ class _Checker:
                         code = "UnitError" if ty.kind == "quantity" else "TypeError"
                         self.report("error", f"`for` counts whole numbers, got {ty.text()}",
                                     end.span, code=code)  # fmt: skip
+                    else:
+                        motions.known_count(end, ctx)
                 env[0][var] = Sym("loop", NUMBER, s.span)
                 motions.bind(var, "loop", UNKNOWN, s.span)
                 before = _types_of(env)

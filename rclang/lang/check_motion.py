@@ -18,12 +18,17 @@ from .interpreter import Interpreter
 from .library import Ty, slot
 from .motions import config_problems, guard_slot, joint_goal_problem, value_hint, value_problem
 from .runtime import UNKNOWN, Unknowable
-from .values import ANGULAR_SPEED, SPEED, is_whole
+from .values import ANGULAR_SPEED, SPEED, is_whole, show
 
 __all__ = ["Context", "KnownMotions"]
 
 #: What a static evaluation may raise when a value is not known or not valid before running.
 _NOT_KNOWN = (Unknowable, RclError, ArithmeticError, ValueError)
+
+
+def _is_fraction(v) -> bool:
+    """A number that is not whole (2.5, infinity, NaN): a count or an index cannot be one."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and not is_whole(v)
 
 
 @dataclass
@@ -113,6 +118,23 @@ class KnownMotions:
             self.report("warning" if maybe else "error",
                         f"`calibrate` needs 1 point or more, got {points}", expr.span,
                         "the default is 50", "RuntimeError")  # fmt: skip
+        elif _is_fraction(points):
+            self._not_whole(f"expected a whole number, got {points!r}", expr, ctx)
+
+    def known_count(self, expr, ctx: Context) -> None:
+        """A `for` loop's end known before running is a whole number, as the loop checks it."""
+        if ctx.in_proc:
+            return
+        try:
+            value = self.static.evaluate(expr)
+        except _NOT_KNOWN:
+            return
+        if _is_fraction(value):
+            self._not_whole(f"`for` counts whole numbers, got {show(value)}", expr, ctx)
+
+    def _not_whole(self, message: str, expr, ctx: Context) -> None:
+        maybe = not ctx.certain or "TypeError" in ctx.caught
+        self.report("warning" if maybe else "error", message, expr.span, code="TypeError")
 
     @staticmethod
     def _linear_only(tys: list[Ty]) -> bool:
