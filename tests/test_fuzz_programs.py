@@ -112,3 +112,17 @@ def test_a_count_known_before_the_run_that_is_not_whole_is_found_by_the_check(te
     assert [(d.code, d.message) for d in checked.errors] == [("TypeError", message)]
     with pytest.raises(rclang.CheckFailed):
         rclang.run(text)
+
+
+@pytest.mark.parametrize(
+    "use, message",
+    [
+        ("print inv(p())", "`inv`: expected a pose, got nothing"),
+        ("print p() + 1", "cannot apply `+` to nothing and a number"),
+        ("move p()", "expected a pose, got nothing"),
+    ],
+)
+def test_the_value_of_a_procedure_without_return_is_named_nothing_where_it_is_refused(use, message):
+    with pytest.raises(rclang.RclError) as caught:
+        rclang.Session().execute(f"proc p()\nend\n{use}")
+    assert caught.value.message == message

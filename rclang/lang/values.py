@@ -237,6 +237,8 @@ def type_name(v) -> str:
             return name
     if isinstance(v, Record):
         return f"a {v.type_name}"
+    if v is None:
+        return "nothing"  # what a procedure without `return VALUE` gives, as the checker says
     return getattr(v, "type_name", "a value")
 
 
