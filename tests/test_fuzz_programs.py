@@ -8,6 +8,8 @@ makes and without it. Whatever happens must be an `RclError` whose `format()` wo
 not an internal error: a Python exception of any other kind is a traceback the user would see.
 """
 
+import re
+
 import pytest
 from hypothesis import HealthCheck, given, settings
 
@@ -126,3 +128,18 @@ def test_the_value_of_a_procedure_without_return_is_named_nothing_where_it_is_re
     with pytest.raises(rclang.RclError) as caught:
         rclang.Session().execute(f"proc p()\nend\n{use}")
     assert caught.value.message == message
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        ("atan2(1 m, 1 s)", "atan2 needs one dimension, got a length (mm) and a time (s)"),
+        ("max(1 s, 1 mm)", "cannot compare a length (mm) with a time (s)"),
+        ("min(1, 2 mm, 3)", "cannot compare a length (mm) with a number"),
+    ],
+)
+def test_min_max_and_atan2_of_two_dimensions_are_found_before_the_run(call, message):
+    text = f"if T6.z > 0 mm\n  print {call}\nend"
+    assert [(d.code, d.message) for d in rclang.check(text).errors] == [("UnitError", message)]
+    with pytest.raises(rclang.RclError, match=re.escape(message)):
+        rclang.Session().execute(text)

@@ -13,7 +13,19 @@ from dataclasses import dataclass
 
 from . import ast
 from .errors import ERROR_FIELDS, UnknownName, error_has_no_field, joints_hint, reading_in_samples
-from .library import ANY, BOOL, JOINTS, NUMBER, POSE, STRING, Builtin, Ty, quantity_ty, slot
+from .library import (
+    ANY,
+    BOOL,
+    JOINTS,
+    NUMBER,
+    POSE,
+    STRING,
+    Builtin,
+    Ty,
+    one_dimension_problem,
+    quantity_ty,
+    slot,
+)
 from .runtime import RESULT_FIELDS
 from .scope import RESERVED
 from .source import Diagnostic, Span
@@ -397,6 +409,13 @@ class ExprTypes:
                     code = "UnitError" if t.kind in ("quantity", "number") else "TypeError"
                     self.report("error", f"`{name}`: {problem}", a.span,
                                 hint if code == "UnitError" else None, code)  # fmt: skip
+            scalars = all(t.kind in ("number", "quantity") for t in args)
+            if (
+                node.one_dimension
+                and scalars
+                and (problem := one_dimension_problem(name, [_dim(t) for t in args]))
+            ):
+                self.report("error", problem, e.span, code="UnitError")
             return node.return_type(args)
         if isinstance(node, (ast.Proc, ast.FuncDecl)):
             if len(args) != len(node.params):

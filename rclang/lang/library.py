@@ -311,6 +311,8 @@ class Builtin:
     #: queued motions finish before it, as before `measure tip`, and refuses it where a motion's
     #: samples are evaluated (a func term, a position equation), which have a time of their own.
     reading: bool = False
+    #: Its arguments are of one dimension (`min`, `max`, `atan2`): `one_dimension_problem`.
+    one_dimension: bool = False
 
     def signature_for(self, n: int) -> tuple[Slot, ...] | None:
         for sig in self.signatures:
@@ -416,14 +418,28 @@ def _abs(v):
     return abs(_as_number(v))
 
 
+def one_dimension_problem(name: str, dims: Sequence[Dim]) -> str | None:
+    """Why arguments of the dimensions `dims` cannot go to `name` (`min`, `max`, `atan2`), whose
+    arguments are of one dimension; None when they can. The run and the checker both say it."""
+    if len(set(dims)) <= 1:
+        return None
+    if name == "atan2":
+        return f"atan2 needs one dimension, got {dim_text(dims[0])} and {dim_text(dims[1])}"
+    return "cannot compare " + " with ".join(sorted(dim_text(d) for d in set(dims)))
+
+
+def _dim_of(v) -> Dim:
+    return v.dim if isinstance(v, Quantity) else DIMENSIONLESS
+
+
 def _extreme(pick):
     def fn(*vs):
-        dims = {v.dim if isinstance(v, Quantity) else DIMENSIONLESS for v in vs}
-        if len(dims) > 1:
-            raise UnitError("cannot compare " + " with ".join(sorted(dim_text(d) for d in dims)))
+        dims = [_dim_of(v) for v in vs]
+        if problem := one_dimension_problem(pick.__name__, dims):
+            raise UnitError(problem)
         raw = [v.value if isinstance(v, Quantity) else _as_number(v) for v in vs]
         best = pick(raw)
-        return Quantity(best, dims.pop()) if isinstance(vs[0], Quantity) else best
+        return Quantity(best, dims[0]) if isinstance(vs[0], Quantity) else best
 
     return fn
 
@@ -448,10 +464,8 @@ def _sqrt_ty(args: list[Ty]) -> Ty:
 
 
 def _atan2(y, x):
-    dy = y.dim if isinstance(y, Quantity) else DIMENSIONLESS
-    dx = x.dim if isinstance(x, Quantity) else DIMENSIONLESS
-    if dy != dx:
-        raise UnitError(f"atan2 needs one dimension, got {dim_text(dy)} and {dim_text(dx)}")
+    if problem := one_dimension_problem("atan2", [_dim_of(y), _dim_of(x)]):
+        raise UnitError(problem)
     value = lambda v: v.value if isinstance(v, Quantity) else _as_number(v)  # noqa: E731
     return Quantity(np.arctan2(value(y), value(x)), ANGLE)
 
@@ -510,15 +524,16 @@ _BUILTIN_LIST = [
             "true when two positions are within a distance"),
     Builtin("abs", (("scalar",),), _same_kind("abs"), _abs, "absolute value"),
     Builtin("min", (("scalar", "scalar", "..."),), _same_kind("min"), _extreme(min),
-            "the smallest"),
+            "the smallest", one_dimension=True),
     Builtin("max", (("scalar", "scalar", "..."),), _same_kind("max"), _extreme(max),
-            "the largest"),
+            "the largest", one_dimension=True),
     Builtin("sqrt", (("scalar",),), _sqrt_ty, _sqrt,
             "square root of a number, or of a quantity such as an area (mm² gives mm)"),
     Builtin("sin", (("angle",),), NUMBER, lambda a: _scalar(np.sin(a)), "sine"),
     Builtin("cos", (("angle",),), NUMBER, lambda a: _scalar(np.cos(a)), "cosine"),
     Builtin("tan", (("angle",),), NUMBER, lambda a: _scalar(np.tan(a)), "tangent"),
-    Builtin("atan2", (("any", "any"),), ANGLE_TY, _atan2, "the angle of (x, y): atan2(y, x)"),
+    Builtin("atan2", (("scalar", "scalar"),), ANGLE_TY, _atan2,
+            "the angle of (x, y): atan2(y, x)", one_dimension=True),
     Builtin("round", (("number",),), NUMBER, _round, "nearest whole number"),
     Builtin("floor", (("number",),), NUMBER, lambda x: _whole(np.floor(x)),
             "the whole number at or below: floor(-2.5) is -3"),
