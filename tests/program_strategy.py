@@ -431,6 +431,17 @@ class _Writer:
         message = f", {self.expr('str')}" if self.chance(0.5) else ""
         return f"assert {self.expr('bool')}{message}"
 
+    def s_moved_goal(self) -> str:
+        """A position's `var` term changed while a motion to the position runs."""
+        moving = [(p, t) for p, t in self.positions if t is not None]
+        if not moving:
+            return "waitfor completed"
+        p, t = self.pick(moving)
+        verb = self.pick(("move", "pmove", "move"))
+        mode = self.pick(("", " mode cartesian"))
+        percent = self.pick(("10", "50", "90"))
+        return f"{verb} {p}{mode}\nwaitfor motion {percent}%\n{t} = {self.expr('pose')}"
+
     def s_measure(self, depth: int) -> str:
         if self.chance(0.3):
             return "measure tip"
@@ -441,6 +452,7 @@ class _Writer:
     def s_wait(self, depth: int) -> str:
         return self.pick(
             (
+                lambda: self.s_moved_goal(),
                 lambda: "waitfor completed",
                 lambda: f"waitfor motion {self.pick(('0', '50', '100', '150', '33.3'))}%",
                 lambda: f"waitfor {self.expr('time')}",
@@ -618,6 +630,7 @@ class _Writer:
             term = self.fresh("PART")
             prefix = f"var {term} = {self.pick(('I', 'trsl(0, 0, -20 mm)', self.expr('pose')))}\n"
             rhs = f"{rhs} * {term}"
+            self.declare("pose", term)  # a `var` that moves the goal of a motion under way
         else:
             prefix = ""
         left = self.pick(("", "", "inv(BASE) * ", "WORLD * "))
