@@ -53,7 +53,7 @@ def _runs_or_fails_located(program: Program) -> None:
 
 @pytest.mark.filterwarnings("error")
 @settings(
-    max_examples=80,
+    max_examples=150,
     derandomize=True,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
