@@ -136,9 +136,10 @@ def test_the_value_of_a_procedure_without_return_is_named_nothing_where_it_is_re
         ("atan2(1 m, 1 s)", "atan2 needs one dimension, got a length (mm) and a time (s)"),
         ("max(1 s, 1 mm)", "cannot compare a length (mm) with a time (s)"),
         ("min(1, 2 mm, 3)", "cannot compare a length (mm) with a number"),
+        ("sqrt(90 deg)", "the square root of an angle (deg) has no unit"),
     ],
 )
-def test_min_max_and_atan2_of_two_dimensions_are_found_before_the_run(call, message):
+def test_min_max_atan2_or_sqrt_of_dimensions_they_refuse_are_found_before_the_run(call, message):
     text = f"if T6.z > 0 mm\n  print {call}\nend"
     assert [(d.code, d.message) for d in rclang.check(text).errors] == [("UnitError", message)]
     with pytest.raises(rclang.RclError, match=re.escape(message)):

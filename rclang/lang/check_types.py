@@ -22,7 +22,6 @@ from .library import (
     STRING,
     Builtin,
     Ty,
-    one_dimension_problem,
     quantity_ty,
     slot,
 )
@@ -411,9 +410,9 @@ class ExprTypes:
                                 hint if code == "UnitError" else None, code)  # fmt: skip
             scalars = all(t.kind in ("number", "quantity") for t in args)
             if (
-                node.one_dimension
+                node.unit_problem is not None
                 and scalars
-                and (problem := one_dimension_problem(name, [_dim(t) for t in args]))
+                and (problem := node.unit_problem([_dim(t) for t in args]))
             ):
                 self.report("error", problem, e.span, code="UnitError")
             return node.return_type(args)

@@ -311,8 +311,10 @@ class Builtin:
     #: queued motions finish before it, as before `measure tip`, and refuses it where a motion's
     #: samples are evaluated (a func term, a position equation), which have a time of their own.
     reading: bool = False
-    #: Its arguments are of one dimension (`min`, `max`, `atan2`): `one_dimension_problem`.
-    one_dimension: bool = False
+    #: Why arguments of these dimensions cannot go to it (`min` and `max` of two dimensions, the
+    #: square root of a length), or None: what its `fn` raises as a UnitError, which the checker
+    #: then reports before the run wherever it knows the arguments' dimensions.
+    unit_problem: Callable[[Sequence[Dim]], str | None] | None = None
 
     def signature_for(self, n: int) -> tuple[Slot, ...] | None:
         for sig in self.signatures:
@@ -418,14 +420,24 @@ def _abs(v):
     return abs(_as_number(v))
 
 
-def one_dimension_problem(name: str, dims: Sequence[Dim]) -> str | None:
-    """Why arguments of the dimensions `dims` cannot go to `name` (`min`, `max`, `atan2`), whose
-    arguments are of one dimension; None when they can. The run and the checker both say it."""
+def _compared_problem(dims: Sequence[Dim]) -> str | None:
+    """`min` and `max` compare values of one dimension."""
     if len(set(dims)) <= 1:
         return None
-    if name == "atan2":
-        return f"atan2 needs one dimension, got {dim_text(dims[0])} and {dim_text(dims[1])}"
     return "cannot compare " + " with ".join(sorted(dim_text(d) for d in set(dims)))
+
+
+def _atan2_problem(dims: Sequence[Dim]) -> str | None:
+    if dims[0] == dims[1]:
+        return None
+    return f"atan2 needs one dimension, got {dim_text(dims[0])} and {dim_text(dims[1])}"
+
+
+def _sqrt_problem(dims: Sequence[Dim]) -> str | None:
+    """A root has a unit when every power of its argument's halves."""
+    if not any(k % 2 for k in dims[0]):
+        return None
+    return f"the square root of {dim_text(dims[0])} has no unit"
 
 
 def _dim_of(v) -> Dim:
@@ -435,7 +447,7 @@ def _dim_of(v) -> Dim:
 def _extreme(pick):
     def fn(*vs):
         dims = [_dim_of(v) for v in vs]
-        if problem := one_dimension_problem(pick.__name__, dims):
+        if problem := _compared_problem(dims):
             raise UnitError(problem)
         raw = [v.value if isinstance(v, Quantity) else _as_number(v) for v in vs]
         best = pick(raw)
@@ -446,8 +458,8 @@ def _extreme(pick):
 
 def _sqrt(x):
     if isinstance(x, Quantity):
-        if any(k % 2 for k in x.dim):
-            raise UnitError(f"the square root of {dim_text(x.dim)} has no unit")
+        if problem := _sqrt_problem([x.dim]):
+            raise UnitError(problem)
         return Quantity(_sqrt(x.value), tuple(k // 2 for k in x.dim))
     x = _as_number(x)
     if np.any(np.asarray(x) < 0):
@@ -464,7 +476,7 @@ def _sqrt_ty(args: list[Ty]) -> Ty:
 
 
 def _atan2(y, x):
-    if problem := one_dimension_problem("atan2", [_dim_of(y), _dim_of(x)]):
+    if problem := _atan2_problem([_dim_of(y), _dim_of(x)]):
         raise UnitError(problem)
     value = lambda v: v.value if isinstance(v, Quantity) else _as_number(v)  # noqa: E731
     return Quantity(np.arctan2(value(y), value(x)), ANGLE)
@@ -524,16 +536,17 @@ _BUILTIN_LIST = [
             "true when two positions are within a distance"),
     Builtin("abs", (("scalar",),), _same_kind("abs"), _abs, "absolute value"),
     Builtin("min", (("scalar", "scalar", "..."),), _same_kind("min"), _extreme(min),
-            "the smallest", one_dimension=True),
+            "the smallest", unit_problem=_compared_problem),
     Builtin("max", (("scalar", "scalar", "..."),), _same_kind("max"), _extreme(max),
-            "the largest", one_dimension=True),
+            "the largest", unit_problem=_compared_problem),
     Builtin("sqrt", (("scalar",),), _sqrt_ty, _sqrt,
-            "square root of a number, or of a quantity such as an area (mm² gives mm)"),
+            "square root of a number, or of a quantity such as an area (mm² gives mm)",
+            unit_problem=_sqrt_problem),
     Builtin("sin", (("angle",),), NUMBER, lambda a: _scalar(np.sin(a)), "sine"),
     Builtin("cos", (("angle",),), NUMBER, lambda a: _scalar(np.cos(a)), "cosine"),
     Builtin("tan", (("angle",),), NUMBER, lambda a: _scalar(np.tan(a)), "tangent"),
     Builtin("atan2", (("scalar", "scalar"),), ANGLE_TY, _atan2,
-            "the angle of (x, y): atan2(y, x)", one_dimension=True),
+            "the angle of (x, y): atan2(y, x)", unit_problem=_atan2_problem),
     Builtin("round", (("number",),), NUMBER, _round, "nearest whole number"),
     Builtin("floor", (("number",),), NUMBER, lambda x: _whole(np.floor(x)),
             "the whole number at or below: floor(-2.5) is -3"),
