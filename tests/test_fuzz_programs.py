@@ -144,3 +144,13 @@ def test_min_max_atan2_or_sqrt_of_dimensions_they_refuse_are_found_before_the_ru
     assert [(d.code, d.message) for d in rclang.check(text).errors] == [("UnitError", message)]
     with pytest.raises(rclang.RclError, match=re.escape(message)):
         rclang.Session().execute(text)
+
+
+def test_a_transition_too_long_to_count_in_servo_periods_blends_as_any_longer_than_the_segments():
+    def blended(transition):
+        result = rclang.run(f"move {GOAL}\ndepart 10 mm transition {transition}")
+        return [m.duration_s for m in result.motions], [w.message for w in result.warnings]
+
+    durations, warned = blended("1e307 s")
+    assert durations == blended("1e6 s")[0]
+    assert "transition shortened" in warned[0]

@@ -47,7 +47,10 @@ def blend(
     A, B = first.trajectory, second.trajectory
     if abs(second.start.t_s - A.end_t) > 1e-9 or np.max(np.abs(second.start.q - A.q[-1])) > 1e-9:
         raise ValueError("the second segment must be planned from where the first one ends")
-    h = round(transition_s / 2.0 / SERVO_DT_S)
+    # Half the transition in servo periods; one so long that their count overflows (1e307 s)
+    # asks each segment for all it has, as any transition longer than the segments does.
+    periods = transition_s / 2.0 / SERVO_DT_S
+    h = round(periods) if math.isfinite(periods) else math.inf
     K, L = len(A), len(B)
     if h == 0 or K < 2 or L < 2:
         return first, second
@@ -135,7 +138,7 @@ def _periods_at_pace(S: np.ndarray, qd: np.ndarray) -> np.ndarray:
     return pace
 
 
-def _part_for(pace: np.ndarray, h: int, ramp_s: float) -> tuple[int, float]:
+def _part_for(pace: np.ndarray, h: float, ramp_s: float) -> tuple[int, float]:
     """The samples a segment gives up (at least its ramp, then until the part takes h periods at
     its pace), and the periods the blend may spend on them: their pace, or the time they took
     when they are the whole segment (it starts from rest there, so no faster than it did)."""
@@ -148,6 +151,6 @@ def _part_for(pace: np.ndarray, h: int, ramp_s: float) -> tuple[int, float]:
     return last, float(last)
 
 
-def _cut_short(pace: np.ndarray, part: int, h: int) -> bool:
+def _cut_short(pace: np.ndarray, part: int, h: float) -> bool:
     """Whether a segment gave up all it has, shorter than h periods."""
     return part == len(pace) - 2 and part < h
