@@ -63,7 +63,7 @@ def test_well_formed_programs_run_or_stop_at_a_located_error(program):
     _runs_or_fails_located(program)
 
 
-# ---- what the campaign found, each as the smallest program that showed it -------------------------
+# ---- what random programs found, each as the smallest program that shows it --------------------
 
 
 @pytest.mark.parametrize("speed", ["1e300 mm/s", "1e300 mm/s, 1e300 deg/s"])
