@@ -154,3 +154,15 @@ def test_a_transition_too_long_to_count_in_servo_periods_blends_as_any_longer_th
     durations, warned = blended("1e307 s")
     assert durations == blended("1e6 s")[0]
     assert "transition shortened" in warned[0]
+
+
+def test_a_line_refused_after_a_motion_s_own_config_auto_says_the_auto_held_for_that_motion():
+    text = (
+        "move PLATE * mark(1, 3) * trsl(5 mm, 0, -10 mm) config auto\n"
+        "move PLATE * mark(1, 4) * trsl(0 mm, 0, -60 mm) mode cartesian"
+    )
+    held = "(the `config auto` on the `move` at line 1 held for that motion only)"
+    assert held in rclang.check(text).errors[0].hint
+    with pytest.raises(rclang.ConfigUnavailable) as refused:
+        rclang.Session().execute(text)
+    assert held in refused.value.hint

@@ -122,7 +122,10 @@ def line_config_hint(settings, span, present: Config, previous=None) -> str:
     if previous is not None:
         left = previous.settings.config_span
         own = left is not None and _on_line(left, previous.span)
-        if own and Config.parse(previous.settings.config_text) == present:
+        # `config auto` asks no configuration of its own: it took the arm to the nearest one,
+        # which is where the arm is.
+        chosen = previous.settings.config
+        if own and (chosen == ("auto",) or Config.parse(previous.settings.config_text) == present):
             cause += (
                 f" (the `{left.text()}` on the `{previous.verb}` at line {left.line} held for "
                 "that motion only)"
