@@ -146,6 +146,7 @@ class Slot:
             return f"expected {dim_text(self.dim)}, got {t.text()}"
         ok = {
             "number": ("number",),
+            "scalar": ("number", "quantity"),
             "int": ("number",),
             "pose": ("pose",),
             "point": ("pose", "vector"),
@@ -182,6 +183,12 @@ def _as_number(v):
     if isinstance(v, Quantity):
         raise UnitError(f"expected a number, got {dim_text(v.dim)}")
     raise RclTypeError(f"expected a number, got {type_name(v)}")
+
+
+def _as_scalar(v):
+    if _is_number(v) or isinstance(v, Quantity):
+        return v
+    raise RclTypeError(f"expected a number or a quantity, got {type_name(v)}")
 
 
 def _as_int(v) -> int:
@@ -247,6 +254,7 @@ def _as_joints(v) -> np.ndarray:
 
 _COERCE: dict[str, Callable] = {
     "number": _as_number,
+    "scalar": _as_scalar,
     "int": _as_int,
     "pose": lambda v: _expect(Pose, "a pose")(v).m,
     "point": _as_point,
@@ -258,6 +266,7 @@ _COERCE: dict[str, Callable] = {
 }
 _SLOT_TEXT = {
     "number": "a number",
+    "scalar": "a number or a quantity",
     "int": "a whole number",
     "pose": "a pose",
     "point": "a pose or a position",
@@ -302,6 +311,10 @@ class Builtin:
     #: queued motions finish before it, as before `measure tip`, and refuses it where a motion's
     #: samples are evaluated (a func term, a position equation), which have a time of their own.
     reading: bool = False
+    #: Why arguments of these dimensions cannot go to it (`min` and `max` of two dimensions, the
+    #: square root of a length), or None: what its `fn` raises as a UnitError, which the checker
+    #: then reports before the run wherever it knows the arguments' dimensions.
+    unit_problem: Callable[[Sequence[Dim]], str | None] | None = None
 
     def signature_for(self, n: int) -> tuple[Slot, ...] | None:
         for sig in self.signatures:
@@ -407,22 +420,46 @@ def _abs(v):
     return abs(_as_number(v))
 
 
+def _compared_problem(dims: Sequence[Dim]) -> str | None:
+    """`min` and `max` compare values of one dimension."""
+    if len(set(dims)) <= 1:
+        return None
+    return "cannot compare " + " with ".join(sorted(dim_text(d) for d in set(dims)))
+
+
+def _atan2_problem(dims: Sequence[Dim]) -> str | None:
+    if dims[0] == dims[1]:
+        return None
+    return f"atan2 needs one dimension, got {dim_text(dims[0])} and {dim_text(dims[1])}"
+
+
+def _sqrt_problem(dims: Sequence[Dim]) -> str | None:
+    """A root has a unit when every power of its argument's halves."""
+    if not any(k % 2 for k in dims[0]):
+        return None
+    return f"the square root of {dim_text(dims[0])} has no unit"
+
+
+def _dim_of(v) -> Dim:
+    return v.dim if isinstance(v, Quantity) else DIMENSIONLESS
+
+
 def _extreme(pick):
     def fn(*vs):
-        dims = {v.dim if isinstance(v, Quantity) else DIMENSIONLESS for v in vs}
-        if len(dims) > 1:
-            raise UnitError("cannot compare " + " with ".join(sorted(dim_text(d) for d in dims)))
+        dims = [_dim_of(v) for v in vs]
+        if problem := _compared_problem(dims):
+            raise UnitError(problem)
         raw = [v.value if isinstance(v, Quantity) else _as_number(v) for v in vs]
         best = pick(raw)
-        return Quantity(best, dims.pop()) if isinstance(vs[0], Quantity) else best
+        return Quantity(best, dims[0]) if isinstance(vs[0], Quantity) else best
 
     return fn
 
 
 def _sqrt(x):
     if isinstance(x, Quantity):
-        if any(k % 2 for k in x.dim):
-            raise UnitError(f"the square root of {dim_text(x.dim)} has no unit")
+        if problem := _sqrt_problem([x.dim]):
+            raise UnitError(problem)
         return Quantity(_sqrt(x.value), tuple(k // 2 for k in x.dim))
     x = _as_number(x)
     if np.any(np.asarray(x) < 0):
@@ -439,10 +476,8 @@ def _sqrt_ty(args: list[Ty]) -> Ty:
 
 
 def _atan2(y, x):
-    dy = y.dim if isinstance(y, Quantity) else DIMENSIONLESS
-    dx = x.dim if isinstance(x, Quantity) else DIMENSIONLESS
-    if dy != dx:
-        raise UnitError(f"atan2 needs one dimension, got {dim_text(dy)} and {dim_text(dx)}")
+    if problem := _atan2_problem([_dim_of(y), _dim_of(x)]):
+        raise UnitError(problem)
     value = lambda v: v.value if isinstance(v, Quantity) else _as_number(v)  # noqa: E731
     return Quantity(np.arctan2(value(y), value(x)), ANGLE)
 
@@ -499,15 +534,19 @@ _BUILTIN_LIST = [
             "the rotation angle between two orientations"),
     Builtin("near", (("point", "point", "length"),), BOOL, _near,
             "true when two positions are within a distance"),
-    Builtin("abs", (("any",),), _same_kind("abs"), _abs, "absolute value"),
-    Builtin("min", (("any", "any", "..."),), _same_kind("min"), _extreme(min), "the smallest"),
-    Builtin("max", (("any", "any", "..."),), _same_kind("max"), _extreme(max), "the largest"),
-    Builtin("sqrt", (("any",),), _sqrt_ty, _sqrt,
-            "square root of a number, or of a quantity such as an area (mm² gives mm)"),
+    Builtin("abs", (("scalar",),), _same_kind("abs"), _abs, "absolute value"),
+    Builtin("min", (("scalar", "scalar", "..."),), _same_kind("min"), _extreme(min),
+            "the smallest", unit_problem=_compared_problem),
+    Builtin("max", (("scalar", "scalar", "..."),), _same_kind("max"), _extreme(max),
+            "the largest", unit_problem=_compared_problem),
+    Builtin("sqrt", (("scalar",),), _sqrt_ty, _sqrt,
+            "square root of a number, or of a quantity such as an area (mm² gives mm)",
+            unit_problem=_sqrt_problem),
     Builtin("sin", (("angle",),), NUMBER, lambda a: _scalar(np.sin(a)), "sine"),
     Builtin("cos", (("angle",),), NUMBER, lambda a: _scalar(np.cos(a)), "cosine"),
     Builtin("tan", (("angle",),), NUMBER, lambda a: _scalar(np.tan(a)), "tangent"),
-    Builtin("atan2", (("any", "any"),), ANGLE_TY, _atan2, "the angle of (x, y): atan2(y, x)"),
+    Builtin("atan2", (("scalar", "scalar"),), ANGLE_TY, _atan2,
+            "the angle of (x, y): atan2(y, x)", unit_problem=_atan2_problem),
     Builtin("round", (("number",),), NUMBER, _round, "nearest whole number"),
     Builtin("floor", (("number",),), NUMBER, lambda x: _whole(np.floor(x)),
             "the whole number at or below: floor(-2.5) is -3"),
