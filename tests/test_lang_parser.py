@@ -234,6 +234,30 @@ def test_a_motion_option_on_a_line_of_its_own_says_which_motion_takes_it(text, m
     assert caught.value.span.end_col == line.index(word) + len(word) + 1
 
 
+@pytest.mark.parametrize(
+    ("text", "message", "hint"),
+    [
+        ("pmove PLATE\ntol\n", "`tol` is an option of `pmove`, not a statement",
+         "`pmove GOAL tol DISTANCE`"),
+        ("  approach  # back off\n", "`approach` is an option of `move` and `pmove`",
+         "`move GOAL approach DISTANCE`"),
+        ("until\n", "`until` is a motion's guard, not a statement", "`move GOAL until CONDITIONS`"),
+    ],
+)  # fmt: skip
+def test_a_motion_option_alone_on_its_line_without_a_value_says_which_motion_takes_it(
+    text, message, hint
+):
+    (d,) = check(text).errors
+    word = message.split("`")[1]
+    assert message in d.message and hint in d.hint
+    assert (d.span.line, d.span.text()) == (text.count("\n"), word)
+
+
+def test_a_defined_name_that_is_also_a_motion_option_is_still_a_value():
+    (d,) = check("let tol = 1 mm\ntol\n").diagnostics
+    assert d.message == "this value is computed and then unused"
+
+
 @pytest.mark.parametrize("separator", ["\f", "\u2028", "\x1c"])
 def test_a_form_feed_or_unicode_line_separator_does_not_shift_the_lines_an_error_shows(separator):
     text = f"# a comment with {separator} inside\nprint 1\nprint nope\n"

@@ -24,6 +24,7 @@ from .errors import CATCHABLE_KINDS, PLAIN_KINDS, UnknownName
 from .host import MotionCheck, Settings
 from .library import ANY, BUILTINS, NUMBER, POSE, Ty, ty_of
 from .motions import change_problem, update_hint
+from .parser import option_statement
 from .runtime import UNKNOWN, Closure, ErrorValue, PosValue
 from .scope import ASSIGNABLE, RESERVED, Binding
 from .source import Diagnostic
@@ -337,6 +338,12 @@ class _Checker:
                 types.expr(message, env)
             case ast.Try(body=body, handlers=handlers):
                 self.try_(body, handlers, env, ctx)
+            case ast.ExprStmt(expr=ast.Name(id=name, span=span)) if (
+                lookup(env, name) is None
+                and name not in RESERVED
+                and (option := option_statement(name, span)) is not None
+            ):
+                self.report("error", option.message, span, option.hint, option.kind)
             case ast.ExprStmt(expr=expr):
                 errors_before = self.reporter.errors_seen
                 types.expr(expr, env)

@@ -617,11 +617,12 @@ def _misplaced(source: Source, token, span: Span) -> RclSyntaxError | None:
     return None
 
 
-# A motion's option words that are no statement of their own, with the motion that takes each.
+# A motion's option words that are no statement of their own: what each is, the motion that takes
+# it, and what its value stands for in a hint that has no value to show.
 _MOTION_OPTIONS = {
-    "tol": ("an option of `pmove`", "pmove"),
-    "approach": ("an option of `move` and `pmove`", "move"),
-    "until": ("a motion's guard", "move"),
+    "tol": ("an option of `pmove`", "pmove", "DISTANCE"),
+    "approach": ("an option of `move` and `pmove`", "move", "DISTANCE"),
+    "until": ("a motion's guard", "move", "CONDITIONS"),
 }
 
 
@@ -630,17 +631,26 @@ def _option_alone(source: Source, token) -> RclSyntaxError | None:
     word alone is a name, so what follows it looks like a second statement."""
     line = source.line(token.line)
     first = re.fullmatch(r"\s*([a-z]+)\s*", line[: token.column - 1])
-    if first is None or first.group(1) not in _MOTION_OPTIONS:
+    if first is None:
         return None
-    word = first.group(1)
-    what, verb = _MOTION_OPTIONS[word]
     rest = line[first.end(1) :]
     comment = _STRING.sub(lambda m: " " * len(m.group()), rest).find("#")
     rest = (rest if comment < 0 else rest[:comment]).strip()
+    span = source.span(token.line, first.start(1) + 1, token.line, first.end(1) + 1)
+    return option_statement(first.group(1), span, rest)
+
+
+def option_statement(word: str, span: Span, value: str = "") -> RclSyntaxError | None:
+    """The error for a statement that is a motion's option `word` followed by `value` (none: the
+    word alone, which parses as a name), or None when `word` is no motion's option."""
+    if word not in _MOTION_OPTIONS:
+        return None
+    what, verb, placeholder = _MOTION_OPTIONS[word]
     return RclSyntaxError(
         f"`{word}` is {what}, not a statement",
-        source.span(token.line, first.start(1) + 1, token.line, first.end(1) + 1),
-        hint=f"write it on the motion's line, after the goal: `{verb} GOAL {word} {rest}`",
+        span,
+        hint=f"write it on the motion's line, after the goal: `{verb} GOAL {word} "
+        f"{value or placeholder}`",
     )
 
 
