@@ -36,8 +36,11 @@ _transformer = None
 
 
 def cache_dir() -> Path:
-    """Where the parser tables are cached: `$XDG_CACHE_HOME/rclang`, default `~/.cache/rclang`."""
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    """Where the parser tables are cached: `$XDG_CACHE_HOME/rclang`, default `~/.cache/rclang`.
+    A relative `$XDG_CACHE_HOME` is ignored, as the XDG base directory spec says it must be."""
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    if not os.path.isabs(base):
+        base = os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "rclang"
 
 

@@ -90,12 +90,13 @@ class VersionNotFound(StoreError):
 
 
 def default_store_dir(environ: Mapping[str, str] | None = None) -> Path:
-    """`$RCLANG_STORE`, else `$XDG_DATA_HOME/rclang/store`, else `~/.local/share/rclang/store`."""
+    """`$RCLANG_STORE`, else `$XDG_DATA_HOME/rclang/store`, else `~/.local/share/rclang/store`.
+    A relative `$XDG_DATA_HOME` is ignored, as the XDG base directory spec says it must be."""
     env = os.environ if environ is None else environ
     if env.get("RCLANG_STORE"):
         return Path(env["RCLANG_STORE"]).expanduser()
-    if env.get("XDG_DATA_HOME"):
-        return Path(env["XDG_DATA_HOME"]).expanduser() / "rclang" / "store"
+    if os.path.isabs(env.get("XDG_DATA_HOME", "")):
+        return Path(env["XDG_DATA_HOME"]) / "rclang" / "store"
     return Path("~/.local/share/rclang/store").expanduser()
 
 

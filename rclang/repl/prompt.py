@@ -49,10 +49,13 @@ STYLE = Style.from_dict(
 def history_path(
     override: str | os.PathLike | None = None, environ: Mapping[str, str] = os.environ
 ):
-    """`override`, else `$XDG_DATA_HOME/rclang/history` (default `~/.local/share/rclang/history`)."""
+    """`override`, else `$XDG_DATA_HOME/rclang/history` (default `~/.local/share/rclang/history`).
+    A relative `$XDG_DATA_HOME` is ignored, as the XDG base directory spec says it must be."""
     if override:
         return Path(override).expanduser()
-    base = environ.get("XDG_DATA_HOME") or os.path.join(os.path.expanduser("~"), ".local", "share")
+    base = environ.get("XDG_DATA_HOME", "")
+    if not os.path.isabs(base):
+        base = os.path.join(os.path.expanduser("~"), ".local", "share")
     return Path(base) / "rclang" / "history"
 
 
