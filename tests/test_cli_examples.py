@@ -1,6 +1,10 @@
 """`rclang examples`: the example programs the docs run, for an installation without a checkout."""
 
+import os
+import tempfile
 from pathlib import Path
+
+import pytest
 
 from rclang.cli.examples_cmd import example_programs
 from rclang.cli.main import main
@@ -46,6 +50,38 @@ def test_copy_overwrites_nothing_and_writes_nothing_when_a_file_is_there(tmp_pat
     assert "not copied, these files exist" in capsys.readouterr().err
     assert [p.name for p in tmp_path.iterdir()] == ["tour.rcl"]
     assert (tmp_path / "tour.rcl").read_text() == "# mine\n"
+
+
+def fail_on_third_call(monkeypatch, module, name):
+    """Make `module.name` fail as a full disk does, from its third call on."""
+    real = getattr(module, name)
+    calls = []
+
+    def failing(*args, **kwargs):
+        calls.append(args)
+        if len(calls) >= 3:
+            raise OSError(28, "No space left on device")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(module, name, failing)
+    return calls
+
+
+@pytest.mark.parametrize(
+    ("module", "name"), [(tempfile, "mkstemp"), (os, "replace")], ids=["writing", "moving"]
+)
+@pytest.mark.parametrize("folder", ["mine", "a/programs"], ids=["existing", "new"])
+def test_a_copy_that_fails_midway_leaves_no_example_and_no_temporary(
+    tmp_path, capsys, monkeypatch, module, name, folder
+):
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("mine\n")
+    before = sorted(tmp_path.rglob("*"))
+    calls = fail_on_third_call(monkeypatch, module, name)
+    assert main(["examples", "--copy", str(tmp_path / folder)]) == 1
+    assert "No space left on device" in capsys.readouterr().err
+    assert len(calls) == 3 < len(PROGRAMS)
+    assert sorted(tmp_path.rglob("*")) == before
 
 
 def test_copy_into_a_file_or_with_a_name_is_a_usage_error(tmp_path, capsys):

@@ -2,14 +2,15 @@
 
 The wheel carries `programs/*.rcl` as `rclang/_programs/` (pyproject force-include), so an
 installation that has no checkout beside it still has the programs the docs run; a checkout run from
-its root has only `programs/`. Exit 0; 1 when copying would overwrite a file (nothing is written
-then) or cannot write into the directory; 2 for an unknown example, NAME and --copy together, or
-a destination that is a file.
+its root has only `programs/`. A copy is whole or nothing. Exit 0; 1 when copying would overwrite a
+file or cannot write into the directory (nothing is written then); 2 for an unknown example, NAME
+and --copy together, or a destination that is a file.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from importlib import resources
 from pathlib import Path
@@ -102,12 +103,36 @@ def _copy(programs: dict[str, str], folder: Path) -> int:
             f"rclang examples: not copied, these files exist: {', '.join(taken)}", file=sys.stderr
         )
         return 1
+    made = [d for d in (folder, *folder.parents) if not d.exists()]  # deepest first
+    written = False
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        for target, text in targets.items():
-            target.write_text(text, encoding="utf-8")
+        _write_all(targets)
+        written = True
     except OSError as e:
         print(f"rclang examples: cannot write into {folder}: {e.strerror or e}", file=sys.stderr)
         return 1
+    finally:
+        if not written:
+            for d in made:
+                with contextlib.suppress(OSError):
+                    d.rmdir()
     print(f"{len(targets)} examples written into {folder}")
     return 0
+
+
+def _write_all(targets: dict[Path, str]) -> None:
+    """Write every file or none: each is a temporary beside its target until all are written, and
+    those already in place when one fails to take its own are removed (none was there before)."""
+    from ..calibration.files import replacing
+
+    try:
+        with contextlib.ExitStack() as stack:
+            for target, text in targets.items():
+                f, _ = stack.enter_context(replacing(str(target)))
+                f.write(text)
+    except BaseException:
+        for target in targets:
+            with contextlib.suppress(FileNotFoundError):
+                target.unlink()
+        raise
