@@ -8,6 +8,7 @@ import sys
 import threading
 from pathlib import Path
 
+import pytest
 from repl_support import cell, driven
 
 from rclang.repl.app import Repl
@@ -220,10 +221,9 @@ def test_ctrl_d_inside_an_open_block_abandons_it_with_a_line_and_the_repl_goes_o
         d.wait_printed("abandoned the open `for` block (Ctrl-D)")
         d.send('print "still here"\r')
         d.wait_line("still here")
-        # The abandoned block is in the history, for Up to bring back (read from the history
-        # itself: keys sent before the new prompt has loaded its history would be lost).
-        history = d.repl.prompt.history.get_strings()
-        assert history[-2:] == ['for i in 1 .. 3\n  print "in the loop", i\n', 'print "still here"']
+        d.send("\x1b[A\x1b[A")  # Up twice: the abandoned block is in the history
+        d.wait_typed('for i in 1 .. 3\n  print "in the loop", i\n')
+        d.send("\x03")
         assert d.finish() == 0
     assert "in the loop" not in d.text
 
@@ -257,3 +257,22 @@ def test_piped_the_results_alone_go_to_stdout_and_the_banner_errors_and_warnings
     assert "error: unknown name `foo`" in err
     assert "warning: `movej` here is a joint motion" in err
     assert "error: missing `end`" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("when", ["while it runs", "after its output"])
+def test_up_typed_ahead_of_the_next_prompt_brings_back_the_input_just_run(when):
+    with driven(cell()) as d:
+        d.send('print "first"\r')
+        d.wait_line("first")
+        if when == "while it runs":
+            d.send('print "second"\r\x1b[A')
+            d.wait_line("second")
+        else:
+            d.send('print "second"\r')
+            d.wait_line("second")
+            d.send("\x1b[A")
+        d.wait_typed('print "second"')
+        d.send("\x1b[A")
+        d.wait_typed('print "first"')
+        d.send("\x03")  # clears the input, for Ctrl-D to leave
+        assert d.finish() == 0

@@ -20,7 +20,7 @@ from .describe import result_line, toolbar_text
 from .helpers import HELP_TOPICS, HELPERS, run_helper
 from .jobs import Foreground
 from .lookup import name_values, run_input
-from .prompt import BlockAbandoned, build_prompt
+from .prompt import BlockAbandoned, build_prompt, prompt_with_history
 from .protocol import ReplSession
 
 __all__ = ["BANNER", "Repl", "read_input", "run_repl"]
@@ -114,7 +114,7 @@ class Repl:
     async def _read(self) -> str:
         if self._lines is None:
             self._toolbar = toolbar_text(self.session.state())
-            return await self.prompt.prompt_async()
+            return await prompt_with_history(self.prompt)
         return await asyncio.to_thread(read_input, self._lines)
 
     async def run_source(self, text: str, filename: str, label: str) -> None:

@@ -17,6 +17,7 @@ from prompt_toolkit.application.current import get_app
 from prompt_toolkit.completion import Completer
 from prompt_toolkit.filters import Condition, completion_is_selected, has_completions
 from prompt_toolkit.history import FileHistory, History, InMemoryHistory
+from prompt_toolkit.input.typeahead import get_typeahead
 from prompt_toolkit.key_binding import KeyBindings
 from prompt_toolkit.lexers import PygmentsLexer
 from prompt_toolkit.styles import Style
@@ -32,6 +33,7 @@ __all__ = [
     "enter_submits_complete_input",
     "history_path",
     "open_history",
+    "prompt_with_history",
 ]
 
 PROMPT = "rcl> "
@@ -179,3 +181,27 @@ def build_prompt(
         input=input,
         output=output,
     )
+
+
+async def prompt_with_history(session: PromptSession) -> str:
+    """`session.prompt_async()`, with the keys typed ahead (an Up while the last input ran) handled
+    once the history is in the input's buffer, not before, when they would find it empty."""
+    return await session.prompt_async(pre_run=lambda: _history_before_typeahead(session))
+
+
+def _history_before_typeahead(session: PromptSession) -> None:
+    """The prompt fills its buffer from the history in a task started by its first drawing, after
+    it has handled the keys typed ahead. Here, before that: start the loading task now and hand
+    those keys on in a task made after it; a file's or memory's history loads without waiting, so
+    its task is done before the next one starts."""
+    app = session.app
+    keys = get_typeahead(app.input)
+    session.default_buffer.load_history_if_not_yet_loaded()
+    if not keys:
+        return
+
+    async def handle() -> None:
+        app.key_processor.feed_multiple(keys)
+        app.key_processor.process_keys()
+
+    app.create_background_task(handle())
