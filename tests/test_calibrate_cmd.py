@@ -612,13 +612,18 @@ def _synthetic(points: int = 50):
     return synthetic_measurements(true, random_joints(nominal, points, rng), rng, sigma_mm=0.01)
 
 
-def test_an_outlier_is_named_by_its_file_line_warned_of_and_rejected(tmp_path):
+def _file_with_an_outlier_at_point_7(tmp_path):
+    """A measurement file whose point 7 is 0.2 mm off (20 sigma), and the file line of each point."""
     from rclang.kinematics import Measurements
 
     meas = _synthetic()
     tip = np.array(meas.tip_mm)
     tip[7, 2] += 0.2
-    path, line = _file_with_comments(tmp_path, "out.csv", Measurements(meas.q, tip))
+    return _file_with_comments(tmp_path, "out.csv", Measurements(meas.q, tip))
+
+
+def test_an_outlier_is_named_by_its_file_line_warned_of_and_rejected(tmp_path):
+    path, line = _file_with_an_outlier_at_point_7(tmp_path)
     code, out, _ = rclang(
         "calibrate", "--measurements", str(path), "--noise-mm", "0.01", "--store",
         str(tmp_path / "s1"),
@@ -632,12 +637,7 @@ def test_an_outlier_is_named_by_its_file_line_warned_of_and_rejected(tmp_path):
 
 
 def test_the_json_names_a_rejected_point_by_its_file_line_as_the_text_does(tmp_path):
-    from rclang.kinematics import Measurements
-
-    meas = _synthetic()
-    tip = np.array(meas.tip_mm)
-    tip[7, 2] += 0.2
-    path, line = _file_with_comments(tmp_path, "out.csv", Measurements(meas.q, tip))
+    path, line = _file_with_an_outlier_at_point_7(tmp_path)
     code, out, _ = rclang(
         "calibrate", "--measurements", str(path), "--noise-mm", "0.01", "--robust", "--store",
         str(tmp_path / "s"), "--json",
