@@ -77,7 +77,8 @@ def test_an_infinite_or_negative_pace_is_a_usage_error(tmp_path, capsys, command
 def test_run_and_check_of_a_program_import_nothing_heavy(tmp_path, command):
     program = tmp_path / "p.rcl"
     program.write_text("move PLATE * mark(4, 3) * trsl(0, 0, -30 mm)\nprint T6.p\n")
-    heavy = ("scipy", "prompt_toolkit", "pygments", "matplotlib")
+    # rclang.calibration too: a program that calibrates nothing has no use for identification
+    heavy = ("scipy", "prompt_toolkit", "pygments", "matplotlib", "rclang.calibration")
     code = (
         "import sys; from rclang.cli.main import main; "
         f"code = main([{command!r}, {str(program)!r}, '--store', {str(tmp_path / 's')!r}]); "

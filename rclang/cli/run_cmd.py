@@ -54,7 +54,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..calibration.files import replacing
     from .common import (
         PLOT_FORMATS,
         can_plot,
@@ -81,6 +80,8 @@ def run(args: argparse.Namespace) -> int:
         recorder = SampleRecorder()
     if args.trace is None:
         return _run(args, text, None, recorder)
+    from ..calibration.files import replacing  # it brings the calibration package: a trace only
+
     # The trace takes its name once the program has run (to the end or to its error): a program
     # refused before it runs leaves no header-only file, and an earlier trace of that name stands.
     try:
