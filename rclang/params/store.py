@@ -50,6 +50,7 @@ __all__ = [
     "StoreLocked",
     "VersionNotFound",
     "check_identity",
+    "data_home",
     "default_store_dir",
     "diff",
     "dumps_document",
@@ -89,15 +90,21 @@ class VersionNotFound(StoreError):
     """No calibration with that version for that robot."""
 
 
+def data_home(environ: Mapping[str, str] | None = None) -> Path:
+    """The user's data directory: `$XDG_DATA_HOME`, else `~/.local/share`. A relative
+    `$XDG_DATA_HOME` is ignored, as the XDG base directory spec says it must be."""
+    env = os.environ if environ is None else environ
+    if os.path.isabs(env.get("XDG_DATA_HOME", "")):
+        return Path(env["XDG_DATA_HOME"])
+    return Path("~/.local/share").expanduser()
+
+
 def default_store_dir(environ: Mapping[str, str] | None = None) -> Path:
-    """`$RCLANG_STORE`, else `$XDG_DATA_HOME/rclang/store`, else `~/.local/share/rclang/store`.
-    A relative `$XDG_DATA_HOME` is ignored, as the XDG base directory spec says it must be."""
+    """`$RCLANG_STORE`, else `rclang/store` in the user's data directory (`data_home`)."""
     env = os.environ if environ is None else environ
     if env.get("RCLANG_STORE"):
         return Path(env["RCLANG_STORE"]).expanduser()
-    if os.path.isabs(env.get("XDG_DATA_HOME", "")):
-        return Path(env["XDG_DATA_HOME"]) / "rclang" / "store"
-    return Path("~/.local/share/rclang/store").expanduser()
+    return data_home(env) / "rclang" / "store"
 
 
 def check_identity(identity: str) -> str:

@@ -24,6 +24,7 @@ from prompt_toolkit.styles import Style
 
 from ..lang.lexer import RclangLexer
 from ..lang.parser import outermost_open_block
+from ..params.store import data_home
 
 __all__ = [
     "CONTINUATION",
@@ -51,14 +52,11 @@ STYLE = Style.from_dict(
 def history_path(
     override: str | os.PathLike | None = None, environ: Mapping[str, str] = os.environ
 ):
-    """`override`, else `$XDG_DATA_HOME/rclang/history` (default `~/.local/share/rclang/history`).
-    A relative `$XDG_DATA_HOME` is ignored, as the XDG base directory spec says it must be."""
+    """`override`, else `rclang/history` in the user's data directory (`params.store.data_home`:
+    `$XDG_DATA_HOME`, default `~/.local/share`)."""
     if override:
         return Path(override).expanduser()
-    base = environ.get("XDG_DATA_HOME", "")
-    if not os.path.isabs(base):
-        base = os.path.join(os.path.expanduser("~"), ".local", "share")
-    return Path(base) / "rclang" / "history"
+    return data_home(environ) / "rclang" / "history"
 
 
 def open_history(path: Path, warn: Callable[[str], None]) -> History:
