@@ -100,8 +100,9 @@ def arm_instants(t_s: np.ndarray, q_rad: np.ndarray, count: int = ARM_INSTANTS) 
 
 
 def plot_run(run: RecordedRun, model, path: str, *, title: str, plate=None) -> None:
-    """Write a picture of `run` to `path` (whole or not at all; the format by its extension): the joints (deg) over time, and in 3D the tool path with
-    the arm (`model`, its links as segments through the frame origins) at a few instants.
+    """Write a picture of `run` to `path` (whole or not at all; the format by its extension):
+    the joints (deg) over time, and in 3D the tool path with the arm (`model`, its links as
+    segments through the frame origins) at a few instants.
     `plate`, if given, is the (4, 3) world corners (mm) of a rectangle to draw (the plate's top)."""
     from matplotlib import colormaps
     from matplotlib.figure import Figure
