@@ -50,7 +50,10 @@ def rclang(*argv):
     """Run the command in-process: (exit code, stdout, stderr)."""
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main(list(argv))
+        try:
+            code = main(list(argv))
+        except SystemExit as stopped:  # the command line refused as it is read
+            code = stopped.code
     return code, out.getvalue(), err.getvalue()
 
 
@@ -754,5 +757,6 @@ def test_an_empty_input_file_name_is_a_usage_error_never_the_simulated_cell(tmp_
     code, out, err = rclang(
         "calibrate", option, "", "--robot", "arm-1", *extra, "--store", str(store)
     )
-    assert code == 2 and out == "" and f"{option}: the file name is empty" in err
+    assert code == 2 and out == ""
+    assert err.splitlines()[-1] == f"rclang calibrate: error: argument {option}: the name is empty"
     assert not store.exists()

@@ -96,6 +96,9 @@ def test_copy_into_an_empty_path_is_a_usage_error_not_the_current_directory(
     tmp_path, capsys, monkeypatch
 ):
     monkeypatch.chdir(tmp_path)
-    assert main(["examples", "--copy", ""]) == 2
-    assert "--copy ." in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stopped:
+        main(["examples", "--copy", ""])
+    assert stopped.value.code == 2
+    err = capsys.readouterr().err
+    assert err.splitlines()[-1] == "rclang examples: error: argument --copy: the name is empty"
     assert list(tmp_path.iterdir()) == []

@@ -57,7 +57,10 @@ def rclang(*argv):
     """Run the command in-process: (exit code, stdout, stderr)."""
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main(list(argv))
+        try:
+            code = main(list(argv))
+        except SystemExit as stopped:  # the command line refused as it is read
+            code = stopped.code
     return code, out.getvalue(), err.getvalue()
 
 
@@ -86,8 +89,6 @@ def run_argv(tmp_path, *extra):
 @pytest.mark.parametrize(
     ("option", "name", "words"),
     [
-        ("--trace", "", "the file name is empty"),
-        ("--plot", "", "the file name is empty"),
         ("--trace", "-", "cannot write to standard output"),
         ("--plot", "-", "cannot write to standard output"),
         ("--trace", "read-only/t.csv", "Permission denied"),
@@ -104,11 +105,22 @@ def test_run_refuses_an_output_file_it_could_not_write_before_the_program_runs(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.rcl", "read-only"]
 
 
+@pytest.mark.parametrize("option", ["--trace", "--plot"])
+def test_run_refuses_an_empty_output_file_name_before_the_program_runs(
+    tmp_path, monkeypatch, option
+):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = rclang(*run_argv(tmp_path, option, ""))
+    assert code == 2 and out == "", err
+    assert err.splitlines()[-1] == f"rclang run: error: argument {option}: the name is empty"
+    assert [p.name for p in tmp_path.iterdir()] == ["p.rcl"]
+
+
 @pytest.mark.parametrize(
     ("option", "name", "words"),
     [
-        ("--plot", "", "the file name is empty"),
-        ("--save-measurements", "", "the file name is empty"),
+        ("--plot", "", "argument --plot: the name is empty"),
+        ("--save-measurements", "", "argument --save-measurements: the name is empty"),
         ("--save-measurements", "-", "cannot write to standard output"),
         ("--plot", "read-only/p.png", "Permission denied"),
         ("--save-measurements", "read-only/m.csv", "Permission denied"),

@@ -118,4 +118,13 @@ def test_an_empty_store_directory_is_a_usage_error_never_the_default_store(argv,
         main([*argv, "--store", ""])
     _, err = capsys.readouterr()
     assert stopped.value.code == 2
-    assert "argument --store: the directory is empty; `--store .` is this directory" in err
+    assert err.splitlines()[-1].endswith(": error: argument --store: the name is empty")
+
+
+@pytest.mark.parametrize("command", ["run", "check"])
+def test_an_empty_program_file_name_is_a_usage_error(command, capsys):
+    with pytest.raises(SystemExit) as stopped:
+        main([command, ""])
+    out, err = capsys.readouterr()
+    assert stopped.value.code == 2 and out == ""
+    assert err.splitlines()[-1] == f"rclang {command}: error: argument FILE: the name is empty"

@@ -322,8 +322,13 @@ def test_export_to_dash_writes_to_stdout_and_leaves_no_file_named_dash(
 
 
 def test_export_to_an_empty_file_name_is_a_usage_error(store, capsys):
-    code, out, err = _run(capsys, "export", "-o", "", "--store", str(store.directory))
-    assert code == 2 and out == "" and "--output: the file name is empty" in err
+    with pytest.raises(SystemExit) as stopped:
+        _run(capsys, "export", "-o", "", "--store", str(store.directory))
+    out, err = capsys.readouterr()
+    assert stopped.value.code == 2 and out == ""
+    assert err.splitlines()[-1] == (
+        "rclang params export: error: argument --output/-o: the name is empty"
+    )
 
 
 @pytest.mark.parametrize("ref", ["a:b:1", "../etc:1"])

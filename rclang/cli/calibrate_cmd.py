@@ -19,6 +19,7 @@ from .robot_args import (
     UsageError,
     add_cell_arguments,
     check_cell_arguments,
+    given_name,
     simulated_identity,
 )
 
@@ -45,21 +46,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--measurements",
+        type=given_name,
         metavar="FILE.csv",
         help="identify from measurements recorded elsewhere (needs --robot or a '# robot:' line); "
         "- reads them from standard input",
     )
     parser.add_argument(
         "--model",
+        type=given_name,
         metavar="puma560|MODEL.json",
         help="with --measurements: the nominal model (default puma560)",
     )
     parser.add_argument(
-        "--save-measurements", metavar="FILE.csv", help="write the measurements used as CSV"
+        "--save-measurements",
+        type=given_name,
+        metavar="FILE.csv",
+        help="write the measurements used as CSV",
     )
     parser.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     parser.add_argument(
-        "--plot", metavar="FILE.png", help="draw the validation errors and the parameter errors"
+        "--plot",
+        type=given_name,
+        metavar="FILE.png",
+        help="draw the validation errors and the parameter errors",
     )
 
 
@@ -70,9 +79,6 @@ def _check_usage(args: argparse.Namespace) -> None:
 
     if args.noise_mm is not None and (why := noise_refusal(args.noise_mm)):
         raise UsageError(f"--noise-mm: {why}")
-    for option, given in (("--measurements", args.measurements), ("--model", args.model)):
-        if given == "":  # an unset variable, say: never the simulated cell unasked
-            raise UsageError(f"{option}: the file name is empty")
     if args.measurements is not None:
         clash = [
             name

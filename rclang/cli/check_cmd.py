@@ -9,14 +9,23 @@ from __future__ import annotations
 
 import argparse
 
-from .robot_args import UsageError, add_cell_arguments, check_cell_arguments, resolve_robot
+from .robot_args import (
+    UsageError,
+    add_cell_arguments,
+    check_cell_arguments,
+    given_name,
+    resolve_robot,
+)
 
 __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "file", metavar="FILE", help="the program (.rcl); - reads it from standard input"
+        "file",
+        type=given_name,
+        metavar="FILE",
+        help="the program (.rcl); - reads it from standard input",
     )
     add_cell_arguments(
         parser, robot=True, seed_help="accepted as `rclang run` takes it; checking draws no noise"

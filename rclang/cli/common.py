@@ -41,11 +41,9 @@ STDIN_FILE, STDIN_NAME = "-", "<stdin>"
 
 def check_output_path(option: str, path: str, formats: tuple[str, ...] = ()) -> None:
     """A usage error, before anything runs, for an output file that could not be written at the
-    end: an empty name, `-` (standard output carries the command's own output), a directory
-    that does not exist or cannot be written into, a directory's name, or (with `formats`) an
-    extension that names none of them."""
-    if not path:
-        raise UsageError(f"{option}: the file name is empty")
+    end: `-` (standard output carries the command's own output), a directory that does not
+    exist or cannot be written into, a directory's name, or (with `formats`) an extension that
+    names none of them. (An empty name is refused as the command line is read: `given_name`.)"""
     if path == STDIN_FILE:
         raise UsageError(
             f"{option}: cannot write to standard output (`-`), which carries the command's own "

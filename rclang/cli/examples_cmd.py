@@ -15,7 +15,7 @@ import sys
 from importlib import resources
 from pathlib import Path
 
-from .robot_args import UsageError
+from .robot_args import UsageError, given_name
 
 __all__ = ["add_arguments", "example_programs", "run"]
 
@@ -32,6 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--copy",
+        type=given_name,
         metavar="DIR",
         help="write every example into DIR (made if missing), to run as `rclang run DIR/NAME.rcl`",
     )
@@ -66,9 +67,6 @@ def run(args: argparse.Namespace) -> int:
     try:
         if args.name is not None and args.copy is not None:
             raise UsageError("give NAME or --copy DIR, not both")
-        if args.copy == "":
-            # an empty DIR (an unset variable, say) would be the current directory unasked
-            raise UsageError("--copy: DIR is empty; `--copy .` writes into this directory")
         if args.copy is not None:
             return _copy(programs, Path(args.copy))
         if args.name is not None:

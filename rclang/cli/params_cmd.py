@@ -11,7 +11,7 @@ import argparse
 import sys
 
 from .common import table
-from .robot_args import UsageError, add_cell_arguments, resolve_robot
+from .robot_args import UsageError, add_cell_arguments, given_name, resolve_robot
 
 __all__ = ["add_arguments", "run"]
 
@@ -51,7 +51,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--format", choices=("json", "csv"), help="default: csv for an --output FILE.csv, else json"
     )
     export.add_argument(
-        "--output", "-o", metavar="FILE", help="write here instead of stdout (- is stdout)"
+        "--output",
+        "-o",
+        type=given_name,
+        metavar="FILE",
+        help="write here instead of stdout (- is stdout)",
     )
 
 
@@ -281,8 +285,6 @@ def _use(args, store, robot: str) -> int:
 def _export(args, store, robot: str) -> int:
     """The calibration on stdout, or written to `--output`; then `--json` prints what was
     written as the one document on stdout."""
-    if args.output == "":
-        raise UsageError("--output: the file name is empty (`-o -`, or no -o, is standard output)")
     to_stdout = args.output in (None, "-")
     if args.json and args.format == "csv" and to_stdout:
         raise UsageError("--json and --format csv contradict each other (without --output)")

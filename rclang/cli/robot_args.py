@@ -18,6 +18,7 @@ __all__ = [
     "UsageError",
     "add_cell_arguments",
     "check_cell_arguments",
+    "given_name",
     "resolve_robot",
     "simulated_identity",
 ]
@@ -47,7 +48,7 @@ def add_cell_arguments(
     since `--robot` may name the robot instead. `seed_help`: what `--seed` does for this command,
     where that is not the usual."""
     if store:
-        parser.add_argument("--store", metavar="DIR", type=_store_dir, help=STORE_HELP)
+        parser.add_argument("--store", metavar="DIR", type=given_name, help=STORE_HELP)
     group = parser.add_argument_group("robot")
     if robot:
         group.add_argument(
@@ -78,9 +79,12 @@ def add_cell_arguments(
         )
 
 
-def _store_dir(text: str) -> str:
-    if not text:  # an unset variable, say: never the default store unasked
-        raise argparse.ArgumentTypeError("the directory is empty; `--store .` is this directory")
+def given_name(text: str) -> str:
+    """The `type=` of every option or argument that names a file or directory: an empty name (an
+    unset variable, say) is refused, never taken for this directory, a default or the simulated
+    cell unasked."""
+    if not text:
+        raise argparse.ArgumentTypeError("the name is empty")
     return text
 
 

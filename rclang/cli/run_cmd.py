@@ -23,19 +23,27 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .robot_args import UsageError, add_cell_arguments, check_cell_arguments
+from .robot_args import UsageError, add_cell_arguments, check_cell_arguments, given_name
 
 __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "file", metavar="FILE", help="the program (.rcl); - reads it from standard input"
+        "file",
+        type=given_name,
+        metavar="FILE",
+        help="the program (.rcl); - reads it from standard input",
     )
     add_cell_arguments(parser)
-    parser.add_argument("--trace", metavar="FILE.csv", help="write a per-sample CSV trace")
     parser.add_argument(
-        "--plot", metavar="FILE.png", help="draw the joints and the tool path (matplotlib)"
+        "--trace", type=given_name, metavar="FILE.csv", help="write a per-sample CSV trace"
+    )
+    parser.add_argument(
+        "--plot",
+        type=given_name,
+        metavar="FILE.png",
+        help="draw the joints and the tool path (matplotlib)",
     )
     parser.add_argument(
         "--pace",
