@@ -172,9 +172,9 @@ def _saved_version(args, robot: str) -> int | None:
 
 
 def _store(args):
-    from ..params import ParameterStore, default_store_dir
+    from ..params import ParameterStore
 
-    return ParameterStore(args.store if args.store else default_store_dir())
+    return ParameterStore(args.store)
 
 
 def _run(args: argparse.Namespace, robot: str) -> int:

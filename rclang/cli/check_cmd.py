@@ -35,10 +35,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..api import check
     from ..lang.values import plural
-    from ..params import ParameterStore, default_store_dir
+    from ..params import ParameterStore
     from .common import fail_usage, print_diagnostic, read_program
 
-    store = ParameterStore(args.store or default_store_dir())
+    store = ParameterStore(args.store)
     try:
         check_cell_arguments(args)
         robot = resolve_robot(args, store.identities())

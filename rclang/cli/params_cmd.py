@@ -60,9 +60,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..params import ParameterStore, StoreError, default_store_dir
+    from ..params import ParameterStore, StoreError
 
-    store = ParameterStore(args.store if args.store else default_store_dir())
+    store = ParameterStore(args.store)
     robot = args.robot
     try:
         named = args.action == "diff" and args.robot is None and args.v1[0] and args.v2[0]

@@ -107,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _run(args, text: str, trace, recorder) -> int:
     from ..api import Limits, Session
-    from ..params import ParameterStore, default_store_dir
+    from ..params import ParameterStore
     from ..sim import SimulatedCell
     from .calibrate_cmd import Progress
     from .common import print_diagnostic
@@ -117,7 +117,7 @@ def _run(args, text: str, trace, recorder) -> int:
     session = Session(
         filename=args.file,
         controller=cell,
-        store=ParameterStore(args.store or default_store_dir()),
+        store=ParameterStore(args.store),
         seed=args.seed,
         output=_print_line,
         pace=args.pace,

@@ -59,14 +59,15 @@ def start(
     pace: float,
     history_file: str | None,
 ) -> int:
-    """Run the REPL on a simulated cell until the user leaves; the exit status."""
-    from ..params import ParameterStore, default_store_dir
+    """Run the REPL on a simulated cell until the user leaves (`store_dir` None: the default
+    store); the exit status."""
+    from ..params import ParameterStore
 
     interactive = sys.stdin.isatty()
     # piped, stdout carries the results alone (`rclang repl < s.rcl > out`), as `rclang run`'s
     diagnose = None if interactive else _diagnose
     foreground = Foreground(_echo, interactive=interactive, diagnose=diagnose)
-    store = ParameterStore(store_dir or default_store_dir())
+    store = ParameterStore(store_dir)
     session = build_session(
         foreground, store=store, truth=truth, truth_seed=truth_seed, seed=seed, pace=pace
     )
