@@ -303,6 +303,17 @@ def test_another_tool_gets_its_own_reference_analysis_and_the_cache_stays_bounde
     assert reference_identifiability_of(NOMINAL).rank == peg.rank
 
 
+def test_a_tool_so_long_that_the_jacobian_columns_squared_overflow_is_still_fitted():
+    from rclang.kinematics.transforms import trans
+
+    # entries ~1e161 once whitened by 0.1 mm: their squares overflow, a column's norm need not
+    far = puma560(tool=trans(0.0, 0.0, 1e160))
+    q = random_joints(far, 60, np.random.default_rng(7))
+    result = identify(far, Measurements(q, fk(far, q)[:, :3, 3]))
+    assert result.ok and result.iterations == 1
+    np.testing.assert_array_equal(result.estimate, 0.0)  # the nominal tips, exactly
+
+
 def test_a_second_identification_with_the_same_model_and_tool_does_not_analyse_the_design_again(
     monkeypatch,
 ):

@@ -532,7 +532,7 @@ def _gauss_newton(nominal, q, tip, sig, free, x0, max_iter, start=None) -> _Fit:
     r, Jw = evaluate(x) if start is None else start
     cost = r @ r
     for it in range(1, max_iter + 1):
-        scale = np.linalg.norm(Jw, axis=0)
+        scale = _column_norms(Jw)
         A = Jw / scale
         step_s, *_ = np.linalg.lstsq(A, r, rcond=None)
         predicted = float(np.linalg.norm(A @ step_s))
@@ -549,7 +549,7 @@ def _gauss_newton(nominal, q, tip, sig, free, x0, max_iter, start=None) -> _Fit:
             raise CalibrationRefused("the fit failed: no step reduces the residual")
         x, r, Jw, cost = xt, rt, Jt, ct
         if t * predicted <= 1e-9 * (1.0 + np.sqrt(cost)):
-            scale = np.linalg.norm(Jw, axis=0)
+            scale = _column_norms(Jw)
             return _Fit(x=x, iterations=it, A=Jw / scale, scale=scale, r=r)
     raise CalibrationRefused(f"the fit did not converge in {max_iter} iterations")
 
