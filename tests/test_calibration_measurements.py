@@ -413,8 +413,9 @@ _SHIFT = [[1, 0, 0, 5], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
         ({"rows": [_ROW], "tool": [*_SHIFT[:3], [0, 0, 175, 1]]}, "tool (the last link's frame to the tip, mm): its last row must be [0, 0, 0, 1], got [0, 0, 175, 1]"),
         (
             {"rows": [_ROW], "base": [[0.866, -0.5, 0, 0], [0.5, 0.866, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]},
-            "base (the world to the arm's frame 0, mm) is not a rigid transform: the columns of its rotation",
+            "base (the world to the arm's frame 0, mm) is not a rigid transform: the columns of its rotation (the first three rows and columns) must be unit vectors at right angles, to 1e-6 (they are off by 4.4e-05)",
         ),
+        ({"rows": [_ROW], "tool": [[1, 0, 0, float("nan")], *_SHIFT[1:]]}, "tool (the last link's frame to the tip, mm) must hold finite numbers, not NaN or Infinity"),
         (
             {"rows": [_ROW], "base": [[-1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]},
             "base (the world to the arm's frame 0, mm) is not a rigid transform: its rotation is a reflection",

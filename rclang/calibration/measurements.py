@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..kinematics import Measurements, RobotModel
-from ..kinematics.transforms import validate_pose
+from ..kinematics.transforms import PoseError, validate_pose
 from .files import replacing
 
 __all__ = [
@@ -474,22 +474,19 @@ def _transform(path: str, doc: dict, key: str) -> np.ndarray | None:
             f"{what} must be 4 rows of 4 numbers, as {_IDENTITY_ROWS} for a shift by x, y, z, "
             f"got {json.dumps(value)[:80]}"
         )
-    T = np.array(value, dtype=float)
-    if not np.all(np.isfinite(T)):
-        raise MeasurementFileError(f"{what} must hold finite numbers, not NaN or Infinity")
     try:
-        return validate_pose(T, name=key)
-    except ValueError:
-        pass
-    if np.abs(T[3] - [0.0, 0.0, 0.0, 1.0]).max() > 1e-6:
+        return validate_pose(np.array(value, dtype=float), name=key)
+    except PoseError as e:
+        refused = e  # never for its shape: the 4 rows of 4 numbers are checked above
+    if refused.check == "finite":
+        raise MeasurementFileError(f"{what} must hold finite numbers, not NaN or Infinity")
+    if refused.check == "homogeneous":
         raise MeasurementFileError(f"{what}: its last row must be [0, 0, 0, 1], got {value[3]}")
-    R = T[:3, :3]
-    off = float(np.abs(R.T @ R - np.eye(3)).max())
-    if off > 1e-6:
+    if refused.check == "orthonormal":
         raise MeasurementFileError(
             f"{what} is not a rigid transform: the columns of its rotation (the first three rows "
             f"and columns) must be unit vectors at right angles, to 1e-6 (they are off by "
-            f"{off:.2g}): write the cosines and sines to at least 7 digits, or "
+            f"{refused.off:.2g}): write the cosines and sines to at least 7 digits, or "
             f"{_IDENTITY_ROWS} for a shift only"
         )
     raise MeasurementFileError(

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "PoseError",
     "angle_between_rad",
     "from_rotation_translation",
     "inv",
@@ -226,25 +227,43 @@ def slerp_rotation(Ra, Rb, s) -> np.ndarray:
     return Ra @ so3_exp(np.asarray(s, dtype=float)[..., None] * omega)
 
 
+class PoseError(ValueError):
+    """A pose `validate_pose` refuses. `check` names the first check it fails: "shape",
+    "finite", "homogeneous", "orthonormal" or "right-handed"; `off` is the largest entry of
+    |RᵀR - I| (how far the rotation's columns are from unit vectors at right angles; NaN before
+    the rotation is looked at), for a caller that words its own message."""
+
+    def __init__(self, message: str, check: str, off: float = float("nan")):
+        super().__init__(message)
+        self.check = check
+        self.off = off
+
+
 def validate_pose(T, *, name: str = "pose", tol: float = 1e-6) -> np.ndarray:
     """Check a pose (4, 4) or stack (N, 4, 4): finite, homogeneous, orthonormal, right-handed.
 
-    Returns it as a float array; raises ValueError naming the first problem.
+    Returns it as a float array; raises `PoseError` (a ValueError) naming the first problem.
     """
     T = np.asarray(T, dtype=float)
     if T.ndim not in (2, 3) or T.shape[-2:] != (4, 4):
-        raise ValueError(f"{name} must have shape (4, 4) or (N, 4, 4), got {T.shape}")
+        raise PoseError(f"{name} must have shape (4, 4) or (N, 4, 4), got {T.shape}", "shape")
     if T.size == 0:
         return T
     if not np.isfinite(T).all():
-        raise ValueError(f"{name} contains NaN or infinity")
+        raise PoseError(f"{name} contains NaN or infinity", "finite")
     last = T[..., 3, :]
     if not (last == _HOMOGENEOUS_ROW).all() and np.abs(last - _HOMOGENEOUS_ROW).max() > tol:
-        raise ValueError(f"{name} is not homogeneous: its last row must be (0, 0, 0, 1)")
+        raise PoseError(
+            f"{name} is not homogeneous: its last row must be (0, 0, 0, 1)", "homogeneous"
+        )
     R = T[..., :3, :3]
+    off = float(np.abs(R.swapaxes(-1, -2) @ R - _I3).max())
+    rotation = f"{name} has a rotation part that is not orthonormal and right-handed"
+    if off > tol:
+        raise PoseError(rotation, "orthonormal", off)
     # Orthonormal columns leave det(R) = ±1; the sign tells a rotation from a reflection.
-    if np.abs(R.swapaxes(-1, -2) @ R - _I3).max() > tol or (np.linalg.det(R) < 0.0).any():
-        raise ValueError(f"{name} has a rotation part that is not orthonormal and right-handed")
+    if (np.linalg.det(R) < 0.0).any():
+        raise PoseError(rotation, "right-handed", off)
     return T
 
 
