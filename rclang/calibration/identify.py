@@ -363,7 +363,7 @@ def analyse_identifiability(J_whitened: np.ndarray, names: list[str]) -> Identif
     nz = int(zero.sum())
     null[np.flatnonzero(zero), np.arange(nz)] = 1.0
     null[live, nz:] = (Vt[rank:] / norms[live]).T
-    null /= np.linalg.norm(null, axis=0)
+    null /= _column_norms(null)
     return Identifiability(
         names=tuple(names),
         identifiable=ident,
@@ -564,7 +564,8 @@ def _covariance(
     s, Vt = fit.singular
     cov_s = variance_factor * (Vt.T / s**2) @ Vt
     cov = np.zeros((n_parameters, n_parameters))
-    cov[np.ix_(free, free)] = cov_s / np.outer(fit.scale, fit.scale)
+    # Divided by each scale in turn: their product overflows for columns above 1e154.
+    cov[np.ix_(free, free)] = cov_s / fit.scale[:, None] / fit.scale[None, :]
     std = np.full(n_parameters, np.nan)
     std[free] = np.sqrt(np.diag(cov)[free])
     return cov, std
