@@ -603,3 +603,32 @@ def test_a_finding_in_a_func_s_body_names_the_call_it_comes_from():
     text = "func F(t) = trsl(0, 0, 10 mm/s * t)\nprint F(2 s)\nprint F(2 mm)"
     (d,) = check(text).diagnostics
     assert d.span.line == 1 and d.notes == ("in F, called at test.rcl:3:7",)
+
+
+@pytest.mark.parametrize(
+    "use",
+    [
+        "print inv(p())",
+        "print p() + 1",
+        "let x = p()\nprint x * 2",
+        "move p()",
+        "proc q()\n  return\nend\nprint -q()",
+    ],
+)
+def test_the_value_of_a_procedure_without_return_is_nothing_to_the_check_as_to_the_run(use):
+    src = f"proc p()\n  print 1\nend\n{use}"
+    (error,) = check(src).errors
+    with pytest.raises(RclError) as run_error:
+        run(src)
+    assert (error.message, error.span, error.code) == (
+        run_error.value.message,
+        run_error.value.span,
+        run_error.value.kind,
+    )
+    assert "nothing" in error.message
+
+
+def test_a_procedure_that_may_return_a_value_or_nothing_is_left_to_the_run():
+    src = "proc p(n)\n  if n > 0\n    return 1\n  end\n  return\nend\nprint p(1) + 1"
+    assert check(src).ok
+    assert run(src)[0] == ["2"]

@@ -22,7 +22,7 @@ from .check_motion import Context, KnownMotions
 from .check_types import ExprTypes, Reporter, Sym, lookup
 from .errors import CATCHABLE_KINDS, PLAIN_KINDS, UnknownName
 from .host import MotionCheck, Settings
-from .library import ANY, BUILTINS, NUMBER, POSE, Ty, ty_of
+from .library import ANY, BUILTINS, NOTHING, NUMBER, POSE, Ty, ty_of
 from .motions import change_problem, update_hint
 from .parser import option_statement
 from .runtime import UNKNOWN, Closure, ErrorValue, PosValue
@@ -328,7 +328,7 @@ class _Checker:
             case ast.Return(value=value):
                 if not ctx.in_proc:
                     self.report("error", "`return` outside a procedure", s.span)
-                ctx.returns.append(ANY if value is None else types.expr(value, env))
+                ctx.returns.append(NOTHING if value is None else types.expr(value, env))
             case ast.Print(args=args):
                 for a in args:
                     types.expr(a, env)
@@ -462,6 +462,9 @@ class _Checker:
             self.checking.discard(key)
             self.motions.previous = None
             self.motions.settings = saved_settings
+        # A procedure that returns no value gives `nothing`, as the run names it.
+        if all(t == NOTHING for t in ctx.returns):
+            return NOTHING
         kinds = {t for t in ctx.returns if t.kind != "any"}
         return kinds.pop() if len(kinds) == 1 else ANY
 
