@@ -632,3 +632,50 @@ def test_a_procedure_that_may_return_a_value_or_nothing_is_left_to_the_run():
     src = "proc p(n)\n  if n > 0\n    return 1\n  end\n  return\nend\nprint p(1) + 1"
     assert check(src).ok
     assert run(src)[0] == ["2"]
+
+
+@pytest.mark.parametrize(
+    "use",
+    [
+        "print mark(1.5, 2)",
+        "let x = 3\nprint fmt(x, 1.5)",
+        "print [1, 2][1.5]",
+        "const N = 3 / 2\nprint mark(1, N)",
+        "print joints(1, 2, 3, 4, 5, 6)[1e308 * 10]",
+        "print rot((1, 0), 90 deg)",
+    ],
+)
+def test_a_value_known_before_the_run_that_a_whole_number_or_axis_slot_refuses_is_found(use):
+    (error,) = check(use).errors
+    with pytest.raises(RclError) as run_error:
+        run(use)
+    assert (error.message, error.span, error.code) == (
+        run_error.value.message,
+        run_error.value.span,
+        run_error.value.kind,
+    )
+
+
+@pytest.mark.parametrize(
+    "src",
+    [
+        "if T6.z > 0 mm\n  print mark(1.5, 2)\nend",
+        "try\n  print [1, 2][0.5]\nexcept TypeError\n  print 0\nend",
+    ],
+)
+def test_a_known_value_a_slot_refuses_where_it_may_not_run_or_is_caught_is_a_warning(src):
+    found = check(src)
+    assert found.ok
+    assert [w.code for w in found.warnings] == ["TypeError"]
+
+
+@pytest.mark.parametrize(
+    "src",
+    [
+        "var n = 1.5\nif T6.z > 0 mm\n  n = 2\nend\nprint mark(n, 1)",
+        "const n = 1.5\nproc p(n)\n  print mark(n, 1)\nend\np(2)",
+        "const t = 1.5\nfunc f(t) = mark(t, 1)\nprint f(2)",
+    ],
+)
+def test_a_value_not_known_before_the_run_is_left_to_the_run(src):
+    assert not check(src).diagnostics

@@ -138,6 +138,7 @@ class _Checker:
         self.motions = KnownMotions(
             self.types, dict(predeclared), motion_check, settings, joint_count
         )
+        self.types.known = self.motions.known
         self.root: dict[str, Sym] = {}
         for name, fn in BUILTINS.items():
             self.root[name] = Sym("builtin", ty_of(fn), None, fn)
@@ -232,15 +233,16 @@ class _Checker:
     # ---- statements ------------------------------------------------------------------------------
 
     def block(self, body, env, ctx: Context) -> None:
-        outer = self.reporter.caught
+        outer = self.reporter.caught, self.types.certain, self.types.in_proc
         for stmt in body:
             self.reporter.caught = ctx.caught
+            self.types.certain, self.types.in_proc = ctx.certain, ctx.in_proc
             try:
                 self.stmt(stmt, env, ctx)
             except RecursionError:  # the checker recurses over the tree as the run would
                 self.report("error", "expressions or calls nested too deeply", stmt.span,
                             "compute it in steps, one `let` for each part", "RuntimeError")  # fmt: skip
-        self.reporter.caught = outer
+        self.reporter.caught, self.types.certain, self.types.in_proc = outer
 
     def stmt(self, s, env, ctx: Context) -> None:
         types, motions = self.types, self.motions

@@ -69,14 +69,18 @@ class KnownMotions:
 
     # ---- values known before running -------------------------------------------------------------
 
-    def value(self, kind: str, expr, certain: bool):
-        """The value of a declaration's expression if it can be known before running."""
-        if kind not in ("const", "tool", "var", "hold", "let") or not certain:
-            return UNKNOWN
+    def known(self, expr):
+        """The value of `expr` if it can be known before running (else UNKNOWN)."""
         try:
             return self.static.evaluate(expr)
         except _NOT_KNOWN:
             return UNKNOWN
+
+    def value(self, kind: str, expr, certain: bool):
+        """The value of a declaration's expression if it can be known before running."""
+        if kind not in ("const", "tool", "var", "hold", "let") or not certain:
+            return UNKNOWN
+        return self.known(expr)
 
     def bind(self, name, kind, value, span) -> None:
         self.static.globals.declare(name, kind, value, span)

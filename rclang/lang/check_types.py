@@ -12,7 +12,14 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 
 from . import ast
-from .errors import ERROR_FIELDS, UnknownName, error_has_no_field, joints_hint, reading_in_samples
+from .errors import (
+    ERROR_FIELDS,
+    RclError,
+    UnknownName,
+    error_has_no_field,
+    joints_hint,
+    reading_in_samples,
+)
 from .library import (
     ANY,
     BOOL,
@@ -21,11 +28,12 @@ from .library import (
     POSE,
     STRING,
     Builtin,
+    Slot,
     Ty,
     quantity_ty,
     slot,
 )
-from .runtime import RESULT_FIELDS
+from .runtime import RESULT_FIELDS, UNKNOWN
 from .scope import RESERVED
 from .source import Diagnostic, Span
 from .values import (
@@ -42,6 +50,7 @@ from .values import (
     equality_hint,
     mismatch_hint,
     plural,
+    whole_index,
 )
 
 __all__ = ["RESULT", "ExprTypes", "Reporter", "Sym", "lookup"]
@@ -156,6 +165,11 @@ class ExprTypes:
         self._expanding: set[int] = set()  # the funcs whose bodies are being typed, by id
         # What is being typed that a motion evaluates at its samples, innermost last.
         self._sampled: list[str] = []
+        #: The value of an expression if it is known before running (else UNKNOWN), and where
+        #: the statement being typed stands: sure to run once reached, in a procedure or not.
+        self.known: Callable[[ast.Expr], object] = lambda e: UNKNOWN
+        self.certain = True
+        self.in_proc = False
 
     @contextmanager
     def sampled(self, where: str):
@@ -181,6 +195,19 @@ class ExprTypes:
             code = "UnitError" if ty.kind in ("quantity", "number") else "TypeError"
             self.report("error", problem, e.span, code=code)
         return ty
+
+    def _known_value(self, e):
+        """`e`'s value known before running, or UNKNOWN: a procedure's names are its parameters
+        and a func's its arguments, not the globals whose values are known."""
+        if self.in_proc or self._sampled:
+            return UNKNOWN
+        return self.known(e)
+
+    def _refused(self, err: RclError, message: str, span) -> None:
+        """A value known before running that the run refuses (`err`, said as `message`): an
+        error where the statement runs once reached and no `try` around it catches the kind."""
+        maybe = not self.certain or err.kind in self.reporter.caught
+        self.report("warning" if maybe else "error", message, span, code=err.kind)
 
     def expect_pose(self, e, env) -> None:
         ty = self.expr(e, env)
@@ -256,7 +283,8 @@ class ExprTypes:
                 return self._field(self.expr(obj, env), name, e)
             case ast.Index(obj=obj, index=i):
                 ty = self.expr(obj, env)
-                self.slot_arg("int", i, env)
+                if not slot("int").check(self.slot_arg("int", i, env)):
+                    self._known_index(i, e.span)
                 if ty.kind == "vector":
                     return quantity_ty(ty.dim) if ty.dim is not None else ANY
                 if ty.kind == "joints":
@@ -269,6 +297,26 @@ class ExprTypes:
                     self.expr(x, env)
                 return Ty("tuple" if isinstance(e, ast.TupleExpr) else "list")
         return ANY
+
+    def _known_index(self, i, span) -> None:
+        """An index known before running is a whole number, as indexing checks it."""
+        value = self._known_value(i)
+        if value is UNKNOWN:
+            return
+        try:
+            whole_index(value)
+        except RclError as err:
+            self._refused(err, err.message, span)
+
+    def _known_arg(self, name: str, s: Slot, e) -> None:
+        """An argument known before running that its slot refuses, as the call would."""
+        value = self._known_value(e)
+        if value is UNKNOWN:
+            return
+        try:
+            s.coerce(value)
+        except RclError as err:
+            self._refused(err, f"`{name}`: {err.message}", e.span)
 
     def _position_in_product(self, e, offset, env) -> None:
         """Warn where a position is a factor: read as a value it is the flange pose its equation
@@ -408,6 +456,8 @@ class ExprTypes:
                     code = "UnitError" if t.kind in ("quantity", "number") else "TypeError"
                     self.report("error", f"`{name}`: {problem}", a.span,
                                 hint if code == "UnitError" else None, code)  # fmt: skip
+                elif s.refuses_values:
+                    self._known_arg(name, s, a)
             scalars = all(t.kind in ("number", "quantity") for t in args)
             if (
                 node.unit_problem is not None

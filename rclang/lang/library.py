@@ -160,6 +160,13 @@ class Slot:
             return None
         return f"expected {_SLOT_TEXT[self.name]}, got {t.text()}"
 
+    @property
+    def refuses_values(self) -> bool:
+        """Whether a value of a type this slot takes may still be refused (a number that is not
+        whole, a tuple of other than three numbers), so a value known before running is worth
+        coercing to find out."""
+        return self.name in ("int", "axis", "joints")
+
     def coerce(self, v):
         """The argument in internal units; raises UnitError or RclTypeError (unlocated)."""
         if self.dim is not None:

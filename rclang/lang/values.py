@@ -53,6 +53,7 @@ __all__ = [
     "truthy",
     "type_name",
     "unit_example",
+    "whole_index",
 ]
 
 # A dimension is its exponents over (length, angle, time, force).
@@ -415,12 +416,17 @@ def get_field(v, name: str):
     raise RclTypeError(f"{type_name(v)} has no fields")
 
 
-def index(v, i):
-    """`v[i]`, 0-based, for tuples, lists, vectors and joint vectors."""
+def whole_index(i) -> int:
+    """An index as an int; raises RclTypeError (unlocated) for anything but a whole number."""
     if not is_whole(i):
         what = type_name(i) if not _number(i) or np.ndim(i) else show(i)
         raise RclTypeError(f"an index must be a whole number, got {what}")
-    i = int(i)
+    return int(i)
+
+
+def index(v, i):
+    """`v[i]`, 0-based, for tuples, lists, vectors and joint vectors."""
+    i = whole_index(i)
     if isinstance(v, (tuple, list)):
         items = v
     elif isinstance(v, Vec):
