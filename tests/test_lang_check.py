@@ -603,3 +603,79 @@ def test_a_finding_in_a_func_s_body_names_the_call_it_comes_from():
     text = "func F(t) = trsl(0, 0, 10 mm/s * t)\nprint F(2 s)\nprint F(2 mm)"
     (d,) = check(text).diagnostics
     assert d.span.line == 1 and d.notes == ("in F, called at test.rcl:3:7",)
+
+
+@pytest.mark.parametrize(
+    "use",
+    [
+        "print inv(p())",
+        "print p() + 1",
+        "let x = p()\nprint x * 2",
+        "move p()",
+        "proc q()\n  return\nend\nprint -q()",
+    ],
+)
+def test_the_value_of_a_procedure_without_return_is_nothing_to_the_check_as_to_the_run(use):
+    src = f"proc p()\n  print 1\nend\n{use}"
+    (error,) = check(src).errors
+    with pytest.raises(RclError) as run_error:
+        run(src)
+    assert (error.message, error.span, error.code) == (
+        run_error.value.message,
+        run_error.value.span,
+        run_error.value.kind,
+    )
+    assert "nothing" in error.message
+
+
+def test_a_procedure_that_may_return_a_value_or_nothing_is_left_to_the_run():
+    src = "proc p(n)\n  if n > 0\n    return 1\n  end\n  return\nend\nprint p(1) + 1"
+    assert check(src).ok
+    assert run(src)[0] == ["2"]
+
+
+@pytest.mark.parametrize(
+    "use",
+    [
+        "print mark(1.5, 2)",
+        "let x = 3\nprint fmt(x, 1.5)",
+        "print [1, 2][1.5]",
+        "const N = 3 / 2\nprint mark(1, N)",
+        "print joints(1, 2, 3, 4, 5, 6)[1e308 * 10]",
+        "print rot((1, 0), 90 deg)",
+    ],
+)
+def test_a_value_known_before_the_run_that_a_whole_number_or_axis_slot_refuses_is_found(use):
+    (error,) = check(use).errors
+    with pytest.raises(RclError) as run_error:
+        run(use)
+    assert (error.message, error.span, error.code) == (
+        run_error.value.message,
+        run_error.value.span,
+        run_error.value.kind,
+    )
+
+
+@pytest.mark.parametrize(
+    "src",
+    [
+        "if T6.z > 0 mm\n  print mark(1.5, 2)\nend",
+        "try\n  print [1, 2][0.5]\nexcept TypeError\n  print 0\nend",
+    ],
+)
+def test_a_known_value_a_slot_refuses_where_it_may_not_run_or_is_caught_is_a_warning(src):
+    found = check(src)
+    assert found.ok
+    assert [w.code for w in found.warnings] == ["TypeError"]
+
+
+@pytest.mark.parametrize(
+    "src",
+    [
+        "var n = 1.5\nif T6.z > 0 mm\n  n = 2\nend\nprint mark(n, 1)",
+        "const n = 1.5\nproc p(n)\n  print mark(n, 1)\nend\np(2)",
+        "const t = 1.5\nfunc f(t) = mark(t, 1)\nprint f(2)",
+    ],
+)
+def test_a_value_not_known_before_the_run_is_left_to_the_run(src):
+    assert not check(src).diagnostics
