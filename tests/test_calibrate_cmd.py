@@ -1,7 +1,6 @@
 """`rclang calibrate` end to end on the simulated cell, and its JSON, refusals, usage errors and the
 `--measurements` round trip."""
 
-import contextlib
 import io
 import json
 import shutil
@@ -16,6 +15,7 @@ from rclang.cli.main import main
 from rclang.kinematics import fk, puma560
 from rclang.params import ParameterStore
 from rclang.sim import true_model
+from tests.cli_support import rclang
 
 TOP_KEYS = {
     "ok",
@@ -44,17 +44,6 @@ VALIDATION_KEYS = {
     "precise_max_mm",
     "predicted_workspace_rms_mm",
 }
-
-
-def rclang(*argv):
-    """Run the command in-process: (exit code, stdout, stderr)."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = main(list(argv))
-        except SystemExit as stopped:  # the command line refused as it is read
-            code = stopped.code
-    return code, out.getvalue(), err.getvalue()
 
 
 def one_document(stdout: str) -> dict:

@@ -1,15 +1,13 @@
 """Output files the commands write (a trace, an export, saved measurements) appear whole or not
 at all."""
 
-import contextlib
-import io
 import os
 import tempfile
 
 import pytest
 
 from rclang.calibration.files import replacing
-from rclang.cli.main import main
+from tests.cli_support import rclang
 
 
 def test_a_file_written_through_replacing_takes_the_name_with_the_usual_permissions(tmp_path):
@@ -51,17 +49,6 @@ def test_a_missing_directory_is_an_os_error_before_anything_is_written(tmp_path)
 # ----- the commands' output options --------------------------------------------------------------
 
 PROGRAM = 'movej HOME\nprint "ran"\n'
-
-
-def rclang(*argv):
-    """Run the command in-process: (exit code, stdout, stderr)."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = main(list(argv))
-        except SystemExit as stopped:  # the command line refused as it is read
-            code = stopped.code
-    return code, out.getvalue(), err.getvalue()
 
 
 @pytest.fixture
