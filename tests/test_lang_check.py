@@ -643,6 +643,7 @@ def test_a_procedure_that_may_return_a_value_or_nothing_is_left_to_the_run():
         "const N = 3 / 2\nprint mark(1, N)",
         "print joints(1, 2, 3, 4, 5, 6)[1e308 * 10]",
         "print rot((1, 0), 90 deg)",
+        "movej (1, 2, 3 mm, 4, 5, 6)",
     ],
 )
 def test_a_value_known_before_the_run_that_a_whole_number_or_axis_slot_refuses_is_found(use):
@@ -667,6 +668,14 @@ def test_a_known_value_a_slot_refuses_where_it_may_not_run_or_is_caught_is_a_war
     found = check(src)
     assert found.ok
     assert [w.code for w in found.warnings] == ["TypeError"]
+
+
+def test_a_known_joint_target_of_the_wrong_unit_in_a_try_catching_it_is_a_warning():
+    found = check("try\n  movej (1, 2, 3 mm, 4, 5, 6)\nexcept UnitError\n  print 0\nend")
+    assert found.ok
+    assert [(w.code, w.message) for w in found.warnings] == [
+        ("UnitError", "expected an angle (deg), got a length (mm)")
+    ]
 
 
 @pytest.mark.parametrize(

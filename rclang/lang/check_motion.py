@@ -284,6 +284,8 @@ class KnownMotions:
             if ty.kind not in ("joints", "tuple", "list", "any"):
                 self.report("error", f"`movej` takes joint values, got {ty.text()}",
                             m.target.span, code="TypeError")  # fmt: skip
+            else:
+                self.types.known_slot_value(slot("joints"), m.target)
         else:
             self.types.slot_arg("length", m.target, env)
             valid &= self.known_value("depart", "length", m.target, ctx)

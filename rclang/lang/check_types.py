@@ -308,15 +308,17 @@ class ExprTypes:
         except RclError as err:
             self._refused(err, err.message, span)
 
-    def _known_arg(self, name: str, s: Slot, e) -> None:
-        """An argument known before running that its slot refuses, as the call would."""
+    def known_slot_value(self, s: Slot, e, name: str | None = None) -> None:
+        """A value `e` known before running that slot `s` refuses, said as the run says it: by
+        builtin `name` (`` `mark`: expected a whole number ``), or, for a statement's own slot,
+        plainly."""
         value = self._known_value(e)
         if value is UNKNOWN:
             return
         try:
             s.coerce(value)
         except RclError as err:
-            self._refused(err, f"`{name}`: {err.message}", e.span)
+            self._refused(err, err.message if name is None else f"`{name}`: {err.message}", e.span)
 
     def _position_in_product(self, e, offset, env) -> None:
         """Warn where a position is a factor: read as a value it is the flange pose its equation
@@ -457,7 +459,7 @@ class ExprTypes:
                     self.report("error", f"`{name}`: {problem}", a.span,
                                 hint if code == "UnitError" else None, code)  # fmt: skip
                 elif s.refuses_values:
-                    self._known_arg(name, s, a)
+                    self.known_slot_value(s, a, name)
             scalars = all(t.kind in ("number", "quantity") for t in args)
             if (
                 node.unit_problem is not None
