@@ -96,49 +96,40 @@ class KnownMotions:
     def known_value(self, what: str, slot_name: str, expr, ctx: Context) -> bool:
         """A number of a motion statement known before running, checked against the range `what`
         allows (as the statement will check it); False when it is out of the range."""
-        if ctx.in_proc:
-            return True  # a procedure's names are its parameters, not the globals known here
+        value = UNKNOWN if ctx.in_proc else self.known(expr)  # a procedure's names: its params
+        if value is UNKNOWN:
+            return True
         try:
-            value = slot(slot_name).coerce(self.static.evaluate(expr))
+            value = slot(slot_name).coerce(value)
         except _NOT_KNOWN:
             return True
         problem = value_problem(what, slot_name, value)
         if problem is not None:
-            maybe = not ctx.certain or "RuntimeError" in ctx.caught
-            self.report("warning" if maybe else "error", problem, expr.span, value_hint(what),
-                        "RuntimeError")  # fmt: skip
+            self._refused(problem, expr, ctx, "RuntimeError", value_hint(what))
         return problem is None
 
     def known_points(self, expr, ctx: Context) -> None:
         """A `calibrate` statement's point count, known before running, is 1 or more."""
-        if ctx.in_proc:
-            return
-        try:
-            points = self.static.evaluate(expr)
-        except _NOT_KNOWN:
+        points = UNKNOWN if ctx.in_proc else self.known(expr)
+        if points is UNKNOWN:
             return
         if is_whole(points) and points < 1:
-            maybe = not ctx.certain or "RuntimeError" in ctx.caught
-            self.report("warning" if maybe else "error",
-                        f"`calibrate` needs 1 point or more, got {points}", expr.span,
-                        "the default is 50", "RuntimeError")  # fmt: skip
+            self._refused(f"`calibrate` needs 1 point or more, got {points}", expr, ctx,
+                          "RuntimeError", "the default is 50")  # fmt: skip
         elif _is_fraction(points):
-            self._not_whole(f"expected a whole number, got {points!r}", expr, ctx)
+            self._refused(f"expected a whole number, got {points!r}", expr, ctx, "TypeError")
 
     def known_count(self, expr, ctx: Context) -> None:
         """A `for` loop's end known before running is a whole number, as the loop checks it."""
-        if ctx.in_proc:
-            return
-        try:
-            value = self.static.evaluate(expr)
-        except _NOT_KNOWN:
-            return
-        if _is_fraction(value):
-            self._not_whole(f"`for` counts whole numbers, got {show(value)}", expr, ctx)
+        value = UNKNOWN if ctx.in_proc else self.known(expr)
+        if value is not UNKNOWN and _is_fraction(value):
+            self._refused(f"`for` counts whole numbers, got {show(value)}", expr, ctx, "TypeError")
 
-    def _not_whole(self, message: str, expr, ctx: Context) -> None:
-        maybe = not ctx.certain or "TypeError" in ctx.caught
-        self.report("warning" if maybe else "error", message, expr.span, code="TypeError")
+    def _refused(self, message: str, expr, ctx: Context, kind: str, hint=None) -> None:
+        """A value known before running that the run refuses: an error where the statement runs
+        once reached and no `try` around it catches `kind`, else a warning."""
+        maybe = not ctx.certain or kind in ctx.caught
+        self.report("warning" if maybe else "error", message, expr.span, hint, kind)
 
     @staticmethod
     def _linear_only(tys: list[Ty]) -> bool:
@@ -321,8 +312,7 @@ class KnownMotions:
             problem = joint_goal_problem(goal[1], self.joint_count)
             if problem is not None:
                 # The host's hook plans only goals the arm can take; this one fails as it runs.
-                maybe = not ctx.certain or "TypeError" in ctx.caught
-                self.report("warning" if maybe else "error", problem, m.span, code="TypeError")
+                self._refused(problem, m, ctx, "TypeError")
                 goal = None
         if goal is None or (not isinstance(goal, tuple) and goal.moving):
             self.previous = None
