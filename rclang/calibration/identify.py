@@ -119,6 +119,11 @@ class Rejected:
     reason: str
     source: str | None = None
 
+    @property
+    def point(self) -> str:
+        """`point i`, with its mark and where it came from when known."""
+        return _point_label(self.index, self.mark, self.source)
+
 
 @dataclass(frozen=True, eq=False)
 class Identifiability:
@@ -650,12 +655,16 @@ PointSource = Callable[[int], str] | None
 COPIES_NAMED = 3
 
 
-def _point(i: int, where: PointSource, mark: tuple[int, int] | None = None) -> str:
-    """`point i`, with its mark and where it came from when known."""
+def _point_label(i: int, mark: tuple[int, int] | None, source: str | None) -> str:
     about = ([f"mark {mark[0]}:{mark[1]}"] if mark is not None else []) + (
-        [where(i)] if where is not None else []
+        [source] if source is not None else []
     )
     return f"point {i}" + (f" ({', '.join(about)})" if about else "")
+
+
+def _point(i: int, where: PointSource, mark: tuple[int, int] | None = None) -> str:
+    """`point i`, with its mark and where it came from when known."""
+    return _point_label(i, mark, None if where is None else where(i))
 
 
 def _refuse_gross_misfits(

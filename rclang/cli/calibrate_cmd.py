@@ -392,11 +392,7 @@ def render(report) -> str:
         instead = f" (replaced by touch {s.replacement})" if s.replacement >= 0 else ""
         lines.append(f"  skipped touch {s.index} at mark {s.mark}: {s.reason}{instead}")
     for r in report.rejected:
-        about = ([f"mark {r.mark[0]}:{r.mark[1]}"] if r.mark is not None else []) + (
-            [r.source] if r.source is not None else []
-        )
-        at = f" ({', '.join(about)})" if about else ""
-        lines.append(f"  rejected point {r.index}{at}: {r.reason}")
+        lines.append(f"  rejected {r.point}: {r.reason}")
     x, y, z = report.fit_rms_xyz_mm
     lines.append(
         f"fit: rank {report.rank}, condition number {report.condition_number:.1f}, "
