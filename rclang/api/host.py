@@ -122,14 +122,15 @@ class ArmHost:
         """The flange in the world, through the calibrated model when one is current."""
         return self.t6_through(self.current_calibration())
 
-    def t6_through(self, cal: CalibratedModel | None) -> np.ndarray:
-        """The flange in the world through `cal` (None: the nominal model): for a caller that
-        reports the calibration version beside the pose, from one reading of the store."""
+    def t6_through(self, cal: CalibratedModel | None, q: np.ndarray | None = None) -> np.ndarray:
+        """The flange in the world through `cal` (None: the nominal model) at joints `q` (None:
+        the arm's now): for a caller that reports the calibration version beside the pose, from
+        one reading of the store, or that has read the joints already."""
         model = self._flange if cal is None else cal.model.with_base_tool(tool=np.eye(4))
-        return fk(model, self.joints())
+        return fk(model, self.joints() if q is None else q)
 
     def t6_nominal(self) -> np.ndarray:
-        return fk(self._flange, self.joints())
+        return self.t6_through(None)
 
     def tool(self) -> np.ndarray:
         """`PEG`, flange to tip: the model's tool, the calibrated one while a calibration made

@@ -67,7 +67,6 @@ class QueueRunner:
         self.results_count = 0
         self.ran_until_s = host.now()
         self.held = Held(host.model)
-        self._flange = host.model.with_base_tool(tool=np.eye(4))
 
     def add(self, request: MotionRequest, handle: MotionHandle) -> None:
         """Plan `request` after the last queued motion (or from where the arm rests) and queue
@@ -221,8 +220,8 @@ class QueueRunner:
         host = self.host
         q = host.joints()
         cal = host.current_calibration()
-        t6_nominal = fk(self._flange, q)
-        t6 = t6_nominal if cal is None else fk(cal.model.with_base_tool(tool=np.eye(4)), q)
+        t6_nominal = host.t6_through(None, q)
+        t6 = t6_nominal if cal is None else host.t6_through(cal, q)
         config = config_text(host.model, q)
         wrench = None
         if e.last is not None and e.last.wrench is not None and len(e.last.wrench):
