@@ -104,41 +104,34 @@ class KnownMotions:
             return True
         problem = value_problem(what, slot_name, value)
         if problem is not None:
-            maybe = not ctx.certain or "RuntimeError" in ctx.caught
-            self.report("warning" if maybe else "error", problem, expr.span, value_hint(what),
-                        "RuntimeError")  # fmt: skip
+            self._refused(problem, expr.span, "RuntimeError", ctx, value_hint(what))
         return problem is None
 
     def known_points(self, expr, ctx: Context) -> None:
         """A `calibrate` statement's point count, known before running, is 1 or more."""
         if ctx.in_proc:
             return
-        try:
-            points = self.static.evaluate(expr)
-        except _NOT_KNOWN:
-            return
-        if is_whole(points) and points < 1:
-            maybe = not ctx.certain or "RuntimeError" in ctx.caught
-            self.report("warning" if maybe else "error",
-                        f"`calibrate` needs 1 point or more, got {points}", expr.span,
-                        "the default is 50", "RuntimeError")  # fmt: skip
+        points = self.known(expr)
+        if points is not UNKNOWN and is_whole(points) and points < 1:
+            self._refused(f"`calibrate` needs 1 point or more, got {points}", expr.span,
+                          "RuntimeError", ctx, "the default is 50")  # fmt: skip
         elif _is_fraction(points):
-            self._not_whole(f"expected a whole number, got {points!r}", expr, ctx)
+            self._refused(f"expected a whole number, got {points!r}", expr.span, "TypeError", ctx)
 
     def known_count(self, expr, ctx: Context) -> None:
         """A `for` loop's end known before running is a whole number, as the loop checks it."""
         if ctx.in_proc:
             return
-        try:
-            value = self.static.evaluate(expr)
-        except _NOT_KNOWN:
-            return
+        value = self.known(expr)
         if _is_fraction(value):
-            self._not_whole(f"`for` counts whole numbers, got {show(value)}", expr, ctx)
+            message = f"`for` counts whole numbers, got {show(value)}"
+            self._refused(message, expr.span, "TypeError", ctx)
 
-    def _not_whole(self, message: str, expr, ctx: Context) -> None:
-        maybe = not ctx.certain or "TypeError" in ctx.caught
-        self.report("warning" if maybe else "error", message, expr.span, code="TypeError")
+    def _refused(self, message: str, span, kind: str, ctx: Context, hint=None) -> None:
+        """A value known before running that the run refuses with an error of `kind`: an error
+        where the statement runs once reached and no `try` around it catches the kind."""
+        maybe = not ctx.certain or kind in ctx.caught
+        self.report("warning" if maybe else "error", message, span, hint, kind)
 
     @staticmethod
     def _linear_only(tys: list[Ty]) -> bool:
@@ -321,8 +314,7 @@ class KnownMotions:
             problem = joint_goal_problem(goal[1], self.joint_count)
             if problem is not None:
                 # The host's hook plans only goals the arm can take; this one fails as it runs.
-                maybe = not ctx.certain or "TypeError" in ctx.caught
-                self.report("warning" if maybe else "error", problem, m.span, code="TypeError")
+                self._refused(problem, m.span, "TypeError", ctx)
                 goal = None
         if goal is None or (not isinstance(goal, tuple) and goal.moving):
             self.previous = None
