@@ -188,14 +188,14 @@ class _Checker:
                         "choose another name", "NameError")  # fmt: skip
             return
         existing = lookup(env, name)
-        if existing is not None and existing.kind == "predeclared":
-            self.report("error", change_problem(name, existing.kind, "redeclared"),
-                        span, f"use the cell's `{name}`, or choose another name such as "
-                        f"`MY_{name.upper()}`", "NameError")  # fmt: skip
-            return
-        if existing is not None and existing.kind == "builtin":
-            self.report("error", change_problem(name, existing.kind, "redeclared"), span,
-                        "choose another name", "NameError")  # fmt: skip
+        if existing is not None and existing.kind in ("predeclared", "builtin"):
+            hint = (
+                f"use the cell's `{name}`, or choose another name such as `MY_{name.upper()}`"
+                if existing.kind == "predeclared"
+                else "choose another name"
+            )
+            self.report("error", change_problem(name, existing.kind, "redeclared"), span, hint,
+                        "NameError")  # fmt: skip
             return
         here = env[0].get(name)
         # A procedure's body is checked once per call site: its declarations meet themselves.
