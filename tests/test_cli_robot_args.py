@@ -1,5 +1,6 @@
 """The cell and robot options: one definition for every command, the simulator's truth rules."""
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -121,10 +122,44 @@ def test_an_empty_store_directory_is_a_usage_error_never_the_default_store(argv,
     assert err.splitlines()[-1].endswith(": error: argument --store: the name is empty")
 
 
-@pytest.mark.parametrize("command", ["run", "check"])
-def test_an_empty_program_file_name_is_a_usage_error(command, capsys):
+#: Every option or argument that names a file or directory (but --store, above): its command, the
+#: rest of a command line giving it an empty name, and its name in argparse's message.
+NAMED_PATHS = [
+    ("run", [""], "FILE"),
+    ("run", ["p.rcl", "--trace", ""], "--trace"),
+    ("run", ["p.rcl", "--plot", ""], "--plot"),
+    ("check", [""], "FILE"),
+    ("calibrate", ["--measurements", ""], "--measurements"),
+    ("calibrate", ["--measurements", "m.csv", "--model", ""], "--model"),
+    ("calibrate", ["--save-measurements", ""], "--save-measurements"),
+    ("calibrate", ["--plot", ""], "--plot"),
+    ("examples", ["--copy", ""], "--copy"),
+    ("repl", ["--history-file", ""], "--history-file"),
+    ("params export", ["--output", ""], "--output/-o"),
+]
+
+
+def _named_paths(parser, command=()):
+    """(command, name) of each option or argument whose metavar names a file or directory: FILE,
+    DIR, PATH or a name with an extension (MODEL.json)."""
+    for action in parser._actions:
+        if isinstance(action.choices, dict):  # the subcommands
+            for name, child in action.choices.items():
+                yield from _named_paths(child, (*command, name))
+        elif action.dest != "store" and re.search(r"FILE|DIR|PATH|\.\w+$", str(action.metavar)):
+            yield " ".join(command), "/".join(action.option_strings) or action.metavar
+
+
+def test_every_option_naming_a_file_or_directory_is_in_the_empty_name_table():
+    assert set(_named_paths(build_parser())) == {(c, shown) for c, _, shown in NAMED_PATHS}
+
+
+@pytest.mark.parametrize(("command", "rest", "shown"), NAMED_PATHS)
+def test_an_empty_file_or_directory_name_is_a_usage_error_never_a_default(
+    command, rest, shown, capsys
+):
     with pytest.raises(SystemExit) as stopped:
-        main([command, ""])
+        main([*command.split(), *rest])
     out, err = capsys.readouterr()
     assert stopped.value.code == 2 and out == ""
-    assert err.splitlines()[-1] == f"rclang {command}: error: argument FILE: the name is empty"
+    assert err.splitlines()[-1] == f"rclang {command}: error: argument {shown}: the name is empty"

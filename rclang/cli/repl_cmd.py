@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from .robot_args import UsageError, add_cell_arguments, check_cell_arguments
+from .robot_args import UsageError, add_cell_arguments, check_cell_arguments, given_name
 
 __all__ = ["add_arguments", "run"]
 
@@ -25,6 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--history-file",
+        type=given_name,
         metavar="PATH",
         help="where the input history is kept (default: $XDG_DATA_HOME/rclang/history)",
     )
