@@ -63,8 +63,9 @@ class Program:
 class _Writer:
     """Draws the parts of one program, keeping the names it has declared by kind."""
 
-    def __init__(self, draw, wild: bool, mistakes: float) -> None:
+    def __init__(self, draw, wild: bool, mistakes: float, straight: bool = False) -> None:
         self.draw = draw
+        self.straight = straight
         self.wild = wild
         self.mistakes = mistakes
         self.names: dict[str, list[str]] = {k: [] for k in (*KINDS, "result", "error")}
@@ -73,6 +74,7 @@ class _Writer:
         self.positions: list[tuple[str, str | None]] = []  # (position, a var term in it)
         self.tools: list[str] = []
         self.assignable: list[tuple[str, str]] = []  # (name, kind) of let/var/hold names
+        self.lists: dict[str, list[str]] = {k: [] for k in QUANTITIES}  # lists of one quantity
         self.count = 0
         self.in_proc = False
 
@@ -192,8 +194,16 @@ class _Writer:
                 lambda: f"sqrt({self.expr(kind, d)} * {self.expr(kind, d)})",
                 lambda: f"-{self.expr(kind, d)}",
                 lambda: f"({self.expr(kind, d)})",
+                lambda: f"{self.sequence_of(kind, d)}[{self.index()}]",
             )
         )()
+
+    def sequence_of(self, kind: str, d: int) -> str:
+        """A list or tuple whose items are all of one quantity `kind`, written out or named."""
+        if self.lists[kind] and self.chance(0.5):
+            return self.pick(self.lists[kind])
+        items = ", ".join(self.expr(kind, d) for _ in range(self.draw(st.integers(1, 3))))
+        return f"[{items}]" if self.chance(0.7) else f"({items}, {self.expr(kind, d)})"
 
     def _length(self, d: int) -> str:
         if self.chance(0.4):
@@ -342,6 +352,7 @@ class _Writer:
         return self.pick(
             (
                 lambda: f"[{', '.join(items)}]",
+                lambda: self.sequence_of(self.pick(QUANTITIES), d),
                 lambda: f"({self.expr('num', d)}, {', '.join(items) or '2'})",
                 lambda: f"{self.expr('pose', d)}.{self.pick(('rpy', 'eul'))}",
             )
@@ -373,6 +384,10 @@ class _Writer:
             self.assignable.append((name, kind))
 
     def statement(self, depth: int) -> str:
+        if self.straight:
+            return self.pick((self.s_let, self.s_let, self.s_print, self.s_assign, self.s_assert))(
+                depth
+            )
         makers = [
             self.s_let, self.s_let, self.s_print, *(self.s_motion,) * (6 if self.wild else 3),
             self.s_setting, self.s_wait, self.s_assign, self.s_measure, self.s_assert,
@@ -395,8 +410,14 @@ class _Writer:
         )
 
     def s_let(self, depth: int) -> str:
-        kind = self.pick(KINDS)
         name = self.fresh("v")
+        if self.chance(0.15):
+            kind = self.pick(QUANTITIES)
+            text = f"let {name} = {self.sequence_of(kind, 1)}"
+            self.names["list"].append(name)
+            self.lists[kind].append(name)
+            return text
+        kind = self.pick(KINDS)
         text = f"{self.pick(('let ', '', 'var ', 'hold ', 'const '))}{name} = {self.expr(kind)}"
         self.declare(kind, name, assignable=not text.startswith("const"))
         return text
@@ -428,7 +449,8 @@ class _Writer:
     def s_assert(self, depth: int) -> str:
         if self.chance(0.3):
             return f"error {self.expr('str')}"
-        message = f", {self.expr('str')}" if self.chance(0.5) else ""
+        # An assertion that holds never evaluates its message: no part of a straight program.
+        message = f", {self.expr('str')}" if not self.straight and self.chance(0.5) else ""
         return f"assert {self.expr('bool')}{message}"
 
     def s_moved_goal(self) -> str:
@@ -591,13 +613,14 @@ class _Writer:
     def s_proc(self, depth: int) -> str:
         name = self.fresh("proc")
         params = [self.fresh("a") for _ in range(self.draw(st.integers(0, 2)))]
-        saved = {k: list(v) for k, v in self.names.items()}, list(self.assignable)
+        saved = [{k: list(v) for k, v in names.items()} for names in (self.names, self.lists)]
+        assignable = list(self.assignable)
         self.in_proc = True
         for p in params:
             self.declare(self.pick(KINDS), p)
         body = self.block(0)
         self.in_proc = False
-        self.names, self.assignable = saved
+        (self.names, self.lists), self.assignable = saved, assignable
         self.procs.append((name, len(params)))
         ret = f"\n  return {self.expr(self.pick(KINDS))}" if self.chance(0.6) else ""
         call = f"\n{name}({', '.join(self.expr(self.pick(KINDS)) for _ in params)})"
@@ -648,14 +671,17 @@ class _Writer:
 
 
 @st.composite
-def programs(draw, max_chunks: int = 8, wild: bool | None = None) -> Program:
+def programs(
+    draw, max_chunks: int = 8, wild: bool | None = None, straight: bool = False
+) -> Program:
     """A well-formed program of up to `max_chunks` top-level statements or blocks; `wild` (drawn
     when None) adds goals and numbers far outside the cell. The share of mistyped operands and
     wrong arities is drawn too, from none (a program the checker should pass but for its goals)
-    to one operand in twelve."""
+    to one operand in twelve. `straight`: only declarations, assignments, prints and asserts, so
+    every statement runs until one fails."""
     if wild is None:
         wild = draw(st.booleans())
     mistakes = draw(st.sampled_from((0.0, 0.0, 0.02, 0.08)))
-    w = _Writer(draw, wild, mistakes)
+    w = _Writer(draw, wild, mistakes, straight)
     n = draw(st.integers(1, max_chunks))
     return Program(tuple(w.statement(0) for _ in range(n)))

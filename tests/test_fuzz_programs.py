@@ -63,6 +63,22 @@ def test_well_formed_programs_run_or_stop_at_a_located_error(program):
     _runs_or_fails_located(program)
 
 
+@settings(
+    max_examples=150, derandomize=True, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+@given(programs(max_chunks=6, straight=True))
+def test_the_check_reports_an_error_only_where_the_run_of_a_straight_program_stops(program):
+    """Every statement of a straight program runs until one fails: an error the check reports is
+    one the run meets there, unless the run stopped at an earlier one."""
+    errors = rclang.check(program.text, filename="fuzz.rcl", store=perfect_store()).errors
+    if not errors:
+        return
+    session = rclang.Session(store=perfect_store(), seed=0, limits=rclang.Limits(steps=STEPS))
+    with pytest.raises(rclang.RclError) as stopped:
+        session.execute(program.text, filename="fuzz.rcl", check=False)
+    assert stopped.value.span.line <= min(d.span.line for d in errors), program.text
+
+
 # ---- what random programs found, each as the smallest program that shows it --------------------
 
 

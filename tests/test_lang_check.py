@@ -8,6 +8,7 @@ from rclang.lang.check import check as check_program
 from rclang.lang.errors import RclError, RclRuntimeError, RclSyntaxError, UnitError
 from rclang.lang.host import Finding
 from rclang.lang.parser import parse
+from rclang.lang.values import LENGTH, TIME, Quantity
 
 
 def _codes(text, **kw):
@@ -151,6 +152,48 @@ def test_a_dimension_that_differs_between_branches_is_left_to_the_run():
     assert [line for line, _ in _messages(branch)] == [3]
     both = "let x = 1 mm\nif x > 0 mm\n  x = 2 mm\nelse\n  x = 3 mm\nend\nprint x + 1"
     assert _messages(both)[-1] == (7, "cannot add a length (mm) and a number")
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "let L = [1 mm, 2 mm]\nprint L[0] + 1 s",
+        "print (1 mm, 2 cm)[1] + 1 s",
+        "let L = [[1 mm], [2 mm, 3 mm]]\nlet M = L[1]\nprint M[len(M) - 1] + 1 s",
+        "print PLATE.rpy[0] + 1 mm",
+        "proc f(L)\n  print L[0] + 1 s\nend\nf([1 mm, 2 mm])",
+    ],
+)
+def test_an_item_of_a_sequence_whose_items_agree_is_typed_and_found_in_the_run_s_words(text):
+    (found,) = check(text).diagnostics
+    with pytest.raises(UnitError) as raised:
+        run(text)
+    assert (found.code, found.message, found.span) == ("UnitError", raised.value.message,
+                                                       raised.value.span)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "let L = [1 mm, 2 s]\nprint L[1] + 1 s",
+        "let L = [1 s, [2 s]]\nprint L[0] + 1 s",
+        "var L = [1 mm]\nif PLATE.z > 0 mm\n  L = [1 s]\nend\nprint L[0] + 1 s",
+        "let L = []\nprint len(L)",
+    ],
+)
+def test_a_sequence_whose_items_differ_leaves_its_items_to_the_run(text):
+    assert check(text).diagnostics == ()
+    run(text)
+
+
+def test_a_known_list_of_one_dimension_types_its_items_as_a_declared_list_does():
+    values = {"L": [Quantity(1.0, LENGTH), Quantity(2.0, LENGTH)], "M": [1.0, Quantity(1.0, TIME)]}
+    found = check_program(
+        parse("print L[1] + 1 s\nprint M[1] + 1 s", "test.rcl"), predeclared=values
+    )
+    assert [(d.span.line, d.message) for d in found.diagnostics] == [
+        (1, "cannot add a length (mm) and a time (s)")
+    ]
 
 
 def test_a_dimension_changed_in_a_loop_is_unknown_after_it():

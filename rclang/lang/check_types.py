@@ -31,6 +31,7 @@ from .library import (
     Slot,
     Ty,
     quantity_ty,
+    sequence_ty,
     slot,
 )
 from .runtime import RESULT_FIELDS, UNKNOWN
@@ -61,8 +62,8 @@ _POSE_FIELD_TYPES = {
     "x": Ty("quantity", LENGTH),
     "y": Ty("quantity", LENGTH),
     "z": Ty("quantity", LENGTH),
-    "rpy": Ty("tuple"),
-    "eul": Ty("tuple"),
+    "rpy": Ty("tuple", item=Ty("quantity", ANGLE)),
+    "eul": Ty("tuple", item=Ty("quantity", ANGLE)),
     "roll": Ty("quantity", ANGLE),
     "pitch": Ty("quantity", ANGLE),
     "yaw": Ty("quantity", ANGLE),
@@ -291,11 +292,10 @@ class ExprTypes:
                     return Ty("quantity", ANGLE)
                 if ty.kind not in ("tuple", "list", "any"):
                     self.report("error", f"cannot index {ty.text()}", e.span, code="TypeError")
-                return ANY
+                return ty.item or ANY
             case ast.TupleExpr(items=items) | ast.ListExpr(items=items):
-                for x in items:
-                    self.expr(x, env)
-                return Ty("tuple" if isinstance(e, ast.TupleExpr) else "list")
+                kind = "tuple" if isinstance(e, ast.TupleExpr) else "list"
+                return sequence_ty(kind, [self.expr(x, env) for x in items])
         return ANY
 
     def _known_index(self, i, span) -> None:

@@ -9,7 +9,7 @@ with arguments already in internal units.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -64,6 +64,8 @@ class Ty:
     shape: dict | None = field(default=None, compare=False)
     #: For an error an `except` binds when every kind it names carries no motion details: them.
     kinds: tuple[str, ...] | None = field(default=None, compare=False)
+    #: For a tuple or a list whose items are all of one known type: that type.
+    item: Ty | None = None
 
     def text(self) -> str:
         if self.kind == "quantity":
@@ -99,6 +101,16 @@ def quantity_ty(dim: Dim) -> Ty:
     return NUMBER if dim == DIMENSIONLESS else Ty("quantity", dim)
 
 
+def sequence_ty(kind: str, items: Iterable[Ty]) -> Ty:
+    """A tuple or a list (`kind`) of these items: its `item` is their type where all agree and
+    it is known, so an index into it is typed as the run will find it. (Records and errors are
+    told apart by what their types do not compare: their items stay unknown.)"""
+    seen = set(items)
+    item = seen.pop() if len(seen) == 1 else None
+    unknown = item is None or item.kind in ("any", "record", "error")
+    return Ty(kind, item=None if unknown else item)
+
+
 def ty_of(value) -> Ty:
     """The static type of a known value (constants, the host's predeclared names)."""
     if isinstance(value, bool):
@@ -115,10 +127,8 @@ def ty_of(value) -> Ty:
         return JOINTS
     if isinstance(value, str):
         return STRING
-    if isinstance(value, tuple):
-        return Ty("tuple")
-    if isinstance(value, list):
-        return Ty("list")
+    if isinstance(value, (tuple, list)):
+        return sequence_ty("tuple" if isinstance(value, tuple) else "list", map(ty_of, value))
     if isinstance(value, Builtin):
         return Ty("builtin")
     return ANY
