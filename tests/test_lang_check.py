@@ -514,14 +514,14 @@ def test_comparing_joint_vectors_with_equality_hints_at_comparing_joint_by_joint
     assert "near" not in error.hint and "abs(a[i] - b[i])" in error.hint
 
 
-def test_an_expression_nested_beyond_pythons_stack_is_a_located_error_not_a_crash():
+def test_an_expression_nested_beyond_the_rule_is_a_located_error_where_it_passes_the_limit():
     flat_sum = " + ".join(["1"] * 2000)
     (d,) = check(f"print 1\nif true\n  let x = {flat_sum}\nend").diagnostics
     assert (d.severity, d.message, d.span.line, d.span.col) == (
         "error",
-        "expressions or calls nested too deeply",
+        "statements and expressions nested more than 1000 levels deep",
         3,
-        3,
+        11,
     )
     assert "let" in d.hint
 

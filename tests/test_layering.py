@@ -69,6 +69,7 @@ MODULES = {
     "lang/runtime.py": "lang",
     "lang/evaluate.py": "lang",
     "lang/motions.py": "lang",
+    "lang/nesting.py": "lang",
     "lang/check.py": "lang",
     "lang/check_types.py": "lang",
     "lang/check_motion.py": "lang",

@@ -24,6 +24,7 @@ from .errors import CATCHABLE_KINDS, PLAIN_KINDS, UnknownName
 from .host import MotionCheck, Settings
 from .library import ANY, BUILTINS, NOTHING, NUMBER, POSE, Ty, ty_of
 from .motions import change_problem, update_hint
+from .nesting import headroom, too_deep
 from .parser import option_statement
 from .runtime import UNKNOWN, Closure, ErrorValue, PosValue
 from .scope import ASSIGNABLE, RESERVED, Binding
@@ -90,11 +91,14 @@ def check(
     if joint_count is None:
         model = getattr(motion_check, "model", None)
         joint_count = model.n_joints if isinstance(model, RobotModel) else None
+    nested = too_deep(program)
+    if nested is not None:  # the run refuses it before its first statement, in the same words
+        return CheckResult((nested.diagnostic(),))
     checker = _Checker(predeclared or {}, motion_check, settings, joint_count, value_shown)
     if earlier is not None:
         checker.continue_from(earlier)
     # The program's own infinities and NaNs are findings (or the run's errors), not NumPy warnings.
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"), headroom():
         return checker.run(program)
 
 

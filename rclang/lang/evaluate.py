@@ -106,7 +106,8 @@ class Evaluator:
                 case ast.Index(obj=obj, index=i):
                     return index(self.eval(obj, scope, at), self.eval(i, scope, at))
                 case ast.TupleExpr(items=items):
-                    return tuple(self.eval(x, scope, at) for x in items)
+                    # From a list: a generator would add a C call to the stack at each level.
+                    return tuple([self.eval(x, scope, at) for x in items])
                 case ast.ListExpr(items=items):
                     return [self.eval(x, scope, at) for x in items]
                 case ast.Motion() | ast.Measure() | ast.Calibrate():

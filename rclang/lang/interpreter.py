@@ -31,6 +31,7 @@ from .evaluate import Evaluator
 from .host import MotionHost, Settings
 from .library import BUILTINS
 from .motions import Motions, change_problem
+from .nesting import headroom, too_deep
 from .runtime import (
     RESULT_FIELDS,
     UNKNOWN,
@@ -133,6 +134,9 @@ class Interpreter:
     def execute(self, program: ast.Program) -> None:
         """Run a program's statements in the global scope. Raises RclError (located)."""
         self.steps = 0
+        nested = too_deep(program)
+        if nested is not None:
+            raise nested
         with self._contained(lambda: self._current):
             self._block(program.body, self.globals)
 
@@ -140,6 +144,9 @@ class Interpreter:
         """The value of one expression in the global scope (or `scope`). Raises RclError
         (located)."""
         self.steps = 0
+        nested = too_deep(expr)
+        if nested is not None:
+            raise nested
         with self._contained(lambda: expr.span):
             return self.expressions.eval(expr, scope or self.globals)
 
@@ -150,7 +157,7 @@ class Interpreter:
         floating-point warnings are silenced: an infinite or undefined value is refused, located,
         where it would be used."""
         try:
-            with np.errstate(all="ignore"):
+            with np.errstate(all="ignore"), headroom():
                 yield
         except (RclError, Unknowable):
             raise
