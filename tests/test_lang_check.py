@@ -7,8 +7,9 @@ from lang_support import check, predeclared, run
 from rclang.lang.check import check as check_program
 from rclang.lang.errors import RclError, RclRuntimeError, RclSyntaxError, UnitError
 from rclang.lang.host import Finding
+from rclang.lang.library import JOINTS, Builtin
 from rclang.lang.parser import parse
-from rclang.lang.values import LENGTH, TIME, Quantity
+from rclang.lang.values import LENGTH, TIME, Joints, Quantity
 
 
 def _codes(text, **kw):
@@ -110,6 +111,50 @@ def test_motion_hook_gets_known_goals_and_findings_follow_policy():
     ]
     np.testing.assert_allclose(seen[0].t6[:3, 3], [3000 + 0, 0, -175])
     assert seen[0].certain and not seen[1].certain and "Unreachable" in seen[1].caught
+
+
+def test_a_known_movej_target_is_evaluated_once_by_the_static_pass():
+    calls = []
+
+    def pose_of_the_arm():
+        calls.append(1)
+        return Joints(np.radians([0.0, -90.0, 180.0, 0.0, 0.0, 0.0]))
+
+    names = {**predeclared(), "READY": Builtin("READY", ((),), JOINTS, pose_of_the_arm, "")}
+    seen = []
+    found = check_program(
+        parse("movej READY()", "test.rcl"),
+        predeclared=names,
+        motion_check=lambda g: seen.append(g) or (),
+    )
+    assert found.diagnostics == () and len(calls) == 1
+    np.testing.assert_allclose(seen[0].joints_rad, np.radians([0, -90, 180, 0, 0, 0]))
+
+
+@pytest.mark.parametrize(
+    ("around", "severity"),
+    [
+        ("{}", "error"),
+        ("if PLATE.z > 0 mm\n{}\nend", "warning"),
+        ("try\n{}\nexcept\nend", "warning"),
+    ],
+)
+@pytest.mark.parametrize(
+    "refused",
+    [
+        "print [1, 2][1.5]",
+        "print mark(1.5, 2)",
+        "for k in 1 .. 2.5\nend",
+        "movej (1, 2, 3 mm, 4, 5, 6)",
+    ],
+)
+def test_a_known_value_the_run_refuses_is_an_error_or_a_warning_by_one_rule(
+    refused, around, severity
+):
+    """The expressions' refusals (an index, a builtin's argument) and the statements' (a `for`'s
+    end, a `movej` target) alike: an error where the statement surely runs, else a warning."""
+    (found,) = check(around.format(refused)).diagnostics
+    assert found.severity == severity
 
 
 def test_not_calibrated_is_a_warning_after_calibrate():

@@ -105,7 +105,7 @@ class KnownMotions:
             return True
         problem = value_problem(what, slot_name, value)
         if problem is not None:
-            self._refused(problem, expr, ctx, "RuntimeError", value_hint(what))
+            self.types.refused(problem, expr.span, "RuntimeError", value_hint(what))
         return problem is None
 
     def known_points(self, expr, ctx: Context) -> None:
@@ -114,22 +114,17 @@ class KnownMotions:
         if points is UNKNOWN:
             return
         if is_whole(points) and points < 1:
-            self._refused(f"`calibrate` needs 1 point or more, got {points}", expr, ctx,
-                          "RuntimeError", "the default is 50")  # fmt: skip
+            self.types.refused(f"`calibrate` needs 1 point or more, got {points}", expr.span,
+                               "RuntimeError", "the default is 50")  # fmt: skip
         elif _is_fraction(points):
-            self._refused(f"expected a whole number, got {points!r}", expr, ctx, "TypeError")
+            self.types.refused(f"expected a whole number, got {points!r}", expr.span, "TypeError")
 
     def known_count(self, expr, ctx: Context) -> None:
         """A `for` loop's end known before running is a whole number, as the loop checks it."""
         value = UNKNOWN if ctx.in_proc else self.known(expr)
         if value is not UNKNOWN and _is_fraction(value):
-            self._refused(f"`for` counts whole numbers, got {show(value)}", expr, ctx, "TypeError")
-
-    def _refused(self, message: str, expr, ctx: Context, kind: str, hint=None) -> None:
-        """A value known before running that the run refuses: an error where the statement runs
-        once reached and no `try` around it catches `kind`, else a warning."""
-        maybe = not ctx.certain or kind in ctx.caught
-        self.report("warning" if maybe else "error", message, expr.span, hint, kind)
+            message = f"`for` counts whole numbers, got {show(value)}"
+            self.types.refused(message, expr.span, "TypeError")
 
     @staticmethod
     def _linear_only(tys: list[Ty]) -> bool:
@@ -247,7 +242,7 @@ class KnownMotions:
 
     def motion(self, m: ast.Motion, env, ctx: Context) -> Ty:
         settings = self.settings
-        approach = None
+        approach, joints = None, UNKNOWN
         valid = True
         linear = []
         for option in m.options:
@@ -276,7 +271,7 @@ class KnownMotions:
                 self.report("error", f"`movej` takes joint values, got {ty.text()}",
                             m.target.span, code="TypeError")  # fmt: skip
             else:
-                self.types.known_slot_value(slot("joints"), m.target)
+                joints = self.types.known_slot_value(slot("joints"), m.target)
         else:
             self.types.slot_arg("length", m.target, env)
             valid &= self.known_value("depart", "length", m.target, ctx)
@@ -285,7 +280,7 @@ class KnownMotions:
                         "covers the arm and the probe tool, not this tool's own errors",
                         m.span, code="NotCalibrated")  # fmt: skip
         if valid:
-            self._goal_check(m, settings, approach, ctx)
+            self._goal_check(m, settings, approach, joints, ctx)
         else:
             self.previous = None
         self.moved = True
@@ -293,7 +288,11 @@ class KnownMotions:
 
     # ---- goals known before running --------------------------------------------------------------
 
-    def _goal_check(self, m: ast.Motion, settings: Settings, approach, ctx: Context) -> None:
+    def _goal_check(
+        self, m: ast.Motion, settings: Settings, approach, joints, ctx: Context
+    ) -> None:
+        """Hand the motion's goal to the host's hook when it is known: `joints` a `movej`'s
+        target as the joints slot took it, else UNKNOWN."""
         goal = None
         try:
             if m.verb in ("move", "pmove") and len(ctx.returns) == 0 and not ctx.in_proc:
@@ -303,8 +302,7 @@ class KnownMotions:
                 goal = self.static.motions.goal(
                     m.target, self.static.globals, settings, approach_mm, m.span
                 )
-            elif m.verb == "movej" and not ctx.in_proc:
-                joints = slot("joints").coerce(self.static.evaluate(m.target))
+            elif joints is not UNKNOWN:
                 goal = ("joints", joints)
         except _NOT_KNOWN:
             goal = None
@@ -312,7 +310,7 @@ class KnownMotions:
             problem = joint_goal_problem(goal[1], self.joint_count)
             if problem is not None:
                 # The host's hook plans only goals the arm can take; this one fails as it runs.
-                self._refused(problem, m, ctx, "TypeError")
+                self.types.refused(problem, m.span, "TypeError")
                 goal = None
         if goal is None or (not isinstance(goal, tuple) and goal.moving):
             self.previous = None
@@ -330,11 +328,9 @@ class KnownMotions:
             self._finding(f, known)
 
     def _finding(self, f: Finding, g: GoalCheck) -> None:
-        severity = f.severity
-        if severity == "error":
-            maybe = not g.certain or f.kind in g.caught
-            if f.kind == "NotCalibrated" and g.calibrated_before:
-                maybe = True
-            if maybe:
-                severity = "warning"
-        self.report(severity, f.message, g.span, f.hint, f.kind)
+        """A finding of the host's hook: an error by the rule of a value the run refuses, but a
+        `NotCalibrated` where a `calibrate` may run before the motion is a warning."""
+        if f.severity == "error" and not (f.kind == "NotCalibrated" and g.calibrated_before):
+            self.types.refused(f.message, g.span, f.kind, f.hint)
+        else:
+            self.report("warning", f.message, g.span, f.hint, f.kind)

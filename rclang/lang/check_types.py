@@ -204,11 +204,12 @@ class ExprTypes:
             return UNKNOWN
         return self.known(e)
 
-    def _refused(self, err: RclError, message: str, span) -> None:
-        """A value known before running that the run refuses (`err`, said as `message`): an
-        error where the statement runs once reached and no `try` around it catches the kind."""
-        maybe = not self.certain or err.kind in self.reporter.caught
-        self.report("warning" if maybe else "error", message, span, code=err.kind)
+    def refused(self, message: str, span, kind: str, hint: str | None = None) -> None:
+        """A value known before running that the run refuses with an error of `kind`: an error
+        where the statement being checked runs once reached and no `try` around it catches the
+        kind, else a warning."""
+        maybe = not self.certain or kind in self.reporter.caught
+        self.report("warning" if maybe else "error", message, span, hint, kind)
 
     def expect_pose(self, e, env) -> None:
         ty = self.expr(e, env)
@@ -306,19 +307,21 @@ class ExprTypes:
         try:
             whole_index(value)
         except RclError as err:
-            self._refused(err, err.message, span)
+            self.refused(err.message, span, err.kind)
 
-    def known_slot_value(self, s: Slot, e, name: str | None = None) -> None:
-        """A value `e` known before running that slot `s` refuses, said as the run says it: by
-        builtin `name` (`` `mark`: expected a whole number ``), or, for a statement's own slot,
-        plainly."""
+    def known_slot_value(self, s: Slot, e, name: str | None = None):
+        """`e`'s value known before running as slot `s` takes it, else UNKNOWN. One the slot
+        refuses is reported as the run says it: by builtin `name` (`` `mark`: expected a whole
+        number ``), or, for a statement's own slot, plainly."""
         value = self._known_value(e)
         if value is UNKNOWN:
-            return
+            return UNKNOWN
         try:
-            s.coerce(value)
+            return s.coerce(value)
         except RclError as err:
-            self._refused(err, err.message if name is None else f"`{name}`: {err.message}", e.span)
+            message = err.message if name is None else f"`{name}`: {err.message}"
+            self.refused(message, e.span, err.kind)
+            return UNKNOWN
 
     def _position_in_product(self, e, offset, env) -> None:
         """Warn where a position is a factor: read as a value it is the flange pose its equation
