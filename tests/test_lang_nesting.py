@@ -9,6 +9,7 @@ import pytest
 
 import rclang
 from rclang.lang.nesting import MAX_NESTING
+from tests.cli_support import rclang as rclang_cli
 
 
 def _blocks(opening: str, closing: tuple[str, ...], levels: int) -> str:
@@ -90,3 +91,16 @@ def test_a_program_within_the_rule_is_checked_and_runs_in_a_thread():
     thread.start()
     thread.join()
     assert results == [True]
+
+
+def test_the_command_line_checks_and_runs_to_the_rule_and_refuses_past_it_in_one_message(tmp_path):
+    within, past = tmp_path / "within.rcl", tmp_path / "past.rcl"
+    within.write_text(NESTED["proc call"](MAX_NESTING))
+    past.write_text(NESTED["proc call"](MAX_NESTING + 1))
+    assert rclang_cli("run", str(within))[:2] == (0, "1\n")
+    checked, ran = rclang_cli("check", str(past)), rclang_cli("run", str(past))
+    assert checked[0] == ran[0] == 2 and ran[1] == ""  # refused as a check error is: nothing ran
+    message = f"nested more than {MAX_NESTING} levels deep"
+    assert [line for line in checked[2].splitlines() if message in line] == [
+        line for line in ran[2].splitlines() if message in line
+    ]

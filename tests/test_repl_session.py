@@ -146,6 +146,14 @@ def test_a_piped_input_that_fails_makes_the_status_1_after_the_rest_has_run():
     assert "after the error" in text
 
 
+def test_piped_inputs_nested_to_the_rule_run_and_one_level_past_it_is_refused():
+    calls = "f(" * 998 + "1" + ")" * 998  # `print`, 998 calls and the number: 1000 levels
+    status, text = _piped(f"proc f(x)\n  return x\nend\nprint {calls}\nprint f({calls})\n")
+    assert status == 1
+    assert "\n1\n" in f"\n{text}\n"
+    assert "error: statements and expressions nested more than 1000 levels deep" in text
+
+
 def test_a_piped_helper_that_fails_makes_the_status_1():
     assert _piped(":load /nonexistent/program.rcl\n")[0] == 1
     assert _piped(":nosuchhelper\n")[0] == 1
