@@ -6,6 +6,7 @@ from .host import ArmHost, CalibrationService
 from .samples import TRACE_COLUMNS
 from .session import (
     DEFAULT_HISTORY,
+    DEFAULT_QUEUE_LIMIT,
     DEFAULT_ROBOT,
     ArmState,
     CheckFailed,
@@ -19,6 +20,7 @@ from .session import (
 
 __all__ = [
     "DEFAULT_HISTORY",
+    "DEFAULT_QUEUE_LIMIT",
     "DEFAULT_ROBOT",
     "TRACE_COLUMNS",
     "ArmHost",

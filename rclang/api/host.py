@@ -1,8 +1,9 @@
 """`ArmHost`: the language's `MotionHost` over the planner and any `Controller`.
 
 RCCL's semantics: `submit` plans and checks a motion whole and queues it, returning at once
-(statements take no virtual time); only `wait` (and reading a result, which waits for it) lets the
-controller's clock run. The queue is kept consistent at all times: each queued plan starts where
+(statements take no virtual time) unless the queue is full; only `wait` (and reading a result,
+which waits for it) and a `submit` to a full queue (which first waits for the oldest queued motion
+to end) let the controller's clock run. The queue is kept consistent at all times: each queued plan starts where
 the one before it ends, blended over the transition time when asked. When something changes a
 plan (a `var` term the running goal reads, a guarded motion that stopped early), the rest of the
 queue is planned again from there and re-checked; a failure stops the arm with an error.
@@ -33,19 +34,25 @@ from ..kinematics import CalibratedModel, CalibrationSource, fk
 from ..lang.errors import RclRuntimeError
 from ..lang.host import CalibrateRequest, MotionHandle, MotionRequest, MotionResult, Wait
 from ..lang.source import Span
+from .arguments import whole_number
 from .calibrations import calibrated_tool, calibration_for_pmove, current_calibration
 from .faults import checked_clock, checked_joints
 from .planning import Held, QueuePlanner
 from .running import QueueRunner
 from .samples import SampleSink
 
-__all__ = ["DEFAULT_HISTORY", "ArmHost", "CalibrationService"]
+__all__ = ["DEFAULT_HISTORY", "DEFAULT_QUEUE_LIMIT", "ArmHost", "CalibrationService"]
 
 
 #: How many results of the most recent motions a host keeps for `results()` (and a session its
 #: most recent printed lines and warnings): a controller that runs for weeks must not keep every
 #: motion it ran. A program's own handles keep their motions' outcomes however old.
 DEFAULT_HISTORY = 1000
+
+#: How many motions a host's queue holds (queued or running); queueing one more first lets the
+#: arm run until the oldest has ended, as a real controller's finite queue blocks the program.
+#: Each queued motion keeps its planned trajectory (about 22 kB for a move across the plate).
+DEFAULT_QUEUE_LIMIT = 64
 
 #: A `calibrate` statement's service: it runs the probe routine through the host (its controller,
 #: planner and store) and returns the report the program receives.
@@ -61,6 +68,8 @@ class ArmHost:
     warnings, a calibration made with another tool); `sink` receives every executed chunk.
     `seed` and `on_progress(i, n, status)` are for the calibration service (pose selection and
     its progress display). `history` is how many of the latest results `results()` keeps.
+    `queue_limit` is how many motions the queue holds (a whole number >= 1): `submit` to a full
+    queue first lets the arm run, as a wait does, until the oldest queued motion has ended.
 
     A motion's outcome is kept while its `MotionHandle` lives (a program's binding, `last`, a
     caller's variable hold it) and, once the motion has ended, for no one else: a program that
@@ -80,7 +89,9 @@ class ArmHost:
         seed: int = 0,
         on_progress: Callable[[int, int, str], None] | None = None,
         history: int = DEFAULT_HISTORY,
+        queue_limit: int = DEFAULT_QUEUE_LIMIT,
     ) -> None:
+        queue_limit = whole_number(queue_limit, "queue_limit", 1)
         self.controller = controller
         self.model = controller.model if model is None else model
         self.store = calibration
@@ -102,7 +113,7 @@ class ArmHost:
         planner = QueuePlanner(self.model, self.limits, warn, self.calibration_for_pmove)
         self._ids = itertools.count(1)
         self._clock_s: float | None = None
-        self._runner = QueueRunner(self, planner, history)
+        self._runner = QueueRunner(self, planner, history, queue_limit)
         self._flange = self.model.with_base_tool(tool=np.eye(4))
 
     # ---- state -----------------------------------------------------------------------------------

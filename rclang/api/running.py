@@ -1,7 +1,11 @@
 """The running of the queue on the controller: only here does the controller's clock run.
 
 RCCL's semantics: statements take no virtual time, so the queue runs only when the program waits
-(`waitfor`, reading a result). It runs in chunks (pacing, a trace and a cancel check want the
+(`waitfor`, reading a result) or queues a motion while the queue is full: a real controller's
+queue is finite, and so is this one (`limit` motions), so that a program queueing motions in a
+long loop keeps a bounded number of trajectories. Such a motion is planned first (blended into
+the last queued one, as any other), then the arm runs until the oldest queued motion has ended
+(the same running as a wait's), then the motion joins the queue. It runs in chunks (pacing, a trace and a cancel check want the
 samples as they go), each segment to its end and no further. A motion ends with a result, the
 arm's pose through the calibrated model when one is current, or with an error; an error stops
 the arm and drops the queue, and every motion dropped reports why when it is read. A guarded
@@ -47,17 +51,20 @@ class _Ended:
 
 
 class QueueRunner:
-    """The queue of `host` (an `ArmHost`) and its running on the host's controller: re-planned
-    by `planner` after a guarded stop, the outcome of each motion kept while its handle lives,
-    the latest `history` results kept for everyone.
+    """The queue of `host` (an `ArmHost`), at most `limit` motions, and its running on the host's
+    controller: re-planned by `planner` after a guarded stop, the outcome of each motion kept
+    while its handle lives, the latest `history` results kept for everyone.
 
     `ran_until_s` is the time of the last sample run and `held` what the arm holds while it
-    stands still; the samples run go to the host's sink."""
+    stands still; the samples run go to the host's sink. `waiting` is the motion planned to join
+    a full queue while the arm runs to make room for it: a re-planning plans it too."""
 
-    def __init__(self, host, planner: QueuePlanner, history: int) -> None:
+    def __init__(self, host, planner: QueuePlanner, history: int, limit: int) -> None:
         self.host = host
         self.planner = planner
+        self.limit = limit
         self.queue: list[Entry] = []
+        self.waiting: Entry | None = None
         # Keyed by the handle itself, weakly: an ended motion's outcome goes with its last handle.
         # A queued entry holds its handle, so it stays until it ends.
         self.outcomes: weakref.WeakKeyDictionary[MotionHandle, Entry | _Ended] = (
@@ -70,10 +77,18 @@ class QueueRunner:
 
     def add(self, request: MotionRequest, handle: MotionHandle) -> None:
         """Plan `request` after the last queued motion (or from where the arm rests) and queue
-        it; a failure is a located MotionError, and nothing is queued."""
+        it, once the queue has room: while it is full, the arm runs until its oldest motion has
+        ended. A failure is a located MotionError (the oldest motion's own when it fails as it
+        runs), and nothing is queued."""
         previous = self.queue[-1] if self.queue else None
         start = previous.plan.end_state if previous else self.rest_state()
         entry = self.planner.plan(request, handle, start, previous, self.held, self.ran_until_s)
+        self.waiting = entry
+        try:
+            while len(self.queue) >= self.limit:
+                self.run(through=self.queue[0])
+        finally:
+            self.waiting = None
         self.queue.append(entry)
         self.outcomes[handle] = entry
 
@@ -87,8 +102,10 @@ class QueueRunner:
         return pl.MotionState.at_rest(self.host.joints(), self.host.now())
 
     def replan(self, k: int, start: pl.MotionState) -> None:
-        """Plan queue entries k, k+1, ... again, the first from `start`."""
-        self.planner.replan(self.queue, k, start, self.held, self.ran_until_s)
+        """Plan queue entries k, k+1, ... again, the first from `start`, and the motion waiting
+        to join the queue after them."""
+        entries = self.queue if self.waiting is None else [*self.queue, self.waiting]
+        self.planner.replan(entries, k, start, self.held, self.ran_until_s)
 
     def run(
         self, *, until_t: float | None = None, through: Entry | _Ended | None = None, within=None
@@ -166,7 +183,7 @@ class QueueRunner:
         if ex.triggered is not None:
             words = _guard_text(ex.triggered)
             self._finish(e, reason=words.split()[0], triggered=words)
-            if self.queue:
+            if self.queue or self.waiting is not None:
                 try:
                     self.replan(0, self.rest_state())
                 except MotionError as err:

@@ -31,12 +31,13 @@ from ..params import InMemoryStore
 from . import arguments as argcheck
 from .calibrations import calibrated_tool, current_calibration
 from .checks import MotionChecker
-from .host import DEFAULT_HISTORY, ArmHost, CalibrationService
+from .host import DEFAULT_HISTORY, DEFAULT_QUEUE_LIMIT, ArmHost, CalibrationService
 from .running import config_text
 from .samples import HostCallbackError, SampleSink, Trace, hosts_own
 
 __all__ = [
     "DEFAULT_HISTORY",
+    "DEFAULT_QUEUE_LIMIT",
     "DEFAULT_ROBOT",
     "ArmState",
     "CheckFailed",
@@ -215,8 +216,9 @@ class Session:
     `on_progress(i, n, status)` hears of a `calibrate` statement's touches and validation visits;
     `filename` names the statements in errors; `history` how many of the most recent motion
     results, printed lines and warnings the session keeps (`motion_results()`, `output`,
-    `warnings`; a result the program holds, `r = move X`, is kept as long as it holds it). An
-    exception of the host's own callbacks, or of its functions among `predeclared` (but an
+    `warnings`; a result the program holds, `r = move X`, is kept as long as it holds it);
+    `queue_limit` how many motions the queue holds (a motion queued when it is full first lets
+    the arm run until the oldest queued one has ended). An exception of the host's own callbacks, or of its functions among `predeclared` (but an
     `RclError` or `MotionError`, the program's own), is raised as it is, once the arm has stopped.
     """
 
@@ -239,9 +241,11 @@ class Session:
         trace=None,
         on_progress=None,
         history: int = DEFAULT_HISTORY,
+        queue_limit: int = DEFAULT_QUEUE_LIMIT,
     ) -> None:
         self.filename = str(filename)
         self.history = argcheck.checked_history(history)
+        self.queue_limit = argcheck.whole_number(queue_limit, "queue_limit", 1)
         self._given_controller = argcheck.checked_controller(controller)
         self._seed = argcheck.checked_seed(seed)
         self._given_model = argcheck.checked_model(model)
@@ -299,6 +303,7 @@ class Session:
             seed=self._seed,
             on_progress=self.on_progress,
             history=self.history,
+            queue_limit=self.queue_limit,
         )
         self.predeclared = {**_host_names(self.controller, self.model), **self._extra_names}
         if "PEG" not in self._extra_names:
@@ -628,6 +633,7 @@ def run(
     calibration: CalibrationService | None = None,
     on_progress=None,
     history: int = DEFAULT_HISTORY,
+    queue_limit: int = DEFAULT_QUEUE_LIMIT,
 ) -> RunResult:
     """Check and run a program on `controller` (default: the simulated cell seeded by `seed`),
     wait for its motions and report: a `RunResult`. Raises `CheckFailed` before moving when the
@@ -650,5 +656,6 @@ def run(
         calibration=calibration,
         on_progress=on_progress,
         history=history,
+        queue_limit=queue_limit,
     )
     return session.run_program(source, filename=filename)

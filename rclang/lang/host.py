@@ -190,7 +190,9 @@ class MotionHost(Protocol):
     """What the interpreter needs of an arm. Times are the controller's virtual seconds.
 
     `submit` plans and checks a motion whole, queues it and returns at once (statements take no
-    virtual time); it raises a `MotionError` for a motion that cannot be planned. Execution-time
+    virtual time); it raises a `MotionError` for a motion that cannot be planned. A host whose
+    queue is full may first let the arm run; an error of a queued motion met then carries that
+    motion's `MotionRequest` as its `request` detail, and is located there. Execution-time
     failures (a `Collision`, `GuardNotTriggered`) surface from `wait` or `result`; when such an
     error belongs to a motion other than the one being waited for, pass its `MotionRequest` as the
     error's `request` detail so the message can name that statement.

@@ -347,7 +347,7 @@ class Motions:
 
     def _submit(self, request: MotionRequest, span: Span) -> MotionHandle:
         self.mid_motion = False
-        return self._call(lambda h: h.submit(request), span)
+        return host_call(self.host, lambda h: h.submit(request), span, submitting=request)
 
     def _call(self, fn, span: Span | None):
         return host_call(self.host, fn, span)

@@ -245,8 +245,10 @@ def to_value(obj):
     return str(obj)
 
 
-def host_call(host: MotionHost | None, fn, span: Span | None):
-    """`fn(host)`, its motion errors turned into errors located at `span`."""
+def host_call(host: MotionHost | None, fn, span: Span | None, *, submitting=None):
+    """`fn(host)`, its motion errors turned into errors located at `span`. `submitting`: the
+    MotionRequest `fn` queues; an error of an earlier motion met while it waited for room in a
+    full queue is located at that motion's statement, the one whose motion failed."""
     if host is None:
         raise RclRuntimeError("this session has no arm to move", span)
     try:
@@ -254,6 +256,13 @@ def host_call(host: MotionHost | None, fn, span: Span | None):
     except MotionError as e:
         notes = []
         request = e.details.get("request")
-        if isinstance(request, MotionRequest) and request.span not in (None, span):
+        earlier = submitting is not None and request is not submitting
+        if isinstance(request, MotionRequest) and earlier and request.span is not None:
+            notes.append(
+                f"the arm ran it while the motion at {span} waited for room in the full motion "
+                f"queue: {submitting.text}"
+            )
+            span = request.span
+        elif isinstance(request, MotionRequest) and request.span not in (None, span):
             notes.append(f"the motion was queued at {request.span}: {request.text}")
         raise MotionFailed(e, span, notes=notes, hint=e.details.get("hint")) from None
