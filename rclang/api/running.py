@@ -74,6 +74,7 @@ class QueueRunner:
         self.results_count = 0
         self.ran_until_s = host.now()
         self.held = Held(host.model)
+        self._config: tuple[np.ndarray | None, str] = (None, "")
 
     def add(self, request: MotionRequest, handle: MotionHandle) -> None:
         """Plan `request` after the last queued motion (or from where the arm rests) and queue
@@ -159,7 +160,7 @@ class QueueRunner:
         host = self.host
         if e.t_begin is None:
             e.t_begin = e.plan.start.t_s
-            e.config_before = config_text(host.model, e.plan.start.q)
+            e.config_before = self._config_text(e.plan.start.q)
         remaining = e.plan.trajectory.after(self.ran_until_s)
         stop_t = host.sink.chunk_end(host.now(), until_t)
         if stop_t is not None and len(remaining) and stop_t >= remaining.end_t:
@@ -239,7 +240,7 @@ class QueueRunner:
         cal = host.current_calibration()
         t6_nominal = host.t6_through(None, q)
         t6 = t6_nominal if cal is None else host.t6_through(cal, q)
-        config = config_text(host.model, q)
+        config = self._config_text(q)
         wrench = None
         if e.last is not None and e.last.wrench is not None and len(e.last.wrench):
             wrench = np.array(e.last.wrench[-1])
@@ -261,6 +262,15 @@ class QueueRunner:
         self.recent.append(e.result)
         self.results_count += 1
         self._ended(e)
+
+    def _config_text(self, q: np.ndarray) -> str:
+        """`config_text` of joints `q`, kept for the last joints asked: a motion begins where
+        the one before it ended, whose configuration its result has just given."""
+        last_q, text = self._config
+        if last_q is None or not np.array_equal(q, last_q):
+            text = config_text(self.host.model, q)
+            self._config = (np.array(q), text)
+        return text
 
     def _fail(self, e: Entry, error: MotionError) -> None:
         e.error = error

@@ -155,7 +155,7 @@ class SimulatedCell:
         self._seat: Seat | None = None
         self._motion: _GuardedMotion | None = None
         self._log = _Log(int(log_capacity), self._nominal.n_joints)
-        if self._depth_now() > CONTACT_TOLERANCE_MM:
+        if self._depth_at(self._tip_now()) > CONTACT_TOLERANCE_MM:
             raise ValueError("the start position puts the peg inside the plate")
 
     # ----- the protocol ---------------------------------------------------------------------------
@@ -195,7 +195,8 @@ class SimulatedCell:
         """
         conditions = _conditions(guard)
         self._check_trajectory(trajectory)
-        motion = self._motion_for(trajectory, conditions)
+        tip_now = self._tip_now()
+        motion = self._motion_for(trajectory, conditions, tip_now)
         self._motion = None
         k_run = len(trajectory)
         if until_t is not None:
@@ -209,7 +210,7 @@ class SimulatedCell:
 
         sensed = self._sense(q)
         depth = sensed.contact.depth_mm
-        allowed = max(self._depth_now(), CONTACT_TOLERANCE_MM)
+        allowed = max(self._depth_at(tip_now), CONTACT_TOLERANCE_MM)
         if conditions:
             allowed += PROTECTIVE_FORCE_N / CONTACT_STIFFNESS_N_PER_MM
         k_hit = _first(depth > allowed)
@@ -259,14 +260,20 @@ class SimulatedCell:
         clean = sensor_wrench(contact_force_world(contact), tip, T, flange)
         return _Sensed(tip, contact, with_sensor_noise(clean, self._sensor_rng))
 
-    def _depth_now(self) -> float:
-        return float(plate_contact(fk(self._true, self._q)[None, :3, 3], self._seat).depth_mm[0])
+    def _tip_now(self) -> np.ndarray:
+        """The true tip's world position (3,) mm at the present joints."""
+        return fk(self._true, self._q)[:3, 3]
 
-    def _motion_for(self, trajectory: Trajectory, conditions) -> _GuardedMotion:
+    def _depth_at(self, tip_mm: np.ndarray) -> float:
+        return float(plate_contact(tip_mm[None], self._seat).depth_mm[0])
+
+    def _motion_for(
+        self, trajectory: Trajectory, conditions, tip_now: np.ndarray
+    ) -> _GuardedMotion:
         m = self._motion
         if m is not None and m.guard == conditions and m.label == trajectory.label:
             return m
-        return _GuardedMotion(conditions, trajectory.label, self._t, fk(self._true, self._q)[:3, 3])
+        return _GuardedMotion(conditions, trajectory.label, self._t, tip_now)
 
     def _record(self, t: np.ndarray, q: np.ndarray, contact: PlateContact) -> None:
         """Move the arm along executed samples: log them, set the joints and the clock."""

@@ -42,6 +42,8 @@ def plan_joint(
     q = start.q + u[:, None] * (q_goal - start.q)
     q[-1] = q_goal
     done = _finish(model, start, q, u, profile.accel_time_s, limits, label, q_goal)
+    configs = Config.of(model, np.stack([q_goal, start.q]))  # one pass for both ends
+    config, start_config = (None, None) if configs is None else configs
     return PlannedMotion(
         trajectory=done.trajectory,
         kind="joint",
@@ -50,8 +52,8 @@ def plan_joint(
         end_state=MotionState.at_rest(q_goal, done.trajectory.end_t),
         end_q=q_goal,
         end_pose=fk(model, q_goal),
-        config=Config.of(model, q_goal),
-        config_changed=Config.of(model, q_goal) != Config.of(model, start.q),
+        config=config,
+        config_changed=config != start_config,
         warnings=done.warnings,
         ramp_in_s=done.ramp_in_s,
         ramp_out_s=done.ramp_out_s,

@@ -163,14 +163,12 @@ def plan_to_pose(
             raise _ik_error(sol, 0, index=-1, t_s=np.nan, fraction=1.0, goal=G[0], pose=G[0])
         q_goal = sol.q[0]  # already the solution nearest the arm's joints, placed in limits
         _check_joint_limits(model, q_goal[None], None, None, np.array(G[0]))
+        # plan_joint's configurations are those of the same model and joints.
         plan = plan_joint(model, start, q_goal, limits=limits, label=label)
-        cfg = Config.of(model, q_goal)
         return replace(
             plan,
             ik="nominal" if calibrated is None else "precise",
-            end_pose=fk(calibrated if calibrated is not None else model, q_goal),
-            config=cfg,
-            config_changed=cfg != Config.of(model, start.q),
+            end_pose=plan.end_pose if calibrated is None else fk(calibrated, q_goal),
             **_precise_stats(sol, calibrated),
         )
 
