@@ -288,6 +288,22 @@ def test_a_non_ascii_letter_in_a_name_hints_that_names_are_ascii():
     assert "names are ASCII" in e.value.hint
 
 
+@pytest.mark.parametrize(
+    ("text", "col", "hint"),
+    [
+        ("speed 50 %", 10, "a speed is in mm/s or deg/s, not a percentage"),
+        ("move HOME speed 20%", 19, "a speed is in mm/s or deg/s, not a percentage"),
+        ("let f = 50 %", 12, "a fraction is a plain number (0.5)"),
+        ("let r = n % 2", 11, "`mod(a, b)` is the remainder"),
+    ],
+)
+def test_a_percent_sign_says_what_to_write_for_a_speed_a_fraction_or_a_remainder(text, col, hint):
+    with pytest.raises(RclSyntaxError) as e:
+        parser.parse(text, "test.rcl")
+    assert (e.value.message, e.value.span.col) == ("unexpected character `%`", col)
+    assert hint in e.value.hint
+
+
 def test_an_unknown_escape_in_a_string_is_a_located_error_not_dropped():
     with pytest.raises(RclSyntaxError) as e:
         parser.parse('print "C:\\dir"', "test.rcl")

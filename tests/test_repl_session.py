@@ -259,6 +259,15 @@ def test_piped_the_results_alone_go_to_stdout_and_the_banner_errors_and_warnings
     assert "error: missing `end`" in err and "Traceback" not in err
 
 
+def test_a_helper_typed_without_its_colon_is_shown_with_it():
+    status, text = _piped("help\nexit\nlet where = 3 mm\nwhere\n")
+    assert status == 1
+    assert "error: unknown name `help`" in text
+    assert "hint: REPL helpers begin with `:`: `:help`" in text
+    assert "hint: REPL helpers begin with `:`: `:quit`" in text
+    assert text.endswith("3 mm")  # a name of the user's own is not a helper
+
+
 @pytest.mark.parametrize("when", ["while it runs", "after its output"])
 def test_up_typed_ahead_of_the_next_prompt_brings_back_the_input_just_run(when):
     with driven(cell()) as d:

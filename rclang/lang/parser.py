@@ -465,11 +465,12 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
             name = _INVISIBLE.get(char, "invisible character")
             hint = "end each line with `\\n` (or `\\r\\n`)" if char == "\r" else None
             return RclSyntaxError(f"unexpected {name} U+{ord(char):04X}", span, hint=hint)
-        hint = (
-            "names are ASCII: letters A-Z and a-z, digits and `_`"
-            if char.isalpha()
-            else _NO_SUCH_OPERATOR.get(char)
-        )
+        if char.isalpha():
+            hint = "names are ASCII: letters A-Z and a-z, digits and `_`"
+        elif char == "%" and _NUMBER_AT_END.search(line_text[: e.column - 1]):
+            hint = _percent_hint(line_text)
+        else:
+            hint = _NO_SUCH_OPERATOR.get(char)
         return RclSyntaxError(f"unexpected character `{char}`", span, hint=hint)
 
     token = e.token
@@ -539,6 +540,15 @@ _NO_SUCH_OPERATOR = {
     "|": "`or` joins conditions",
     "!": "`not` negates a condition (`!=` compares)",
 }
+
+
+def _percent_hint(line: str) -> str:
+    """A number followed by `%`: VAL's and RCCL's percent speeds, or a percentage elsewhere."""
+    if re.match(r"\s*speed\b", line) or re.search(r"\bspeed\s+[\d.]+\s*%", line):
+        return "a speed is in mm/s or deg/s, not a percentage: `speed 50 mm/s, 30 deg/s`"
+    return "`%` follows a number only in `waitfor motion 50%`; a fraction is a plain number (0.5)"
+
+
 _COMPARISON = re.compile(r"==|!=|<=|>=|<|>")
 _STRING = re.compile(r'"(?:\\.|[^"\\])*"')
 _NUMBER_AT_END = re.compile(r"(?:^|[^\w.])\d+(?:\.\d*)?(?:[eE][-+]?\d+)?\s*$")

@@ -125,7 +125,7 @@ class Repl:
         except RclError as e:
             if isinstance(e, MotionFailed):
                 self.motion_failure = e
-            self.report_error(e.format())
+            self.report_error(_error_text(e, text))
             return
         except Exception as e:  # a fault of rclang's own: say so, and keep the user's session
             self.report_error(f"internal error: {type(e).__name__}: {e}")
@@ -141,6 +141,19 @@ class Repl:
             self.echo(result_line(result))
         if ran.shown:
             self.echo(ran.shown)
+
+
+#: Words typed without their `:` that mean a helper, and other shells' ways of leaving.
+_HELPER_WORDS = {h[1:]: h for h in HELPERS} | {"exit": ":quit", "q": ":quit"}
+
+
+def _error_text(e: RclError, text: str) -> str:
+    """The located error; for an input that is one bare word naming a helper (`help`, `exit`),
+    the helper to call: the name is unknown because helpers begin with `:`."""
+    helper = _HELPER_WORDS.get(text.strip())
+    if helper is None or e.hint is not None or e.kind not in ("NameError", "CheckError"):
+        return e.format()
+    return f"{e.format()}\nhint: REPL helpers begin with `:`: `{helper}`"
 
 
 def read_input(lines: TextIO) -> str:
