@@ -688,3 +688,14 @@ def test_a_known_joint_target_of_the_wrong_unit_in_a_try_catching_it_is_a_warnin
 )
 def test_a_value_not_known_before_the_run_is_left_to_the_run(src):
     assert not check(src).diagnostics
+
+
+@pytest.mark.parametrize("unit", ["deg", "mm", "N"])
+def test_a_unit_called_as_a_function_says_how_units_are_written_by_check_and_run(unit):
+    source = f"let x = 3\nprint {unit}(x)\n"
+    (d,) = check(source).errors
+    assert d.message == f"unknown function `{unit}`"
+    assert f"`x * 1 {unit}` makes a number x a quantity in {unit}" in d.hint
+    with pytest.raises(RclError) as e:
+        run(source)
+    assert (e.value.message, e.value.hint) == (d.message, d.hint)

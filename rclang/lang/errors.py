@@ -114,6 +114,8 @@ class UnknownName(RclError):
         message = f"{owner} has no field `{name}`" if owner else f"unknown {what} `{name}`"
         if what == "name" and name in _NOT_IN_THE_LANGUAGE:
             message, hint = _NOT_IN_THE_LANGUAGE[name]
+        if what == "function":
+            hint = _unit_as_function(name) or hint
         super().__init__(message, span, hint=hint)
         self.name = name
 
@@ -126,6 +128,19 @@ _NOT_IN_THE_LANGUAGE = {
     ),
     "continue": ("loops have no `continue`", "skip the rest of the body with an `if`"),
 }
+
+
+def _unit_as_function(name: str) -> str | None:
+    """The hint for a unit called as a function (`deg(x)`, `mm(3)`): units follow numbers, and
+    dividing by one gives a plain number in it."""
+    from .values import UNITS
+
+    if name not in UNITS:
+        return None
+    return (
+        f"`{name}` is a unit, written after a number (`3 {name}`); `x * 1 {name}` makes a number "
+        f"x a quantity in {name}, `x / 1 {name}` a quantity x a number of {name}"
+    )
 
 
 class UnitError(RclError):
