@@ -334,3 +334,29 @@ def test_the_parser_tables_appear_whole_under_their_name_or_not_at_all(tmp_path)
     # Present tables are read where they are.
     assert parser._cached(build, str(final)) == "parser"
     assert written[1] == str(final)
+
+
+def test_else_if_says_it_is_written_elif_with_the_condition():
+    with pytest.raises(RclSyntaxError) as e:
+        parser.parse("if x == 3\n  print 1\nelse if x == 4\n  print 2\nend\n", "test.rcl")
+    assert e.value.message == "`else if` is written `elif`"
+    assert (e.value.span.line, e.value.span.col, e.value.span.end_col) == (3, 1, 8)
+    assert e.value.hint == "`elif x == 4`"
+
+
+@pytest.mark.parametrize(
+    ("verb", "example"),
+    [
+        ("move", "move PLATE * mark(3, 3)"),
+        ("pmove", "pmove PLATE * mark(3, 3)"),
+        ("movej", "movej HOME"),
+        ("depart", "depart 50 mm"),
+    ],
+)
+def test_a_motion_word_alone_says_what_it_takes(verb, example):
+    with pytest.raises(RclSyntaxError) as e:
+        parser.parse(f"{verb}\n", "test.rcl")
+    assert e.value.message == "expected a value before the end of the line"
+    assert example in e.value.hint
+    for written in e.value.hint.split("`")[3::2]:
+        parser.parse(written + "\n", "example.rcl")

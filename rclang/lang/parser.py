@@ -13,6 +13,7 @@ import os
 import re
 import sys
 import threading
+from dataclasses import replace
 from pathlib import Path
 
 from . import ast
@@ -518,10 +519,13 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
             )
     if label is not None and label != "unclosed":
         message, hint, _ = _LABELS[label]
+        hint = hint or _motion_alone(source, token)
         return RclSyntaxError(message.format(found=found), span, hint=hint)
     if token.type == "_NL":
         if _EXPRESSION_START & set(e.expected):
-            return RclSyntaxError(f"expected a value before {found}", span)
+            return RclSyntaxError(
+                f"expected a value before {found}", span, hint=_motion_alone(source, token)
+            )
         return RclSyntaxError(
             "the statement is not complete at the end of the line",
             span,
@@ -531,6 +535,20 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
         message, hint, _ = _LABELS["statement_end"]
         return RclSyntaxError(message.format(found=found), span, hint=hint)
     return RclSyntaxError(f"unexpected {found}", span, hint=_expected_hint(e.expected))
+
+
+# A motion word alone on its line: what it takes.
+_MOTION_EXAMPLES = {
+    "move": "`move` takes a goal pose: `move PLATE * mark(3, 3) * trsl(0, 0, -50 mm)`",
+    "pmove": "`pmove` takes a goal pose: `pmove PLATE * mark(3, 3)`",
+    "movej": "`movej` takes joint angles: one per joint, in degrees: `movej (195, -110, -10, 0, -60, 15)`, or `movej HOME`",
+    "depart": "`depart` takes a distance back along the tool's z: `depart 50 mm`",
+}
+
+
+def _motion_alone(source: Source, token) -> str | None:
+    """What a motion word alone on its line takes."""
+    return _MOTION_EXAMPLES.get(source.line(token.line).strip())
 
 
 _STATEMENT_WORDS = ("measure", "move", "pmove", "movej", "depart", "calibrate")
@@ -572,6 +590,10 @@ def _slip(line: str, before: str, token, span: Span) -> RclSyntaxError | None:
         return RclSyntaxError(
             "there is no `**`", span, hint="a power is a product: `x * x`, or `sqrt` for a root"
         )
+    if token.value == "if" and re.fullmatch(r"\s*else\s*", before):
+        else_if = replace(span, col=before.index("else") + 1)
+        condition = line[token.end_column - 1 :].strip()
+        return RclSyntaxError("`else if` is written `elif`", else_if, hint=f"`elif {condition}`")
     if token.value == "in" and _NUMBER_AT_END.search(code_before):
         return RclSyntaxError(
             "`in` is not a unit", span, hint="lengths are in mm, cm or m: 25.4 mm to the inch"
