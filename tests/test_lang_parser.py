@@ -295,6 +295,8 @@ def test_a_non_ascii_letter_in_a_name_hints_that_names_are_ascii():
         ("move HOME speed 20%", 19, "a speed is in mm/s or deg/s, not a percentage"),
         ("let f = 50 %", 12, "a fraction is a plain number (0.5)"),
         ("let r = n % 2", 11, "`mod(a, b)` is the remainder"),
+        ("let r = 7 % 2", 11, "`mod(a, b)` is the remainder"),
+        ("move HOME speed 20% config lefty", 19, "a speed is in mm/s or deg/s"),
     ],
 )
 def test_a_percent_sign_says_what_to_write_for_a_speed_a_fraction_or_a_remainder(text, col, hint):

@@ -468,7 +468,7 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
             return RclSyntaxError(f"unexpected {name} U+{ord(char):04X}", span, hint=hint)
         if char.isalpha():
             hint = "names are ASCII: letters A-Z and a-z, digits and `_`"
-        elif char == "%" and _NUMBER_AT_END.search(line_text[: e.column - 1]):
+        elif char == "%" and _is_percentage(line_text, e.column):
             hint = _percent_hint(line_text)
         else:
             hint = _NO_SUCH_OPERATOR.get(char)
@@ -558,6 +558,13 @@ _NO_SUCH_OPERATOR = {
     "|": "`or` joins conditions",
     "!": "`not` negates a condition (`!=` compares)",
 }
+
+
+def _is_percentage(line: str, col: int) -> bool:
+    """Whether the `%` at `col` follows a number and no operand follows it (`50 %`, not `7 % 2`)."""
+    operand = re.match(r"[\w(.]\w*", line[col:].lstrip())
+    follows = operand is not None and operand.group() not in keywords()
+    return bool(_NUMBER_AT_END.search(line[: col - 1])) and not follows
 
 
 def _percent_hint(line: str) -> str:
