@@ -288,6 +288,24 @@ def test_a_non_ascii_letter_in_a_name_hints_that_names_are_ascii():
     assert "names are ASCII" in e.value.hint
 
 
+@pytest.mark.parametrize(
+    ("text", "col", "hint"),
+    [
+        ("speed 50 %", 10, "a speed is in mm/s or deg/s, not a percentage"),
+        ("move HOME speed 20%", 19, "a speed is in mm/s or deg/s, not a percentage"),
+        ("let f = 50 %", 12, "a fraction is a plain number (0.5)"),
+        ("let r = n % 2", 11, "`mod(a, b)` is the remainder"),
+        ("let r = 7 % 2", 11, "`mod(a, b)` is the remainder"),
+        ("move HOME speed 20% config lefty", 19, "a speed is in mm/s or deg/s"),
+    ],
+)
+def test_a_percent_sign_says_what_to_write_for_a_speed_a_fraction_or_a_remainder(text, col, hint):
+    with pytest.raises(RclSyntaxError) as e:
+        parser.parse(text, "test.rcl")
+    assert (e.value.message, e.value.span.col) == ("unexpected character `%`", col)
+    assert hint in e.value.hint
+
+
 def test_an_unknown_escape_in_a_string_is_a_located_error_not_dropped():
     with pytest.raises(RclSyntaxError) as e:
         parser.parse('print "C:\\dir"', "test.rcl")
@@ -318,3 +336,29 @@ def test_the_parser_tables_appear_whole_under_their_name_or_not_at_all(tmp_path)
     # Present tables are read where they are.
     assert parser._cached(build, str(final)) == "parser"
     assert written[1] == str(final)
+
+
+def test_else_if_says_it_is_written_elif_with_the_condition():
+    with pytest.raises(RclSyntaxError) as e:
+        parser.parse("if x == 3\n  print 1\nelse if x == 4\n  print 2\nend\n", "test.rcl")
+    assert e.value.message == "`else if` is written `elif`"
+    assert (e.value.span.line, e.value.span.col, e.value.span.end_col) == (3, 1, 8)
+    assert e.value.hint == "`elif x == 4`"
+
+
+@pytest.mark.parametrize(
+    ("verb", "example"),
+    [
+        ("move", "move PLATE * mark(3, 3)"),
+        ("pmove", "pmove PLATE * mark(3, 3)"),
+        ("movej", "movej HOME"),
+        ("depart", "depart 50 mm"),
+    ],
+)
+def test_a_motion_word_alone_says_what_it_takes(verb, example):
+    with pytest.raises(RclSyntaxError) as e:
+        parser.parse(f"{verb}\n", "test.rcl")
+    assert e.value.message == "expected a value before the end of the line"
+    assert example in e.value.hint
+    for written in e.value.hint.split("`")[3::2]:
+        parser.parse(written + "\n", "example.rcl")
