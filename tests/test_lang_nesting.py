@@ -32,6 +32,8 @@ NESTED = {
     ),
     "list": lambda n: "print " + "[" * (n - 2) + "1" + "]" * (n - 2),
     "tuple": lambda n: "print " + "(" * (n - 2) + "1" + ",)" * (n - 2),
+    "let list": lambda n: "let L = " + "[" * (n - 2) + "1" + "]" * (n - 2) + "\nprint len(L)",
+    "const list": lambda n: "const L = " + "[" * (n - 2) + "1" + "]" * (n - 2) + "\nprint len(L)",
     "if": lambda n: _blocks("if true", ("end",), n - 2),
     "try": lambda n: _blocks("try", ("except", "end"), n - 2),
     "for": lambda n: _blocks("for i in 1 .. 1", ("end",), n - 2),

@@ -108,7 +108,22 @@ def sequence_ty(kind: str, items: Iterable[Ty]) -> Ty:
     seen = set(items)
     item = seen.pop() if len(seen) == 1 else None
     unknown = item is None or item.kind in ("any", "record", "error")
-    return Ty(kind, item=None if unknown else item)
+    return Ty(kind, item=None if unknown or _item_levels(item) >= _ITEM_LEVELS else item)
+
+
+#: How many sequences deep the type of a sequence's items is kept. Comparing or hashing a type
+#: recurses through its items, and Python 3.12 counts each level against its C recursion limit,
+#: which a list nested as deeply as the nesting rule allows would pass; deeper items are left to
+#: the run.
+_ITEM_LEVELS = 8
+
+
+def _item_levels(ty: Ty) -> int:
+    """How many sequences deep `ty`'s known item types go, counted up to `_ITEM_LEVELS`."""
+    levels = 0
+    while ty.item is not None and levels < _ITEM_LEVELS:
+        ty, levels = ty.item, levels + 1
+    return levels
 
 
 def ty_of(value) -> Ty:
@@ -128,7 +143,8 @@ def ty_of(value) -> Ty:
     if isinstance(value, str):
         return STRING
     if isinstance(value, (tuple, list)):
-        return sequence_ty("tuple" if isinstance(value, tuple) else "list", map(ty_of, value))
+        kind = "tuple" if isinstance(value, tuple) else "list"
+        return sequence_ty(kind, [ty_of(x) for x in value])  # a list: `map` adds a C call
     if isinstance(value, Builtin):
         return Ty("builtin")
     return ANY
