@@ -515,12 +515,13 @@ def show(v, *, nested: bool = False) -> str:
     if isinstance(v, Joints):
         return "joints(" + ", ".join(fixed(a / _DEG) for a in v.q) + ") deg"
     if isinstance(v, tuple):
-        inner = ", ".join(show(x, nested=True) for x in v)
+        # From lists, not generators: a generator resumed by `join` adds a C call at each level.
+        inner = ", ".join([show(x, nested=True) for x in v])
         return f"({inner},)" if len(v) == 1 else f"({inner})"
     if isinstance(v, list):
-        return "[" + ", ".join(show(x, nested=True) for x in v) + "]"
+        return "[" + ", ".join([show(x, nested=True) for x in v]) + "]"
     if isinstance(v, Record):
-        inner = ", ".join(f"{k}={show(x, nested=True)}" for k, x in v.fields.items())
+        inner = ", ".join([f"{k}={show(x, nested=True)}" for k, x in v.fields.items()])
         return f"{v.type_name}({inner})"
     if v is None:
         return "nothing"
