@@ -346,6 +346,14 @@ def test_else_if_says_it_is_written_elif_with_the_condition():
     assert e.value.hint == "`elif x == 4`"
 
 
+def test_else_if_s_hint_leaves_out_the_line_s_comment():
+    with pytest.raises(RclSyntaxError) as e:
+        parser.parse(
+            'if x == 3\n  print 1\nelse if x == 4  # "#" the fourth\n  print 2\nend\n', "t"
+        )
+    assert e.value.hint == "`elif x == 4`"
+
+
 @pytest.mark.parametrize(
     ("verb", "example"),
     [
@@ -355,9 +363,10 @@ def test_else_if_says_it_is_written_elif_with_the_condition():
         ("depart", "depart 50 mm"),
     ],
 )
-def test_a_motion_word_alone_says_what_it_takes(verb, example):
+@pytest.mark.parametrize("comment", ["", "  # the next goal"])
+def test_a_motion_word_alone_says_what_it_takes(verb, example, comment):
     with pytest.raises(RclSyntaxError) as e:
-        parser.parse(f"{verb}\n", "test.rcl")
+        parser.parse(f"{verb}{comment}\n", "test.rcl")
     assert e.value.message == "expected a value before the end of the line"
     assert example in e.value.hint
     for written in e.value.hint.split("`")[3::2]:

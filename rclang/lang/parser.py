@@ -548,7 +548,7 @@ _MOTION_EXAMPLES = {
 
 def _motion_alone(source: Source, token) -> str | None:
     """What a motion word alone on its line takes."""
-    return _MOTION_EXAMPLES.get(source.line(token.line).strip())
+    return _MOTION_EXAMPLES.get(_without_comment(source.line(token.line)).strip())
 
 
 _STATEMENT_WORDS = ("measure", "move", "pmove", "movej", "depart", "calibrate")
@@ -599,7 +599,7 @@ def _slip(line: str, before: str, token, span: Span) -> RclSyntaxError | None:
         )
     if token.value == "if" and re.fullmatch(r"\s*else\s*", before):
         else_if = replace(span, col=before.index("else") + 1)
-        condition = line[token.end_column - 1 :].strip()
+        condition = _without_comment(line[token.end_column - 1 :]).strip()
         return RclSyntaxError("`else if` is written `elif`", else_if, hint=f"`elif {condition}`")
     if token.value == "in" and _NUMBER_AT_END.search(code_before):
         return RclSyntaxError(
@@ -675,11 +675,15 @@ def _option_alone(source: Source, token) -> RclSyntaxError | None:
     first = re.fullmatch(r"\s*([a-z]+)\s*", line[: token.column - 1])
     if first is None:
         return None
-    rest = line[first.end(1) :]
-    comment = _STRING.sub(lambda m: " " * len(m.group()), rest).find("#")
-    rest = (rest if comment < 0 else rest[:comment]).strip()
+    rest = _without_comment(line[first.end(1) :]).strip()
     span = source.span(token.line, first.start(1) + 1, token.line, first.end(1) + 1)
     return option_statement(first.group(1), span, rest)
+
+
+def _without_comment(text: str) -> str:
+    """`text` up to its comment, if it has one (a `#` outside a string)."""
+    comment = _STRING.sub(lambda m: " " * len(m.group()), text).find("#")
+    return text if comment < 0 else text[:comment]
 
 
 def option_statement(word: str, span: Span, value: str = "") -> RclSyntaxError | None:
