@@ -132,3 +132,22 @@ def test_a_constant_q6_is_refused_naming_the_tool_offsets_it_cannot_see():
         identify(NOMINAL, meas)
     assert "cannot tell tool.x from" in str(e.value) and "tool.y from" in str(e.value)
     assert "straight line" not in str(e.value)
+
+
+def test_three_bad_touches_among_twenty_are_all_rejected_and_nothing_else():
+    # 20 touches for 25 parameters: each bad touch's pull on the fit shows in every other
+    # point's residual, which, judged with the bad touches in, looks like a noisier cell
+    from rclang.calibration.design import plan_design
+    from rclang.calibration.synthetic import plate_mark_frames
+
+    frames, ids = plate_mark_frames()
+    design = plan_design(NOMINAL, frames, ids, 20, seed=0)
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        true = NOMINAL.perturb(random_errors(NOMINAL, rng))
+        meas = synthetic_measurements(true, design.q, rng, marks=design.marks)
+        assert identify(NOMINAL, meas, robust=True).rejected == ()
+        tip = np.array(meas.tip_mm)
+        tip[[2, 9, 15]] += [[0.0, 0.0, 2.0], [1.5, -1.5, 0.0], [0.0, 2.0, 0.0]]
+        fit = identify(NOMINAL, Measurements(design.q, tip, design.marks), robust=True)
+        assert sorted(r.index for r in fit.rejected) == [2, 9, 15], seed

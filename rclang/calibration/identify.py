@@ -604,12 +604,8 @@ def _rejections_linearised(
     Aᵀr), so each step costs a p x p factorisation and a pass over the rows instead of evaluating
     the kinematics and fitting again: a few bad touches move the estimate by hundredths of a mm,
     over which the tips' second-order change is far below the noise."""
-    m = len(fit.r) // 3
-    A = fit.A.reshape(m, 3, -1)
-    r = fit.r.reshape(m, 3)
-    G = fit.A.T @ fit.A
-    b = fit.A.T @ fit.r
-    kept = np.ones(m, dtype=bool)
+    A, r, G, b = _normal_equations(fit)
+    kept = np.ones(len(r), dtype=bool)
     out: list[tuple[int, float]] = []
     while True:
         worst = int(np.argmax(t))
@@ -619,20 +615,56 @@ def _rejections_linearised(
         G -= A[worst].T @ A[worst]
         b -= A[worst].T @ r[worst]
         out.append((worst, float(t[worst])))
-        lam, V = np.linalg.eigh(G)
-        root = V / np.sqrt(lam)  # root @ rootᵀ = G⁻¹
-        step = root @ (root.T @ b)
-        t = np.zeros(m)
-        t[kept] = _outlyingness(_studentized_from(A[kept] @ root, r[kept] - A[kept] @ step))
+        t_kept = _studentized_linearised(A, r, G, b, kept)
+        if t_kept is None:
+            return out
+        t = np.zeros(len(r))
+        t[kept] = t_kept
+        t = _outlyingness(A, r, G, b, kept, t)
 
 
-def _outlyingness(t: np.ndarray) -> np.ndarray:
-    """Studentized residuals in units of the larger of the assumed noise and the noise the points
-    show (their median against chi2(3)'s), so a cell noisier than assumed has no outliers for it
-    while one bad touch, which leaves the median alone, stands out."""
+def _normal_equations(fit: _Fit) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The fit's whitened Jacobian per point (m, 3, p) and residuals (m, 3), with AᵀA and Aᵀr."""
+    m = len(fit.r) // 3
+    return fit.A.reshape(m, 3, -1), fit.r.reshape(m, 3), fit.A.T @ fit.A, fit.A.T @ fit.r
+
+
+def _studentized_linearised(A, r, G, b, kept) -> np.ndarray | None:
+    """The `kept` points' studentized residuals on the fit linearised at the estimate whose
+    normal equations, G = AᵀA and b = Aᵀr over the kept points' rows, are given; None where the
+    kept points no longer determine the free parameters (G singular)."""
+    lam, V = np.linalg.eigh(G)
+    if lam[0] <= 1e-12 * lam[-1]:
+        return None
+    root = V / np.sqrt(lam)  # root @ rootᵀ = G⁻¹
+    step = root @ (root.T @ b)
+    return _studentized_from(A[kept] @ root, r[kept] - A[kept] @ step)
+
+
+def _outlyingness(A, r, G, b, kept, t: np.ndarray) -> np.ndarray:
+    """The kept points' studentized residuals `t` (zero elsewhere) in units of the larger of the
+    assumed noise and the noise the other points show (their median against chi2(3)'s) on the
+    fit without the most outlying point. A cell noisier than assumed has no outliers for it,
+    while a bad touch leaves the median alone; judged with the bad touch in the fit, its pull
+    would raise every other point's residual, and among few points (20 touches, 25 parameters)
+    that raises the median enough to hide it and others beside it."""
     from scipy.special import chdtri
 
-    return t / np.sqrt(max(1.0, float(np.median(t**2)) / chdtri(3, 0.5)))
+    def noise_shown(t_others: np.ndarray) -> float:
+        return float(np.median(t_others**2)) / chdtri(3, 0.5)
+
+    if noise_shown(t[kept]) <= 1.0:
+        # a bad touch's pull can hide it only by raising the noise shown above the assumed
+        return t
+    worst = int(np.argmax(t))
+    others = kept.copy()
+    others[worst] = False
+    shown = _studentized_linearised(
+        A, r, G - A[worst].T @ A[worst], b - A[worst].T @ r[worst], others
+    )
+    if shown is None:
+        shown = t[others]
+    return t / np.sqrt(max(1.0, noise_shown(shown)))
 
 
 def _chi2_3_for_sigma(k: float) -> float:
@@ -893,7 +925,8 @@ def _fit_rejecting_outliers(
         start = _whiten(tip_mm[used], sig_mm[used], free, *start)
     while True:
         fit = _gauss_newton(nominal, q[used], tip_mm[used], sig_mm[used], free, x0, max_iter, start)
-        t = _outlyingness(_studentized(fit))
+        everyone = np.ones(len(fit.r) // 3, dtype=bool)
+        t = _outlyingness(*_normal_equations(fit), everyone, _studentized(fit))
         worst = int(np.argmax(t))
         if t[worst] <= threshold:
             break
