@@ -181,7 +181,7 @@ def test_check_makes_motion_errors_that_may_not_happen_warnings():
     caught = rclang.check("try\n  move trsl(3 m, 0, 0)\nexcept Unreachable\nend")
     assert caught.ok and [d.code for d in caught.warnings] == ["Unreachable"]
     after_calibrate = rclang.check(f"calibrate using PEG on PLATE\npmove {HOVER}")
-    assert after_calibrate.ok and [d.code for d in after_calibrate.warnings] == ["NotCalibrated"]
+    assert after_calibrate.ok and after_calibrate.diagnostics == ()
     assert [d.code for d in rclang.check(f"pmove {HOVER}").errors] == ["NotCalibrated"]
     assert rclang.check(f"pmove {HOVER}", store=perfect_store()).diagnostics == ()
 

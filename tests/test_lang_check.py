@@ -157,14 +157,48 @@ def test_a_known_value_the_run_refuses_is_an_error_or_a_warning_by_one_rule(
     assert found.severity == severity
 
 
-def test_not_calibrated_is_a_warning_after_calibrate():
-    def hook(g):
-        if g.verb == "pmove":
-            yield Finding("error", "no calibration", "NotCalibrated")
+def _no_calibration(g):
+    if g.verb == "pmove":
+        yield Finding("error", "no calibration", "NotCalibrated")
 
-    assert _codes("pmove PLATE", motion_check=hook) == [("error", "NotCalibrated", 1)]
-    src = "calibrate using PEG on PLATE\npmove PLATE"
-    assert _codes(src, motion_check=hook) == [("warning", "NotCalibrated", 2)]
+
+@pytest.mark.parametrize(
+    ("src", "findings"),
+    [
+        ("calibrate using PEG on PLATE\npmove PLATE", []),
+        ("calibrate using PEG on PLATE\nif 1 > 0\n  pmove PLATE\nend", []),
+        (
+            "try\n  pmove PLATE\nexcept NotCalibrated\n  calibrate using PEG on PLATE\n"
+            "  pmove PLATE\nend",
+            [("warning", "NotCalibrated", 2)],  # the first, caught; not the one after calibrate
+        ),
+        ("proc go()\n  calibrate using PEG on PLATE\n  pmove PLATE\nend\ngo()", []),
+    ],
+)
+def test_no_calibration_in_the_store_is_no_finding_where_a_calibrate_surely_ran_first(
+    src, findings
+):
+    assert _codes(src, motion_check=_no_calibration) == findings
+
+
+@pytest.mark.parametrize(
+    "src",
+    [
+        "if 1 > 0\n  calibrate using PEG on PLATE\nend\npmove PLATE",
+        "for i in 1 .. 2\n  calibrate using PEG on PLATE\nend\npmove PLATE",
+        "calibrate using PEG on PLATE dry\npmove PLATE",
+    ],
+)
+def test_no_calibration_is_a_warning_where_a_calibrate_may_run_first_and_an_error_else(src):
+    found = check(src, motion_check=_no_calibration).diagnostics
+    if " dry" in src:
+        assert [(d.severity, d.code) for d in found] == [("error", "NotCalibrated")]
+    else:
+        assert [(d.severity, d.code, d.span.line) for d in found] == [
+            ("warning", "NotCalibrated", 4)
+        ]
+        assert "may not run" in found[0].hint
+    assert _codes("pmove PLATE", motion_check=_no_calibration) == [("error", "NotCalibrated", 1)]
 
 
 def test_pmove_with_a_user_tool_warns():

@@ -34,12 +34,14 @@ def _is_fraction(v) -> bool:
 @dataclass
 class Context:
     """Where a statement stands: `certain` to run once reached, inside `try`s that catch the kinds
-    `caught`, in a procedure or not; `returns` collects the types of the procedure's `return`s."""
+    `caught`, in a procedure or not; `returns` collects the types of the procedure's `return`s;
+    `calibrated`: a `calibrate` earlier in this block or one around it surely ran before it."""
 
     certain: bool = True
     caught: frozenset[str] = frozenset()
     in_proc: bool = False
     returns: list = field(default_factory=list)
+    calibrated: bool = False
 
     def inner(self, caught: frozenset[str] | None = None) -> Context:
         """The context of a block that may or may not run (a branch, a loop body, a handler)."""
@@ -235,6 +237,7 @@ class KnownMotions:
             self.types.slot_arg("length", e.noise, env)
             self.known_value("noise", "length", e.noise, ctx)
         self.calibrate_seen = self.calibrate_seen or not e.dry
+        ctx.calibrated = ctx.calibrated or not e.dry
         self.moved = self.moved or not e.dry
         self.previous = None
         # The host may say what its report holds, so a misspelt field is found before the run.
@@ -325,12 +328,21 @@ class KnownMotions:
         if self.motion_check is None:
             return
         for f in self.motion_check(known):
-            self._finding(f, known)
+            self._finding(f, known, ctx)
 
-    def _finding(self, f: Finding, g: GoalCheck) -> None:
-        """A finding of the host's hook: an error by the rule of a value the run refuses, but a
-        `NotCalibrated` where a `calibrate` may run before the motion is a warning."""
-        if f.severity == "error" and not (f.kind == "NotCalibrated" and g.calibrated_before):
+    def _finding(self, f: Finding, g: GoalCheck, ctx: Context) -> None:
+        """A finding of the host's hook: an error by the rule of a value the run refuses. The
+        store's want of a calibration is none where a `calibrate` surely runs before the motion,
+        and a warning where one may."""
+        if f.kind == "NotCalibrated" and ctx.calibrated:
+            return
+        if f.kind == "NotCalibrated" and g.calibrated_before:
+            hint = (
+                "the `calibrate` before it may not run (it is in a branch, a loop, a handler "
+                "or a procedure): put one where it surely runs first, or `rclang calibrate`"
+            )
+            self.report("warning", f.message, g.span, hint, f.kind)
+        elif f.severity == "error":
             self.types.refused(f.message, g.span, f.kind, f.hint)
         else:
             self.report("warning", f.message, g.span, f.hint, f.kind)
