@@ -101,10 +101,26 @@ def quantity_ty(dim: Dim) -> Ty:
     return NUMBER if dim == DIMENSIONLESS else Ty("quantity", dim)
 
 
+#: How many levels of sequences in sequences the checker types; deeper, the items stay unknown:
+#: a type nested as deep as a literal may be would take a recursion in C to hash or compare.
+TYPED_SEQUENCE_NESTING = 16
+
+
+def _sequence_nesting(ty: Ty) -> int:
+    """Levels of `item` in `ty`, counted up to one past TYPED_SEQUENCE_NESTING."""
+    depth = 0
+    while ty is not None and depth <= TYPED_SEQUENCE_NESTING:
+        ty, depth = ty.item, depth + 1
+    return depth
+
+
 def sequence_ty(kind: str, items: Iterable[Ty]) -> Ty:
     """A tuple or a list (`kind`) of these items: its `item` is their type where all agree and
     it is known, so an index into it is typed as the run will find it. (Records and errors are
     told apart by what their types do not compare: their items stay unknown.)"""
+    items = tuple(items)
+    if any(_sequence_nesting(t) > TYPED_SEQUENCE_NESTING for t in items):
+        return Ty(kind)
     seen = set(items)
     item = seen.pop() if len(seen) == 1 else None
     unknown = item is None or item.kind in ("any", "record", "error")

@@ -514,13 +514,15 @@ def show(v, *, nested: bool = False) -> str:
         return "(" + ", ".join(fixed(c / scale) for c in np.ravel(v.v)) + f") {unit}".rstrip()
     if isinstance(v, Joints):
         return "joints(" + ", ".join(fixed(a / _DEG) for a in v.q) + ") deg"
+    # Lists, not generators, inside: a generator adds a C call at each level of nesting, and
+    # Python 3.12 limits those on their own.
     if isinstance(v, tuple):
-        inner = ", ".join(show(x, nested=True) for x in v)
+        inner = ", ".join([show(x, nested=True) for x in v])
         return f"({inner},)" if len(v) == 1 else f"({inner})"
     if isinstance(v, list):
-        return "[" + ", ".join(show(x, nested=True) for x in v) + "]"
+        return "[" + ", ".join([show(x, nested=True) for x in v]) + "]"
     if isinstance(v, Record):
-        inner = ", ".join(f"{k}={show(x, nested=True)}" for k, x in v.fields.items())
+        inner = ", ".join([f"{k}={show(x, nested=True)}" for k, x in v.fields.items()])
         return f"{v.type_name}({inner})"
     if v is None:
         return "nothing"
