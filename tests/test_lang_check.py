@@ -7,7 +7,9 @@ from lang_support import check, predeclared, run
 from rclang.lang.check import check as check_program
 from rclang.lang.errors import RclError, RclRuntimeError, RclSyntaxError, UnitError
 from rclang.lang.host import Finding
+from rclang.lang.library import JOINTS, Builtin
 from rclang.lang.parser import parse
+from rclang.lang.values import LENGTH, TIME, Joints, Quantity
 
 
 def _codes(text, **kw):
@@ -111,14 +113,92 @@ def test_motion_hook_gets_known_goals_and_findings_follow_policy():
     assert seen[0].certain and not seen[1].certain and "Unreachable" in seen[1].caught
 
 
-def test_not_calibrated_is_a_warning_after_calibrate():
-    def hook(g):
-        if g.verb == "pmove":
-            yield Finding("error", "no calibration", "NotCalibrated")
+def test_a_known_movej_target_is_evaluated_once_by_the_static_pass():
+    calls = []
 
-    assert _codes("pmove PLATE", motion_check=hook) == [("error", "NotCalibrated", 1)]
-    src = "calibrate using PEG on PLATE\npmove PLATE"
-    assert _codes(src, motion_check=hook) == [("warning", "NotCalibrated", 2)]
+    def pose_of_the_arm():
+        calls.append(1)
+        return Joints(np.radians([0.0, -90.0, 180.0, 0.0, 0.0, 0.0]))
+
+    names = {**predeclared(), "READY": Builtin("READY", ((),), JOINTS, pose_of_the_arm, "")}
+    seen = []
+    found = check_program(
+        parse("movej READY()", "test.rcl"),
+        predeclared=names,
+        motion_check=lambda g: seen.append(g) or (),
+    )
+    assert found.diagnostics == () and len(calls) == 1
+    np.testing.assert_allclose(seen[0].joints_rad, np.radians([0, -90, 180, 0, 0, 0]))
+
+
+@pytest.mark.parametrize(
+    ("around", "severity"),
+    [
+        ("{}", "error"),
+        ("if PLATE.z > 0 mm\n{}\nend", "warning"),
+        ("try\n{}\nexcept\nend", "warning"),
+    ],
+)
+@pytest.mark.parametrize(
+    "refused",
+    [
+        "print [1, 2][1.5]",
+        "print mark(1.5, 2)",
+        "for k in 1 .. 2.5\nend",
+        "movej (1, 2, 3 mm, 4, 5, 6)",
+    ],
+)
+def test_a_known_value_the_run_refuses_is_an_error_or_a_warning_by_one_rule(
+    refused, around, severity
+):
+    """The expressions' refusals (an index, a builtin's argument) and the statements' (a `for`'s
+    end, a `movej` target) alike: an error where the statement surely runs, else a warning."""
+    (found,) = check(around.format(refused)).diagnostics
+    assert found.severity == severity
+
+
+def _no_calibration(g):
+    if g.verb == "pmove":
+        yield Finding("error", "no calibration", "NotCalibrated")
+
+
+@pytest.mark.parametrize(
+    ("src", "findings"),
+    [
+        ("calibrate using PEG on PLATE\npmove PLATE", []),
+        ("calibrate using PEG on PLATE\nif 1 > 0\n  pmove PLATE\nend", []),
+        (
+            "try\n  pmove PLATE\nexcept NotCalibrated\n  calibrate using PEG on PLATE\n"
+            "  pmove PLATE\nend",
+            [("warning", "NotCalibrated", 2)],  # the first, caught; not the one after calibrate
+        ),
+        ("proc go()\n  calibrate using PEG on PLATE\n  pmove PLATE\nend\ngo()", []),
+    ],
+)
+def test_no_calibration_in_the_store_is_no_finding_where_a_calibrate_surely_ran_first(
+    src, findings
+):
+    assert _codes(src, motion_check=_no_calibration) == findings
+
+
+@pytest.mark.parametrize(
+    "src",
+    [
+        "if 1 > 0\n  calibrate using PEG on PLATE\nend\npmove PLATE",
+        "for i in 1 .. 2\n  calibrate using PEG on PLATE\nend\npmove PLATE",
+        "calibrate using PEG on PLATE dry\npmove PLATE",
+    ],
+)
+def test_no_calibration_is_a_warning_where_a_calibrate_may_run_first_and_an_error_else(src):
+    found = check(src, motion_check=_no_calibration).diagnostics
+    if " dry" in src:
+        assert [(d.severity, d.code) for d in found] == [("error", "NotCalibrated")]
+    else:
+        assert [(d.severity, d.code, d.span.line) for d in found] == [
+            ("warning", "NotCalibrated", 4)
+        ]
+        assert "may not run" in found[0].hint
+    assert _codes("pmove PLATE", motion_check=_no_calibration) == [("error", "NotCalibrated", 1)]
 
 
 def test_pmove_with_a_user_tool_warns():
@@ -151,6 +231,48 @@ def test_a_dimension_that_differs_between_branches_is_left_to_the_run():
     assert [line for line, _ in _messages(branch)] == [3]
     both = "let x = 1 mm\nif x > 0 mm\n  x = 2 mm\nelse\n  x = 3 mm\nend\nprint x + 1"
     assert _messages(both)[-1] == (7, "cannot add a length (mm) and a number")
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "let L = [1 mm, 2 mm]\nprint L[0] + 1 s",
+        "print (1 mm, 2 cm)[1] + 1 s",
+        "let L = [[1 mm], [2 mm, 3 mm]]\nlet M = L[1]\nprint M[len(M) - 1] + 1 s",
+        "print PLATE.rpy[0] + 1 mm",
+        "proc f(L)\n  print L[0] + 1 s\nend\nf([1 mm, 2 mm])",
+    ],
+)
+def test_an_item_of_a_sequence_whose_items_agree_is_typed_and_found_in_the_run_s_words(text):
+    (found,) = check(text).diagnostics
+    with pytest.raises(UnitError) as raised:
+        run(text)
+    assert (found.code, found.message, found.span) == ("UnitError", raised.value.message,
+                                                       raised.value.span)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "let L = [1 mm, 2 s]\nprint L[1] + 1 s",
+        "let L = [1 s, [2 s]]\nprint L[0] + 1 s",
+        "var L = [1 mm]\nif PLATE.z > 0 mm\n  L = [1 s]\nend\nprint L[0] + 1 s",
+        "let L = []\nprint len(L)",
+    ],
+)
+def test_a_sequence_whose_items_differ_leaves_its_items_to_the_run(text):
+    assert check(text).diagnostics == ()
+    run(text)
+
+
+def test_a_known_list_of_one_dimension_types_its_items_as_a_declared_list_does():
+    values = {"L": [Quantity(1.0, LENGTH), Quantity(2.0, LENGTH)], "M": [1.0, Quantity(1.0, TIME)]}
+    found = check_program(
+        parse("print L[1] + 1 s\nprint M[1] + 1 s", "test.rcl"), predeclared=values
+    )
+    assert [(d.span.line, d.message) for d in found.diagnostics] == [
+        (1, "cannot add a length (mm) and a time (s)")
+    ]
 
 
 def test_a_dimension_changed_in_a_loop_is_unknown_after_it():
@@ -471,14 +593,14 @@ def test_comparing_joint_vectors_with_equality_hints_at_comparing_joint_by_joint
     assert "near" not in error.hint and "abs(a[i] - b[i])" in error.hint
 
 
-def test_an_expression_nested_beyond_pythons_stack_is_a_located_error_not_a_crash():
+def test_an_expression_nested_beyond_the_rule_is_a_located_error_where_it_passes_the_limit():
     flat_sum = " + ".join(["1"] * 2000)
     (d,) = check(f"print 1\nif true\n  let x = {flat_sum}\nend").diagnostics
     assert (d.severity, d.message, d.span.line, d.span.col) == (
         "error",
-        "expressions or calls nested too deeply",
+        "statements and expressions nested more than 1000 levels deep",
         3,
-        3,
+        11,
     )
     assert "let" in d.hint
 
@@ -688,3 +810,14 @@ def test_a_known_joint_target_of_the_wrong_unit_in_a_try_catching_it_is_a_warnin
 )
 def test_a_value_not_known_before_the_run_is_left_to_the_run(src):
     assert not check(src).diagnostics
+
+
+@pytest.mark.parametrize("unit", ["deg", "mm", "N"])
+def test_a_unit_called_as_a_function_says_how_units_are_written_by_check_and_run(unit):
+    source = f"let x = 3\nprint {unit}(x)\n"
+    (d,) = check(source).errors
+    assert d.message == f"unknown function `{unit}`"
+    assert f"`x * 1 {unit}` makes a number x a quantity in {unit}" in d.hint
+    with pytest.raises(RclError) as e:
+        run(source)
+    assert (e.value.message, e.value.hint) == (d.message, d.hint)

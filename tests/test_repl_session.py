@@ -146,6 +146,14 @@ def test_a_piped_input_that_fails_makes_the_status_1_after_the_rest_has_run():
     assert "after the error" in text
 
 
+def test_piped_inputs_nested_to_the_rule_run_and_one_level_past_it_is_refused():
+    calls = "f(" * 998 + "1" + ")" * 998  # `print`, 998 calls and the number: 1000 levels
+    status, text = _piped(f"proc f(x)\n  return x\nend\nprint {calls}\nprint f({calls})\n")
+    assert status == 1
+    assert "\n1\n" in f"\n{text}\n"
+    assert "error: statements and expressions nested more than 1000 levels deep" in text
+
+
 def test_a_piped_helper_that_fails_makes_the_status_1():
     assert _piped(":load /nonexistent/program.rcl\n")[0] == 1
     assert _piped(":nosuchhelper\n")[0] == 1
@@ -257,6 +265,15 @@ def test_piped_the_results_alone_go_to_stdout_and_the_banner_errors_and_warnings
     assert "error: unknown name `foo`" in err
     assert "warning: `movej` here is a joint motion" in err
     assert "error: missing `end`" in err and "Traceback" not in err
+
+
+def test_a_helper_typed_without_its_colon_is_shown_with_it():
+    status, text = _piped("help\nexit\nlet where = 3 mm\nwhere\n")
+    assert status == 1
+    assert "error: unknown name `help`" in text
+    assert "hint: REPL helpers begin with `:`: `:help`" in text
+    assert "hint: REPL helpers begin with `:`: `:quit`" in text
+    assert text.endswith("3 mm")  # a name of the user's own is not a helper
 
 
 @pytest.mark.parametrize("when", ["while it runs", "after its output"])

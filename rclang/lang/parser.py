@@ -13,6 +13,7 @@ import os
 import re
 import sys
 import threading
+from dataclasses import replace
 from pathlib import Path
 
 from . import ast
@@ -465,11 +466,12 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
             name = _INVISIBLE.get(char, "invisible character")
             hint = "end each line with `\\n` (or `\\r\\n`)" if char == "\r" else None
             return RclSyntaxError(f"unexpected {name} U+{ord(char):04X}", span, hint=hint)
-        hint = (
-            "names are ASCII: letters A-Z and a-z, digits and `_`"
-            if char.isalpha()
-            else _NO_SUCH_OPERATOR.get(char)
-        )
+        if char.isalpha():
+            hint = "names are ASCII: letters A-Z and a-z, digits and `_`"
+        elif char == "%" and _is_percentage(line_text, e.column):
+            hint = _percent_hint(line_text)
+        else:
+            hint = _NO_SUCH_OPERATOR.get(char)
         return RclSyntaxError(f"unexpected character `{char}`", span, hint=hint)
 
     token = e.token
@@ -517,10 +519,13 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
             )
     if label is not None and label != "unclosed":
         message, hint, _ = _LABELS[label]
+        hint = hint or _motion_alone(source, token)
         return RclSyntaxError(message.format(found=found), span, hint=hint)
     if token.type == "_NL":
         if _EXPRESSION_START & set(e.expected):
-            return RclSyntaxError(f"expected a value before {found}", span)
+            return RclSyntaxError(
+                f"expected a value before {found}", span, hint=_motion_alone(source, token)
+            )
         return RclSyntaxError(
             "the statement is not complete at the end of the line",
             span,
@@ -532,6 +537,20 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
     return RclSyntaxError(f"unexpected {found}", span, hint=_expected_hint(e.expected))
 
 
+# A motion word alone on its line: what it takes.
+_MOTION_EXAMPLES = {
+    "move": "`move` takes a goal pose: `move PLATE * mark(3, 3) * trsl(0, 0, -50 mm)`",
+    "pmove": "`pmove` takes a goal pose: `pmove PLATE * mark(3, 3)`",
+    "movej": "`movej` takes joint angles: one per joint, in degrees: `movej (195, -110, -10, 0, -60, 15)`, or `movej HOME`",
+    "depart": "`depart` takes a distance back along the tool's z: `depart 50 mm`",
+}
+
+
+def _motion_alone(source: Source, token) -> str | None:
+    """What a motion word alone on its line takes."""
+    return _MOTION_EXAMPLES.get(source.line(token.line).strip())
+
+
 _STATEMENT_WORDS = ("measure", "move", "pmove", "movej", "depart", "calibrate")
 _NO_SUCH_OPERATOR = {
     "%": "rclang has no remainder operator: `mod(a, b)` is the remainder of a / b",
@@ -539,6 +558,22 @@ _NO_SUCH_OPERATOR = {
     "|": "`or` joins conditions",
     "!": "`not` negates a condition (`!=` compares)",
 }
+
+
+def _is_percentage(line: str, col: int) -> bool:
+    """Whether the `%` at `col` follows a number and no operand follows it (`50 %`, not `7 % 2`)."""
+    operand = re.match(r"[\w(.]\w*", line[col:].lstrip())
+    follows = operand is not None and operand.group() not in keywords()
+    return bool(_NUMBER_AT_END.search(line[: col - 1])) and not follows
+
+
+def _percent_hint(line: str) -> str:
+    """A number followed by `%`: VAL's and RCCL's percent speeds, or a percentage elsewhere."""
+    if re.match(r"\s*speed\b", line) or re.search(r"\bspeed\s+[\d.]+\s*%", line):
+        return "a speed is in mm/s or deg/s, not a percentage: `speed 50 mm/s, 30 deg/s`"
+    return "`%` follows a number only in `waitfor motion 50%`; a fraction is a plain number (0.5)"
+
+
 _COMPARISON = re.compile(r"==|!=|<=|>=|<|>")
 _STRING = re.compile(r'"(?:\\.|[^"\\])*"')
 _NUMBER_AT_END = re.compile(r"(?:^|[^\w.])\d+(?:\.\d*)?(?:[eE][-+]?\d+)?\s*$")
@@ -562,6 +597,10 @@ def _slip(line: str, before: str, token, span: Span) -> RclSyntaxError | None:
         return RclSyntaxError(
             "there is no `**`", span, hint="a power is a product: `x * x`, or `sqrt` for a root"
         )
+    if token.value == "if" and re.fullmatch(r"\s*else\s*", before):
+        else_if = replace(span, col=before.index("else") + 1)
+        condition = line[token.end_column - 1 :].strip()
+        return RclSyntaxError("`else if` is written `elif`", else_if, hint=f"`elif {condition}`")
     if token.value == "in" and _NUMBER_AT_END.search(code_before):
         return RclSyntaxError(
             "`in` is not a unit", span, hint="lengths are in mm, cm or m: 25.4 mm to the inch"
