@@ -514,8 +514,9 @@ def show(v, *, nested: bool = False) -> str:
         return "(" + ", ".join(fixed(c / scale) for c in np.ravel(v.v)) + f") {unit}".rstrip()
     if isinstance(v, Joints):
         return "joints(" + ", ".join(fixed(a / _DEG) for a in v.q) + ") deg"
+    # Lists, not generators, inside: a generator adds a C call at each level of nesting, and
+    # Python 3.12 limits those on their own.
     if isinstance(v, tuple):
-        # From lists, not generators: a generator resumed by `join` adds a C call at each level.
         inner = ", ".join([show(x, nested=True) for x in v])
         return f"({inner},)" if len(v) == 1 else f"({inner})"
     if isinstance(v, list):
