@@ -685,3 +685,173 @@ def programs(
     w = _Writer(draw, wild, mistakes, straight)
     n = draw(st.integers(1, max_chunks))
     return Program(tuple(w.statement(0) for _ in range(n)))
+
+
+#: Motions refused when they are planned, at their own statement whatever the queue holds.
+PLANNED_FAILURES = (
+    "move trsl(2000 mm, 0, 300 mm) * rotx(180 deg)",
+    "movej (180, -120, 0, 0, -45, 1e6)",
+)
+
+
+class _QueueWriter(_Writer):
+    """Draws motion programs of the kinds a finite queue touches: runs of motions to goals over
+    the plate, settings, blends, guarded descents into marks (a stop that re-plans the queue),
+    loops that queue many motions, `try` around motions that fail, results read and readings
+    that wait for the queue to empty.
+
+    It leaves out what docs/language.md ("A full queue waits", "Readings wait for the arm") says
+    a limit changes: `T6` read in an expression, `waitfor motion N%`, a `var` assigned while
+    motions are queued, and readings taken after a partial wait."""
+
+    def __init__(self, draw) -> None:
+        super().__init__(draw, wild=False, mistakes=0.0)
+
+    def statement(self, depth: int) -> str:
+        makers = [
+            *(self.q_motion,) * 6, self.q_probe, self.q_probe, self.q_setting, self.q_wait,
+            self.q_measure,
+        ]  # fmt: skip
+        if self.names["result"]:
+            makers.append(self.q_read)
+        if depth < 2:
+            makers += [self.q_for, self.q_try]
+        return self.pick(makers)(depth)
+
+    def mark(self) -> str:
+        """A mark the arm reaches from above in its default configuration, clear of the wrist
+        singularity and joint 4's limits (those nearer the base are not)."""
+        return f"mark({self.draw(st.integers(3, 6))}, {self.draw(st.integers(0, 6))})"
+
+    def over_plate(self) -> str:
+        """A goal over a mark high enough that a joint motion between two clears the plate."""
+        height = self.pick((60, 100, 150))
+        lateral = self.pick((0, 5, -20))
+        return f"PLATE * {self.mark()} * trsl({lateral} mm, 0, -{height} mm)"
+
+    def q_options(self, verb: str) -> str:
+        makers = [self.o_mode, self.q_speed, self.q_transition]
+        if verb in ("move", "pmove"):
+            makers.append(lambda: f"approach {self.pick(('0 mm', '10 mm', '30 mm'))}")
+        return "".join(" " + self.pick(makers)() for _ in range(self.draw(st.integers(0, 2))))
+
+    def q_speed(self) -> str:
+        return "speed " + self.pick(("50 mm/s", "200 mm/s", "100 mm/s, 60 deg/s", "45 deg/s"))
+
+    def q_transition(self) -> str:
+        return "transition " + self.pick(("0 s", "50 ms", "150 ms"))
+
+    def q_bound(self, text: str) -> str:
+        """`text`, its result sometimes bound to a fresh name the program may read later."""
+        if not self.chance(0.4):
+            return text
+        name = self.fresh("r")
+        self.declare("result", name, assignable=False)
+        return f"{name} = {text}"
+
+    def q_motion(self, depth: int) -> str:
+        verb = self.pick(("move", "move", "pmove", "movej", "depart"))
+        if verb == "depart":
+            target = self.pick(("10 mm", "30 mm", "0 mm"))
+        elif verb == "movej":
+            target = self.pick(
+                ("HOME", "(180, -120, 0, 0, -45, 0)", "(170, -110, -10, 0, -60, 15)")
+            )
+        else:
+            target = self.over_plate()
+        return self.q_bound(f"{verb} {target}{self.q_options(verb)}")
+
+    def q_probe(self, depth: int) -> str:
+        """A guarded descent into a mark from above it: the guard stops it early (or, too short,
+        lets it reach its goal untriggered), then a straight way back up: a motion that left the
+        plate otherwise could drag the peg along it, a collision as it runs."""
+        above = f"PLATE * {self.mark()}"
+        hover = f"{above} * trsl(0, 0, -30 mm)"
+        verb = self.pick(("move", "pmove"))
+        newtons = self.pick(("3", "5", "8"))
+        depth_mm = self.pick(("40", "40", "20"))  # 20 mm: stops 10 mm above the plate
+        speed = self.pick(("20 mm/s", "50 mm/s"))
+        down = self.q_bound(
+            f"{verb} {hover} * trsl(0, 0, {depth_mm} mm) mode cartesian speed {speed} "
+            f"until force z < -{newtons} N"
+        )
+        up = self.pick(("depart 30 mm", f"move {hover} mode cartesian"))
+        lines = [f"{verb} {above} * trsl(0, 0, -100 mm)", f"{verb} {hover} mode cartesian"]
+        if depth_mm == "40":
+            return "\n".join((*lines, down, up))
+        e = self.fresh("e")
+        caught = f"except GuardNotTriggered as {e}\n  print {e}.kind"
+        untriggered = self.ran_out(f"{down}\n{up}").replace("\n", "\n  ")
+        return "\n".join((*lines, f"try\n  {untriggered}\n{caught}\nend"))
+
+    def q_failing(self, depth: int) -> str:
+        """A motion that fails: when it is planned (out of reach, a joint beyond its limit) or
+        as it runs (into the plate, a guard that never triggers)."""
+        if self.chance(0.5):
+            return self.q_bound(self.pick(PLANNED_FAILURES))
+        motion = self.pick(
+            (
+                f"move PLATE * {self.mark()} * trsl(0, 0, 5 mm) mode cartesian",
+                f"move {self.over_plate()} until force z < -5 N",
+            )
+        )
+        return self.ran_out(self.q_bound(motion))
+
+    def ran_out(self, text: str) -> str:
+        """`text`, a motion that may fail as it runs, then a wait for it: the statement such a
+        failure is raised at is the next that waits, and with a full queue that is the next
+        motion statement (docs/language.md, "A full queue waits"), so a `try` or the statements
+        run before the failure would tell the limit."""
+        return f"{text}\nwaitfor completed"
+
+    def q_setting(self, depth: int) -> str:
+        return self.pick((self.o_mode, self.q_speed, self.q_transition))()
+
+    def q_wait(self, depth: int) -> str:
+        return self.pick(
+            (
+                "waitfor completed",
+                f"stop {self.pick(('0 s', '100 ms'))}",
+                "waitfor completed\nprint now()",
+                "waitfor completed\nprint (T6 * PEG).p",
+            )
+        )
+
+    def q_read(self, depth: int) -> str:
+        """A print of results: each read waits for its motion to end."""
+        r = self.result_name()
+        field = self.pick(("reason", "duration", "t6.p", "q", "ok", "triggered", "verb"))
+        return f"print {r}.{field}, {r}.reason"
+
+    def q_measure(self, depth: int) -> str:
+        if self.chance(0.5):
+            return "measure tip"
+        name = self.fresh("m")
+        return f"let {name} = measure tip\nprint {name}"
+
+    def q_for(self, depth: int) -> str:
+        name = self.fresh("i")
+        hi = self.pick(("1", "2", "3", "5"))
+        return f"for {name} in 1 .. {hi}\n{self.block(depth)}\nend"
+
+    def q_try(self, depth: int) -> str:
+        body = self.block(depth)
+        if self.chance(0.5):
+            body += "\n  " + self.q_failing(depth + 1).replace("\n", "\n  ")
+        # Catching every motion error the failing motion can raise: one the check foresees
+        # outside a `try` that catches it refuses the program.
+        kinds = self.pick(("", " MotionError", " Error"))
+        e = self.fresh("e")
+        # Not `e.line`: a motion that fails while the arm runs to make room is reported at its
+        # own statement, one met by a wait at the wait (docs/language.md, "A full queue waits").
+        field = self.pick(("kind", "message"))
+        return f"try\n{body}\nexcept{kinds} as {e}\n  print {e}.kind, {e}.{field}\nend"
+
+
+@st.composite
+def queue_programs(draw, max_chunks: int = 8) -> Program:
+    """A well-formed motion program of up to `max_chunks` top-level statements or blocks, of the
+    kinds whose outcome a finite motion queue must not change (see `_QueueWriter`)."""
+    w = _QueueWriter(draw)
+    n = draw(st.integers(1, max_chunks))
+    return Program(tuple(w.statement(0) for _ in range(n)))

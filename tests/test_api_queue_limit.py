@@ -7,12 +7,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
 
 import rclang
 from rclang.api import DEFAULT_QUEUE_LIMIT, ArmHost
 from rclang.params import InMemoryStore
 from rclang.sim import SimulatedCell
-from tests.api_support import IdealArm
+from tests.api_support import IdealArm, perfect_store
+from tests.program_strategy import Program, queue_programs
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -216,3 +218,71 @@ def test_a_cancel_while_a_motion_waits_for_room_stops_the_arm_and_drops_the_queu
     cancel.clear()
     session.execute("movej HOME", wait=True)
     assert np.all(np.diff(cell.sample_log().t_s) > 0), "the clock went on from where it stopped"
+
+
+def _failed_line(error: rclang.RclError) -> int | None:
+    """The line of the statement whose motion failed: a failure met while the arm ran to make
+    room is located there, one met by a wait at the wait, with a note naming where the motion
+    was queued (docs/language.md, "A full queue waits")."""
+    for note in error.notes:
+        if note.startswith("the motion was queued at "):
+            return int(note.removeprefix("the motion was queued at ").split(":")[1])
+    return error.span.line if error.span else None
+
+
+def _outcome(text: str, limit: int):
+    """What a program observes of its run with the queue limit: its printed lines, the error it
+    stopped on (kind, the failed statement's line, message), and once the motions it had queued
+    when it stopped have run too, their results and the final joints and clock. A program that
+    stops on an error mid-queue stops where the motions that ran to make room left the arm
+    (docs/language.md, "A full queue waits"): what it had asked for, run, is the same."""
+    session = rclang.Session(store=perfect_store(), seed=0, queue_limit=limit)
+    errors = []
+    try:
+        output = session.run_program(text, filename="queue.rcl").output
+    except rclang.CheckFailed:
+        return None
+    except rclang.RclError as e:
+        output = e.result.output
+        errors.append((e.kind, _failed_line(e), e.message))
+        try:
+            session.wait()
+        except rclang.RclError as after:
+            errors.append((after.kind, _failed_line(after), after.message))
+    motions = [(r.ok, r.reason, r.q, r.t6, r.duration_s) for r in session.motion_results_since(0)]
+    state = session.state()
+    return output, motions, errors, state.joints_rad, state.time_s
+
+
+def _agree(a, b, program: Program) -> None:
+    if a is None or b is None:
+        assert a is b, program.text
+        return
+    (out_a, motions_a, error_a, q_a, t_a), (out_b, motions_b, error_b, q_b, t_b) = a, b
+    assert out_a == out_b, program.text
+    assert error_a == error_b, program.text
+    assert len(motions_a) == len(motions_b), program.text
+    for (ok_a, why_a, *xs_a), (ok_b, why_b, *xs_b) in zip(motions_a, motions_b, strict=True):
+        assert (ok_a, why_a) == (ok_b, why_b), program.text
+        for x, y in zip(xs_a, xs_b, strict=True):
+            assert np.allclose(x, y, rtol=0, atol=1e-9), program.text
+    assert np.allclose(q_a, q_b, rtol=0, atol=1e-9), program.text
+    assert abs(t_a - t_b) <= 1e-9, program.text
+
+
+def observed_with_limits(program: Program) -> None:
+    """The program observes the same with a queue of one motion, of two and of the default."""
+    default = _outcome(program.text, DEFAULT_QUEUE_LIMIT)
+    for limit in (1, 2):
+        _agree(_outcome(program.text, limit), default, program)
+
+
+@settings(
+    max_examples=40,
+    derandomize=True,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+@given(queue_programs(max_chunks=6))
+def test_a_motion_program_observes_the_same_whatever_the_queue_limit(program):
+    observed_with_limits(program)
