@@ -701,11 +701,13 @@ class _QueueWriter(_Writer):
     that wait for the queue to empty.
 
     It leaves out what docs/language.md ("A full queue waits", "Readings wait for the arm") says
-    a limit changes: `T6` read in an expression, `waitfor motion N%`, a `var` assigned while
-    motions are queued, and readings taken after a partial wait."""
+    a limit changes: `T6` read in an expression while motions are queued, `waitfor motion N%`,
+    a `var` assigned while motions are queued (it is assigned only after `waitfor completed`),
+    and readings taken after a partial wait."""
 
-    def __init__(self, draw) -> None:
+    def __init__(self, draw, height: str | None) -> None:
         super().__init__(draw, wild=False, mistakes=0.0)
+        self.height = height  # a `var` length some goals read, assigned only with none queued
 
     def statement(self, depth: int) -> str:
         makers = [
@@ -716,6 +718,8 @@ class _QueueWriter(_Writer):
             makers.append(self.q_read)
         if depth < 2:
             makers += [self.q_for, self.q_try]
+        if depth == 0:
+            makers.append(self.q_proc)
         return self.pick(makers)(depth)
 
     def mark(self) -> str:
@@ -725,9 +729,11 @@ class _QueueWriter(_Writer):
 
     def over_plate(self) -> str:
         """A goal over a mark high enough that a joint motion between two clears the plate."""
-        height = self.pick((60, 100, 150))
+        height = f"{self.pick((60, 100, 150))} mm"
+        if self.height and self.chance(0.3):
+            height = self.height
         lateral = self.pick((0, 5, -20))
-        return f"PLATE * {self.mark()} * trsl({lateral} mm, 0, -{height} mm)"
+        return f"PLATE * {self.mark()} * trsl({lateral} mm, 0, -{height})"
 
     def q_options(self, verb: str) -> str:
         makers = [self.o_mode, self.q_speed, self.q_transition]
@@ -780,8 +786,11 @@ class _QueueWriter(_Writer):
         if depth_mm == "40":
             return "\n".join((*lines, down, up))
         e = self.fresh("e")
-        caught = f"except GuardNotTriggered as {e}\n  print {e}.kind"
-        untriggered = self.ran_out(f"{down}\n{up}").replace("\n", "\n  ")
+        caught = f"except GuardNotTriggered as {e}\n  print {e}.kind\n  {self.clear_up()}"
+        # The wait right after the descent: with a full queue the way up would wait for room,
+        # meet the failure, and not be queued, so `last` would differ (docs/language.md, "A full
+        # queue waits").
+        untriggered = f"{self.ran_out(down)}\n{up}".replace("\n", "\n  ")
         return "\n".join((*lines, f"try\n  {untriggered}\n{caught}\nend"))
 
     def q_failing(self, depth: int) -> str:
@@ -804,10 +813,17 @@ class _QueueWriter(_Writer):
         run before the failure would tell the limit."""
         return f"{text}\nwaitfor completed"
 
+    def clear_up(self) -> str:
+        """A straight line up from where a failed motion left the arm (touching the plate, or
+        just above it), that a joint motion from there does not run into it as it runs."""
+        return self.ran_out("depart 30 mm").replace("\n", "\n  ")
+
     def q_setting(self, depth: int) -> str:
         return self.pick((self.o_mode, self.q_speed, self.q_transition))()
 
     def q_wait(self, depth: int) -> str:
+        if self.height and self.chance(0.3):
+            return f"waitfor completed\n{self.height} = {self.pick((60, 100, 150))} mm"
         return self.pick(
             (
                 "waitfor completed",
@@ -834,6 +850,18 @@ class _QueueWriter(_Writer):
         hi = self.pick(("1", "2", "3", "5"))
         return f"for {name} in 1 .. {hi}\n{self.block(depth)}\nend"
 
+    def q_proc(self, depth: int) -> str:
+        """A procedure that visits a goal, called on a few."""
+        name = self.fresh("visit")
+        body = (
+            f"  move P approach {self.pick(('10 mm', '30 mm'))}\n  r = move P\n  return r.duration"
+        )
+        calls = "\n".join(
+            f"{self.pick(('print ', ''))}{name}({self.over_plate()})"
+            for _ in range(self.draw(st.integers(1, 3)))
+        )
+        return f"proc {name}(P)\n{body}\nend\n{calls}"
+
     def q_try(self, depth: int) -> str:
         body = self.block(depth)
         if self.chance(0.5):
@@ -845,13 +873,16 @@ class _QueueWriter(_Writer):
         # Not `e.line`: a motion that fails while the arm runs to make room is reported at its
         # own statement, one met by a wait at the wait (docs/language.md, "A full queue waits").
         field = self.pick(("kind", "message"))
-        return f"try\n{body}\nexcept{kinds} as {e}\n  print {e}.kind, {e}.{field}\nend"
+        caught = f"except{kinds} as {e}\n  print {e}.kind, {e}.{field}\n  {self.clear_up()}"
+        return f"try\n{body}\n{caught}\nend"
 
 
 @st.composite
 def queue_programs(draw, max_chunks: int = 8) -> Program:
     """A well-formed motion program of up to `max_chunks` top-level statements or blocks, of the
     kinds whose outcome a finite motion queue must not change (see `_QueueWriter`)."""
-    w = _QueueWriter(draw)
+    height = "H" if draw(st.booleans()) else None
+    w = _QueueWriter(draw, height)
     n = draw(st.integers(1, max_chunks))
-    return Program(tuple(w.statement(0) for _ in range(n)))
+    first = (f"var {height} = 100 mm",) if height else ()
+    return Program(first + tuple(w.statement(0) for _ in range(n)))
