@@ -703,7 +703,7 @@ class _QueueWriter(_Writer):
     It leaves out what docs/language.md ("A full queue waits", "Readings wait for the arm") says
     a limit changes: `T6` read in an expression while motions are queued, `waitfor motion N%`,
     a `var` assigned while motions are queued (it is assigned only after `waitfor completed`),
-    and readings taken after a partial wait."""
+    `waitfor DURATION` while motions are queued, and readings taken after a partial wait."""
 
     def __init__(self, draw, height: str | None) -> None:
         super().__init__(draw, wild=False, mistakes=0.0)
@@ -830,6 +830,9 @@ class _QueueWriter(_Writer):
                 f"stop {self.pick(('0 s', '100 ms'))}",
                 "waitfor completed\nprint now()",
                 "waitfor completed\nprint (T6 * PEG).p",
+                # Only with nothing queued: it waits from the present virtual time, which a full
+                # queue has moved on (docs/language.md, "A full queue waits").
+                f"waitfor completed\nwaitfor {self.pick(('0 s', '300 ms'))}",
             )
         )
 

@@ -286,3 +286,18 @@ def observed_with_limits(program: Program) -> None:
 @given(queue_programs(max_chunks=6))
 def test_a_motion_program_observes_the_same_whatever_the_queue_limit(program):
     observed_with_limits(program)
+
+
+def test_a_timed_wait_after_more_motions_than_the_limit_waits_from_the_clock_they_moved_on():
+    program = """move PLATE * mark(3, 3) * trsl(0, 0, -100 mm)
+move PLATE * mark(6, 0) * trsl(0, 0, -100 mm)
+waitfor 5 s
+move PLATE * mark(3, 3) * trsl(0, 0, -100 mm)
+"""
+    one = rclang.run(program, queue_limit=1)
+    default = rclang.run(program)
+    first = default.motions[0]
+    # With a limit of 1 the first motion ran to make room for the second, so the wait began
+    # when it had ended: everything after the wait is that much later.
+    assert one.state.time_s - default.state.time_s == pytest.approx(first.duration_s, abs=1e-9)
+    assert np.array_equal(one.state.joints_rad, default.state.joints_rad)
