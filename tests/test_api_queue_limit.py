@@ -231,11 +231,11 @@ def _failed_line(error: rclang.RclError) -> int | None:
 
 
 def _outcome(text: str, limit: int):
-    """What a program observes of its run with the queue limit: its printed lines, the error it
-    stopped on (kind, the failed statement's line, message), and once the motions it had queued
-    when it stopped have run too, their results and the final joints and clock. A program that
-    stops on an error mid-queue stops where the motions that ran to make room left the arm
-    (docs/language.md, "A full queue waits"): what it had asked for, run, is the same."""
+    """What a program observes of its run with the queue limit: its printed lines and warnings,
+    the error it stopped on (kind, the failed statement's line, message), and once the motions it
+    had queued when it stopped have run too, their results and the final joints and clock. A
+    program that stops on an error mid-queue stops where the motions that ran to make room left
+    the arm (docs/language.md, "A full queue waits"): what it had asked for, run, is the same."""
     session = rclang.Session(store=perfect_store(), seed=0, queue_limit=limit)
     errors = []
     try:
@@ -249,21 +249,25 @@ def _outcome(text: str, limit: int):
             session.wait()
         except rclang.RclError as after:
             errors.append((after.kind, _failed_line(after), after.message))
-    motions = [(r.ok, r.reason, r.q, r.t6, r.duration_s) for r in session.motion_results_since(0)]
+    motions = [
+        ((r.ok, r.reason, r.triggered, r.verb, r.config, r.config_changed), r.q, r.t6, r.duration_s)
+        for r in session.motion_results_since(0)
+    ]
+    warnings = [(d.message, d.span.line if d.span else None) for d in session.warnings]
     state = session.state()
-    return output, motions, errors, state.joints_rad, state.time_s
+    return output, warnings, motions, errors, state.joints_rad, state.time_s
 
 
 def _agree(a, b, program: Program) -> None:
     if a is None or b is None:
         assert a is b, program.text
         return
-    (out_a, motions_a, error_a, q_a, t_a), (out_b, motions_b, error_b, q_b, t_b) = a, b
-    assert out_a == out_b, program.text
+    (*seen_a, motions_a, error_a, q_a, t_a), (*seen_b, motions_b, error_b, q_b, t_b) = a, b
+    assert seen_a == seen_b, program.text
     assert error_a == error_b, program.text
     assert len(motions_a) == len(motions_b), program.text
-    for (ok_a, why_a, *xs_a), (ok_b, why_b, *xs_b) in zip(motions_a, motions_b, strict=True):
-        assert (ok_a, why_a) == (ok_b, why_b), program.text
+    for (how_a, *xs_a), (how_b, *xs_b) in zip(motions_a, motions_b, strict=True):
+        assert how_a == how_b, program.text
         for x, y in zip(xs_a, xs_b, strict=True):
             assert np.allclose(x, y, rtol=0, atol=1e-9), program.text
     assert np.allclose(q_a, q_b, rtol=0, atol=1e-9), program.text
