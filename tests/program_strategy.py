@@ -733,7 +733,8 @@ class _QueueWriter(_Writer):
         if self.height and self.chance(0.3):
             height = self.height
         lateral = self.pick((0, 5, -20))
-        return f"PLATE * {self.mark()} * trsl({lateral} mm, 0, -{height})"
+        turn = self.pick(("", "", " * rotz(30 deg)", " * rotz(-45 deg)"))
+        return f"PLATE * {self.mark()} * trsl({lateral} mm, 0, -{height}){turn}"
 
     def q_options(self, verb: str) -> str:
         makers = [self.o_mode, self.q_speed, self.q_transition]
