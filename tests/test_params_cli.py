@@ -338,3 +338,15 @@ def test_diff_of_a_robot_that_could_never_name_a_store_file_is_a_usage_error(sto
     out, err = capsys.readouterr()
     assert stopped.value.code == 2 and out == ""
     assert "argument V1: robot identity" in err and "cannot name a store file" in err
+
+
+def test_the_fit_rms_of_a_robust_calibration_leaves_out_the_points_it_rejected(tmp_path, capsys):
+    m = 12
+    residuals = np.full((m, 3), 0.1)
+    residuals[4] = (75.0, 0.0, 0.0)  # a mis-seated touch the fit rejected
+    info = {**make_calibration().info, "rejected": [{"index": 4, "mark": [6, 2]}]}
+    ParameterStore(tmp_path).save(make_calibration(m=m, residuals_mm=residuals, info=info))
+    code, out, _ = _run(capsys, "show", "--json", "--store", str(tmp_path))
+    assert code == 0 and json.loads(out)["fit_rms_mm"] == pytest.approx(0.1)
+    code, out, _ = _run(capsys, "history", "--store", str(tmp_path))
+    assert code == 0 and "0.1000" in out.splitlines()[-1]

@@ -2,9 +2,13 @@
 
 import io
 
+import numpy as np
+from params_helpers import make_calibration
 from repl_support import cell, driven
 
+from rclang.params import InMemoryStore
 from rclang.repl.app import read_input
+from rclang.repl.helpers import params_text
 from rclang.repl.prompt import open_history
 
 
@@ -184,3 +188,12 @@ def test_show_of_an_expression_says_it_takes_a_name_and_how_to_see_the_value():
         d.wait_printed("`:show` takes a name")
         d.finish()
     assert "type `ABOVE.p` on its own to see its value" in d.text
+
+
+def test_params_gives_the_fit_rms_without_the_points_a_robust_fit_rejected():
+    residuals = np.full((12, 3), 0.1)
+    residuals[4] = (75.0, 0.0, 0.0)
+    info = {**make_calibration().info, "rejected": [{"index": 4, "mark": [6, 2]}]}
+    store = InMemoryStore()
+    store.save(make_calibration(residuals_mm=residuals, info=info))
+    assert "fit RMS 0.1000 mm" in params_text(store, "sim-hayati1988")

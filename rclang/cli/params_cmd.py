@@ -396,9 +396,11 @@ def _parameters(cal) -> list[dict]:
 def _summary(cal, current_version: int) -> dict:
     import numpy as np
 
+    from ..params import fitted_residuals_mm
+
     rms = rms_xyz = None
-    if cal.residuals_mm is not None and len(cal.residuals_mm):
-        r = cal.residuals_mm
+    r = fitted_residuals_mm(cal)
+    if r is not None:
         rms = float(np.sqrt(np.mean(r**2)))
         rms_xyz = np.sqrt(np.mean(r**2, axis=0)).tolist()
     return {

@@ -18,6 +18,7 @@ from .store import (
     VersionNotFound,
     default_store_dir,
     diff,
+    fitted_residuals_mm,
 )
 
 __all__ = [
@@ -36,4 +37,5 @@ __all__ = [
     "diff",
     "encode_calibration",
     "encode_model",
+    "fitted_residuals_mm",
 ]

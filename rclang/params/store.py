@@ -54,6 +54,7 @@ __all__ = [
     "default_store_dir",
     "diff",
     "dumps_document",
+    "fitted_residuals_mm",
 ]
 
 SCHEMA = "rclang-params"
@@ -582,6 +583,29 @@ class InMemoryStore(_Store):
         finally:
             with self._guard:
                 del self._held[identity]
+
+
+# ----- the fit's figures ------------------------------------------------------------------------
+
+
+def fitted_residuals_mm(cal: CalibratedModel) -> np.ndarray | None:
+    """(K, 3) world residuals of the measurements the fit used, mm; None when none were recorded.
+
+    The store keeps a residual for every measurement, those a robust fit rejected
+    (`info["rejected"]`) included, so that a figure of the fit computed from all of them would
+    count the mis-seated touches it left out.
+    """
+    if cal.residuals_mm is None or not len(cal.residuals_mm):
+        return None
+    rejected = cal.info.get("rejected", [])
+    indices = (
+        [r.get("index") for r in rejected if isinstance(r, dict)]
+        if isinstance(rejected, list)
+        else []
+    )
+    keep = np.ones(len(cal.residuals_mm), dtype=bool)
+    keep[[i for i in indices if type(i) is int and 0 <= i < len(keep)]] = False
+    return cal.residuals_mm[keep] if keep.any() else None
 
 
 # ----- comparing calibrations -------------------------------------------------------------------

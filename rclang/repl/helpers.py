@@ -17,6 +17,7 @@ from ..lang.interpreter import RESULT_FIELDS, PosValue
 from ..lang.library import BUILTINS
 from ..lang.parser import UNITS_HINT
 from ..lang.values import Pose, plural, show
+from ..params.store import fitted_residuals_mm
 from .complete import language_words
 from .describe import explain_text, failure_text, solutions_text, value_text, where_text
 from .lookup import evaluate_name, goal_t6, last_result, name_values
@@ -254,8 +255,9 @@ def params_text(store, identity: str) -> str:
         mark = "*" if current is not None and cal.version == current.version else " "
         count = 0 if cal.measurements is None else len(cal.measurements)
         fit = ""
-        if cal.residuals_mm is not None and len(cal.residuals_mm):
-            fit = f", fit RMS {float(np.sqrt(np.mean(np.square(cal.residuals_mm)))):.4f} mm"
+        residuals = fitted_residuals_mm(cal)
+        if residuals is not None:
+            fit = f", fit RMS {float(np.sqrt(np.mean(np.square(residuals)))):.4f} mm"
         lines.append(
             f" {mark} v{cal.version}  {cal.created}  {plural(count, 'point')}, "
             f"noise sigma {cal.sigma_mm:.4f} mm{fit}"
