@@ -350,3 +350,18 @@ def test_the_fit_rms_of_a_robust_calibration_leaves_out_the_points_it_rejected(t
     assert code == 0 and json.loads(out)["fit_rms_mm"] == pytest.approx(0.1)
     code, out, _ = _run(capsys, "history", "--store", str(tmp_path))
     assert code == 0 and "0.1000" in out.splitlines()[-1]
+
+
+def test_a_usage_error_with_json_still_prints_one_document_saying_so(store, capsys):
+    code, out, err = _run(
+        capsys, "show", "--json", "--robot", "../x", "--store", str(store.directory)
+    )
+    doc = json.loads(out)
+    assert code == 2 and doc["ok"] is False and doc["usage"] is True
+    assert "cannot name a store file" in doc["error"] and "cannot name a store file" in err
+    two = ParameterStore(store.directory)
+    two.save(make_calibration(robot="other-1"))
+    two.save(make_calibration(robot="other-2"))
+    (store.directory / f"{ROBOT}.json").unlink()
+    code, out, _ = _run(capsys, "history", "--json", "--store", str(store.directory))
+    assert code == 2 and "choose one with --robot" in json.loads(out)["error"]

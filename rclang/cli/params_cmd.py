@@ -71,6 +71,8 @@ def run(args: argparse.Namespace) -> int:
         return _ACTIONS[args.action](args, store, robot)
     except UsageError as e:
         print(f"rclang params {args.action}: error: {e}", file=sys.stderr)
+        if args.json:  # a script reading stdout still gets its one document
+            _print_json({"ok": False, "error": str(e), "usage": True, "robot": robot})
         return 2
     except (StoreError, _OutputFailed) as e:
         message = str(e)
