@@ -365,3 +365,12 @@ def test_a_usage_error_with_json_still_prints_one_document_saying_so(store, caps
     (store.directory / f"{ROBOT}.json").unlink()
     code, out, _ = _run(capsys, "history", "--json", "--store", str(store.directory))
     assert code == 2 and "choose one with --robot" in json.loads(out)["error"]
+
+
+def test_no_calibration_of_the_robot_says_which_robots_the_store_holds_or_how_to_make_one(
+    store, capsys, tmp_path
+):
+    code, _, err = _run(capsys, "history", "--robot", "r2", "--store", str(store.directory))
+    assert code == 1 and f"holds calibrations of {ROBOT} only: choose one with --robot" in err
+    code, _, err = _run(capsys, "show", "--store", str(tmp_path / "empty"))
+    assert code == 1 and "`rclang calibrate` with the same --store makes one" in err

@@ -91,14 +91,27 @@ class _OutputFailed(Exception):
 
 
 def _calibration(store, robot: str, version: int | None):
-    from ..params import StoreError
 
     if version is not None:
         return store.get(robot, version)
     cal = store.current(robot)
     if cal is None:
-        raise StoreError(f"{store.where(robot)}: no calibration of robot {robot!r} yet")
+        raise _no_calibration(store, robot)
     return cal
+
+
+def _no_calibration(store, robot: str):
+    """The error for a robot the store has no calibration of, saying what would give one."""
+    from ..params import StoreError
+
+    others = sorted(set(store.identities()) - {robot})
+    if others:
+        advice = (
+            f"the store holds calibrations of {', '.join(others)} only: choose one with --robot"
+        )
+    else:
+        advice = "`rclang calibrate` with the same --store makes one"
+    return StoreError(f"{store.where(robot)}: no calibration of robot {robot!r} yet; {advice}")
 
 
 def _show(args, store, robot: str) -> int:
@@ -146,11 +159,10 @@ def _show(args, store, robot: str) -> int:
 
 def _history(args, store, robot: str) -> int:
     from ..lang.values import plural
-    from ..params import StoreError
 
     history = store.history(robot)
     if not history:
-        raise StoreError(f"{store.where(robot)}: no calibration of robot {robot!r} yet")
+        raise _no_calibration(store, robot)
     summaries = [_summary(c, history[-1].version) for c in history]
     if args.json:
         _print_json(
