@@ -105,6 +105,20 @@ def test_tab_completes_names_in_scope_keywords_and_result_fields():
         d.finish()
 
 
+def test_tab_completes_the_fields_of_t6_and_last_which_have_no_value_until_read():
+    with driven(cell()) as d:
+        d.send("print T6.pit\t")
+        d.wait_typed("print T6.pitch")
+        d.send("\x03")
+        d.send("print last.rea\t")  # before any motion, as after one
+        d.wait_typed("print last.reason")
+        d.send("\x03")
+        d.send("print WORLD.xa\t")
+        d.wait_typed("print WORLD.xaxis")
+        d.send("\x03")
+        d.finish()
+
+
 def test_calibration_shows_a_progress_bar_while_it_runs_and_then_its_store_version():
     seen = set()
     with driven(cell()) as d:

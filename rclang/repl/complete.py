@@ -21,6 +21,14 @@ __all__ = ["ReplCompleter", "fields_of", "language_words"]
 _FIELD_ACCESS = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z0-9_]*)$")
 _WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*$")
 _ERROR_FIELDS = ("kind", "message", "line", "hint")
+# The reserved names have no value until a statement reads them (`T6` waits for the arm), but
+# what they are is fixed, and so are their fields.
+_RESERVED_FIELDS = {
+    "T6": FIELDS["pose"],
+    "WORLD": FIELDS["pose"],
+    "I": FIELDS["pose"],
+    "last": RESULT_FIELDS,
+}
 
 
 def language_words() -> frozenset[str]:
@@ -71,8 +79,10 @@ class ReplCompleter(Completer):
             return
         access = _FIELD_ACCESS.search(line)
         if access is not None:
-            value = self._names().get(access.group(1))
-            yield from _matching(fields_of(value), access.group(2), meta="field")
+            name = access.group(1)
+            value = self._names().get(name)
+            fields = _RESERVED_FIELDS.get(name, ()) if value is None else fields_of(value)
+            yield from _matching(fields, access.group(2), meta="field")
             return
         word = _WORD.search(line)
         prefix = word.group(0) if word else ""
