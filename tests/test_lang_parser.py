@@ -371,3 +371,24 @@ def test_a_motion_word_alone_says_what_it_takes(verb, example, comment):
     assert example in e.value.hint
     for written in e.value.hint.split("`")[3::2]:
         parser.parse(written + "\n", "example.rcl")
+
+
+@pytest.mark.parametrize(
+    ("head", "hint"),
+    [
+        ("for i in 1 to 3  # count", "`for i in 1 .. 3`"),
+        ("for k in n to n + 3", "`for k in n .. n + 3`"),
+    ],
+)
+def test_a_for_range_written_with_to_says_it_is_written_with_two_dots(head, hint):
+    with pytest.raises(RclSyntaxError) as e:
+        parser.parse(f"{head}\n  print 1\nend\n", "test.rcl")
+    assert e.value.message == "a `for` range is written with `..`, not `to`"
+    assert (e.value.span.line, e.value.span.col) == (1, 12)
+    assert e.value.hint == hint
+
+
+def test_to_after_a_number_outside_a_for_range_is_still_an_unknown_unit():
+    with pytest.raises(RclSyntaxError) as e:
+        parser.parse("let d = 3 to\n", "test.rcl")
+    assert e.value.message == "unknown unit `to`"

@@ -499,7 +499,7 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
             )
         return RclSyntaxError(_CLOSERS_OUTSIDE_BLOCK[token.type], span)
     if token.type == "NAME":
-        unit = _unknown_unit(source, token)
+        unit = _for_range_to(source, token) or _unknown_unit(source, token)
         if unit is not None:
             return unit
     misplaced = _misplaced(source, token, span)
@@ -697,6 +697,24 @@ def option_statement(word: str, span: Span, value: str = "") -> RclSyntaxError |
         span,
         hint=f"write it on the motion's line, after the goal: `{verb} GOAL {word} "
         f"{value or placeholder}`",
+    )
+
+
+_FOR_HEAD = re.compile(r"\s*for\s+([A-Za-z_]\w*)\s+in\s+(\S.*?)\s*")
+
+
+def _for_range_to(source: Source, token) -> RclSyntaxError | None:
+    """`for i in 1 to 3`, as Pascal and BASIC write a range: after a number, `to` would otherwise
+    be taken for a unit."""
+    line = source.line(token.line)
+    head = _FOR_HEAD.fullmatch(line[: token.column - 1])
+    if token.value != "to" or head is None:
+        return None
+    rest = _without_comment(line[token.end_column - 1 :]).strip()
+    return RclSyntaxError(
+        "a `for` range is written with `..`, not `to`",
+        _token_span(token, source),
+        hint=f"`for {head.group(1)} in {head.group(2)} .. {rest}`",
     )
 
 
