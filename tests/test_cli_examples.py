@@ -52,6 +52,13 @@ def test_copy_overwrites_nothing_and_writes_nothing_when_a_file_is_there(tmp_pat
     assert (tmp_path / "tour.rcl").read_text() == "# mine\n"
 
 
+def test_copy_onto_existing_files_says_what_to_do_instead(tmp_path, capsys):
+    assert main(["examples", "--copy", str(tmp_path)]) == 0
+    assert main(["examples", "--copy", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert err.rstrip().endswith("give --copy another directory, or move them away first")
+
+
 def fail_on_third_call(monkeypatch, module, name):
     """Make `module.name` fail as a full disk does, from its third call on."""
     real = getattr(module, name)

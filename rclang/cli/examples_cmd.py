@@ -98,7 +98,9 @@ def _copy(programs: dict[str, str], folder: Path) -> int:
     taken = [str(t) for t in targets if t.exists()]
     if taken:
         print(
-            f"rclang examples: not copied, these files exist: {', '.join(taken)}", file=sys.stderr
+            f"rclang examples: not copied, these files exist: {', '.join(taken)}; "
+            "give --copy another directory, or move them away first",
+            file=sys.stderr,
         )
         return 1
     made = [d for d in (folder, *folder.parents) if not d.exists()]  # deepest first
