@@ -2,6 +2,8 @@
 
 import re
 
+import pytest
+
 from rclang.cli.main import main
 
 
@@ -25,3 +27,10 @@ def test_demo_on_the_nominal_truth_hits_within_the_tracker_noise(capsys):
 def test_a_truth_seed_without_the_random_truth_is_a_usage_error(capsys):
     assert main(["demo", "--truth", "nominal", "--truth-seed", "3"]) == 2
     assert "truth seed" in capsys.readouterr().err
+
+
+def test_demo_help_says_its_seed_seeds_the_tracker_not_a_calibration_it_does_not_make(capsys):
+    with pytest.raises(SystemExit):
+        main(["demo", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert "seeds the tracker's measurement noise" in out and "calibration" not in out

@@ -22,7 +22,9 @@ CONTACT_GUARD_N = 2.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    add_cell_arguments(parser, store=False)
+    add_cell_arguments(
+        parser, store=False, seed_help="seeds the tracker's measurement noise (default 0)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
