@@ -182,6 +182,26 @@ def test_explain_after_a_failed_motion_explains_the_failure_not_the_motion_befor
         d.finish()
 
 
+def test_explain_after_an_input_the_check_refused_says_nothing_of_it_moved():
+    above = "PLATE * mark(4, 3) * trsl(0, 0, -30 mm)"
+    with driven(cell()) as d:
+        d.send(f"move {above}\r")
+        d.wait_printed("move: done")
+        d.send(f"move {above} * trsl(0, 0, 35 mm)\r")
+        d.wait_printed("a protective stop")
+        d.send(":explain\r")
+        d.wait_printed("because it reached its goal")
+        assert "the last input was refused before it ran, so nothing moved (" in d.text
+        assert "the last motion that ran:" in d.text
+        d.send(f"move {above} * trsl(0, 0, -10 mm)\r")
+        d.wait_printed("move: done in")
+        d.lines.clear()
+        d.send(":explain\r")
+        d.wait_printed("because it reached its goal")
+        d.finish()
+    assert "refused" not in d.text
+
+
 def test_show_of_an_expression_says_it_takes_a_name_and_how_to_see_the_value():
     with driven(cell()) as d:
         d.send("const ABOVE = PLATE * mark(4, 3) * trsl(0, 0, -30 mm)\r:show ABOVE.p\r")

@@ -13,6 +13,7 @@ import threading
 from collections.abc import Callable
 from typing import TextIO
 
+from ..api.session import CheckFailed
 from ..lang.errors import MotionFailed, RclError
 from ..lang.parser import is_incomplete
 from .complete import ReplCompleter
@@ -65,6 +66,9 @@ class Repl:
         self.failed = False  # some input ended in an error
         # The motion error that ended the latest motion, which left no result for `:explain`.
         self.motion_failure: MotionFailed | None = None
+        # The check's refusal of the latest input, when it was refused: nothing of it moved, so
+        # `:explain` must not pass off the motion before it as the answer.
+        self.refused: CheckFailed | None = None
         if lines is not None:
             return
         arguments = {"names": session.names, "topics": lambda: HELP_TOPICS, "path": "path"}
@@ -125,11 +129,13 @@ class Repl:
         except RclError as e:
             if isinstance(e, MotionFailed):
                 self.motion_failure = e
+            self.refused = e if isinstance(e, CheckFailed) else None
             self.report_error(_error_text(e, text))
             return
         except Exception as e:  # a fault of rclang's own: say so, and keep the user's session
             self.report_error(f"internal error: {type(e).__name__}: {e}")
             return
+        self.refused = None
         if ran.results:
             self.motion_failure = None
         if ran.earlier:

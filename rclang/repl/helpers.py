@@ -32,6 +32,7 @@ class ReplContext(Protocol):
     session: ReplSession
     echo: Callable[[str], None]
     motion_failure: MotionFailed | None
+    refused: RclError | None
 
     def report_error(self, text: str) -> None: ...
 
@@ -96,6 +97,11 @@ async def _show(repl: ReplContext, arg: str) -> bool:
 
 
 async def _explain(repl: ReplContext, arg: str) -> bool:
+    if repl.refused is not None:
+        repl.echo(
+            f"the last input was refused before it ran, so nothing moved ({repl.refused.message});"
+            " the last motion that ran:"
+        )
     if repl.motion_failure is not None:
         repl.echo(failure_text(repl.motion_failure, repl.session.state()))
     else:
