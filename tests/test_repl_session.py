@@ -160,6 +160,16 @@ def test_a_piped_input_that_fails_makes_the_status_1_after_the_rest_has_run():
     assert "after the error" in text
 
 
+def test_a_piped_block_with_an_error_inside_is_refused_whole_and_none_of_its_body_runs():
+    status, text = _piped(
+        'for i in 0 .. 2\n  print i +\n  print "the body ran"\nend\nprint "after the block"\n'
+    )
+    assert status == 1
+    assert "expected a value before the end of the line" in text
+    assert "the body ran" not in text and "without an open block" not in text
+    assert "after the block" in text
+
+
 def test_piped_inputs_nested_to_the_rule_run_and_one_level_past_it_is_refused():
     calls = "f(" * 998 + "1" + ")" * 998  # `print`, 998 calls and the number: 1000 levels
     status, text = _piped(f"proc f(x)\n  return x\nend\nprint {calls}\nprint f({calls})\n")

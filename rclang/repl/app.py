@@ -15,7 +15,7 @@ from typing import TextIO
 
 from ..api.session import CheckFailed
 from ..lang.errors import MotionFailed, RclError
-from ..lang.parser import is_incomplete
+from ..lang.parser import is_incomplete, outermost_open_block
 from .complete import ReplCompleter
 from .describe import result_line, toolbar_text
 from .helpers import HELP_TOPICS, HELPERS, run_helper
@@ -173,7 +173,11 @@ def read_input(lines: TextIO) -> str:
                 return text  # an open block at the end: the parser says what is missing
             raise EOFError
         text += line
-        if text.lstrip().startswith(":") or not is_incomplete(text):
+        if text.lstrip().startswith(":"):
+            return text
+        # A block with an error before its `end` is read to its end all the same, so that its
+        # body is refused with it instead of running line by line as inputs of its own.
+        if not is_incomplete(text) and outermost_open_block(text) is None:
             return text
 
 
