@@ -317,3 +317,18 @@ def test_up_typed_ahead_of_the_next_prompt_brings_back_the_input_just_run(when):
         d.wait_typed('print "first"')
         d.send("\x03")  # clears the input, for Ctrl-D to leave
         assert d.finish() == 0
+
+
+def test_a_block_refused_at_the_terminal_says_none_of_it_ran_and_its_stray_end_says_why():
+    with driven(cell()) as d:
+        d.send("for i in 0 .. 2\r")
+        d.send("  print i +\r")
+        d.send('  print "on its own"\r')
+        d.send("end\r")
+        d.send('print "after"\r')
+        d.wait_printed("after")
+        d.finish()
+    assert "note: the `for` block did not run, none of it; the lines typed next run on" in d.text
+    assert "error: `end` without an open block" in d.text
+    assert "note: the `for` block it would end was refused above" in d.text
+    assert d.text.count("note:") == 2

@@ -69,6 +69,9 @@ class Repl:
         # The check's refusal of the latest input, when it was refused: nothing of it moved, so
         # `:explain` must not pass off the motion before it as the answer.
         self.refused: CheckFailed | None = None
+        # The block keyword of the latest input when it was refused before its `end`: the lines
+        # typed after it run on their own, and the `end` meant for it finds no block open.
+        self.refused_block: str | None = None
         if lines is not None:
             return
         arguments = {"names": session.names, "topics": lambda: HELP_TOPICS, "path": "path"}
@@ -130,7 +133,9 @@ class Repl:
             if isinstance(e, MotionFailed):
                 self.motion_failure = e
             self.refused = e if isinstance(e, CheckFailed) else None
-            self.report_error(_error_text(e, text))
+            self.report_error(_error_text(e, text) + self._block_note(text))
+            # kept through the inputs that run on their own, up to the `end` meant for it
+            self.refused_block = outermost_open_block(text)
             return
         except Exception as e:  # a fault of rclang's own: say so, and keep the user's session
             self.report_error(f"internal error: {type(e).__name__}: {e}")
@@ -147,6 +152,19 @@ class Repl:
             self.echo(result_line(result))
         if ran.shown:
             self.echo(ran.shown)
+
+    def _block_note(self, text: str) -> str:
+        """For an input refused inside a block it left open: that none of the block ran. For a
+        stray `end` after one: which block it was meant for."""
+        block = outermost_open_block(text)
+        if block is not None:
+            return (
+                f"\nnote: the `{block}` block did not run, none of it; the lines typed next run on "
+                "their own: type the block again (Up brings it back)"
+            )
+        if text.strip() == "end" and self.refused_block is not None:
+            return f"\nnote: the `{self.refused_block}` block it would end was refused above"
+        return ""
 
 
 #: Words typed without their `:` that mean a helper, and other shells' ways of leaving.
