@@ -290,10 +290,19 @@ def test_check_refuses_a_first_motion_whose_path_from_home_crosses_the_plate():
 def test_a_path_into_the_plate_that_may_not_run_or_is_caught_is_a_warning():
     for src in (
         f"if T6.z > 0 mm\n    move {BELOW_THE_PLATE}\nend",
-        f"try\n    move {BELOW_THE_PLATE}\nexcept Collision\n    print 1\nend",
+        f"try\n    move {BELOW_THE_PLATE}\n    waitfor completed\nexcept Collision\n    print 1\nend",
     ):
         result = rclang.check(src)
         assert result.ok and [d.code for d in result.warnings] == ["Collision"]
+
+
+def test_a_path_into_the_plate_in_a_try_that_ends_before_it_runs_is_said_to_escape_it():
+    src = f"try\n    move {BELOW_THE_PLATE}\nexcept Collision\n    print 1\nend"
+    result = rclang.check(src)
+    assert result.ok and len(result.warnings) == 2
+    assert "queues and returns at once" in result.warnings[0].message
+    with pytest.raises(rclang.Collision):  # the `try` has ended when the arm meets the plate
+        rclang.Session().execute(src, check=False, wait=True)
 
 
 SHORT_TOOL = (

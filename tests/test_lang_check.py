@@ -821,3 +821,29 @@ def test_a_unit_called_as_a_function_says_how_units_are_written_by_check_and_run
     with pytest.raises(RclError) as e:
         run(source)
     assert (e.value.message, e.value.hint) == (d.message, d.hint)
+
+
+@pytest.mark.parametrize(
+    ("body", "kinds", "warned"),
+    [
+        ("  move PLATE", "Collision", True),
+        ("  r = move PLATE", "Collision, Unreachable", True),
+        ("  move PLATE\n  waitfor completed", "Collision", False),
+        ("  r = move PLATE\n  print r.reason", "Collision", False),
+        ("  move PLATE\n  let m = measure tip", "Collision", False),
+        ("  move PLATE\n  print now()", "Collision", False),
+        ("  move PLATE\n  waitfor completed\n  move PLATE", "Collision", True),
+        ("  move PLATE until force z < -2 N", "GuardNotTriggered", True),
+        ("  move PLATE", "GuardNotTriggered", False),  # no guard: it cannot fail so
+        ("  move PLATE", "Unreachable", False),  # refused as it is queued, inside the `try`
+        ("  if 1 > 0\n    move PLATE\n  end", "Collision", True),
+    ],
+)
+def test_a_try_naming_a_running_failure_warns_when_it_ends_before_its_motion_runs(
+    body, kinds, warned
+):
+    src = f"try\n{body}\nexcept {kinds}\nend"
+    found = [d for d in check(src).diagnostics if "queues and returns at once" in d.message]
+    assert bool(found) == warned
+    if warned:
+        assert found[0].severity == "warning" and "`waitfor completed`" in found[0].hint

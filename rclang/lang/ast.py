@@ -6,7 +6,9 @@ line (a block statement's header); expression spans cover the expression.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Iterator
+from dataclasses import dataclass, fields
+from functools import cache
 
 from .source import Source, Span
 
@@ -58,7 +60,9 @@ __all__ = [
     "WaitMotion",
     "WaitTime",
     "While",
+    "children",
     "factors",
+    "walk",
 ]
 
 _node = dataclass(frozen=True, slots=True)
@@ -438,6 +442,31 @@ class Try(Stmt):
 class ExprStmt(Stmt):
     expr: Expr
     span: Span
+
+
+@cache
+def _child_fields(cls: type) -> tuple[str, ...]:
+    return tuple(f.name for f in fields(cls) if f.name not in ("span", "name_span", "source"))
+
+
+def children(node) -> Iterator[Node]:
+    """The nodes directly inside `node`, in source order."""
+    for name in _child_fields(type(node)):
+        value = getattr(node, name)
+        if isinstance(value, Node):
+            yield value
+        elif isinstance(value, tuple):
+            yield from (x for x in value if isinstance(x, Node))
+
+
+def walk(nodes) -> Iterator[Node]:
+    """Every node of `nodes` (a node or a sequence of them) and inside them, in source order, without
+    recursion."""
+    stack = [nodes] if isinstance(nodes, Node) else list(reversed(nodes))
+    while stack:
+        node = stack.pop()
+        yield node
+        stack.extend(reversed(tuple(children(node))))
 
 
 def factors(e: Expr) -> list[Expr]:

@@ -382,6 +382,7 @@ class _Checker:
             caught.update(h.kinds or CATCHABLE_KINDS)
         if "MotionError" in caught or "Error" in caught:
             caught.update(CATCHABLE_KINDS)
+        self._unwaited(body, handlers)
         before = _types_of(env)
         self.block(body, env, ctx.inner(frozenset(caught)))
         outcomes = [_types_of(env)]
@@ -397,6 +398,22 @@ class _Checker:
             outcomes.append(_types_of(env))
         _merge(before, outcomes)
         self.motions.previous = None
+
+    def _unwaited(self, body, handlers) -> None:
+        """A `try` that names a failure of a running motion (`Collision`, `GuardNotTriggered`)
+        but ends before its last motion runs: the motion queued and returned, so its failure
+        comes at the program's next wait, after the `try`, which does not catch it."""
+        named = {k for h in handlers for k in h.kinds} & set(_RUNNING_FAILURES)
+        motion = _last_unwaited_motion(body)
+        if not named or motion is None:
+            return
+        if named == {"GuardNotTriggered"} and not motion.guard:
+            return
+        kinds = " or ".join(f"`{k}`" for k in sorted(named))
+        self.report("warning", f"`{motion.verb}` queues and returns at once: a failure as it "
+                    f"runs comes at the next wait, after this `try`, so its `except` {kinds} "
+                    "does not catch it", motion.span,
+                    "wait for it inside the `try`: `waitfor completed` before `except`")  # fmt: skip
 
     def pos_decl(self, s: ast.PosDecl, env) -> None:
         t6 = [t for t in s.lhs if isinstance(t, ast.Name) and t.id == "T6"]
@@ -516,3 +533,31 @@ def _merge(before: dict[int, tuple[Sym, Ty]], outcomes: list[dict[int, tuple[Sym
     for key, (sym, _ty) in before.items():
         seen = {outcome[key][1] for outcome in outcomes if key in outcome}
         sym.ty = seen.pop() if len(seen) == 1 else ANY
+
+
+#: The failures of a motion that come while the arm runs it, not when it is queued.
+_RUNNING_FAILURES = ("Collision", "GuardNotTriggered")
+#: Statements that let the arm run the queued motions before the program goes on.
+_WAITS = (ast.WaitCompleted, ast.WaitTime, ast.WaitMotion, ast.Measure, ast.Update, ast.Calibrate)
+
+
+def _last_unwaited_motion(body) -> ast.Motion | None:
+    """The last motion in `body` (in source order) that nothing after it in `body` waits for:
+    a wait statement, a reading of `now()`, or a field of a motion's result (`last` or a name
+    bound to one there)."""
+    results = {"last"}
+    pending = None
+    for node in ast.walk(body):
+        if isinstance(node, ast.Motion):
+            pending = node
+        elif isinstance(node, (ast.Let, ast.Assign)) and isinstance(node.value, ast.Motion):
+            results.add(node.name)
+        elif isinstance(node, _WAITS) or _reads_result(node, results):
+            pending = None
+    return pending
+
+
+def _reads_result(node, results: set[str]) -> bool:
+    if isinstance(node, ast.Field):
+        return isinstance(node.obj, ast.Name) and node.obj.id in results
+    return isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "now"

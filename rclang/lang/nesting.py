@@ -15,8 +15,6 @@ import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import fields
-from functools import cache
 
 from . import ast
 from .errors import RclRuntimeError
@@ -39,20 +37,6 @@ _FRAMES_AROUND = 500
 _NEEDED = MAX_NESTING * _FRAMES_PER_LEVEL + _CALLS * _FRAMES_PER_CALL + _FRAMES_AROUND
 
 
-@cache
-def _child_fields(cls: type) -> tuple[str, ...]:
-    return tuple(f.name for f in fields(cls) if f.name not in ("span", "name_span", "source"))
-
-
-def _children(node) -> Iterator:
-    for name in _child_fields(type(node)):
-        value = getattr(node, name)
-        if isinstance(value, ast.Node):
-            yield value
-        elif isinstance(value, tuple):
-            yield from (x for x in value if isinstance(x, ast.Node))
-
-
 def too_deep(tree: ast.Program | ast.Node) -> RclRuntimeError | None:
     """The error for the first statement or expression (in source order) nested deeper than
     `MAX_NESTING` in `tree`, located there; None when the whole tree is within the rule."""
@@ -67,7 +51,7 @@ def too_deep(tree: ast.Program | ast.Node) -> RclRuntimeError | None:
                 hint="compute it in steps: a `let` for a part of an expression, a `proc` for an "
                 "inner block",
             )
-        stack.extend((child, depth) for child in reversed(tuple(_children(node))))
+        stack.extend((child, depth) for child in reversed(tuple(ast.children(node))))
     return None
 
 
