@@ -4,6 +4,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rclang.calibration.measurements import (
     MeasurementFileError,
@@ -172,11 +174,11 @@ def test_a_spreadsheet_s_separators_decimal_commas_and_quotes_read_the_same(tmp_
     [
         (
             HEADER + "1.5,2,3,4,5,6,7,8,9,\n1,5,2,3,4,5,6,7,8,9,\n",
-            r"b\.csv:3: 11 values where the header has 10 columns \(numbers with decimal commas",
+            r"b\.csv:3: 11 values where the header has 10 columns: numbers with decimal commas",
         ),
         (
             HEADER + '"1,5",2,3,4,5,6,7,8,9,\n',
-            r"b\.csv:2: column 1 'q1_deg': '1,5' is not a number \(numbers with",
+            r"b\.csv:2: column 1 'q1_deg': '1,5' is not a number: numbers with",
         ),
         (
             HEADER.replace(",", ";") + "1,5;2;3;4;5;6;7;8;9;\n1;2;3;4;5;6;7.5;8;9;\n",
@@ -445,3 +447,67 @@ def test_a_model_file_with_a_rigid_base_written_to_seven_digits_and_a_parallel_r
     assert [link.parallel for link in model.links] == [False, True, True]
     assert model.joint_types == ("R", "R", "P")
     np.testing.assert_array_equal(model.joint_limits[2], [0.0, 5.0])
+
+
+def test_a_refusal_carries_its_line_the_cell_at_fault_the_message_and_the_hint(tmp_path):
+    path = tmp_path / "b.csv"
+    path.write_text(HEADER + "1,2,3,4,5,6,7,8,9,\n 1,2,3, ,5,6,7,8,9,\n")
+    with pytest.raises(MeasurementFileError) as refused:
+        read_measurements_csv(path)
+    e = refused.value
+    assert (e.path, e.line, e.text, e.col, e.end_col) == (str(path), 3, " 1,2,3, ,5,6,7,8,9,", 9, 9)
+    assert e.message == "column 4 'q4_deg' is empty"
+    assert e.hint == "every row needs each joint and the tip; fill it in or remove the row"
+    assert str(e) == f"{path}:3: {e.message}: {e.hint}"
+
+
+def test_a_refusal_of_the_file_as_a_whole_has_no_line(tmp_path):
+    path = tmp_path / "b.csv"
+    path.write_text(HEADER)
+    with pytest.raises(MeasurementFileError) as refused:
+        read_measurements_csv(path)
+    e = refused.value
+    assert (e.line, e.message, e.hint) == (0, "no measurements after the header", "")
+    assert str(e) == f"{path}: no measurements after the header"
+
+
+def _float_either_way(cell: str) -> bool:
+    try:
+        float(cell.replace(",", "."))
+    except ValueError:
+        return False
+    return True
+
+
+_CELL = st.text(alphabet=' ab1.,;\t"', max_size=6)
+
+
+def _written(cell: str, sep: str, quote: bool, pad: str) -> str:
+    """A cell as a spreadsheet writes it: quoted where it must be (or always), else as it is
+    with spaces around it."""
+    if quote or sep in cell or '"' in cell:
+        return '"' + cell.replace('"', '""') + '"'
+    return pad + cell + pad
+
+
+@settings(derandomize=True, max_examples=80)
+@given(
+    sep=st.sampled_from([",", ";", "\t"]),
+    before=st.lists(_CELL, max_size=4),
+    bad=_CELL.filter(lambda c: c.strip() and not _float_either_way(c)),
+    quote=st.booleans(),
+    pad=st.sampled_from(["", " "]),
+)
+def test_the_columns_of_a_bad_cell_cover_it_however_it_is_quoted(sep, before, bad, quote, pad):
+    """The refusal's columns cover the cell at fault, its quotes and all, without the spaces
+    around it, whatever the cells before it hold."""
+    header = sep.join([f"c{k}" for k in range(len(before))] + ["q1_deg", "x_mm", "y_mm", "z_mm"])
+    cells = [_written(c, sep, quote, pad) for c in before]
+    cell = _written(bad, sep, quote, pad)
+    row = sep.join([*cells, cell, "1", "2", "3"])
+    with pytest.raises(MeasurementFileError) as refused:
+        read_measurements_csv("m.csv", f"{header}\n{row}\n".encode())
+    e = refused.value
+    assert e.line == 2 and e.text == row
+    assert row[e.col - 1 : e.end_col - 1] == cell.strip()
+    assert e.col - 1 == len(sep.join([*cells, ""])) + len(cell) - len(cell.lstrip())

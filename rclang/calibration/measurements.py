@@ -49,7 +49,34 @@ _SEP_LINE = re.compile(r"sep=([,;\t])", re.IGNORECASE)
 
 
 class MeasurementFileError(ValueError):
-    """A measurement or model file that cannot be read; the message names the file and line."""
+    """A measurement or model file that cannot be read, and where: `path`; `line` (1-based, 0
+    for the file as a whole) and its `text`; the characters at fault, `col` to `end_col`
+    (1-based, the end exclusive), all of the line's text where no one place is; the `message`
+    and the `hint`, what to do ("" when the message says it). `str()` is all of it on one line,
+    `FILE:LINE: message: hint`, as a command prints it where it cannot show the line."""
+
+    def __init__(
+        self,
+        path: str,
+        message: str,
+        *,
+        hint: str = "",
+        line: int = 0,
+        text: str = "",
+        cols: tuple[int, int] | None = None,
+    ) -> None:
+        where = f"{path}:{line}" if line else path
+        super().__init__(f"{where}: {message}" + (f": {hint}" if hint else ""))
+        self.path, self.message, self.hint, self.line = path, message, hint, line
+        # a byte that is not UTF-8 stays escaped in the text read; shown, it is the replacement
+        # character, one column as the byte was
+        self.text = _ESCAPED.sub("\ufffd", text)
+        if cols is None:
+            cols = (len(text) - len(text.lstrip()) + 1, len(text.rstrip()) + 1)
+        self.col, self.end_col = cols
+
+
+_ESCAPED = re.compile("[\udc80-\udcff]")
 
 
 class UnreadableFile(MeasurementFileError):
@@ -57,8 +84,7 @@ class UnreadableFile(MeasurementFileError):
     the system's `reason`, for a command to report as the mistake in its arguments it is."""
 
     def __init__(self, path: str, reason: str) -> None:
-        super().__init__(f"{path}: cannot read: {reason}")
-        self.path = path
+        super().__init__(path, f"cannot read: {reason}")
         self.reason = reason
 
 
@@ -95,12 +121,31 @@ class _Columns:
     names: tuple[str, ...]  # every column's name as written, stripped
 
 
-def _header(path: str, lineno: int, cells: list[str]) -> _Columns:
+@dataclass(frozen=True)
+class _At:
+    """A line of the file being read, for its refusals: the file's `path`, the line's number and
+    `raw` text, and the separator its cells are split at."""
+
+    path: str
+    lineno: int
+    raw: str
+    sep: str = ","
+
+    def error(self, message: str, hint: str = "", cell: int = -1) -> MeasurementFileError:
+        """The refusal of this line, at its `cell` (0-based) or, by default, all of it."""
+        cols = None if cell < 0 else _cell_span(self.raw, self.sep, cell)
+        return MeasurementFileError(
+            self.path, message, hint=hint, line=self.lineno, text=self.raw, cols=cols
+        )
+
+
+def _header(at: _At, cells: list[str]) -> _Columns:
     names = [c.strip().lower() for c in cells]
     if len(names) == 1 and len(words := names[0].split()) > 1 and _LIKE_OURS.match(words[0]):
-        raise MeasurementFileError(
-            f"{path}:{lineno}: the header's names are separated by spaces: separate the columns "
-            "with commas, semicolons or tabs, as q1_deg,...,q6_deg,x_mm,y_mm,z_mm[,mark]"
+        raise at.error(
+            "the header's names are separated by spaces",
+            "separate the columns with commas, semicolons or tabs, as "
+            "q1_deg,...,q6_deg,x_mm,y_mm,z_mm[,mark]",
         )
     where: dict[str, tuple[int, float]] = {}  # "q1".., "x", "y", "z", "mark" -> (column, factor)
     ignored = []
@@ -111,32 +156,33 @@ def _header(path: str, lineno: int, cells: list[str]) -> _Columns:
             key, factor = "mark", 1.0
         elif _LIKE_OURS.match(name):
             # a quantity we read in a unit we do not: never ignore it (it could be the only x)
-            raise MeasurementFileError(
-                f"{path}:{lineno}: column {k + 1} {name!r}: give joints as qN_deg or qN_rad (qN_mm "
-                "or qN_m when prismatic) and the tip as x_mm, y_mm, z_mm (or _m); rename or remove "
-                "the column"
+            raise at.error(
+                f"column {k + 1} {name!r}: give joints as qN_deg or qN_rad (qN_mm or qN_m when "
+                "prismatic) and the tip as x_mm, y_mm, z_mm (or _m)",
+                "rename or remove the column",
+                cell=k,
             )
         else:
             ignored.append(name or f"column {k + 1}")
             continue
         if key in where:
-            raise MeasurementFileError(
-                f"{path}:{lineno}: column {k + 1} {name!r} repeats column {where[key][0] + 1} "
-                f"{names[where[key][0]]!r}: keep one"
+            raise at.error(
+                f"column {k + 1} {name!r} repeats column {where[key][0] + 1} "
+                f"{names[where[key][0]]!r}",
+                "keep one",
+                cell=k,
             )
         where[key] = (k, factor)
     if "q0" in where:
-        raise MeasurementFileError(
-            f"{path}:{lineno}: column {where['q0'][0] + 1} {names[where['q0'][0]]!r}: joints are "
-            "numbered from q1"
-        )
+        k = where["q0"][0]
+        raise at.error(f"column {k + 1} {names[k]!r}: joints are numbered from q1", cell=k)
     n_joints = sum(key.startswith("q") for key in where)
     wanted = [f"q{j + 1}" for j in range(n_joints)] + ["x", "y", "z"]
     missing = [key for key in wanted if key not in where]
     if missing or n_joints == 0:
-        raise MeasurementFileError(
-            f"{path}:{lineno}: the header has no column {' '.join(missing) or 'q1'}: it needs "
-            "q1.., x, y, z, each with its unit, as q1_deg,...,q6_deg,x_mm,y_mm,z_mm[,mark]"
+        raise at.error(
+            f"the header has no column {' '.join(missing) or 'q1'}",
+            "it needs q1.., x, y, z, each with its unit, as q1_deg,...,q6_deg,x_mm,y_mm,z_mm[,mark]",
         )
     return _Columns(
         index=tuple(where[key][0] for key in wanted),
@@ -149,33 +195,33 @@ def _header(path: str, lineno: int, cells: list[str]) -> _Columns:
     )
 
 
-def _mark(path: str, lineno: int, cell: str) -> tuple[int, int]:
-    cell = cell.strip()
+def _mark(at: _At, cells: list[str], k: int) -> tuple[int, int]:
+    cell = cells[k].strip()
     if not cell:
         return (-1, -1)
     m = _MARK.fullmatch(cell)
     if not m:
-        raise MeasurementFileError(
-            f"{path}:{lineno}: mark {cell!r} is not of the form i:j (the plate's row and column, "
-            "as 0:3) nor empty"
+        raise at.error(
+            f"mark {cell!r} is not of the form i:j (the plate's row and column, as 0:3) nor empty",
+            cell=k,
         )
     return (int(m[1]), int(m[2]))
 
 
-def _robot(path: str, lineno: int, name: str, robot: str, robot_line: int) -> tuple[str, int]:
+def _robot(at: _At, name: str, robot: str, robot_line: int) -> tuple[str, int]:
     """The robot a `# robot:` line names, checked against an earlier one; and its line."""
     if not name or len(name.split()) != 1:
-        raise MeasurementFileError(
-            f"{path}:{lineno}: '# robot: {name}' does not name a robot: write '# robot: ID' with "
-            "the arm's identity (one word), or remove the line"
+        raise at.error(
+            f"'# robot: {name}' does not name a robot",
+            "write '# robot: ID' with the arm's identity (one word), or remove the line",
         )
     if robot and name != robot:
         # one file, one arm: never guess which of two named arms the rows are of
-        raise MeasurementFileError(
-            f"{path}:{lineno}: a second robot line names {name}, line {robot_line} named {robot}: "
-            "keep the one the measurements are of"
+        raise at.error(
+            f"a second robot line names {name}, line {robot_line} named {robot}",
+            "keep the one the measurements are of",
         )
-    return name, robot_line or lineno
+    return name, robot_line or at.lineno
 
 
 def _read_bytes(path: str) -> bytes:
@@ -192,7 +238,7 @@ def _read_text(path: str) -> str:
         return _read_bytes(path).decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise MeasurementFileError(
-            f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}): save it as UTF-8"
+            path, f"not UTF-8 text ({exc.reason} at byte {exc.start})", hint="save it as UTF-8"
         ) from None
 
 
@@ -207,28 +253,38 @@ def _csv_text(path: str, data: bytes | None = None) -> str:
             return data.decode("utf-16")
         except UnicodeDecodeError as exc:
             raise MeasurementFileError(
-                f"{path}: not UTF-16 text after its byte order mark ({exc.reason} at byte "
-                f"{exc.start}): save it as CSV UTF-8"
+                path,
+                f"not UTF-16 text after its byte order mark ({exc.reason} at byte {exc.start})",
+                hint="save it as CSV UTF-8",
             ) from None
     return data.decode("utf-8-sig", errors="surrogateescape")
 
 
-def _line(path: str, lineno: int, line: str, robot: re.Match | None) -> None:
+def _line(at: _At, robot: re.Match | None) -> None:
     """Refuse a line that is not text; a comment's other bytes are let be (it is not read)."""
+    line = at.raw
     if "\x00" in line:
+        # shown without its NULs, UTF-16 without its mark reads as the text it is
         raise MeasurementFileError(
-            f"{path}:{lineno}: NUL bytes: not a text file, or UTF-16 without a byte order mark; "
-            "save it as CSV UTF-8"
+            at.path,
+            "NUL bytes: not a text file, or UTF-16 without a byte order mark",
+            hint="save it as CSV UTF-8",
+            line=at.lineno,
+            text=line.replace("\x00", ""),
         )
-    if line.startswith("#") and not robot:
+    if line.lstrip().startswith("#") and not robot:
         return
     try:
         line.encode("utf-8")
     except UnicodeEncodeError as exc:
         byte = line[exc.start].encode("utf-8", errors="surrogateescape")
         raise MeasurementFileError(
-            f"{path}:{lineno}: not UTF-8 text (byte 0x{byte.hex().upper()}, as Latin-1 or "
-            "Windows-1252 write it): save the file as CSV UTF-8"
+            at.path,
+            f"not UTF-8 text (byte 0x{byte.hex().upper()}, as Latin-1 or Windows-1252 write it)",
+            hint="save the file as CSV UTF-8",
+            line=at.lineno,
+            text=line,
+            cols=(exc.start + 1, exc.start + 2),
         ) from None
 
 
@@ -248,11 +304,12 @@ def read_measurements_csv(path, data: bytes | None = None) -> MeasurementFile:
         if not line:
             continue
         m = _ROBOT.match(line)
+        at = _At(path, lineno, raw, sep)
         if not line.isascii() or "\x00" in line:
-            _line(path, lineno, line, m)
+            _line(at, m)
         if line.startswith("#"):
             if m:
-                robot, robot_line = _robot(path, lineno, m[1].strip(), robot, robot_line)
+                robot, robot_line = _robot(at, m[1].strip(), robot, robot_line)
             continue
         if cols is None:
             if declared := _SEP_LINE.fullmatch(raw.strip(" ")):
@@ -260,34 +317,31 @@ def read_measurements_csv(path, data: bytes | None = None) -> MeasurementFile:
                 declared_sep = declared[1]
                 continue
             sep = declared_sep or _separator(line)
-            cols = _header(path, lineno, _cells(path, lineno, raw, sep))
+            at = _At(path, lineno, raw, sep)
+            cols = _header(at, _cells(at))
             continue
-        cells = _cells(path, lineno, raw, sep)
+        cells = _cells(at)
         if not any(c.strip() for c in cells):
             continue  # a spreadsheet's empty row, separators only: a blank line
         if len(cells) != cols.width:
-            split = sep == "," and _split_decimal_commas(cells, cols.width)
-            hint = _DECIMAL_COMMA_HINT if split else ""
-            raise MeasurementFileError(
-                f"{path}:{lineno}: {len(cells)} values where the header has {cols.width} "
-                f"columns{hint}"
-            )
+            raise _miscounted(at, cells, cols.width)
         picked = [cells[k] for k in cols.index]
         if sep != ",":
-            picked = _decimal_points(path, lineno, picked, decimal_seen)
+            picked = _decimal_points(at, picked, cols, decimal_seen)
         try:
             values = [float(c) for c in picked]
         except ValueError:
-            raise _not_a_number(path, lineno, cells, picked, cols) from None
+            raise _not_a_number(at, cells, picked, cols) from None
         if not np.all(np.isfinite(values)):
-            raise MeasurementFileError(f"{path}:{lineno}: NaN or infinity in a measurement")
+            k = cols.index[int(np.argmin(np.isfinite(values)))]
+            raise at.error("NaN or infinity in a measurement", cell=k)
         rows.append(values)
         linenos.append(lineno)
-        marks.append(_mark(path, lineno, cells[cols.mark]) if cols.mark >= 0 else (-1, -1))
+        marks.append(_mark(at, cells, cols.mark) if cols.mark >= 0 else (-1, -1))
     if cols is None:
-        raise MeasurementFileError(f"{path}: no header line (q1_deg,...,x_mm,y_mm,z_mm)")
+        raise MeasurementFileError(path, "no header line (q1_deg,...,x_mm,y_mm,z_mm)")
     if not rows:
-        raise MeasurementFileError(f"{path}: no measurements after the header")
+        raise MeasurementFileError(path, "no measurements after the header")
     data = np.array(rows) * np.array(cols.factors)
     n = cols.n_joints
     meas = Measurements(q=data[:, :n], tip_mm=data[:, n:], marks=np.array(marks))
@@ -296,31 +350,47 @@ def read_measurements_csv(path, data: bytes | None = None) -> MeasurementFile:
     )
 
 
+def _miscounted(at: _At, cells: list[str], width: int) -> MeasurementFileError:
+    """The refusal of a row with more or fewer cells than the header's `width`: at the cells
+    beyond the header's, unless they look like numbers split at their decimal commas."""
+    message = f"{len(cells)} values where the header has {width} columns"
+    if at.sep == "," and _split_decimal_commas(cells, width):
+        return at.error(message, _DECIMAL_COMMA_HINT)
+    if len(cells) < width:
+        return at.error(message)
+    start = _cell_span(at.raw, at.sep, width)[0]
+    end = _cell_span(at.raw, at.sep, len(cells) - 1)[1]
+    return MeasurementFileError(
+        at.path, message, line=at.lineno, text=at.raw, cols=(start, max(end, start + 1))
+    )
+
+
 def _not_a_number(
-    path: str, lineno: int, cells: list[str], picked: list[str], cols: _Columns
+    at: _At, cells: list[str], picked: list[str], cols: _Columns
 ) -> MeasurementFileError:
     """Why a row's cell is not a number, naming its column: an empty cell, the header again (two
     files joined into one), or a cell that is not a number."""
     if [c.strip().lower() for c in cells] == [n.lower() for n in cols.names]:
-        return MeasurementFileError(
-            f"{path}:{lineno}: the header again (two files joined?): remove this line, or split "
-            "the file where it starts"
+        return at.error(
+            "the header again (two files joined?)",
+            "remove this line, or split the file where it starts",
         )
     k = next(k for k, c in enumerate(picked) if not _is_float(c))
     column = f"column {cols.index[k] + 1} {cols.names[cols.index[k]]!r}"
     bad = picked[k].strip()
     if not bad:
-        return MeasurementFileError(
-            f"{path}:{lineno}: {column} is empty: every row needs each joint and the tip; fill "
-            "it in or remove the row"
+        return at.error(
+            f"{column} is empty",
+            "every row needs each joint and the tip; fill it in or remove the row",
+            cell=cols.index[k],
         )
     hint = _DECIMAL_COMMA_HINT if "," in bad else ""
-    return MeasurementFileError(f"{path}:{lineno}: {column}: {bad!r} is not a number{hint}")
+    return at.error(f"{column}: {bad!r} is not a number", hint, cell=cols.index[k])
 
 
 _DECIMAL_COMMA_HINT = (
-    " (numbers with decimal commas need the columns separated by ';' or tabs, as a spreadsheet "
-    "set to such a locale writes them)"
+    "numbers with decimal commas need the columns separated by ';' or tabs, as a spreadsheet "
+    "set to such a locale writes them"
 )
 
 
@@ -349,31 +419,55 @@ def _separator(header: str) -> str:
     return max((",", ";", "\t"), key=header.count)
 
 
-def _cells(path: str, lineno: int, raw: str, sep: str) -> list[str]:
-    if '"' not in raw:
-        return raw.split(sep)
+def _cells(at: _At) -> list[str]:
+    if '"' not in at.raw:
+        return at.raw.split(at.sep)
     import csv
 
     try:
-        return next(csv.reader([raw], delimiter=sep, strict=True))
+        return next(csv.reader([at.raw], delimiter=at.sep, strict=True))
     except csv.Error as exc:
-        raise MeasurementFileError(f"{path}:{lineno}: bad quoting: {exc}") from None
+        raise at.error(f"bad quoting: {exc}") from None
 
 
-def _decimal_points(path: str, lineno: int, cells: list[str], seen: dict[str, int]) -> list[str]:
-    """Cells with their decimal commas made points, in a file whose columns are not separated by
-    commas; one file uses one decimal mark (a mix could hide thousands separators)."""
-    joined = "".join(cells)
+def _cell_span(raw: str, sep: str, k: int) -> tuple[int, int]:
+    """Where cell `k` (0-based) of a line `_cells` has read is in it: its first and its end
+    column (1-based, exclusive), the spaces around it left out and the quotes of a quoted cell
+    kept; an empty cell is where it would start."""
+    begin = 0
+    for _ in range(k + 1):
+        start = begin
+        stop = raw.find(sep, _QUOTED.match(raw, start).end())
+        end = len(raw) if stop < 0 else stop
+        begin = end + len(sep)
+    cell = raw[start:end]
+    first = start + len(cell) - len(cell.lstrip())
+    return first + 1, max(first, start + len(cell.rstrip())) + 1
+
+
+# a quoted cell as the csv module reads it: a quote opening the cell, doubled quotes inside, a
+# separator within it; empty for a cell that does not open with a quote
+_QUOTED = re.compile(r'("(?:[^"]|"")*"?)?')
+
+
+def _decimal_points(at: _At, picked: list[str], cols: _Columns, seen: dict[str, int]) -> list[str]:
+    """The picked cells with their decimal commas made points, in a file whose columns are not
+    separated by commas; one file uses one decimal mark (a mix could hide thousands separators),
+    refused at the first cell with the mark this line brings."""
+    joined = "".join(picked)
     for mark in ",.":
         if mark in joined:
-            seen.setdefault(mark, lineno)
+            seen.setdefault(mark, at.lineno)
     if len(seen) == 2:
-        raise MeasurementFileError(
-            f"{path}:{lineno}: decimal commas (from line {seen[',']}) and decimal points (from "
-            f"line {seen['.']}) in one file: a comma could be a thousands separator; write the "
-            "numbers with one decimal mark and no thousands separators"
+        new = [mark for mark in ",." if seen[mark] == at.lineno]
+        k = next(k for k, c in enumerate(picked) if any(mark in c for mark in new))
+        raise at.error(
+            f"decimal commas (from line {seen[',']}) and decimal points (from line {seen['.']}) "
+            "in one file: a comma could be a thousands separator",
+            "write the numbers with one decimal mark and no thousands separators",
+            cell=cols.index[k],
         )
-    return [c.replace(",", ".") for c in cells] if "," in seen else cells
+    return [c.replace(",", ".") for c in picked] if "," in seen else picked
 
 
 def _is_float(cell: str) -> bool:
@@ -419,24 +513,35 @@ def load_model_json(path) -> RobotModel:
     """A robot model from MODEL.json; raises `MeasurementFileError` naming the file, the field
     (and row) and what to write there."""
     path = str(path)
+    text = _read_text(path)
     try:
-        doc = json.loads(_read_text(path))
+        doc = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise MeasurementFileError(f"{path}:{exc.lineno}: not valid JSON: {exc.msg}") from None
+        # json counts lines at "\n" only, as its column is counted in that line
+        line = text.split("\n")[exc.lineno - 1].removesuffix("\r")
+        raise MeasurementFileError(
+            path,
+            f"not valid JSON: {exc.msg}",
+            line=exc.lineno,
+            text=line,
+            cols=(exc.colno, exc.colno + 1),
+        ) from None
     if not isinstance(doc, dict) or not isinstance(doc.get("rows"), list):
-        raise MeasurementFileError(f"{path}: expected an object with a list of 'rows'")
+        raise MeasurementFileError(path, "expected an object with a list of 'rows'")
     unknown = set(doc) - {"rows", "base", "tool", "name"}
     if unknown:
-        raise MeasurementFileError(f"{path}: unknown keys {sorted(unknown)}")
+        raise MeasurementFileError(path, f"unknown keys {sorted(unknown)}")
     if not doc["rows"]:
         raise MeasurementFileError(
-            f"{path}: rows is empty: give one object per link, from the base out, as "
-            '{"alpha": 0, "a": 0, "theta": 0, "d": 0}'
+            path,
+            "rows is empty",
+            hint='give one object per link, from the base out, as {"alpha": 0, "a": 0, '
+            '"theta": 0, "d": 0}',
         )
     name = doc.get("name", Path(path).stem)
     if not isinstance(name, str) or not name.strip():
         raise MeasurementFileError(
-            f'{path}: name must be a non-empty string, as "name": "puma560", got {name!r}'
+            path, f'name must be a non-empty string, as "name": "puma560", got {name!r}'
         )
     base, tool = (_transform(path, doc, key) for key in ("base", "tool"))
     try:
@@ -444,7 +549,7 @@ def load_model_json(path) -> RobotModel:
             doc["rows"], base=base, tool=tool, name=name, provenance=f"from {path}"
         )
     except ValueError as exc:
-        raise MeasurementFileError(f"{path}: {exc}") from None
+        raise MeasurementFileError(path, str(exc)) from None
 
 
 #: What a MODEL.json's transform is, for the refusal of one that is not a rigid 4x4.
@@ -461,7 +566,7 @@ def _transform(path: str, doc: dict, key: str) -> np.ndarray | None:
     if key not in doc:
         return None
     value = doc[key]
-    what = f"{path}: {key} ({_TRANSFORMS[key]}, mm)"
+    what = f"{key} ({_TRANSFORMS[key]}, mm)"
     if not (
         isinstance(value, list)
         and len(value) == 4
@@ -471,25 +576,32 @@ def _transform(path: str, doc: dict, key: str) -> np.ndarray | None:
         )
     ):
         raise MeasurementFileError(
+            path,
             f"{what} must be 4 rows of 4 numbers, as {_IDENTITY_ROWS} for a shift by x, y, z, "
-            f"got {json.dumps(value)[:80]}"
+            f"got {json.dumps(value)[:80]}",
         )
     try:
         return validate_pose(np.array(value, dtype=float), name=key)
     except PoseError as e:
         refused = e  # never for its shape: the 4 rows of 4 numbers are checked above
     if refused.check == "finite":
-        raise MeasurementFileError(f"{what} must hold finite numbers, not NaN or Infinity")
+        raise MeasurementFileError(path, f"{what} must hold finite numbers, not NaN or Infinity")
     if refused.check == "homogeneous":
-        raise MeasurementFileError(f"{what}: its last row must be [0, 0, 0, 1], got {value[3]}")
+        raise MeasurementFileError(
+            path, f"{what}: its last row must be [0, 0, 0, 1], got {value[3]}"
+        )
     if refused.check == "orthonormal":
         raise MeasurementFileError(
+            path,
             f"{what} is not a rigid transform: the columns of its rotation (the first three rows "
             f"and columns) must be unit vectors at right angles, to 1e-6 (they are off by "
-            f"{refused.off:.2g}): write the cosines and sines to at least 7 digits, or "
-            f"{_IDENTITY_ROWS} for a shift only"
+            f"{refused.off:.2g})",
+            hint=f"write the cosines and sines to at least 7 digits, or {_IDENTITY_ROWS} for a "
+            "shift only",
         )
     raise MeasurementFileError(
+        path,
         f"{what} is not a rigid transform: its rotation is a reflection (determinant -1, a "
-        "left-handed frame): check the signs of its first three columns, the frame's x, y, z axes"
+        "left-handed frame)",
+        hint="check the signs of its first three columns, the frame's x, y, z axes",
     )
