@@ -749,3 +749,106 @@ def test_an_empty_input_file_name_is_a_usage_error_never_the_simulated_cell(tmp_
     assert code == 2 and out == ""
     assert err.splitlines()[-1] == f"rclang calibrate: error: argument {option}: the name is empty"
     assert not store.exists()
+
+
+SIX = "q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_mm,y_mm,z_mm"
+
+
+def _refused(tmp_path, name: str, text: str, *options) -> tuple[str, list[str]]:
+    """Calibrate from a file `name` holding `text` (the measurements, or with `--model` the
+    model): its path and the lines said on stderr, after checking the refusal's exit status and
+    that stdout is empty."""
+    path = tmp_path / name
+    path.write_text(text)
+    if options:
+        meas = tmp_path / "good.csv"
+        meas.write_text(f"{SIX}\n1,2,3,4,5,6,7,8,9\n")
+        argv = ["--measurements", str(meas), *options, str(path)]
+    else:
+        argv = ["--measurements", str(path)]
+    code, out, err = rclang("calibrate", *argv, "--robot", "arm-1", "--store", str(tmp_path / "s"))
+    assert code == 1 and out == ""
+    return str(path), err.splitlines()
+
+
+@pytest.mark.parametrize(
+    ("text", "col", "cell", "column"),
+    [
+        (f"{SIX}\n1,2,3,4,5,6,7,8,9\n1,2,3,4,abc,6,7,8,9\n", 9, "abc", 5),
+        (f"{SIX.replace(',', ';')}\n1;2;3;4;5;6;7,5;8;x9\n", 19, "x9", 9),
+        (f'{SIX}\n"1","2","3","4","5","6","7", "a""b" ,"9"\n', 30, '"a""b"', 8),
+        (f"\ufeffsep=\t\n{SIX.replace(',', chr(9))}\n1\t2\t3\t4\t5\t6\t7\t8\t\n", 17, "", 9),
+    ],
+    ids=["comma", "semicolon", "quoted", "tab-bom-sep-line-empty"],
+)
+def test_a_bad_cell_is_shown_in_its_line_with_a_caret_under_it(tmp_path, text, col, cell, column):
+    path, err = _refused(tmp_path, "bad.csv", text)
+    lineno = text.count("\n")
+    line = text.removeprefix("\ufeff").splitlines()[lineno - 1]
+    head, shown, caret, *_ = err
+    assert head.startswith(f"{path}:{lineno}:{col}: error: column {column} ")
+    assert shown == f"    {line}"
+    # under the cell, its quotes kept and the spaces around it left out; an empty cell's one
+    # caret where it would be; the tabs before it kept, so it lines up on a terminal
+    before = "".join(c if c == "\t" else " " for c in line[: col - 1])
+    assert caret == "    " + before + "^" * max(1, len(cell))
+    assert line[col - 1 : col - 1 + len(cell)] == cell
+
+
+def test_a_header_mistake_is_shown_at_the_column_and_its_advice_as_a_hint(tmp_path):
+    path, err = _refused(tmp_path, "head.csv", "# robot: arm-1\nq1_deg,x_in,y_mm,z_mm\n")
+    assert err == [
+        f"{path}:2:8: error: column 2 'x_in': give joints as qN_deg or qN_rad (qN_mm or qN_m "
+        "when prismatic) and the tip as x_mm, y_mm, z_mm (or _m)",
+        "    q1_deg,x_in,y_mm,z_mm",
+        "           ^^^^",
+        "hint: rename or remove the column",
+    ]
+
+
+def test_a_row_too_short_is_shown_whole_and_one_too_long_at_its_extra_cells(tmp_path):
+    path, err = _refused(tmp_path, "short.csv", f"{SIX}\n  1,2,3,4,5,6,7,8\n")
+    assert err == [
+        f"{path}:2:3: error: 8 values where the header has 9 columns",
+        "      1,2,3,4,5,6,7,8",
+        "      ^^^^^^^^^^^^^^^",
+    ]
+    path, err = _refused(tmp_path, "long.csv", f"{SIX}\n1.5,2,3,4,5,6,7,8,9,10,p1\n")
+    assert err[0] == f"{path}:2:21: error: 11 values where the header has 9 columns"
+    assert err[2] == "    " + " " * 20 + "^^^^^"
+
+
+def test_a_model_file_that_is_not_json_is_shown_at_json_s_line_and_column(tmp_path):
+    text = '{\n  "rows": [\n    {"alpha": 0,, "a": 0}\n  ]\n}\n'
+    path, err = _refused(tmp_path, "arm.json", text, "--model")
+    assert err == [
+        f"{path}:3:17: error: not valid JSON: Expecting property name enclosed in double quotes",
+        '        {"alpha": 0,, "a": 0}',
+        "                    ^",
+    ]
+
+
+def test_a_model_file_mistake_with_no_line_names_the_file_and_gives_its_advice_as_a_hint(
+    tmp_path,
+):
+    path, err = _refused(tmp_path, "arm.json", '{"rows": []}', "--model")
+    assert err == [
+        f"{path}: error: rows is empty",
+        'hint: give one object per link, from the base out, as {"alpha": 0, "a": 0, "theta": 0, '
+        '"d": 0}',
+    ]
+
+
+def test_a_file_s_mistake_with_json_is_one_document_holding_the_message_on_one_line(tmp_path):
+    path = tmp_path / "bad.csv"
+    path.write_text(f"{SIX}\n1,2,3,4,5,6,7,8,9\nabc,2,3,4,5,6,7,8,9\n")
+    code, out, err = rclang(
+        "calibrate", "--measurements", str(path), "--robot", "arm-1",
+        "--store", str(tmp_path / "s"), "--json",
+    )  # fmt: skip
+    assert code == 1 and err == ""
+    assert one_document(out) == {
+        "ok": False,
+        "error": f"{path}:3: column 1 'q1_deg': 'abc' is not a number",
+        "robot": "arm-1",
+    }

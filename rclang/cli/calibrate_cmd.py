@@ -135,19 +135,40 @@ def run(args: argparse.Namespace) -> int:
             print(json.dumps({"ok": False, "error": str(e), "usage": True, "robot": robot}))
         return 2
     except _Failure as e:
-        _fail(args, str(e), robot)
+        _fail(args, str(e), robot, e.shown)
         return 1
 
 
 class _Failure(Exception):
-    """A runtime failure before a report exists (an unreadable file, an unusable store)."""
+    """A runtime failure before a report exists (an unreadable file, an unusable store); `shown`
+    is its text for a person where it is not the message on one line (a file's mistake, at its
+    line)."""
+
+    def __init__(self, message: str, shown: str = "") -> None:
+        super().__init__(message)
+        self.shown = shown
 
 
-def _fail(args, message: str, robot: str) -> None:
+def _fail(args, message: str, robot: str, shown: str = "") -> None:
     if args.json:
         print(json.dumps({"ok": False, "error": message, "robot": robot}))
     else:
-        print(f"rclang calibrate: {message}", file=sys.stderr)
+        print(shown or f"rclang calibrate: {message}", file=sys.stderr)
+
+
+def _file_mistake(e) -> str:
+    """A `MeasurementFileError` as every mistake in a user's file is shown: `FILE:LINE:COL:
+    error: message`, the line with a caret under the place, the hint; `FILE: error: message`
+    for a mistake in the file as a whole."""
+    from ..lang.source import Source, format_diagnostic
+
+    if not e.line:
+        return f"{e.path}: {format_diagnostic('error', e.message, None, e.hint)}"
+    # the reader numbered the lines itself (a lone CR ends one too): a source holding only the
+    # line at fault, at its number, keeps the number and the text together
+    source = Source(e.path, "\n" * (e.line - 1) + e.text)
+    span = source.span(e.line, e.col, end_col=e.end_col)
+    return format_diagnostic("error", e.message, span, e.hint)
 
 
 def _interrupted(args, robot: str, before: int | None) -> str:
@@ -264,7 +285,7 @@ def _from_measurements(args):
         # an input file that is not there is a mistake in the arguments, as for `rclang run`
         raise UsageError(f"{option}: cannot read {e.path}: {e.reason}") from None
     except MeasurementFileError as e:
-        raise _Failure(str(e)) from None
+        raise _Failure(str(e), _file_mistake(e)) from None
     if found.ignored:
         print(
             f"rclang calibrate: note: {found.path}: columns not read: " + ", ".join(found.ignored),
