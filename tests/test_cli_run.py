@@ -100,7 +100,9 @@ def test_a_refused_program_s_findings_are_printed_once_each_in_source_order(tmp_
     assert located[0].startswith(f"{program}:1:7:") and located[1].startswith(f"{program}:3:3:")
 
 
-def test_a_program_refused_before_it_runs_leaves_no_trace_and_an_earlier_trace_stands(tmp_path):
+def test_a_program_refused_before_it_runs_leaves_no_trace_and_an_earlier_trace_stands(
+    tmp_path, capsys
+):
     trace = tmp_path / "t.csv"
     trace.write_text("an earlier run's trace\n")
     program = tmp_path / "p.rcl"
@@ -108,8 +110,10 @@ def test_a_program_refused_before_it_runs_leaves_no_trace_and_an_earlier_trace_s
     assert main(["run", str(program), "--store", str(tmp_path / "s"), "--trace", str(trace)]) == 2
     assert trace.read_text() == "an earlier run's trace\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.rcl", "t.csv"]
+    assert "trace written" not in capsys.readouterr().err
     program.write_text("stop 100 ms\n")
     assert main(["run", str(program), "--store", str(tmp_path / "s"), "--trace", str(trace)]) == 0
+    assert capsys.readouterr().err == f"trace written to {trace}\n"
     assert trace.read_text().startswith("t_s,") and sorted(p.name for p in tmp_path.iterdir()) == [
         "p.rcl",
         "t.csv",

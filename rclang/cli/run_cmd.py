@@ -102,6 +102,8 @@ def run(args: argparse.Namespace) -> int:
     except OSError as e:  # a full disk midway: the program stopped there, the earlier file stands
         print(f"rclang run: cannot write {args.trace}: {e.strerror}", file=sys.stderr)
         return 1
+    if code != 2:
+        print(f"trace written to {args.trace}", file=sys.stderr)
     return code
 
 
