@@ -338,3 +338,39 @@ def test_diff_of_a_robot_that_could_never_name_a_store_file_is_a_usage_error(sto
     out, err = capsys.readouterr()
     assert stopped.value.code == 2 and out == ""
     assert "argument V1: robot identity" in err and "cannot name a store file" in err
+
+
+def test_the_fit_rms_of_a_robust_calibration_leaves_out_the_points_it_rejected(tmp_path, capsys):
+    m = 12
+    residuals = np.full((m, 3), 0.1)
+    residuals[4] = (75.0, 0.0, 0.0)  # a mis-seated touch the fit rejected
+    info = {**make_calibration().info, "rejected": [{"index": 4, "mark": [6, 2]}]}
+    ParameterStore(tmp_path).save(make_calibration(m=m, residuals_mm=residuals, info=info))
+    code, out, _ = _run(capsys, "show", "--json", "--store", str(tmp_path))
+    assert code == 0 and json.loads(out)["fit_rms_mm"] == pytest.approx(0.1)
+    code, out, _ = _run(capsys, "history", "--store", str(tmp_path))
+    assert code == 0 and "0.1000" in out.splitlines()[-1]
+
+
+def test_a_usage_error_with_json_still_prints_one_document_saying_so(store, capsys):
+    code, out, err = _run(
+        capsys, "show", "--json", "--robot", "../x", "--store", str(store.directory)
+    )
+    doc = json.loads(out)
+    assert code == 2 and doc["ok"] is False and doc["usage"] is True
+    assert "cannot name a store file" in doc["error"] and "cannot name a store file" in err
+    two = ParameterStore(store.directory)
+    two.save(make_calibration(robot="other-1"))
+    two.save(make_calibration(robot="other-2"))
+    (store.directory / f"{ROBOT}.json").unlink()
+    code, out, _ = _run(capsys, "history", "--json", "--store", str(store.directory))
+    assert code == 2 and "choose one with --robot" in json.loads(out)["error"]
+
+
+def test_no_calibration_of_the_robot_says_which_robots_the_store_holds_or_how_to_make_one(
+    store, capsys, tmp_path
+):
+    code, _, err = _run(capsys, "history", "--robot", "r2", "--store", str(store.directory))
+    assert code == 1 and f"holds calibrations of {ROBOT} only: choose one with --robot" in err
+    code, _, err = _run(capsys, "show", "--store", str(tmp_path / "empty"))
+    assert code == 1 and "`rclang calibrate` with the same --store makes one" in err

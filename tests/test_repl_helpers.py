@@ -2,9 +2,13 @@
 
 import io
 
+import numpy as np
+from params_helpers import make_calibration
 from repl_support import cell, driven
 
+from rclang.params import InMemoryStore
 from rclang.repl.app import read_input
+from rclang.repl.helpers import params_text
 from rclang.repl.prompt import open_history
 
 
@@ -178,9 +182,38 @@ def test_explain_after_a_failed_motion_explains_the_failure_not_the_motion_befor
         d.finish()
 
 
+def test_explain_after_an_input_the_check_refused_says_nothing_of_it_moved():
+    above = "PLATE * mark(4, 3) * trsl(0, 0, -30 mm)"
+    with driven(cell()) as d:
+        d.send(f"move {above}\r")
+        d.wait_printed("move: done")
+        d.send(f"move {above} * trsl(0, 0, 35 mm)\r")
+        d.wait_printed("a protective stop")
+        d.send(":explain\r")
+        d.wait_printed("because it reached its goal")
+        assert "the last input was refused before it ran, so nothing moved (" in d.text
+        assert "the last motion that ran:" in d.text
+        d.send(f"move {above} * trsl(0, 0, -10 mm)\r")
+        d.wait_printed("move: done in")
+        d.lines.clear()
+        d.send(":explain\r")
+        d.wait_printed("because it reached its goal")
+        d.finish()
+    assert "refused" not in d.text
+
+
 def test_show_of_an_expression_says_it_takes_a_name_and_how_to_see_the_value():
     with driven(cell()) as d:
         d.send("const ABOVE = PLATE * mark(4, 3) * trsl(0, 0, -30 mm)\r:show ABOVE.p\r")
         d.wait_printed("`:show` takes a name")
         d.finish()
     assert "type `ABOVE.p` on its own to see its value" in d.text
+
+
+def test_params_gives_the_fit_rms_without_the_points_a_robust_fit_rejected():
+    residuals = np.full((12, 3), 0.1)
+    residuals[4] = (75.0, 0.0, 0.0)
+    info = {**make_calibration().info, "rejected": [{"index": 4, "mark": [6, 2]}]}
+    store = InMemoryStore()
+    store.save(make_calibration(residuals_mm=residuals, info=info))
+    assert "fit RMS 0.1000 mm" in params_text(store, "sim-hayati1988")

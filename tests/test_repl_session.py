@@ -105,6 +105,20 @@ def test_tab_completes_names_in_scope_keywords_and_result_fields():
         d.finish()
 
 
+def test_tab_completes_the_fields_of_t6_and_last_which_have_no_value_until_read():
+    with driven(cell()) as d:
+        d.send("print T6.pit\t")
+        d.wait_typed("print T6.pitch")
+        d.send("\x03")
+        d.send("print last.rea\t")  # before any motion, as after one
+        d.wait_typed("print last.reason")
+        d.send("\x03")
+        d.send("print WORLD.xa\t")
+        d.wait_typed("print WORLD.xaxis")
+        d.send("\x03")
+        d.finish()
+
+
 def test_calibration_shows_a_progress_bar_while_it_runs_and_then_its_store_version():
     seen = set()
     with driven(cell()) as d:
@@ -144,6 +158,16 @@ def test_a_piped_input_that_fails_makes_the_status_1_after_the_rest_has_run():
     assert status == 1
     assert "error: cannot add a length (mm) and an angle (deg)" in text
     assert "after the error" in text
+
+
+def test_a_piped_block_with_an_error_inside_is_refused_whole_and_none_of_its_body_runs():
+    status, text = _piped(
+        'for i in 0 .. 2\n  print i +\n  print "the body ran"\nend\nprint "after the block"\n'
+    )
+    assert status == 1
+    assert "expected a value before the end of the line" in text
+    assert "the body ran" not in text and "without an open block" not in text
+    assert "after the block" in text
 
 
 def test_piped_inputs_nested_to_the_rule_run_and_one_level_past_it_is_refused():
@@ -293,3 +317,18 @@ def test_up_typed_ahead_of_the_next_prompt_brings_back_the_input_just_run(when):
         d.wait_typed('print "first"')
         d.send("\x03")  # clears the input, for Ctrl-D to leave
         assert d.finish() == 0
+
+
+def test_a_block_refused_at_the_terminal_says_none_of_it_ran_and_its_stray_end_says_why():
+    with driven(cell()) as d:
+        d.send("for i in 0 .. 2\r")
+        d.send("  print i +\r")
+        d.send('  print "on its own"\r')
+        d.send("end\r")
+        d.send('print "after"\r')
+        d.wait_printed("after")
+        d.finish()
+    assert "note: the `for` block did not run, none of it; the lines typed next run on" in d.text
+    assert "error: `end` without an open block" in d.text
+    assert "note: the `for` block it would end was refused above" in d.text
+    assert d.text.count("note:") == 2

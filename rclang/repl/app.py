@@ -13,8 +13,9 @@ import threading
 from collections.abc import Callable
 from typing import TextIO
 
+from ..api.session import CheckFailed
 from ..lang.errors import MotionFailed, RclError
-from ..lang.parser import is_incomplete
+from ..lang.parser import is_incomplete, outermost_open_block
 from .complete import ReplCompleter
 from .describe import result_line, toolbar_text
 from .helpers import HELP_TOPICS, HELPERS, run_helper
@@ -65,6 +66,12 @@ class Repl:
         self.failed = False  # some input ended in an error
         # The motion error that ended the latest motion, which left no result for `:explain`.
         self.motion_failure: MotionFailed | None = None
+        # The check's refusal of the latest input, when it was refused: nothing of it moved, so
+        # `:explain` must not pass off the motion before it as the answer.
+        self.refused: CheckFailed | None = None
+        # The block keyword of the latest input when it was refused before its `end`: the lines
+        # typed after it run on their own, and the `end` meant for it finds no block open.
+        self.refused_block: str | None = None
         if lines is not None:
             return
         arguments = {"names": session.names, "topics": lambda: HELP_TOPICS, "path": "path"}
@@ -125,11 +132,15 @@ class Repl:
         except RclError as e:
             if isinstance(e, MotionFailed):
                 self.motion_failure = e
-            self.report_error(_error_text(e, text))
+            self.refused = e if isinstance(e, CheckFailed) else None
+            self.report_error(_error_text(e, text) + self._block_note(text))
+            # kept through the inputs that run on their own, up to the `end` meant for it
+            self.refused_block = outermost_open_block(text)
             return
         except Exception as e:  # a fault of rclang's own: say so, and keep the user's session
             self.report_error(f"internal error: {type(e).__name__}: {e}")
             return
+        self.refused = None
         if ran.results:
             self.motion_failure = None
         if ran.earlier:
@@ -141,6 +152,19 @@ class Repl:
             self.echo(result_line(result))
         if ran.shown:
             self.echo(ran.shown)
+
+    def _block_note(self, text: str) -> str:
+        """For an input refused inside a block it left open: that none of the block ran. For a
+        stray `end` after one: which block it was meant for."""
+        block = outermost_open_block(text)
+        if block is not None:
+            return (
+                f"\nnote: the `{block}` block did not run, none of it; the lines typed next run on "
+                "their own: type the block again (Up brings it back)"
+            )
+        if text.strip() == "end" and self.refused_block is not None:
+            return f"\nnote: the `{self.refused_block}` block it would end was refused above"
+        return ""
 
 
 #: Words typed without their `:` that mean a helper, and other shells' ways of leaving.
@@ -167,7 +191,11 @@ def read_input(lines: TextIO) -> str:
                 return text  # an open block at the end: the parser says what is missing
             raise EOFError
         text += line
-        if text.lstrip().startswith(":") or not is_incomplete(text):
+        if text.lstrip().startswith(":"):
+            return text
+        # A block with an error before its `end` is read to its end all the same, so that its
+        # body is refused with it instead of running line by line as inputs of its own.
+        if not is_incomplete(text) and outermost_open_block(text) is None:
             return text
 
 
