@@ -837,12 +837,18 @@ def test_a_unit_called_as_a_function_says_how_units_are_written_by_check_and_run
         ("  move PLATE", "GuardNotTriggered", False),  # no guard: it cannot fail so
         ("  move PLATE", "Unreachable", False),  # refused as it is queued, inside the `try`
         ("  if 1 > 0\n    move PLATE\n  end", "Collision", True),
+        ("  r = move PLATE\n  print r", "Collision", False),  # showing a result waits for it
+        ("  move PLATE\n  print last", "Collision", False),
+        ("  move PLATE\n  settle()", "Collision", False),  # a procedure may wait
+        ("  move PLATE\n  print mark(1, 1)", "Collision", True),  # a builtin that reads nothing
+        ("  move PLATE\n  while not last.ok\n    move PLATE\n  end", "Collision", False),
+        ("  while 1 > 2\n    move PLATE\n  end", "Collision", True),
     ],
 )
 def test_a_try_naming_a_running_failure_warns_when_it_ends_before_its_motion_runs(
     body, kinds, warned
 ):
-    src = f"try\n{body}\nexcept {kinds}\nend"
+    src = f"proc settle()\n  waitfor completed\nend\ntry\n{body}\nexcept {kinds}\nend"
     found = [d for d in check(src).diagnostics if "queues and returns at once" in d.message]
     assert bool(found) == warned
     if warned:

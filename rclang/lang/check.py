@@ -11,7 +11,7 @@ builders over them) are evaluated, so that a motion to a known goal can be check
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,7 +22,7 @@ from .check_motion import Context, KnownMotions
 from .check_types import ExprTypes, Reporter, Sym, lookup
 from .errors import CATCHABLE_KINDS, PLAIN_KINDS, UnknownName
 from .host import MotionCheck, Settings
-from .library import ANY, BUILTINS, NOTHING, NUMBER, POSE, Ty, ty_of
+from .library import ANY, BUILTINS, NOTHING, NUMBER, POSE, Builtin, Ty, ty_of
 from .motions import change_problem, update_hint
 from .nesting import headroom, too_deep
 from .parser import option_statement
@@ -382,7 +382,7 @@ class _Checker:
             caught.update(h.kinds or CATCHABLE_KINDS)
         if "MotionError" in caught or "Error" in caught:
             caught.update(CATCHABLE_KINDS)
-        self._unwaited(body, handlers)
+        self._unwaited(body, handlers, env)
         before = _types_of(env)
         self.block(body, env, ctx.inner(frozenset(caught)))
         outcomes = [_types_of(env)]
@@ -399,12 +399,12 @@ class _Checker:
         _merge(before, outcomes)
         self.motions.previous = None
 
-    def _unwaited(self, body, handlers) -> None:
+    def _unwaited(self, body, handlers, env) -> None:
         """A `try` that names a failure of a running motion (`Collision`, `GuardNotTriggered`)
         but ends before its last motion runs: the motion queued and returned, so its failure
         comes at the program's next wait, after the `try`, which does not catch it."""
         named = {k for h in handlers for k in h.kinds} & set(_RUNNING_FAILURES)
-        motion = _last_unwaited_motion(body)
+        motion = _last_unwaited_motion(body, lambda call: _may_wait(call, env))
         if not named or motion is None:
             return
         if named == {"GuardNotTriggered"} and not motion.guard:
@@ -541,23 +541,40 @@ _RUNNING_FAILURES = ("Collision", "GuardNotTriggered")
 _WAITS = (ast.WaitCompleted, ast.WaitTime, ast.WaitMotion, ast.Measure, ast.Update, ast.Calibrate)
 
 
-def _last_unwaited_motion(body) -> ast.Motion | None:
+def _last_unwaited_motion(body, may_wait: Callable[[ast.Call], bool]) -> ast.Motion | None:
     """The last motion in `body` (in source order) that nothing after it in `body` waits for:
-    a wait statement, a reading of `now()`, or a field of a motion's result (`last` or a name
-    bound to one there)."""
-    results = {"last"}
+    a wait statement, a call that `may_wait`, or a reading of a motion's result (`last` or a name
+    bound to one there). A `while` whose condition waits waits after each pass of its body, for
+    the motions in it and before it."""
+    results = {"last"} | {
+        node.name
+        for node in ast.walk(body)
+        if isinstance(node, (ast.Let, ast.Assign)) and isinstance(node.value, ast.Motion)
+    }
+
+    def waits(node) -> bool:
+        if isinstance(node, ast.Call):
+            return may_wait(node)
+        return isinstance(node, _WAITS) or (isinstance(node, ast.Name) and node.id in results)
+
+    looped = {
+        id(inner)
+        for node in ast.walk(body)
+        if isinstance(node, ast.While) and any(waits(n) for n in ast.walk(node.cond))
+        for inner in ast.walk(node.body)
+    }
     pending = None
     for node in ast.walk(body):
         if isinstance(node, ast.Motion):
-            pending = node
-        elif isinstance(node, (ast.Let, ast.Assign)) and isinstance(node.value, ast.Motion):
-            results.add(node.name)
-        elif isinstance(node, _WAITS) or _reads_result(node, results):
+            pending = None if id(node) in looped else node
+        elif waits(node):
             pending = None
     return pending
 
 
-def _reads_result(node, results: set[str]) -> bool:
-    if isinstance(node, ast.Field):
-        return isinstance(node.obj, ast.Name) and node.obj.id in results
-    return isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "now"
+def _may_wait(call: ast.Call, env) -> bool:
+    """Whether `call` may wait for the arm: a reading (`now()`), or a procedure or func term,
+    whose body may wait; not a builtin that reads nothing of the arm."""
+    sym = lookup(env, call.func.id) if isinstance(call.func, ast.Name) else None
+    fn = None if sym is None else sym.node
+    return not isinstance(fn, Builtin) or fn.reading
