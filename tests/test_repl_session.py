@@ -332,3 +332,19 @@ def test_a_block_refused_at_the_terminal_says_none_of_it_ran_and_its_stray_end_s
     assert "error: `end` without an open block" in d.text
     assert "note: the `for` block it would end was refused above" in d.text
     assert d.text.count("note:") == 2
+
+
+def test_each_stray_end_after_a_refused_nested_block_names_the_block_it_would_end():
+    with driven(cell()) as d:
+        d.send("for i in 0 .. 2\r")
+        d.send("  if i > 0\r")
+        d.send("    print i +\r")
+        d.send("  end\r")
+        d.send("end\r")
+        d.send('print "after"\r')
+        d.wait_printed("after")
+        d.finish()
+    assert "note: the `for` block did not run, none of it" in d.text
+    assert d.text.count("error: `end` without an open block") == 2
+    first = d.text.index("note: the `if` block it would end was refused above")
+    assert d.text.index("note: the `for` block it would end was refused above") > first

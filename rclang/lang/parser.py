@@ -25,6 +25,7 @@ __all__ = [
     "cache_dir",
     "is_incomplete",
     "only_expression",
+    "open_blocks",
     "outermost_open_block",
     "parse",
     "parse_expression",
@@ -398,8 +399,13 @@ def _open_blocks(source: Source, before_line: int | None = None) -> list[tuple[s
 
 def outermost_open_block(text: str) -> str | None:
     """The keyword of the outermost block `text` leaves open (`for`, `proc`, ...), or None."""
-    blocks = _open_blocks(Source("<input>", text))
-    return blocks[0][0] if blocks else None
+    blocks = open_blocks(text)
+    return blocks[0] if blocks else None
+
+
+def open_blocks(text: str) -> list[str]:
+    """The keywords of the blocks `text` leaves open, outermost first."""
+    return [word for word, _line, _col in _open_blocks(Source("<input>", text))]
 
 
 def _by_state(error) -> None:

@@ -15,7 +15,7 @@ from typing import TextIO
 
 from ..api.session import CheckFailed
 from ..lang.errors import MotionFailed, RclError
-from ..lang.parser import is_incomplete, outermost_open_block
+from ..lang.parser import is_incomplete, open_blocks, outermost_open_block
 from .complete import ReplCompleter
 from .describe import result_line, toolbar_text
 from .helpers import HELP_TOPICS, HELPERS, run_helper
@@ -69,9 +69,9 @@ class Repl:
         # The check's refusal of the latest input, when it was refused: nothing of it moved, so
         # `:explain` must not pass off the motion before it as the answer.
         self.refused: CheckFailed | None = None
-        # The block keyword of the latest input when it was refused before its `end`: the lines
-        # typed after it run on their own, and the `end` meant for it finds no block open.
-        self.refused_block: str | None = None
+        # The blocks the latest refused input left open, outermost first: the lines typed after
+        # it run on their own, and each `end` meant for one of them finds no block open.
+        self.refused_blocks: list[str] = []
         if lines is not None:
             return
         arguments = {"names": session.names, "topics": lambda: HELP_TOPICS, "path": "path"}
@@ -134,8 +134,6 @@ class Repl:
                 self.motion_failure = e
             self.refused = e if isinstance(e, CheckFailed) else None
             self.report_error(_error_text(e, text) + self._block_note(text))
-            # kept through the inputs that run on their own, up to the `end` meant for it
-            self.refused_block = outermost_open_block(text)
             return
         except Exception as e:  # a fault of rclang's own: say so, and keep the user's session
             self.report_error(f"internal error: {type(e).__name__}: {e}")
@@ -155,15 +153,18 @@ class Repl:
 
     def _block_note(self, text: str) -> str:
         """For an input refused inside a block it left open: that none of the block ran. For a
-        stray `end` after one: which block it was meant for."""
-        block = outermost_open_block(text)
-        if block is not None:
+        stray `end` after one: which of its blocks, the innermost still unended, it was meant
+        for. Kept through the inputs that run on their own, up to the `end`s meant for them."""
+        blocks = open_blocks(text)
+        if blocks:
+            self.refused_blocks = blocks
             return (
-                f"\nnote: the `{block}` block did not run, none of it; the lines typed next run on "
-                "their own: type the block again (Up brings it back)"
+                f"\nnote: the `{blocks[0]}` block did not run, none of it; the lines typed next run "
+                "on their own: type the block again (Up brings it back)"
             )
-        if text.strip() == "end" and self.refused_block is not None:
-            return f"\nnote: the `{self.refused_block}` block it would end was refused above"
+        if text.strip() == "end" and self.refused_blocks:
+            return f"\nnote: the `{self.refused_blocks.pop()}` block it would end was refused above"
+        self.refused_blocks = []
         return ""
 
 
