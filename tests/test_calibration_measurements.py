@@ -511,3 +511,13 @@ def test_the_columns_of_a_bad_cell_cover_it_however_it_is_quoted(sep, before, ba
     assert e.line == 2 and e.text == row
     assert row[e.col - 1 : e.end_col - 1] == cell.strip()
     assert e.col - 1 == len(sep.join([*cells, ""])) + len(cell) - len(cell.lstrip())
+
+
+@pytest.mark.parametrize("sep", [";", "\t"])
+def test_a_bad_cell_of_a_file_with_decimal_commas_is_named_as_written(sep):
+    header = sep.join(["q1_deg", "x_mm", "y_mm", "z_mm"])
+    with pytest.raises(MeasurementFileError) as refused:
+        read_measurements_csv("m.csv", f"{header}\n1,5{sep}2{sep}4,5x{sep}6\n".encode())
+    e = refused.value
+    assert e.message == "column 3 'y_mm': '4,5x' is not a number"
+    assert e.hint == ""  # the columns are separated as decimal commas need

@@ -377,14 +377,14 @@ def _not_a_number(
         )
     k = next(k for k, c in enumerate(picked) if not _is_float(c))
     column = f"column {cols.index[k] + 1} {cols.names[cols.index[k]]!r}"
-    bad = picked[k].strip()
+    bad = cells[cols.index[k]].strip()  # as written: `picked` has its decimal commas made points
     if not bad:
         return at.error(
             f"{column} is empty",
             "every row needs each joint and the tip; fill it in or remove the row",
             cell=cols.index[k],
         )
-    hint = _DECIMAL_COMMA_HINT if "," in bad else ""
+    hint = _DECIMAL_COMMA_HINT if "," in bad and at.sep == "," else ""
     return at.error(f"{column}: {bad!r} is not a number", hint, cell=cols.index[k])
 
 
