@@ -91,7 +91,6 @@ class _OutputFailed(Exception):
 
 
 def _calibration(store, robot: str, version: int | None):
-
     if version is not None:
         return store.get(robot, version)
     cal = store.current(robot)
