@@ -605,3 +605,25 @@ def test_the_conveyor_program_follows_its_part_however_late_the_clock_is():
     late = run("waitfor 300 s\n" + program)
     assert late.output == early.output
     assert late.state.time_s > 300 + early.state.time_s - 0.01
+
+
+def test_a_failure_met_when_a_later_statement_reads_the_result_says_which_statement_waited():
+    src = (
+        "try\n"
+        "  r = move PLATE * mark(3, 3) * trsl(0, 0, 5 mm)\n"
+        "except Collision\n"
+        "end\n"
+        'print "between"\n'
+        "print r.reason\n"
+    )
+    with pytest.raises(rclang.Collision) as e:
+        rclang.Session().execute(src, filename="late.rcl", check=False)
+    assert (e.value.span.line, e.value.span.col) == (2, 7)  # the motion that failed
+    assert e.value.notes == (
+        "it failed as the arm ran it, when the statement at late.rcl:6:1 waited for the motion",
+    )
+    with pytest.raises(rclang.Collision) as at_the_motion:
+        rclang.Session().execute(
+            "move PLATE * mark(3, 3) * trsl(0, 0, 5 mm)\nwaitfor completed\n", check=False
+        )
+    assert len(at_the_motion.value.notes) == 1  # the wait's own note, not a second one

@@ -210,6 +210,8 @@ class MotionFailed(RclError):
         super().__init__(error.message, span, **kw)
         self.motion = error
         self.details = error.details
+        # The innermost statement the error left, when one of the interpreter's: where it was met.
+        self.met_at: Span | None = None
 
     @property
     def kind(self) -> str:  # type: ignore[override]

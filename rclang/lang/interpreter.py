@@ -21,6 +21,7 @@ from .errors import (
     AssertFailed,
     Cancelled,
     Frame,
+    MotionFailed,
     RclError,
     RclRuntimeError,
     RclTypeError,
@@ -193,7 +194,11 @@ class Interpreter:
 
     def _block(self, body, scope: Scope) -> None:
         for stmt in body:
-            self._stmt(stmt, scope)
+            try:
+                self._stmt(stmt, scope)
+            except MotionFailed as e:
+                _note_where_met(e, stmt.span)
+                raise
 
     def _stmt(self, stmt: ast.Stmt, scope: Scope) -> None:
         self._step(stmt.span)
@@ -323,3 +328,17 @@ class Interpreter:
         binding.value = value
         if binding.kind == "var" and self.host is not None:
             host_call(self.host, lambda h: h.var_changed(name), stmt.span)
+
+
+def _note_where_met(e: MotionFailed, statement: Span) -> None:
+    """A motion's failure as the arm ran it, located at the motion, raised by a later statement
+    that waited for it (reading its result): which one, said by the innermost statement it
+    leaves, unless the error says already where it was met."""
+    if e.met_at is not None:
+        return
+    e.met_at = statement
+    if e.notes or e.span is None or (e.span.line, e.span.col) == (statement.line, statement.col):
+        return
+    e.notes += (
+        f"it failed as the arm ran it, when the statement at {statement} waited for the motion",
+    )
