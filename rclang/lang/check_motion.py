@@ -74,9 +74,15 @@ class KnownMotions:
     def known(self, expr):
         """The value of `expr` if it can be known before running (else UNKNOWN)."""
         try:
-            return self.static.evaluate(expr)
+            return self.evaluate(expr)
         except _NOT_KNOWN:
             return UNKNOWN
+
+    def evaluate(self, expr):
+        """The value of `expr` in the static scope. Not `Interpreter.evaluate`: `check()` has
+        measured the whole program's nesting and gives the frames it needs, once for all of its
+        expressions."""
+        return self.static.expressions.eval(expr, self.static.globals)
 
     def value(self, kind: str, expr, certain: bool):
         """The value of a declaration's expression if it can be known before running."""
@@ -301,7 +307,7 @@ class KnownMotions:
             if m.verb in ("move", "pmove") and len(ctx.returns) == 0 and not ctx.in_proc:
                 approach_mm = 0.0
                 if approach is not None:
-                    approach_mm = slot("length").coerce(self.static.evaluate(approach))
+                    approach_mm = slot("length").coerce(self.evaluate(approach))
                 goal = self.static.motions.goal(
                     m.target, self.static.globals, settings, approach_mm, m.span
                 )
