@@ -270,14 +270,12 @@ class _Checker:
             case ast.Update():
                 self.update(s, env)
             case ast.Setting(option=option):
-                motions.sticky(option, env, ctx)
+                motions.sticky(option, env)
             case ast.Motion() | ast.Measure() | ast.Calibrate():
                 self.rvalue(s, env, ctx)
             case ast.Stop(duration=d) | ast.WaitTime(duration=d):
                 types.slot_arg("time", d, env)
-                motions.known_value(
-                    "stop" if isinstance(s, ast.Stop) else "waitfor", "time", d, ctx
-                )
+                motions.known_value("stop" if isinstance(s, ast.Stop) else "waitfor", "time", d)
                 if isinstance(s, ast.Stop):
                     motions.previous = None
             case ast.WaitMotion(percent=p):
@@ -320,7 +318,7 @@ class _Checker:
                         self.report("error", f"`for` counts whole numbers, got {ty.text()}",
                                     end.span, code=code)  # fmt: skip
                     else:
-                        motions.known_count(end, ctx)
+                        motions.known_count(end)
                 env[0][var] = Sym("loop", NUMBER, s.span)
                 motions.bind(var, "loop", UNKNOWN, s.span)
                 before = _types_of(env)

@@ -101,10 +101,10 @@ class KnownMotions:
 
     # ---- statements ------------------------------------------------------------------------------
 
-    def known_value(self, what: str, slot_name: str, expr, ctx: Context) -> bool:
+    def known_value(self, what: str, slot_name: str, expr) -> bool:
         """A number of a motion statement known before running, checked against the range `what`
         allows (as the statement will check it); False when it is out of the range."""
-        value = UNKNOWN if ctx.in_proc else self.known(expr)  # a procedure's names: its params
+        value = self.types.known_here(expr)
         if value is UNKNOWN:
             return True
         try:
@@ -116,9 +116,9 @@ class KnownMotions:
             self.types.refused(problem, expr.span, "RuntimeError", value_hint(what))
         return problem is None
 
-    def known_points(self, expr, ctx: Context) -> None:
+    def known_points(self, expr) -> None:
         """A `calibrate` statement's point count, known before running, is 1 or more."""
-        points = UNKNOWN if ctx.in_proc else self.known(expr)
+        points = self.types.known_here(expr)
         if points is UNKNOWN:
             return
         if is_whole(points) and points < 1:
@@ -127,9 +127,9 @@ class KnownMotions:
         elif _is_fraction(points):
             self.types.refused(f"expected a whole number, got {points!r}", expr.span, "TypeError")
 
-    def known_count(self, expr, ctx: Context) -> None:
+    def known_count(self, expr) -> None:
         """A `for` loop's end known before running is a whole number, as the loop checks it."""
-        value = UNKNOWN if ctx.in_proc else self.known(expr)
+        value = self.types.known_here(expr)
         if value is not UNKNOWN and _is_fraction(value):
             message = f"`for` counts whole numbers, got {show(value)}"
             self.types.refused(message, expr.span, "TypeError")
@@ -148,10 +148,10 @@ class KnownMotions:
                 return False
         return SPEED in dims and ANGULAR_SPEED not in dims
 
-    def sticky(self, option: ast.Option, env, ctx: Context) -> None:
+    def sticky(self, option: ast.Option, env) -> None:
         """A setting on its own line: it changes the settings every later motion starts from."""
         errors_before = self.types.reporter.errors_seen
-        self.settings, linear = self.option(option, env, self.settings, ctx)
+        self.settings, linear = self.option(option, env, self.settings)
         if option.name == "speed":
             refused = self.types.reporter.errors_seen > errors_before  # its own error says enough
             self.unused_linear_speed = option if linear and not refused else None
@@ -187,20 +187,19 @@ class KnownMotions:
                         "before it for a straight line")  # fmt: skip
             self.unused_linear_speed = None
 
-    def option(self, option: ast.Option, env, settings: Settings,
-               ctx: Context) -> tuple[Settings, bool]:  # fmt: skip
+    def option(self, option: ast.Option, env, settings: Settings) -> tuple[Settings, bool]:
         """`settings` with the option applied where its value is known before running, and whether
         it is a `speed` that gives mm/s and no deg/s. Each argument is typed once."""
         name = option.name
         tys = [self.types.expr(arg, env) for arg in option.args] if name == "speed" else []
         if name == "transition":
-            self.known_value("transition", "time", option.args[0], ctx)
+            self.known_value("transition", "time", option.args[0])
         elif name == "speed":
             for arg, ty in zip(option.args, tys, strict=True):
                 dim = ty.dim if ty.kind == "quantity" else None
                 which = "angular_speed" if dim == ANGULAR_SPEED else "speed"
                 if dim in (None, SPEED, ANGULAR_SPEED):
-                    self.known_value("speed", which, arg, ctx)
+                    self.known_value("speed", which, arg)
         linear = name == "speed" and self._linear_only(tys)
         try:
             return self.static.motions.apply_option(settings, option, self.static.globals), linear
@@ -238,10 +237,10 @@ class KnownMotions:
                             code="TypeError")  # fmt: skip
         if e.points is not None:
             self.types.slot_arg("int", e.points, env)
-            self.known_points(e.points, ctx)
+            self.known_points(e.points)
         if e.noise is not None:
             self.types.slot_arg("length", e.noise, env)
-            self.known_value("noise", "length", e.noise, ctx)
+            self.known_value("noise", "length", e.noise)
         self.calibrate_seen = self.calibrate_seen or not e.dry
         ctx.calibrated = ctx.calibrated or not e.dry
         self.moved = self.moved or not e.dry
@@ -257,7 +256,7 @@ class KnownMotions:
         for option in m.options:
             if option.name in ("approach", "tol"):
                 self.types.slot_arg("length", option.args[0], env)
-                valid &= self.known_value(option.name, "length", option.args[0], ctx)
+                valid &= self.known_value(option.name, "length", option.args[0])
                 if option.name == "tol" and m.verb != "pmove":
                     self.report("warning", "`tol` applies to `pmove` only", option.span)
                 if option.name == "approach" and m.verb not in ("move", "pmove"):
@@ -266,7 +265,7 @@ class KnownMotions:
                 if option.name == "approach":
                     approach = option.args[0]
             else:
-                settings, linear_only = self.option(option, env, settings, ctx)
+                settings, linear_only = self.option(option, env, settings)
                 if linear_only:
                     linear.append(option)
         self.linear_speed_on_joint_motion(m, settings, linear)
@@ -283,7 +282,7 @@ class KnownMotions:
                 joints = self.types.known_slot_value(slot("joints"), m.target)
         else:
             self.types.slot_arg("length", m.target, env)
-            valid &= self.known_value("depart", "length", m.target, ctx)
+            valid &= self.known_value("depart", "length", m.target)
         if m.verb == "pmove" and settings.tool_name not in ("PEG",) and "PEG" in self.predeclared:
             self.report("warning", f"`pmove` with tool `{settings.tool_name}`: the calibration "
                         "covers the arm and the probe tool, not this tool's own errors",

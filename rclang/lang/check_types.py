@@ -197,7 +197,7 @@ class ExprTypes:
             self.report("error", problem, e.span, code=code)
         return ty
 
-    def _known_value(self, e):
+    def known_here(self, e):
         """`e`'s value known before running, or UNKNOWN: a procedure's names are its parameters
         and a func's its arguments, not the globals whose values are known."""
         if self.in_proc or self._sampled:
@@ -301,7 +301,7 @@ class ExprTypes:
 
     def _known_index(self, i, span) -> None:
         """An index known before running is a whole number, as indexing checks it."""
-        value = self._known_value(i)
+        value = self.known_here(i)
         if value is UNKNOWN:
             return
         try:
@@ -313,7 +313,7 @@ class ExprTypes:
         """`e`'s value known before running as slot `s` takes it, else UNKNOWN. One the slot
         refuses is reported as the run says it: by builtin `name` (`` `mark`: expected a whole
         number ``), or, for a statement's own slot, plainly."""
-        value = self._known_value(e)
+        value = self.known_here(e)
         if value is UNKNOWN:
             return UNKNOWN
         try:
