@@ -141,6 +141,23 @@ def test_a_hosts_function_that_raises_drops_the_motions_queued_before_it():
     assert np.allclose(session.state().tip_mm, [575.0, -75.0, 218.0], atol=1e-6)
 
 
+@pytest.mark.parametrize(
+    "program",
+    [
+        "move trsl(500 mm, 0, sensor()) * rotx(180 deg)",
+        "move trsl(500 mm, 0, 300 mm) * rotx(180 deg) approach sensor()",
+        "speed sensor() / 1 s\nmove trsl(500 mm, 0, 300 mm) * rotx(180 deg)",
+    ],
+    ids=["goal", "approach", "speed"],
+)
+def test_a_hosts_function_raising_in_a_motion_during_the_static_pass_is_left_to_the_run(program):
+    names = _sensor(fail_after=0)
+    result = rclang.check(program, predeclared=names)
+    assert result.ok, result.format()
+    with pytest.raises(VisualiserDied):
+        rclang.run(program, predeclared=names)
+
+
 def test_a_hosts_function_raising_during_the_static_pass_leaves_the_value_unknown():
     names = _sensor(fail_after=0)
     result = rclang.check("const H = sensor()\nprint H", predeclared=names)

@@ -12,18 +12,19 @@ from dataclasses import dataclass, field, replace
 
 from . import ast
 from .check_types import RESULT, ExprTypes, lookup
-from .errors import RclError
 from .host import Finding, GoalCheck, MotionCheck, Settings
 from .interpreter import Interpreter
 from .library import Ty, slot
 from .motions import config_problems, guard_slot, joint_goal_problem, value_hint, value_problem
-from .runtime import UNKNOWN, Unknowable
+from .runtime import UNKNOWN
 from .values import ANGULAR_SPEED, SPEED, is_whole, show
 
 __all__ = ["Context", "KnownMotions"]
 
-#: What a static evaluation may raise when a value is not known or not valid before running.
-_NOT_KNOWN = (Unknowable, RclError, ArithmeticError, ValueError)
+#: What a static evaluation may raise when a value is not known or not valid before running:
+#: anything, as a host's function among the predeclared names may raise anything; the run meets
+#: it again where it happens and reports it there.
+_NOT_KNOWN = Exception
 
 
 def _is_fraction(v) -> bool:
