@@ -13,7 +13,15 @@ import argparse
 import json
 import sys
 
-from .common import PLOT_FORMATS, STDIN_FILE, STDIN_NAME, can_plot, check_output_path, table
+from .common import (
+    PLOT_FORMATS,
+    STDIN_FILE,
+    STDIN_NAME,
+    can_plot,
+    check_output_path,
+    fail_usage,
+    table,
+)
 from .robot_args import (
     DEFAULT_TRUTH,
     UsageError,
@@ -130,10 +138,7 @@ def run(args: argparse.Namespace) -> int:
             _fail(args, _interrupted(args, robot, before), robot)
             return 130
     except UsageError as e:
-        print(f"rclang calibrate: error: {e}", file=sys.stderr)
-        if args.json:  # a script reading stdout still gets its one document
-            print(json.dumps({"ok": False, "error": str(e), "usage": True, "robot": robot}))
-        return 2
+        return fail_usage("calibrate", e, json=args.json, robot=robot)
     except _Failure as e:
         _fail(args, str(e), robot, e.shown)
         return 1

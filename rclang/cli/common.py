@@ -4,6 +4,7 @@ Output files are written whole or not at all through `rclang.calibration.files.r
 
 from __future__ import annotations
 
+import json as _json
 import os
 import sys
 
@@ -94,8 +95,12 @@ def print_diagnostic(d) -> None:
     print(d.format(), file=sys.stderr)
 
 
-def fail_usage(command: str, e: UsageError) -> int:
+def fail_usage(command: str, e: UsageError, *, json: bool = False, robot: str | None = None) -> int:
+    """Say the usage error on stderr; with `json`, stdout still gets its one document, so a
+    script reading it learns the error (and the robot it was for) too."""
     print(f"rclang {command}: error: {e}", file=sys.stderr)
+    if json:
+        print(_json.dumps({"ok": False, "error": str(e), "usage": True, "robot": robot}))
     return 2
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import table
+from .common import fail_usage, table
 from .robot_args import UsageError, add_cell_arguments, given_name, resolve_robot
 
 __all__ = ["add_arguments", "run"]
@@ -70,10 +70,7 @@ def run(args: argparse.Namespace) -> int:
         robot = args.v2[0] if named else resolve_robot(args, store.identities())
         return _ACTIONS[args.action](args, store, robot)
     except UsageError as e:
-        print(f"rclang params {args.action}: error: {e}", file=sys.stderr)
-        if args.json:  # a script reading stdout still gets its one document
-            _print_json({"ok": False, "error": str(e), "usage": True, "robot": robot})
-        return 2
+        return fail_usage(f"params {args.action}", e, json=args.json, robot=robot)
     except (StoreError, _OutputFailed) as e:
         message = str(e)
         if args.json:
