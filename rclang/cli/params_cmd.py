@@ -404,15 +404,9 @@ def _parameters(cal) -> list[dict]:
 
 
 def _summary(cal, current_version: int) -> dict:
-    import numpy as np
+    from ..params import fit_rms_mm
 
-    from ..params import fitted_residuals_mm
-
-    rms = rms_xyz = None
-    r = fitted_residuals_mm(cal)
-    if r is not None:
-        rms = float(np.sqrt(np.mean(r**2)))
-        rms_xyz = np.sqrt(np.mean(r**2, axis=0)).tolist()
+    rms_xyz = fit_rms_mm(cal, axis=0)
     return {
         "robot": cal.robot,
         "version": cal.version,
@@ -422,8 +416,8 @@ def _summary(cal, current_version: int) -> dict:
         "measurement_count": 0 if cal.measurements is None else len(cal.measurements),
         "sigma_mm": _finite_or_none(cal.sigma_mm),
         "sigma_expected_mm": _assumed_noise(cal.info),
-        "fit_rms_mm": rms,
-        "fit_rms_xyz_mm": rms_xyz,
+        "fit_rms_mm": fit_rms_mm(cal),
+        "fit_rms_xyz_mm": None if rms_xyz is None else rms_xyz.tolist(),
     }
 
 

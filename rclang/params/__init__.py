@@ -18,6 +18,7 @@ from .store import (
     VersionNotFound,
     default_store_dir,
     diff,
+    fit_rms_mm,
     fitted_residuals_mm,
 )
 
@@ -37,5 +38,6 @@ __all__ = [
     "diff",
     "encode_calibration",
     "encode_model",
+    "fit_rms_mm",
     "fitted_residuals_mm",
 ]

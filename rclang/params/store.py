@@ -54,6 +54,7 @@ __all__ = [
     "default_store_dir",
     "diff",
     "dumps_document",
+    "fit_rms_mm",
     "fitted_residuals_mm",
 ]
 
@@ -606,6 +607,16 @@ def fitted_residuals_mm(cal: CalibratedModel) -> np.ndarray | None:
     keep = np.ones(len(cal.residuals_mm), dtype=bool)
     keep[[i for i in indices if type(i) is int and 0 <= i < len(keep)]] = False
     return cal.residuals_mm[keep] if keep.any() else None
+
+
+def fit_rms_mm(cal: CalibratedModel, axis: int | None = None):
+    """RMS of `fitted_residuals_mm`, mm: a float over all of them, or with `axis=0` an (3,) array
+    for x, y and z; None when none were recorded."""
+    r = fitted_residuals_mm(cal)
+    if r is None:
+        return None
+    rms = np.sqrt(np.mean(r**2, axis=axis))
+    return float(rms) if axis is None else rms
 
 
 # ----- comparing calibrations -------------------------------------------------------------------

@@ -9,15 +9,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
-import numpy as np
-
 from ..kinematics import CalibrationSourceError
 from ..lang.errors import MotionFailed, RclError, did_you_mean
 from ..lang.interpreter import RESULT_FIELDS, PosValue
 from ..lang.library import BUILTINS
 from ..lang.parser import UNITS_HINT
 from ..lang.values import Pose, plural, show
-from ..params.store import fitted_residuals_mm
+from ..params.store import fit_rms_mm
 from .complete import language_words
 from .describe import explain_text, failure_text, solutions_text, value_text, where_text
 from .lookup import evaluate_name, goal_t6, last_result, name_values
@@ -260,10 +258,8 @@ def params_text(store, identity: str) -> str:
     for cal in history:
         mark = "*" if current is not None and cal.version == current.version else " "
         count = 0 if cal.measurements is None else len(cal.measurements)
-        fit = ""
-        residuals = fitted_residuals_mm(cal)
-        if residuals is not None:
-            fit = f", fit RMS {float(np.sqrt(np.mean(np.square(residuals)))):.4f} mm"
+        rms = fit_rms_mm(cal)
+        fit = "" if rms is None else f", fit RMS {rms:.4f} mm"
         lines.append(
             f" {mark} v{cal.version}  {cal.created}  {plural(count, 'point')}, "
             f"noise sigma {cal.sigma_mm:.4f} mm{fit}"
