@@ -276,6 +276,7 @@ def _from_measurements(args):
         read_measurements_csv,
     )
     from ..kinematics import puma560
+    from ..lang.values import plural
     from ..params.store import StoreError, check_identity
 
     option = "--model"  # the small file first: a missing one is said at once
@@ -313,9 +314,8 @@ def _from_measurements(args):
     if found.measurements.q.shape[1] != model.n_joints:
         raise _Failure(
             f"{found.path}: {found.measurements.q.shape[1]} joint columns, but the model "
-            f"{model.name} has {model.n_joints} joint{'' if model.n_joints == 1 else 's'}: give "
-            "one column per joint (q1.. in the "
-            "header), or --model MODEL.json for the arm measured"
+            f"{model.name} has {plural(model.n_joints, 'joint')}: give one column per joint (q1.. "
+            "in the header), or --model MODEL.json for the arm measured"
         )
     run = calibrate_measurements(
         model,
