@@ -54,13 +54,12 @@ class Repl:
         lines: TextIO | None = None,
         input=None,
         output=None,
-        diagnose: Callable[[str], None] | None = None,
     ) -> None:
         self.session = session
         self.foreground = foreground
         self.echo = echo
-        # the banner and errors (default: `echo`; stderr when piped, stdout keeps the results)
-        self.diagnose = echo if diagnose is None else diagnose
+        # the banner and errors go where the foreground's warnings do (stderr when piped)
+        self.diagnose = foreground.diagnose
         self._lines = lines
         self._toolbar = ""
         self.failed = False  # some input ended in an error

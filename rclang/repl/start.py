@@ -72,6 +72,6 @@ def start(
         foreground, store=store, truth=truth, truth_seed=truth_seed, seed=seed, pace=pace
     )
     if not interactive:
-        return run_repl(Repl(session, foreground, echo=_echo, lines=sys.stdin, diagnose=diagnose))
+        return run_repl(Repl(session, foreground, echo=_echo, lines=sys.stdin))
     history = open_history(history_path(history_file), lambda m: print(m, file=sys.stderr))
     return run_repl(Repl(session, foreground, echo=_echo, history=history))
