@@ -5,8 +5,8 @@ RCCL's semantics: statements take no virtual time, so the queue runs only when t
 queue is finite, and so is this one (`limit` motions), so that a program queueing motions in a
 long loop keeps a bounded number of trajectories. Such a motion is planned first (blended into
 the last queued one, as any other), then the arm runs until the oldest queued motion has ended
-(the same running as a wait's), then the motion joins the queue. It runs in chunks (pacing, a trace and a cancel check want the
-samples as they go), each segment to its end and no further. A motion ends with a result, the
+(the same running as a wait's), then the motion joins the queue. It runs in chunks (pacing, a
+trace and a cancel check want the samples as they go), each segment to its end and no further. A motion ends with a result, the
 arm's pose through the calibrated model when one is current, or with an error; an error stops
 the arm and drops the queue, and every motion dropped reports why when it is read. A guarded
 motion that stops early leaves the rest of the queue to be planned again from where the arm

@@ -218,8 +218,9 @@ class Session:
     results, printed lines and warnings the session keeps (`motion_results()`, `output`,
     `warnings`; a result the program holds, `r = move X`, is kept as long as it holds it);
     `queue_limit` how many motions the queue holds (a motion queued when it is full first lets
-    the arm run until the oldest queued one has ended). An exception of the host's own callbacks, or of its functions among `predeclared` (but an
-    `RclError` or `MotionError`, the program's own), is raised as it is, once the arm has stopped.
+    the arm run until the oldest queued one has ended). An exception of the host's own callbacks,
+    or of its functions among `predeclared` (but an `RclError` or `MotionError`, the program's
+    own), is raised as it is, once the arm has stopped.
     """
 
     def __init__(
