@@ -13,7 +13,15 @@ import argparse
 import json
 import sys
 
-from .common import PLOT_FORMATS, STDIN_FILE, STDIN_NAME, can_plot, check_output_path, table
+from .common import (
+    PLOT_FORMATS,
+    STDIN_FILE,
+    STDIN_NAME,
+    can_plot,
+    check_output_path,
+    fail_usage,
+    table,
+)
 from .robot_args import (
     DEFAULT_TRUTH,
     UsageError,
@@ -130,10 +138,7 @@ def run(args: argparse.Namespace) -> int:
             _fail(args, _interrupted(args, robot, before), robot)
             return 130
     except UsageError as e:
-        print(f"rclang calibrate: error: {e}", file=sys.stderr)
-        if args.json:  # a script reading stdout still gets its one document
-            print(json.dumps({"ok": False, "error": str(e), "usage": True, "robot": robot}))
-        return 2
+        return fail_usage("calibrate", e, json=args.json, robot=robot)
     except _Failure as e:
         _fail(args, str(e), robot, e.shown)
         return 1
@@ -271,6 +276,7 @@ def _from_measurements(args):
         read_measurements_csv,
     )
     from ..kinematics import puma560
+    from ..lang.values import plural
     from ..params.store import StoreError, check_identity
 
     option = "--model"  # the small file first: a missing one is said at once
@@ -308,9 +314,8 @@ def _from_measurements(args):
     if found.measurements.q.shape[1] != model.n_joints:
         raise _Failure(
             f"{found.path}: {found.measurements.q.shape[1]} joint columns, but the model "
-            f"{model.name} has {model.n_joints} joint{'' if model.n_joints == 1 else 's'}: give "
-            "one column per joint (q1.. in the "
-            "header), or --model MODEL.json for the arm measured"
+            f"{model.name} has {plural(model.n_joints, 'joint')}: give one column per joint (q1.. "
+            "in the header), or --model MODEL.json for the arm measured"
         )
     run = calibrate_measurements(
         model,

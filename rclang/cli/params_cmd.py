@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import table
+from .common import fail_usage, table
 from .robot_args import UsageError, add_cell_arguments, given_name, resolve_robot
 
 __all__ = ["add_arguments", "run"]
@@ -70,10 +70,7 @@ def run(args: argparse.Namespace) -> int:
         robot = args.v2[0] if named else resolve_robot(args, store.identities())
         return _ACTIONS[args.action](args, store, robot)
     except UsageError as e:
-        print(f"rclang params {args.action}: error: {e}", file=sys.stderr)
-        if args.json:  # a script reading stdout still gets its one document
-            _print_json({"ok": False, "error": str(e), "usage": True, "robot": robot})
-        return 2
+        return fail_usage(f"params {args.action}", e, json=args.json, robot=robot)
     except (StoreError, _OutputFailed) as e:
         message = str(e)
         if args.json:
@@ -407,15 +404,9 @@ def _parameters(cal) -> list[dict]:
 
 
 def _summary(cal, current_version: int) -> dict:
-    import numpy as np
+    from ..params import fit_rms_mm
 
-    from ..params import fitted_residuals_mm
-
-    rms = rms_xyz = None
-    r = fitted_residuals_mm(cal)
-    if r is not None:
-        rms = float(np.sqrt(np.mean(r**2)))
-        rms_xyz = np.sqrt(np.mean(r**2, axis=0)).tolist()
+    rms_xyz = fit_rms_mm(cal, axis=0)
     return {
         "robot": cal.robot,
         "version": cal.version,
@@ -425,8 +416,8 @@ def _summary(cal, current_version: int) -> dict:
         "measurement_count": 0 if cal.measurements is None else len(cal.measurements),
         "sigma_mm": _finite_or_none(cal.sigma_mm),
         "sigma_expected_mm": _assumed_noise(cal.info),
-        "fit_rms_mm": rms,
-        "fit_rms_xyz_mm": rms_xyz,
+        "fit_rms_mm": fit_rms_mm(cal),
+        "fit_rms_xyz_mm": None if rms_xyz is None else rms_xyz.tolist(),
     }
 
 
