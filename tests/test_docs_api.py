@@ -29,8 +29,15 @@ class Named:
     name: str
 
 
-def _lines(page) -> list[tuple[int, str]]:
-    return list(enumerate(page.read_text(encoding="utf-8").splitlines(), 1))
+def _section(page, heading: str) -> list[tuple[int, str]]:
+    """(line number, line) of the lines under `## heading`, up to the next `## ` heading."""
+    out, inside = [], False
+    for n, line in enumerate(page.read_text(encoding="utf-8").splitlines(), 1):
+        if line.startswith("## "):
+            inside = line == f"## {heading}"
+        elif inside:
+            out.append((n, line))
+    return out
 
 
 def _split(params: str) -> list[str]:
@@ -90,11 +97,9 @@ def _assert_signature(where: str, shown: str, fn, module, **kw) -> None:
 
 def _kinematics_rows() -> list[tuple[str, str, str]]:
     """(where, the first cell, the second cell) of the "Public names" table."""
-    rows, inside = [], False
-    for n, line in _lines(KINEMATICS):
-        if line.startswith("## "):
-            inside = line == "## Public names"
-        elif inside and line.startswith("| `"):
+    rows = []
+    for n, line in _section(KINEMATICS, "Public names"):
+        if line.startswith("| `"):
             first, second = line.strip("|").split(" | ", 1)
             rows.append((f"docs/kinematics.md:{n}", first, second))
     return rows
@@ -152,11 +157,9 @@ def test_the_transforms_and_puma_constants_the_kinematics_page_names_exist():
 
 def _entry_points() -> list[tuple[str, str, str]]:
     """(where, name, parameters) of the indented signatures under "## Entry points"."""
-    out, inside = [], False
-    for n, line in _lines(PLANNER):
-        if line.startswith("## "):
-            inside = line == "## Entry points"
-        elif inside and line.startswith("    "):
+    out = []
+    for n, line in _section(PLANNER, "Entry points"):
+        if line.startswith("    "):
             call = re.match(r"\s+(\w+)\((.*?)\)(?:\s*->|\s*$|\s+\()", line)
             assert call, f"docs/planner.md:{n}: not a signature: {line.strip()}"
             out.append((f"docs/planner.md:{n}", call[1], call[2]))
@@ -172,12 +175,10 @@ def test_the_planner_page_gives_every_entry_point_with_the_code_s_parameters():
 
 
 def test_the_planner_s_modules_hold_the_public_names_the_layout_table_says():
-    inside, placed = False, set()
-    for n, line in _lines(PLANNER):
-        if line.startswith("## "):
-            inside = line == "## Layout"
+    placed = set()
+    for n, line in _section(PLANNER, "Layout"):
         row = re.match(r"\| `(\w+)` \| (.*) \|$", line)
-        if not (inside and row):
+        if not row:
             continue
         module = importlib.import_module(f"rclang.controller.planner.{row[1]}")
         for span in re.findall(r"`(\w+(?:_\*)?)`", row[2]):
