@@ -16,6 +16,20 @@ def _codes(text, **kw):
     return [(d.severity, d.code, d.span.line) for d in check(text, **kw).diagnostics]
 
 
+def _found_as_the_run_raises(text, raises=RclError, among="errors"):
+    """The check's one finding (`among` its errors or all its diagnostics), asserted to carry
+    the message, span and kind of the error the run raises (of type `raises`)."""
+    (found,) = getattr(check(text), among)
+    with pytest.raises(raises) as run_error:
+        run(text)
+    assert (found.message, found.span, found.code) == (
+        run_error.value.message,
+        run_error.value.span,
+        run_error.value.kind,
+    )
+    return found
+
+
 def test_clean_program_has_no_findings():
     assert check("const A = trsl(1, 2, 3)\nmove PLATE * A\nprint A.p").diagnostics == ()
 
@@ -244,11 +258,8 @@ def test_a_dimension_that_differs_between_branches_is_left_to_the_run():
     ],
 )
 def test_an_item_of_a_sequence_whose_items_agree_is_typed_and_found_in_the_run_s_words(text):
-    (found,) = check(text).diagnostics
-    with pytest.raises(UnitError) as raised:
-        run(text)
-    assert (found.code, found.message, found.span) == ("UnitError", raised.value.message,
-                                                       raised.value.span)  # fmt: skip
+    found = _found_as_the_run_raises(text, UnitError, among="diagnostics")
+    assert found.code == "UnitError"
 
 
 @pytest.mark.parametrize(
@@ -739,15 +750,7 @@ def test_a_finding_in_a_func_s_body_names_the_call_it_comes_from():
 )
 def test_the_value_of_a_procedure_without_return_is_nothing_to_the_check_as_to_the_run(use):
     src = f"proc p()\n  print 1\nend\n{use}"
-    (error,) = check(src).errors
-    with pytest.raises(RclError) as run_error:
-        run(src)
-    assert (error.message, error.span, error.code) == (
-        run_error.value.message,
-        run_error.value.span,
-        run_error.value.kind,
-    )
-    assert "nothing" in error.message
+    assert "nothing" in _found_as_the_run_raises(src).message
 
 
 def test_a_procedure_that_may_return_a_value_or_nothing_is_left_to_the_run():
@@ -769,14 +772,7 @@ def test_a_procedure_that_may_return_a_value_or_nothing_is_left_to_the_run():
     ],
 )
 def test_a_value_known_before_the_run_that_a_whole_number_or_axis_slot_refuses_is_found(use):
-    (error,) = check(use).errors
-    with pytest.raises(RclError) as run_error:
-        run(use)
-    assert (error.message, error.span, error.code) == (
-        run_error.value.message,
-        run_error.value.span,
-        run_error.value.kind,
-    )
+    _found_as_the_run_raises(use)
 
 
 @pytest.mark.parametrize(
