@@ -57,9 +57,12 @@ def test_guard_and_options_are_kept_in_order():
     ]
 
 
-def test_calibrate_takes_points_noise_and_dry_in_that_order():
+def test_calibrate_takes_points_noise_accept_and_dry_in_that_order():
     c = parser.parse("c = calibrate using PEG on PLATE points 30 noise 0.05 mm dry").body[0].value
     assert (c.points.value, c.noise.value, c.noise.unit, c.dry) == (30, 0.05, "mm", True)
+    assert not c.accept
+    c = parser.parse("calibrate using PEG on PLATE points 30 accept").body[0]
+    assert (c.accept, c.dry, c.span.text()) == (True, False, c.span.source.text)
     c = parser.parse("calibrate using PEG on PLATE noise sigma").body[0]
     assert (c.points, c.noise.id, c.dry, c.span.text()) == (
         None,
@@ -67,10 +70,10 @@ def test_calibrate_takes_points_noise_and_dry_in_that_order():
         False,
         c.span.source.text,
     )
-    for wrong in ("noise 1 mm points 30", "dry noise 1 mm", "noise"):
+    for wrong in ("noise 1 mm points 30", "dry noise 1 mm", "noise", "dry accept"):
         with pytest.raises(RclSyntaxError) as e:
             parser.parse(f"calibrate using PEG on PLATE {wrong}")
-        assert "[points N] [noise SIGMA] [dry]" in e.value.message, wrong
+        assert "[points N] [noise SIGMA] [accept] [dry]" in e.value.message, wrong
 
 
 def test_spans_start_at_the_keyword_and_cover_the_statement():

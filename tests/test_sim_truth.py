@@ -109,6 +109,7 @@ def test_the_cell_reports_the_nominal_model_and_keeps_the_truth_hidden():
     assert public == {
         "identity",
         "model",
+        "instrument_noise_mm",  # the instrument's data sheet, not the arm's geometry
         "joints",
         "now",
         "execute",

@@ -9,7 +9,10 @@ the parameters' estimates and deviations are in their `unit` (mm or deg), as in 
 
 Nothing is saved unless the calibration succeeds: a refusal (too few points, a degenerate pose
 set, a failed fit, an unusable store) returns a report with `ok` false and its `error`, and the
-store stays as it was, byte for byte. A refusal that can be foreseen is found before the arm moves,
+store stays as it was, byte for byte. So does a calibration that was made but is evidently wrong
+(`judge`: a fit showing more than `REFUSE_NOISE_RATIO` times the noise assumed, or precise moves
+no better than nominal ones at the validation): its report has `refused` set, and `accept`
+saves it all the same. A refusal that can be foreseen is found before the arm moves,
 a held store lock included; if the save still fails after the probe, the measurements are written
 beside the store, and the refusal says where.
 """
@@ -23,14 +26,20 @@ import tempfile
 import time
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass, fields, is_dataclass
+from dataclasses import dataclass, fields, is_dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from ..calibration import CalibrationRefused, Rejected, Unidentifiable, identifiability, identify
 from ..calibration.design import CONFIGS, Design, DesignError, plan_design
-from ..calibration.identify import MIN_SIGMA_MM, reference_rank, too_few_points
+from ..calibration.identify import (
+    MIN_SIGMA_MM,
+    Identification,
+    reference_rank,
+    too_few_points,
+    worst_point,
+)
 from ..calibration.measurements import write_measurements_csv
 from ..calibration.probe import Skipped, probe
 from ..calibration.validate import predicted_error, workspace_joints
@@ -43,16 +52,24 @@ from ..sim.plate import GRID_SIZE, PLATE_HALF_SIZE_MM, mark_frame, plate_frame
 from .probe_robot import CellProbe, PlateZone
 
 __all__ = [
+    "API_REMEDIES",
+    "COMMAND_REMEDIES",
+    "REFUSE_NOISE_RATIO",
+    "REFUSE_PREDICTED_RATIO",
+    "STATEMENT_REMEDIES",
     "VALIDATION_GUARD",
     "CalibrationReport",
     "CalibrationRun",
     "ParameterReport",
+    "Remedies",
     "ValidationReport",
     "ValidationVisit",
+    "Verdict",
     "assumed_noise_mm",
     "calibrate_cell",
     "calibrate_measurements",
     "calibration_service",
+    "judge",
     "noise_refusal",
     "plate_marks",
 ]
@@ -61,6 +78,18 @@ __all__ = [
 VALIDATION_GUARD = (GuardCondition("force_norm", ">", 2.0),)
 #: The expected measurement noise per world axis (CELL.md), mm.
 SIGMA_MM = 0.1
+#: A fit whose residuals show more than this many times the noise assumed (σ̂ / σ) is refused.
+#: A correct fit at the assumed noise has σ̂² / σ² ~ χ²(dof) / dof, so it passes 3 with probability
+#: P(χ²(dof) > 9 dof): 5.4e-15 at the fewest degrees of freedom `identify` accepts (10), 1e-160 at
+#: 125 (50 points). A noise mis-stated by a factor of up to 3 is only warned of: the covariance
+#: follows the noise found, so such a calibration's stated accuracy is still its own.
+REFUSE_NOISE_RATIO = 3.0
+#: Precise moves no better than nominal ones at the validation, and more than this many times the
+#: error the calibration predicts there (RMS over the visits), refuse it: for correct calibrations
+#: that ratio is about 1, 1.8 where the tracker's noise dominates, per run within 0.41 to 2.05 in
+#: 90% of runs (docs/calibration.md); the first condition alone would refuse an arm that is
+#: already accurate, whose nominal moves are as good as any.
+REFUSE_PREDICTED_RATIO = 3.0
 
 
 def assumed_noise_mm(noise_mm: float | None) -> float:
@@ -137,7 +166,9 @@ class CalibrationReport:
     nothing was saved. `sigma_expected_mm` is the measurement noise assumed (given, not found:
     the rows' weights, the yardstick of the warnings and of the outliers), beside the fit's
     `sigma_mm`. `seconds`: wall time; `virtual_seconds`: the controller's clock time the routine
-    took.
+    took. `refused` names the rule (`judge`) that refused a calibration that was made ("misfit",
+    "validation"; None otherwise): such a report carries every figure of the fit, and nothing
+    was saved.
     """
 
     ok: bool
@@ -165,11 +196,13 @@ class CalibrationReport:
     store_version: int | None = None
     seconds: float = 0.0
     virtual_seconds: float = 0.0
+    refused: str | None = None
 
     def to_json(self) -> dict:
         """The JSON document: every field, NaN as null; a refusal is `{"ok": false, "error",
-        "robot"}`."""
-        if not self.ok:
+        "robot"}`, but for a calibration that was made and refused (`refused`), which has every
+        field too."""
+        if not self.ok and self.refused is None:
             return {"ok": False, "error": self.error, "robot": self.robot}
         return _plain(self)
 
@@ -251,6 +284,107 @@ def _foreseen_refusal(model: RobotModel, points: int) -> str:
     return too_few_points(points, reference_rank(model))
 
 
+# ----- the policy: a calibration that is evidently wrong is not made current ---------------------
+
+
+@dataclass(frozen=True)
+class Remedies:
+    """How the caller spells the remedies a refused calibration's message offers: rejecting
+    mis-seated touches, stating the instrument's noise, and saving the calibration anyway."""
+
+    robust: str
+    noise: str
+    accept: str
+
+
+COMMAND_REMEDIES = Remedies("--robust", "--noise-mm SIGMA", "--accept")
+STATEMENT_REMEDIES = Remedies(
+    "`rclang calibrate --robust`", "the statement's `noise SIGMA`", "the statement's `accept`"
+)
+API_REMEDIES = Remedies("robust=True", "sigma_mm=SIGMA", "accept=True")
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Whether a calibration may be made current: `rule` names the rule that refuses it ("" when
+    none does), `seen` says what it saw, `causes` what usually makes it so."""
+
+    rule: str = ""
+    seen: str = ""
+    causes: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return not self.rule
+
+
+def judge(
+    fit: Identification,
+    measurements: Measurements,
+    validation: ValidationReport | None = None,
+    *,
+    instrument_noise_mm: float = 0.0,
+    where: Callable[[int], str] | None = None,
+    remedies: Remedies = API_REMEDIES,
+) -> Verdict:
+    """Refuse a calibration whose fit shows more than `REFUSE_NOISE_RATIO` times the noise assumed
+    ("misfit"), or whose precise moves at the validation were no better than the nominal ones
+    and more than `REFUSE_PREDICTED_RATIO` times the error it predicts there, with what the
+    instrument that measured them adds (`instrument_noise_mm` per axis) ("validation").
+    `measurements` are those fitted; `where(i)` names where point i came from."""
+    ratio = fit.sigma_mm / fit.sigma_expected_mm
+    if ratio > REFUSE_NOISE_RATIO:
+        return Verdict(
+            "misfit",
+            f"the fit's residuals show {fit.sigma_mm:.3g} mm of noise per axis, {ratio:.1f} times "
+            f"the {fit.sigma_expected_mm:.3g} mm assumed (a correct fit shows more than "
+            f"{REFUSE_NOISE_RATIO:g} times with a probability below 1e-14); the largest residual: "
+            f"{worst_point(fit, measurements, where)}",
+            f"mis-seated touches ({remedies.robust} rejects them), or an instrument noisier than "
+            f"assumed ({remedies.noise} states its noise)",
+        )
+    v = validation
+    if v is None or not (v.precise_rms_mm >= v.nominal_rms_mm):  # NaN: nothing to compare
+        return Verdict()
+    # the instrument's own noise is in every reading, of an arm that is already accurate too
+    expected = math.hypot(v.predicted_rms_mm, math.sqrt(3.0) * instrument_noise_mm)
+    if v.precise_rms_mm > REFUSE_PREDICTED_RATIO * expected:
+        return Verdict(
+            "validation",
+            f"at the validation the precise moves (RMS {v.precise_rms_mm:.3g} mm) were no better "
+            f"than the nominal ones ({v.nominal_rms_mm:.3g} mm) and "
+            f"{v.precise_rms_mm / expected:.1f} times the error expected there ({expected:.3g} "
+            "mm, the calibration's prediction with the instrument's noise)",
+            "the plate, the tool or the instrument not where the model has them, or mis-seated "
+            f"touches ({remedies.robust} rejects them)",
+        )
+    return Verdict()
+
+
+def _refused_message(verdict: Verdict, store, robot: str, remedies: Remedies, kept: str) -> str:
+    try:
+        current = store.current(robot)
+    except StoreError:  # read strictly before; a file damaged since is the save's to report
+        current = None
+    stays = (
+        f"{robot}'s version {current.version} stays current"
+        if current is not None
+        else f"{robot} still has no calibration"
+    )
+    return (
+        f"{verdict.seen}. {stays}. Likely causes: "
+        f"{verdict.causes}. To save it anyway: {remedies.accept}{kept}"
+    )
+
+
+def _accepted(calibrated: CalibratedModel, verdict: Verdict) -> tuple[CalibratedModel, str]:
+    """The calibration saved against the verdict, recording so in its warnings."""
+    warning = f"accepted although it would have been refused: {verdict.seen}"
+    info = dict(calibrated.info)
+    info["warnings"] = [*info.get("warnings", ()), warning]
+    return replace(calibrated, info=info), warning
+
+
 def calibrate_cell(
     controller,
     store,
@@ -266,6 +400,8 @@ def calibrate_cell(
     home=None,
     on_progress: Progress | None = None,
     clock: Callable[[], float] = time.perf_counter,
+    accept: bool = False,
+    remedies: Remedies = API_REMEDIES,
 ) -> CalibrationRun:
     """Calibrate the arm behind `controller` (guarded execution and an instrument needed) with
     `points` touches of the plate's marks, and save the result in `store` under the controller's
@@ -277,6 +413,9 @@ def calibrate_cell(
     `home`: joints clear of the plate, where crossings that would dip toward it go by and where
     the arm ends (default: the PUMA's documented HOME).
     `on_progress(i, n, status)` hears of each touch and then of each validation visit.
+    A calibration `judge` refuses is not saved (the report's `refused` says which rule, its
+    `error` what was seen, with `remedies` spelt as the caller spells them) unless `accept`; its
+    measurements are then written beside the store.
     """
     t0 = clock()
     robot = controller.identity
@@ -325,17 +464,8 @@ def calibrate_cell(
     calibrated = fit.to_calibrated_model(robot, 0, meas, tool=model.tool, created=_now_iso())
     validation = _validate(arm, design, model, calibrated, report)
     parked = arm.park()
-    try:
-        version = store.save(calibrated)
-    except StoreError as e:
-        kept = _keep_measurements(store, robot, meas, model)
-        return CalibrationRun(
-            CalibrationReport(ok=False, robot=robot, error=f"{e}; {kept}", seconds=clock() - t0),
-            measurements=meas,
-            design=design,
-        )
     replaced = sum(s.replacement >= 0 for s in run.skipped)
-    skipped_warnings = tuple(
+    extra_warnings = tuple(
         w
         for w in (
             run.skipped
@@ -345,22 +475,57 @@ def calibrate_cell(
         )
         if w
     )
-    out = _fit_report(
-        robot,
-        model,
-        fit,
-        points_requested=points,
-        points_planned=len(design.q),
-        skipped=run.skipped,
-        validation=validation,
-        tool_name=tool_name,
-        store_version=version,
-        extra_warnings=skipped_warnings,
-        seconds=clock() - t0,
-        virtual_seconds=controller.now() - v0,
-    )
+    # an instrument that says how noisy it is (the simulated tracker does) sharpens the verdict
+    instrument = getattr(controller, "instrument_noise_mm", 0.0)
+    verdict = judge(fit, meas, validation, instrument_noise_mm=instrument, remedies=remedies)
+
+    def fit_report(version: int | None, warnings=()) -> CalibrationReport:
+        return _fit_report(
+            robot,
+            model,
+            fit,
+            points_requested=points,
+            points_planned=len(design.q),
+            skipped=run.skipped,
+            validation=validation,
+            tool_name=tool_name,
+            store_version=version,
+            extra_warnings=(*extra_warnings, *warnings),
+            seconds=clock() - t0,
+            virtual_seconds=controller.now() - v0,
+        )
+
+    if not verdict.ok and not accept:
+        kept = isinstance(store, ParameterStore) and _keep_measurements(
+            store,
+            robot,
+            meas,
+            model,
+            then="fit them again, or save them as they are,",
+            options=" --accept",
+        )
+        error = _refused_message(verdict, store, robot, remedies, f"; {kept}" if kept else "")
+        out = replace(fit_report(None), ok=False, error=error, refused=verdict.rule)
+        return CalibrationRun(out, measurements=meas, design=design)
+    warnings = ()
+    if not verdict.ok:
+        calibrated, warning = _accepted(calibrated, verdict)
+        warnings = (warning,)
+    try:
+        version = store.save(calibrated)
+    except StoreError as e:
+        kept = _keep_measurements(
+            store, robot, meas, model, then="once the store can be written, save them"
+        )
+        return CalibrationRun(
+            CalibrationReport(ok=False, robot=robot, error=f"{e}; {kept}", seconds=clock() - t0),
+            measurements=meas,
+            design=design,
+        )
     saved = store.get(robot, version)
-    return CalibrationRun(out, measurements=meas, calibration=saved, design=design)
+    return CalibrationRun(
+        fit_report(version, warnings), measurements=meas, calibration=saved, design=design
+    )
 
 
 def _reason_kind(reason: str) -> str:
@@ -394,11 +559,14 @@ def calibrate_measurements(
     tool_name: str = "",
     clock: Callable[[], float] = time.perf_counter,
     where: Callable[[int], str] | None = None,
+    accept: bool = False,
+    remedies: Remedies = API_REMEDIES,
 ) -> CalibrationRun:
     """Identify `nominal`'s errors (its tool: the probe tool used) from measurements recorded
     elsewhere and save them under `robot`, assuming `sigma_mm` of noise per world axis. No
     validation (the report's is None). `where(i)` names where measurement i came from (a file's
-    line, `FILE:LINE`) in the refusals and warnings that name a point."""
+    line, `FILE:LINE`) in the refusals and warnings that name a point. A fit `judge` refuses is
+    not saved unless `accept` (as for `calibrate_cell`)."""
     t0 = clock()
     if refusal := noise_refusal(sigma_mm):
         return _refusal(robot, refusal, t0, clock)
@@ -410,27 +578,46 @@ def calibrate_measurements(
     calibrated = fit.to_calibrated_model(
         robot, 0, measurements, tool=nominal.tool, created=_now_iso()
     )
+    verdict = judge(fit, measurements, where=where, remedies=remedies)
+
+    def fit_report(version: int | None, warnings=()) -> CalibrationReport:
+        return _fit_report(
+            robot,
+            nominal,
+            fit,
+            points_requested=len(measurements),
+            tool_name=tool_name,
+            store_version=version,
+            extra_warnings=warnings,
+            seconds=clock() - t0,
+        )
+
+    if not verdict.ok and not accept:
+        error = _refused_message(verdict, store, robot, remedies, "")
+        out = replace(fit_report(None), ok=False, error=error, refused=verdict.rule)
+        return CalibrationRun(out, measurements=measurements)
+    warnings = ()
+    if not verdict.ok:
+        calibrated, warning = _accepted(calibrated, verdict)
+        warnings = (warning,)
     try:
         version = store.save(calibrated)
     except StoreError as e:
         return _refusal(robot, str(e), t0, clock)
-    out = _fit_report(
-        robot,
-        nominal,
-        fit,
-        points_requested=len(measurements),
-        tool_name=tool_name,
-        store_version=version,
-        seconds=clock() - t0,
+    return CalibrationRun(
+        fit_report(version, warnings),
+        measurements=measurements,
+        calibration=store.get(robot, version),
     )
-    return CalibrationRun(out, measurements=measurements, calibration=store.get(robot, version))
 
 
-def _keep_measurements(store, robot: str, meas: Measurements, model: RobotModel) -> str:
-    """Write the measurements of a calibration the store refused beside the store (else in the
+def _keep_measurements(
+    store, robot: str, meas: Measurements, model: RobotModel, *, then: str, options: str = ""
+) -> str:
+    """Write the measurements of a calibration that was not saved beside the store (else in the
     temporary directory), as `--save-measurements` writes them, so `rclang calibrate
-    --measurements` can save them later; says where (a store with no directory keeps them in the
-    returned run only)."""
+    --measurements` can take them up again; says where, and `then` what that command (with
+    `options`) does with them (a store with no directory keeps them in the returned run only)."""
     if not isinstance(store, ParameterStore):
         return "the measurements were not saved"
     stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
@@ -442,8 +629,8 @@ def _keep_measurements(store, robot: str, meas: Measurements, model: RobotModel)
         except OSError:
             continue
         return (
-            f"the {len(meas)} measurements are kept in {path}: once the store can be written, "
-            f"save them with `rclang calibrate --measurements {path} --store {store.directory}`"
+            f"the {len(meas)} measurements are kept in {path}: {then} with `rclang calibrate "
+            f"--measurements {path} --store {store.directory}{options}`"
         )
     return "the measurements could not be written anywhere either"
 
@@ -594,10 +781,11 @@ def _visit(arm: CellProbe, T, mark, config, model, cal: CalibratedModel) -> Vali
 
 
 def calibration_service(request: CalibrateRequest, host) -> CalibrationReport:
-    """The `calibrate using TOOL on PLATE points N [noise SIGMA] [dry]` statement, run through a
-    language host: `calibrate_cell` on the host's `controller`, saving into its `store` (the
-    parameter store its `pmove` reads), with its `seed` and `on_progress`. The statement's `noise`
-    is the `sigma_mm` the design and the fit assume (default the cell's, `SIGMA_MM`)."""
+    """The `calibrate using TOOL on PLATE points N [noise SIGMA] [accept] [dry]` statement, run
+    through a language host: `calibrate_cell` on the host's `controller`, saving into its `store`
+    (the parameter store its `pmove` reads), with its `seed` and `on_progress`. The statement's
+    `noise` is the `sigma_mm` the design and the fit assume (default the cell's, `SIGMA_MM`), its
+    `accept` saves a calibration `judge` refuses."""
     return calibrate_cell(
         host.controller,
         host.store,
@@ -609,4 +797,6 @@ def calibration_service(request: CalibrateRequest, host) -> CalibrationReport:
         dry=request.dry,
         sigma_mm=assumed_noise_mm(request.noise_mm),
         on_progress=host.on_progress,
+        accept=request.accept,
+        remedies=STATEMENT_REMEDIES,
     ).report

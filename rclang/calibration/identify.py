@@ -47,6 +47,7 @@ __all__ = [
     "sigma_per_axis",
     "tip_and_position_jacobian",
     "too_few_points",
+    "worst_point",
 ]
 
 #: Columns that enter the identifiability basis last, in this order: of a dependent set the member
@@ -697,6 +698,16 @@ def _point_label(i: int, mark: tuple[int, int] | None, source: str | None) -> st
 def _point(i: int, where: PointSource, mark: tuple[int, int] | None = None) -> str:
     """`point i`, with its mark and where it came from when known."""
     return _point_label(i, mark, None if where is None else where(i))
+
+
+def worst_point(fit: Identification, measurements: Measurements, where: PointSource = None) -> str:
+    """The fitted point farthest from the fit, named as the warnings name points, with its 3D
+    residual: `point 3 (mark 1:2, meas.csv:6), 4.02 mm from the fit`. `measurements` are those
+    `fit` was made from."""
+    residual = np.where(fit.used, np.linalg.norm(fit.residuals_mm, axis=1), -np.inf)
+    i = int(np.argmax(residual))
+    name = _point(i, where, _mark_of(measurements, i))
+    return f"{name}, {residual[i]:.3g} mm from the fit"
 
 
 def _refuse_gross_misfits(

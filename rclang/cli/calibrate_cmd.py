@@ -53,6 +53,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--dry-run", action="store_true", help="plan and check the poses only; nothing moves"
     )
     parser.add_argument(
+        "--accept",
+        action="store_true",
+        help="save the calibration even if it looks wrong (a fit far noisier than assumed, or "
+        "precise moves no better than nominal ones), which is otherwise refused",
+    )
+    parser.add_argument(
         "--measurements",
         type=given_name,
         metavar="FILE.csv",
@@ -223,7 +229,7 @@ def _run(args: argparse.Namespace, robot: str) -> int:
         code = _save_measurements(args.save_measurements, run, report.robot, revolute)
     if args.json:
         print(json.dumps(report.to_json()))
-    elif report.ok:
+    elif report.ok or report.refused:
         print(render(report))
     if not report.ok:
         if not args.json:
@@ -244,7 +250,7 @@ def _run(args: argparse.Namespace, robot: str) -> int:
 
 
 def _on_cell(args, robot: str):
-    from ..api.calibrate import assumed_noise_mm, calibrate_cell
+    from ..api.calibrate import COMMAND_REMEDIES, assumed_noise_mm, calibrate_cell
     from ..sim import SimulatedCell
 
     seed = 0 if args.seed is None else args.seed
@@ -262,13 +268,15 @@ def _on_cell(args, robot: str):
             dry=args.dry_run,
             on_progress=progress,
             sigma_mm=noise_mm,
+            accept=args.accept,
+            remedies=COMMAND_REMEDIES,
         )
     finally:
         progress.close()
 
 
 def _from_measurements(args):
-    from ..api.calibrate import assumed_noise_mm, calibrate_measurements
+    from ..api.calibrate import COMMAND_REMEDIES, assumed_noise_mm, calibrate_measurements
     from ..calibration.measurements import (
         MeasurementFileError,
         UnreadableFile,
@@ -325,6 +333,8 @@ def _from_measurements(args):
         robust=args.robust,
         sigma_mm=assumed_noise_mm(args.noise_mm),
         where=found.where,
+        accept=args.accept,
+        remedies=COMMAND_REMEDIES,
     )
     return run, model
 
@@ -444,5 +454,8 @@ def render(report) -> str:
         if v.nominal_contacts:
             lines.append(f"  {v.nominal_contacts} nominal moves stopped by a touch")
     lines.extend(f"warning: {w}" for w in report.warnings)
-    lines.append(f"saved as version {report.store_version} ({report.seconds:.2f} s)")
+    if report.refused:
+        lines.append(f"not saved: refused ({report.seconds:.2f} s)")
+    else:
+        lines.append(f"saved as version {report.store_version} ({report.seconds:.2f} s)")
     return "\n".join(lines)

@@ -240,7 +240,7 @@ class Measure(Stmt, Expr):
 
 @_node
 class Calibrate(Stmt, Expr):
-    """`calibrate using TOOL on PLATE [points N] [noise SIGMA] [dry]`."""
+    """`calibrate using TOOL on PLATE [points N] [noise SIGMA] [accept] [dry]`."""
 
     tool: str
     plate: str
@@ -248,6 +248,7 @@ class Calibrate(Stmt, Expr):
     noise: Expr | None
     dry: bool
     span: Span
+    accept: bool = False
 
 
 # ---- statements ----------------------------------------------------------------------------------

@@ -172,8 +172,10 @@ class Wait:
 
 @dataclass(frozen=True, eq=False)
 class CalibrateRequest:
-    """`calibrate using TOOL on PLATE points N [noise SIGMA] [dry]`, evaluated. `noise_mm`: the
-    measurement noise per world axis the identification is to assume (None: the service's own)."""
+    """`calibrate using TOOL on PLATE points N [noise SIGMA] [accept] [dry]`, evaluated.
+    `noise_mm`: the measurement noise per world axis the identification is to assume (None: the
+    service's own). `accept`: save the calibration even where the service would refuse it as
+    evidently wrong."""
 
     tool_name: str
     tool: np.ndarray
@@ -183,6 +185,7 @@ class CalibrateRequest:
     dry: bool
     span: Span | None = None
     noise_mm: float | None = None
+    accept: bool = False
 
 
 @runtime_checkable

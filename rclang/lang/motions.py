@@ -293,8 +293,9 @@ class Motions:
             raise RclRuntimeError(f"`calibrate` needs 1 point or more, got {points}", c.points.span)
         noise_mm = None if c.noise is None else self._ranged("noise", "length", c.noise, scope)
         request = CalibrateRequest(
-            c.tool, tool.m, c.plate, plate.m, points, c.dry, c.span, noise_mm=noise_mm
-        )
+            c.tool, tool.m, c.plate, plate.m, points, c.dry, c.span, noise_mm=noise_mm,
+            accept=c.accept,
+        )  # fmt: skip
         self.mid_motion = False
         return to_value(self._call(lambda h: h.calibrate(request), c.span))
 

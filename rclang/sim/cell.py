@@ -170,6 +170,11 @@ class SimulatedCell:
         """The NOMINAL model: what the arm's documentation says. The truth stays hidden."""
         return self._nominal
 
+    @property
+    def instrument_noise_mm(self) -> float:
+        """The instrument's noise per world axis, mm, as its data sheet would give it."""
+        return self._instrument_noise_mm
+
     def joints(self) -> np.ndarray:
         """The present joint values (n,), radians, Table 1's convention."""
         return self._q.copy()
