@@ -79,6 +79,13 @@ HEADER = "q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_mm,y_mm,z_mm,mark\n"
         ("q1_deg,x_mm,y_mm,w_mm\n", r"b\.csv:1: the header has no column z"),
         ("q1_deg,q2_deg,q4_deg,x_mm,y_mm,z_mm\n", r"b\.csv:1: the header has no column q3"),
         ("x_mm,y_mm,z_mm,id\n", r"b\.csv:1: the header has no column q1"),
+        ("q1_deg,q2_deg,q3_deg\n", r"b\.csv:1: the header has no columns x, y and z"),
+        ("1,2,3,4,5,6,7,8,9,0:1\n", r"b\.csv:1: this line is numbers where the header should"),
+        ("1;2;3;4;5;6;7;8;9\n", r"b\.csv:1: this line is numbers .*: add a header line"),
+        (HEADER + "1,2,3,4,5,6,7,8,9,0:1 # a\n", r"b\.csv:2: a comment after the values: a"),
+        (HEADER + "1,2,3,4,5,6,7,8,9 # a, b\n", r"b\.csv:2: a comment after the values"),
+        ("q1_deg,x_mm,y_mm,z_mm  # mm\n", r"b\.csv:1: a comment after the values"),
+        ("q1_deg,x_mm,y_mm,z_mm\n1,2,3,4 # a,b\n", r"b\.csv:2: a comment after the values"),
         ("q0_deg,q1_deg,x_mm,y_mm,z_mm\n", r"b\.csv:1: column 1 'q0_deg': joints are numbered"),
         ("q1_deg,x_mm,y_mm,z_mm,y_m\n", r"b\.csv:1: column 5 'y_m' repeats column 3 'y_mm'"),
         ("q1_deg,q1_rad,x_mm,y_mm,z_mm\n", r"b\.csv:1: column 2 'q1_rad' repeats column 1"),
@@ -122,13 +129,14 @@ def test_columns_in_any_order_and_columns_not_read_give_the_same_measurements(tm
     write_measurements_csv(plain, meas, robot="sim-hayati1988")
     robot, header, *rows = plain.read_text().splitlines()
     order = [9, 6, 7, 8, 5, 4, 3, 2, 1, 0]  # mark first, the tip, then the joints backwards
-    lines = [robot, "point_id,Timestamp," + ",".join(header.upper().split(",")[k] for k in order)]
+    lines = [robot, "point_id,Note," + ",".join(header.upper().split(",")[k] for k in order)]
     for n, row in enumerate(rows):
         cells = row.split(",")
-        lines.append(f"P{n},2024-05-01T10:00:{n:02d}," + ",".join(cells[k] for k in order))
+        # a `#` in a column not read is its text, not a comment
+        lines.append(f"P{n},touch #{n}," + ",".join(cells[k] for k in order))
     other.write_text("\n".join(lines) + "\n")
     back = read_measurements_csv(other)
-    assert back.ignored == ("point_id", "timestamp")
+    assert back.ignored == ("point_id", "note")
     np.testing.assert_array_equal(back.measurements.q, read_measurements_csv(plain).measurements.q)
     np.testing.assert_array_equal(back.measurements.tip_mm, meas.tip_mm)
     np.testing.assert_array_equal(back.measurements.marks, meas.marks)

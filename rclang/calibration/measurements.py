@@ -139,6 +139,27 @@ class _At:
         )
 
 
+#: A comment after a cell's text (`0:3 # retouched`); a `#` that starts a cell (`#3`) is text.
+_TRAILING_COMMENT = re.compile(r"\S\s+#")
+
+
+def _no_comment(at: _At, cells: list[str], read=None) -> list[str]:
+    """The cells of a line with no comment after the values of the cells `read` (default all):
+    refused at the cell where it starts, which the row's count of values would misname."""
+    k = next(
+        (k for k in (range(len(cells)) if read is None else read) if 0 <= k < len(cells)
+         and _TRAILING_COMMENT.search(cells[k])),
+        None,
+    )  # fmt: skip
+    if k is not None:
+        raise at.error(
+            "a comment after the values: a comment goes on a line of its own",
+            "move it to a line of its own, starting with #",
+            cell=k,
+        )
+    return cells
+
+
 def _header(at: _At, cells: list[str]) -> _Columns:
     names = [c.strip().lower() for c in cells]
     if len(names) == 1 and len(words := names[0].split()) > 1 and _LIKE_OURS.match(words[0]):
@@ -173,6 +194,11 @@ def _header(at: _At, cells: list[str]) -> _Columns:
                 cell=k,
             )
         where[key] = (k, factor)
+    if not where and 2 * sum(map(_is_float, names)) >= len(names):
+        raise at.error(
+            "this line is numbers where the header should be: the file has no header",
+            "add a header line before the rows, as q1_deg,...,q6_deg,x_mm,y_mm,z_mm[,mark]",
+        )
     if "q0" in where:
         k = where["q0"][0]
         raise at.error(f"column {k + 1} {names[k]!r}: joints are numbered from q1", cell=k)
@@ -181,7 +207,7 @@ def _header(at: _At, cells: list[str]) -> _Columns:
     missing = [key for key in wanted if key not in where]
     if missing or n_joints == 0:
         raise at.error(
-            f"the header has no column {' '.join(missing) or 'q1'}",
+            f"the header has no {_columns(missing or ['q1'])}",
             "it needs q1.., x, y, z, each with its unit, as q1_deg,...,q6_deg,x_mm,y_mm,z_mm[,mark]",
         )
     return _Columns(
@@ -193,6 +219,13 @@ def _header(at: _At, cells: list[str]) -> _Columns:
         ignored=tuple(ignored),
         names=tuple(c.strip() for c in cells),
     )
+
+
+def _columns(keys: list[str]) -> str:
+    """`column z`, `columns x and z`, `columns x, y and z`."""
+    if len(keys) == 1:
+        return f"column {keys[0]}"
+    return f"columns {', '.join(keys[:-1])} and {keys[-1]}"
 
 
 def _mark(at: _At, cells: list[str], k: int) -> tuple[int, int]:
@@ -318,9 +351,9 @@ def read_measurements_csv(path, data: bytes | None = None) -> MeasurementFile:
                 continue
             sep = declared_sep or _separator(line)
             at = _At(path, lineno, raw, sep)
-            cols = _header(at, _cells(at))
+            cols = _header(at, _no_comment(at, _cells(at)))
             continue
-        cells = _cells(at)
+        cells = _no_comment(at, _cells(at), (*cols.index, cols.mark))
         if not any(c.strip() for c in cells):
             continue  # a spreadsheet's empty row, separators only: a blank line
         if len(cells) != cols.width:
