@@ -113,14 +113,16 @@ def _validation(nominal, precise, predicted) -> ValidationReport:
         (2.0, 0.05, 0.06, 0.0, False),  # the calibration helps
         (0.017, 0.04, 0.06, 0.0, False),  # an arm already accurate: nominal moves as good as any
         (2.0, 2.1, 0.06, 0.01, True),  # no better than nominal, far beyond its own prediction
-        (2.0, 0.5, 0.06, 0.0, False),  # worse than predicted, but pmove still beats move
+        (2.0, 0.5, 0.06, 0.0, False),  # worse than predicted, but pmove beats move by far
+        # a program's PLATE 2 mm from the cell's: the fit absorbs the shift, pmove carries it
+        (2.116, 2.008, 0.080, 0.01, True),
         (math.nan, math.nan, math.nan, 0.0, False),  # every visit stopped: nothing to compare
         # an accurate arm, touches finer than the tracker: its 0.017 mm is in every reading
         (0.0157, 0.0175, 0.004, 0.01, False),
         (0.0157, 0.0175, 0.004, 0.0, True),
     ],
 )
-def test_the_validation_refuses_precise_moves_no_better_than_nominal_and_than_expected(
+def test_the_validation_refuses_precise_moves_no_better_than_nominal_and_far_off_expected(
     nominal, precise, predicted, instrument, refused
 ):
     meas = _measurements(2, 0.1)

@@ -54,6 +54,7 @@ from .probe_robot import CellProbe, PlateZone
 __all__ = [
     "API_REMEDIES",
     "COMMAND_REMEDIES",
+    "NO_BETTER_FRACTION",
     "REFUSE_NOISE_RATIO",
     "REFUSE_PREDICTED_RATIO",
     "STATEMENT_REMEDIES",
@@ -84,12 +85,14 @@ SIGMA_MM = 0.1
 #: 125 (50 points). A noise mis-stated by a factor of up to 3 is only warned of: the covariance
 #: follows the noise found, so such a calibration's stated accuracy is still its own.
 REFUSE_NOISE_RATIO = 3.0
-#: Precise moves no better than nominal ones at the validation, and more than this many times the
-#: error the calibration predicts there (RMS over the visits), refuse it: for correct calibrations
-#: that ratio is about 1, 1.8 where the tracker's noise dominates, per run within 0.41 to 2.05 in
-#: 90% of runs (docs/calibration.md); the first condition alone would refuse an arm that is
-#: already accurate, whose nominal moves are as good as any.
+#: Precise moves at the validation more than this many times the error expected there (RMS over
+#: the visits: the calibration's prediction with the instrument's noise) refuse it, where they do
+#: not even halve the nominal moves' error (`NO_BETTER_FRACTION`): for correct calibrations that
+#: ratio is about 1, per run within 0.41 to 2.05 in 90% of runs (docs/calibration.md); the second
+#: condition keeps an instrument noisier than it says from refusing an arm that is already
+#: accurate, whose nominal moves are as good as any.
 REFUSE_PREDICTED_RATIO = 3.0
+NO_BETTER_FRACTION = 0.5
 
 
 def assumed_noise_mm(noise_mm: float | None) -> float:
@@ -328,8 +331,8 @@ def judge(
     remedies: Remedies = API_REMEDIES,
 ) -> Verdict:
     """Refuse a calibration whose fit shows more than `REFUSE_NOISE_RATIO` times the noise assumed
-    ("misfit"), or whose precise moves at the validation were no better than the nominal ones
-    and more than `REFUSE_PREDICTED_RATIO` times the error it predicts there, with what the
+    ("misfit"), or whose precise moves at the validation did not halve the nominal moves' error
+    and were more than `REFUSE_PREDICTED_RATIO` times the error it predicts there, with what the
     instrument that measured them adds (`instrument_noise_mm` per axis) ("validation").
     `measurements` are those fitted; `where(i)` names where point i came from."""
     ratio = fit.sigma_mm / fit.sigma_expected_mm
@@ -344,15 +347,15 @@ def judge(
             f"assumed ({remedies.noise} states its noise)",
         )
     v = validation
-    if v is None or not (v.precise_rms_mm >= v.nominal_rms_mm):  # NaN: nothing to compare
+    if v is None or not (v.precise_rms_mm >= NO_BETTER_FRACTION * v.nominal_rms_mm):  # NaN
         return Verdict()
     # the instrument's own noise is in every reading, of an arm that is already accurate too
     expected = math.hypot(v.predicted_rms_mm, math.sqrt(3.0) * instrument_noise_mm)
     if v.precise_rms_mm > REFUSE_PREDICTED_RATIO * expected:
         return Verdict(
             "validation",
-            f"at the validation the precise moves (RMS {v.precise_rms_mm:.3g} mm) were no better "
-            f"than the nominal ones ({v.nominal_rms_mm:.3g} mm) and "
+            f"at the validation the precise moves (RMS {v.precise_rms_mm:.3g} mm) did not halve "
+            f"the nominal moves' error ({v.nominal_rms_mm:.3g} mm) and were "
             f"{v.precise_rms_mm / expected:.1f} times the error expected there ({expected:.3g} "
             "mm, the calibration's prediction with the instrument's noise)",
             "the plate, the tool or the instrument not where the model has them, or mis-seated "
@@ -377,12 +380,18 @@ def _refused_message(verdict: Verdict, store, robot: str, remedies: Remedies, ke
     )
 
 
-def _accepted(calibrated: CalibratedModel, verdict: Verdict) -> tuple[CalibratedModel, str]:
-    """The calibration saved against the verdict, recording so in its warnings."""
-    warning = f"accepted although it would have been refused: {verdict.seen}"
-    info = dict(calibrated.info)
-    info["warnings"] = [*info.get("warnings", ()), warning]
-    return replace(calibrated, info=info), warning
+def _accepted_warnings(verdict: Verdict) -> tuple[str, ...]:
+    """What a calibration saved against the verdict says of it (nothing when none refused it)."""
+    return () if verdict.ok else (f"accepted although it would have been refused: {verdict.seen}",)
+
+
+def _with_warnings(calibrated: CalibratedModel, warnings: tuple[str, ...]) -> CalibratedModel:
+    """The calibration with `warnings` added to those the store records."""
+    if not warnings:
+        return calibrated
+    return replace(
+        calibrated, info={**calibrated.info, "warnings": [*calibrated.info["warnings"], *warnings]}
+    )
 
 
 def calibrate_cell(
@@ -507,10 +516,8 @@ def calibrate_cell(
         error = _refused_message(verdict, store, robot, remedies, f"; {kept}" if kept else "")
         out = replace(fit_report(None), ok=False, error=error, refused=verdict.rule)
         return CalibrationRun(out, measurements=meas, design=design)
-    warnings = ()
-    if not verdict.ok:
-        calibrated, warning = _accepted(calibrated, verdict)
-        warnings = (warning,)
+    warnings = _accepted_warnings(verdict)
+    calibrated = _with_warnings(calibrated, warnings)
     try:
         version = store.save(calibrated)
     except StoreError as e:
@@ -596,10 +603,8 @@ def calibrate_measurements(
         error = _refused_message(verdict, store, robot, remedies, "")
         out = replace(fit_report(None), ok=False, error=error, refused=verdict.rule)
         return CalibrationRun(out, measurements=measurements)
-    warnings = ()
-    if not verdict.ok:
-        calibrated, warning = _accepted(calibrated, verdict)
-        warnings = (warning,)
+    warnings = _accepted_warnings(verdict)
+    calibrated = _with_warnings(calibrated, warnings)
     try:
         version = store.save(calibrated)
     except StoreError as e:
