@@ -143,6 +143,16 @@ def test_recovers_the_truth_in_the_same_reduced_parameterization(seed):
     assert np.all(np.isnan(fit.std[~k])) and np.all(fit.estimate[~k] == 0)
 
 
+def test_a_quieter_instrument_than_assumed_is_warned_of_as_blinding_the_outlier_test():
+    _, meas = _case(4, n=30, sigma_mm=0.01)
+    (warning,) = identify(NOMINAL, meas).warnings
+    assert (
+        warning.startswith("the fit residual (sigma 0.0") and "well below the expected" in warning
+    )
+    assert "touches off by less than 0.4 mm pass the outlier test" in warning
+    assert identify(NOMINAL, meas, sigma_mm=0.01).warnings == ()
+
+
 def test_noise_estimate_matches_the_simulated_noise_without_warnings():
     _, meas = _case(4, n=80)
     fit = identify(NOMINAL, meas)

@@ -998,8 +998,8 @@ def _fit_warnings(
     variance_factor: float, dof: int, sigma_mm: float, sigma_expected_mm: float, condition: float
 ) -> list[str]:
     """Warnings on a fit whose residuals show (a-posteriori noise `sigma_mm`, over `dof` degrees
-    of freedom) far more noise than `sigma_expected_mm`, or whose identifiable H's `condition`
-    number is above CONDITION_WARN."""
+    of freedom) far more or far less noise than `sigma_expected_mm` (beyond the chi-square 0.999
+    or 0.001 quantile), or whose identifiable H's `condition` number is above CONDITION_WARN."""
     from scipy.special import chdtri
 
     warnings = []
@@ -1009,6 +1009,14 @@ def _fit_warnings(
             f"noise ({sigma_expected_mm:.3g} mm): the measurements are noisier than expected, or "
             "the model does not explain them (wrong model, tool, units or joint convention?); the "
             "standard deviations are those of the noise found"
+        )
+    elif variance_factor < chdtri(dof, 1.0 - 1e-3) / dof:
+        # the outlier test's yardstick is the noise assumed: a quiet instrument's bad touch hides
+        warnings.append(
+            f"the fit residual (sigma {sigma_mm:.3g} mm) is well below the expected measurement "
+            f"noise ({sigma_expected_mm:.3g} mm): the instrument is quieter than assumed, and "
+            f"touches off by less than {4 * sigma_expected_mm:.3g} mm pass the outlier test; "
+            "give the instrument's noise to find them"
         )
     if condition > CONDITION_WARN:
         warnings.append(
