@@ -100,21 +100,40 @@ def test_print_never_shows_a_negative_zero_for_float_noise():
     assert show(Pose(noisy)).startswith("trsl(500.000 mm, 0.000 mm, 0.000 mm)")
 
 
+_DEG_DIM = (0, 1, 0, 0)
+
+
 @pytest.mark.parametrize(
     ("value", "printed"),
     [
-        (Quantity(-2.85275e-15 * np.pi / 180, (0, 1, 0, 0)), "0 deg"),
-        (make_quantity(3e-14, "mm"), "0 mm"),
-        (np.sin(np.pi), "0"),
-        (0.1 + 0.2 - 0.3, "0"),
-        # Real small values print: a precise motion's residuals, a tolerance in rad.
-        (make_quantity(1e-9, "mm"), "1e-09 mm"),
-        (make_quantity(3.2e-10, "deg"), "3.2e-10 deg"),
-        (make_quantity(1e-9, "rad"), "5.72958e-08 deg"),
-        (make_quantity(2e-12, "mm"), "2e-12 mm"),
+        (Quantity(np.array([np.pi, -2.85275e-15 * np.pi / 180]), _DEG_DIM), "[180, 0] deg"),
+        (make_quantity(np.array([500.0, 3e-14, -1e-13]), "mm"), "[500, 0, 0] mm"),
+        (np.array([np.cos(np.pi / 2), 1.0]), "[0, 1]"),
+        (np.array([0.1 + 0.2 - 0.3, 0.3]), "[0, 0.3]"),
+        # Real small values print beside large ones: a precise motion's residual beside a metre.
+        (make_quantity(np.array([1000.0, 1e-9]), "mm"), "[1000, 1e-09] mm"),
+        (make_quantity(np.array([180.0, 3.2e-10]), "deg"), "[180, 3.2e-10] deg"),
     ],
 )
-def test_print_shows_a_value_within_float_noise_of_zero_in_its_unit_as_0(value, printed):
+def test_print_shows_float_noise_beside_the_values_it_is_printed_with_as_0(value, printed):
+    assert show(value) == printed
+
+
+@pytest.mark.parametrize(
+    ("value", "printed"),
+    [
+        (1e-15, "1e-15"),
+        (-1e-300, "-1e-300"),
+        (np.sin(np.pi), "1.22465e-16"),
+        (Quantity(-2.85275e-15 * np.pi / 180, _DEG_DIM), "-2.85275e-15 deg"),
+        (make_quantity(3e-14, "mm"), "3e-14 mm"),
+        (make_quantity(1e-9, "mm"), "1e-09 mm"),
+        (make_quantity(1e-9, "rad"), "5.72958e-08 deg"),
+        (np.array([1e-15, -2e-15]), "[1e-15, -2e-15]"),
+        (-0.0, "0"),
+    ],
+)
+def test_print_shows_a_lone_number_as_itself_however_small(value, printed):
     assert show(value) == printed
 
 

@@ -465,22 +465,30 @@ def plural(n: int, word: str) -> str:
     return f"{n} {word}{'s' * (n != 1)}"
 
 
-#: Float noise in the unit a value prints in (mm, deg, s, N, or 1 for a number): the cell's
-#: computations leave errors near 1e-13 of it on values of its size (lengths to a metre, angles to
-#: a turn), while the smallest real values printed (a precise solution's 1e-9 mm or 3e-10 deg
-#: residual) are far above it.
-PRINT_NOISE = 1e-12
+#: Float noise, relative to what a value is printed beside: a number printed beside others of
+#: size S (an array's components beside the array's norm, a pose's angles beside a half turn)
+#: prints as 0 within PRINT_NOISE * S of zero: the cell's computations leave errors of a few
+#: 1e-16 of the values they combine, while a precise solution's 1e-9 mm residual beside a metre is
+#: 1e-12 of it. A lone number has nothing beside it, so it prints as itself (`1e-15` as `1e-15`).
+PRINT_NOISE = 1e-13
 
 
-def _settled(x: float) -> float:
-    """`x` (in its printed unit) as printed: 0 within float noise of zero (and never -0)."""
-    return 0.0 if abs(x) < PRINT_NOISE else float(x) + 0.0
+def _settled(x: float, beside: float) -> float:
+    """`x` as printed beside values of size `beside`: 0 within float noise of it (never -0)."""
+    return 0.0 if abs(x) < PRINT_NOISE * beside else float(x) + 0.0
 
 
-def _general(x) -> str:
+def _general(x, beside: float = 0.0) -> str:
     if isinstance(x, (int, np.integer)):
         return str(int(x))
-    return f"{_settled(x):.6g}"
+    return f"{_settled(x, beside):.6g}"
+
+
+def _components(values: np.ndarray) -> str:
+    """An array's components, each beside the array's norm."""
+    flat = np.ravel(values)
+    norm = float(np.linalg.norm(flat)) if flat.dtype.kind == "f" else 0.0
+    return "[" + ", ".join(_general(x, norm) for x in flat) + "]"
 
 
 def show(v, *, nested: bool = False) -> str:
@@ -490,13 +498,13 @@ def show(v, *, nested: bool = False) -> str:
     if isinstance(v, str):
         return f'"{v}"' if nested else v
     if isinstance(v, np.ndarray):
-        return "[" + ", ".join(_general(x) for x in np.ravel(v)) + "]"
+        return _components(v)
     if _number(v):
         return _general(v)
     if isinstance(v, Quantity):
         value, unit = _display(v)
         if np.ndim(value):
-            return "[" + ", ".join(_general(x) for x in np.ravel(value)) + f"] {unit}"
+            return f"{_components(value)} {unit}"
         return f"{_general(value)} {unit}".rstrip()
     if isinstance(v, Pose):
         if v.m.ndim > 2:
@@ -504,7 +512,7 @@ def show(v, *, nested: bool = False) -> str:
         p = v.m[:3, 3]
         rpy = tf.rpy_from_rotation(v.m[:3, :3]) / _DEG
         # A half turn reads +180 whichever side of it float noise puts the angle.
-        rpy = np.where(rpy + 180.0 < PRINT_NOISE, rpy + 360.0, rpy)
+        rpy = np.where(rpy + 180.0 < PRINT_NOISE * 180.0, rpy + 360.0, rpy)
         xyz = ", ".join(f"{fixed(c)} mm" for c in p)
         angles = ", ".join(f"{fixed(a)} deg" for a in rpy)
         return f"trsl({xyz}) * rpy({angles})"
