@@ -9,7 +9,8 @@ from prompt_toolkit.document import Document
 
 from rclang.kinematics import fk, puma560
 from rclang.kinematics.puma import PUMA560_HOME_RAD
-from rclang.lang.host import MotionResult, PreciseInfo
+from rclang.lang.host import MotionHandle, MotionResult, PreciseInfo
+from rclang.lang.interpreter import ResultRef
 from rclang.lang.values import Pose, Record
 from rclang.repl.complete import ReplCompleter, fields_of, language_words
 from rclang.repl.describe import explain_text, result_line, solutions_text, where_text
@@ -99,6 +100,39 @@ def test_fields_complete_after_a_dot_from_the_value_bound_to_the_name():
     assert texts(":sh") == [":show"]
     assert texts(":show c") == ["cal"]
     assert fields_of(3) == ()
+
+
+def test_fields_complete_to_any_depth_from_the_live_values_along_the_path():
+    fit = Record("fit", {"rms": 0.1, "per_axis": Record("axes", {"x_mm": 0.1, "y_mm": 0.2})})
+    names = {"r": _result(), "cal": Record("report", {"version": 1, "fit": fit}), "T6": None}
+    completer = ReplCompleter(lambda: names, {})
+
+    def texts(line):
+        return [c.text for c in completer.get_completions(Document(line), None)]
+
+    assert texts("print r.t6.ya") == ["yaw", "yaxis"]
+    assert texts("print r.t6.p.") == ["x", "y", "z"]
+    assert texts("print r.q.") == ["n"]
+    assert texts("print cal.fit.") == ["rms", "per_axis"]
+    assert texts("print cal.fit.per_axis.y") == ["y_mm"]
+    assert texts("print T6.zaxis.") == ["x", "y", "z"]
+    assert texts("print last.t6_nominal.pi") == ["pitch"]
+    assert texts("print cal.fit.rms.") == []
+    assert texts("print cal.nothing_here.") == []
+
+
+def test_nested_fields_of_a_queued_motion_s_result_complete_without_waiting_for_it():
+    asked = []
+
+    class Host:
+        def result(self, handle):
+            asked.append(handle)
+            raise AssertionError("completing must not wait for the motion")
+
+    names = {"r": ResultRef(Host(), MotionHandle(1, "move"), None)}
+    completer = ReplCompleter(lambda: names, {})
+    texts = [c.text for c in completer.get_completions(Document("print r.t6.p."), None)]
+    assert texts == ["x", "y", "z"] and asked == []
 
 
 def test_the_completer_offers_the_grammar_keywords():

@@ -105,6 +105,19 @@ def test_tab_completes_names_in_scope_keywords_and_result_fields():
         d.finish()
 
 
+def test_tab_completes_the_fields_of_a_field_of_a_motion_result():
+    with driven(cell()) as d:
+        d.send("r = movej HOME\r")
+        d.wait_printed("movej: done")
+        d.send("print r.t6.pi\t")
+        d.wait_typed("print r.t6.pitch")
+        d.send("\x03")
+        d.send("print last.t6.rol\t")
+        d.wait_typed("print last.t6.roll")
+        d.send("\x03")
+        d.finish()
+
+
 def test_tab_completes_the_fields_of_t6_and_last_which_have_no_value_until_read():
     with driven(cell()) as d:
         d.send("print T6.pit\t")

@@ -40,6 +40,7 @@ from .source import Diagnostic, Span
 from .values import (
     ANGLE,
     DIMENSIONLESS,
+    FIELDS,
     FORCE,
     LENGTH,
     TIME,
@@ -54,7 +55,7 @@ from .values import (
     whole_index,
 )
 
-__all__ = ["RESULT", "ExprTypes", "Reporter", "Sym", "lookup"]
+__all__ = ["RESULT", "ExprTypes", "Reporter", "Sym", "field_types", "lookup"]
 
 RESULT = Ty("result")
 _POSE_FIELD_TYPES = {
@@ -63,23 +64,25 @@ _POSE_FIELD_TYPES = {
     "y": Ty("quantity", LENGTH),
     "z": Ty("quantity", LENGTH),
     "rpy": Ty("tuple", item=Ty("quantity", ANGLE)),
-    "eul": Ty("tuple", item=Ty("quantity", ANGLE)),
     "roll": Ty("quantity", ANGLE),
     "pitch": Ty("quantity", ANGLE),
     "yaw": Ty("quantity", ANGLE),
+    "eul": Ty("tuple", item=Ty("quantity", ANGLE)),
     "xaxis": Ty("vector", DIMENSIONLESS),
     "yaxis": Ty("vector", DIMENSIONLESS),
     "zaxis": Ty("vector", DIMENSIONLESS),
 }
+# In the order the language lists the fields (the completer offers them so).
+assert tuple(_POSE_FIELD_TYPES) == FIELDS["pose"]
 _RESULT_FIELD_TYPES = {
     "ok": BOOL,
     "reason": STRING,
     "t6": POSE,
-    "t6_nominal": POSE,
     "q": JOINTS,
     "config": STRING,
     "changed": BOOL,
     "duration": Ty("quantity", TIME),
+    "t6_nominal": POSE,
     "triggered": STRING,
     "force": Ty("vector", FORCE),
     "torque": Ty("vector", TORQUE),
@@ -91,9 +94,25 @@ _RESULT_FIELD_TYPES = {
     "calibration_version": ANY,
     "dq_nominal": JOINTS,
 }
-assert set(_RESULT_FIELD_TYPES) == set(RESULT_FIELDS)
+assert tuple(_RESULT_FIELD_TYPES) == RESULT_FIELDS
 _ERROR_FIELD_TYPES = {"kind": STRING, "message": STRING, "line": NUMBER, "hint": STRING}
 assert tuple(_ERROR_FIELD_TYPES) == ERROR_FIELDS
+
+
+def field_types(ty: Ty) -> dict[str, Ty] | None:
+    """The fields a value of type `ty` has, each with its type (ANY where it is not known); None
+    for a type whose fields are not known (a record the host did not declare, any value) or that
+    has none."""
+    if ty.kind == "record" and ty.shape is not None:
+        return {k: ANY if v is None else Ty("record", shape=v) for k, v in ty.shape.items()}
+    if ty.kind == "error" and ty.kinds:
+        return _ERROR_FIELD_TYPES
+    if ty.kind == "vector":
+        item = quantity_ty(ty.dim) if ty.dim is not None else ANY
+        return dict.fromkeys(FIELDS["vector"], item)
+    return {"pose": _POSE_FIELD_TYPES, "result": _RESULT_FIELD_TYPES, "joints": {"n": NUMBER}}.get(
+        ty.kind
+    )
 
 
 @dataclass
@@ -376,35 +395,20 @@ class ExprTypes:
         return ANY
 
     def _field(self, ty: Ty, name: str, e) -> Ty:
-        if ty.kind == "record" and ty.shape is not None:
-            if name not in ty.shape:
-                err = UnknownName(name, ty.shape, e.span, owner="the report")
-                self.report("error", err.message, e.span, err.hint, "NameError")
-                return ANY
-            inner = ty.shape[name]
-            return ANY if inner is None else Ty("record", shape=inner)
-        if ty.kind == "error" and ty.kinds:
-            if name not in _ERROR_FIELD_TYPES:
-                err = error_has_no_field(name, ty.kinds, ERROR_FIELDS, e.span)
-                self.report("error", err.message, e.span, err.hint, "NameError")
-                return ANY
-            return _ERROR_FIELD_TYPES[name]
-        table = {
-            "pose": _POSE_FIELD_TYPES,
-            "vector": {"x": None, "y": None, "z": None},
-            "result": _RESULT_FIELD_TYPES,
-            "joints": {"n": NUMBER},
-        }.get(ty.kind)
+        table = field_types(ty)
         if table is None:
             if ty.kind not in ("any", "record", "error"):
                 self.report("error", f"{ty.text()} has no fields", e.span, code="TypeError")
             return ANY
         if name not in table:
-            err = UnknownName(name, table, e.span, owner=ty.text())
+            if ty.kind == "record":
+                err = UnknownName(name, table, e.span, owner="the report")
+            elif ty.kind == "error":
+                err = error_has_no_field(name, ty.kinds, ERROR_FIELDS, e.span)
+            else:
+                err = UnknownName(name, table, e.span, owner=ty.text())
             self.report("error", err.message, e.span, err.hint, "NameError")
             return ANY
-        if ty.kind == "vector":
-            return quantity_ty(ty.dim) if ty.dim is not None else ANY
         return table[name]
 
     def _func_term(self, node: ast.FuncDecl, env, span) -> Ty:

@@ -1,5 +1,6 @@
 """Completion from the grammar's keywords and the session's live names: after `NAME.` the fields
-of that name's value (`r.` -> ok, reason, ...), after `:` the helpers and their arguments."""
+of that name's value (`r.` -> ok, reason, ...), to any depth (`r.t6.` -> p, x, ..., `cal.fit.`),
+after `:` the helpers and their arguments."""
 
 from __future__ import annotations
 
@@ -9,26 +10,24 @@ from collections.abc import Callable, Iterable, Mapping
 from prompt_toolkit.completion import Completer, Completion, PathCompleter
 from prompt_toolkit.document import Document
 
+from ..lang.check_types import RESULT, field_types
 from ..lang.grammar import keywords, word_sets
 from ..lang.host import MotionResult
 from ..lang.interpreter import RESULT_FIELDS, ErrorValue, PosValue, ResultRef
-from ..lang.library import Builtin
+from ..lang.library import POSE, Builtin, Ty
 from ..lang.scope import RESERVED
-from ..lang.values import FIELDS, Joints, Pose, Record, Vec, type_name
+from ..lang.values import FIELDS, Joints, Pose, Record, Vec, get_field, type_name
 
-__all__ = ["ReplCompleter", "fields_of", "language_words"]
+__all__ = ["ReplCompleter", "fields_along", "fields_of", "language_words"]
 
-_FIELD_ACCESS = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z0-9_]*)$")
+_FIELD_ACCESS = re.compile(
+    r"([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)\.([A-Za-z0-9_]*)$"
+)
 _WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*$")
 _ERROR_FIELDS = ("kind", "message", "line", "hint")
 # The reserved names have no value until a statement reads them (`T6` waits for the arm), but
 # what they are is fixed, and so are their fields.
-_RESERVED_FIELDS = {
-    "T6": FIELDS["pose"],
-    "WORLD": FIELDS["pose"],
-    "I": FIELDS["pose"],
-    "last": RESULT_FIELDS,
-}
+_RESERVED_TYPES = {"T6": POSE, "WORLD": POSE, "I": POSE, "last": RESULT}
 
 
 def language_words() -> frozenset[str]:
@@ -52,6 +51,38 @@ def fields_of(value) -> tuple[str, ...]:
         details = getattr(value.error, "motion", None)
         return _ERROR_FIELDS + tuple(getattr(details, "details", {}))
     return ()
+
+
+def _type_of(value) -> Ty | None:
+    """The static type of a value whose fields are not read from it: a motion's result (reading
+    one waits for the motion, which may still be queued) and a position equation (reading one
+    solves it)."""
+    if isinstance(value, (ResultRef, MotionResult)):
+        return RESULT
+    return POSE if isinstance(value, PosValue) else None
+
+
+def fields_along(names: Mapping[str, object], path: list[str]) -> tuple[str, ...]:
+    """The fields of the value `path` reaches (`["r", "t6"]` for `r.t6`), read from the live value
+    of its first name down through its fields, () when nothing is there to complete."""
+    value = names.get(path[0])
+    ty = _RESERVED_TYPES.get(path[0]) if value is None else _type_of(value)
+    for name in path[1:]:
+        if ty is None:
+            try:
+                value = get_field(value, name)
+            # A host's own value may raise anything from its fields; Tab never fails for it.
+            except Exception:
+                return ()
+            ty = _type_of(value)
+        else:
+            ty = (field_types(ty) or {}).get(name)
+            if ty is None:
+                return ()
+    if ty is None:
+        return fields_of(value)
+    known = field_types(ty)
+    return () if known is None else tuple(known)
 
 
 def _meta(value) -> str:
@@ -79,9 +110,7 @@ class ReplCompleter(Completer):
             return
         access = _FIELD_ACCESS.search(line)
         if access is not None:
-            name = access.group(1)
-            value = self._names().get(name)
-            fields = _RESERVED_FIELDS.get(name, ()) if value is None else fields_of(value)
+            fields = fields_along(self._names(), access.group(1).split("."))
             yield from _matching(fields, access.group(2), meta="field")
             return
         word = _WORD.search(line)
