@@ -828,6 +828,42 @@ def test_a_model_file_that_is_not_json_is_shown_at_json_s_line_and_column(tmp_pa
     ]
 
 
+_MODEL_LINES = (
+    '{\n  "name": "arm",\n  "rows": [\n    {"alpha": 0, "a": 0, "theta": 0, "d": 0},\n'
+    '    {"alpha": 90, "a": "12", "theta": 0, "d": 0, "limits": [90, -90]},\n'
+    '    {"alpha": 0, "a": 0, "theta": 0, "d": 0, "twist": 1}\n  ],\n'
+    '  "tool": [[1, 0, 0, 0], [0, 1, 0, 0],\n           [0, 0, 1, 175], [0, 0, 0, 1]]\n}\n'
+)
+
+
+@pytest.mark.parametrize(
+    ("mend", "line", "col", "caret", "message"),
+    [
+        # the value at fault, in the row the message names
+        ((), 5, 24, '"12"', "row 2: a must be a number, got '12'"),
+        (('"a": "12"', '"a": 12'), 5, 58, "[90, -90]", "row 2: limits [90, -90] (degrees)"),
+        # an unknown key: the key
+        (('"a": "12"', '"a": 12', "[90, -90]", "[-90, 90]"), 6, 46, '"twist"', "row 3: unknown keys"),
+        # the row of a transform that is wrong
+        ((', "twist": 1', "", "[0, 0, 1, 175], [0, 0, 0, 1]", "[0, 0, 1, 0], [0, 0, 175, 1]"), 9,
+         26, "[0, 0, 175, 1]", "tool (the last link's frame to the tip, mm): its last row"),
+        ((', "twist": 1', "", '"name": "arm"', '"name": ""'), 2, 11, '""', "name must be"),
+    ],
+)  # fmt: skip
+def test_a_model_file_field_mistake_is_shown_at_its_line_under_the_key_or_value(
+    tmp_path, mend, line, col, caret, message
+):
+    text = _MODEL_LINES
+    for old, new in zip(mend[::2], mend[1::2], strict=True):
+        text = text.replace(old, new)
+    path, err = _refused(tmp_path, "arm.json", text, "--model")
+    assert err[0].startswith(f"{path}:{line}:{col}: error: {message}")
+    written = text.split("\n")[line - 1]
+    assert err[1] == "    " + written
+    assert err[2] == "    " + " " * (col - 1) + "^" * len(caret)
+    assert written[col - 1 : col - 1 + len(caret)] == caret
+
+
 def test_a_model_file_mistake_with_no_line_names_the_file_and_gives_its_advice_as_a_hint(
     tmp_path,
 ):

@@ -431,7 +431,9 @@ def test_a_model_file_field_that_cannot_be_meant_is_refused_naming_it_and_what_t
     path.write_text(json.dumps(doc))
     with pytest.raises(MeasurementFileError) as e:
         load_model_json(path)
-    assert str(e.value).startswith(f"{path}: ")
+    # the document is written on one line: a field's mistake is on it; no links is the model's
+    where = f"{path}: " if message.startswith("rows is empty") else f"{path}:1: "
+    assert str(e.value).startswith(where)
     assert message in str(e.value)
 
 

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..kinematics import Measurements, RobotModel
+from ..kinematics import Measurements, RobotModel, TableRowError
 from ..kinematics.transforms import PoseError, validate_pose
 from .files import replacing
 
@@ -527,10 +527,12 @@ def load_model_json(path) -> RobotModel:
             cols=(exc.colno, exc.colno + 1),
         ) from None
     if not isinstance(doc, dict) or not isinstance(doc.get("rows"), list):
-        raise MeasurementFileError(path, "expected an object with a list of 'rows'")
+        at = _json_at(text, ("rows",)) if isinstance(doc, dict) else {}
+        raise MeasurementFileError(path, "expected an object with a list of 'rows'", **at)
     unknown = set(doc) - {"rows", "base", "tool", "name"}
     if unknown:
-        raise MeasurementFileError(path, f"unknown keys {sorted(unknown)}")
+        at = _json_at(text, (min(unknown),), key=True)
+        raise MeasurementFileError(path, f"unknown keys {sorted(unknown)}", **at)
     if not doc["rows"]:
         raise MeasurementFileError(
             path,
@@ -541,15 +543,77 @@ def load_model_json(path) -> RobotModel:
     name = doc.get("name", Path(path).stem)
     if not isinstance(name, str) or not name.strip():
         raise MeasurementFileError(
-            path, f'name must be a non-empty string, as "name": "puma560", got {name!r}'
+            path,
+            f'name must be a non-empty string, as "name": "puma560", got {name!r}',
+            **_json_at(text, ("name",)),
         )
-    base, tool = (_transform(path, doc, key) for key in ("base", "tool"))
+    base, tool = (_transform(path, text, doc, key) for key in ("base", "tool"))
     try:
         return RobotModel.from_table(
             doc["rows"], base=base, tool=tool, name=name, provenance=f"from {path}"
         )
+    except TableRowError as exc:
+        keys = ("rows", exc.row - 1) + (() if exc.key is None else (exc.key,))
+        at = _json_at(text, keys, key=not exc.value)
+        raise MeasurementFileError(path, str(exc), **at) from None
     except ValueError as exc:
         raise MeasurementFileError(path, str(exc)) from None
+
+
+# JSON's own whitespace, as its decoder skips it
+_JSON_SPACE = re.compile(r"[ \t\n\r]*")
+_JSON = json.JSONDecoder()
+
+
+def _json_members(text: str, at: int):
+    """The members of the object whose `{` is at `at` in valid JSON `text`: (key, the key's
+    (start, end), where its value starts), in the order written."""
+    i = _JSON_SPACE.match(text, at + 1).end()
+    while text[i] != "}":
+        key, key_end = json.decoder.scanstring(text, i + 1)
+        value = _JSON_SPACE.match(text, _JSON_SPACE.match(text, key_end).end() + 1).end()
+        yield key, (i, key_end), value
+        after = _JSON_SPACE.match(text, _JSON.raw_decode(text, value)[1]).end()
+        i = _JSON_SPACE.match(text, after + (text[after] == ",")).end()
+
+
+def _json_items(text: str, at: int):
+    """Where each item of the array whose `[` is at `at` in valid JSON `text` starts."""
+    i = _JSON_SPACE.match(text, at + 1).end()
+    while text[i] != "]":
+        yield i
+        after = _JSON_SPACE.match(text, _JSON.raw_decode(text, i)[1]).end()
+        i = _JSON_SPACE.match(text, after + (text[after] == ",")).end()
+
+
+def _json_at(text: str, keys: tuple, *, key: bool = False) -> dict:
+    """Where in valid JSON `text` the value reached by `keys` (object keys and array indices from
+    the top) is written, or with `key` its last key, as `MeasurementFileError`'s `line`, `text`
+    and `cols` (to the end of the line for a value written over several); {} where the text has
+    no such place."""
+    start = _JSON_SPACE.match(text).end()
+    key_span = None
+    for k in keys:
+        if isinstance(k, str) and text[start] == "{":
+            # json keeps a key's last value when the object repeats it: so does this
+            found = [(span, value) for name, span, value in _json_members(text, start) if name == k]
+        elif isinstance(k, int) and text[start] == "[":
+            found = [(None, value) for i, value in enumerate(_json_items(text, start)) if i == k]
+        else:
+            found = []
+        if not found:
+            return {}
+        key_span, start = found[-1]
+    span = key_span if key and key_span is not None else (start, _JSON.raw_decode(text, start)[1])
+    line_start = text.rfind("\n", 0, span[0]) + 1
+    line_end = text.find("\n", span[0])
+    line = text[line_start : len(text) if line_end < 0 else line_end].removesuffix("\r")
+    end = min(span[1] - line_start, len(line))
+    return {
+        "line": text.count("\n", 0, span[0]) + 1,
+        "text": line,
+        "cols": (span[0] - line_start + 1, end + 1),
+    }
 
 
 #: What a MODEL.json's transform is, for the refusal of one that is not a rigid 4x4.
@@ -560,13 +624,14 @@ _TRANSFORMS = {
 _IDENTITY_ROWS = "[[1, 0, 0, x], [0, 1, 0, y], [0, 0, 1, z], [0, 0, 0, 1]]"
 
 
-def _transform(path: str, doc: dict, key: str) -> np.ndarray | None:
+def _transform(path: str, text: str, doc: dict, key: str) -> np.ndarray | None:
     """MODEL.json's `key` (base or tool) as a 4x4 array, None when absent; refused naming the
     key unless it is 4 rows of 4 numbers forming a rigid transform (mm)."""
     if key not in doc:
         return None
     value = doc[key]
     what = f"{key} ({_TRANSFORMS[key]}, mm)"
+    at = _json_at(text, (key,))
     if not (
         isinstance(value, list)
         and len(value) == 4
@@ -579,16 +644,21 @@ def _transform(path: str, doc: dict, key: str) -> np.ndarray | None:
             path,
             f"{what} must be 4 rows of 4 numbers, as {_IDENTITY_ROWS} for a shift by x, y, z, "
             f"got {json.dumps(value)[:80]}",
+            **at,
         )
     try:
         return validate_pose(np.array(value, dtype=float), name=key)
     except PoseError as e:
         refused = e  # never for its shape: the 4 rows of 4 numbers are checked above
     if refused.check == "finite":
-        raise MeasurementFileError(path, f"{what} must hold finite numbers, not NaN or Infinity")
+        raise MeasurementFileError(
+            path, f"{what} must hold finite numbers, not NaN or Infinity", **at
+        )
     if refused.check == "homogeneous":
         raise MeasurementFileError(
-            path, f"{what}: its last row must be [0, 0, 0, 1], got {value[3]}"
+            path,
+            f"{what}: its last row must be [0, 0, 0, 1], got {value[3]}",
+            **_json_at(text, (key, 3)),
         )
     if refused.check == "orthonormal":
         raise MeasurementFileError(
@@ -598,10 +668,12 @@ def _transform(path: str, doc: dict, key: str) -> np.ndarray | None:
             f"{refused.off:.2g})",
             hint=f"write the cosines and sines to at least 7 digits, or {_IDENTITY_ROWS} for a "
             "shift only",
+            **at,
         )
     raise MeasurementFileError(
         path,
         f"{what} is not a rigid transform: its rotation is a reflection (determinant -1, a "
         "left-handed frame)",
         hint="check the signs of its first three columns, the frame's x, y, z axes",
+        **at,
     )

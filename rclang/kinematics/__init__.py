@@ -20,7 +20,7 @@ from .ik import (
     ik_solutions,
     singularity_margins,
 )
-from .model import Link, RobotModel
+from .model import Link, RobotModel, TableRowError
 from .precise import PreciseResult, ik_precise
 from .puma import puma560
 
@@ -38,6 +38,7 @@ __all__ = [
     "PreciseResult",
     "RobotModel",
     "SingularityMargins",
+    "TableRowError",
     "fk",
     "fk_and_jacobian",
     "fk_frames",

@@ -20,7 +20,7 @@ import numpy as np
 
 from .transforms import small_motion_to_transform, validate_pose
 
-__all__ = ["Link", "RobotModel"]
+__all__ = ["Link", "RobotModel", "TableRowError"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,36 +61,49 @@ _ROW_NUMBERS = {
 }
 
 
+class TableRowError(ValueError):
+    """A row of `RobotModel.from_table` that cannot be meant, and where: `row` (1-based), the
+    `key` at fault (None: the row as a whole) and whether it is that key's `value` that is wrong
+    rather than the key itself, for a file's reader to point at."""
+
+    def __init__(self, row: int, message: str, key: str | None = None, *, value: bool = True):
+        super().__init__(f"row {row}: {message}")
+        self.row, self.key, self.value = row, key, value
+
+
 def _table_row(k: int, row) -> tuple[Link, list[float]]:
-    """Link k (from 1) of `RobotModel.from_table` and its limits (rad or mm); ValueError naming
-    the row, the key and what to write."""
+    """Link k (from 1) of `RobotModel.from_table` and its limits (rad or mm); TableRowError
+    naming the row, the key and what to write."""
     if not isinstance(row, Mapping):
-        raise ValueError(f"row {k}: expected alpha, a, theta and d by name, got {row!r}")
+        raise TableRowError(k, f"expected alpha, a, theta and d by name, got {row!r}")
     unknown = set(row) - {"alpha", "a", "theta", "d", "beta", "type", "limits", "parallel"}
     if unknown:
-        raise ValueError(f"row {k}: unknown keys {sorted(unknown)}")
+        raise TableRowError(k, f"unknown keys {sorted(unknown)}", min(unknown), value=False)
     missing = {"alpha", "a", "theta", "d"} - set(row)
     if missing:
-        raise ValueError(f"row {k}: missing keys {sorted(missing)}")
+        raise TableRowError(k, f"missing keys {sorted(missing)}")
     for key, meaning in _ROW_NUMBERS.items():
         value = row.get(key, 0.0)
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            raise ValueError(f"row {k}: {key} must be a number, got {value!r} ({meaning})")
+            raise TableRowError(k, f"{key} must be a number, got {value!r} ({meaning})", key)
         if not np.isfinite(value):
-            raise ValueError(f"row {k}: {key} must be finite, got {value!r} ({meaning})")
+            raise TableRowError(k, f"{key} must be finite, got {value!r} ({meaning})", key)
     joint_type = row.get("type", "R")
     if not isinstance(joint_type, str) or joint_type.upper() not in ("R", "P"):
-        raise ValueError(
-            f'row {k}: type must be "R" (revolute) or "P" (prismatic), got {joint_type!r}'
+        raise TableRowError(
+            k, f'type must be "R" (revolute) or "P" (prismatic), got {joint_type!r}', "type"
         )
     joint_type = joint_type.upper()
     parallel = row.get("parallel", "beta" in row)
     if not isinstance(parallel, bool):
-        raise ValueError(f"row {k}: parallel must be true or false, got {parallel!r}")
+        raise TableRowError(k, f"parallel must be true or false, got {parallel!r}", "parallel")
     if "beta" in row and not parallel:
-        raise ValueError(
-            f"row {k}: beta is defined only on a parallel (Hayati) link, and this row says "
-            '"parallel": false; drop beta, or the "parallel": false'
+        raise TableRowError(
+            k,
+            "beta is defined only on a parallel (Hayati) link, and this row says "
+            '"parallel": false; drop beta, or the "parallel": false',
+            "beta",
+            value=False,
         )
     unit = "degrees" if joint_type == "R" else "mm"
     lim = row.get("limits", (-180.0, 180.0) if joint_type == "R" else (-1000.0, 1000.0))
@@ -100,14 +113,16 @@ def _table_row(k: int, row) -> tuple[Link, list[float]]:
         or len(lim) != 2
         or any(isinstance(v, bool) or not isinstance(v, numbers.Real) or np.isnan(v) for v in lim)
     ):
-        raise ValueError(
-            f"row {k}: limits must be [lower, upper], two numbers in {unit}, got {lim!r}"
+        raise TableRowError(
+            k, f"limits must be [lower, upper], two numbers in {unit}, got {lim!r}", "limits"
         )
     lo, hi = (float(v) for v in lim)
     if lo > hi:
-        raise ValueError(
-            f"row {k}: limits [{lo:g}, {hi:g}] ({unit}) have the lower above the upper; write "
-            f"them as [lower, upper]: [{hi:g}, {lo:g}]"
+        raise TableRowError(
+            k,
+            f"limits [{lo:g}, {hi:g}] ({unit}) have the lower above the upper; write them as "
+            f"[lower, upper]: [{hi:g}, {lo:g}]",
+            "limits",
         )
     link = Link(
         alpha_rad=np.radians(float(row["alpha"])),
