@@ -828,6 +828,24 @@ def test_a_model_file_that_is_not_json_is_shown_at_json_s_line_and_column(tmp_pa
     ]
 
 
+@pytest.mark.parametrize(
+    ("row", "col", "caret", "message"),
+    [
+        ('1;2;"3"x;4;5;6;7;8;9', 5, '"3"x', "',' expected after '\"'"),
+        ('1;2;3;4;5;6;7;"8" ;9', 15, '"8"', "',' expected after '\"'"),
+        ('1;2;3;4;5;6;7;8;"9', 17, '"9', "unexpected end of data"),
+        ('1;2;"3"";4;5;6;7;8;9', 5, '"3"";4;5;6;7;8;9', "unexpected end of data"),
+    ],
+)
+def test_a_cell_s_bad_quoting_is_shown_under_that_cell_not_the_whole_line(
+    tmp_path, row, col, caret, message
+):
+    path, err = _refused(tmp_path, "q.csv", f"{SIX}\n{row.replace(';', ',')}\n")
+    assert err[0] == f"{path}:2:{col}: error: bad quoting: {message}"
+    assert err[1] == "    " + row.replace(";", ",")
+    assert err[2] == "    " + " " * (col - 1) + "^" * len(caret)
+
+
 _MODEL_LINES = (
     '{\n  "name": "arm",\n  "rows": [\n    {"alpha": 0, "a": 0, "theta": 0, "d": 0},\n'
     '    {"alpha": 90, "a": "12", "theta": 0, "d": 0, "limits": [90, -90]},\n'

@@ -427,7 +427,26 @@ def _cells(at: _At) -> list[str]:
     try:
         return next(csv.reader([at.raw], delimiter=at.sep, strict=True))
     except csv.Error as exc:
-        raise at.error(f"bad quoting: {exc}") from None
+        raise at.error(f"bad quoting: {exc}", cell=_misquoted(at.raw, at.sep)) from None
+
+
+def _misquoted(raw: str, sep: str) -> int:
+    """The cell (0-based) whose quoting the csv module refused in a line: the first that opens
+    with a quote not closed just before its separator or the line's end; -1 for none."""
+    begin = k = 0
+    while True:
+        if raw.startswith('"', begin):
+            closed = _CLOSED.match(raw, begin)
+            if closed is None or not (
+                raw.startswith(sep, closed.end()) or closed.end() == len(raw)
+            ):
+                return k
+            stop = closed.end()
+        else:
+            stop = raw.find(sep, begin)
+        if stop < 0 or stop == len(raw):
+            return -1
+        begin, k = stop + len(sep), k + 1
 
 
 def _cell_span(raw: str, sep: str, k: int) -> tuple[int, int]:
@@ -448,6 +467,8 @@ def _cell_span(raw: str, sep: str, k: int) -> tuple[int, int]:
 # a quoted cell as the csv module reads it: a quote opening the cell, doubled quotes inside, a
 # separator within it; empty for a cell that does not open with a quote
 _QUOTED = re.compile(r'("(?:[^"]|"")*"?)?')
+# a quoted cell closed: its doubled quotes inside and the quote that ends it
+_CLOSED = re.compile(r'"(?:[^"]|"")*"')
 
 
 def _decimal_points(at: _At, picked: list[str], cols: _Columns, seen: dict[str, int]) -> list[str]:
