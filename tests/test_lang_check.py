@@ -849,3 +849,22 @@ def test_a_try_naming_a_running_failure_warns_when_it_ends_before_its_motion_run
     assert bool(found) == warned
     if warned:
         assert found[0].severity == "warning" and "`waitfor completed`" in found[0].hint
+
+
+@pytest.mark.parametrize(
+    ("body", "wait"),
+    [
+        ("  move PLATE\n  waitfor motion 50%", "waitfor motion 50%"),
+        ("  move PLATE\n  waitfor motion 100%", "waitfor motion 100%"),
+        ("  move PLATE\n  waitfor 0.5 s", "waitfor 0.5 s"),
+        ("  move PLATE\n  waitfor 2 s\n  waitfor motion 10%", "waitfor 2 s"),
+    ],
+)
+def test_a_try_whose_only_wait_after_its_motion_is_partial_or_timed_still_warns(body, wait):
+    src = f"try\n{body}\nexcept Collision\nend"
+    (found,) = [d for d in check(src).diagnostics if "queues and returns at once" in d.message]
+    assert found.severity == "warning" and found.span.line == 2
+    assert f"`{wait}` may end before it does" in found.message
+    assert "`waitfor completed`" in found.hint
+    waited = src.replace("\nexcept", "\n  waitfor completed\nexcept")
+    assert not [d for d in check(waited).diagnostics if "queues and returns" in d.message]

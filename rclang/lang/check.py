@@ -408,10 +408,19 @@ class _Checker:
         if named == {"GuardNotTriggered"} and not motion.guard:
             return
         kinds = " or ".join(f"`{k}`" for k in sorted(named))
-        self.report("warning", f"`{motion.verb}` queues and returns at once: a failure as it "
-                    f"runs comes at the next wait, after this `try`, so its `except` {kinds} "
-                    "does not catch it", motion.span,
-                    "wait for it inside the `try`: `waitfor completed` before `except`")  # fmt: skip
+        partial = _partial_wait_after(body, motion)
+        if partial is None:
+            self.report("warning", f"`{motion.verb}` queues and returns at once: a failure as it "
+                        f"runs comes at the next wait, after this `try`, so its `except` {kinds} "
+                        "does not catch it", motion.span,
+                        "wait for it inside the `try`: `waitfor completed` before `except`")  # fmt: skip
+            return
+        self.report("warning", f"`{motion.verb}` queues and returns at once, and "
+                    f"`{partial.span.text()}` may end before it does: a failure as it runs after "
+                    f"that comes at the next wait, after this `try`, so its `except` {kinds} does "
+                    "not catch it", motion.span,
+                    "wait for it to end inside the `try`: `waitfor completed` before `except` "
+                    "(a wait for part of a motion or for a time does not)")  # fmt: skip
 
     def pos_decl(self, s: ast.PosDecl, env) -> None:
         t6 = [t for t in s.lhs if isinstance(t, ast.Name) and t.id == "T6"]
@@ -535,8 +544,10 @@ def _merge(before: dict[int, tuple[Sym, Ty]], outcomes: list[dict[int, tuple[Sym
 
 #: The failures of a motion that come while the arm runs it, not when it is queued.
 _RUNNING_FAILURES = ("Collision", "GuardNotTriggered")
-#: Statements that let the arm run the queued motions before the program goes on.
-_WAITS = (ast.WaitCompleted, ast.WaitTime, ast.WaitMotion, ast.Measure, ast.Update, ast.Calibrate)
+#: Statements that let the arm run the queued motions to their end before the program goes on.
+_WAITS = (ast.WaitCompleted, ast.Measure, ast.Update, ast.Calibrate)
+#: Waits that may end while a motion still runs: for part of it, for a time.
+_PARTIAL_WAITS = (ast.WaitMotion, ast.WaitTime)
 
 
 def _last_unwaited_motion(body, may_wait: Callable[[ast.Call], bool]) -> ast.Motion | None:
@@ -568,6 +579,17 @@ def _last_unwaited_motion(body, may_wait: Callable[[ast.Call], bool]) -> ast.Mot
         elif waits(node):
             pending = None
     return pending
+
+
+def _partial_wait_after(body, motion: ast.Motion) -> ast.Stmt | None:
+    """The first wait in `body` after `motion` that may end before the motion does."""
+    after = False
+    for node in ast.walk(body):
+        if node is motion:
+            after = True
+        elif after and isinstance(node, _PARTIAL_WAITS):
+            return node
+    return None
 
 
 def _may_wait(call: ast.Call, env) -> bool:
