@@ -39,6 +39,27 @@ def test_unknown_name_suggests_the_nearest():
     assert d.code == "NameError" and "`TABLE`" in d.hint
 
 
+@pytest.mark.parametrize(
+    ("text", "written", "hint"),
+    [
+        ("move A speed 5 cm/s", "5 cm/s", "speeds are in mm/s, m/s, deg/s or rad/s: `50 mm/s`, or `5 cm / 1 s`"),
+        ("speed 2 * 1 rad/ms", "1 rad/ms", "speeds are in mm/s, m/s, deg/s or rad/s: `57295.8 deg/s`, or `1 rad / 1 ms`"),
+        ("print 3 N/mm", "3 N/mm", "divide two quantities: `3 N / 1 mm`"),
+    ],
+)  # fmt: skip
+def test_a_unit_after_a_slash_the_language_lacks_is_an_unknown_unit_with_the_quantity(
+    text, written, hint
+):
+    (d,) = check("const A = trsl(500 mm, 0, 300 mm) * rotx(180 deg)\n" + text).diagnostics
+    unit = written.split(" ")[1]
+    assert (d.severity, d.code, d.message) == ("error", "NameError", f"unknown unit `{unit}`")
+    assert (d.span.text(), d.hint) == (written, hint)
+
+
+def test_a_name_after_a_slash_is_divided_by_when_it_is_declared():
+    assert check("let s = 2\nprint 5 cm/s").diagnostics == ()
+
+
 def test_redeclaring_a_predeclared_name_is_an_error_with_a_hint():
     for name in ("PLATE", "mark", "PEG", "HOME"):
         (d,) = check(f"const {name} = trsl(1, 2, 3)").diagnostics

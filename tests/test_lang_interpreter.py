@@ -521,3 +521,10 @@ def test_a_builtin_s_argument_of_the_wrong_kind_met_while_running_is_named_as_th
     name = call[: call.index("(")]
     assert e.value.message.startswith(f"`{name}`: expected ")
     assert (e.value.span.line, e.value.span.col) == (2, col)
+
+
+def test_a_unit_read_as_a_name_is_unknown_with_a_hint_to_write_it_after_a_number():
+    with pytest.raises(RclError) as e:
+        run("print 5 cm/s")
+    assert e.value.message == "unknown name `s`"
+    assert e.value.hint.startswith("`s` is a unit, written after a number (`2 s`); the units with")

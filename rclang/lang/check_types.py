@@ -39,18 +39,22 @@ from .scope import RESERVED
 from .source import Diagnostic, Span
 from .values import (
     ANGLE,
+    ANGULAR_SPEED,
     DIMENSIONLESS,
     FORCE,
     LENGTH,
+    SPEED,
     TIME,
     TORQUE,
     UNITS,
     Dim,
+    Quantity,
     combine_dims,
     dim_text,
     equality_hint,
     mismatch_hint,
     plural,
+    show,
     whole_index,
 )
 
@@ -244,6 +248,8 @@ class ExprTypes:
                     return self._func_term(sym.node, env, e.span)
                 return POSE if sym.kind == "pos" else sym.ty
             case ast.Binary(op=op, left=left, right=right):
+                if op == "/" and self._unit_after_slash(left, right, env):
+                    return ANY
                 if op == "*":
                     self._position_in_product(left, right, env)
                     self._position_in_product(right, None, env)
@@ -342,6 +348,35 @@ class ExprTypes:
                     "flange pose `T6`, not for where the tool is", e.span,
                     f"put the offset inside an equation, `pos {near} : {lhs} = {rhs} * {extra}`, "
                     f"then `move {near}`; or stop short of it with `move {e.id} approach 30 mm`")  # fmt: skip
+
+    def _unit_after_slash(self, left, right, env) -> bool:
+        """`5 cm/s`: a unit word after `/` that names nothing, following a quantity, is a unit
+        the language does not have (`cm/s` lexes as `5 cm`, `/`, `s`). Reported as such, with the
+        quantity in a unit it has; True when reported."""
+        quantity = left
+        while isinstance(quantity, ast.Binary) and quantity.op in ("*", "/"):
+            quantity = quantity.right
+        if not (
+            isinstance(quantity, ast.QuantityLit)
+            and isinstance(right, ast.Name)
+            and right.id in UNITS
+            and right.id not in RESERVED
+            and lookup(env, right.id) is None
+        ):
+            return False
+        scale, dim = UNITS[quantity.unit]
+        over, over_dim = UNITS[right.id]
+        unit = f"{quantity.unit}/{right.id}"
+        written = f"{quantity.span.text()} / 1 {right.id}"
+        quotient = combine_dims("/", dim, over_dim)
+        if quotient in (SPEED, ANGULAR_SPEED):
+            value = show(Quantity(quantity.value * scale / over, quotient))
+            hint = f"speeds are in mm/s, m/s, deg/s or rad/s: `{value}`, or `{written}`"
+        else:
+            hint = f"divide two quantities: `{written}`"
+        self.report("error", f"unknown unit `{unit}`", quantity.span.join(right.span), hint,
+                    "NameError")  # fmt: skip
+        return True
 
     def _binary(self, op, a: Ty, b: Ty, e) -> Ty:
         if "any" in (a.kind, b.kind):

@@ -116,6 +116,8 @@ class UnknownName(RclError):
             message, hint = _NOT_IN_THE_LANGUAGE[name]
         if what == "function":
             hint = _unit_as_function(name) or hint
+        elif what == "name" and owner is None:
+            hint = _unit_as_name(name) or hint
         super().__init__(message, span, hint=hint)
         self.name = name
 
@@ -128,6 +130,19 @@ _NOT_IN_THE_LANGUAGE = {
     ),
     "continue": ("loops have no `continue`", "skip the rest of the body with an `if`"),
 }
+
+
+def _unit_as_name(name: str) -> str | None:
+    """The hint for a unit read as a name, most often after a `/` (`5 cm/s` lexes as `5 cm`, `/`,
+    `s`): the units with a `/` in them are the speeds'."""
+    from .values import UNITS
+
+    if name not in UNITS:
+        return None
+    return (
+        f"`{name}` is a unit, written after a number (`2 {name}`); the units with a `/` are mm/s, "
+        f"m/s, deg/s and rad/s, and `x / 1 {name}` divides by it"
+    )
 
 
 def _unit_as_function(name: str) -> str | None:
