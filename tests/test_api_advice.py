@@ -144,3 +144,14 @@ def test_a_line_refused_for_its_own_or_a_sticky_config_names_that_config_and_wha
         "to stay in righty, above, noflip, or get into righty, above, flip with a joint motion "
         "first"
     )
+
+
+def test_a_joint_beyond_its_limit_hints_at_its_range_in_the_check_and_the_run():
+    src = "movej (0, -90, 0, 0, 0, 0)"
+    e = only_error(src)
+    assert e.message == "`movej`: joint 1 would pass its lower limit by 20 deg at the goal"
+    assert e.hint == "joint 1 ranges from 20 deg to 340 deg"
+    assert runtime_error(src).hint == e.hint
+    assert only_error("movej (180, -90, 0, 0, 120, 0)").hint == (
+        "joint 5 ranges from -100 deg to 100 deg"
+    )

@@ -34,6 +34,9 @@ def _joint_limit_error(model: RobotModel, q: np.ndarray, t_s, fraction, goal) ->
     side = "upper" if q[k, j] > hi[j] else "lower"
     revolute = bool(model.revolute[j])
     by = f"{math.degrees(-worst):.3g} deg" if revolute else f"{-worst:.3g} mm"
+    ends = np.degrees([lo[j], hi[j]]) if revolute else np.array([lo[j], hi[j]])
+    unit = "deg" if revolute else "mm"
+    hint = f"joint {j + 1} ranges from {ends[0]:.4g} {unit} to {ends[1]:.4g} {unit}"
     if t_s is None:
         index, t, frac = -1, float("nan"), 1.0
     else:
@@ -47,6 +50,7 @@ def _joint_limit_error(model: RobotModel, q: np.ndarray, t_s, fraction, goal) ->
         t_s=t,
         fraction=frac,
         goal=goal,
+        hint=hint,
     )
 
 
