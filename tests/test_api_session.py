@@ -198,6 +198,13 @@ def test_check_samples_straight_lines_and_warns_about_configuration_changes():
     assert change.ok and [d.code for d in change.warnings] == ["ConfigUnavailable"]
 
 
+def test_a_movej_into_another_configuration_is_no_warning_as_its_joints_ask_for_it():
+    there = rclang.check("movej (180, -90, 0, 0, 10, 0)\nmovej HOME")
+    assert there.diagnostics == ()
+    after = rclang.check("movej (180, -90, 0, 0, 10, 0)\nmove " + HOVER)
+    assert [d.code for d in after.warnings] == ["ConfigUnavailable"]
+
+
 def test_predeclared_names_join_the_cells():
     names = {
         "FIXTURE": Pose(np.array([[1, 0, 0, 600], [0, 1, 0, 100], [0, 0, 1, 300], [0, 0, 0, 1.0]]))

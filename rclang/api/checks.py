@@ -92,7 +92,8 @@ class MotionChecker:
         for w in warnings:
             message = w.message if q_prev is not None else _alone(w.message)
             findings.append(Finding("warning", _sentence(g, message), "Singular"))
-        if q_prev is not None:
+        # A movej's joints are the configuration it asks for, which no `config` changes.
+        if q_prev is not None and g.verb != "movej":
             before, after = Config.of(self.model, q_prev), Config.of(self.model, q_end)
             if before != after:
                 findings.append(
