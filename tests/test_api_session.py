@@ -205,6 +205,24 @@ def test_a_movej_into_another_configuration_is_no_warning_as_its_joints_ask_for_
     assert [d.code for d in after.warnings] == ["ConfigUnavailable"]
 
 
+@pytest.mark.parametrize(
+    "program", ["const M = mark(7, 0)", "move PLATE * mark(3, -1) * trsl(0, 0, -50 mm)"]
+)
+def test_a_mark_outside_the_grid_known_before_running_is_refused_by_the_check_as_the_run(program):
+    (found,) = rclang.check(program, filename="<session>").diagnostics
+    with pytest.raises(RclError) as ran:
+        rclang.Session().execute(program, wait=True)
+    assert (found.severity, found.code) == ("error", "RuntimeError")
+    assert (found.message, found.span) == (ran.value.message, ran.value.span)
+    assert found.message.endswith("is outside 0..6") and found.span.text().startswith("mark(")
+
+
+def test_a_mark_inside_the_grid_or_not_known_is_no_finding():
+    assert rclang.check(
+        "let i = 6\nconst M = mark(i, 0)\nfor k in 0 .. 9\n    print mark(k, 0)\nend"
+    ).ok
+
+
 def test_predeclared_names_join_the_cells():
     names = {
         "FIXTURE": Pose(np.array([[1, 0, 0, 600], [0, 1, 0, 100], [0, 0, 1, 300], [0, 0, 0, 1.0]]))

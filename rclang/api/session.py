@@ -20,7 +20,7 @@ from ..controller import planner as pl
 from ..kinematics.puma import PUMA560_HOME_RAD
 from ..lang import ast
 from ..lang import check as lang_check
-from ..lang.errors import Cancelled, MotionFailed, RclError, RclRuntimeError, RclSyntaxError
+from ..lang.errors import Cancelled, MotionFailed, RclError, RclSyntaxError
 from ..lang.host import Settings
 from ..lang.interpreter import DEFAULT_STEP_LIMIT, Interpreter
 from ..lang.library import BUILTINS, POSE, Builtin
@@ -114,18 +114,16 @@ class CheckFailed(RclError):
 
 def cell_names(model) -> dict[str, object]:
     """The simulated cell's predeclared names: PLATE, mark(i, j), PEG, HOME and BASE."""
-    from ..sim import mark_frame, plate_frame
+    from ..sim import mark_frame, mark_index_problem, plate_frame
 
     def mark(i, j):
-        try:
-            return Pose(mark_frame(i, j))
-        except ValueError as e:
-            raise RclRuntimeError(str(e)) from None
+        return Pose(mark_frame(i, j))
 
     return {
         "PLATE": Pose(plate_frame()),
         "mark": Builtin("mark", (("int", "int"),), POSE, mark,
-                        "index mark i, j of the plate (0-based, 7 x 7), relative to PLATE"),
+                        "index mark i, j of the plate (0-based, 7 x 7), relative to PLATE",
+                        value_problem=mark_index_problem),
         "PEG": Pose(np.asarray(model.tool)),
         "HOME": Joints(np.asarray(PUMA560_HOME_RAD)),
         "BASE": Pose(np.asarray(model.base)),

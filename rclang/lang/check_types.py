@@ -349,6 +349,20 @@ class ExprTypes:
                     f"put the offset inside an equation, `pos {near} : {lhs} = {rhs} * {extra}`, "
                     f"then `move {near}`; or stop short of it with `move {e.id} approach 30 mm`")  # fmt: skip
 
+    def _known_call_values(self, node: Builtin, slots, e: ast.Call) -> None:
+        """A call whose arguments are all known before running, refused by the builtin's
+        `value_problem` as the run refuses it (`mark(7, 0)`)."""
+        values = [self.known_here(a) for a in e.args]
+        if any(v is UNKNOWN for v in values):
+            return
+        try:
+            coerced = [s.coerce(v) for s, v in zip(slots, values, strict=True)]
+        except RclError:
+            return  # the argument's slot refuses it, as reported with the argument
+        problem = node.value_problem(*coerced)
+        if problem:
+            self.refused(problem, e.span, "RuntimeError")
+
     def _unit_after_slash(self, left, right, env) -> bool:
         """`5 cm/s`: a unit word after `/` that names nothing, following a quantity, is a unit
         the language does not have (`cm/s` lexes as `5 cm`, `/`, `s`). Reported as such, with the
@@ -498,6 +512,8 @@ class ExprTypes:
                                 hint if code == "UnitError" else None, code)  # fmt: skip
                 elif s.refuses_values:
                     self.known_slot_value(s, a, name)
+            if node.value_problem is not None:
+                self._known_call_values(node, slots, e)
             scalars = all(t.kind in ("number", "quantity") for t in args)
             if (
                 node.unit_problem is not None

@@ -348,6 +348,10 @@ class Builtin:
     #: square root of a length), or None: what its `fn` raises as a UnitError, which the checker
     #: then reports before the run wherever it knows the arguments' dimensions.
     unit_problem: Callable[[Sequence[Dim]], str | None] | None = None
+    #: Why these arguments (as the slots coerce them) name nothing it can give (`mark(7, 0)` of a
+    #: 7 x 7 grid), or None: the call's RuntimeError, which the checker then reports before the
+    #: run wherever it knows every argument's value.
+    value_problem: Callable[..., str | None] | None = None
 
     def signature_for(self, n: int) -> tuple[Slot, ...] | None:
         for sig in self.signatures:
@@ -387,6 +391,8 @@ class Builtin:
                 err.message = f"`{self.name}`: {err.message}"
                 err.args = (err.message,)
                 raise err.located(sources[k].span if sources else None) from None
+        if self.value_problem is not None and (problem := self.value_problem(*coerced)):
+            raise RclRuntimeError(problem)
         return self.fn(host, *coerced) if self.reading else self.fn(*coerced)
 
     def unit_hint(self, args: list[tuple[ast.Expr, Dim | None]]) -> str | None:

@@ -5,7 +5,7 @@
 """
 
 from .cell import SampleLog, SimulatedCell
-from .plate import mark_frame, mark_world, plate_frame
+from .plate import mark_frame, mark_index_problem, mark_world, plate_frame
 from .truth import TRUTHS, true_model
 
 __all__ = [
@@ -13,6 +13,7 @@ __all__ = [
     "SampleLog",
     "SimulatedCell",
     "mark_frame",
+    "mark_index_problem",
     "mark_world",
     "plate_frame",
     "true_model",

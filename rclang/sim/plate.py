@@ -66,12 +66,21 @@ def plate_top_corners_world() -> np.ndarray:
     return around + np.asarray(PLATE_CENTRE_WORLD_MM)
 
 
+def mark_index_problem(i: int, j: int) -> str | None:
+    """Why whole numbers i, j name no mark (one outside 0..6), or None."""
+    for name, k in (("i", i), ("j", j)):
+        if not 0 <= k < GRID_SIZE:
+            return f"mark index {name}={k} is outside 0..{GRID_SIZE - 1}"
+    return None
+
+
 def _check_index(i, j) -> tuple[int, int]:
     for name, k in (("i", i), ("j", j)):
         if isinstance(k, bool) or not isinstance(k, (int, np.integer)):
             raise ValueError(f"mark index {name} must be an integer, got {k!r}")
-        if not 0 <= k < GRID_SIZE:
-            raise ValueError(f"mark index {name}={k} is outside 0..{GRID_SIZE - 1}")
+    problem = mark_index_problem(i, j)
+    if problem is not None:
+        raise ValueError(problem)
     return int(i), int(j)
 
 
