@@ -870,3 +870,13 @@ def test_a_try_naming_a_running_failure_warns_when_it_ends_before_its_motion_run
     assert bool(found) == warned
     if warned:
         assert found[0].severity == "warning" and "`waitfor completed`" in found[0].hint
+
+
+def test_a_pose_field_near_none_lists_the_fields_in_the_check_as_in_the_run():
+    found = _found_as_the_run_raises("const P = trsl(1, 2, 3)\nlet q = P\nprint q.postion")
+    assert found.hint == (
+        "its fields are `p`, `x`, `y`, `z`, `rpy`, `roll`, `pitch`, `yaw`, `eul`, `xaxis`, "
+        "`yaxis`, `zaxis`"
+    )
+    (near,) = check("print trsl(1, 2, 3).yew").diagnostics
+    assert near.hint == "did you mean `yaw`?"

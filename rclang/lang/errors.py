@@ -110,8 +110,11 @@ class UnknownName(RclError):
     def __init__(
         self, name: str, known: Iterable[str], span: Span | None = None, what="name", owner=None
     ):
+        known = list(known)
         hint = did_you_mean(name, set(known) - {name})
         message = f"{owner} has no field `{name}`" if owner else f"unknown {what} `{name}`"
+        if owner and hint is None and len(known) <= _FIELDS_LISTED:
+            hint = "its fields are " + ", ".join(f"`{f}`" for f in known)
         if what == "name" and name in _NOT_IN_THE_LANGUAGE:
             message, hint = _NOT_IN_THE_LANGUAGE[name]
         if what == "function":
@@ -120,6 +123,11 @@ class UnknownName(RclError):
             hint = _unit_as_name(name) or hint
         super().__init__(message, span, hint=hint)
         self.name = name
+
+
+#: A value with no field near a misspelt one lists its fields when it has at most this many (a
+#: pose's twelve), not a report's or a motion result's dozens.
+_FIELDS_LISTED = 12
 
 
 # Words of other languages that programs reach for, with what to write instead.
