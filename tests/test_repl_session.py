@@ -334,6 +334,20 @@ def test_a_block_refused_at_the_terminal_says_none_of_it_ran_and_its_stray_end_s
     assert d.text.count("note:") == 2
 
 
+def test_a_stray_end_names_its_refused_block_after_a_body_line_that_failed_on_its_own():
+    with driven(cell()) as d:
+        d.send("for i in 0 .. 2\r")
+        d.send("  print i +\r")
+        d.send("  print i\r")  # on its own, `i` is unknown
+        d.send("end\r")
+        d.send('print "after"\r')
+        d.wait_printed("after")
+        d.finish()
+    assert "error: unknown name `i`" in d.text
+    assert "error: `end` without an open block" in d.text
+    assert "note: the `for` block it would end was refused above" in d.text
+
+
 def test_each_stray_end_after_a_refused_nested_block_names_the_block_it_would_end():
     with driven(cell()) as d:
         d.send("for i in 0 .. 2\r")

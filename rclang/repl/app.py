@@ -163,7 +163,8 @@ class Repl:
             )
         if text.strip() == "end" and self.refused_blocks:
             return f"\nnote: the `{self.refused_blocks.pop()}` block it would end was refused above"
-        self.refused_blocks = []
+        # A body line that fails on its own (its loop variable unknown outside the block) is one
+        # of those inputs too: it leaves the blocks for the `end`s still to come.
         return ""
 
 
