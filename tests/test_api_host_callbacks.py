@@ -99,6 +99,17 @@ def test_an_on_sample_error_stops_the_arm_and_drops_the_queue():
     assert np.allclose(session.state().tip_mm, [425.0, 75.0, 218.0], atol=1e-6)
 
 
+def test_an_on_sample_error_stops_the_arm_mid_motion_without_pacing_or_a_cancel_hook():
+    # Nothing else watching makes the host run a whole segment per controller call; the
+    # callback alone must still see the samples in time for its error to stop the arm.
+    session = rclang.Session(on_sample=failing_once_after(0.3))
+    session.execute(f"move {HOVER}\nmove {OTHER}")
+    with pytest.raises(VisualiserDied):
+        session.wait()
+    assert session.state().queued == 0
+    assert 0.3 < session.state().time_s < 0.5, "stopped where the callback failed, mid-motion"
+
+
 def _sensor(fail_after: int):
     """A host's function `sensor()` (a length) that raises after `fail_after` good calls."""
     from rclang.lang.library import LENGTH_TY, Builtin

@@ -2,9 +2,9 @@
 callback, the trace file, and the cancel check between chunks.
 
 The host runs motions in chunks of `chunk_s` virtual seconds whenever someone is watching (pacing,
-a cancel hook, a trace), so a person sees the arm move, another thread can stop it and the trace
-gets instrument readings; otherwise a whole segment runs in one call. Poses are computed for a
-whole chunk at once.
+a cancel hook, a trace, a per-sample callback), so a person sees the arm move, another thread or
+the callback can stop it and the trace gets instrument readings; otherwise a whole segment runs in
+one call. Poses are computed for a whole chunk at once.
 """
 
 from __future__ import annotations
@@ -94,7 +94,11 @@ class SampleSink:
         self.pace = float(pace)
         self.cancelled = cancel_check(cancel)
         self.trace = trace
-        self.chunked = pace > 0.0 or cancel is not None or trace is not None
+        # An on_sample that raises must stop the arm near the sample it saw, not at the end
+        # of a segment already run.
+        self.chunked = (
+            pace > 0.0 or cancel is not None or trace is not None or on_sample is not None
+        )
         self.chunk_s = float(chunk_s) if trace is None else max(float(chunk_s), Trace.PERIOD_S)
         self._origin: tuple[float, float] | None = None
 
