@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rclang.api.calibrate import calibrate_cell, calibration_service, plate_marks
+from rclang.api.calibrate import SIGMA_MM, calibrate_cell, calibration_service, plate_marks
 from rclang.api.probe_robot import CellProbe, PlateZone
 from rclang.calibration.probe import ProbeRobot
 from rclang.controller import Singular
@@ -207,6 +207,17 @@ def test_a_refusal_after_touches_that_gave_no_measurement_says_how_many_and_why(
     assert not report.ok and report.error.startswith("too few points")
     assert "touches gave no measurement and 0 did" in report.error
     assert "Singular" in report.error and "blocked for the test" in report.error
+
+
+def test_a_refusal_after_probing_still_counts_what_was_asked_planned_and_skipped():
+    cell = BlockedDescents(blocked=all)
+    report = calibrate_cell(cell, InMemoryStore(), points=12).report
+    assert not report.ok
+    assert report.points_requested == 12 and report.points_planned >= 12
+    assert report.points_used == 0 and len(report.skipped) == cell.guarded
+    assert all(s.reason.startswith("Singular") for s in report.skipped)
+    assert report.tool == "PEG" and report.sigma_expected_mm == SIGMA_MM
+    assert report.virtual_seconds > 0.0 and report.store_version is None
 
 
 PROBE_AFTER_CALIBRATING = """\

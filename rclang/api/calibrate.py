@@ -312,16 +312,29 @@ def calibrate_cell(
     v0 = controller.now()
     run = probe(arm, design, on_progress=report)
     meas = run.measurements
+
+    def refused(error: str, points_used: int = 0) -> CalibrationRun:
+        # The touches were made: what was asked, planned and skipped is known all the same.
+        out = CalibrationReport(
+            ok=False,
+            robot=robot,
+            error=error,
+            points_requested=points,
+            points_planned=len(design.q),
+            points_used=points_used,
+            skipped=tuple(run.skipped),
+            sigma_expected_mm=float(sigma_mm),
+            tool=tool_name,
+            seconds=clock() - t0,
+            virtual_seconds=controller.now() - v0,
+        )
+        return CalibrationRun(out, measurements=meas, design=design)
+
     try:
         fit = identify(model, meas, sigma_mm=sigma_mm, robust=robust)
     except CalibrationRefused as e:
         arm.park()  # a refusal says why; where the arm ends up is secondary
-        error = e.reason + _lost_touches(run.skipped, len(meas))
-        return CalibrationRun(
-            CalibrationReport(ok=False, robot=robot, error=error, seconds=clock() - t0),
-            measurements=meas,
-            design=design,
-        )
+        return refused(e.reason + _lost_touches(run.skipped, len(meas)))
     calibrated = fit.to_calibrated_model(robot, 0, meas, tool=model.tool, created=_now_iso())
     validation = _validate(arm, design, model, calibrated, report)
     parked = arm.park()
@@ -329,11 +342,7 @@ def calibrate_cell(
         version = store.save(calibrated)
     except StoreError as e:
         kept = _keep_measurements(store, robot, meas, model)
-        return CalibrationRun(
-            CalibrationReport(ok=False, robot=robot, error=f"{e}; {kept}", seconds=clock() - t0),
-            measurements=meas,
-            design=design,
-        )
+        return refused(f"{e}; {kept}", fit.points_used)
     replaced = sum(s.replacement >= 0 for s in run.skipped)
     skipped_warnings = tuple(
         w
