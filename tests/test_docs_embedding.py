@@ -3,6 +3,7 @@ type them, and each `print(...)  # TEXT` line prints TEXT."""
 
 from __future__ import annotations
 
+import ast
 import contextlib
 import io
 import re
@@ -65,3 +66,22 @@ def test_the_session_methods_the_page_gives_have_the_parameters_it_shows():
         assert shown[1] == code, (
             f"docs/embedding.md shows {name}({shown[1]}); the code's is ({code})"
         )
+
+
+def test_the_page_shows_how_a_host_builds_its_own_function_with_the_builtins_parameters():
+    import dataclasses
+
+    from rclang.lang import library
+
+    text = " ".join(EMBEDDING.read_text(encoding="utf-8").split())
+    shown = re.search(r"`Builtin\(([^`]*)\)` of `rclang.lang.library`", text)
+    assert shown, "docs/embedding.md does not say how to build a `Builtin`"
+    fields = {f.name: f for f in dataclasses.fields(library.Builtin)}
+    for part in shown[1].split(", "):
+        name, _, default = part.partition("=")
+        assert name in fields, f"the page shows Builtin({shown[1]}); it has no `{name}`"
+        if default:
+            code = fields[name].default
+            assert code == ast.literal_eval(default), f"`{name}` defaults to {code!r}"
+    for ty in re.findall(r"`([A-Z_]+)`", text[shown.end() : shown.end() + 400]):
+        assert hasattr(library, ty), f"the page names `{ty}`, which rclang.lang.library lacks"
