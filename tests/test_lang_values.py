@@ -125,7 +125,6 @@ def test_print_shows_float_noise_beside_the_values_it_is_printed_with_as_0(value
         (1e-15, "1e-15"),
         (-1e-300, "-1e-300"),
         (np.sin(np.pi), "1.22465e-16"),
-        (Quantity(-2.85275e-15 * np.pi / 180, _DEG_DIM), "-2.85275e-15 deg"),
         (make_quantity(3e-14, "mm"), "3e-14 mm"),
         (make_quantity(1e-9, "mm"), "1e-09 mm"),
         (make_quantity(1e-9, "rad"), "5.72958e-08 deg"),
@@ -134,6 +133,20 @@ def test_print_shows_float_noise_beside_the_values_it_is_printed_with_as_0(value
     ],
 )
 def test_print_shows_a_lone_number_as_itself_however_small(value, printed):
+    assert show(value) == printed
+
+
+@pytest.mark.parametrize(
+    ("value", "printed"),
+    [
+        (Quantity(-2.85275e-15 * np.pi / 180, _DEG_DIM), "0 deg"),
+        (make_quantity(1e-13, "rad"), "0 deg"),
+        (make_quantity(1e-9, "deg"), "1e-09 deg"),
+        (make_quantity(np.array([1e-15, 1.0]), "deg"), "[0, 1] deg"),
+        (make_quantity(np.array([1e-9, 1.0]), "deg"), "[1e-09, 1] deg"),
+    ],
+)
+def test_print_shows_an_angle_beside_a_half_turn_even_alone(value, printed):
     assert show(value) == printed
 
 

@@ -469,7 +469,8 @@ def plural(n: int, word: str) -> str:
 #: size S (an array's components beside the array's norm, a pose's angles beside a half turn)
 #: prints as 0 within PRINT_NOISE * S of zero: the cell's computations leave errors of a few
 #: 1e-16 of the values they combine, while a precise solution's 1e-9 mm residual beside a metre is
-#: 1e-12 of it. A lone number has nothing beside it, so it prints as itself (`1e-15` as `1e-15`).
+#: 1e-12 of it. A lone number has nothing beside it, so it prints as itself (`1e-15` as `1e-15`);
+#: a lone angle is beside the half turn every angle lies within.
 PRINT_NOISE = 1e-13
 
 
@@ -478,17 +479,23 @@ def _settled(x: float, beside: float) -> float:
     return 0.0 if abs(x) < PRINT_NOISE * beside else float(x) + 0.0
 
 
+def _half_turn(q: Quantity) -> float:
+    """An angle lies on a circle: float noise in it is relative to a half turn (in the unit it is
+    shown in), so a computed yaw of -3e-15 deg prints as 0 deg even alone."""
+    return math.pi / UNITS[_unit_of(q.dim)][0] if q.dim == ANGLE else 0.0
+
+
 def _general(x, beside: float = 0.0) -> str:
     if isinstance(x, (int, np.integer)):
         return str(int(x))
     return f"{_settled(x, beside):.6g}"
 
 
-def _components(values: np.ndarray) -> str:
-    """An array's components, each beside the array's norm."""
+def _components(values: np.ndarray, beside: float = 0.0) -> str:
+    """An array's components, each beside the array's norm (or `beside`, if larger)."""
     flat = np.ravel(values)
     norm = float(np.linalg.norm(flat)) if flat.dtype.kind == "f" else 0.0
-    return "[" + ", ".join(_general(x, norm) for x in flat) + "]"
+    return "[" + ", ".join(_general(x, max(norm, beside)) for x in flat) + "]"
 
 
 def show(v, *, nested: bool = False) -> str:
@@ -504,8 +511,8 @@ def show(v, *, nested: bool = False) -> str:
     if isinstance(v, Quantity):
         value, unit = _display(v)
         if np.ndim(value):
-            return f"{_components(value)} {unit}"
-        return f"{_general(value)} {unit}".rstrip()
+            return f"{_components(value, _half_turn(v))} {unit}"
+        return f"{_general(value, _half_turn(v))} {unit}".rstrip()
     if isinstance(v, Pose):
         if v.m.ndim > 2:
             return f"{len(v.m)} poses"
