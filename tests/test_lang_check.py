@@ -39,6 +39,27 @@ def test_unknown_name_suggests_the_nearest():
     assert d.code == "NameError" and "`TABLE`" in d.hint
 
 
+@pytest.mark.parametrize(
+    ("text", "written", "hint"),
+    [
+        ("move A speed 5 cm/s", "5 cm/s", "speeds are in mm/s, m/s, deg/s or rad/s: `50 mm/s`, or `5 cm / 1 s`"),
+        ("speed 2 * 1 rad/ms", "1 rad/ms", "speeds are in mm/s, m/s, deg/s or rad/s: `57295.8 deg/s`, or `1 rad / 1 ms`"),
+        ("print 3 N/mm", "3 N/mm", "divide two quantities: `3 N / 1 mm`"),
+    ],
+)  # fmt: skip
+def test_a_unit_after_a_slash_the_language_lacks_is_an_unknown_unit_with_the_quantity(
+    text, written, hint
+):
+    (d,) = check("const A = trsl(500 mm, 0, 300 mm) * rotx(180 deg)\n" + text).diagnostics
+    unit = written.split(" ")[1]
+    assert (d.severity, d.code, d.message) == ("error", "NameError", f"unknown unit `{unit}`")
+    assert (d.span.text(), d.hint) == (written, hint)
+
+
+def test_a_name_after_a_slash_is_divided_by_when_it_is_declared():
+    assert check("let s = 2\nprint 5 cm/s").diagnostics == ()
+
+
 def test_redeclaring_a_predeclared_name_is_an_error_with_a_hint():
     for name in ("PLATE", "mark", "PEG", "HOME"):
         (d,) = check(f"const {name} = trsl(1, 2, 3)").diagnostics
@@ -849,3 +870,32 @@ def test_a_try_naming_a_running_failure_warns_when_it_ends_before_its_motion_run
     assert bool(found) == warned
     if warned:
         assert found[0].severity == "warning" and "`waitfor completed`" in found[0].hint
+
+
+@pytest.mark.parametrize(
+    ("body", "wait"),
+    [
+        ("  move PLATE\n  waitfor motion 50%", "waitfor motion 50%"),
+        ("  move PLATE\n  waitfor motion 100%", "waitfor motion 100%"),
+        ("  move PLATE\n  waitfor 0.5 s", "waitfor 0.5 s"),
+        ("  move PLATE\n  waitfor 2 s\n  waitfor motion 10%", "waitfor 2 s"),
+    ],
+)
+def test_a_try_whose_only_wait_after_its_motion_is_partial_or_timed_still_warns(body, wait):
+    src = f"try\n{body}\nexcept Collision\nend"
+    (found,) = [d for d in check(src).diagnostics if "queues and returns at once" in d.message]
+    assert found.severity == "warning" and found.span.line == 2
+    assert f"`{wait}` may end before it does" in found.message
+    assert "`waitfor completed`" in found.hint
+    waited = src.replace("\nexcept", "\n  waitfor completed\nexcept")
+    assert not [d for d in check(waited).diagnostics if "queues and returns" in d.message]
+
+
+def test_a_pose_field_near_none_lists_the_fields_in_the_check_as_in_the_run():
+    found = _found_as_the_run_raises("const P = trsl(1, 2, 3)\nlet q = P\nprint q.postion")
+    assert found.hint == (
+        "its fields are `p`, `x`, `y`, `z`, `rpy`, `roll`, `pitch`, `yaw`, `eul`, `xaxis`, "
+        "`yaxis`, `zaxis`"
+    )
+    (near,) = check("print trsl(1, 2, 3).yew").diagnostics
+    assert near.hint == "did you mean `yaw`?"

@@ -105,6 +105,19 @@ def test_tab_completes_names_in_scope_keywords_and_result_fields():
         d.finish()
 
 
+def test_tab_completes_the_fields_of_a_field_of_a_motion_result():
+    with driven(cell()) as d:
+        d.send("r = movej HOME\r")
+        d.wait_printed("movej: done")
+        d.send("print r.t6.pi\t")
+        d.wait_typed("print r.t6.pitch")
+        d.send("\x03")
+        d.send("print last.t6.rol\t")
+        d.wait_typed("print last.t6.roll")
+        d.send("\x03")
+        d.finish()
+
+
 def test_tab_completes_the_fields_of_t6_and_last_which_have_no_value_until_read():
     with driven(cell()) as d:
         d.send("print T6.pit\t")
@@ -332,6 +345,20 @@ def test_a_block_refused_at_the_terminal_says_none_of_it_ran_and_its_stray_end_s
     assert "error: `end` without an open block" in d.text
     assert "note: the `for` block it would end was refused above" in d.text
     assert d.text.count("note:") == 2
+
+
+def test_a_stray_end_names_its_refused_block_after_a_body_line_that_failed_on_its_own():
+    with driven(cell()) as d:
+        d.send("for i in 0 .. 2\r")
+        d.send("  print i +\r")
+        d.send("  print i\r")  # on its own, `i` is unknown
+        d.send("end\r")
+        d.send('print "after"\r')
+        d.wait_printed("after")
+        d.finish()
+    assert "error: unknown name `i`" in d.text
+    assert "error: `end` without an open block" in d.text
+    assert "note: the `for` block it would end was refused above" in d.text
 
 
 def test_each_stray_end_after_a_refused_nested_block_names_the_block_it_would_end():

@@ -110,14 +110,24 @@ class UnknownName(RclError):
     def __init__(
         self, name: str, known: Iterable[str], span: Span | None = None, what="name", owner=None
     ):
+        known = list(known)
         hint = did_you_mean(name, set(known) - {name})
         message = f"{owner} has no field `{name}`" if owner else f"unknown {what} `{name}`"
+        if owner and hint is None and len(known) <= _FIELDS_LISTED:
+            hint = "its fields are " + ", ".join(f"`{f}`" for f in known)
         if what == "name" and name in _NOT_IN_THE_LANGUAGE:
             message, hint = _NOT_IN_THE_LANGUAGE[name]
         if what == "function":
             hint = _unit_as_function(name) or hint
+        elif what == "name" and owner is None:
+            hint = _unit_as_name(name) or hint
         super().__init__(message, span, hint=hint)
         self.name = name
+
+
+#: A value with no field near a misspelt one lists its fields when it has at most this many (a
+#: pose's twelve), not a report's or a motion result's dozens.
+_FIELDS_LISTED = 12
 
 
 # Words of other languages that programs reach for, with what to write instead.
@@ -128,6 +138,19 @@ _NOT_IN_THE_LANGUAGE = {
     ),
     "continue": ("loops have no `continue`", "skip the rest of the body with an `if`"),
 }
+
+
+def _unit_as_name(name: str) -> str | None:
+    """The hint for a unit read as a name, most often after a `/` (`5 cm/s` lexes as `5 cm`, `/`,
+    `s`): the units with a `/` in them are the speeds'."""
+    from .values import UNITS
+
+    if name not in UNITS:
+        return None
+    return (
+        f"`{name}` is a unit, written after a number (`2 {name}`); the units with a `/` are mm/s, "
+        f"m/s, deg/s and rad/s, and `x / 1 {name}` divides by it"
+    )
 
 
 def _unit_as_function(name: str) -> str | None:
