@@ -436,6 +436,7 @@ def test_a_func_that_calls_itself_through_another_is_checked_without_a_crash():
         ("print max(3)", "`max` takes 2 or more arguments, got 1"),
         ("print round(1, 2)", "`round` takes 1 argument, got 2"),
         ("print mod(7)", "`mod` takes 2 arguments, got 1"),
+        ("print trsl(1, 2)", "`trsl` takes 1 or 3 arguments, got 2"),
         ("proc f(a)\nend\nf(1, 2)", "`f` takes 1 argument, got 2"),
         (
             "pos P : T6 = PLATE\nupdate PLATE from P",

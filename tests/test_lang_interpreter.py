@@ -528,3 +528,8 @@ def test_a_unit_read_as_a_name_is_unknown_with_a_hint_to_write_it_after_a_number
         run("print 5 cm/s")
     assert e.value.message == "unknown name `s`"
     assert e.value.hint.startswith("`s` is a unit, written after a number (`2 s`); the units with")
+
+
+def test_a_call_with_a_wrong_count_lists_the_counts_it_takes_in_ascending_order():
+    with pytest.raises(RclTypeError, match=re.escape("`trsl` takes 1 or 3 arguments, got 2")):
+        run("let n = 2\nprint trsl(n, n)")

@@ -368,8 +368,9 @@ class Builtin:
         """How many arguments it takes, with the noun: `1 argument`, `2 or 3 arguments`."""
         if self.signatures == ((),):
             return "no arguments"
+        # Ascending, whatever order the signatures are tried in: `1 or 3`, never `3 or 1`.
         counts = []
-        for sig in self.signatures:
+        for sig in sorted(self.signatures, key=lambda sig: len(sig) - (sig[-1:] == ("...",))):
             counts.append(f"{len(sig) - 1} or more" if sig and sig[-1] == "..." else str(len(sig)))
         return " or ".join(counts) + (" argument" if counts == ["1"] else " arguments")
 
