@@ -395,3 +395,14 @@ def test_to_after_a_number_outside_a_for_range_is_still_an_unknown_unit():
     with pytest.raises(RclSyntaxError) as e:
         parser.parse("let d = 3 to\n", "test.rcl")
     assert e.value.message == "unknown unit `to`"
+
+
+def test_a_missing_end_names_every_block_still_open_innermost_first_with_its_line():
+    text = "proc p()\n  for i in 1 .. 3\n    if i > 1\n      print i\n"
+    with pytest.raises(RclSyntaxError) as e:
+        parser.parse(text, "f.rcl")
+    assert e.value.message == (
+        "missing `end`: the `if` at 3:5, the `for` at 2:3 and the `proc` at 1:1 are not closed"
+    )
+    assert str(e.value.span) == "f.rcl:3:5"
+    assert "add 3 `end`s" in e.value.hint

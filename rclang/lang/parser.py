@@ -486,10 +486,21 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
         if open_blocks:
             word, line, col = open_blocks[-1]
             last = len(source.lines)
+            span = source.span(line, col, line, col + len(word))
+            if len(open_blocks) == 1:
+                return RclSyntaxError(
+                    f"missing `end`: the `{word}` block opened at line {line} is not closed",
+                    span,
+                    hint=f"add `end` after the block's last statement (the input ends at line {last})",
+                )
+            # Every block still open, innermost first, so the count of `end`s to add is plain.
+            named = [f"the `{w}` at {n}:{c}" for w, n, c in reversed(open_blocks)]
+            listed = ", ".join(named[:-1]) + " and " + named[-1]
             return RclSyntaxError(
-                f"missing `end`: the `{word}` block opened at line {line} is not closed",
-                source.span(line, col, line, col + len(word)),
-                hint=f"add `end` after the block's last statement (the input ends at line {last})",
+                f"missing `end`: {listed} are not closed",
+                span,
+                hint=f"add {len(open_blocks)} `end`s, one after each block's last statement, "
+                f"innermost first (the input ends at line {last})",
             )
         return RclSyntaxError("unexpected end of the input", _token_span(token, source))
 
