@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from lang_support import check, predeclared, run
+from lang_support import RecordingHost, check, predeclared, run
 
 from rclang.lang.check import check as check_program
 from rclang.lang.errors import RclError, RclRuntimeError, RclSyntaxError, UnitError
@@ -900,3 +900,22 @@ def test_a_pose_field_near_none_lists_the_fields_in_the_check_as_in_the_run():
     )
     (near,) = check("print trsl(1, 2, 3).yew").diagnostics
     assert near.hint == "did you mean `yaw`?"
+
+
+@pytest.mark.parametrize(
+    ("src", "col"),
+    [
+        ('movej (0, -90, "0", 0, 0, 0)', 16),
+        ("movej [0, -90, 0, 5 mm, 0, 0]", 19),
+        ('print rot((0, "a", 1), 90 deg)', 15),
+    ],
+)
+def test_a_tuple_argument_with_a_wrong_item_is_careted_at_that_item_in_the_check_and_the_run(
+    src, col
+):
+    (d,) = check(src).errors
+    assert (d.span.line, d.span.col) == (1, col)
+    with pytest.raises(RclError) as e:
+        run(src, RecordingHost())
+    assert e.value.message == d.message
+    assert (e.value.span.line, e.value.span.col) == (1, col)

@@ -30,6 +30,7 @@ from .library import (
     Builtin,
     Slot,
     Ty,
+    item_span,
     quantity_ty,
     sequence_ty,
     slot,
@@ -345,7 +346,7 @@ class ExprTypes:
             return s.coerce(value)
         except RclError as err:
             message = err.message if name is None else f"`{name}`: {err.message}"
-            self.refused(message, e.span, err.kind)
+            self.refused(message, item_span(e, err), err.kind)
             return UNKNOWN
 
     def _position_in_product(self, e, offset, env) -> None:

@@ -73,6 +73,9 @@ class RclError(Exception):
         self.hint = hint
         self.notes = tuple(notes)
         self.frames: list[Frame] = []
+        #: Which item of a tuple or list argument a slot refused (its index), so the caret can
+        #: point at that item where the argument is written out item by item.
+        self.item: int | None = None
 
     def located(self, span: Span | None) -> RclError:
         """Give the error a location if it has none yet (values raise unlocated errors)."""

@@ -23,7 +23,7 @@ from .errors import (
     reading_in_samples,
 )
 from .host import MotionHost
-from .library import Builtin, slot
+from .library import Builtin, item_span, slot
 from .runtime import UNKNOWN, Closure, ResultRef, Unknowable, host_call
 from .scope import RESERVED, Scope
 from .source import Span
@@ -127,7 +127,7 @@ class Evaluator:
         try:
             return slot(name).coerce(self.eval(expr, scope))
         except RclError as err:
-            raise err.located(expr.span) from None
+            raise err.located(item_span(expr, err)) from None
 
     def pose(self, expr: ast.Expr, scope: Scope, at) -> np.ndarray:
         v = self.eval(expr, scope, at)

@@ -269,11 +269,31 @@ def _as_point(v) -> np.ndarray:
     raise RclTypeError(f"expected a pose or a position, got {type_name(v)}")
 
 
+def _items(coerce: Callable, items) -> np.ndarray:
+    """Each item coerced; an item refused names its index in the error (`item`)."""
+    out = []
+    for k, x in enumerate(items):
+        try:
+            out.append(coerce(x))
+        except RclError as err:
+            err.item = k
+            raise
+    return np.array(out, dtype=float)
+
+
+def item_span(expr: ast.Expr, err: RclError):
+    """Where an argument a slot refused is wrong: the item the error names, where the argument
+    is written out as a tuple or a list of items, else the whole argument."""
+    if err.item is not None and isinstance(expr, (ast.TupleExpr, ast.ListExpr)):
+        return expr.items[err.item].span
+    return expr.span
+
+
 def _as_axis(v) -> np.ndarray:
     if isinstance(v, Vec):
         return v.v
     if isinstance(v, (tuple, list)) and len(v) == 3:
-        return np.array([float(_as_number(x)) for x in v])
+        return _items(lambda x: float(_as_number(x)), v)
     raise RclTypeError(f"expected an axis (a vector or three numbers), got {type_name(v)}")
 
 
@@ -281,7 +301,7 @@ def _as_joints(v) -> np.ndarray:
     if isinstance(v, Joints):
         return v.q
     if isinstance(v, (tuple, list)):
-        return np.array([SLOTS["angle"].coerce(x) for x in v], dtype=float)
+        return _items(SLOTS["angle"].coerce, v)
     raise RclTypeError(f"expected joint values, got {type_name(v)}")
 
 
@@ -391,7 +411,7 @@ class Builtin:
             except RclError as err:
                 err.message = f"`{self.name}`: {err.message}"
                 err.args = (err.message,)
-                raise err.located(sources[k].span if sources else None) from None
+                raise err.located(item_span(sources[k], err) if sources else None) from None
         if self.value_problem is not None and (problem := self.value_problem(*coerced)):
             raise RclRuntimeError(problem)
         return self.fn(host, *coerced) if self.reading else self.fn(*coerced)

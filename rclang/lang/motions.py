@@ -26,7 +26,7 @@ from .host import (
     Settings,
     Wait,
 )
-from .library import slot
+from .library import item_span, slot
 from .runtime import UNKNOWN, ResultRef, host_call, to_value
 from .scope import ASSIGNABLE, Scope
 from .source import Span
@@ -261,7 +261,7 @@ class Motions:
             try:
                 joints = slot("joints").coerce(q)
             except RclError as err:
-                raise err.located(m.target.span) from None
+                raise err.located(item_span(m.target, err)) from None
             n_joints = len(self._call(lambda h: h.joints(), m.span))
             problem = joint_goal_problem(joints, n_joints)
             if problem is not None:
