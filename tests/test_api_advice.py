@@ -155,3 +155,21 @@ def test_a_joint_beyond_its_limit_hints_at_its_range_in_the_check_and_the_run():
     assert only_error("movej (180, -90, 0, 0, 120, 0)").hint == (
         "joint 5 ranges from -100 deg to 100 deg"
     )
+
+
+# HOME with joint 5 at 0: the wrist singularity in both wrist configurations, and every other
+# configuration of this pose is beyond a joint limit.
+WRIST_AT_ZERO = "movej (195, -110, -10, 0, 0, 15)\nmode cartesian\nconfig auto\n"
+
+
+def test_a_line_from_a_start_singular_in_every_configuration_hints_at_turning_joint_5_off_0():
+    src = f"{WRIST_AT_ZERO}move PLATE * mark(3, 3) * trsl(0, 0, -50)"
+    e = only_error(src)
+    assert e.message == "`move`: at the wrist singularity at the start"
+    assert "another configuration reaches it" not in e.hint
+    assert "move joint 5 off 0 first (`movej (195, -110, -10, 0, -10, 15)`)" in e.hint
+    assert "a joint motion (`mode joint`)" in e.hint
+    ran = runtime_error(src)
+    assert ran.message.endswith(": at the wrist singularity at the start") and ran.hint == e.hint
+    followed = src.replace("0, 0, 15)", "0, -10, 15)")
+    assert rclang.check(followed).ok

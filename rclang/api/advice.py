@@ -9,7 +9,7 @@ import numpy as np
 
 from ..controller import ConfigUnavailable, JointLimit, MotionError, Singular
 from ..controller import planner as pl
-from ..kinematics import Config, ik_solutions
+from ..kinematics import Config, fk, ik_solutions
 
 __all__ = [
     "ConfigAdvice",
@@ -165,8 +165,46 @@ def advised_text(
     asked = asked_configuration(model, settings, q_start)
     if asked is None:
         return message, hint
-    advice = config_advice(model.with_base_tool(tool=tool), t6 @ tool, asked)
+    tooled = model.with_base_tool(tool=tool)
+    advice = config_advice(tooled, t6 @ tool, asked)
+    if _singular_start_everywhere(tooled, e, q_start):
+        return message, _off_the_wrist_singularity_hint(model, q_start, advice)
     return advice.message(message), advice.hint(hint, line=settings.mode == "cartesian")
+
+
+def _singular_start_everywhere(model, e: MotionError, q_start) -> bool:
+    """Whether `e` refuses a line for starting at the wrist singularity from joints `q_start`
+    where no configuration is clear of it (joint 5 at 0 is singular flipped or not), so that
+    another `config` cannot help. `model` carries the motion's tool."""
+    at_start = isinstance(e, Singular) and e.details.get("fraction") == 0.0
+    if not at_start or e.details.get("which") != "wrist" or q_start is None:
+        return False
+    return not reaching_configurations(model, fk(model, np.asarray(q_start, dtype=float)))
+
+
+#: Where the hint for a line starting at the wrist singularity turns joint 5 to (rad): well clear
+#: of the refusal threshold, small enough to stay near the start.
+_OFF_SINGULAR_Q5_RAD = np.radians(10.0)
+
+
+def _off_the_wrist_singularity_hint(model, q_start, advice: ConfigAdvice) -> str:
+    """The hint for a line refused as its start `q_start` (rad) is at the wrist singularity in
+    every configuration that reaches it: turn joint 5 off 0 first, writing the joint motion that
+    does it. The side of 0 it turns to sets the wrist's flip, so it is the side of the
+    configuration that reaches the goal (`advice`)."""
+    wanted = advice.asked if advice.reaches else advice.other
+    sides = []
+    for q5 in (_OFF_SINGULAR_Q5_RAD, -_OFF_SINGULAR_Q5_RAD):
+        q = np.array(q_start, dtype=float)
+        q[4] = q5
+        sides.append(q)
+    q = next((q for q in sides if Config.of(model, q) == wanted), sides[0])
+    written = ", ".join(f"{round(float(d), 1):g}" for d in np.degrees(q))
+    return (
+        "no configuration reaches the start clear of the wrist singularity (joint 5 at 0), so "
+        f"no `config` helps: move joint 5 off 0 first (`movej ({written})`), or reach the goal "
+        "with a joint motion (`mode joint`)"
+    )
 
 
 def advised(model, e: MotionError, request, start, previous) -> MotionError:
