@@ -173,3 +173,18 @@ def test_a_line_from_a_start_singular_in_every_configuration_hints_at_turning_jo
     assert ran.message.endswith(": at the wrist singularity at the start") and ran.hint == e.hint
     followed = src.replace("0, 0, 15)", "0, -10, 15)")
     assert rclang.check(followed).ok
+
+
+def test_a_goal_computed_in_a_loop_out_of_reach_is_noted_with_its_position_and_reach():
+    loop = "for i in 0 .. 5\n  move PLATE * mark(3, 3) * trsl(i * 300 mm, 0, -50)\nend"
+    assert rclang.check(loop).ok  # `i` is not known before the run
+    e = runtime_error(loop)
+    assert e.message.endswith("out of reach (too far) at the goal")
+    x, y, z = (mark_world(3, 3) @ trans(600, 0, -50))[:3, 3]
+    (note,) = e.notes
+    where = f"the goal's tool point is at ({x:.1f}, {y:.1f}, {z:.1f}) mm in the world; "
+    assert note.startswith(where + "its wrist centre is ")
+    assert note.endswith(" mm from the shoulder, beyond the 865.3 mm the arm reaches")
+    assert float(note.removeprefix(where + "its wrist centre is ").split(" mm")[0]) > 865.3
+    known = only_error("move PLATE * mark(3, 3) * trsl(2 * 300 mm, 0, -50)")
+    assert known.notes == (note,)

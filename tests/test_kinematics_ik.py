@@ -17,9 +17,10 @@ from rclang.kinematics import (
     ik_solutions,
     puma560,
     singularity_margins,
+    wrist_reach,
 )
 from rclang.kinematics.puma import PUMA560_ROWS
-from rclang.kinematics.transforms import rotx, so3_log, trans
+from rclang.kinematics.transforms import rotx, roty, so3_log, trans
 
 PUMA = puma560()
 #: The same links with no joint limits in the way, so every branch is reachable.
@@ -310,3 +311,19 @@ def test_a_general_base_and_tool_are_stripped():
     for sol in ik_solutions(model, T):
         dp, dr = pose_error(fk(model, sol.q), T)
         assert dp.max() < 1e-9 and dr.max() < 1e-9
+
+
+def test_wrist_reach_measures_what_too_far_and_too_close_refuse():
+    model = puma560()
+    rng = np.random.default_rng(7)
+    lower, upper = model.joint_limits[:, 0], model.joint_limits[:, 1]
+    for q in rng.uniform(lower, upper, size=(20, 6)):
+        r = wrist_reach(model, fk(model, q))
+        assert r.least_mm - 1e-6 <= r.distance_mm <= r.most_mm + 1e-6
+        assert r.from_axis_mm >= r.offset_mm - 1e-6
+    far = wrist_reach(model, trans(2000.0, 0.0, 500.0))
+    assert far.distance_mm > far.most_mm
+    assert {str(s.reason) for s in ik_solutions(model, trans(2000.0, 0.0, 500.0))} == {"too_far"}
+    inside = trans(0.0, 0.0, 900.0) @ roty(np.pi)
+    assert wrist_reach(model, inside).from_axis_mm < wrist_reach(model, inside).offset_mm
+    assert {str(s.reason) for s in ik_solutions(model, inside)} == {"too_close"}

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..controller import ConfigUnavailable, JointLimit, MotionError, Singular
+from ..controller import ConfigUnavailable, JointLimit, MotionError, Singular, Unreachable
 from ..controller import planner as pl
-from ..kinematics import Config, fk, ik_solutions
+from ..kinematics import Config, fk, ik_solutions, wrist_reach
 
 __all__ = [
     "ConfigAdvice",
@@ -19,6 +19,7 @@ __all__ = [
     "config_advice",
     "is_about_configuration",
     "line_config_hint",
+    "reach_note",
     "reaching_configurations",
     "spoken",
 ]
@@ -207,16 +208,51 @@ def _off_the_wrist_singularity_hint(model, q_start, advice: ConfigAdvice) -> str
     )
 
 
+def reach_note(model, e: MotionError, t6, tool) -> str | None:
+    """For a goal out of reach (`e` an `Unreachable` at the goal, too far or too close) whose
+    flange pose `t6` (world; None: not known) carrying `tool` is known: where the goal is, and
+    the distance the reach rule measures beside the arm's span. A goal computed in a loop shows
+    only its expression in the message; this says what it came to."""
+    reason = e.details.get("reason")
+    at_goal = e.details.get("fraction") == 1.0
+    if t6 is None or not isinstance(e, Unreachable) or not at_goal:
+        return None
+    if reason not in ("too_far", "too_close"):
+        return None
+    target = t6 @ tool
+    x, y, z = target[:3, 3]
+    where = f"the goal's tool point is at ({x:.1f}, {y:.1f}, {z:.1f}) mm in the world"
+    r = wrist_reach(model.with_base_tool(tool=tool), target)
+    if reason == "too_far":
+        return (
+            f"{where}; its wrist centre is {r.distance_mm:.1f} mm from the shoulder, beyond the "
+            f"{r.most_mm:.1f} mm the arm reaches"
+        )
+    if r.from_axis_mm < r.offset_mm:
+        return (
+            f"{where}; its wrist centre is {r.from_axis_mm:.1f} mm from joint 1's axis, inside "
+            f"the {r.offset_mm:.1f} mm the shoulder offset keeps clear"
+        )
+    return (
+        f"{where}; its wrist centre is {r.distance_mm:.1f} mm from the shoulder, nearer than "
+        f"the folded arm's {r.least_mm:.1f} mm"
+    )
+
+
 def advised(model, e: MotionError, request, start, previous) -> MotionError:
     """`e` of the `MotionRequest` `request` planned from `start` with the message and hint of
-    `advised_text` (`previous`: the request queued before, when there is one)."""
+    `advised_text` (`previous`: the request queued before, when there is one) and, for a goal
+    out of reach, the `reach_note` in its details' `notes`."""
     goal = request.goal
-    known = goal is not None and not goal.moving and is_about_configuration(e)
+    about_goal = is_about_configuration(e) or isinstance(e, Unreachable)
+    known = goal is not None and not goal.moving and about_goal
     t6, tool = (goal.t6(start.t_s), goal.tool) if known else (None, None)
     words = advised_text(
         model, e, e.message, request.settings, request.span, start.q, previous, t6, tool
     )
-    if words == (e.message, e.details.get("hint")):
+    note = reach_note(model, e, t6, tool)
+    if words == (e.message, e.details.get("hint")) and note is None:
         return e
     message, hint = words
-    return type(e)(message, **dict(e.details, hint=hint))
+    notes = (*e.details.get("notes", ()), note) if note is not None else e.details.get("notes", ())
+    return type(e)(message, **dict(e.details, hint=hint, notes=tuple(notes)))

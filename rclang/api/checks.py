@@ -30,7 +30,7 @@ from ..kinematics import (
     ik_solutions,
 )
 from ..lang.host import Finding, GoalCheck
-from .advice import advised_text
+from .advice import advised_text, reach_note
 from .calibrations import calibrated_with_tool, not_calibrated_hint, unusable_store_hint
 
 __all__ = ["MotionChecker"]
@@ -85,7 +85,9 @@ class MotionChecker:
             message, hint = advised_text(
                 self.model, e, message, g.settings, g.span, q_prev, previous, g.t6, g.settings.tool
             )
-            findings.append(Finding("error", _sentence(g, message), e.kind, hint))
+            note = reach_note(self.model, e, g.t6, g.settings.tool)
+            notes = () if note is None else (note,)
+            findings.append(Finding("error", _sentence(g, message), e.kind, hint, notes))
             return findings
         q_end = plan.end_q
         self._ends[id(g)] = (g, q_end)
@@ -229,8 +231,9 @@ def _some_solution(model, target, config) -> np.ndarray:
                 return np.asarray(r.q)
     reasons = {str(r.reason) for r in candidates}
     if reasons & {"too_far", "too_close"}:
-        which = "too far" if "too_far" in reasons else "too close to the shoulder"
-        raise Unreachable(f"out of reach ({which})")
+        reason = "too_far" if "too_far" in reasons else "too_close"
+        which = "too far" if reason == "too_far" else "too close to the shoulder"
+        raise Unreachable(f"out of reach ({which})", reason=reason, fraction=1.0)
     which = sorted(r.removesuffix("_singular") for r in reasons)[0]
     raise Singular(f"at the {which} singularity")
 

@@ -382,7 +382,8 @@ class Session:
         except MotionError as e:
             request = e.details.get("request")
             span = getattr(request, "span", None)
-            raise MotionFailed(e, span, hint=e.details.get("hint")) from None
+            notes = e.details.get("notes", ())
+            raise MotionFailed(e, span, hint=e.details.get("hint"), notes=notes) from None
         except Cancelled as e:
             raise e.located(e.motion_span or self._where()) from None
 

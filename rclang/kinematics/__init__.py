@@ -16,9 +16,11 @@ from .ik import (
     IKResult,
     NoClosedForm,
     SingularityMargins,
+    WristReach,
     ik_nominal,
     ik_solutions,
     singularity_margins,
+    wrist_reach,
 )
 from .model import Link, RobotModel, TableRowError
 from .precise import PreciseResult, ik_precise
@@ -39,6 +41,7 @@ __all__ = [
     "RobotModel",
     "SingularityMargins",
     "TableRowError",
+    "WristReach",
     "fk",
     "fk_and_jacobian",
     "fk_frames",
@@ -52,6 +55,7 @@ __all__ = [
     "puma560",
     "singularity_margins",
     "tip_observation_matrix",
+    "wrist_reach",
 ]
 
 

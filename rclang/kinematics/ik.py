@@ -37,9 +37,11 @@ __all__ = [
     "IKResult",
     "NoClosedForm",
     "SingularityMargins",
+    "WristReach",
     "ik_nominal",
     "ik_solutions",
     "singularity_margins",
+    "wrist_reach",
 ]
 
 #: The reason vocabulary of every IK result, in order of precedence when several apply:
@@ -547,6 +549,37 @@ def _nominal_arrays(st: _Puma, T: np.ndarray, config, near_b: np.ndarray | None)
     theta, code = _solve(st, TW, slice(k, k + 1), _q4_hint(st, near_b))
     q, code, joint, margin = _finish(st, theta, code, ref)
     return _joint_last(q[..., 0]), code[..., 0], np.full(N, k), joint[..., 0], margin[..., 0]
+
+
+@dataclass(frozen=True, eq=False)
+class WristReach:
+    """What `too_far` and `too_close` measure of a pose: its wrist centre's distance from the
+    shoulder (`distance_mm`, from where joint 2's axis crosses the arm plane), which the arm spans
+    from `least_mm` (folded) to `most_mm` (stretched), and its distance from joint 1's axis
+    (`from_axis_mm`), which the shoulder offset keeps at least `offset_mm`. mm."""
+
+    distance_mm: float
+    least_mm: float
+    most_mm: float
+    from_axis_mm: float
+    offset_mm: float
+
+
+def wrist_reach(model: RobotModel, T) -> WristReach:
+    """The reach rule's distances for a world pose T (4, 4) of the tool point."""
+    st = puma_structure(model)
+    TW = st.left @ np.asarray(T, dtype=float) @ st.right
+    px, py, pz = (float(v) for v in TW[:3, 3])
+    h = float(st.s1 * pz - st.s1d1)
+    in_plane2 = px * px + py * py - float(st.D2)
+    a2, L = abs(float(st.a2)), float(st.L)
+    return WristReach(
+        distance_mm=float(np.sqrt(max(in_plane2, 0.0) + h * h)),
+        least_mm=abs(a2 - L),
+        most_mm=a2 + L,
+        from_axis_mm=float(np.hypot(px, py)),
+        offset_mm=float(np.sqrt(st.D2)),
+    )
 
 
 # ----- singularity distances and the configuration of joint values -------------------------------

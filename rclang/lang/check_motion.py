@@ -349,6 +349,6 @@ class KnownMotions:
             )
             self.report("warning", f.message, g.span, hint, f.kind)
         elif f.severity == "error":
-            self.types.refused(f.message, g.span, f.kind, f.hint)
+            self.types.refused(f.message, g.span, f.kind, f.hint, f.notes)
         else:
-            self.report("warning", f.message, g.span, f.hint, f.kind)
+            self.report("warning", f.message, g.span, f.hint, f.kind, f.notes)

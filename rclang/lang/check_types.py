@@ -159,11 +159,12 @@ class Reporter:
         self.caught: frozenset[str] = frozenset()
         self.errors_seen = 0  # errors reported, repeats included
 
-    def report(self, severity, message, span, hint=None, code="") -> None:
+    def report(self, severity, message, span, hint=None, code="", notes=()) -> None:
         self.errors_seen += severity == "error"
         key = (severity, message, span)
         if key not in self.diags:
-            notes = tuple(f"in {name}, called at {at}" for name, at in reversed(self.calls) if at)
+            calls = (f"in {name}, called at {at}" for name, at in reversed(self.calls) if at)
+            notes = (*notes, *calls)
             if severity == "error" and code in self.caught:
                 # An error in the program itself: no run reaches the handler that seems to take it.
                 notes = (*notes, _BEFORE_THE_RUN)
@@ -228,12 +229,12 @@ class ExprTypes:
             return UNKNOWN
         return self.known(e)
 
-    def refused(self, message: str, span, kind: str, hint: str | None = None) -> None:
+    def refused(self, message: str, span, kind: str, hint: str | None = None, notes=()) -> None:
         """A value known before running that the run refuses with an error of `kind`: an error
         where the statement being checked runs once reached and no `try` around it catches the
         kind, else a warning."""
         maybe = not self.certain or kind in self.reporter.caught
-        self.report("warning" if maybe else "error", message, span, hint, kind)
+        self.report("warning" if maybe else "error", message, span, hint, kind, notes)
 
     def expect_pose(self, e, env) -> None:
         ty = self.expr(e, env)

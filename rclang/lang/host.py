@@ -258,6 +258,8 @@ class Finding:
     message: str
     kind: str
     hint: str | None = None
+    #: What the message's expression came to, where that explains it (a goal's position).
+    notes: tuple[str, ...] = ()
 
 
 #: The hook a host gives the checker: findings for one goal.

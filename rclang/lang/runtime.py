@@ -265,4 +265,5 @@ def host_call(host: MotionHost | None, fn, span: Span | None, *, submitting=None
             span = request.span
         elif isinstance(request, MotionRequest) and request.span not in (None, span):
             notes.append(f"the motion was queued at {request.span}: {request.text}")
+        notes.extend(e.details.get("notes", ()))
         raise MotionFailed(e, span, notes=notes, hint=e.details.get("hint")) from None
