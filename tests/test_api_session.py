@@ -14,7 +14,7 @@ from rclang.kinematics.puma import PUMA560_HOME_RAD
 from rclang.lang.errors import RclError, RclSyntaxError
 from rclang.lang.values import Pose
 from rclang.params import InMemoryStore
-from tests.api_support import perfect_store
+from tests.api_support import IdealArm, perfect_store
 from tests.docs_support import resolve_dotted
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -651,3 +651,68 @@ def test_a_warned_motion_in_a_loop_is_warned_about_once_by_the_check_and_the_run
         "`move`: the motion passes near the wrist singularity (|sin q5| = 0.053) at the goal"
     ]
     assert len(result.warnings) == len(warned) == len({(d.span.line, d.message) for d in warned})
+
+
+def _refused_pmove_hints(**host) -> tuple[str, str]:
+    """The hints of `pmove` without a calibration: refused before running, and met in a branch
+    as the program runs."""
+    goal = "trsl(600 mm, 100 mm, 400 mm) * rotx(180 deg)"
+    with pytest.raises(rclang.CheckFailed) as checked:
+        rclang.run(f"pmove {goal}", controller=IdealArm(), **host)
+    with pytest.raises(rclang.NotCalibrated) as ran:
+        rclang.run(f"if T6.z > 0 mm\n    pmove {goal}\nend", controller=IdealArm(), **host)
+    return checked.value.hint, ran.value.hint
+
+
+def _service(request, host):
+    raise AssertionError("not called")
+
+
+@pytest.mark.parametrize(
+    ("host", "says", "not_said"),
+    [
+        ({}, ("this host provides no calibration", "store.save("), ("calibrate using", "PLATE")),
+        (
+            {"calibration": _service},
+            ("`calibrate using PEG on FRAME`", "this host provides no `PLATE`"),
+            ("on PLATE", "store.save("),
+        ),
+        (
+            {"calibration": _service, "predeclared": {"PLATE": Pose(np.eye(4))}},
+            ("`calibrate using PEG on PLATE` in the program",),
+            ("FRAME", "store.save("),
+        ),
+    ],
+)
+def test_pmove_without_a_calibration_hints_what_a_host_of_its_own_arm_provides(
+    host, says, not_said
+):
+    for hint in _refused_pmove_hints(**host):
+        assert all(s in hint for s in says), hint
+        assert not any(s in hint for s in not_said), hint
+        assert "rclang calibrate" not in hint and "same --store" not in hint
+
+
+def test_pmove_without_a_calibration_on_the_cell_hints_its_plate_and_the_command_line():
+    with pytest.raises(rclang.NotCalibrated) as ran:
+        rclang.run(f"if T6.z > 0 mm\n    pmove {HOVER}\nend")
+    for hint in (rclang.check(f"pmove {HOVER}").errors[0].hint, ran.value.hint):
+        assert hint == (
+            "calibrate first: `calibrate using PEG on PLATE` in the program, or `rclang "
+            "calibrate` (then run with the same --store)"
+        )
+
+
+def test_a_calibrate_that_may_not_run_hints_the_hosts_own_way_not_the_command_line():
+    s = rclang.Session(
+        controller=IdealArm(),
+        calibration=_service,
+        predeclared={"FIXTURE": Pose(np.eye(4))},
+    )
+    found = s.check(
+        "if T6.z > 0 mm\n    calibrate using PEG on FIXTURE\nend\n"
+        "pmove trsl(600 mm, 100 mm, 400 mm) * rotx(180 deg)"
+    ).warnings
+    assert [(d.code, d.span.line) for d in found] == [("NotCalibrated", 4)]
+    assert "may not run" in found[0].hint and "this host provides no `PLATE`" in found[0].hint
+    assert "rclang calibrate" not in found[0].hint

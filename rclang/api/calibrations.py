@@ -10,44 +10,97 @@ its nominal geometry.
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 
 import numpy as np
 
+from ..controller import capabilities
 from ..kinematics import CalibratedModel, CalibrationSource, CalibrationSourceError
 from ..lang.errors import NotCalibrated
 from ..lang.source import Span
 
 __all__ = [
-    "NOT_CALIBRATED_HINT",
+    "CELL_CALIBRATION",
+    "HowToCalibrate",
     "calibrated_tool",
     "calibrated_with_tool",
     "calibration_for_pmove",
     "current_calibration",
+    "host_calibration",
     "is_probe_tool",
     "not_calibrated_hint",
     "unusable_store_hint",
 ]
 
-NOT_CALIBRATED_HINT = (
-    "calibrate first: `calibrate using PEG on PLATE` in the program, or `rclang calibrate` "
-    "(then run with the same --store)"
-)
+
+@dataclass(frozen=True)
+class HowToCalibrate:
+    """What a host offers a program that needs a calibration: a `plate` named `PLATE` among its
+    names, whether a `calibrate` statement can run on it (`calibrates`: a calibration service of
+    its own, or an arm the probe routine can drive), and whether it is the simulated cell that
+    `rclang calibrate` calibrates (`command_line`)."""
+
+    plate: bool = True
+    calibrates: bool = True
+    command_line: bool = True
+
+    def hint(self) -> str:
+        """How to get a calibration here, in the names this host has."""
+        if not self.calibrates:
+            return (
+                "this host provides no calibration: `pmove` uses the one current in its store "
+                "(`store.save(calibrated)` of `rclang.params` puts one there; `rclang params "
+                "history --store DIR` lists what a store directory holds)"
+            )
+        if not self.plate:
+            return (
+                "calibrate first: `calibrate using PEG on FRAME` in the program, FRAME the pose "
+                "of the plate the host's calibration probes (this host provides no `PLATE`)"
+            )
+        hint = "calibrate first: `calibrate using PEG on PLATE` in the program"
+        if self.command_line:
+            hint += ", or `rclang calibrate` (then run with the same --store)"
+        return hint
 
 
-def not_calibrated_hint(store: CalibrationSource, identity: str) -> str:
-    """How to get a calibration of `identity`; when the store holds other robots' only, which
-    (a calibration made with another `--truth` is the usual reason)."""
+#: The simulated cell's way, which the command line runs.
+CELL_CALIBRATION = HowToCalibrate()
+
+
+def host_calibration(controller, *, plate: bool | None = None, service: bool) -> HowToCalibrate:
+    """How a host over `controller` calibrates: with its own calibration `service`, or with the
+    probe routine, which needs guarded motions and an instrument. `plate`: whether `PLATE` is
+    among the host's names (None: on the simulated cell only, as the cell's names are)."""
+    from ..sim import SimulatedCell
+
+    cell = isinstance(controller, SimulatedCell)
+    probes = {"guard", "instrument"} <= capabilities(controller)
+    return HowToCalibrate(
+        plate=cell if plate is None else plate,
+        calibrates=service or probes,
+        command_line=cell,
+    )
+
+
+def not_calibrated_hint(
+    store: CalibrationSource, identity: str, how: HowToCalibrate = CELL_CALIBRATION
+) -> str:
+    """How to get a calibration of `identity` on a host that offers `how`; when the store holds
+    other robots' only, which (a calibration made with another `--truth` is the usual reason on
+    the command line)."""
     try:
         present = tuple(store.identities()) if callable(getattr(store, "identities", None)) else ()
     except (CalibrationSourceError, OSError):
         present = ()
     others = [robot for robot in present if robot != identity]
     if not others:
-        return NOT_CALIBRATED_HINT
-    return (
-        f"{NOT_CALIBRATED_HINT}; this store holds calibrations of {', '.join(others)} only (a "
-        "simulated robot's are used with the --truth and --truth-seed they were made with)"
+        return how.hint()
+    why = (
+        " (a simulated robot's are used with the --truth and --truth-seed they were made with)"
+        if how.command_line
+        else ""
     )
+    return f"{how.hint()}; this store holds calibrations of {', '.join(others)} only{why}"
 
 
 def unusable_store_hint(store: CalibrationSource, identity: str) -> str:
@@ -78,10 +131,13 @@ def current_calibration(store: CalibrationSource, identity: str) -> CalibratedMo
 
 
 def calibration_for_pmove(
-    store: CalibrationSource, identity: str, span: Span | None
+    store: CalibrationSource,
+    identity: str,
+    span: Span | None,
+    how: HowToCalibrate = CELL_CALIBRATION,
 ) -> CalibratedModel:
-    """The calibration `pmove` uses; `NotCalibrated` (saying how to get one) when there is none
-    or the source's is unusable."""
+    """The calibration `pmove` uses; `NotCalibrated` (saying how to get one on a host that offers
+    `how`) when there is none or the source's is unusable."""
     try:
         cal = store.current(identity)
     except CalibrationSourceError as e:
@@ -94,7 +150,7 @@ def calibration_for_pmove(
         raise NotCalibrated(
             f"no calibration for robot `{identity}` in the parameter store",
             span,
-            hint=not_calibrated_hint(store, identity),
+            hint=not_calibrated_hint(store, identity, how),
         )
     if cal.robot != identity:
         raise NotCalibrated(

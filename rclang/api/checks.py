@@ -31,7 +31,13 @@ from ..kinematics import (
 )
 from ..lang.host import Finding, GoalCheck
 from .advice import advised_text
-from .calibrations import calibrated_with_tool, not_calibrated_hint, unusable_store_hint
+from .calibrations import (
+    CELL_CALIBRATION,
+    HowToCalibrate,
+    calibrated_with_tool,
+    not_calibrated_hint,
+    unusable_store_hint,
+)
 
 __all__ = ["MotionChecker"]
 
@@ -43,7 +49,9 @@ class MotionChecker:
     """`MotionCheck` for a host: `model` the nominal robot, `store` the calibration source and
     `identity` the robot `pmove` would ask it about, `contact_depth(points (N, 3)) -> (N,)` mm the
     cell's obstacles (None: none known), `limits` the planner's, `start_joints` (n,) rad where
-    the arm is when the program starts (None: unknown, its first motion is checked alone)."""
+    the arm is when the program starts (None: unknown, its first motion is checked alone),
+    `calibrating` how a program gets a calibration on the host (for `pmove`'s finding without
+    one)."""
 
     def __init__(
         self,
@@ -54,12 +62,14 @@ class MotionChecker:
         contact_depth=None,
         limits: pl.MotionLimits = pl.DEFAULT_LIMITS,
         start_joints=None,
+        calibrating: HowToCalibrate = CELL_CALIBRATION,
     ) -> None:
         self.model = model
         self.store = store
         self.identity = identity
         self.contact_depth = contact_depth
         self.limits = limits
+        self.calibrating = calibrating
         self.start_joints = None if start_joints is None else np.asarray(start_joints, float)
         self._ends: dict[int, tuple[GoalCheck, np.ndarray]] = {}
         self._flange = model.with_base_tool(tool=np.eye(4))
@@ -173,7 +183,7 @@ class MotionChecker:
                 "error",
                 f"`pmove` needs a calibration of robot `{self.identity}`, and the store has none",
                 "NotCalibrated",
-                not_calibrated_hint(self.store, self.identity),
+                not_calibrated_hint(self.store, self.identity, self.calibrating),
             )
         if cal.robot != self.identity:
             return None, Finding(

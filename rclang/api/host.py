@@ -35,7 +35,13 @@ from ..lang.errors import RclRuntimeError
 from ..lang.host import CalibrateRequest, MotionHandle, MotionRequest, MotionResult, Wait
 from ..lang.source import Span
 from .arguments import whole_number
-from .calibrations import calibrated_tool, calibration_for_pmove, current_calibration
+from .calibrations import (
+    HowToCalibrate,
+    calibrated_tool,
+    calibration_for_pmove,
+    current_calibration,
+    host_calibration,
+)
 from .faults import checked_clock, checked_joints
 from .planning import Held, QueuePlanner
 from .running import QueueRunner
@@ -70,6 +76,9 @@ class ArmHost:
     its progress display). `history` is how many of the latest results `results()` keeps.
     `queue_limit` is how many motions the queue holds (a whole number >= 1): `submit` to a full
     queue first lets the arm run, as a wait does, until the oldest queued motion has ended.
+    `calibrating` is how a program gets a calibration on this host, which `pmove`'s refusal
+    without one says (None: from the controller and whether a service is given, with a plate on
+    the simulated cell only).
 
     A motion's outcome is kept while its `MotionHandle` lives (a program's binding, `last`, a
     caller's variable hold it) and, once the motion has ended, for no one else: a program that
@@ -90,12 +99,16 @@ class ArmHost:
         on_progress: Callable[[int, int, str], None] | None = None,
         history: int = DEFAULT_HISTORY,
         queue_limit: int = DEFAULT_QUEUE_LIMIT,
+        calibrating: HowToCalibrate | None = None,
     ) -> None:
         queue_limit = whole_number(queue_limit, "queue_limit", 1)
         self.controller = controller
         self.model = controller.model if model is None else model
         self.store = calibration
         self.calibration_service = calibration_service
+        self.calibrating = calibrating or host_calibration(
+            controller, plate=None, service=calibration_service is not None
+        )
         try:
             self.limits = limits.for_model(self.model)
         except ValueError as e:
@@ -171,7 +184,7 @@ class ArmHost:
     def calibration_for_pmove(self, span: Span | None) -> CalibratedModel:
         """The calibration `pmove` uses; `NotCalibrated` (saying how to get one) when there is none
         or the source's is unusable."""
-        return calibration_for_pmove(self.store, self.identity, span)
+        return calibration_for_pmove(self.store, self.identity, span, self.calibrating)
 
     # ---- the MotionHost protocol -----------------------------------------------------------------
 

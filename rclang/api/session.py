@@ -29,7 +29,7 @@ from ..lang.source import Diagnostic, Span
 from ..lang.values import Joints, Pose
 from ..params import InMemoryStore
 from . import arguments as argcheck
-from .calibrations import calibrated_tool, current_calibration
+from .calibrations import HowToCalibrate, calibrated_tool, current_calibration, host_calibration
 from .checks import MotionChecker
 from .host import DEFAULT_HISTORY, DEFAULT_QUEUE_LIMIT, ArmHost, CalibrationService
 from .running import config_text
@@ -293,6 +293,12 @@ class Session:
         # What the warnings of the text running now have said, where: its run repeats neither
         # what the static pass gave nor, for a motion in a loop, what an earlier pass gave.
         self._said: set[tuple] = set()
+        names = {**_host_names(self.controller, self.model), **self._extra_names}
+        calibrating = host_calibration(
+            self.controller,
+            plate=isinstance(names.get("PLATE"), Pose),
+            service=self._service is not _probe_routine,
+        )
         self.host = ArmHost(
             self.controller,
             model=self.model,
@@ -305,8 +311,9 @@ class Session:
             on_progress=self.on_progress,
             history=self.history,
             queue_limit=self.queue_limit,
+            calibrating=calibrating,
         )
-        self.predeclared = {**_host_names(self.controller, self.model), **self._extra_names}
+        self.predeclared = names
         if "PEG" not in self._extra_names:
             self.predeclared["PEG"] = Pose(self.host.tool())
         self.interpreter = Interpreter(
@@ -458,6 +465,7 @@ class Session:
             contact_depth=_plate_depth() if isinstance(self.controller, SimulatedCell) else None,
             limits=self.limits.motion,
             start_joints=None if self.host.queued() else self.host.joints(),
+            calibrating=self.host.calibrating,
         )
 
     # ---- what a REPL or host reads -----------------------------------------------------------------
@@ -611,6 +619,8 @@ def check(source: str, *, filename: str = "<string>", model=None, predeclared=No
         identity=identity,
         contact_depth=_plate_depth() if "PLATE" in names and "mark" in names else None,
         start_joints=PUMA560_HOME_RAD if cell else None,
+        # the arm that will run the program is not known here: a `calibrate` is taken to run
+        calibrating=HowToCalibrate(plate=isinstance(names.get("PLATE"), Pose), command_line=cell),
     )
     return _check_text(source, filename, predeclared=names, motion_check=checker)
 

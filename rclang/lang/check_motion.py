@@ -345,8 +345,10 @@ class KnownMotions:
         if f.kind == "NotCalibrated" and g.calibrated_before:
             hint = (
                 "the `calibrate` before it may not run (it is in a branch, a loop, a handler "
-                "or a procedure): put one where it surely runs first, or `rclang calibrate`"
+                "or a procedure): put one where it surely runs first"
             )
+            if f.hint:  # the host's own way, out of the program too
+                hint = f"{hint}; {f.hint}"
             self.report("warning", f.message, g.span, hint, f.kind)
         elif f.severity == "error":
             self.types.refused(f.message, g.span, f.kind, f.hint)
