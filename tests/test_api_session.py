@@ -716,3 +716,20 @@ def test_a_calibrate_that_may_not_run_hints_the_hosts_own_way_not_the_command_li
     assert [(d.code, d.span.line) for d in found] == [("NotCalibrated", 4)]
     assert "may not run" in found[0].hint and "this host provides no `PLATE`" in found[0].hint
     assert "rclang calibrate" not in found[0].hint
+
+
+def test_calibrate_on_a_plate_the_host_lacks_says_so_and_suggests_no_far_name():
+    with pytest.raises(rclang.CheckFailed) as info:
+        rclang.run("calibrate using PEG on PLATE", controller=IdealArm(), calibration=_service)
+    assert info.value.message == "unknown name `PLATE`"
+    assert info.value.hint == (
+        "this host provides no `PLATE`: that is the simulated cell's plate frame"
+    )
+
+
+def test_the_cell_names_a_host_may_lack_are_the_cells_own():
+    from rclang.api.session import cell_names
+    from rclang.kinematics import puma560
+    from rclang.lang.errors import CELL_NAMES
+
+    assert set(cell_names(puma560())) == set(CELL_NAMES)

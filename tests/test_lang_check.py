@@ -5,7 +5,7 @@ import pytest
 from lang_support import check, predeclared, run
 
 from rclang.lang.check import check as check_program
-from rclang.lang.errors import RclError, RclRuntimeError, RclSyntaxError, UnitError
+from rclang.lang.errors import RclError, RclRuntimeError, RclSyntaxError, UnitError, did_you_mean
 from rclang.lang.host import Finding
 from rclang.lang.library import JOINTS, Builtin
 from rclang.lang.parser import parse
@@ -849,3 +849,34 @@ def test_a_try_naming_a_running_failure_warns_when_it_ends_before_its_motion_run
     assert bool(found) == warned
     if warned:
         assert found[0].severity == "warning" and "`waitfor completed`" in found[0].hint
+
+
+@pytest.mark.parametrize(
+    ("name", "known", "hint"),
+    [
+        ("PLATE", ["last", "T6", "PEG"], None),
+        (
+            "movee",
+            ["move", "pmove", "movej", "print"],
+            "did you mean `move` or `pmove` or `movej`?",
+        ),
+        ("TABEL", ["TABLE", "last"], "did you mean `TABLE`?"),
+        ("plate", ["PLATE", "last"], "did you mean `PLATE`?"),
+        ("HOEM", ["HOME", "hold"], "did you mean `HOME`?"),
+        ("version", ["store_version", "seconds"], "did you mean `store_version`?"),
+    ],
+)
+def test_did_you_mean_suggests_only_names_a_typo_away(name, known, hint):
+    assert did_you_mean(name, known) == hint
+
+
+def test_a_cell_name_the_host_lacks_is_said_to_be_the_cells_not_a_near_miss():
+    (d,) = check_program(parse("move PLATE * trsl(0, 0, -30 mm)"), predeclared={}).errors
+    assert d.message == "unknown name `PLATE`"
+    assert d.hint == "this host provides no `PLATE`: that is the simulated cell's plate frame"
+    (d,) = check_program(
+        parse("move mark(1, 1)"), predeclared={"PLATE": predeclared()["PLATE"]}
+    ).errors
+    assert d.hint.startswith(
+        "this host provides no `mark`: that is the simulated cell's plate mark"
+    )

@@ -114,10 +114,28 @@ class UnknownName(RclError):
         message = f"{owner} has no field `{name}`" if owner else f"unknown {what} `{name}`"
         if what == "name" and name in _NOT_IN_THE_LANGUAGE:
             message, hint = _NOT_IN_THE_LANGUAGE[name]
+        if not owner and name in CELL_NAMES:
+            # a program written for the simulated cell, on a host that names its own things
+            hint = (
+                f"this host provides no `{name}`: that is the simulated cell's {CELL_NAMES[name]}"
+            )
+            if near := did_you_mean(name, set(known) - {name}):
+                hint = f"{hint}; {near}"
         if what == "function":
             hint = _unit_as_function(name) or hint
         super().__init__(message, span, hint=hint)
         self.name = name
+
+
+#: The simulated cell's predeclared names, which a host over another controller need not provide,
+#: and what each is there.
+CELL_NAMES = {
+    "PLATE": "plate frame",
+    "mark": "plate mark, `mark(i, j)` relative to `PLATE`",
+    "PEG": "probe tool",
+    "HOME": "home joints",
+    "BASE": "robot base frame",
+}
 
 
 # Words of other languages that programs reach for, with what to write instead.
@@ -285,13 +303,39 @@ def error_has_no_field(name: str, kinds: Iterable[str], known: Iterable[str], sp
 
 
 def nearest_names(name: str, known: Iterable[str], n: int = 3) -> list[str]:
-    """Up to `n` known names close to `name` (difflib's ratio, case-insensitive fallback)."""
+    """Up to `n` known names close to `name`, most alike first (difflib's ratio, with a
+    case-insensitive fallback), each a typo of it (no more `_typos` than one for every three of
+    its letters, rounded, one at least) or a longer name holding its words (`store_version` for
+    `version`). The ratio alone counts letters in common, so a short name
+    matches a longer one it shares a few letters with (`last` for `PLATE`)."""
     known = sorted(set(known))
-    near = difflib.get_close_matches(name, known, n=n, cutoff=0.6)
+    most = max(1, (len(name) + 1) // 3)
+
+    def typo(k: str) -> bool:
+        a, b = name.lower(), k.lower()
+        return _typos(a, b) <= most or f"_{a}_" in f"_{b}_"  # or its words in a longer name
+
+    near = [k for k in difflib.get_close_matches(name, known, n=n, cutoff=0.6) if typo(k)]
     if not near:
         lower = {k.lower(): k for k in known}
-        near = [lower[k] for k in difflib.get_close_matches(name.lower(), lower, n=n, cutoff=0.6)]
+        alike = difflib.get_close_matches(name.lower(), lower, n=n, cutoff=0.6)
+        near = [lower[k] for k in alike if typo(lower[k])]
     return near
+
+
+def _typos(a: str, b: str) -> int:
+    """The edits from `a` to `b`: letters inserted, deleted, replaced, or two side by side swapped
+    (the optimal string alignment distance)."""
+    before, row = None, list(range(len(b) + 1))
+    for i, ca in enumerate(a, 1):
+        current = [i]
+        for j, cb in enumerate(b, 1):
+            cost = min(row[j] + 1, current[j - 1] + 1, row[j - 1] + (ca != cb))
+            if before is not None and j > 1 and ca == b[j - 2] and a[i - 2] == cb:
+                cost = min(cost, before[j - 2] + 1)
+            current.append(cost)
+        before, row = row, current
+    return row[-1]
 
 
 def did_you_mean(name: str, known: Iterable[str]) -> str | None:
