@@ -47,6 +47,7 @@ __all__ = [
     "sigma_per_axis",
     "tip_and_position_jacobian",
     "too_few_points",
+    "worst_point",
 ]
 
 #: Columns that enter the identifiability basis last, in this order: of a dependent set the member
@@ -699,6 +700,16 @@ def _point(i: int, where: PointSource, mark: tuple[int, int] | None = None) -> s
     return _point_label(i, mark, None if where is None else where(i))
 
 
+def worst_point(fit: Identification, measurements: Measurements, where: PointSource = None) -> str:
+    """The fitted point farthest from the fit, named as the warnings name points, with its 3D
+    residual: `point 3 (mark 1:2, meas.csv:6), 4.02 mm from the fit`. `measurements` are those
+    `fit` was made from."""
+    residual = np.where(fit.used, np.linalg.norm(fit.residuals_mm, axis=1), -np.inf)
+    i = int(np.argmax(residual))
+    name = _point(i, where, _mark_of(measurements, i))
+    return f"{name}, {residual[i]:.3g} mm from the fit"
+
+
 def _refuse_gross_misfits(
     measurements: Measurements, p0: np.ndarray, where: PointSource, slip: Callable[[], str]
 ) -> None:
@@ -987,8 +998,8 @@ def _fit_warnings(
     variance_factor: float, dof: int, sigma_mm: float, sigma_expected_mm: float, condition: float
 ) -> list[str]:
     """Warnings on a fit whose residuals show (a-posteriori noise `sigma_mm`, over `dof` degrees
-    of freedom) far more noise than `sigma_expected_mm`, or whose identifiable H's `condition`
-    number is above CONDITION_WARN."""
+    of freedom) far more or far less noise than `sigma_expected_mm` (beyond the chi-square 0.999
+    or 0.001 quantile), or whose identifiable H's `condition` number is above CONDITION_WARN."""
     from scipy.special import chdtri
 
     warnings = []
@@ -998,6 +1009,14 @@ def _fit_warnings(
             f"noise ({sigma_expected_mm:.3g} mm): the measurements are noisier than expected, or "
             "the model does not explain them (wrong model, tool, units or joint convention?); the "
             "standard deviations are those of the noise found"
+        )
+    elif variance_factor < chdtri(dof, 1.0 - 1e-3) / dof:
+        # the outlier test's yardstick is the noise assumed: a quiet instrument's bad touch hides
+        warnings.append(
+            f"the fit residual (sigma {sigma_mm:.3g} mm) is well below the expected measurement "
+            f"noise ({sigma_expected_mm:.3g} mm): the instrument is quieter than assumed, and "
+            f"touches off by less than {4 * sigma_expected_mm:.3g} mm pass the outlier test; "
+            "give the instrument's noise to find them"
         )
     if condition > CONDITION_WARN:
         warnings.append(

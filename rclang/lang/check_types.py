@@ -39,22 +39,27 @@ from .scope import RESERVED
 from .source import Diagnostic, Span
 from .values import (
     ANGLE,
+    ANGULAR_SPEED,
     DIMENSIONLESS,
+    FIELDS,
     FORCE,
     LENGTH,
+    SPEED,
     TIME,
     TORQUE,
     UNITS,
     Dim,
+    Quantity,
     combine_dims,
     dim_text,
     equality_hint,
     mismatch_hint,
     plural,
+    show,
     whole_index,
 )
 
-__all__ = ["RESULT", "ExprTypes", "Reporter", "Sym", "lookup"]
+__all__ = ["RESULT", "ExprTypes", "Reporter", "Sym", "field_types", "lookup"]
 
 RESULT = Ty("result")
 _POSE_FIELD_TYPES = {
@@ -63,23 +68,25 @@ _POSE_FIELD_TYPES = {
     "y": Ty("quantity", LENGTH),
     "z": Ty("quantity", LENGTH),
     "rpy": Ty("tuple", item=Ty("quantity", ANGLE)),
-    "eul": Ty("tuple", item=Ty("quantity", ANGLE)),
     "roll": Ty("quantity", ANGLE),
     "pitch": Ty("quantity", ANGLE),
     "yaw": Ty("quantity", ANGLE),
+    "eul": Ty("tuple", item=Ty("quantity", ANGLE)),
     "xaxis": Ty("vector", DIMENSIONLESS),
     "yaxis": Ty("vector", DIMENSIONLESS),
     "zaxis": Ty("vector", DIMENSIONLESS),
 }
+# In the order the language lists the fields (the completer offers them so).
+assert tuple(_POSE_FIELD_TYPES) == FIELDS["pose"]
 _RESULT_FIELD_TYPES = {
     "ok": BOOL,
     "reason": STRING,
     "t6": POSE,
-    "t6_nominal": POSE,
     "q": JOINTS,
     "config": STRING,
     "changed": BOOL,
     "duration": Ty("quantity", TIME),
+    "t6_nominal": POSE,
     "triggered": STRING,
     "force": Ty("vector", FORCE),
     "torque": Ty("vector", TORQUE),
@@ -91,9 +98,25 @@ _RESULT_FIELD_TYPES = {
     "calibration_version": ANY,
     "dq_nominal": JOINTS,
 }
-assert set(_RESULT_FIELD_TYPES) == set(RESULT_FIELDS)
+assert tuple(_RESULT_FIELD_TYPES) == RESULT_FIELDS
 _ERROR_FIELD_TYPES = {"kind": STRING, "message": STRING, "line": NUMBER, "hint": STRING}
 assert tuple(_ERROR_FIELD_TYPES) == ERROR_FIELDS
+
+
+def field_types(ty: Ty) -> dict[str, Ty] | None:
+    """The fields a value of type `ty` has, each with its type (ANY where it is not known); None
+    for a type whose fields are not known (a record the host did not declare, any value) or that
+    has none."""
+    if ty.kind == "record" and ty.shape is not None:
+        return {k: ANY if v is None else Ty("record", shape=v) for k, v in ty.shape.items()}
+    if ty.kind == "error" and ty.kinds:
+        return _ERROR_FIELD_TYPES
+    if ty.kind == "vector":
+        item = quantity_ty(ty.dim) if ty.dim is not None else ANY
+        return dict.fromkeys(FIELDS["vector"], item)
+    return {"pose": _POSE_FIELD_TYPES, "result": _RESULT_FIELD_TYPES, "joints": {"n": NUMBER}}.get(
+        ty.kind
+    )
 
 
 @dataclass
@@ -244,6 +267,8 @@ class ExprTypes:
                     return self._func_term(sym.node, env, e.span)
                 return POSE if sym.kind == "pos" else sym.ty
             case ast.Binary(op=op, left=left, right=right):
+                if op == "/" and self._unit_after_slash(left, right, env):
+                    return ANY
                 if op == "*":
                     self._position_in_product(left, right, env)
                     self._position_in_product(right, None, env)
@@ -343,6 +368,49 @@ class ExprTypes:
                     f"put the offset inside an equation, `pos {near} : {lhs} = {rhs} * {extra}`, "
                     f"then `move {near}`; or stop short of it with `move {e.id} approach 30 mm`")  # fmt: skip
 
+    def _known_call_values(self, node: Builtin, slots, e: ast.Call) -> None:
+        """A call whose arguments are all known before running, refused by the builtin's
+        `value_problem` as the run refuses it (`mark(7, 0)`)."""
+        values = [self.known_here(a) for a in e.args]
+        if any(v is UNKNOWN for v in values):
+            return
+        try:
+            coerced = [s.coerce(v) for s, v in zip(slots, values, strict=True)]
+        except RclError:
+            return  # the argument's slot refuses it, as reported with the argument
+        problem = node.value_problem(*coerced)
+        if problem:
+            self.refused(problem, e.span, "RuntimeError")
+
+    def _unit_after_slash(self, left, right, env) -> bool:
+        """`5 cm/s`: a unit word after `/` that names nothing, following a quantity, is a unit
+        the language does not have (`cm/s` lexes as `5 cm`, `/`, `s`). Reported as such, with the
+        quantity in a unit it has; True when reported."""
+        quantity = left
+        while isinstance(quantity, ast.Binary) and quantity.op in ("*", "/"):
+            quantity = quantity.right
+        if not (
+            isinstance(quantity, ast.QuantityLit)
+            and isinstance(right, ast.Name)
+            and right.id in UNITS
+            and right.id not in RESERVED
+            and lookup(env, right.id) is None
+        ):
+            return False
+        scale, dim = UNITS[quantity.unit]
+        over, over_dim = UNITS[right.id]
+        unit = f"{quantity.unit}/{right.id}"
+        written = f"{quantity.span.text()} / 1 {right.id}"
+        quotient = combine_dims("/", dim, over_dim)
+        if quotient in (SPEED, ANGULAR_SPEED):
+            value = show(Quantity(quantity.value * scale / over, quotient))
+            hint = f"speeds are in mm/s, m/s, deg/s or rad/s: `{value}`, or `{written}`"
+        else:
+            hint = f"divide two quantities: `{written}`"
+        self.report("error", f"unknown unit `{unit}`", quantity.span.join(right.span), hint,
+                    "NameError")  # fmt: skip
+        return True
+
     def _binary(self, op, a: Ty, b: Ty, e) -> Ty:
         if "any" in (a.kind, b.kind):
             return ANY
@@ -376,35 +444,20 @@ class ExprTypes:
         return ANY
 
     def _field(self, ty: Ty, name: str, e) -> Ty:
-        if ty.kind == "record" and ty.shape is not None:
-            if name not in ty.shape:
-                err = UnknownName(name, ty.shape, e.span, owner="the report")
-                self.report("error", err.message, e.span, err.hint, "NameError")
-                return ANY
-            inner = ty.shape[name]
-            return ANY if inner is None else Ty("record", shape=inner)
-        if ty.kind == "error" and ty.kinds:
-            if name not in _ERROR_FIELD_TYPES:
-                err = error_has_no_field(name, ty.kinds, ERROR_FIELDS, e.span)
-                self.report("error", err.message, e.span, err.hint, "NameError")
-                return ANY
-            return _ERROR_FIELD_TYPES[name]
-        table = {
-            "pose": _POSE_FIELD_TYPES,
-            "vector": {"x": None, "y": None, "z": None},
-            "result": _RESULT_FIELD_TYPES,
-            "joints": {"n": NUMBER},
-        }.get(ty.kind)
+        table = field_types(ty)
         if table is None:
             if ty.kind not in ("any", "record", "error"):
                 self.report("error", f"{ty.text()} has no fields", e.span, code="TypeError")
             return ANY
         if name not in table:
-            err = UnknownName(name, table, e.span, owner=ty.text())
+            if ty.kind == "record":
+                err = UnknownName(name, table, e.span, owner="the report")
+            elif ty.kind == "error":
+                err = error_has_no_field(name, ty.kinds, ERROR_FIELDS, e.span)
+            else:
+                err = UnknownName(name, table, e.span, owner=ty.text())
             self.report("error", err.message, e.span, err.hint, "NameError")
             return ANY
-        if ty.kind == "vector":
-            return quantity_ty(ty.dim) if ty.dim is not None else ANY
         return table[name]
 
     def _func_term(self, node: ast.FuncDecl, env, span) -> Ty:
@@ -463,6 +516,8 @@ class ExprTypes:
                                 hint if code == "UnitError" else None, code)  # fmt: skip
                 elif s.refuses_values:
                     self.known_slot_value(s, a, name)
+            if node.value_problem is not None:
+                self._known_call_values(node, slots, e)
             scalars = all(t.kind in ("number", "quantity") for t in args)
             if (
                 node.unit_problem is not None
