@@ -14,9 +14,11 @@ from dataclasses import dataclass
 from . import ast
 from .errors import (
     ERROR_FIELDS,
+    SEQUENCES,
     RclError,
     UnknownName,
     error_has_no_field,
+    join_hint,
     joints_hint,
     reading_in_samples,
 )
@@ -438,7 +440,12 @@ class ExprTypes:
             return a
         if op == "+" and a.kind == b.kind == "string":
             return STRING
-        hint = "poses compose with `*`" if "pose" in (a.kind, b.kind) else None
+        if op == "+" and a.kind == b.kind and a.kind in SEQUENCES:
+            # Its items' type where both sides' agree, as a literal of all the items is typed.
+            return Ty(a.kind, item=a.item if a.item == b.item else None)
+        hint = join_hint(op, a.kind, b.kind, e.left.span.text(), e.right.span.text())
+        if hint is None and "pose" in (a.kind, b.kind):
+            hint = "poses compose with `*`"
         self.report("error", f"cannot apply `{op}` to {a.text()} and {b.text()}", e.span, hint,
                     "TypeError")  # fmt: skip
         return ANY

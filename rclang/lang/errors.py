@@ -21,6 +21,7 @@ __all__ = [
     "CATCHABLE_KINDS",
     "ERROR_FIELDS",
     "PLAIN_KINDS",
+    "SEQUENCES",
     "AssertFailed",
     "Cancelled",
     "Frame",
@@ -36,6 +37,7 @@ __all__ = [
     "UserError",
     "did_you_mean",
     "error_has_no_field",
+    "join_hint",
     "joints_hint",
     "nearest_names",
     "reading_in_samples",
@@ -326,6 +328,30 @@ def did_you_mean(name: str, known: Iterable[str]) -> str | None:
 def joints_hint(text: str) -> str:
     """The hint for a joint vector `text` where a pose is expected."""
     return f"`{text}` is a joint position: `movej {text}` moves to it"
+
+
+#: The kinds `+` joins when both sides are of one: a list to a list, a tuple to a tuple.
+SEQUENCES = ("list", "tuple")
+
+
+def join_hint(op: str, left: str, right: str, left_text: str, right_text: str) -> str | None:
+    """The hint for `+` between a list or a tuple and something else, the kinds `left` and
+    `right` (`list`, `tuple`, or any other word): the join written right, the other side put in
+    a sequence of the list's (or else the tuple's) kind as one item: `L + [x]`. None when `+`
+    is not asked to join a sequence to another kind."""
+    if op != "+" or left == right or not {left, right} & set(SEQUENCES):
+        return None
+    kind = "list" if "list" in (left, right) else "tuple"
+
+    def one(text: str) -> str:
+        return f"[{text}]" if kind == "list" else f"({text},)"
+
+    if left == kind:
+        joined = f"{left_text} + {one(right_text)}"
+    else:
+        joined = f"{one(left_text)} + {right_text}"
+    wrap = "in brackets" if kind == "list" else "in a tuple of its own"
+    return f"`+` joins a {kind} to a {kind}: to add one item, put it {wrap}: `{joined}`"
 
 
 def reading_in_samples(name: str, where: str) -> tuple[str, str]:

@@ -19,6 +19,7 @@ from .errors import (
     RclTypeError,
     UnitError,
     UnknownName,
+    join_hint,
     joints_hint,
     reading_in_samples,
 )
@@ -39,6 +40,7 @@ from .values import (
     get_field,
     index,
     negate,
+    sequence_kind,
     truthy,
     type_name,
 )
@@ -84,7 +86,7 @@ class Evaluator:
                     scale, dim = UNITS[unit]
                     return Quantity(v * scale, dim)
                 case ast.Binary(op=op, left=left, right=right):
-                    return arith(op, self.eval(left, scope, at), self.eval(right, scope, at))
+                    return _arith(op, self.eval(left, scope, at), self.eval(right, scope, at), e)
                 case ast.Call():
                     return self._call(e, scope, at)
                 case ast.Compare(op=op, left=left, right=right):
@@ -250,6 +252,17 @@ def product(mats: list[np.ndarray]) -> np.ndarray:
     for x in mats:
         m = m @ x
     return m
+
+
+def _arith(op: str, a, b, e: ast.Binary):
+    """`a op b`, with the hint that writes a join right when `+` is given a list or a tuple and
+    another kind (`L + [x]`), which only the expression's text can write."""
+    try:
+        return arith(op, a, b)
+    except RclTypeError as err:
+        kinds = sequence_kind(a), sequence_kind(b)
+        err.hint = join_hint(op, *kinds, e.left.span.text(), e.right.span.text()) or err.hint
+        raise
 
 
 def _zero(v):

@@ -49,6 +49,7 @@ __all__ = [
     "mismatch_hint",
     "negate",
     "plural",
+    "sequence_kind",
     "show",
     "truthy",
     "type_name",
@@ -217,6 +218,13 @@ def is_whole(x) -> bool:
     return _number(x) and np.ndim(x) == 0 and math.isfinite(x) and float(x) == int(x)
 
 
+def sequence_kind(v) -> str:
+    """`list` or `tuple` for a sequence, else the value's type as messages name it."""
+    if isinstance(v, list):
+        return "list"
+    return "tuple" if isinstance(v, tuple) else type_name(v)
+
+
 def type_name(v) -> str:
     """How a value's type is named in messages."""
     if isinstance(v, bool):
@@ -301,6 +309,11 @@ def arith(op: str, a, b):
         return Vec(a.v + b.v if op == "+" else a.v - b.v, a.dim)
     if op == "+" and isinstance(a, str) and isinstance(b, str):
         return a + b
+    # A new sequence: lists are values, so neither side is changed or shared.
+    if op == "+" and isinstance(a, list) and isinstance(b, list):
+        return [*a, *b]
+    if op == "+" and isinstance(a, tuple) and isinstance(b, tuple):
+        return (*a, *b)
     hint = (
         "poses compose with `*`; use `inv(A) * B` for a relative pose"
         if isinstance(a, Pose)
