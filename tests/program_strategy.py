@@ -355,6 +355,7 @@ class _Writer:
                 lambda: self.sequence_of(self.pick(QUANTITIES), d),
                 lambda: f"({self.expr('num', d)}, {', '.join(items) or '2'})",
                 lambda: f"{self.expr('pose', d)}.{self.pick(('rpy', 'eul'))}",
+                lambda: f"{self.expr('list', d)} + {self.expr('list', d)}",
             )
         )()
 
@@ -578,11 +579,25 @@ class _Writer:
         return text + "\nend"
 
     def s_for(self, depth: int) -> str:
+        if self.chance(0.4):
+            return self.s_walk(depth)
         name = self.fresh("i")
         lo = self.pick(("0", "1", "3", "-2"))
         hi = self.pick(("0", "2", "3", "1e6" if self.wild else "4", "2.5", "1"))
         self.declare("num", name, assignable=False)
         return f"for {name} in {lo} .. {hi}\n{self.block(depth)}\nend"
+
+    def s_walk(self, depth: int) -> str:
+        """`for NAME in ITEMS`: over items of one quantity, whose kind the name then has, or over
+        any list (a number or a pose sometimes, by mistake)."""
+        name = self.fresh("x")
+        if self.chance(0.5):
+            kind = self.pick(QUANTITIES)
+            items = self.sequence_of(kind, 1)
+            self.declare(kind, name, assignable=False)
+        else:
+            items = self.expr("list")
+        return f"for {name} in {items}\n{self.block(depth)}\nend"
 
     def s_while(self, depth: int) -> str:
         name = self.fresh("c")
@@ -850,6 +865,11 @@ class _QueueWriter(_Writer):
         return f"let {name} = measure tip\nprint {name}"
 
     def q_for(self, depth: int) -> str:
+        if self.chance(0.4):
+            goal = self.fresh("G")
+            goals = ", ".join(self.over_plate() for _ in range(self.draw(st.integers(1, 3))))
+            move = self.q_bound(f"move {goal}{self.q_options('move')}")
+            return f"for {goal} in [{goals}]\n  {move}\n{self.block(depth)}\nend"
         name = self.fresh("i")
         hi = self.pick(("1", "2", "3", "5"))
         return f"for {name} in 1 .. {hi}\n{self.block(depth)}\nend"

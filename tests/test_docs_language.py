@@ -52,6 +52,8 @@ def _forms(node) -> set[str]:
     found = set()
     if isinstance(node, ast.Stmt):
         found.add(type(node).__name__)
+    if isinstance(node, ast.For) and node.stop is None:
+        found.add("for ITEMS")
     if isinstance(node, ast.Decl):
         found.add(node.kind)
     if isinstance(node, ast.Motion):
@@ -83,7 +85,8 @@ def _grammar_forms() -> set[str]:
     verbs = {w.lower() for w in re.findall(r"[A-Z]+", _rule(grammar, "_motion_verb"))}
     options = {w.removesuffix("_opt") for w in re.findall(r"\w+", _rule(grammar, "_option"))}
     guards = {f"until {w}" for w in re.findall(r'"(\w+)"', _rule(grammar, "GUARD_QUANTITY"))}
-    return statements | kinds | verbs | options | guards
+    walks = {"for ITEMS"} if '[".." expr]' in _rule(grammar, "for_stmt") else set()
+    return statements | kinds | verbs | options | guards | walks
 
 
 def test_every_block_of_the_reference_is_a_program_or_its_output():

@@ -6,7 +6,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from lang_support import check, run
 
-from rclang.lang.errors import RclTypeError
+from rclang.lang import ast
+from rclang.lang.errors import Cancelled, RclSyntaxError, RclTypeError, StepLimit
+from rclang.lang.parser import parse
 
 
 def _found_as_the_run_raises(text):
@@ -88,3 +90,123 @@ def test_a_join_has_the_left_items_then_the_right_items(left, right):
     text = f"let a = {left}\nlet b = {right}\nlet c = a + b\nprint len(c) == len(a) + len(b)"
     text += "".join(f"\nprint c[{i}]" for i in range(len(left) + len(right)))
     assert run(text)[0] == ["true", *(str(x) for x in left + right)]
+
+
+# ---- `for NAME in ITEMS` walks -------------------------------------------------------------------
+
+
+def test_a_walk_visits_a_list_s_items_in_order_and_a_tuple_s_alike():
+    out, _ = run('for x in [3, 1, 2]\n  print x\nend\nfor y in (1 mm, "a", true)\n  print y\nend')
+    assert out == ["3", "1", "2", "1 mm", "a", "true"]
+
+
+def test_teach_and_replay_walks_the_poses_taught():
+    text = (
+        "let taught = []\nfor k in 1 .. 3\n  taught = taught + [PLATE * mark(k, 0)]\nend\n"
+        "for P in taught\n  print P.x\nend"
+    )
+    assert run(text)[0] == ["575 mm", "650 mm", "725 mm"]
+
+
+def test_the_walk_s_name_stays_defined_after_the_loop_with_the_last_item():
+    assert run("for x in [1, 2, 3]\nend\nprint x")[0] == ["3"]
+
+
+def test_after_a_walk_over_nothing_the_name_is_nothing():
+    assert run("for x in []\n  print 1\nend\nprint x")[0] == ["nothing"]
+
+
+def test_a_list_changed_in_the_loop_does_not_change_the_walk():
+    text = "let L = [1, 2]\nfor x in L\n  L = L + [x * 10]\n  print x\nend\nprint L"
+    assert run(text)[0] == ["1", "2", "[1, 2, 10, 20]"]
+
+
+@pytest.mark.parametrize(
+    ("text", "got", "hint"),
+    [
+        ("for x in 5\nend", "a number", "to count, give both ends: `for x in 1 .. 5`"),
+        ("for q in HOME\nend", "a joint vector",
+         "count its joints: `for q in 0 .. HOME.n - 1`, then `HOME[q]`"),
+        ("for c in PLATE.p\nend", "a vector",
+         "count its components: `for c in 0 .. 2`, then `PLATE.p[c]`"),
+        ("for c in 2 * PLATE.p\nend", "a vector",
+         "count its components: `for c in 0 .. 2`, then `(2 * PLATE.p)[c]`"),
+        ('for s in "abc"\nend', "a string", None),
+        ("for p in PLATE\nend", "a pose", None),
+    ],
+)  # fmt: skip
+def test_a_walk_over_anything_but_a_list_or_a_tuple_is_a_type_error_at_the_expression(
+    text, got, hint
+):
+    found = _found_as_the_run_raises(text)
+    assert found.message == f"`for` walks the items of a list or a tuple, got {got}"
+    assert found.hint == hint
+    assert (found.span.line, found.span.col) == (1, 10)
+
+
+def test_the_check_types_the_walk_s_name_from_the_items():
+    (found,) = check("for x in [1 mm, 2 mm]\n  print x + 1 s\nend").errors
+    assert (found.code, found.span.line) == ("UnitError", 2)
+    assert check("for x in [1 mm, 2 s]\n  print x + 1 s\nend").ok  # the items differ: the run's
+
+
+def test_the_walk_s_name_keeps_the_items_type_when_the_body_changes_the_list():
+    text = "let L = [1 mm]\nfor x in L\n  L = L + [2 deg]\n  print x + 1 s\nend"
+    assert [d.code for d in check(text).errors] == ["UnitError"]
+
+
+def test_a_walk_over_a_name_of_unknown_type_is_left_to_the_run():
+    text = "proc f(v)\n  for x in v\n    print x\n  end\nend\nf([1])"
+    assert check(text).ok
+    assert run(text)[0] == ["1"]
+
+
+def test_a_counting_loop_still_counts_and_refuses_a_list_as_an_end():
+    assert run("for i in 1 .. 2\n  print i\nend")[0] == ["1", "2"]
+    (found,) = check("for i in 1 .. [3]\nend").errors
+    assert found.message == "`for` counts whole numbers, got a list"
+
+
+@settings(max_examples=60, derandomize=True, deadline=None)
+@given(st.lists(st.integers(-99, 99), max_size=6))
+def test_a_walk_visits_each_index_from_0_to_len_minus_1(items):
+    walked = run(f"let L = {items}\nfor x in L\n  print x\nend")[0]
+    indexed = run(f"let L = {items}\nfor i in 0 .. len(L) - 1\n  print L[i]\nend")[0]
+    assert walked == indexed == [str(x) for x in items]
+
+
+def test_each_item_of_a_walk_costs_a_step_so_the_step_limit_stops_a_long_walk():
+    build = "let L = [0]\nfor k in 1 .. 8\n  L = L + L\nend\n"  # 256 items
+    built = run(build)[1].steps
+    walked = run(build + "for x in L\nend")[1].steps
+    assert walked - built == 256
+    with pytest.raises(StepLimit) as stopped:
+        run(build + "for x in L\nend", step_limit=walked - 1)
+    assert stopped.value.span.line == 5
+
+
+def test_a_cancel_stops_a_walk_between_items():
+    calls = []
+
+    def cancel():
+        calls.append(1)
+        return len(calls) > 4
+
+    with pytest.raises(Cancelled) as stopped:
+        run("for x in [1, 2, 3, 4, 5]\n  print x\nend", cancel=cancel)
+    assert stopped.value.span.line in (1, 2)
+
+
+def test_a_walk_parses_as_a_for_loop_without_a_last_end():
+    (loop,) = parse("for P in taught\n  move P\nend").body
+    assert isinstance(loop, ast.For) and loop.stop is None
+    assert (loop.var, loop.start.id, loop.span.text()) == ("P", "taught", "for P in taught")
+
+
+@pytest.mark.parametrize("text", ["for x in L y\nend", "for i in 1 3\nend", "for x in\nend"])
+def test_a_malformed_for_says_both_forms(text):
+    with pytest.raises(RclSyntaxError) as refused:
+        parse(text)
+    assert refused.value.message == (
+        "a `for` loop reads `for NAME in FIRST .. LAST` or `for NAME in ITEMS`"
+    )

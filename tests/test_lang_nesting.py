@@ -37,6 +37,7 @@ NESTED = {
     "if": lambda n: _blocks("if true", ("end",), n - 2),
     "try": lambda n: _blocks("try", ("except", "end"), n - 2),
     "for": lambda n: _blocks("for i in 1 .. 1", ("end",), n - 2),
+    "for walk": lambda n: _blocks("for x in [1]", ("end",), n - 2),
 }
 
 

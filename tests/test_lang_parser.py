@@ -107,8 +107,8 @@ def test_no_lark_object_leaves_the_parser():
 
 @pytest.mark.parametrize(
     "text",
-    ["if x", "proc p()\n", "for i in 1 .. 3\n  print i", "while x\n", "try\n", "try\nexcept\n",
-     "if a\n  if b\n  end\n"],
+    ["if x", "proc p()\n", "for i in 1 .. 3\n  print i", "for x in L\n  print x", "while x\n",
+     "try\n", "try\nexcept\n", "if a\n  if b\n  end\n"],
 )  # fmt: skip
 def test_open_blocks_are_incomplete(text):
     assert parser.is_incomplete(text)

@@ -13,6 +13,7 @@ from functools import cache
 from .source import Source, Span
 
 __all__ = [
+    "POSTFIX",
     "Assert",
     "Assign",
     "Binary",
@@ -376,11 +377,12 @@ class While(Stmt):
 
 @_node
 class For(Stmt):
-    """`for VAR in START .. STOP`, both ends included."""
+    """`for VAR in START .. STOP`, counting with both ends included; or, `stop` None, `for VAR in
+    START`, walking the items of the list or tuple START in order."""
 
     var: str
     start: Expr
-    stop: Expr
+    stop: Expr | None
     body: tuple[Stmt, ...]
     span: Span
 
@@ -442,6 +444,10 @@ class Try(Stmt):
 class ExprStmt(Stmt):
     expr: Expr
     span: Span
+
+
+#: The expressions an index or a field may follow as they are written, without brackets.
+POSTFIX = (Name, Call, Field, Index, TupleExpr, ListExpr)
 
 
 @cache

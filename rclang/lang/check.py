@@ -20,7 +20,7 @@ from ..kinematics import RobotModel
 from . import ast
 from .check_motion import Context, KnownMotions
 from .check_types import ExprTypes, Reporter, Sym, lookup
-from .errors import CATCHABLE_KINDS, PLAIN_KINDS, UnknownName
+from .errors import CATCHABLE_KINDS, PLAIN_KINDS, SEQUENCES, UnknownName, walk_problem
 from .host import MotionCheck, Settings
 from .library import ANY, BUILTINS, NOTHING, NUMBER, POSE, Builtin, Ty, ty_of
 from .motions import change_problem, update_hint
@@ -310,6 +310,14 @@ class _Checker:
                 self.block(body, env, ctx.inner())
                 _merge(before, [before, _types_of(env)])
                 motions.previous = None
+            case ast.For(var=var, start=items, stop=None, body=body):
+                ty = types.expr(items, env)
+                if ty.kind not in (*SEQUENCES, "any"):
+                    postfix = isinstance(items, ast.POSTFIX)
+                    text = items.span.text()
+                    message, hint = walk_problem(var, ty.kind, ty.text(), text, postfix)
+                    self.report("error", message, items.span, hint, "TypeError")
+                self.loop(var, ty.item or ANY, body, env, ctx, s)
             case ast.For(var=var, start=start, stop=stop, body=body):
                 for end in (start, stop):
                     ty = types.expr(end, env)
@@ -319,12 +327,7 @@ class _Checker:
                                     end.span, code=code)  # fmt: skip
                     else:
                         motions.known_count(end)
-                env[0][var] = Sym("loop", NUMBER, s.span)
-                motions.bind(var, "loop", UNKNOWN, s.span)
-                before = _types_of(env)
-                self.block(body, env, ctx.inner())
-                _merge(before, [before, _types_of(env)])
-                motions.previous = None
+                self.loop(var, NUMBER, body, env, ctx, s)
             case ast.Proc(name=name):
                 self.declare(env, name, "proc", Ty("proc"), s.name_span, s)
                 self.procs.setdefault(name, s)
@@ -356,6 +359,16 @@ class _Checker:
                 unused = not isinstance(expr, ast.Call) and not self.value_shown
                 if unused and self.reporter.errors_seen == errors_before:
                     self.report("warning", "this value is computed and then unused", s.span)
+
+    def loop(self, var: str, ty: Ty, body, env, ctx: Context, s: ast.For) -> None:
+        """A `for` loop's body, its name of type `ty` from the first pass, which may run any
+        number of times."""
+        env[0][var] = Sym("loop", ty, s.span)
+        self.motions.bind(var, "loop", UNKNOWN, s.span)
+        before = _types_of(env)
+        self.block(body, env, ctx.inner())
+        _merge(before, [before, _types_of(env)])
+        self.motions.previous = None
 
     def rvalue(self, e, env, ctx: Context) -> Ty:
         match e:

@@ -41,6 +41,7 @@ __all__ = [
     "joints_hint",
     "nearest_names",
     "reading_in_samples",
+    "walk_problem",
 ]
 
 
@@ -352,6 +353,22 @@ def join_hint(op: str, left: str, right: str, left_text: str, right_text: str) -
         joined = f"{one(left_text)} + {right_text}"
     wrap = "in brackets" if kind == "list" else "in a tuple of its own"
     return f"`+` joins a {kind} to a {kind}: to add one item, put it {wrap}: `{joined}`"
+
+
+def walk_problem(var: str, kind: str, got: str, text: str, postfix: bool) -> tuple[str, str | None]:
+    """Why `for VAR in TEXT` cannot walk a value of `kind` (a static type's kind: `number`,
+    `joints`, `vector`, ...), described as `got` (a vector as the run names it, whatever its
+    dimension), and the hint: the loop that does what a number or a vector seems to ask for.
+    `postfix`: TEXT is a name, call, field or index, which an index may follow unbracketed."""
+    got = "a vector" if kind == "vector" else got
+    message = f"`for` walks the items of a list or a tuple, got {got}"
+    operand = text if postfix else f"({text})"
+    hints = {
+        "number": f"to count, give both ends: `for {var} in 1 .. {text}`",
+        "joints": f"count its joints: `for {var} in 0 .. {operand}.n - 1`, then `{operand}[{var}]`",
+        "vector": f"count its components: `for {var} in 0 .. 2`, then `{operand}[{var}]`",
+    }
+    return message, hints.get(kind)
 
 
 def reading_in_samples(name: str, where: str) -> tuple[str, str]:

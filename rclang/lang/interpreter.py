@@ -27,10 +27,11 @@ from .errors import (
     RclTypeError,
     StepLimit,
     UserError,
+    walk_problem,
 )
 from .evaluate import Evaluator
 from .host import MotionHost, Settings
-from .library import BUILTINS
+from .library import BUILTINS, ty_of
 from .motions import Motions, change_problem
 from .nesting import headroom, too_deep
 from .runtime import (
@@ -252,6 +253,9 @@ class Interpreter:
                 self.motions.statement(stmt, scope)
 
     def _for(self, stmt: ast.For, scope: Scope) -> None:
+        if stmt.stop is None:
+            self._walk(stmt, scope)
+            return
         first = self.expressions.eval(stmt.start, scope)
         last = self.expressions.eval(stmt.stop, scope)
         for end, v in ((stmt.start, first), (stmt.stop, last)):
@@ -265,6 +269,24 @@ class Interpreter:
             i += 1
             if i <= int(last):
                 self._step(stmt.span)
+
+    def _walk(self, stmt: ast.For, scope: Scope) -> None:
+        """`for VAR in ITEMS`: the items of the value ITEMS had when the loop started, so a body
+        that assigns a new list to the name walked changes no iteration. After an empty walk the
+        name is `nothing`."""
+        items = self.expressions.eval(stmt.start, scope)
+        if not isinstance(items, (list, tuple)):
+            kind, text = ty_of(items).kind, stmt.start.span.text()
+            postfix = isinstance(stmt.start, ast.POSTFIX)
+            message, hint = walk_problem(stmt.var, kind, type_name(items), text, postfix)
+            raise RclTypeError(message, stmt.start.span, hint=hint)
+        items = tuple(items)
+        binding = self._declare(scope, stmt.var, "loop", items[0] if items else None, stmt.span)
+        for k, item in enumerate(items):
+            if k:
+                self._step(stmt.span)
+            binding.value = item
+            self._block(stmt.body, scope)
 
     def _try(self, stmt: ast.Try, scope: Scope) -> None:
         try:

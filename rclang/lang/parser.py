@@ -289,13 +289,13 @@ _LABELS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
         ("waitfor\n", "waitfor motion\n", "waitfor motion 50\n"),
     ),
     "for": (
-        "a `for` loop reads `for NAME in FIRST .. LAST`",
+        "a `for` loop reads `for NAME in FIRST .. LAST` or `for NAME in ITEMS`",
         None,
         (
             "for i 1 .. 3\n",
             "for i in 1 3\n",
+            "for x in L y\n",
             "for 1 in 1 .. 3\n",
-            "for i in 1\n",
             "for\n",
             "for i\n",
             "for i in\n",
@@ -950,7 +950,8 @@ def _make_transformer():
             return ast.While(cond, body, self._sp(kw).join(cond.span))
 
         def for_stmt(self, kw, var, start, stop, body, _end):
-            return ast.For(str(var), start, stop, body, self._sp(kw).join(stop.span))
+            last = start if stop is None else stop
+            return ast.For(str(var), start, stop, body, self._sp(kw).join(last.span))
 
         def proc_stmt(self, kw, name, params, body, _end):
             self._distinct(name, params)
