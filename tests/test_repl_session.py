@@ -80,6 +80,32 @@ def test_ctrl_c_stops_a_running_while_loop():
         d.finish()
 
 
+def test_a_walk_entered_line_by_line_runs_once_its_end_is_entered_and_ctrl_c_stops_a_long_one():
+    with driven(cell()) as d:
+        d.send("let taught = [1 mm, 2 mm]\r")
+        d.send("for P in taught\r")
+        d.send('  print "at", P\r')
+        d.send("end\r")
+        d.wait_printed("at 2 mm")
+        d.send("let L = [0]\r")
+        d.send("for k in 1 .. 10\r")
+        d.send("  L = L + L\r")
+        d.send("end\r")
+        d.send("let n = 0\r")
+        d.send("for x in L\r")
+        d.send("  for y in L\r")
+        d.send("    n = n + 1\r")
+        d.send("  end\r")
+        d.send("end\r")
+        d.wait_for(lambda: d.session.interpreter.steps > 1000, "the walk to run")
+        d.send("\x03")
+        d.wait_printed("error: the program was cancelled")
+        d.send("n > 100\r")
+        d.wait_line("true")
+        d.finish()
+    assert d.text.count("at 1 mm") == 1
+
+
 def test_tab_completes_names_in_scope_keywords_and_result_fields():
     with driven(cell()) as d:
         d.send("let position_a = 3\r")
