@@ -241,7 +241,7 @@ class Measure(Stmt, Expr):
 
 @_node
 class Calibrate(Stmt, Expr):
-    """`calibrate using TOOL on PLATE [points N] [noise SIGMA] [dry]`."""
+    """`calibrate using TOOL on PLATE [points N] [noise SIGMA] [accept] [dry]`."""
 
     tool: str
     plate: str
@@ -249,6 +249,7 @@ class Calibrate(Stmt, Expr):
     noise: Expr | None
     dry: bool
     span: Span
+    accept: bool = False
 
 
 # ---- statements ----------------------------------------------------------------------------------
