@@ -21,6 +21,7 @@ __all__ = [
     "CATCHABLE_KINDS",
     "ERROR_FIELDS",
     "PLAIN_KINDS",
+    "SEQUENCES",
     "AssertFailed",
     "Cancelled",
     "Frame",
@@ -36,9 +37,11 @@ __all__ = [
     "UserError",
     "did_you_mean",
     "error_has_no_field",
+    "join_hint",
     "joints_hint",
     "nearest_names",
     "reading_in_samples",
+    "walk_problem",
 ]
 
 
@@ -373,6 +376,46 @@ def did_you_mean(name: str, known: Iterable[str]) -> str | None:
 def joints_hint(text: str) -> str:
     """The hint for a joint vector `text` where a pose is expected."""
     return f"`{text}` is a joint position: `movej {text}` moves to it"
+
+
+#: The kinds `+` joins when both sides are of one: a list to a list, a tuple to a tuple.
+SEQUENCES = ("list", "tuple")
+
+
+def join_hint(op: str, left: str, right: str, left_text: str, right_text: str) -> str | None:
+    """The hint for `+` between a list or a tuple and something else, the kinds `left` and
+    `right` (`list`, `tuple`, or any other word): the join written right, the other side put in
+    a sequence of the list's (or else the tuple's) kind as one item: `L + [x]`. None when `+`
+    is not asked to join a sequence to another kind."""
+    if op != "+" or left == right or not {left, right} & set(SEQUENCES):
+        return None
+    kind = "list" if "list" in (left, right) else "tuple"
+
+    def one(text: str) -> str:
+        return f"[{text}]" if kind == "list" else f"({text},)"
+
+    if left == kind:
+        joined = f"{left_text} + {one(right_text)}"
+    else:
+        joined = f"{one(left_text)} + {right_text}"
+    wrap = "in brackets" if kind == "list" else "in a tuple of its own"
+    return f"`+` joins a {kind} to a {kind}: to add one item, put it {wrap}: `{joined}`"
+
+
+def walk_problem(var: str, kind: str, got: str, text: str, postfix: bool) -> tuple[str, str | None]:
+    """Why `for VAR in TEXT` cannot walk a value of `kind` (a static type's kind: `number`,
+    `joints`, `vector`, ...), described as `got` (a vector as the run names it, whatever its
+    dimension), and the hint: the loop that does what a number or a vector seems to ask for.
+    `postfix`: TEXT is a name, call, field or index, which an index may follow unbracketed."""
+    got = "a vector" if kind == "vector" else got
+    message = f"`for` walks the items of a list or a tuple, got {got}"
+    operand = text if postfix else f"({text})"
+    hints = {
+        "number": f"to count, give both ends: `for {var} in 1 .. {text}`",
+        "joints": f"count its joints: `for {var} in 0 .. {operand}.n - 1`, then `{operand}[{var}]`",
+        "vector": f"count its components: `for {var} in 0 .. 2`, then `{operand}[{var}]`",
+    }
+    return message, hints.get(kind)
 
 
 def reading_in_samples(name: str, where: str) -> tuple[str, str]:
