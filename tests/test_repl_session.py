@@ -401,3 +401,47 @@ def test_each_stray_end_after_a_refused_nested_block_names_the_block_it_would_en
     assert d.text.count("error: `end` without an open block") == 2
     first = d.text.index("note: the `if` block it would end was refused above")
     assert d.text.index("note: the `for` block it would end was refused above") > first
+
+
+class _CountingParser:
+    """The parser, noting each text it parses (completion's other uses of it pass through)."""
+
+    def __init__(self, parser) -> None:
+        self.parser = parser
+        self.texts: list[str] = []
+
+    def parse(self, text: str):
+        self.texts.append(text)
+        return self.parser.parse(text)
+
+    def __getattr__(self, name: str):
+        return getattr(self.parser, name)
+
+
+@pytest.fixture
+def parses(monkeypatch) -> list[str]:
+    from rclang.lang import parser
+
+    counting = _CountingParser(parser._lark())
+    monkeypatch.setattr(parser, "_lark", lambda: counting)
+    return counting.texts
+
+
+_INPUTS = ("let x = 2\n", "proc f(a)\n  print a\n  print a + x\nend\n", "f(1)\n", "x\n")
+
+
+def test_each_piped_input_is_parsed_once_from_reading_it_to_running_it(parses):
+    status, text = _piped("".join(_INPUTS))
+    assert status == 0
+    assert text.endswith("1\n3\n2")
+    assert parses == list(_INPUTS)
+
+
+def test_each_input_entered_is_parsed_once_when_complete_from_enter_to_its_run(parses):
+    with driven(cell()) as d:
+        for text in _INPUTS:
+            d.send(text.replace("\n", "\r"))
+        d.wait_line("2")
+        assert d.finish() == 0
+    assert d.text.endswith("1\n3\n2")
+    assert [parses.count(text) for text in _INPUTS] == [1, 1, 1, 1]

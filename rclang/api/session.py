@@ -326,13 +326,19 @@ class Session:
 
     @_raising_hosts_own
     def execute(
-        self, text: str, *, filename: str | None = None, wait: bool = False, check: bool = False
+        self,
+        text: str | ast.Program,
+        *,
+        filename: str | None = None,
+        wait: bool = False,
+        check: bool = False,
     ) -> None:
         """Parse and run `text` in the session's global scope; with `wait`, also let the queued
         motions run to completion. With `check`, `text` goes through the static pass first, as
         `check` sees it: an error (a syntax error too) refuses it with `CheckFailed` before
         anything runs, and its warnings go to `on_warning` before it runs. Raises a located
-        `RclError` (the session stays usable)."""
+        `RclError` (the session stays usable). `text` may be a program `rclang.lang.parser.parse`
+        made already (named as it was parsed; `filename` is then not used)."""
         program = self._program(text, filename, check)
         try:
             self.interpreter.execute(program)
@@ -342,11 +348,13 @@ class Session:
             self.wait()
 
     @_raising_hosts_own
-    def evaluate(self, text: str, *, filename: str | None = None, check: bool = False):
+    def evaluate(
+        self, text: str | ast.Program, *, filename: str | None = None, check: bool = False
+    ):
         """The value of one expression `text` (`T6.p`, `r.reason`) in the session's global scope;
         a procedure it calls may queue motions, which `wait()` lets run. With `check`, the static
         pass sees it first, as `execute` does. Raises a located `RclError` (a syntax error when
-        `text` is not one expression)."""
+        `text` is not one expression). `text` may be a parsed program, as for `execute`."""
         program = self._program(text, filename, check, value_shown=True)
         return self.interpreter.evaluate(only_expression(program))
 
@@ -355,16 +363,17 @@ class Session:
         warnings emitted). Statements run unchecked may use the sticky speed unseen: what the
         session knew of it is gone (an expression read unchecked, as the REPL's helpers read
         names, keeps it)."""
-        text = argcheck.source_text(text, "text")
+        if not isinstance(text, ast.Program):
+            text = argcheck.source_text(text, "text")
         filename = filename or self.filename
         self._follow_calibration()
         self._said.clear()
         if not check:
             if not value_shown:
                 self._unused_linear_speed = None
-            return parse(text, filename)
+            return _parsed(text, filename)
         try:
-            program = parse(text, filename)
+            program = _parsed(text, filename)
         except RclSyntaxError as e:
             raise CheckFailed((e.diagnostic(),)) from None
         if value_shown:
@@ -564,6 +573,10 @@ class Session:
     def _where(self) -> Span | None:
         """The statement running now (for errors raised while the arm moved)."""
         return self.interpreter.current
+
+
+def _parsed(text: str | ast.Program, filename: str) -> ast.Program:
+    return text if isinstance(text, ast.Program) else parse(text, filename)
 
 
 def _said(d: Diagnostic) -> tuple:

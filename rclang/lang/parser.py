@@ -13,7 +13,7 @@ import os
 import re
 import sys
 import threading
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from . import ast
@@ -22,6 +22,7 @@ from .grammar import grammar_hash, grammar_text, keyword_terminals, keywords
 from .source import Source, Span
 
 __all__ = [
+    "Parsed",
     "cache_dir",
     "is_incomplete",
     "only_expression",
@@ -29,6 +30,7 @@ __all__ = [
     "outermost_open_block",
     "parse",
     "parse_expression",
+    "parse_text",
     "statement_keywords",
 ]
 
@@ -102,8 +104,22 @@ def _prepared(text: str) -> str:
     return text if text.endswith("\n") else text + "\n"
 
 
-def parse(text: str, name: str = "<string>") -> ast.Program:
-    """Parse a program. Raises `RclSyntaxError` (located, labelled) on any syntax error."""
+@dataclass(frozen=True, eq=False)
+class Parsed:
+    """One parse of a text: its `program` when it parsed (`ok`), else the located syntax `error`;
+    `incomplete` when the text is a valid beginning that only needs more lines (an open block)."""
+
+    program: ast.Program | None
+    error: RclSyntaxError | None = None
+    incomplete: bool = False
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+
+def parse_text(text: str, name: str = "<string>") -> Parsed:
+    """Parse a text once, for a caller that asks whether it is complete and then runs it."""
     source = Source(name, text)
     import lark
 
@@ -111,12 +127,25 @@ def parse(text: str, name: str = "<string>") -> ast.Program:
         parser = _lark()
         _transformer.source = source
         try:
-            body = parser.parse(_prepared(text))
+            return Parsed(ast.Program(parser.parse(_prepared(text)), source))
         except lark.exceptions.UnexpectedInput as e:
-            raise _syntax_error(e, source) from None
+            # With LALR, input that stops early meets the end-of-input token where a statement
+            # or `end` is still expected; an error within a line (an unterminated string) no
+            # further line can fix.
+            incomplete = isinstance(e, lark.exceptions.UnexpectedToken) and e.token.type == "$END"
+            return Parsed(None, _syntax_error(e, source), incomplete)
+        except RclSyntaxError as e:  # the transformer's (a bad escape, a repeated parameter)
+            return Parsed(None, e)
         finally:
             _transformer.source = None
-    return ast.Program(body, source)
+
+
+def parse(text: str, name: str = "<string>") -> ast.Program:
+    """Parse a program. Raises `RclSyntaxError` (located, labelled) on any syntax error."""
+    parsed = parse_text(text, name)
+    if not parsed.ok:
+        raise parsed.error
+    return parsed.program
 
 
 def parse_expression(text: str, name: str = "<string>") -> ast.Expr:
@@ -163,24 +192,10 @@ def statement_keywords() -> frozenset[str]:
 def is_incomplete(text: str) -> bool:
     """True when `text` is a valid beginning that only needs more lines: an open block.
 
-    With LALR, input that stops early meets the end-of-input token where a statement or `end` is
-    still expected. Anything else (complete input or an error within a line, such as an
-    unterminated string, which no further line can close) is not incomplete.
+    Anything else (complete input or an error within a line, such as an unterminated string,
+    which no further line can close) is not incomplete.
     """
-    import lark
-
-    with _lock:
-        parser = _lark()
-        _transformer.source = Source("<input>", text)
-        try:
-            parser.parse(_prepared(text))
-        except lark.exceptions.UnexpectedToken as e:
-            return e.token.type == "$END"
-        except (lark.exceptions.UnexpectedInput, RclSyntaxError):
-            return False
-        finally:
-            _transformer.source = None
-    return False
+    return parse_text(text, "<input>").incomplete
 
 
 # ---- error messages ------------------------------------------------------------------------------

@@ -15,7 +15,7 @@ from typing import TextIO
 
 from ..api.session import CheckFailed
 from ..lang.errors import MotionFailed, RclError
-from ..lang.parser import is_incomplete, open_blocks, outermost_open_block
+from ..lang.parser import Parsed, is_incomplete, open_blocks, outermost_open_block, parse_text
 from .complete import ReplCompleter
 from .describe import result_line, toolbar_text
 from .helpers import HELP_TOPICS, HELPERS, run_helper
@@ -34,6 +34,31 @@ _LABEL_WIDTH = 40
 def _label(text: str) -> str:
     first = text.strip().splitlines()[0]
     return first if len(first) <= _LABEL_WIDTH else first[: _LABEL_WIDTH - 3] + "..."
+
+
+class _LastParse:
+    """The parse of the text last asked about, kept for its run: whether an input is complete is
+    the parser's answer (on Enter, or reading a stream), and the run takes that same parse
+    rather than parsing the input again."""
+
+    def __init__(self) -> None:
+        self._key: tuple[str, str] | None = None
+        self._parsed: Parsed | None = None
+
+    def __call__(self, text: str, filename: str = "<repl>") -> Parsed:
+        if self._key != (text, filename):
+            self._key, self._parsed = (text, filename), parse_text(text, filename)
+        return self._parsed
+
+    def is_incomplete(self, text: str) -> bool:
+        return self(text).incomplete
+
+    def take(self, text: str, filename: str) -> Parsed:
+        """The parse of `text` for its run, forgotten here: an input entered again is parsed
+        again."""
+        parsed = self(text, filename)
+        self._key = self._parsed = None
+        return parsed
 
 
 class Repl:
@@ -71,6 +96,7 @@ class Repl:
         # The blocks the latest refused input left open, outermost first: the lines typed after
         # it run on their own, and each `end` meant for one of them finds no block open.
         self.refused_blocks: list[str] = []
+        self._parse = _LastParse()
         if lines is not None:
             return
         arguments = {"names": session.names, "topics": lambda: HELP_TOPICS, "path": "path"}
@@ -82,7 +108,7 @@ class Repl:
             completer=completer,
             history=history,
             toolbar=lambda: self._toolbar,
-            is_incomplete=is_incomplete,
+            is_incomplete=self._parse.is_incomplete,
             input=input,
             output=output,
         )
@@ -121,13 +147,16 @@ class Repl:
         if self._lines is None:
             self._toolbar = toolbar_text(self.session.state())
             return await prompt_with_history(self.prompt)
-        return await asyncio.to_thread(read_input, self._lines)
+        return await asyncio.to_thread(read_input, self._lines, self._parse.is_incomplete)
 
     async def run_source(self, text: str, filename: str, label: str) -> None:
         """Run text in the session; print its motions' results and a final expression's value, or
         the located error. Nothing here ends the session."""
         try:
-            ran = await self.foreground.run(lambda: run_input(self.session, text, filename), label)
+            ran = await self.foreground.run(
+                lambda: run_input(self.session, text, filename, self._parse.take(text, filename)),
+                label,
+            )
         except RclError as e:
             if isinstance(e, MotionFailed):
                 self.motion_failure = e
@@ -181,9 +210,9 @@ def _error_text(e: RclError, text: str) -> str:
     return f"{e.format()}\nhint: REPL helpers begin with `:`: `{helper}`"
 
 
-def read_input(lines: TextIO) -> str:
-    """One input from a stream: a line, or the lines up to the one that completes a block.
-    Raises EOFError at the end of the stream."""
+def read_input(lines: TextIO, is_incomplete: Callable[[str], bool] = is_incomplete) -> str:
+    """One input from a stream: a line, or the lines up to the one that completes a block
+    (`is_incomplete` the parser's answer). Raises EOFError at the end of the stream."""
     text = ""
     while True:
         line = lines.readline()
@@ -196,7 +225,8 @@ def read_input(lines: TextIO) -> str:
             return text
         # A block with an error before its `end` is read to its end all the same, so that its
         # body is refused with it instead of running line by line as inputs of its own.
-        if not is_incomplete(text) and outermost_open_block(text) is None:
+        # The parse is asked last: inside a block every line but its `end` leaves it open.
+        if outermost_open_block(text) is None and not is_incomplete(text):
             return text
 
 

@@ -15,7 +15,7 @@ from ..kinematics.transforms import inv
 from ..lang import ast
 from ..lang.errors import RclTypeError
 from ..lang.host import MotionResult
-from ..lang.parser import parse
+from ..lang.parser import Parsed, parse_text
 from ..lang.values import Pose, type_name
 from .describe import value_text
 from .protocol import ReplSession
@@ -67,19 +67,23 @@ def last_result(session: ReplSession) -> MotionResult | None:
     return results[-1] if len(results) else None
 
 
-def run_input(session: ReplSession, text: str, filename: str) -> Ran:
+def run_input(session: ReplSession, text: str, filename: str, parsed: Parsed | None = None) -> Ran:
     """Check one input as `rclang run` checks a program, from what the session knows (its names,
-    its sticky settings, where the arm is), then run it, waiting for its motions. Raises the
-    located `RclError`: `CheckFailed` when the check refused it and nothing ran."""
+    its sticky settings, where the arm is), then run it, waiting for its motions. `parsed` is
+    the parse of `text` made already (when its completeness was asked), else it is parsed here.
+    Raises the located `RclError`: `CheckFailed` when the check refused it and nothing ran."""
     before = session.motion_count()
-    program = parse(text, filename)
+    parsed = parse_text(text, filename) if parsed is None else parsed
+    if not parsed.ok:
+        raise parsed.error
+    program = parsed.program
     shown = ""
     if len(program.body) == 1 and isinstance(program.body[0], ast.ExprStmt):
-        value = session.evaluate(text, filename=filename, check=True)
+        value = session.evaluate(program, check=True)
         session.wait()
         shown = "" if value is None else value_text(value)
     else:
-        session.execute(text, filename=filename, wait=True, check=True)
+        session.execute(program, wait=True, check=True)
     ran = session.motion_count() - before
     results = tuple(session.motion_results_since(before))
     return Ran(results, shown, earlier=ran - len(results))

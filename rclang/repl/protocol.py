@@ -13,6 +13,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..kinematics import RobotModel
+from ..lang.ast import Program
 from ..lang.host import MotionResult
 from ..lang.interpreter import Interpreter
 
@@ -49,16 +50,24 @@ class ReplSession(Protocol):
     interpreter: Interpreter
 
     def execute(
-        self, text: str, *, filename: str | None = None, wait: bool = False, check: bool = False
+        self,
+        text: str | Program,
+        *,
+        filename: str | None = None,
+        wait: bool = False,
+        check: bool = False,
     ) -> None:
-        """Run statements in the persistent scope (with `wait`, until their motions end; with
-        `check`, through the static pass first, its warnings reported and an error refusing
-        them); raise the language's located `RclError` on failure, the session staying usable."""
+        """Run statements (a text, or the program parsed from it) in the persistent scope (with
+        `wait`, until their motions end; with `check`, through the static pass first, its
+        warnings reported and an error refusing them); raise the language's located `RclError`
+        on failure, the session staying usable."""
         ...
 
-    def evaluate(self, text: str, *, filename: str | None = None, check: bool = False) -> object:
-        """The value of one expression in the persistent scope (with `check`, through the static
-        pass first); raise the located `RclError`."""
+    def evaluate(
+        self, text: str | Program, *, filename: str | None = None, check: bool = False
+    ) -> object:
+        """The value of one expression (a text, or the program parsed from it) in the persistent
+        scope (with `check`, through the static pass first); raise the located `RclError`."""
         ...
 
     def wait(self) -> None:
