@@ -17,9 +17,24 @@ README = ROOT / "README.md"
 _PROGRESS = re.compile(r"\[[#.]+\] \d+/\d+ ")
 
 
+_LOCATION = re.compile(r"^<repl>:(\d+):")
+
+
 def _session(lines: list[str]) -> tuple[str, list[str]]:
-    inputs = [line[5:] for line in lines if line.startswith(("rcl> ", "...  "))]
-    printed = [line for line in lines if not line.startswith(("rcl> ", "...  "))]
+    """The inputs of a session at the terminal, as one stream, and what it prints piped: at the
+    terminal each input's lines are numbered from 1, piped by their lines in the stream."""
+    inputs, printed = [], []
+    first = 1
+    for line in lines:
+        if line.startswith(("rcl> ", "...  ")):
+            if line.startswith("rcl> "):
+                first = len(inputs) + 1
+            inputs.append(line[5:])
+        else:
+            m = _LOCATION.match(line)
+            printed.append(
+                line if m is None else f"<repl>:{int(m[1]) + first - 1}:{line[m.end() :]}"
+            )
     return "\n".join(inputs) + "\n", printed
 
 

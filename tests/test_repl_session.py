@@ -217,6 +217,38 @@ def test_piped_inputs_nested_to_the_rule_run_and_one_level_past_it_is_refused():
     assert "error: statements and expressions nested more than 1000 levels deep" in text
 
 
+def test_an_error_in_a_piped_input_is_numbered_by_its_line_in_the_stream():
+    status, text = _piped(
+        "let a = 1\n"
+        "for i in 0 .. 1\n"
+        "  let g = 1 mm + 2 deg\n"
+        "end\n"
+        "\n"
+        "T6.zz\n"
+        ":where\n"
+        "while a < 3\n"
+        "  a = a +\n"
+        "end\n"
+        "if a > 0\n"
+        "  print a\n"
+    )
+    assert status == 1
+    assert (
+        "<repl>:3:11: error: cannot add a length (mm) and an angle (deg)\n"
+        "      let g = 1 mm + 2 deg\n"
+        "              ^^^^^^^^^^^^\n"
+    ) in text
+    assert "<repl>:6:1: error: a pose has no field `zz`\n    T6.zz\n    ^^^^^\n" in text
+    assert "<repl>:9:10: error: expected a value before the end of the line\n" in text
+    assert (
+        "<repl>:11:1: error: missing `end`: the `if` block opened at line 11 is not closed\n"
+        "    if a > 0\n"
+        "    ^^\n"
+        "hint: add `end` after the block's last statement (the input ends at line 12)\n"
+        "note: the `if` block did not run, none of it"
+    ) in text
+
+
 def test_a_piped_helper_that_fails_makes_the_status_1():
     assert _piped(":load /nonexistent/program.rcl\n")[0] == 1
     assert _piped(":nosuchhelper\n")[0] == 1
@@ -234,7 +266,7 @@ def test_a_joint_motion_after_an_earlier_input_set_a_speed_in_mm_s_warns_before_
     status, text = _piped("speed 10 mm/s\n:show T6\nmovej HOME\n")
     assert status == 0
     warning = (
-        "<repl>:1:1: warning: `movej` here is a joint motion: the speed set by the earlier input "
+        "<repl>:3:1: warning: `movej` here is a joint motion: the speed set by the earlier input "
         "`speed 10 mm/s` is"
     )
     assert warning in text
@@ -271,9 +303,9 @@ def test_an_input_is_checked_with_the_names_and_values_earlier_inputs_left():
     )
     assert status == 1
     assert "ready 2" in text
-    assert "<repl>:1:1: error: `move`: out of reach (too far) at the goal" in text
-    assert "<repl>:3:9: error: cannot add a length (mm) and an angle (deg)" in text
-    assert "in show_gap, called at <repl>:1:1" in text
+    assert "<repl>:9:1: error: `move`: out of reach (too far) at the goal" in text
+    assert "<repl>:6:9: error: cannot add a length (mm) and an angle (deg)" in text
+    assert "in show_gap, called at <repl>:10:1" in text
     assert "gap\n" not in text + "\n"  # the procedure did not start
     assert text.count("error:") == 2
 

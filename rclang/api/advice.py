@@ -119,7 +119,7 @@ def line_config_hint(settings, span, present: Config, previous=None) -> str:
             f"`config auto` in its place to stay in {here}"
         )
     if asked is not None:
-        cause = f"the `{asked.text()}` at line {asked.line} asks {wanted}"
+        cause = f"the `{asked.text()}` at line {asked.shown_line} asks {wanted}"
     else:
         cause = f"this line asks the default configuration, {wanted}"
     if previous is not None:
@@ -130,7 +130,7 @@ def line_config_hint(settings, span, present: Config, previous=None) -> str:
         chosen = previous.settings.config
         if own and (chosen == ("auto",) or Config.parse(previous.settings.config_text) == present):
             cause += (
-                f" (the `{left.text()}` on the `{previous.verb}` at line {left.line} held for "
+                f" (the `{left.text()}` on the `{previous.verb}` at line {left.shown_line} held for "
                 "that motion only)"
             )
     return f"{cause}: {stay}, or get into {wanted} with a joint motion first"

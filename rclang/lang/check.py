@@ -204,7 +204,7 @@ class _Checker:
         here = env[0].get(name)
         # A procedure's body is checked once per call site: its declarations meet themselves.
         if here is not None and here.span != span:
-            where = f" at line {here.span.line}" if here.span else ""
+            where = f" at line {here.span.shown_line}" if here.span else ""
             hint = "assign with `NAME = value` to change a `var` or `let`"
             if value is not None and here.kind in ASSIGNABLE:
                 hint = f"assign with `{name} = {value.span.text()}` instead"

@@ -175,7 +175,7 @@ class KnownMotions:
         if sticky is not None and not speeds:
             known = settings.speed_mm_s
             value = f" {known:g} mm/s" if known is not None else ""
-            where, said = f"at line {sticky.span.line}", value
+            where, said = f"at line {sticky.span.shown_line}", value
             # Where the statement that set it is quoted, it says the speed itself.
             if sticky.span.file != m.span.file:  # by a program run before in the session
                 where, said = f"by `{sticky.span.text()}` at {sticky.span}", ""

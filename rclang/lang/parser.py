@@ -118,9 +118,10 @@ class Parsed:
         return self.error is None
 
 
-def parse_text(text: str, name: str = "<string>") -> Parsed:
-    """Parse a text once, for a caller that asks whether it is complete and then runs it."""
-    source = Source(name, text)
+def parse_text(text: str, name: str = "<string>", first_line: int = 1) -> Parsed:
+    """Parse a text once, for a caller that asks whether it is complete and then runs it;
+    `first_line` the number its first line is reported as (`Source.first_line`)."""
+    source = Source(name, text, first_line)
     import lark
 
     with _lock:
@@ -500,16 +501,19 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
         open_blocks = _open_blocks(source)
         if open_blocks:
             word, line, col = open_blocks[-1]
-            last = len(source.lines)
+            last = source.shown_line(len(source.lines))
             span = source.span(line, col, line, col + len(word))
             if len(open_blocks) == 1:
                 return RclSyntaxError(
-                    f"missing `end`: the `{word}` block opened at line {line} is not closed",
+                    f"missing `end`: the `{word}` block opened at line {span.shown_line} is not "
+                    "closed",
                     span,
                     hint=f"add `end` after the block's last statement (the input ends at line {last})",
                 )
             # Every block still open, innermost first, so the count of `end`s to add is plain.
-            named = [f"the `{w}` at {n}:{c}" for w, n, c in reversed(open_blocks)]
+            named = [
+                f"the `{w}` at {source.shown_line(n)}:{c}" for w, n, c in reversed(open_blocks)
+            ]
             listed = ", ".join(named[:-1]) + " and " + named[-1]
             return RclSyntaxError(
                 f"missing `end`: {listed} are not closed",
@@ -525,7 +529,7 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
         if token.type == "END" and open_blocks and open_blocks[-1][0] == "try":
             _, line, _ = open_blocks[-1]
             return RclSyntaxError(
-                f"the `try` at line {line} has no `except` before its `end`",
+                f"the `try` at line {source.shown_line(line)} has no `except` before its `end`",
                 span,
                 hint="add `except` (every error), or `except Unreachable as e`, and what to do then",
             )

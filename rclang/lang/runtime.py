@@ -110,7 +110,7 @@ class ErrorValue:
         plain = dict(
             zip(
                 ERROR_FIELDS,
-                (e.kind, e.message, e.span.line if e.span else 0, e.hint or ""),
+                (e.kind, e.message, e.span.shown_line if e.span else 0, e.hint or ""),
                 strict=True,
             )
         )

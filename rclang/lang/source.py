@@ -21,10 +21,14 @@ __all__ = ["Diagnostic", "Source", "Span", "collapse_repeats", "format_diagnosti
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Source:
-    """A program's text and the name it is reported under (a path, `<repl>`, `<string>`)."""
+    """A program's text and the name it is reported under (a path, `<repl>`, `<string>`);
+    `first_line` is the number its first line is reported as: 1 for a file, the line it began at
+    for a part read from a longer stream (an input piped to the REPL). Spans in it count its
+    lines from 1 all the same; only what a user reads is numbered from `first_line`."""
 
     name: str
     text: str
+    first_line: int = 1
     lines: tuple[str, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -34,6 +38,10 @@ class Source:
         if lines[-1] == "":
             lines.pop()
         object.__setattr__(self, "lines", tuple(line.removesuffix("\r") for line in lines))
+
+    def shown_line(self, number: int) -> int:
+        """The number line `number` (1-based in this text) is reported as."""
+        return number + self.first_line - 1
 
     def line(self, number: int) -> str:
         """Line `number` (1-based) without its newline; empty beyond the end."""
@@ -62,6 +70,11 @@ class Span:
     end_col: int
     source: Source | None = field(default=None, compare=False, repr=False)
 
+    @property
+    def shown_line(self) -> int:
+        """The number the span's line is reported as (see `Source.first_line`)."""
+        return self.line if self.source is None else self.source.shown_line(self.line)
+
     def join(self, other: Span) -> Span:
         """From the start of this span to the end of `other`."""
         return Span(self.file, self.line, self.col, other.end_line, other.end_col, self.source)
@@ -75,7 +88,7 @@ class Span:
         return line[self.col - 1 : end - 1]
 
     def __str__(self) -> str:
-        return f"{self.file}:{self.line}:{self.col}"
+        return f"{self.file}:{self.shown_line}:{self.col}"
 
 
 def _columns(ch: str) -> int:

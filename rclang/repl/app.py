@@ -20,7 +20,7 @@ from .complete import ReplCompleter
 from .describe import result_line, toolbar_text
 from .helpers import HELP_TOPICS, HELPERS, run_helper
 from .jobs import Foreground
-from .lookup import name_values, run_input
+from .lookup import Ran, name_values, run_input
 from .prompt import BlockAbandoned, build_prompt, prompt_with_history
 from .protocol import ReplSession
 
@@ -42,21 +42,22 @@ class _LastParse:
     rather than parsing the input again."""
 
     def __init__(self) -> None:
-        self._key: tuple[str, str] | None = None
+        self._key: tuple[str, str, int] | None = None
         self._parsed: Parsed | None = None
 
-    def __call__(self, text: str, filename: str = "<repl>") -> Parsed:
-        if self._key != (text, filename):
-            self._key, self._parsed = (text, filename), parse_text(text, filename)
+    def __call__(self, text: str, filename: str = "<repl>", first_line: int = 1) -> Parsed:
+        key = (text, filename, first_line)
+        if self._key != key:
+            self._key, self._parsed = key, parse_text(text, filename, first_line)
         return self._parsed
 
     def is_incomplete(self, text: str) -> bool:
         return self(text).incomplete
 
-    def take(self, text: str, filename: str) -> Parsed:
+    def take(self, text: str, filename: str, first_line: int) -> Parsed:
         """The parse of `text` for its run, forgotten here: an input entered again is parsed
         again."""
-        parsed = self(text, filename)
+        parsed = self(text, filename, first_line)
         self._key = self._parsed = None
         return parsed
 
@@ -97,6 +98,9 @@ class Repl:
         # it run on their own, and each `end` meant for one of them finds no block open.
         self.refused_blocks: list[str] = []
         self._parse = _LastParse()
+        # Piped, the line of the stream the next input starts at, and the one the latest began
+        # at: its errors are numbered by their lines in the stream (at the terminal, from 1).
+        self._next_line = self._first_line = 1
         if lines is not None:
             return
         arguments = {"names": session.names, "topics": lambda: HELP_TOPICS, "path": "path"}
@@ -133,7 +137,7 @@ class Repl:
                 if not await run_helper(self, text):
                     return self._status()
             else:
-                await self.run_source(text, "<repl>", _label(text))
+                await self.run_source(text, "<repl>", _label(text), first_line=self._first_line)
 
     def report_error(self, text: str) -> None:
         """Print what went wrong with an input; the session goes on."""
@@ -147,16 +151,24 @@ class Repl:
         if self._lines is None:
             self._toolbar = toolbar_text(self.session.state())
             return await prompt_with_history(self.prompt)
-        return await asyncio.to_thread(read_input, self._lines, self._parse.is_incomplete)
+        first = self._next_line
+        text = await asyncio.to_thread(
+            read_input, self._lines, lambda text: self._parse(text, first_line=first).incomplete
+        )
+        self._first_line = first
+        self._next_line += text.count("\n") + (not text.endswith("\n"))
+        return text
 
-    async def run_source(self, text: str, filename: str, label: str) -> None:
+    async def run_source(self, text: str, filename: str, label: str, first_line: int = 1) -> None:
         """Run text in the session; print its motions' results and a final expression's value, or
-        the located error. Nothing here ends the session."""
+        the located error, numbered from `first_line`. Nothing here ends the session."""
+
+        def run() -> Ran:
+            parsed = self._parse.take(text, filename, first_line)
+            return run_input(self.session, text, filename, parsed)
+
         try:
-            ran = await self.foreground.run(
-                lambda: run_input(self.session, text, filename, self._parse.take(text, filename)),
-                label,
-            )
+            ran = await self.foreground.run(run, label)
         except RclError as e:
             if isinstance(e, MotionFailed):
                 self.motion_failure = e
