@@ -663,7 +663,7 @@ def test_the_session_docstring_names_every_parameter():
     assert missing == []
 
 
-def test_a_warned_motion_in_a_loop_is_warned_about_once_by_the_check_and_the_run():
+def test_the_host_hears_each_pass_of_a_warned_motion_in_a_loop_but_the_one_the_check_foretold():
     text = (
         "move PLATE * mark(2, 4) * trsl(0, 0, -60 mm)\nfor i in 1 .. 3\n"
         "  move PLATE * mark(2, 4) * trsl(0, 0, -20 mm) mode cartesian\n  depart 40 mm\nend"
@@ -671,11 +671,27 @@ def test_a_warned_motion_in_a_loop_is_warned_about_once_by_the_check_and_the_run
     warned = []
     result = rclang.Session(on_warning=warned.append).run_program(text)
     assert result.ok
-    at_line_3 = [d.message for d in warned if d.span.line == 3]
-    assert at_line_3 == [
-        "`move`: the motion passes near the wrist singularity (|sin q5| = 0.053) at the goal"
-    ]
-    assert len(result.warnings) == len(warned) == len({(d.span.line, d.message) for d in warned})
+    at_line_3 = [d for d in warned if d.span.line == 3]
+    near = "the motion passes near the wrist singularity (|sin q5| = 0.053) at the goal"
+    ran = f"`move` to `PLATE * mark(2, 4) * trsl(0, 0, -20 mm)`: {near}"
+    assert [d.message for d in at_line_3] == [f"`move`: {near}", ran, ran]
+    assert {(d.code, d.figure.name, d.figure.text) for d in at_line_3} == {
+        ("Singular", "|sin q5|", "0.053")
+    }
+    assert list(result.warnings) == warned
+
+
+def test_the_host_hears_every_warning_a_loop_repeats_with_its_figure():
+    text = (
+        "move PLATE * mark(2, 4) * trsl(0, 0, -60 mm)\nmode cartesian\nfor i in 0 .. 19\n"
+        "  move PLATE * mark(2, 4) * trsl(0, 0, -20 mm + i * 0.5 mm)\nend"
+    )
+    warned = []
+    session = rclang.Session(on_warning=warned.append)
+    session.run_program(text)
+    figures = [d.figure.value for d in warned if d.span.line == 4]
+    assert len(figures) == 20 and figures == sorted(figures, reverse=True)
+    assert session.warnings == warned
 
 
 def _refused_pmove_hints(**host) -> tuple[str, str]:

@@ -183,3 +183,74 @@ def test_a_step_limit_of_one_says_one_step(tmp_path, capsys):
     program.write_text("let x = 1\nlet y = 2\n")
     assert main(["run", str(program), "--store", str(tmp_path / "s"), "--max-steps", "1"]) == 1
     assert "the program ran 1 step without finishing" in capsys.readouterr().err
+
+
+#: Twenty drops, each nearer the wrist singularity than the last, and the lift after each.
+_DROPS = (
+    "move PLATE * mark(2, 4) * trsl(0, 0, -60 mm)\nmode cartesian\nfor i in 0 .. 19\n"
+    "  move PLATE * mark(2, 4) * trsl(0, 0, -20 mm + i * 0.5 mm)\n  depart 40 mm\nend\n"
+)
+
+
+def _warned(err: str) -> list[str]:
+    return [line for line in err.splitlines() if ": warning: " in line or ": note: " in line]
+
+
+def test_a_warning_a_loop_repeats_is_printed_once_then_counted_with_its_worst_figure(
+    tmp_path, capsys
+):
+    program = tmp_path / "drops.rcl"
+    program.write_text(_DROPS)
+    assert main(["run", str(program), "--store", str(tmp_path / "s")]) == 0
+    lines = [line.removeprefix(f"{program}:") for line in _warned(capsys.readouterr().err)]
+    assert [line.split(": ")[:2] for line in lines] == [
+        ["1:1", "warning"],
+        ["4:3", "warning"],
+        ["5:3", "warning"],
+        ["4:3", "note"],
+        ["5:3", "note"],
+    ]
+    assert "(|sin q5| = 0.053) at the goal" in lines[1]
+    assert lines[3] == "4:3: note: the warning above came 19 more times (|sin q5| down to 0.045)"
+
+
+def test_the_repeats_of_a_warning_are_counted_apart_at_each_statement(tmp_path, capsys):
+    program = tmp_path / "two.rcl"
+    line = "  move PLATE * mark(2, 4) * trsl(0, 0, -20 mm + i * 0.5 mm)\n  depart 40 mm\n"
+    program.write_text(
+        "move PLATE * mark(2, 4) * trsl(0, 0, -60 mm)\nmode cartesian\n"
+        f"for i in 0 .. 2\n{line}end\nfor i in 3 .. 7\n{line}end\n"
+    )
+    assert main(["run", str(program), "--store", str(tmp_path / "s")]) == 0
+    notes = [w for w in _warned(capsys.readouterr().err) if ": note: " in w]
+    assert [n.removeprefix(f"{program}:").split(" (")[0] for n in notes] == [
+        "4:3: note: the warning above came 2 more times",
+        "5:3: note: the warning above came 2 more times",
+        "8:3: note: the warning above came 4 more times",
+        "9:3: note: the warning above came 4 more times",
+    ]
+
+
+def test_a_run_ending_in_an_error_counts_its_warnings_repeats_before_the_error(tmp_path, capsys):
+    program = tmp_path / "fails.rcl"
+    program.write_text(_DROPS + "if T6.z > 0 mm\n  move trsl(3 m, 0, 0)\nend\n")
+    assert main(["run", str(program), "--store", str(tmp_path / "s")]) == 1
+    err = capsys.readouterr().err
+    note = f"{program}:4:3: note: the warning above came 19 more times"
+    error = f"{program}:8:3: error:"
+    assert note in err and error in err and err.index(note) < err.index(error)
+
+
+def test_a_run_stopped_by_ctrl_c_counts_its_warnings_repeats(tmp_path, capsys, monkeypatch):
+    from rclang.api import samples
+
+    def sleep(seconds):
+        raise KeyboardInterrupt  # the first paced wait: the loop's motions are all queued by then
+
+    monkeypatch.setattr(samples.time, "sleep", sleep)
+    program = tmp_path / "drops.rcl"
+    program.write_text(_DROPS)
+    code = main(["run", str(program), "--store", str(tmp_path / "s"), "--pace", "1"])
+    err = capsys.readouterr().err
+    assert code == 130 and err.endswith(f"{program}: interrupted\n")
+    assert f"{program}:4:3: note: the warning above came" in err

@@ -122,6 +122,7 @@ MODULES = {
     "api/calibrate.py": "api",
     "api/advice.py": "api",
     "api/progress.py": "api",
+    "api/repeats.py": "api",
 }
 
 

@@ -375,3 +375,19 @@ def test_each_stray_end_after_a_refused_nested_block_names_the_block_it_would_en
     assert d.text.count("error: `end` without an open block") == 2
     first = d.text.index("note: the `if` block it would end was refused above")
     assert d.text.index("note: the `for` block it would end was refused above") > first
+
+
+def test_a_warning_an_input_s_loop_repeats_is_printed_once_and_counted_after_that_input():
+    drop = "for i in 0 .. 4\n  move PLATE * mark(2, 4) * trsl(0, 0, -20 mm + i * 0.5 mm)\nend\n"
+    status, text = _piped(
+        f"move PLATE * mark(2, 4) * trsl(0, 0, -60 mm)\nmode cartesian\n{drop}{drop}"
+    )
+    assert status == 0
+    said = [
+        line.split(": ")[1] if line.startswith("<repl>:2:3:") else "done"
+        for line in text.splitlines()
+        if line.startswith(("<repl>:2:3:", "move: done"))
+    ]
+    # each input's warning once and its note, before the input's results
+    assert said == ["done"] + (["warning", "note"] + ["done"] * 5) * 2
+    assert "<repl>:2:3: note: the warning above came 4 more times (|sin q5| down to" in text

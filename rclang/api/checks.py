@@ -38,6 +38,7 @@ from .calibrations import (
     not_calibrated_hint,
     unusable_store_hint,
 )
+from .repeats import figure_of
 
 __all__ = ["MotionChecker"]
 
@@ -101,7 +102,9 @@ class MotionChecker:
         self._ends[id(g)] = (g, q_end)
         for w in warnings:
             message = w.message if q_prev is not None else _alone(w.message)
-            findings.append(Finding("warning", _sentence(g, message), "Singular"))
+            findings.append(
+                Finding("warning", _sentence(g, message), "Singular", figure=figure_of(w))
+            )
         # A movej's joints are the configuration it asks for, which no `config` changes.
         if q_prev is not None and g.verb != "movej":
             before, after = Config.of(self.model, q_prev), Config.of(self.model, q_end)

@@ -33,7 +33,7 @@ from ..controller import planner as pl
 from ..kinematics import CalibratedModel, CalibrationSource, fk
 from ..lang.errors import RclRuntimeError
 from ..lang.host import CalibrateRequest, MotionHandle, MotionRequest, MotionResult, Wait
-from ..lang.source import Span
+from ..lang.source import Diagnostic, Span
 from .arguments import whole_number
 from .calibrations import (
     HowToCalibrate,
@@ -70,7 +70,7 @@ class ArmHost:
 
     `model` is the nominal model used for planning (default: the controller's). `calibration` is
     the `CalibrationSource` `pmove` asks; `calibrate` goes to the `calibration_service`.
-    `limits` are the planner's motion limits; `warn(message, span)` receives warnings (planner
+    `limits` are the planner's motion limits; `warn(diagnostic)` receives warnings (planner
     warnings, a calibration made with another tool); `sink` receives every executed chunk.
     `seed` and `on_progress(i, n, status)` are for the calibration service (pose selection and
     its progress display). `history` is how many of the latest results `results()` keeps.
@@ -93,7 +93,7 @@ class ArmHost:
         calibration: CalibrationSource,
         calibration_service: CalibrationService | None = None,
         limits: pl.MotionLimits = pl.DEFAULT_LIMITS,
-        warn: Callable[[str, Span | None], None] = lambda message, span: None,
+        warn: Callable[[Diagnostic], None] = lambda diagnostic: None,
         sink: SampleSink | None = None,
         seed: int = 0,
         on_progress: Callable[[int, int, str], None] | None = None,

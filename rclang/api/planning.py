@@ -23,9 +23,10 @@ from ..controller import planner as pl
 from ..kinematics import CalibratedModel
 from ..lang.errors import NotCalibrated
 from ..lang.host import MotionHandle, MotionRequest, MotionResult
-from ..lang.source import Span
+from ..lang.source import Diagnostic, Span
 from .advice import advised
 from .calibrations import calibrated_with_tool, is_probe_tool
+from .repeats import figure_of
 
 __all__ = ["EPS_S", "Entry", "Held", "QueuePlanner", "about", "what"]
 
@@ -65,14 +66,15 @@ class Held:
 
 class QueuePlanner:
     """Plans requests into queue entries with `model` (nominal) and the planner's `limits`;
-    `warn(message, span)` receives the planner's warnings and a calibration made with another
-    tool, `calibration(span)` gives the calibration a `pmove` uses (or raises `NotCalibrated`)."""
+    `warn(diagnostic)` receives the planner's warnings (located, with the figure they report) and
+    a calibration made with another tool, `calibration(span)` gives the calibration a `pmove`
+    uses (or raises `NotCalibrated`)."""
 
     def __init__(
         self,
         model,
         limits: pl.MotionLimits,
-        warn: Callable[[str, Span | None], None],
+        warn: Callable[[Diagnostic], None],
         calibration: Callable[[Span | None], CalibratedModel],
     ) -> None:
         self.model = model
@@ -134,10 +136,14 @@ class QueuePlanner:
                 precision = replace(precision, tol_mm=request.tol_mm)
             if not is_probe_tool(tool, cal):
                 self.warn(
-                    "the calibration was made with another tool: only the probe tool's tip "
-                    f"position was calibrated, `{request.goal.tool_name}` moves on the calibrated "
-                    "arm with its nominal geometry",
-                    request.span,
+                    Diagnostic(
+                        "warning",
+                        "the calibration was made with another tool: only the probe tool's tip "
+                        f"position was calibrated, `{request.goal.tool_name}` moves on the "
+                        "calibrated arm with its nominal geometry",
+                        request.span,
+                        code="NotCalibrated",
+                    )
                 )
         elif request.verb == "depart" and left.precision is not None:
             # The pose it leaves was defined through the calibrated model: so is the line back.
@@ -153,7 +159,7 @@ class QueuePlanner:
             f"{request.verb}#{handle.id}",
         )
         for w in plan.warnings:
-            self.warn(f"{what(request)}: {w.message}", request.span)
+            self.warn(_warning(request, w))
         report = self.model.with_base_tool(tool=tool) if cal is None else calibrated
         if request.verb == "stop":
             # A dwell reports the pose the motion before it commands (a `pmove`'s through the
@@ -197,8 +203,17 @@ class QueuePlanner:
         ):
             return  # the blend would change samples already run: keep the exact stop
         for w in second.warnings[len(entry.plan.warnings) :]:
-            self.warn(f"{what(entry.request)}: {w.message}", entry.request.span)
+            self.warn(_warning(entry.request, w))
         previous.plan, entry.plan = first, second
+
+
+def _warning(request: MotionRequest, w: pl.PlanWarning) -> Diagnostic:
+    """The planner's warning about `request`'s motion, at its statement; a near-singular one is of
+    the class its refusal would be, as the check says it."""
+    code = "Singular" if w.kind == "near_singular" else ""
+    return Diagnostic(
+        "warning", f"{what(request)}: {w.message}", request.span, code=code, figure=figure_of(w)
+    )
 
 
 def _left(previous: Entry | None, held: Held) -> Held:

@@ -210,7 +210,7 @@ class Session:
     lines (a callable or a text stream); `on_sample(t_s, q, pose)` sees every executed sample;
     `limits` a `Limits`; `cancel` a `threading.Event` or callable that stops a running program
     from another thread; `pace` wall seconds per virtual second (0: as fast as possible);
-    `on_warning(diagnostic)` receives warnings; `trace` a text stream for the per-sample CSV;
+    `on_warning(diagnostic)` receives every warning (a loop's repeats too); `trace` a text stream for the per-sample CSV;
     `on_progress(i, n, status)` hears of a `calibrate` statement's touches and validation visits;
     `filename` names the statements in errors; `history` how many of the most recent motion
     results, printed lines and warnings the session keeps (`motion_results()`, `output`,
@@ -288,9 +288,9 @@ class Session:
         self._warnings: deque[Diagnostic] = deque(maxlen=self.history)
         self._printed = self._warned = 0
         self._unused_linear_speed = None
-        # What the warnings of the text running now have said, where: its run repeats neither
-        # what the static pass gave nor, for a motion in a loop, what an earlier pass gave.
-        self._said: set[tuple] = set()
+        # What the static pass warned of in the text running now, where: the run's first warning
+        # of the same is the one the check foretold, not another (a loop's later passes are).
+        self._foretold: set[tuple] = set()
         names = {**_host_names(self.controller, self.model), **self._extra_names}
         calibrating = host_calibration(
             self.controller,
@@ -358,7 +358,7 @@ class Session:
         text = argcheck.source_text(text, "text")
         filename = filename or self.filename
         self._follow_calibration()
-        self._said.clear()
+        self._foretold.clear()
         if not check:
             if not value_shown:
                 self._unused_linear_speed = None
@@ -375,6 +375,7 @@ class Session:
             raise CheckFailed(result.diagnostics)
         for d in result.warnings:
             self._emit(d)
+        self._foretold = {_said(d) for d in result.warnings}
         self._unused_linear_speed = result.unused_linear_speed
         return program
 
@@ -475,7 +476,8 @@ class Session:
 
     @property
     def warnings(self) -> list[Diagnostic]:
-        """The most recent warnings met (`history` of them at most), oldest first."""
+        """The most recent warnings met (`history` of them at most, a loop's repeats each),
+        oldest first."""
         return list(self._warnings)
 
     def motion_results(self) -> tuple:
@@ -547,14 +549,15 @@ class Session:
         self._printed += 1
         self._write(line)
 
-    def _warn(self, message: str, span: Span | None) -> None:
-        self._emit(Diagnostic("warning", message, span))
+    def _warn(self, d: Diagnostic) -> None:
+        """A warning of the run: every one, a loop's repeats too, but the one the check gave."""
+        key = _said(d)
+        if key in self._foretold:
+            self._foretold.discard(key)
+            return
+        self._emit(d)
 
     def _emit(self, d: Diagnostic) -> None:
-        key = _said(d)
-        if key in self._said:
-            return
-        self._said.add(key)
         self._warnings.append(d)
         self._warned += 1
         if self._on_warning is not None:

@@ -2,7 +2,9 @@
 
 Exit 0 on success, 1 on a runtime error, 2 on a syntax, check or usage error. Diagnostics and
 warnings go to stderr as `FILE:LINE:COL: error: message`, the source line, a caret and a hint;
-the program's printed lines go to stdout.
+the program's printed lines go to stdout. A statement's warning that comes again (a loop's pass
+after pass) is printed the first time, and once the run ends, however it ends, one note says how
+many more came and the worst figure they reached.
 
 `--trace FILE.csv` writes one row per servo sample (see `TRACE_COLUMNS` in rclang/api/samples.py):
 `t_s`; `q1_deg` ... `q6_deg` (the joints, Table 1's convention); `x_mm y_mm z_mm roll_deg
@@ -109,6 +111,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _run(args, text: str, trace, recorder) -> int:
     from ..api import Limits, Session
+    from ..api.repeats import WarningRepeats
     from ..params import ParameterStore
     from ..sim import SimulatedCell
     from .calibrate_cmd import Progress
@@ -116,6 +119,7 @@ def _run(args, text: str, trace, recorder) -> int:
 
     cell = SimulatedCell(truth=args.truth, truth_seed=args.truth_seed, seed=args.seed)
     progress = Progress(sys.stderr)  # a `calibrate` statement's touches and validation visits
+    warnings = WarningRepeats(print_diagnostic)
     session = Session(
         filename=args.file,
         controller=cell,
@@ -123,14 +127,14 @@ def _run(args, text: str, trace, recorder) -> int:
         seed=args.seed,
         output=_print_line,
         pace=args.pace,
-        on_warning=print_diagnostic,
+        on_warning=warnings,
         trace=trace,
         on_progress=progress,
         on_sample=recorder,
         limits=None if args.max_steps is None else Limits(steps=args.max_steps),
     )
     try:
-        code = _run_program(args, session, text)
+        code = _run_program(args, session, text, warnings)
     finally:
         progress.close()
     if recorder is not None and code in (0, 1):
@@ -154,10 +158,15 @@ def _print_line(line: str) -> None:
         raise _ReaderGone(e) from None
 
 
-def _run_program(args, session, text: str) -> int:
+def _run_program(args, session, text: str, warnings) -> int:
+    """Run the program; the repeats of its warnings are said before how it ended."""
     from ..api import CheckFailed
     from ..lang.errors import RclError
     from .common import print_diagnostic
+
+    def repeats() -> None:
+        for note in warnings.notes():
+            print(note, file=sys.stderr)
 
     try:
         session.run_program(text, filename=args.file)
@@ -168,13 +177,16 @@ def _run_program(args, session, text: str) -> int:
         print(f"{args.file}: not run: {n} error{'s' * (n != 1)}", file=sys.stderr)
         return 2
     except RclError as e:
+        repeats()
         print(e.format(), file=sys.stderr)
         return 1
     except _ReaderGone as e:
         raise e.error from None  # the entry point ends the command quietly
     except KeyboardInterrupt:
+        repeats()
         print(f"{args.file}: interrupted", file=sys.stderr)
         return 130
+    repeats()
     return 0
 
 

@@ -353,4 +353,4 @@ class KnownMotions:
         elif f.severity == "error":
             self.types.refused(f.message, g.span, f.kind, f.hint)
         else:
-            self.report("warning", f.message, g.span, f.hint, f.kind)
+            self.report("warning", f.message, g.span, f.hint, f.kind, f.figure)

@@ -158,7 +158,7 @@ class Reporter:
         self.caught: frozenset[str] = frozenset()
         self.errors_seen = 0  # errors reported, repeats included
 
-    def report(self, severity, message, span, hint=None, code="") -> None:
+    def report(self, severity, message, span, hint=None, code="", figure=None) -> None:
         self.errors_seen += severity == "error"
         key = (severity, message, span)
         if key not in self.diags:
@@ -166,7 +166,7 @@ class Reporter:
             if severity == "error" and code in self.caught:
                 # An error in the program itself: no run reaches the handler that seems to take it.
                 notes = (*notes, _BEFORE_THE_RUN)
-            self.diags[key] = Diagnostic(severity, message, span, hint, code, notes)
+            self.diags[key] = Diagnostic(severity, message, span, hint, code, notes, figure)
 
     def in_order(self) -> tuple[Diagnostic, ...]:
         """The diagnostics in source order."""

@@ -17,7 +17,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..controller import GuardCondition
-from .source import Span
+from .source import Figure, Span
 
 __all__ = [
     "DEFAULT_CONFIG",
@@ -252,12 +252,14 @@ class GoalCheck:
 class Finding:
     """One problem a motion hook found: `kind` is the motion error it predicts (`Unreachable`,
     `JointLimit`, `NotCalibrated`, ...); `severity` "error" or "warning". The checker locates it and
-    makes an error a warning when the statement might not run or a `try` catches the kind."""
+    makes an error a warning when the statement might not run or a `try` catches the kind.
+    `figure`: the measure a warning reports, when it has one."""
 
     severity: str
     message: str
     kind: str
     hint: str | None = None
+    figure: Figure | None = None
 
 
 #: The hook a host gives the checker: findings for one goal.

@@ -16,7 +16,7 @@ import re
 import unicodedata
 from dataclasses import dataclass, field
 
-__all__ = ["Diagnostic", "Source", "Span", "collapse_repeats", "format_diagnostic"]
+__all__ = ["Diagnostic", "Figure", "Source", "Span", "collapse_repeats", "format_diagnostic"]
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -161,9 +161,27 @@ def collapse_repeats(notes: tuple[str, ...]) -> list[str]:
 
 
 @dataclass(frozen=True, slots=True)
+class Figure:
+    """The measure a warning reports, that its repeats can be compared by: `name` (`|sin q5|`,
+    `the transition`), `value` in the house units (mm, rad, s, or a bare ratio), `text` the value
+    as the message shows it, and `low_is_worse` (a margin: the smaller the worse; else an excess,
+    the larger the worse)."""
+
+    name: str
+    value: float
+    text: str
+    low_is_worse: bool = True
+
+    def worse(self, other: Figure) -> bool:
+        """Whether this figure is worse than `other` (of the same measure)."""
+        return self.value < other.value if self.low_is_worse else self.value > other.value
+
+
+@dataclass(frozen=True, slots=True)
 class Diagnostic:
     """One located finding of the checker (or an error turned into one): `severity` is
-    "error" or "warning"; `code` names its class (e.g. `NameError`, `Unreachable`)."""
+    "error" or "warning"; `code` names its class (e.g. `NameError`, `Unreachable`); `figure`
+    the measure a warning reports, when it has one (a margin from a singularity)."""
 
     severity: str
     message: str
@@ -171,6 +189,7 @@ class Diagnostic:
     hint: str | None = None
     code: str = ""
     notes: tuple[str, ...] = ()
+    figure: Figure | None = None
 
     @property
     def is_error(self) -> bool:

@@ -23,6 +23,7 @@ from prompt_toolkit.key_binding import KeyBindings
 from prompt_toolkit.layout import FormattedTextControl, Layout, Window
 
 from ..api.progress import SparseProgress
+from ..api.repeats import WarningRepeats
 
 __all__ = ["Foreground", "progress_bar_text"]
 
@@ -45,7 +46,8 @@ class Foreground:
     check (a paced motion between samples, a loop at its next step). `output` and `progress` may be
     called from the worker; `echo` prints a finished line (stdout, or a test's list), `diagnose`
     a warning or a progress line (default: `echo`; stderr without a terminal, so that stdout
-    carries only the results).
+    carries only the results). `repeats` takes the session's warnings: an input's warning that
+    comes again at its statement is counted, and said in one note once the input has run.
     """
 
     def __init__(
@@ -70,6 +72,7 @@ class Foreground:
         self._progress_lines = SparseProgress(
             lambda i, n, status: self.diagnose(progress_bar_text(i, n, status))
         )
+        self.repeats = WarningRepeats(lambda d: self.warning(d.format()))
         self._app: Application | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
         self._label = ""
@@ -115,8 +118,16 @@ class Foreground:
     # ---- called from the REPL's event loop -------------------------------------------------------
 
     async def run(self, job: Callable[[], T], label: str) -> T:
-        """Run `job` in a worker thread under the view; its result or exception comes back here.
-        Without a terminal there is no view: Ctrl-C reaches `interrupt` as a signal."""
+        """Run `job` in a worker thread under the view; its result or exception comes back here,
+        after the notes of its warnings' repeats. Without a terminal there is no view: Ctrl-C
+        reaches `interrupt` as a signal."""
+        try:
+            return await self._run(job, label)
+        finally:
+            for note in self.repeats.notes():
+                self.warning(note)
+
+    async def _run(self, job: Callable[[], T], label: str) -> T:
         self.cancel.clear()
         if not self.interactive:
             return await self._outlast(asyncio.ensure_future(asyncio.to_thread(job)))

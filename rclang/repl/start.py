@@ -32,7 +32,8 @@ def build_session(
     on_sample=None,
 ):
     """A `Session` on a simulated cell with that truth, reporting to the foreground: printed lines,
-    warnings and calibration progress, and stopping when the foreground's cancel is set."""
+    warnings (a repeat counted, not printed) and calibration progress, and stopping when the
+    foreground's cancel is set."""
     from ..api import Session
     from ..sim import SimulatedCell
 
@@ -44,7 +45,7 @@ def build_session(
         output=foreground.output,
         pace=pace,
         cancel=foreground.cancel,
-        on_warning=lambda d: foreground.warning(d.format()),
+        on_warning=foreground.repeats,
         on_progress=foreground.progress,
         on_sample=on_sample,
     )
