@@ -87,6 +87,7 @@ PROGRAMS = {
     "fallback": 1,
     "via_points": 1,
     "teach": 1,
+    "toolchange": 1,
 }
 
 

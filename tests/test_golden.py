@@ -24,6 +24,7 @@ CASES = {
     "run_fallback": ["run", "programs/fallback.rcl"],
     "run_via_points": ["run", "programs/via_points.rcl"],
     "run_teach": ["run", "programs/teach.rcl"],
+    "run_toolchange": ["run", "programs/toolchange.rcl"],
     "run_probing_random_truth": [
         "run", "programs/probing.rcl", "--truth", "random", "--truth-seed", "3", "--seed", "1",
     ],
