@@ -351,6 +351,6 @@ class KnownMotions:
                 hint = f"{hint}; {f.hint}"
             self.report("warning", f.message, g.span, hint, f.kind)
         elif f.severity == "error":
-            self.types.refused(f.message, g.span, f.kind, f.hint)
+            self.types.refused(f.message, g.span, f.kind, f.hint, f.notes)
         else:
-            self.report("warning", f.message, g.span, f.hint, f.kind, f.figure)
+            self.report("warning", f.message, g.span, f.hint, f.kind, f.notes, f.figure)

@@ -259,6 +259,8 @@ class Finding:
     message: str
     kind: str
     hint: str | None = None
+    #: What the message's expression came to, where that explains it (a goal's position).
+    notes: tuple[str, ...] = ()
     figure: Figure | None = None
 
 

@@ -289,13 +289,13 @@ _LABELS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
         ("waitfor\n", "waitfor motion\n", "waitfor motion 50\n"),
     ),
     "for": (
-        "a `for` loop reads `for NAME in FIRST .. LAST`",
+        "a `for` loop reads `for NAME in FIRST .. LAST` or `for NAME in ITEMS`",
         None,
         (
             "for i 1 .. 3\n",
             "for i in 1 3\n",
+            "for x in L y\n",
             "for 1 in 1 .. 3\n",
-            "for i in 1\n",
             "for\n",
             "for i\n",
             "for i in\n",
@@ -486,10 +486,21 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
         if open_blocks:
             word, line, col = open_blocks[-1]
             last = len(source.lines)
+            span = source.span(line, col, line, col + len(word))
+            if len(open_blocks) == 1:
+                return RclSyntaxError(
+                    f"missing `end`: the `{word}` block opened at line {line} is not closed",
+                    span,
+                    hint=f"add `end` after the block's last statement (the input ends at line {last})",
+                )
+            # Every block still open, innermost first, so the count of `end`s to add is plain.
+            named = [f"the `{w}` at {n}:{c}" for w, n, c in reversed(open_blocks)]
+            listed = ", ".join(named[:-1]) + " and " + named[-1]
             return RclSyntaxError(
-                f"missing `end`: the `{word}` block opened at line {line} is not closed",
-                source.span(line, col, line, col + len(word)),
-                hint=f"add `end` after the block's last statement (the input ends at line {last})",
+                f"missing `end`: {listed} are not closed",
+                span,
+                hint=f"add {len(open_blocks)} `end`s, one after each block's last statement, "
+                f"innermost first (the input ends at line {last})",
             )
         return RclSyntaxError("unexpected end of the input", _token_span(token, source))
 
@@ -951,7 +962,8 @@ def _make_transformer():
             return ast.While(cond, body, self._sp(kw).join(cond.span))
 
         def for_stmt(self, kw, var, start, stop, body, _end):
-            return ast.For(str(var), start, stop, body, self._sp(kw).join(stop.span))
+            last = start if stop is None else stop
+            return ast.For(str(var), start, stop, body, self._sp(kw).join(last.span))
 
         def proc_stmt(self, kw, name, params, body, _end):
             self._distinct(name, params)
