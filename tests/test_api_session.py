@@ -758,3 +758,26 @@ def test_the_cell_names_a_host_may_lack_are_the_cells_own():
     from rclang.lang.errors import CELL_NAMES
 
     assert set(cell_names(puma560())) == set(CELL_NAMES)
+
+
+def test_the_calibrate_statement_s_options_reach_the_host_s_calibration_service():
+    asked = []
+
+    def service(request, host):
+        asked.append((request.robust, request.accept, request.dry, request.noise_mm))
+        return 0
+
+    fixture = {"FIXTURE": Pose(np.eye(4))}
+    for options in ("", " robust", " noise 0.05 mm robust accept", " robust dry"):
+        rclang.run(
+            f"calibrate using PEG on FIXTURE points 20{options}",
+            controller=IdealArm(),
+            calibration=service,
+            predeclared=fixture,
+        )
+    assert asked == [
+        (False, False, False, None),
+        (True, False, False, None),
+        (True, True, False, 0.05),
+        (True, False, True, None),
+    ]

@@ -197,4 +197,5 @@ def test_the_calibrate_statement_refuses_accepts_and_stops_located_as_the_comman
     with pytest.raises(RclRuntimeError, match="the statement's `accept`") as e:
         run_program(f"print 1\n{statement}\n", host)
     assert (e.value.span.line, e.value.span.text()) == (2, statement)
+    assert "the statement's `robust` rejects them" in e.value.message
     assert store.raw(store.identities()[0]) == before

@@ -73,7 +73,7 @@ def test_calibrate_takes_points_noise_accept_and_dry_in_that_order():
     for wrong in ("noise 1 mm points 30", "dry noise 1 mm", "noise", "dry accept"):
         with pytest.raises(RclSyntaxError) as e:
             parser.parse(f"calibrate using PEG on PLATE {wrong}")
-        assert "[points N] [noise SIGMA] [accept] [dry]" in e.value.message, wrong
+        assert "[points N] [noise SIGMA] [robust] [accept] [dry]" in e.value.message, wrong
 
 
 def test_spans_start_at_the_keyword_and_cover_the_statement():

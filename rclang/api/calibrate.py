@@ -302,7 +302,7 @@ class Remedies:
 
 COMMAND_REMEDIES = Remedies("--robust", "--noise-mm SIGMA", "--accept")
 STATEMENT_REMEDIES = Remedies(
-    "`rclang calibrate --robust`", "the statement's `noise SIGMA`", "the statement's `accept`"
+    "the statement's `robust`", "the statement's `noise SIGMA`", "the statement's `accept`"
 )
 API_REMEDIES = Remedies("robust=True", "sigma_mm=SIGMA", "accept=True")
 
@@ -795,11 +795,11 @@ def _visit(arm: CellProbe, T, mark, config, model, cal: CalibratedModel) -> Vali
 
 
 def calibration_service(request: CalibrateRequest, host) -> CalibrationReport:
-    """The `calibrate using TOOL on PLATE points N [noise SIGMA] [accept] [dry]` statement, run
+    """The `calibrate using TOOL on PLATE points N [noise SIGMA] [robust] [accept] [dry]` statement, run
     through a language host: `calibrate_cell` on the host's `controller`, saving into its `store`
     (the parameter store its `pmove` reads), with its `seed` and `on_progress`. The statement's
     `noise` is the `sigma_mm` the design and the fit assume (default the cell's, `SIGMA_MM`), its
-    `accept` saves a calibration `judge` refuses."""
+    `robust` rejects mis-seated touches, its `accept` saves a calibration `judge` refuses."""
     return calibrate_cell(
         host.controller,
         host.store,
@@ -809,6 +809,7 @@ def calibration_service(request: CalibrateRequest, host) -> CalibrationReport:
         plate=request.plate,
         seed=host.seed,
         dry=request.dry,
+        robust=request.robust,
         sigma_mm=assumed_noise_mm(request.noise_mm),
         on_progress=host.on_progress,
         accept=request.accept,

@@ -241,7 +241,7 @@ class Measure(Stmt, Expr):
 
 @_node
 class Calibrate(Stmt, Expr):
-    """`calibrate using TOOL on PLATE [points N] [noise SIGMA] [accept] [dry]`."""
+    """`calibrate using TOOL on PLATE [points N] [noise SIGMA] [robust] [accept] [dry]`."""
 
     tool: str
     plate: str
@@ -249,6 +249,7 @@ class Calibrate(Stmt, Expr):
     noise: Expr | None
     dry: bool
     span: Span
+    robust: bool = False
     accept: bool = False
 
 

@@ -172,9 +172,9 @@ class Wait:
 
 @dataclass(frozen=True, eq=False)
 class CalibrateRequest:
-    """`calibrate using TOOL on PLATE points N [noise SIGMA] [accept] [dry]`, evaluated.
+    """`calibrate using TOOL on PLATE points N [noise SIGMA] [robust] [accept] [dry]`, evaluated.
     `noise_mm`: the measurement noise per world axis the identification is to assume (None: the
-    service's own). `accept`: save the calibration even where the service would refuse it as
+    service's own). `robust`: reject mis-seated touches from the fit. `accept`: save the calibration even where the service would refuse it as
     evidently wrong."""
 
     tool_name: str
@@ -185,6 +185,7 @@ class CalibrateRequest:
     dry: bool
     span: Span | None = None
     noise_mm: float | None = None
+    robust: bool = False
     accept: bool = False
 
 

@@ -294,7 +294,7 @@ class Motions:
         noise_mm = None if c.noise is None else self._ranged("noise", "length", c.noise, scope)
         request = CalibrateRequest(
             c.tool, tool.m, c.plate, plate.m, points, c.dry, c.span, noise_mm=noise_mm,
-            accept=c.accept,
+            robust=c.robust, accept=c.accept,
         )  # fmt: skip
         self.mid_motion = False
         return to_value(self._call(lambda h: h.calibrate(request), c.span))

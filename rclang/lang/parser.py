@@ -314,7 +314,7 @@ _LABELS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
         ("proc p\n", "proc p(1)\n", "proc (x)\n", "proc\n", "proc p(x\n", "proc p(x,)\n"),
     ),
     "calibrate": (
-        "`calibrate` reads `calibrate using TOOL on PLATE [points N] [noise SIGMA] [accept] [dry]`",
+        "`calibrate` reads `calibrate using TOOL on PLATE [points N] [noise SIGMA] [robust] [accept] [dry]`",
         None,
         (
             "calibrate\n",
@@ -931,12 +931,12 @@ def _make_transformer():
         def measure(self, kw):
             return ast.Measure(self._sp(kw))
 
-        def calibrate(self, kw, tool, plate, points, noise, accept, dry):
+        def calibrate(self, kw, tool, plate, points, noise, robust, accept, dry):
             last = next((e.span for e in (noise, points) if e is not None), self._sp(plate))
-            end = next((self._sp(w) for w in (dry, accept) if w is not None), last)
+            end = next((self._sp(w) for w in (dry, accept, robust) if w is not None), last)
             return ast.Calibrate(
                 str(tool), str(plate), points, noise, dry is not None, self._sp(kw).join(end),
-                accept=accept is not None,
+                robust=robust is not None, accept=accept is not None,
             )  # fmt: skip
 
         # plain statements
