@@ -477,3 +477,23 @@ def test_each_input_entered_is_parsed_once_when_complete_from_enter_to_its_run(p
         assert d.finish() == 0
     assert d.text.endswith("1\n3\n2")
     assert [parses.count(text) for text in _INPUTS] == [1, 1, 1, 1]
+
+
+def test_a_warning_an_input_s_loop_repeats_is_printed_once_and_counted_after_that_input():
+    drop = "for i in 0 .. 4\n  move PLATE * mark(2, 4) * trsl(0, 0, -20 mm + i * 0.5 mm)\nend\n"
+    status, text = _piped(
+        f"move PLATE * mark(2, 4) * trsl(0, 0, -60 mm)\nmode cartesian\n{drop}{drop}"
+    )
+    assert status == 0
+    # the loops' motions are at lines 4 and 7 of the stream
+    said = [
+        line.split(": ")[1] if line.startswith(("<repl>:4:3:", "<repl>:7:3:")) else "done"
+        for line in text.splitlines()
+        if line.startswith(("<repl>:4:3:", "<repl>:7:3:", "move: done"))
+    ]
+    # each input's warning once and its note, before the input's results
+    assert said == ["done"] + (["warning", "note"] + ["done"] * 5) * 2
+    for line in (4, 7):
+        assert (
+            f"<repl>:{line}:3: note: the warning above came 4 more times (|sin q5| down to" in text
+        )
