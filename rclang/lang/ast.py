@@ -19,9 +19,11 @@ __all__ = [
     "Binary",
     "Bool",
     "Branch",
+    "Break",
     "Calibrate",
     "Call",
     "Compare",
+    "Continue",
     "Decl",
     "Expr",
     "ExprStmt",
@@ -400,6 +402,20 @@ class Proc(Stmt):
 @_node
 class Return(Stmt):
     value: Expr | None
+    span: Span
+
+
+@_node
+class Break(Stmt):
+    """`break`: leave the innermost `while` or `for` of the procedure (or program) it is in."""
+
+    span: Span
+
+
+@_node
+class Continue(Stmt):
+    """`continue`: go on with the next iteration of the innermost `while` or `for`."""
+
     span: Span
 
 

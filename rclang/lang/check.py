@@ -24,7 +24,7 @@ from .errors import CATCHABLE_KINDS, PLAIN_KINDS, SEQUENCES, UnknownName, walk_p
 from .host import MotionCheck, Settings
 from .library import ANY, BUILTINS, NOTHING, NUMBER, POSE, Builtin, Ty, ty_of
 from .motions import change_problem, update_hint
-from .nesting import headroom, too_deep
+from .nesting import headroom, loop_exits_outside_loops, too_deep
 from .parser import option_statement
 from .runtime import UNKNOWN, Closure, ErrorValue, PosValue
 from .scope import ASSIGNABLE, RESERVED, Binding
@@ -164,6 +164,8 @@ class _Checker:
 
     def run(self, program: ast.Program) -> CheckResult:
         env = [dict(), self.root]
+        for stray in loop_exits_outside_loops(program):
+            self.report("error", stray.message, stray.span, stray.hint, stray.kind)
         self.block(program.body, env, Context())
         checked: set[str] = set()
         # Checking a body may declare the procedures nested in it: go on until none is left.
@@ -236,19 +238,35 @@ class _Checker:
 
     # ---- statements ------------------------------------------------------------------------------
 
-    def block(self, body, env, ctx: Context) -> None:
+    def block(self, body, env, ctx: Context) -> bool:
+        """Check a block's statements; whether its end is reached: False when every way through
+        it leaves by a `break`, `continue` or `return`. The statements after the one that leaves
+        are checked all the same, but what they do to the names' types and to the motion
+        settings is undone: no run reaches them."""
         outer = self.reporter.caught, self.types.certain, self.types.in_proc
+        left = None
         for stmt in body:
             self.reporter.caught = ctx.caught
             self.types.certain, self.types.in_proc = ctx.certain, ctx.in_proc
             try:
-                self.stmt(stmt, env, ctx)
+                ends = self.stmt(stmt, env, ctx)
             except RecursionError:  # the checker recurses over the tree as the run would
                 self.report("error", "expressions or calls nested too deeply", stmt.span,
                             "compute it in steps, one `let` for each part", "RuntimeError")  # fmt: skip
+                ends = True
+            if left is None and not ends:
+                left = _types_of(env), self.motions.settings, self.motions.calibrate_seen
         self.reporter.caught, self.types.certain, self.types.in_proc = outer
+        if left is None:
+            return True
+        types, self.motions.settings, self.motions.calibrate_seen = left
+        _restore(types)
+        self.motions.previous = None
+        return False
 
-    def stmt(self, s, env, ctx: Context) -> None:
+    def stmt(self, s, env, ctx: Context) -> bool:
+        """Check one statement; whether a run that starts it can go on after it (False for a
+        `break`, `continue` or `return`, and a block all of whose ways leave by one)."""
         types, motions = self.types, self.motions
         match s:
             case ast.Decl(kind=kind, name=name, value=value):
@@ -298,18 +316,17 @@ class _Checker:
                 outcomes = []
                 for branch in branches:
                     types.condition(branch.cond, env)
-                    self.block(branch.body, env, ctx.inner())
-                    outcomes.append(_types_of(env))
+                    if self.block(branch.body, env, ctx.inner()):
+                        outcomes.append(_types_of(env))
                     _restore(before)
-                self.block(orelse, env, ctx.inner())
-                _merge(before, [*outcomes, _types_of(env)])
+                if self.block(orelse, env, ctx.inner()):
+                    outcomes.append(_types_of(env))
+                _merge(before, outcomes or [before])
                 motions.previous = None
+                return bool(outcomes)
             case ast.While(cond=cond, body=body):
-                before = _types_of(env)
                 types.condition(cond, env)
-                self.block(body, env, ctx.inner())
-                _merge(before, [before, _types_of(env)])
-                motions.previous = None
+                self.loop_body(body, env, ctx)
             case ast.For(var=var, start=items, stop=None, body=body):
                 ty = types.expr(items, env)
                 if ty.kind not in (*SEQUENCES, "any"):
@@ -336,6 +353,11 @@ class _Checker:
                 if not ctx.in_proc:
                     self.report("error", "`return` outside a procedure", s.span)
                 ctx.returns.append(NOTHING if value is None else types.expr(value, env))
+                return False
+            case ast.Break() | ast.Continue():
+                if ctx.exits is not None:  # outside a loop: an error, found before the body
+                    ctx.exits.append(_types_of(env))
+                return False
             case ast.Print(args=args):
                 for a in args:
                     types.expr(a, env)
@@ -346,7 +368,7 @@ class _Checker:
             case ast.Raise(message=message):
                 types.expr(message, env)
             case ast.Try(body=body, handlers=handlers):
-                self.try_(body, handlers, env, ctx)
+                return self.try_(body, handlers, env, ctx)
             case ast.ExprStmt(expr=ast.Name(id=name, span=span)) if (
                 lookup(env, name) is None
                 and name not in RESERVED
@@ -359,15 +381,22 @@ class _Checker:
                 unused = not isinstance(expr, ast.Call) and not self.value_shown
                 if unused and self.reporter.errors_seen == errors_before:
                     self.report("warning", "this value is computed and then unused", s.span)
+        return True
 
     def loop(self, var: str, ty: Ty, body, env, ctx: Context, s: ast.For) -> None:
         """A `for` loop's body, its name of type `ty` from the first pass, which may run any
         number of times."""
         env[0][var] = Sym("loop", ty, s.span)
         self.motions.bind(var, "loop", UNKNOWN, s.span)
+        self.loop_body(body, env, ctx)
+
+    def loop_body(self, body, env, ctx: Context) -> None:
+        """A loop's body, which may run any number of times: after the loop, a name has the type
+        it had before, or at the body's end, or at any `break` or `continue`."""
         before = _types_of(env)
-        self.block(body, env, ctx.inner())
-        _merge(before, [before, _types_of(env)])
+        inner = ctx.loop_body()
+        ends = self.block(body, env, inner)
+        _merge(before, [before, *([_types_of(env)] if ends else []), *inner.exits])
         self.motions.previous = None
 
     def rvalue(self, e, env, ctx: Context) -> Ty:
@@ -380,7 +409,7 @@ class _Checker:
                 return self.motions.calibrate(e, env, ctx)
         return self.types.expr(e, env)
 
-    def try_(self, body, handlers, env, ctx: Context) -> None:
+    def try_(self, body, handlers, env, ctx: Context) -> bool:
         caught = set(ctx.caught)
         for h in handlers:
             for kind in h.kinds:
@@ -395,45 +424,52 @@ class _Checker:
             caught.update(CATCHABLE_KINDS)
         self._unwaited(body, handlers, env)
         before = _types_of(env)
-        self.block(body, env, ctx.inner(frozenset(caught)))
-        outcomes = [_types_of(env)]
+        ends = self.block(body, env, ctx.inner(frozenset(caught)))
+        outcomes = [_types_of(env)] if ends else []
         # A handler starts wherever the body failed: before or after any of its assignments.
-        _merge(before, [before, outcomes[0]])
+        _merge(before, [before, _types_of(env)])
         start = _types_of(env)
         for h in handlers:
             _restore(start)
             if h.name is not None:
                 env[0][h.name] = Sym("let", _error_ty(h.kinds), h.span)
                 self.motions.bind(h.name, "let", UNKNOWN, h.span)
-            self.block(h.body, env, ctx.inner())
-            outcomes.append(_types_of(env))
-        _merge(before, outcomes)
+            if self.block(h.body, env, ctx.inner()):
+                outcomes.append(_types_of(env))
+        _merge(before, outcomes or [start])
         self.motions.previous = None
+        return bool(outcomes)
 
     def _unwaited(self, body, handlers, env) -> None:
         """A `try` that names a failure of a running motion (`Collision`, `GuardNotTriggered`)
         but ends before its last motion runs: the motion queued and returned, so its failure
         comes at the program's next wait, after the `try`, which does not catch it."""
         named = {k for h in handlers for k in h.kinds} & set(_RUNNING_FAILURES)
-        motion = _last_unwaited_motion(body, lambda call: _may_wait(call, env))
-        if not named or motion is None:
-            return
-        if named == {"GuardNotTriggered"} and not motion.guard:
+        if not named:
             return
         kinds = " or ".join(f"`{k}`" for k in sorted(named))
-        partial = _partial_wait_after(body, motion)
-        if partial is None:
-            self.report("warning", f"`{motion.verb}` queues and returns at once: a failure as it "
-                        f"runs comes at the next wait, after this `try`, so its `except` {kinds} "
+        for motion, leaving in _unwaited_motions(body, lambda call: _may_wait(call, env)):
+            if named == {"GuardNotTriggered"} and not motion.guard:
+                continue
+            partial = _partial_wait_after(body, motion, leaving)
+            if leaving is None:
+                after, where = "after this `try`", "inside the `try`"
+                wait = "`waitfor completed` before `except`"
+            else:
+                word = _EXIT_WORDS[type(leaving)]
+                after = f"after the `{word}` at line {leaving.span.line} leaves this `try`"
+                where, wait = f"before the `{word}`", "`waitfor completed`"
+            if partial is None:
+                self.report("warning", f"`{motion.verb}` queues and returns at once: a failure "
+                            f"as it runs comes at the next wait, {after}, so its `except` {kinds} "
+                            "does not catch it", motion.span, f"wait for it {where}: {wait}")  # fmt: skip
+                continue
+            self.report("warning", f"`{motion.verb}` queues and returns at once, and "
+                        f"`{partial.span.text()}` may end before it does: a failure as it runs "
+                        f"after that comes at the next wait, {after}, so its `except` {kinds} "
                         "does not catch it", motion.span,
-                        "wait for it inside the `try`: `waitfor completed` before `except`")  # fmt: skip
-            return
-        self.report("warning", f"`{motion.verb}` queues and returns at once, and "
-                    f"`{partial.span.text()}` may end before it does: a failure as it runs after "
-                    f"that comes at the next wait, after this `try`, so its `except` {kinds} does "
-                    "not catch it", motion.span,
-                    "wait for it to end inside the `try`: `waitfor completed` before `except` "
-                    "(a wait for part of a motion or for a time does not)")  # fmt: skip
+                        f"wait for it to end {where}: {wait} (a wait for part of a motion or for "
+                        "a time does not)")  # fmt: skip
 
     def pos_decl(self, s: ast.PosDecl, env) -> None:
         t6 = [t for t in s.lhs if isinstance(t, ast.Name) and t.id == "T6"]
@@ -561,13 +597,18 @@ _RUNNING_FAILURES = ("Collision", "GuardNotTriggered")
 _WAITS = (ast.WaitCompleted, ast.Measure, ast.Update, ast.Calibrate)
 #: Waits that may end while a motion still runs: for part of it, for a time.
 _PARTIAL_WAITS = (ast.WaitMotion, ast.WaitTime)
+#: The statements that leave a block before its end.
+_EXIT_WORDS = {ast.Break: "break", ast.Continue: "continue", ast.Return: "return"}
 
 
-def _last_unwaited_motion(body, may_wait: Callable[[ast.Call], bool]) -> ast.Motion | None:
-    """The last motion in `body` (in source order) that nothing after it in `body` waits for:
-    a wait statement, a call that `may_wait`, or a reading of a motion's result (`last` or a name
-    bound to one there). A `while` whose condition waits waits after each pass of its body, for
-    the motions in it and before it."""
+def _unwaited_motions(body, may_wait: Callable[[ast.Call], bool]) -> list[tuple]:
+    """The motions in `body` that nothing waits for before the `try` is left, each as (motion,
+    the `break`, `continue` or `return` that leaves the `try` with it still queued, or None for
+    the body's end): for each way out, the last motion before it (in source order) after which
+    comes no wait statement, no call that `may_wait` and no reading of a motion's result (`last`
+    or a name bound to one there). A `while` whose condition waits waits after each pass of its
+    body, for the motions in it and before it, unless a `break` leaves it; a `break` or
+    `continue` of a loop inside the body skips the waits in the rest of the loop's body."""
     results = {"last"} | {
         node.name
         for node in ast.walk(body)
@@ -579,27 +620,54 @@ def _last_unwaited_motion(body, may_wait: Callable[[ast.Call], bool]) -> ast.Mot
             return may_wait(node)
         return isinstance(node, _WAITS) or (isinstance(node, ast.Name) and node.id in results)
 
-    looped = {
-        id(inner)
-        for node in ast.walk(body)
-        if isinstance(node, ast.While) and any(waits(n) for n in ast.walk(node.cond))
-        for inner in ast.walk(node.body)
-    }
+    def cond_waits(loop) -> bool:
+        return isinstance(loop, ast.While) and any(waits(n) for n in ast.walk(loop.cond))
+
     pending = None
-    for node in ast.walk(body):
+    left = []
+    # The loops and procedures around the node walked, innermost last, each with the motion a
+    # `break` or `continue` of that loop leaves unwaited for (None: none).
+    around: list[list] = []
+    stack = [(node, False) for node in reversed(body)]
+    while stack:
+        node, leaving = stack.pop()
+        if leaving:
+            loop, skipped = around.pop()
+            if cond_waits(loop):
+                pending = skipped
+            elif not isinstance(loop, ast.Proc):
+                pending = pending or skipped
+            continue
+        inner = around[-1][0] if around else None
         if isinstance(node, ast.Motion):
-            pending = None if id(node) in looped else node
+            pending = node
         elif waits(node):
             pending = None
-    return pending
+        elif isinstance(node, (ast.Break, ast.Continue)) and inner is not None:
+            # to the loop's end, or (a `continue`) to a condition that waits
+            waited = isinstance(node, ast.Continue) and cond_waits(inner)
+            if not isinstance(inner, ast.Proc) and not waited and pending is not None:
+                around[-1][1] = pending
+        elif isinstance(node, tuple(_EXIT_WORDS)):
+            in_proc = any(isinstance(a[0], ast.Proc) for a in around)
+            if pending is not None and not in_proc:
+                left.append((pending, node))
+        if isinstance(node, (ast.While, ast.For, ast.Proc)):
+            around.append([node, None])
+            stack.append((node, True))
+        stack.extend((child, False) for child in reversed(tuple(ast.children(node))))
+    return left + ([(pending, None)] if pending is not None else [])
 
 
-def _partial_wait_after(body, motion: ast.Motion) -> ast.Stmt | None:
-    """The first wait in `body` after `motion` that may end before the motion does."""
+def _partial_wait_after(body, motion: ast.Motion, until: ast.Stmt | None) -> ast.Stmt | None:
+    """The first wait in `body` after `motion` (and before `until`, when given) that may end
+    before the motion does."""
     after = False
     for node in ast.walk(body):
         if node is motion:
             after = True
+        elif node is until:
+            return None
         elif after and isinstance(node, _PARTIAL_WAITS):
             return node
     return None

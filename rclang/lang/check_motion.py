@@ -36,17 +36,24 @@ def _is_fraction(v) -> bool:
 class Context:
     """Where a statement stands: `certain` to run once reached, inside `try`s that catch the kinds
     `caught`, in a procedure or not; `returns` collects the types of the procedure's `return`s;
-    `calibrated`: a `calibrate` earlier in this block or one around it surely ran before it."""
+    `calibrated`: a `calibrate` earlier in this block or one around it surely ran before it;
+    `exits` collects what the names' types are at each `break` and `continue` of the innermost
+    loop (None outside a loop of this procedure, or of the program)."""
 
     certain: bool = True
     caught: frozenset[str] = frozenset()
     in_proc: bool = False
     returns: list = field(default_factory=list)
     calibrated: bool = False
+    exits: list | None = None
 
     def inner(self, caught: frozenset[str] | None = None) -> Context:
         """The context of a block that may or may not run (a branch, a loop body, a handler)."""
         return replace(self, certain=False, caught=self.caught if caught is None else caught)
+
+    def loop_body(self) -> Context:
+        """The context of a loop's body, whose `break`s and `continue`s are its own."""
+        return replace(self.inner(), exits=[])
 
 
 class KnownMotions:

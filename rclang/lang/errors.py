@@ -118,8 +118,6 @@ class UnknownName(RclError):
         message = f"{owner} has no field `{name}`" if owner else f"unknown {what} `{name}`"
         if owner and hint is None and len(known) <= _FIELDS_LISTED:
             hint = "its fields are " + ", ".join(f"`{f}`" for f in known)
-        if what == "name" and name in _NOT_IN_THE_LANGUAGE:
-            message, hint = _NOT_IN_THE_LANGUAGE[name]
         if not owner and name in CELL_NAMES:
             # a program written for the simulated cell, on a host that names its own things
             hint = (
@@ -149,16 +147,6 @@ CELL_NAMES = {
 #: A value with no field near a misspelt one lists its fields when it has at most this many (a
 #: pose's twelve), not a report's or a motion result's dozens.
 _FIELDS_LISTED = 12
-
-
-# Words of other languages that programs reach for, with what to write instead.
-_NOT_IN_THE_LANGUAGE = {
-    "break": (
-        "loops have no `break`",
-        "end a loop through its condition: `while not done`, with `done = true` in the body",
-    ),
-    "continue": ("loops have no `continue`", "skip the rest of the body with an `if`"),
-}
 
 
 def _unit_as_name(name: str) -> str | None:

@@ -33,7 +33,7 @@ from .evaluate import Evaluator
 from .host import MotionHost, Settings
 from .library import BUILTINS, ty_of
 from .motions import Motions, change_problem
-from .nesting import headroom, too_deep
+from .nesting import headroom, loop_exits_outside_loops, too_deep
 from .runtime import (
     RESULT_FIELDS,
     UNKNOWN,
@@ -67,6 +67,14 @@ MAX_CALL_DEPTH = 100
 class _Return(Exception):
     def __init__(self, value) -> None:
         self.value = value
+
+
+class _Break(Exception):
+    """`break`: leaves the blocks up to its loop, past any `try` (no handler runs)."""
+
+
+class _Continue(Exception):
+    """`continue`: leaves the blocks up to its loop's body, which goes on with its next pass."""
 
 
 def _noop(_: str) -> None:
@@ -139,6 +147,9 @@ class Interpreter:
         nested = too_deep(program)
         if nested is not None:
             raise nested
+        stray = loop_exits_outside_loops(program)
+        if stray:
+            raise stray[0]
         with self._contained(lambda: self._current):
             self._block(program.body, self.globals)
 
@@ -220,7 +231,8 @@ class Interpreter:
                     self._block(orelse, scope)
             case ast.While(cond=cond, body=body):
                 while ev.condition(cond, scope, "`while`'s condition"):
-                    self._block(body, scope)
+                    if not self._iteration(body, scope):
+                        break
                     self._step(stmt.span)
             case ast.For():
                 self._for(stmt, scope)
@@ -239,6 +251,10 @@ class Interpreter:
                 self._declare(scope, name, "proc", Closure(stmt, scope), stmt.name_span)
             case ast.Return(value=value):
                 raise _Return(None if value is None else ev.eval(value, scope))
+            case ast.Break():
+                raise _Break
+            case ast.Continue():
+                raise _Continue
             case ast.Assert(cond=cond, message=message):
                 if not ev.condition(cond, scope, "an assertion"):
                     text = "assertion failed"
@@ -265,7 +281,8 @@ class Interpreter:
         i = int(first)
         while i <= int(last):
             binding.value = i
-            self._block(stmt.body, scope)
+            if not self._iteration(stmt.body, scope):
+                return
             i += 1
             if i <= int(last):
                 self._step(stmt.span)
@@ -286,7 +303,18 @@ class Interpreter:
             if k:
                 self._step(stmt.span)
             binding.value = item
-            self._block(stmt.body, scope)
+            if not self._iteration(stmt.body, scope):
+                return
+
+    def _iteration(self, body, scope: Scope) -> bool:
+        """One pass of a loop's body; False when a `break` left the loop."""
+        try:
+            self._block(body, scope)
+        except _Continue:
+            pass
+        except _Break:
+            return False
+        return True
 
     def _try(self, stmt: ast.Try, scope: Scope) -> None:
         try:

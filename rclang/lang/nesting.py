@@ -1,5 +1,5 @@
 """How deeply a program may nest, one rule for the check and the run, and the Python stack both
-need to walk a program within it.
+need to walk a program within it; and the loop a `break` or `continue` needs around it, another.
 
 The check and the run recurse over the tree, so each level of nesting (a block inside a block, an
 operand inside an operator, an argument inside a call) costs Python frames. Rather than let each
@@ -19,7 +19,7 @@ from contextlib import contextmanager
 from . import ast
 from .errors import RclRuntimeError
 
-__all__ = ["MAX_NESTING", "headroom", "too_deep"]
+__all__ = ["MAX_NESTING", "headroom", "loop_exits_outside_loops", "too_deep"]
 
 #: Statements and expressions inside one another, counted one level each: `1 + 2 + 3` is two
 #: levels of `+` over its numbers, `if` inside `if` two levels, `f(g(x))` two calls over a name.
@@ -53,6 +53,38 @@ def too_deep(tree: ast.Program | ast.Node) -> RclRuntimeError | None:
             )
         stack.extend((child, depth) for child in reversed(tuple(ast.children(node))))
     return None
+
+
+def loop_exits_outside_loops(tree: ast.Program | ast.Node) -> list[RclRuntimeError]:
+    """The errors for the `break`s and `continue`s of `tree` (in source order) that no `while` or
+    `for` encloses within their own procedure, or within the program outside procedures: a loop
+    exit never crosses a procedure's call, so the rule is the text's, and the run refuses such a
+    program before any of it runs, as the check does."""
+    found = []
+    stack = [(node, False, False) for node in reversed(_top(tree))]
+    while stack:
+        node, in_loop, in_proc = stack.pop()
+        if isinstance(node, (ast.Break, ast.Continue)) and not in_loop:
+            found.append(_outside_loop(node, in_proc))
+        if isinstance(node, ast.Proc):
+            in_loop, in_proc = False, True
+        elif isinstance(node, (ast.While, ast.For)):
+            in_loop = True
+        stack.extend((child, in_loop, in_proc) for child in reversed(tuple(ast.children(node))))
+    return found
+
+
+def _outside_loop(node: ast.Break | ast.Continue, in_proc: bool) -> RclRuntimeError:
+    word = "break" if isinstance(node, ast.Break) else "continue"
+    what = "leaves" if word == "break" else "goes on with"
+    if in_proc:
+        hint = (
+            f"a procedure's `{word}` {what} a loop of its own body, never one around its call; "
+            "`return` leaves the procedure"
+        )
+    else:
+        hint = f"`{word}` {what} the innermost `while` or `for` loop; `return` leaves a procedure"
+    return RclRuntimeError(f"`{word}` outside a loop", node.span, hint=hint)
 
 
 def _top(tree) -> tuple:

@@ -964,6 +964,12 @@ def _make_transformer():
             span = self._sp(kw) if value is None else self._sp(kw).join(value.span)
             return ast.Return(value, span)
 
+        def break_stmt(self, kw):
+            return ast.Break(self._sp(kw))
+
+        def continue_stmt(self, kw):
+            return ast.Continue(self._sp(kw))
+
         def print_stmt(self, kw, args):
             args = args or ()
             span = self._sp(kw).join(args[-1].span) if args else self._sp(kw)
