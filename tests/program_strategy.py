@@ -6,7 +6,8 @@ are mostly of the right kind and sometimes of another (a length where an angle g
 arithmetic, a builtin with too many arguments); goals are mostly around the plate and HOME and
 sometimes wild (huge, negative or zero lengths, 1e300, angles of 1e6 deg, inside the base, NaN
 from 0/0). Loops are bounded, but a runaway recursion or a loop longer than the host's step limit
-is among what can be drawn: both must end in a located error.
+is among what can be drawn: both must end in a located error. Loop bodies may leave early, by a
+`break` or `continue` on its own or under an `if`, and by mistake one may stand outside a loop.
 """
 
 from __future__ import annotations
@@ -77,6 +78,7 @@ class _Writer:
         self.lists: dict[str, list[str]] = {k: [] for k in QUANTITIES}  # lists of one quantity
         self.count = 0
         self.in_proc = False
+        self.loops = 0  # the loops around the statement being drawn
 
     # ---- drawing helpers ------------------------------------------------------------------------
 
@@ -386,9 +388,10 @@ class _Writer:
 
     def statement(self, depth: int) -> str:
         if self.straight:
-            return self.pick((self.s_let, self.s_let, self.s_print, self.s_assign, self.s_assert))(
-                depth
-            )
+            makers = [self.s_let, self.s_let, self.s_print, self.s_assign, self.s_assert]
+            if depth == 0:
+                makers.append(self.s_once)
+            return self.pick(makers)(depth)
         makers = [
             self.s_let, self.s_let, self.s_print, *(self.s_motion,) * (6 if self.wild else 3),
             self.s_setting, self.s_wait, self.s_assign, self.s_measure, self.s_assert,
@@ -402,7 +405,33 @@ class _Writer:
             makers.append(lambda d: f"return {self.expr(self.pick(KINDS))}")
         if self.chance(0.02):
             makers.append(self.s_calibrate)
+        if self.loops or self.chance(self.mistakes):
+            makers += [self.s_loop_exit] * (4 if self.loops else 1)
         return self.pick(makers)(depth)
+
+    def loop_body(self, depth: int) -> str:
+        self.loops += 1
+        try:
+            return self.block(depth)
+        finally:
+            self.loops -= 1
+
+    def s_loop_exit(self, depth: int) -> str:
+        word = self.pick(("break", "continue"))
+        if self.chance(0.6):
+            return f"if {self.expr('bool')}\n  {word}\nend"
+        return word
+
+    def s_once(self, depth: int) -> str:
+        """A loop whose body runs once, each of its statements, to a `break` or a `continue` that
+        ends its only pass: a straight program stays straight."""
+        if self.chance(0.5):
+            head, word = "while true", "break"
+        else:
+            name = self.fresh("i")
+            self.declare("num", name, assignable=False)
+            head, word = f"for {name} in 1 .. 1", self.pick(("break", "continue"))
+        return f"{head}\n{self.loop_body(depth)}\n  {word}\nend"
 
     def block(self, depth: int) -> str:
         n = self.draw(st.integers(1, 3))
@@ -585,7 +614,7 @@ class _Writer:
         lo = self.pick(("0", "1", "3", "-2"))
         hi = self.pick(("0", "2", "3", "1e6" if self.wild else "4", "2.5", "1"))
         self.declare("num", name, assignable=False)
-        return f"for {name} in {lo} .. {hi}\n{self.block(depth)}\nend"
+        return f"for {name} in {lo} .. {hi}\n{self.loop_body(depth)}\nend"
 
     def s_walk(self, depth: int) -> str:
         """`for NAME in ITEMS`: over items of one quantity, whose kind the name then has, or over
@@ -597,14 +626,14 @@ class _Writer:
             self.declare(kind, name, assignable=False)
         else:
             items = self.expr("list")
-        return f"for {name} in {items}\n{self.block(depth)}\nend"
+        return f"for {name} in {items}\n{self.loop_body(depth)}\nend"
 
     def s_while(self, depth: int) -> str:
         name = self.fresh("c")
         self.declare("num", name, assignable=False)
         bound = self.pick(("0", "2", "3"))
-        body = self.block(depth)
-        return f"let {name} = 0\nwhile {name} < {bound}\n{body}\n  {name} = {name} + 1\nend"
+        body = self.loop_body(depth)  # counted first: a `continue` in it skips the rest
+        return f"let {name} = 0\nwhile {name} < {bound}\n  {name} = {name} + 1\n{body}\nend"
 
     def s_try(self, depth: int) -> str:
         text = f"try\n{self.block(depth)}"

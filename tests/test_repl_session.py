@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 from repl_support import cell, driven
 
+import rclang
 from rclang.repl.app import Repl
 from rclang.repl.jobs import Foreground
 
@@ -401,3 +402,17 @@ def test_each_stray_end_after_a_refused_nested_block_names_the_block_it_would_en
     assert d.text.count("error: `end` without an open block") == 2
     first = d.text.index("note: the `if` block it would end was refused above")
     assert d.text.index("note: the `for` block it would end was refused above") > first
+
+
+def test_a_break_at_the_prompt_outside_a_block_gets_the_check_s_message_and_one_in_a_loop_runs():
+    (expected,) = rclang.check("break", filename="<repl>").errors
+    with driven(cell()) as d:
+        d.send("break\r")
+        d.wait_printed("^")
+        for line in ("let n = 0", "while true", "  n = n + 1", "  if n == 3", "    break",
+                     "  end", "end", 'print "n is", n'):  # fmt: skip
+            d.send(line + "\r")
+        d.wait_printed("n is 3")
+        d.finish()
+    assert expected.format() in d.text
+    assert "<repl>:1:1: error: `break` outside a loop" in d.text
