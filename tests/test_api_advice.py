@@ -155,3 +155,36 @@ def test_a_joint_beyond_its_limit_hints_at_its_range_in_the_check_and_the_run():
     assert only_error("movej (180, -90, 0, 0, 120, 0)").hint == (
         "joint 5 ranges from -100 deg to 100 deg"
     )
+
+
+# HOME with joint 5 at 0: the wrist singularity in both wrist configurations, and every other
+# configuration of this pose is beyond a joint limit.
+WRIST_AT_ZERO = "movej (195, -110, -10, 0, 0, 15)\nmode cartesian\nconfig auto\n"
+
+
+def test_a_line_from_a_start_singular_in_every_configuration_hints_at_turning_joint_5_off_0():
+    src = f"{WRIST_AT_ZERO}move PLATE * mark(3, 3) * trsl(0, 0, -50)"
+    e = only_error(src)
+    assert e.message == "`move`: at the wrist singularity at the start"
+    assert "another configuration reaches it" not in e.hint
+    assert "move joint 5 off 0 first (`movej (195, -110, -10, 0, -10, 15)`)" in e.hint
+    assert "a joint motion (`mode joint`)" in e.hint
+    ran = runtime_error(src)
+    assert ran.message.endswith(": at the wrist singularity at the start") and ran.hint == e.hint
+    followed = src.replace("0, 0, 15)", "0, -10, 15)")
+    assert rclang.check(followed).ok
+
+
+def test_a_goal_computed_in_a_loop_out_of_reach_is_noted_with_its_position_and_reach():
+    loop = "for i in 0 .. 5\n  move PLATE * mark(3, 3) * trsl(i * 300 mm, 0, -50)\nend"
+    assert rclang.check(loop).ok  # `i` is not known before the run
+    e = runtime_error(loop)
+    assert e.message.endswith("out of reach (too far) at the goal")
+    x, y, z = (mark_world(3, 3) @ trans(600, 0, -50))[:3, 3]
+    (note,) = e.notes
+    where = f"the goal's tool point is at ({x:.1f}, {y:.1f}, {z:.1f}) mm in the world; "
+    assert note.startswith(where + "its wrist centre is ")
+    assert note.endswith(" mm from the shoulder, beyond the 865.3 mm the arm reaches")
+    assert float(note.removeprefix(where + "its wrist centre is ").split(" mm")[0]) > 865.3
+    known = only_error("move PLATE * mark(3, 3) * trsl(2 * 300 mm, 0, -50)")
+    assert known.notes == (note,)

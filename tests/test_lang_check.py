@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from lang_support import check, predeclared, run
+from lang_support import RecordingHost, check, predeclared, run
 
 from rclang.lang.check import check as check_program
 from rclang.lang.errors import RclError, RclRuntimeError, RclSyntaxError, UnitError, did_you_mean
@@ -436,6 +436,7 @@ def test_a_func_that_calls_itself_through_another_is_checked_without_a_crash():
         ("print max(3)", "`max` takes 2 or more arguments, got 1"),
         ("print round(1, 2)", "`round` takes 1 argument, got 2"),
         ("print mod(7)", "`mod` takes 2 arguments, got 1"),
+        ("print trsl(1, 2)", "`trsl` takes 1 or 3 arguments, got 2"),
         ("proc f(a)\nend\nf(1, 2)", "`f` takes 1 argument, got 2"),
         (
             "pos P : T6 = PLATE\nupdate PLATE from P",
@@ -930,3 +931,22 @@ def test_a_pose_field_near_none_lists_the_fields_in_the_check_as_in_the_run():
     )
     (near,) = check("print trsl(1, 2, 3).yew").diagnostics
     assert near.hint == "did you mean `yaw`?"
+
+
+@pytest.mark.parametrize(
+    ("src", "col"),
+    [
+        ('movej (0, -90, "0", 0, 0, 0)', 16),
+        ("movej [0, -90, 0, 5 mm, 0, 0]", 19),
+        ('print rot((0, "a", 1), 90 deg)', 15),
+    ],
+)
+def test_a_tuple_argument_with_a_wrong_item_is_careted_at_that_item_in_the_check_and_the_run(
+    src, col
+):
+    (d,) = check(src).errors
+    assert (d.span.line, d.span.col) == (1, col)
+    with pytest.raises(RclError) as e:
+        run(src, RecordingHost())
+    assert e.value.message == d.message
+    assert (e.value.span.line, e.value.span.col) == (1, col)

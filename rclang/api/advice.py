@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..controller import ConfigUnavailable, JointLimit, MotionError, Singular
+from ..controller import ConfigUnavailable, JointLimit, MotionError, Singular, Unreachable
 from ..controller import planner as pl
-from ..kinematics import Config, ik_solutions
+from ..kinematics import Config, fk, ik_solutions, wrist_reach
 
 __all__ = [
     "ConfigAdvice",
@@ -19,6 +19,7 @@ __all__ = [
     "config_advice",
     "is_about_configuration",
     "line_config_hint",
+    "reach_note",
     "reaching_configurations",
     "spoken",
 ]
@@ -165,20 +166,93 @@ def advised_text(
     asked = asked_configuration(model, settings, q_start)
     if asked is None:
         return message, hint
-    advice = config_advice(model.with_base_tool(tool=tool), t6 @ tool, asked)
+    tooled = model.with_base_tool(tool=tool)
+    advice = config_advice(tooled, t6 @ tool, asked)
+    if _singular_start_everywhere(tooled, e, q_start):
+        return message, _off_the_wrist_singularity_hint(model, q_start, advice)
     return advice.message(message), advice.hint(hint, line=settings.mode == "cartesian")
+
+
+def _singular_start_everywhere(model, e: MotionError, q_start) -> bool:
+    """Whether `e` refuses a line for starting at the wrist singularity from joints `q_start`
+    where no configuration is clear of it (joint 5 at 0 is singular flipped or not), so that
+    another `config` cannot help. `model` carries the motion's tool."""
+    at_start = isinstance(e, Singular) and e.details.get("fraction") == 0.0
+    if not at_start or e.details.get("which") != "wrist" or q_start is None:
+        return False
+    return not reaching_configurations(model, fk(model, np.asarray(q_start, dtype=float)))
+
+
+#: Where the hint for a line starting at the wrist singularity turns joint 5 to (rad): well clear
+#: of the refusal threshold, small enough to stay near the start.
+_OFF_SINGULAR_Q5_RAD = np.radians(10.0)
+
+
+def _off_the_wrist_singularity_hint(model, q_start, advice: ConfigAdvice) -> str:
+    """The hint for a line refused as its start `q_start` (rad) is at the wrist singularity in
+    every configuration that reaches it: turn joint 5 off 0 first, writing the joint motion that
+    does it. The side of 0 it turns to sets the wrist's flip, so it is the side of the
+    configuration that reaches the goal (`advice`)."""
+    wanted = advice.asked if advice.reaches else advice.other
+    sides = []
+    for q5 in (_OFF_SINGULAR_Q5_RAD, -_OFF_SINGULAR_Q5_RAD):
+        q = np.array(q_start, dtype=float)
+        q[4] = q5
+        sides.append(q)
+    q = next((q for q in sides if Config.of(model, q) == wanted), sides[0])
+    written = ", ".join(f"{round(float(d), 1):g}" for d in np.degrees(q))
+    return (
+        "no configuration reaches the start clear of the wrist singularity (joint 5 at 0), so "
+        f"no `config` helps: move joint 5 off 0 first (`movej ({written})`), or reach the goal "
+        "with a joint motion (`mode joint`)"
+    )
+
+
+def reach_note(model, e: MotionError, t6, tool) -> str | None:
+    """For a goal out of reach (`e` an `Unreachable` at the goal, too far or too close) whose
+    flange pose `t6` (world; None: not known) carrying `tool` is known: where the goal is, and
+    the distance the reach rule measures beside the arm's span. A goal computed in a loop shows
+    only its expression in the message; this says what it came to."""
+    reason = e.details.get("reason")
+    at_goal = e.details.get("fraction") == 1.0
+    if t6 is None or not isinstance(e, Unreachable) or not at_goal:
+        return None
+    if reason not in ("too_far", "too_close"):
+        return None
+    target = t6 @ tool
+    x, y, z = target[:3, 3]
+    where = f"the goal's tool point is at ({x:.1f}, {y:.1f}, {z:.1f}) mm in the world"
+    r = wrist_reach(model.with_base_tool(tool=tool), target)
+    if reason == "too_far":
+        return (
+            f"{where}; its wrist centre is {r.distance_mm:.1f} mm from the shoulder, beyond the "
+            f"{r.most_mm:.1f} mm the arm reaches"
+        )
+    if r.from_axis_mm < r.offset_mm:
+        return (
+            f"{where}; its wrist centre is {r.from_axis_mm:.1f} mm from joint 1's axis, inside "
+            f"the {r.offset_mm:.1f} mm the shoulder offset keeps clear"
+        )
+    return (
+        f"{where}; its wrist centre is {r.distance_mm:.1f} mm from the shoulder, nearer than "
+        f"the folded arm's {r.least_mm:.1f} mm"
+    )
 
 
 def advised(model, e: MotionError, request, start, previous) -> MotionError:
     """`e` of the `MotionRequest` `request` planned from `start` with the message and hint of
-    `advised_text` (`previous`: the request queued before, when there is one)."""
+    `advised_text` (`previous`: the request queued before, when there is one) and, for a goal
+    out of reach, the `reach_note` in its details' `notes`."""
     goal = request.goal
-    known = goal is not None and not goal.moving and is_about_configuration(e)
+    about_goal = is_about_configuration(e) or isinstance(e, Unreachable)
+    known = goal is not None and not goal.moving and about_goal
     t6, tool = (goal.t6(start.t_s), goal.tool) if known else (None, None)
     words = advised_text(
         model, e, e.message, request.settings, request.span, start.q, previous, t6, tool
     )
-    if words == (e.message, e.details.get("hint")):
+    note = reach_note(model, e, t6, tool)
+    if words == (e.message, e.details.get("hint")) and note is None:
         return e
     message, hint = words
-    return type(e)(message, **dict(e.details, hint=hint))
+    notes = (*e.details.get("notes", ()), note) if note is not None else e.details.get("notes", ())
+    return type(e)(message, **dict(e.details, hint=hint, notes=tuple(notes)))

@@ -314,7 +314,7 @@ _LABELS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
         ("proc p\n", "proc p(1)\n", "proc (x)\n", "proc\n", "proc p(x\n", "proc p(x,)\n"),
     ),
     "calibrate": (
-        "`calibrate` reads `calibrate using TOOL on PLATE [points N] [noise SIGMA] [accept] [dry]`",
+        "`calibrate` reads `calibrate using TOOL on PLATE [points N] [noise SIGMA] [robust] [accept] [dry]`",
         None,
         (
             "calibrate\n",
@@ -486,10 +486,21 @@ def _syntax_error(e, source: Source) -> RclSyntaxError:
         if open_blocks:
             word, line, col = open_blocks[-1]
             last = len(source.lines)
+            span = source.span(line, col, line, col + len(word))
+            if len(open_blocks) == 1:
+                return RclSyntaxError(
+                    f"missing `end`: the `{word}` block opened at line {line} is not closed",
+                    span,
+                    hint=f"add `end` after the block's last statement (the input ends at line {last})",
+                )
+            # Every block still open, innermost first, so the count of `end`s to add is plain.
+            named = [f"the `{w}` at {n}:{c}" for w, n, c in reversed(open_blocks)]
+            listed = ", ".join(named[:-1]) + " and " + named[-1]
             return RclSyntaxError(
-                f"missing `end`: the `{word}` block opened at line {line} is not closed",
-                source.span(line, col, line, col + len(word)),
-                hint=f"add `end` after the block's last statement (the input ends at line {last})",
+                f"missing `end`: {listed} are not closed",
+                span,
+                hint=f"add {len(open_blocks)} `end`s, one after each block's last statement, "
+                f"innermost first (the input ends at line {last})",
             )
         return RclSyntaxError("unexpected end of the input", _token_span(token, source))
 
@@ -920,12 +931,12 @@ def _make_transformer():
         def measure(self, kw):
             return ast.Measure(self._sp(kw))
 
-        def calibrate(self, kw, tool, plate, points, noise, accept, dry):
+        def calibrate(self, kw, tool, plate, points, noise, robust, accept, dry):
             last = next((e.span for e in (noise, points) if e is not None), self._sp(plate))
-            end = next((self._sp(w) for w in (dry, accept) if w is not None), last)
+            end = next((self._sp(w) for w in (dry, accept, robust) if w is not None), last)
             return ast.Calibrate(
                 str(tool), str(plate), points, noise, dry is not None, self._sp(kw).join(end),
-                accept=accept is not None,
+                robust=robust is not None, accept=accept is not None,
             )  # fmt: skip
 
         # plain statements
