@@ -416,3 +416,19 @@ def test_a_break_at_the_prompt_outside_a_block_gets_the_check_s_message_and_one_
         d.finish()
     assert expected.format() in d.text
     assert "<repl>:1:1: error: `break` outside a loop" in d.text
+
+
+def test_a_warning_an_input_s_loop_repeats_is_printed_once_and_counted_after_that_input():
+    drop = "for i in 0 .. 4\n  move PLATE * mark(2, 4) * trsl(0, 0, -20 mm + i * 0.5 mm)\nend\n"
+    status, text = _piped(
+        f"move PLATE * mark(2, 4) * trsl(0, 0, -60 mm)\nmode cartesian\n{drop}{drop}"
+    )
+    assert status == 0
+    said = [
+        line.split(": ")[1] if line.startswith("<repl>:2:3:") else "done"
+        for line in text.splitlines()
+        if line.startswith(("<repl>:2:3:", "move: done"))
+    ]
+    # each input's warning once and its note, before the input's results
+    assert said == ["done"] + (["warning", "note"] + ["done"] * 5) * 2
+    assert "<repl>:2:3: note: the warning above came 4 more times (|sin q5| down to" in text

@@ -360,4 +360,4 @@ class KnownMotions:
         elif f.severity == "error":
             self.types.refused(f.message, g.span, f.kind, f.hint, f.notes)
         else:
-            self.report("warning", f.message, g.span, f.hint, f.kind, f.notes)
+            self.report("warning", f.message, g.span, f.hint, f.kind, f.notes, f.figure)

@@ -17,7 +17,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..controller import GuardCondition
-from .source import Span
+from .source import Figure, Span
 
 __all__ = [
     "DEFAULT_CONFIG",
@@ -253,7 +253,8 @@ class GoalCheck:
 class Finding:
     """One problem a motion hook found: `kind` is the motion error it predicts (`Unreachable`,
     `JointLimit`, `NotCalibrated`, ...); `severity` "error" or "warning". The checker locates it and
-    makes an error a warning when the statement might not run or a `try` catches the kind."""
+    makes an error a warning when the statement might not run or a `try` catches the kind.
+    `figure`: the measure a warning reports, when it has one."""
 
     severity: str
     message: str
@@ -261,6 +262,7 @@ class Finding:
     hint: str | None = None
     #: What the message's expression came to, where that explains it (a goal's position).
     notes: tuple[str, ...] = ()
+    figure: Figure | None = None
 
 
 #: The hook a host gives the checker: findings for one goal.
