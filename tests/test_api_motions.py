@@ -627,3 +627,44 @@ def test_a_failure_met_when_a_later_statement_reads_the_result_says_which_statem
             "move PLATE * mark(3, 3) * trsl(0, 0, 5 mm)\nwaitfor completed\n", check=False
         )
     assert len(at_the_motion.value.notes) == 1  # the wait's own note, not a second one
+
+
+def _pass_notes(err: RclError) -> list[str]:
+    return [n for n in err.diagnostic().notes if n.startswith("in the `")]
+
+
+def test_an_error_inside_loops_notes_each_loop_s_pass_innermost_first_after_the_call():
+    src = (
+        "proc go(k)\n"
+        "  move PLATE * mark(k, 3) * trsl(0, 0, -50 mm)\n"
+        "end\n"
+        "let n = 0\n"
+        "while n < 2\n"
+        "  n = n + 1\n"
+        "  for k in 2 .. 0 + n * 3\n"
+        "    go(k)\n"
+        "  end\n"
+        "end\n"
+    )
+    err = error_of(src.replace("mark(k, 3) * trsl(0, 0, -50 mm)", "trsl(k * 300 mm, 0, 0)"))
+    notes = err.diagnostic().notes
+    calls = [n for n in notes if n.startswith("in go")]
+    assert calls and notes.index(calls[0]) < notes.index(_pass_notes(err)[0])
+    assert _pass_notes(err) == [
+        "in the `for` at <string>:7:3, with k = 2",
+        "in the `while` at <string>:5:1, on its pass 1",
+    ]
+    walked = error_of("let t = 0 mm\nfor x in [1 mm, 2 mm, 3 s]\n  t = t + x\nend\n")
+    assert _pass_notes(walked) == ["in the `for` at <string>:2:1, at item 3 of 3: x = 3 s"]
+    posed = error_of("for P in [PLATE, PLATE * trsl(0, 0, 0.5 s)]\n  move P\nend\n")
+    assert _pass_notes(posed) == []  # the list's own error, before any pass
+
+
+def test_a_failure_of_a_motion_an_earlier_pass_queued_names_no_pass():
+    # the move queued in pass k = 3 fails as pass k = 4 waits: k = 4 would mislead
+    err = error_of(
+        "for k in 3 .. 5\n  waitfor completed\n  move PLATE * mark(k, 3) * trsl(0, 0, 5 mm)\nend\n"
+    )
+    assert isinstance(err, rclang.Collision)
+    assert _pass_notes(err) == []
+    assert "the motion was queued at <string>:3:3" in err.diagnostic().notes[0]

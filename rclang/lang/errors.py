@@ -25,6 +25,7 @@ __all__ = [
     "AssertFailed",
     "Cancelled",
     "Frame",
+    "LoopPass",
     "MotionFailed",
     "NotCalibrated",
     "RclError",
@@ -56,6 +57,19 @@ class Frame:
         return f"in {self.proc}, called at {self.call_span}"
 
 
+@dataclass(frozen=True, slots=True)
+class LoopPass:
+    """One pass of a loop an error passed through: the loop's keyword and place, and which pass
+    (`with k = 3`, `at item 2 of 3: P = ...`, `on its pass 4`)."""
+
+    keyword: str
+    loop_span: Span
+    which: str
+
+    def __str__(self) -> str:
+        return f"in the `{self.keyword}` at {self.loop_span}, {self.which}"
+
+
 class RclError(Exception):
     """Base of every error a program can cause; `str()` is the bare message."""
 
@@ -75,7 +89,7 @@ class RclError(Exception):
         self.span = span
         self.hint = hint
         self.notes = tuple(notes)
-        self.frames: list[Frame] = []
+        self.frames: list[Frame | LoopPass] = []
         #: Which item of a tuple or list argument a slot refused (its index), so the caret can
         #: point at that item where the argument is written out item by item.
         self.item: int | None = None
@@ -247,6 +261,9 @@ class MotionFailed(RclError):
         self.details = error.details
         # The innermost statement the error left, when one of the interpreter's: where it was met.
         self.met_at: Span | None = None
+        # Whether it is the failure of the motion the statement raising it queues (refused as it
+        # was planned), not of one queued before, which an earlier loop pass may have queued.
+        self.of_its_statement = False
 
     @property
     def kind(self) -> str:  # type: ignore[override]

@@ -21,6 +21,7 @@ from .errors import (
     AssertFailed,
     Cancelled,
     Frame,
+    LoopPass,
     MotionFailed,
     RclError,
     RclRuntimeError,
@@ -230,9 +231,15 @@ class Interpreter:
                 else:
                     self._block(orelse, scope)
             case ast.While(cond=cond, body=body):
+                passes = 0
                 while ev.condition(cond, scope, "`while`'s condition"):
-                    if not self._iteration(body, scope):
-                        break
+                    passes += 1
+                    try:
+                        if not self._iteration(body, scope):
+                            break
+                    except RclError as err:
+                        _in_pass(err, "while", stmt.span, f"on its pass {passes}")
+                        raise
                     self._step(stmt.span)
             case ast.For():
                 self._for(stmt, scope)
@@ -281,8 +288,12 @@ class Interpreter:
         i = int(first)
         while i <= int(last):
             binding.value = i
-            if not self._iteration(stmt.body, scope):
-                return
+            try:
+                if not self._iteration(stmt.body, scope):
+                    return
+            except RclError as err:
+                _in_pass(err, "for", stmt.span, f"with {stmt.var} = {i}")
+                raise
             i += 1
             if i <= int(last):
                 self._step(stmt.span)
@@ -303,8 +314,14 @@ class Interpreter:
             if k:
                 self._step(stmt.span)
             binding.value = item
-            if not self._iteration(stmt.body, scope):
-                return
+            try:
+                if not self._iteration(stmt.body, scope):
+                    return
+            except RclError as err:
+                shown = show(item)
+                value = f": {stmt.var} = {shown}" if len(shown) <= _SHOWN_IN_A_NOTE else ""
+                _in_pass(err, "for", stmt.span, f"at item {k + 1} of {len(items)}{value}")
+                raise
 
     def _iteration(self, body, scope: Scope) -> bool:
         """One pass of a loop's body; False when a `break` left the loop."""
@@ -378,6 +395,17 @@ class Interpreter:
         binding.value = value
         if binding.kind == "var" and self.host is not None:
             host_call(self.host, lambda h: h.var_changed(name), stmt.span)
+
+
+#: The longest item a walk's note shows beside its index (a pose's 85 characters are left out).
+_SHOWN_IN_A_NOTE = 40
+
+
+def _in_pass(err: RclError, keyword: str, loop_span: Span, which: str) -> None:
+    """Note which pass of a loop an error left, unless it may belong to another pass: the failure
+    of a motion queued before the statement that met it may be of one an earlier pass queued."""
+    if not isinstance(err, MotionFailed) or err.of_its_statement:
+        err.frames.append(LoopPass(keyword, loop_span, which))
 
 
 def _note_where_met(e: MotionFailed, statement: Span) -> None:

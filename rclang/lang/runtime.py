@@ -266,4 +266,6 @@ def host_call(host: MotionHost | None, fn, span: Span | None, *, submitting=None
         elif isinstance(request, MotionRequest) and request.span not in (None, span):
             notes.append(f"the motion was queued at {request.span}: {request.text}")
         notes.extend(e.details.get("notes", ()))
-        raise MotionFailed(e, span, notes=notes, hint=e.details.get("hint")) from None
+        failed = MotionFailed(e, span, notes=notes, hint=e.details.get("hint"))
+        failed.of_its_statement = submitting is not None and request in (None, submitting)
+        raise failed from None
