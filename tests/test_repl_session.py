@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 from repl_support import cell, driven
 
+import rclang
 from rclang.repl.app import Repl
 from rclang.repl.jobs import Foreground
 
@@ -477,6 +478,20 @@ def test_each_input_entered_is_parsed_once_when_complete_from_enter_to_its_run(p
         assert d.finish() == 0
     assert d.text.endswith("1\n3\n2")
     assert [parses.count(text) for text in _INPUTS] == [1, 1, 1, 1]
+
+
+def test_a_break_at_the_prompt_outside_a_block_gets_the_check_s_message_and_one_in_a_loop_runs():
+    (expected,) = rclang.check("break", filename="<repl>").errors
+    with driven(cell()) as d:
+        d.send("break\r")
+        d.wait_printed("^")
+        for line in ("let n = 0", "while true", "  n = n + 1", "  if n == 3", "    break",
+                     "  end", "end", 'print "n is", n'):  # fmt: skip
+            d.send(line + "\r")
+        d.wait_printed("n is 3")
+        d.finish()
+    assert expected.format() in d.text
+    assert "<repl>:1:1: error: `break` outside a loop" in d.text
 
 
 def test_a_warning_an_input_s_loop_repeats_is_printed_once_and_counted_after_that_input():

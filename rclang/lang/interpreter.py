@@ -21,6 +21,7 @@ from .errors import (
     AssertFailed,
     Cancelled,
     Frame,
+    LoopPass,
     MotionFailed,
     RclError,
     RclRuntimeError,
@@ -33,7 +34,7 @@ from .evaluate import Evaluator
 from .host import MotionHost, Settings
 from .library import BUILTINS, ty_of
 from .motions import Motions, change_problem
-from .nesting import headroom, too_deep
+from .nesting import headroom, loop_exits_outside_loops, too_deep
 from .runtime import (
     RESULT_FIELDS,
     UNKNOWN,
@@ -67,6 +68,14 @@ MAX_CALL_DEPTH = 100
 class _Return(Exception):
     def __init__(self, value) -> None:
         self.value = value
+
+
+class _Break(Exception):
+    """`break`: leaves the blocks up to its loop, past any `try` (no handler runs)."""
+
+
+class _Continue(Exception):
+    """`continue`: leaves the blocks up to its loop's body, which goes on with its next pass."""
 
 
 def _noop(_: str) -> None:
@@ -139,6 +148,9 @@ class Interpreter:
         nested = too_deep(program)
         if nested is not None:
             raise nested
+        stray = loop_exits_outside_loops(program)
+        if stray:
+            raise stray[0]
         with self._contained(lambda: self._current):
             self._block(program.body, self.globals)
 
@@ -219,8 +231,15 @@ class Interpreter:
                 else:
                     self._block(orelse, scope)
             case ast.While(cond=cond, body=body):
+                passes = 0
                 while ev.condition(cond, scope, "`while`'s condition"):
-                    self._block(body, scope)
+                    passes += 1
+                    try:
+                        if not self._iteration(body, scope):
+                            break
+                    except RclError as err:
+                        _in_pass(err, "while", stmt.span, f"on its pass {passes}")
+                        raise
                     self._step(stmt.span)
             case ast.For():
                 self._for(stmt, scope)
@@ -239,6 +258,10 @@ class Interpreter:
                 self._declare(scope, name, "proc", Closure(stmt, scope), stmt.name_span)
             case ast.Return(value=value):
                 raise _Return(None if value is None else ev.eval(value, scope))
+            case ast.Break():
+                raise _Break
+            case ast.Continue():
+                raise _Continue
             case ast.Assert(cond=cond, message=message):
                 if not ev.condition(cond, scope, "an assertion"):
                     text = "assertion failed"
@@ -265,7 +288,12 @@ class Interpreter:
         i = int(first)
         while i <= int(last):
             binding.value = i
-            self._block(stmt.body, scope)
+            try:
+                if not self._iteration(stmt.body, scope):
+                    return
+            except RclError as err:
+                _in_pass(err, "for", stmt.span, f"with {stmt.var} = {i}")
+                raise
             i += 1
             if i <= int(last):
                 self._step(stmt.span)
@@ -286,7 +314,24 @@ class Interpreter:
             if k:
                 self._step(stmt.span)
             binding.value = item
-            self._block(stmt.body, scope)
+            try:
+                if not self._iteration(stmt.body, scope):
+                    return
+            except RclError as err:
+                shown = show(item)
+                value = f": {stmt.var} = {shown}" if len(shown) <= _SHOWN_IN_A_NOTE else ""
+                _in_pass(err, "for", stmt.span, f"at item {k + 1} of {len(items)}{value}")
+                raise
+
+    def _iteration(self, body, scope: Scope) -> bool:
+        """One pass of a loop's body; False when a `break` left the loop."""
+        try:
+            self._block(body, scope)
+        except _Continue:
+            pass
+        except _Break:
+            return False
+        return True
 
     def _try(self, stmt: ast.Try, scope: Scope) -> None:
         try:
@@ -350,6 +395,17 @@ class Interpreter:
         binding.value = value
         if binding.kind == "var" and self.host is not None:
             host_call(self.host, lambda h: h.var_changed(name), stmt.span)
+
+
+#: The longest item a walk's note shows beside its index (a pose's 85 characters are left out).
+_SHOWN_IN_A_NOTE = 40
+
+
+def _in_pass(err: RclError, keyword: str, loop_span: Span, which: str) -> None:
+    """Note which pass of a loop an error left, unless it may belong to another pass: the failure
+    of a motion queued before the statement that met it may be of one an earlier pass queued."""
+    if not isinstance(err, MotionFailed) or err.of_its_statement:
+        err.frames.append(LoopPass(keyword, loop_span, which))
 
 
 def _note_where_met(e: MotionFailed, statement: Span) -> None:
