@@ -629,6 +629,22 @@ def test_a_failure_met_when_a_later_statement_reads_the_result_says_which_statem
     assert len(at_the_motion.value.notes) == 1  # the wait's own note, not a second one
 
 
+def test_a_motion_bound_to_a_name_and_refused_as_it_is_planned_says_no_later_statement_waited():
+    # the line from HOME to a goal computed at run time passes the wrist singularity: refused
+    # as `r = move ...` plans it, which no statement waited for
+    src = (
+        "move PLATE * mark(2, 3) * trsl(0, 0, -50 mm)\n"
+        "waitfor completed\n"
+        "let P = T6 * PEG\n"
+        "movej HOME\n"
+        "r = move P * trsl(0, 0, 80 mm) mode cartesian\n"
+    )
+    with pytest.raises(rclang.Singular) as e:
+        rclang.Session().execute(src, filename="bound.rcl", check=False)
+    assert (e.value.span.line, e.value.span.col) == (5, 5)
+    assert not any("waited" in note for note in e.value.notes)
+
+
 def _pass_notes(err: RclError) -> list[str]:
     return [n for n in err.diagnostic().notes if n.startswith("in the `")]
 

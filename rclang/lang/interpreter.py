@@ -411,11 +411,14 @@ def _in_pass(err: RclError, keyword: str, loop_span: Span, which: str) -> None:
 def _note_where_met(e: MotionFailed, statement: Span) -> None:
     """A motion's failure as the arm ran it, located at the motion, raised by a later statement
     that waited for it (reading its result): which one, said by the innermost statement it
-    leaves, unless the error says already where it was met."""
+    leaves, unless the error says already where it was met or is its own statement's motion
+    refused as it was planned (`r = move ...`, located at the motion within the statement)."""
     if e.met_at is not None:
         return
     e.met_at = statement
-    if e.notes or e.span is None or (e.span.line, e.span.col) == (statement.line, statement.col):
+    if e.notes or e.of_its_statement or e.span is None:
+        return
+    if (e.span.line, e.span.col) == (statement.line, statement.col):
         return
     e.notes += (
         f"it failed as the arm ran it, when the statement at {statement} waited for the motion",
