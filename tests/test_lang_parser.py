@@ -1,6 +1,7 @@
 """The parser: every statement form reaches the AST, errors are located RclSyntaxErrors, the REPL's
 completeness test, and no input ever escapes as a Python traceback."""
 
+import itertools
 from pathlib import Path
 
 import pytest
@@ -74,6 +75,26 @@ def test_calibrate_takes_points_noise_accept_and_dry_in_that_order():
         with pytest.raises(RclSyntaxError) as e:
             parser.parse(f"calibrate using PEG on PLATE {wrong}")
         assert "[points N] [noise SIGMA] [robust] [accept] [dry]" in e.value.message, wrong
+
+
+def test_a_calibrate_option_out_of_order_is_refused_naming_the_order_after_any_options():
+    options = ("points 30", "noise 0.05 mm", "robust", "accept", "dry")
+    for n in range(1, len(options) + 1):
+        for chosen in itertools.combinations(range(len(options)), n):
+            for late in range(chosen[-1]):
+                wrong = " ".join(options[i] for i in chosen) + " " + options[late]
+                for head in ("", "cal = "):
+                    with pytest.raises(RclSyntaxError) as e:
+                        parser.parse(f"{head}calibrate using PEG on PLATE {wrong}")
+                    assert "[points N] [noise SIGMA] [robust] [accept] [dry]" in e.value.message
+                    assert (
+                        e.value.span.col
+                        == len(f"{head}calibrate using PEG on PLATE ")
+                        + len(wrong)
+                        - len(options[late])
+                        + 1
+                    ), wrong
+                    assert "`points N`, `noise SIGMA`, `robust`, `accept`, `dry`" in e.value.hint
 
 
 def test_spans_start_at_the_keyword_and_cover_the_statement():

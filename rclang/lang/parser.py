@@ -651,6 +651,10 @@ def _misplaced(source: Source, token, span: Span) -> RclSyntaxError | None:
         return None
     line = source.line(token.line)
     before = line[: token.column - 1]
+    if token.value in _CALIBRATE_OPTIONS and _CALIBRATE_STATEMENT.match(before):
+        message, _, _ = _LABELS["calibrate"]
+        order = ", ".join(f"`{option}`" for option in _CALIBRATE_OPTIONS.values())
+        return RclSyntaxError(message, span, hint=f"its options come in this order: {order}")
     if token.value == "until" and re.search(r"\buntil\b", before):
         joined = before.rstrip() + ", " + line[token.column - 1 + len("until") :].strip()
         return RclSyntaxError(
@@ -693,6 +697,17 @@ def _misplaced(source: Source, token, span: Span) -> RclSyntaxError | None:
             hint=hint,
         )
     return None
+
+
+# The `calibrate` statement's option words, in the one order it takes them, and how each reads.
+_CALIBRATE_OPTIONS = {
+    "points": "points N",
+    "noise": "noise SIGMA",
+    "robust": "robust",
+    "accept": "accept",
+    "dry": "dry",
+}
+_CALIBRATE_STATEMENT = re.compile(r"\s*(?:(?:let\s+)?[A-Za-z_]\w*\s*=\s*)?calibrate\b")
 
 
 # A motion's option words that are no statement of their own: what each is, the motion that takes
