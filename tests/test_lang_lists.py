@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from lang_support import check, run
 
 from rclang.lang import ast
-from rclang.lang.errors import Cancelled, RclSyntaxError, RclTypeError, StepLimit
+from rclang.lang.errors import Cancelled, RclError, RclSyntaxError, RclTypeError, StepLimit
 from rclang.lang.parser import parse
 
 
@@ -159,6 +159,21 @@ def test_a_walk_over_a_name_of_unknown_type_is_left_to_the_run():
     text = "proc f(v)\n  for x in v\n    print x\n  end\nend\nf([1])"
     assert check(text).ok
     assert run(text)[0] == ["1"]
+
+
+@pytest.mark.parametrize("name", ["T6", "PLATE", "round"])
+@pytest.mark.parametrize("over", ["[1, 2]", "1 .. 2"])
+def test_a_for_name_the_language_or_the_cell_provides_is_refused_by_the_check_at_the_name(
+    name, over
+):
+    text = f"for {name} in {over}\n  print 1\nend"
+    (found,) = check(text).errors
+    (as_let,) = check(f"let {name} = 1").errors
+    assert (found.message, found.hint, found.code) == (as_let.message, as_let.hint, as_let.code)
+    assert (found.span.line, found.span.col, found.span.end_col) == (1, 5, 5 + len(name))
+    with pytest.raises(RclError) as raised:
+        run(text)
+    assert raised.value.span == found.span
 
 
 def test_a_counting_loop_still_counts_and_refuses_a_list_as_an_end():

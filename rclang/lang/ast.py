@@ -389,6 +389,7 @@ class For(Stmt):
     stop: Expr | None
     body: tuple[Stmt, ...]
     span: Span
+    name_span: Span
 
 
 @_node

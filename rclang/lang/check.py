@@ -189,19 +189,7 @@ class _Checker:
     def declare(self, env, name, kind, ty, span, node=None, value=None) -> None:
         """Declare `name` in the innermost scope; `value`: the declaration's expression, for the
         hint when `name` is already there."""
-        if name in RESERVED:
-            self.report("error", f"`{name}` is reserved: it names {RESERVED[name]}", span,
-                        "choose another name", "NameError")  # fmt: skip
-            return
-        existing = lookup(env, name)
-        if existing is not None and existing.kind in ("predeclared", "builtin"):
-            hint = (
-                f"use the cell's `{name}`, or choose another name such as `MY_{name.upper()}`"
-                if existing.kind == "predeclared"
-                else "choose another name"
-            )
-            self.report("error", change_problem(name, existing.kind, "redeclared"), span, hint,
-                        "NameError")  # fmt: skip
+        if self.refuses(env, name, span):
             return
         here = env[0].get(name)
         # A procedure's body is checked once per call site: its declarations meet themselves.
@@ -212,6 +200,25 @@ class _Checker:
                 hint = f"assign with `{name} = {value.span.text()}` instead"
             self.report("error", f"`{name}` is already declared{where}", span, hint, "NameError")
         env[0][name] = Sym(kind, ty, span, node)
+
+    def refuses(self, env, name, span) -> bool:
+        """Whether `name` is one no program declares (a reserved name, the cell's or a built-in
+        function), reported at `span`: for a declaration and for a `for` loop's name alike."""
+        if name in RESERVED:
+            self.report("error", f"`{name}` is reserved: it names {RESERVED[name]}", span,
+                        "choose another name", "NameError")  # fmt: skip
+            return True
+        existing = lookup(env, name)
+        if existing is not None and existing.kind in ("predeclared", "builtin"):
+            hint = (
+                f"use the cell's `{name}`, or choose another name such as `MY_{name.upper()}`"
+                if existing.kind == "predeclared"
+                else "choose another name"
+            )
+            self.report("error", change_problem(name, existing.kind, "redeclared"), span, hint,
+                        "NameError")  # fmt: skip
+            return True
+        return False
 
     def assign(self, name, ty, env, s) -> None:
         sym = lookup(env, name)
@@ -386,7 +393,8 @@ class _Checker:
     def loop(self, var: str, ty: Ty, body, env, ctx: Context, s: ast.For) -> None:
         """A `for` loop's body, its name of type `ty` from the first pass, which may run any
         number of times."""
-        env[0][var] = Sym("loop", ty, s.span)
+        if not self.refuses(env, var, s.name_span):
+            env[0][var] = Sym("loop", ty, s.span)
         self.motions.bind(var, "loop", UNKNOWN, s.span)
         self.loop_body(body, env, ctx)
 

@@ -284,7 +284,7 @@ class Interpreter:
         for end, v in ((stmt.start, first), (stmt.stop, last)):
             if not is_whole(v):
                 raise RclTypeError(f"`for` counts whole numbers, got {show(v)}", end.span)
-        binding = self._declare(scope, stmt.var, "loop", int(first), stmt.span)
+        binding = self._declare(scope, stmt.var, "loop", int(first), stmt.name_span)
         i = int(first)
         while i <= int(last):
             binding.value = i
@@ -309,7 +309,8 @@ class Interpreter:
             message, hint = walk_problem(stmt.var, kind, type_name(items), text, postfix)
             raise RclTypeError(message, stmt.start.span, hint=hint)
         items = tuple(items)
-        binding = self._declare(scope, stmt.var, "loop", items[0] if items else None, stmt.span)
+        first = items[0] if items else None
+        binding = self._declare(scope, stmt.var, "loop", first, stmt.name_span)
         for k, item in enumerate(items):
             if k:
                 self._step(stmt.span)

@@ -997,7 +997,8 @@ def _make_transformer():
 
         def for_stmt(self, kw, var, start, stop, body, _end):
             last = start if stop is None else stop
-            return ast.For(str(var), start, stop, body, self._sp(kw).join(last.span))
+            span = self._sp(kw).join(last.span)
+            return ast.For(str(var), start, stop, body, span, self._sp(var))
 
         def proc_stmt(self, kw, name, params, body, _end):
             self._distinct(name, params)
