@@ -380,18 +380,39 @@ def _refused_message(verdict: Verdict, store, robot: str, remedies: Remedies, ke
     )
 
 
-def _accepted_warnings(verdict: Verdict) -> tuple[str, ...]:
-    """What a calibration saved against the verdict says of it (nothing when none refused it)."""
-    return () if verdict.ok else (f"accepted although it would have been refused: {verdict.seen}",)
-
-
-def _with_warnings(calibrated: CalibratedModel, warnings: tuple[str, ...]) -> CalibratedModel:
-    """The calibration with `warnings` added to those the store records."""
-    if not warnings:
-        return calibrated
-    return replace(
-        calibrated, info={**calibrated.info, "warnings": [*calibrated.info["warnings"], *warnings]}
+def _save_judged(
+    store,
+    robot: str,
+    calibrated: CalibratedModel,
+    verdict: Verdict,
+    fit_report: Callable[..., CalibrationReport],
+    *,
+    accept: bool,
+    remedies: Remedies,
+    keep: Callable[[str, str], str] | None = None,
+) -> tuple[CalibrationReport, CalibratedModel | None]:
+    """Save `calibrated` unless `verdict` refuses it and not `accept`: the report
+    (`fit_report(version, warnings)`, a refusal's with `ok` false) and the calibration saved (None
+    when nothing was). A calibration saved against the verdict records that it was. `keep(then,
+    options)` writes the measurements of one not saved where they can be taken up again and says
+    where ('' when it cannot)."""
+    if not verdict.ok and not accept:
+        kept = keep("fit them again, or save them as they are,", " --accept") if keep else ""
+        error = _refused_message(verdict, store, robot, remedies, kept and f"; {kept}")
+        return replace(fit_report(None), ok=False, error=error, refused=verdict.rule), None
+    warnings = (
+        () if verdict.ok else (f"accepted although it would have been refused: {verdict.seen}",)
     )
+    if warnings:
+        info = calibrated.info
+        calibrated = replace(calibrated, info={**info, "warnings": [*info["warnings"], *warnings]})
+    try:
+        version = store.save(calibrated)
+    except StoreError as e:
+        kept = keep("once the store can be written, save them", "") if keep else ""
+        error = f"{e}; {kept}" if kept else str(e)
+        return replace(fit_report(None), ok=False, error=error), None
+    return fit_report(version, warnings), store.get(robot, version)
 
 
 def calibrate_cell(
@@ -461,15 +482,17 @@ def calibrate_cell(
     run = probe(arm, design, on_progress=report)
     meas = run.measurements
 
-    def refused(error: str, points_used: int = 0) -> CalibrationRun:
+    try:
+        fit = identify(model, meas, sigma_mm=sigma_mm, robust=robust)
+    except CalibrationRefused as e:
+        arm.park()  # a refusal says why; where the arm ends up is secondary
         # The touches were made: what was asked, planned and skipped is known all the same.
         out = CalibrationReport(
             ok=False,
             robot=robot,
-            error=error,
+            error=e.reason + _lost_touches(run.skipped, len(meas)),
             points_requested=points,
             points_planned=len(design.q),
-            points_used=points_used,
             skipped=tuple(run.skipped),
             sigma_expected_mm=float(sigma_mm),
             tool=tool_name,
@@ -477,12 +500,6 @@ def calibrate_cell(
             virtual_seconds=controller.now() - v0,
         )
         return CalibrationRun(out, measurements=meas, design=design)
-
-    try:
-        fit = identify(model, meas, sigma_mm=sigma_mm, robust=robust)
-    except CalibrationRefused as e:
-        arm.park()  # a refusal says why; where the arm ends up is secondary
-        return refused(e.reason + _lost_touches(run.skipped, len(meas)))
     calibrated = fit.to_calibrated_model(robot, 0, meas, tool=model.tool, created=_now_iso())
     validation = _validate(arm, design, model, calibrated, report)
     parked = arm.park()
@@ -517,31 +534,13 @@ def calibrate_cell(
             virtual_seconds=controller.now() - v0,
         )
 
-    if not verdict.ok and not accept:
-        kept = isinstance(store, ParameterStore) and _keep_measurements(
-            store,
-            robot,
-            meas,
-            model,
-            then="fit them again, or save them as they are,",
-            options=" --accept",
-        )
-        error = _refused_message(verdict, store, robot, remedies, f"; {kept}" if kept else "")
-        out = replace(fit_report(None), ok=False, error=error, refused=verdict.rule)
-        return CalibrationRun(out, measurements=meas, design=design)
-    warnings = _accepted_warnings(verdict)
-    calibrated = _with_warnings(calibrated, warnings)
-    try:
-        version = store.save(calibrated)
-    except StoreError as e:
-        kept = _keep_measurements(
-            store, robot, meas, model, then="once the store can be written, save them"
-        )
-        return refused(f"{e}; {kept}", fit.points_used)
-    saved = store.get(robot, version)
-    return CalibrationRun(
-        fit_report(version, warnings), measurements=meas, calibration=saved, design=design
+    def keep(then: str, options: str) -> str:
+        return _keep_measurements(store, robot, meas, model, then=then, options=options)
+
+    out, saved = _save_judged(
+        store, robot, calibrated, verdict, fit_report, accept=accept, remedies=remedies, keep=keep
     )
+    return CalibrationRun(out, measurements=meas, calibration=saved, design=design)
 
 
 def _reason_kind(reason: str) -> str:
@@ -608,21 +607,10 @@ def calibrate_measurements(
             seconds=clock() - t0,
         )
 
-    if not verdict.ok and not accept:
-        error = _refused_message(verdict, store, robot, remedies, "")
-        out = replace(fit_report(None), ok=False, error=error, refused=verdict.rule)
-        return CalibrationRun(out, measurements=measurements)
-    warnings = _accepted_warnings(verdict)
-    calibrated = _with_warnings(calibrated, warnings)
-    try:
-        version = store.save(calibrated)
-    except StoreError as e:
-        return _refusal(robot, str(e), t0, clock)
-    return CalibrationRun(
-        fit_report(version, warnings),
-        measurements=measurements,
-        calibration=store.get(robot, version),
+    out, saved = _save_judged(
+        store, robot, calibrated, verdict, fit_report, accept=accept, remedies=remedies
     )
+    return CalibrationRun(out, measurements=measurements, calibration=saved)
 
 
 def _keep_measurements(
@@ -631,9 +619,9 @@ def _keep_measurements(
     """Write the measurements of a calibration that was not saved beside the store (else in the
     temporary directory), as `--save-measurements` writes them, so `rclang calibrate
     --measurements` can take them up again; says where, and `then` what that command (with
-    `options`) does with them (a store with no directory keeps them in the returned run only)."""
+    `options`) does with them ('' for a store with no directory: they are in the returned run)."""
     if not isinstance(store, ParameterStore):
-        return "the measurements were not saved"
+        return ""
     stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
     name = f"{robot}.measurements-{stamp}.csv"
     for directory in (store.directory, Path(tempfile.gettempdir())):
