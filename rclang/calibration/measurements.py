@@ -685,7 +685,6 @@ def _transform(path: str, text: str, doc: dict, key: str) -> np.ndarray | None:
         return None
     value = doc[key]
     what = f"{key} ({_TRANSFORMS[key]}, mm)"
-    at = _json_at(text, (key,))
     if not (
         isinstance(value, list)
         and len(value) == 4
@@ -698,12 +697,13 @@ def _transform(path: str, text: str, doc: dict, key: str) -> np.ndarray | None:
             path,
             f"{what} must be 4 rows of 4 numbers, as {_IDENTITY_ROWS} for a shift by x, y, z, "
             f"got {json.dumps(value)[:80]}",
-            **at,
+            **_json_at(text, (key,)),
         )
     try:
         return validate_pose(np.array(value, dtype=float), name=key)
     except PoseError as e:
         refused = e  # never for its shape: the 4 rows of 4 numbers are checked above
+    at = _json_at(text, (key,))  # a valid transform's place is never looked for
     if refused.check == "finite":
         raise MeasurementFileError(
             path, f"{what} must hold finite numbers, not NaN or Infinity", **at
