@@ -11,6 +11,7 @@ from prompt_toolkit.completion import Completer, Completion, PathCompleter
 from prompt_toolkit.document import Document
 
 from ..lang.check_types import RESULT, field_types
+from ..lang.errors import ERROR_FIELDS
 from ..lang.grammar import keywords, word_sets
 from ..lang.host import MotionResult
 from ..lang.interpreter import RESULT_FIELDS, ErrorValue, PosValue, ResultRef
@@ -24,7 +25,6 @@ _FIELD_ACCESS = re.compile(
     r"([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)\.([A-Za-z0-9_]*)$"
 )
 _WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*$")
-_ERROR_FIELDS = ("kind", "message", "line", "hint")
 # The reserved names have no value until a statement reads them (`T6` waits for the arm), but
 # what they are is fixed, and so are their fields.
 _RESERVED_TYPES = {"T6": POSE, "WORLD": POSE, "I": POSE, "last": RESULT}
@@ -49,7 +49,7 @@ def fields_of(value) -> tuple[str, ...]:
         return tuple(value.fields)
     if isinstance(value, ErrorValue):
         details = getattr(value.error, "motion", None)
-        return _ERROR_FIELDS + tuple(getattr(details, "details", {}))
+        return ERROR_FIELDS + tuple(getattr(details, "details", {}))
     return ()
 
 
