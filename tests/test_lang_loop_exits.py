@@ -3,12 +3,13 @@
 leave it without a handler; and the checker's flow facts follow the ways out."""
 
 import pytest
-from lang_support import RecordingHost, check, run
+from lang_support import RecordingHost, check, predeclared, run
 
 from rclang.lang import ast
+from rclang.lang import check as check_mod
 from rclang.lang.errors import RclRuntimeError, UnitError
 from rclang.lang.host import Finding
-from rclang.lang.parser import parse
+from rclang.lang.parser import parse, parse_text
 
 # ---- the statements -----------------------------------------------------------------------------
 
@@ -211,3 +212,17 @@ def test_the_warning_for_a_try_left_by_a_break_names_it_and_a_return_is_a_way_ou
         "    waitfor completed\n  except Collision\n  end\nend\np()"
     )
     assert "after the `return` at line 5 leaves this `try`" in returned.message
+
+
+def test_the_warning_names_the_break_by_its_line_in_a_piped_stream():
+    text = (
+        "while true\n  try\n    move PLATE\n    if T6.z > 0 mm\n      break\n    end\n"
+        "    waitfor completed\n  except Collision\n  end\nend"
+    )
+    program = parse_text(text, "<repl>", first_line=10).program
+    (found,) = [
+        d
+        for d in check_mod.check(program, predeclared=predeclared()).diagnostics
+        if "queues and returns at once" in d.message
+    ]
+    assert "after the `break` at line 14 leaves this `try`" in found.message

@@ -457,7 +457,7 @@ class _Checker:
                 wait = "`waitfor completed` before `except`"
             else:
                 word = _EXIT_WORDS[type(leaving)]
-                after = f"after the `{word}` at line {leaving.span.line} leaves this `try`"
+                after = f"after the `{word}` at line {leaving.span.shown_line} leaves this `try`"
                 where, wait = f"before the `{word}`", "`waitfor completed`"
             if partial is None:
                 self.report("warning", f"`{motion.verb}` queues and returns at once: a failure "
