@@ -131,16 +131,16 @@ class UnknownName(RclError):
         self, name: str, known: Iterable[str], span: Span | None = None, what="name", owner=None
     ):
         known = list(known)
-        hint = did_you_mean(name, set(known) - {name})
+        hint = near = did_you_mean(name, set(known) - {name})
         message = f"{owner} has no field `{name}`" if owner else f"unknown {what} `{name}`"
         if owner and hint is None and len(known) <= _FIELDS_LISTED:
-            hint = "its fields are " + ", ".join(f"`{f}`" for f in known)
+            hint = _fields_hint(known)
         if not owner and name in CELL_NAMES:
             # a program written for the simulated cell, on a host that names its own things
             hint = (
                 f"this host provides no `{name}`: that is the simulated cell's {CELL_NAMES[name]}"
             )
-            if near := did_you_mean(name, set(known) - {name}):
+            if near:
                 hint = f"{hint}; {near}"
         if what == "function":
             hint = _unit_as_function(name) or hint
@@ -159,6 +159,10 @@ CELL_NAMES = {
     "HOME": "home joints",
     "BASE": "robot base frame",
 }
+
+
+def _fields_hint(known: list[str]) -> str:
+    return "its fields are " + ", ".join(f"`{f}`" for f in known)
 
 
 #: A value with no field near a misspelt one lists its fields when it has at most this many (a
@@ -332,7 +336,7 @@ def error_has_no_field(name: str, kinds: Iterable[str], known: Iterable[str], sp
     known = list(known)
     err = UnknownName(name, known, span, owner=f"{article} {' or '.join(kinds)}{noun}")
     if err.hint is None:
-        err.hint = "its fields are " + ", ".join(f"`{f}`" for f in known)
+        err.hint = _fields_hint(known)
     return err
 
 
