@@ -330,9 +330,7 @@ class _Checker:
             case ast.For(var=var, start=items, stop=None, body=body):
                 ty = types.expr(items, env)
                 if ty.kind not in (*SEQUENCES, "any"):
-                    postfix = isinstance(items, ast.POSTFIX)
-                    text = items.span.text()
-                    message, hint = walk_problem(var, ty.kind, ty.text(), text, postfix)
+                    message, hint = walk_problem(var, ty.kind, ty.text(), items)
                     self.report("error", message, items.span, hint, "TypeError")
                 self.loop(var, ty.item or ANY, body, env, ctx, s)
             case ast.For(var=var, start=start, stop=stop, body=body):

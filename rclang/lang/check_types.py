@@ -445,7 +445,7 @@ class ExprTypes:
         if op == "+" and a.kind == b.kind and a.kind in SEQUENCES:
             # Its items' type where both sides' agree, as a literal of all the items is typed.
             return Ty(a.kind, item=a.item if a.item == b.item else None)
-        hint = join_hint(op, a.kind, b.kind, e.left.span.text(), e.right.span.text())
+        hint = join_hint(e, a.kind, b.kind)
         if hint is None and "pose" in (a.kind, b.kind):
             hint = "poses compose with `*`"
         self.report("error", f"cannot apply `{op}` to {a.text()} and {b.text()}", e.span, hint,

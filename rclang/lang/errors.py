@@ -15,6 +15,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 from ..controller import errors as motion_errors
+from . import ast
 from .source import Diagnostic, Span, format_diagnostic
 
 __all__ = [
@@ -391,13 +392,14 @@ def joints_hint(text: str) -> str:
 SEQUENCES = ("list", "tuple")
 
 
-def join_hint(op: str, left: str, right: str, left_text: str, right_text: str) -> str | None:
+def join_hint(e: ast.Binary, left: str, right: str) -> str | None:
     """The hint for `+` between a list or a tuple and something else, the kinds `left` and
-    `right` (`list`, `tuple`, or any other word): the join written right, the other side put in
-    a sequence of the list's (or else the tuple's) kind as one item: `L + [x]`. None when `+`
-    is not asked to join a sequence to another kind."""
-    if op != "+" or left == right or not {left, right} & set(SEQUENCES):
+    `right` (`list`, `tuple`, or any other word) of `e`'s sides: the join written right, the
+    other side put in a sequence of the list's (or else the tuple's) kind as one item: `L + [x]`.
+    None when `+` is not asked to join a sequence to another kind."""
+    if e.op != "+" or left == right or not {left, right} & set(SEQUENCES):
         return None
+    left_text, right_text = e.left.span.text(), e.right.span.text()
     kind = "list" if "list" in (left, right) else "tuple"
 
     def one(text: str) -> str:
@@ -411,14 +413,14 @@ def join_hint(op: str, left: str, right: str, left_text: str, right_text: str) -
     return f"`+` joins a {kind} to a {kind}: to add one item, put it {wrap}: `{joined}`"
 
 
-def walk_problem(var: str, kind: str, got: str, text: str, postfix: bool) -> tuple[str, str | None]:
-    """Why `for VAR in TEXT` cannot walk a value of `kind` (a static type's kind: `number`,
+def walk_problem(var: str, kind: str, got: str, items: ast.Expr) -> tuple[str, str | None]:
+    """Why `for VAR in ITEMS` cannot walk a value of `kind` (a static type's kind: `number`,
     `joints`, `vector`, ...), described as `got` (a vector as the run names it, whatever its
-    dimension), and the hint: the loop that does what a number or a vector seems to ask for.
-    `postfix`: TEXT is a name, call, field or index, which an index may follow unbracketed."""
+    dimension), and the hint: the loop that does what a number or a vector seems to ask for."""
     got = "a vector" if kind == "vector" else got
     message = f"`for` walks the items of a list or a tuple, got {got}"
-    operand = text if postfix else f"({text})"
+    text = items.span.text()
+    operand = text if isinstance(items, ast.POSTFIX) else f"({text})"
     hints = {
         "number": f"to count, give both ends: `for {var} in 1 .. {text}`",
         "joints": f"count its joints: `for {var} in 0 .. {operand}.n - 1`, then `{operand}[{var}]`",

@@ -261,7 +261,7 @@ def _arith(op: str, a, b, e: ast.Binary):
         return arith(op, a, b)
     except RclTypeError as err:
         kinds = sequence_kind(a), sequence_kind(b)
-        err.hint = join_hint(op, *kinds, e.left.span.text(), e.right.span.text()) or err.hint
+        err.hint = join_hint(e, *kinds) or err.hint
         raise
 
 

@@ -304,9 +304,8 @@ class Interpreter:
         name is `nothing`."""
         items = self.expressions.eval(stmt.start, scope)
         if not isinstance(items, (list, tuple)):
-            kind, text = ty_of(items).kind, stmt.start.span.text()
-            postfix = isinstance(stmt.start, ast.POSTFIX)
-            message, hint = walk_problem(stmt.var, kind, type_name(items), text, postfix)
+            kind = ty_of(items).kind
+            message, hint = walk_problem(stmt.var, kind, type_name(items), stmt.start)
             raise RclTypeError(message, stmt.start.span, hint=hint)
         items = tuple(items)
         binding = self._declare(scope, stmt.var, "loop", items[0] if items else None, stmt.span)
