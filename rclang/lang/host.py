@@ -174,8 +174,8 @@ class Wait:
 class CalibrateRequest:
     """`calibrate using TOOL on PLATE points N [noise SIGMA] [robust] [accept] [dry]`, evaluated.
     `noise_mm`: the measurement noise per world axis the identification is to assume (None: the
-    service's own). `robust`: reject mis-seated touches from the fit. `accept`: save the calibration even where the service would refuse it as
-    evidently wrong."""
+    service's own). `robust`: reject mis-seated touches from the fit. `accept`: save the
+    calibration even where the service would refuse it as evidently wrong."""
 
     tool_name: str
     tool: np.ndarray
