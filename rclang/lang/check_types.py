@@ -21,6 +21,7 @@ from .errors import (
     join_hint,
     joints_hint,
     reading_in_samples,
+    slash_units,
 )
 from .library import (
     ANY,
@@ -408,7 +409,7 @@ class ExprTypes:
         quotient = combine_dims("/", dim, over_dim)
         if quotient in (SPEED, ANGULAR_SPEED):
             value = show(Quantity(quantity.value * scale / over, quotient))
-            hint = f"speeds are in mm/s, m/s, deg/s or rad/s: `{value}`, or `{written}`"
+            hint = f"speeds are in {slash_units('or')}: `{value}`, or `{written}`"
         else:
             hint = f"divide two quantities: `{written}`"
         self.report("error", f"unknown unit `{unit}`", quantity.span.join(right.span), hint,

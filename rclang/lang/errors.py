@@ -43,6 +43,7 @@ __all__ = [
     "joints_hint",
     "nearest_names",
     "reading_in_samples",
+    "slash_units",
     "walk_problem",
 ]
 
@@ -179,9 +180,17 @@ def _unit_as_name(name: str) -> str | None:
     if name not in UNITS:
         return None
     return (
-        f"`{name}` is a unit, written after a number (`2 {name}`); the units with a `/` are mm/s, "
-        f"m/s, deg/s and rad/s, and `x / 1 {name}` divides by it"
+        f"`{name}` is a unit, written after a number (`2 {name}`); the units with a `/` are "
+        f"{slash_units('and')}, and `x / 1 {name}` divides by it"
     )
+
+
+def slash_units(conjunction: str) -> str:
+    """The units written with a `/` (the speeds'), listed: `mm/s, m/s, deg/s and rad/s`."""
+    from .values import UNITS
+
+    units = [u for u in UNITS if "/" in u]
+    return f"{', '.join(units[:-1])} {conjunction} {units[-1]}"
 
 
 def _unit_as_function(name: str) -> str | None:
