@@ -330,9 +330,7 @@ class _Checker:
             case ast.For(var=var, start=items, stop=None, body=body):
                 ty = types.expr(items, env)
                 if ty.kind not in (*SEQUENCES, "any"):
-                    postfix = isinstance(items, ast.POSTFIX)
-                    text = items.span.text()
-                    message, hint = walk_problem(var, ty.kind, ty.text(), text, postfix)
+                    message, hint = walk_problem(var, ty.kind, ty.text(), items)
                     self.report("error", message, items.span, hint, "TypeError")
                 self.loop(var, ty.item or ANY, body, env, ctx, s)
             case ast.For(var=var, start=start, stop=stop, body=body):
@@ -457,7 +455,7 @@ class _Checker:
                 wait = "`waitfor completed` before `except`"
             else:
                 word = _EXIT_WORDS[type(leaving)]
-                after = f"after the `{word}` at line {leaving.span.line} leaves this `try`"
+                after = f"after the `{word}` at line {leaving.span.shown_line} leaves this `try`"
                 where, wait = f"before the `{word}`", "`waitfor completed`"
             if partial is None:
                 self.report("warning", f"`{motion.verb}` queues and returns at once: a failure "
