@@ -21,6 +21,7 @@ from .errors import (
     join_hint,
     joints_hint,
     reading_in_samples,
+    slash_units,
 )
 from .library import (
     ANY,
@@ -408,7 +409,7 @@ class ExprTypes:
         quotient = combine_dims("/", dim, over_dim)
         if quotient in (SPEED, ANGULAR_SPEED):
             value = show(Quantity(quantity.value * scale / over, quotient))
-            hint = f"speeds are in mm/s, m/s, deg/s or rad/s: `{value}`, or `{written}`"
+            hint = f"speeds are in {slash_units('or')}: `{value}`, or `{written}`"
         else:
             hint = f"divide two quantities: `{written}`"
         self.report("error", f"unknown unit `{unit}`", quantity.span.join(right.span), hint,
@@ -445,7 +446,7 @@ class ExprTypes:
         if op == "+" and a.kind == b.kind and a.kind in SEQUENCES:
             # Its items' type where both sides' agree, as a literal of all the items is typed.
             return Ty(a.kind, item=a.item if a.item == b.item else None)
-        hint = join_hint(op, a.kind, b.kind, e.left.span.text(), e.right.span.text())
+        hint = join_hint(e, a.kind, b.kind)
         if hint is None and "pose" in (a.kind, b.kind):
             hint = "poses compose with `*`"
         self.report("error", f"cannot apply `{op}` to {a.text()} and {b.text()}", e.span, hint,

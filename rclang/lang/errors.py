@@ -15,6 +15,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 from ..controller import errors as motion_errors
+from . import ast
 from .source import Diagnostic, Span, format_diagnostic
 
 __all__ = [
@@ -42,6 +43,7 @@ __all__ = [
     "joints_hint",
     "nearest_names",
     "reading_in_samples",
+    "slash_units",
     "walk_problem",
 ]
 
@@ -131,16 +133,16 @@ class UnknownName(RclError):
         self, name: str, known: Iterable[str], span: Span | None = None, what="name", owner=None
     ):
         known = list(known)
-        hint = did_you_mean(name, set(known) - {name})
+        hint = near = did_you_mean(name, set(known) - {name})
         message = f"{owner} has no field `{name}`" if owner else f"unknown {what} `{name}`"
         if owner and hint is None and len(known) <= _FIELDS_LISTED:
-            hint = "its fields are " + ", ".join(f"`{f}`" for f in known)
+            hint = _fields_hint(known)
         if not owner and name in CELL_NAMES:
             # a program written for the simulated cell, on a host that names its own things
             hint = (
                 f"this host provides no `{name}`: that is the simulated cell's {CELL_NAMES[name]}"
             )
-            if near := did_you_mean(name, set(known) - {name}):
+            if near:
                 hint = f"{hint}; {near}"
         if what == "function":
             hint = _unit_as_function(name) or hint
@@ -161,6 +163,10 @@ CELL_NAMES = {
 }
 
 
+def _fields_hint(known: list[str]) -> str:
+    return "its fields are " + ", ".join(f"`{f}`" for f in known)
+
+
 #: A value with no field near a misspelt one lists its fields when it has at most this many (a
 #: pose's twelve), not a report's or a motion result's dozens.
 _FIELDS_LISTED = 12
@@ -174,9 +180,17 @@ def _unit_as_name(name: str) -> str | None:
     if name not in UNITS:
         return None
     return (
-        f"`{name}` is a unit, written after a number (`2 {name}`); the units with a `/` are mm/s, "
-        f"m/s, deg/s and rad/s, and `x / 1 {name}` divides by it"
+        f"`{name}` is a unit, written after a number (`2 {name}`); the units with a `/` are "
+        f"{slash_units('and')}, and `x / 1 {name}` divides by it"
     )
+
+
+def slash_units(conjunction: str) -> str:
+    """The units written with a `/` (the speeds'), listed: `mm/s, m/s, deg/s and rad/s`."""
+    from .values import UNITS
+
+    units = [u for u in UNITS if "/" in u]
+    return f"{', '.join(units[:-1])} {conjunction} {units[-1]}"
 
 
 def _unit_as_function(name: str) -> str | None:
@@ -332,7 +346,7 @@ def error_has_no_field(name: str, kinds: Iterable[str], known: Iterable[str], sp
     known = list(known)
     err = UnknownName(name, known, span, owner=f"{article} {' or '.join(kinds)}{noun}")
     if err.hint is None:
-        err.hint = "its fields are " + ", ".join(f"`{f}`" for f in known)
+        err.hint = _fields_hint(known)
     return err
 
 
@@ -387,13 +401,14 @@ def joints_hint(text: str) -> str:
 SEQUENCES = ("list", "tuple")
 
 
-def join_hint(op: str, left: str, right: str, left_text: str, right_text: str) -> str | None:
+def join_hint(e: ast.Binary, left: str, right: str) -> str | None:
     """The hint for `+` between a list or a tuple and something else, the kinds `left` and
-    `right` (`list`, `tuple`, or any other word): the join written right, the other side put in
-    a sequence of the list's (or else the tuple's) kind as one item: `L + [x]`. None when `+`
-    is not asked to join a sequence to another kind."""
-    if op != "+" or left == right or not {left, right} & set(SEQUENCES):
+    `right` (`list`, `tuple`, or any other word) of `e`'s sides: the join written right, the
+    other side put in a sequence of the list's (or else the tuple's) kind as one item: `L + [x]`.
+    None when `+` is not asked to join a sequence to another kind."""
+    if e.op != "+" or left == right or not {left, right} & set(SEQUENCES):
         return None
+    left_text, right_text = e.left.span.text(), e.right.span.text()
     kind = "list" if "list" in (left, right) else "tuple"
 
     def one(text: str) -> str:
@@ -407,14 +422,14 @@ def join_hint(op: str, left: str, right: str, left_text: str, right_text: str) -
     return f"`+` joins a {kind} to a {kind}: to add one item, put it {wrap}: `{joined}`"
 
 
-def walk_problem(var: str, kind: str, got: str, text: str, postfix: bool) -> tuple[str, str | None]:
-    """Why `for VAR in TEXT` cannot walk a value of `kind` (a static type's kind: `number`,
+def walk_problem(var: str, kind: str, got: str, items: ast.Expr) -> tuple[str, str | None]:
+    """Why `for VAR in ITEMS` cannot walk a value of `kind` (a static type's kind: `number`,
     `joints`, `vector`, ...), described as `got` (a vector as the run names it, whatever its
-    dimension), and the hint: the loop that does what a number or a vector seems to ask for.
-    `postfix`: TEXT is a name, call, field or index, which an index may follow unbracketed."""
+    dimension), and the hint: the loop that does what a number or a vector seems to ask for."""
     got = "a vector" if kind == "vector" else got
     message = f"`for` walks the items of a list or a tuple, got {got}"
-    operand = text if postfix else f"({text})"
+    text = items.span.text()
+    operand = text if isinstance(items, ast.POSTFIX) else f"({text})"
     hints = {
         "number": f"to count, give both ends: `for {var} in 1 .. {text}`",
         "joints": f"count its joints: `for {var} in 0 .. {operand}.n - 1`, then `{operand}[{var}]`",
