@@ -775,6 +775,26 @@ def test_the_value_of_a_procedure_without_return_is_nothing_to_the_check_as_to_t
     assert "nothing" in _found_as_the_run_raises(src).message
 
 
+@pytest.mark.parametrize(
+    ("src", "hint"),
+    [
+        ("proc p()\n  return nothing\nend\nprint p()", "a bare `return` gives `nothing`"),
+        ("let x = nothing", "no literal for `nothing`"),
+        ("proc p()\n  print 1\nend\nprint p() == nothing", "no literal for `nothing`"),
+    ],
+)
+def test_nothing_written_as_a_value_is_refused_with_how_to_give_it(src, hint):
+    found = _found_as_the_run_raises(src)
+    with pytest.raises(RclError) as ran:
+        run(src)
+    assert found.message == "unknown name `nothing`" and found.hint == ran.value.hint
+    assert hint in found.hint
+
+
+def test_a_declared_name_nothing_is_returned_as_any_name_is():
+    assert run("let nothing = 2\nproc p()\n  return nothing\nend\nprint p()")[0] == ["2"]
+
+
 def test_a_procedure_that_may_return_a_value_or_nothing_is_left_to_the_run():
     src = "proc p(n)\n  if n > 0\n    return 1\n  end\n  return\nend\nprint p(1) + 1"
     assert check(src).ok

@@ -357,7 +357,7 @@ class _Checker:
             case ast.Return(value=value):
                 if not ctx.in_proc:
                     self.report("error", "`return` outside a procedure", s.span)
-                ctx.returns.append(NOTHING if value is None else types.expr(value, env))
+                ctx.returns.append(NOTHING if value is None else types.returned(value, env))
                 return False
             case ast.Break() | ast.Continue():
                 if ctx.exits is not None:  # outside a loop: an error, found before the body

@@ -210,12 +210,20 @@ class ExprTypes:
         finally:
             self._sampled.pop()
 
-    def unknown(self, name, env, span, what="name") -> None:
+    def unknown(self, name, env, span, what="name", *, returned=False) -> None:
         visible = set(RESERVED)
         for scope in env:
             visible.update(scope)
-        e = UnknownName(name, visible, span, what)
+        e = UnknownName(name, visible, span, what, returned=returned)
         self.report("error", e.message, span, e.hint, "NameError")
+
+    def returned(self, e, env) -> Ty:
+        """The type of `return E`'s value, where an undeclared `nothing` is told how a procedure
+        gives it."""
+        if isinstance(e, ast.Name) and e.id == "nothing" and lookup(env, e.id) is None:
+            self.unknown(e.id, env, e.span, returned=True)
+            return ANY
+        return self.expr(e, env)
 
     def slot_arg(self, name: str, e, env) -> Ty:
         ty = self.expr(e, env)

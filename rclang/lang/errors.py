@@ -130,8 +130,16 @@ class UnknownName(RclError):
     kind = "NameError"
 
     def __init__(
-        self, name: str, known: Iterable[str], span: Span | None = None, what="name", owner=None
+        self,
+        name: str,
+        known: Iterable[str],
+        span: Span | None = None,
+        what="name",
+        owner=None,
+        *,
+        returned: bool = False,
     ):
+        """`returned`: the name is the whole value of a `return`."""
         known = list(known)
         hint = near = did_you_mean(name, set(known) - {name})
         message = f"{owner} has no field `{name}`" if owner else f"unknown {what} `{name}`"
@@ -147,7 +155,7 @@ class UnknownName(RclError):
         if what == "function":
             hint = _unit_as_function(name) or hint
         elif what == "name" and owner is None:
-            hint = _unit_as_name(name) or hint
+            hint = _unit_as_name(name) or _nothing_as_name(name, returned) or hint
         super().__init__(message, span, hint=hint)
         self.name = name
 
@@ -182,6 +190,19 @@ def _unit_as_name(name: str) -> str | None:
     return (
         f"`{name}` is a unit, written after a number (`2 {name}`); the units with a `/` are "
         f"{slash_units('and')}, and `x / 1 {name}` divides by it"
+    )
+
+
+def _nothing_as_name(name: str, returned: bool) -> str | None:
+    """The hint for `nothing` written as a value: it is how the value of a procedure without
+    `return VALUE` prints, and the language has no literal for it."""
+    if name != "nothing":
+        return None
+    if returned:
+        return "a bare `return` gives `nothing`: write `return` alone"
+    return (
+        "there is no literal for `nothing`: it is how a missing value prints, the value of a "
+        "procedure without `return VALUE` or of a figure that was not found"
     )
 
 

@@ -166,6 +166,13 @@ class Evaluator:
             return Pose(self.solve(value.decl, scope, at))
         return value
 
+    def returned(self, e: ast.Expr, scope: Scope):
+        """The value of `return E`, where an undeclared `nothing` is told how a procedure gives
+        it."""
+        if isinstance(e, ast.Name) and e.id == "nothing" and scope.lookup(e.id) is None:
+            raise UnknownName(e.id, scope.visible() | set(RESERVED), e.span, returned=True)
+        return self.eval(e, scope)
+
     def time(self, at, span: Span) -> Quantity:
         """The sample times `at`, or the host's clock now (0 s without a host)."""
         if at is not None:

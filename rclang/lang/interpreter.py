@@ -257,7 +257,7 @@ class Interpreter:
             case ast.Proc(name=name):
                 self._declare(scope, name, "proc", Closure(stmt, scope), stmt.name_span)
             case ast.Return(value=value):
-                raise _Return(None if value is None else ev.eval(value, scope))
+                raise _Return(None if value is None else ev.returned(value, scope))
             case ast.Break():
                 raise _Break
             case ast.Continue():
