@@ -70,6 +70,40 @@ def test_a_list_plus_an_item_or_a_tuple_is_a_type_error_whose_hint_writes_the_jo
     assert (found.code, found.message, found.hint) == ("TypeError", message, hint)
 
 
+_CALLED = "only named functions and procedures can be called"
+
+
+@pytest.mark.parametrize(
+    ("text", "hint"),
+    [
+        ("let L = [1, 2]\nL.append(3)", "a list has no methods; `+` joins a list to a list: to "
+         "add one item, put it in brackets: `L = L + [3]`"),
+        ("let L = [1]\nL.push(PLATE * PEG)", "a list has no methods; `+` joins a list to a "
+         "list: to add one item, put it in brackets: `L = L + [PLATE * PEG]`"),
+        ("let L = [1]\nlet M = [2]\nL.extend(M)",
+         "a list has no methods; `+` joins a list to a list: `L = L + M`"),
+        ("let t = (1, 2)\nt.add(3)", "a tuple has no methods; `+` joins a tuple to a tuple: "
+         "to add one item, put it in a tuple of its own: `t = t + (3,)`"),
+        ("let L = [[1]]\nL[0].append(2)", "a list has no methods; `+` joins a list to a list: "
+         "to add one item, put it in brackets: `L[0] + [2]`"),
+    ],
+)  # fmt: skip
+def test_a_method_that_adds_to_a_list_is_refused_with_the_join_that_does(text, hint):
+    found = _found_as_the_run_raises(text)
+    assert (found.code, found.message, found.hint) == ("TypeError", _CALLED, hint)
+
+
+def test_a_method_that_adds_on_a_value_the_check_cannot_type_is_told_the_list_s_join():
+    (found,) = check("proc keep(L)\n  L.append(1)\nend").errors
+    assert found.message == _CALLED and found.hint.endswith("`L = L + [1]`")
+
+
+@pytest.mark.parametrize("text", ["let x = 2\nx.append(3)", "let L = [1]\nL.sort(1)"])
+def test_a_method_call_that_no_join_does_is_refused_without_a_join_hint(text):
+    found = _found_as_the_run_raises(text)
+    assert (found.message, found.hint) == (_CALLED, None)
+
+
 def test_the_check_types_a_join_by_its_items_where_both_sides_agree():
     (found,) = check("let L = [1 mm] + [2 mm]\nprint L[0] + 1 s").errors
     assert (found.code, found.message) == ("UnitError", "cannot add a length (mm) and a time (s)")

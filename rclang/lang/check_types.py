@@ -20,6 +20,7 @@ from .errors import (
     error_has_no_field,
     join_hint,
     joints_hint,
+    method_hint,
     reading_in_samples,
     slash_units,
 )
@@ -507,7 +508,11 @@ class ExprTypes:
     def _call(self, e: ast.Call, env) -> Ty:
         args = [self.expr(a, env) for a in e.args]
         if not isinstance(e.func, ast.Name):
-            self.report("error", "only named functions and procedures can be called", e.span)
+            hint = None
+            if isinstance(e.func, ast.Field):
+                hint = method_hint(e, self.expr(e.func.obj, env).kind)
+            self.report("error", "only named functions and procedures can be called", e.span,
+                        hint, "TypeError")  # fmt: skip
             return ANY
         name = e.func.id
         sym = lookup(env, name)

@@ -41,6 +41,7 @@ __all__ = [
     "error_has_no_field",
     "join_hint",
     "joints_hint",
+    "method_hint",
     "nearest_names",
     "reading_in_samples",
     "slash_units",
@@ -431,16 +432,47 @@ def join_hint(e: ast.Binary, left: str, right: str) -> str | None:
         return None
     left_text, right_text = e.left.span.text(), e.right.span.text()
     kind = "list" if "list" in (left, right) else "tuple"
-
-    def one(text: str) -> str:
-        return f"[{text}]" if kind == "list" else f"({text},)"
-
     if left == kind:
-        joined = f"{left_text} + {one(right_text)}"
+        joined = f"{left_text} + {_one_item(kind, right_text)}"
     else:
-        joined = f"{one(left_text)} + {right_text}"
+        joined = f"{_one_item(kind, left_text)} + {right_text}"
+    return _joins(kind, joined, one=True)
+
+
+def _one_item(kind: str, text: str) -> str:
+    """A list (or a tuple, `kind`) of the one item written `text`."""
+    return f"[{text}]" if kind == "list" else f"({text},)"
+
+
+def _joins(kind: str, joined: str, one: bool) -> str:
+    """What `+` joins, and the join `joined` that adds one item (`one`) or a sequence's items."""
+    if not one:
+        return f"`+` joins a {kind} to a {kind}: `{joined}`"
     wrap = "in brackets" if kind == "list" else "in a tuple of its own"
     return f"`+` joins a {kind} to a {kind}: to add one item, put it {wrap}: `{joined}`"
+
+
+#: The methods other languages add to a list with: the items each adds (one, or a sequence's).
+_ADDING_METHODS = {"append": True, "push": True, "add": True, "extend": False}
+
+
+def method_hint(e: ast.Call, kind: str) -> str | None:
+    """The hint for `L.append(x)` (`.push`, `.add`, `.extend(M)`) on a value of `kind` (`list`,
+    `tuple`, `any` where the check does not know it, or any other word): a sequence has no
+    methods, and the join that adds to it, assigned back to a name (`L = L + [x]`). None for
+    another call or a value that is no sequence."""
+    func = e.func
+    if not isinstance(func, ast.Field) or func.name not in _ADDING_METHODS or len(e.args) != 1:
+        return None
+    if kind not in (*SEQUENCES, "any"):
+        return None
+    kind = "list" if kind == "any" else kind  # what a program most often adds to
+    one = _ADDING_METHODS[func.name]
+    arg, target = e.args[0].span.text(), func.obj.span.text()
+    joined = f"{target} + {_one_item(kind, arg) if one else arg}"
+    if isinstance(func.obj, ast.Name):
+        joined = f"{target} = {joined}"
+    return f"a {kind} has no methods; {_joins(kind, joined, one)}"
 
 
 def walk_problem(var: str, kind: str, got: str, items: ast.Expr) -> tuple[str, str | None]:

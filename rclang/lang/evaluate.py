@@ -21,6 +21,7 @@ from .errors import (
     UnknownName,
     join_hint,
     joints_hint,
+    method_hint,
     reading_in_samples,
 )
 from .host import MotionHost
@@ -197,7 +198,12 @@ class Evaluator:
 
     def _call(self, e: ast.Call, scope: Scope, at):
         if not isinstance(e.func, ast.Name):
-            raise RclTypeError("only named functions and procedures can be called", e.func.span)
+            hint = None
+            if isinstance(e.func, ast.Field):
+                hint = method_hint(e, sequence_kind(self.eval(e.func.obj, scope, at)))
+            raise RclTypeError(
+                "only named functions and procedures can be called", e.span, hint=hint
+            )
         name = e.func.id
         binding = scope.lookup(name)
         if binding is None:
