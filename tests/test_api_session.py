@@ -744,6 +744,31 @@ def test_pmove_without_a_calibration_on_the_cell_hints_its_plate_and_the_command
         )
 
 
+@pytest.mark.parametrize(
+    ("options", "said"),
+    [
+        # the cell's 0.1 mm of noise stated as 0.02 mm: the fit shows five times the noise
+        ("points 15 noise 0.02 mm", "was refused by its `misfit` rule and saved nothing: its "
+         "report's `error` gives the remedies, or `accept` on the statement saves it all the same"),
+        ("points 8", "was refused and saved nothing: its report's `error` says why"),
+    ],
+)  # fmt: skip
+def test_pmove_after_a_refused_calibration_says_where_it_was_refused_and_what_to_do(options, said):
+    src = f"cal = calibrate using PEG on PLATE {options}\nprint cal.ok\npmove {HOVER}"
+    assert rclang.check(src).ok  # the check cannot know the calibration will be refused
+    with pytest.raises(rclang.NotCalibrated) as ran:
+        rclang.run(src, output=lambda line: None)
+    assert ran.value.hint == f"the `calibrate` at <string>:1:7 {said}"
+    assert ran.value.span.line == 3
+
+
+def test_pmove_after_a_refused_then_a_dry_calibration_still_says_where_it_was_refused():
+    src = f"calibrate using PEG on PLATE points 40 dry\npmove {HOVER}"
+    with pytest.raises(rclang.NotCalibrated) as ran:
+        rclang.run("cal = calibrate using PEG on PLATE points 8\n" + src)
+    assert ran.value.hint.startswith("the `calibrate` at <string>:1:7 was refused")
+
+
 def test_a_calibrate_that_may_not_run_hints_the_hosts_own_way_not_the_command_line():
     s = rclang.Session(
         controller=IdealArm(),

@@ -29,6 +29,7 @@ __all__ = [
     "host_calibration",
     "is_probe_tool",
     "not_calibrated_hint",
+    "refused_calibration_hint",
     "unusable_store_hint",
 ]
 
@@ -103,6 +104,23 @@ def not_calibrated_hint(
     return f"{how.hint()}; this store holds calibrations of {', '.join(others)} only{why}"
 
 
+def refused_calibration_hint(report: object, span: Span | None) -> str | None:
+    """Why a program whose `calibrate` at `span` gave `report` has no calibration, when the
+    report is a refusal (`ok` false), and what to do: `accept` saves one that a rule (its
+    `refused`) found evidently wrong; the report's `error` says what else would do. None for a
+    report that is none."""
+    if getattr(report, "ok", None) is not False:
+        return None
+    where = f"the `calibrate` at {span}" if span is not None else "the program's `calibrate`"
+    rule = getattr(report, "refused", None)
+    if rule is None:
+        return f"{where} was refused and saved nothing: its report's `error` says why"
+    return (
+        f"{where} was refused by its `{rule}` rule and saved nothing: its report's `error` gives "
+        "the remedies, or `accept` on the statement saves it all the same"
+    )
+
+
 def unusable_store_hint(store: CalibrationSource, identity: str) -> str:
     """How to get past a store file that cannot be used (corrupt, foreign): `calibrate` refuses
     to overwrite it, so calibrating first is no way out. Empty when the identity itself names no
@@ -135,9 +153,11 @@ def calibration_for_pmove(
     identity: str,
     span: Span | None,
     how: HowToCalibrate = CELL_CALIBRATION,
+    refused: str | None = None,
 ) -> CalibratedModel:
     """The calibration `pmove` uses; `NotCalibrated` (saying how to get one on a host that offers
-    `how`) when there is none or the source's is unusable."""
+    `how`, or `refused`: why the program's own `calibrate` gave none) when there is none or the
+    source's is unusable."""
     try:
         cal = store.current(identity)
     except CalibrationSourceError as e:
@@ -150,7 +170,7 @@ def calibration_for_pmove(
         raise NotCalibrated(
             f"no calibration for robot `{identity}` in the parameter store",
             span,
-            hint=not_calibrated_hint(store, identity, how),
+            hint=refused or not_calibrated_hint(store, identity, how),
         )
     if cal.robot != identity:
         raise NotCalibrated(

@@ -41,6 +41,7 @@ from .calibrations import (
     calibration_for_pmove,
     current_calibration,
     host_calibration,
+    refused_calibration_hint,
 )
 from .faults import checked_clock, checked_joints
 from .planning import Held, QueuePlanner
@@ -123,6 +124,9 @@ class ArmHost:
         self.seed = seed
         self.on_progress = on_progress
         self.capabilities = capabilities(controller)
+        # Why the last `calibrate` that measured gave no calibration (None: it gave one, or none
+        # ran), which `pmove` says instead of how to calibrate.
+        self._refused: str | None = None
         planner = QueuePlanner(self.model, self.limits, warn, self.calibration_for_pmove)
         self._ids = itertools.count(1)
         self._clock_s: float | None = None
@@ -184,7 +188,9 @@ class ArmHost:
     def calibration_for_pmove(self, span: Span | None) -> CalibratedModel:
         """The calibration `pmove` uses; `NotCalibrated` (saying how to get one) when there is none
         or the source's is unusable."""
-        return calibration_for_pmove(self.store, self.identity, span, self.calibrating)
+        return calibration_for_pmove(
+            self.store, self.identity, span, self.calibrating, self._refused
+        )
 
     # ---- the MotionHost protocol -----------------------------------------------------------------
 
@@ -262,11 +268,14 @@ class ArmHost:
             # A calibration identifies the probe tool's errors from its nominal geometry.
             request = replace(request, tool=np.asarray(self.model.tool))
         try:
-            return self.calibration_service(request, self)
+            report = self.calibration_service(request, self)
         finally:
             if not request.dry:
                 # The probe routine's nominal motions are the last the arm ran, not ours.
                 self._runner.held = Held(self.model)
+        if not request.dry:
+            self._refused = refused_calibration_hint(report, request.span)
+        return report
 
     # ---- for a calibration service and other hosts ------------------------------------------------
 
