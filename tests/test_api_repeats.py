@@ -45,3 +45,19 @@ def test_an_excess_is_worst_at_its_largest_and_a_warning_without_a_figure_by_its
         "(the excess over a joint's limit up to 30%)",
         "loop.rcl:1:1: note: the warning above came 1 more time",
     ]
+
+
+def _wrist_notes(first: float, *repeated: float) -> list[str]:
+    repeats = WarningRepeats(lambda d: None)
+    for q5 in (first, *repeated):
+        repeats(_warning(figure_of(pl.PlanWarning("near_singular", "", "wrist", value=q5))))
+    return repeats.notes()
+
+
+def test_repeats_no_worse_than_the_first_warning_give_no_figure_worse_than_it_showed():
+    came = "loop.rcl:1:1: note: the warning above came 2 more times"
+    assert _wrist_notes(0.066, 0.066, 0.066) == [f"{came} (|sin q5| each at 0.066)"]
+    assert _wrist_notes(0.0661, 0.0659, 0.066) == [f"{came} (|sin q5| each at 0.066)"]
+    assert _wrist_notes(0.05, 0.07, 0.07) == [f"{came} (|sin q5| each at 0.07)"]
+    assert _wrist_notes(0.05, 0.07, 0.08) == [came]
+    assert _wrist_notes(0.05, 0.08, 0.04) == [f"{came} (|sin q5| down to 0.04)"]

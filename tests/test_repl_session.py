@@ -508,7 +508,6 @@ def test_a_warning_an_input_s_loop_repeats_is_printed_once_and_counted_after_tha
     ]
     # each input's warning once and its note, before the input's results
     assert said == ["done"] + (["warning", "note"] + ["done"] * 5) * 2
-    for line in (4, 7):
-        assert (
-            f"<repl>:{line}:3: note: the warning above came 4 more times (|sin q5| down to" in text
-        )
+    assert "<repl>:4:3: note: the warning above came 4 more times (|sin q5| down to" in text
+    # the second loop's first warning showed its worst figure already, and its repeats differ
+    assert "<repl>:7:3: note: the warning above came 4 more times\n" in text

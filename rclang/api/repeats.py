@@ -1,7 +1,7 @@
 """A warning a loop repeats, said once: the figure a planner warning reports, and `WarningRepeats`,
 which a front end (`rclang run`, the REPL) passes its warnings through so that a statement's
 warning of one kind is printed the first time and its repeats are counted, with the worst figure
-they reached, in one note when the run ends.
+they reached when it is worse than the one printed, in one note when the run ends.
 
 A host hears every occurrence through `on_warning`; this is a way of showing them, not of
 keeping them.
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from ..controller import planner as pl
 from ..lang.source import Diagnostic, Figure
@@ -41,18 +41,34 @@ def figure_of(w: pl.PlanWarning) -> Figure | None:
 
 @dataclass
 class _Repeats:
-    """The repeats of one kind of warning at one statement: how many, and the worst figure."""
+    """The repeats of one kind of warning at one statement: how many, the worst figure among
+    them and the figures' texts."""
 
     diagnostic: Diagnostic
     count: int = 0
     worst: Figure | None = None
+    texts: set[str] = field(default_factory=set)
+
+    def add(self, figure: Figure | None) -> None:
+        self.count += 1
+        if figure is None:
+            return
+        self.texts.add(figure.text)
+        if self.worst is None or figure.worse(self.worst):
+            self.worst = figure
 
     def note(self) -> str:
         times = f"{self.count} more time{'s' * (self.count != 1)}"
         text = f"{self.diagnostic.span}: note: the warning above came {times}"
-        if self.worst is not None:
-            way = "down" if self.worst.low_is_worse else "up"
-            text += f" ({self.worst.name} {way} to {self.worst.text})"
+        first, worst = self.diagnostic.figure, self.worst
+        if first is None or worst is None:
+            return text
+        # A figure the first warning showed already is no news of the repeats getting worse.
+        if worst.worse(first) and worst.text != first.text:
+            way = "down" if worst.low_is_worse else "up"
+            text += f" ({worst.name} {way} to {worst.text})"
+        elif len(self.texts) == 1:
+            text += f" ({worst.name} each at {worst.text})"
         return text
 
 
@@ -66,7 +82,8 @@ def _kind(d: Diagnostic) -> tuple:
 class WarningRepeats:
     """Passes each warning to `show` the first time its kind comes at its statement, and counts
     the repeats; `notes()` says, once the run has ended, how many more came of each and the worst
-    figure they reached, and starts afresh (the REPL's next input)."""
+    figure they reached where it is worse than the one shown (the figure where each repeat was
+    at one), and starts afresh (the REPL's next input)."""
 
     def __init__(self, show: Callable[[Diagnostic], None]) -> None:
         self._show = show
@@ -79,12 +96,10 @@ class WarningRepeats:
         key = _kind(d)
         seen = self._seen.get(key)
         if seen is None:
-            self._seen[key] = _Repeats(d, worst=d.figure)
+            self._seen[key] = _Repeats(d)
             self._show(d)
             return
-        seen.count += 1
-        if d.figure is not None and (seen.worst is None or d.figure.worse(seen.worst)):
-            seen.worst = d.figure
+        seen.add(d.figure)
 
     def notes(self) -> list[str]:
         """One line for each warning that came again, in source order."""
