@@ -210,6 +210,32 @@ def test_a_for_name_the_language_or_the_cell_provides_is_refused_by_the_check_at
     assert raised.value.span == found.span
 
 
+@pytest.mark.parametrize(
+    ("declared", "kind"),
+    [("const A = 1", "a `const`"), ("proc A()\nend", "a procedure"), ("func A(x) = x", "a `func`")],
+)
+@pytest.mark.parametrize("over", ["[1, 2]", "1 .. 2"])
+def test_a_for_over_a_name_of_its_scope_it_cannot_assign_is_refused_at_the_name(
+    declared, kind, over
+):
+    text = f"{declared}\nfor A in {over}\n  print A\nend"
+    (found,) = check(text).errors
+    assert found.message == f"`A` is {kind} and cannot be a `for` loop's name"
+    assert "give the loop a name of its own" in found.hint
+    with pytest.raises(RclError) as raised:
+        run(text)
+    ran = raised.value
+    assert (ran.message, ran.hint, ran.span) == (found.message, found.hint, found.span)
+    assert (found.span.line, found.span.col) == (declared.count("\n") + 2, 5)
+
+
+def test_a_for_may_reuse_a_variable_or_shadow_a_global_const_inside_a_procedure():
+    assert run("let i = 5\nfor i in 1 .. 2\nend\nprint i")[0] == ["2"]
+    src = "const A = 1\nproc g()\n  for A in [7]\n    print A\n  end\nend\ng()\nprint A"
+    assert not check(src).errors
+    assert run(src)[0] == ["7", "1"]
+
+
 def test_a_counting_loop_still_counts_and_refuses_a_list_as_an_end():
     assert run("for i in 1 .. 2\n  print i\nend")[0] == ["1", "2"]
     (found,) = check("for i in 1 .. [3]\nend").errors

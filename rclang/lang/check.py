@@ -23,7 +23,7 @@ from .check_types import ExprTypes, Reporter, Sym, lookup
 from .errors import CATCHABLE_KINDS, PLAIN_KINDS, SEQUENCES, UnknownName, walk_problem
 from .host import MotionCheck, Settings
 from .library import ANY, BUILTINS, NOTHING, NUMBER, POSE, Builtin, Ty, ty_of
-from .motions import change_problem, update_hint
+from .motions import LOOP_NAME_HINT, change_problem, update_hint
 from .nesting import headroom, loop_exits_outside_loops, too_deep
 from .parser import option_statement
 from .runtime import UNKNOWN, Closure, ErrorValue, PosValue
@@ -391,7 +391,11 @@ class _Checker:
     def loop(self, var: str, ty: Ty, body, env, ctx: Context, s: ast.For) -> None:
         """A `for` loop's body, its name of type `ty` from the first pass, which may run any
         number of times."""
-        if not self.refuses(env, var, s.name_span):
+        here = env[0].get(var)
+        if here is not None and here.kind not in ASSIGNABLE:
+            problem = change_problem(var, here.kind, "a `for` loop's name")
+            self.report("error", problem, s.name_span, LOOP_NAME_HINT, "RuntimeError")
+        elif not self.refuses(env, var, s.name_span):
             env[0][var] = Sym("loop", ty, s.span)
         self.motions.bind(var, "loop", UNKNOWN, s.span)
         self.loop_body(body, env, ctx)

@@ -33,7 +33,7 @@ from .errors import (
 from .evaluate import Evaluator
 from .host import MotionHost, Settings
 from .library import BUILTINS, ty_of
-from .motions import Motions, change_problem
+from .motions import LOOP_NAME_HINT, Motions, change_problem
 from .nesting import headroom, loop_exits_outside_loops, too_deep
 from .runtime import (
     RESULT_FIELDS,
@@ -383,6 +383,10 @@ class Interpreter:
             raise RclRuntimeError(f"`{name}` is reserved: {RESERVED[name]}", span)
         if existing is not None and existing.kind in ("predeclared", "builtin"):
             raise RclRuntimeError(change_problem(name, existing.kind, "redeclared"), span)
+        here = scope.names.get(name)
+        if kind == "loop" and here is not None and here.kind not in ASSIGNABLE:
+            problem = change_problem(name, here.kind, "a `for` loop's name")
+            raise RclRuntimeError(problem, span, hint=LOOP_NAME_HINT)
         return scope.declare(name, kind, value, span)
 
     def _assign(self, name: str, value, scope: Scope, stmt) -> None:

@@ -48,6 +48,7 @@ from .values import (
 
 __all__ = [
     "GUARD_QUANTITY",
+    "LOOP_NAME_HINT",
     "Motions",
     "change_problem",
     "config_problems",
@@ -398,6 +399,10 @@ _UNCHANGEABLE = {
     "pos": "a position equation",
     "proc": "a procedure",
 }
+
+
+#: What to do when a `for` is given a name of the same scope it cannot assign (a `const`, a proc).
+LOOP_NAME_HINT = "a `for` assigns its name at each pass: give the loop a name of its own"
 
 
 def change_problem(name: str, kind: str | None, how: str = "updated") -> str | None:
