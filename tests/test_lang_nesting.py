@@ -83,6 +83,23 @@ def test_a_program_within_the_rule_runs_from_deep_inside_the_caller_s_stack(cons
     assert sys.getrecursionlimit() == limit  # the caller's limit, restored
 
 
+def test_a_recursion_limit_the_host_sets_during_a_run_stands_after_it():
+    before = sys.getrecursionlimit()
+    chosen = []
+
+    def output(line: str) -> None:
+        chosen.append(sys.getrecursionlimit() + 5000)
+        sys.setrecursionlimit(chosen[-1])
+
+    try:
+        session = rclang.Session(output=output)
+        text = NESTED["try"](MAX_NESTING) + '\nprint "done"'
+        assert _from_deep_stack(200, lambda: session.run_program(text)).ok
+        assert sys.getrecursionlimit() == chosen[-1]
+    finally:
+        sys.setrecursionlimit(before)
+
+
 def test_a_program_within_the_rule_is_checked_and_runs_in_a_thread():
     text = NESTED["try"](MAX_NESTING)
     results = []

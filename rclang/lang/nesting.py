@@ -94,14 +94,16 @@ def _top(tree) -> tuple:
 _lock = threading.Lock()
 _holders = 0
 _limit_before = 0
+_limit_raised_to: int | None = None
 
 
 @contextmanager
 def headroom() -> Iterator[None]:
     """Python's recursion limit raised, while inside, to leave the frames a program within the
     rule needs above the caller's stack (an embedding program may call from deep inside its own
-    code); the limit the program had is restored when the last of the threads inside leaves."""
-    global _holders, _limit_before
+    code); the limit the program had is restored when the last of the threads inside leaves,
+    unless the host set a limit of its own meanwhile (from a callback), which then stands."""
+    global _holders, _limit_before, _limit_raised_to
     needed = _stack_depth() + _NEEDED
     with _lock:
         if _holders == 0:
@@ -109,13 +111,16 @@ def headroom() -> Iterator[None]:
         _holders += 1
         if sys.getrecursionlimit() < needed:
             sys.setrecursionlimit(needed)
+            _limit_raised_to = needed
     try:
         yield
     finally:
         with _lock:
             _holders -= 1
             if _holders == 0:
-                sys.setrecursionlimit(_limit_before)
+                if sys.getrecursionlimit() == _limit_raised_to:
+                    sys.setrecursionlimit(_limit_before)
+                _limit_raised_to = None
 
 
 def _stack_depth() -> int:
