@@ -188,3 +188,48 @@ def test_a_goal_computed_in_a_loop_out_of_reach_is_noted_with_its_position_and_r
     assert float(note.removeprefix(where + "its wrist centre is ").split(" mm")[0]) > 865.3
     known = only_error("move PLATE * mark(3, 3) * trsl(2 * 300 mm, 0, -50)")
     assert known.notes == (note,)
+
+
+# A straight line to this goal from above the middle mark passes joint 6's limit; a joint motion
+# to it is fine: whether it is refused depends on the mode in force.
+_LINE_START = "move PLATE * mark(3, 3) * trsl(0, 0, -60 mm)\n"
+_LINE_ONLY_FAILS = "move PLATE * mark(6, 0) * trsl(0, 0, -60 mm) * rotz(-120 deg)"
+
+
+def _findings(middle: str):
+    found = rclang.check(f"movej HOME\n{middle}{_LINE_START}{_LINE_ONLY_FAILS}\n").diagnostics
+    return [(d.severity, d.span.line) for d in found if "joint 6" in d.message], found
+
+
+def test_a_mode_a_branch_may_set_makes_what_it_decides_a_warning_naming_the_branch():
+    for block in ("if T6.z > 5000 mm\n  mode cartesian\nend\n",
+                  "while T6.z > 5000 mm\n  mode cartesian\nend\n"):  # fmt: skip
+        lines, found = _findings(block)
+        assert lines == [("warning", 6)], block
+        (d,) = [d for d in found if "joint 6" in d.message]
+        keyword = block.split()[0]
+        assert d.notes[-1] == (
+            f"the settings here depend on whether the `{keyword}` at <string>:2:1 ran its body"
+        )
+
+
+@pytest.mark.parametrize(
+    "middle",
+    [
+        "mode cartesian\n",  # no branch at all
+        "if T6.z > 5000 mm\n  mode cartesian\nelse\n  mode cartesian\nend\n",  # every way agrees
+        "if T6.z > 5000 mm\n  mode joint\nend\nmode cartesian\n",  # set again after the branch
+        "mode cartesian\nif T6.z > 5000 mm\n  speed 50 mm/s\nend\n",  # a speed decides nothing
+    ],
+)
+def test_a_mode_every_way_agrees_on_leaves_the_line_refused(middle):
+    lines, _ = _findings(middle)
+    assert lines == [("error", len(middle.splitlines()) + 3)], middle
+
+
+def test_an_else_branch_is_checked_with_the_settings_before_the_if_not_its_sibling_s():
+    src = (
+        f"movej HOME\n{_LINE_START}if T6.z > 5000 mm\n  mode cartesian\nelse\n"
+        f"  {_LINE_START}  {_LINE_ONLY_FAILS}\nend\n"
+    )
+    assert not [d for d in rclang.check(src).diagnostics if "joint 6" in d.message]

@@ -319,21 +319,25 @@ class _Checker:
                 if len(env) == 2:
                     motions.rebind(name, motions.value("let", value, ctx.certain))
             case ast.If(branches=branches, orelse=orelse):
-                before = _types_of(env)
-                outcomes = []
+                before, settings = _types_of(env), motions.settings
+                outcomes, settled = [], []
                 for branch in branches:
                     types.condition(branch.cond, env)
                     if self.block(branch.body, env, ctx.inner()):
                         outcomes.append(_types_of(env))
+                        settled.append(motions.settings)
                     _restore(before)
+                    motions.settings = settings
                 if self.block(orelse, env, ctx.inner()):
                     outcomes.append(_types_of(env))
+                    settled.append(motions.settings)
                 _merge(before, outcomes or [before])
+                motions.settle(settings, settled or [settings], "if", s.span)
                 motions.previous = None
                 return bool(outcomes)
             case ast.While(cond=cond, body=body):
                 types.condition(cond, env)
-                self.loop_body(body, env, ctx)
+                self.loop_body(body, env, ctx, "while", s.span)
             case ast.For(var=var, start=items, stop=None, body=body):
                 ty = types.expr(items, env)
                 if ty.kind not in (*SEQUENCES, "any"):
@@ -398,15 +402,18 @@ class _Checker:
         elif not self.refuses(env, var, s.name_span):
             env[0][var] = Sym("loop", ty, s.span)
         self.motions.bind(var, "loop", UNKNOWN, s.span)
-        self.loop_body(body, env, ctx)
+        self.loop_body(body, env, ctx, "for", s.span)
 
-    def loop_body(self, body, env, ctx: Context) -> None:
+    def loop_body(self, body, env, ctx: Context, keyword: str, span) -> None:
         """A loop's body, which may run any number of times: after the loop, a name has the type
-        it had before, or at the body's end, or at any `break` or `continue`."""
-        before = _types_of(env)
+        it had before, or at the body's end, or at any `break` or `continue`; a setting the body
+        changes may or may not be in force."""
+        before, settings = _types_of(env), self.motions.settings
         inner = ctx.loop_body()
         ends = self.block(body, env, inner)
         _merge(before, [before, *([_types_of(env)] if ends else []), *inner.exits])
+        after = [self.motions.settings] if ends else []
+        self.motions.settle(settings, [settings, *after], keyword, span)
         self.motions.previous = None
 
     def rvalue(self, e, env, ctx: Context) -> Ty:

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
+import numpy as np
+
 from . import ast
 from .check_types import RESULT, ExprTypes, lookup
 from .host import Finding, GoalCheck, MotionCheck, Settings
@@ -17,6 +19,7 @@ from .interpreter import Interpreter
 from .library import Ty, slot
 from .motions import config_problems, guard_slot, joint_goal_problem, value_hint, value_problem
 from .runtime import UNKNOWN
+from .source import Span
 from .values import ANGULAR_SPEED, SPEED, is_whole, show
 
 __all__ = ["Context", "KnownMotions"]
@@ -76,6 +79,25 @@ class KnownMotions:
         self.unused_linear_speed: ast.Option | None = None
         self.calibrate_seen = False
         self.moved = False  # a motion (or `calibrate`) was met: the arm may be elsewhere
+        # Settings fields that differ by whether a block ran (a branch, a loop's body), each with
+        # that block's keyword and place: what the check finds of a motion then only may happen.
+        self.varying: dict[str, tuple[str, Span]] = {}
+
+    def settle(self, before: Settings, outcomes: list[Settings], keyword: str, span: Span) -> None:
+        """The settings after a block that may or may not run, `outcomes` those of each way out
+        of it: a field every way agrees on takes that value; one they disagree on takes the value
+        a way out of the block gave it, so the check sees what that way leads to, and is noted as
+        varying from here (what the check finds with it then only may happen)."""
+        changed = {}
+        for name, fields in _OPTION_FIELDS.items():
+            values = [tuple(_field(s, f) for f in fields) for s in outcomes]
+            if any(v != values[0] for v in values[1:]):
+                self.varying.setdefault(name, (keyword, span))
+            unlike = [s for s, v in zip(outcomes, values, strict=True)
+                      if v != tuple(_field(before, f) for f in fields)]  # fmt: skip
+            source = unlike[0] if unlike else outcomes[0]
+            changed.update({f: getattr(source, f) for f in fields})
+        self.settings = replace(before, **changed)
 
     # ---- values known before running -------------------------------------------------------------
 
@@ -160,6 +182,8 @@ class KnownMotions:
         """A setting on its own line: it changes the settings every later motion starts from."""
         errors_before = self.types.reporter.errors_seen
         self.settings, linear = self.option(option, env, self.settings)
+        if self.types.certain:
+            self.varying.pop(option.name, None)
         if option.name == "speed":
             refused = self.types.reporter.errors_seen > errors_before  # its own error says enough
             self.unused_linear_speed = option if linear and not refused else None
@@ -357,7 +381,30 @@ class KnownMotions:
             if f.hint:  # the host's own way, out of the program too
                 hint = f"{hint}; {f.hint}"
             self.report("warning", f.message, g.span, hint, f.kind)
+        elif f.severity == "error" and (geometric := self.varying.keys() & _WHERE_IT_GOES):
+            keyword, span = self.varying[min(geometric)]
+            note = f"the settings here depend on whether the `{keyword}` at {span} ran its body"
+            self.report("warning", f.message, g.span, f.hint, f.kind, (*f.notes, note))
         elif f.severity == "error":
             self.types.refused(f.message, g.span, f.kind, f.hint, f.notes)
         else:
             self.report("warning", f.message, g.span, f.hint, f.kind, f.notes, f.figure)
+
+
+#: The sticky options that decide where and how the arm goes, and so whether it can (the speed
+#: and the transition change how fast, not whether).
+_WHERE_IT_GOES = frozenset({"mode", "config", "tool"})
+
+#: The settings fields each sticky option sets.
+_OPTION_FIELDS = {
+    "mode": ("mode",),
+    "speed": ("speed_mm_s", "speed_rad_s"),
+    "transition": ("transition_s",),
+    "config": ("config",),
+    "tool": ("tool_name", "tool"),
+}
+
+
+def _field(settings: Settings, name: str):
+    value = getattr(settings, name)
+    return tuple(np.ravel(value)) if isinstance(value, np.ndarray) else value
