@@ -227,6 +227,17 @@ def test_a_mode_every_way_agrees_on_leaves_the_line_refused(middle):
     assert lines == [("error", len(middle.splitlines()) + 3)], middle
 
 
+def test_a_motion_that_gives_its_own_mode_is_refused_whatever_a_branch_set():
+    src = (
+        f"movej HOME\nif T6.z > 5000 mm\n  mode cartesian\nend\n{_LINE_START}"
+        f"{_LINE_ONLY_FAILS} mode cartesian\n"
+    )
+    found = [
+        (d.severity, d.span.line) for d in rclang.check(src).diagnostics if "joint 6" in d.message
+    ]
+    assert found == [("error", 6)]
+
+
 def test_an_else_branch_is_checked_with_the_settings_before_the_if_not_its_sibling_s():
     src = (
         f"movej HOME\n{_LINE_START}if T6.z > 5000 mm\n  mode cartesian\nelse\n"

@@ -365,9 +365,9 @@ class KnownMotions:
         if self.motion_check is None:
             return
         for f in self.motion_check(known):
-            self._finding(f, known, ctx)
+            self._finding(f, known, ctx, {option.name for option in m.options})
 
-    def _finding(self, f: Finding, g: GoalCheck, ctx: Context) -> None:
+    def _finding(self, f: Finding, g: GoalCheck, ctx: Context, own: set[str]) -> None:
         """A finding of the host's hook: an error by the rule of a value the run refuses. The
         store's want of a calibration is none where a `calibrate` surely runs before the motion,
         and a warning where one may."""
@@ -381,7 +381,7 @@ class KnownMotions:
             if f.hint:  # the host's own way, out of the program too
                 hint = f"{hint}; {f.hint}"
             self.report("warning", f.message, g.span, hint, f.kind)
-        elif f.severity == "error" and (geometric := self.varying.keys() & _WHERE_IT_GOES):
+        elif f.severity == "error" and (geometric := (self.varying.keys() - own) & _WHERE_IT_GOES):
             keyword, span = self.varying[min(geometric)]
             note = f"the settings here depend on whether the `{keyword}` at {span} ran its body"
             self.report("warning", f.message, g.span, f.hint, f.kind, (*f.notes, note))
