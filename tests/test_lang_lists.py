@@ -159,6 +159,7 @@ def test_a_list_changed_in_the_loop_does_not_change_the_walk():
     ("text", "got", "hint"),
     [
         ("for x in 5\nend", "a number", "to count, give both ends: `for x in 1 .. 5`"),
+        ("for x in 2.5\nend", "a number", None),  # `1 .. 2.5` would be refused in its turn
         ("for q in HOME\nend", "a joint vector",
          "count its joints: `for q in 0 .. HOME.n - 1`, then `HOME[q]`"),
         ("for c in PLATE.p\nend", "a vector",
