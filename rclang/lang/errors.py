@@ -484,7 +484,7 @@ def walk_problem(var: str, kind: str, got: str, items: ast.Expr) -> tuple[str, s
     text = items.span.text()
     operand = text if isinstance(items, ast.POSTFIX) else f"({text})"
     # a literal that is not whole would be refused again as the count's end
-    counts = not (isinstance(items, ast.Number) and items.value != int(items.value))
+    counts = not isinstance(items, ast.Number) or float(items.value).is_integer()
     hints = {
         "number": f"to count, give both ends: `for {var} in 1 .. {text}`" if counts else None,
         "joints": f"count its joints: `for {var} in 0 .. {operand}.n - 1`, then `{operand}[{var}]`",
