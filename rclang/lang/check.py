@@ -12,7 +12,7 @@ builders over them) are evaluated, so that a motion to a known goal can be check
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -247,12 +247,14 @@ class _Checker:
 
     def block(self, body, env, ctx: Context) -> bool:
         """Check a block's statements; whether its end is reached: False when every way through
-        it leaves by a `break`, `continue` or `return`. The statements after the one that leaves
-        are checked all the same, but what they do to the names' types and to the motion
-        settings is undone: no run reaches them."""
+        it leaves by a `break`, `continue` or `return` (or a loop that never ends). The statements
+        after the one that leaves are checked all the same, as ones that may not run, and what
+        they do to the names' types and to the motion settings is undone: no run reaches them."""
         outer = self.reporter.caught, self.types.certain, self.types.in_proc
         left = None
         for stmt in body:
+            if left is not None:
+                ctx = replace(ctx, certain=False)
             self.reporter.caught = ctx.caught
             self.types.certain, self.types.in_proc = ctx.certain, ctx.in_proc
             try:
@@ -338,6 +340,8 @@ class _Checker:
             case ast.While(cond=cond, body=body):
                 types.condition(cond, env)
                 self.loop_body(body, env, ctx, "while", s.span)
+                # `while true` ends only by a `break` of its own (a `return` leaves its procedure).
+                return not isinstance(cond, ast.Bool) or not cond.value or _exits(body)
             case ast.For(var=var, start=items, stop=None, body=body):
                 ty = types.expr(items, env)
                 if ty.kind not in (*SEQUENCES, "any"):
@@ -563,6 +567,19 @@ class _Checker:
             return NOTHING
         kinds = {t for t in ctx.returns if t.kind != "any"}
         return kinds.pop() if len(kinds) == 1 else ANY
+
+
+def _exits(body) -> bool:
+    """Whether a loop whose body is `body` has a `break` of its own: one that no loop or procedure
+    inside the body encloses."""
+    stack = list(body)
+    while stack:
+        node = stack.pop()
+        if isinstance(node, ast.Break):
+            return True
+        if not isinstance(node, (ast.While, ast.For, ast.Proc)):
+            stack.extend(ast.children(node))
+    return False
 
 
 def _error_ty(kinds) -> Ty:
