@@ -59,6 +59,8 @@ __all__ = [
     "Interpreter",
     "PosValue",
     "ResultRef",
+    "count_pass",
+    "walk_pass",
 ]
 
 DEFAULT_STEP_LIMIT = 1_000_000
@@ -292,7 +294,7 @@ class Interpreter:
                 if not self._iteration(stmt.body, scope):
                     return
             except RclError as err:
-                _in_pass(err, "for", stmt.span, f"with {stmt.var} = {i}")
+                _in_pass(err, "for", stmt.span, count_pass(stmt.var, i))
                 raise
             i += 1
             if i <= int(last):
@@ -318,9 +320,7 @@ class Interpreter:
                 if not self._iteration(stmt.body, scope):
                     return
             except RclError as err:
-                shown = show(item)
-                value = f": {stmt.var} = {shown}" if len(shown) <= _SHOWN_IN_A_NOTE else ""
-                _in_pass(err, "for", stmt.span, f"at item {k + 1} of {len(items)}{value}")
+                _in_pass(err, "for", stmt.span, walk_pass(stmt.var, k, items))
                 raise
 
     def _iteration(self, body, scope: Scope) -> bool:
@@ -403,6 +403,19 @@ class Interpreter:
 
 #: The longest item a walk's note shows beside its index (a pose's 85 characters are left out).
 _SHOWN_IN_A_NOTE = 40
+
+
+def count_pass(var: str, i: int) -> str:
+    """Which pass of `for VAR in FIRST .. LAST` a note names: the one with `var` = `i`."""
+    return f"with {var} = {i}"
+
+
+def walk_pass(var: str, k: int, items: tuple) -> str:
+    """Which pass of `for VAR in ITEMS` a note names: the one at item `k` (from 0), shown when it
+    is short."""
+    shown = show(items[k])
+    value = f": {var} = {shown}" if len(shown) <= _SHOWN_IN_A_NOTE else ""
+    return f"at item {k + 1} of {len(items)}{value}"
 
 
 def _in_pass(err: RclError, keyword: str, loop_span: Span, which: str) -> None:
