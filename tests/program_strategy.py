@@ -391,6 +391,8 @@ class _Writer:
             makers = [self.s_let, self.s_let, self.s_print, self.s_assign, self.s_assert]
             if depth == 0:
                 makers.append(self.s_once)
+            if depth < 2:
+                makers.append(self.s_count)
             return self.pick(makers)(depth)
         makers = [
             self.s_let, self.s_let, self.s_print, *(self.s_motion,) * (6 if self.wild else 3),
@@ -432,6 +434,17 @@ class _Writer:
             self.declare("num", name, assignable=False)
             head, word = f"for {name} in 1 .. 1", self.pick(("break", "continue"))
         return f"{head}\n{self.loop_body(depth)}\n  {word}\nend"
+
+    def s_count(self, depth: int) -> str:
+        """A `for` whose bounds are known and whose body has no way out: each pass runs each of
+        its statements, until one fails, and a straight program stays straight."""
+        name = self.fresh("i")
+        lo, hi = self.pick(("0", "-2")), self.pick(("0", "2", "3", "7"))  # a pass at least
+        self.declare("num", name, assignable=False)
+        body = self.loop_body(depth)
+        if self.chance(0.5):  # a mark off the plate's grid on some passes (-2 or 7)
+            body += f"\n  print mark({name}, 3)"
+        return f"for {name} in {lo} .. {hi}\n{body}\nend"
 
     def block(self, depth: int) -> str:
         n = self.draw(st.integers(1, 3))

@@ -177,7 +177,7 @@ def test_a_line_from_a_start_singular_in_every_configuration_hints_at_turning_jo
 
 def test_a_goal_computed_in_a_loop_out_of_reach_is_noted_with_its_position_and_reach():
     loop = "for i in 0 .. 5\n  move PLATE * mark(3, 3) * trsl(i * 300 mm, 0, -50)\nend"
-    assert rclang.check(loop).ok  # `i` is not known before the run
+    (found,) = rclang.check(loop).errors  # on the pass with i = 2, as the run meets it
     e = runtime_error(loop)
     assert e.message.endswith("out of reach (too far) at the goal")
     x, y, z = (mark_world(3, 3) @ trans(600, 0, -50))[:3, 3]
@@ -188,6 +188,7 @@ def test_a_goal_computed_in_a_loop_out_of_reach_is_noted_with_its_position_and_r
     assert float(note.removeprefix(where + "its wrist centre is ").split(" mm")[0]) > 865.3
     known = only_error("move PLATE * mark(3, 3) * trsl(2 * 300 mm, 0, -50)")
     assert known.notes == (note,)
+    assert found.notes == (note, "in the `for` at <string>:1:1, with i = 2")
 
 
 # A straight line to this goal from above the middle mark passes joint 6's limit; a joint motion

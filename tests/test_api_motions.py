@@ -677,10 +677,16 @@ def test_an_error_inside_loops_notes_each_loop_s_pass_innermost_first_after_the_
 
 
 def test_a_failure_of_a_motion_an_earlier_pass_queued_names_no_pass():
-    # the move queued in pass k = 3 fails as pass k = 4 waits: k = 4 would mislead
-    err = error_of(
-        "for k in 3 .. 5\n  waitfor completed\n  move PLATE * mark(k, 3) * trsl(0, 0, 5 mm)\nend\n"
-    )
+    # the move queued in pass k = 3 fails as pass k = 4 waits: k = 4 would mislead (run
+    # unchecked, as the check finds the collision before it)
+    with pytest.raises(RclError) as info:
+        rclang.Session().execute(
+            "for k in 3 .. 5\n  waitfor completed\n  move PLATE * mark(k, 3) * trsl(0, 0, 5 mm)\n"
+            "end\n",
+            filename="<string>",
+            wait=True,
+        )
+    err = info.value
     assert isinstance(err, rclang.Collision)
     assert _pass_notes(err) == []
     assert "the motion was queued at <string>:3:3" in err.diagnostic().notes[0]

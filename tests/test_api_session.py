@@ -219,7 +219,8 @@ def test_a_mark_outside_the_grid_known_before_running_is_refused_by_the_check_as
 
 def test_a_mark_inside_the_grid_or_not_known_is_no_finding():
     assert rclang.check(
-        "let i = 6\nconst M = mark(i, 0)\nfor k in 0 .. 9\n    print mark(k, 0)\nend"
+        "let i = 6\nconst M = mark(i, 0)\nfor k in 0 .. 6\n    print mark(k, 0)\nend\n"
+        "for k in 0 .. floor(T6.z / 1 mm)\n    print mark(k, 0)\nend"
     ).ok
 
 

@@ -1,7 +1,14 @@
-"""What the check knows of a loop's passes before the run: a `while true` without a `break` never
-ends, so no run reaches what follows it."""
+"""What the check knows of a loop's passes before the run: a `for` whose passes it knows is checked
+pass by pass, a finding there naming the pass as the run does; a `while true` without a `break`
+never ends, so no run reaches what follows it."""
+
+import numpy as np
+import pytest
+from lang_support import check
 
 import rclang
+from rclang.lang.check import PASSES_FOLLOWED
+from rclang.lang.host import Finding
 
 FAR = "move trsl(2000 mm, 0, 300 mm) * rotx(180 deg)"
 NEAR = "move PLATE * mark(3, 3) * trsl(0, 0, -100 mm)"
@@ -9,6 +16,142 @@ NEAR = "move PLATE * mark(3, 3) * trsl(0, 0, -100 mm)"
 
 def _found(text):
     return [(d.severity, d.span.line) for d in rclang.check(text, filename="t.rcl").diagnostics]
+
+
+def _run_stop(text) -> rclang.RclError:
+    """The error the run of `text` stops at, unchecked."""
+    session = rclang.Session(seed=0)
+    with pytest.raises(rclang.RclError) as stopped:
+        session.execute(text, filename="t.rcl", check=False)
+        session.wait()
+    return stopped.value
+
+
+def _found_where_the_run_stops(text, severity="error"):
+    """The check's one finding, asserted to be at the place, of the kind and with the loops'
+    notes of the error the run stops at."""
+    (found,) = rclang.check(text, filename="t.rcl").diagnostics
+    stopped = _run_stop(text)
+    assert (found.severity, found.span, found.code) == (severity, stopped.span, stopped.kind)
+    assert found.notes[-len(stopped.frames) :] == tuple(str(f) for f in stopped.frames)
+    return found
+
+
+def _reach(offset: str) -> str:
+    return f"move PLATE * mark(3, 3) * trsl({offset}, 0, -100 mm)"
+
+
+# ---- the passes of a `for` -----------------------------------------------------------------------
+
+
+def test_a_mark_off_the_grid_on_a_count_s_last_pass_is_refused_naming_the_pass():
+    text = "for i in 0 .. 7\n  move PLATE * mark(3, i) * trsl(0, 0, -100 mm)\nend"
+    found = _found_where_the_run_stops(text)
+    assert found.message == _run_stop(text).message == "mark index j=7 is outside 0..6"
+    assert found.notes == ("in the `for` at t.rcl:1:1, with i = 7",)
+
+
+def test_a_goal_out_of_reach_on_a_count_s_last_pass_is_refused_naming_the_pass():
+    found = _found_where_the_run_stops(f"for i in 0 .. 4\n  {_reach('i * 100 mm')}\nend")
+    assert found.code == "Unreachable" and found.notes[-1].endswith("with i = 4")
+
+
+@pytest.mark.parametrize(
+    ("items", "note"),
+    [
+        (
+            "[PLATE * mark(3, 3) * trsl(0, 0, -100 mm), trsl(2000 mm, 0, 300 mm), HOME_T6]",
+            "at item 2 of 3",
+        ),
+        ("[0 mm, 100 mm, 400 mm, 0 mm]", "at item 3 of 4: p = 400 mm"),
+    ],
+    ids=["poses", "offsets"],
+)
+def test_a_walk_over_a_list_it_knows_refuses_its_one_bad_item_naming_it(items, note):
+    body = "move p" if "mark" in items else _reach("p")
+    text = (
+        f"const HOME_T6 = PLATE * mark(3, 4) * trsl(0, 0, -100 mm)\nfor p in {items}\n  {body}\nend"
+    )
+    found = _found_where_the_run_stops(text)
+    assert found.notes[-1] == f"in the `for` at t.rcl:2:1, {note}"
+
+
+def test_a_bad_pass_of_a_loop_inside_a_loop_names_both_passes_innermost_first():
+    text = f"for i in 0 .. 3\n  for j in 0 .. 3\n    {_reach('i * 120 mm')}\n  end\nend"
+    text = text.replace("trsl(i * 120 mm, 0,", "trsl(i * 120 mm, j * 100 mm,")
+    found = _found_where_the_run_stops(text)
+    assert found.notes[-2:] == (
+        "in the `for` at t.rcl:2:3, with j = 0",
+        "in the `for` at t.rcl:1:1, with i = 3",
+    )
+
+
+def test_a_name_the_body_changes_by_what_the_check_knows_is_followed_pass_by_pass():
+    text = f"let dx = 0 mm\nfor i in 0 .. 4\n  {_reach('dx')}\n  dx = dx + 100 mm\nend"
+    assert _found_where_the_run_stops(text).notes[-1].endswith("with i = 4")
+
+
+def test_a_var_the_body_changes_is_not_followed_so_no_error_from_its_first_value():
+    # A queued motion reads a `var` as it is when the arm gets there: the check leaves the
+    # passes after the first to the run. Here `dx` undoes the offset, and every pass is reached.
+    text = (
+        f"var dx = 0 mm\nfor i in 0 .. 4\n  {_reach('dx + i * 100 mm')}\n"
+        "  dx = -(i + 1) * 100 mm\nend"
+    )
+    assert rclang.check(text, filename="t.rcl").diagnostics == ()
+    assert rclang.run(text, filename="t.rcl").ok
+
+
+def test_a_pass_after_a_break_the_check_cannot_foresee_may_not_run_so_only_a_warning():
+    text = f"for i in 0 .. 4\n  if T6.z < 0 mm\n    break\n  end\n  {_reach('i * 100 mm')}\nend"
+    found = _found_where_the_run_stops(text, severity="warning")
+    assert found.notes[-1].endswith("with i = 4")
+
+
+def _far_beyond(x_mm: float, goals: list):
+    """A motion hook that records the goals it is given and finds those beyond `x_mm` too far."""
+
+    def hook(g):
+        goals.append(g)
+        return [Finding("error", "too far", "Unreachable")] if g.t6[0, 3] > x_mm else []
+
+    return hook
+
+
+def test_beyond_the_passes_it_follows_the_check_checks_the_last_one():
+    goals = []
+    text = "for i in 0 .. 9999\n  move trsl(i * 1 mm, 0, 0)\nend"
+    (found,) = check(text, motion_check=_far_beyond(9000, goals)).diagnostics
+    assert found.is_error and found.notes == ("in the `for` at test.rcl:1:1, with i = 9999",)
+    assert len(goals) <= PASSES_FOLLOWED + 1
+
+
+def test_beyond_the_passes_it_follows_what_the_body_assigns_is_not_known_on_the_last():
+    goals = []
+    text = "let x = 0 mm\nfor i in 0 .. 9999\n  move trsl(x, 0, 0)\n  x = x + 1 mm\nend"
+    check(text, motion_check=_far_beyond(1e6, goals))
+    # the first passes' goals, to x = 98 mm; not the last's, 9999 mm, nor one of 99 mm
+    assert max(g.t6[0, 3] for g in goals) == PASSES_FOLLOWED - 2
+
+
+def test_a_goal_each_pass_repeats_from_the_same_goal_is_checked_once():
+    goals = []
+    text = "for i in 1 .. 50\n  move trsl(1, 0, 0)\n  move trsl(2, 0, 0)\nend"
+    check(text, motion_check=lambda g: goals.append(g) or [])
+    assert len(goals) <= 6  # the first passes, and the body's check for any pass
+
+
+def test_after_a_loop_followed_to_its_end_the_arm_is_where_its_last_pass_left_it():
+    goals = []
+    check(
+        "for i in 0 .. 2\n  move trsl(i, 0, 0)\nend\nmove I",
+        motion_check=lambda g: goals.append(g) or [],
+    )
+    after = goals[-1]
+    assert after.previous is not None and np.allclose(after.previous.t6[:2, 3], (2, 0))
+
+
+# ---- a loop that never ends ----------------------------------------------------------------------
 
 
 def test_a_goal_after_a_while_true_without_break_is_never_reached_so_only_a_warning():

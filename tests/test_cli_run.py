@@ -226,7 +226,9 @@ def test_the_repeats_of_a_warning_are_counted_apart_at_each_statement(tmp_path, 
     assert [n.removeprefix(f"{program}:").split(" (")[0] for n in notes] == [
         "4:3: note: the warning above came 2 more times",
         "5:3: note: the warning above came 2 more times",
-        "8:3: note: the warning above came 4 more times",
+        # the check's warning on the first pass (of the goal alone, after a `depart`) is
+        # printed first, and all five of the run's come after it
+        "8:3: note: the warning above came 5 more times",
         "9:3: note: the warning above came 4 more times",
     ]
 

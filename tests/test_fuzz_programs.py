@@ -63,20 +63,36 @@ def test_well_formed_programs_run_or_stop_at_a_located_error(program):
     _runs_or_fails_located(program)
 
 
+#: A loop's pass in a note, the check's and the run's alike: the loop's line and which pass.
+_PASS = re.compile(
+    r"in the `(?:for|while)` at [^,]*:(\d+):\d+, "
+    r"(?:with \w+ = (-?\d+)|at item (\d+) of|on its pass (\d+))"
+)
+
+
+def _run_order(span, notes) -> tuple[int, ...]:
+    """Where a place stands in the order a run reaches it: the line and pass of each loop around
+    it, outermost first (the notes name them innermost first), then its line."""
+    passes = [m.groups() for m in map(_PASS.match, notes) if m]
+    key = [int(n) for line, *which in reversed(passes) for n in (line, *filter(None, which))]
+    return (*key, span.line)
+
+
 @settings(
     max_examples=150, derandomize=True, deadline=None, suppress_health_check=[HealthCheck.too_slow]
 )
 @given(programs(max_chunks=6, straight=True))
 def test_the_check_reports_an_error_only_where_the_run_of_a_straight_program_stops(program):
-    """Every statement of a straight program runs until one fails: an error the check reports is
-    one the run meets there, unless the run stopped at an earlier one."""
+    """Every statement of a straight program runs until one fails, a loop's on each pass: an error
+    the check reports is one the run meets there, unless the run stopped at an earlier one."""
     errors = rclang.check(program.text, filename="fuzz.rcl", store=perfect_store()).errors
     if not errors:
         return
     session = rclang.Session(store=perfect_store(), seed=0, limits=rclang.Limits(steps=STEPS))
     with pytest.raises(rclang.RclError) as stopped:
         session.execute(program.text, filename="fuzz.rcl", check=False)
-    assert stopped.value.span.line <= min(d.span.line for d in errors), program.text
+    met = _run_order(stopped.value.span, [str(f) for f in stopped.value.frames])
+    assert met <= min(_run_order(d.span, d.notes) for d in errors), program.text
 
 
 # ---- what random programs found, each as the smallest program that shows it --------------------

@@ -136,7 +136,7 @@ def test_motion_hook_gets_known_goals_and_findings_follow_policy():
         "const FAR = trsl(3 m, 0, 0)\nmove FAR\n"
         "try\n  move FAR\nexcept Unreachable\n  print 1\nend\n"
         "if true\n  move FAR\nend\n"
-        "let i = 2\nfor k in 1 .. 2\n  i = k\nend\nmove PLATE * mark(i, 0)\n"
+        "let i = 2\nwhile i < 3\n  i = i + 1\nend\nmove PLATE * mark(i, 0)\n"
     )
     result = check(src, motion_check=hook)
     assert [(d.severity, d.span.line) for d in result.diagnostics] == [

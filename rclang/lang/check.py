@@ -18,10 +18,18 @@ import numpy as np
 
 from ..kinematics import RobotModel
 from . import ast
-from .check_motion import Context, KnownMotions
+from .check_motion import Context, KnownMotions, settings_key
 from .check_types import ExprTypes, Reporter, Sym, lookup
-from .errors import CATCHABLE_KINDS, PLAIN_KINDS, SEQUENCES, UnknownName, walk_problem
+from .errors import (
+    CATCHABLE_KINDS,
+    PLAIN_KINDS,
+    SEQUENCES,
+    LoopPass,
+    UnknownName,
+    walk_problem,
+)
 from .host import MotionCheck, Settings
+from .interpreter import count_pass, walk_pass
 from .library import ANY, BUILTINS, NOTHING, NUMBER, POSE, Builtin, Ty, ty_of
 from .motions import LOOP_NAME_HINT, change_problem, update_hint
 from .nesting import headroom, loop_exits_outside_loops, too_deep
@@ -29,11 +37,18 @@ from .parser import option_statement
 from .runtime import UNKNOWN, Closure, ErrorValue, PosValue
 from .scope import ASSIGNABLE, RESERVED, Binding
 from .source import Diagnostic
-from .values import LENGTH
+from .values import LENGTH, is_whole
 
 __all__ = ["CheckResult", "Earlier", "check"]
 
 ERROR = Ty("error")
+#: The passes of one loop the check follows, of all loops of a program, and the goals it hands
+#: the motion hook on them: beyond them, the first passes and the last. They bound the check's
+#: time: a pass costs about as much as a program of its body (0.2 ms without motions), a goal
+#: about 3 ms (a straight line planned at every servo sample).
+PASSES_FOLLOWED = 100
+PASSES_IN_ALL = 1000
+GOALS_FOLLOWED = 100
 _UNCATCHABLE = {"StepLimit", "Cancelled", "SyntaxError"}
 
 
@@ -152,6 +167,7 @@ class _Checker:
         self.called: set[str] = set()
         self.procs: dict[str, ast.Proc] = {}
         self.value_shown = value_shown
+        self.budget = PASSES_IN_ALL  # loop passes left to follow
 
     def continue_from(self, earlier: Earlier) -> None:
         """Start from the names and the sticky speed earlier programs of the session left: their
@@ -317,9 +333,10 @@ class _Checker:
                 motions.bind(name, "let", v, s.name_span)
             case ast.Assign(name=name, value=value):
                 ty = self.rvalue(value, env, ctx)
+                known = motions.value("let", value, ctx.certain and len(env) == 2)
                 self.assign(name, ty, env, s)
                 if len(env) == 2:
-                    motions.rebind(name, motions.value("let", value, ctx.certain))
+                    motions.rebind(name, known)
             case ast.If(branches=branches, orelse=orelse):
                 before, settings = _types_of(env), motions.settings
                 outcomes, settled = [], []
@@ -405,8 +422,78 @@ class _Checker:
             self.report("error", problem, s.name_span, LOOP_NAME_HINT, "RuntimeError")
         elif not self.refuses(env, var, s.name_span):
             env[0][var] = Sym("loop", ty, s.span)
+        passes = self.known_passes(s)
+        followed, after = {}, None
+        if passes is not None:
+            followed, after = self.follow(s, passes, env, ctx)
         self.motions.bind(var, "loop", UNKNOWN, s.span)
         self.loop_body(body, env, ctx, "for", s.span)
+        self.reporter.merge(followed)
+        if after is not None:  # what the run knows after the loop, as its passes leave it
+            self.motions.restore(after)
+
+    def known_passes(self, s: ast.For) -> tuple[int, Callable[[int], tuple[str, object]]] | None:
+        """How many passes a `for` makes and, for the `k`th (from 0), the note naming it and the
+        value its name takes, when both are known before running (None when not)."""
+        known = self.types.known_here
+        if s.stop is None:
+            items = known(s.start)
+            if not isinstance(items, (list, tuple)):
+                return None
+            items = tuple(items)
+            return len(items), lambda k: (walk_pass(s.var, k, items), items[k])
+        first, last = known(s.start), known(s.stop)
+        if not all(_is_count(v) for v in (first, last)):
+            return None
+        first, last = int(first), int(last)
+        return max(0, last - first + 1), lambda k: (count_pass(s.var, first + k), first + k)
+
+    def follow(self, s: ast.For, passes, env, ctx: Context) -> tuple[dict, tuple | None]:
+        """Check a `for` loop's body once for each pass it makes, its name bound to that pass's
+        value, in the order the run takes them, while the run surely goes on with the next one;
+        a body that may leave by a `break` or `continue` of its own makes what the passes find
+        warnings. Beyond `PASSES_FOLLOWED` passes (or `GOALS_FOLLOWED` goals), the first ones
+        and the last one, from what the body assigns not known; none beyond `PASSES_IN_ALL`.
+        What it finds is reported apart, and all it changes undone, for the body's usual check
+        after it; returned with the motions' state the passes leave when each was followed to
+        its end (else None)."""
+        count, nth = passes
+        last = count - 1
+        types, names, motions = _types_of(env), dict(env[0]), self.motions.saved()
+        inner = replace(ctx.loop_body(), certain=ctx.certain and not _exits(s.body, _EXITS))
+        k, done, steady, skipped = 0, -1, True, False
+        self.motions.following += 1
+        with self.reporter.apart() as followed:
+            while k <= last and self.budget > 0:
+                spent = self.motions.goals_followed >= GOALS_FOLLOWED
+                if k < last and (k >= PASSES_FOLLOWED - 1 or spent):
+                    k, skipped = last, True  # the passes between are left to the run
+                if k != done + 1:
+                    if not steady:  # the last pass would start from settings not known
+                        break
+                    self.motions.forget(s.body)
+                elif k:  # a motion queued before reads a `var` as it is when the arm gets there
+                    self.motions.forget(s.body, "var")
+                self.budget -= 1
+                before = settings_key(self.motions.settings)
+                note, value = nth(k)
+                self.motions.bind(s.var, "loop", value, s.span)
+                self.reporter.passes.append(str(LoopPass("for", s.span, note)))
+                try:
+                    ends = self.block(s.body, env, inner)
+                finally:
+                    self.reporter.passes.pop()
+                if not ends:  # every way through it leaves the loop: no pass follows
+                    break
+                done, steady, k = k, settings_key(self.motions.settings) == before, k + 1
+        self.motions.following -= 1
+        complete = inner.certain and done == last and not skipped
+        after = self.motions.saved() if complete else None
+        _restore(types)
+        env[0].clear()
+        env[0].update(names)
+        self.motions.restore(motions)
+        return followed, after
 
     def loop_body(self, body, env, ctx: Context, keyword: str, span) -> None:
         """A loop's body, which may run any number of times: after the loop, a name has the type
@@ -569,13 +656,21 @@ class _Checker:
         return kinds.pop() if len(kinds) == 1 else ANY
 
 
-def _exits(body) -> bool:
-    """Whether a loop whose body is `body` has a `break` of its own: one that no loop or procedure
-    inside the body encloses."""
+def _is_count(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and is_whole(v)
+
+
+#: The statements that leave a loop's pass before the body's end.
+_EXITS = (ast.Break, ast.Continue)
+
+
+def _exits(body, kinds=ast.Break) -> bool:
+    """Whether a loop whose body is `body` has a `break` (or another of `kinds`) of its own: one
+    that no loop or procedure inside the body encloses."""
     stack = list(body)
     while stack:
         node = stack.pop()
-        if isinstance(node, ast.Break):
+        if isinstance(node, kinds):
             return True
         if not isinstance(node, (ast.While, ast.For, ast.Proc)):
             stack.extend(ast.children(node))

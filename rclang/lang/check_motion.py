@@ -8,7 +8,7 @@ itself; whether its findings are errors depends on where the motion stands (`Con
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -22,7 +22,7 @@ from .runtime import UNKNOWN
 from .source import Span
 from .values import ANGULAR_SPEED, SPEED, is_whole, show
 
-__all__ = ["Context", "KnownMotions"]
+__all__ = ["Context", "KnownMotions", "settings_key"]
 
 #: What a static evaluation may raise when a value is not known or not valid before running:
 #: anything, as a host's function among the predeclared names may raise anything; the run meets
@@ -82,6 +82,10 @@ class KnownMotions:
         # Settings fields that differ by whether a block ran (a branch, a loop's body), each with
         # that block's keyword and place: what the check finds of a motion then only may happen.
         self.varying: dict[str, tuple[str, Span]] = {}
+        # Each goal the hook has checked and what it found, by `_goal_key`.
+        self._checked: dict[tuple, tuple[GoalCheck, tuple[Finding, ...]]] = {}
+        self.following = 0  # the loops whose passes are being followed
+        self.goals_followed = 0  # the goals handed to the hook on those passes
 
     def settle(self, before: Settings, outcomes: list[Settings], keyword: str, span: Span) -> None:
         """The settings after a block that may or may not run, `outcomes` those of each way out
@@ -89,15 +93,43 @@ class KnownMotions:
         a way out of the block gave it, so the check sees what that way leads to, and is noted as
         varying from here (what the check finds with it then only may happen)."""
         changed = {}
-        for name, fields in _OPTION_FIELDS.items():
-            values = [tuple(_field(s, f) for f in fields) for s in outcomes]
+        for name, names in _OPTION_FIELDS.items():
+            values = [tuple(_field(s, f) for f in names) for s in outcomes]
             if any(v != values[0] for v in values[1:]):
                 self.varying.setdefault(name, (keyword, span))
             unlike = [s for s, v in zip(outcomes, values, strict=True)
-                      if v != tuple(_field(before, f) for f in fields)]  # fmt: skip
+                      if v != tuple(_field(before, f) for f in names)]  # fmt: skip
             source = unlike[0] if unlike else outcomes[0]
-            changed.update({f: getattr(source, f) for f in fields})
+            changed.update({f: getattr(source, f) for f in names})
         self.settings = replace(before, **changed)
+
+    def saved(self) -> tuple:
+        """What checking statements changes here, for `restore`."""
+        names = dict(self.static.globals.names)
+        values = {name: b.value for name, b in names.items()}
+        flags = self.settings, self.previous, self.calibrate_seen, self.moved
+        return names, values, flags, self.unused_linear_speed, dict(self.varying)
+
+    def restore(self, saved: tuple) -> None:
+        names, values, flags, self.unused_linear_speed, varying = saved
+        self.static.globals.names.clear()
+        self.static.globals.names.update(names)
+        for name, binding in names.items():
+            binding.value = values[name]
+        self.settings, self.previous, self.calibrate_seen, self.moved = flags
+        self.varying = varying
+
+    def forget(self, body, kind: str | None = None) -> None:
+        """Make the names `body` assigns (those of `kind`, if given) unknown; and, for all of
+        them, the arm's place too: as on a pass after passes not followed."""
+        for node in ast.walk(body):
+            if isinstance(node, (ast.Assign, ast.Update)):
+                name = node.name if isinstance(node, ast.Assign) else node.term
+                binding = self.static.globals.names.get(name)
+                if binding is not None and kind in (None, binding.kind):
+                    binding.value = UNKNOWN
+        if kind is None:
+            self.previous = None
 
     # ---- values known before running -------------------------------------------------------------
 
@@ -364,7 +396,15 @@ class KnownMotions:
         self.previous = known
         if self.motion_check is None:
             return
-        for f in self.motion_check(known):
+        key = _goal_key(known)
+        if key in self._checked:  # the same goal from the same one, as on a loop's earlier pass
+            known, findings = self._checked[key]
+            self.previous = known  # whose end the hook has planned
+        else:
+            findings = tuple(self.motion_check(known))
+            self._checked[key] = known, findings
+            self.goals_followed += self.following > 0
+        for f in findings:
             self._finding(f, known, ctx, {option.name for option in m.options})
 
     def _finding(self, f: Finding, g: GoalCheck, ctx: Context, own: set[str]) -> None:
@@ -403,6 +443,24 @@ _OPTION_FIELDS = {
     "config": ("config",),
     "tool": ("tool_name", "tool"),
 }
+
+
+def _goal_key(g: GoalCheck) -> tuple:
+    """What the hook's findings for a goal depend on. The motion before it is told by its own
+    goal, not by the motions before that: a pass of a loop that repeats the last one's goals
+    from the same goals is not checked again."""
+    return (*_own_goal(g), g.certain, g.caught, g.calibrated_before, g.first,
+            None if g.previous is None else _own_goal(g.previous))  # fmt: skip
+
+
+def _own_goal(g: GoalCheck) -> tuple:
+    arrays = tuple(None if a is None else np.asarray(a).tobytes() for a in (g.t6, g.joints_rad))
+    return (g.verb, g.span, g.guarded, settings_key(g.settings), *arrays)
+
+
+def settings_key(settings: Settings) -> tuple:
+    """The settings as a value that compares and hashes."""
+    return tuple(_field(settings, f.name) for f in fields(Settings))
 
 
 def _field(settings: Settings, name: str):

@@ -154,25 +154,63 @@ _BEFORE_THE_RUN = (
 
 class Reporter:
     """Collects diagnostics once each; `calls` is the stack of procedure calls being checked, so
-    a finding inside a procedure says where it was called from; `caught` the kinds the `try`s
-    around the statement being checked catch."""
+    a finding inside a procedure says where it was called from; `passes` the notes of the loop
+    passes being followed, outermost first, which a finding there names as the run does (each
+    finding of a kind at one place once: for the first pass that has it); `caught` the kinds the
+    `try`s around the statement being checked catch."""
 
     def __init__(self) -> None:
         self.diags: dict[tuple, Diagnostic] = {}
         self.calls: list[tuple[str, Span | None]] = []
+        self.passes: list[str] = []
         self.caught: frozenset[str] = frozenset()
         self.errors_seen = 0  # errors reported, repeats included
+        self._in_passes: set[tuple] = set()  # (severity, kind, span) found on a pass
 
     def report(self, severity, message, span, hint=None, code="", notes=(), figure=None) -> None:
         self.errors_seen += severity == "error"
         key = (severity, message, span)
-        if key not in self.diags:
-            calls = (f"in {name}, called at {at}" for name, at in reversed(self.calls) if at)
-            notes = (*notes, *calls)
-            if severity == "error" and code in self.caught:
-                # An error in the program itself: no run reaches the handler that seems to take it.
-                notes = (*notes, _BEFORE_THE_RUN)
-            self.diags[key] = Diagnostic(severity, message, span, hint, code, notes, figure)
+        if key in self.diags or not self._first_on_a_pass(severity, code, span):
+            return
+        calls = (f"in {name}, called at {at}" for name, at in reversed(self.calls) if at)
+        notes = (*notes, *calls, *reversed(self.passes))
+        if severity == "error" and code in self.caught:
+            # An error in the program itself: no run reaches the handler that seems to take it.
+            notes = (*notes, _BEFORE_THE_RUN)
+        self.diags[key] = Diagnostic(severity, message, span, hint, code, notes, figure)
+
+    def _first_on_a_pass(self, severity, code, span) -> bool:
+        """Whether a finding is the first of its kind at its place on the loop passes followed
+        (True outside them): the run stops at the first."""
+        if not self.passes:
+            return True
+        once = (severity, code, span)
+        if once in self._in_passes:
+            return False
+        self._in_passes.add(once)
+        return True
+
+    @contextmanager
+    def apart(self):
+        """Report into a table of its own, yielded, for `merge` once the block it is about has
+        been checked as usual."""
+        outer = self.diags, self._in_passes
+        self.diags, self._in_passes = {}, set()
+        try:
+            yield self.diags
+        finally:
+            self.diags, self._in_passes = outer
+
+    def merge(self, followed: dict[tuple, Diagnostic]) -> None:
+        """Add what following a loop's passes found (a table from `apart`) to what checking its
+        body once, for any pass, found: a finding both found stays as that check gave it,
+        without a pass's note, unless the pass makes an error of its warning."""
+        for (severity, message, span), d in followed.items():
+            if (severity, message, span) in self.diags or ("error", message, span) in self.diags:
+                continue
+            if self._first_on_a_pass(severity, d.code, span):
+                self.diags.pop(("warning", message, span), None)
+                self.diags[severity, message, span] = d
 
     def in_order(self) -> tuple[Diagnostic, ...]:
         """The diagnostics in source order."""
