@@ -1,5 +1,6 @@
 """A calibration that is evidently wrong is refused, not made current: the rule, its remedies."""
 
+import itertools
 import json
 import math
 
@@ -95,12 +96,30 @@ def test_the_robust_fit_of_a_damaged_set_is_not_refused():
     assert run.report.ok and [r.index for r in run.report.rejected] == [3, 9, 15]
 
 
-def test_three_bad_touches_of_twenty_that_hide_from_the_robust_fit_are_still_refused():
-    # among so few points their pull raises every residual: none stands out, but the noise does
+def test_three_bad_touches_of_twenty_that_hide_each_other_are_all_rejected_and_it_is_saved():
+    # among so few points their pull on the least-squares fit hides them; the robust start does not
     report = calibrate_measurements(
         puma560(), _damaged(_measurements(1, 0.1, 20)), InMemoryStore(), robot=ROBOT, robust=True
     ).report
-    assert report.rejected == () and not report.ok and report.refused == "misfit"
+    assert report.ok and report.store_version == 1
+    assert sorted(r.index for r in report.rejected) == [3, 9, 15]
+    assert all(r.residual_mm == pytest.approx(4.0, abs=0.5) for r in report.rejected)
+    assert all(r.reason.endswith("sigma from the fit without it, beyond 4 sigma")
+               for r in report.rejected)  # fmt: skip
+    assert report.points_used == 17 and report.sigma_mm < 0.15
+
+
+def test_several_mis_seated_touches_among_twenty_random_poses_are_all_found_and_only_they():
+    nominal = puma560()
+    for bad, seed in itertools.product((2, 3, 4), range(10)):
+        meas = _measurements(100 + seed, 0.1)
+        rng = np.random.default_rng(seed)
+        which = rng.choice(len(meas), size=bad, replace=False)
+        way = rng.normal(size=(bad, 3))
+        tip = np.array(meas.tip_mm)
+        tip[which] += way / np.linalg.norm(way, axis=1, keepdims=True) * rng.uniform(1, 5, (bad, 1))
+        fit = identify(nominal, Measurements(meas.q, tip), robust=True)
+        assert sorted(r.index for r in fit.rejected) == sorted(which), (bad, seed)
 
 
 def _validation(nominal, precise, predicted) -> ValidationReport:

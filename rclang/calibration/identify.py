@@ -630,16 +630,110 @@ def _normal_equations(fit: _Fit) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
     return fit.A.reshape(m, 3, -1), fit.r.reshape(m, 3), fit.A.T @ fit.A, fit.A.T @ fit.r
 
 
+def _solve_linearised(G, b) -> tuple[np.ndarray, np.ndarray] | None:
+    """A square root of G⁻¹ (root @ rootᵀ = G⁻¹) and the step G⁻¹b of the fit linearised at the
+    estimate whose normal equations over the points kept are G = AᵀA and b = Aᵀr; None where
+    those points no longer determine the free parameters (G singular)."""
+    lam, V = np.linalg.eigh(G)
+    if lam[0] <= 1e-12 * lam[-1]:
+        return None
+    root = V / np.sqrt(lam)
+    return root, root @ (root.T @ b)
+
+
 def _studentized_linearised(A, r, G, b, kept) -> np.ndarray | None:
     """The `kept` points' studentized residuals on the fit linearised at the estimate whose
     normal equations, G = AᵀA and b = Aᵀr over the kept points' rows, are given; None where the
     kept points no longer determine the free parameters (G singular)."""
-    lam, V = np.linalg.eigh(G)
-    if lam[0] <= 1e-12 * lam[-1]:
+    if (solved := _solve_linearised(G, b)) is None:
         return None
-    root = V / np.sqrt(lam)  # root @ rootᵀ = G⁻¹
-    step = root @ (root.T @ b)
+    root, step = solved
     return _studentized_from(A[kept] @ root, r[kept] - A[kept] @ step)
+
+
+def _predicted_linearised(A, r, G, b, out) -> np.ndarray | None:
+    """The residuals of the points `out` of a fit (linearised as `_studentized_linearised`'s)
+    from its prediction, each in units of its own prediction error, sqrt(eᵀ (I + Bᵢ Bᵢᵀ)⁻¹ e):
+    the same figure as a fitted point's studentized residual on the fit without it."""
+    if (solved := _solve_linearised(G, b)) is None:
+        return None
+    root, step = solved
+    B = A[out] @ root
+    e = (r[out] - A[out] @ step)[..., None]
+    g = np.linalg.solve(np.eye(3) + B @ B.swapaxes(1, 2), e)
+    return np.sqrt(np.maximum((e * g).sum(axis=(1, 2)), 0.0))
+
+
+#: The robust start's losses on a point's 3D whitened residual z² (in the noise assumed), as the
+#: weight each gives the point (the loss's derivative in z²), with the scale c² of z²: soft_l1
+#: first (convex: one minimum, found from the least-squares fit), then Cauchy's (redescending: a
+#: gross outlier's weight falls toward zero, so several cannot share out their pull), from soft_l1's.
+ROBUST_LOSSES = (
+    (lambda u: 1.0 / np.sqrt(1.0 + u), 3.0),
+    (lambda u: 1.0 / (1.0 + u), 3.0 * 2.385**2),
+)
+#: Iterations of reweighting per loss, at most (each a p x p solve over all the points).
+ROBUST_ITERATIONS = 30
+
+
+def _robust_residuals(A, r) -> np.ndarray:
+    """Per point, the 3D whitened residual (m,) of the robust fit (`ROBUST_LOSSES`, reweighted
+    least squares) of the fit linearised at its estimate, A (m, 3, p) and r (m, 3)."""
+    m, _, p = A.shape
+    w = np.ones(m)
+    e = r
+    for weight, c2 in ROBUST_LOSSES:
+        for _ in range(ROBUST_ITERATIONS):
+            root_w = np.sqrt(w)[:, None]
+            Aw = (A * root_w[..., None]).reshape(-1, p)
+            step = np.linalg.lstsq(Aw, (r * root_w).ravel(), rcond=None)[0]
+            e = r - A @ step
+            w_next = weight(np.sum(e**2, axis=1) / c2)
+            if np.max(np.abs(w_next - w)) < 1e-6:
+                break
+            w = w_next
+    return np.linalg.norm(e, axis=1)
+
+
+def _rejections_robust(
+    fit: _Fit, threshold: float, may_reject: Callable[[int], bool]
+) -> list[tuple[int, float]]:
+    """The fit's points (indices into it) to leave out at once, worst first, each with its
+    outlyingness on the fit without them all: the points whose residual from the robust fit
+    (`_robust_residuals`) is beyond `threshold` in the larger of the assumed noise and the
+    noise that fit shows, as many as `may_reject` lets go, less those which, judged from the
+    least-squares fit of the others (`_predicted_linearised`, in the noise the kept points show),
+    are not beyond it after all: the least outlying of them goes back in, one at a time."""
+    from scipy.special import chdtri
+
+    A, r, G, b = _normal_equations(fit)
+    e = _robust_residuals(A, r)
+    shown = max(1.0, float(np.median(e**2)) / chdtri(3, 0.5))
+    out: list[int] = []
+    for k in np.argsort(-e):
+        if e[k] <= threshold * np.sqrt(shown) or not may_reject(len(out)):
+            break
+        out.append(int(k))
+    kept = np.ones(len(r), dtype=bool)
+    kept[out] = False
+    G = G - np.einsum("kip,kiq->pq", A[out], A[out])
+    b = b - np.einsum("kip,ki->p", A[out], r[out])
+    while out:
+        t_kept = _studentized_linearised(A, r, G, b, kept)
+        t_out = _predicted_linearised(A, r, G, b, out)
+        if t_kept is None or t_out is None:
+            return []
+        t = np.zeros(len(r))
+        t[kept] = t_kept
+        t_out = t_out / _noise_factor(A, r, G, b, kept, t)
+        least = int(np.argmin(t_out))
+        if t_out[least] > threshold:
+            return sorted(zip(out, t_out.tolist(), strict=True), key=lambda kt: -kt[1])
+        k = out.pop(least)
+        kept[k] = True
+        G += A[k].T @ A[k]
+        b += A[k].T @ r[k]
+    return []
 
 
 def _outlyingness(A, r, G, b, kept, t: np.ndarray) -> np.ndarray:
@@ -649,6 +743,12 @@ def _outlyingness(A, r, G, b, kept, t: np.ndarray) -> np.ndarray:
     while a bad touch leaves the median alone; judged with the bad touch in the fit, its pull
     would raise every other point's residual, and among few points (20 touches, 25 parameters)
     that raises the median enough to hide it and others beside it."""
+    return t / _noise_factor(A, r, G, b, kept, t)
+
+
+def _noise_factor(A, r, G, b, kept, t: np.ndarray) -> float:
+    """The larger of 1 and the noise the `kept` points show against the noise assumed, from their
+    studentized residuals `t` (zero elsewhere): `_outlyingness`'s unit."""
     from scipy.special import chdtri
 
     def noise_shown(t_others: np.ndarray) -> float:
@@ -656,7 +756,7 @@ def _outlyingness(A, r, G, b, kept, t: np.ndarray) -> np.ndarray:
 
     if noise_shown(t[kept]) <= 1.0:
         # a bad touch's pull can hide it only by raising the noise shown above the assumed
-        return t
+        return 1.0
     worst = int(np.argmax(t))
     others = kept.copy()
     others[worst] = False
@@ -665,7 +765,7 @@ def _outlyingness(A, r, G, b, kept, t: np.ndarray) -> np.ndarray:
     )
     if shown is None:
         shown = t[others]
-    return t / np.sqrt(max(1.0, noise_shown(shown)))
+    return float(np.sqrt(max(1.0, noise_shown(shown))))
 
 
 def _chi2_3_for_sigma(k: float) -> float:
@@ -913,8 +1013,9 @@ def _fit_rejecting_outliers(
 ) -> _RobustFit:
     """Fit the `used` points (joints (M, n) rad, tips and noise (M, 3) mm), then, while the most
     outlying point is beyond `reject_sigma` (in sigma of one axis), leave it out, at most
-    `max_reject_fraction` of the points and never below MIN_DOF. The points are judged one at a
-    time on the fit linearised at its estimate (`_rejections_linearised`), then the kept ones are
+    `max_reject_fraction` of the points and never below MIN_DOF. With `robust`, the points a
+    robust fit finds beyond it leave first, together (`_rejections_robust`). The points are then
+    judged one at a time on the fit linearised at its estimate (`_rejections_linearised`), then the kept ones are
     fitted again from that estimate, and judged again on that fit (its estimate, covariance and
     residuals are the result). Without `robust` the first such point is only warned of. `start`:
     the tips and Jacobian (`tip_and_position_jacobian`) of the used points at x0 or nominal, if
@@ -934,8 +1035,20 @@ def _fit_rejecting_outliers(
 
     if start is not None:
         start = _whiten(tip_mm[used], sig_mm[used], free, *start)
+    robust_start = robust
     while True:
         fit = _gauss_newton(nominal, q[used], tip_mm[used], sig_mm[used], free, x0, max_iter, start)
+        if robust_start:
+            # several bad touches among few points pull the least-squares fit toward them until
+            # none stands out: the robust fit, which they cannot pull, names them all at once
+            robust_start = False
+            if dropped := _rejections_robust(fit, threshold, may_reject):
+                rows = np.flatnonzero(used)
+                for k, t_k in dropped:
+                    used[rows[k]] = False
+                    order.append((int(rows[k]), t_k))
+                x0, start = fit.x, _without_points(fit, [k for k, _ in dropped])
+                continue
         everyone = np.ones(len(fit.r) // 3, dtype=bool)
         t = _outlyingness(*_normal_equations(fit), everyone, _studentized(fit))
         worst = int(np.argmax(t))
@@ -1042,9 +1155,9 @@ def identify(
     """Identify `nominal`'s errors from measured world tip positions.
 
     `nominal.tool` must be the probe tool the measurements were made with. `sigma_mm` is the
-    measurement noise per world axis (scalar, (M,) or (M, 3)). `robust` rejects, one at a time
-    and worst first, points whose studentized residual is beyond `reject_sigma` (at most
-    `max_reject_fraction` of them). `identifiable` forces the parameter mask (default: found from
+    measurement noise per world axis (scalar, (M,) or (M, 3)). `robust` rejects points whose
+    studentized residual is beyond `reject_sigma` (at most `max_reject_fraction` of them): first
+    those a robust fit finds at once (`_rejections_robust`), then one at a time, worst first. `identifiable` forces the parameter mask (default: found from
     the data). `where(i)` names where point i came from (as `FILE:LINE`) in the refusals and
     warnings that name a point. Raises `CalibrationRefused` on too few points, a degenerate pose
     set or a failed fit.
