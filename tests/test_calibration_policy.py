@@ -13,6 +13,7 @@ from rclang.api.calibrate import (
     REFUSE_NOISE_RATIO,
     CalibrationReport,
     ValidationReport,
+    calibrate_cell,
     calibrate_measurements,
     judge,
 )
@@ -21,7 +22,9 @@ from rclang.calibration.identify import MIN_DOF
 from rclang.calibration.measurements import measurements_csv
 from rclang.calibration.synthetic import random_errors, random_joints, synthetic_measurements
 from rclang.kinematics import Measurements, puma560
+from rclang.kinematics.transforms import trans
 from rclang.params import InMemoryStore, ParameterStore
+from rclang.sim import SimulatedCell, plate_frame
 from tests.cli_support import rclang
 
 ROBOT = "arm-1"
@@ -129,16 +132,19 @@ def _validation(nominal, precise, predicted) -> ValidationReport:
 @pytest.mark.parametrize(
     ("nominal", "precise", "predicted", "instrument", "refused"),
     [
-        (2.0, 0.05, 0.06, 0.0, False),  # the calibration helps
-        (0.017, 0.04, 0.06, 0.0, False),  # an arm already accurate: nominal moves as good as any
+        (2.0, 0.05, 0.06, None, False),  # the calibration helps
+        (0.017, 0.04, 0.06, None, False),  # an arm already accurate: nominal moves as good as any
         (2.0, 2.1, 0.06, 0.01, True),  # no better than nominal, far beyond its own prediction
-        (2.0, 0.5, 0.06, 0.0, False),  # worse than predicted, but pmove beats move by far
+        (2.0, 2.1, 0.06, None, True),  # the same, the instrument's noise not reported
+        (2.0, 0.5, 0.06, None, False),  # worse than predicted, but pmove beats move by far
         # a program's PLATE 2 mm from the cell's: the fit absorbs the shift, pmove carries it
         (2.116, 2.008, 0.080, 0.01, True),
-        (math.nan, math.nan, math.nan, 0.0, False),  # every visit stopped: nothing to compare
+        (math.nan, math.nan, math.nan, None, False),  # every visit stopped: nothing to compare
         # an accurate arm, touches finer than the tracker: its 0.017 mm is in every reading
         (0.0157, 0.0175, 0.004, 0.01, False),
-        (0.0157, 0.0175, 0.004, 0.0, True),
+        (0.0157, 0.0175, 0.004, 0.0, True),  # an instrument that says it adds nothing
+        (0.0157, 0.0175, 0.004, None, False),  # one that does not say: it may be its own noise
+        (0.0157, 1.99, 0.09, None, True),  # an accurate arm the calibration made far worse
     ],
 )
 def test_the_validation_refuses_precise_moves_no_better_than_nominal_and_far_off_expected(
@@ -150,6 +156,38 @@ def test_the_validation_refuses_precise_moves_no_better_than_nominal_and_far_off
     verdict = judge(fit, meas, validation, instrument_noise_mm=instrument)
     assert verdict.ok is not refused
     assert verdict.rule == ("validation" if refused else "")
+    # saved only because the nominal error may be all the instrument's: said so
+    could_not_judge = not refused and instrument is None and nominal <= 2 * precise > 6 * predicted
+    assert (verdict.warning != "") is could_not_judge
+
+
+class UnstatedInstrument(SimulatedCell):
+    """A cell whose controller does not report its instrument's noise."""
+
+    @property
+    def instrument_noise_mm(self):
+        raise AttributeError("instrument_noise_mm")
+
+
+def test_a_good_calibration_of_an_accurate_arm_is_saved_where_the_instrument_s_noise_is_unknown():
+    # touches of 5 um: the calibration predicts 4 um, the tracker's 17 um is in every reading
+    cell = UnstatedInstrument(truth="nominal", noise_mm=0.005)
+    store = InMemoryStore()
+    report = calibrate_cell(cell, store, points=15, sigma_mm=0.005).report
+    assert report.ok and report.store_version == 1 and report.refused is None
+    said = [w for w in report.warnings if w.startswith("the validation could not judge")]
+    assert len(said) == 1 and "does not report" in said[0]
+    assert said[0] in store.current(cell.identity).info["warnings"]
+
+
+def test_a_wrong_calibration_of_an_accurate_arm_is_still_refused_where_its_noise_is_unknown():
+    # the program's PLATE 2 mm from the cell's: the fit takes the shift into the base, and the
+    # precise moves carry it, 2 mm off where the nominal ones are 0.016 mm
+    cell = UnstatedInstrument(truth="nominal")
+    store = InMemoryStore()
+    run = calibrate_cell(cell, store, points=15, plate=plate_frame() @ trans(2.0, 0.0, 0.0))
+    assert not run.report.ok and run.report.refused == "validation"
+    assert store.identities() == ()
 
 
 def test_a_refused_report_s_json_carries_the_fit_and_the_rule():

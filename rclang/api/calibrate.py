@@ -53,6 +53,7 @@ from .probe_robot import CellProbe, PlateZone
 
 __all__ = [
     "API_REMEDIES",
+    "CANNOT_TELL_FACTOR",
     "COMMAND_REMEDIES",
     "NO_BETTER_FRACTION",
     "REFUSE_NOISE_RATIO",
@@ -93,6 +94,10 @@ REFUSE_NOISE_RATIO = 3.0
 #: accurate, whose nominal moves are as good as any.
 REFUSE_PREDICTED_RATIO = 3.0
 NO_BETTER_FRACTION = 0.5
+#: Where the instrument does not report its noise, a nominal moves' error within this many times
+#: the touches' 3D noise may be the instrument's own: the halving test cannot tell an accurate arm
+#: from a wrong calibration there, and the nominal error stands for what the instrument adds.
+CANNOT_TELL_FACTOR = 5.0
 
 
 def assumed_noise_mm(noise_mm: float | None) -> float:
@@ -310,11 +315,13 @@ API_REMEDIES = Remedies("robust=True", "sigma_mm=SIGMA", "accept=True")
 @dataclass(frozen=True)
 class Verdict:
     """Whether a calibration may be made current: `rule` names the rule that refuses it ("" when
-    none does), `seen` says what it saw, `causes` what usually makes it so."""
+    none does), `seen` says what it saw, `causes` what usually makes it so; `warning` what a
+    calibration made current should say of a rule that could not judge it ("" when none)."""
 
     rule: str = ""
     seen: str = ""
     causes: str = ""
+    warning: str = ""
 
     @property
     def ok(self) -> bool:
@@ -326,15 +333,19 @@ def judge(
     measurements: Measurements,
     validation: ValidationReport | None = None,
     *,
-    instrument_noise_mm: float = 0.0,
+    instrument_noise_mm: float | None = None,
     where: Callable[[int], str] | None = None,
     remedies: Remedies = API_REMEDIES,
 ) -> Verdict:
     """Refuse a calibration whose fit shows more than `REFUSE_NOISE_RATIO` times the noise assumed
     ("misfit"), or whose precise moves at the validation did not halve the nominal moves' error
     and were more than `REFUSE_PREDICTED_RATIO` times the error it predicts there, with what the
-    instrument that measured them adds (`instrument_noise_mm` per axis) ("validation").
-    `measurements` are those fitted; `where(i)` names where point i came from."""
+    instrument that measured them adds (`instrument_noise_mm` per axis; None when it does not
+    say) ("validation"). Where the instrument does not say and the nominal moves' error is
+    within `CANNOT_TELL_FACTOR` times the touches' noise, that error may be the instrument's
+    own: it is taken as what the instrument adds, and a calibration refused only for want of it
+    is saved with a warning saying so. `measurements` are those fitted; `where(i)` names where
+    point i came from."""
     ratio = fit.sigma_mm / fit.sigma_expected_mm
     if ratio > REFUSE_NOISE_RATIO:
         return Verdict(
@@ -350,18 +361,33 @@ def judge(
     if v is None or not (v.precise_rms_mm >= NO_BETTER_FRACTION * v.nominal_rms_mm):  # NaN
         return Verdict()
     # the instrument's own noise is in every reading, of an arm that is already accurate too
-    expected = math.hypot(v.predicted_rms_mm, math.sqrt(3.0) * instrument_noise_mm)
-    if v.precise_rms_mm > REFUSE_PREDICTED_RATIO * expected:
-        return Verdict(
-            "validation",
-            f"at the validation the precise moves (RMS {v.precise_rms_mm:.3g} mm) did not halve "
-            f"the nominal moves' error ({v.nominal_rms_mm:.3g} mm) and were "
-            f"{v.precise_rms_mm / expected:.1f} times the error expected there ({expected:.3g} "
-            "mm, the calibration's prediction with the instrument's noise)",
-            "the plate, the tool or the instrument not where the model has them, or mis-seated "
-            f"touches ({remedies.robust} rejects them)",
-        )
-    return Verdict()
+    reading = math.sqrt(3.0) * (instrument_noise_mm or 0.0)
+    expected = math.hypot(v.predicted_rms_mm, reading)
+    if v.precise_rms_mm <= REFUSE_PREDICTED_RATIO * expected:
+        return Verdict()
+    touches = math.sqrt(3.0) * max(fit.sigma_mm, fit.sigma_expected_mm)
+    if instrument_noise_mm is None and v.nominal_rms_mm <= CANNOT_TELL_FACTOR * touches:
+        # precise moves cannot halve an error that may be all the instrument's: it bounds that
+        floor = math.hypot(v.predicted_rms_mm, v.nominal_rms_mm)
+        if v.precise_rms_mm <= REFUSE_PREDICTED_RATIO * floor:
+            return Verdict(
+                warning=f"the validation could not judge this calibration: its precise moves "
+                f"(RMS {v.precise_rms_mm:.3g} mm) did not halve the nominal moves' error "
+                f"({v.nominal_rms_mm:.3g} mm), which is within {CANNOT_TELL_FACTOR:g} times the "
+                f"touches' noise ({touches:.3g} mm in 3D) and may be all the instrument's, whose "
+                "noise the controller does not report; they were "
+                f"{v.precise_rms_mm / expected:.1f} times the calibration's prediction, "
+                f"{v.precise_rms_mm / floor:.1f} times it with the nominal moves' error added"
+            )
+    return Verdict(
+        "validation",
+        f"at the validation the precise moves (RMS {v.precise_rms_mm:.3g} mm) did not halve "
+        f"the nominal moves' error ({v.nominal_rms_mm:.3g} mm) and were "
+        f"{v.precise_rms_mm / expected:.1f} times the error expected there ({expected:.3g} "
+        "mm, the calibration's prediction with the instrument's noise)",
+        "the plate, the tool or the instrument not where the model has them, or mis-seated "
+        f"touches ({remedies.robust} rejects them)",
+    )
 
 
 def _refused_message(verdict: Verdict, store, robot: str, remedies: Remedies, kept: str) -> str:
@@ -401,7 +427,9 @@ def _save_judged(
         error = _refused_message(verdict, store, robot, remedies, kept and f"; {kept}")
         return replace(fit_report(None), ok=False, error=error, refused=verdict.rule), None
     warnings = (
-        () if verdict.ok else (f"accepted although it would have been refused: {verdict.seen}",)
+        (verdict.warning,) * bool(verdict.warning)
+        if verdict.ok
+        else (f"accepted although it would have been refused: {verdict.seen}",)
     )
     if warnings:
         info = calibrated.info
@@ -515,7 +543,7 @@ def calibrate_cell(
         if w
     )
     # an instrument that says how noisy it is (the simulated tracker does) sharpens the verdict
-    instrument = getattr(controller, "instrument_noise_mm", 0.0)
+    instrument = getattr(controller, "instrument_noise_mm", None)
     verdict = judge(fit, meas, validation, instrument_noise_mm=instrument, remedies=remedies)
 
     def fit_report(version: int | None, warnings=()) -> CalibrationReport:
