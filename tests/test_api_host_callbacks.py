@@ -175,3 +175,37 @@ def test_a_hosts_function_raising_during_the_static_pass_leaves_the_value_unknow
     assert result.ok, result.format()
     with pytest.raises(VisualiserDied):
         rclang.run("const H = sensor()\nprint H", predeclared=names)
+
+
+CALIBRATE = "cal = calibrate using PEG on PLATE points 20\nprint now()\n"
+
+
+def test_a_calibrate_statement_shows_its_probe_motions_to_on_sample_and_the_trace():
+    seen = []
+    trace = io.StringIO()
+    result = rclang.run(CALIBRATE, on_sample=lambda t, q, pose: seen.append(t), trace=trace)
+    end_s = float(result.output[0].split()[0])
+    t = np.array(seen)
+    assert len(t) > 10_000 and np.all(np.diff(t) > 0)
+    assert t[0] < 0.1 and t[-1] == pytest.approx(end_s, abs=1e-6)
+    rows = trace.getvalue().splitlines()[1:]
+    assert len(rows) == len(t)
+
+
+def test_a_cancel_stops_a_calibrate_statement_at_once_rather_than_skipping_a_touch(tmp_path):
+    from rclang.params import ParameterStore
+
+    cancel = threading.Event()
+    touches = []
+
+    def on_progress(i, n, status):
+        touches.append(status)
+        if i == 3:
+            cancel.set()
+
+    store = ParameterStore(tmp_path)
+    with pytest.raises(rclang.Cancelled) as e:
+        rclang.run(CALIBRATE, store=store, cancel=cancel, on_progress=on_progress)
+    assert e.value.span.line == 1
+    assert len(touches) == 4  # the touch under way when the cancel came is the last
+    assert store.history("sim-hayati1988") == ()

@@ -50,6 +50,7 @@ from ..lang.host import CalibrateRequest
 from ..params import ParameterStore, StoreError
 from ..sim.plate import GRID_SIZE, PLATE_HALF_SIZE_MM, mark_frame, plate_frame
 from .probe_robot import CellProbe, PlateZone
+from .samples import watched
 
 __all__ = [
     "API_REMEDIES",
@@ -784,22 +785,24 @@ def _visit(arm: CellProbe, T, mark, config, model, cal: CalibratedModel) -> Vali
 
 def calibration_service(request: CalibrateRequest, host) -> CalibrationReport:
     """The `calibrate using TOOL on PLATE points N [noise SIGMA] [robust] [accept] [dry]` statement, run
-    through a language host: `calibrate_cell` on the host's `controller`, saving into its `store`
+    through a language host: `calibrate_cell` on the host's `controller` (its samples seen by the
+    host's callback, trace and pacing, its cancel checked after each motion), saving into its `store`
     (the parameter store its `pmove` reads), with its `seed` and `on_progress`. The statement's
     `noise` is the `sigma_mm` the design and the fit assume (default the cell's, `SIGMA_MM`), its
     `robust` rejects mis-seated touches, its `accept` saves a calibration `judge` refuses."""
-    return calibrate_cell(
-        host.controller,
-        host.store,
-        points=request.points,
-        tool=request.tool,
-        tool_name=request.tool_name,
-        plate=request.plate,
-        seed=host.seed,
-        dry=request.dry,
-        robust=request.robust,
-        sigma_mm=assumed_noise_mm(request.noise_mm),
-        on_progress=host.on_progress,
-        accept=request.accept,
-        remedies=STATEMENT_REMEDIES,
-    ).report
+    with watched(host) as controller:
+        return calibrate_cell(
+            controller,
+            host.store,
+            points=request.points,
+            tool=request.tool,
+            tool_name=request.tool_name,
+            plate=request.plate,
+            seed=host.seed,
+            dry=request.dry,
+            robust=request.robust,
+            sigma_mm=assumed_noise_mm(request.noise_mm),
+            on_progress=host.on_progress,
+            accept=request.accept,
+            remedies=STATEMENT_REMEDIES,
+        ).report

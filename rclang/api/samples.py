@@ -10,16 +10,26 @@ one call. Poses are computed for a whole chunk at once.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import TextIO
 
 import numpy as np
 
+from ..controller import capabilities
 from ..kinematics import fk
 from ..kinematics.transforms import rpy_from_rotation
 from ..lang.errors import Cancelled
 
-__all__ = ["TRACE_COLUMNS", "HostCallbackError", "SampleSink", "Trace", "cancel_check", "hosts_own"]
+__all__ = [
+    "TRACE_COLUMNS",
+    "HostCallbackError",
+    "SampleSink",
+    "Trace",
+    "cancel_check",
+    "hosts_own",
+    "watched",
+]
 
 #: How far behind wall-clock time pacing may fall before it stops trying to catch up (s).
 _PACE_SLACK_S = 0.25
@@ -138,6 +148,60 @@ class SampleSink:
             host.stop("the program was cancelled")
             self._origin = None
             raise Cancelled("the program was cancelled while the arm was moving")
+
+
+class _CancelCarried(BaseException):
+    """A cancel met inside a routine that drives the controller itself (a calibration's probe
+    routine), carried past its handlers of motion failures, which would skip a touch for it."""
+
+    def __init__(self, error: Cancelled) -> None:
+        super().__init__(str(error))
+        self.error = error
+
+
+class _Watched:
+    """The host's controller as a routine of its own drives it: what each execution ran goes to
+    the host's sink (the per-sample callback, the trace, pacing) and the cancel check follows it,
+    as between a motion's chunks."""
+
+    def __init__(self, host) -> None:
+        self._host = host
+        self._inner = host.controller
+
+    def __getattr__(self, name: str):
+        return getattr(self._inner, name)
+
+    def execute(self, trajectory, guard=(), *, until_t=None):
+        if guard:
+            ex = self._inner.execute(trajectory, guard, until_t=until_t)
+        else:
+            ex = self._inner.execute(trajectory, until_t=until_t)
+        host = self._host
+        if len(ex.t_s):
+            host.sink.samples(host, np.asarray(ex.t_s), np.asarray(ex.q), host.model)
+        try:
+            host.sink.check_cancel(host)
+        except Cancelled as c:
+            raise _CancelCarried(c) from None
+        return ex
+
+
+@contextmanager
+def watched(host) -> Iterator:
+    """The controller for a routine that runs the arm without the host's queue (a `calibrate`
+    statement's probing): watched by the host's sink when someone watches, a cancel raised as
+    `Cancelled` once the routine has let go. A controller without guarded execution and an
+    instrument is given as it is, for the routine to refuse it in its own words, and so is the
+    controller of a host with no sink (one driving the calibration service itself)."""
+    inner = host.controller
+    sink = getattr(host, "sink", None)
+    if sink is None or not sink.chunked or not {"guard", "instrument"} <= capabilities(inner):
+        yield inner
+        return
+    try:
+        yield _Watched(host)
+    except _CancelCarried as c:
+        raise c.error from None
 
 
 #: The trace's columns: virtual time; the joints (Table 1's convention); the commanded tool
