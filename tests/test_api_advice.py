@@ -244,3 +244,74 @@ def test_an_else_branch_is_checked_with_the_settings_before_the_if_not_its_sibli
         f"  {_LINE_START}  {_LINE_ONLY_FAILS}\nend\n"
     )
     assert not [d for d in rclang.check(src).diagnostics if "joint 6" in d.message]
+
+
+HOVER = "PLATE * mark(4, 2) * trsl(0, 0, -30 mm)"
+# HOME with joint 5 turned to +60 deg: the wrist flipped, elsewhere HOME's configuration.
+FLIPPED_HOME = "movej (195 deg, -110 deg, -10 deg, 0, 60 deg, 15 deg)"
+
+
+def config_warnings(src: str) -> list:
+    result = rclang.check(src)
+    assert result.ok, [d.format() for d in result.diagnostics]
+    return [w for w in result.warnings if "changes configuration" in w.message]
+
+
+@pytest.mark.parametrize(
+    "asked",
+    [
+        f"move {HOVER} config lefty, flip",
+        f"config lefty\nmove {HOVER} config flip",
+        f"config lefty, flip\nmove {HOVER}",
+    ],
+)
+def test_a_configuration_change_the_program_asked_for_is_no_warning(asked):
+    assert config_warnings(f"move {HOVER}\n{asked}\n") == []
+
+
+def test_a_change_of_a_bit_nobody_asked_for_is_warned_naming_the_bit_and_its_keeping_config():
+    (w,) = config_warnings(f"{FLIPPED_HOME}\nmove {HOVER}\n")
+    assert (
+        w.message == "the arm changes configuration from righty,above,flip to righty,above,noflip"
+    )
+    assert w.hint == (
+        "no `config` asked for noflip (the default configuration's wrist), and the motion "
+        "changes the wrist from flip to noflip, which swings the arm through a singularity: "
+        "write `config flip` to keep it"
+    )
+    assert config_warnings(f"{FLIPPED_HOME}\nmove {HOVER} config noflip\n") == []
+
+
+def test_a_change_asked_on_one_bit_warns_of_the_other_bit_only():
+    src = f"move {HOVER} config lefty, flip\nmove {HOVER} config noflip\n"
+    (w,) = config_warnings(src)
+    assert w.message == "the arm changes configuration from lefty,above,flip to righty,above,noflip"
+    assert w.hint.startswith(
+        "no `config` asked for righty (the default configuration's shoulder), and the motion "
+        "changes the shoulder from lefty to righty,"
+    )
+    assert w.hint.endswith("write `config lefty` to keep it")
+
+
+def test_under_config_auto_a_change_is_warned_with_the_whole_configuration_that_keeps_it():
+    (w,) = config_warnings(f"{FLIPPED_HOME}\nconfig auto\nmove {HOVER}\n")
+    assert w.hint.startswith("under `config auto` the motion changes the wrist from flip to noflip")
+    assert w.hint.endswith("write `config righty, above, flip` to keep its configuration")
+
+
+def test_config_auto_forgets_the_configuration_words_asked_before():
+    moves = f"move {HOVER} config lefty, flip\nmove {HOVER} config noflip\n"
+    assert config_warnings(f"config righty\n{moves}") == []
+    (w,) = config_warnings(f"config righty\nconfig auto\n{moves}")
+    assert "no `config` asked for righty" in w.hint
+
+
+def test_the_run_warns_of_the_configuration_changes_the_check_warns_of():
+    asked = f"move {HOVER}\nmove {HOVER} config lefty, flip\n"
+    unasked = f"{FLIPPED_HOME}\nmove {HOVER}\n"
+    for src in (asked, unasked):
+        run = [w for w in rclang.run(src).warnings if "changes configuration" in w.message]
+        assert [(w.message, w.hint) for w in run] == [
+            (w.message, w.hint) for w in config_warnings(src)
+        ]
+    assert config_warnings(unasked)

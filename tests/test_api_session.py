@@ -194,7 +194,9 @@ def test_check_samples_straight_lines_and_warns_about_configuration_changes():
     assert [d.code for d in line.errors] == ["JointLimit"] and "% of the motion" in line.errors[
         0
     ].message
-    change = rclang.check(f"move {HOVER}\nmove {HOVER} config lefty, flip")
+    # from HOME with the wrist flipped to the default noflip, which no `config` asked for
+    flipped = "movej (195 deg, -110 deg, -10 deg, 0, 60 deg, 15 deg)"
+    change = rclang.check(f"{flipped}\nmove {HOVER}")
     assert change.ok and [d.code for d in change.warnings] == ["ConfigUnavailable"]
 
 

@@ -110,16 +110,9 @@ class MotionChecker:
         # A movej's joints are the configuration it asks for, which no `config` changes.
         if q_prev is not None and g.verb != "movej":
             before, after = Config.of(self.model, q_prev), Config.of(self.model, q_end)
-            if before != after:
-                findings.append(
-                    Finding(
-                        "warning",
-                        f"the arm changes configuration from {before} to {after}",
-                        "ConfigUnavailable",
-                        "a configuration change swings the arm through a singularity; give "
-                        "`config` to keep one",
-                    )
-                )
+            change = _unasked_change(g.settings, before, after)
+            if change is not None:
+                findings.append(change)
         if not g.guarded and self.contact_depth is not None:
             collision = self._collision(g, plan, along=q_prev is not None)
             if collision is not None:
@@ -220,6 +213,38 @@ class MotionChecker:
         if s.mode != "cartesian":
             near = _goal_singularity(model, plan.end_q)
         return plan, near
+
+
+def _unasked_change(settings, before: Config, after: Config) -> Finding | None:
+    """The warning for a motion that takes the arm from configuration `before` to `after`
+    where a bit changes that the program did not ask for (`settings.config_asked`): one it
+    asked is intended. The hint names the bits nobody asked and the `config` that keeps them."""
+    axes = [a for a in ("shoulder", "elbow", "wrist") if getattr(before, a) != getattr(after, a)]
+    unasked = [a for a in axes if getattr(after, a) not in settings.config_asked]
+    if not unasked:
+        return None
+    changes = " and ".join(
+        f"the {a} from {getattr(before, a)} to {getattr(after, a)}" for a in unasked
+    )
+    if settings.config == ("auto",):
+        # `config flip` alone would ask the default on the other axes: name the arm's whole one.
+        keep, it = ", ".join(str(before).split(",")), "its configuration"
+        cause = f"under `config auto` the motion changes {changes}"
+    else:
+        keep = ", ".join(getattr(before, a) for a in unasked)
+        it = "it" if len(unasked) == 1 else "them"
+        defaults = " or ".join(getattr(after, a) for a in unasked)
+        which = " and ".join(unasked)
+        cause = (
+            f"no `config` asked for {defaults} (the default configuration's {which}), and the "
+            f"motion changes {changes}"
+        )
+    return Finding(
+        "warning",
+        f"the arm changes configuration from {before} to {after}",
+        "ConfigUnavailable",
+        f"{cause}, which swings the arm through a singularity: write `config {keep}` to keep {it}",
+    )
 
 
 def _tool_points(peg: np.ndarray, tool: np.ndarray) -> tuple[tuple[str, np.ndarray], ...]:

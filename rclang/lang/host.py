@@ -46,7 +46,9 @@ class Settings:
     `speed_mm_s` / `speed_rad_s` of None mean the planner's defaults. `tool` is the 4x4 transform
     from the flange to the tool point of `tool_name` (the host's `PEG` by default). `config_span`
     is where the configuration in force was last asked: a `config` statement, or the motion's own
-    `config` option (None: the default).
+    `config` option (None: the default). `config_asked` holds the configuration words the program
+    asked for, one an axis at most (an axis it did not name keeps the default; `config auto` asks
+    none).
     """
 
     mode: str = "joint"
@@ -57,6 +59,7 @@ class Settings:
     tool_name: str = "PEG"
     tool: np.ndarray = field(default_factory=lambda: np.eye(4))
     config_span: Span | None = None
+    config_asked: tuple[str, ...] = ()
 
     @property
     def config_text(self) -> str:

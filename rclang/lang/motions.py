@@ -213,7 +213,8 @@ class Motions:
             return replace(s, mode=option.words[0])
         if name == "config":
             merged = _merge_config(s.config, option.words, option.span)
-            return replace(s, config=merged, config_span=option.span)
+            asked = () if merged == ("auto",) else _merge_asked(s.config_asked, option.words)
+            return replace(s, config=merged, config_span=option.span, config_asked=asked)
         if name == "tool":
             tool_name = option.words[0]
             v = self.ev.lookup(tool_name, scope, option.span)
@@ -464,6 +465,16 @@ def _merge_config(current: tuple[str, ...], words: tuple[str, ...], span: Span) 
         chosen = [w for w in words if w in pair]
         if chosen:
             merged[axis] = chosen[0]
+    return tuple(merged)
+
+
+def _merge_asked(asked: tuple[str, ...], words: tuple[str, ...]) -> tuple[str, ...]:
+    """The configuration words asked after `config WORDS`, `asked` those asked before: each axis
+    it names takes its word, the others keep theirs."""
+    merged = []
+    for pair in _CONFIG_AXES:
+        named = [w for w in words if w in pair] or [w for w in asked if w in pair]
+        merged.extend(named[:1])
     return tuple(merged)
 
 
