@@ -665,6 +665,46 @@ def test_millimetres_in_metre_columns_are_refused_naming_the_worst_file_line(tmp
     assert f"the worst point {worst} ({path}:{line[worst]}) at " in err
 
 
+DEGREES_UNDER_RADIANS = "q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,x_mm,y_mm,z_mm"
+MM_UNDER_METRES = "q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_m,y_m,z_m"
+
+
+@pytest.mark.parametrize(
+    ("header", "said"),
+    [
+        (
+            DEGREES_UNDER_RADIANS,
+            "the joints look like degrees: name the columns q1_deg ... q6_deg, or give them in "
+            "radians",
+        ),
+        (
+            MM_UNDER_METRES,
+            "the tips look like mm: name the columns x_mm, y_mm, z_mm, or give them in metres",
+        ),
+    ],
+)
+def test_a_file_whose_columns_name_the_other_unit_is_refused_naming_the_columns_that_fit(
+    tmp_path, header, said
+):
+    path, _ = _file_with_comments(tmp_path, "units.csv", _synthetic(), header=header)
+    code, _, err = rclang("calibrate", "--measurements", str(path), "--store", str(tmp_path))
+    assert code == 1
+    assert "50 points lie more than 100 mm from where the nominal model puts the tip" in err
+    assert f"no geometry error explains that; {said}\n" in err
+
+
+def test_a_file_far_from_the_model_in_no_other_unit_is_refused_without_a_unit_hint(tmp_path):
+    from rclang.kinematics import Measurements
+
+    meas = _synthetic()
+    shifted = Measurements(meas.q, meas.tip_mm + np.array([400.0, 0.0, 0.0]))
+    path, _ = _file_with_comments(tmp_path, "shifted.csv", shifted)
+    code, _, err = rclang("calibrate", "--measurements", str(path), "--store", str(tmp_path))
+    assert code == 1
+    assert "no geometry error explains that; check those rows' joints and positions" in err
+    assert "look like" not in err and "name the columns" not in err
+
+
 def test_exact_copies_and_too_few_points_name_their_file_lines(tmp_path):
     from rclang.kinematics import Measurements
 

@@ -389,17 +389,27 @@ def test_the_kinematics_of_a_fit_with_exact_copies_runs_on_the_distinct_points_o
     [
         (
             "joints radians under degrees",
-            "the joints fit if they are radians, not degrees (qN_rad)",
+            "the joints look like radians: name the columns q1_rad ... q6_rad, or give them in "
+            "degrees",
         ),
         (
             "joints degrees under radians",
-            "the joints fit if they are degrees, not radians (qN_deg)",
+            "the joints look like degrees: name the columns q1_deg ... q6_deg, or give them in "
+            "radians",
         ),
-        ("tips metres under mm", "the tips fit if they are metres, not mm (x_m, y_m, z_m)"),
-        ("tips mm under metres", "the tips fit if they are mm, not metres (x_mm, y_mm, z_mm)"),
+        (
+            "tips metres under mm",
+            "the tips look like metres: name the columns x_m, y_m, z_m, or give them in mm",
+        ),
+        (
+            "tips mm under metres",
+            "the tips look like mm: name the columns x_mm, y_mm, z_mm, or give them in metres",
+        ),
     ],
 )
-def test_every_point_far_from_the_model_in_one_unit_slip_is_refused_naming_the_slip(slip, said):
+def test_every_point_far_from_the_model_in_one_unit_slip_is_refused_naming_the_columns_that_fit(
+    slip, said
+):
     _, meas = _case(6)
     q, tip = meas.q, meas.tip_mm
     read_as = {
@@ -410,7 +420,7 @@ def test_every_point_far_from_the_model_in_one_unit_slip_is_refused_naming_the_s
     }[slip]
     with pytest.raises(CalibrationRefused) as e:
         identify(NOMINAL, Measurements(*read_as))
-    assert str(e.value).endswith(f"{said}: give them in the unit their columns name")
+    assert str(e.value).endswith(f"no geometry error explains that; {said}")
 
 
 def test_points_far_from_the_model_in_no_known_slip_are_refused_asking_to_check_them():

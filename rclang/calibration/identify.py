@@ -833,14 +833,28 @@ def _refuse_gross_misfits(
         )
 
 
-#: The unit mix-ups a measurement file can make, as (what is scaled, factor, what to say): the
-#: joints (revolute ones) or the tips read as given, and what they would be in the other unit.
+#: The unit mix-ups a measurement file can make, as (what is scaled, factor, the unit the values
+#: look like in, the column suffix that names it, the unit the columns name): the joints
+#: (revolute ones) or the tips read as given, and what they would be in the other unit.
 UNIT_SLIPS = (
-    ("joints", 180.0 / np.pi, "the joints fit if they are radians, not degrees (qN_rad)"),
-    ("joints", np.pi / 180.0, "the joints fit if they are degrees, not radians (qN_deg)"),
-    ("tips", 1000.0, "the tips fit if they are metres, not mm (x_m, y_m, z_m)"),
-    ("tips", 0.001, "the tips fit if they are mm, not metres (x_mm, y_mm, z_mm)"),
+    ("joints", 180.0 / np.pi, "radians", "rad", "degrees"),
+    ("joints", np.pi / 180.0, "degrees", "deg", "radians"),
+    ("tips", 1000.0, "metres", "m", "mm"),
+    ("tips", 0.001, "mm", "mm", "metres"),
 )
+
+
+def _unit_slip_hint(what: str, looks: str, suffix: str, named: str, revolute: np.ndarray) -> str:
+    """What to say when the joints (or tips) fit read in the unit `looks` (columns ending in
+    `suffix`) rather than the one their columns name: the columns that say so, or the values
+    to give in the unit `named`."""
+    if what == "tips":
+        columns = ", ".join(f"{axis}_{suffix}" for axis in "xyz")
+    else:
+        joints = [f"q{j + 1}_{suffix}" for j in np.flatnonzero(revolute)]
+        whole = len(joints) > 2 and len(joints) == len(revolute)
+        columns = f"{joints[0]} ... {joints[-1]}" if whole else ", ".join(joints)
+    return f"the {what} look like {looks}: name the columns {columns}, or give them in {named}"
 
 
 #: Points the convention slips are judged on (evenly spaced over the file): a file-wide slip
@@ -895,10 +909,10 @@ def _slip(nominal: RobotModel, q: np.ndarray, tip_mm: np.ndarray) -> str:
         ok = np.median(miss) < 0.1 * GROSS_MISFIT_MM and np.mean(miss > GROSS_MISFIT_MM) < 0.05
         return float(np.median(miss)) if ok else np.inf
 
-    for what, factor, say in UNIT_SLIPS:
+    for what, factor, looks, suffix, named in UNIT_SLIPS:
         q2 = np.where(nominal.revolute, q * factor, q) if what == "joints" else q
         if np.isfinite(fits(q2, tip_mm * factor if what == "tips" else tip_mm)):
-            return f"{say}: give them in the unit their columns name"
+            return _unit_slip_hint(what, looks, suffix, named, nominal.revolute)
     found = []
     for j, sign, offset_deg in _joint_zero_slips(nominal.revolute):
         q2 = np.array(q)
