@@ -204,11 +204,16 @@ def test_generic_arm_with_prismatic_joint_matches_independent_fk():
 
 
 @pytest.mark.parametrize(
-    "bad",
-    [np.zeros(5), np.full(6, np.nan), np.zeros((3, 7)), np.array([0, 0, np.inf, 0, 0, 0])],
+    ("bad", "words"),
+    [
+        (np.zeros(5), "q must have shape (6,) or (N, 6), got (5,)"),
+        (np.full(6, np.nan), "q contains NaN or infinity"),
+        (np.zeros((3, 7)), "q must have shape (6,) or (N, 6), got (3, 7)"),
+        (np.array([0, 0, np.inf, 0, 0, 0]), "q contains NaN or infinity"),
+    ],
 )
-def test_bad_joint_input_is_a_clear_value_error(bad):
-    with pytest.raises(ValueError):
+def test_bad_joint_input_is_a_value_error_naming_the_shape_or_the_non_finite_value(bad, words):
+    with pytest.raises(ValueError, match=re.escape(words)):
         fk(PUMA, bad)
 
 

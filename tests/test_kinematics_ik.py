@@ -1,5 +1,7 @@
 """Closed-form IK of the PUMA in Table 1's parameterization, configurations and singularities."""
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
@@ -20,7 +22,7 @@ from rclang.kinematics import (
     wrist_reach,
 )
 from rclang.kinematics.puma import PUMA560_ROWS
-from rclang.kinematics.transforms import rotx, roty, so3_log, trans
+from rclang.kinematics.transforms import PoseError, rotx, roty, so3_log, trans
 
 PUMA = puma560()
 #: The same links with no joint limits in the way, so every branch is reachable.
@@ -255,21 +257,24 @@ def test_folded_and_stretched_elbow_angles_have_zero_elbow_margin():
 # ----- bad input and models without a closed form ----------------------------------------------
 
 
+_NOT_ROTATION = "target pose has a rotation part that is not orthonormal and right-handed"
+
+
 @pytest.mark.parametrize(
-    "T",
+    ("T", "words"),
     [
-        np.full((4, 4), np.nan),
-        np.eye(3),
-        np.ones((2, 4, 3)),
-        np.diag([1.0, 1.0, 2.0, 1.0]),
-        np.diag([1.0, 1.0, -1.0, 1.0]),
-        np.where(np.eye(4) == 1, np.inf, 0.0),
+        (np.full((4, 4), np.nan), "target pose contains NaN or infinity"),
+        (np.eye(3), "target pose must have shape (4, 4) or (N, 4, 4), got (3, 3)"),
+        (np.ones((2, 4, 3)), "target pose must have shape (4, 4) or (N, 4, 4), got (2, 4, 3)"),
+        (np.diag([1.0, 1.0, 2.0, 1.0]), _NOT_ROTATION),
+        (np.diag([1.0, 1.0, -1.0, 1.0]), _NOT_ROTATION),
+        (np.where(np.eye(4) == 1, np.inf, 0.0), "target pose contains NaN or infinity"),
     ],
 )
-def test_bad_poses_raise_value_error(T):
-    with pytest.raises(ValueError):
+def test_a_bad_pose_is_a_pose_error_naming_what_is_wrong_with_it(T, words):
+    with pytest.raises(PoseError, match=re.escape(words)):
         ik_nominal(PUMA, T)
-    with pytest.raises(ValueError):
+    with pytest.raises(PoseError, match=re.escape(words)):
         ik_solutions(PUMA, T)
 
 

@@ -1,6 +1,7 @@
 """Jacobian-corrected IK on a model perturbed by Table 1's estimated errors."""
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -156,12 +157,21 @@ def test_too_few_iterations_is_not_converged():
     assert not res.ok and res.reason == "not_converged" and res.iterations == 1
 
 
+_TOLERANCES = "tol_mm and tol_rad must be positive and max_iter a whole number >= 0"
+
+
 @pytest.mark.parametrize(
-    "kwargs", [{"tol_mm": 0.0}, {"tol_rad": -1.0}, {"max_iter": 2.5}, {"near": np.zeros(3)}]
+    ("kwargs", "words"),
+    [
+        ({"tol_mm": 0.0}, _TOLERANCES),
+        ({"tol_rad": -1.0}, _TOLERANCES),
+        ({"max_iter": 2.5}, _TOLERANCES),
+        ({"near": np.zeros(3)}, "near must be 6 finite joint values or (1, 6), got shape (3,)"),
+    ],
 )
-def test_bad_arguments_raise_value_error(kwargs):
+def test_a_bad_argument_is_a_value_error_naming_it(kwargs, words):
     T = fk(CAL, np.radians([190.0, -60.0, 40.0, 20.0, -50.0, 30.0]))
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=re.escape(words)):
         ik_precise(CAL, T, nominal=PUMA, **kwargs)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="target pose contains NaN or infinity"):
         ik_precise(CAL, np.full((4, 4), np.nan), nominal=PUMA)

@@ -2,6 +2,7 @@
 whole before anything moves."""
 
 import math
+import re
 import tracemalloc
 from dataclasses import replace
 
@@ -463,10 +464,10 @@ def test_approach_offsets_a_fixed_or_moving_goal_back_along_its_tool_z():
     )
 
 
-def test_bad_goals_are_value_errors():
-    with pytest.raises(ValueError):
+def test_a_goal_that_is_not_a_pose_or_a_function_of_poses_is_a_value_error_saying_why():
+    with pytest.raises(ValueError, match="goal contains NaN or infinity"):
         plan_line(PUMA, START, np.full((4, 4), np.nan))
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=re.escape("must give (1, 4, 4) poses, got (3, 3)")):
         plan_line(PUMA, START, lambda t: np.eye(3))
 
 

@@ -1,5 +1,7 @@
 """The planner's time scalings: the smooth rest-to-rest profile and the quintic bridge."""
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -75,9 +77,16 @@ def test_zero_length_profile_is_instant():
     assert p.evaluate(np.array([0.0]))[0][0] == 0.0
 
 
-@pytest.mark.parametrize("args", [(-1.0, 1.0, 1.0), (1.0, 0.0, 1.0), (1.0, 1.0, -2.0)])
-def test_profile_refuses_negative_length_or_nonpositive_limits(args):
-    with pytest.raises(ValueError):
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        ((-1.0, 1.0, 1.0), "a profile needs a finite length >= 0, got -1.0"),
+        ((1.0, 0.0, 1.0), "a profile needs speed and acceleration > 0, got 0.0, 1.0"),
+        ((1.0, 1.0, -2.0), "a profile needs speed and acceleration > 0, got 1.0, -2.0"),
+    ],
+)
+def test_profile_refuses_negative_length_or_nonpositive_limits(args, words):
+    with pytest.raises(ValueError, match=re.escape(words)):
         smooth_profile(*args)
 
 

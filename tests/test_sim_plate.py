@@ -1,5 +1,7 @@
 """The calibration plate: frames as CELL.md gives them and the vectorised contact geometry."""
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -26,9 +28,17 @@ def test_mark_frames_have_the_apex_as_origin_and_z_into_the_plate(i, j):
     assert pytest.approx(12.0) == MARK_DEPTH_MM and MARK_RADIUS_MM == 12.0
 
 
-@pytest.mark.parametrize("bad", [(7, 0), (-1, 2), (1.5, 2), (True, 1)])
-def test_mark_indices_outside_the_grid_are_refused(bad):
-    with pytest.raises(ValueError):
+@pytest.mark.parametrize(
+    ("bad", "words"),
+    [
+        ((7, 0), "mark index i=7 is outside 0..6"),
+        ((-1, 2), "mark index i=-1 is outside 0..6"),
+        ((1.5, 2), "mark index i must be an integer, got 1.5"),
+        ((True, 1), "mark index i must be an integer, got True"),
+    ],
+)
+def test_mark_indices_outside_the_grid_or_not_whole_numbers_are_refused(bad, words):
+    with pytest.raises(ValueError, match=re.escape(words)):
         mark_frame(*bad)
 
 

@@ -1,5 +1,7 @@
 """The simulated robot's hidden truth: names, identities, reproducibility, and Table 1's numbers."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -44,9 +46,16 @@ def test_a_truth_seed_with_a_non_random_truth_is_a_usage_error(truth):
         true_model(truth, 0)
 
 
-@pytest.mark.parametrize("bad", [("perfect", None), ("random", -1), ("random", 1.5)])
-def test_unknown_truths_and_bad_seeds_are_refused(bad):
-    with pytest.raises(ValueError):
+@pytest.mark.parametrize(
+    ("bad", "words"),
+    [
+        (("perfect", None), "unknown truth 'perfect'; choose one of hayati1988, random, nominal"),
+        (("random", -1), "truth seed must be a non-negative integer, got -1"),
+        (("random", 1.5), "truth seed must be a non-negative integer, got 1.5"),
+    ],
+)
+def test_unknown_truths_and_bad_seeds_are_refused(bad, words):
+    with pytest.raises(ValueError, match=re.escape(words)):
         resolve_truth(*bad)
 
 
