@@ -246,7 +246,7 @@ def test_session_executes_incrementally_and_resets():
     s.wait()
     assert s.state().queued == 0 and s.state().time_s > 0
     assert {"P", "r", "PLATE", "mark", "HOME", "trsl", "T6"} <= set(s.names())
-    with pytest.raises(RclError):
+    with pytest.raises(RclError, match="unknown name `UNKNOWN_NAME`"):
         s.execute("move UNKNOWN_NAME")
     s.execute("print r.reason")
     assert s.output[-1] == "done"

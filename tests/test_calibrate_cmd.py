@@ -160,7 +160,7 @@ def test_no_touch_is_lost_on_the_default_and_a_random_robot(default_run, random_
         )
 
 
-def test_plot_is_written(default_run):
+def test_calibrate_writes_its_plot_as_a_png_file(default_run):
     pytest.importorskip("matplotlib")
     png = default_run[5]
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

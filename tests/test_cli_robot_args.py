@@ -59,7 +59,7 @@ def test_check_takes_run_s_cell_options_and_its_seed_changes_nothing(tmp_path, c
 
 
 @pytest.mark.parametrize("truth", TRUTHS)
-def test_identities_are_the_simulators(truth):
+def test_a_simulated_robot_s_identity_is_its_truth_s(truth):
     seed = 7 if truth == "random" else None
     assert simulated_identity(truth, seed) == resolve_truth(truth, seed).identity
 

@@ -2,7 +2,7 @@
 mistakes, pinning the exit codes, the printed output and every diagnostic's wording.
 
 Regenerate after a deliberate change with `RCLANG_UPDATE_GOLDEN=1 pytest tests/test_golden.py`
-(and read the diff).
+(the cases it rewrites fail that run: read the diff, then run again).
 """
 
 import os
@@ -52,7 +52,7 @@ def _transcript(argv, code, out, err) -> str:
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_golden(name, capsys, monkeypatch, tmp_path):
+def test_a_command_exits_and_prints_as_its_golden_transcript(name, capsys, monkeypatch, tmp_path):
     monkeypatch.chdir(ROOT)
     monkeypatch.setenv("RCLANG_STORE", str(tmp_path / "store"))
     argv = CASES[name]
@@ -60,9 +60,12 @@ def test_golden(name, capsys, monkeypatch, tmp_path):
     out, err = capsys.readouterr()
     got = _transcript(argv, code, out, err)
     path = GOLDEN / f"{name}.txt"
-    if os.environ.get("RCLANG_UPDATE_GOLDEN"):
+    want = path.read_text(encoding="utf-8") if path.exists() else None
+    if os.environ.get("RCLANG_UPDATE_GOLDEN") and got != want:
+        # A rewritten transcript still fails this run: the change is there to be read.
         path.write_text(got, encoding="utf-8")
-    assert got == path.read_text(encoding="utf-8")
+        pytest.fail(f"{path.name} rewritten: read its diff")
+    assert got == want
     assert "Traceback" not in err
 
 

@@ -120,7 +120,7 @@ def test_a_calibrated_tool_other_than_the_nominal_one_is_honoured():
     np.testing.assert_allclose(fk(cal, res.q)[:, :3, 3], fk(cal, q)[:, :3, 3], atol=1e-6)
 
 
-def test_single_result_carries_scalars():
+def test_a_single_pose_gives_scalar_figures_and_six_joint_vectors():
     q = np.radians([190.0, -60.0, 40.0, 20.0, -50.0, 30.0])
     res = ik_precise(CAL, fk(CAL, q), nominal=PUMA, near=q)
     assert res.ok and res.reason == "ok" and isinstance(res.iterations, int)

@@ -91,7 +91,7 @@ def test_speed_and_acceleration_limits_follow_the_cell_defaults():
     assert np.all(PUMA560_JOINT_ACCEL_LIMITS_RAD_S2 > PUMA560_JOINT_SPEED_LIMITS_RAD_S)
 
 
-def test_against_roboticstoolbox_itself():
+def test_joint_axes_and_configurations_agree_with_roboticstoolbox_s_own_puma():
     rtb = pytest.importorskip("roboticstoolbox")
     robot = rtb.models.DH.Puma560()
     np.testing.assert_allclose(np.degrees(robot.qlim.T), RTB_PUMA560_QLIM_DEG, atol=1e-9)

@@ -147,7 +147,7 @@ def test_evaluating_an_endless_func_is_a_located_error_not_a_crash():
     assert e.value.span == expr.span
 
 
-def test_pose_accessors_and_builders():
+def test_a_pose_prints_its_coordinates_and_angles_and_inv_a_times_a_is_the_identity():
     out, _ = run(
         "const A = trsl(10, 20, 30) * rotz(90 deg)\nprint A.x, A.p, A.yaw\nprint inv(A) * A"
     )
@@ -337,7 +337,7 @@ def test_a_motion_without_an_arm_is_a_located_error():
     assert e.value.span.line == 2
 
 
-def test_t6_and_reserved_frames():
+def test_t6_is_the_host_s_pose_and_world_and_base_are_the_reserved_frames():
     host = RecordingHost()
     host.t6_pose = tf.trans(1, 2, 3)
     assert run("print T6.p, WORLD.x, BASE.z", host)[0] == ["(1.000, 2.000, 3.000) mm 0 mm 660 mm"]

@@ -51,14 +51,15 @@ def test_adding_a_bare_number_to_a_length_suggests_a_unit():
     assert "3 mm" in e.value.hint
 
 
-def test_comparing_across_dimensions_is_a_unit_error():
-    with pytest.raises(UnitError):
+def test_comparing_across_dimensions_is_a_unit_error_naming_both():
+    with pytest.raises(UnitError, match=r"cannot compare a time \(s\) with a length \(mm\)"):
         compare("<", make_quantity(1, "s"), make_quantity(1, "mm"))
 
 
-def test_poses_cannot_be_added():
-    with pytest.raises(RclTypeError):
+def test_adding_two_poses_is_a_type_error_that_hints_at_composing_them():
+    with pytest.raises(RclTypeError, match="cannot apply `\\+` to a pose and a pose") as e:
         arith("+", BUILTINS["trsl"].call([1, 2, 3]), BUILTINS["trsl"].call([1, 2, 3]))
+    assert e.value.hint == "poses compose with `*`; use `inv(A) * B` for a relative pose"
 
 
 def test_bare_numbers_take_the_slot_default_unit():

@@ -42,7 +42,7 @@ def test_mark_indices_outside_the_grid_or_not_whole_numbers_are_refused(bad, wor
         mark_frame(*bad)
 
 
-def test_penetration_of_known_points():
+def test_plate_contact_gives_the_depth_and_normal_at_known_points():
     apex = mark_apex_world(4, 2)
     r = np.array([1.0, 0.0, 0.0])
     points = np.array(
