@@ -53,9 +53,8 @@ def test_more_points_than_candidates_is_refused():
         d_optimal(A, 11)
 
 
-# ----- plate designs (need the closed-form IK) ------------------------------------------------------
+# ----- plate designs ------------------------------------------------------------------------------
 
-import rclang.kinematics as _kin  # noqa: E402
 from rclang.calibration import CalibrationRefused, identify  # noqa: E402
 from rclang.calibration.design import descent_check, plan_design  # noqa: E402
 from rclang.calibration.synthetic import (  # noqa: E402
@@ -65,14 +64,12 @@ from rclang.calibration.synthetic import (  # noqa: E402
     synthetic_measurements,
 )
 from rclang.calibration.validate import workspace_joints  # noqa: E402
-from rclang.kinematics import fk, singularity_margins  # noqa: E402
+from rclang.kinematics import fk, ik_nominal, singularity_margins  # noqa: E402
 from rclang.kinematics.transforms import rotx, trans  # noqa: E402
 
-needs_ik = pytest.mark.skipif(not hasattr(_kin, "ik_nominal"), reason="needs kinematics.ik_nominal")
 FRAMES, IDS = plate_mark_frames()
 
 
-@needs_ik
 def test_plate_design_is_reachable_varied_observable_and_holds_out_validation_marks():
     d = plan_design(NOMINAL, FRAMES, IDS, 50)
     assert len(d.q) == 50 and d.rank == 25 and d.condition_number < 100
@@ -93,7 +90,6 @@ def test_plate_design_is_reachable_varied_observable_and_holds_out_validation_ma
     np.testing.assert_allclose(d.validation_poses[:, 2, 3], 210.0)  # 10 mm above the surface
 
 
-@needs_ik
 def test_one_configuration_with_the_peg_normal_is_refused_as_degenerate():
     d = plan_design(NOMINAL, FRAMES, IDS, 15, configs=["righty,above,flip"], max_tilt_rad=0.0)
     true = NOMINAL.perturb(random_errors(NOMINAL, np.random.default_rng(0)))
@@ -101,7 +97,6 @@ def test_one_configuration_with_the_peg_normal_is_refused_as_degenerate():
         identify(NOMINAL, synthetic_measurements(true, d.q, np.random.default_rng(1)))
 
 
-@needs_ik
 def test_monte_carlo_over_seeds_meets_the_accuracy_and_prediction_claims():
     W = workspace_joints(NOMINAL)
     trials = []
@@ -132,7 +127,6 @@ def _narrowed(joint: int, lower_deg: float | None = None, upper_deg: float | Non
     return dataclasses.replace(NOMINAL, joint_limits=lim)
 
 
-@needs_ik
 def test_the_descent_check_refuses_a_line_that_leaves_the_joint_limits_between_its_ends():
     # a line past the shoulder folds the elbow most at its middle: joint 3 from -0.5 deg at
     # both ends to -20 deg half way
@@ -140,7 +134,7 @@ def test_the_descent_check_refuses_a_line_that_leaves_the_joint_limits_between_i
     assert descent_check(NOMINAL, hover[None], seat[None], CONFIG).ok[0]
     narrow = _narrowed(2, lower_deg=-12.0)
     for T in (hover, seat):  # what the design checked before: both ends reachable in limits
-        assert _kin.ik_nominal(narrow, T, config=CONFIG).ok
+        assert ik_nominal(narrow, T, config=CONFIG).ok
     check = descent_check(narrow, hover[None], seat[None], CONFIG)
     assert not check.ok[0] and not check.within_limits[0]
     assert check.reachable[0] and check.clear[0] and check.same_config[0]
@@ -148,7 +142,6 @@ def test_the_descent_check_refuses_a_line_that_leaves_the_joint_limits_between_i
     assert np.all(check.q_seat[0] - lo >= check.seat_margin_rad[0])  # not the seat's margin
 
 
-@needs_ik
 def test_the_descent_check_leaves_the_true_robot_room_at_the_seat():
     hover, seat = trans(450, 0, 300) @ DOWN, trans(450, 0, 250) @ DOWN
     check = descent_check(NOMINAL, hover[None], seat[None], CONFIG)
@@ -157,16 +150,15 @@ def test_the_descent_check_leaves_the_true_robot_room_at_the_seat():
     assert need > np.radians(1.5)  # 10 mm and 1 deg of the truth through J⁻¹, and 1 deg more
     # the seat within the limits, but closer to one than the true robot may need
     tight = _narrowed(5, upper_deg=np.degrees(q6 + need / 2))
-    assert _kin.ik_nominal(tight, seat, config=CONFIG).ok
+    assert ik_nominal(tight, seat, config=CONFIG).ok
     refused = descent_check(tight, hover[None], seat[None], CONFIG)
     assert not refused.ok[0] and not refused.within_limits[0]
 
 
-@needs_ik
 def test_the_descent_check_refuses_a_line_that_passes_a_singularity_between_its_ends():
     # |sin q5| is 0.17 and 0.20 at the ends, 0.03 half way: inside twice the refusal threshold
     hover, seat = trans(85, -420, 310) @ DOWN, trans(175, -440, -145) @ DOWN
-    ends = [_kin.ik_nominal(NOMINAL, T, config=CONFIG) for T in (hover, seat)]
+    ends = [ik_nominal(NOMINAL, T, config=CONFIG) for T in (hover, seat)]
     assert all(e.ok for e in ends)
     assert np.all(singularity_margins(NOMINAL, np.array([e.q for e in ends])).wrist > 0.15)
     check = descent_check(NOMINAL, hover[None], seat[None], CONFIG)
@@ -174,7 +166,6 @@ def test_the_descent_check_refuses_a_line_that_passes_a_singularity_between_its_
     assert check.within_limits[0] and check.same_config[0]
 
 
-@needs_ik
 def test_every_planned_and_spare_touch_has_a_checked_descent():
     d = plan_design(NOMINAL, FRAMES, IDS, 50)
     for hover, seat, configs in (

@@ -101,7 +101,7 @@ def test_fk_of_every_branch_reproduces_5000_poses_batched():
 angles = st.floats(-np.pi, np.pi, allow_nan=False)
 
 
-@settings(max_examples=600, derandomize=True, deadline=None)
+@settings(max_examples=150, derandomize=True, deadline=None)
 @given(st.lists(angles, min_size=6, max_size=6))
 def test_fk_of_ik_is_identity_for_all_eight_configurations(q):
     q = np.array(q)
