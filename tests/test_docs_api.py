@@ -1,6 +1,7 @@
 """The Python API docs/kinematics.md and docs/planner.md describe is the code's: every public
 name they list is importable where they say, with the parameters and defaults shown, and the
-fields they list are the results' fields."""
+fields they list are the results' fields. docs/language.md's signature of the static pass is the
+code's too."""
 
 from __future__ import annotations
 
@@ -230,3 +231,14 @@ def test_the_planner_page_s_dotted_names_exist():
     for dotted in set(re.findall(r"`((?:controller|rclang)\.[\w.]+)`", text)):
         full = "rclang." + dotted.removeprefix("rclang.")
         assert resolve_dotted(full) is not None, f"docs/planner.md names a missing `{dotted}`"
+
+
+# ----- docs/language.md --------------------------------------------------------------------------
+
+
+def test_the_language_page_gives_the_static_pass_s_signature_as_the_code_has_it():
+    check = importlib.import_module("rclang.lang.check")
+    text = " ".join((DOCS / "language.md").read_text(encoding="utf-8").split())
+    shown = re.search(r"`check\((program, \*,[^)]*)\)`", text)
+    assert shown, "docs/language.md gives no `check(program, *, ...)` of rclang.lang.check"
+    _assert_signature("docs/language.md", shown[1], check.check, check)
