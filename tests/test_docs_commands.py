@@ -1,6 +1,7 @@
 """The commands the docs give: every `rclang COMMAND --flag` they name exists, docs/running.md's
 diagnostic is the one `rclang check` reports, and the `rclang calibrate --json` fields
-docs/calibration.md lists are the report's."""
+docs/calibration.md lists are the report's, as the measurement-file mistakes it shows are what
+`rclang calibrate` says."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import rclang
 from rclang.cli.main import build_parser
+from tests.cli_support import rclang as run_rclang
 from tests.docs_support import DOCS, fenced_blocks
 
 ROOT = DOCS.parent
@@ -163,3 +165,37 @@ def test_the_calibrate_json_fields_docs_calibration_md_lists_are_the_reports():
     listed = [" ".join(w.split()) for w in visits.split(",")]
     fields = _fields(_element_type(validation, "visits"))
     assert listed == fields, f"docs/calibration.md: `visits` lists {listed}, the JSON {fields}"
+
+
+# What precedes the line each mistake docs/calibration.md shows is on, in the file it is read from.
+_MEASUREMENT_FILES = {
+    3: "# robot: sim-hayati1988\nq1_deg;q2_deg;q3_deg;q4_deg;q5_deg;q6_deg;x_mm;y_mm;z_mm;mark\n",
+    1: "",
+}
+
+
+def test_the_measurement_file_mistakes_docs_calibration_md_shows_are_what_rclang_calibrate_says(
+    tmp_path, monkeypatch
+):
+    (shown,) = [b for b in fenced_blocks(DOCS / "calibration.md") if b.text.startswith("meas.csv:")]
+    mistakes = re.split(r"\n(?=meas\.csv:)", shown.text.rstrip("\n"))
+    assert len(mistakes) == len(_MEASUREMENT_FILES)
+    monkeypatch.chdir(tmp_path)
+    for mistake in mistakes:
+        line = int(mistake.split(":")[1])
+        (tmp_path / "meas.csv").write_text(
+            _MEASUREMENT_FILES[line] + mistake.splitlines()[1][4:] + "\n", encoding="utf-8"
+        )
+        status, out, err = run_rclang(
+            "calibrate",
+            "--measurements",
+            "meas.csv",
+            "--robot",
+            "sim-hayati1988",
+            "--store",
+            str(tmp_path / "store"),
+        )
+        assert (status, out) == (1, "")
+        assert err.rstrip("\n") == mistake, (
+            f"docs/calibration.md, the block at {shown.where}, shows\n{mistake}\nrclang says\n{err}"
+        )
