@@ -52,6 +52,22 @@ def test_the_cell_is_a_controller_with_guards_and_an_instrument():
     np.testing.assert_array_equal(cell.joints(), PUMA560_HOME_RAD)
 
 
+def test_a_controller_that_forwards_its_members_keeps_the_cell_s_capabilities():
+    # a host's wrapper (a logger, a watchdog) forwards what it does not define; Python 3.12's
+    # isinstance against a protocol sees only what a class defines itself
+    class Forwarding:
+        def __init__(self, inner):
+            self._inner = inner
+
+        def __getattr__(self, name):
+            return getattr(self._inner, name)
+
+        def execute(self, trajectory, guard=(), *, until_t=None):
+            return self._inner.execute(trajectory, guard, until_t=until_t)
+
+    assert capabilities(Forwarding(SimulatedCell())) == {"guard", "instrument"}
+
+
 def test_nominal_moves_to_the_validation_points_miss_by_millimetres():
     cell = SimulatedCell(instrument_noise_mm=0.0)
     errors = []

@@ -166,6 +166,8 @@ def capabilities(controller) -> frozenset[str]:
         params = {}
     if "guard" in params:
         caps.add("guard")
-    if isinstance(controller, Instrument):
+    # asked of the object, not its class: a wrapper that forwards `measure_tip` through
+    # `__getattr__` has it, which `isinstance` against the protocol denies on Python 3.12
+    if callable(getattr(controller, "measure_tip", None)):
         caps.add("instrument")
     return frozenset(caps)
