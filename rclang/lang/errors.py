@@ -121,8 +121,16 @@ class RclError(Exception):
 
 
 class RclSyntaxError(RclError):
+    """A syntax error. A parse reports every independent one in its text: the first is raised,
+    and carries the `others` after it, in order."""
+
     kind = "SyntaxError"
     catchable = False
+    others: tuple[RclSyntaxError, ...] = ()
+
+    def diagnostics(self) -> tuple[Diagnostic, ...]:
+        """This error's diagnostic, then those of the others after it."""
+        return (self.diagnostic(), *(e.diagnostic() for e in self.others))
 
 
 class UnknownName(RclError):

@@ -106,8 +106,9 @@ def _prepared(text: str) -> str:
 
 @dataclass(frozen=True, eq=False)
 class Parsed:
-    """One parse of a text: its `program` when it parsed (`ok`), else the located syntax `error`;
-    `incomplete` when the text is a valid beginning that only needs more lines (an open block)."""
+    """One parse of a text: its `program` when it parsed (`ok`), else its first located syntax
+    `error`, which carries the others (`errors` lists them all); `incomplete` when the text is a
+    valid beginning that only needs more lines (an open block)."""
 
     program: ast.Program | None
     error: RclSyntaxError | None = None
@@ -117,28 +118,41 @@ class Parsed:
     def ok(self) -> bool:
         return self.error is None
 
+    @property
+    def errors(self) -> tuple[RclSyntaxError, ...]:
+        """Every syntax error the parse reported, in the order it met them."""
+        return () if self.error is None else (self.error, *self.error.others)
+
 
 def parse_text(text: str, name: str = "<string>", first_line: int = 1) -> Parsed:
     """Parse a text once, for a caller that asks whether it is complete and then runs it;
-    `first_line` the number its first line is reported as (`Source.first_line`)."""
+    `first_line` the number its first line is reported as (`Source.first_line`).
+
+    A syntax error does not end the parse: it goes on from the next line to report every
+    independent error (see `_recover`), up to `MOST_SYNTAX_ERRORS`."""
     source = Source(name, text, first_line)
     import lark
 
     with _lock:
         parser = _lark()
         _transformer.source = source
+        _transformer.findings = findings = _Findings(source)
         try:
-            return Parsed(ast.Program(parser.parse(_prepared(text)), source))
-        except lark.exceptions.UnexpectedInput as e:
+            try:
+                program = ast.Program(parser.parse(_prepared(text)), source)
+            except lark.exceptions.UnexpectedInput as e:
+                _recover_all(e, findings)
+                program = None
+            error = findings.first()
+            if error is None:
+                return Parsed(program)
             # With LALR, input that stops early meets the end-of-input token where a statement
             # or `end` is still expected; an error within a line (an unterminated string) no
             # further line can fix.
-            incomplete = isinstance(e, lark.exceptions.UnexpectedToken) and e.token.type == "$END"
-            return Parsed(None, _syntax_error(e, source), incomplete)
-        except RclSyntaxError as e:  # the transformer's (a bad escape, a repeated parameter)
-            return Parsed(None, e)
+            return Parsed(None, error, findings.only_at_end)
         finally:
             _transformer.source = None
+            _transformer.findings = None
 
 
 def parse(text: str, name: str = "<string>") -> ast.Program:
@@ -197,6 +211,177 @@ def is_incomplete(text: str) -> bool:
     which no further line can close) is not incomplete.
     """
     return parse_text(text, "<input>").incomplete
+
+
+# ---- recovery: every independent syntax error in one pass ---------------------------------------
+
+#: The most syntax errors one parse describes; those after them are counted in a note.
+MOST_SYNTAX_ERRORS = 20
+
+_END_OF_INPUT = float("inf")  # the line a missing `end` is found at
+
+
+class _Findings:
+    """The syntax errors of one text, by line: one a line (a second on the line of a first is
+    most often its echo), the first `MOST_SYNTAX_ERRORS` the parse meets described and the rest
+    counted."""
+
+    def __init__(self, source: Source) -> None:
+        self.source = source
+        self.found: list[tuple[float, RclSyntaxError]] = []
+        self.lines: set[float] = set()
+        self.more = 0
+
+    def add(self, line: float, error) -> None:
+        """An error found at `line`; `error()` describes it, asked only when it is listed."""
+        if line in self.lines:
+            return
+        self.lines.add(line)
+        if len(self.found) < MOST_SYNTAX_ERRORS:
+            self.found.append((line, error()))
+        else:
+            self.more += 1
+
+    @property
+    def only_at_end(self) -> bool:
+        """Whether the one error is the input ending inside a block."""
+        return self.lines == {_END_OF_INPUT}
+
+    def first(self) -> RclSyntaxError | None:
+        """The first error in the text, carrying the others in file order (a procedure's
+        repeated parameter is found at its `end`), the last saying how many more there are."""
+        from .values import plural
+
+        if not self.found:
+            return None
+        first, *others = (error for _, error in sorted(self.found, key=lambda f: f[0]))
+        if self.more:
+            last = others[-1] if others else first
+            last.notes = (*last.notes, f"... and {plural(self.more, 'more syntax error')}")
+        first.others = tuple(others)
+        return first
+
+
+def _recover_all(e, findings: _Findings) -> None:
+    """Record the parse error `e`, and each one after it the parse meets when it goes on from
+    the next line, until the input ends."""
+    import lark
+
+    while True:
+        findings.add(_found_at(e), lambda e=e: _syntax_error(e, findings.source))
+        if not _recover(e, findings.source):
+            return
+        try:
+            e.interactive_parser.resume_parse()
+            return
+        except lark.exceptions.UnexpectedInput as again:
+            e = again
+
+
+def _found_at(e) -> float:
+    token = getattr(e, "token", None)
+    if token is None:
+        return e.line
+    return _END_OF_INPUT if token.type == "$END" else token.line
+
+
+def _recover(e, source: Source) -> bool:
+    """Set the parser of error `e` to go on after the broken line, as if it were not there; a
+    block's header (`if`, `for`, `proc`, ...) is put back whole, so that its body and `end` still
+    pair up. False at the end of the input, where there is nothing to go on with."""
+    import lark
+
+    line = _found_at(e)
+    if line == _END_OF_INPUT:
+        return False
+    interactive = e.interactive_parser
+    state = interactive.parser_state
+    # No statement spans lines, so the state the line began in is the nearest below the top
+    # that expects a statement or a block's closing word.
+    starts = _line_start_states(state.parse_conf)
+    while state.state_stack[-1] not in starts:
+        state.state_stack.pop()
+        state.value_stack.pop()
+    lexer = interactive.lexer_thread.state
+    if getattr(e, "token", None) is None or e.token.type != "_NL":
+        _skip_line(lexer)
+    _skip_continuation(lexer, source, len(_brackets(source.line(line))[0]))
+    m = re.match(r"[\t ]*([A-Za-z_]\w*)", source.line(line))
+    for header in _HEADERS.get(m.group(1), ()) if m else ():
+        trial = state.copy(deepcopy_values=False)
+        try:
+            for kind in header:
+                trial.feed_token(_token(kind, line, m.start(1) + 1))
+        except lark.exceptions.UnexpectedToken:  # it does not fit here: the line is left out
+            continue
+        state.state_stack[:], state.value_stack[:] = trial.state_stack, trial.value_stack
+        break
+    return True
+
+
+#: The words a line can begin with that no expression can: a statement's, or a block's closing.
+_LINE_START_WORDS = frozenset({"PRINT", "END", "ELIF", "ELSE", "EXCEPT"})
+_line_starts: dict[int, frozenset] = {}
+
+
+def _line_start_states(conf) -> frozenset:
+    """The parser states a line can begin in."""
+    key = id(conf.parse_table)
+    if key not in _line_starts:
+        _line_starts[key] = frozenset(
+            {conf.start_state}
+            | {s for s, actions in conf.states.items() if _LINE_START_WORDS & actions.keys()}
+        )
+    return _line_starts[key]
+
+
+_NEWLINES = re.compile(r"(\r?\n[\t ]*(#[^\n]*)?)+")
+
+
+def _skip_line(lexer) -> None:
+    """Move the lexer past the rest of its line, and the blank and comment lines after it."""
+    text, counter = lexer.text.text, lexer.line_ctr
+    end = text.find("\n", counter.char_pos)
+    end = len(text) if end < 0 else _NEWLINES.match(text, end).end()
+    counter.feed(text[counter.char_pos : end])
+
+
+def _skip_continuation(lexer, source: Source, depth: int) -> None:
+    """After a line that leaves `depth` brackets open, move the lexer past the lines that go on
+    with it (its user took it to continue there) up to the one closing them; a line starting
+    a statement of its own is not one of them."""
+    while depth > 0 and lexer.line_ctr.char_pos < len(lexer.text.text):
+        text = source.line(lexer.line_ctr.line)
+        m = re.match(r"[\t ]*([A-Za-z_]\w*)\s*(=(?!=))?", text)
+        if m and (m.group(2) or m.group(1) in _BLOCK_WORDS or m.group(1) in statement_keywords()):
+            return
+        still_open, closed = _brackets(text)
+        depth += len(still_open) - closed
+        _skip_line(lexer)
+
+
+# A block's header put in place of a broken one, by its keyword, in the order to try them: the
+# header of that kind taking the least (`if true`), the values unused as the program is refused.
+_HEADERS: dict[str, tuple[tuple[str, ...], ...]] = {
+    "if": (("IF", "TRUE", "_NL"),),
+    "elif": (("ELIF", "TRUE", "_NL"),),
+    "else": (("ELSE", "_NL"),),
+    "while": (("WHILE", "TRUE", "_NL"),),
+    "for": (("FOR", "NAME", "IN", "NUMBER", "_NL"),),
+    "proc": (("PROC", "NAME", "LPAR", "RPAR", "_NL"),),
+    "try": (("TRY", "_NL"),),
+    "except": (("EXCEPT", "_NL"),),
+    # a `try` whose `end` comes before any `except` is closed all the same
+    "end": (("END", "_NL"), ("EXCEPT", "_NL", "END", "_NL")),
+}
+_TOKEN_TEXT = {"TRUE": "true", "NAME": "_", "IN": "in", "NUMBER": "0", "LPAR": "(", "RPAR": ")"}
+
+
+def _token(kind: str, line: int, col: int):
+    from lark import Token
+
+    value = _TOKEN_TEXT.get(kind, "\n" if kind == "_NL" else kind.lower())
+    return Token(kind, value, 0, line, col, line, col + len(value), 0)
 
 
 # ---- error messages ------------------------------------------------------------------------------
@@ -435,11 +620,14 @@ def _by_state(error) -> None:
 def _parse_example(text: str) -> None:
     import lark
 
+    findings, _transformer.findings = _transformer.findings, _Findings(_transformer.source)
     try:
         _lark().parse(text)
     except lark.exceptions.UnexpectedInput as e:
         _by_state(e)
         raise
+    finally:
+        _transformer.findings = findings
 
 
 def _label(error) -> str | None:
@@ -450,9 +638,17 @@ def _label(error) -> str | None:
 
 def _unclosed_bracket(source: Source, line: int) -> tuple[str, str, int] | None:
     """The innermost bracket left open on a line, outside strings: (open, close, column)."""
+    stack, _ = _brackets(source.line(line))
+    return stack[-1] if stack else None
+
+
+def _brackets(text: str) -> tuple[list[tuple[str, str, int]], int]:
+    """The brackets a line leaves open, outside strings and its comment, as (open, close,
+    column), innermost last; and how many it closes that it did not open."""
     stack = []
+    closed = 0
     in_string = False
-    for col, ch in enumerate(source.line(line), 1):
+    for col, ch in enumerate(text, 1):
         if in_string:
             if ch == '"':
                 in_string = False
@@ -463,9 +659,12 @@ def _unclosed_bracket(source: Source, line: int) -> tuple[str, str, int] | None:
             in_string = True
         elif ch in "([":
             stack.append((ch, ")" if ch == "(" else "]", col))
-        elif ch in ")]" and stack:
-            stack.pop()
-    return stack[-1] if stack else None
+        elif ch in ")]":
+            if stack:
+                stack.pop()
+            else:
+                closed += 1
+    return stack, closed
 
 
 _INVISIBLE = {"\ufeff": "byte order mark", "\r": "carriage return", "\u00a0": "no-break space"}
@@ -831,6 +1030,11 @@ def _make_transformer():
     @v_args(inline=True)
     class ToAst(Transformer):
         source: Source | None = None
+        #: Where a refused construct is told: the parse goes on past it to find the next error.
+        findings: _Findings | None = None
+
+        def _refuse(self, error: RclSyntaxError) -> None:
+            self.findings.add(error.span.line, lambda: error)
 
         def _sp(self, tok) -> Span:
             return Span(
@@ -870,11 +1074,14 @@ def _make_transformer():
             seen: set[str] = set()
             for p in params or ():
                 if p in seen:
-                    raise RclSyntaxError(
-                        f"`{name}` names its parameter `{p}` twice",
-                        self._sp(name),
-                        hint="give each parameter its own name",
+                    self._refuse(
+                        RclSyntaxError(
+                            f"`{name}` names its parameter `{p}` twice",
+                            self._sp(name),
+                            hint="give each parameter its own name",
+                        )
                     )
+                    return
                 seen.add(p)
 
         def func_decl(self, kw, name, params, body):
@@ -889,10 +1096,13 @@ def _make_transformer():
         def pos_lhs(self, *items):
             for op in items[1::2]:
                 if op != "*":
-                    raise RclSyntaxError(
-                        "the left side of a position equation is a product: use `*`",
-                        self._sp(op),
+                    self._refuse(
+                        RclSyntaxError(
+                            "the left side of a position equation is a product: use `*`",
+                            self._sp(op),
+                        )
                     )
+                    break
             return tuple(items[0::2])
 
         def update_stmt(self, kw, term, pos):
@@ -938,13 +1148,17 @@ def _make_transformer():
         def guard_cond(self, quantity, axis, op, value):
             span = self._sp(quantity).join(value.span)
             if axis is not None and quantity != "force":
-                raise RclSyntaxError(
-                    f"only `force` takes an axis; `{quantity}` is a single value",
-                    self._sp(axis),
-                    hint=f"write `{quantity} {op} ...`",
+                self._refuse(
+                    RclSyntaxError(
+                        f"only `force` takes an axis; `{quantity}` is a single value",
+                        self._sp(axis),
+                        hint=f"write `{quantity} {op} ...`",
+                    )
                 )
-            if op not in ("<", ">"):
-                raise RclSyntaxError(f"a guard compares with `<` or `>`, not `{op}`", self._sp(op))
+            elif op not in ("<", ">"):
+                self._refuse(
+                    RclSyntaxError(f"a guard compares with `<` or `>`, not `{op}`", self._sp(op))
+                )
             return ast.GuardCond(
                 str(quantity), None if axis is None else str(axis), str(op), value, span
             )
@@ -1087,8 +1301,10 @@ def _make_transformer():
             if abs(value) <= sys.float_info.max:  # an int compares exactly, however long
                 return
             shown = text if len(text) <= 20 else f"{text[:12]}… ({len(text)} characters)"
-            raise RclSyntaxError(
-                f"`{shown}` is beyond the largest number (about 1.8e308)", self._sp(tok)
+            self._refuse(
+                RclSyntaxError(
+                    f"`{shown}` is beyond the largest number (about 1.8e308)", self._sp(tok)
+                )
             )
 
         def string(self, tok):
@@ -1096,11 +1312,14 @@ def _make_transformer():
             bad = _unknown_escape(body)
             if bad is not None:
                 col = tok.column + 1 + bad
-                raise RclSyntaxError(
-                    f"unknown escape `\\{body[bad + 1]}` in a string",
-                    Span(self.source.name, tok.line, col, tok.line, col + 2, self.source),
-                    hint='the escapes are `\\n`, `\\t`, `\\"` and `\\\\` (a backslash)',
+                self._refuse(
+                    RclSyntaxError(
+                        f"unknown escape `\\{body[bad + 1]}` in a string",
+                        Span(self.source.name, tok.line, col, tok.line, col + 2, self.source),
+                        hint='the escapes are `\\n`, `\\t`, `\\"` and `\\\\` (a backslash)',
+                    )
                 )
+                return ast.String(body, self._sp(tok))
             return ast.String(_unescape(body), self._sp(tok))
 
         def true(self, tok):
@@ -1112,7 +1331,7 @@ def _make_transformer():
         def name(self, tok):
             if tok in _BLOCK_WORDS:
                 # Outside a block these words are not keywords to the contextual lexer.
-                raise RclSyntaxError(_BLOCK_WORDS[tok], self._sp(tok))
+                self._refuse(RclSyntaxError(_BLOCK_WORDS[tok], self._sp(tok)))
             return ast.Name(str(tok), self._sp(tok))
 
         def paren(self, lpar, expr, rpar):
