@@ -335,14 +335,16 @@ class _Writer:
 
     def _bool(self, d: int) -> str:
         kind = self.pick(KINDS)
+        # A comparison and a `not` bind looser than arithmetic and do not chain: in brackets they
+        # can stand anywhere an operand does (`x * (not b)`, `(a < b) == c`).
         return self.pick(
             (
                 lambda: (
-                    f"{self.expr(kind, d)} {self.pick(('==', '!=', '<', '<=', '>', '>='))} "
-                    f"{self.expr(kind, d)}"
+                    f"({self.expr(kind, d)} {self.pick(('==', '!=', '<', '<=', '>', '>='))} "
+                    f"{self.expr(kind, d)})"
                 ),
                 lambda: f"{self.expr('bool', d)} {self.pick(('and', 'or'))} {self.expr('bool', d)}",
-                lambda: f"not {self.expr('bool', d)}",
+                lambda: f"(not {self.expr('bool', d)})",
                 lambda: f"near({self.args(('pose', 'pose', 'length'), d)})",
                 lambda: f"near({self.args(('vec', 'vec', 'length'), d)})",
                 lambda: f"{self.result_name()}.{self.pick(('ok', 'changed', 'precise'))}",
