@@ -375,7 +375,7 @@ class Session:
         try:
             program = _parsed(text, filename)
         except RclSyntaxError as e:
-            raise CheckFailed(e.diagnostics()) from None
+            raise CheckFailed(e.diagnostics) from None
         if value_shown:
             only_expression(program)  # not one expression: refused as it is, before checking
         result = self._check_program(program, value_shown)
@@ -417,7 +417,7 @@ class Session:
         try:
             program = parse(text, filename or self.filename)
         except RclSyntaxError as e:
-            return lang_check.CheckResult(e.diagnostics())
+            return lang_check.CheckResult(e.diagnostics)
         return self._check_program(program, value_shown)
 
     def _check_program(self, program: ast.Program, value_shown: bool) -> lang_check.CheckResult:
@@ -601,7 +601,7 @@ def _check_text(text, filename, *, predeclared, motion_check):
     try:
         program = parse(text, str(filename))
     except RclSyntaxError as e:
-        return lang_check.CheckResult(e.diagnostics())
+        return lang_check.CheckResult(e.diagnostics)
     peg = predeclared.get("PEG")
     settings = Settings(tool=peg.m) if isinstance(peg, Pose) else None
     return lang_check.check(

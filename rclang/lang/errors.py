@@ -128,6 +128,7 @@ class RclSyntaxError(RclError):
     catchable = False
     others: tuple[RclSyntaxError, ...] = ()
 
+    @property
     def diagnostics(self) -> tuple[Diagnostic, ...]:
         """This error's diagnostic, then those of the others after it."""
         return (self.diagnostic(), *(e.diagnostic() for e in self.others))
