@@ -120,7 +120,7 @@ class Parsed:
 
     @property
     def errors(self) -> tuple[RclSyntaxError, ...]:
-        """Every syntax error the parse reported, in the order it met them."""
+        """Every syntax error the parse reported, in file order."""
         return () if self.error is None else (self.error, *self.error.others)
 
 
@@ -267,9 +267,10 @@ def _recover_all(e, findings: _Findings) -> None:
     the next line, until the input ends."""
     import lark
 
+    starts = _line_start_states(e.interactive_parser.parser_state.parse_conf)
     while True:
         findings.add(_found_at(e), lambda e=e: _syntax_error(e, findings.source))
-        if not _recover(e, findings.source):
+        if not _recover(e, findings.source, starts):
             return
         try:
             e.interactive_parser.resume_parse()
@@ -285,10 +286,11 @@ def _found_at(e) -> float:
     return _END_OF_INPUT if token.type == "$END" else token.line
 
 
-def _recover(e, source: Source) -> bool:
+def _recover(e, source: Source, starts: frozenset) -> bool:
     """Set the parser of error `e` to go on after the broken line, as if it were not there; a
     block's header (`if`, `for`, `proc`, ...) is put back whole, so that its body and `end` still
-    pair up. False at the end of the input, where there is nothing to go on with."""
+    pair up; `starts` are the states a line can begin in. False at the end of the input, where
+    there is nothing to go on with."""
     import lark
 
     line = _found_at(e)
@@ -298,7 +300,6 @@ def _recover(e, source: Source) -> bool:
     state = interactive.parser_state
     # No statement spans lines, so the state the line began in is the nearest below the top
     # that expects a statement or a block's closing word.
-    starts = _line_start_states(state.parse_conf)
     while state.state_stack[-1] not in starts:
         state.state_stack.pop()
         state.value_stack.pop()
@@ -321,18 +322,12 @@ def _recover(e, source: Source) -> bool:
 
 #: The words a line can begin with that no expression can: a statement's, or a block's closing.
 _LINE_START_WORDS = frozenset({"PRINT", "END", "ELIF", "ELSE", "EXCEPT"})
-_line_starts: dict[int, frozenset] = {}
 
 
 def _line_start_states(conf) -> frozenset:
-    """The parser states a line can begin in."""
-    key = id(conf.parse_table)
-    if key not in _line_starts:
-        _line_starts[key] = frozenset(
-            {conf.start_state}
-            | {s for s, actions in conf.states.items() if _LINE_START_WORDS & actions.keys()}
-        )
-    return _line_starts[key]
+    """The parser states a line can begin in (asked only once a parse has failed)."""
+    lines = {s for s, actions in conf.states.items() if _LINE_START_WORDS & actions.keys()}
+    return frozenset({conf.start_state, *lines})
 
 
 _NEWLINES = re.compile(r"(\r?\n[\t ]*(#[^\n]*)?)+")
