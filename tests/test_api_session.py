@@ -194,7 +194,9 @@ def test_check_samples_straight_lines_and_warns_about_configuration_changes():
     assert [d.code for d in line.errors] == ["JointLimit"] and "% of the motion" in line.errors[
         0
     ].message
-    change = rclang.check(f"move {HOVER}\nmove {HOVER} config lefty, flip")
+    # from HOME with the wrist flipped to the default noflip, which no `config` asked for
+    flipped = "movej (195 deg, -110 deg, -10 deg, 0, 60 deg, 15 deg)"
+    change = rclang.check(f"{flipped}\nmove {HOVER}")
     assert change.ok and [d.code for d in change.warnings] == ["ConfigUnavailable"]
 
 
@@ -219,7 +221,8 @@ def test_a_mark_outside_the_grid_known_before_running_is_refused_by_the_check_as
 
 def test_a_mark_inside_the_grid_or_not_known_is_no_finding():
     assert rclang.check(
-        "let i = 6\nconst M = mark(i, 0)\nfor k in 0 .. 9\n    print mark(k, 0)\nend"
+        "let i = 6\nconst M = mark(i, 0)\nfor k in 0 .. 6\n    print mark(k, 0)\nend\n"
+        "for k in 0 .. floor(T6.z / 1 mm)\n    print mark(k, 0)\nend"
     ).ok
 
 
