@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 import rclang
 from rclang.lang import parser
 from rclang.lang.errors import RclSyntaxError
+from rclang.lang.source import error_count
 from tests.cli_support import rclang as cli
 from tests.program_strategy import programs
 
@@ -151,6 +152,40 @@ def test_a_long_list_of_errors_ends_by_counting_those_not_described():
     assert reported[-1].notes == ("... and 5 more syntax errors",)
     assert reported[-1].format().endswith("note: ... and 5 more syntax errors")
     assert all(not e.notes for e in reported[:-1])
+
+
+def test_the_errors_past_the_described_ones_are_counted_by_the_parse_and_its_diagnostics():
+    text = "".join(f"print {i})\n" for i in range(parser.MOST_SYNTAX_ERRORS + 5))
+    parsed = parser.parse_text(text, "t.rcl")
+    assert parsed.error_count == parser.MOST_SYNTAX_ERRORS + 5
+    assert parsed.error.count == parser.MOST_SYNTAX_ERRORS + 5
+    diagnostics = parsed.error.diagnostics
+    assert [d.unlisted for d in diagnostics] == [0] * (parser.MOST_SYNTAX_ERRORS - 1) + [5]
+    assert error_count(diagnostics) == parser.MOST_SYNTAX_ERRORS + 5
+    assert error_count(rclang.check(text).diagnostics) == parser.MOST_SYNTAX_ERRORS + 5
+    with pytest.raises(rclang.CheckFailed) as refused:
+        rclang.Session().run_program(text)
+    assert str(refused.value).endswith(f"(and {parser.MOST_SYNTAX_ERRORS + 4} more)")
+
+
+def test_a_parse_within_the_cap_counts_what_it_lists():
+    parsed = parser.parse_text("print 1)\nprint 2)\n", "t.rcl")
+    assert parsed.error_count == len(parsed.errors) == 2
+    assert parser.parse_text("print 1\n").error_count == 0
+
+
+def test_check_and_run_count_every_syntax_error_past_the_described_ones(tmp_path):
+    path = tmp_path / "many.rcl"
+    path.write_text("".join(f"print {i})\n" for i in range(parser.MOST_SYNTAX_ERRORS + 5)))
+    total = parser.MOST_SYNTAX_ERRORS + 5
+    code, out, err = cli("check", str(path))
+    assert code == 2
+    assert err.count(": error: ") == parser.MOST_SYNTAX_ERRORS
+    assert out.strip() == f"{path}: {total} errors, 0 warnings"
+    code, out, err = cli("run", str(path))
+    assert code == 2 and out == ""
+    assert err.count(": error: ") == parser.MOST_SYNTAX_ERRORS
+    assert err.strip().endswith(f"{path}: not run: {total} errors")
 
 
 def test_an_open_block_after_an_error_does_not_make_the_input_incomplete():

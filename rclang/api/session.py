@@ -25,7 +25,7 @@ from ..lang.host import Settings
 from ..lang.interpreter import DEFAULT_STEP_LIMIT, Interpreter
 from ..lang.library import BUILTINS, POSE, Builtin
 from ..lang.parser import only_expression, parse
-from ..lang.source import Diagnostic, Span
+from ..lang.source import Diagnostic, Span, error_count
 from ..lang.values import Joints, Pose
 from ..params import InMemoryStore
 from . import arguments as argcheck
@@ -104,7 +104,8 @@ class CheckFailed(RclError):
     def __init__(self, diagnostics: tuple[Diagnostic, ...]) -> None:
         errors = [d for d in diagnostics if d.is_error]
         first = errors[0]
-        more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+        count = error_count(errors)
+        more = f" (and {count - 1} more)" if count > 1 else ""
         super().__init__(first.message + more, first.span, hint=first.hint)
         self.diagnostics = diagnostics
 

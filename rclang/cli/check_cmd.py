@@ -34,6 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..api import check
+    from ..lang.source import error_count
     from ..lang.values import plural
     from ..params import ParameterStore
     from .common import fail_usage, print_diagnostic, read_program
@@ -48,6 +49,6 @@ def run(args: argparse.Namespace) -> int:
     result = check(text, filename=args.file, store=store, robot=robot)
     for d in result.diagnostics:
         print_diagnostic(d)
-    errors, warnings = len(result.errors), len(result.warnings)
+    errors, warnings = error_count(result.diagnostics), len(result.warnings)
     print(f"{args.file}: {plural(errors, 'error')}, {plural(warnings, 'warning')}")
     return 0 if result.ok else 2

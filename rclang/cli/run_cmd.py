@@ -162,6 +162,8 @@ def _run_program(args, session, text: str, warnings) -> int:
     """Run the program; the repeats of its warnings are said before how it ended."""
     from ..api import CheckFailed
     from ..lang.errors import RclError
+    from ..lang.source import error_count
+    from ..lang.values import plural
     from .common import print_diagnostic
 
     def repeats() -> None:
@@ -173,8 +175,9 @@ def _run_program(args, session, text: str, warnings) -> int:
     except CheckFailed as e:
         for d in e.diagnostics:
             print_diagnostic(d)
-        n = sum(d.is_error for d in e.diagnostics)
-        print(f"{args.file}: not run: {n} error{'s' * (n != 1)}", file=sys.stderr)
+        print(
+            f"{args.file}: not run: {plural(error_count(e.diagnostics), 'error')}", file=sys.stderr
+        )
         return 2
     except RclError as e:
         repeats()

@@ -9,6 +9,7 @@ program runs.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import functools
 from collections.abc import Iterable
@@ -16,7 +17,7 @@ from dataclasses import dataclass
 
 from ..controller import errors as motion_errors
 from . import ast
-from .source import Diagnostic, Span, format_diagnostic
+from .source import Diagnostic, Span, error_count, format_diagnostic
 
 __all__ = [
     "CATCHABLE_KINDS",
@@ -127,6 +128,17 @@ class RclSyntaxError(RclError):
     kind = "SyntaxError"
     catchable = False
     others: tuple[RclSyntaxError, ...] = ()
+    #: How many errors after this one the parse counted but did not describe (on the last
+    #: described, when the parse met more than it describes).
+    unlisted = 0
+
+    def diagnostic(self) -> Diagnostic:
+        return dataclasses.replace(super().diagnostic(), unlisted=self.unlisted)
+
+    @property
+    def count(self) -> int:
+        """How many syntax errors the parse met: this one, the others, and the unlisted."""
+        return error_count(self.diagnostics)
 
     @property
     def diagnostics(self) -> tuple[Diagnostic, ...]:

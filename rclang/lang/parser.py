@@ -123,6 +123,11 @@ class Parsed:
         """Every syntax error the parse reported, in file order."""
         return () if self.error is None else (self.error, *self.error.others)
 
+    @property
+    def error_count(self) -> int:
+        """How many syntax errors the parse met, those past the ones described included."""
+        return 0 if self.error is None else self.error.count
+
 
 def parse_text(text: str, name: str = "<string>", first_line: int = 1) -> Parsed:
     """Parse a text once, for a caller that asks whether it is complete and then runs it;
@@ -258,6 +263,7 @@ class _Findings:
         if self.more:
             last = others[-1] if others else first
             last.notes = (*last.notes, f"... and {plural(self.more, 'more syntax error')}")
+            last.unlisted = self.more
         first.others = tuple(others)
         return first
 

@@ -14,9 +14,18 @@ from __future__ import annotations
 
 import re
 import unicodedata
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
-__all__ = ["Diagnostic", "Figure", "Source", "Span", "collapse_repeats", "format_diagnostic"]
+__all__ = [
+    "Diagnostic",
+    "Figure",
+    "Source",
+    "Span",
+    "collapse_repeats",
+    "error_count",
+    "format_diagnostic",
+]
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -194,7 +203,9 @@ class Figure:
 class Diagnostic:
     """One located finding of the checker (or an error turned into one): `severity` is
     "error" or "warning"; `code` names its class (e.g. `NameError`, `Unreachable`); `figure`
-    the measure a warning reports, when it has one (a margin from a singularity)."""
+    the measure a warning reports, when it has one (a margin from a singularity); `unlisted`
+    how many more errors after it were counted but not described (a parse describes its first
+    `MOST_SYNTAX_ERRORS` syntax errors: the last of them counts the rest, as its note says)."""
 
     severity: str
     message: str
@@ -203,6 +214,7 @@ class Diagnostic:
     code: str = ""
     notes: tuple[str, ...] = ()
     figure: Figure | None = None
+    unlisted: int = 0
 
     @property
     def is_error(self) -> bool:
@@ -210,3 +222,8 @@ class Diagnostic:
 
     def format(self) -> str:
         return format_diagnostic(self.severity, self.message, self.span, self.hint, self.notes)
+
+
+def error_count(diagnostics: Iterable[Diagnostic]) -> int:
+    """How many errors `diagnostics` report: each error, and the unlisted ones it counts."""
+    return sum(1 + d.unlisted for d in diagnostics if d.is_error)
