@@ -99,6 +99,18 @@ class Span:
     def __str__(self) -> str:
         return f"{self.file}:{self.shown_line}:{self.col}"
 
+    def to_json(self) -> dict:
+        """The span as the text shows it: `file`, `line`, `col`, `end_line`, `end_col`, 1-based,
+        the lines as numbered for the reader (`shown_line`), `end_col` exclusive."""
+        shift = self.shown_line - self.line
+        return {
+            "file": self.file,
+            "line": self.shown_line,
+            "col": self.col,
+            "end_line": self.end_line + shift,
+            "end_col": self.end_col,
+        }
+
 
 def _columns(ch: str) -> int:
     """How many terminal columns `ch` takes: two for a wide East Asian character, none for a
@@ -222,6 +234,28 @@ class Diagnostic:
 
     def format(self) -> str:
         return format_diagnostic(self.severity, self.message, self.span, self.hint, self.notes)
+
+    def to_json(self) -> dict:
+        """The diagnostic as JSON values, every field under its own name: the span as
+        `Span.to_json` gives it, the figure's fields; null for a missing span, hint or figure."""
+        figure = self.figure
+        return {
+            "severity": self.severity,
+            "code": self.code,
+            "message": self.message,
+            "hint": self.hint,
+            "notes": list(self.notes),
+            "span": None if self.span is None else self.span.to_json(),
+            "figure": None
+            if figure is None
+            else {
+                "name": figure.name,
+                "value": float(figure.value),
+                "text": figure.text,
+                "low_is_worse": figure.low_is_worse,
+            },
+            "unlisted": self.unlisted,
+        }
 
 
 def error_count(diagnostics: Iterable[Diagnostic]) -> int:
