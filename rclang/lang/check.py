@@ -432,21 +432,25 @@ class _Checker:
         if after is not None:  # what the run knows after the loop, as its passes leave it
             self.motions.restore(after)
 
-    def known_passes(self, s: ast.For) -> tuple[int, Callable[[int], tuple[str, object]]] | None:
+    def known_passes(self, s: ast.For) -> tuple[int, Callable[[int], tuple], object] | None:
         """How many passes a `for` makes and, for the `k`th (from 0), the note naming it and the
-        value its name takes, when both are known before running (None when not)."""
+        value its name takes, when both are known before running (None when not); with the value
+        the run gives the name before the first pass, which it keeps when there is none: the
+        first number of a count, the first item of a walk (`nothing` for no item)."""
         known = self.types.known_here
         if s.stop is None:
             items = known(s.start)
             if not isinstance(items, (list, tuple)):
                 return None
             items = tuple(items)
-            return len(items), lambda k: (walk_pass(s.var, k, items), items[k])
+            start = items[0] if items else None
+            return len(items), lambda k: (walk_pass(s.var, k, items), items[k]), start
         first, last = known(s.start), known(s.stop)
         if not all(_is_count(v) for v in (first, last)):
             return None
         first, last = int(first), int(last)
-        return max(0, last - first + 1), lambda k: (count_pass(s.var, first + k), first + k)
+        count = max(0, last - first + 1)
+        return count, lambda k: (count_pass(s.var, first + k), first + k), first
 
     def follow(self, s: ast.For, passes, env, ctx: Context) -> tuple[dict, tuple | None]:
         """Check a `for` loop's body once for each pass it makes, its name bound to that pass's
@@ -457,9 +461,10 @@ class _Checker:
         What it finds is reported apart, and all it changes undone, for the body's usual check
         after it; returned with the motions' state the passes leave when each was followed to
         its end (else None)."""
-        count, nth = passes
+        count, nth, start = passes
         last = count - 1
         types, names, motions = _types_of(env), dict(env[0]), self.motions.saved()
+        self.motions.bind(s.var, "loop", start, s.span)
         inner = replace(ctx.loop_body(), certain=ctx.certain and not _exits(s.body, _EXITS))
         k, done, steady, skipped = 0, -1, True, False
         self.motions.following += 1
