@@ -28,3 +28,33 @@ def test_a_count_with_no_pass_leaves_its_name_at_its_first_number_as_the_run_doe
     far = REACH + "let i = 0\nfor i in 4 .. 3\n  print i\nend\nmove A * trsl(i * 100 mm, 0, 0)"
     (found,) = _checked(far).errors
     assert (found.code, found.span.line) == ("Unreachable", 6)
+
+
+def test_a_setting_a_procedure_sets_stays_in_force_after_its_call_as_in_the_run():
+    # lefty cannot reach this goal (joint 4 past its limit), the righty the call sets can
+    text = (
+        REACH + "proc righty_again()\n  config righty\nend\n"
+        "config lefty\nrighty_again()\nmove A * trsl(0, 100 mm, 0)"
+    )
+    assert _runs(text)
+    assert _checked(text).diagnostics == ()
+    # and a tool the call makes current is the one the goal is reached with
+    tool = (
+        REACH + "tool GRIP = trsl(150 mm, 0, 175 mm)\nproc use_grip()\n  tool GRIP\nend\n"
+        "use_grip()\nmove A * trsl(400 mm, 0, 0)"
+    )
+    assert _runs(tool)
+    assert _checked(tool).diagnostics == ()
+    assert _checked(tool.replace("use_grip()\nmove", "move")).errors  # with the peg, too far
+
+
+def test_a_setting_a_procedure_may_return_before_leaves_its_goals_warnings():
+    # `maybe(1)` returns before its `config lefty`: the run reaches the goal righty
+    text = (
+        REACH + "proc maybe(k)\n  if k > 0\n    return\n  end\n  config lefty\nend\n"
+        "maybe(1)\nmove A * trsl(0, 100 mm, 0)"
+    )
+    assert _runs(text)
+    (found,) = _checked(text).diagnostics
+    assert (found.severity, found.code) == ("warning", "JointLimit")
+    assert found.notes[-1].endswith("whether the `proc` at t.rcl:2:1 ran its body")

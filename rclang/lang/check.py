@@ -653,7 +653,15 @@ class _Checker:
             self.reporter.calls.pop()
             self.checking.discard(key)
             self.motions.previous = None
-            self.motions.settings = saved_settings
+            left, self.motions.settings = self.motions.settings, saved_settings
+        if call_span is not None:
+            # The sticky settings are the program's: what the body sets stays in force after the
+            # call, as the body's end leaves it, or may, where a `return` may leave before it.
+            early = any(
+                isinstance(n, ast.Return) and n is not node.body[-1] for n in ast.walk(node.body)
+            )
+            ways = [saved_settings, left] if early else [left]
+            self.motions.settle(saved_settings, ways, "proc", node.span)
         # A procedure that returns no value gives `nothing`, as the run names it.
         if all(t == NOTHING for t in ctx.returns):
             return NOTHING
