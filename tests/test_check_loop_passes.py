@@ -171,3 +171,14 @@ def test_the_names_after_an_if_are_as_the_branches_that_end_leave_them():
     text = "let x = 1 mm\nif T6.z > 0 mm\n  while true\n  end\nelse\n  x = 2 s\nend\nprint x + 1 mm"
     found = rclang.check(text, filename="t.rcl").errors
     assert [(d.code, d.span.line) for d in found] == [("UnitError", 8)]
+
+
+def test_a_setting_an_if_makes_on_one_known_pass_is_in_force_on_that_pass_only():
+    # `i == 2` is known on each pass: the lefty that cannot reach the goal is in force on pass 2,
+    # the one the run stops at, and on no pass before it
+    text = (
+        "for i in 0 .. 3\n  if i == 2\n    config lefty\n  end\n"
+        "  move PLATE * mark(3, 3) * trsl(0, i * 50 mm, -100 mm)\nend"
+    )
+    found = _found_where_the_run_stops(text)
+    assert found.notes == ("in the `for` at t.rcl:1:1, with i = 2",)

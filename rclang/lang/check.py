@@ -337,6 +337,10 @@ class _Checker:
                 self.assign(name, ty, env, s)
                 if len(env) == 2:
                     motions.rebind(name, known)
+            case ast.If(branches=branches, orelse=orelse) if (
+                taken := self.taken_branch(branches, orelse, env)
+            ) is not None:
+                return self.block(taken, env, ctx.inner())
             case ast.If(branches=branches, orelse=orelse):
                 before, settings = _types_of(env), motions.settings
                 outcomes, settled = [], []
@@ -412,6 +416,21 @@ class _Checker:
                 if unused and self.reporter.errors_seen == errors_before:
                     self.report("warning", "this value is computed and then unused", s.span)
         return True
+
+    def taken_branch(self, branches, orelse, env) -> list | None:
+        """On a loop's pass being followed, the block of an `if` that pass runs when its
+        conditions, up to the one that holds, are known there (None when one is not): the pass
+        then meets the settings and names that block leaves, not another's."""
+        if not self.motions.following:
+            return None
+        for branch in branches:
+            self.types.condition(branch.cond, env)
+            holds = self.types.known_here(branch.cond)
+            if not isinstance(holds, bool):
+                return None
+            if holds:
+                return branch.body
+        return orelse
 
     def loop(self, var: str, ty: Ty, body, env, ctx: Context, s: ast.For) -> None:
         """A `for` loop's body, its name of type `ty` from the first pass, which may run any
