@@ -182,3 +182,10 @@ def test_a_setting_an_if_makes_on_one_known_pass_is_in_force_on_that_pass_only()
     )
     found = _found_where_the_run_stops(text)
     assert found.notes == ("in the `for` at t.rcl:1:1, with i = 2",)
+
+
+def test_what_a_known_break_leaves_unreached_on_a_pass_is_found_on_no_pass():
+    # pass 4 breaks before its goal, which would be out of reach: no pass reaches it
+    text = f"for i in 0 .. 9\n  if i == 4\n    break\n  end\n  {_reach('i * 100 mm')}\nend"
+    assert rclang.check(text, filename="t.rcl").diagnostics == ()
+    assert rclang.run(text, filename="t.rcl").ok

@@ -269,6 +269,8 @@ class _Checker:
         outer = self.reporter.caught, self.types.certain, self.types.in_proc
         left = None
         for stmt in body:
+            if left is not None and self.motions.following:
+                break  # no pass reaches them: the body's check for any pass checks them
             if left is not None:
                 ctx = replace(ctx, certain=False)
             self.reporter.caught = ctx.caught
