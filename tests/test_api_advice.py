@@ -79,7 +79,7 @@ def test_the_first_line_is_checked_from_home_as_it_runs():
 
 def test_an_error_no_configuration_avoids_gets_no_configuration_hint():
     e = only_error(f"{SOMEWHERE}move trsl(2000 mm, 0, 500 mm)")
-    assert e.message == "`move`: out of reach (too far)" and e.hint is None
+    assert e.message == "`move`: out of reach (too far) at the goal" and e.hint is None
 
 
 def test_advice_prefers_the_reaching_configuration_nearest_the_asked_one():

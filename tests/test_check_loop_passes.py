@@ -189,3 +189,14 @@ def test_what_a_known_break_leaves_unreached_on_a_pass_is_found_on_no_pass():
     text = f"for i in 0 .. 9\n  if i == 4\n    break\n  end\n  {_reach('i * 100 mm')}\nend"
     assert rclang.check(text, filename="t.rcl").diagnostics == ()
     assert rclang.run(text, filename="t.rcl").ok
+
+
+def test_a_goal_out_of_reach_from_a_start_not_known_is_refused_in_the_run_s_words():
+    # After an `if` the check does not know where the arm starts; a joint motion's goal out of
+    # reach fails at the goal all the same, and the run says so
+    reach = _reach("i * 100 mm")
+    text = f"for i in 0 .. 4\n  if T6.z < 0 mm\n    movej HOME\n  end\n  {reach}\nend"
+    found = _found_where_the_run_stops(text)
+    target = reach.removeprefix("move ")
+    assert found.message == _run_stop(text).message.replace(f" to `{target}`", "")
+    assert found.message == "`move`: out of reach (too far) at the goal"

@@ -205,7 +205,9 @@ class MotionChecker:
         model = self.model.with_base_tool(tool=tool)
         target = g.t6 @ tool
         start = pl.MotionState.at_rest(
-            _some_solution(model, target, config) if q_prev is None else q_prev
+            _some_solution(model, target, config, s.mode != "cartesian")
+            if q_prev is None
+            else q_prev
         )
         how = pl.plan_line if s.mode == "cartesian" else pl.plan_to_pose
         plan = how(model, start, target, config=config, calibrated=calibrated, limits=self.limits)
@@ -256,10 +258,11 @@ def _tool_points(peg: np.ndarray, tool: np.ndarray) -> tuple[tuple[str, np.ndarr
     return (("the peg", peg), ("the tool point", np.asarray(tool, float)))
 
 
-def _some_solution(model, target, config) -> np.ndarray:
+def _some_solution(model, target, config, joint: bool) -> np.ndarray:
     """A start for checking a goal alone: its nominal solution in the asked configuration (any
     that reaches, for `auto`; one beyond a joint limit, so the plan reports the joint). The IK's
-    failure, typed as the planner types it, when there is none."""
+    failure, typed as the planner types it, when there is none: for a `joint` motion, at the
+    goal, as the run says it; a line's first sample that fails is not known without its start."""
     candidates = (
         [ik_nominal(model, target, config=config)] if config else ik_solutions(model, target)
     )
@@ -268,12 +271,13 @@ def _some_solution(model, target, config) -> np.ndarray:
             if str(r.reason) == wanted:
                 return np.asarray(r.q)
     reasons = {str(r.reason) for r in candidates}
+    where = " at the goal" if joint else ""
     if reasons & {"too_far", "too_close"}:
         reason = "too_far" if "too_far" in reasons else "too_close"
         which = "too far" if reason == "too_far" else "too close to the shoulder"
-        raise Unreachable(f"out of reach ({which})", reason=reason, fraction=1.0)
+        raise Unreachable(f"out of reach ({which}){where}", reason=reason, fraction=1.0)
     which = sorted(r.removesuffix("_singular") for r in reasons)[0]
-    raise Singular(f"at the {which} singularity")
+    raise Singular(f"at the {which} singularity{where}")
 
 
 def _goal_singularity(model, q: np.ndarray) -> tuple:
