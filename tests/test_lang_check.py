@@ -970,3 +970,15 @@ def test_a_tuple_argument_with_a_wrong_item_is_careted_at_that_item_in_the_check
         run(src, RecordingHost())
     assert e.value.message == d.message
     assert (e.value.span.line, e.value.span.col) == (1, col)
+
+
+def test_after_a_branch_that_sets_config_a_motion_knows_where_it_was_asked_and_what():
+    goals = []
+    check(
+        "if T6.z > 0 mm\n  config lefty\nend\nmove PLATE * trsl(0, 0, -100 mm)",
+        motion_check=lambda g: goals.append(g) or [],
+    )
+    (g,) = goals
+    assert g.settings.config[0] == "lefty"
+    assert g.settings.config_asked == ("lefty",)
+    assert (g.settings.config_span.line, g.settings.config_span.text()) == (2, "config lefty")

@@ -100,7 +100,7 @@ class KnownMotions:
             unlike = [s for s, v in zip(outcomes, values, strict=True)
                       if v != tuple(_field(before, f) for f in names)]  # fmt: skip
             source = unlike[0] if unlike else outcomes[0]
-            changed.update({f: getattr(source, f) for f in names})
+            changed.update({f: getattr(source, f) for f in (*names, *_CARRIED.get(name, ()))})
         self.settings = replace(before, **changed)
 
     def saved(self) -> tuple:
@@ -443,6 +443,9 @@ _OPTION_FIELDS = {
     "config": ("config",),
     "tool": ("tool_name", "tool"),
 }
+#: The settings fields that go with a sticky option's own and are not compared: where the
+#: `config` in force was asked and what it asked come from the way out that gave the `config`.
+_CARRIED = {"config": ("config_span", "config_asked")}
 
 
 def _goal_key(g: GoalCheck) -> tuple:
