@@ -391,6 +391,8 @@ class _Writer:
             makers = [self.s_let, self.s_let, self.s_print, self.s_assign, self.s_assert]
             if depth == 0:
                 makers.append(self.s_once)
+                if not self.in_proc:
+                    makers.append(self.s_called)
             if depth < 2:
                 makers.append(self.s_count)
             return self.pick(makers)(depth)
@@ -445,6 +447,29 @@ class _Writer:
         if self.chance(0.5):  # a mark off the plate's grid on some passes (-2 or 7)
             body += f"\n  print mark({name}, 3)"
         return f"for {name} in {lo} .. {hi}\n{body}\nend"
+
+    def s_called(self, depth: int) -> str:
+        """A procedure of straight statements over its parameters, then called once or twice with
+        drawn arguments: each call runs each of its statements, until one fails, and a straight
+        program stays straight."""
+        name = self.fresh("proc")
+        kinds = [self.pick(KINDS) for _ in range(self.draw(st.integers(0, 2)))]
+        params = [self.fresh("a") for _ in kinds]
+        saved = [{k: list(v) for k, v in names.items()} for names in (self.names, self.lists)]
+        assignable = list(self.assignable)
+        self.in_proc = True
+        for p, kind in zip(params, kinds, strict=True):
+            self.declare(kind, p)
+        body = self.block(0)
+        if params and self.chance(0.5):  # a mark off the plate's grid for some arguments
+            body += f"\n  print mark({params[0]}, 3)"
+        self.in_proc = False
+        (self.names, self.lists), self.assignable = saved, assignable
+        calls = [
+            f"{name}({', '.join(self.expr(kind) for kind in kinds)})"
+            for _ in range(self.draw(st.integers(1, 2)))
+        ]
+        return "\n".join([f"proc {name}({', '.join(params)})\n{body}\nend", *calls])
 
     def block(self, depth: int) -> str:
         n = self.draw(st.integers(1, 3))
@@ -735,7 +760,7 @@ def programs(
     when None) adds goals and numbers far outside the cell. The share of mistyped operands and
     wrong arities is drawn too, from none (a program the checker should pass but for its goals)
     to one operand in twelve. `straight`: only declarations, assignments, prints and asserts, so
-    every statement runs until one fails."""
+    every statement runs until one fails (a procedure's, at each of its calls)."""
     if wild is None:
         wild = draw(st.booleans())
     mistakes = draw(st.sampled_from((0.0, 0.0, 0.02, 0.08)))

@@ -63,18 +63,21 @@ def test_well_formed_programs_run_or_stop_at_a_located_error(program):
     _runs_or_fails_located(program)
 
 
-#: A loop's pass in a note, the check's and the run's alike: the loop's line and which pass.
+#: A loop's pass or a procedure's call in a note, the check's and the run's alike: the loop's
+#: line and which pass, or the call's line.
 _PASS = re.compile(
     r"in the `(?:for|while)` at [^,]*:(\d+):\d+, "
     r"(?:with \w+ = (-?\d+)|at item (\d+) of|on its pass (\d+))"
+    r"|in \w+, called at [^ ]*:(\d+):\d+$"
 )
 
 
 def _run_order(span, notes) -> tuple[int, ...]:
-    """Where a place stands in the order a run reaches it: the line and pass of each loop around
-    it, outermost first (the notes name them innermost first), then its line."""
-    passes = [m.groups() for m in map(_PASS.match, notes) if m]
-    key = [int(n) for line, *which in reversed(passes) for n in (line, *filter(None, which))]
+    """Where a place stands in the order a run reaches it: the line and pass of each loop and the
+    line of each call around it, outermost first (the notes name them innermost first), then its
+    line."""
+    frames = [m.groups() for m in map(_PASS.match, notes) if m]
+    key = [int(n) for groups in reversed(frames) for n in filter(None, groups)]
     return (*key, span.line)
 
 

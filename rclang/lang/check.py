@@ -19,7 +19,7 @@ import numpy as np
 from ..kinematics import RobotModel
 from . import ast
 from .check_motion import Context, KnownMotions, settings_key
-from .check_types import ExprTypes, Reporter, Sym, lookup
+from .check_types import ExprTypes, Reporter, Sym, call_note, lookup
 from .errors import (
     CATCHABLE_KINDS,
     PLAIN_KINDS,
@@ -49,6 +49,9 @@ ERROR = Ty("error")
 PASSES_FOLLOWED = 100
 PASSES_IN_ALL = 1000
 GOALS_FOLLOWED = 100
+#: How many calls deep the check follows a procedure that calls itself with known arguments
+#: (each call is one of the `PASSES_IN_ALL`); deeper, it checks it for any arguments.
+RECURSION_FOLLOWED = 3
 _UNCATCHABLE = {"StepLimit", "Cancelled", "SyntaxError"}
 
 
@@ -167,7 +170,10 @@ class _Checker:
         self.called: set[str] = set()
         self.procs: dict[str, ast.Proc] = {}
         self.value_shown = value_shown
-        self.budget = PASSES_IN_ALL  # loop passes left to follow
+        self.budget = PASSES_IN_ALL  # loop passes and procedure calls left to follow
+        self.ctx = Context()  # where the statement being checked stands
+        self.tracked: dict | None = None  # the scope whose names' values the static pass knows
+        self.calls_followed: list[str] = []  # the procedures being followed, outermost first
 
     def continue_from(self, earlier: Earlier) -> None:
         """Start from the names and the sticky speed earlier programs of the session left: their
@@ -180,6 +186,7 @@ class _Checker:
 
     def run(self, program: ast.Program) -> CheckResult:
         env = [dict(), self.root]
+        self.tracked = env[0]
         for stray in loop_exits_outside_loops(program):
             self.report("error", stray.message, stray.span, stray.hint, stray.kind)
         self.block(program.body, env, Context())
@@ -266,13 +273,13 @@ class _Checker:
         it leaves by a `break`, `continue` or `return` (or a loop that never ends). The statements
         after the one that leaves are checked all the same, as ones that may not run, and what
         they do to the names' types and to the motion settings is undone: no run reaches them."""
-        outer = self.reporter.caught, self.types.certain, self.types.in_proc
+        outer = self.reporter.caught, self.types.certain, self.types.values_known, self.ctx
         left = None
         for stmt in body:
             if left is not None:
                 ctx = replace(ctx, certain=False)
-            self.reporter.caught = ctx.caught
-            self.types.certain, self.types.in_proc = ctx.certain, ctx.in_proc
+            self.reporter.caught, self.ctx = ctx.caught, ctx
+            self.types.certain, self.types.values_known = ctx.certain, ctx.values_known
             try:
                 ends = self.stmt(stmt, env, ctx)
             except RecursionError:  # the checker recurses over the tree as the run would
@@ -280,13 +287,13 @@ class _Checker:
                             "compute it in steps, one `let` for each part", "RuntimeError")  # fmt: skip
                 ends = True
             if left is None and not ends:
-                left = _types_of(env), self.motions.settings, self.motions.calibrate_seen
-        self.reporter.caught, self.types.certain, self.types.in_proc = outer
+                motions = self.motions
+                left = _types_of(env), motions.settings, motions.calibrate_seen, motions.previous
+        self.reporter.caught, self.types.certain, self.types.values_known, self.ctx = outer
         if left is None:
             return True
-        types, self.motions.settings, self.motions.calibrate_seen = left
+        types, self.motions.settings, self.motions.calibrate_seen, self.motions.previous = left
         _restore(types)
-        self.motions.previous = None
         return False
 
     def stmt(self, s, env, ctx: Context) -> bool:
@@ -300,7 +307,7 @@ class _Checker:
                     self.report("error", f"a tool is a pose, got {ty.text()}", value.span,
                                 code="TypeError")  # fmt: skip
                 self.declare(env, name, kind, ty, s.name_span, value=value)
-                if len(env) == 2:
+                if env[0] is self.tracked:
                     motions.bind(name, kind, motions.value(kind, value, ctx.certain), s.name_span)
             case ast.FuncDecl(name=name, params=params, body=body):
                 local = {p: Sym("param", ANY, s.span) for p in params}
@@ -329,13 +336,13 @@ class _Checker:
             case ast.Let(name=name, value=value):
                 ty = self.rvalue(value, env, ctx)
                 self.declare(env, name, "let", ty, s.name_span, value=value)
-                v = motions.value("let", value, ctx.certain and len(env) == 2)
+                v = motions.value("let", value, ctx.certain and env[0] is self.tracked)
                 motions.bind(name, "let", v, s.name_span)
             case ast.Assign(name=name, value=value):
                 ty = self.rvalue(value, env, ctx)
-                known = motions.value("let", value, ctx.certain and len(env) == 2)
+                known = motions.value("let", value, ctx.certain and env[0] is self.tracked)
                 self.assign(name, ty, env, s)
-                if len(env) == 2:
+                if env[0] is self.tracked:
                     motions.rebind(name, known)
             case ast.If(branches=branches, orelse=orelse):
                 before, settings = _types_of(env), motions.settings
@@ -478,11 +485,8 @@ class _Checker:
                 before = settings_key(self.motions.settings)
                 note, value = nth(k)
                 self.motions.bind(s.var, "loop", value, s.span)
-                self.reporter.passes.append(str(LoopPass("for", s.span, note)))
-                try:
+                with self.reporter.within(str(LoopPass("for", s.span, note)), followed=True):
                     ends = self.block(s.body, env, inner)
-                finally:
-                    self.reporter.passes.pop()
                 if not ends:  # every way through it leaves the loop: no pass follows
                     break
                 done, steady, k = k, settings_key(self.motions.settings) == before, k + 1
@@ -629,11 +633,52 @@ class _Checker:
 
     # ---- procedures ------------------------------------------------------------------------------
 
-    def call_proc(self, node: ast.Proc, args: list[Ty], env, call_span) -> Ty:
+    def call_proc(self, node: ast.Proc, args: list[Ty], values: list | None, env, call_span) -> Ty:
+        """A procedure call with the arguments' types, and their `values` when all are known
+        before running (else None): then the call is followed, while the budget lasts."""
         self.called.add(node.name)
+        if (
+            values is not None
+            and self.budget > 0
+            and self.motions.goals_followed < GOALS_FOLLOWED
+            and self.calls_followed.count(node.name) < RECURSION_FOLLOWED
+        ):
+            return self.follow_call(node, args, values, env, call_span)
         return self.check_proc(node, args, env, call_span)
 
+    def follow_call(self, node: ast.Proc, args: list[Ty], values: list, env, call_span) -> Ty:
+        """Check a procedure's body for one call, its parameters bound to the arguments' known
+        `values`, at the call's place in the run's order: from the arm's place and the settings
+        the statements before it left, and certain to run where the call is, unless a `return`
+        before its end may leave it. After the call, the arm and the names are as a body
+        followed to its end leaves them; else the names it assigns and the arm's place are not
+        known."""
+        self.budget -= 1
+        outer = self.ctx
+        local = {p: Sym("param", t, node.span) for p, t in zip(node.params, args, strict=True)}
+        certain = outer.certain and _returns_at_end_only(node.body)
+        ctx = Context(certain, outer.caught, True, [], outer.calibrated, followed=True)
+        tracked, scope = self.tracked, self.motions.enter(node.params, values, node.span)
+        self.tracked = local
+        self.calls_followed.append(node.name)
+        self.motions.following += 1
+        try:
+            with self.reporter.within(call_note(node.name, call_span), followed=True):
+                ends = self.block(node.body, [local, *env[-2:]], ctx)
+        finally:
+            self.motions.following -= 1
+            self.calls_followed.pop()
+            self.tracked = tracked
+            self.motions.leave(scope)
+        if _returns_at_end_only(node.body) and (ends or _ends_by_return(node.body)):
+            outer.calibrated = outer.calibrated or (certain and ctx.calibrated)
+        else:
+            self.motions.forget(node.body)
+        return _returned(ctx.returns)
+
     def check_proc(self, node: ast.Proc, args: list[Ty], env, call_span) -> Ty:
+        """Check a procedure's body for any arguments of the types `args`: its statements may
+        or may not run, and none of its names' values is known."""
         key = node.name
         if key in self.checking:
             return ANY
@@ -641,19 +686,53 @@ class _Checker:
         local = {p: Sym("param", t, node.span) for p, t in zip(node.params, args, strict=True)}
         ctx = Context(False, frozenset(), True, [])
         saved_settings = self.motions.settings
-        self.reporter.calls.append((node.name, call_span))
+        tracked, scope = (
+            self.tracked,
+            self.motions.enter(node.params, [UNKNOWN] * len(args), node.span),
+        )
+        self.tracked = None
         try:
-            self.block(node.body, [local, *env[-2:]], ctx)
+            with self.reporter.within(call_note(node.name, call_span)):
+                self.block(node.body, [local, *env[-2:]], ctx)
         finally:
-            self.reporter.calls.pop()
             self.checking.discard(key)
+            self.tracked = tracked
+            self.motions.leave(scope)
             self.motions.previous = None
             self.motions.settings = saved_settings
-        # A procedure that returns no value gives `nothing`, as the run names it.
-        if all(t == NOTHING for t in ctx.returns):
-            return NOTHING
-        kinds = {t for t in ctx.returns if t.kind != "any"}
-        return kinds.pop() if len(kinds) == 1 else ANY
+        return _returned(ctx.returns)
+
+
+def _returned(returns: list[Ty]) -> Ty:
+    """The type a procedure's call gives, from those of its `return`s: `nothing` for one that
+    returns no value, as the run names it."""
+    if all(t == NOTHING for t in returns):
+        return NOTHING
+    kinds = {t for t in returns if t.kind != "any"}
+    return kinds.pop() if len(kinds) == 1 else ANY
+
+
+def _own_returns(body) -> list[ast.Return]:
+    """The `return`s of a procedure's body: not those of procedures declared in it."""
+    found, stack = [], list(body)
+    while stack:
+        node = stack.pop()
+        if isinstance(node, ast.Return):
+            found.append(node)
+        elif not isinstance(node, ast.Proc):
+            stack.extend(ast.children(node))
+    return found
+
+
+def _ends_by_return(body) -> bool:
+    return bool(body) and isinstance(body[-1], ast.Return)
+
+
+def _returns_at_end_only(body) -> bool:
+    """Whether a procedure's body runs to its end, or to a `return` that is its last statement,
+    whenever it starts: no other `return` may leave it before."""
+    returns = _own_returns(body)
+    return not returns or (len(returns) == 1 and returns[0] is body[-1])
 
 
 def _is_count(v) -> bool:

@@ -19,6 +19,7 @@ from .interpreter import Interpreter
 from .library import Ty, slot
 from .motions import config_problems, guard_slot, joint_goal_problem, value_hint, value_problem
 from .runtime import UNKNOWN
+from .scope import Scope
 from .source import Span
 from .values import ANGULAR_SPEED, SPEED, is_whole, show
 
@@ -41,7 +42,8 @@ class Context:
     `caught`, in a procedure or not; `returns` collects the types of the procedure's `return`s;
     `calibrated`: a `calibrate` earlier in this block or one around it surely ran before it;
     `exits` collects what the names' types are at each `break` and `continue` of the innermost
-    loop (None outside a loop of this procedure, or of the program)."""
+    loop (None outside a loop of this procedure, or of the program); `followed`: in a procedure
+    followed for a call whose arguments are known."""
 
     certain: bool = True
     caught: frozenset[str] = frozenset()
@@ -49,6 +51,13 @@ class Context:
     returns: list = field(default_factory=list)
     calibrated: bool = False
     exits: list | None = None
+    followed: bool = False
+
+    @property
+    def values_known(self) -> bool:
+        """Whether the static pass knows the values of the names here: not in a procedure checked
+        for any arguments."""
+        return not self.in_proc or self.followed
 
     def inner(self, caught: frozenset[str] | None = None) -> Context:
         """The context of a block that may or may not run (a branch, a loop body, a handler)."""
@@ -72,6 +81,9 @@ class KnownMotions:
         self.predeclared = predeclared
         self.motion_check = motion_check
         self.static = Interpreter(predeclared=predeclared, settings=settings)
+        # The names' values where statements are being checked: the globals, or the scope of a
+        # procedure call being followed.
+        self.scope = self.static.globals
         self.settings = self.static.settings
         self.previous: GoalCheck | None = None
         # A sticky `speed` of mm/s alone that no straight line has used yet: a joint motion under
@@ -104,20 +116,39 @@ class KnownMotions:
         self.settings = replace(before, **changed)
 
     def saved(self) -> tuple:
-        """What checking statements changes here, for `restore`."""
-        names = dict(self.static.globals.names)
-        values = {name: b.value for name, b in names.items()}
+        """What checking statements changes here, for `restore`: the names of the scope being
+        checked and of the globals around it too."""
+        scopes = []
+        scope = self.scope
+        while scope is not None and scope is not self.static.globals.parent:
+            names = dict(scope.names)
+            scopes.append((scope, names, {name: b.value for name, b in names.items()}))
+            scope = scope.parent
         flags = self.settings, self.previous, self.calibrate_seen, self.moved
-        return names, values, flags, self.unused_linear_speed, dict(self.varying)
+        return scopes, flags, self.unused_linear_speed, dict(self.varying)
 
     def restore(self, saved: tuple) -> None:
-        names, values, flags, self.unused_linear_speed, varying = saved
-        self.static.globals.names.clear()
-        self.static.globals.names.update(names)
-        for name, binding in names.items():
-            binding.value = values[name]
+        scopes, flags, self.unused_linear_speed, varying = saved
+        for scope, names, values in scopes:
+            scope.names.clear()
+            scope.names.update(names)
+            for name, binding in names.items():
+                binding.value = values[name]
         self.settings, self.previous, self.calibrate_seen, self.moved = flags
         self.varying = varying
+
+    def enter(self, params, values, span: Span) -> Scope:
+        """Follow a procedure call: its parameters bound to the arguments' `values`, in a scope
+        of its own inside the globals, as the run binds them; returns the scope it left, for
+        `leave`."""
+        outer = self.scope
+        self.scope = Scope(self.static.globals)
+        for p, v in zip(params, values, strict=True):
+            self.scope.declare(p, "param", v, span)
+        return outer
+
+    def leave(self, outer: Scope) -> None:
+        self.scope = outer
 
     def forget(self, body, kind: str | None = None) -> None:
         """Make the names `body` assigns (those of `kind`, if given) unknown; and, for all of
@@ -125,7 +156,7 @@ class KnownMotions:
         for node in ast.walk(body):
             if isinstance(node, (ast.Assign, ast.Update)):
                 name = node.name if isinstance(node, ast.Assign) else node.term
-                binding = self.static.globals.names.get(name)
+                binding = self.scope.lookup(name)
                 if binding is not None and kind in (None, binding.kind):
                     binding.value = UNKNOWN
         if kind is None:
@@ -144,7 +175,7 @@ class KnownMotions:
         """The value of `expr` in the static scope. Not `Interpreter.evaluate`: `check()` has
         measured the whole program's nesting and gives the frames it needs, once for all of its
         expressions."""
-        return self.static.expressions.eval(expr, self.static.globals)
+        return self.static.expressions.eval(expr, self.scope)
 
     def value(self, kind: str, expr, certain: bool):
         """The value of a declaration's expression if it can be known before running."""
@@ -153,11 +184,11 @@ class KnownMotions:
         return self.known(expr)
 
     def bind(self, name, kind, value, span) -> None:
-        self.static.globals.declare(name, kind, value, span)
+        self.scope.declare(name, kind, value, span)
 
     def rebind(self, name, value=UNKNOWN) -> None:
         """A global's new value (by default: no longer known)."""
-        binding = self.static.globals.names.get(name)
+        binding = self.scope.lookup(name)
         if binding is not None:
             binding.value = value
 
@@ -266,7 +297,7 @@ class KnownMotions:
                     self.known_value("speed", which, arg)
         linear = name == "speed" and self._linear_only(tys)
         try:
-            return self.static.motions.apply_option(settings, option, self.static.globals), linear
+            return self.static.motions.apply_option(settings, option, self.scope), linear
         except _NOT_KNOWN:
             pass
         if name == "tool":
@@ -367,13 +398,11 @@ class KnownMotions:
         target as the joints slot took it, else UNKNOWN."""
         goal = None
         try:
-            if m.verb in ("move", "pmove") and len(ctx.returns) == 0 and not ctx.in_proc:
+            if m.verb in ("move", "pmove") and ctx.values_known:
                 approach_mm = 0.0
                 if approach is not None:
                     approach_mm = slot("length").coerce(self.evaluate(approach))
-                goal = self.static.motions.goal(
-                    m.target, self.static.globals, settings, approach_mm, m.span
-                )
+                goal = self.static.motions.goal(m.target, self.scope, settings, approach_mm, m.span)
             elif joints is not UNKNOWN:
                 goal = ("joints", joints)
         except _NOT_KNOWN:

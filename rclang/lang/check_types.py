@@ -15,6 +15,7 @@ from . import ast
 from .errors import (
     ERROR_FIELDS,
     SEQUENCES,
+    Frame,
     RclError,
     UnknownName,
     error_has_no_field,
@@ -64,7 +65,7 @@ from .values import (
     whole_index,
 )
 
-__all__ = ["RESULT", "ExprTypes", "Reporter", "Sym", "field_types", "lookup"]
+__all__ = ["RESULT", "ExprTypes", "Reporter", "Sym", "call_note", "field_types", "lookup"]
 
 RESULT = Ty("result")
 _POSE_FIELD_TYPES = {
@@ -139,6 +140,11 @@ def _dim(ty: Ty) -> Dim:
     return ty.dim if ty.kind == "quantity" else DIMENSIONLESS
 
 
+def call_note(name: str, span: Span | None) -> str | None:
+    """The note naming a call of procedure or func `name` at `span`, as the run notes it."""
+    return None if span is None else str(Frame(name, span))
+
+
 def lookup(env, name) -> Sym | None:
     for scope in env:
         if name in scope:
@@ -153,42 +159,56 @@ _BEFORE_THE_RUN = (
 
 
 class Reporter:
-    """Collects diagnostics once each; `calls` is the stack of procedure calls being checked, so
-    a finding inside a procedure says where it was called from; `passes` the notes of the loop
-    passes being followed, outermost first, which a finding there names as the run does (each
-    finding of a kind at one place once: for the first pass that has it); `caught` the kinds the
-    `try`s around the statement being checked catch."""
+    """Collects diagnostics once each; `frames` the notes of the procedure calls and the loop
+    passes being checked, outermost first, which a finding there names as the run does,
+    innermost first; `followed` how many of them are followed with their values known (a call
+    with known arguments, a loop's pass), where each finding of a kind at one place is reported
+    once: for the first that has it; `caught` the kinds the `try`s around the statement being
+    checked catch."""
 
     def __init__(self) -> None:
         self.diags: dict[tuple, Diagnostic] = {}
-        self.calls: list[tuple[str, Span | None]] = []
-        self.passes: list[str] = []
+        self.frames: list[str] = []
+        self.followed = 0
         self.caught: frozenset[str] = frozenset()
         self.errors_seen = 0  # errors reported, repeats included
-        self._in_passes: set[tuple] = set()  # (severity, kind, span) found on a pass
+        self._in_passes: set[tuple] = set()  # (severity, kind, span) found where followed
 
     def report(self, severity, message, span, hint=None, code="", notes=(), figure=None) -> None:
         self.errors_seen += severity == "error"
         key = (severity, message, span)
         if key in self.diags or not self._first_on_a_pass(severity, code, span):
             return
-        calls = (f"in {name}, called at {at}" for name, at in reversed(self.calls) if at)
-        notes = (*notes, *calls, *reversed(self.passes))
+        notes = (*notes, *reversed(self.frames))
         if severity == "error" and code in self.caught:
             # An error in the program itself: no run reaches the handler that seems to take it.
             notes = (*notes, _BEFORE_THE_RUN)
         self.diags[key] = Diagnostic(severity, message, span, hint, code, notes, figure)
 
     def _first_on_a_pass(self, severity, code, span) -> bool:
-        """Whether a finding is the first of its kind at its place on the loop passes followed
-        (True outside them): the run stops at the first."""
-        if not self.passes:
+        """Whether a finding is the first of its kind at its place on the calls and loop passes
+        followed (True outside them): the run stops at the first."""
+        if not self.followed:
             return True
         once = (severity, code, span)
         if once in self._in_passes:
             return False
         self._in_passes.add(once)
         return True
+
+    @contextmanager
+    def within(self, note: str | None, *, followed: bool = False):
+        """Check inside a procedure call or a loop's pass that a finding there names by `note`
+        (None: nothing to name); `followed`: with its values known."""
+        if note is not None:
+            self.frames.append(note)
+        self.followed += followed
+        try:
+            yield
+        finally:
+            self.followed -= followed
+            if note is not None:
+                self.frames.pop()
 
     @contextmanager
     def apart(self):
@@ -223,8 +243,9 @@ class Reporter:
 
 
 class ExprTypes:
-    """Types expressions. `call_proc(node, args, env, span)` checks a procedure's body for a call
-    with the arguments' types and returns the type it returns."""
+    """Types expressions. `call_proc(node, args, values, env, span)` checks a procedure's body
+    for a call with the arguments' types (and their values, when all are known before running:
+    else None) and returns the type it returns."""
 
     def __init__(self, reporter: Reporter, call_proc: Callable[..., Ty]) -> None:
         self.reporter = reporter
@@ -234,10 +255,11 @@ class ExprTypes:
         # What is being typed that a motion evaluates at its samples, innermost last.
         self._sampled: list[str] = []
         #: The value of an expression if it is known before running (else UNKNOWN), and where
-        #: the statement being typed stands: sure to run once reached, in a procedure or not.
+        #: the statement being typed stands: sure to run once reached; where the static pass
+        #: knows its names' values (not in a procedure checked for any arguments).
         self.known: Callable[[ast.Expr], object] = lambda e: UNKNOWN
         self.certain = True
-        self.in_proc = False
+        self.values_known = True
 
     @contextmanager
     def sampled(self, where: str):
@@ -273,9 +295,9 @@ class ExprTypes:
         return ty
 
     def known_here(self, e):
-        """`e`'s value known before running, or UNKNOWN: a procedure's names are its parameters
-        and a func's its arguments, not the globals whose values are known."""
-        if self.in_proc or self._sampled:
+        """`e`'s value known before running, or UNKNOWN: a procedure checked for any arguments
+        does not know its parameters, nor a func term the time."""
+        if not self.values_known or self._sampled:
             return UNKNOWN
         return self.known(e)
 
@@ -535,12 +557,10 @@ class ExprTypes:
             return ANY
         local = {p: Sym("param", t, node.span) for p, t in zip(node.params, args, strict=True)}
         self._expanding.add(id(node))
-        self.reporter.calls.append((node.name, span))
         try:
-            with self.sampled("a func term"):
+            with self.sampled("a func term"), self.reporter.within(call_note(node.name, span)):
                 return self.expr(node.body, [local, *env[-2:]])
         finally:
-            self.reporter.calls.pop()
             self._expanding.discard(id(node))
 
     def _call(self, e: ast.Call, env) -> Ty:
@@ -594,7 +614,9 @@ class ExprTypes:
                 return ANY
             if isinstance(node, ast.FuncDecl):
                 return self._func_body(node, args, env, e.span)
-            return self._call_proc(node, args, env, e.span)
+            values = [self.known_here(a) for a in e.args]
+            known = None if any(v is UNKNOWN for v in values) else values
+            return self._call_proc(node, args, known, env, e.span)
         # A name holding a builtin (`let f = floor`) is called as the builtin; the run checks it.
         if sym.ty.kind not in ("any", "builtin"):
             self.report("error", f"`{name}` is {sym.ty.text()}, not a function", e.func.span,

@@ -1,0 +1,117 @@
+"""What the check knows of a procedure's calls before the run: a call whose arguments it knows is
+followed, its body checked with its parameters bound to them, at the call's place in the run's
+order, a finding there noted with the call as the run notes it."""
+
+import pytest
+from lang_support import check
+
+import rclang
+
+APPROACH = "proc approach_at(P, depth)\n  move P * trsl(0, 0, -depth)\nend\n"
+NEAR = "PLATE * mark(3, 3)"
+FAR = "PLATE * mark(3, 3) * trsl(2000 mm, 0, -100 mm)"
+
+
+def _run_stop(text) -> rclang.RclError:
+    """The error the run of `text` stops at, unchecked."""
+    session = rclang.Session(seed=0)
+    with pytest.raises(rclang.RclError) as stopped:
+        session.execute(text, filename="t.rcl", check=False)
+        session.wait()
+    return stopped.value
+
+
+def _found_where_the_run_stops(text, severity="error"):
+    """The check's one finding, asserted to be at the place, of the kind and with the notes of
+    the calls and passes of the error the run stops at."""
+    (found,) = rclang.check(text, filename="t.rcl").diagnostics
+    stopped = _run_stop(text)
+    assert (found.severity, found.span, found.code) == (severity, stopped.span, stopped.kind)
+    assert found.notes[-len(stopped.frames) :] == tuple(str(f) for f in stopped.frames)
+    return found
+
+
+def _recorded(text) -> list:
+    goals = []
+    check(text, motion_check=lambda g: goals.append(g) or [])
+    return goals
+
+
+def test_a_call_whose_goal_is_out_of_reach_is_refused_noting_the_call():
+    text = f"{APPROACH}approach_at({NEAR}, 30 mm)\napproach_at({FAR}, 30 mm)"
+    found = _found_where_the_run_stops(text)
+    assert found.code == "Unreachable" and found.span.line == 2
+    assert found.notes[-1] == "in approach_at, called at t.rcl:5:1"
+
+
+def test_a_mark_off_the_grid_made_of_a_call_s_arguments_is_refused_noting_the_call():
+    text = "proc at(i, j)\n  move PLATE * mark(i, j) * trsl(0, 0, -30 mm)\nend\nat(3, 3)\nat(7, 0)"
+    found = _found_where_the_run_stops(text)
+    assert found.message == "mark index i=7 is outside 0..6"
+    assert found.notes == ("in at, called at t.rcl:5:1",)
+
+
+def test_a_call_on_a_pass_of_a_followed_loop_notes_the_call_then_the_pass():
+    text = (
+        "proc down(P)\n  approach_at(P, 100 mm)\nend\n"
+        f"{APPROACH}for i in 0 .. 4\n  down({NEAR} * trsl(i * 100 mm, 0, 0))\nend"
+    )
+    found = _found_where_the_run_stops(text)
+    assert found.notes[-3:] == (
+        "in approach_at, called at t.rcl:2:3",
+        "in down, called at t.rcl:8:3",
+        "in the `for` at t.rcl:7:1, with i = 4",
+    )
+
+
+def test_a_call_with_an_argument_not_known_is_not_followed_so_no_error_from_the_others():
+    # `dx` undoes the far offset; the check cannot know it, and does not guess.
+    visit = "proc visit(P, dx)\n  move P * trsl(-dx, 0, 0)\nend\n"
+    text = f"{visit}let dx = 2000 mm + T6.z * 0\nvisit({FAR}, dx)"
+    assert rclang.check(text, filename="t.rcl").diagnostics == ()
+    assert rclang.run(text, filename="t.rcl").ok
+    # with both known, the call's goal is checked
+    (goal,) = _recorded(f"{visit}visit({NEAR} * trsl(0, 0, -100 mm), 0 mm)")
+    assert goal.span.line == 2 and goal.t6 is not None
+
+
+def test_a_recursive_procedure_is_followed_a_few_calls_deep_then_for_any_argument():
+    text = (
+        "proc down(n)\n  if n > 0\n    move PLATE * mark(3, 3) * trsl(n * 300 mm, 0, -100 mm)\n"
+        "    down(n - 1)\n  end\nend\ndown(5)"
+    )
+    # Its first call's goal is out of reach; the run stops there, and a branch may not run.
+    found = _found_where_the_run_stops(text, severity="warning")
+    assert found.notes[-1] == "in down, called at t.rcl:7:1"
+    goals = _recorded(text.replace("down(5)", "down(1000)"))
+    assert 1 <= len(goals) <= rclang.lang.check.RECURSION_FOLLOWED
+
+
+@pytest.mark.parametrize(
+    ("setting", "seen"),
+    [
+        ("config lefty", lambda s: s.config[0] == "lefty" and s.config_span.line == 3),
+        ("tool TIP", lambda s: s.tool_name == "TIP" and s.tool[2, 3] == 200),
+        ("speed 50 mm/s", lambda s: s.speed_mm_s == 50),
+    ],
+    ids=["config", "tool", "speed"],
+)
+def test_a_setting_a_followed_call_changes_is_in_force_after_it(setting, seen):
+    text = (
+        f"tool TIP = trsl(0, 0, 200 mm)\nproc setup(P)\n  {setting}\n  move P\nend\n"
+        f"setup({NEAR} * trsl(0, 0, -300 mm))\nmove {NEAR} * trsl(0, 0, -250 mm)"
+    )
+    goals = _recorded(text)
+    after = goals[-1]
+    assert after.span.line == 7 and seen(after.settings)
+    # and from where the call's motion left the arm
+    assert after.previous is goals[0]
+
+
+def test_a_try_around_a_followed_call_that_catches_its_kind_makes_its_finding_a_warning():
+    text = (
+        f"{APPROACH}try\n  approach_at({FAR}, 30 mm)\n  waitfor completed\nexcept Unreachable\nend"
+    )
+    (found,) = rclang.check(text, filename="t.rcl").diagnostics
+    assert found.severity == "warning" and found.code == "Unreachable"
+    assert found.notes[-1] == "in approach_at, called at t.rcl:5:3"
