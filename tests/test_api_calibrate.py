@@ -441,3 +441,50 @@ def test_a_refusal_counts_lost_touches_by_the_kind_of_reason_not_its_figures():
     tie = [Skipped(0, (0, 0), reasons[3]), *skipped[:1], Skipped(9, (1, 1), reasons[3])]
     tie.append(skipped[5])
     assert "2 times: no contact, as at touch 0:" in _lost_touches(tie, 1)
+
+
+def _refused_in_the_run(src: str) -> str:
+    import rclang
+
+    session = rclang.Session(seed=0)
+    with pytest.raises(rclang.RclError) as stopped:
+        session.execute(src, filename="t.rcl", check=False)
+    return stopped.value.message
+
+
+@pytest.mark.parametrize(
+    ("src", "severity"),
+    [
+        ("calibrate using PEG on PLATE points 1", "error"),
+        ("calibrate using PEG on PLATE points 8 dry", "error"),
+        ("if T6.z > 0 mm\n  calibrate using PEG on PLATE points 1\nend", "warning"),
+        ("try\n  calibrate using PEG on PLATE points 1\nexcept RuntimeError\nend", "warning"),
+    ],
+    ids=["statement", "dry", "may-not-run", "caught"],
+)
+def test_a_calibrate_of_too_few_points_is_refused_by_the_check_as_the_run_refuses_it(src, severity):
+    import rclang
+
+    (found,) = rclang.check(src, filename="t.rcl").diagnostics
+    assert (found.severity, found.code) == (severity, "RuntimeError")
+    points = src.split("points ")[1].split()[0]
+    statement = f"calibrate using PEG on PLATE points {points}"
+    assert found.message == _refused_in_the_run(statement)
+    assert "too few points" in found.message and found.span.text().startswith(statement)
+
+
+def test_a_bound_calibrate_of_too_few_points_is_a_warning_that_its_report_refuses_it():
+    import rclang
+
+    (found,) = rclang.check("cal = calibrate using PEG on PLATE points 5\nprint cal.ok").diagnostics
+    assert not found.is_error and found.message.startswith("`calibrate` will be refused: too few")
+
+
+def test_a_calibrate_of_too_few_points_is_no_calibration_before_a_pmove():
+    import rclang
+
+    found = rclang.check("calibrate using PEG on PLATE points 1\npmove PLATE * mark(3, 3)")
+    assert [(d.severity, d.code, d.span.line) for d in found.diagnostics] == [
+        ("error", "RuntimeError", 1),
+        ("error", "NotCalibrated", 2),
+    ]

@@ -758,17 +758,23 @@ def test_pmove_without_a_calibration_on_the_cell_hints_its_plate_and_the_command
 )  # fmt: skip
 def test_pmove_after_a_refused_calibration_says_where_it_was_refused_and_what_to_do(options, said):
     src = f"cal = calibrate using PEG on PLATE {options}\nprint cal.ok\npmove {HOVER}"
-    assert rclang.check(src).ok  # the check cannot know the calibration will be refused
+    # The check knows a refusal for too few points; not one for a fit it cannot foresee.
+    found = [(d.severity, d.code) for d in rclang.check(src).diagnostics]
+    foreseen = [("warning", ""), ("error", "NotCalibrated")]
+    assert found == (foreseen if options == "points 8" else [])
+    session = rclang.Session(output=lambda line: None)
     with pytest.raises(rclang.NotCalibrated) as ran:
-        rclang.run(src, output=lambda line: None)
+        session.execute(src, filename="<string>", check=False)
     assert ran.value.hint == f"the `calibrate` at <string>:1:7 {said}"
     assert ran.value.span.line == 3
 
 
 def test_pmove_after_a_refused_then_a_dry_calibration_still_says_where_it_was_refused():
     src = f"calibrate using PEG on PLATE points 40 dry\npmove {HOVER}"
+    src = "cal = calibrate using PEG on PLATE points 8\n" + src
+    assert rclang.check(src).errors[0].code == "NotCalibrated"  # it saw the refusal coming
     with pytest.raises(rclang.NotCalibrated) as ran:
-        rclang.run("cal = calibrate using PEG on PLATE points 8\n" + src)
+        rclang.Session().execute(src, filename="<string>", check=False)
     assert ran.value.hint.startswith("the `calibrate` at <string>:1:7 was refused")
 
 

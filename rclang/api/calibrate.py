@@ -288,7 +288,7 @@ def noise_refusal(sigma_mm: float) -> str:
     )
 
 
-def _foreseen_refusal(model: RobotModel, points: int) -> str:
+def foreseen_refusal(model: RobotModel, points: int) -> str:
     """The refusal `identify` would give for too few points, found before the arm moves."""
     return too_few_points(points, reference_rank(model))
 
@@ -486,7 +486,7 @@ def calibrate_cell(
         store.history(robot)  # strict; a dry run writes nothing, not even the lock file
     except StoreError as e:
         return _refusal(robot, str(e), t0, clock)
-    if refusal := _foreseen_refusal(model, points):
+    if refusal := foreseen_refusal(model, points):
         return _refusal(robot, refusal, t0, clock)
     plate = plate_frame() if plate is None else np.asarray(plate, dtype=float)
     frames, ids = plate_marks(plate)

@@ -80,6 +80,13 @@ class MotionChecker:
         """The fields a `calibrate` statement's report holds, for the checker."""
         return _calibrate_report_shape()
 
+    def calibrate_points_problem(self, points: int) -> str | None:
+        """Why a `calibrate` of `points` points is refused before the arm moves, in the words of
+        the calibration's refusal (None: its points are enough)."""
+        from .calibrate import foreseen_refusal
+
+        return foreseen_refusal(self.model, points) or None
+
     def __call__(self, g: GoalCheck) -> list[Finding]:
         findings: list[Finding] = []
         calibrated = None

@@ -322,7 +322,7 @@ class _Checker:
             case ast.Setting(option=option):
                 motions.sticky(option, env)
             case ast.Motion() | ast.Measure() | ast.Calibrate():
-                self.rvalue(s, env, ctx)
+                self.rvalue(s, env, ctx, bound=False)
             case ast.Stop(duration=d) | ast.WaitTime(duration=d):
                 types.slot_arg("time", d, env)
                 motions.known_value("stop" if isinstance(s, ast.Stop) else "waitfor", "time", d)
@@ -511,14 +511,15 @@ class _Checker:
         self.motions.settle(settings, [settings, *after], keyword, span)
         self.motions.previous = None
 
-    def rvalue(self, e, env, ctx: Context) -> Ty:
+    def rvalue(self, e, env, ctx: Context, bound: bool = True) -> Ty:
+        """The type of a statement's value: `bound` to a name, or (a statement) dropped."""
         match e:
             case ast.Motion():
                 return self.motions.motion(e, env, ctx)
             case ast.Measure():
                 return Ty("vector", LENGTH)
             case ast.Calibrate():
-                return self.motions.calibrate(e, env, ctx)
+                return self.motions.calibrate(e, env, ctx, bound)
         return self.types.expr(e, env)
 
     def try_(self, body, handlers, env, ctx: Context) -> bool:

@@ -17,7 +17,14 @@ from .check_types import RESULT, ExprTypes, lookup
 from .host import Finding, GoalCheck, MotionCheck, Settings
 from .interpreter import Interpreter
 from .library import Ty, slot
-from .motions import config_problems, guard_slot, joint_goal_problem, value_hint, value_problem
+from .motions import (
+    calibrate_refusal,
+    config_problems,
+    guard_slot,
+    joint_goal_problem,
+    value_hint,
+    value_problem,
+)
 from .runtime import UNKNOWN
 from .scope import Scope
 from .source import Span
@@ -209,16 +216,33 @@ class KnownMotions:
             self.types.refused(problem, expr.span, "RuntimeError", value_hint(what))
         return problem is None
 
-    def known_points(self, expr) -> None:
-        """A `calibrate` statement's point count, known before running, is 1 or more."""
-        points = self.types.known_here(expr)
+    def known_points(self, e: ast.Calibrate, bound: bool) -> bool:
+        """A `calibrate` statement's point count, known before running, is 1 or more, and enough
+        for the host's calibration (its hook `calibrate_points_problem(points) -> str | None`
+        says why not): the refusal a statement whose report is dropped gives, or (`bound`) a
+        warning that its report says so. Whether it may run its motions."""
+        points = self.types.known_here(e.points)
         if points is UNKNOWN:
-            return
+            return True
         if is_whole(points) and points < 1:
-            self.types.refused(f"`calibrate` needs 1 point or more, got {points}", expr.span,
+            self.types.refused(f"`calibrate` needs 1 point or more, got {points}", e.points.span,
                                "RuntimeError", "the default is 50")  # fmt: skip
-        elif _is_fraction(points):
-            self.types.refused(f"expected a whole number, got {points!r}", expr.span, "TypeError")
+            return False
+        if _is_fraction(points):
+            message = f"expected a whole number, got {points!r}"
+            self.types.refused(message, e.points.span, "TypeError")
+            return False
+        hook = getattr(self.motion_check, "calibrate_points_problem", None)
+        problem = None if hook is None else hook(int(points))
+        if problem is None:
+            return True
+        message, hint = calibrate_refusal(problem)
+        if bound:
+            self.report("warning", f"`calibrate` will be refused: {problem}", e.span,
+                        "its report's `ok` is false and nothing is saved: give more `points`")  # fmt: skip
+        else:
+            self.types.refused(message, e.span, "RuntimeError", hint)
+        return False
 
     def known_count(self, expr) -> None:
         """A `for` loop's end known before running is a whole number, as the loop checks it."""
@@ -322,7 +346,8 @@ class KnownMotions:
                 self.report("error", problem, option.span)
         return settings, linear
 
-    def calibrate(self, e: ast.Calibrate, env, ctx: Context) -> Ty:
+    def calibrate(self, e: ast.Calibrate, env, ctx: Context, bound: bool = True) -> Ty:
+        """A `calibrate`, its report `bound` to a name or dropped."""
         for name in (e.tool, e.plate):
             sym = lookup(env, name)
             if sym is None:
@@ -330,16 +355,16 @@ class KnownMotions:
             elif sym.ty.kind not in ("pose", "any"):
                 self.report("error", f"`{name}` is {sym.ty.text()}, not a pose", e.span,
                             code="TypeError")  # fmt: skip
+        runs = True
         if e.points is not None:
             self.types.slot_arg("int", e.points, env)
-            self.known_points(e.points)
+            runs = self.known_points(e, bound)
         if e.noise is not None:
             self.types.slot_arg("length", e.noise, env)
             self.known_value("noise", "length", e.noise)
-        self.calibrate_seen = self.calibrate_seen or not e.dry
-        ctx.calibrated = ctx.calibrated or not e.dry
-        self.moved = self.moved or not e.dry
-        self.previous = None
+        if runs and not e.dry:
+            self.calibrate_seen = ctx.calibrated = self.moved = True
+            self.previous = None
         # The host may say what its report holds, so a misspelt field is found before the run.
         return Ty("record", shape=getattr(self.motion_check, "calibrate_report", None))
 

@@ -50,6 +50,7 @@ __all__ = [
     "GUARD_QUANTITY",
     "LOOP_NAME_HINT",
     "Motions",
+    "calibrate_refusal",
     "change_problem",
     "config_problems",
     "guard_slot",
@@ -116,12 +117,8 @@ class Motions:
                 fields = report.fields if isinstance(report, Record) else {}
                 if fields.get("ok") is False:
                     # the report is dropped: a refusal nobody reads must not pass in silence
-                    raise RclRuntimeError(
-                        f"`calibrate` was refused: {fields.get('error')}; nothing was saved",
-                        stmt.span,
-                        hint="bind the report (`cal = calibrate ...`) and test `cal.ok` to carry "
-                        "on after a refusal",
-                    )
+                    message, hint = calibrate_refusal(fields.get("error"))
+                    raise RclRuntimeError(message, stmt.span, hint=hint)
             case ast.Motion() | ast.Measure():
                 self.rvalue(stmt, scope)
             case ast.Stop(duration=duration):
@@ -354,6 +351,15 @@ class Motions:
 
     def _call(self, fn, span: Span | None):
         return host_call(self.host, fn, span)
+
+
+def calibrate_refusal(error: str) -> tuple[str, str]:
+    """What a `calibrate` statement whose report is dropped says when it was refused for
+    `error`: the message and the hint."""
+    return (
+        f"`calibrate` was refused: {error}; nothing was saved",
+        "bind the report (`cal = calibrate ...`) and test `cal.ok` to carry on after a refusal",
+    )
 
 
 def guard_slot(c: ast.GuardCond) -> str:
