@@ -34,7 +34,7 @@ SOMEWHERE = "if T6.z > 0 mm\n    movej HOME\nend\n"
 def test_a_line_whose_goal_is_out_of_its_configuration_is_an_error_at_the_goal():
     e = only_error(f"{SOMEWHERE}mode cartesian\nmove {LOW_CORNER}")
     assert e.message == (
-        "`move`: joint 4 would pass its upper limit by 10 deg at the goal "
+        f"`move` to `{LOW_CORNER}`: joint 4 would pass its upper limit by 10 deg at the goal "
         "in configuration righty, above, noflip"
     )
     assert "at the start" not in e.message
@@ -72,14 +72,13 @@ def test_at_run_time_the_error_names_the_configuration_and_hints_too():
 def test_the_first_line_is_checked_from_home_as_it_runs():
     e = only_error(f"mode cartesian\nmove {LOW_CORNER}")
     assert "wrist singularity (|sin q5| = 0.019) at 84% of the motion" in e.message
-    assert e.message == runtime_error(f"mode cartesian\nmove {LOW_CORNER}").message.replace(
-        f" to `{LOW_CORNER}`", ""
-    )
+    assert e.message == runtime_error(f"mode cartesian\nmove {LOW_CORNER}").message
 
 
 def test_an_error_no_configuration_avoids_gets_no_configuration_hint():
     e = only_error(f"{SOMEWHERE}move trsl(2000 mm, 0, 500 mm)")
-    assert e.message == "`move`: out of reach (too far)" and e.hint is None
+    assert e.message == "`move` to `trsl(2000 mm, 0, 500 mm)`: out of reach (too far)"
+    assert e.hint is None
 
 
 def test_advice_prefers_the_reaching_configuration_nearest_the_asked_one():
@@ -97,7 +96,10 @@ def test_advice_prefers_the_reaching_configuration_nearest_the_asked_one():
 def test_a_joint_motions_goal_near_a_singularity_is_worded_for_the_goal():
     src = "move PLATE * mark(3, 3) * trsl(0, 0, -50)\nmove PLATE * mark(1, 0) * trsl(0, 0, -10)"
     (w,) = rclang.check(src).warnings
-    assert w.message == "`move`: the goal is too close to the wrist singularity (|sin q5| = 0.0057)"
+    assert w.message == (
+        "`move` to `PLATE * mark(1, 0) * trsl(0, 0, -10)`: the goal is too close to the wrist "
+        "singularity (|sin q5| = 0.0057)"
+    )
 
 
 def test_a_line_failing_part_way_says_how_far_along():
@@ -149,7 +151,10 @@ def test_a_line_refused_for_its_own_or_a_sticky_config_names_that_config_and_wha
 def test_a_joint_beyond_its_limit_hints_at_its_range_in_the_check_and_the_run():
     src = "movej (0, -90, 0, 0, 0, 0)"
     e = only_error(src)
-    assert e.message == "`movej`: joint 1 would pass its lower limit by 20 deg at the goal"
+    assert e.message == (
+        "`movej (0, -90, 0, 0, 0, 0)`: joint 1 would pass its lower limit by 20 deg at the goal"
+    )
+    assert runtime_error(src).message == e.message
     assert e.hint == "joint 1 ranges from 20 deg to 340 deg"
     assert runtime_error(src).hint == e.hint
     assert only_error("movej (180, -90, 0, 0, 120, 0)").hint == (
@@ -165,7 +170,9 @@ WRIST_AT_ZERO = "movej (195, -110, -10, 0, 0, 15)\nmode cartesian\nconfig auto\n
 def test_a_line_from_a_start_singular_in_every_configuration_hints_at_turning_joint_5_off_0():
     src = f"{WRIST_AT_ZERO}move PLATE * mark(3, 3) * trsl(0, 0, -50)"
     e = only_error(src)
-    assert e.message == "`move`: at the wrist singularity at the start"
+    assert e.message == (
+        "`move` to `PLATE * mark(3, 3) * trsl(0, 0, -50)`: at the wrist singularity at the start"
+    )
     assert "another configuration reaches it" not in e.hint
     assert "move joint 5 off 0 first (`movej (195, -110, -10, 0, -10, 15)`)" in e.hint
     assert "a joint motion (`mode joint`)" in e.hint

@@ -552,8 +552,9 @@ def test_a_pose_goal_on_an_arm_without_a_closed_form_says_so_and_points_to_movej
         d for d in info.value.diagnostics if "closed-form" in d.message
     ]  # pmove: uncalibrated too
     assert d.is_error and d.message.startswith(
-        f"`{verb}`: the robot model 'arm6' has no closed-form inverse kinematics, which a motion "
-        "to a pose needs: the PUMA solution needs a1 = 0"
+        f"`{verb}` to `trsl(500 mm, 100 mm, 600 mm) * rotx(180 deg)`: the robot model 'arm6' has "
+        "no closed-form inverse kinematics, which a motion to a pose needs: the PUMA solution "
+        "needs a1 = 0"
     )
     assert "`movej`" in d.hint
     # at run time too (in a branch the checker cannot decide), and movej works

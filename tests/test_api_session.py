@@ -677,7 +677,7 @@ def test_the_host_hears_each_pass_of_a_warned_motion_in_a_loop_but_the_one_the_c
     at_line_3 = [d for d in warned if d.span.line == 3]
     near = "the motion passes near the wrist singularity (|sin q5| = 0.053) at the goal"
     ran = f"`move` to `PLATE * mark(2, 4) * trsl(0, 0, -20 mm)`: {near}"
-    assert [d.message for d in at_line_3] == [f"`move`: {near}", ran, ran]
+    assert [d.message for d in at_line_3] == [ran, ran, ran]  # the check's, in the run's words
     assert {(d.code, d.figure.name, d.figure.text) for d in at_line_3} == {
         ("Singular", "|sin q5|", "0.053")
     }

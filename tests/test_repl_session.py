@@ -279,7 +279,8 @@ def test_a_loaded_file_with_a_goal_out_of_reach_is_refused_before_any_of_it_runs
     program.write_text('print "before"\nmove trsl(3 m, 0, 0)\n')
     status, text = _piped(f":load {program}\n")
     assert status == 1
-    assert f"{program}:2:1: error: `move`: out of reach (too far) at the goal" in text
+    found = f"{program}:2:1: error: `move` to `trsl(3 m, 0, 0)`: out of reach (too far) at the goal"
+    assert found in text
     assert "before" not in text
 
 
@@ -304,7 +305,7 @@ def test_an_input_is_checked_with_the_names_and_values_earlier_inputs_left():
     )
     assert status == 1
     assert "ready 2" in text
-    assert "<repl>:9:1: error: `move`: out of reach (too far) at the goal" in text
+    assert "<repl>:9:1: error: `move` to `far`: out of reach (too far) at the goal" in text
     assert "<repl>:6:9: error: cannot add a length (mm) and an angle (deg)" in text
     assert "in show_gap, called at <repl>:10:1" in text
     assert "gap\n" not in text + "\n"  # the procedure did not start

@@ -29,7 +29,7 @@ from ..kinematics import (
     ik_nominal,
     ik_solutions,
 )
-from ..lang.host import Finding, GoalCheck
+from ..lang.host import Finding, GoalCheck, motion_named
 from .advice import advised_text, reach_note
 from .calibrations import (
     CELL_CALIBRATION,
@@ -302,7 +302,7 @@ def _alone(message: str) -> str:
 
 
 def _sentence(g: GoalCheck, message: str) -> str:
-    return f"`{g.verb}`: {message}"
+    return f"{g.named or motion_named(g.verb, None)}: {message}"
 
 
 @functools.cache

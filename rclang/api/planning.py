@@ -22,7 +22,7 @@ from ..controller import Execution, MotionError
 from ..controller import planner as pl
 from ..kinematics import CalibratedModel
 from ..lang.errors import NotCalibrated
-from ..lang.host import MotionHandle, MotionRequest, MotionResult
+from ..lang.host import MotionHandle, MotionRequest, MotionResult, motion_named
 from ..lang.source import Diagnostic, Span
 from .advice import advised
 from .calibrations import calibrated_with_tool, is_probe_tool
@@ -267,9 +267,8 @@ def _plan_segment(model, request: MotionRequest, start, calibrated, precision, l
 
 def what(request: MotionRequest) -> str:
     """The motion as a message names it: its verb and goal."""
-    if request.goal is not None:
-        return f"`{request.verb}` to `{request.goal.text}`"
-    return f"`{request.text or request.verb}`"
+    goal_text = None if request.goal is None else request.goal.text
+    return motion_named(request.verb, goal_text, request.text)
 
 
 def about(e: MotionError, request: MotionRequest) -> MotionError:

@@ -583,9 +583,8 @@ def _parsed(text: str | ast.Program, filename: str) -> ast.Program:
 
 
 def _said(d: Diagnostic) -> tuple:
-    """What a warning says, and where: its message after the motion it names (the check writes
-    `` `move`: ``, the run `` `move` to `B`: ``; the planner's finding after it is the same), at
-    its statement's start."""
+    """What a warning says, and where: its message after the motion it names (the planner's
+    finding, which the check of a goal alone words for the goal), at its statement's start."""
     where = None if d.span is None else (d.span.file, d.span.line, d.span.col)
     return where, d.message.partition("`: ")[2] or d.message
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from . import ast
 from .check_types import RESULT, ExprTypes, lookup
-from .host import Finding, GoalCheck, MotionCheck, Settings
+from .host import Finding, GoalCheck, MotionCheck, Settings, motion_named
 from .interpreter import Interpreter
 from .library import Ty, slot
 from .motions import (
@@ -445,8 +445,10 @@ class KnownMotions:
             t6, joints = None, goal[1]
         else:
             t6, joints = goal.t6(0.0), None
+        goal_text = m.target.span.text() if m.verb in ("move", "pmove") else None
+        named = motion_named(m.verb, goal_text, m.span.text())
         known = GoalCheck(m.verb, settings, t6, joints, self.previous, ctx.certain, ctx.caught,
-                          self.calibrate_seen, m.span, bool(m.guard), not self.moved)  # fmt: skip
+                          self.calibrate_seen, m.span, bool(m.guard), not self.moved, named)  # fmt: skip
         self.previous = known
         if self.motion_check is None:
             return

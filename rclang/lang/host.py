@@ -33,6 +33,7 @@ __all__ = [
     "PreciseInfo",
     "Settings",
     "Wait",
+    "motion_named",
 ]
 
 #: The arm configuration used unless a program asks for another (CELL.md).
@@ -224,6 +225,14 @@ class MotionHost(Protocol):
     def calibrate(self, request: CalibrateRequest) -> object: ...
 
 
+def motion_named(verb: str, goal_text: str | None, text: str = "") -> str:
+    """A motion as a message about it names it, the run's and the check's alike: its verb and its
+    goal as written (`move` to `G`), else its statement's `text` (or its verb)."""
+    if goal_text is not None:
+        return f"`{verb}` to `{goal_text}`"
+    return f"`{text or verb}`"
+
+
 # ---- the checker's hook for goals known before running -------------------------------------------
 
 
@@ -236,7 +245,8 @@ class GoalCheck:
     straight-line segments. `certain`: the statement runs whenever the program does (not inside a
     branch, loop or handler). `caught`: error kinds an enclosing `try` catches. `calibrated_before`:
     a `calibrate` statement may run before it. `first`: no motion can have run before it, so it
-    starts where the arm is when the program starts.
+    starts where the arm is when the program starts. `named`: the motion as a message names it
+    (`motion_named`).
     """
 
     verb: str
@@ -250,6 +260,7 @@ class GoalCheck:
     span: Span | None
     guarded: bool = False
     first: bool = False
+    named: str = ""
 
 
 @dataclass(frozen=True)
