@@ -14,9 +14,18 @@ from __future__ import annotations
 
 import re
 import unicodedata
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
-__all__ = ["Diagnostic", "Figure", "Source", "Span", "collapse_repeats", "format_diagnostic"]
+__all__ = [
+    "Diagnostic",
+    "Figure",
+    "Source",
+    "Span",
+    "collapse_repeats",
+    "error_count",
+    "format_diagnostic",
+]
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -89,6 +98,18 @@ class Span:
 
     def __str__(self) -> str:
         return f"{self.file}:{self.shown_line}:{self.col}"
+
+    def to_json(self) -> dict:
+        """The span as the text shows it: `file`, `line`, `col`, `end_line`, `end_col`, 1-based,
+        the lines as numbered for the reader (`shown_line`), `end_col` exclusive."""
+        shift = self.shown_line - self.line
+        return {
+            "file": self.file,
+            "line": self.shown_line,
+            "col": self.col,
+            "end_line": self.end_line + shift,
+            "end_col": self.end_col,
+        }
 
 
 def _columns(ch: str) -> int:
@@ -194,7 +215,9 @@ class Figure:
 class Diagnostic:
     """One located finding of the checker (or an error turned into one): `severity` is
     "error" or "warning"; `code` names its class (e.g. `NameError`, `Unreachable`); `figure`
-    the measure a warning reports, when it has one (a margin from a singularity)."""
+    the measure a warning reports, when it has one (a margin from a singularity); `unlisted`
+    how many more errors after it were counted but not described (a parse describes its first
+    `MOST_SYNTAX_ERRORS` syntax errors: the last of them counts the rest, as its note says)."""
 
     severity: str
     message: str
@@ -203,6 +226,7 @@ class Diagnostic:
     code: str = ""
     notes: tuple[str, ...] = ()
     figure: Figure | None = None
+    unlisted: int = 0
 
     @property
     def is_error(self) -> bool:
@@ -210,3 +234,30 @@ class Diagnostic:
 
     def format(self) -> str:
         return format_diagnostic(self.severity, self.message, self.span, self.hint, self.notes)
+
+    def to_json(self) -> dict:
+        """The diagnostic as JSON values, every field under its own name: the span as
+        `Span.to_json` gives it, the figure's fields; null for a missing span, hint or figure."""
+        figure = self.figure
+        return {
+            "severity": self.severity,
+            "code": self.code,
+            "message": self.message,
+            "hint": self.hint,
+            "notes": list(self.notes),
+            "span": None if self.span is None else self.span.to_json(),
+            "figure": None
+            if figure is None
+            else {
+                "name": figure.name,
+                "value": float(figure.value),
+                "text": figure.text,
+                "low_is_worse": figure.low_is_worse,
+            },
+            "unlisted": self.unlisted,
+        }
+
+
+def error_count(diagnostics: Iterable[Diagnostic]) -> int:
+    """How many errors `diagnostics` report: each error, and the unlisted ones it counts."""
+    return sum(1 + d.unlisted for d in diagnostics if d.is_error)
