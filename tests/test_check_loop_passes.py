@@ -197,6 +197,5 @@ def test_a_goal_out_of_reach_from_a_start_not_known_is_refused_in_the_run_s_word
     reach = _reach("i * 100 mm")
     text = f"for i in 0 .. 4\n  if T6.z < 0 mm\n    movej HOME\n  end\n  {reach}\nend"
     found = _found_where_the_run_stops(text)
-    target = reach.removeprefix("move ")
-    assert found.message == _run_stop(text).message.replace(f" to `{target}`", "")
-    assert found.message == "`move`: out of reach (too far) at the goal"
+    assert found.message == _run_stop(text).message
+    assert found.message.endswith("`: out of reach (too far) at the goal")

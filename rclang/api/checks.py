@@ -29,7 +29,7 @@ from ..kinematics import (
     ik_nominal,
     ik_solutions,
 )
-from ..lang.host import Finding, GoalCheck
+from ..lang.host import Finding, GoalCheck, motion_named
 from .advice import advised_text, reach_note
 from .calibrations import (
     CELL_CALIBRATION,
@@ -79,6 +79,13 @@ class MotionChecker:
     def calibrate_report(self) -> dict:
         """The fields a `calibrate` statement's report holds, for the checker."""
         return _calibrate_report_shape()
+
+    def calibrate_points_problem(self, points: int) -> str | None:
+        """Why a `calibrate` of `points` points is refused before the arm moves, in the words of
+        the calibration's refusal (None: its points are enough)."""
+        from .calibrate import foreseen_refusal
+
+        return foreseen_refusal(self.model, points) or None
 
     def __call__(self, g: GoalCheck) -> list[Finding]:
         findings: list[Finding] = []
@@ -299,7 +306,7 @@ def _alone(message: str) -> str:
 
 
 def _sentence(g: GoalCheck, message: str) -> str:
-    return f"`{g.verb}`: {message}"
+    return f"{g.named or motion_named(g.verb, None)}: {message}"
 
 
 @functools.cache

@@ -14,11 +14,19 @@ import numpy as np
 
 from . import ast
 from .check_types import RESULT, ExprTypes, lookup
-from .host import Finding, GoalCheck, MotionCheck, Settings
+from .host import Finding, GoalCheck, MotionCheck, Settings, motion_named
 from .interpreter import Interpreter
 from .library import Ty, slot
-from .motions import config_problems, guard_slot, joint_goal_problem, value_hint, value_problem
+from .motions import (
+    calibrate_refusal,
+    config_problems,
+    guard_slot,
+    joint_goal_problem,
+    value_hint,
+    value_problem,
+)
 from .runtime import UNKNOWN
+from .scope import Scope
 from .source import Span
 from .values import ANGULAR_SPEED, SPEED, is_whole, show
 
@@ -41,7 +49,8 @@ class Context:
     `caught`, in a procedure or not; `returns` collects the types of the procedure's `return`s;
     `calibrated`: a `calibrate` earlier in this block or one around it surely ran before it;
     `exits` collects what the names' types are at each `break` and `continue` of the innermost
-    loop (None outside a loop of this procedure, or of the program)."""
+    loop (None outside a loop of this procedure, or of the program); `followed`: in a procedure
+    followed for a call whose arguments are known."""
 
     certain: bool = True
     caught: frozenset[str] = frozenset()
@@ -49,6 +58,13 @@ class Context:
     returns: list = field(default_factory=list)
     calibrated: bool = False
     exits: list | None = None
+    followed: bool = False
+
+    @property
+    def values_known(self) -> bool:
+        """Whether the static pass knows the values of the names here: not in a procedure checked
+        for any arguments."""
+        return not self.in_proc or self.followed
 
     def inner(self, caught: frozenset[str] | None = None) -> Context:
         """The context of a block that may or may not run (a branch, a loop body, a handler)."""
@@ -72,6 +88,9 @@ class KnownMotions:
         self.predeclared = predeclared
         self.motion_check = motion_check
         self.static = Interpreter(predeclared=predeclared, settings=settings)
+        # The names' values where statements are being checked: the globals, or the scope of a
+        # procedure call being followed.
+        self.scope = self.static.globals
         self.settings = self.static.settings
         self.previous: GoalCheck | None = None
         # A sticky `speed` of mm/s alone that no straight line has used yet: a joint motion under
@@ -100,24 +119,43 @@ class KnownMotions:
             unlike = [s for s, v in zip(outcomes, values, strict=True)
                       if v != tuple(_field(before, f) for f in names)]  # fmt: skip
             source = unlike[0] if unlike else outcomes[0]
-            changed.update({f: getattr(source, f) for f in names})
+            changed.update({f: getattr(source, f) for f in (*names, *_CARRIED.get(name, ()))})
         self.settings = replace(before, **changed)
 
     def saved(self) -> tuple:
-        """What checking statements changes here, for `restore`."""
-        names = dict(self.static.globals.names)
-        values = {name: b.value for name, b in names.items()}
+        """What checking statements changes here, for `restore`: the names of the scope being
+        checked and of the globals around it too."""
+        scopes = []
+        scope = self.scope
+        while scope is not None and scope is not self.static.globals.parent:
+            names = dict(scope.names)
+            scopes.append((scope, names, {name: b.value for name, b in names.items()}))
+            scope = scope.parent
         flags = self.settings, self.previous, self.calibrate_seen, self.moved
-        return names, values, flags, self.unused_linear_speed, dict(self.varying)
+        return scopes, flags, self.unused_linear_speed, dict(self.varying)
 
     def restore(self, saved: tuple) -> None:
-        names, values, flags, self.unused_linear_speed, varying = saved
-        self.static.globals.names.clear()
-        self.static.globals.names.update(names)
-        for name, binding in names.items():
-            binding.value = values[name]
+        scopes, flags, self.unused_linear_speed, varying = saved
+        for scope, names, values in scopes:
+            scope.names.clear()
+            scope.names.update(names)
+            for name, binding in names.items():
+                binding.value = values[name]
         self.settings, self.previous, self.calibrate_seen, self.moved = flags
         self.varying = varying
+
+    def enter(self, params, values, span: Span) -> Scope:
+        """Follow a procedure call: its parameters bound to the arguments' `values`, in a scope
+        of its own inside the globals, as the run binds them; returns the scope it left, for
+        `leave`."""
+        outer = self.scope
+        self.scope = Scope(self.static.globals)
+        for p, v in zip(params, values, strict=True):
+            self.scope.declare(p, "param", v, span)
+        return outer
+
+    def leave(self, outer: Scope) -> None:
+        self.scope = outer
 
     def forget(self, body, kind: str | None = None) -> None:
         """Make the names `body` assigns (those of `kind`, if given) unknown; and, for all of
@@ -125,7 +163,7 @@ class KnownMotions:
         for node in ast.walk(body):
             if isinstance(node, (ast.Assign, ast.Update)):
                 name = node.name if isinstance(node, ast.Assign) else node.term
-                binding = self.static.globals.names.get(name)
+                binding = self.scope.lookup(name)
                 if binding is not None and kind in (None, binding.kind):
                     binding.value = UNKNOWN
         if kind is None:
@@ -144,7 +182,7 @@ class KnownMotions:
         """The value of `expr` in the static scope. Not `Interpreter.evaluate`: `check()` has
         measured the whole program's nesting and gives the frames it needs, once for all of its
         expressions."""
-        return self.static.expressions.eval(expr, self.static.globals)
+        return self.static.expressions.eval(expr, self.scope)
 
     def value(self, kind: str, expr, certain: bool):
         """The value of a declaration's expression if it can be known before running."""
@@ -153,11 +191,11 @@ class KnownMotions:
         return self.known(expr)
 
     def bind(self, name, kind, value, span) -> None:
-        self.static.globals.declare(name, kind, value, span)
+        self.scope.declare(name, kind, value, span)
 
     def rebind(self, name, value=UNKNOWN) -> None:
         """A global's new value (by default: no longer known)."""
-        binding = self.static.globals.names.get(name)
+        binding = self.scope.lookup(name)
         if binding is not None:
             binding.value = value
 
@@ -178,16 +216,33 @@ class KnownMotions:
             self.types.refused(problem, expr.span, "RuntimeError", value_hint(what))
         return problem is None
 
-    def known_points(self, expr) -> None:
-        """A `calibrate` statement's point count, known before running, is 1 or more."""
-        points = self.types.known_here(expr)
+    def known_points(self, e: ast.Calibrate, bound: bool) -> bool:
+        """A `calibrate` statement's point count, known before running, is 1 or more, and enough
+        for the host's calibration (its hook `calibrate_points_problem(points) -> str | None`
+        says why not): the refusal a statement whose report is dropped gives, or (`bound`) a
+        warning that its report says so. Whether it may run its motions."""
+        points = self.types.known_here(e.points)
         if points is UNKNOWN:
-            return
+            return True
         if is_whole(points) and points < 1:
-            self.types.refused(f"`calibrate` needs 1 point or more, got {points}", expr.span,
+            self.types.refused(f"`calibrate` needs 1 point or more, got {points}", e.points.span,
                                "RuntimeError", "the default is 50")  # fmt: skip
-        elif _is_fraction(points):
-            self.types.refused(f"expected a whole number, got {points!r}", expr.span, "TypeError")
+            return False
+        if _is_fraction(points):
+            message = f"expected a whole number, got {points!r}"
+            self.types.refused(message, e.points.span, "TypeError")
+            return False
+        hook = getattr(self.motion_check, "calibrate_points_problem", None)
+        problem = None if hook is None else hook(int(points))
+        if problem is None:
+            return True
+        message, hint = calibrate_refusal(problem)
+        if bound:
+            self.report("warning", f"`calibrate` will be refused: {problem}", e.span,
+                        "its report's `ok` is false and nothing is saved: give more `points`")  # fmt: skip
+        else:
+            self.types.refused(message, e.span, "RuntimeError", hint)
+        return False
 
     def known_count(self, expr) -> None:
         """A `for` loop's end known before running is a whole number, as the loop checks it."""
@@ -266,7 +321,7 @@ class KnownMotions:
                     self.known_value("speed", which, arg)
         linear = name == "speed" and self._linear_only(tys)
         try:
-            return self.static.motions.apply_option(settings, option, self.static.globals), linear
+            return self.static.motions.apply_option(settings, option, self.scope), linear
         except _NOT_KNOWN:
             pass
         if name == "tool":
@@ -291,7 +346,8 @@ class KnownMotions:
                 self.report("error", problem, option.span)
         return settings, linear
 
-    def calibrate(self, e: ast.Calibrate, env, ctx: Context) -> Ty:
+    def calibrate(self, e: ast.Calibrate, env, ctx: Context, bound: bool = True) -> Ty:
+        """A `calibrate`, its report `bound` to a name or dropped."""
         for name in (e.tool, e.plate):
             sym = lookup(env, name)
             if sym is None:
@@ -299,16 +355,16 @@ class KnownMotions:
             elif sym.ty.kind not in ("pose", "any"):
                 self.report("error", f"`{name}` is {sym.ty.text()}, not a pose", e.span,
                             code="TypeError")  # fmt: skip
+        runs = True
         if e.points is not None:
             self.types.slot_arg("int", e.points, env)
-            self.known_points(e.points)
+            runs = self.known_points(e, bound)
         if e.noise is not None:
             self.types.slot_arg("length", e.noise, env)
             self.known_value("noise", "length", e.noise)
-        self.calibrate_seen = self.calibrate_seen or not e.dry
-        ctx.calibrated = ctx.calibrated or not e.dry
-        self.moved = self.moved or not e.dry
-        self.previous = None
+        if runs and not e.dry:
+            self.calibrate_seen = ctx.calibrated = self.moved = True
+            self.previous = None
         # The host may say what its report holds, so a misspelt field is found before the run.
         return Ty("record", shape=getattr(self.motion_check, "calibrate_report", None))
 
@@ -367,13 +423,11 @@ class KnownMotions:
         target as the joints slot took it, else UNKNOWN."""
         goal = None
         try:
-            if m.verb in ("move", "pmove") and len(ctx.returns) == 0 and not ctx.in_proc:
+            if m.verb in ("move", "pmove") and ctx.values_known:
                 approach_mm = 0.0
                 if approach is not None:
                     approach_mm = slot("length").coerce(self.evaluate(approach))
-                goal = self.static.motions.goal(
-                    m.target, self.static.globals, settings, approach_mm, m.span
-                )
+                goal = self.static.motions.goal(m.target, self.scope, settings, approach_mm, m.span)
             elif joints is not UNKNOWN:
                 goal = ("joints", joints)
         except _NOT_KNOWN:
@@ -391,8 +445,10 @@ class KnownMotions:
             t6, joints = None, goal[1]
         else:
             t6, joints = goal.t6(0.0), None
+        goal_text = m.target.span.text() if m.verb in ("move", "pmove") else None
+        named = motion_named(m.verb, goal_text, m.span.text())
         known = GoalCheck(m.verb, settings, t6, joints, self.previous, ctx.certain, ctx.caught,
-                          self.calibrate_seen, m.span, bool(m.guard), not self.moved)  # fmt: skip
+                          self.calibrate_seen, m.span, bool(m.guard), not self.moved, named)  # fmt: skip
         self.previous = known
         if self.motion_check is None:
             return
@@ -443,6 +499,9 @@ _OPTION_FIELDS = {
     "config": ("config",),
     "tool": ("tool_name", "tool"),
 }
+#: The settings fields that go with a sticky option's own and are not compared: where the
+#: `config` in force was asked and what it asked come from the way out that gave the `config`.
+_CARRIED = {"config": ("config_span", "config_asked")}
 
 
 def _goal_key(g: GoalCheck) -> tuple:
