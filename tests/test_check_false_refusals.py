@@ -58,3 +58,18 @@ def test_a_setting_a_procedure_may_return_before_leaves_its_goals_warnings():
     (found,) = _checked(text).diagnostics
     assert (found.severity, found.code) == ("warning", "JointLimit")
     assert found.notes[-1].endswith("whether the `proc` at t.rcl:2:1 ran its body")
+
+
+def test_a_setting_in_force_at_a_procedure_s_return_may_stay_in_force_after_its_call():
+    # `grip(1)` returns with GRIP current, which reaches the goal the peg cannot
+    text = (
+        REACH + "tool GRIP = trsl(150 mm, 0, 175 mm)\n"
+        "proc grip(k)\n  tool GRIP\n  if k > 0\n    return\n  end\n  tool PEG\nend\n"
+        "grip(1)\nmove A * trsl(400 mm, 0, 0)"
+    )
+    assert _runs(text)
+    assert _checked(text).errors == ()
+    # with the arguments not known, the call is checked for any of them: the same
+    unknown = text.replace("grip(1)", "grip(T6.z / 1 mm)")
+    assert _runs(unknown)
+    assert _checked(unknown).errors == ()

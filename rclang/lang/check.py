@@ -175,6 +175,8 @@ class _Checker:
         self.tracked: dict | None = None  # the scope whose names' values the static pass knows
         self.calls_followed: list[str] = []  # the procedures being followed, outermost first
         self.passes_followed = 0  # the loops whose passes are being followed
+        # for each procedure body being checked, the settings at each `return` met in it
+        self.returned: list[list[Settings]] = []
 
     def continue_from(self, earlier: Earlier) -> None:
         """Start from the names and the sticky speed earlier programs of the session left: their
@@ -397,6 +399,8 @@ class _Checker:
                 if not ctx.in_proc:
                     self.report("error", "`return` outside a procedure", s.span)
                 ctx.returns.append(NOTHING if value is None else types.returned(value, env))
+                if self.returned:
+                    self.returned[-1].append(motions.settings)
                 return False
             case ast.Break() | ast.Continue():
                 if ctx.exits is not None:  # outside a loop: an error, found before the body
@@ -698,6 +702,7 @@ class _Checker:
         self.tracked = local
         self.calls_followed.append(node.name)
         self.motions.following += 1
+        self.returned.append([])
         try:
             with self.reporter.within(call_note(node.name, call_span), followed=True):
                 ends = self.block(node.body, [local, *env[-2:]], ctx)
@@ -706,12 +711,12 @@ class _Checker:
             self.calls_followed.pop()
             self.tracked = tracked
             self.motions.leave(scope)
+            returned = self.returned.pop()
         if _returns_at_end_only(node.body) and (ends or _ends_by_return(node.body)):
             outer.calibrated = outer.calibrated or (certain and ctx.calibrated)
         else:
             self.motions.forget(node.body)
-            # a `return` may leave before a setting the body makes: it may not be in force
-            self.motions.settle(settings, [settings, self.motions.settings], "proc", node.span)
+        self.settings_after_call(settings, [self.motions.settings] if ends else [], returned, node)
         return _returned(ctx.returns)
 
     def check_proc(self, node: ast.Proc, args: list[Ty], env, call_span) -> Ty:
@@ -729,21 +734,30 @@ class _Checker:
             self.motions.enter(node.params, [UNKNOWN] * len(args), node.span),
         )
         self.tracked = None
+        self.returned.append([])
         try:
             with self.reporter.within(call_note(node.name, call_span)):
-                self.block(node.body, [local, *env[-2:]], ctx)
+                ends = self.block(node.body, [local, *env[-2:]], ctx)
         finally:
             self.checking.discard(key)
             self.tracked = tracked
             self.motions.leave(scope)
             self.motions.previous = None
             left, self.motions.settings = self.motions.settings, saved_settings
+            returned = self.returned.pop()
         if call_span is not None:
-            # The sticky settings are the program's: what the body sets stays in force after the
-            # call, as the body's end leaves it, or may, where a `return` may leave before it.
-            ways = [left] if _returns_at_end_only(node.body) else [saved_settings, left]
-            self.motions.settle(saved_settings, ways, "proc", node.span)
+            self.settings_after_call(saved_settings, [left] if ends else [], returned, node)
         return _returned(ctx.returns)
+
+    def settings_after_call(self, before: Settings, end: list, returned: list, node) -> None:
+        """The sticky settings are the program's: what a procedure's body sets stays in force
+        after the call, as the ways out of it leave it (its `end` when reached, each `return`);
+        a setting they disagree on may or may not be in force."""
+        ways = [*end, *returned] or [before]
+        if all(settings_key(w) == settings_key(ways[0]) for w in ways[1:]):
+            self.motions.settings = ways[0]
+        else:
+            self.motions.settle(before, ways, "proc", node.span)
 
 
 def _returned(returns: list[Ty]) -> Ty:
