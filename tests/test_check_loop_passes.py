@@ -7,6 +7,7 @@ import pytest
 from lang_support import check
 
 import rclang
+from rclang.lang import check as check_module
 from rclang.lang.check import PASSES_FOLLOWED
 from rclang.lang.host import Finding
 
@@ -171,3 +172,26 @@ def test_the_names_after_an_if_are_as_the_branches_that_end_leave_them():
     text = "let x = 1 mm\nif T6.z > 0 mm\n  while true\n  end\nelse\n  x = 2 s\nend\nprint x + 1 mm"
     found = rclang.check(text, filename="t.rcl").errors
     assert [(d.code, d.span.line) for d in found] == [("UnitError", 8)]
+
+
+def test_a_loop_that_makes_no_pass_still_has_its_body_checked():
+    result = rclang.check("for i in 1 .. 0\n  print 1 mm + 1 s\nend\n", filename="t.rcl")
+    assert [(d.severity, d.code, d.span.line) for d in result.diagnostics] == [
+        ("error", "UnitError", 2)
+    ]
+
+
+def test_a_body_checked_pass_by_pass_is_not_checked_again_for_any_pass(monkeypatch):
+    # nested loops whose passes are all followed and find nothing: each body is checked once
+    # per pass, not once more at each level (which doubled the work at each)
+    depth = 40
+    heads = "".join("  " * i + "for i in 1 .. 1\n" for i in range(depth))
+    tails = "".join("  " * i + "end\n" for i in reversed(range(depth)))
+    text = heads + "  " * depth + "print 1\n" + tails
+    blocks = []
+    block = check_module._Checker.block
+    monkeypatch.setattr(
+        check_module._Checker, "block", lambda self, *a: blocks.append(1) or block(self, *a)
+    )
+    assert rclang.check(text, filename="t.rcl").ok
+    assert len(blocks) <= depth + 2

@@ -433,6 +433,8 @@ class _Checker:
         followed, after = {}, None
         if passes is not None:
             followed, after = self.follow(s, passes, env, ctx)
+            if after is not None and not followed and passes[0]:
+                return  # every pass was checked as the run takes them, and found nothing
         self.motions.bind(var, "loop", UNKNOWN, s.span)
         self.loop_body(body, env, ctx, "for", s.span)
         self.reporter.merge(followed)
@@ -463,7 +465,10 @@ class _Checker:
         and the last one, from what the body assigns not known; none beyond `PASSES_IN_ALL`.
         What it finds is reported apart, and all it changes undone, for the body's usual check
         after it; returned with the motions' state the passes leave when each was followed to
-        its end (else None)."""
+        its end (else None). When each was, and none found anything, the usual check would find
+        nothing either, and is not needed: the names stay as the last pass left them, as the
+        run leaves them (checking the body twice at each level of nested loops would double the
+        work at each)."""
         count, nth = passes
         last = count - 1
         types, names, motions = _types_of(env), dict(env[0]), self.motions.saved()
@@ -493,6 +498,8 @@ class _Checker:
         self.motions.following -= 1
         complete = inner.certain and done == last and not skipped
         after = self.motions.saved() if complete else None
+        if complete and count and not followed:  # a loop that makes no pass: checked as usual
+            return followed, after
         _restore(types)
         env[0].clear()
         env[0].update(names)
