@@ -115,3 +115,18 @@ def test_a_try_around_a_followed_call_that_catches_its_kind_makes_its_finding_a_
     (found,) = rclang.check(text, filename="t.rcl").diagnostics
     assert found.severity == "warning" and found.code == "Unreachable"
     assert found.notes[-1] == "in approach_at, called at t.rcl:5:3"
+
+
+def test_a_call_nested_in_its_own_arguments_is_valued_once_per_level(monkeypatch):
+    # asking each call's value evaluated every call inside it first: quadratic in the nesting
+    from rclang.lang.evaluate import Evaluator
+
+    depth = 60
+    text = "proc f(x)\n  return x\nend\nprint " + "f(" * depth + "1" + ")" * depth + "\n"
+    evaluated = []
+    evaluate = Evaluator.eval
+    monkeypatch.setattr(
+        Evaluator, "eval", lambda self, *a, **k: evaluated.append(1) or evaluate(self, *a, **k)
+    )
+    assert rclang.check(text, filename="t.rcl").ok
+    assert len(evaluated) <= 4 * depth

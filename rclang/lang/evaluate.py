@@ -208,10 +208,10 @@ class Evaluator:
         binding = scope.lookup(name)
         if binding is None:
             raise UnknownName(name, scope.visible(), e.func.span, what="function")
-        args = [self.eval(a, scope, at) for a in e.args]
         fn = binding.value
-        if fn is UNKNOWN:
+        if fn is UNKNOWN:  # before the arguments: a call nested in its own arguments stays linear
             raise Unknowable(name)
+        args = [self.eval(a, scope, at) for a in e.args]
         if isinstance(fn, Builtin):
             try:
                 if fn.reading:
