@@ -177,6 +177,7 @@ class _Checker:
         self.passes_followed = 0  # the loops whose passes are being followed
         # for each procedure body being checked, the settings at each `return` met in it
         self.returned: list[list[Settings]] = []
+        self.blocks_left = False  # a followed pass took an `if` into one block, not the others
 
     def continue_from(self, earlier: Earlier) -> None:
         """Start from the names and the sticky speed earlier programs of the session left: their
@@ -449,8 +450,13 @@ class _Checker:
             if not isinstance(holds, bool):
                 return None
             if holds:
-                return branch.body
-        return orelse
+                taken = branch.body
+                break
+        else:
+            taken = orelse
+        blocks = [*(b.body for b in branches), orelse]
+        self.blocks_left = self.blocks_left or any(b and b is not taken for b in blocks)
+        return taken
 
     def loop(self, var: str, ty: Ty, body, env, ctx: Context, s: ast.For) -> None:
         """A `for` loop's body, its name of type `ty` from the first pass, which may run any
@@ -464,7 +470,9 @@ class _Checker:
         passes = self.known_passes(s)
         followed, after = {}, None
         if passes is not None:
-            followed, after = self.follow(s, passes, env, ctx)
+            followed, after, enough = self.follow(s, passes, env, ctx)
+            if enough:
+                return  # every pass was checked as the run takes them, and found nothing
         self.motions.bind(var, "loop", UNKNOWN, s.span)
         self.loop_body(body, env, ctx, "for", s.span)
         self.reporter.merge(followed)
@@ -491,7 +499,7 @@ class _Checker:
         count = max(0, last - first + 1)
         return count, lambda k: (count_pass(s.var, first + k), first + k), first
 
-    def follow(self, s: ast.For, passes, env, ctx: Context) -> tuple[dict, tuple | None]:
+    def follow(self, s: ast.For, passes, env, ctx: Context) -> tuple[dict, tuple | None, bool]:
         """Check a `for` loop's body once for each pass it makes, its name bound to that pass's
         value, in the order the run takes them, while the run surely goes on with the next one;
         a body that may leave by a `break` or `continue` of its own makes what the passes find
@@ -499,7 +507,11 @@ class _Checker:
         and the last one, from what the body assigns not known; none beyond `PASSES_IN_ALL`.
         What it finds is reported apart, and all it changes undone, for the body's usual check
         after it; returned with the motions' state the passes leave when each was followed to
-        its end (else None)."""
+        its end (else None). When each was, none found anything and none took an `if` into one
+        of its blocks alone (leaving the others to it), the usual check would find nothing
+        either, and is not needed: the names stay as the last pass left them, as the run leaves
+        them (checking the body twice at each level of nested loops would double the work at
+        each)."""
         count, nth, start = passes
         last = count - 1
         types, names, motions = _types_of(env), dict(env[0]), self.motions.saved()
@@ -508,6 +520,7 @@ class _Checker:
         k, done, steady, skipped = 0, -1, True, False
         self.motions.following += 1
         self.passes_followed += 1
+        outer_left, self.blocks_left = self.blocks_left, False
         with self.reporter.apart() as followed:
             while k <= last and self.budget > 0:
                 spent = self.motions.goals_followed >= GOALS_FOLLOWED
@@ -530,13 +543,17 @@ class _Checker:
                 done, steady, k = k, settings_key(self.motions.settings) == before, k + 1
         self.motions.following -= 1
         self.passes_followed -= 1
+        left, self.blocks_left = self.blocks_left, outer_left or self.blocks_left
         complete = inner.certain and done == last and not skipped
         after = self.motions.saved() if complete else None
+        # a loop that makes no pass is checked as usual
+        if complete and count and not followed and not left:
+            return followed, after, True
         _restore(types)
         env[0].clear()
         env[0].update(names)
         self.motions.restore(motions)
-        return followed, after
+        return followed, after, False
 
     def loop_body(self, body, env, ctx: Context, keyword: str, span) -> None:
         """A loop's body, which may run any number of times: after the loop, a name has the type
