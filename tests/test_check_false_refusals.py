@@ -73,3 +73,16 @@ def test_a_setting_in_force_at_a_procedure_s_return_may_stay_in_force_after_its_
     unknown = text.replace("grip(1)", "grip(T6.z / 1 mm)")
     assert _runs(unknown)
     assert _checked(unknown).errors == ()
+
+
+def test_a_setting_an_except_makes_is_in_force_after_the_try_only_if_it_ran():
+    # the goal in the `try` is reached: its handler's lefty, which cannot reach the last goal,
+    # is never set
+    text = (
+        REACH + "try\n  move A\n  waitfor completed\nexcept Unreachable\n  config lefty\nend\n"
+        "move A * trsl(0, 100 mm, 0)"
+    )
+    assert _runs(text)
+    (found,) = _checked(text).diagnostics
+    assert (found.severity, found.code) == ("warning", "JointLimit")
+    assert found.notes[-1].endswith("whether the `except` at t.rcl:5:1 ran its body")

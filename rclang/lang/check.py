@@ -417,7 +417,7 @@ class _Checker:
             case ast.Raise(message=message):
                 types.expr(message, env)
             case ast.Try(body=body, handlers=handlers):
-                return self.try_(body, handlers, env, ctx)
+                return self.try_(body, handlers, env, ctx, s.span)
             case ast.ExprStmt(expr=ast.Name(id=name, span=span)) if (
                 lookup(env, name) is None
                 and name not in RESERVED
@@ -578,7 +578,7 @@ class _Checker:
                 return self.motions.calibrate(e, env, ctx, bound)
         return self.types.expr(e, env)
 
-    def try_(self, body, handlers, env, ctx: Context) -> bool:
+    def try_(self, body, handlers, env, ctx: Context, span) -> bool:
         caught = set(ctx.caught)
         for h in handlers:
             for kind in h.kinds:
@@ -592,20 +592,29 @@ class _Checker:
         if "MotionError" in caught or "Error" in caught:
             caught.update(CATCHABLE_KINDS)
         self._unwaited(body, handlers, env)
-        before = _types_of(env)
+        before, settings = _types_of(env), self.motions.settings
         ends = self.block(body, env, ctx.inner(frozenset(caught)))
         outcomes = [_types_of(env)] if ends else []
-        # A handler starts wherever the body failed: before or after any of its assignments.
+        settled = [self.motions.settings] if ends else []
+        # A handler starts wherever the body failed: before or after any of its assignments
+        # and settings.
         _merge(before, [before, _types_of(env)])
         start = _types_of(env)
+        self.motions.settle(settings, [settings, self.motions.settings], "try", span)
+        begin, where = self.motions.settings, ("try", span)
         for h in handlers:
             _restore(start)
+            self.motions.settings = begin
             if h.name is not None:
                 env[0][h.name] = Sym("let", _error_ty(h.kinds), h.span)
                 self.motions.bind(h.name, "let", UNKNOWN, h.span)
             if self.block(h.body, env, ctx.inner()):
                 outcomes.append(_types_of(env))
+                settled.append(self.motions.settings)
+            if where[0] == "try" and settings_key(self.motions.settings) != settings_key(begin):
+                where = ("except", h.span)  # a handler's setting, in force only if it runs
         _merge(before, outcomes or [start])
+        self.motions.settle(settings, settled or [begin], *where)
         self.motions.previous = None
         return bool(outcomes)
 
