@@ -229,3 +229,22 @@ def test_a_block_no_followed_pass_takes_is_still_checked():
     text = "for i in 0 .. 3\n  if i > 10\n    print 1 mm + 1 s\n  end\nend"
     found = rclang.check(text, filename="t.rcl").diagnostics
     assert [(d.severity, d.code, d.span.line) for d in found] == [("error", "UnitError", 3)]
+
+
+def test_a_unit_error_only_a_pass_has_is_the_run_s_to_catch():
+    # `x` becomes a time at the end of pass 0: the sum fails on the passes after it, in the run,
+    # whose `try` catches it
+    text = (
+        "let x = 1 mm\nfor i in 0 .. 2\n  try\n    print x + 1 mm\n  except UnitError\n"
+        '    print "caught"\n  end\n  x = 1 s\nend'
+    )
+    assert rclang.run(text, filename="t.rcl").ok
+    found = [d for d in rclang.check(text, filename="t.rcl").diagnostics if d.code == "UnitError"]
+    assert [(d.severity, d.span.line) for d in found] == [("warning", 4), ("warning", 8)]
+    assert found[0].notes[-1] == "in the `for` at t.rcl:2:1, with i = 1"
+    # uncaught, the run stops there, and the check refuses it
+    bare = text.replace("  try\n", "").replace(
+        '  except UnitError\n    print "caught"\n  end\n', ""
+    )
+    (error,) = rclang.check(bare, filename="t.rcl").errors
+    assert (error.code, error.span.line) == ("UnitError", 3)

@@ -278,6 +278,7 @@ class _Checker:
         after the one that leaves are checked all the same, as ones that may not run, and what
         they do to the names' types and to the motion settings is undone: no run reaches them."""
         outer = self.reporter.caught, self.types.certain, self.types.values_known, self.ctx
+        pass_certain = self.reporter.pass_certain
         left = None
         for stmt in body:
             if left is not None and self.in_a_pass():
@@ -285,6 +286,8 @@ class _Checker:
             if left is not None:
                 ctx = replace(ctx, certain=False)
             self.reporter.caught, self.ctx = ctx.caught, ctx
+            # what the body's check for any pass finds too stays an error as it gives it
+            self.reporter.pass_certain = ctx.certain if self.in_a_pass() else None
             self.types.certain, self.types.values_known = ctx.certain, ctx.values_known
             try:
                 ends = self.stmt(stmt, env, ctx)
@@ -296,6 +299,7 @@ class _Checker:
                 motions = self.motions
                 left = _types_of(env), motions.settings, motions.calibrate_seen, motions.previous
         self.reporter.caught, self.types.certain, self.types.values_known, self.ctx = outer
+        self.reporter.pass_certain = pass_certain
         if left is None:
             return True
         types, self.motions.settings, self.motions.calibrate_seen, self.motions.previous = left

@@ -171,11 +171,18 @@ class Reporter:
         self.frames: list[str] = []
         self.followed = 0
         self.caught: frozenset[str] = frozenset()
+        # On a loop's pass followed, whether the statement being checked surely runs (None:
+        # not on one): an error only that pass has is the run's only if it runs there and no
+        # `try` catches it, as a motion's failure is.
+        self.pass_certain: bool | None = None
         self.errors_seen = 0  # errors reported, repeats included
         self._in_passes: set[tuple] = set()  # (severity, kind, span) found where followed
 
     def report(self, severity, message, span, hint=None, code="", notes=(), figure=None) -> None:
         self.errors_seen += severity == "error"
+        on_a_pass = severity == "error" and self.pass_certain is not None
+        if on_a_pass and (not self.pass_certain or code in self.caught):
+            severity = "warning"
         key = (severity, message, span)
         if key in self.diags or not self._first_on_a_pass(severity, code, span):
             return
