@@ -273,7 +273,8 @@ def _recover_all(e, findings: _Findings) -> None:
     the next line, until the input ends."""
     import lark
 
-    starts = _line_start_states(e.interactive_parser.parser_state.parse_conf)
+    conf = e.interactive_parser.parser_state.parse_conf
+    starts = _line_start_states(conf.parse_table, conf.start_state)
     while True:
         findings.add(_found_at(e), lambda e=e: _syntax_error(e, findings.source))
         if not _recover(e, findings.source, starts):
@@ -330,10 +331,12 @@ def _recover(e, source: Source, starts: frozenset) -> bool:
 _LINE_START_WORDS = frozenset({"PRINT", "END", "ELIF", "ELSE", "EXCEPT"})
 
 
-def _line_start_states(conf) -> frozenset:
-    """The parser states a line can begin in (asked only once a parse has failed)."""
-    lines = {s for s, actions in conf.states.items() if _LINE_START_WORDS & actions.keys()}
-    return frozenset({conf.start_state, *lines})
+@functools.cache
+def _line_start_states(table, start_state) -> frozenset:
+    """The states of the parse `table` a line can begin in: a property of the grammar, found
+    once, when a parse first fails."""
+    lines = {s for s, actions in table.states.items() if _LINE_START_WORDS & actions.keys()}
+    return frozenset({start_state, *lines})
 
 
 _NEWLINES = re.compile(r"(\r?\n[\t ]*(#[^\n]*)?)+")
