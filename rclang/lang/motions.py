@@ -210,7 +210,7 @@ class Motions:
             return replace(s, mode=option.words[0])
         if name == "config":
             merged = _merge_config(s.config, option.words, option.span)
-            asked = () if merged == ("auto",) else _merge_asked(s.config_asked, option.words)
+            asked = () if merged == ("auto",) else _merge_axes(s.config_asked, option.words)
             return replace(s, config=merged, config_span=option.span, config_asked=asked)
         if name == "tool":
             tool_name = option.words[0]
@@ -466,20 +466,15 @@ def _merge_config(current: tuple[str, ...], words: tuple[str, ...], span: Span) 
         raise RclRuntimeError(problems[0], span)
     if "auto" in words:
         return ("auto",)
-    merged = list(DEFAULT_CONFIG if current == ("auto",) else current)
-    for axis, pair in enumerate(_CONFIG_AXES):
-        chosen = [w for w in words if w in pair]
-        if chosen:
-            merged[axis] = chosen[0]
-    return tuple(merged)
+    return _merge_axes(DEFAULT_CONFIG if current == ("auto",) else current, words)
 
 
-def _merge_asked(asked: tuple[str, ...], words: tuple[str, ...]) -> tuple[str, ...]:
-    """The configuration words asked after `config WORDS`, `asked` those asked before: each axis
-    it names takes its word, the others keep theirs."""
+def _merge_axes(before: tuple[str, ...], words: tuple[str, ...]) -> tuple[str, ...]:
+    """The configuration words after `config WORDS`, `before` those before, one an axis at most,
+    in axis order: each axis it names takes its word, the others keep theirs."""
     merged = []
     for pair in _CONFIG_AXES:
-        named = [w for w in words if w in pair] or [w for w in asked if w in pair]
+        named = [w for w in words if w in pair] or [w for w in before if w in pair]
         merged.extend(named[:1])
     return tuple(merged)
 
