@@ -248,3 +248,9 @@ def test_a_unit_error_only_a_pass_has_is_the_run_s_to_catch():
     )
     (error,) = rclang.check(bare, filename="t.rcl").errors
     assert (error.code, error.span.line) == ("UnitError", 3)
+
+
+def test_what_a_procedure_called_on_a_pass_leaves_unreached_is_still_checked():
+    text = "proc p(x)\n  return\n  print 1 mm + 1 s\nend\nfor i in 0 .. 2\n  p(T6.z)\nend"
+    found = rclang.check(text, filename="t.rcl").diagnostics
+    assert [(d.severity, d.code, d.span.line) for d in found] == [("error", "UnitError", 3)]

@@ -281,13 +281,13 @@ class _Checker:
         pass_certain = self.reporter.pass_certain
         left = None
         for stmt in body:
-            if left is not None and self.in_a_pass():
+            if left is not None and self.in_a_pass(ctx):
                 break  # no pass reaches them: the body's check for any pass checks them
             if left is not None:
                 ctx = replace(ctx, certain=False)
             self.reporter.caught, self.ctx = ctx.caught, ctx
             # what the body's check for any pass finds too stays an error as it gives it
-            self.reporter.pass_certain = ctx.certain if self.in_a_pass() else None
+            self.reporter.pass_certain = ctx.certain if self.in_a_pass(ctx) else None
             self.types.certain, self.types.values_known = ctx.certain, ctx.values_known
             try:
                 ends = self.stmt(stmt, env, ctx)
@@ -355,7 +355,7 @@ class _Checker:
                 if env[0] is self.tracked:
                     motions.rebind(name, known)
             case ast.If(branches=branches, orelse=orelse) if (
-                taken := self.taken_branch(branches, orelse, env)
+                taken := self.taken_branch(branches, orelse, env, ctx)
             ) is not None:
                 return self.block(taken, env, ctx.inner())
             case ast.If(branches=branches, orelse=orelse):
@@ -436,17 +436,17 @@ class _Checker:
                     self.report("warning", "this value is computed and then unused", s.span)
         return True
 
-    def in_a_pass(self) -> bool:
-        """Whether the statement is on a loop's pass being followed, outside a procedure call
-        followed: what the pass does not reach, the body's check for any pass checks (a call's
-        body is checked for that call alone)."""
-        return self.passes_followed > 0 and not self.calls_followed
+    def in_a_pass(self, ctx: Context) -> bool:
+        """Whether the statement is on a loop's pass being followed, outside a procedure's body:
+        what the pass does not reach, the body's check for any pass checks (a body is checked
+        for its call alone)."""
+        return self.passes_followed > 0 and not self.calls_followed and not ctx.in_proc
 
-    def taken_branch(self, branches, orelse, env) -> list | None:
+    def taken_branch(self, branches, orelse, env, ctx: Context) -> list | None:
         """On a loop's pass being followed, the block of an `if` that pass runs when its
         conditions, up to the one that holds, are known there (None when one is not): the pass
         then meets the settings and names that block leaves, not another's."""
-        if not self.in_a_pass():
+        if not self.in_a_pass(ctx):
             return None
         for branch in branches:
             self.types.condition(branch.cond, env)
