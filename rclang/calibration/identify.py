@@ -651,17 +651,13 @@ def _studentized_linearised(A, r, G, b, kept) -> np.ndarray | None:
     return _studentized_from(A[kept] @ root, r[kept] - A[kept] @ step)
 
 
-def _predicted_linearised(A, r, G, b, out) -> np.ndarray | None:
-    """The residuals of the points `out` of a fit (linearised as `_studentized_linearised`'s)
-    from its prediction, each in units of its own prediction error, sqrt(eᵀ (I + Bᵢ Bᵢᵀ)⁻¹ e):
-    the same figure as a fitted point's studentized residual on the fit without it."""
-    if (solved := _solve_linearised(G, b)) is None:
-        return None
-    root, step = solved
-    B = A[out] @ root
-    e = (r[out] - A[out] @ step)[..., None]
-    g = np.linalg.solve(np.eye(3) + B @ B.swapaxes(1, 2), e)
-    return np.sqrt(np.maximum((e * g).sum(axis=(1, 2)), 0.0))
+def _predicted_from(B: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Per point left out of a fit, sqrt(eᵢᵀ (I + Bᵢ Bᵢᵀ)⁻¹ eᵢ) of its residuals e (m, 3) from
+    the fit's prediction, B as `_studentized_from`'s: each residual in units of its own
+    prediction error, the same figure as a fitted point's studentized residual on the fit
+    without it."""
+    g = np.linalg.solve(np.eye(3) + B @ B.swapaxes(1, 2), e[..., None])
+    return np.sqrt(np.maximum((e[..., None] * g).sum(axis=(1, 2)), 0.0))
 
 
 #: The robust start's losses on a point's 3D whitened residual z² (in the noise assumed), as the
@@ -702,13 +698,11 @@ def _rejections_robust(
     outlyingness on the fit without them all: the points whose residual from the robust fit
     (`_robust_residuals`) is beyond `threshold` in the larger of the assumed noise and the
     noise that fit shows, as many as `may_reject` lets go, less those which, judged from the
-    least-squares fit of the others (`_predicted_linearised`, in the noise the kept points show),
+    least-squares fit of the others (`_predicted_from`, in the noise the kept points show),
     are not beyond it after all: the least outlying of them goes back in, one at a time."""
-    from scipy.special import chdtri
-
     A, r, G, b = _normal_equations(fit)
     e = _robust_residuals(A, r)
-    shown = max(1.0, float(np.median(e**2)) / chdtri(3, 0.5))
+    shown = max(1.0, _noise_shown(e))
     out: list[int] = []
     for k in np.argsort(-e):
         if e[k] <= threshold * np.sqrt(shown) or not may_reject(len(out)):
@@ -719,13 +713,13 @@ def _rejections_robust(
     G = G - np.einsum("kip,kiq->pq", A[out], A[out])
     b = b - np.einsum("kip,ki->p", A[out], r[out])
     while out:
-        t_kept = _studentized_linearised(A, r, G, b, kept)
-        t_out = _predicted_linearised(A, r, G, b, out)
-        if t_kept is None or t_out is None:
+        if (solved := _solve_linearised(G, b)) is None:
             return []
+        root, step = solved
+        B, res = A @ root, r - A @ step
         t = np.zeros(len(r))
-        t[kept] = t_kept
-        t_out = t_out / _noise_factor(A, r, G, b, kept, t)
+        t[kept] = _studentized_from(B[kept], res[kept])
+        t_out = _predicted_from(B[out], res[out]) / _noise_factor(A, r, G, b, kept, t)
         least = int(np.argmin(t_out))
         if t_out[least] > threshold:
             return sorted(zip(out, t_out.tolist(), strict=True), key=lambda kt: -kt[1])
@@ -749,12 +743,7 @@ def _outlyingness(A, r, G, b, kept, t: np.ndarray) -> np.ndarray:
 def _noise_factor(A, r, G, b, kept, t: np.ndarray) -> float:
     """The larger of 1 and the noise the `kept` points show against the noise assumed, from their
     studentized residuals `t` (zero elsewhere): `_outlyingness`'s unit."""
-    from scipy.special import chdtri
-
-    def noise_shown(t_others: np.ndarray) -> float:
-        return float(np.median(t_others**2)) / chdtri(3, 0.5)
-
-    if noise_shown(t[kept]) <= 1.0:
+    if _noise_shown(t[kept]) <= 1.0:
         # a bad touch's pull can hide it only by raising the noise shown above the assumed
         return 1.0
     worst = int(np.argmax(t))
@@ -765,7 +754,15 @@ def _noise_factor(A, r, G, b, kept, t: np.ndarray) -> float:
     )
     if shown is None:
         shown = t[others]
-    return float(np.sqrt(max(1.0, noise_shown(shown))))
+    return float(np.sqrt(max(1.0, _noise_shown(shown))))
+
+
+def _noise_shown(t: np.ndarray) -> float:
+    """The noise variance points of 3D whitened (or studentized) residuals `t` show against the
+    noise assumed: their median square against chi2(3)'s."""
+    from scipy.special import chdtri
+
+    return float(np.median(t**2)) / chdtri(3, 0.5)
 
 
 def _chi2_3_for_sigma(k: float) -> float:
