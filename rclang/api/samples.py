@@ -171,11 +171,8 @@ class _Watched:
     def __getattr__(self, name: str):
         return getattr(self._inner, name)
 
-    def execute(self, trajectory, guard=(), *, until_t=None):
-        if guard:
-            ex = self._inner.execute(trajectory, guard, until_t=until_t)
-        else:
-            ex = self._inner.execute(trajectory, until_t=until_t)
+    def execute(self, trajectory, *guard, until_t=None):
+        ex = self._inner.execute(trajectory, *guard, until_t=until_t)
         host = self._host
         if len(ex.t_s):
             host.sink.samples(host, np.asarray(ex.t_s), np.asarray(ex.q), host.model)
