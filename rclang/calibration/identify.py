@@ -676,13 +676,15 @@ def _robust_residuals(A, r) -> np.ndarray:
     """Per point, the 3D whitened residual (m,) of the robust fit (`ROBUST_LOSSES`, reweighted
     least squares) of the fit linearised at its estimate, A (m, 3, p) and r (m, 3)."""
     m, _, p = A.shape
+    rows, r_rows = A.reshape(-1, p), r.ravel()
     w = np.ones(m)
     e = r
     for weight, c2 in ROBUST_LOSSES:
         for _ in range(ROBUST_ITERATIONS):
-            root_w = np.sqrt(w)[:, None]
-            Aw = (A * root_w[..., None]).reshape(-1, p)
-            step = np.linalg.lstsq(Aw, (r * root_w).ravel(), rcond=None)[0]
+            # the weighted normal equations, as the linearised rejections solve theirs: a
+            # factorisation of the (3m, p) rows at each pass costs seconds on a large file
+            weighted = rows * np.repeat(w, 3)[:, None]
+            step = np.linalg.lstsq(weighted.T @ rows, weighted.T @ r_rows, rcond=None)[0]
             e = r - A @ step
             w_next = weight(np.sum(e**2, axis=1) / c2)
             if np.max(np.abs(w_next - w)) < 1e-6:
