@@ -8,6 +8,7 @@ be tested alone.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from rclang.kinematics import transforms as tf
 from rclang.lang import check as check_mod
@@ -122,3 +123,26 @@ def diagnostics_text(text, name):
     except RclError as e:
         out.append(e.format())
     return "\n".join(out)
+
+
+def run_stop(text) -> RclError:
+    """The error the run of `text` stops at, unchecked."""
+    import rclang
+
+    session = rclang.Session(seed=0)
+    with pytest.raises(RclError) as stopped:
+        session.execute(text, filename="t.rcl", check=False)
+        session.wait()
+    return stopped.value
+
+
+def found_where_the_run_stops(text, severity="error"):
+    """The check's one finding, asserted to be at the place, of the kind and with the notes (of
+    the calls and loop passes) of the error the run stops at."""
+    import rclang
+
+    (found,) = rclang.check(text, filename="t.rcl").diagnostics
+    stopped = run_stop(text)
+    assert (found.severity, found.span, found.code) == (severity, stopped.span, stopped.kind)
+    assert found.notes[-len(stopped.frames) :] == tuple(str(f) for f in stopped.frames)
+    return found

@@ -3,32 +3,13 @@ followed, its body checked with its parameters bound to them, at the call's plac
 order, a finding there noted with the call as the run notes it."""
 
 import pytest
-from lang_support import check
+from lang_support import check, found_where_the_run_stops
 
 import rclang
 
 APPROACH = "proc approach_at(P, depth)\n  move P * trsl(0, 0, -depth)\nend\n"
 NEAR = "PLATE * mark(3, 3)"
 FAR = "PLATE * mark(3, 3) * trsl(2000 mm, 0, -100 mm)"
-
-
-def _run_stop(text) -> rclang.RclError:
-    """The error the run of `text` stops at, unchecked."""
-    session = rclang.Session(seed=0)
-    with pytest.raises(rclang.RclError) as stopped:
-        session.execute(text, filename="t.rcl", check=False)
-        session.wait()
-    return stopped.value
-
-
-def _found_where_the_run_stops(text, severity="error"):
-    """The check's one finding, asserted to be at the place, of the kind and with the notes of
-    the calls and passes of the error the run stops at."""
-    (found,) = rclang.check(text, filename="t.rcl").diagnostics
-    stopped = _run_stop(text)
-    assert (found.severity, found.span, found.code) == (severity, stopped.span, stopped.kind)
-    assert found.notes[-len(stopped.frames) :] == tuple(str(f) for f in stopped.frames)
-    return found
 
 
 def _recorded(text) -> list:
@@ -39,14 +20,14 @@ def _recorded(text) -> list:
 
 def test_a_call_whose_goal_is_out_of_reach_is_refused_noting_the_call():
     text = f"{APPROACH}approach_at({NEAR}, 30 mm)\napproach_at({FAR}, 30 mm)"
-    found = _found_where_the_run_stops(text)
+    found = found_where_the_run_stops(text)
     assert found.code == "Unreachable" and found.span.line == 2
     assert found.notes[-1] == "in approach_at, called at t.rcl:5:1"
 
 
 def test_a_mark_off_the_grid_made_of_a_call_s_arguments_is_refused_noting_the_call():
     text = "proc at(i, j)\n  move PLATE * mark(i, j) * trsl(0, 0, -30 mm)\nend\nat(3, 3)\nat(7, 0)"
-    found = _found_where_the_run_stops(text)
+    found = found_where_the_run_stops(text)
     assert found.message == "mark index i=7 is outside 0..6"
     assert found.notes == ("in at, called at t.rcl:5:1",)
 
@@ -56,7 +37,7 @@ def test_a_call_on_a_pass_of_a_followed_loop_notes_the_call_then_the_pass():
         "proc down(P)\n  approach_at(P, 100 mm)\nend\n"
         f"{APPROACH}for i in 0 .. 4\n  down({NEAR} * trsl(i * 100 mm, 0, 0))\nend"
     )
-    found = _found_where_the_run_stops(text)
+    found = found_where_the_run_stops(text)
     assert found.notes[-3:] == (
         "in approach_at, called at t.rcl:2:3",
         "in down, called at t.rcl:8:3",
@@ -81,7 +62,7 @@ def test_a_recursive_procedure_is_followed_a_few_calls_deep_then_for_any_argumen
         "    down(n - 1)\n  end\nend\ndown(5)"
     )
     # Its first call's goal is out of reach; the run stops there, and a branch may not run.
-    found = _found_where_the_run_stops(text, severity="warning")
+    found = found_where_the_run_stops(text, severity="warning")
     assert found.notes[-1] == "in down, called at t.rcl:7:1"
     goals = _recorded(text.replace("down(5)", "down(1000)"))
     assert 1 <= len(goals) <= rclang.lang.check.RECURSION_FOLLOWED

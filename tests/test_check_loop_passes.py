@@ -4,7 +4,7 @@ never ends, so no run reaches what follows it."""
 
 import numpy as np
 import pytest
-from lang_support import check
+from lang_support import check, found_where_the_run_stops, run_stop
 
 import rclang
 from rclang.lang import check as check_module
@@ -19,25 +19,6 @@ def _found(text):
     return [(d.severity, d.span.line) for d in rclang.check(text, filename="t.rcl").diagnostics]
 
 
-def _run_stop(text) -> rclang.RclError:
-    """The error the run of `text` stops at, unchecked."""
-    session = rclang.Session(seed=0)
-    with pytest.raises(rclang.RclError) as stopped:
-        session.execute(text, filename="t.rcl", check=False)
-        session.wait()
-    return stopped.value
-
-
-def _found_where_the_run_stops(text, severity="error"):
-    """The check's one finding, asserted to be at the place, of the kind and with the loops'
-    notes of the error the run stops at."""
-    (found,) = rclang.check(text, filename="t.rcl").diagnostics
-    stopped = _run_stop(text)
-    assert (found.severity, found.span, found.code) == (severity, stopped.span, stopped.kind)
-    assert found.notes[-len(stopped.frames) :] == tuple(str(f) for f in stopped.frames)
-    return found
-
-
 def _reach(offset: str) -> str:
     return f"move PLATE * mark(3, 3) * trsl({offset}, 0, -100 mm)"
 
@@ -47,13 +28,13 @@ def _reach(offset: str) -> str:
 
 def test_a_mark_off_the_grid_on_a_count_s_last_pass_is_refused_naming_the_pass():
     text = "for i in 0 .. 7\n  move PLATE * mark(3, i) * trsl(0, 0, -100 mm)\nend"
-    found = _found_where_the_run_stops(text)
-    assert found.message == _run_stop(text).message == "mark index j=7 is outside 0..6"
+    found = found_where_the_run_stops(text)
+    assert found.message == run_stop(text).message == "mark index j=7 is outside 0..6"
     assert found.notes == ("in the `for` at t.rcl:1:1, with i = 7",)
 
 
 def test_a_goal_out_of_reach_on_a_count_s_last_pass_is_refused_naming_the_pass():
-    found = _found_where_the_run_stops(f"for i in 0 .. 4\n  {_reach('i * 100 mm')}\nend")
+    found = found_where_the_run_stops(f"for i in 0 .. 4\n  {_reach('i * 100 mm')}\nend")
     assert found.code == "Unreachable" and found.notes[-1].endswith("with i = 4")
 
 
@@ -73,14 +54,14 @@ def test_a_walk_over_a_list_it_knows_refuses_its_one_bad_item_naming_it(items, n
     text = (
         f"const HOME_T6 = PLATE * mark(3, 4) * trsl(0, 0, -100 mm)\nfor p in {items}\n  {body}\nend"
     )
-    found = _found_where_the_run_stops(text)
+    found = found_where_the_run_stops(text)
     assert found.notes[-1] == f"in the `for` at t.rcl:2:1, {note}"
 
 
 def test_a_bad_pass_of_a_loop_inside_a_loop_names_both_passes_innermost_first():
     text = f"for i in 0 .. 3\n  for j in 0 .. 3\n    {_reach('i * 120 mm')}\n  end\nend"
     text = text.replace("trsl(i * 120 mm, 0,", "trsl(i * 120 mm, j * 100 mm,")
-    found = _found_where_the_run_stops(text)
+    found = found_where_the_run_stops(text)
     assert found.notes[-2:] == (
         "in the `for` at t.rcl:2:3, with j = 0",
         "in the `for` at t.rcl:1:1, with i = 3",
@@ -89,7 +70,7 @@ def test_a_bad_pass_of_a_loop_inside_a_loop_names_both_passes_innermost_first():
 
 def test_a_name_the_body_changes_by_what_the_check_knows_is_followed_pass_by_pass():
     text = f"let dx = 0 mm\nfor i in 0 .. 4\n  {_reach('dx')}\n  dx = dx + 100 mm\nend"
-    assert _found_where_the_run_stops(text).notes[-1].endswith("with i = 4")
+    assert found_where_the_run_stops(text).notes[-1].endswith("with i = 4")
 
 
 def test_a_var_the_body_changes_is_not_followed_so_no_error_from_its_first_value():
@@ -105,7 +86,7 @@ def test_a_var_the_body_changes_is_not_followed_so_no_error_from_its_first_value
 
 def test_a_pass_after_a_break_the_check_cannot_foresee_may_not_run_so_only_a_warning():
     text = f"for i in 0 .. 4\n  if T6.z < 0 mm\n    break\n  end\n  {_reach('i * 100 mm')}\nend"
-    found = _found_where_the_run_stops(text, severity="warning")
+    found = found_where_the_run_stops(text, severity="warning")
     assert found.notes[-1].endswith("with i = 4")
 
 
@@ -204,7 +185,7 @@ def test_a_setting_an_if_makes_on_one_known_pass_is_in_force_on_that_pass_only()
         "for i in 0 .. 3\n  if i == 2\n    config lefty\n  end\n"
         "  move PLATE * mark(3, 3) * trsl(0, i * 50 mm, -100 mm)\nend"
     )
-    found = _found_where_the_run_stops(text)
+    found = found_where_the_run_stops(text)
     assert found.notes == ("in the `for` at t.rcl:1:1, with i = 2",)
 
 
@@ -220,8 +201,8 @@ def test_a_goal_out_of_reach_from_a_start_not_known_is_refused_in_the_run_s_word
     # reach fails at the goal all the same, and the run says so
     reach = _reach("i * 100 mm")
     text = f"for i in 0 .. 4\n  if T6.z < 0 mm\n    movej HOME\n  end\n  {reach}\nend"
-    found = _found_where_the_run_stops(text)
-    assert found.message == _run_stop(text).message
+    found = found_where_the_run_stops(text)
+    assert found.message == run_stop(text).message
     assert found.message.endswith("`: out of reach (too far) at the goal")
 
 
