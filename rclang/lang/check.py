@@ -4,55 +4,44 @@ handed to the host's motion hook.
 Types flow through expressions (`Ty`, in `check_types`); a dimension mismatch among literals,
 constants and expressions over them is a `UnitError` here, naming both units. Each `proc` body is
 checked at its call sites with the arguments' types (and once with unknown ones if it is never
-called). Values that are knowable before running (constants, the host's predeclared names,
-builders over them) are evaluated, so that a motion to a known goal can be checked by the host's
-`MotionCheck` (in `check_motion`).
+called; in `check_calls`), a `for` body pass by pass where its passes are known (in
+`check_passes`), a `try` for the failures it may not catch (in `check_try`). Values that are
+knowable before running (constants, the host's predeclared names, builders over them) are
+evaluated, so that a motion to a known goal can be checked by the host's `MotionCheck` (in
+`check_motion`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..kinematics import RobotModel
 from . import ast
-from .check_motion import Context, KnownMotions, settings_key
-from .check_types import ExprTypes, Reporter, Sym, call_note, lookup
+from .check_calls import RECURSION_FOLLOWED as RECURSION_FOLLOWED
+from .check_calls import ProcCalls
+from .check_motion import Context, KnownMotions
+from .check_passes import PASSES_FOLLOWED as PASSES_FOLLOWED
+from .check_passes import PASSES_IN_ALL, LoopPasses, has_own_exit
+from .check_try import ERROR, TryChecks
+from .check_types import ExprTypes, Reporter, Sym, lookup, merge_types, restore_types, types_of
 from .errors import (
-    CATCHABLE_KINDS,
-    PLAIN_KINDS,
     SEQUENCES,
-    LoopPass,
-    UnknownName,
     walk_problem,
 )
 from .host import MotionCheck, Settings
-from .interpreter import count_pass, walk_pass
-from .library import ANY, BUILTINS, NOTHING, NUMBER, POSE, Builtin, Ty, ty_of
-from .motions import LOOP_NAME_HINT, change_problem, update_hint
+from .library import ANY, BUILTINS, NOTHING, NUMBER, POSE, Ty, ty_of
+from .motions import change_problem, update_hint
 from .nesting import headroom, loop_exits_outside_loops, too_deep
 from .parser import option_statement
 from .runtime import UNKNOWN, Closure, ErrorValue, PosValue
 from .scope import ASSIGNABLE, RESERVED, Binding
 from .source import Diagnostic
-from .values import LENGTH, is_whole
+from .values import LENGTH
 
 __all__ = ["CheckResult", "Earlier", "check"]
-
-ERROR = Ty("error")
-#: The passes of one loop the check follows, of all loops of a program, and the goals it hands
-#: the motion hook on them: beyond them, the first passes and the last. They bound the check's
-#: time: a pass costs about as much as a program of its body (0.2 ms without motions), a goal
-#: about 3 ms (a straight line planned at every servo sample).
-PASSES_FOLLOWED = 100
-PASSES_IN_ALL = 1000
-GOALS_FOLLOWED = 100
-#: How many calls deep the check follows a procedure that calls itself with known arguments
-#: (each call is one of the `PASSES_IN_ALL`); deeper, it checks it for any arguments.
-RECURSION_FOLLOWED = 3
-_UNCATCHABLE = {"StepLimit", "Cancelled", "SyntaxError"}
 
 
 @dataclass(frozen=True)
@@ -150,34 +139,31 @@ def _earlier_value(binding: Binding):
 
 
 class _Checker:
-    """Checks statements, declarations and procedure bodies; expressions are typed by an
-    `ExprTypes`, motion statements by a `KnownMotions`."""
+    """Checks statements and declarations; expressions are typed by an `ExprTypes`, motion
+    statements by a `KnownMotions`, loops' bodies by a `LoopPasses`, procedures' bodies at their
+    calls by a `ProcCalls`, `try` statements by a `TryChecks`."""
 
     def __init__(self, predeclared, motion_check, settings, joint_count, value_shown) -> None:
         self.reporter = Reporter()
         self.report = self.reporter.report
-        self.types = ExprTypes(self.reporter, self.call_proc)
+        self.types = ExprTypes(self.reporter, lambda *call: self.calls.call_proc(*call))
         self.motions = KnownMotions(
             self.types, dict(predeclared), motion_check, settings, joint_count
         )
         self.types.known = self.motions.known
+        self.calls = ProcCalls(self)
+        self.passes = LoopPasses(self)
+        self.tries = TryChecks(self)
         self.root: dict[str, Sym] = {}
         for name, fn in BUILTINS.items():
             self.root[name] = Sym("builtin", ty_of(fn), None, fn)
         for name, value in predeclared.items():
             self.root[name] = Sym("predeclared", ty_of(value), None, value)
-        self.checking: set[str] = set()
-        self.called: set[str] = set()
         self.procs: dict[str, ast.Proc] = {}
         self.value_shown = value_shown
         self.budget = PASSES_IN_ALL  # loop passes and procedure calls left to follow
         self.ctx = Context()  # where the statement being checked stands
         self.tracked: dict | None = None  # the scope whose names' values the static pass knows
-        self.calls_followed: list[str] = []  # the procedures being followed, outermost first
-        self.passes_followed = 0  # the loops whose passes are being followed
-        # for each procedure body being checked, the settings at each `return` met in it
-        self.returned: list[list[Settings]] = []
-        self.blocks_left = False  # a followed pass took an `if` into one block, not the others
 
     def continue_from(self, earlier: Earlier) -> None:
         """Start from the names and the sticky speed earlier programs of the session left: their
@@ -199,11 +185,11 @@ class _Checker:
         while pending := [
             (name, decl)
             for name, decl in self.procs.items()
-            if name not in self.called and name not in checked
+            if name not in self.calls.called and name not in checked
         ]:
             for name, decl in pending:
                 checked.add(name)
-                self.check_proc(decl, [ANY] * len(decl.params), env, None)
+                self.calls.check_proc(decl, [ANY] * len(decl.params), env, None)
         found = self.reporter.in_order()
         # A warning located in another program (inside a procedure an earlier program of the
         # session defined) was that program's to give; an error, found with this call's
@@ -281,13 +267,13 @@ class _Checker:
         pass_certain = self.reporter.pass_certain
         left = None
         for stmt in body:
-            if left is not None and self.in_a_pass(ctx):
+            if left is not None and self.passes.in_a_pass(ctx):
                 break  # no pass reaches them: the body's check for any pass checks them
             if left is not None:
                 ctx = replace(ctx, certain=False)
             self.reporter.caught, self.ctx = ctx.caught, ctx
             # what the body's check for any pass finds too stays an error as it gives it
-            self.reporter.pass_certain = ctx.certain if self.in_a_pass(ctx) else None
+            self.reporter.pass_certain = ctx.certain if self.passes.in_a_pass(ctx) else None
             self.types.certain, self.types.values_known = ctx.certain, ctx.values_known
             try:
                 ends = self.stmt(stmt, env, ctx)
@@ -297,13 +283,13 @@ class _Checker:
                 ends = True
             if left is None and not ends:
                 motions = self.motions
-                left = _types_of(env), motions.settings, motions.calibrate_seen, motions.previous
+                left = types_of(env), motions.settings, motions.calibrate_seen, motions.previous
         self.reporter.caught, self.types.certain, self.types.values_known, self.ctx = outer
         self.reporter.pass_certain = pass_certain
         if left is None:
             return True
         types, self.motions.settings, self.motions.calibrate_seen, self.motions.previous = left
-        _restore(types)
+        restore_types(types)
         return False
 
     def stmt(self, s, env, ctx: Context) -> bool:
@@ -355,37 +341,37 @@ class _Checker:
                 if env[0] is self.tracked:
                     motions.rebind(name, known)
             case ast.If(branches=branches, orelse=orelse) if (
-                taken := self.taken_branch(branches, orelse, env, ctx)
+                taken := self.passes.taken_branch(branches, orelse, env, ctx)
             ) is not None:
                 return self.block(taken, env, ctx.inner())
             case ast.If(branches=branches, orelse=orelse):
-                before, settings = _types_of(env), motions.settings
+                before, settings = types_of(env), motions.settings
                 outcomes, settled = [], []
                 for branch in branches:
                     types.condition(branch.cond, env)
                     if self.block(branch.body, env, ctx.inner()):
-                        outcomes.append(_types_of(env))
+                        outcomes.append(types_of(env))
                         settled.append(motions.settings)
-                    _restore(before)
+                    restore_types(before)
                     motions.settings = settings
                 if self.block(orelse, env, ctx.inner()):
-                    outcomes.append(_types_of(env))
+                    outcomes.append(types_of(env))
                     settled.append(motions.settings)
-                _merge(before, outcomes or [before])
+                merge_types(before, outcomes or [before])
                 motions.settle(settings, settled or [settings], "if", s.span)
                 motions.previous = None
                 return bool(outcomes)
             case ast.While(cond=cond, body=body):
                 types.condition(cond, env)
-                self.loop_body(body, env, ctx, "while", s.span)
+                self.passes.loop_body(body, env, ctx, "while", s.span)
                 # `while true` ends only by a `break` of its own (a `return` leaves its procedure).
-                return not isinstance(cond, ast.Bool) or not cond.value or _exits(body)
+                return not isinstance(cond, ast.Bool) or not cond.value or has_own_exit(body)
             case ast.For(var=var, start=items, stop=None, body=body):
                 ty = types.expr(items, env)
                 if ty.kind not in (*SEQUENCES, "any"):
                     message, hint = walk_problem(var, ty.kind, ty.text(), items)
                     self.report("error", message, items.span, hint, "TypeError")
-                self.loop(var, ty.item or ANY, body, env, ctx, s)
+                self.passes.loop(var, ty.item or ANY, body, env, ctx, s)
             case ast.For(var=var, start=start, stop=stop, body=body):
                 for end in (start, stop):
                     ty = types.expr(end, env)
@@ -395,7 +381,7 @@ class _Checker:
                                     end.span, code=code)  # fmt: skip
                     else:
                         motions.known_count(end)
-                self.loop(var, NUMBER, body, env, ctx, s)
+                self.passes.loop(var, NUMBER, body, env, ctx, s)
             case ast.Proc(name=name):
                 self.declare(env, name, "proc", Ty("proc"), s.name_span, s)
                 self.procs.setdefault(name, s)
@@ -404,12 +390,12 @@ class _Checker:
                 if not ctx.in_proc:
                     self.report("error", "`return` outside a procedure", s.span)
                 ctx.returns.append(NOTHING if value is None else types.returned(value, env))
-                if self.returned:
-                    self.returned[-1].append(motions.settings)
+                if self.calls.returned:
+                    self.calls.returned[-1].append(motions.settings)
                 return False
             case ast.Break() | ast.Continue():
                 if ctx.exits is not None:  # outside a loop: an error, found before the body
-                    ctx.exits.append(_types_of(env))
+                    ctx.exits.append(types_of(env))
                 return False
             case ast.Print(args=args):
                 for a in args:
@@ -421,7 +407,7 @@ class _Checker:
             case ast.Raise(message=message):
                 types.expr(message, env)
             case ast.Try(body=body, handlers=handlers):
-                return self.try_(body, handlers, env, ctx, s.span)
+                return self.tries.try_(body, handlers, env, ctx, s.span)
             case ast.ExprStmt(expr=ast.Name(id=name, span=span)) if (
                 lookup(env, name) is None
                 and name not in RESERVED
@@ -436,141 +422,6 @@ class _Checker:
                     self.report("warning", "this value is computed and then unused", s.span)
         return True
 
-    def in_a_pass(self, ctx: Context) -> bool:
-        """Whether the statement is on a loop's pass being followed, outside a procedure's body:
-        what the pass does not reach, the body's check for any pass checks (a body is checked
-        for its call alone)."""
-        return self.passes_followed > 0 and not self.calls_followed and not ctx.in_proc
-
-    def taken_branch(self, branches, orelse, env, ctx: Context) -> list | None:
-        """On a loop's pass being followed, the block of an `if` that pass runs when its
-        conditions, up to the one that holds, are known there (None when one is not): the pass
-        then meets the settings and names that block leaves, not another's."""
-        if not self.in_a_pass(ctx):
-            return None
-        for branch in branches:
-            self.types.condition(branch.cond, env)
-            holds = self.types.known_here(branch.cond)
-            if not isinstance(holds, bool):
-                return None
-            if holds:
-                taken = branch.body
-                break
-        else:
-            taken = orelse
-        blocks = [*(b.body for b in branches), orelse]
-        self.blocks_left = self.blocks_left or any(b and b is not taken for b in blocks)
-        return taken
-
-    def loop(self, var: str, ty: Ty, body, env, ctx: Context, s: ast.For) -> None:
-        """A `for` loop's body, its name of type `ty` from the first pass, which may run any
-        number of times."""
-        here = env[0].get(var)
-        if here is not None and here.kind not in ASSIGNABLE:
-            problem = change_problem(var, here.kind, "a `for` loop's name")
-            self.report("error", problem, s.name_span, LOOP_NAME_HINT, "RuntimeError")
-        elif not self.refuses(env, var, s.name_span):
-            env[0][var] = Sym("loop", ty, s.span)
-        passes = self.known_passes(s)
-        followed, after = {}, None
-        if passes is not None:
-            followed, after, enough = self.follow(s, passes, env, ctx)
-            if enough:
-                return  # every pass was checked as the run takes them, and found nothing
-        self.motions.bind(var, "loop", UNKNOWN, s.span)
-        self.loop_body(body, env, ctx, "for", s.span)
-        self.reporter.merge(followed)
-        if after is not None:  # what the run knows after the loop, as its passes leave it
-            self.motions.restore(after)
-
-    def known_passes(self, s: ast.For) -> tuple[int, Callable[[int], tuple], object] | None:
-        """How many passes a `for` makes and, for the `k`th (from 0), the note naming it and the
-        value its name takes, when both are known before running (None when not); with the value
-        the run gives the name before the first pass, which it keeps when there is none: the
-        first number of a count, the first item of a walk (`nothing` for no item)."""
-        known = self.types.known_here
-        if s.stop is None:
-            items = known(s.start)
-            if not isinstance(items, (list, tuple)):
-                return None
-            items = tuple(items)
-            start = items[0] if items else None
-            return len(items), lambda k: (walk_pass(s.var, k, items), items[k]), start
-        first, last = known(s.start), known(s.stop)
-        if not all(_is_count(v) for v in (first, last)):
-            return None
-        first, last = int(first), int(last)
-        count = max(0, last - first + 1)
-        return count, lambda k: (count_pass(s.var, first + k), first + k), first
-
-    def follow(self, s: ast.For, passes, env, ctx: Context) -> tuple[dict, tuple | None, bool]:
-        """Check a `for` loop's body once for each pass it makes, its name bound to that pass's
-        value, in the order the run takes them, while the run surely goes on with the next one;
-        a body that may leave by a `break` or `continue` of its own makes what the passes find
-        warnings. Beyond `PASSES_FOLLOWED` passes (or `GOALS_FOLLOWED` goals), the first ones
-        and the last one, from what the body assigns not known; none beyond `PASSES_IN_ALL`.
-        What it finds is reported apart, and all it changes undone, for the body's usual check
-        after it; returned with the motions' state the passes leave when each was followed to
-        its end (else None). When each was, none found anything and none took an `if` into one
-        of its blocks alone (leaving the others to it), the usual check would find nothing
-        either, and is not needed: the names stay as the last pass left them, as the run leaves
-        them (checking the body twice at each level of nested loops would double the work at
-        each)."""
-        count, nth, start = passes
-        last = count - 1
-        types, names, motions = _types_of(env), dict(env[0]), self.motions.saved()
-        self.motions.bind(s.var, "loop", start, s.span)
-        inner = replace(ctx.loop_body(), certain=ctx.certain and not _exits(s.body, _EXITS))
-        k, done, steady, skipped = 0, -1, True, False
-        self.motions.following += 1
-        self.passes_followed += 1
-        outer_left, self.blocks_left = self.blocks_left, False
-        with self.reporter.apart() as followed:
-            while k <= last and self.budget > 0:
-                spent = self.motions.goals_followed >= GOALS_FOLLOWED
-                if k < last and (k >= PASSES_FOLLOWED - 1 or spent):
-                    k, skipped = last, True  # the passes between are left to the run
-                if k != done + 1:
-                    if not steady:  # the last pass would start from settings not known
-                        break
-                    self.motions.forget(s.body)
-                elif k:  # a motion queued before reads a `var` as it is when the arm gets there
-                    self.motions.forget(s.body, "var")
-                self.budget -= 1
-                before = settings_key(self.motions.settings)
-                note, value = nth(k)
-                self.motions.bind(s.var, "loop", value, s.span)
-                with self.reporter.within(str(LoopPass("for", s.span, note)), followed=True):
-                    ends = self.block(s.body, env, inner)
-                if not ends:  # every way through it leaves the loop: no pass follows
-                    break
-                done, steady, k = k, settings_key(self.motions.settings) == before, k + 1
-        self.motions.following -= 1
-        self.passes_followed -= 1
-        left, self.blocks_left = self.blocks_left, outer_left or self.blocks_left
-        complete = inner.certain and done == last and not skipped
-        after = self.motions.saved() if complete else None
-        # a loop that makes no pass is checked as usual
-        if complete and count and not followed and not left:
-            return followed, after, True
-        _restore(types)
-        env[0].clear()
-        env[0].update(names)
-        self.motions.restore(motions)
-        return followed, after, False
-
-    def loop_body(self, body, env, ctx: Context, keyword: str, span) -> None:
-        """A loop's body, which may run any number of times: after the loop, a name has the type
-        it had before, or at the body's end, or at any `break` or `continue`; a setting the body
-        changes may or may not be in force."""
-        before, settings = _types_of(env), self.motions.settings
-        inner = ctx.loop_body()
-        ends = self.block(body, env, inner)
-        _merge(before, [before, *([_types_of(env)] if ends else []), *inner.exits])
-        after = [self.motions.settings] if ends else []
-        self.motions.settle(settings, [settings, *after], keyword, span)
-        self.motions.previous = None
-
     def rvalue(self, e, env, ctx: Context, bound: bool = True) -> Ty:
         """The type of a statement's value: `bound` to a name, or (a statement) dropped."""
         match e:
@@ -581,77 +432,6 @@ class _Checker:
             case ast.Calibrate():
                 return self.motions.calibrate(e, env, ctx, bound)
         return self.types.expr(e, env)
-
-    def try_(self, body, handlers, env, ctx: Context, span) -> bool:
-        caught = set(ctx.caught)
-        for h in handlers:
-            for kind in h.kinds:
-                if kind in _UNCATCHABLE:
-                    self.report("error", f"`{kind}` cannot be caught", h.span)
-                elif kind not in CATCHABLE_KINDS:
-                    e = UnknownName(kind, CATCHABLE_KINDS, h.span, what="error kind")
-                    hint = e.hint or "kinds: " + ", ".join(sorted(CATCHABLE_KINDS))
-                    self.report("error", e.message, h.span, hint, "NameError")
-            caught.update(h.kinds or CATCHABLE_KINDS)
-        if "MotionError" in caught or "Error" in caught:
-            caught.update(CATCHABLE_KINDS)
-        self._unwaited(body, handlers, env)
-        before, settings = _types_of(env), self.motions.settings
-        ends = self.block(body, env, ctx.inner(frozenset(caught)))
-        outcomes = [_types_of(env)] if ends else []
-        settled = [self.motions.settings] if ends else []
-        # A handler starts wherever the body failed: before or after any of its assignments
-        # and settings.
-        _merge(before, [before, _types_of(env)])
-        start = _types_of(env)
-        self.motions.settle(settings, [settings, self.motions.settings], "try", span)
-        begin, where = self.motions.settings, ("try", span)
-        for h in handlers:
-            _restore(start)
-            self.motions.settings = begin
-            if h.name is not None:
-                env[0][h.name] = Sym("let", _error_ty(h.kinds), h.span)
-                self.motions.bind(h.name, "let", UNKNOWN, h.span)
-            if self.block(h.body, env, ctx.inner()):
-                outcomes.append(_types_of(env))
-                settled.append(self.motions.settings)
-            if where[0] == "try" and settings_key(self.motions.settings) != settings_key(begin):
-                where = ("except", h.span)  # a handler's setting, in force only if it runs
-        _merge(before, outcomes or [start])
-        self.motions.settle(settings, settled or [begin], *where)
-        self.motions.previous = None
-        return bool(outcomes)
-
-    def _unwaited(self, body, handlers, env) -> None:
-        """A `try` that names a failure of a running motion (`Collision`, `GuardNotTriggered`)
-        but ends before its last motion runs: the motion queued and returned, so its failure
-        comes at the program's next wait, after the `try`, which does not catch it."""
-        named = {k for h in handlers for k in h.kinds} & set(_RUNNING_FAILURES)
-        if not named:
-            return
-        kinds = " or ".join(f"`{k}`" for k in sorted(named))
-        for motion, leaving in _unwaited_motions(body, lambda call: _may_wait(call, env)):
-            if named == {"GuardNotTriggered"} and not motion.guard:
-                continue
-            partial = _partial_wait_after(body, motion, leaving)
-            if leaving is None:
-                after, where = "after this `try`", "inside the `try`"
-                wait = "`waitfor completed` before `except`"
-            else:
-                word = _EXIT_WORDS[type(leaving)]
-                after = f"after the `{word}` at line {leaving.span.shown_line} leaves this `try`"
-                where, wait = f"before the `{word}`", "`waitfor completed`"
-            if partial is None:
-                self.report("warning", f"`{motion.verb}` queues and returns at once: a failure "
-                            f"as it runs comes at the next wait, {after}, so its `except` {kinds} "
-                            "does not catch it", motion.span, f"wait for it {where}: {wait}")  # fmt: skip
-                continue
-            self.report("warning", f"`{motion.verb}` queues and returns at once, and "
-                        f"`{partial.span.text()}` may end before it does: a failure as it runs "
-                        f"after that comes at the next wait, {after}, so its `except` {kinds} "
-                        "does not catch it", motion.span,
-                        f"wait for it to end {where}: {wait} (a wait for part of a motion or for "
-                        "a time does not)")  # fmt: skip
 
     def pos_decl(self, s: ast.PosDecl, env) -> None:
         t6 = [t for t in s.lhs if isinstance(t, ast.Name) and t.id == "T6"]
@@ -701,172 +481,6 @@ class _Checker:
                         s.span)  # fmt: skip
         self.motions.rebind(s.term)
 
-    # ---- procedures ------------------------------------------------------------------------------
-
-    def call_proc(self, node: ast.Proc, args: list[Ty], values: list | None, env, call_span) -> Ty:
-        """A procedure call with the arguments' types, and their `values` when all are known
-        before running (else None): then the call is followed, while the budget lasts."""
-        self.called.add(node.name)
-        if (
-            values is not None
-            and self.budget > 0
-            and self.motions.goals_followed < GOALS_FOLLOWED
-            and self.calls_followed.count(node.name) < RECURSION_FOLLOWED
-        ):
-            return self.follow_call(node, args, values, env, call_span)
-        return self.check_proc(node, args, env, call_span)
-
-    def follow_call(self, node: ast.Proc, args: list[Ty], values: list, env, call_span) -> Ty:
-        """Check a procedure's body for one call, its parameters bound to the arguments' known
-        `values`, at the call's place in the run's order: from the arm's place and the settings
-        the statements before it left, and certain to run where the call is, unless a `return`
-        before its end may leave it. After the call, the arm, the settings and the names are as
-        a body followed to its end leaves them; else the names it assigns and the arm's place
-        are not known, and the settings it makes may or may not be in force."""
-        self.budget -= 1
-        outer, settings = self.ctx, self.motions.settings
-        local = {p: Sym("param", t, node.span) for p, t in zip(node.params, args, strict=True)}
-        certain = outer.certain and _returns_at_end_only(node.body)
-        ctx = Context(certain, outer.caught, True, [], outer.calibrated, followed=True)
-        tracked, scope = self.tracked, self.motions.enter(node.params, values, node.span)
-        self.tracked = local
-        self.calls_followed.append(node.name)
-        self.motions.following += 1
-        self.returned.append([])
-        try:
-            with self.reporter.within(call_note(node.name, call_span), followed=True):
-                ends = self.block(node.body, [local, *env[-2:]], ctx)
-        finally:
-            self.motions.following -= 1
-            self.calls_followed.pop()
-            self.tracked = tracked
-            self.motions.leave(scope)
-            returned = self.returned.pop()
-        if _returns_at_end_only(node.body) and (ends or _ends_by_return(node.body)):
-            outer.calibrated = outer.calibrated or (certain and ctx.calibrated)
-        else:
-            self.motions.forget(node.body)
-        self.settings_after_call(settings, [self.motions.settings] if ends else [], returned, node)
-        return _returned(ctx.returns)
-
-    def check_proc(self, node: ast.Proc, args: list[Ty], env, call_span) -> Ty:
-        """Check a procedure's body for any arguments of the types `args`: its statements may
-        or may not run, and none of its names' values is known."""
-        key = node.name
-        if key in self.checking:
-            return ANY
-        self.checking.add(key)
-        local = {p: Sym("param", t, node.span) for p, t in zip(node.params, args, strict=True)}
-        ctx = Context(False, frozenset(), True, [])
-        saved_settings = self.motions.settings
-        tracked, scope = (
-            self.tracked,
-            self.motions.enter(node.params, [UNKNOWN] * len(args), node.span),
-        )
-        self.tracked = None
-        self.returned.append([])
-        try:
-            with self.reporter.within(call_note(node.name, call_span)):
-                ends = self.block(node.body, [local, *env[-2:]], ctx)
-        finally:
-            self.checking.discard(key)
-            self.tracked = tracked
-            self.motions.leave(scope)
-            self.motions.previous = None
-            left, self.motions.settings = self.motions.settings, saved_settings
-            returned = self.returned.pop()
-        if call_span is not None:
-            self.settings_after_call(saved_settings, [left] if ends else [], returned, node)
-        return _returned(ctx.returns)
-
-    def settings_after_call(self, before: Settings, end: list, returned: list, node) -> None:
-        """The sticky settings are the program's: what a procedure's body sets stays in force
-        after the call, as the ways out of it leave it (its `end` when reached, each `return`);
-        a setting they disagree on may or may not be in force."""
-        ways = [*end, *returned] or [before]
-        if all(settings_key(w) == settings_key(ways[0]) for w in ways[1:]):
-            self.motions.settings = ways[0]
-        else:
-            self.motions.settle(before, ways, "proc", node.span)
-
-
-def _returned(returns: list[Ty]) -> Ty:
-    """The type a procedure's call gives, from those of its `return`s: `nothing` for one that
-    returns no value, as the run names it."""
-    if all(t == NOTHING for t in returns):
-        return NOTHING
-    kinds = {t for t in returns if t.kind != "any"}
-    return kinds.pop() if len(kinds) == 1 else ANY
-
-
-def _own_returns(body) -> list[ast.Return]:
-    """The `return`s of a procedure's body: not those of procedures declared in it."""
-    found, stack = [], list(body)
-    while stack:
-        node = stack.pop()
-        if isinstance(node, ast.Return):
-            found.append(node)
-        elif not isinstance(node, ast.Proc):
-            stack.extend(ast.children(node))
-    return found
-
-
-def _ends_by_return(body) -> bool:
-    return bool(body) and isinstance(body[-1], ast.Return)
-
-
-def _returns_at_end_only(body) -> bool:
-    """Whether a procedure's body runs to its end, or to a `return` that is its last statement,
-    whenever it starts: no other `return` may leave it before."""
-    returns = _own_returns(body)
-    return not returns or (len(returns) == 1 and returns[0] is body[-1])
-
-
-def _is_count(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and is_whole(v)
-
-
-#: The statements that leave a loop's pass before the body's end.
-_EXITS = (ast.Break, ast.Continue)
-
-
-def _exits(body, kinds=ast.Break) -> bool:
-    """Whether a loop whose body is `body` has a `break` (or another of `kinds`) of its own: one
-    that no loop or procedure inside the body encloses."""
-    stack = list(body)
-    while stack:
-        node = stack.pop()
-        if isinstance(node, kinds):
-            return True
-        if not isinstance(node, (ast.While, ast.For, ast.Proc)):
-            stack.extend(ast.children(node))
-    return False
-
-
-def _error_ty(kinds) -> Ty:
-    """What `except KINDS as e` binds: an error whose fields are known when every kind it names
-    carries no motion details (a bare `except`, `Error` and the motion kinds may)."""
-    if kinds and set(kinds) <= PLAIN_KINDS:
-        return Ty("error", kinds=tuple(kinds))
-    return ERROR
-
-
-# ---- flow of types -------------------------------------------------------------------------------
-# An assignment gives its name the assigned value's type from there on. Where control flow joins
-# (after an `if`, a loop, a `try`), a name keeps its type only if every way there agrees on it;
-# otherwise its type is unknown, so the checker neither misses nor invents a unit error.
-
-
-def _types_of(env) -> dict[int, tuple[Sym, Ty]]:
-    return {
-        id(sym): (sym, sym.ty) for scope in env for sym in scope.values() if sym.kind in ASSIGNABLE
-    }
-
-
-def _restore(types: dict[int, tuple[Sym, Ty]]) -> None:
-    for sym, ty in types.values():
-        sym.ty = ty
-
 
 def _change(was: Ty, now: Ty) -> str | None:
     """The error kind a program risks when a name that held `was` gets `now`: a change of
@@ -878,99 +492,3 @@ def _change(was: Ty, now: Ty) -> str | None:
     if was.kind in numeric and now.kind in numeric:
         return "UnitError"
     return "TypeError" if was.kind != now.kind else None
-
-
-def _merge(before: dict[int, tuple[Sym, Ty]], outcomes: list[dict[int, tuple[Sym, Ty]]]) -> None:
-    for key, (sym, _ty) in before.items():
-        seen = {outcome[key][1] for outcome in outcomes if key in outcome}
-        sym.ty = seen.pop() if len(seen) == 1 else ANY
-
-
-#: The failures of a motion that come while the arm runs it, not when it is queued.
-_RUNNING_FAILURES = ("Collision", "GuardNotTriggered")
-#: Statements that let the arm run the queued motions to their end before the program goes on.
-_WAITS = (ast.WaitCompleted, ast.Measure, ast.Update, ast.Calibrate)
-#: Waits that may end while a motion still runs: for part of it, for a time.
-_PARTIAL_WAITS = (ast.WaitMotion, ast.WaitTime)
-#: The statements that leave a block before its end.
-_EXIT_WORDS = {ast.Break: "break", ast.Continue: "continue", ast.Return: "return"}
-
-
-def _unwaited_motions(body, may_wait: Callable[[ast.Call], bool]) -> list[tuple]:
-    """The motions in `body` that nothing waits for before the `try` is left, each as (motion,
-    the `break`, `continue` or `return` that leaves the `try` with it still queued, or None for
-    the body's end): for each way out, the last motion before it (in source order) after which
-    comes no wait statement, no call that `may_wait` and no reading of a motion's result (`last`
-    or a name bound to one there). A `while` whose condition waits waits after each pass of its
-    body, for the motions in it and before it, unless a `break` leaves it; a `break` or
-    `continue` of a loop inside the body skips the waits in the rest of the loop's body."""
-    results = {"last"} | {
-        node.name
-        for node in ast.walk(body)
-        if isinstance(node, (ast.Let, ast.Assign)) and isinstance(node.value, ast.Motion)
-    }
-
-    def waits(node) -> bool:
-        if isinstance(node, ast.Call):
-            return may_wait(node)
-        return isinstance(node, _WAITS) or (isinstance(node, ast.Name) and node.id in results)
-
-    def cond_waits(loop) -> bool:
-        return isinstance(loop, ast.While) and any(waits(n) for n in ast.walk(loop.cond))
-
-    pending = None
-    left = []
-    # The loops and procedures around the node walked, innermost last, each with the motion a
-    # `break` or `continue` of that loop leaves unwaited for (None: none).
-    around: list[list] = []
-    stack = [(node, False) for node in reversed(body)]
-    while stack:
-        node, leaving = stack.pop()
-        if leaving:
-            loop, skipped = around.pop()
-            if cond_waits(loop):
-                pending = skipped
-            elif not isinstance(loop, ast.Proc):
-                pending = pending or skipped
-            continue
-        inner = around[-1][0] if around else None
-        if isinstance(node, ast.Motion):
-            pending = node
-        elif waits(node):
-            pending = None
-        elif isinstance(node, (ast.Break, ast.Continue)) and inner is not None:
-            # to the loop's end, or (a `continue`) to a condition that waits
-            waited = isinstance(node, ast.Continue) and cond_waits(inner)
-            if not isinstance(inner, ast.Proc) and not waited and pending is not None:
-                around[-1][1] = pending
-        elif isinstance(node, tuple(_EXIT_WORDS)):
-            in_proc = any(isinstance(a[0], ast.Proc) for a in around)
-            if pending is not None and not in_proc:
-                left.append((pending, node))
-        if isinstance(node, (ast.While, ast.For, ast.Proc)):
-            around.append([node, None])
-            stack.append((node, True))
-        stack.extend((child, False) for child in reversed(tuple(ast.children(node))))
-    return left + ([(pending, None)] if pending is not None else [])
-
-
-def _partial_wait_after(body, motion: ast.Motion, until: ast.Stmt | None) -> ast.Stmt | None:
-    """The first wait in `body` after `motion` (and before `until`, when given) that may end
-    before the motion does."""
-    after = False
-    for node in ast.walk(body):
-        if node is motion:
-            after = True
-        elif node is until:
-            return None
-        elif after and isinstance(node, _PARTIAL_WAITS):
-            return node
-    return None
-
-
-def _may_wait(call: ast.Call, env) -> bool:
-    """Whether `call` may wait for the arm: a reading (`now()`), or a procedure or func term,
-    whose body may wait; not a builtin that reads nothing of the arm."""
-    sym = lookup(env, call.func.id) if isinstance(call.func, ast.Name) else None
-    fn = None if sym is None else sym.node
-    return not isinstance(fn, Builtin) or fn.reading

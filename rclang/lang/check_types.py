@@ -41,7 +41,7 @@ from .library import (
     slot,
 )
 from .runtime import RESULT_FIELDS, UNKNOWN
-from .scope import RESERVED
+from .scope import ASSIGNABLE, RESERVED
 from .source import Diagnostic, Span
 from .values import (
     ANGLE,
@@ -65,7 +65,18 @@ from .values import (
     whole_index,
 )
 
-__all__ = ["RESULT", "ExprTypes", "Reporter", "Sym", "call_note", "field_types", "lookup"]
+__all__ = [
+    "RESULT",
+    "ExprTypes",
+    "Reporter",
+    "Sym",
+    "call_note",
+    "field_types",
+    "lookup",
+    "merge_types",
+    "restore_types",
+    "types_of",
+]
 
 RESULT = Ty("result")
 _POSE_FIELD_TYPES = {
@@ -150,6 +161,31 @@ def lookup(env, name) -> Sym | None:
         if name in scope:
             return scope[name]
     return None
+
+
+# ---- flow of types -------------------------------------------------------------------------------
+# An assignment gives its name the assigned value's type from there on. Where control flow joins
+# (after an `if`, a loop, a `try`), a name keeps its type only if every way there agrees on it;
+# otherwise its type is unknown, so the checker neither misses nor invents a unit error.
+
+
+def types_of(env) -> dict[int, tuple[Sym, Ty]]:
+    return {
+        id(sym): (sym, sym.ty) for scope in env for sym in scope.values() if sym.kind in ASSIGNABLE
+    }
+
+
+def restore_types(types: dict[int, tuple[Sym, Ty]]) -> None:
+    for sym, ty in types.values():
+        sym.ty = ty
+
+
+def merge_types(
+    before: dict[int, tuple[Sym, Ty]], outcomes: list[dict[int, tuple[Sym, Ty]]]
+) -> None:
+    for key, (sym, _ty) in before.items():
+        seen = {outcome[key][1] for outcome in outcomes if key in outcome}
+        sym.ty = seen.pop() if len(seen) == 1 else ANY
 
 
 #: Said of an error the check finds where a `try` around it catches its kind.
