@@ -111,3 +111,53 @@ def test_a_call_nested_in_its_own_arguments_is_valued_once_per_level(monkeypatch
     )
     assert rclang.check(text, filename="t.rcl").ok
     assert len(evaluated) <= 4 * depth
+
+
+# ---- handlers no run reaches -------------------------------------------------------------------
+
+#: A goal joint 4 reaches only with the wrist flipped (as programs/fallback.rcl finds), and one
+#: the default configuration reaches.
+NEEDS_FLIP = "PLATE * mark(0, 1) * trsl(0, 0, -80 mm)"
+EITHER = "PLATE * mark(3, 3) * trsl(0, 0, -80 mm)"
+FALLBACK = (
+    "proc visit(goal)\n"
+    "  try\n"
+    "    move goal\n"
+    "    waitfor completed\n"
+    "  except JointLimit\n"
+    "    move goal config flip\n"
+    "    waitfor completed\n"
+    "  end\n"
+    "end\n"
+)
+
+
+def _checked(text):
+    return rclang.check(text, filename="t.rcl").diagnostics
+
+
+def test_a_handler_no_run_reaches_on_a_call_has_its_goals_unchecked():
+    # for the first call the move succeeds: its flipped retry, which would fail, never runs
+    flipped_fails = FALLBACK + f"visit({EITHER})\n"
+    assert [d.span.line for d in _checked(flipped_fails) if d.span.line == 6] == []
+
+
+def test_a_handler_the_body_s_foreseen_failure_reaches_is_checked():
+    text = FALLBACK.replace("move goal config flip", "move goal * trsl(3 m, 0, 0)")
+    found = _checked(text + f"visit({NEEDS_FLIP})\n")
+    assert ("warning", "JointLimit", 3) in [(d.severity, d.code, d.span.line) for d in found]
+    assert ("Unreachable", 6) in [(d.code, d.span.line) for d in found]
+
+
+def test_a_handler_after_a_motion_the_check_cannot_foresee_is_checked():
+    # a guarded move ends wherever its guard stops it: the handler may run
+    text = (
+        f"try\n  move {EITHER} until force z < -5 N\n  move {EITHER} * trsl(3 m, 0, 0)\n"
+        f"except Unreachable\n  move {EITHER} * trsl(0, 3 m, 0)\nend\n"
+    )
+    assert 5 in [d.span.line for d in _checked(text)]
+
+
+def test_a_handler_no_run_reaches_still_has_its_names_and_units_checked():
+    text = FALLBACK.replace("move goal config flip", "print 1 mm + 1 s") + f"visit({EITHER})\n"
+    assert [(d.code, d.span.line) for d in _checked(text)] == [("UnitError", 6)]

@@ -105,6 +105,10 @@ class KnownMotions:
         self._checked: dict[tuple, tuple[GoalCheck, tuple[Finding, ...]]] = {}
         self.following = 0  # the loops whose passes are being followed
         self.goals_followed = 0  # the goals handed to the hook on those passes
+        # Motions whose outcome the hook could not foresee (a goal or a start not known, a guard):
+        # a `try` around them may meet any of their failures.
+        self.unforeseen = 0
+        self.unreached = 0  # handlers being checked that no run reaches: their goals go unchecked
 
     def settle(self, before: Settings, outcomes: list[Settings], keyword: str, span: Span) -> None:
         """The settings after a block that may or may not run, `outcomes` those of each way out
@@ -410,7 +414,7 @@ class KnownMotions:
         if valid:
             self._goal_check(m, settings, approach, joints, ctx)
         else:
-            self.previous = None
+            self.previous, self.unforeseen = None, self.unforeseen + 1
         self.moved = True
         return RESULT
 
@@ -438,9 +442,13 @@ class KnownMotions:
                 # The host's hook plans only goals the arm can take; this one fails as it runs.
                 self.types.refused(problem, m.span, "TypeError")
                 goal = None
-        if goal is None or (not isinstance(goal, tuple) and goal.moving):
-            self.previous = None
+        # where a joint motion's goal lies in a configuration asked does not depend on its start
+        needs_start = settings.mode != "joint" or "auto" in settings.config
+        started = self.previous is not None or not self.moved or not needs_start
+        if goal is None or (not isinstance(goal, tuple) and goal.moving) or self.unreached:
+            self.previous, self.unforeseen = None, self.unforeseen + 1
             return
+        self.unforeseen += bool(m.guard) or m.verb == "pmove" or not started
         if isinstance(goal, tuple):
             t6, joints = None, goal[1]
         else:
@@ -451,6 +459,7 @@ class KnownMotions:
                           self.calibrate_seen, m.span, bool(m.guard), not self.moved, named)  # fmt: skip
         self.previous = known
         if self.motion_check is None:
+            self.unforeseen += 1
             return
         key = _goal_key(known)
         if key in self._checked:  # the same goal from the same one, as on a loop's earlier pass

@@ -16,6 +16,10 @@ __all__ = ["ERROR", "TryChecks"]
 
 ERROR = Ty("error")
 _UNCATCHABLE = {"StepLimit", "Cancelled", "SyntaxError"}
+#: The failures a motion meets when it is planned, which the host's hook foresees for a goal and
+#: a start the check knows (not those that come as the arm runs, nor `pmove`'s, which depend on
+#: a calibration the program may make).
+FORESEEN_KINDS = frozenset({"Unreachable", "JointLimit", "Singular", "ConfigUnavailable"})
 
 
 class TryChecks:
@@ -24,6 +28,7 @@ class TryChecks:
     def __init__(self, checker) -> None:
         self.checker = checker
         self.report = checker.reporter.report
+        self.kinds_seen = checker.reporter.kinds_seen
         self.motions = checker.motions
 
     def try_(self, body, handlers, env, ctx: Context, span) -> bool:
@@ -41,7 +46,16 @@ class TryChecks:
             caught.update(CATCHABLE_KINDS)
         self._unwaited(body, handlers, env)
         before, settings = types_of(env), self.motions.settings
+        unforeseen, seen = self.motions.unforeseen, dict(self.kinds_seen)
         ends = self.checker.block(body, env, ctx.inner(frozenset(caught)))
+        # The body's motions all checked, none found failing as a handler's kinds: no handler
+        # runs here, so what its motions would meet is none of the run's (their names and types
+        # are still checked).
+        unreached = (
+            caught <= FORESEEN_KINDS
+            and self.motions.unforeseen == unforeseen
+            and all(self.kinds_seen.get(k, 0) == seen.get(k, 0) for k in caught)
+        )
         outcomes = [types_of(env)] if ends else []
         settled = [self.motions.settings] if ends else []
         # A handler starts wherever the body failed: before or after any of its assignments
@@ -56,9 +70,13 @@ class TryChecks:
             if h.name is not None:
                 env[0][h.name] = Sym("let", _error_ty(h.kinds), h.span)
                 self.motions.bind(h.name, "let", UNKNOWN, h.span)
-            if self.checker.block(h.body, env, ctx.inner()):
-                outcomes.append(types_of(env))
-                settled.append(self.motions.settings)
+            self.motions.unreached += unreached
+            try:
+                if self.checker.block(h.body, env, ctx.inner()):
+                    outcomes.append(types_of(env))
+                    settled.append(self.motions.settings)
+            finally:
+                self.motions.unreached -= unreached
             if where[0] == "try" and settings_key(self.motions.settings) != settings_key(begin):
                 where = ("except", h.span)  # a handler's setting, in force only if it runs
         merge_types(before, outcomes or [start])

@@ -212,10 +212,12 @@ class Reporter:
         # `try` catches it, as a motion's failure is.
         self.pass_certain: bool | None = None
         self.errors_seen = 0  # errors reported, repeats included
+        self.kinds_seen: dict[str, int] = {}  # findings reported of each kind, repeats included
         self._in_passes: set[tuple] = set()  # (severity, kind, span) found where followed
 
     def report(self, severity, message, span, hint=None, code="", notes=(), figure=None) -> None:
         self.errors_seen += severity == "error"
+        self.kinds_seen[code] = self.kinds_seen.get(code, 0) + 1
         on_a_pass = severity == "error" and self.pass_certain is not None
         if on_a_pass and (not self.pass_certain or code in self.caught):
             severity = "warning"
