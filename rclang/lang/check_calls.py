@@ -61,13 +61,11 @@ class ProcCalls:
         tracked, scope = self.checker.tracked, self.motions.enter(node.params, values, node.span)
         self.checker.tracked = local
         self.calls_followed.append(node.name)
-        self.motions.following += 1
         self.returned.append([])
         try:
             with self.reporter.within(call_note(node.name, call_span), followed=True):
                 ends = self.checker.block(node.body, [local, *env[-2:]], ctx)
         finally:
-            self.motions.following -= 1
             self.calls_followed.pop()
             self.checker.tracked = tracked
             self.motions.leave(scope)

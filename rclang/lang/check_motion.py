@@ -103,8 +103,7 @@ class KnownMotions:
         self.varying: dict[str, tuple[str, Span]] = {}
         # Each goal the hook has checked and what it found, by `_goal_key`.
         self._checked: dict[tuple, tuple[GoalCheck, tuple[Finding, ...]]] = {}
-        self.following = 0  # the loops whose passes are being followed
-        self.goals_followed = 0  # the goals handed to the hook on those passes
+        self.goals_followed = 0  # the goals handed to the hook on followed passes and calls
 
     def settle(self, before: Settings, outcomes: list[Settings], keyword: str, span: Span) -> None:
         """The settings after a block that may or may not run, `outcomes` those of each way out
@@ -459,7 +458,7 @@ class KnownMotions:
         else:
             findings = tuple(self.motion_check(known))
             self._checked[key] = known, findings
-            self.goals_followed += self.following > 0
+            self.goals_followed += self.types.reporter.followed > 0
         for f in findings:
             self._finding(f, known, ctx, {option.name for option in m.options})
 

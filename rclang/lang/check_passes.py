@@ -129,7 +129,6 @@ class LoopPasses:
         self.motions.bind(s.var, "loop", start, s.span)
         inner = replace(ctx.loop_body(), certain=ctx.certain and not has_own_exit(s.body, _EXITS))
         k, done, steady, skipped = 0, -1, True, False
-        self.motions.following += 1
         self.passes_followed += 1
         outer_left, self.blocks_left = self.blocks_left, False
         with self.reporter.apart() as followed:
@@ -152,7 +151,6 @@ class LoopPasses:
                 if not ends:  # every way through it leaves the loop: no pass follows
                     break
                 done, steady, k = k, settings_key(self.motions.settings) == before, k + 1
-        self.motions.following -= 1
         self.passes_followed -= 1
         left, self.blocks_left = self.blocks_left, outer_left or self.blocks_left
         complete = inner.certain and done == last and not skipped
