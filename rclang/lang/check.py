@@ -263,18 +263,16 @@ class _Checker:
         it leaves by a `break`, `continue` or `return` (or a loop that never ends). The statements
         after the one that leaves are checked all the same, as ones that may not run, and what
         they do to the names' types and to the motion settings is undone: no run reaches them."""
-        outer = self.reporter.caught, self.types.certain, self.types.values_known, self.ctx
-        pass_certain = self.reporter.pass_certain
+        outer = self.ctx, self.reporter.pass_certain
         left = None
         for stmt in body:
-            if left is not None and self.passes.in_a_pass(ctx):
+            on_a_pass = self.passes.in_a_pass(ctx)
+            if left is not None and on_a_pass:
                 break  # no pass reaches them: the body's check for any pass checks them
             if left is not None:
                 ctx = replace(ctx, certain=False)
-            self.reporter.caught, self.ctx = ctx.caught, ctx
             # what the body's check for any pass finds too stays an error as it gives it
-            self.reporter.pass_certain = ctx.certain if self.passes.in_a_pass(ctx) else None
-            self.types.certain, self.types.values_known = ctx.certain, ctx.values_known
+            self.stand(ctx, ctx.certain if on_a_pass else None)
             try:
                 ends = self.stmt(stmt, env, ctx)
             except RecursionError:  # the checker recurses over the tree as the run would
@@ -284,13 +282,19 @@ class _Checker:
             if left is None and not ends:
                 motions = self.motions
                 left = types_of(env), motions.settings, motions.calibrate_seen, motions.previous
-        self.reporter.caught, self.types.certain, self.types.values_known, self.ctx = outer
-        self.reporter.pass_certain = pass_certain
+        self.stand(*outer)
         if left is None:
             return True
         types, self.motions.settings, self.motions.calibrate_seen, self.motions.previous = left
         restore_types(types)
         return False
+
+    def stand(self, ctx: Context, pass_certain: bool | None) -> None:
+        """Where the statement being checked stands, as the reporter and the expressions' types
+        read it; `pass_certain` as `Reporter.pass_certain`."""
+        self.ctx = ctx
+        self.reporter.caught, self.reporter.pass_certain = ctx.caught, pass_certain
+        self.types.certain, self.types.values_known = ctx.certain, ctx.values_known
 
     def stmt(self, s, env, ctx: Context) -> bool:
         """Check one statement; whether a run that starts it can go on after it (False for a
