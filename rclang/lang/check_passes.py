@@ -44,10 +44,9 @@ class LoopPasses:
     def in_a_pass(self, ctx: Context) -> bool:
         """Whether the statement is on a loop's pass being followed, outside a procedure's body:
         what the pass does not reach, the body's check for any pass checks (a body is checked
-        for its call alone)."""
-        return (
-            self.passes_followed > 0 and not self.checker.calls.calls_followed and not ctx.in_proc
-        )
+        for its call alone, one followed too: every block of a body is checked in a
+        procedure's context)."""
+        return self.passes_followed > 0 and not ctx.in_proc
 
     def taken_branch(self, branches, orelse, env, ctx: Context) -> list | None:
         """On a loop's pass being followed, the block of an `if` that pass runs when its
