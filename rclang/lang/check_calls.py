@@ -55,21 +55,13 @@ class ProcCalls:
         are not known, and the settings it makes may or may not be in force."""
         self.checker.budget -= 1
         outer, settings = self.checker.ctx, self.motions.settings
-        local = {p: Sym("param", t, node.span) for p, t in zip(node.params, args, strict=True)}
         certain = outer.certain and _returns_at_end_only(node.body)
         ctx = Context(certain, outer.caught, True, [], outer.calibrated, followed=True)
-        tracked, scope = self.checker.tracked, self.motions.enter(node.params, values, node.span)
-        self.checker.tracked = local
         self.calls_followed.append(node.name)
-        self.returned.append([])
         try:
-            with self.reporter.within(call_note(node.name, call_span), followed=True):
-                ends = self.checker.block(node.body, [local, *env[-2:]], ctx)
+            ends, returned = self.body(node, args, values, env, ctx, call_span)
         finally:
             self.calls_followed.pop()
-            self.checker.tracked = tracked
-            self.motions.leave(scope)
-            returned = self.returned.pop()
         if _returns_at_end_only(node.body) and (ends or _ends_by_return(node.body)):
             outer.calibrated = outer.calibrated or (certain and ctx.calibrated)
         else:
@@ -84,28 +76,36 @@ class ProcCalls:
         if key in self.checking:
             return ANY
         self.checking.add(key)
-        local = {p: Sym("param", t, node.span) for p, t in zip(node.params, args, strict=True)}
         ctx = Context(False, frozenset(), True, [])
         saved_settings = self.motions.settings
-        tracked, scope = (
-            self.checker.tracked,
-            self.motions.enter(node.params, [UNKNOWN] * len(args), node.span),
-        )
-        self.checker.tracked = None
-        self.returned.append([])
         try:
-            with self.reporter.within(call_note(node.name, call_span)):
-                ends = self.checker.block(node.body, [local, *env[-2:]], ctx)
+            ends, returned = self.body(node, args, None, env, ctx, call_span)
         finally:
             self.checking.discard(key)
-            self.checker.tracked = tracked
-            self.motions.leave(scope)
             self.motions.previous = None
             left, self.motions.settings = self.motions.settings, saved_settings
-            returned = self.returned.pop()
         if call_span is not None:
             self.settings_after_call(saved_settings, [left] if ends else [], returned, node)
         return _returned(ctx.returns)
+
+    def body(self, node: ast.Proc, args: list[Ty], values, env, ctx: Context, call_span):
+        """Check a procedure's body in a scope of its own, its parameters of the types `args`,
+        bound to the arguments' known `values` for a call followed (None: not known); whether
+        its end is reached, and the settings at each `return` met."""
+        followed = values is not None
+        local = {p: Sym("param", t, node.span) for p, t in zip(node.params, args, strict=True)}
+        bound = values if followed else [UNKNOWN] * len(args)
+        tracked, scope = self.checker.tracked, self.motions.enter(node.params, bound, node.span)
+        self.checker.tracked = local if followed else None
+        self.returned.append([])
+        try:
+            with self.reporter.within(call_note(node.name, call_span), followed=followed):
+                ends = self.checker.block(node.body, [local, *env[-2:]], ctx)
+        finally:
+            self.checker.tracked = tracked
+            self.motions.leave(scope)
+            returned = self.returned.pop()
+        return ends, returned
 
     def settings_after_call(self, before: Settings, end: list, returned: list, node) -> None:
         """The sticky settings are the program's: what a procedure's body sets stays in force
