@@ -44,10 +44,9 @@ class LoopPasses:
     def in_a_pass(self, ctx: Context) -> bool:
         """Whether the statement is on a loop's pass being followed, outside a procedure's body:
         what the pass does not reach, the body's check for any pass checks (a body is checked
-        for its call alone)."""
-        return (
-            self.passes_followed > 0 and not self.checker.calls.calls_followed and not ctx.in_proc
-        )
+        for its call alone, one followed too: every block of a body is checked in a
+        procedure's context)."""
+        return self.passes_followed > 0 and not ctx.in_proc
 
     def taken_branch(self, branches, orelse, env, ctx: Context) -> list | None:
         """On a loop's pass being followed, the block of an `if` that pass runs when its
@@ -129,7 +128,6 @@ class LoopPasses:
         self.motions.bind(s.var, "loop", start, s.span)
         inner = replace(ctx.loop_body(), certain=ctx.certain and not has_own_exit(s.body, _EXITS))
         k, done, steady, skipped = 0, -1, True, False
-        self.motions.following += 1
         self.passes_followed += 1
         outer_left, self.blocks_left = self.blocks_left, False
         with self.reporter.apart() as followed:
@@ -152,7 +150,6 @@ class LoopPasses:
                 if not ends:  # every way through it leaves the loop: no pass follows
                     break
                 done, steady, k = k, settings_key(self.motions.settings) == before, k + 1
-        self.motions.following -= 1
         self.passes_followed -= 1
         left, self.blocks_left = self.blocks_left, outer_left or self.blocks_left
         complete = inner.certain and done == last and not skipped
