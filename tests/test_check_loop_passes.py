@@ -235,3 +235,18 @@ def test_what_a_procedure_called_on_a_pass_leaves_unreached_is_still_checked():
     text = "proc p(x)\n  return\n  print 1 mm + 1 s\nend\nfor i in 0 .. 2\n  p(T6.z)\nend"
     found = rclang.check(text, filename="t.rcl").diagnostics
     assert [(d.severity, d.code, d.span.line) for d in found] == [("error", "UnitError", 3)]
+
+
+def test_an_index_past_a_list_s_end_on_a_pass_is_refused_as_the_run_refuses_it():
+    goals = ", ".join(f"PLATE * mark({k}, 4) * trsl(0, 0, -50 mm)" for k in (2, 3, 4))
+    text = f"let GOALS = [{goals}]\nfor i in 0 .. 3\n  move GOALS[i]\nend\n"
+    (found,) = rclang.check(text, filename="t.rcl").errors
+    stopped = run_stop(text)
+    assert (found.message, found.span, found.code) == (stopped.message, stopped.span, stopped.kind)
+    assert found.message == "index 3 is out of range for 3 items (0-based)"
+    assert found.notes[-1] == str(stopped.frames[-1]) == "in the `for` at t.rcl:2:1, with i = 3"
+
+
+def test_an_index_known_in_range_or_not_known_is_no_finding():
+    assert check("let L = [1, 2, 3]\nfor i in 0 .. 2\n  print L[i]\nend\n").diagnostics == ()
+    assert check("var k = 0\nlet L = [1]\nk = k + 5\nprint L[k - 5]\n").diagnostics == ()

@@ -17,6 +17,8 @@ from .errors import (
     SEQUENCES,
     Frame,
     RclError,
+    RclRuntimeError,
+    RclTypeError,
     UnknownName,
     error_has_no_field,
     join_hint,
@@ -59,6 +61,7 @@ from .values import (
     combine_dims,
     dim_text,
     equality_hint,
+    index,
     mismatch_hint,
     plural,
     show,
@@ -431,6 +434,7 @@ class ExprTypes:
                 ty = self.expr(obj, env)
                 if not slot("int").check(self.slot_arg("int", i, env)):
                     self._known_index(i, e.span)
+                self._index_in_range(obj, i, e.span)
                 if ty.kind == "vector":
                     return quantity_ty(ty.dim) if ty.dim is not None else ANY
                 if ty.kind == "joints":
@@ -452,6 +456,19 @@ class ExprTypes:
             whole_index(value)
         except RclError as err:
             self.refused(err.message, span, err.kind)
+
+    def _index_in_range(self, obj, i, span) -> None:
+        """An index and what it indexes, both known before running: one past its items is
+        refused as the run refuses it (`GOALS[i]` on the pass where `i` is `len(GOALS)`)."""
+        items, value = self.known_here(obj), self.known_here(i)
+        if items is UNKNOWN or value is UNKNOWN:
+            return
+        try:
+            index(items, value)
+        except RclRuntimeError as err:  # its type errors (wholeness, what is indexed) are typed
+            self.refused(err.message, span, err.kind)
+        except RclTypeError:
+            pass
 
     def known_slot_value(self, s: Slot, e, name: str | None = None):
         """`e`'s value known before running as slot `s` takes it, else UNKNOWN. One the slot
