@@ -250,3 +250,12 @@ def test_an_index_past_a_list_s_end_on_a_pass_is_refused_as_the_run_refuses_it()
 def test_an_index_known_in_range_or_not_known_is_no_finding():
     assert check("let L = [1, 2, 3]\nfor i in 0 .. 2\n  print L[i]\nend\n").diagnostics == ()
     assert check("var k = 0\nlet L = [1]\nk = k + 5\nprint L[k - 5]\n").diagnostics == ()
+
+
+def test_fmt_s_decimals_out_of_its_range_on_a_pass_are_refused_as_the_run_refuses_them():
+    text = "for i in 10 .. 16\n  print fmt(1.5, i)\nend\n"
+    (found,) = rclang.check(text, filename="t.rcl").errors
+    stopped = run_stop(text)
+    assert (found.message, found.span, found.code) == (stopped.message, stopped.span, stopped.kind)
+    assert found.message == "`fmt` takes 0 to 15 decimals, got 16"
+    assert found.notes[-1] == str(stopped.frames[-1])

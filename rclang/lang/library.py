@@ -542,11 +542,16 @@ def _atan2(y, x):
     return Quantity(np.arctan2(value(y), value(x)), ANGLE)
 
 
-def _fmt(v, digits: int, width: int = 0) -> str:
+def _fmt_problem(v, digits: int, width: int = 0) -> str | None:
+    """Why `fmt` refuses its decimals or width (None: it takes them), for the run and the check."""
     if not 0 <= digits <= 15:
-        raise RclRuntimeError(f"`fmt` takes 0 to 15 decimals, got {digits}")
+        return f"`fmt` takes 0 to 15 decimals, got {digits}"
     if not 0 <= width <= 200:
-        raise RclRuntimeError(f"`fmt` pads to a width of 0 to 200 characters, got {width}")
+        return f"`fmt` pads to a width of 0 to 200 characters, got {width}"
+    return None
+
+
+def _fmt(v, digits: int, width: int = 0) -> str:
     return show_fixed(v, digits).rjust(width)
 
 
@@ -618,7 +623,8 @@ _BUILTIN_LIST = [
     Builtin("now", ((),), Ty("quantity", TIME), lambda host: Quantity(float(host.now()), TIME),
             "the virtual time, once the queued motions have ended", reading=True),
     Builtin("fmt", (("any", "int"), ("any", "int", "int")), STRING, _fmt,
-            "text of a number or quantity with fixed decimals: fmt(x, digits[, width])"),
+            "text of a number or quantity with fixed decimals: fmt(x, digits[, width])",
+            value_problem=_fmt_problem),
     Builtin("joints", (("angle", "angle", "..."),), JOINTS,
             lambda *q: Joints(np.array(q, dtype=float)), "a joint vector from angles"),
 ]  # fmt: skip
