@@ -38,6 +38,20 @@ __all__ = ["Context", "KnownMotions", "settings_key"]
 _NOT_KNOWN = Exception
 
 
+def _linear_only(tys: list[Ty]) -> bool:
+    """Whether a `speed` whose arguments are of the types `tys` gives mm/s and no deg/s (a bare
+    number first is mm/s, as it runs)."""
+    dims = []
+    for i, ty in enumerate(tys):
+        if ty.kind == "number":
+            dims.append(SPEED if i == 0 else ANGULAR_SPEED)
+        elif ty.kind == "quantity":
+            dims.append(ty.dim)
+        else:
+            return False
+    return SPEED in dims and ANGULAR_SPEED not in dims
+
+
 def _is_fraction(v) -> bool:
     """A number that is not whole (2.5, infinity, NaN): a count or an index cannot be one."""
     return isinstance(v, (int, float)) and not isinstance(v, bool) and not is_whole(v)
@@ -254,20 +268,6 @@ class KnownMotions:
             message = f"`for` counts whole numbers, got {show(value)}"
             self.types.refused(message, expr.span, "TypeError")
 
-    @staticmethod
-    def _linear_only(tys: list[Ty]) -> bool:
-        """Whether a `speed` whose arguments are of the types `tys` gives mm/s and no deg/s (a bare
-        number first is mm/s, as it runs)."""
-        dims = []
-        for i, ty in enumerate(tys):
-            if ty.kind == "number":
-                dims.append(SPEED if i == 0 else ANGULAR_SPEED)
-            elif ty.kind == "quantity":
-                dims.append(ty.dim)
-            else:
-                return False
-        return SPEED in dims and ANGULAR_SPEED not in dims
-
     def sticky(self, option: ast.Option, env) -> None:
         """A setting on its own line: it changes the settings every later motion starts from."""
         errors_before = self.types.reporter.errors_seen
@@ -322,7 +322,7 @@ class KnownMotions:
                 which = "angular_speed" if dim == ANGULAR_SPEED else "speed"
                 if dim in (None, SPEED, ANGULAR_SPEED):
                     self.known_value("speed", which, arg)
-        linear = name == "speed" and self._linear_only(tys)
+        linear = name == "speed" and _linear_only(tys)
         try:
             return self.static.motions.apply_option(settings, option, self.scope), linear
         except _NOT_KNOWN:
