@@ -432,9 +432,8 @@ class ExprTypes:
                 return self._field(self.expr(obj, env), name, e)
             case ast.Index(obj=obj, index=i):
                 ty = self.expr(obj, env)
-                if not slot("int").check(self.slot_arg("int", i, env)):
-                    self._known_index(i, e.span)
-                self._index_in_range(obj, i, e.span)
+                self.slot_arg("int", i, env)
+                self._known_index(obj, i, e.span)
                 if ty.kind == "vector":
                     return quantity_ty(ty.dim) if ty.dim is not None else ANY
                 if ty.kind == "joints":
@@ -447,8 +446,10 @@ class ExprTypes:
                 return sequence_ty(kind, [self.expr(x, env) for x in items])
         return ANY
 
-    def _known_index(self, i, span) -> None:
-        """An index known before running is a whole number, as indexing checks it."""
+    def _known_index(self, obj, i, span) -> None:
+        """An index known before running is a whole number, and, where what it indexes is known
+        too, within its items (`GOALS[i]` on the pass where `i` is `len(GOALS)`): refused as
+        the run refuses it."""
         value = self.known_here(i)
         if value is UNKNOWN:
             return
@@ -456,19 +457,16 @@ class ExprTypes:
             whole_index(value)
         except RclError as err:
             self.refused(err.message, span, err.kind)
-
-    def _index_in_range(self, obj, i, span) -> None:
-        """An index and what it indexes, both known before running: one past its items is
-        refused as the run refuses it (`GOALS[i]` on the pass where `i` is `len(GOALS)`)."""
-        items, value = self.known_here(obj), self.known_here(i)
-        if items is UNKNOWN or value is UNKNOWN:
+            return
+        items = self.known_here(obj)
+        if items is UNKNOWN:
             return
         try:
             index(items, value)
-        except RclRuntimeError as err:  # its type errors (wholeness, what is indexed) are typed
+        except RclRuntimeError as err:
             self.refused(err.message, span, err.kind)
         except RclTypeError:
-            pass
+            pass  # what cannot be indexed is a type error the check reports already
 
     def known_slot_value(self, s: Slot, e, name: str | None = None):
         """`e`'s value known before running as slot `s` takes it, else UNKNOWN. One the slot
